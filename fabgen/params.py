@@ -1,0 +1,146 @@
+"""The one parameter table of fabgen.
+
+Every runtime parameter of a generated planner is defined here, once: its name, bounds, type, sampling
+distribution, the expert ("manual") value and whether the tuner searches over it. The order of
+:data:`PARAMETERS` is the layout of the runtime parameter vector ``params`` of the generated C function,
+the manifest, the ctypes wrapper and the Optuna search space all derive from it.
+
+The first 18 entries are Table 1 of Spahn and Alonso-Mora, "Autotuning Symbolic Optimization Fabrics for
+Trajectory Generation"; the last two are the weights of the goal attractor's sub-goals (position and the
+optional tool-axis orientation term), runtime inputs that are not tuned.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable, Mapping
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One runtime parameter.
+
+    Attributes:
+        name: identifier used in specs, the manifest, the C header and the tuner.
+        low, high: closed search bounds.
+        kind: ``"float"`` or ``"int"``.
+        log: sample on a log scale (Optuna ``log=True``).
+        manual: the expert value (Table 1, column "manual").
+        tuned: whether ``fabgen tune`` searches over it.
+        doc: one line for the manifest and the generated header.
+    """
+
+    name: str
+    low: float
+    high: float
+    kind: str
+    log: bool
+    manual: float
+    tuned: bool
+    doc: str
+
+    @property
+    def distribution(self) -> str:
+        return "log" if self.log else "uniform"
+
+
+def _p(name: str, low: float, high: float, kind: str, log: bool, manual: float, doc: str,
+       tuned: bool = True) -> Parameter:
+    return Parameter(name, float(low), float(high), kind, log, float(manual), tuned, doc)
+
+
+PARAMETERS: tuple[Parameter, ...] = (
+    _p("m_base", 0, 1, "float", False, 0.2, "base inertia of the root metric, L_base = 0.5 m_base qdot^T qdot "
+       "(clamped below at M_BASE_FLOOR so the metric stays invertible)"),
+    _p("k_geo_col", 0.01, 1, "float", True, 0.03, "obstacle geometry gain, h = -k / x^beta * xdot^2"),
+    _p("k_geo_limit", 0.01, 1, "float", True, 0.3, "joint-limit geometry gain"),
+    _p("k_geo_self", 0.01, 1, "float", True, 0.03, "self-collision geometry gain"),
+    _p("k_fin_col", 0.01, 1, "float", True, 0.03, "obstacle Finsler energy gain, L = k / x^beta * s(xdot) xdot^2"),
+    _p("k_fin_limit", 0.01, 1, "float", True, 0.05, "joint-limit Finsler energy gain"),
+    _p("k_fin_self", 0.01, 1, "float", True, 0.03, "self-collision Finsler energy gain"),
+    _p("beta_geo_col", 1, 5, "int", False, 3, "obstacle geometry exponent"),
+    _p("beta_geo_limit", 1, 5, "int", False, 2, "joint-limit geometry exponent"),
+    _p("beta_geo_self", 1, 5, "int", False, 3, "self-collision geometry exponent"),
+    _p("beta_fin_col", 1, 5, "int", False, 3, "obstacle Finsler energy exponent"),
+    _p("beta_fin_limit", 1, 5, "int", False, 3, "joint-limit Finsler energy exponent"),
+    _p("beta_fin_self", 1, 5, "int", False, 3, "self-collision Finsler energy exponent"),
+    _p("alpha_b", 0, 1, "float", False, 0.5, "steepness of the damping switch s_beta"),
+    _p("B_min", 0, 1, "float", False, 0.01, "damping far from the goal"),
+    _p("B_max", 5, 20, "float", False, 6.5, "extra damping near the goal"),
+    _p("r_shift", 0.01, 0.1, "float", False, 0.05, "goal distance [m] at which the damping switches"),
+    _p("ex_factor", 1, 30, "float", False, 15.0, "execution energy factor (desired speed of motion)"),
+    _p("w_goal_position", 0, 100, "float", False, 1.0, "weight of the end-effector position sub-goal", tuned=False),
+    _p("w_goal_orientation", 0, 100, "float", False, 5.0, "weight of the tool-axis orientation sub-goal",
+       tuned=False),
+)
+
+#: Lower clamp applied to m_base inside the planner: with m_base = 0 and every leaf receding the root
+#: metric is singular. The clamp keeps Table 1's bound [0, 1] searchable.
+M_BASE_FLOOR = 1e-3
+
+PARAM_NAMES: tuple[str, ...] = tuple(p.name for p in PARAMETERS)
+N_PARAMS: int = len(PARAMETERS)
+_INDEX: dict[str, int] = {name: i for i, name in enumerate(PARAM_NAMES)}
+
+
+def tuned_parameters() -> tuple[Parameter, ...]:
+    """The search space of the tuner: Table 1 of the paper, in table order."""
+    return tuple(p for p in PARAMETERS if p.tuned)
+
+
+def index(name: str) -> int:
+    """Position of parameter ``name`` in the runtime vector; a clear error for an unknown name."""
+    try:
+        return _INDEX[name]
+    except KeyError:
+        raise KeyError(f"unknown parameter {name!r}; valid names: {', '.join(PARAM_NAMES)}") from None
+
+
+def manual_vector() -> np.ndarray:
+    """The expert parameter vector (Table 1, column "manual")."""
+    return np.array([p.manual for p in PARAMETERS], dtype=float)
+
+
+def vector_from(values: Mapping[str, float] | Iterable[float] | None = None, *,
+                check_bounds: bool = False) -> np.ndarray:
+    """A full parameter vector from a dict by name (missing names keep their manual value), a full
+    sequence in table order, or ``None`` (the manual values).
+
+    Raises ``KeyError`` for an unknown name, ``ValueError`` for a wrong length, a non-finite value or
+    (with ``check_bounds``) a value outside its bounds.
+    """
+    vec = manual_vector()
+    if values is None:
+        return vec
+    if isinstance(values, Mapping):
+        for name, value in values.items():
+            vec[index(name)] = float(value)
+    else:
+        arr = np.asarray(list(values) if not isinstance(values, np.ndarray) else values, dtype=float)
+        if arr.shape != (N_PARAMS,):
+            raise ValueError(f"parameter vector has shape {arr.shape}, expected ({N_PARAMS},) in the order "
+                             f"{', '.join(PARAM_NAMES)}; pass a dict by name for a partial set")
+        vec = arr.copy()
+    bad = [PARAM_NAMES[i] for i in np.flatnonzero(~np.isfinite(vec))]
+    if bad:
+        raise ValueError(f"non-finite parameter values for {', '.join(bad)}")
+    if check_bounds:
+        for p, v in zip(PARAMETERS, vec):
+            if not p.low <= v <= p.high:
+                raise ValueError(f"parameter {p.name} = {v} is outside its bounds [{p.low}, {p.high}]")
+    return vec
+
+
+def as_dict(vec: Iterable[float]) -> dict[str, float]:
+    """Parameter vector -> ``{name: value}`` (ints as int)."""
+    vec = vector_from(vec)
+    return {p.name: (int(round(v)) if p.kind == "int" else float(v)) for p, v in zip(PARAMETERS, vec)}
+
+
+def table_rows() -> list[dict]:
+    """The table as plain data, for the manifest and documentation."""
+    return [{"index": i, "name": p.name, "low": p.low, "high": p.high, "type": p.kind,
+             "distribution": p.distribution, "manual": p.manual, "tuned": p.tuned, "doc": p.doc}
+            for i, p in enumerate(PARAMETERS)]

@@ -1,0 +1,340 @@
+"""Robot front end: load a robot with Pinocchio and build its symbolic forward kinematics in CasADi.
+
+A robot is given by an example-robot-data name (``panda``, ``ur5``, ``xarm7``, ... ; see
+:func:`available_robots`) or by a URDF path. The actuated joints are chosen by name; every other movable
+joint is locked at a reference value (the Panda's fingers, for instance), with Pinocchio's
+``buildReducedModel``. Joint limits come from the model.
+
+Forward kinematics walks Pinocchio's kinematic tree of the reduced model symbolically::
+
+    oMi[j] = oMi[parent(j)] * jointPlacement[j] * X_j(q_j)          (joints)
+    oMf    = oMi[parentJoint(f)] * placement(f)                      (frames, incl. fixed links)
+
+with X_j a rotation about the joint axis (revolute, continuous) or a translation along it (prismatic).
+The configuration ``q`` has one coordinate per actuated joint (the angle for continuous joints, which
+Pinocchio stores as ``(cos, sin)``; :meth:`Robot.pinocchio_q` converts).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+
+class RobotError(ValueError):
+    """A robot, joint or link that does not exist or cannot be handled."""
+
+
+# Curated short names for example-robot-data URDFs (every URDF stem is accepted as well).
+_ALIASES: dict[str, str] = {
+    "panda": "panda_description/urdf/panda.urdf",
+    "ur3": "ur_description/urdf/ur3_robot.urdf",
+    "ur5": "ur_description/urdf/ur5_robot.urdf",
+    "ur10": "ur_description/urdf/ur10_robot.urdf",
+    "xarm7": "xarm_description/urdf/xarm7.urdf",
+    "z1": "z1_description/urdf/z1.urdf",
+    "so100": "so_arm_description/urdf/so100.urdf",
+    "so101": "so_arm_description/urdf/so101.urdf",
+}
+
+
+@functools.lru_cache(maxsize=1)
+def example_robot_data_dir() -> Path:
+    """The ``share`` folder that holds ``example-robot-data/robots`` (package:// paths resolve against it)."""
+    import importlib.metadata as md
+
+    try:
+        dist = md.distribution("example-robot-data")
+    except md.PackageNotFoundError:  # pragma: no cover - dependency of the package
+        raise RobotError("example-robot-data is not installed; run `pip install example-robot-data`") from None
+    for f in dist.files or ():
+        if str(f).endswith("example-robot-data/package.xml"):
+            return Path(dist.locate_file(f)).resolve().parent.parent
+    raise RobotError("could not locate example-robot-data's robots folder in its installed files")
+
+
+@functools.lru_cache(maxsize=1)
+def available_robots() -> dict[str, Path]:
+    """Every robot name that :func:`load_robot` accepts, mapped to its URDF path (aliases first)."""
+    robots = example_robot_data_dir() / "example-robot-data" / "robots"
+    out: dict[str, Path] = {}
+    for alias, rel in _ALIASES.items():
+        if (robots / rel).is_file():
+            out[alias] = robots / rel
+    for urdf in sorted(robots.glob("*/urdf/*.urdf")):
+        out.setdefault(urdf.stem, urdf)
+    return out
+
+
+def resolve_urdf(source: str | os.PathLike) -> Path:
+    """A robot name or URDF path -> an existing URDF path; an unknown name lists the valid ones."""
+    s = str(source)
+    if s.endswith(".urdf") or os.sep in s or "/" in s:
+        p = Path(s).expanduser()
+        if not p.is_file():
+            raise RobotError(f"URDF file {s!r} does not exist")
+        return p.resolve()
+    robots = available_robots()
+    if s not in robots:
+        raise RobotError(f"unknown robot {s!r}; use a URDF path or one of: {', '.join(robots)} "
+                         "(`fabgen robots` lists them)")
+    return robots[s]
+
+
+def package_dirs_for(urdf: Path) -> list[str]:
+    """Folders that ``package://NAME/...`` mesh paths of ``urdf`` resolve against."""
+    dirs = [str(example_robot_data_dir())]
+    for parent in list(urdf.parents)[:4]:
+        dirs.append(str(parent))
+    return dirs
+
+
+def resolve_mesh_path(uri: str, urdf: Path) -> Path:
+    """Resolve a URDF mesh ``filename`` (``package://pkg/rel``, ``file://`` or relative) to a file path."""
+    if uri.startswith("package://"):
+        rest = uri[len("package://"):]
+        for d in package_dirs_for(urdf):
+            cand = Path(d) / rest
+            if cand.is_file():
+                return cand
+            # package://pkg/rel where the folder is the package itself
+            pkg, _, rel = rest.partition("/")
+            cand = Path(d) / rel
+            if Path(d).name == pkg and cand.is_file():
+                return cand
+        raise RobotError(f"mesh {uri!r} of {urdf} not found under {package_dirs_for(urdf)}")
+    if uri.startswith("file://"):
+        return Path(uri[len("file://"):])
+    p = Path(uri)
+    return p if p.is_absolute() else (urdf.parent / p)
+
+
+@dataclass(frozen=True)
+class _JointStep:
+    """One moving joint of the reduced model, as the FK walker needs it."""
+
+    name: str
+    parent: int               # parent joint id (0 = universe)
+    rotation: np.ndarray      # placement in the parent joint frame
+    translation: np.ndarray
+    kind: str                 # "revolute" | "prismatic"
+    axis: np.ndarray          # unit axis in the joint frame
+    continuous: bool          # Pinocchio stores (cos, sin)
+
+
+def _skew(u: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+
+
+def _axis_rotation(axis: np.ndarray, c: ca.SX, s: ca.SX) -> ca.SX:
+    """Rotation by angle theta (c = cos, s = sin) about a unit axis: R = I + s [u]x + (1 - c) [u]x^2."""
+    for k in range(3):  # exact, cheap forms for the coordinate axes
+        if abs(abs(axis[k]) - 1.0) < 1e-12:
+            s = s * np.sign(axis[k])
+            i, j = (k + 1) % 3, (k + 2) % 3
+            R = ca.SX.zeros(3, 3)
+            R[k, k] = 1
+            R[i, i] = c
+            R[j, j] = c
+            R[i, j] = -s
+            R[j, i] = s
+            return R
+    K = _skew(axis)
+    return ca.DM.eye(3) + s * ca.DM(K) + (1 - c) * ca.DM(K @ K)
+
+
+@dataclass
+class Robot:
+    """A robot reduced to its actuated joints, with symbolic forward kinematics.
+
+    Attributes:
+        name: the robot name or URDF stem.
+        urdf: path of the URDF file.
+        model: Pinocchio model reduced to the actuated joints.
+        full_model: the model as loaded (all joints), used to build the simulation scene.
+        joint_names: actuated joints, in the order of ``q``.
+        locked: locked joints of ``full_model`` and the values they are held at.
+        q_min, q_max: joint limits from the model.
+    """
+
+    name: str
+    urdf: Path
+    model: pin.Model
+    full_model: pin.Model
+    joint_names: list[str]
+    locked: dict[str, float]
+    q_min: np.ndarray
+    q_max: np.ndarray
+    _steps: list[_JointStep] = field(repr=False, default_factory=list)
+
+    @property
+    def dof(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def frame_names(self) -> list[str]:
+        """Every frame of the reduced model (links, fixed frames, joints), universe excluded."""
+        return [f.name for f in self.model.frames if f.name != "universe"]
+
+    @property
+    def link_names(self) -> list[str]:
+        """Frames that are URDF links (bodies), the valid names for collision spheres and goals."""
+        return [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
+
+    def check_link(self, link: str, what: str = "link") -> None:
+        """Raise a :class:`RobotError` listing the valid links when ``link`` is not a frame of the robot."""
+        if not self.model.existFrame(link):
+            raise RobotError(f"unknown {what} {link!r} for robot {self.name}; valid links: "
+                             f"{', '.join(self.link_names)}")
+
+    # --- symbolic kinematics ------------------------------------------------------------------------
+    def joint_poses(self, q: ca.SX) -> list[tuple[ca.SX, ca.SX]]:
+        """World placements (R, p) of every joint frame of the reduced model, index = joint id."""
+        if q.shape != (self.dof, 1):
+            raise ValueError(f"q has shape {q.shape}, expected ({self.dof}, 1)")
+        poses: list[tuple[ca.SX, ca.SX]] = [(ca.SX.eye(3), ca.SX.zeros(3, 1))]
+        for i, st in enumerate(self._steps):
+            Rp, pp = poses[st.parent]
+            R0 = Rp @ ca.DM(st.rotation) if st.parent else ca.SX(ca.DM(st.rotation))
+            p0 = pp + Rp @ ca.DM(st.translation) if st.parent else ca.SX(ca.DM(st.translation))
+            if st.kind == "revolute":
+                R = R0 @ _axis_rotation(st.axis, ca.cos(q[i]), ca.sin(q[i]))
+                p = p0
+            else:
+                R = R0
+                p = p0 + R0 @ (ca.DM(st.axis) * q[i])
+            poses.append((R, p))
+        return poses
+
+    def frame_pose(self, q: ca.SX, frame: str, poses: list | None = None) -> tuple[ca.SX, ca.SX]:
+        """World rotation (3x3) and position (3x1) of ``frame`` as CasADi SX of ``q``."""
+        self.check_link(frame, "frame")
+        f = self.model.frames[self.model.getFrameId(frame)]
+        Rj, pj = (poses or self.joint_poses(q))[f.parentJoint]
+        return Rj @ ca.DM(f.placement.rotation), pj + Rj @ ca.DM(f.placement.translation)
+
+    def fk_function(self, frames: Sequence[str] | None = None) -> ca.Function:
+        """CasADi Function q -> (R_f, p_f) for each frame (all frames by default), outputs interleaved."""
+        frames = list(frames or self.frame_names)
+        q = ca.SX.sym("q", self.dof)
+        poses = self.joint_poses(q)
+        outs, names = [], []
+        for fr in frames:
+            R, p = self.frame_pose(q, fr, poses)
+            outs += [R, p]
+            names += [f"R_{fr}", f"p_{fr}"]
+        return ca.Function("fk", [q], outs, ["q"], names)
+
+    # --- numeric helpers ----------------------------------------------------------------------------
+    def pinocchio_q(self, q: np.ndarray) -> np.ndarray:
+        """Our coordinates -> Pinocchio's configuration of the reduced model ((cos, sin) for continuous)."""
+        q = np.asarray(q, dtype=float).reshape(self.dof)
+        out = []
+        for qi, st in zip(q, self._steps):
+            out += [np.cos(qi), np.sin(qi)] if st.continuous else [qi]
+        return np.array(out)
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """A uniform sample inside the joint limits (continuous joints in [-pi, pi])."""
+        return rng.uniform(self.q_min, self.q_max)
+
+    def neutral(self) -> np.ndarray:
+        """Mid-range configuration, clipped into the limits."""
+        return 0.5 * (self.q_min + self.q_max)
+
+
+def _classify(jm) -> tuple[str, bool]:
+    short = jm.shortname()
+    if short.startswith("JointModelRUB") or "RevoluteUnbounded" in short:
+        return "revolute", True
+    if short.startswith("JointModelR") and ("Revolute" in short or re.fullmatch(r"JointModelR[XYZ]", short)):
+        return "revolute", False
+    if short.startswith("JointModelP") and ("Prismatic" in short or re.fullmatch(r"JointModelP[XYZ]", short)):
+        return "prismatic", False
+    raise RobotError(f"joint type {short} is not supported (revolute, continuous, prismatic and fixed are)")
+
+
+def load_robot(source: str | os.PathLike, joints: Sequence[str] | None = None,
+               locked: dict[str, float] | None = None) -> Robot:
+    """Load a robot by example-robot-data name or URDF path.
+
+    Args:
+        source: robot name (see :func:`available_robots`) or path to a URDF file.
+        joints: actuated joints in the order of ``q``; ``None`` actuates every movable joint.
+        locked: values of locked joints (default: 0 clipped into the joint's limits).
+    """
+    urdf = resolve_urdf(source)
+    full = pin.buildModelFromUrdf(str(urdf))
+    movable = [full.names[j] for j in range(1, full.njoints) if full.joints[j].nv > 0]
+    if joints is None:
+        joints = movable
+    joints = list(joints)
+    unknown = [j for j in joints if j not in movable]
+    if unknown:
+        raise RobotError(f"unknown joint(s) {', '.join(map(repr, unknown))} for robot {urdf.stem}; "
+                         f"movable joints: {', '.join(movable)}")
+    if len(set(joints)) != len(joints):
+        raise RobotError(f"joints listed twice: {joints}")
+    locked = dict(locked or {})
+    bad_locked = [j for j in locked if j not in movable or j in joints]
+    if bad_locked:
+        raise RobotError(f"locked joint(s) {bad_locked} are not movable joints outside the actuated set; "
+                         f"movable joints: {', '.join(movable)}")
+    q_ref = pin.neutral(full)
+    lock_ids = []
+    for name in movable:
+        if name in joints:
+            continue
+        jid = full.getJointId(name)
+        jm = full.joints[jid]
+        kind, continuous = _classify(jm)
+        lo, hi = full.lowerPositionLimit[jm.idx_q], full.upperPositionLimit[jm.idx_q]
+        value = locked.get(name, float(np.clip(0.0, lo, hi)) if np.isfinite(lo) and np.isfinite(hi) else 0.0)
+        locked[name] = value
+        if continuous:
+            q_ref[jm.idx_q:jm.idx_q + 2] = [np.cos(value), np.sin(value)]
+        else:
+            q_ref[jm.idx_q] = value
+        lock_ids.append(jid)
+    model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+
+    # The reduced model keeps the joints in tree order; q follows the requested order.
+    steps_by_name: dict[str, _JointStep] = {}
+    q_min, q_max = {}, {}
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        kind, continuous = _classify(jm)
+        jd = jm.createData()
+        jm.calc(jd, pin.neutral(model))
+        S = np.array(jd.S).reshape(6)
+        axis = S[3:] if kind == "revolute" else S[:3]
+        axis = axis / np.linalg.norm(axis)
+        M = model.jointPlacements[j]
+        name = model.names[j]
+        steps_by_name[name] = _JointStep(name, int(model.parents[j]), np.array(M.rotation), np.array(M.translation),
+                                         kind, axis, continuous)
+        if continuous:
+            lo, hi = -np.pi, np.pi
+        else:
+            lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
+            if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= lo:
+                raise RobotError(f"joint {name} has no finite limits in the URDF; the limit leaves need them")
+        q_min[name], q_max[name] = float(lo), float(hi)
+    tree_order = [model.names[j] for j in range(1, model.njoints)]
+    if tree_order != joints:
+        # FK needs parents before children: keep tree order internally and require it of the user.
+        if sorted(tree_order) == sorted(joints):
+            raise RobotError(f"list the joints in kinematic-tree order: {', '.join(tree_order)}")
+    robot = Robot(name=str(source) if not str(source).endswith(".urdf") else urdf.stem, urdf=urdf, model=model,
+                  full_model=full, joint_names=joints, locked=locked,
+                  q_min=np.array([q_min[n] for n in joints]), q_max=np.array([q_max[n] for n in joints]),
+                  _steps=[steps_by_name[n] for n in joints])
+    return robot

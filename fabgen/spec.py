@@ -1,0 +1,302 @@
+"""The planner spec: a YAML file that says what to build, with a validated schema.
+
+Schema (every key but ``robot`` is optional; defaults in brackets)::
+
+    name: panda                  # planner name, a C identifier [file stem]
+    robot: panda                 # example-robot-data name, or a URDF path (relative to the spec file)
+    joints: [panda_joint1, ...]  # actuated joints in kinematic-tree order [every movable joint]
+    locked: {panda_finger_joint1: 0.0}   # values of the other movable joints [0, clipped into limits]
+    collision_spheres:           # spheres that stand for the robot's links
+      - link: panda_link4        # a link of the robot
+        radius: 0.1              # metres, > 0
+        offset: [0, 0, 0]        # centre in the link frame [origin]
+        obstacles: true          # takes part in obstacle avoidance [true]; false: self-collision only
+    self_collision_pairs:        # every sphere of the first link against every sphere of the second
+      - [panda_hand, panda_link2]
+    max_obstacles: 10            # sphere obstacle slots of the runtime input [10]
+    goal:
+      link: panda_hand           # end-effector link whose origin reaches the goal position
+      orientation:               # optional second sub-goal: align a tool axis of the end effector
+        axis: [0, 0, 1]          # tool axis in the end-effector frame
+        length: 0.1              # lever length [m] of the axis point, scales the term
+    leaves:                      # leaf families that are on [all true]
+      joint_limits: true
+      obstacles: true
+      self_collision: true
+    formulas:                    # custom leaf formulas (sympy syntax), per family: geometry h, energy L
+      obstacles:                 # symbols: x, xdot, sgn(), and the parameter names of params.py
+        geometry: "-k_geo_col / x**beta_geo_col * xdot**2"
+        energy: "k_fin_col / x**beta_fin_col * (-0.5 * (sgn(xdot) - 1)) * xdot**2"
+
+Every error is a :class:`SpecError` whose message starts with the field that is wrong.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .robot import Robot, RobotError, load_robot
+
+LEAF_FAMILIES = ("joint_limits", "obstacles", "self_collision")
+SPECS_DIR = Path(__file__).parent / "specs"
+
+
+class SpecError(ValueError):
+    """An invalid planner spec; the message names the field and the fix."""
+
+
+@dataclass(frozen=True)
+class CollisionSphere:
+    link: str
+    radius: float
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    obstacles: bool = True
+
+    @property
+    def label(self) -> str:
+        return self.link if self.offset == (0.0, 0.0, 0.0) else f"{self.link}@{','.join(map(str, self.offset))}"
+
+
+@dataclass(frozen=True)
+class OrientationGoal:
+    axis: tuple[float, float, float]
+    length: float = 0.1
+
+
+@dataclass(frozen=True)
+class GoalSpec:
+    link: str
+    orientation: OrientationGoal | None = None
+
+    @property
+    def size(self) -> int:
+        """Length of the runtime goal input: position (3) plus the desired axis direction (3)."""
+        return 6 if self.orientation else 3
+
+
+@dataclass(frozen=True)
+class LeafFormulas:
+    geometry: str | None = None
+    energy: str | None = None
+
+
+@dataclass
+class PlannerSpec:
+    """A validated planner spec (see the module docstring for the YAML schema)."""
+
+    name: str
+    robot: str
+    joints: list[str] | None
+    locked: dict[str, float]
+    collision_spheres: list[CollisionSphere]
+    self_collision_pairs: list[tuple[str, str]]
+    max_obstacles: int
+    goal: GoalSpec
+    leaves: dict[str, bool]
+    formulas: dict[str, LeafFormulas] = field(default_factory=dict)
+    source: Path | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d.pop("source")
+        d["self_collision_pairs"] = [list(p) for p in self.self_collision_pairs]
+        return d
+
+    def hash(self) -> str:
+        """SHA-256 of the canonical spec content (robot file included), the cache key of builds."""
+        d = self.to_dict()
+        urdf = load_robot_for(self).urdf
+        d["_urdf_sha"] = hashlib.sha256(urdf.read_bytes()).hexdigest()
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+
+    def obstacle_spheres(self) -> list[CollisionSphere]:
+        return [s for s in self.collision_spheres if s.obstacles]
+
+    def sphere_pairs(self) -> list[tuple[int, int]]:
+        """Self-collision pairs as indices into :attr:`collision_spheres`."""
+        out = []
+        for a, b in self.self_collision_pairs:
+            for i, si in enumerate(self.collision_spheres):
+                for j, sj in enumerate(self.collision_spheres):
+                    if si.link == a and sj.link == b:
+                        out.append((i, j))
+        return out
+
+
+def _fail(path: str, msg: str) -> SpecError:
+    return SpecError(f"{path}: {msg}")
+
+
+def _number(v: Any, path: str, *, positive: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise _fail(path, f"expected a number, got {v!r}")
+    v = float(v)
+    if v != v or v in (float("inf"), float("-inf")):
+        raise _fail(path, f"expected a finite number, got {v}")
+    if positive and v <= 0:
+        raise _fail(path, f"must be > 0, got {v}")
+    return v
+
+
+def _vec3(v: Any, path: str) -> tuple[float, float, float]:
+    if not isinstance(v, (list, tuple)) or len(v) != 3:
+        raise _fail(path, f"expected a list of 3 numbers, got {v!r}")
+    return tuple(_number(x, f"{path}[{i}]") for i, x in enumerate(v))  # type: ignore[return-value]
+
+
+def _keys(d: Any, path: str, allowed: set[str], required: set[str] = frozenset()) -> dict:
+    if not isinstance(d, dict):
+        raise _fail(path, f"expected a mapping, got {type(d).__name__}")
+    unknown = set(d) - allowed
+    if unknown:
+        raise _fail(path, f"unknown key(s) {', '.join(sorted(map(str, unknown)))}; allowed: "
+                    f"{', '.join(sorted(allowed))}")
+    missing = required - set(d)
+    if missing:
+        raise _fail(path, f"missing required key(s) {', '.join(sorted(missing))}")
+    return d
+
+
+def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "planner") -> PlannerSpec:
+    """Validate a spec given as plain data (as loaded from YAML)."""
+    top = {"name", "robot", "joints", "locked", "collision_spheres", "self_collision_pairs", "max_obstacles",
+           "goal", "leaves", "formulas"}
+    d = _keys(data, "spec", top, {"robot", "goal"})
+    name = d.get("name", default_name)
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise _fail("name", f"must be a C identifier (letters, digits, _), got {name!r}")
+    robot = d["robot"]
+    if not isinstance(robot, str):
+        raise _fail("robot", f"expected a robot name or URDF path, got {robot!r}")
+    if robot.endswith(".urdf") and source is not None and not Path(robot).is_absolute():
+        robot = str((source.parent / robot).resolve())
+    joints = d.get("joints")
+    if joints is not None and (not isinstance(joints, list) or not all(isinstance(j, str) for j in joints)):
+        raise _fail("joints", "expected a list of joint names")
+    locked = d.get("locked") or {}
+    if not isinstance(locked, dict):
+        raise _fail("locked", "expected a mapping joint -> value")
+    locked = {str(k): _number(v, f"locked.{k}") for k, v in locked.items()}
+
+    spheres = []
+    raw_spheres = d.get("collision_spheres", [])
+    if not isinstance(raw_spheres, list):
+        raise _fail("collision_spheres", "expected a list")
+    for i, s in enumerate(raw_spheres):
+        p = f"collision_spheres[{i}]"
+        s = _keys(s, p, {"link", "radius", "offset", "obstacles"}, {"link", "radius"})
+        if not isinstance(s["link"], str):
+            raise _fail(f"{p}.link", f"expected a link name, got {s['link']!r}")
+        obst = s.get("obstacles", True)
+        if not isinstance(obst, bool):
+            raise _fail(f"{p}.obstacles", f"expected true or false, got {obst!r}")
+        spheres.append(CollisionSphere(s["link"], _number(s["radius"], f"{p}.radius", positive=True),
+                                       _vec3(s.get("offset", [0, 0, 0]), f"{p}.offset"), obst))
+
+    pairs = []
+    raw_pairs = d.get("self_collision_pairs", [])
+    if not isinstance(raw_pairs, list):
+        raise _fail("self_collision_pairs", "expected a list of [link_a, link_b]")
+    sphere_links = {s.link for s in spheres}
+    for i, pr in enumerate(raw_pairs):
+        p = f"self_collision_pairs[{i}]"
+        if not (isinstance(pr, list) and len(pr) == 2 and all(isinstance(x, str) for x in pr)):
+            raise _fail(p, f"expected [link_a, link_b], got {pr!r}")
+        for x in pr:
+            if x not in sphere_links:
+                raise _fail(p, f"link {x!r} has no collision sphere; add one to collision_spheres "
+                            "(obstacles: false for a self-collision-only sphere)")
+        if pr[0] == pr[1]:
+            raise _fail(p, "a link cannot collide with itself")
+        pairs.append((pr[0], pr[1]))
+
+    max_obst = d.get("max_obstacles", 10)
+    if isinstance(max_obst, bool) or not isinstance(max_obst, int) or max_obst < 0:
+        raise _fail("max_obstacles", f"expected an integer >= 0, got {max_obst!r}")
+
+    g = _keys(d["goal"], "goal", {"link", "orientation"}, {"link"})
+    if not isinstance(g["link"], str):
+        raise _fail("goal.link", f"expected a link name, got {g['link']!r}")
+    orient = None
+    if g.get("orientation") is not None:
+        o = _keys(g["orientation"], "goal.orientation", {"axis", "length"}, {"axis"})
+        axis = _vec3(o["axis"], "goal.orientation.axis")
+        n = sum(a * a for a in axis) ** 0.5
+        if n < 1e-9:
+            raise _fail("goal.orientation.axis", "must be a non-zero vector")
+        orient = OrientationGoal(tuple(a / n for a in axis), _number(o.get("length", 0.1),
+                                                                     "goal.orientation.length", positive=True))
+
+    leaves = {f: True for f in LEAF_FAMILIES}
+    raw_leaves = _keys(d.get("leaves", {}) or {}, "leaves", set(LEAF_FAMILIES))
+    for k, v in raw_leaves.items():
+        if not isinstance(v, bool):
+            raise _fail(f"leaves.{k}", f"expected true or false, got {v!r}")
+        leaves[k] = v
+    if leaves["obstacles"] and max_obst > 0 and not any(s.obstacles for s in spheres):
+        raise _fail("collision_spheres", "obstacle avoidance is on but no sphere has obstacles: true")
+
+    formulas = {}
+    raw_f = _keys(d.get("formulas", {}) or {}, "formulas", set(LEAF_FAMILIES))
+    for fam, fd in raw_f.items():
+        fd = _keys(fd, f"formulas.{fam}", {"geometry", "energy"})
+        for k, v in fd.items():
+            if not isinstance(v, str):
+                raise _fail(f"formulas.{fam}.{k}", f"expected a formula string, got {v!r}")
+        formulas[fam] = LeafFormulas(fd.get("geometry"), fd.get("energy"))
+
+    spec = PlannerSpec(name=name, robot=robot, joints=joints, locked=locked, collision_spheres=spheres,
+                       self_collision_pairs=pairs, max_obstacles=max_obst, goal=GoalSpec(g["link"], orient),
+                       leaves=leaves, formulas=formulas, source=source)
+    validate_against_robot(spec)
+    return spec
+
+
+def load_robot_for(spec: PlannerSpec) -> Robot:
+    """The robot of a spec, reduced to its actuated joints."""
+    try:
+        return load_robot(spec.robot, spec.joints, spec.locked)
+    except RobotError as e:
+        raise SpecError(f"robot: {e}") from None
+
+
+def validate_against_robot(spec: PlannerSpec) -> Robot:
+    """Check every link name of the spec against the robot; errors list the valid links."""
+    robot = load_robot_for(spec)
+    links = robot.link_names
+    for i, s in enumerate(spec.collision_spheres):
+        if s.link not in links:
+            raise _fail(f"collision_spheres[{i}].link", f"unknown link {s.link!r}; valid links: {', '.join(links)}")
+    if spec.goal.link not in links:
+        raise _fail("goal.link", f"unknown link {spec.goal.link!r}; valid links: {', '.join(links)}")
+    return robot
+
+
+def load_spec(path_or_name: str | Path) -> PlannerSpec:
+    """Load and validate a spec from a YAML file, or a shipped spec by name (``panda``, ``ur5``, ``xarm7``)."""
+    p = Path(path_or_name)
+    if not p.is_file():
+        shipped = SPECS_DIR / f"{path_or_name}.yaml"
+        if shipped.is_file() and not str(path_or_name).endswith((".yaml", ".yml")):
+            p = shipped
+        else:
+            names = ", ".join(sorted(f.stem for f in SPECS_DIR.glob("*.yaml")))
+            raise SpecError(f"spec file {str(path_or_name)!r} does not exist; give a YAML path or a shipped spec: "
+                            f"{names}")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as e:
+        raise SpecError(f"{p}: malformed YAML: {e}") from None
+    if data is None:
+        raise SpecError(f"{p}: the file is empty; a spec needs at least robot and goal")
+    try:
+        return parse_spec(data, source=p.resolve(), default_name=re.sub(r"\W", "_", p.stem))
+    except SpecError as e:
+        raise SpecError(f"{p}: {e}") from None

@@ -1,0 +1,21 @@
+# Franka Panda, collision setup of the paper's experiments (optuna_fabrics).
+name: panda
+robot: panda
+joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
+locked: {panda_finger_joint1: 0.0, panda_finger_joint2: 0.0}
+collision_spheres:
+  - {link: panda_link4, radius: 0.1}
+  - {link: panda_link5, radius: 0.08}
+  - {link: panda_link7, radius: 0.08}
+  - {link: panda_link8, radius: 0.1}
+  - {link: panda_hand, radius: 0.08}
+  # self-collision only: the upper arm, which the hand must not hit
+  - {link: panda_link2, radius: 0.1, obstacles: false}
+self_collision_pairs:
+  - [panda_hand, panda_link2]
+  - [panda_hand, panda_link4]
+max_obstacles: 10
+goal:
+  link: panda_hand
+  orientation: {axis: [0, 0, 1], length: 0.1}
+leaves: {joint_limits: true, obstacles: true, self_collision: true}
