@@ -1,0 +1,90 @@
+"""Abstract base of the leaf families of the tree of fabrics.
+
+A leaf family (joint limits, sphere obstacles, self-collision) shares one scalar geometry
+``xddot + h(x, xdot) = 0`` and one Finsler energy ``L(x, xdot)`` over all its leaves; only the maps
+``x = phi(q)`` differ. Defaults are the paper's, with the switch ``s(xdot) = -0.5 (sgn(xdot) - 1)``
+(1 approaching, 0 receding) in the Finsler energy for every family, as the paper writes it::
+
+    h = -k_geo / x^beta_geo * xdot^2
+    L =  k_fin / x^beta_fin * s(xdot) * xdot^2
+
+so a receding leaf has zero metric and contributes nothing. A spec may override either formula; the
+rules of :mod:`fabgen.fabric.formulas` are checked at build time.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import casadi as ca
+
+from ...params import N_PARAMS
+from ..algebra import WeightedSpec
+from ..formulas import LeafTerms, check_rules, euler_lagrange, parse, to_casadi
+
+if TYPE_CHECKING:
+    from ..tree import TreeContext
+    from ...spec import LeafFormulas
+
+#: task variables below this floor count as penetration; the leaf is evaluated at the floor instead
+X_FLOOR = 1e-3
+
+
+def default_geometry(suffix: str) -> str:
+    return f"-k_geo_{suffix} / x**beta_geo_{suffix} * xdot**2"
+
+
+def default_energy(suffix: str) -> str:
+    return f"k_fin_{suffix} / x**beta_fin_{suffix} * (-0.5 * (sgn(xdot) - 1)) * xdot**2"
+
+
+@dataclass
+class Contribution:
+    """What a leaf family adds to the tree: a spec in q-space and diagnostics."""
+
+    spec: WeightedSpec
+    contact: ca.SX = field(default_factory=lambda: ca.SX(0))
+    distances: list[ca.SX] = field(default_factory=list)
+    #: leaf Functions called (not inlined) by the contribution, for instruction counts
+    functions: list[ca.Function] = field(default_factory=list)
+
+
+class LeafFamily(ABC):
+    """A family of scalar leaves sharing a geometry and a Finsler energy."""
+
+    #: key of the family in the spec (``leaves:`` and ``formulas:``)
+    family: str
+    #: suffix of the family's parameters (``k_geo_<suffix>`` ...)
+    suffix: str
+
+    def __init__(self, formulas: "LeafFormulas | None" = None):
+        geo = (formulas.geometry if formulas and formulas.geometry else default_geometry(self.suffix))
+        ene = (formulas.energy if formulas and formulas.energy else default_energy(self.suffix))
+        self.terms = LeafTerms(self.family, parse(geo, leaf=self.family, what="geometry"),
+                               parse(ene, leaf=self.family, what="energy"))
+        check_rules(self.terms)
+        self._scalar = self._scalar_function()
+
+    def _scalar_function(self) -> ca.Function:
+        x, xd = ca.SX.sym("x"), ca.SX.sym("xdot")
+        th = ca.SX.sym("params", N_PARAMS)
+        h = to_casadi(self.terms.geometry, x, xd, th)
+        L = to_casadi(self.terms.energy, x, xd, th)
+        M, f_le = euler_lagrange(L, x, xd)
+        return ca.Function(f"leaf_{self.family}", [x, xd, th], [M, M @ h, f_le, L],
+                           ["x", "xdot", "params"], ["M", "f", "f_le", "L"])
+
+    @property
+    def scalar_function(self) -> ca.Function:
+        """``(x, xdot, params) -> (M, f = M h, f_le, L)`` of one leaf in its task space."""
+        return self._scalar
+
+    def scalar(self, x: ca.SX, xdot: ca.SX, params: ca.SX) -> WeightedSpec:
+        """The leaf's weighted spec at a task variable (inlined expressions)."""
+        return WeightedSpec(*self._scalar.call([x, xdot, params], True, False))
+
+    @abstractmethod
+    def contribute(self, ctx: "TreeContext") -> Contribution:
+        """The family's leaves, pulled into configuration space and summed."""

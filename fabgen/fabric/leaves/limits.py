@@ -1,0 +1,32 @@
+"""Joint-limit leaves: two per actuated joint.
+
+Maps ``x_lower = q_i - q_min_i`` (``J = e_i``) and ``x_upper = q_max_i - q_i`` (``J = -e_i``), both with
+``Jdot = 0``, so the pullback is ``M_q[i, i] += m`` and ``f_q[i] += +-f``.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from ..algebra import WeightedSpec
+from .base import X_FLOOR, Contribution, LeafFamily
+
+
+class JointLimitLeaves(LeafFamily):
+    family = "joint_limits"
+    suffix = "limit"
+
+    def contribute(self, ctx) -> Contribution:
+        n = ctx.robot.dof
+        M = ca.SX.zeros(n, n)
+        f = ca.SX.zeros(n, 1)
+        f_le = ca.SX.zeros(n, 1)
+        L = ca.SX(0)
+        for i in range(n):
+            for sign, x in ((1.0, ctx.q[i] - ctx.robot.q_min[i]), (-1.0, ctx.robot.q_max[i] - ctx.q[i])):
+                leaf = self.scalar(ca.fmax(x, X_FLOOR), sign * ctx.qdot[i], ctx.params)
+                M[i, i] += leaf.M
+                f[i] += sign * leaf.f
+                f_le[i] += sign * leaf.f_le
+                L += leaf.L
+        return Contribution(WeightedSpec(M, f, f_le, L))

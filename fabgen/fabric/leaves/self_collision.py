@@ -1,0 +1,34 @@
+"""Self-collision leaves: every sphere of a pair's first link against every sphere of its second.
+
+Map (paper): ``x = |fk_i(q) - fk_j(q)| / (r_i + r_j) - 1``. This is the sphere-distance leaf of
+:mod:`.distance` in the space of the relative position ``d = p_i - p_j`` (an "obstacle" of radius
+``r_j`` at the origin), pulled into q-space with ``J_d = J_i - J_j`` and ``Jdq_d = Jdq_i - Jdq_j``.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from .base import Contribution, LeafFamily
+from .distance import sphere_distance_function
+
+
+class SelfCollisionLeaves(LeafFamily):
+    family = "self_collision"
+    suffix = "self"
+
+    def contribute(self, ctx) -> Contribution:
+        total = ctx.zero_spec()
+        contact = ca.SX(0)
+        distances = []
+        leaf = sphere_distance_function(self)
+        for i, j in ctx.spec.sphere_pairs():
+            a, b = ctx.points[i], ctx.points[j]
+            rj = ctx.spec.collision_spheres[j].radius
+            other = ca.vertcat(0, 0, 0, rj)
+            M3, f3, fle3, L, c, x = leaf.call([a.p - b.p, a.pdot - b.pdot, other,
+                                               ctx.spec.collision_spheres[i].radius, ctx.params], False, True)
+            total = total + ctx.pull(a.J - b.J, a.Jdq - b.Jdq, M3, f3, fle3, L)
+            contact = contact + c
+            distances.append(x)
+        return Contribution(total, contact, distances, [leaf])

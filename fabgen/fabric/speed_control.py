@@ -1,0 +1,55 @@
+"""Speed control: the paper's damping of the forced root fabric, with all Table 1 parameters.
+
+With the execution energy ``L_ex = qdot^T qdot`` (``M_ex = 2 I``, ``f_ex = 0``) and the reference
+implementation's sign convention (an energization coefficient ``alpha`` enters as ``- alpha qdot``)::
+
+    alpha_ex0   = alpha of the root geometry       (h   = M^-1 f)     weighted by L_ex
+    alpha_expsi = alpha of the forced geometry     (h_f = M_f^-1 f_f) weighted by L_ex
+    alpha_le    = alpha of the root geometry weighted by its own summed Lagrangian (M, f_le)
+    s_eta  = 0.5 (tanh(-0.5 L_ex (1 - ex_factor) - 0.5) + 1)
+    a_ex   = s_eta alpha_ex0 + (1 - s_eta) alpha_expsi
+    s_beta = 0.5 (tanh(-alpha_b (|x_goal| - r_shift)) + 1)
+    beta   = s_beta B_max + B_min + max(0, alpha_le - a_ex)
+    qddot  = -h_f - (a_ex + beta) qdot
+
+i.e. the paper's ``qddot = -h_2 - M^-1 dpsi + alpha_ex qdot - beta qdot`` with its sign convention
+for ``alpha_ex``. The ``max`` term adds damping whenever the speed regulation would inject more energy
+than the unforced fabric conserves, which keeps the system convergent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from ..params import index
+from .algebra import energization_alpha
+
+
+@dataclass
+class SpeedControl:
+    qddot: ca.SX
+    alpha_ex0: ca.SX
+    alpha_expsi: ca.SX
+    alpha_ex: ca.SX
+    alpha_le: ca.SX
+    beta: ca.SX
+
+
+def speed_control(qdot: ca.SX, M: ca.SX, f: ca.SX, f_le: ca.SX, h: ca.SX, h_f: ca.SX, goal_error: ca.SX,
+                  params: ca.SX) -> SpeedControl:
+    """Damped, speed-controlled acceleration of the forced root fabric (see the module docstring)."""
+    n = qdot.shape[0]
+    p = {name: params[index(name)] for name in ("alpha_b", "B_min", "B_max", "r_shift", "ex_factor")}
+    M_ex, f_ex = 2 * ca.SX.eye(n), ca.SX.zeros(n, 1)
+    L_ex = ca.dot(qdot, qdot)
+    alpha_ex0 = energization_alpha(qdot, M_ex, f_ex, M_ex @ h)
+    alpha_expsi = energization_alpha(qdot, M_ex, f_ex, M_ex @ h_f)
+    alpha_le = energization_alpha(qdot, M, f_le, f)  # M h = f
+    s_eta = 0.5 * (ca.tanh(-0.5 * L_ex * (1 - p["ex_factor"]) - 0.5) + 1)
+    a_ex = s_eta * alpha_ex0 + (1 - s_eta) * alpha_expsi
+    s_beta = 0.5 * (ca.tanh(-p["alpha_b"] * (goal_error - p["r_shift"])) + 1)
+    beta = s_beta * p["B_max"] + p["B_min"] + ca.fmax(0, alpha_le - a_ex)
+    qddot = -h_f - (a_ex + beta) * qdot
+    return SpeedControl(qddot, alpha_ex0, alpha_expsi, a_ex, alpha_le, beta)

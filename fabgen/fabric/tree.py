@@ -1,0 +1,192 @@
+"""Assembly of the tree of fabrics into one parameterized CasADi Function.
+
+Data flow (all symbolic, CasADi SX)::
+
+    q, qdot --FK--> task points (sphere centres, end effector, tool-axis tip), each with p, pdot,
+                    J and Jdot qdot computed once, stacked, for all leaves on that link
+    leaves (joint limits, obstacles x slots, self-collision)  --pull, sum-->  root geometry (M, f, f_le, L)
+    + base inertia  (M += max(m_base, M_BASE_FLOOR) I)
+    h   = M^-1 f                      (Cholesky)
+    forced geometry: M_f = M + pulled attractor metric, f_f = f + pulled attractor forcing
+    h_f = M_f^-1 f_f                  (Cholesky)
+    speed control -> qddot
+
+The resulting Function has the inputs and outputs of :func:`fabgen.layout.planner_layout`, in order.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ..layout import OBSTACLE_STRIDE, Layout, planner_layout
+from ..params import M_BASE_FLOOR, N_PARAMS, index
+from ..robot import Robot
+from ..spec import PlannerSpec, load_robot_for, load_spec
+from .algebra import WeightedSpec
+from .leaves.attractor import attractor
+from .leaves.base import LeafFamily
+from .leaves.limits import JointLimitLeaves
+from .leaves.obstacles import ObstacleLeaves
+from .leaves.self_collision import SelfCollisionLeaves
+from .linalg import cholesky_solve
+from .speed_control import speed_control
+
+LEAF_CLASSES: tuple[type[LeafFamily], ...] = (JointLimitLeaves, ObstacleLeaves, SelfCollisionLeaves)
+
+
+@dataclass
+class TaskPoint:
+    """A point on the robot with its kinematics: position, velocity, Jacobian, ``Jdot qdot``."""
+
+    p: ca.SX
+    pdot: ca.SX
+    J: ca.SX
+    Jdq: ca.SX
+
+
+@dataclass
+class TreeContext:
+    """Everything a leaf family needs to contribute to the tree."""
+
+    robot: Robot
+    spec: PlannerSpec
+    q: ca.SX
+    qdot: ca.SX
+    params: ca.SX
+    obstacles: ca.SX          # 4 x max_obstacles
+    points: list[TaskPoint]   # one per collision sphere, in spec order
+
+    def zero_spec(self) -> WeightedSpec:
+        return WeightedSpec.zeros(self.robot.dof)
+
+    def pull(self, J: ca.SX, Jdq: ca.SX, M: ca.SX, f: ca.SX, f_le: ca.SX, L: ca.SX) -> WeightedSpec:
+        return WeightedSpec(M, f, f_le, L).pull(J, Jdq)
+
+    def pull_point(self, pt: TaskPoint, M: ca.SX, f: ca.SX, f_le: ca.SX, L: ca.SX) -> WeightedSpec:
+        return self.pull(pt.J, pt.Jdq, M, f, f_le, L)
+
+
+@dataclass
+class PlannerTree:
+    """The compiled-to-be planner: a CasADi Function plus what code generation needs to know."""
+
+    spec: PlannerSpec
+    robot: Robot
+    layout: Layout
+    function: ca.Function
+    inputs: list[ca.SX]
+    terms: dict[str, ca.SX]
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def terms_function(self, *names: str) -> ca.Function:
+        """A Function of the planner inputs returning intermediate terms by name (for tests, analysis)."""
+        unknown = [n for n in names if n not in self.terms]
+        if unknown:
+            raise KeyError(f"unknown term(s) {unknown}; available: {', '.join(self.terms)}")
+        return ca.Function("terms", self.inputs, [self.terms[n] for n in names],
+                           [p.name for p in self.layout.inputs], list(names))
+
+    sub_functions: list[ca.Function] = field(default_factory=list)
+
+    @property
+    def n_instructions(self) -> int:
+        """SX instructions of the tree plus those of each leaf Function it calls (counted once)."""
+        return self.function.n_instructions() + sum(f.n_instructions() for f in self.sub_functions)
+
+
+def _task_points(robot: Robot, spec: PlannerSpec, q: ca.SX, qdot: ca.SX) -> tuple[list[TaskPoint], TaskPoint,
+                                                                                   TaskPoint | None]:
+    poses = robot.joint_poses(q)
+    frame_cache: dict[str, tuple[ca.SX, ca.SX]] = {}
+
+    def frame(link: str):
+        if link not in frame_cache:
+            frame_cache[link] = robot.frame_pose(q, link, poses)
+        return frame_cache[link]
+
+    positions = []
+    for s in spec.collision_spheres:
+        R, p = frame(s.link)
+        positions.append(p + R @ ca.DM(s.offset) if any(s.offset) else p)
+    R_ee, p_ee = frame(spec.goal.link)
+    positions.append(p_ee)
+    if spec.goal.orientation:
+        o = spec.goal.orientation
+        positions.append(R_ee @ ca.DM(np.asarray(o.axis) * o.length))
+    P = ca.vertcat(*positions)
+    J = ca.jacobian(P, q)
+    Pdot = J @ qdot
+    Jdq = ca.jtimes(Pdot, q, qdot)
+    pts = [TaskPoint(P[3 * k:3 * k + 3], Pdot[3 * k:3 * k + 3], J[3 * k:3 * k + 3, :], Jdq[3 * k:3 * k + 3])
+           for k in range(len(positions))]
+    n_s = len(spec.collision_spheres)
+    return pts[:n_s], pts[n_s], (pts[n_s + 1] if spec.goal.orientation else None)
+
+
+def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> PlannerTree:
+    """Build the symbolic tree of fabrics of a spec (a PlannerSpec, a YAML path or a shipped name).
+
+    ``max_obstacles`` overrides the spec's number of obstacle slots (benchmarks use it).
+    """
+    t0 = time.perf_counter()
+    if not isinstance(spec, PlannerSpec):
+        spec = load_spec(spec)
+    if max_obstacles is not None:
+        if max_obstacles < 0:
+            raise ValueError(f"max_obstacles must be >= 0, got {max_obstacles}")
+        spec.max_obstacles = int(max_obstacles)
+    robot = load_robot_for(spec)
+    n_obst = spec.max_obstacles if spec.leaves["obstacles"] else 0
+    layout = planner_layout(robot.dof, n_obst, spec.goal.size)
+    n = robot.dof
+    q, qdot = ca.SX.sym("q", n), ca.SX.sym("qdot", n)
+    goal = ca.SX.sym("goal", spec.goal.size)
+    obstacles = ca.SX.sym("obstacles", OBSTACLE_STRIDE * n_obst)
+    params = ca.SX.sym("params", N_PARAMS)
+
+    spheres, ee, tip = _task_points(robot, spec, q, qdot)
+    ctx = TreeContext(robot, spec, q, qdot, params, ca.reshape(obstacles, OBSTACLE_STRIDE, n_obst), spheres)
+
+    m_base = ca.fmax(params[index("m_base")], M_BASE_FLOOR)
+    root = WeightedSpec(m_base * ca.SX.eye(n), ca.SX.zeros(n, 1), ca.SX.zeros(n, 1), 0.5 * m_base * ca.dot(qdot, qdot))
+    contact, distances, subs = ca.SX(0), [], []
+    for cls in LEAF_CLASSES:
+        if not spec.leaves[cls.family]:
+            continue
+        fam = cls(spec.formulas.get(cls.family))
+        c = fam.contribute(ctx)
+        root = root + c.spec
+        contact = contact + c.contact
+        distances += c.distances
+        subs += c.functions
+
+    h = cholesky_solve(root.M, root.f)
+    att = attractor(ee.p - goal[:3], ee.J, ee.Jdq, params[index("w_goal_position")])
+    forced = root + att.spec
+    goal_terms = {"goal_error": att.error_norm, "potential": att.potential}
+    if tip is not None:
+        o = spec.goal.orientation
+        att_o = attractor(tip.p - goal[3:6] * o.length, tip.J, tip.Jdq, params[index("w_goal_orientation")])
+        forced = forced + att_o.spec
+        goal_terms["orientation_error"] = att_o.error_norm
+        goal_terms["potential"] = goal_terms["potential"] + att_o.potential
+    h_f = cholesky_solve(forced.M, forced.f)
+    sc = speed_control(qdot, root.M, root.f, root.f_le, h, h_f, att.error_norm, params)
+
+    contact_flag = ca.if_else(contact > 0, 1, 0)
+    min_dist = ca.mmin(ca.vertcat(*distances)) if distances else ca.SX(1e6)
+    outputs = {"qddot": sc.qddot, "contact": contact_flag, "min_distance": min_dist, "alpha_ex": sc.alpha_ex,
+               "alpha_le": sc.alpha_le, "beta": sc.beta}
+    inputs = [q, qdot, goal, obstacles, params]
+    t1 = time.perf_counter()
+    fn = ca.Function(f"{spec.name}_tree", inputs, [outputs[p.name] for p in layout.outputs],
+                     [p.name for p in layout.inputs], [p.name for p in layout.outputs])
+    t2 = time.perf_counter()
+    terms = {"M": root.M, "f": root.f, "f_le": root.f_le, "L": root.L, "h": h, "M_f": forced.M, "f_f": forced.f,
+             "h_f": h_f, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi, **goal_terms, **outputs}
+    return PlannerTree(spec, robot, layout, fn, inputs, terms,
+                       {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs)
