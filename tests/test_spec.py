@@ -1,0 +1,63 @@
+"""Planner spec validation: clear errors naming the field."""
+
+import copy
+
+import pytest
+import yaml
+
+from fabgen.spec import SPECS_DIR, SpecError, load_spec, parse_spec
+
+BASE = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())
+
+
+def _bad(mutate, match):
+    d = copy.deepcopy(BASE)
+    mutate(d)
+    with pytest.raises(SpecError, match=match):
+        parse_spec(d)
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "xarm7"])
+def test_shipped_specs_load(name):
+    s = load_spec(name)
+    assert s.name == name and s.max_obstacles == 10 and s.goal.size == 6
+    assert len(s.sphere_pairs()) >= 1
+
+
+def test_panda_spec_matches_reference_collision_setup():
+    s = load_spec("panda")
+    radii = {c.link: c.radius for c in s.obstacle_spheres()}
+    assert radii == {"panda_link4": 0.1, "panda_link5": 0.08, "panda_link7": 0.08, "panda_link8": 0.1,
+                     "panda_hand": 0.08}
+    assert s.self_collision_pairs == [("panda_hand", "panda_link2"), ("panda_hand", "panda_link4")]
+
+
+def test_unknown_link_lists_valid_links():
+    _bad(lambda d: d["collision_spheres"][1].update(link="panda_link99"),
+         r"collision_spheres\[1\]\.link: unknown link 'panda_link99'; valid links: .*panda_link4")
+    _bad(lambda d: d["goal"].update(link="gripper"), r"goal\.link: unknown link 'gripper'")
+
+
+def test_bad_values_name_their_field():
+    _bad(lambda d: d["collision_spheres"][1].update(radius=-0.1), r"collision_spheres\[1\]\.radius: must be > 0")
+    _bad(lambda d: d.update(max_obstacles=-2), r"max_obstacles: expected an integer >= 0")
+    _bad(lambda d: d.update(robot="nosuchbot"), r"robot: unknown robot 'nosuchbot'")
+    _bad(lambda d: d.update(joints=["panda_joint1", "bogus"]), r"robot: unknown joint\(s\) 'bogus'")
+    _bad(lambda d: d.update(colision_spheres=[]), r"spec: unknown key\(s\) colision_spheres")
+    _bad(lambda d: d["goal"]["orientation"].update(axis=[0, 0, 0]), r"goal\.orientation\.axis: must be a non-zero")
+    _bad(lambda d: d["self_collision_pairs"].append(["panda_hand", "panda_link1"]),
+         r"self_collision_pairs\[2\]: link 'panda_link1' has no collision sphere")
+    _bad(lambda d: d.update(name="my planner"), r"name: must be a C identifier")
+    _bad(lambda d: d.pop("goal"), r"missing required key\(s\) goal")
+
+
+def test_malformed_yaml_and_missing_file(tmp_path):
+    p = tmp_path / "broken.yaml"
+    p.write_text("robot: panda\ngoal: {link: panda_hand\n")
+    with pytest.raises(SpecError, match="malformed YAML"):
+        load_spec(p)
+    with pytest.raises(SpecError, match="does not exist.*panda"):
+        load_spec(tmp_path / "nope.yaml")
+    (tmp_path / "empty.yaml").write_text("")
+    with pytest.raises(SpecError, match="empty"):
+        load_spec(tmp_path / "empty.yaml")
