@@ -1,0 +1,18 @@
+"""Code generation of planners: CasADi C, jinja2-rendered wrapper/header/CMake, manifest, compile and cache.
+
+Modules, in the order data flows through them:
+
+* :mod:`.generate`: the tree's CasADi Function -> ``<name>_tree.c/.h`` (work sizes, reentrancy checks);
+* :mod:`.manifest`: the manifest dict (robot, layout, parameters, status codes, versions) and its file;
+* :mod:`.render`: templates in ``templates/`` rendered with the manifest as context;
+* :mod:`.compile`: the system C compiler -> ``lib<name>.so``, with a log;
+* :mod:`.build`: :func:`build_planner`, the whole pipeline with the build-id cache.
+"""
+
+from .build import BuildResult, build_planner
+from .compile import BuildError, CompileError, CompilerNotFound
+from .generate import CodegenError
+from .manifest import STATUS_CODES, ManifestError, load_manifest
+
+__all__ = ["BuildResult", "build_planner", "BuildError", "CompileError", "CompilerNotFound", "CodegenError",
+           "STATUS_CODES", "ManifestError", "load_manifest"]

@@ -1,0 +1,128 @@
+"""Compilation of a build folder into ``lib<name>.so`` with the system C compiler.
+
+The compiler is ``cc`` argument, else ``$CC``, else ``cc``, else ``gcc``. The generated tree and the wrapper
+are compiled in parallel (two processes), then linked. Every command and its output go to ``build.log`` in
+the build folder; a failure raises :class:`CompileError` naming the log.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import shlex
+import shutil
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+DEFAULT_OPT = "-O1"
+#: flags for every object; the wrapper is also checked with warnings (the tree is CasADi's)
+BASE_FLAGS = ("-std=c99", "-fPIC", "-fvisibility=hidden")
+WRAPPER_WARNINGS = ("-Wall", "-Wextra")
+LOG_NAME = "build.log"
+
+
+class BuildError(RuntimeError):
+    """``fabgen build`` failed; the message says why and what to do."""
+
+
+class CompilerNotFound(BuildError):
+    pass
+
+
+class CompileError(BuildError):
+    def __init__(self, message: str, log: Path):
+        super().__init__(message)
+        self.log = log
+
+
+@dataclass(frozen=True)
+class Compiler:
+    path: str
+    version: str
+
+    def identity(self) -> str:
+        return f"{self.path} ({self.version})"
+
+
+def parse_opt(opt: str | Sequence[str]) -> list[str]:
+    """Optimization flags from a string (``"-O1"``, ``"-O2 -march=native"``) or a sequence."""
+    flags = shlex.split(opt) if isinstance(opt, str) else [str(f) for f in opt]
+    if not flags:
+        raise BuildError("opt is empty; give compiler optimization flags such as -O1")
+    bad = [f for f in flags if not f.startswith("-")]
+    if bad:
+        raise BuildError(f"opt {bad} are not compiler flags; give flags such as -O1 or '-O2 -march=native'")
+    return flags
+
+
+@functools.lru_cache(maxsize=8)
+def _version_of(path: str) -> str:
+    try:
+        out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        raise CompilerNotFound(f"C compiler {path} does not run ({e}); install gcc or clang, or set CC") from None
+    first = (out.stdout or out.stderr).strip().splitlines()
+    return first[0] if first else "unknown version"
+
+
+def find_compiler(cc: str | None = None) -> Compiler:
+    """The C compiler to use: ``cc``, else ``$CC``, else ``cc``/``gcc`` on the PATH."""
+    candidates = [cc] if cc else ([os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc"])
+    for c in candidates:
+        words = shlex.split(c)
+        path = shutil.which(words[0]) if words else None
+        if path:
+            return Compiler(path, _version_of(path))
+    where = "the cc argument" if cc else ("$CC" if os.environ.get("CC") else "the PATH (cc, gcc)")
+    raise CompilerNotFound(f"no C compiler found ({', '.join(map(repr, candidates))} from {where}); install one "
+                           "(e.g. `apt-get install gcc`) or pass --cc / set CC to its path")
+
+
+def _run_all(cmds: list[list[str]], log, cwd: Path) -> list[int]:
+    procs = []
+    for cmd in cmds:
+        log.write("$ " + shlex.join(cmd) + "\n")
+        procs.append(subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+    codes = []
+    for cmd, p in zip(cmds, procs):
+        out, _ = p.communicate()
+        if out:
+            log.write(f"--- output of {os.path.basename(cmd[-1])} ---\n{out}")
+        codes.append(p.returncode)
+    log.flush()
+    return codes
+
+
+def compile_library(out_dir: Path, name: str, sources: Sequence[Path], *, wrapper: Path,
+                    compiler: Compiler, opt: Sequence[str]) -> tuple[Path, float]:
+    """Compile ``sources`` (the wrapper gets warnings on) into ``out_dir/lib<name>.so``; returns (path, s)."""
+    t0 = time.perf_counter()
+    log_path = out_dir / LOG_NAME
+    lib = out_dir / f"lib{name}.so"
+    objs = [out_dir / (s.stem + ".o") for s in sources]
+    with log_path.open("w") as log:
+        log.write(f"compiler: {compiler.identity()}\n")
+        cmds = []
+        for src, obj in zip(sources, objs):
+            warn = list(WRAPPER_WARNINGS) if src == wrapper else []
+            cmds.append([compiler.path, *BASE_FLAGS, *opt, *warn, "-c", "-o", str(obj), str(src)])
+        try:
+            codes = _run_all(cmds, log, out_dir)
+        except OSError as e:
+            raise CompilerNotFound(f"cannot run the C compiler {compiler.path}: {e}") from None
+        if any(codes):
+            failed = [s.name for s, c in zip(sources, codes) if c]
+            raise CompileError(f"compiling {', '.join(failed)} failed with {compiler.path}; the compiler output "
+                               f"is in {log_path}", log_path)
+        tmp = lib.with_name(lib.name + ".tmp")
+        link = [compiler.path, "-shared", f"-Wl,-soname,{lib.name}", "-o", str(tmp), *map(str, objs), "-lm"]
+        if _run_all([link], log, out_dir)[0]:
+            raise CompileError(f"linking {lib.name} failed with {compiler.path}; the linker output is in {log_path}",
+                               log_path)
+        # replace, never overwrite in place: a process that has the old library mapped keeps working
+        tmp.replace(lib)
+        log.write(f"ok: {lib} in {time.perf_counter() - t0:.2f} s\n")
+    return lib, time.perf_counter() - t0

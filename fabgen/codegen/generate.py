@@ -1,0 +1,154 @@
+"""CasADi C generation of a planner tree: the first step of ``fabgen build``.
+
+Input: a :class:`fabgen.fabric.PlannerTree` (its ``.function`` has exactly the inputs and outputs of
+:func:`fabgen.layout.planner_layout`). Output: ``<name>_tree.c`` and ``<name>_tree.h`` in the build folder,
+holding two CasADi functions,
+
+* ``<name>_tree``: the planner (with the leaf functions it calls, as ``static`` C functions), and
+* ``<name>_fk``: ``q -> goal``, the goal vector at which a configuration has zero attractor error
+  (end-effector position, then the tool axis direction when the spec has an orientation goal),
+
+and a :class:`GeneratedCode` record with the work-array sizes that the C wrapper puts on the stack.
+
+CasADi's generated code is reentrant: it keeps no mutable global state (``*_checkout`` returns 0 and the
+``mem`` argument is unused for SX functions), constants are ``static const``, and every scratch value lives
+in the caller's ``arg``/``res``/``iw``/``w`` arrays or in local variables. :func:`check_reentrant` verifies
+that on the generated text, so a future CasADi version that changes it fails loudly at build time.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+#: CodeGenerator options. ``with_export`` off: the library exports only the wrapper API (see the header's
+#: ``*_API`` macro); ``verbose`` off: the per-instruction comments would triple the file for no reader.
+CODEGEN_OPTIONS: dict[str, Any] = {
+    "with_header": True,
+    "with_export": False,
+    "casadi_real": "double",
+    "casadi_int": "int",
+    "verbose": False,
+}
+
+WORK_FIELDS = ("sz_arg", "sz_res", "sz_iw", "sz_w")
+
+
+class CodegenError(RuntimeError):
+    """The tree cannot be generated as the layout says (a bug in the tree, or an unsupported CasADi)."""
+
+
+@dataclass
+class GeneratedCode:
+    """What :func:`generate_c` wrote and what the wrapper needs to know about it."""
+
+    tree_function: str
+    fk_function: str
+    source: Path
+    header: Path
+    work: dict[str, dict[str, int]]
+    n_instructions: int
+    c_bytes: int
+    seconds: float
+    casadi_version: str = field(default_factory=lambda: ca.__version__)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"tree_function": self.tree_function, "fk_function": self.fk_function,
+                "source": self.source.name, "header": self.header.name, "work": self.work,
+                "n_instructions": self.n_instructions, "c_bytes": self.c_bytes,
+                "options": dict(CODEGEN_OPTIONS)}
+
+
+def check_signature(fn: ca.Function, layout) -> None:
+    """Raise :class:`CodegenError` unless ``fn`` has the layout's inputs and outputs (names, dense sizes)."""
+    def ports(kind: str, n: int, name_of, sparsity_of, expected) -> None:
+        got = [name_of(i) for i in range(n)]
+        want = [p.name for p in expected]
+        if got != want:
+            raise CodegenError(f"tree function {fn.name()} has {kind}s {got}, the layout says {want}")
+        for i, p in enumerate(expected):
+            sp = sparsity_of(i)
+            if (sp.size1(), sp.size2()) != (p.size, 1) or not sp.is_dense():
+                raise CodegenError(f"tree function {fn.name()}: {kind} {p.name} is {sp.size1()}x{sp.size2()} "
+                                   f"({'dense' if sp.is_dense() else 'sparse'}), the layout says a dense "
+                                   f"{p.size}x1 column")
+    ports("input", fn.n_in(), fn.name_in, fn.sparsity_in, layout.inputs)
+    ports("output", fn.n_out(), fn.name_out, fn.sparsity_out, layout.outputs)
+
+
+def fk_function(tree, name: str) -> ca.Function:
+    """``q -> goal``: the goal input at which configuration ``q`` has zero attractor error."""
+    robot, spec = tree.robot, tree.spec
+    q = ca.SX.sym("q", robot.dof)
+    R, p = robot.frame_pose(q, spec.goal.link)
+    out = [p]
+    if spec.goal.orientation is not None:
+        out.append(R @ ca.DM(np.asarray(spec.goal.orientation.axis, dtype=float)))
+    return ca.Function(f"{name}_fk", [q], [ca.vertcat(*out)], ["q"], ["goal"])
+
+
+def _rename(fn: ca.Function, new_name: str) -> ca.Function:
+    """``fn`` under the C symbol ``new_name`` (an MX wrapper with one call node when the name differs)."""
+    if fn.name() == new_name:
+        return fn
+    args = fn.mx_in()
+    return ca.Function(new_name, args, fn.call(args), fn.name_in(), fn.name_out())
+
+
+def parse_work_sizes(header_text: str, function: str) -> dict[str, int]:
+    """The ``<function>_SZ_ARG/RES/IW/W`` macros of a CasADi-generated header."""
+    sizes = {}
+    for f in WORK_FIELDS:
+        m = re.search(rf"^#define {re.escape(function)}_{f.upper()} (\d+)\s*$", header_text, re.M)
+        if m is None:
+            raise CodegenError(f"CasADi {ca.__version__} did not write #define {function}_{f.upper()} in the "
+                               "generated header; fabgen needs CasADi >= 3.6")
+        sizes[f] = int(m.group(1))
+    return sizes
+
+
+#: a file-scope declaration that is neither const nor a function: mutable global state
+_MUTABLE_GLOBAL = re.compile(r"^(?:static\s+)?(?!const\b)(?:unsigned\s+)?(?:casadi_real|casadi_int|double|float|int|"
+                             r"long|char)\b[^(]*?(?:=|;)\s*$", re.M)
+
+
+def check_reentrant(c_text: str) -> None:
+    """Raise :class:`CodegenError` if generated C has mutable globals or allocates memory."""
+    bad = [m.group(0).strip() for m in _MUTABLE_GLOBAL.finditer(c_text)]
+    if bad:
+        raise CodegenError("the generated C has mutable global state, which would make the library "
+                           f"unsafe to share between threads: {bad[:3]}")
+    for fn in ("malloc", "calloc", "realloc", "free"):
+        if re.search(rf"\b{fn}\s*\(", c_text):
+            raise CodegenError(f"the generated C calls {fn}(); the planner must not allocate")
+
+
+def generate_c(tree, out_dir: Path, name: str) -> GeneratedCode:
+    """Write ``<name>_tree.c`` and ``<name>_tree.h`` for ``tree`` into ``out_dir``."""
+    t0 = time.perf_counter()
+    check_signature(tree.function, tree.layout)
+    tree_fn = _rename(tree.function, f"{name}_tree")
+    fk_fn = fk_function(tree, name)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    basename = f"{name}_tree"
+    cg = ca.CodeGenerator(f"{basename}.c", dict(CODEGEN_OPTIONS))
+    cg.add(tree_fn)
+    cg.add(fk_fn)
+    # CodeGenerator writes into a prefix folder; keep everything in the build folder.
+    cg.generate(str(out_dir) + "/")
+    source, header = out_dir / f"{basename}.c", out_dir / f"{basename}.h"
+    c_text, h_text = source.read_text(), header.read_text()
+    check_reentrant(c_text)
+    work = {tree_fn.name(): parse_work_sizes(h_text, tree_fn.name()),
+            fk_fn.name(): parse_work_sizes(h_text, fk_fn.name())}
+    n_instr = getattr(tree, "n_instructions", None)
+    if not isinstance(n_instr, int):
+        n_instr = tree.function.n_instructions()
+    return GeneratedCode(tree_fn.name(), fk_fn.name(), source, header, work, n_instr,
+                         source.stat().st_size, time.perf_counter() - t0)

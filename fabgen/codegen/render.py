@@ -1,0 +1,112 @@
+"""Rendering of the jinja2 templates in ``templates/`` with a manifest dict as the context.
+
+Each template renders one file of the build folder; the output name is given by :data:`OUTPUTS`. Templates
+see the manifest (see :mod:`.manifest`) and a few filters for C literals.
+
+The templates folder lives at the repository root (``templates/``, next to the ``fabgen`` package); an
+installation that is not editable must ship it (package data) or set ``FABGEN_TEMPLATES`` to its path.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, Callable
+
+import jinja2
+
+#: template file -> output file name (``{name}`` is the planner name)
+OUTPUTS: dict[str, str] = {
+    "planner.h.j2": "{name}.h",
+    "planner.c.j2": "{name}.c",
+    "planner_traits.hpp.j2": "{name}_traits.hpp",
+    "CMakeLists.txt.j2": "CMakeLists.txt",
+    "sources.cmake.j2": "{name}_sources.cmake",
+    "Config.cmake.j2": "{name}Config.cmake",
+}
+
+
+def templates_dir() -> Path:
+    """The folder of the jinja2 templates (``$FABGEN_TEMPLATES`` or ``templates/`` at the repository root)."""
+    env = os.environ.get("FABGEN_TEMPLATES")
+    d = Path(env) if env else Path(__file__).resolve().parents[2] / "templates"
+    if not (d / "planner.h.j2").is_file():
+        raise FileNotFoundError(f"fabgen's C templates are not in {d}; reinstall fabgen from its repository "
+                                "(pip install -e .) or set FABGEN_TEMPLATES to the folder holding planner.h.j2")
+    return d
+
+
+def c_double(v: float) -> str:
+    """A C double literal that reads back to exactly ``v``."""
+    v = float(v)
+    if not math.isfinite(v):
+        raise ValueError(f"{v} has no C literal; a finite value is needed here")
+    s = repr(v)
+    return s if any(c in s for c in ".en") else s + ".0"
+
+
+def c_double_or(v: float | None, alt: str) -> str:
+    return alt if v is None else c_double(v)
+
+
+def cpp_limit(v: float | None, sign: str = "") -> str:
+    """A C++ double for a joint limit; ``None`` (unbounded) becomes +-infinity."""
+    return f"{sign}std::numeric_limits<double>::infinity()" if v is None else c_double(v)
+
+
+def c_string(s: str) -> str:
+    """A C string literal (JSON escaping is valid C for the characters a name can hold)."""
+    return json.dumps(str(s))
+
+
+def sentence(s: str) -> str:
+    """First letter upper case, the rest untouched (``capitalize`` would lower-case NaN and NULL)."""
+    return s[:1].upper() + s[1:]
+
+
+def param_value(v: float, param: dict[str, Any]) -> str:
+    """A parameter value for documentation: whole numbers for integer parameters, else :func:`c_double`."""
+    return str(int(round(v))) if param["type"] == "int" else c_double(v)
+
+
+FILTERS: dict[str, Callable[..., Any]] = {"c_double": c_double, "c_double_or": c_double_or,
+                                          "cpp_limit": cpp_limit, "c_string": c_string, "sentence": sentence,
+                                          "param_value": param_value}
+
+
+def environment(directory: Path | None = None) -> jinja2.Environment:
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(directory or templates_dir())),
+                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
+                             autoescape=False)
+    env.filters.update(FILTERS)
+    return env
+
+
+def render_template(template: str, context: dict[str, Any], env: jinja2.Environment | None = None) -> str:
+    """Render one template with ``context`` (a manifest dict)."""
+    env = env or environment()
+    return env.get_template(template).render(**context)
+
+
+def render_all(manifest: dict[str, Any], out_dir: Path) -> dict[str, Path]:
+    """Render every template of :data:`OUTPUTS` into ``out_dir``; returns {template: written path}."""
+    env = environment()
+    written = {}
+    for template, out_name in OUTPUTS.items():
+        path = out_dir / out_name.format(name=manifest["name"])
+        path.write_text(render_template(template, manifest, env))
+        written[template] = path
+    return written
+
+
+def templates_digest() -> str:
+    """SHA-256 over every template file (part of the build id: a template change invalidates the cache)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for f in sorted(templates_dir().glob("*.j2")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
