@@ -1,0 +1,122 @@
+"""PNG figures of a study: optimization history and parameter importances (matplotlib, Agg backend)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import optuna  # noqa: E402
+
+from fabgen.tune.report import finite_complete  # noqa: E402
+
+
+def plot_history(study: optuna.Study, path: str | Path) -> Path:
+    """Cost of every completed trial and the best so far, against the trial number."""
+    trials = sorted(finite_complete(study), key=lambda t: t.number)
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    if trials:
+        n = [t.number for t in trials]
+        v = np.array([t.value for t in trials])
+        ax.scatter(n, v, s=14, color="tab:blue", label="trial cost")
+        ax.step(n, np.minimum.accumulate(v), where="post", color="tab:red", label="best so far")
+        manual = [t for t in trials if t.user_attrs.get("source") == "manual"]
+        if manual:
+            ax.axhline(manual[0].value, color="tab:gray", ls="--", lw=1, label="manual parameters")
+        if v.max() > 20 * max(np.median(v), 1e-9):
+            ax.set_yscale("log")
+        ax.legend()
+    ax.set_xlabel("trial")
+    ax.set_ylabel("weighted cost")
+    ax.set_title(f"optimization history: {study.study_name}")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def param_importances(study: optuna.Study) -> tuple[dict[str, float], str]:
+    """Importances of the tuned parameters and the method used.
+
+    Optuna's PED-ANOVA evaluator (no scikit-learn needed) when it can work with the trials; otherwise the
+    normalized absolute Spearman rank correlation of each parameter with the cost (numpy only).
+    """
+    trials = finite_complete(study)
+    if len(trials) < 2:
+        raise ValueError(f"parameter importances need at least 2 completed trials, study {study.study_name!r} "
+                         f"has {len(trials)}")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            imp = optuna.importance.get_param_importances(
+                study, evaluator=optuna.importance.PedAnovaImportanceEvaluator())
+        if imp and all(math.isfinite(v) for v in imp.values()) and sum(imp.values()) > 0:
+            return dict(imp), "PED-ANOVA"
+    except (ValueError, RuntimeError, ZeroDivisionError):
+        pass
+    return _rank_correlation_importances(trials), "|Spearman rank correlation| with the cost"
+
+
+def _ranks(x: np.ndarray) -> np.ndarray:
+    """Average ranks (ties share their mean rank)."""
+    order = np.argsort(x, kind="mergesort")
+    ranks = np.empty(len(x))
+    ranks[order] = np.arange(len(x), dtype=float)
+    for value in np.unique(x):
+        tie = x == value
+        ranks[tie] = ranks[tie].mean()
+    return ranks
+
+
+def _rank_correlation_importances(trials: list) -> dict[str, float]:
+    """``|rho_s(param, cost)|`` normalized to sum 1 (0 for constant parameters)."""
+    names = sorted({k for t in trials for k in t.params})
+    cost = _ranks(np.array([t.value for t in trials]))
+    out: dict[str, float] = {}
+    for name in names:
+        x = _ranks(np.array([t.params.get(name, np.nan) for t in trials], dtype=float))
+        sx, sc = x.std(), cost.std()
+        out[name] = 0.0 if sx == 0 or sc == 0 else abs(float(np.mean((x - x.mean()) * (cost - cost.mean())) / (sx * sc)))
+    total = sum(out.values())
+    return {k: (v / total if total > 0 else 0.0) for k, v in sorted(out.items(), key=lambda kv: -kv[1])}
+
+
+def plot_importances(study: optuna.Study, path: str | Path) -> Path:
+    """Horizontal bar chart of :func:`param_importances`."""
+    imp, method = param_importances(study)
+    names = list(imp)[::-1]
+    fig, ax = plt.subplots(figsize=(6.4, 0.28 * len(names) + 1.4))
+    ax.barh(names, [imp[n] for n in names], color="tab:blue")
+    ax.set_xlabel(f"importance ({method})")
+    ax.set_title(f"parameter importances: {study.study_name}")
+    ax.grid(axis="x", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_boxes(costs: dict[str, list[float]], path: str | Path, title: str, ylabel: str = "weighted cost") -> Path:
+    """Box plot of per-episode costs, one box per parameter set (the paper's "importance of tuning")."""
+    labels = list(costs)
+    fig, ax = plt.subplots(figsize=(max(6.4, 0.9 * len(labels) + 2), 4.2))
+    data = [np.asarray(costs[k], dtype=float) for k in labels]
+    ax.boxplot(data, showmeans=True)
+    ax.set_xticks(range(1, len(labels) + 1), labels, rotation=30 if len(labels) > 5 else 0, ha="right"
+                  if len(labels) > 5 else "center")
+    finite = np.concatenate([d[np.isfinite(d)] for d in data]) if data else np.array([])
+    if finite.size and finite.max() > 20 * max(np.median(finite), 1e-9):
+        ax.set_yscale("log")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
