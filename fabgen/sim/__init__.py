@@ -1,0 +1,24 @@
+"""MuJoCo harness: the planner's robot in simulation, the paper's scenarios, metrics and the episode runner.
+
+Modules, in data-flow order: :mod:`.scene` (MjSpec scene from the robot model), :mod:`.scenarios`
+(ring, table, YAML files), :mod:`.control` (low-level velocity servos), :mod:`.policy` (planner protocol and
+adapters), :mod:`.episode` (runner), :mod:`.metrics`, :mod:`.params_file`, :mod:`.plot`, :mod:`.render`,
+:mod:`.cli` (``fabgen sim``).
+"""
+
+import os
+
+# Offscreen rendering (fabgen sim --render) needs a headless GL backend, chosen when mujoco is first
+# imported; EGL works with Mesa or NVIDIA drivers. A user's MUJOCO_GL wins.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from .control import ControlConfig  # noqa: E402
+from .episode import EpisodeResult, Simulator, run_episode, simulator_for  # noqa: E402
+from .metrics import FAILURE_COST, EpisodeMetrics  # noqa: E402
+from .policy import Policy, TreePolicy  # noqa: E402
+from .scenarios import Scenario, ScenarioError, load_scenario_file, make_scenario  # noqa: E402
+from .scene import Scene, Table, build_scene  # noqa: E402
+
+__all__ = ["FAILURE_COST", "ControlConfig", "EpisodeMetrics", "EpisodeResult", "Policy", "Scenario", "ScenarioError",
+           "Scene", "Simulator", "Table", "TreePolicy", "build_scene", "load_scenario_file", "make_scenario",
+           "run_episode", "simulator_for"]

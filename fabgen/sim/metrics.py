@@ -1,0 +1,161 @@
+"""Episode metrics: the paper's objective terms, their weighted sum, and what MuJoCo measured.
+
+Notation: ``x_i`` is the goal link's origin at control step ``i = 0..T``, ``x_g`` the goal position,
+``d_i = |x_i - x_g|`` and ``d_0`` the initial distance (floored at 1 mm so that a start at the goal does not
+divide by zero). ``D_i`` is the clearance at step ``i``: the smallest surface distance between the planner's
+collision spheres (centres ``p_s``, radii ``r_s``, the spec's spheres that avoid obstacles) and the obstacle
+spheres (``o_j``, ``r_j``)::
+
+    D_i = min_{s, j} |p_s,i - o_j| - r_s - r_j            (< 0: the spheres overlap; +inf without obstacles)
+
+* Distance (paper: ``sum_i d_i / d_0``): ``c_dist = (1 / (T + 1)) sum_{i=0}^{T} d_i / d_0``. The paper's
+  sum grows with the number of steps (a 600-step episode that never moves scores 601), so its weight 0.7
+  would outweigh the other terms by two orders of magnitude and costs of different durations or control
+  periods could not be compared. We divide by the number of samples: ``c_dist`` is the mean normalized
+  distance, 1 for a robot that never approaches the goal, near 0 for one that reaches it at once.
+* Path length (paper): ``c_path = sum_{i=1}^{T} |x_i - x_{i-1}| / d_0``; 1 for a straight path that ends
+  at the goal.
+* Clearance: ``c_clear = 1 - min_i D_i / max(D_0, 0.01 m)``, 0 without obstacles. The paper's term, the
+  average end-effector distance to the closest obstacle centre, is a *cost* that a minimizer lowers by
+  moving close to obstacles, the opposite of its intent. We follow the public reference harness, which uses
+  ``1 - min_t d_t / d_0``: the closest approach over the episode relative to the start, so the term is 0
+  for a motion that never gets closer to any obstacle than at its start, approaches 1 as the robot grazes
+  an obstacle and exceeds 1 when a sphere penetrates one. We measure the distance from every collision sphere
+  of the robot (not only the end effector) to the obstacle surfaces, since an elbow that hits the ring is as
+  bad as a hand that does. ``D_0`` is floored at 1 cm so that a start next to an obstacle stays finite.
+* ``cost = 0.7 c_dist + 0.1 c_path + 0.2 c_clear`` (the paper's weights). A planner failure (non-zero
+  status, non-finite acceleration) ends the episode and sets ``cost = FAILURE_COST``, far above the cost
+  of any completed episode; the terms are then those of the partial trajectory.
+
+Reported alongside: ``success`` (no failure and final ``d_T <= tolerance``), ``time_to_goal`` (the first
+time after which ``d_i`` stays within the tolerance), ``min_clearance = min_i D_i``, MuJoCo's contacts
+(``contact_steps``: physics steps with at least one robot contact with an obstacle or the table;
+``max_penetration``: the deepest of them), the final tool-axis error and the planner's step time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+#: the paper's weights of the objective terms
+W_DIST, W_PATH, W_CLEAR = 0.7, 0.1, 0.2
+#: cost of an episode whose planner failed
+FAILURE_COST = 10.0
+#: goal tolerance of ``success`` and ``time_to_goal`` [m]
+DEFAULT_TOLERANCE = 0.05
+_D0_FLOOR = 1e-3
+_CLEARANCE_FLOOR = 0.01
+
+
+@dataclass(frozen=True)
+class EpisodeMetrics:
+    """The metrics of one episode (see the module docstring for the definitions).
+
+    Attributes:
+        cost: weighted objective, or ``FAILURE_COST`` after a planner failure.
+        c_dist, c_path, c_clear: the objective terms.
+        success: the planner did not fail and the final goal distance is within ``tolerance``.
+        failed: the planner failed (``failure`` says how, ``steps`` when).
+        final_distance: ``d_T`` [m].
+        time_to_goal: [s], ``None`` when the goal was not reached and kept.
+        min_clearance: ``min_i D_i`` [m], ``inf`` without obstacles.
+        contact_steps: physics steps in contact; ``max_penetration`` [m] the deepest contact.
+        final_axis_error: angle [rad] between the tool axis and the desired one at the end (``None`` without).
+        planner_time_mean, planner_time_max: wall time of one planner call [s].
+        steps: control steps run; ``tolerance`` the goal tolerance [m].
+    """
+
+    cost: float
+    c_dist: float
+    c_path: float
+    c_clear: float
+    success: bool
+    failed: bool
+    failure: str | None
+    final_distance: float
+    time_to_goal: float | None
+    min_clearance: float
+    contact_steps: int
+    max_penetration: float
+    final_axis_error: float | None
+    planner_time_mean: float
+    planner_time_max: float
+    steps: int
+    tolerance: float
+
+    def to_dict(self) -> dict:
+        """Plain JSON-ready values (non-finite floats become ``None``)."""
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
+
+
+def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+    """``D_i`` for every step: spheres (T, S, 3), radii (S,), obstacles (n, 4) -> (T,); +inf without obstacles."""
+    if len(obstacles) == 0 or spheres.shape[1] == 0:
+        return np.full(spheres.shape[0], np.inf)
+    diff = spheres[:, :, None, :] - obstacles[None, None, :, :3]
+    gap = np.linalg.norm(diff, axis=-1) - radii[None, :, None] - obstacles[None, None, :, 3]
+    return gap.min(axis=(1, 2))
+
+
+def distance_cost(distance: np.ndarray) -> float:
+    """``c_dist``: the mean of ``d_i / d_0`` over the samples."""
+    return float(np.mean(distance) / max(distance[0], _D0_FLOOR))
+
+
+def path_cost(ee: np.ndarray, d0: float) -> float:
+    """``c_path``: path length of the end effector over ``d_0``."""
+    return float(np.linalg.norm(np.diff(ee, axis=0), axis=1).sum() / max(d0, _D0_FLOOR))
+
+
+def clearance_cost(clear: np.ndarray) -> float:
+    """``c_clear = 1 - min_i D_i / max(D_0, 1 cm)``; 0 without obstacles."""
+    if not np.isfinite(clear[0]):
+        return 0.0
+    return float(1.0 - clear.min() / max(clear[0], _CLEARANCE_FLOOR))
+
+
+def time_to_goal(distance: np.ndarray, dt: float, tolerance: float) -> float | None:
+    """First time after which the goal distance stays within ``tolerance``; ``None`` if it ends outside."""
+    outside = np.flatnonzero(distance > tolerance)
+    if len(outside) == 0:
+        return 0.0
+    if outside[-1] == len(distance) - 1:
+        return None
+    return float((outside[-1] + 1) * dt)
+
+
+def episode_metrics(ee: np.ndarray, goal: np.ndarray, clear: np.ndarray, *, dt: float, failure: str | None = None,
+                    contact_steps: int = 0, max_penetration: float = 0.0, axis_error: float | None = None,
+                    planner_times: np.ndarray | None = None,
+                    tolerance: float = DEFAULT_TOLERANCE) -> EpisodeMetrics:
+    """Metrics of a trajectory.
+
+    Args:
+        ee: (T + 1, 3) goal-link positions at the control steps.
+        goal: goal position (3,).
+        clear: (T + 1,) clearances ``D_i`` (see :func:`clearance`).
+        dt: control period [s].
+        failure: why the planner failed, ``None`` if it did not.
+        contact_steps, max_penetration: from MuJoCo's contacts.
+        axis_error: final tool-axis angle error [rad], ``None`` without an orientation goal.
+        planner_times: (T,) wall times of the planner calls [s].
+        tolerance: goal tolerance [m].
+    """
+    distance = np.linalg.norm(ee - np.asarray(goal)[None, :3], axis=1)
+    c_dist = distance_cost(distance)
+    c_path = path_cost(ee, distance[0])
+    c_clear = clearance_cost(clear)
+    failed = failure is not None
+    cost = FAILURE_COST if failed else W_DIST * c_dist + W_PATH * c_path + W_CLEAR * c_clear
+    times = np.zeros(1) if planner_times is None or len(planner_times) == 0 else np.asarray(planner_times)
+    return EpisodeMetrics(
+        cost=float(cost), c_dist=c_dist, c_path=c_path, c_clear=c_clear,
+        success=bool(not failed and distance[-1] <= tolerance), failed=failed, failure=failure,
+        final_distance=float(distance[-1]), time_to_goal=None if failed else time_to_goal(distance, dt, tolerance),
+        min_clearance=float(clear.min()), contact_steps=int(contact_steps), max_penetration=float(max_penetration),
+        final_axis_error=None if axis_error is None else float(axis_error),
+        planner_time_mean=float(times.mean()), planner_time_max=float(times.max()), steps=len(ee) - 1,
+        tolerance=float(tolerance))

@@ -1,0 +1,286 @@
+"""The MuJoCo scene: the planner's robot model, obstacles, an optional table and the servos.
+
+The body tree is built with ``mujoco.MjSpec`` directly from the Pinocchio model that fabgen's forward
+kinematics walks (``Robot.full_model``), so simulated and planned kinematics agree to rounding:
+
+* one MuJoCo body per Pinocchio joint, placed at the joint placement relative to its parent's body and named
+  after its child link; an actuated joint becomes a hinge (revolute, continuous) or slide (prismatic) joint
+  on the joint axis, with the URDF limits; a locked joint (the Panda's fingers) becomes a welded body at its
+  locked value, so ``qpos`` holds exactly the actuated joints, in the planner's order;
+* every other URDF link (fixed joints: ``panda_link8``, ``panda_hand``, ...) becomes a joint-less child
+  body at its frame placement, so every link of the planner exists as a body (``MjData.xpos``, ``xmat``);
+* inertias are Pinocchio's (fixed links already merged into their joint's body); every robot body has
+  ``gravcomp = 1`` (gravity is compensated, see :mod:`fabgen.sim.control`);
+* collision geometry is the URDF's ``<collision>`` elements (Pinocchio's geometry model: STL/OBJ meshes,
+  boxes, spheres, cylinders, capsules); visual meshes are not loaded (the Panda's are COLLADA, which MuJoCo
+  cannot read), the collision meshes are drawn instead;
+* the planner's collision spheres are sites (``sphere_sites``), used by the clearance metrics;
+* obstacles are static sphere geoms and the table a static box, so contacts are real MuJoCo contacts.
+  Robot geoms collide with obstacles and the table only (``contype``/``conaffinity`` bits); the robot's
+  self-collision is left to the planner's self-collision leaves and not simulated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from ..robot import Robot, package_dirs_for
+from ..spec import PlannerSpec
+from .control import ControlConfig, add_velocity_servo, configure_physics
+
+#: collision bits: robot geoms touch obstacle geoms, nothing else touches anything
+ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0
+OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 0, 1
+#: geom groups (MuJoCo's viewer shows groups 0-2 by default)
+ROBOT_GROUP, OBSTACLE_GROUP, SPHERE_GROUP = 1, 2, 4
+_MESH_SUFFIXES = (".stl", ".obj", ".msh")
+
+
+class SceneError(ValueError):
+    """A robot model that cannot be turned into a MuJoCo scene."""
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table: a static box whose top face lies at height ``top``.
+
+    Attributes:
+        top: height of the table's top face [m] in the robot base frame.
+        center: (x, y) of the top face's centre [m].
+        size: (length x, width y, thickness) [m].
+    """
+
+    top: float = 0.0
+    center: tuple[float, float] = (0.4, 0.0)
+    size: tuple[float, float, float] = (1.6, 1.6, 0.05)
+
+    def to_dict(self) -> dict:
+        return {"top": self.top, "center": list(self.center), "size": list(self.size)}
+
+
+@dataclass
+class Scene:
+    """A compiled MuJoCo model and the indices that tie it to the planner.
+
+    Attributes:
+        model: the compiled model.
+        joint_names: actuated joints, in the planner's order; ``qpos[:dof]`` and ``qvel[:dof]`` are theirs.
+        link_bodies: link name -> body id, for every link of the robot.
+        goal_body: body id of the spec's goal link.
+        tool_axis: tool axis in the goal link's frame (``None`` without an orientation goal).
+        sphere_sites: site ids of the spec's collision spheres that take part in obstacle avoidance.
+        sphere_radii: their radii [m].
+        obstacle_geoms: geom ids of the obstacles, in scenario order.
+        obstacles: (n, 4) obstacle centres and radii.
+        robot_geoms: boolean mask over geoms: True for the robot's collision geoms.
+    """
+
+    model: mujoco.MjModel
+    joint_names: list[str]
+    link_bodies: dict[str, int]
+    goal_body: int
+    tool_axis: np.ndarray | None
+    sphere_sites: np.ndarray
+    sphere_radii: np.ndarray
+    obstacle_geoms: np.ndarray
+    obstacles: np.ndarray
+    robot_geoms: np.ndarray
+
+    @property
+    def dof(self) -> int:
+        return len(self.joint_names)
+
+
+def _quat(R: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).reshape(9))
+    return q
+
+
+def _place(element, M: pin.SE3) -> None:
+    element.pos = np.array(M.translation, dtype=float)
+    element.quat = _quat(np.array(M.rotation))
+
+
+def _full_configuration(robot: Robot) -> np.ndarray:
+    """Configuration of the full Pinocchio model with the locked joints at their values (others neutral)."""
+    full = robot.full_model
+    q = pin.neutral(full)
+    for name, value in robot.locked.items():
+        jm = full.joints[full.getJointId(name)]
+        if jm.nq == 2:
+            q[jm.idx_q:jm.idx_q + 2] = [np.cos(value), np.sin(value)]
+        else:
+            q[jm.idx_q] = value
+    return q
+
+
+def _joint_axis(jm) -> tuple[str, np.ndarray]:
+    """('hinge' | 'slide', unit axis in the joint frame) of a 1-DoF Pinocchio joint."""
+    jd = jm.createData()
+    q = np.zeros(jm.nq)
+    if jm.nq == 2:
+        q[0] = 1.0
+    jm.calc(jd, q)
+    S = np.array(jd.S).reshape(6)
+    lin, ang = S[:3], S[3:]
+    if np.linalg.norm(ang) > 1e-12:
+        return "hinge", ang / np.linalg.norm(ang)
+    if np.linalg.norm(lin) > 1e-12:
+        return "slide", lin / np.linalg.norm(lin)
+    raise SceneError(f"joint {jm.shortname()} has no motion axis")
+
+
+def _collision_model(robot: Robot) -> pin.GeometryModel:
+    """The URDF's collision geometry, placed relative to the joints of ``robot.full_model``."""
+    return pin.buildGeomFromUrdf(robot.full_model, str(robot.urdf), pin.COLLISION,
+                                 package_dirs=package_dirs_for(robot.urdf))
+
+
+def _add_geometry(mj: mujoco.MjSpec, body, obj, meshes: dict[str, str]) -> None:
+    """One Pinocchio geometry object as a MuJoCo collision geom of ``body``."""
+    g = obj.geometry
+    kind = type(g).__name__
+    geom = body.add_geom(name=obj.name, contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,
+                         group=ROBOT_GROUP, rgba=[0.85, 0.85, 0.9, 1.0])
+    _place(geom, obj.placement)
+    if kind == "Box":
+        geom.type = mujoco.mjtGeom.mjGEOM_BOX
+        geom.size = np.array(g.halfSide, dtype=float)
+    elif kind == "Sphere":
+        geom.type = mujoco.mjtGeom.mjGEOM_SPHERE
+        geom.size = [g.radius, 0, 0]
+    elif kind in ("Cylinder", "Capsule"):
+        geom.type = mujoco.mjtGeom.mjGEOM_CYLINDER if kind == "Cylinder" else mujoco.mjtGeom.mjGEOM_CAPSULE
+        geom.size = [g.radius, g.halfLength, 0]
+    elif obj.meshPath:
+        path = Path(obj.meshPath)
+        if path.suffix.lower() not in _MESH_SUFFIXES:
+            raise SceneError(f"collision mesh {path} of {obj.name}: MuJoCo reads only "
+                             f"{', '.join(_MESH_SUFFIXES)} meshes; convert it or use primitive collision shapes")
+        scale = tuple(float(s) for s in obj.meshScale)
+        key = f"{path}|{scale}"
+        if key not in meshes:
+            meshes[key] = f"mesh{len(meshes)}"
+            mj.add_mesh(name=meshes[key], file=str(path), scale=list(scale))
+        geom.type = mujoco.mjtGeom.mjGEOM_MESH
+        geom.meshname = meshes[key]
+    else:
+        raise SceneError(f"collision geometry {obj.name} of type {kind} is not supported "
+                         "(meshes, boxes, spheres, cylinders and capsules are)")
+
+
+def _add_robot(mj: mujoco.MjSpec, robot: Robot, config: ControlConfig) -> dict[str, object]:
+    """The robot's bodies, joints, geoms and servos; returns link name -> MjsBody."""
+    full = robot.full_model
+    data = full.createData()
+    pin.forwardKinematics(full, data, _full_configuration(robot))  # data.liMi: locked joints at their value
+    frames = full.frames
+    joint_link: dict[int, str] = {}  # joint id -> link whose frame is the joint frame
+    for f in frames:
+        parent = frames[f.parentFrame]
+        if (f.type == pin.FrameType.BODY and parent.type == pin.FrameType.JOINT
+                and f.placement.isIdentity(1e-12)):
+            joint_link[f.parentJoint] = f.name
+    joint_body = {0: mj.worldbody}
+    links: dict[str, object] = {}
+    for j in range(1, full.njoints):
+        name = full.names[j]
+        body = joint_body[int(full.parents[j])].add_body(name=joint_link.get(j, f"{name}_body"), gravcomp=1.0)
+        joint_body[j] = body
+        if name in robot.joint_names:
+            _place(body, full.jointPlacements[j])
+            kind, axis = _joint_axis(full.joints[j])
+            jnt = body.add_joint(name=name, axis=axis, type=(mujoco.mjtJoint.mjJNT_HINGE if kind == "hinge"
+                                                             else mujoco.mjtJoint.mjJNT_SLIDE))
+            jm = full.joints[j]
+            if jm.nq == 1:  # continuous joints (nq = 2) stay unlimited
+                jnt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+                jnt.range = [full.lowerPositionLimit[jm.idx_q], full.upperPositionLimit[jm.idx_q]]
+            add_velocity_servo(mj, name, config, float(full.velocityLimit[jm.idx_v]))
+        else:  # locked: welded at its value
+            _place(body, data.liMi[j])
+        inertia = full.inertias[j]
+        if inertia.mass > 0:
+            I = np.array(inertia.inertia)
+            body.explicitinertial = True
+            body.mass = float(inertia.mass)
+            body.ipos = np.array(inertia.lever, dtype=float)
+            body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+        if j in joint_link:
+            links[joint_link[j]] = body
+    for f in frames:  # links on fixed joints
+        if f.type == pin.FrameType.BODY and f.name not in links:
+            if f.name == "world" and f.parentJoint == 0 and f.placement.isIdentity(1e-12):
+                links[f.name] = mj.worldbody  # a URDF link named after (and placed at) the world frame
+                continue
+            body = joint_body[f.parentJoint].add_body(name=f.name, gravcomp=1.0)
+            _place(body, f.placement)
+            links[f.name] = body
+    meshes: dict[str, str] = {}
+    for obj in _collision_model(robot).geometryObjects:
+        _add_geometry(mj, joint_body[obj.parentJoint], obj, meshes)
+    return links
+
+
+def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None = None, table: Table | None = None,
+                control: ControlConfig = ControlConfig()) -> Scene:
+    """Compile the MuJoCo scene of ``robot`` (the robot of ``spec``) with sphere obstacles and a table.
+
+    Args:
+        robot: the planner's robot (``load_robot_for(spec)``).
+        spec: the planner spec (collision spheres, goal link and tool axis).
+        obstacles: (n, 4) array of sphere centres x, y, z and radii [m]; radius <= 0 rows are skipped.
+        table: an optional table.
+        control: physics time step and servo gains.
+    """
+    mj = mujoco.MjSpec()
+    mj.modelname = f"fabgen_{spec.name}"
+    mj.compiler.degree = False
+    configure_physics(mj, control)
+    mj.visual.global_.offwidth = 1280
+    mj.visual.global_.offheight = 960
+    links = _add_robot(mj, robot, control)
+    for i, s in enumerate(spec.obstacle_spheres()):
+        links[s.link].add_site(name=f"sphere{i}_{s.link}", pos=list(s.offset), size=[s.radius, 0, 0],
+                               group=SPHERE_GROUP, rgba=[0.2, 0.6, 1.0, 0.3])
+    mj.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    obst = np.zeros((0, 4)) if obstacles is None else np.asarray(obstacles, dtype=float).reshape(-1, 4)
+    obst = obst[obst[:, 3] > 0]
+    for i, (x, y, z, r) in enumerate(obst):
+        mj.worldbody.add_geom(name=f"obstacle{i}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0],
+                              pos=[x, y, z], contype=OBSTACLE_CONTYPE, conaffinity=OBSTACLE_CONAFFINITY,
+                              group=OBSTACLE_GROUP, rgba=[0.9, 0.3, 0.2, 1.0])
+    if table is not None:
+        lx, ly, th = table.size
+        mj.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[lx / 2, ly / 2, th / 2],
+                              pos=[table.center[0], table.center[1], table.top - th / 2],
+                              contype=OBSTACLE_CONTYPE, conaffinity=OBSTACLE_CONAFFINITY, group=OBSTACLE_GROUP,
+                              rgba=[0.6, 0.45, 0.3, 1.0])
+    try:
+        model = mj.compile()
+    except ValueError as e:
+        raise SceneError(f"MuJoCo could not compile the scene of {robot.name}: {e}") from None
+    names = [model.joint(i).name for i in range(model.njnt)]
+    if names != list(robot.joint_names):
+        raise SceneError(f"MuJoCo joint order {names} differs from the planner's {robot.joint_names}")
+    link_bodies = {name: model.body(name).id for name in links}
+    orient = spec.goal.orientation
+    return Scene(
+        model=model,
+        joint_names=list(robot.joint_names),
+        link_bodies=link_bodies,
+        goal_body=link_bodies[spec.goal.link],
+        tool_axis=None if orient is None else np.array(orient.axis, dtype=float),
+        sphere_sites=np.array([model.site(f"sphere{i}_{s.link}").id for i, s in enumerate(spec.obstacle_spheres())],
+                              dtype=int),
+        sphere_radii=np.array([s.radius for s in spec.obstacle_spheres()], dtype=float),
+        obstacle_geoms=np.array([model.geom(f"obstacle{i}").id for i in range(len(obst))], dtype=int),
+        obstacles=obst,
+        robot_geoms=np.array(model.geom_contype == ROBOT_CONTYPE, dtype=bool) & (model.geom_group == ROBOT_GROUP),
+    )
