@@ -1,0 +1,192 @@
+"""``fabgen tune``, ``fabgen evaluate`` and ``fabgen experiments``: argparse wiring and output.
+
+The lead's ``fabgen/cli.py`` calls :func:`add_tune_parser`, :func:`add_evaluate_parser` and
+:func:`add_experiments_parser`; each subcommand's ``func`` takes the parsed Namespace and returns an exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+from fabgen.tune.objective import TEST_SEED_OFFSET, ObjectiveError, Weights
+
+#: exit code of a usage or input error (as the rest of fabgen)
+EXIT_USAGE = 2
+#: exit code after Ctrl-C
+EXIT_INTERRUPTED = 130
+
+
+def _add_objective_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("planner_dir", help="planner folder written by `fabgen build`")
+    p.add_argument("--scenario", default="ring", help="ring, table or a scenario YAML file [ring]")
+    p.add_argument("--weights", default=None, metavar="dist=W,path=W,clear=W",
+                   help="weights of the cost terms [the paper's dist=0.7,path=0.1,clear=0.2]")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="episode length in seconds [the scenario's, 30 s = 600 steps]")
+    p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+
+
+def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """The ``tune`` subcommand."""
+    p = subparsers.add_parser(
+        "tune", help="autotune a compiled planner's parameters with Optuna (TPE) in MuJoCo",
+        description="Optuna TPE over the Table 1 search space; objective: the paper's weighted cost of MuJoCo "
+                    "episodes. The study lives in an SQLite file (or any Optuna RDB URL): rerunning the same "
+                    "command resumes it, --trials is the study's total. Trial 0 is the manual parameter set. "
+                    "Inspect with `optuna-dashboard sqlite:///PATH/TO/studies.db`.")
+    _add_objective_args(p)
+    p.add_argument("--trials", type=int, default=60, help="total trials of the study [60, as in the paper]")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sampler and of the tuning scenario [0]")
+    p.add_argument("--episodes", type=int, default=1, metavar="K",
+                   help="1: the fixed scenario of --seed (as in the paper); K: mean over K randomized scenarios "
+                        "(seeds SEED .. SEED+K-1) [1]")
+    p.add_argument("--storage", default=None,
+                   help="SQLite file or Optuna RDB URL (postgresql://...) [PLANNER_DIR/tune/studies.db]")
+    p.add_argument("--study", default=None, help="study name [PLANNER-SCENARIO-sSEED-kK]")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes on this machine [1]")
+    p.add_argument("--out", default=None, help="folder of the outputs [PLANNER_DIR/tune/STUDY]")
+    p.add_argument("--no-manual", action="store_true", help="do not enqueue the manual parameters as trial 0")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run_tune)
+    return p
+
+
+def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """The ``evaluate`` subcommand."""
+    p = subparsers.add_parser(
+        "evaluate", help="compare parameter sets on randomized test episodes",
+        description=f"Runs every parameter set on the same randomized test episodes, scenario seeds "
+                    f"{TEST_SEED_OFFSET} + i (disjoint from the tuning seeds), and reports mean and spread of the "
+                    f"cost and each metric, success and contact rates, and a box plot.")
+    _add_objective_args(p)
+    p.add_argument("--params", nargs="+", default=["manual"], metavar="SET",
+                   help="manual, random:N (N random sets from the search space) or parameter files [manual]")
+    p.add_argument("--seeds", type=int, default=20, help="number of test episodes [20]")
+    p.add_argument("--seed-offset", type=int, default=TEST_SEED_OFFSET,
+                   help=f"first test scenario seed [{TEST_SEED_OFFSET}]")
+    p.add_argument("--out", default=None, help="folder of the box plot and JSON [PLANNER_DIR/evaluate]")
+    p.set_defaults(func=run_evaluate)
+    return p
+
+
+def add_experiments_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """The ``experiments`` subcommand (the paper's experiments, see :mod:`fabgen.tune.experiments`)."""
+    from fabgen.tune.experiments import DEFAULTS
+
+    p = subparsers.add_parser("experiments", help="run the paper's tuning experiments and write docs/results.md")
+    p.add_argument("--out", default="docs", help="folder of results.md and the figures [docs]")
+    p.add_argument("--build-dir", default="generated/experiments", help="planner builds [generated/experiments]")
+    p.add_argument("--trials", type=int, default=DEFAULTS.trials, help=f"trials per study [{DEFAULTS.trials}]")
+    p.add_argument("--test-seeds", type=int, default=DEFAULTS.test_seeds,
+                   help=f"test episodes per comparison [{DEFAULTS.test_seeds}]")
+    p.add_argument("--random-sets", type=int, default=DEFAULTS.random_sets,
+                   help=f"random parameter sets [{DEFAULTS.random_sets}]")
+    p.add_argument("--duration", type=float, default=DEFAULTS.duration, help="episode length [s] [30]")
+    p.add_argument("--jobs", type=int, default=DEFAULTS.jobs, help=f"workers per study [{DEFAULTS.jobs}]")
+    p.add_argument("--seed", type=int, default=DEFAULTS.seed, help=f"tuning seed [{DEFAULTS.seed}]")
+    p.set_defaults(func=run_experiments)
+    return p
+
+
+def _error(command: str, message: str) -> int:
+    print(f"fabgen {command}: error: {message}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+def default_study_name(planner: str, scenario: str, seed: int, episodes: int, weights: Weights) -> str:
+    """``PLANNER-SCENARIO-sSEED-kK`` (plus the weights when they are not the paper's)."""
+    scen = re.sub(r"[^A-Za-z0-9_.]+", "_", Path(scenario).stem if scenario.endswith((".yaml", ".yml")) else scenario)
+    name = f"{planner}-{scen}-s{seed}-k{episodes}"
+    if weights != Weights.paper():
+        name += f"-w{weights.dist:g}_{weights.path:g}_{weights.clear:g}"
+    return name
+
+
+def run_tune(args: argparse.Namespace) -> int:
+    """``fabgen tune``."""
+    from fabgen.codegen.manifest import load_manifest
+    from fabgen.tune.objective import EpisodeRecipe, check_planner_dir
+    from fabgen.tune.study import StudyConfig, StudyError, run_study
+    from fabgen.tune.workflow import write_outputs
+
+    try:
+        planner_dir = check_planner_dir(args.planner_dir)
+        weights = Weights.parse(args.weights)
+        if args.episodes < 1:
+            raise ObjectiveError(f"--episodes must be at least 1, got {args.episodes}")
+        recipe = EpisodeRecipe(str(planner_dir), args.scenario, args.seed, args.episodes, weights, args.duration)
+        recipe.build()  # fail fast on a bad scenario or planner, before any worker starts
+        name = load_manifest(planner_dir)["name"]
+        study_name = args.study or default_study_name(name, args.scenario, args.seed, args.episodes, weights)
+        storage = args.storage or str(planner_dir / "tune" / "studies.db")
+        if "://" not in storage:
+            Path(storage).expanduser().resolve().parent.mkdir(parents=True, exist_ok=True)
+        out = Path(args.out) if args.out else planner_dir / "tune" / study_name
+        config = StudyConfig(storage=storage, study_name=study_name, n_trials=args.trials, seed=args.seed,
+                             jobs=args.jobs, enqueue_manual=not args.no_manual,
+                             progress=not (args.quiet or args.json))
+        outcome = run_study(config, recipe)
+        summary = write_outputs(outcome.study, out, name, plots=not args.no_plots)
+    except (ObjectiveError, StudyError) as e:
+        return _error("tune", str(e))
+    summary.update({"storage": storage, "new_trials": outcome.new_trials, "wall_s": round(outcome.wall_s, 3),
+                    "interrupted": outcome.interrupted})
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        from fabgen.tune.report import summary_table
+
+        print(summary_table(summary))
+        print(f"{outcome.new_trials} new trials in {outcome.wall_s:.1f} s"
+              + (" (interrupted: rerun the command to resume)" if outcome.interrupted else ""))
+        for k, v in summary["files"].items():
+            print(f"{k:12s} {v}")
+        url = storage if "://" in storage else f"sqlite:///{Path(storage).resolve()}"
+        print(f"dashboard    optuna-dashboard {url}")
+    return EXIT_INTERRUPTED if outcome.interrupted else 0
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    """``fabgen evaluate``."""
+    from fabgen.tune.objective import check_planner_dir
+    from fabgen.tune.paramfile import ParamsFileError
+    from fabgen.tune.workflow import evaluate_and_plot
+
+    try:
+        planner_dir = check_planner_dir(args.planner_dir)
+        weights = Weights.parse(args.weights)
+        out = Path(args.out) if args.out else planner_dir / "evaluate"
+        report = evaluate_and_plot(planner_dir, args.scenario, args.params, args.seeds, args.seed_offset, weights,
+                                   args.duration, out)
+    except (ObjectiveError, ParamsFileError) as e:
+        return _error("evaluate", str(e))
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        from fabgen.tune.evaluate import results_table
+
+        print(f"{args.scenario}: {args.seeds} test episodes, seeds {args.seed_offset}..{args.seed_offset + args.seeds - 1}")
+        print(results_table(report["sets"]))
+        for k, v in report["files"].items():
+            print(f"{k:12s} {v}")
+    return 0
+
+
+def run_experiments(args: argparse.Namespace) -> int:
+    """``fabgen experiments``."""
+    from fabgen.tune.experiments import ExperimentConfig, run_all
+
+    config = ExperimentConfig(trials=args.trials, test_seeds=args.test_seeds, random_sets=args.random_sets,
+                              duration=args.duration, jobs=args.jobs, seed=args.seed)
+    try:
+        path = run_all(config, Path(args.out), Path(args.build_dir))
+    except (ObjectiveError, RuntimeError) as e:
+        return _error("experiments", str(e))
+    print(f"wrote {path}")
+    return 0
