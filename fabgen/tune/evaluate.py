@@ -106,11 +106,11 @@ def _pm(s: dict[str, Any]) -> str:
 
 def results_table(stats: list[dict[str, Any]]) -> str:
     """Plain-text table, one row per parameter set."""
-    head = (f"{'set':14s} {'cost':>16s} {'c_dist':>14s} {'c_path':>14s} {'c_clear':>14s} {'success':>8s} "
+    head = (f"{'set':24s} {'cost':>16s} {'c_dist':>14s} {'c_path':>14s} {'c_clear':>14s} {'success':>8s} "
             f"{'contact':>8s} {'failed':>7s}")
     rows = [head]
     for s in stats:
-        rows.append(f"{s['label'][:14]:14s} {_pm(s['cost']):>16s} {_pm(s['c_dist']):>14s} {_pm(s['c_path']):>14s} "
+        rows.append(f"{s['label'][:24]:24s} {_pm(s['cost']):>16s} {_pm(s['c_dist']):>14s} {_pm(s['c_path']):>14s} "
                     f"{_pm(s['c_clear']):>14s} {s['success_rate']:>8.0%} {s['contact_rate']:>8.0%} "
                     f"{s['failure_rate']:>7.0%}")
     return "\n".join(rows)

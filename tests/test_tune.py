@@ -1,0 +1,176 @@
+"""fabgen tune / evaluate: search space, resumable studies, parallel workers, failures, output files."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+
+import numpy as np
+import optuna
+import pytest
+from optuna.distributions import FloatDistribution, IntDistribution
+from optuna.trial import TrialState
+
+from fabgen.codegen.build import build_planner
+from fabgen.params import PARAM_NAMES, manual_vector
+from fabgen.runtime import Planner
+from fabgen.sim.metrics import FAILURE_COST
+from fabgen.tune import cli
+from fabgen.tune.objective import EpisodeRecipe, ObjectiveError, Weights
+from fabgen.tune.paramfile import load_params_file
+from fabgen.tune.search_space import search_space, vector_from_trial_params
+from fabgen.tune.study import StudyConfig, StudyError, run_study
+
+from tune_fakes import InterruptRecipe, NanPlannerRecipe, QuadraticRecipe
+
+# Table 1 of the paper: name, low, high, int, log
+TABLE_1 = [("m_base", 0, 1, False, False), ("k_geo_col", 0.01, 1, False, True), ("k_geo_limit", 0.01, 1, False, True),
+           ("k_geo_self", 0.01, 1, False, True), ("k_fin_col", 0.01, 1, False, True),
+           ("k_fin_limit", 0.01, 1, False, True), ("k_fin_self", 0.01, 1, False, True),
+           ("beta_geo_col", 1, 5, True, False), ("beta_geo_limit", 1, 5, True, False),
+           ("beta_geo_self", 1, 5, True, False), ("beta_fin_col", 1, 5, True, False),
+           ("beta_fin_limit", 1, 5, True, False), ("beta_fin_self", 1, 5, True, False),
+           ("alpha_b", 0, 1, False, False), ("B_min", 0, 1, False, False), ("B_max", 5, 20, False, False),
+           ("r_shift", 0.01, 0.1, False, False), ("ex_factor", 1, 30, False, False)]
+
+SHORT = 1.0  # episode length [s] of the tests (20 control steps)
+
+
+@pytest.fixture(scope="module")
+def planner_dir(tmp_path_factory) -> str:
+    """A compiled Panda planner with the 10 obstacle slots of the ring scenario."""
+    return str(build_planner("panda", out_dir=tmp_path_factory.mktemp("planner") / "panda", max_obstacles=10).dir)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fabgen")
+    sub = p.add_subparsers(dest="command")
+    cli.add_tune_parser(sub)
+    cli.add_evaluate_parser(sub)
+    return p
+
+
+def _run(argv: list[str]) -> int:
+    args = _parser().parse_args(argv)
+    return args.func(args)
+
+
+def test_search_space_is_table_1():
+    space = search_space()
+    assert list(space) == [row[0] for row in TABLE_1]
+    for name, low, high, is_int, log in TABLE_1:
+        d = space[name]
+        assert isinstance(d, IntDistribution if is_int else FloatDistribution), name
+        assert (d.low, d.high, d.log) == (low, high, log), name
+        assert d.step in (None, 1), name
+
+
+def test_manual_values_are_inside_the_space():
+    vec = vector_from_trial_params({n: v for n, v in zip(PARAM_NAMES, manual_vector()) if n in search_space()})
+    np.testing.assert_array_equal(vec, manual_vector())
+
+
+def test_short_run_resumes_on_its_sqlite_file(planner_dir, tmp_path, capsys):
+    db = tmp_path / "s.db"
+    base = ["tune", planner_dir, "--duration", str(SHORT), "--storage", str(db), "--out", str(tmp_path / "o"),
+            "--json", "--no-plots"]
+    assert _run(base + ["--trials", "5"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert first["trials"] == 5 and first["new_trials"] == 5 and first["manual"]["trial"] == 0
+    assert _run(base + ["--trials", "8"]) == 0
+    second = json.loads(capsys.readouterr().out)
+    assert second["trials"] == 8 and second["new_trials"] == 3
+    study = optuna.load_study(study_name=second["study"], storage=f"sqlite:///{db}")
+    assert sorted(t.number for t in study.trials) == list(range(8))
+    assert all(t.state == TrialState.COMPLETE for t in study.trials)
+    assert second["best"]["cost"] <= second["manual"]["cost"]
+
+
+def test_two_workers_lose_no_trial(planner_dir, tmp_path):
+    recipe = EpisodeRecipe(planner_dir, duration=SHORT)
+    config = StudyConfig(storage=str(tmp_path / "p.db"), study_name="p", n_trials=10, seed=3, jobs=2, progress=False)
+    outcome = run_study(config, recipe)
+    trials = outcome.study.get_trials()
+    assert outcome.new_trials == 10 and not outcome.interrupted
+    assert sorted(t.number for t in trials) == list(range(10))
+    assert all(t.state == TrialState.COMPLETE for t in trials)
+    assert len({tuple(sorted(t.params.items())) for t in trials}) == 10  # workers sample different points
+
+
+def test_nan_planner_trial_is_recorded_and_study_goes_on(planner_dir, tmp_path):
+    config = StudyConfig(storage=str(tmp_path / "n.db"), study_name="n", n_trials=12, seed=0, progress=False)
+    outcome = run_study(config, NanPlannerRecipe(planner_dir, band=(0.0, 0.5)))
+    trials = outcome.study.get_trials()
+    assert len(trials) == 12 and all(t.state == TrialState.COMPLETE for t in trials)
+    failed = [t for t in trials if t.user_attrs["planner_failed"]]
+    assert failed and all(t.value == FAILURE_COST for t in failed)
+    assert any(not t.user_attrs["planner_failed"] and t.value < FAILURE_COST for t in trials)
+
+
+def test_nan_cost_and_exceptions_fail_the_trial_only(tmp_path):
+    config = StudyConfig(storage=str(tmp_path / "f.db"), study_name="f", n_trials=15, seed=1, progress=False)
+    outcome = run_study(config, QuadraticRecipe(nan_band=(0.5, 0.75), raise_band=(0.75, 1.0)))
+    states = [t.state for t in outcome.study.get_trials()]
+    assert len(states) == 15 and TrialState.FAIL in states and TrialState.COMPLETE in states
+
+
+def test_ctrl_c_keeps_finished_trials_and_resumes(tmp_path):
+    config = StudyConfig(storage=str(tmp_path / "i.db"), study_name="i", n_trials=6, seed=0, progress=False)
+    first = run_study(config, InterruptRecipe(at=3))
+    assert first.interrupted and first.new_trials == 2
+    trials = first.study.get_trials()
+    assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE, TrialState.FAIL]
+    second = run_study(config, InterruptRecipe(at=99))
+    assert not second.interrupted and second.new_trials == 4
+
+
+def test_resuming_with_another_objective_is_refused(tmp_path):
+    config = StudyConfig(storage=str(tmp_path / "r.db"), study_name="r", n_trials=2, progress=False)
+    run_study(config, QuadraticRecipe())
+    with pytest.raises(StudyError, match="another objective"):
+        run_study(config, QuadraticRecipe(nan_band=(0.0, 0.1)))
+
+
+def test_best_parameters_file_and_header_round_trip(planner_dir, tmp_path, capsys):
+    out = tmp_path / "o"
+    assert _run(["tune", planner_dir, "--trials", "4", "--duration", str(SHORT), "--storage", str(tmp_path / "b.db"),
+                 "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    vec = load_params_file(out / "best.yaml")
+    assert summary["best"]["params"] == dict(zip(PARAM_NAMES, [int(v) if float(v).is_integer() and n.startswith("beta")
+                                                                else v for n, v in zip(PARAM_NAMES, vec)]))
+    planner = Planner(planner_dir, params=vec)
+    np.testing.assert_array_equal(planner.params, vec)
+    header = (out / "best_params.h").read_text()
+    values = re.search(r"#define PANDA_TUNED_PARAMS \{ (.*) \}", header).group(1)
+    np.testing.assert_array_equal(np.array([float(v) for v in values.split(",")]), vec)
+    assert (out / "history.png").stat().st_size > 0 and (out / "importances.png").stat().st_size > 0
+
+
+def test_evaluate_compares_sets_on_test_seeds(planner_dir, tmp_path, capsys):
+    assert _run(["evaluate", planner_dir, "--params", "manual", "random:2", "--seeds", "2", "--duration", str(SHORT),
+                 "--out", str(tmp_path), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert [s["label"] for s in report["sets"]] == ["manual", "random-0", "random-1"]
+    assert report["seeds"] == [1_000_000, 1_000_001]
+    assert all(s["episodes"] == 2 and s["cost"]["mean"] is not None for s in report["sets"])
+    assert (tmp_path / "boxplot.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["tune", "/nonexistent/planner"], "does not exist"),
+    (["tune", "{planner}", "--weights", "dist=0.7,speed=1"], "bad --weights"),
+    (["tune", "{planner}", "--scenario", "nowhere"], "unknown scenario"),
+    (["evaluate", "{planner}", "--params", "random:x"], "random:N"),
+    (["evaluate", "{planner}", "--params", "missing.yaml"], "does not exist"),
+])
+def test_errors_name_the_problem(planner_dir, argv, message, capsys):
+    assert _run([a.format(planner=planner_dir) for a in argv]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_weights_parse():
+    assert Weights.parse("clear=0.5") == Weights(0.7, 0.1, 0.5)
+    with pytest.raises(ObjectiveError):
+        Weights.parse("dist=-1")

@@ -1,0 +1,98 @@
+"""Stand-in objectives for the tuner tests: picklable recipes, so spawned workers can build them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fabgen.params import index
+from fabgen.tune.objective import Evaluation
+
+
+@dataclass(frozen=True)
+class QuadraticRecipe:
+    """Cost ``sum((log k - log 0.1)^2) + (ex_factor - 10)^2 / 100``; NaN when ``m_base`` is in ``nan_band``."""
+
+    nan_band: tuple[float, float] | None = None
+    raise_band: tuple[float, float] | None = None
+
+    def build(self) -> "QuadraticObjective":
+        return QuadraticObjective(self)
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "quadratic", "nan_band": self.nan_band, "raise_band": self.raise_band}
+
+
+class QuadraticObjective:
+    def __init__(self, recipe: QuadraticRecipe) -> None:
+        self.recipe = recipe
+
+    def __call__(self, params: np.ndarray) -> Evaluation:
+        m = params[index("m_base")]
+        if self.recipe.raise_band and self.recipe.raise_band[0] <= m <= self.recipe.raise_band[1]:
+            raise RuntimeError("injected objective error")
+        if self.recipe.nan_band and self.recipe.nan_band[0] <= m <= self.recipe.nan_band[1]:
+            return Evaluation(float("nan"), {"c_dist": float("nan")}, failed=True)
+        ks = [params[index(n)] for n in ("k_geo_col", "k_fin_col")]
+        cost = float(sum((np.log(k) - np.log(0.1)) ** 2 for k in ks) + (params[index("ex_factor")] - 10) ** 2 / 100)
+        return Evaluation(cost, {"c_dist": cost, "success": 1.0})
+
+
+@dataclass(frozen=True)
+class InterruptRecipe:
+    """Raises KeyboardInterrupt (as Ctrl-C would) on the ``at``-th call of this process."""
+
+    at: int = 3
+
+    def build(self) -> "InterruptObjective":
+        return InterruptObjective(self.at)
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "interrupt"}
+
+
+class InterruptObjective:
+    def __init__(self, at: int) -> None:
+        self.at = at
+        self.calls = 0
+
+    def __call__(self, params: np.ndarray) -> Evaluation:
+        self.calls += 1
+        if self.calls == self.at:
+            raise KeyboardInterrupt
+        return Evaluation(float(params[index("ex_factor")]), {})
+
+
+class NanPolicy:
+    """A compiled planner whose output is NaN when ``m_base`` lies in ``band`` (a diverging planner)."""
+
+    def __init__(self, inner: Any, band: tuple[float, float]) -> None:
+        self.inner, self.band = inner, band
+        self.spec, self.dof = inner.spec, inner.dof
+        self.max_obstacles, self.goal_size = inner.max_obstacles, inner.goal_size
+
+    def step(self, q, qdot, goal, obstacles, params):
+        status, qddot = self.inner.step(q, qdot, goal, obstacles, params)
+        if self.band[0] <= params[index("m_base")] <= self.band[1]:
+            return 0, np.full(self.dof, np.nan)
+        return status, qddot
+
+
+@dataclass(frozen=True)
+class NanPlannerRecipe:
+    """Real MuJoCo episodes of the compiled planner, with NaN accelerations for ``m_base`` in ``band``."""
+
+    planner_dir: str
+    band: tuple[float, float]
+    duration: float = 1.0
+
+    def build(self):
+        from fabgen.tune.objective import CompiledPolicy, EpisodeObjective, Weights
+
+        return EpisodeObjective(NanPolicy(CompiledPolicy(self.planner_dir), self.band), "ring", [0], Weights.paper(),
+                                self.duration)
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "nan-planner", "band": list(self.band)}
