@@ -18,7 +18,7 @@ from fabgen.runtime import Planner
 from fabgen.sim.metrics import FAILURE_COST
 from fabgen.tune import cli
 from fabgen.tune.objective import EpisodeRecipe, ObjectiveError, Weights
-from fabgen.tune.paramfile import load_params_file
+from fabgen.sim.params_file import load_params_file
 from fabgen.tune.search_space import search_space, vector_from_trial_params
 from fabgen.tune.study import StudyConfig, StudyError, run_study
 

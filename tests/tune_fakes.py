@@ -89,9 +89,9 @@ class NanPlannerRecipe:
     duration: float = 1.0
 
     def build(self):
-        from fabgen.tune.objective import CompiledPolicy, EpisodeObjective, Weights
+        from fabgen.tune.objective import EpisodeObjective, Weights, compiled_policy
 
-        return EpisodeObjective(NanPolicy(CompiledPolicy(self.planner_dir), self.band), "ring", [0], Weights.paper(),
+        return EpisodeObjective(NanPolicy(compiled_policy(self.planner_dir), self.band), "ring", [0], Weights.paper(),
                                 self.duration)
 
     def describe(self) -> dict[str, Any]:

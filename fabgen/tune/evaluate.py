@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 
 from fabgen.params import manual_vector
-from fabgen.tune.objective import (EPISODE_METRICS, TEST_SEED_OFFSET, CompiledPolicy, EpisodeObjective,
-                                   ObjectiveError, Weights, episode_cost)
-from fabgen.tune.paramfile import load_params_file
+from fabgen.sim.params_file import load_params_file
+from fabgen.tune.objective import (EPISODE_METRICS, TEST_SEED_OFFSET, EpisodeObjective, ObjectiveError, Weights,
+                                   compiled_policy, episode_cost)
 from fabgen.tune.search_space import random_vector
 
 #: Root seed of the ``random:N`` parameter sets.
@@ -85,7 +85,7 @@ class SetResult:
 def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.ndarray], seeds: list[int],
                   weights: Weights, duration: float | None = None) -> list[SetResult]:
     """Run every parameter set on the same test episodes (scenes compiled once)."""
-    objective = EpisodeObjective(CompiledPolicy(planner_dir), scenario, seeds, weights, duration)
+    objective = EpisodeObjective(compiled_policy(planner_dir), scenario, seeds, weights, duration)
     results = []
     for label, vec in sets.items():
         episodes = []

@@ -56,11 +56,11 @@ class _Runner:
     """Builds planners and runs studies on one storage, remembering what it did for the report."""
 
     def __init__(self, config: ExperimentConfig, out: Path, build_dir: Path) -> None:
-        self.config, self.out, self.build_dir = config, out, build_dir
+        self.config, self.out, self.build_dir = config, out, build_dir.resolve()
         self.figures = out / "figures"
         self.figures.mkdir(parents=True, exist_ok=True)
-        build_dir.mkdir(parents=True, exist_ok=True)
-        self.storage = str((build_dir / "experiments.db").resolve())
+        self.build_dir.mkdir(parents=True, exist_ok=True)
+        self.storage = str(self.build_dir / "experiments.db")
         self.planners: dict[str, Path] = {}
         self.studies: list[dict[str, Any]] = []
         self.weights = Weights.paper()

@@ -129,23 +129,12 @@ def check_planner_dir(planner_dir: str | Path) -> Path:
     return p
 
 
-class CompiledPolicy:
-    """The compiled planner (:class:`fabgen.runtime.Planner`) as a policy of the episode runner."""
+def compiled_policy(planner_dir: str | Path) -> Any:
+    """The compiled planner of ``planner_dir`` as a policy of the episode runner
+    (:class:`fabgen.sim.policy.PlannerPolicy`)."""
+    from fabgen.sim.policy import PlannerPolicy
 
-    def __init__(self, planner_dir: str | Path) -> None:
-        from fabgen.runtime import Planner
-        from fabgen.spec import load_spec
-
-        path = check_planner_dir(planner_dir)
-        self.planner = Planner(path)
-        self.spec = load_spec(path / "spec.yaml")
-        self.dof = self.planner.dof
-        self.max_obstacles = self.planner.max_obstacles
-        self.goal_size = self.planner.goal_size
-        self._out = np.zeros(self.dof)
-
-    def step(self, q, qdot, goal, obstacles, params) -> tuple[int, np.ndarray]:
-        return self.planner.try_compute(q, qdot, goal, obstacles, params, out=self._out)
+    return PlannerPolicy(check_planner_dir(planner_dir))
 
 
 @dataclass(frozen=True)
@@ -181,7 +170,7 @@ class EpisodeRecipe:
                 "seeds": self.seeds(), "weights": asdict_weights(self.weights), "duration": self.duration}
 
     def build(self) -> "EpisodeObjective":
-        return EpisodeObjective(CompiledPolicy(self.planner_dir), self.scenario, self.seeds(), self.weights,
+        return EpisodeObjective(compiled_policy(self.planner_dir), self.scenario, self.seeds(), self.weights,
                                 self.duration)
 
 

@@ -17,7 +17,7 @@ import optuna
 
 from fabgen.tune.evaluate import evaluate_sets, finite_or_none, parse_param_sets, test_seeds
 from fabgen.tune.objective import Weights, asdict_weights
-from fabgen.tune.paramfile import save_params_file
+from fabgen.sim.params_file import save_params_file
 from fabgen.tune.plots import plot_boxes, plot_history, plot_importances
 from fabgen.tune.report import best_trial, header_snippet, study_summary, trial_vector
 
