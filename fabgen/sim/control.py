@@ -13,8 +13,9 @@ One velocity servo per actuated joint tracks it (MuJoCo ``velocity`` actuator)::
 
 With the ``implicitfast`` integrator the servo's damping ``-kv`` enters the implicit mass matrix
 ``M + h kv``, so a stiff gain stays stable at a coarse physics step ``h``; each physics step removes the
-fraction ``h kv / (M_ii + h kv)`` of the velocity error (about 50 % for the Panda's shoulder at the
-defaults, > 99 % for its wrist), so the joint velocity follows ``v_cmd`` within a few milliseconds and the
+fraction ``h kv / (M_ii + h kv)`` of the velocity error (at the defaults ``h kv = 5``: 64 % for the Panda's
+shoulder, ``M_ii = 2.9 kg m^2``, 53 % for the UR5's, > 99 % for the wrists), so the joint velocity follows
+``v_cmd`` within a few milliseconds (measured: at most 0.005 rad/s off at the end of a period) and the
 motion over one period is the semi-implicit Euler step of the planner's acceleration
 (``q_{k+1} ~= q_k + dt * v_cmd``), as in the reference harness. Gravity is compensated exactly on every
 robot body (MuJoCo ``gravcomp = 1``, a passive force outside the effort limits), like the gravity-compensated
@@ -46,7 +47,7 @@ class ControlConfig:
 
     dt: float = 0.05
     timestep: float = 0.005
-    kv: float = 200.0
+    kv: float = 1000.0
     limit_velocity: bool = True
 
     @property

@@ -12,12 +12,14 @@ a policy must not keep references to them.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 import casadi as ca
 import numpy as np
 
-from ..spec import PlannerSpec
+from ..layout import OBSTACLE_STRIDE
+from ..spec import PlannerSpec, load_spec
 
 STATUS_OK = 0
 #: status of :class:`TreePolicy` when CasADi raised during the evaluation
@@ -55,3 +57,35 @@ class TreePolicy:
         except RuntimeError:
             return STATUS_EVALUATION_ERROR, np.full(self.dof, np.nan)
         return STATUS_OK, out[0].full().reshape(self.dof)
+
+
+class PlannerPolicy:
+    """The compiled planner (:class:`fabgen.runtime.Planner`, about 10 us a call) as a policy.
+
+    The build folder's ``spec.yaml`` is the spec the simulator builds its scene from. The library's
+    ``ERR_CONTACT`` status (a collision sphere penetrates an obstacle in the planner's model) is passed on as
+    success: its ``qddot`` is finite and valid, and contact is what the simulation measures (MuJoCo
+    contacts, clearance) rather than a reason to stop the robot. Every other non-zero status is a failure.
+
+    Args:
+        planner: a :class:`~fabgen.runtime.Planner` or the folder written by ``fabgen build``.
+    """
+
+    def __init__(self, planner) -> None:
+        from ..runtime import Planner, Status
+
+        if not isinstance(planner, Planner):
+            planner = Planner(Path(planner))
+        self.planner = planner
+        self.spec: PlannerSpec = load_spec(Path(planner.path) / "spec.yaml")
+        self.dof = planner.dof
+        self.max_obstacles = planner.max_obstacles
+        self.goal_size = planner.goal_size
+        self._contact = int(Status.CONTACT)
+        self._out = np.zeros(self.dof)
+
+    def step(self, q, qdot, goal, obstacles, params) -> tuple[int, np.ndarray]:
+        # (k, 4) rows take the runtime's fast path; the flat layout vector is a view of them
+        status, qddot = self.planner.try_compute(q, qdot, goal, obstacles.reshape(-1, OBSTACLE_STRIDE), params,
+                                                 out=self._out)
+        return (STATUS_OK if status == self._contact else status), qddot

@@ -262,6 +262,9 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
                               pos=[table.center[0], table.center[1], table.top - th / 2],
                               contype=OBSTACLE_CONTYPE, conaffinity=OBSTACLE_CONAFFINITY, group=OBSTACLE_GROUP,
                               rgba=[0.6, 0.45, 0.3, 1.0])
+    floor = 0.0 if table is None else min(0.0, table.top - table.size[2])
+    mj.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2.0, 2.0, 0.1], pos=[0.4, 0.0, floor],
+                          contype=0, conaffinity=0, rgba=[0.8, 0.8, 0.8, 1.0])  # drawn only, never collides
     try:
         model = mj.compile()
     except ValueError as e:

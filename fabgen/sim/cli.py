@@ -1,0 +1,103 @@
+"""``fabgen sim``: one MuJoCo episode of a compiled planner; metrics, trajectory (npz), plot (PNG), GIF.
+
+The lead's ``fabgen/cli.py`` calls :func:`add_parser`; the subcommand's ``func`` (:func:`run`) takes the
+parsed Namespace and returns the exit code: 0 when the episode ran (its outcome is in the metrics),
+2 for a usage or input error (planner folder, scenario, parameter file, rendering unavailable).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+EXIT_USAGE = 2
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """The ``sim`` subcommand."""
+    p = subparsers.add_parser(
+        "sim", help="run one MuJoCo episode of a compiled planner and report the paper's metrics",
+        description="Simulates the planner's robot in MuJoCo in a scenario (the paper's reaching-in-ring or "
+                    "reaching-on-table, randomized by --seed, or a scenario YAML file), prints the metrics and "
+                    "writes the trajectory (npz) and a plot (PNG) to --out.")
+    p.add_argument("planner_dir", help="planner folder written by `fabgen build`")
+    p.add_argument("--scenario", default="ring", help="ring, table or a scenario YAML file [ring]")
+    p.add_argument("--seed", type=int, default=0, help="seed of a generated scenario [0]")
+    p.add_argument("--params", default=None, metavar="FILE",
+                   help="YAML/JSON file of parameters by name (fabgen tune's best.yaml) [the manual values]")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="episode length [the scenario's, 30 s]")
+    p.add_argument("--tolerance", type=float, default=None, metavar="M", help="goal tolerance of success [0.05 m]")
+    p.add_argument("--out", default=None, help="output folder [PLANNER_DIR/sim]")
+    p.add_argument("--render", action="store_true",
+                   help="also write an animated GIF (needs an offscreen GL backend: MUJOCO_GL=egl or osmesa)")
+    p.add_argument("--render-every", type=int, default=5, metavar="K", help="one GIF frame every K control steps [5]")
+    p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+    p.set_defaults(func=run)
+    return p
+
+
+def _print_table(info: dict[str, Any]) -> None:
+    m = info["metrics"]
+    print(f"planner {info['planner']}, scenario {info['scenario']} (seed {info['seed']}), "
+          f"{m['steps']} steps of {info['dt']} s")
+    rows = [("cost", m["cost"]), ("c_dist", m["c_dist"]), ("c_path", m["c_path"]), ("c_clear", m["c_clear"]),
+            ("success", m["success"]), ("failure", m["failure"]), ("final distance [m]", m["final_distance"]),
+            ("time to goal [s]", m["time_to_goal"]), ("min clearance [m]", m["min_clearance"]),
+            ("final axis error [rad]", m["final_axis_error"]), ("contact steps", m["contact_steps"]),
+            ("max penetration [m]", m["max_penetration"]),
+            ("planner step mean / max [us]", f"{1e6 * m['planner_time_mean']:.1f} / {1e6 * m['planner_time_max']:.1f}"),
+            ("episode wall time [s]", info["wall_time"])]
+    for name, value in rows:
+        if isinstance(value, float):
+            value = f"{value:.4g}"
+        print(f"  {name:30s} {value}")
+    for kind, path in info["files"].items():
+        print(f"  {kind:30s} {path}")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the episode and write its outputs."""
+    from ..runtime import PlannerLoadError
+    from ..spec import load_robot_for
+    from .episode import simulator_for
+    from .metrics import DEFAULT_TOLERANCE
+    from .params_file import ParamsFileError, load_params_file
+    from .plot import plot_episode
+    from .policy import PlannerPolicy
+    from .render import RenderUnavailable, render_episode
+    from .scenarios import ScenarioError, make_scenario
+
+    try:
+        planner_dir = Path(args.planner_dir)
+        if not (planner_dir / "manifest.json").is_file() or not (planner_dir / "spec.yaml").is_file():
+            raise PlannerLoadError(f"{planner_dir} is not a planner folder (no manifest.json / spec.yaml); pass "
+                                   "the folder that `fabgen build` wrote")
+        policy = PlannerPolicy(planner_dir)
+        params = load_params_file(args.params) if args.params else None
+        scenario = make_scenario(args.scenario, load_robot_for(policy.spec), args.seed, args.duration)
+        if args.render_every < 1:
+            raise ScenarioError("--render-every must be >= 1")
+        sim = simulator_for(policy.spec, scenario)
+        result = sim.run(policy, params, tolerance=DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance)
+        out = Path(args.out) if args.out else planner_dir / "sim"
+        out.mkdir(parents=True, exist_ok=True)
+        stem = f"{policy.planner.name}_{scenario.name}" + ("" if scenario.seed is None else f"_s{scenario.seed}")
+        files = {"trajectory": out / f"{stem}.npz", "plot": out / f"{stem}.png"}
+        result.save_npz(files["trajectory"])
+        plot_episode(result, files["plot"])
+        if args.render:
+            files["render"] = render_episode(sim.scene, result, out / f"{stem}.gif", every=args.render_every)
+    except (PlannerLoadError, ScenarioError, ParamsFileError, RenderUnavailable, ValueError) as e:
+        print(f"fabgen sim: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    info = {"planner": policy.planner.name, "planner_dir": str(planner_dir), "scenario": scenario.name,
+            "seed": scenario.seed, "dt": result.dt, "params": args.params, "metrics": result.metrics.to_dict(),
+            "wall_time": result.wall_time, "files": {k: str(v) for k, v in files.items()}}
+    if args.json:
+        print(json.dumps(info, indent=2))
+    else:
+        _print_table(info)
+    return 0

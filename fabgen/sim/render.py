@@ -1,0 +1,57 @@
+"""Offscreen rendering of an episode: the recorded trajectory replayed in the scene, written as an animated GIF.
+
+MuJoCo's offscreen renderer needs an OpenGL backend without a display: EGL (``MUJOCO_GL=egl``, the default
+that :mod:`fabgen.sim` sets; Debian/Ubuntu package ``libegl1`` with Mesa's ``libegl-mesa0`` or an NVIDIA
+driver) or OSMesa (``MUJOCO_GL=osmesa``, package ``libosmesa6``). ``MUJOCO_GL`` must be set before
+``mujoco`` is first imported. Without a backend :func:`render_episode` raises :class:`RenderUnavailable`
+with that advice. The scene's obstacles are static, so replaying ``q`` reproduces every frame exactly.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .episode import EpisodeResult
+from .scene import Scene
+
+
+class RenderUnavailable(RuntimeError):
+    """No OpenGL backend for offscreen rendering."""
+
+
+def _renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as e:  # MuJoCo raises FatalError, RuntimeError, AttributeError, ... per backend
+        backend = os.environ.get("MUJOCO_GL", "(unset)")
+        raise RenderUnavailable(
+            f"offscreen rendering is not available with MUJOCO_GL={backend} ({type(e).__name__}: {e}); install "
+            "an EGL driver (apt install libegl1 libegl-mesa0) and set MUJOCO_GL=egl, or OSMesa "
+            "(apt install libosmesa6) and set MUJOCO_GL=osmesa, before starting Python") from None
+
+
+def render_episode(scene: Scene, result: EpisodeResult, path: str | Path, *, every: int = 5, width: int = 640,
+                   height: int = 480) -> Path:
+    """Write the episode as an animated GIF at real-time speed, one frame every ``every`` control steps."""
+    from PIL import Image
+
+    model = scene.model
+    data = mujoco.MjData(model)
+    renderer = _renderer(model, width, height)
+    cam = mujoco.MjvCamera()
+    cam.lookat[:] = [0.35, 0.0, 0.35]
+    cam.distance, cam.azimuth, cam.elevation = 2.3, 215.0, -20.0
+    frames = []
+    for q in result.q[::every]:
+        data.qpos[:scene.dof] = q
+        mujoco.mj_kinematics(model, data)
+        renderer.update_scene(data, camera=cam)
+        frames.append(Image.fromarray(np.asarray(renderer.render())))
+    renderer.close()
+    out = Path(path)
+    frames[0].save(out, save_all=True, append_images=frames[1:], duration=int(1000 * every * result.dt), loop=0)
+    return out
