@@ -1,0 +1,225 @@
+"""Code generation and build: C output equals the tree, header and manifest contents, reentrancy, cache,
+compiler errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import stat
+import subprocess
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import _build
+from fabgen.codegen import BuildError, CodegenError, CompileError, CompilerNotFound, build_planner, load_manifest
+from fabgen.codegen.build import spec_document
+from fabgen.codegen.generate import check_reentrant, check_signature
+from fabgen.codegen.manifest import STATUS_CODES
+from fabgen.layout import planner_layout
+from fabgen.params import N_PARAMS, PARAMETERS, table_rows
+from fabgen.runtime import Planner, Status
+from fabgen.spec import load_spec, parse_spec
+
+
+@pytest.fixture(scope="session")
+def panda():
+    return _build.build("panda")
+
+
+def _relative_error(got: np.ndarray, ref: np.ndarray) -> float:
+    return float(np.max(np.abs(got - ref) / np.maximum(1.0, np.abs(ref)))) if got.size else 0.0
+
+
+@pytest.mark.parametrize("robot", _build.ROBOTS)
+def test_c_output_equals_casadi_function(robot):
+    """200 seeded random states: every output of the C library equals the tree's CasADi Function (1e-9)."""
+    res = _build.build(robot)
+    planner = Planner(res.dir)
+    tree = _build.tree(robot)
+    n = 200
+    st = _build.random_states(planner.manifest, n, seed=1234)
+    ref = _build.evaluate_tree(tree, st)
+    assert all(np.all(np.isfinite(v)) for v in ref.values()), "reference outputs must be finite"
+
+    # batch entry point, every slot passed (unused ones disabled by a zero radius)
+    b = planner.compute_batch(st["q"], st["qdot"], st["goal"], st["obstacles"], st["params"])
+    contact = ref["contact"][:, 0] > 0.5
+    assert 0 < contact.sum() < n, "the random states should include some contacts and some free states"
+    np.testing.assert_array_equal(b.status, np.where(contact, Status.CONTACT, Status.OK))
+    assert _relative_error(b.qddot, ref["qddot"]) <= 1e-9
+    for name in planner.diagnostic_names:
+        assert _relative_error(b.diagnostic(name), ref[name][:, 0]) <= 1e-9, name
+
+    # single-step entry point with only the used slots: the wrapper disables the others itself
+    for i in range(50):
+        k = st["n_obstacles"][i]
+        r = planner.compute_ex(st["q"][i], st["qdot"][i], st["goal"][i], st["obstacles"][i, :k], st["params"][i])
+        assert r.status == (Status.CONTACT if contact[i] else Status.OK)
+        assert _relative_error(r.qddot, ref["qddot"][i]) <= 1e-9
+        assert _relative_error(np.array([r.min_distance, r.beta]),
+                               np.array([ref["min_distance"][i, 0], ref["beta"][i, 0]])) <= 1e-9
+
+
+def test_header_documents_the_api(panda):
+    h = panda.header.read_text()
+    m = load_manifest(panda.dir)
+
+    def macro(name):
+        found = re.search(rf"^#define PANDA_{name} (.+)$", h, re.M)
+        assert found, f"PANDA_{name} missing from the header"
+        return found.group(1).strip()
+
+    assert macro("DOF") == "7" and macro("MAX_OBSTACLES") == str(_build.SLOTS)
+    assert macro("N_PARAMS") == str(N_PARAMS) and macro("GOAL_SIZE") == "6"
+    assert macro("SPEC_HASH") == f'"{m["spec_hash"]}"'
+    assert macro("FABGEN_VERSION") == f'"{m["versions"]["fabgen"]}"'
+    assert macro("CASADI_VERSION") == f'"{ca.__version__}"'
+    for name, value, _ in STATUS_CODES:
+        assert int(macro(name).strip("()")) == value
+    manual = [float(v) for v in macro("MANUAL_PARAMS").strip("{} ").split(",")]
+    assert manual == [p.manual for p in PARAMETERS]
+    for i, p in enumerate(PARAMETERS):
+        assert macro(f"PARAM_{p.name.upper()}") == str(i)
+    compact = re.sub(r"\s+", " ", h)
+    assert ("int panda_compute(const double *q, const double *qdot, const double *goal, const double *obstacles, "
+            "int n_obstacles, const double *params, double *qddot);") in compact
+    for fn in ("panda_compute_ex(", "panda_compute_batch(", "*panda_default_params(void)",
+               "*panda_param_name(int index)", "*panda_status_string(int status)", "*panda_spec_hash(void)",
+               "panda_forward_kinematics("):
+        assert fn in compact, fn
+    for j in m["joints"]:
+        assert j["name"] in h
+
+
+def test_wrapper_and_header_compile_without_warnings(panda, tmp_path):
+    cc = shutil.which("cc") or shutil.which("gcc")
+    for std in ("-std=c99", "-std=c11"):
+        subprocess.run([cc, std, "-pedantic", "-Wall", "-Wextra", "-Werror", "-c", "-o", str(tmp_path / "w.o"),
+                        str(panda.dir / "panda.c")], check=True, capture_output=True, text=True)
+    user = tmp_path / "user.c"
+    user.write_text('#include "panda.h"\nint main(void) {\n  double q[PANDA_DOF] = {0}, qd[PANDA_DOF] = {0}, '
+                    'g[PANDA_GOAL_SIZE] = {0}, p[PANDA_N_PARAMS] = PANDA_MANUAL_PARAMS, a[PANDA_DOF];\n'
+                    '  panda_diagnostics d;\n  return panda_compute_ex(q, qd, g, 0, 0, p, a, &d) == PANDA_OK ? 0 : 1;\n}\n')
+    subprocess.run([cc, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", f"-I{panda.dir}", "-c", "-o",
+                    str(tmp_path / "u.o"), str(user)], check=True, capture_output=True, text=True)
+
+
+def test_no_mutable_global_state_and_no_heap(panda):
+    """The library's objects have no writable data (.data/.bss/common) and call no allocator."""
+    nm = shutil.which("nm")
+    if nm is None:
+        pytest.skip("nm (binutils) is not installed")
+    for obj in ("panda.o", "panda_tree.o"):
+        out = subprocess.run([nm, str(panda.dir / obj)], check=True, capture_output=True, text=True).stdout
+        writable = [line for line in out.splitlines() if re.match(r"^\s*[0-9a-f]*\s+[bBdDcCgGsS]\s", line)]
+        assert not writable, f"{obj} has writable global data: {writable}"
+        undefined = re.findall(r"^\s+U (\S+)$", out, re.M)
+        assert not {"malloc", "calloc", "realloc", "free"} & set(undefined), undefined
+    with pytest.raises(CodegenError, match="mutable global state"):
+        check_reentrant("static int counter = 0;\nint f(void) { return counter++; }\n")
+    with pytest.raises(CodegenError, match="malloc"):
+        check_reentrant("void f(void) { double *w = malloc(8); }\n")
+
+
+def test_work_arrays_are_sized_at_generation_time(panda):
+    m = load_manifest(panda.dir)
+    wrapper = (panda.dir / "panda.c").read_text()
+    header = (panda.dir / "panda_tree.h").read_text()
+    for fn, prefix in ((m["codegen"]["tree_function"], "TREE"), (m["codegen"]["fk_function"], "FK")):
+        for field, value in m["codegen"]["work"][fn].items():
+            assert f"#define {prefix}_{field.upper()} {value}\n" in wrapper
+            assert f"#define {fn}_{field.upper()} {value}\n" in header
+    assert "casadi_real w[AT_LEAST_1(TREE_SZ_W)];" in wrapper
+
+
+def test_manifest_describes_the_build(panda):
+    m = load_manifest(panda.dir)
+    spec = load_spec("panda")
+    tree = _build.tree("panda")
+    assert m["name"] == "panda" and m["robot"]["name"] == "panda"
+    assert [j["name"] for j in m["joints"]] == tree.robot.joint_names
+    assert m["layout"] == planner_layout(7, _build.SLOTS, 6).to_dict()
+    assert [p["offset"] for p in m["layout"]["inputs"]] == [0, 7, 14, 20, 20 + 4 * _build.SLOTS]
+    assert m["parameters"] == table_rows()
+    assert {"low", "high", "type", "distribution", "manual"} <= set(m["parameters"][0])
+    assert m["versions"]["casadi"] == ca.__version__
+    assert set(m["links"]) >= {s.link for s in spec.collision_spheres}
+    for f in m["files"].values():
+        assert (panda.dir / f).is_file(), f
+    # the copy of the spec reads back to the same spec
+    import yaml
+    copy = parse_spec(yaml.safe_load((panda.dir / "spec.yaml").read_text()))
+    assert copy.hash() == m["spec_hash"]
+    assert json.loads(json.dumps(m)) == m
+
+
+def test_identical_build_is_cached_and_changes_rebuild(tmp_path):
+    out = tmp_path / "ur5"
+    first = build_planner("ur5", out_dir=out, max_obstacles=1)
+    assert not first.cached and set(first.timings) >= {"symbolic", "codegen", "compile", "total"}
+    lib_mtime = first.library.stat().st_mtime_ns
+    second = build_planner("ur5", out_dir=out, max_obstacles=1)
+    assert second.cached and second.build_id == first.build_id and "cached" in second.summary()
+    assert first.library.stat().st_mtime_ns == lib_mtime
+    third = build_planner("ur5", out_dir=out, max_obstacles=1, opt="-O0")
+    assert not third.cached and third.build_id != first.build_id
+    assert load_manifest(out)["build"]["opt"] == ["-O0"]
+    renamed = build_planner("ur5", out_dir=tmp_path / "arm", name="arm", max_obstacles=1)
+    assert renamed.name == "arm" and (tmp_path / "arm" / "libarm.so").is_file()
+    assert Planner(renamed.dir).compute(np.zeros(6), np.zeros(6), np.array([0.3, 0.2, 0.4, 0, 0, 1.0])).shape == (6,)
+
+
+def test_missing_compiler_is_a_clear_error(tmp_path):
+    with pytest.raises(CompilerNotFound, match="no C compiler found"):
+        build_planner("panda", out_dir=tmp_path / "x", cc="/nonexistent/bin/cc", max_obstacles=1)
+
+
+def test_compile_error_names_the_log(tmp_path):
+    fake = tmp_path / "fakecc"
+    fake.write_text('#!/bin/sh\nif [ "$1" = "--version" ]; then echo "fakecc 1.0"; exit 0; fi\n'
+                    'echo "fakecc: internal error: out of registers" >&2\nexit 1\n')
+    fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
+    out = tmp_path / "panda"
+    with pytest.raises(CompileError) as err:
+        build_planner("panda", out_dir=out, cc=str(fake), max_obstacles=1)
+    assert str(out / "build.log") in str(err.value)
+    assert "out of registers" in err.value.log.read_text()
+    assert not (out / "manifest.json").exists(), "a failed build must not look finished"
+
+
+def test_bad_arguments_are_rejected(tmp_path):
+    with pytest.raises(BuildError, match="not a C identifier"):
+        build_planner("panda", out_dir=tmp_path / "a", name="3d-arm")
+    with pytest.raises(BuildError, match="reserved"):
+        build_planner("panda", out_dir=tmp_path / "a", name="double")
+    with pytest.raises(BuildError, match="compiler flags"):
+        build_planner("panda", out_dir=tmp_path / "a", opt="O2")
+    with pytest.raises(BuildError, match="max_obstacles"):
+        build_planner("panda", out_dir=tmp_path / "a", max_obstacles=-1)
+    f = tmp_path / "file"
+    f.write_text("")
+    with pytest.raises(BuildError, match="not a folder"):
+        build_planner("panda", out_dir=f)
+
+
+def test_signature_check_names_the_mismatch():
+    tree = _build.tree("panda")
+    q = ca.SX.sym("q", 7)
+    wrong = ca.Function("panda_tree", [q], [q], ["q"], ["qddot"])
+    with pytest.raises(CodegenError, match="inputs"):
+        check_signature(wrong, tree.layout)
+    check_signature(tree.function, tree.layout)
+
+
+def test_templates_env_override(monkeypatch, tmp_path):
+    from fabgen.codegen.render import templates_dir
+    monkeypatch.setenv("FABGEN_TEMPLATES", str(tmp_path))
+    with pytest.raises(FileNotFoundError, match="FABGEN_TEMPLATES"):
+        templates_dir()
+    monkeypatch.delenv("FABGEN_TEMPLATES")
+    assert (templates_dir() / "planner.h.j2").is_file()
+    assert os.path.isdir(templates_dir())
