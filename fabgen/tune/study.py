@@ -9,7 +9,8 @@
   same storage with :func:`optuna.load_study`; a guard callback also stops workers of other machines once
   the total is reached (overshoot at most the trials in flight).
 * Trial 0 of a new study is the manual parameter set (``user_attrs["source"] == "manual"``), so "best vs
-  manual" is always measured on the same objective.
+  manual" is always measured on the same objective. Enqueued trials run in the main process before the
+  workers start (SQLite cannot keep two processes from claiming the same waiting trial).
 * A trial whose objective raises or returns NaN is recorded as FAIL and the study goes on; a planner failure
   inside an episode is a COMPLETE trial with the episode runner's worst-case cost. Ctrl-C stops every worker
   after its current trial is marked FAIL (``user_attrs["interrupted"]``, not counted towards the total);
@@ -230,17 +231,24 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe) -> StudyOutcome:
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = open_study(config, recipe)
     url = storage_url(config.storage)
-    done = n_counted(study)
+    done = start = n_counted(study)
     shares = split_trials(max(0, config.n_trials - done), config.jobs)
     t0 = time.perf_counter()
     bar = _progress_bar(config, done)
+    tick = None if bar is None else (lambda s, t: _update_bar(bar, s))
     interrupted = False
     try:
+        waiting = len(study.get_trials(deepcopy=False, states=(TrialState.WAITING,)))
+        if len(shares) > 1 and waiting:
+            # enqueued trials (the manual one) run here first: SQLite cannot stop two processes from
+            # claiming the same waiting trial
+            _optimize(url, config.study_name, recipe, min(waiting, sum(shares)), config.n_trials,
+                      worker_seed(config.seed, done, 0), on_trial=tick)
+            done = n_counted(study)
+            shares = split_trials(max(0, config.n_trials - done), config.jobs)
         if len(shares) == 1:
-            def tick(s: optuna.Study, t: FrozenTrial) -> None:
-                _update_bar(bar, s)
             _optimize(url, config.study_name, recipe, shares[0], config.n_trials,
-                      worker_seed(config.seed, done, 0), on_trial=tick if bar is not None else None)
+                      worker_seed(config.seed, done, 0), on_trial=tick)
         elif shares:
             interrupted = _run_processes(url, config, recipe, shares, done, study, bar)
     except KeyboardInterrupt:
@@ -249,7 +257,7 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe) -> StudyOutcome:
         if bar is not None:
             _update_bar(bar, study)
             bar.close()
-    return StudyOutcome(study=study, new_trials=n_counted(study) - done, wall_s=time.perf_counter() - t0,
+    return StudyOutcome(study=study, new_trials=n_counted(study) - start, wall_s=time.perf_counter() - t0,
                         interrupted=interrupted)
 
 
