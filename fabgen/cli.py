@@ -1,0 +1,97 @@
+"""Command line: ``fabgen robots | check | build | sim | tune | evaluate``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .codegen.compile import BuildError
+from .fabric.formulas import FormulaError
+from .robot import RobotError
+from .spec import SpecError
+
+
+def _robots(args: argparse.Namespace) -> int:
+    from .robot import available_robots
+
+    for name, path in available_robots().items():
+        print(f"{name:32s} {path}" if args.paths else name)
+    return 0
+
+
+def _check(args: argparse.Namespace) -> int:
+    from .fabric import build_tree
+    from .spec import load_spec
+
+    tree = build_tree(load_spec(args.spec))
+    info = {"name": tree.spec.name, "robot": tree.robot.name, "joints": tree.robot.joint_names,
+            "collision_spheres": len(tree.spec.collision_spheres), "max_obstacles": tree.layout.max_obstacles,
+            "goal_size": tree.layout.goal_size, "sx_instructions": tree.n_instructions,
+            "build_s": round(tree.timings["total"], 3)}
+    print(json.dumps(info, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in info.items()))
+    return 0
+
+
+def _build(args: argparse.Namespace) -> int:
+    from .codegen.build import build_planner
+
+    res = build_planner(args.spec, out_dir=args.out, name=args.name, opt=args.opt, cc=args.cc,
+                        max_obstacles=args.max_obstacles, force=args.force)
+    if args.json:
+        print(json.dumps({"dir": str(res.dir), "name": res.name, "cached": res.cached, "timings": res.timings,
+                          "library": str(res.library), "c_bytes": res.c_bytes,
+                          "n_instructions": res.n_instructions, "spec_hash": res.spec_hash}, indent=2))
+    else:
+        print(res.summary())
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fabgen", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("robots", help="list the robots that specs can name")
+    r.add_argument("--paths", action="store_true", help="also print each URDF path")
+    r.set_defaults(func=_robots)
+    c = sub.add_parser("check", help="validate a spec and build its symbolic tree (no C)")
+    c.add_argument("spec", help="spec YAML path or shipped spec name (panda, ur5, xarm7)")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=_check)
+    b = sub.add_parser("build", help="generate and compile the C planner library of a spec")
+    b.add_argument("spec", help="spec YAML path or shipped spec name (panda, ur5, xarm7)")
+    b.add_argument("--out", help="output folder [generated/<name>/]")
+    b.add_argument("--name", help="planner name, the C prefix [the spec's name]")
+    b.add_argument("--opt", default="-O1", help="C compiler optimization flags [-O1]")
+    b.add_argument("--cc", help="C compiler [$CC, else cc, else gcc]")
+    b.add_argument("--max-obstacles", type=int, help="override the spec's number of obstacle slots")
+    b.add_argument("--force", action="store_true", help="rebuild even if an identical build exists")
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=_build)
+    _add_stage_parsers(sub)
+    return p
+
+
+def _add_stage_parsers(sub) -> None:
+    """Subcommands of the simulation and tuning stages."""
+    from .sim.cli import add_parser as add_sim_parser
+    from .tune.cli import add_evaluate_parser, add_tune_parser
+
+    add_sim_parser(sub)
+    add_tune_parser(sub)
+    add_evaluate_parser(sub)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (SpecError, RobotError, FormulaError, BuildError) as e:
+        print(f"fabgen {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"fabgen {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
