@@ -1,0 +1,80 @@
+"""``fabgen sim``: metrics on stdout (JSON with --json), trajectory and plot files, parameter files, errors."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import _build
+import numpy as np
+import pytest
+
+from fabgen.params import index, manual_vector
+from fabgen.sim import cli
+from fabgen.sim.params_file import save_params_file
+
+
+@pytest.fixture(scope="module")
+def planner_dir():
+    return str(_build.build("panda", 10).dir)
+
+
+def _main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="fabgen")
+    cli.add_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+def test_json_metrics_and_files(planner_dir, tmp_path, capsys):
+    rc = _main(["sim", planner_dir, "--scenario", "table", "--seed", "3", "--out", str(tmp_path), "--json"])
+    assert rc == 0
+    info = json.loads(capsys.readouterr().out)
+    m = info["metrics"]
+    assert info["scenario"] == "table" and info["seed"] == 3 and m["steps"] == 600
+    assert {"cost", "c_dist", "c_path", "c_clear", "success", "time_to_goal", "min_clearance", "contact_steps",
+            "max_penetration", "planner_time_mean"} <= set(m)
+    assert m["success"] and m["contact_steps"] == 0
+    z = np.load(info["files"]["trajectory"])
+    assert z["q"].shape == (601, 7) and json.loads(str(z["metrics"]))["cost"] == m["cost"]
+    png = open(info["files"]["plot"], "rb").read(8)
+    assert png.startswith(b"\x89PNG")
+
+
+def test_table_output_and_params_file(planner_dir, tmp_path, capsys):
+    vec = manual_vector()
+    vec[index("ex_factor")] = 5.0
+    params = save_params_file(tmp_path / "slow.yaml", vec)
+    assert _main(["sim", planner_dir, "--params", str(params), "--duration", "5", "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "cost" in text and "c_clear" in text and "100 steps" in text
+    z = np.load(tmp_path / "panda_ring_s0.npz")
+    assert z["params"][index("ex_factor")] == 5.0
+
+
+@pytest.mark.parametrize("extra, match", [
+    (["--scenario", "rings"], "unknown scenario"),
+    (["--params", "missing.yaml"], "does not exist"),
+    (["--render-every", "0"], "--render-every"),
+])
+def test_errors_exit_2(planner_dir, tmp_path, capsys, extra, match):
+    assert _main(["sim", planner_dir, "--out", str(tmp_path), *extra]) == cli.EXIT_USAGE
+    assert match in capsys.readouterr().err
+
+
+def test_not_a_planner_folder(tmp_path, capsys):
+    assert _main(["sim", str(tmp_path)]) == cli.EXIT_USAGE
+    assert "not a planner folder" in capsys.readouterr().err
+
+
+def test_render_writes_a_gif_or_says_why_not(planner_dir, tmp_path, capsys):
+    rc = _main(["sim", planner_dir, "--duration", "2", "--render", "--render-every", "10", "--out", str(tmp_path)])
+    captured = capsys.readouterr()
+    if rc == cli.EXIT_USAGE:
+        assert "offscreen rendering is not available" in captured.err and "MUJOCO_GL" in captured.err
+        pytest.skip("no offscreen GL backend on this machine")
+    assert rc == 0
+    from PIL import Image
+
+    with Image.open(tmp_path / "panda_ring_s0.gif") as gif:
+        assert gif.n_frames == 5 and gif.size == (640, 480)
