@@ -310,8 +310,9 @@ class Planner:
             buf.obstacles[:k] = a
         return k
 
-    def _fill(self, q, qdot, goal, obstacles, params) -> PlannerBuffers:
-        """Copy one step's arguments into this thread's buffers (shapes and dtypes checked)."""
+    def _call(self, q, qdot, goal, obstacles, params) -> tuple[int, PlannerBuffers]:
+        """Copy one step's arguments into this thread's buffers (shapes and dtypes checked) and run the C
+        planner on them: ``(status, buffers)``. The hot path of every single-step call."""
         try:
             buf = self._local.buffers
         except AttributeError:
@@ -343,7 +344,7 @@ class Planner:
             else:
                 buf.params[...] = vector_from(params)
             buf._params_version = -1
-        return buf
+        return self._c_compute_packed(buf._inp_ptr, buf.n_obstacles, buf._out_ptr), buf
 
     def _detail(self, status: int, buf: PlannerBuffers) -> str:
         if status == Status.NONFINITE_INPUT:
@@ -364,8 +365,7 @@ class Planner:
         ``qddot`` is filled for status 0 and for :attr:`Status.CONTACT`, zero otherwise. ``out`` (a float64
         array of shape (dof,)) receives qddot instead of a new array. Shape and dtype errors still raise.
         """
-        buf = self._fill(q, qdot, goal, obstacles, params)
-        status = self._c_compute_packed(buf._inp_ptr, buf.n_obstacles, buf._out_ptr)
+        status, buf = self._call(q, qdot, goal, obstacles, params)
         if out is None:
             return status, buf.qddot.copy()
         out[...] = buf.qddot
@@ -379,18 +379,20 @@ class Planner:
             PlannerError: on any negative status (contact included; see :meth:`try_compute`).
             ValueError, TypeError: bad shapes or dtypes.
         """
-        status, qddot = self.try_compute(q, qdot, goal, obstacles, params, out=out)
+        status, buf = self._call(q, qdot, goal, obstacles, params)
         if status:
-            raise PlannerError(status, self.status_string(status), self._detail(status, self._local.buffers))
-        return qddot
+            raise PlannerError(status, self.status_string(status), self._detail(status, buf))
+        if out is None:
+            return buf.qddot.copy()
+        out[...] = buf.qddot
+        return out
 
     __call__ = compute
 
     def compute_ex(self, q, qdot, goal, obstacles=None, params=None) -> StepResult:
         """One step with its diagnostics (contact, min_distance, alpha_ex, alpha_le, beta); never raises on
         a planner status (check ``.status``)."""
-        buf = self._fill(q, qdot, goal, obstacles, params)
-        status = self._c_compute_packed(buf._inp_ptr, buf.n_obstacles, buf._out_ptr)
+        status, buf = self._call(q, qdot, goal, obstacles, params)
         return StepResult(status, buf.qddot.copy(), buf.diagnostics_dict())
 
     def compute_batch(self, q, qdot, goal, obstacles=None, params=None) -> BatchResult:
