@@ -53,7 +53,7 @@ def _p(name: str, low: float, high: float, kind: str, log: bool, manual: float, 
 
 PARAMETERS: tuple[Parameter, ...] = (
     _p("m_base", 0, 1, "float", False, 0.2, "base inertia of the root metric, L_base = 0.5 m_base qdot^T qdot "
-       "(clamped below at M_BASE_FLOOR so the metric stays invertible)"),
+       "(clamped below at 1e-3 inside the planner so the metric stays invertible)"),
     _p("k_geo_col", 0.01, 1, "float", True, 0.03, "obstacle geometry gain, h = -k / x^beta * xdot^2"),
     _p("k_geo_limit", 0.01, 1, "float", True, 0.3, "joint-limit geometry gain"),
     _p("k_geo_self", 0.01, 1, "float", True, 0.03, "self-collision geometry gain"),
@@ -76,7 +76,7 @@ PARAMETERS: tuple[Parameter, ...] = (
        tuned=False),
 )
 
-#: Lower clamp applied to m_base inside the planner: with m_base = 0 and every leaf receding the root
+#: Lower clamp applied to m_base inside the planner (the value in m_base's doc above): with m_base = 0 and every leaf receding the root
 #: metric is singular. The clamp keeps Table 1's bound [0, 1] searchable.
 M_BASE_FLOOR = 1e-3
 
