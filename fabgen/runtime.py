@@ -159,6 +159,9 @@ class Planner:
 
     Raises:
         PlannerLoadError: missing manifest or library, or a library that does not match the manifest.
+
+    Threads: every call may run concurrently with others (each thread gets its own buffers). ``set_params``
+    is not synchronized with calls running in other threads; they see the new values from their next call.
     """
 
     def __init__(self, path: str | Path | Any, params: Mapping[str, float] | Iterable[float] | None = None):

@@ -223,3 +223,22 @@ def test_templates_env_override(monkeypatch, tmp_path):
     monkeypatch.delenv("FABGEN_TEMPLATES")
     assert (templates_dir() / "planner.h.j2").is_file()
     assert os.path.isdir(templates_dir())
+
+
+def test_tree_function_under_another_name_is_wrapped(tmp_path):
+    """A tree whose Function is not called <name>_tree is generated under that symbol (an MX wrapper)."""
+    import dataclasses
+
+    def renamed(spec):
+        t = _build.tree("xarm7", 1)
+        f = t.function
+        g = ca.Function("some_other_name", f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out())
+        return dataclasses.replace(t, spec=spec, function=g)
+
+    res = build_planner("xarm7", out_dir=tmp_path / "x", name="xarm7", max_obstacles=1, tree_builder=renamed)
+    assert "int xarm7_tree(" in res.c_source.read_text()
+    planner = Planner(res.dir)
+    st = _build.random_states(planner.manifest, 20, seed=5)
+    ref = _build.evaluate_tree(_build.tree("xarm7", 1), st)
+    b = planner.compute_batch(st["q"], st["qdot"], st["goal"], st["obstacles"], st["params"])
+    assert _relative_error(b.qddot, ref["qddot"]) <= 1e-9

@@ -44,10 +44,15 @@ class ManifestError(ValueError):
 
 
 def fabgen_version() -> str:
-    """The installed fabgen version (``0+unknown`` when running from a bare source tree)."""
-    try:
+    """The fabgen version: ``fabgen.__version__``, else the installed distribution's, else ``0+unknown``."""
+    import fabgen
+
+    version = getattr(fabgen, "__version__", None)
+    if version:
+        return str(version)
+    try:  # pragma: no cover - fabgen/__init__.py defines __version__
         return importlib.metadata.version("fabgen")
-    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - the package is installed editable
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover
         return "0+unknown"
 
 
