@@ -1,4 +1,4 @@
-"""Command line: ``fabgen robots | check | build | sim | tune | evaluate``."""
+"""Command line: ``fabgen robots | check | build | sim | tune | evaluate | experiments``."""
 
 from __future__ import annotations
 
@@ -74,11 +74,12 @@ def _parser() -> argparse.ArgumentParser:
 def _add_stage_parsers(sub) -> None:
     """Subcommands of the simulation and tuning stages."""
     from .sim.cli import add_parser as add_sim_parser
-    from .tune.cli import add_evaluate_parser, add_tune_parser
+    from .tune.cli import add_evaluate_parser, add_experiments_parser, add_tune_parser
 
     add_sim_parser(sub)
     add_tune_parser(sub)
     add_evaluate_parser(sub)
+    add_experiments_parser(sub)
 
 
 def main(argv: list[str] | None = None) -> int:
