@@ -1,0 +1,88 @@
+"""Benchmark of the MuJoCo harness: wall time of one 600-step (30 s) Panda episode, split into planner and physics.
+
+The compiled Panda planner (10 obstacle slots, manual parameters) runs the reaching-in-ring and -on-table
+scenarios (seed 0) through :class:`fabgen.sim.episode.Simulator`; the scene is compiled once and each
+repetition resets it. ``planner`` is the sum of the timed policy calls, ``physics`` the time of the same
+episode's ``mj_step`` calls replayed alone (same controls, so the same contacts), ``loop`` the rest (state
+copies, commands, contact checks). Target: at most 0.15 s per ring episode.
+
+    python benchmarks/bench_sim.py
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from fabgen.codegen import build_planner
+from fabgen.sim.control import velocity_command
+from fabgen.sim.episode import Simulator
+from fabgen.sim.policy import PlannerPolicy
+from fabgen.sim.scenarios import make_scenario
+from fabgen.spec import load_robot_for
+
+REPEATS = 20
+TARGET_S = 0.15
+
+
+def physics_time(sim: Simulator, result) -> float:
+    """Wall time of the episode's physics steps alone: the recorded commands replayed from the start state."""
+    m, d = sim.model, sim.data
+    nsub, dt = sim.control.substeps, sim.control.dt
+    sim.reset()
+    ctrl = d.ctrl
+    t0 = time.perf_counter()
+    for k in range(len(result.qddot)):
+        velocity_command(result.qdot[k], result.qddot[k], dt, ctrl)
+        mujoco.mj_step(m, d, nstep=nsub)
+    return time.perf_counter() - t0
+
+
+def measure(policy: PlannerPolicy, scenario: str) -> dict:
+    robot = load_robot_for(policy.spec)
+    sim = Simulator(policy.spec, make_scenario(scenario, robot, 0), robot=robot)
+    sim.run(policy)  # warm-up
+    walls, planners, physics = [], [], []
+    for _ in range(REPEATS):
+        r = sim.run(policy)
+        walls.append(r.wall_time)
+        planners.append(float(r.planner_time.sum()))
+        physics.append(physics_time(sim, r))
+    i = int(np.argsort(walls)[len(walls) // 2])  # the median episode, its parts
+    return {"scenario": scenario, "steps": r.metrics.steps, "timestep_s": sim.control.timestep,
+            "substeps": sim.control.substeps, "episode_s": walls[i], "episode_min_s": min(walls),
+            "planner_s": planners[i], "physics_s": float(np.median(physics)),
+            "loop_s": walls[i] - planners[i] - float(np.median(physics)),
+            "planner_step_us": 1e6 * planners[i] / r.metrics.steps,
+            "mj_step_us": 1e6 * float(np.median(physics)) / (r.metrics.steps * sim.control.substeps),
+            "success": r.metrics.success, "contact_steps": r.metrics.contact_steps}
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        policy = PlannerPolicy(build_planner("panda", Path(tmp) / "panda").dir)
+        rows = [measure(policy, s) for s in ("ring", "table")]
+    print(f"{'scenario':>8} {'steps':>5} {'episode [s]':>11} {'min [s]':>8} {'planner [s]':>11} {'physics [s]':>11} "
+          f"{'loop [s]':>8} {'planner/step [us]':>17} {'mj_step [us]':>12}")
+    for r in rows:
+        print(f"{r['scenario']:>8} {r['steps']:>5} {r['episode_s']:>11.4f} {r['episode_min_s']:>8.4f} "
+              f"{r['planner_s']:>11.4f} {r['physics_s']:>11.4f} {r['loop_s']:>8.4f} {r['planner_step_us']:>17.1f} "
+              f"{r['mj_step_us']:>12.2f}")
+    ring = rows[0]
+    targets = {"ring_episode_s": ring["episode_s"], "target_s": TARGET_S, "pass": ring["episode_s"] <= TARGET_S}
+    print(f"ring episode {ring['episode_s']:.4f} s (median of {REPEATS}; target <= {TARGET_S} s); physics step "
+          f"{ring['timestep_s'] * 1e3:g} ms, {ring['substeps']} per control step")
+    out = Path(__file__).parent / "results" / "bench_sim.json"
+    out.write_text(json.dumps({"machine": platform.platform(), "repeats": REPEATS, "rows": rows,
+                               "targets": targets}, indent=2))
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
