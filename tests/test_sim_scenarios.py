@@ -85,6 +85,7 @@ def test_obstacle_vector_layout(panda):
     np.testing.assert_array_equal(vec[40:].reshape(2, 4), [UNUSED_SLOT] * 2)
     with pytest.raises(ScenarioError, match="max_obstacles >= 10"):
         sc.obstacle_vector(5)
+    assert sc.obstacle_vector(0).shape == (0,)  # a planner without obstacle leaves
     np.testing.assert_array_equal(sc.goal_vector(3), sc.goal)
     np.testing.assert_array_equal(sc.goal_vector(6), sc.goal + sc.direction)
 

@@ -200,14 +200,28 @@ class Simulator:
 
 
 _SIMULATORS: OrderedDict[tuple, Simulator] = OrderedDict()
+_ROBOTS: dict[str, Robot] = {}
+
+
+def _spec_key(spec: PlannerSpec) -> str:
+    return json.dumps(spec.to_dict(), sort_keys=True, default=str)
+
+
+def _robot(spec: PlannerSpec, key: str) -> Robot:
+    """The spec's robot, loaded once per spec content."""
+    robot = _ROBOTS.get(key)
+    if robot is None:
+        robot = _ROBOTS[key] = load_robot_for(spec)
+    return robot
 
 
 def simulator_for(spec: PlannerSpec, scenario: Scenario, control: ControlConfig = ControlConfig()) -> Simulator:
     """A cached :class:`Simulator` for (spec content, scenario, control); built on first use."""
-    key = (json.dumps(spec.to_dict(), sort_keys=True, default=str), scenario, control)
+    spec_key = _spec_key(spec)
+    key = (spec_key, scenario, control)
     sim = _SIMULATORS.get(key)
     if sim is None:
-        sim = Simulator(spec, scenario, control)
+        sim = Simulator(spec, scenario, control, robot=_robot(spec, spec_key))
         _SIMULATORS[key] = sim
         while len(_SIMULATORS) > _CACHE_SIZE:
             _SIMULATORS.popitem(last=False)
@@ -220,8 +234,11 @@ def run_episode(policy: Policy, scenario: Scenario | str, params=None, *, seed: 
                 control: ControlConfig = ControlConfig(), tolerance: float = DEFAULT_TOLERANCE) -> EpisodeResult:
     """Run one episode of ``policy`` in ``scenario`` with ``params``.
 
+    The scene of (policy.spec, scenario, control) is compiled on the first call and reused afterwards
+    (a cache of the last 8), so calling this in a loop costs one episode per call.
+
     Args:
-        policy: the planner (:class:`~fabgen.sim.policy.TreePolicy`, the compiled planner's adapter, ...).
+        policy: the planner (:class:`~fabgen.sim.policy.PlannerPolicy`, :class:`~fabgen.sim.policy.TreePolicy`).
         scenario: a :class:`Scenario`, or ``ring``, ``table`` (generated with ``seed``) or a YAML path.
         params: parameter vector or ``{name: value}``; ``None``: the manual values.
         seed: seed of a generated scenario.
@@ -229,6 +246,5 @@ def run_episode(policy: Policy, scenario: Scenario | str, params=None, *, seed: 
         tolerance: goal tolerance of ``success`` [m].
     """
     if not isinstance(scenario, Scenario):
-        sim_robot = load_robot_for(policy.spec)
-        scenario = make_scenario(scenario, sim_robot, seed)
+        scenario = make_scenario(scenario, _robot(policy.spec, _spec_key(policy.spec)), seed)
     return simulator_for(policy.spec, scenario, control).run(policy, params, tolerance=tolerance)

@@ -44,7 +44,8 @@ import numpy as np
 W_DIST, W_PATH, W_CLEAR = 0.7, 0.1, 0.2
 #: cost of an episode whose planner failed
 FAILURE_COST = 10.0
-#: goal tolerance of ``success`` and ``time_to_goal`` [m]
+#: goal tolerance of ``success`` and ``time_to_goal`` [m]: the ``epsilon`` of the reference's goal definitions
+#: (mpscenes sub-goals in the fabrics Panda examples)
 DEFAULT_TOLERANCE = 0.05
 _D0_FLOOR = 1e-3
 _CLEARANCE_FLOOR = 0.01

@@ -144,7 +144,13 @@ class Scenario:
         return np.array(self.obstacles, dtype=float).reshape(-1, OBSTACLE_STRIDE)
 
     def obstacle_vector(self, max_obstacles: int) -> np.ndarray:
-        """The planner's flat obstacle input (``4 * max_obstacles``), unused slots disabled."""
+        """The planner's flat obstacle input (``4 * max_obstacles``), unused slots disabled.
+
+        A planner without obstacle slots (its spec turns the obstacle leaves off) gets an empty input: the
+        obstacles are then only in the simulation.
+        """
+        if max_obstacles == 0:
+            return np.zeros(0)
         if len(self.obstacles) > max_obstacles:
             raise ScenarioError(f"scenario {self.name} has {len(self.obstacles)} obstacles, the planner "
                                 f"{max_obstacles} slots; rebuild it with max_obstacles >= {len(self.obstacles)}")
