@@ -11,6 +11,8 @@ Panda spec with 1, 10 and 50 obstacle slots, every slot in use, side by side in 
   written in place, one foreign call), the same 64 states per round;
 * CasADi: the tree's ``casadi.Function`` called from Python with DM arguments.
 
+Every timing is the smallest of 3 medians (the machine is shared; the three are measured interleaved).
+
 Targets (2 cores): 10 obstacles <= 10 us in C, ctypes <= 1.3x C, 50 obstacles <= 40 us in C, build <= 10 s at
 10 and <= 20 s at 50, C size 50/10 <= 1.5. Prints a table and writes benchmarks/results/bench_planner.json.
 
@@ -20,6 +22,7 @@ Targets (2 cores): 10 obstacles <= 10 us in C, ctypes <= 1.3x C, 50 obstacles <=
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import platform
@@ -40,6 +43,7 @@ from fabgen.runtime import Planner
 
 SLOTS = (1, 10, 50)
 N_STATES = 64
+REPEATS = 3
 Q0 = np.array([0, -1, 0, -1.501, 0, 1.8675, 0.0])
 RESULTS = Path(__file__).parent / "results" / "bench_planner.json"
 
@@ -113,9 +117,13 @@ def time_ctypes(planner: Planner, packed: np.ndarray, n_obstacles: int, rounds: 
             "buffers_step_us": _median_per_call(fast, rounds, N_STATES)}
 
 
+@functools.lru_cache(maxsize=None)
+def _tree_function(n_obstacles_slots: int) -> ca.Function:
+    return build_tree("panda", max_obstacles=n_obstacles_slots).function
+
+
 def time_casadi(n_obstacles_slots: int, packed: np.ndarray, rounds: int) -> float:
-    tree = build_tree("panda", max_obstacles=n_obstacles_slots)
-    f = tree.function
+    f = _tree_function(n_obstacles_slots)
     sizes = [f.size1_in(i) for i in range(f.n_in())]
     bounds = np.cumsum([0] + sizes)
     args = [[ca.DM(packed[i, bounds[k]:bounds[k + 1]]) for k in range(f.n_in())] for i in range(N_STATES)]
@@ -131,9 +139,15 @@ def measure(n: int, rounds: int, workdir: Path, cc: str) -> dict:
     build = build_planner("panda", out_dir=workdir / f"panda_{n}", max_obstacles=n, force=True, cc=cc)
     planner = Planner(build.dir)
     packed = make_states(planner, n)
-    c = time_in_c(build, planner, packed, n, rounds, cc)
-    py = time_ctypes(planner, packed, n, max(rounds // 2, 20))
-    cas = time_casadi(n, packed, max(rounds // 20, 5))
+    # a shared machine: each figure is the smallest of REPEATS medians, measured interleaved
+    cs, pys, cass = [], [], []
+    for _ in range(REPEATS):
+        cs.append(time_in_c(build, planner, packed, n, rounds, cc))
+        pys.append(time_ctypes(planner, packed, n, max(rounds // 2, 20)))
+        cass.append(time_casadi(n, packed, max(rounds // 20, 5)))
+    c = min(cs, key=lambda r: r["median_us"])
+    py = {k: min(r[k] for r in pys) for k in pys[0]}
+    cas = min(cass)
     t = build.timings
     return {"obstacles": n, "sx_instructions": build.n_instructions, "c_bytes": build.c_bytes,
             "symbolic_s": t["symbolic"], "codegen_s": t["codegen"], "compile_s": t["compile"],

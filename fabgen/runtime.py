@@ -34,6 +34,7 @@ Status.__doc__ = "Status codes of the generated C API (0: success, negative: err
 _STATUS_DOC = {value: doc for _, value, doc in STATUS_CODES}
 
 _F64 = np.dtype(np.float64)
+_ND = np.ndarray
 _c_double_p = ctypes.c_void_p
 
 
@@ -112,7 +113,7 @@ class PlannerBuffers:
     """
 
     __slots__ = ("planner", "inp", "out", "q", "qdot", "goal", "obstacles", "params", "qddot", "diagnostics",
-                 "n_obstacles", "_inp_ptr", "_out_ptr", "_params_version", "_flat_obstacles")
+                 "n_obstacles", "_inp_ptr", "_out_ptr", "_params_version", "_obstacle_rows")
 
     def __init__(self, planner: "Planner"):
         self.planner = planner
@@ -120,9 +121,9 @@ class PlannerBuffers:
         self.out = np.zeros(planner._n_out)
         views = {name: self.inp[off:off + size] for name, (off, size) in planner._offsets.items()}
         self.q, self.qdot, self.goal, self.params = views["q"], views["qdot"], views["goal"], views["params"]
-        self._flat_obstacles = views["obstacles"]
         #: (max_obstacles, 4) rows of x, y, z, radius; only the first n_obstacles are used
         self.obstacles = views["obstacles"].reshape(planner.max_obstacles, planner.obstacle_stride)
+        self._obstacle_rows = [self.obstacles[:k] for k in range(planner.max_obstacles + 1)]
         self.qddot = self.out[:planner.dof]
         self.diagnostics = self.out[planner.dof:]
         self.n_obstacles = 0
@@ -187,6 +188,8 @@ class Planner:
         self._n_in = sum(p["size"] for p in lay["inputs"])
         self._n_out = sum(p["size"] for p in lay["outputs"])
         self._shape_q, self._shape_goal = (self.dof,), (self.goal_size,)
+        #: the (k, 4) obstacle shapes of the fast path, k = 0 .. max_obstacles
+        self._obstacle_shapes = frozenset((k, self.obstacle_stride) for k in range(self.max_obstacles + 1))
         self._lib = self._load_library()
         self._check_library()
         self._params = np.array(vector_from(params), dtype=float)
@@ -227,6 +230,9 @@ class Planner:
                                        "planner") from None
             fn.restype, fn.argtypes = restype, argtypes
             setattr(self, f"_c_{short}", fn)
+        # the hot path: no argtypes (80 ns less per call); only PlannerBuffers calls it, always with
+        # (c_void_p, int, c_void_p)
+        self._c_compute_packed.argtypes = None
         return lib
 
     def _check_library(self) -> None:
@@ -321,21 +327,21 @@ class Planner:
         except AttributeError:
             buf = self._thread_buffers()
         # fast path: float64 ndarrays of the right shape; anything else goes through _bad_shape
-        if q.__class__ is not np.ndarray or q.shape != self._shape_q or q.dtype is not _F64:
+        shape_q = self._shape_q
+        if q.__class__ is not _ND or q.shape != shape_q or q.dtype is not _F64:
             q = self._bad_shape(q, "q", self.dof)
-        if qdot.__class__ is not np.ndarray or qdot.shape != self._shape_q or qdot.dtype is not _F64:
+        if qdot.__class__ is not _ND or qdot.shape != shape_q or qdot.dtype is not _F64:
             qdot = self._bad_shape(qdot, "qdot", self.dof)
-        if goal.__class__ is not np.ndarray or goal.shape != self._shape_goal or goal.dtype is not _F64:
+        if goal.__class__ is not _ND or goal.shape != self._shape_goal or goal.dtype is not _F64:
             goal = self._bad_shape(goal, "goal", self.goal_size)
         buf.q[...] = q
         buf.qdot[...] = qdot
         buf.goal[...] = goal
         if obstacles is None:
             buf.n_obstacles = 0
-        elif (obstacles.__class__ is np.ndarray and obstacles.ndim == 2 and obstacles.dtype is _F64
-              and obstacles.shape[1] == self.obstacle_stride and obstacles.shape[0] <= self.max_obstacles):
+        elif obstacles.__class__ is _ND and obstacles.shape in self._obstacle_shapes and obstacles.dtype is _F64:
             k = buf.n_obstacles = obstacles.shape[0]
-            buf.obstacles[:k] = obstacles
+            buf._obstacle_rows[k][...] = obstacles
         else:
             buf.n_obstacles = self._put_obstacles(buf, obstacles)
         if params is None:
