@@ -15,10 +15,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from .control import ControlConfig  # noqa: E402
 from .episode import EpisodeResult, Simulator, run_episode, simulator_for  # noqa: E402
 from .metrics import FAILURE_COST, EpisodeMetrics  # noqa: E402
-from .policy import Policy, TreePolicy  # noqa: E402
+from .params_file import ParamsFileError, load_params_file, save_params_file  # noqa: E402
+from .policy import PlannerPolicy, Policy, TreePolicy  # noqa: E402
 from .scenarios import Scenario, ScenarioError, load_scenario_file, make_scenario  # noqa: E402
 from .scene import Scene, Table, build_scene  # noqa: E402
 
-__all__ = ["FAILURE_COST", "ControlConfig", "EpisodeMetrics", "EpisodeResult", "Policy", "Scenario", "ScenarioError",
-           "Scene", "Simulator", "Table", "TreePolicy", "build_scene", "load_scenario_file", "make_scenario",
-           "run_episode", "simulator_for"]
+__all__ = ["FAILURE_COST", "ControlConfig", "EpisodeMetrics", "EpisodeResult", "ParamsFileError", "PlannerPolicy",
+           "Policy", "Scenario", "ScenarioError", "Scene", "Simulator", "Table", "TreePolicy", "build_scene",
+           "load_params_file", "load_scenario_file", "make_scenario", "run_episode", "save_params_file",
+           "simulator_for"]
