@@ -222,8 +222,9 @@ class Robot:
         return Rj @ ca.DM(f.placement.rotation), pj + Rj @ ca.DM(f.placement.translation)
 
     def fk_function(self, frames: Sequence[str] | None = None) -> ca.Function:
-        """CasADi Function q -> (R_f, p_f) for each frame (all frames by default), outputs interleaved."""
-        frames = list(frames or self.frame_names)
+        """CasADi Function q -> (R_f, p_f) for each distinct frame (all frames by default), outputs
+        interleaved in first-occurrence order."""
+        frames = list(dict.fromkeys(frames or self.frame_names))
         q = ca.SX.sym("q", self.dof)
         poses = self.joint_poses(q)
         outs, names = [], []

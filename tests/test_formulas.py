@@ -1,6 +1,5 @@
 """Leaf formulas: parsing, fabric-rule checks, custom formulas in a spec."""
 
-import copy
 
 import pytest
 import yaml

@@ -1,6 +1,5 @@
 """Leaves against independent computations: finite-difference Euler-Lagrange and the numerical chain rule."""
 
-import copy
 
 import numpy as np
 import pinocchio as pin
@@ -12,7 +11,7 @@ from fabgen.fabric.leaves.limits import JointLimitLeaves
 from fabgen.fabric.leaves.obstacles import ObstacleLeaves
 from fabgen.fabric.leaves.self_collision import SelfCollisionLeaves
 from fabgen.params import index, manual_vector
-from fabgen.spec import SPECS_DIR, load_robot_for, parse_spec
+from fabgen.spec import SPECS_DIR, parse_spec
 
 FAMILIES = [(JointLimitLeaves, "limit"), (ObstacleLeaves, "col"), (SelfCollisionLeaves, "self")]
 

@@ -1,12 +1,11 @@
 """Acceptance: the compiled planner with the manual parameters in the paper's scenarios, 10 seeds each.
 
-Measured (compiled planner, manual parameters, goal tolerance 0.05 m, success = reached and no MuJoCo contact):
-Panda ring 10/10, Panda table 7/10, UR5 ring 10/10, xArm7 ring 10/10. The three table misses are not the
-simulator's: seed 1 puts an obstacle 1.2 cm inside the hand's collision sphere at the goal (the scenario's
-0.15 m xy exclusion is smaller than obstacle radius + sphere radius), so the planner stops 5.5 cm short;
-seeds 4 and 6 touch obstacles with panda_link5's mesh where the spec's spheres do not cover it (the
-wrist-side hump of link5 reaches 0.13 m from the link origin, its sphere 0.08 m). Two more spheres on
-panda_link5 (the ``PANDA_LINK5`` variant below) remove every table contact: 8/10.
+Success = reached within the goal tolerance (0.05 m) with no MuJoCo contact. With the paper's five Panda
+spheres the table scenario gave 7/10: seeds 4 and 6 touched obstacles with panda_link5's mesh where the
+spheres do not cover it (its wrist-side hump reaches 0.13 m from the link origin, its sphere 0.08 m). The
+shipped spec adds two spheres on panda_link5, which removes every table contact. Seed 1 stays a miss of
+the scenario, not the planner: it puts an obstacle 1.2 cm inside the hand's sphere at the goal (the 0.15 m xy
+exclusion of REFERENCE.md is smaller than obstacle radius + sphere radius), so the planner stops short.
 """
 
 from __future__ import annotations
@@ -16,19 +15,15 @@ from dataclasses import replace
 import _build
 import numpy as np
 import pytest
-import yaml
 
-from fabgen.codegen import build_planner
 from fabgen.fabric import build_tree
 from fabgen.sim.episode import Simulator
 from fabgen.sim.metrics import FAILURE_COST
 from fabgen.sim.policy import PlannerPolicy, TreePolicy
 from fabgen.sim.scenarios import make_scenario
-from fabgen.spec import SPECS_DIR, load_robot_for
+from fabgen.spec import load_robot_for
 
 SEEDS = range(10)
-EXTRA_LINK5_SPHERES = [{"link": "panda_link5", "radius": 0.06, "offset": [0, 0.075, 0]},
-                       {"link": "panda_link5", "radius": 0.065, "offset": [0, 0.03, -0.16]}]
 
 
 def _policy(robot: str) -> PlannerPolicy:
@@ -52,20 +47,8 @@ def test_ring_reached_without_contact(robot):
 
 
 @pytest.mark.slow
-def test_table_panda_with_the_papers_spheres():
+def test_table_panda_reached_without_contact():
     n, rows = _reached_without_contact(_policy("panda"), "table")
-    assert n >= 7, rows  # 7/10 measured; see the module docstring for the three misses
-
-
-@pytest.mark.slow
-def test_table_panda_with_link5_covered(tmp_path_factory):
-    spec = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())
-    spec["name"] = "panda_link5"
-    spec["collision_spheres"] += EXTRA_LINK5_SPHERES
-    path = tmp_path_factory.mktemp("spec") / "panda_link5.yaml"
-    path.write_text(yaml.safe_dump(spec))
-    policy = PlannerPolicy(build_planner(path, out_dir=_build.root() / "panda_link5").dir)
-    n, rows = _reached_without_contact(policy, "table")
     assert n >= 8, rows
     assert all(contacts == 0 for *_, contacts, _ in rows), rows
 

@@ -70,7 +70,7 @@ def test_loop_shapes_and_determinism(sim):
     a = sim.run(JointPD())
     b = sim.run(JointPD())
     assert a.q.shape == (601, 7) and a.qdot.shape == (601, 7) and a.qddot.shape == (600, 7)
-    assert a.ee.shape == (601, 3) and a.spheres.shape == (601, 5, 3) and a.t[-1] == pytest.approx(30.0)
+    assert a.ee.shape == (601, 3) and a.spheres.shape == (601, len(SPEC.obstacle_spheres()), 3) and a.t[-1] == pytest.approx(30.0)
     assert a.penetration.shape == a.planner_time.shape == (600,)
     np.testing.assert_array_equal(a.q, b.q)  # data is reset between episodes
     np.testing.assert_array_equal(a.q[0], sim.scenario.start)

@@ -42,13 +42,15 @@ def test_sphere_sites_follow_the_spec(robot_scene):
     spec, robot, scene = robot_scene
     m, d = scene.model, mujoco.MjData(scene.model)
     spheres = spec.obstacle_spheres()
-    fk = robot.fk_function([s.link for s in spheres])
+    links = list(dict.fromkeys(s.link for s in spheres))
+    fk = robot.fk_function(links)
     q = robot.random_configuration(np.random.default_rng(1))
     d.qpos[:] = q
     mujoco.mj_kinematics(m, d)
     out = fk(q)
     for i, s in enumerate(spheres):
-        R, p = np.array(out[2 * i]), np.array(out[2 * i + 1]).ravel()
+        k = links.index(s.link)
+        R, p = np.array(out[2 * k]), np.array(out[2 * k + 1]).ravel()
         np.testing.assert_allclose(d.site_xpos[scene.sphere_sites[i]], p + R @ np.array(s.offset), atol=1e-9)
     np.testing.assert_allclose(scene.sphere_radii, [s.radius for s in spheres])
 

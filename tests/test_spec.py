@@ -26,9 +26,10 @@ def test_shipped_specs_load(name):
 
 def test_panda_spec_matches_reference_collision_setup():
     s = load_spec("panda")
-    radii = {c.link: c.radius for c in s.obstacle_spheres()}
-    assert radii == {"panda_link4": 0.1, "panda_link5": 0.08, "panda_link7": 0.08, "panda_link8": 0.1,
-                     "panda_hand": 0.08}
+    at_origin = {c.link: c.radius for c in s.obstacle_spheres() if c.offset == (0, 0, 0)}
+    assert at_origin == {"panda_link4": 0.1, "panda_link5": 0.08, "panda_link7": 0.08, "panda_link8": 0.1,
+                         "panda_hand": 0.08}
+    assert [c.link for c in s.obstacle_spheres() if c.offset != (0, 0, 0)] == ["panda_link5", "panda_link5"]
     assert s.self_collision_pairs == [("panda_hand", "panda_link2"), ("panda_hand", "panda_link4")]
 
 

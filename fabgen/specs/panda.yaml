@@ -1,4 +1,5 @@
-# Franka Panda, collision setup of the paper's experiments (optuna_fabrics).
+# Franka Panda: the collision setup of the paper's experiments (optuna_fabrics), plus two spheres that
+# cover panda_link5.
 name: panda
 robot: panda
 joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
@@ -9,6 +10,10 @@ collision_spheres:
   - {link: panda_link7, radius: 0.08}
   - {link: panda_link8, radius: 0.1}
   - {link: panda_hand, radius: 0.08}
+  # beyond the paper's five: panda_link5's wrist-side hump reaches 0.13 m from the link origin, outside
+  # the 0.08 m sphere; these two cover it (without them the mesh touches obstacles on the table)
+  - {link: panda_link5, radius: 0.06, offset: [0, 0.075, 0]}
+  - {link: panda_link5, radius: 0.065, offset: [0, 0.03, -0.16]}
   # self-collision only: the upper arm, which the hand must not hit
   - {link: panda_link2, radius: 0.1, obstacles: false}
 self_collision_pairs:
