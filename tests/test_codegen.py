@@ -173,6 +173,12 @@ def test_identical_build_is_cached_and_changes_rebuild(tmp_path):
     assert Planner(renamed.dir).compute(np.zeros(6), np.zeros(6), np.array([0.3, 0.2, 0.4, 0, 0, 1.0])).shape == (6,)
 
 
+def test_relative_output_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = build_planner("ur5", out_dir="rel/ur5", max_obstacles=1)
+    assert res.dir == tmp_path / "rel" / "ur5" and res.library.is_file()
+
+
 def test_missing_compiler_is_a_clear_error(tmp_path):
     with pytest.raises(CompilerNotFound, match="no C compiler found"):
         build_planner("panda", out_dir=tmp_path / "x", cc="/nonexistent/bin/cc", max_obstacles=1)

@@ -192,7 +192,7 @@ def build_planner(spec_or_path: PlannerSpec | str | Path, out_dir: str | Path | 
     t_start = time.perf_counter()
     spec = _resolve_spec(spec_or_path, name, max_obstacles)
     name = spec.name
-    out = Path(out_dir) if out_dir is not None else Path.cwd() / "generated" / name
+    out = (Path(out_dir) if out_dir is not None else Path.cwd() / "generated" / name).resolve()
     if out.exists() and not out.is_dir():
         raise _compile.BuildError(f"output path {out} exists and is not a folder; pass another --out")
     flags = _compile.parse_opt(opt)
