@@ -8,10 +8,15 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from .codegen import BuildResult, build_planner
 from .fabric import PlannerTree, build_tree
 from .params import PARAMETERS, manual_vector, vector_from
 from .robot import Robot, available_robots, load_robot
+from .runtime import Planner, PlannerError, PlannerLoadError, Status
 from .spec import PlannerSpec, SpecError, load_spec
 
-__all__ = ["PARAMETERS", "PlannerSpec", "PlannerTree", "Robot", "SpecError", "__version__", "available_robots",
-           "build_tree", "load_robot", "load_spec", "manual_vector", "vector_from"]
+# The simulation and tuning stages (fabgen.sim, fabgen.tune) import MuJoCo and Optuna; they are not
+# re-exported here so that `import fabgen` stays light for users who only build and run planners.
+__all__ = ["PARAMETERS", "BuildResult", "Planner", "PlannerError", "PlannerLoadError", "PlannerSpec", "PlannerTree",
+           "Robot", "SpecError", "Status", "__version__", "available_robots", "build_planner", "build_tree",
+           "load_robot", "load_spec", "manual_vector", "vector_from"]

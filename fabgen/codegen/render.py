@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 from pathlib import Path
 from typing import Any, Callable
 
@@ -29,9 +30,15 @@ OUTPUTS: dict[str, str] = {
 
 
 def templates_dir() -> Path:
-    """The folder of the jinja2 templates (``$FABGEN_TEMPLATES`` or ``templates/`` at the repository root)."""
+    """The folder of the jinja2 templates: ``$FABGEN_TEMPLATES``, else ``templates/`` at the repository root
+    (editable install), else ``<prefix>/share/fabgen/templates`` (wheel install)."""
     env = os.environ.get("FABGEN_TEMPLATES")
-    d = Path(env) if env else Path(__file__).resolve().parents[2] / "templates"
+    if env:
+        d = Path(env)
+    else:
+        d = Path(__file__).resolve().parents[2] / "templates"
+        if not d.is_dir():
+            d = Path(sys.prefix) / "share" / "fabgen" / "templates"
     if not (d / "planner.h.j2").is_file():
         raise FileNotFoundError(f"fabgen's C templates are not in {d}; reinstall fabgen from its repository "
                                 "(pip install -e .) or set FABGEN_TEMPLATES to the folder holding planner.h.j2")
