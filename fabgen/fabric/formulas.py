@@ -74,6 +74,10 @@ def to_casadi(expr: sp.Expr, x: ca.SX, xdot: ca.SX, params: ca.SX) -> ca.SX:
     args = [X, XDOT, *_PARAM_SYMBOLS.values()]
     # sympy prints sign() as a Python conditional; route it to CasADi's sign (derivative 0) instead
     expr = expr.replace(sp.sign, _SIGN)
+    # x^e with a parameter exponent as exp(e log x): x >= X_FLOOR > 0, and one log(x) plus one exp per
+    # exponent is shared by the energy, its derivatives and the geometry (pow() would be called for each)
+    expr = expr.replace(lambda e: e.is_Pow and e.base == X and not e.exp.is_Number,
+                        lambda e: sp.exp(e.exp * sp.log(X)))
     fn = sp.lambdify(args, expr, modules=[_CASADI])
     return fn(x, xdot, *[params[i] for i in range(len(PARAM_NAMES))]) + ca.SX(0)
 
