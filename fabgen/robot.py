@@ -162,7 +162,7 @@ class Robot:
         full_model: the model as loaded (all joints), used to build the simulation scene.
         joint_names: actuated joints, in the order of ``q``.
         locked: locked joints of ``full_model`` and the values they are held at.
-        q_min, q_max: joint limits from the model.
+        q_min, q_max: joint limits from the model ([-pi, pi] for continuous joints, see :attr:`limited`).
     """
 
     name: str
@@ -178,6 +178,12 @@ class Robot:
     @property
     def dof(self) -> int:
         return len(self.joint_names)
+
+    @property
+    def limited(self) -> np.ndarray:
+        """Per actuated joint: True when it has position limits (continuous joints have none; their
+        q_min/q_max of -pi/pi only bound random sampling)."""
+        return np.array([not st.continuous for st in self._steps])
 
     @property
     def frame_names(self) -> list[str]:

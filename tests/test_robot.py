@@ -7,12 +7,14 @@ import pytest
 
 from fabgen.robot import RobotError, available_robots, load_robot
 
-ROBOTS = {"panda": [f"panda_joint{i}" for i in range(1, 8)], "ur5": None, "xarm7": None}
+ROBOTS = {"panda": [f"panda_joint{i}" for i in range(1, 8)], "ur5": None, "xarm7": None,
+          # prismatic (aligned and unaligned) finger joints actuated; continuous joints
+          "panda_fingers": None, "double_pendulum_continuous": None}
 
 
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_fk_and_jacobians_match_pinocchio(name):
-    robot = load_robot(name, ROBOTS[name])
+    robot = load_robot(name.replace("panda_fingers", "panda"), ROBOTS[name])
     frames = robot.frame_names
     q = ca.SX.sym("q", robot.dof)
     poses = robot.joint_poses(q)
@@ -44,6 +46,14 @@ def test_fk_and_jacobians_match_pinocchio(name):
             np.testing.assert_allclose(np.array(res[4 * k + 1]).ravel(), M.translation, atol=1e-10, rtol=0)
             np.testing.assert_allclose(np.array(res[4 * k + 2]), J[:3], atol=1e-9, rtol=0)
             np.testing.assert_allclose(np.array(res[4 * k + 3]), J[3:], atol=1e-9, rtol=0)
+
+
+def test_joint_kinds():
+    fingers = load_robot("panda")
+    assert fingers.dof == 9 and [st.kind for st in fingers._steps][-2:] == ["prismatic", "prismatic"]
+    pendulum = load_robot("double_pendulum_continuous")
+    assert pendulum.dof == 2 and not pendulum.limited.any()
+    assert pendulum.pinocchio_q(np.array([0.3, -1.0])).shape == (4,)
 
 
 def test_panda_fingers_locked_and_limits():

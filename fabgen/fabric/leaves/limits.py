@@ -1,12 +1,14 @@
 """Joint-limit leaves: two per actuated joint.
 
 Maps ``x_lower = q_i - q_min_i`` (``J = e_i``) and ``x_upper = q_max_i - q_i`` (``J = -e_i``), both with
-``Jdot = 0``, so the pullback is ``M_q[i, i] += m`` and ``f_q[i] += +-f``.
+``Jdot = 0``, so the pullback is ``M_q[i, i] += m`` and ``f_q[i] += +-f``. Continuous joints have no
+limits and no limit leaves.
 """
 
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 from ..algebra import WeightedSpec
 from .base import X_FLOOR, Contribution, LeafFamily
@@ -22,7 +24,7 @@ class JointLimitLeaves(LeafFamily):
         f = ca.SX.zeros(n, 1)
         f_le = ca.SX.zeros(n, 1)
         L = ca.SX(0)
-        for i in range(n):
+        for i in np.flatnonzero(ctx.robot.limited):
             for sign, x in ((1.0, ctx.q[i] - ctx.robot.q_min[i]), (-1.0, ctx.robot.q_max[i] - ctx.q[i])):
                 leaf = self.scalar(ca.fmax(x, X_FLOOR), sign * ctx.qdot[i], ctx.params)
                 M[i, i] += leaf.M
