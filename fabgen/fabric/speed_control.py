@@ -15,6 +15,13 @@ implementation's sign convention (an energization coefficient ``alpha`` enters a
 i.e. the paper's ``qddot = -h_2 - M^-1 dpsi + alpha_ex qdot - beta qdot`` with its sign convention
 for ``alpha_ex``. The ``max`` term adds damping whenever the speed regulation would inject more energy
 than the unforced fabric conserves, which keeps the system convergent.
+
+Behaviour worth knowing when tuning: ``-h_f - alpha_ex0 qdot`` lets the attractor change the execution
+energy freely, ``-h_f - alpha_expsi qdot`` holds it constant. With ``ex_factor >= 1`` (Table 1's range)
+``s_eta`` grows with ``L_ex`` from 0.27 at rest towards 1, so the regulation is strongest when the robot is
+slow: near a goal the attractor's push along the motion is mostly cancelled and the final approach can
+creep (measured with the manual parameters and the tool-axis sub-goal: ~0.05 rad/s for several seconds).
+Larger ``ex_factor`` makes ``s_eta`` rise sooner and the approach faster, which is what tuning finds.
 """
 
 from __future__ import annotations
