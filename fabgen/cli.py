@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from .codegen.compile import BuildError
+from .codegen.compile import DEFAULT_OPT, BuildError
 from .fabric.formulas import FormulaError
 from .robot import RobotError
 from .spec import SpecError
@@ -61,7 +61,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("spec", help="spec YAML path or shipped spec name (panda, ur5, xarm7)")
     b.add_argument("--out", help="output folder [generated/<name>/]")
     b.add_argument("--name", help="planner name, the C prefix [the spec's name]")
-    b.add_argument("--opt", default="-O1", help="C compiler optimization flags [-O1]")
+    b.add_argument("--opt", default=DEFAULT_OPT, help=f"C compiler optimization flags [{DEFAULT_OPT}]")
     b.add_argument("--cc", help="C compiler [$CC, else cc, else gcc]")
     b.add_argument("--max-obstacles", type=int, help="override the spec's number of obstacle slots")
     b.add_argument("--force", action="store_true", help="rebuild even if an identical build exists")

@@ -104,14 +104,14 @@ def manual_vector() -> np.ndarray:
 
 
 def vector_from(values: Mapping[str, float] | Iterable[float] | None = None, *,
-                check_bounds: bool = False) -> np.ndarray:
-    """A full parameter vector from a dict by name (missing names keep their manual value), a full
-    sequence in table order, or ``None`` (the manual values).
+                check_bounds: bool = False, base: np.ndarray | None = None) -> np.ndarray:
+    """A full parameter vector from a dict by name (missing names keep their value in ``base``, by default
+    the manual values), a full sequence in table order, or ``None`` (``base``, by default the manual values).
 
     Raises ``KeyError`` for an unknown name, ``ValueError`` for a wrong length, a non-finite value or
     (with ``check_bounds``) a value outside its bounds.
     """
-    vec = manual_vector()
+    vec = manual_vector() if base is None else np.array(base, dtype=float).reshape(N_PARAMS)
     if values is None:
         return vec
     if isinstance(values, Mapping):

@@ -97,26 +97,6 @@ def package_dirs_for(urdf: Path) -> list[str]:
     return dirs
 
 
-def resolve_mesh_path(uri: str, urdf: Path) -> Path:
-    """Resolve a URDF mesh ``filename`` (``package://pkg/rel``, ``file://`` or relative) to a file path."""
-    if uri.startswith("package://"):
-        rest = uri[len("package://"):]
-        for d in package_dirs_for(urdf):
-            cand = Path(d) / rest
-            if cand.is_file():
-                return cand
-            # package://pkg/rel where the folder is the package itself
-            pkg, _, rel = rest.partition("/")
-            cand = Path(d) / rel
-            if Path(d).name == pkg and cand.is_file():
-                return cand
-        raise RobotError(f"mesh {uri!r} of {urdf} not found under {package_dirs_for(urdf)}")
-    if uri.startswith("file://"):
-        return Path(uri[len("file://"):])
-    p = Path(uri)
-    return p if p.is_absolute() else (urdf.parent / p)
-
-
 @dataclass(frozen=True)
 class _JointStep:
     """One moving joint of the reduced model, as the FK walker needs it."""

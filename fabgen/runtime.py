@@ -31,7 +31,6 @@ from .params import vector_from
 
 Status = enum.IntEnum("Status", {name.removeprefix("ERR_"): value for name, value, _ in STATUS_CODES})
 Status.__doc__ = "Status codes of the generated C API (0: success, negative: error)."
-_STATUS_DOC = {value: doc for _, value, doc in STATUS_CODES}
 
 _F64 = np.dtype(np.float64)
 _ND = np.ndarray
@@ -351,7 +350,7 @@ class Planner:
             if params.__class__ is np.ndarray and params.shape == (self.n_params,):
                 buf.params[...] = self._array(params, "params")
             else:
-                buf.params[...] = vector_from(params)
+                buf.params[...] = vector_from(params, base=self._params)
             buf._params_version = -1
         return self._c_compute_packed(buf._inp_ptr, buf.n_obstacles, buf._out_ptr), buf
 
@@ -382,7 +381,8 @@ class Planner:
 
     def compute(self, q, qdot, goal, obstacles=None, params=None, *, out: np.ndarray | None = None) -> np.ndarray:
         """Joint accelerations for the state (q, qdot), the goal and obstacles ((k, 4) rows of x, y, z, radius,
-        k <= max_obstacles, or None). ``params``: a vector or dict for this call only [the planner's params].
+        k <= max_obstacles, or None). ``params``: a vector, or a dict by name applied over the planner's
+        params, for this call only [the planner's params].
 
         Raises:
             PlannerError: on any negative status (contact included; see :meth:`try_compute`).
@@ -440,7 +440,7 @@ class Planner:
         if params is None:
             p, p_stride = self._params.copy(), 0
         elif isinstance(params, Mapping) or np.ndim(params) == 1:
-            p, p_stride = vector_from(params), 0
+            p, p_stride = vector_from(params, base=self._params), 0
         else:
             p, p_stride = self._per_state(params, "params", n, self.n_params)
         qddot = np.empty((n, self.dof))

@@ -80,6 +80,13 @@ def test_params_by_vector_and_by_name(planner, goal):
     np.testing.assert_array_equal(p2.compute(Q0, qd, goal), base)
     p2.params = vec
     np.testing.assert_array_equal(p2.params, vec)
+    # a per-call dict applies over the planner's own params, not over the manual values
+    both = vec.copy()
+    both[PARAM_NAMES.index("B_min")] = 0.5
+    np.testing.assert_array_equal(p2.compute(Q0, qd, goal, params={"B_min": 0.5}),
+                                  planner.compute(Q0, qd, goal, params=both))
+    np.testing.assert_array_equal(p2.compute_batch(Q0[None], qd[None], goal, params={"B_min": 0.5}).qddot[0],
+                                  planner.compute(Q0, qd, goal, params=both))
     with pytest.raises(KeyError, match="valid names: m_base, k_geo_col"):
         planner.compute(Q0, qd, goal, params={"B_maxx": 1.0})
     with pytest.raises(KeyError, match="B_maxx"):

@@ -5,7 +5,7 @@ spheres the table scenario gave 7/10: seeds 4 and 6 touched obstacles with panda
 spheres do not cover it (its wrist-side hump reaches 0.13 m from the link origin, its sphere 0.08 m). The
 shipped spec adds two spheres on panda_link5, which removes every table contact. Seed 1 stays a miss of
 the scenario, not the planner: it puts an obstacle 1.2 cm inside the hand's sphere at the goal (the 0.15 m xy
-exclusion of REFERENCE.md is smaller than obstacle radius + sphere radius), so the planner stops short.
+exclusion of the paper's scenario is smaller than obstacle radius + sphere radius), so the planner stops short.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Scenarios: the paper's ring and table as REFERENCE.md section 3 describes them, deterministic by seed; YAML files."""
+"""Scenarios: the paper's ring and table as the paper's experiments (the public optuna_fabrics harness) build them, deterministic by seed; YAML files."""
 
 from __future__ import annotations
 

@@ -46,11 +46,6 @@ class LeafTerms:
     geometry: sp.Expr
     energy: sp.Expr
 
-    def symbols(self) -> list[sp.Symbol]:
-        """Parameter symbols the formulas use, in table order."""
-        used = self.geometry.free_symbols | self.energy.free_symbols
-        return [s for n, s in _PARAM_SYMBOLS.items() if s in used]
-
 
 def parse(text: str, *, leaf: str, what: str) -> sp.Expr:
     """Parse a formula string; unknown symbols get an error listing the allowed ones."""

@@ -16,6 +16,7 @@ The resulting Function has the inputs and outputs of :func:`fabgen.layout.planne
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -138,7 +139,7 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     if max_obstacles is not None:
         if max_obstacles < 0:
             raise ValueError(f"max_obstacles must be >= 0, got {max_obstacles}")
-        spec.max_obstacles = int(max_obstacles)
+        spec = dataclasses.replace(spec, max_obstacles=int(max_obstacles))
     robot = load_robot_for(spec)
     n_obst = spec.max_obstacles if spec.leaves["obstacles"] else 0
     layout = planner_layout(robot.dof, n_obst, spec.goal.size)

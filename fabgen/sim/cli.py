@@ -1,6 +1,6 @@
 """``fabgen sim``: one MuJoCo episode of a compiled planner; metrics, trajectory (npz), plot (PNG), GIF.
 
-The lead's ``fabgen/cli.py`` calls :func:`add_parser`; the subcommand's ``func`` (:func:`run`) takes the
+``fabgen/cli.py`` calls :func:`add_parser`; the subcommand's ``func`` (:func:`run`) takes the
 parsed Namespace and returns the exit code: 0 when the episode ran (its outcome is in the metrics),
 2 for a usage or input error (planner folder, scenario, parameter file, rendering unavailable).
 """

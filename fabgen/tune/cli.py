@@ -1,6 +1,6 @@
 """``fabgen tune``, ``fabgen evaluate`` and ``fabgen experiments``: argparse wiring and output.
 
-The lead's ``fabgen/cli.py`` calls :func:`add_tune_parser`, :func:`add_evaluate_parser` and
+``fabgen/cli.py`` calls :func:`add_tune_parser`, :func:`add_evaluate_parser` and
 :func:`add_experiments_parser`; each subcommand's ``func`` takes the parsed Namespace and returns an exit code.
 """
 
