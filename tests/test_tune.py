@@ -84,7 +84,7 @@ def test_short_run_resumes_on_its_sqlite_file(planner_dir, tmp_path, capsys):
     study = optuna.load_study(study_name=second["study"], storage=f"sqlite:///{db}")
     assert sorted(t.number for t in study.trials) == list(range(8))
     assert all(t.state == TrialState.COMPLETE for t in study.trials)
-    assert second["best"]["cost"] <= second["manual"]["cost"]
+    assert second["best"]["cost"] == min(t.value for t in study.trials)
 
 
 def test_two_workers_lose_no_trial(planner_dir, tmp_path):
@@ -123,6 +123,25 @@ def test_ctrl_c_keeps_finished_trials_and_resumes(tmp_path):
     assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE, TrialState.FAIL]
     second = run_study(config, InterruptRecipe(at=99))
     assert not second.interrupted and second.new_trials == 4
+
+
+def test_ctrl_c_before_any_trial_completes_exits_cleanly(planner_dir, tmp_path, monkeypatch, capsys):
+    import fabgen.tune.objective as objective
+
+    monkeypatch.setattr(objective, "EpisodeRecipe", lambda *a, **k: InterruptRecipe(at=1))
+    rc = _run(["tune", planner_dir, "--storage", str(tmp_path / "c.db"), "--trials", "3", "--quiet"])
+    assert rc == 130 and "rerun the command to resume" in capsys.readouterr().err
+
+
+def test_sampler_seed_is_separate_from_the_scenario_seed(planner_dir, tmp_path, capsys):
+    db = tmp_path / "m.db"
+    base = ["tune", planner_dir, "--duration", str(SHORT), "--storage", str(db), "--study", "shared",
+            "--no-manual", "--no-plots", "--json"]
+    assert _run(base + ["--trials", "2"]) == 0
+    capsys.readouterr()
+    assert _run(base + ["--trials", "4", "--sampler-seed", "9"]) == 0   # a second machine's worker
+    trials = optuna.load_study(study_name="shared", storage=f"sqlite:///{db}").trials
+    assert len(trials) == 4 and len({tuple(sorted(t.params.items())) for t in trials}) == 4
 
 
 def test_resuming_with_another_objective_is_refused(tmp_path):

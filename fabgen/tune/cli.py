@@ -41,7 +41,10 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "Inspect with `optuna-dashboard sqlite:///PATH/TO/studies.db`.")
     _add_objective_args(p)
     p.add_argument("--trials", type=int, default=60, help="total trials of the study [60, as in the paper]")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sampler and of the tuning scenario [0]")
+    p.add_argument("--seed", type=int, default=0, help="seed of the tuning scenario(s), and of the sampler [0]")
+    p.add_argument("--sampler-seed", type=int, default=None,
+                   help="seed of the TPE sampler [--seed]; workers on several machines sharing one study need "
+                        "different sampler seeds, or their first random trials coincide")
     p.add_argument("--episodes", type=int, default=1, metavar="K",
                    help="1: the fixed scenario of --seed (as in the paper); K: mean over K randomized scenarios "
                         "(seeds SEED .. SEED+K-1) [1]")
@@ -111,7 +114,9 @@ def default_study_name(planner: str, scenario: str, seed: int, episodes: int, we
 def run_tune(args: argparse.Namespace) -> int:
     """``fabgen tune``."""
     from fabgen.codegen.manifest import load_manifest
+    from fabgen.runtime import PlannerLoadError
     from fabgen.tune.objective import EpisodeRecipe, check_planner_dir
+    from fabgen.tune.report import finite_complete
     from fabgen.tune.study import StudyConfig, StudyError, run_study
     from fabgen.tune.workflow import write_outputs
 
@@ -128,12 +133,17 @@ def run_tune(args: argparse.Namespace) -> int:
         if "://" not in storage:
             Path(storage).expanduser().resolve().parent.mkdir(parents=True, exist_ok=True)
         out = Path(args.out) if args.out else planner_dir / "tune" / study_name
-        config = StudyConfig(storage=storage, study_name=study_name, n_trials=args.trials, seed=args.seed,
+        sampler_seed = args.seed if args.sampler_seed is None else args.sampler_seed
+        config = StudyConfig(storage=storage, study_name=study_name, n_trials=args.trials, seed=sampler_seed,
                              jobs=args.jobs, enqueue_manual=not args.no_manual,
                              progress=not (args.quiet or args.json))
         outcome = run_study(config, recipe)
+        if outcome.interrupted and not finite_complete(outcome.study):
+            print("fabgen tune: interrupted before any trial completed; rerun the command to resume",
+                  file=sys.stderr)
+            return EXIT_INTERRUPTED
         summary = write_outputs(outcome.study, out, name, plots=not args.no_plots)
-    except (ObjectiveError, StudyError) as e:
+    except (ObjectiveError, StudyError, PlannerLoadError) as e:
         return _error("tune", str(e))
     summary.update({"storage": storage, "new_trials": outcome.new_trials, "wall_s": round(outcome.wall_s, 3),
                     "interrupted": outcome.interrupted})
@@ -154,8 +164,9 @@ def run_tune(args: argparse.Namespace) -> int:
 
 def run_evaluate(args: argparse.Namespace) -> int:
     """``fabgen evaluate``."""
-    from fabgen.tune.objective import check_planner_dir
+    from fabgen.runtime import PlannerLoadError
     from fabgen.sim.params_file import ParamsFileError
+    from fabgen.tune.objective import check_planner_dir
     from fabgen.tune.workflow import evaluate_and_plot
 
     try:
@@ -164,7 +175,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         out = Path(args.out) if args.out else planner_dir / "evaluate"
         report = evaluate_and_plot(planner_dir, args.scenario, args.params, args.seeds, args.seed_offset, weights,
                                    args.duration, out)
-    except (ObjectiveError, ParamsFileError) as e:
+    except (ObjectiveError, ParamsFileError, PlannerLoadError) as e:
         return _error("evaluate", str(e))
     if args.json:
         print(json.dumps(report, indent=2))

@@ -12,7 +12,7 @@ from optuna.trial import FrozenTrial, TrialState
 from fabgen.codegen.render import c_double
 from fabgen.params import PARAMETERS, as_dict, manual_vector
 from fabgen.tune.search_space import vector_from_trial_params
-from fabgen.tune.study import counted
+from fabgen.tune.study import StudyError, counted
 
 #: metrics shown in the best-vs-manual table, in this order (when the objective reports them)
 TABLE_METRICS = ("c_dist", "c_path", "c_clear", "success", "contact_steps", "final_distance")
@@ -28,7 +28,7 @@ def best_trial(study: optuna.Study) -> FrozenTrial:
     """The trial of lowest cost (a clear error when no trial completed)."""
     trials = finite_complete(study)
     if not trials:
-        raise RuntimeError(f"study {study.study_name!r} has no completed trial with a finite cost yet; run more "
+        raise StudyError(f"study {study.study_name!r} has no completed trial with a finite cost yet; run more "
                            f"trials (failed trials: see `optuna-dashboard` or the summary's 'failed' count)")
     return min(trials, key=lambda t: (t.value, t.number))
 
