@@ -184,6 +184,12 @@ def test_missing_compiler_is_a_clear_error(tmp_path):
         build_planner("panda", out_dir=tmp_path / "x", cc="/nonexistent/bin/cc", max_obstacles=1)
 
 
+def test_compiler_with_arguments_keeps_them(tmp_path):
+    res = build_planner("ur5", out_dir=tmp_path / "w", cc="gcc -DFABGEN_TEST_DEFINE=1", max_obstacles=1)
+    assert "-DFABGEN_TEST_DEFINE=1" in load_manifest(res.dir)["build"]["cc"]
+    assert "-DFABGEN_TEST_DEFINE=1" in (res.dir / "build.log").read_text()
+
+
 def test_compile_error_names_the_log(tmp_path):
     fake = tmp_path / "fakecc"
     fake.write_text('#!/bin/sh\nif [ "$1" = "--version" ]; then echo "fakecc 1.0"; exit 0; fi\n'

@@ -216,7 +216,7 @@ def build_planner(spec_or_path: PlannerSpec | str | Path, out_dir: str | Path | 
     t1 = time.perf_counter()
 
     generated = generate_c(tree, out, name)
-    build_info: dict[str, Any] = {"opt": flags, "cc": compiler.path, "cc_version": compiler.version,
+    build_info: dict[str, Any] = {"opt": flags, "cc": " ".join(compiler.command), "cc_version": compiler.version,
                                   "c_flags": list(_compile.BASE_FLAGS), "timings": {}}
     manifest = make_manifest(name=name, spec=spec, tree=tree, generated=generated, spec_hash=spec_hash,
                              build_id=bid, build=build_info)

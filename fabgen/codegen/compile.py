@@ -40,11 +40,19 @@ class CompileError(BuildError):
 
 @dataclass(frozen=True)
 class Compiler:
+    """A C compiler: its executable, the words that followed it in CC/--cc (``ccache gcc``, ``gcc -m32``)
+    and its version line."""
+
     path: str
     version: str
+    args: tuple[str, ...] = ()
+
+    @property
+    def command(self) -> list[str]:
+        return [self.path, *self.args]
 
     def identity(self) -> str:
-        return f"{self.path} ({self.version})"
+        return f"{' '.join(self.command)} ({self.version})"
 
 
 def parse_opt(opt: str | Sequence[str]) -> list[str]:
@@ -59,11 +67,12 @@ def parse_opt(opt: str | Sequence[str]) -> list[str]:
 
 
 @functools.lru_cache(maxsize=8)
-def _version_of(path: str) -> str:
+def _version_of(command: tuple[str, ...]) -> str:
     try:
-        out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=30)
+        out = subprocess.run([*command, "--version"], capture_output=True, text=True, timeout=30)
     except (OSError, subprocess.TimeoutExpired) as e:
-        raise CompilerNotFound(f"C compiler {path} does not run ({e}); install gcc or clang, or set CC") from None
+        raise CompilerNotFound(f"C compiler {' '.join(command)} does not run ({e}); install gcc or clang, or set "
+                               "CC") from None
     first = (out.stdout or out.stderr).strip().splitlines()
     return first[0] if first else "unknown version"
 
@@ -75,7 +84,7 @@ def find_compiler(cc: str | None = None) -> Compiler:
         words = shlex.split(c)
         path = shutil.which(words[0]) if words else None
         if path:
-            return Compiler(path, _version_of(path))
+            return Compiler(path, _version_of((path, *words[1:])), tuple(words[1:]))
     where = "the cc argument" if cc else ("$CC" if os.environ.get("CC") else "the PATH (cc, gcc)")
     raise CompilerNotFound(f"no C compiler found ({', '.join(map(repr, candidates))} from {where}); install one "
                            "(e.g. `apt-get install gcc`) or pass --cc / set CC to its path")
@@ -108,17 +117,17 @@ def compile_library(out_dir: Path, name: str, sources: Sequence[Path], *, wrappe
         cmds = []
         for src, obj in zip(sources, objs):
             warn = list(WRAPPER_WARNINGS) if src == wrapper else []
-            cmds.append([compiler.path, *BASE_FLAGS, *opt, *warn, "-c", "-o", str(obj), str(src)])
+            cmds.append([*compiler.command, *BASE_FLAGS, *opt, *warn, "-c", "-o", str(obj), str(src)])
         try:
             codes = _run_all(cmds, log, out_dir)
         except OSError as e:
-            raise CompilerNotFound(f"cannot run the C compiler {compiler.path}: {e}") from None
+            raise CompilerNotFound(f"cannot run the C compiler {compiler.identity()}: {e}") from None
         if any(codes):
             failed = [s.name for s, c in zip(sources, codes) if c]
             raise CompileError(f"compiling {', '.join(failed)} failed with {compiler.path}; the compiler output "
                                f"is in {log_path}", log_path)
         tmp = lib.with_name(lib.name + ".tmp")
-        link = [compiler.path, "-shared", f"-Wl,-soname,{lib.name}", "-o", str(tmp), *map(str, objs), "-lm"]
+        link = [*compiler.command, "-shared", f"-Wl,-soname,{lib.name}", "-o", str(tmp), *map(str, objs), "-lm"]
         if _run_all([link], log, out_dir)[0]:
             raise CompileError(f"linking {lib.name} failed with {compiler.path}; the linker output is in {log_path}",
                                log_path)
