@@ -190,6 +190,19 @@ def test_compiler_with_arguments_keeps_them(tmp_path):
     assert "-DFABGEN_TEST_DEFINE=1" in (res.dir / "build.log").read_text()
 
 
+def test_continuous_joints_are_unlimited_in_manifest_and_header(tmp_path):
+    spec = tmp_path / "pendulum.yaml"
+    spec.write_text("robot: double_pendulum_continuous\nmax_obstacles: 1\ngoal: {link: link2}\n"
+                    "collision_spheres: [{link: link2, radius: 0.05}]\n")
+    res = build_planner(spec, out_dir=tmp_path / "pendulum")
+    joints = load_manifest(res.dir)["joints"]
+    assert [(j["lower"], j["upper"]) for j in joints] == [(None, None), (None, None)]
+    assert "[-inf, inf]" in res.header.read_text()
+    assert "infinity()" in (res.dir / "pendulum_traits.hpp").read_text()
+    qddot = Planner(res.dir).compute(np.array([3.0, -3.0]), np.zeros(2), np.array([0.0, 0.1, 0.3]))
+    assert np.all(np.isfinite(qddot))
+
+
 def test_compile_error_names_the_log(tmp_path):
     fake = tmp_path / "fakecc"
     fake.write_text('#!/bin/sh\nif [ "$1" = "--version" ]; then echo "fakecc 1.0"; exit 0; fi\n'

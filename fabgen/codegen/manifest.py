@@ -68,8 +68,10 @@ def make_manifest(*, name: str, spec, tree, generated, spec_hash: str, build_id:
                   build: dict[str, Any]) -> dict[str, Any]:
     """The manifest dict of a build (JSON-serializable; also the template context)."""
     robot, layout = tree.robot, tree.layout
-    joints = [{"index": i, "name": j, "lower": _finite_or_none(lo), "upper": _finite_or_none(hi)}
-              for i, (j, lo, hi) in enumerate(zip(robot.joint_names, robot.q_min, robot.q_max))]
+    # continuous joints have no limits (None: -inf/inf in the header and traits)
+    joints = [{"index": i, "name": j, "lower": _finite_or_none(lo) if lim else None,
+               "upper": _finite_or_none(hi) if lim else None}
+              for i, (j, lo, hi, lim) in enumerate(zip(robot.joint_names, robot.q_min, robot.q_max, robot.limited))]
     spheres = [{"index": i, "link": s.link, "radius": s.radius, "offset": list(s.offset),
                 "obstacles": s.obstacles} for i, s in enumerate(spec.collision_spheres)]
     goal = {"link": spec.goal.link, "size": spec.goal.size,
