@@ -40,27 +40,29 @@ from fabgen.codegen.render import render_template
 from fabgen.fabric import build_tree
 from fabgen.params import manual_vector
 from fabgen.runtime import Planner
+from fabgen.sim.scenarios import ROBOT_SETUPS, TABLE_OBSTACLE_HIGH, TABLE_OBSTACLE_LOW, TABLE_RADIUS_RANGE
 
 SLOTS = (1, 10, 50)
 N_STATES = 64
 REPEATS = 3
-Q0 = np.array([0, -1, 0, -1.501, 0, 1.8675, 0.0])
+PANDA = ROBOT_SETUPS["panda"]
+Q0 = np.array(PANDA.start)
 RESULTS = Path(__file__).parent / "results" / "bench_planner.json"
 
 
 def make_states(planner: Planner, n_obstacles: int, seed: int = 0) -> np.ndarray:
     """(N_STATES, N_INPUTS) packed inputs: states near the paper's start pose, a goal of the ring scenario and
-    ``n_obstacles`` spheres of the table scenario (centres in [0.2, 1] x [-0.7, 0.7] x [0, 0.2])."""
+    ``n_obstacles`` spheres drawn like the table scenario's."""
     rng = np.random.default_rng(seed)
     offsets = {p["name"]: (p["offset"], p["size"]) for p in planner.manifest["layout"]["inputs"]}
     n_in = sum(s for _, s in offsets.values())
     out = np.zeros((N_STATES, n_in))
     obst = np.zeros((n_obstacles, 4))
-    obst[:, :3] = rng.uniform([0.2, -0.7, 0.0], [1.0, 0.7, 0.2], (n_obstacles, 3))
-    obst[:, 3] = rng.uniform(0.05, 0.15, n_obstacles)
+    obst[:, :3] = rng.uniform(TABLE_OBSTACLE_LOW, TABLE_OBSTACLE_HIGH, (n_obstacles, 3))
+    obst[:, 3] = rng.uniform(*TABLE_RADIUS_RANGE, n_obstacles)
     for i in range(N_STATES):
         row = {"q": Q0 + rng.normal(0, 0.2, 7), "qdot": rng.normal(0, 0.3, 7),
-               "goal": np.r_[rng.uniform([0.5, -0.2, 0.6], [0.7, 0.2, 0.7]), 1.0, 0.0, 0.0],
+               "goal": np.r_[rng.uniform(*PANDA.ring_goal), 1.0, 0.0, 0.0],
                "obstacles": np.r_[obst.ravel(), np.zeros(4 * (planner.max_obstacles - n_obstacles))],
                "params": manual_vector()}
         for name, (off, size) in offsets.items():

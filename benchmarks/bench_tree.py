@@ -18,9 +18,10 @@ import numpy as np
 
 from fabgen.fabric import build_tree
 from fabgen.params import manual_vector
+from fabgen.sim.scenarios import ROBOT_SETUPS
 
 SLOTS = (1, 10, 50)
-Q0 = np.array([0, -1, 0, -1.501, 0, 1.8675, 0.0])
+Q0 = np.array(ROBOT_SETUPS["panda"].start)
 
 
 def measure(n: int, repeats: int = 200) -> dict:

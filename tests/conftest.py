@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 
 from fabgen.fabric import build_tree
+from fabgen.sim.scenarios import RING_RADIUS, RING_SPHERE_RADIUS, RING_SPHERES, ROBOT_SETUPS
 from fabgen.spec import load_spec
 
-PANDA_Q0 = np.array([0, -1, 0, -1.501, 0, 1.8675, 0.0])
+#: the paper's Panda start pose, as the scenarios define it
+PANDA_Q0 = np.array(ROBOT_SETUPS["panda"].start)
 
 
 @pytest.fixture(scope="session")
@@ -17,7 +19,8 @@ def panda_tree():
     return build_tree(load_spec("panda"), max_obstacles=3)
 
 
-def ring_obstacles(goal: np.ndarray, radius: float = 0.27, n: int = 10, r: float = 0.08) -> np.ndarray:
+def ring_obstacles(goal: np.ndarray, radius: float = RING_RADIUS, n: int = RING_SPHERES,
+                   r: float = RING_SPHERE_RADIUS) -> np.ndarray:
     """A ring of ``n`` spheres of radius ``r`` around ``goal`` in the plane x = goal_x (flat, slot-major)."""
     out = []
     for k in range(n):

@@ -16,7 +16,6 @@ import pytest
 
 import _build
 from fabgen.codegen import BuildError, CodegenError, CompileError, CompilerNotFound, build_planner, load_manifest
-from fabgen.codegen.build import spec_document
 from fabgen.codegen.generate import check_reentrant, check_signature
 from fabgen.codegen.manifest import STATUS_CODES
 from fabgen.layout import planner_layout

@@ -11,11 +11,13 @@ import numpy as np
 import pytest
 
 import _build
+from conftest import PANDA_Q0
 from fabgen.codegen.manifest import STATUS_CODES
 from fabgen.params import N_PARAMS, PARAM_NAMES, manual_vector
 from fabgen.runtime import Planner, PlannerError, PlannerLoadError, Status
 
-Q0 = np.array([0, -1, 0, -1.501, 0, 1.8675, 0.0])
+
+Q0 = PANDA_Q0
 
 
 @pytest.fixture(scope="session")

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from fabgen.sim.control import ControlConfig
+from fabgen.sim.scenarios import ROBOT_SETUPS
 from fabgen.sim.scene import Table, build_scene
 from fabgen.spec import load_robot_for, load_spec
 
@@ -81,7 +82,7 @@ def test_gravity_is_compensated_at_rest():
     robot = load_robot_for(spec)
     scene = build_scene(robot, spec)
     m, d = scene.model, mujoco.MjData(scene.model)
-    q0 = np.array([0, -1, 0, -1.501, 0, 1.8675, 0])
+    q0 = np.array(ROBOT_SETUPS["panda"].start)
     d.qpos[:] = q0
     for _ in range(200):  # 1 s, zero velocity command
         mujoco.mj_step(m, d)

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from fabgen.codegen.build import build_planner
-from fabgen.params import manual_vector
+from fabgen.params import manual_vector, tuned_parameters
+from fabgen.sim.control import ControlConfig
 from fabgen.tune.evaluate import RANDOM_SETS_SEED, SetResult, evaluate_sets, test_seeds
 from fabgen.tune.objective import TEST_SEED_OFFSET, EpisodeRecipe, Weights
 from fabgen.tune.plots import plot_boxes, plot_history, plot_importances
@@ -138,7 +139,9 @@ def run_all(config: ExperimentConfig, out: Path, build_dir: Path) -> Path:
 
 def _markdown(run: _Runner, exp1: list[SetResult], cross: dict[str, list[SetResult]], wall: float) -> str:
     c = run.config
-    steps = round(c.duration / 0.05)
+    dt = ControlConfig().dt
+    steps = round(c.duration / dt)
+    w = Weights.paper()
     label = "the paper's sizes" if (c.trials, c.random_sets) == (60, 7) else \
         f"REDUCED run: {c.trials} trials per study, {c.random_sets} random sets, {c.test_seeds} test episodes"
     lines = [
@@ -148,9 +151,10 @@ def _markdown(run: _Runner, exp1: list[SetResult], cross: dict[str, list[SetResu
         f"{c.random_sets} --duration {c.duration:g} --jobs {c.jobs} --seed {c.seed}` ({label}); total run time "
         f"{wall:.0f} s on {os.cpu_count()} CPUs ({platform.machine()}, Python {platform.python_version()}).",
         "",
-        "Setup: Optuna TPE (seeded, manual parameters enqueued as trial 0) over the 18 parameters of Table 1; "
-        f"objective: the weighted cost 0.7 c_dist + 0.1 c_path + 0.2 c_clear (see `fabgen/sim/metrics.py` for the "
-        f"terms) of one {c.duration:g} s episode ({steps} control steps at 0.05 s) of the fixed tuning scenario of "
+        f"Setup: Optuna TPE (seeded, manual parameters enqueued as trial 0) over the {len(tuned_parameters())} "
+        f"parameters of Table 1; objective: the weighted cost {w.dist:g} c_dist + {w.path:g} c_path + {w.clear:g} "
+        f"c_clear (see `fabgen/sim/metrics.py` for the terms) of one {c.duration:g} s episode ({steps} control "
+        f"steps at {dt:g} s) of the fixed tuning scenario of "
         f"seed {c.seed}. Evaluation: {c.test_seeds} randomized test episodes, scenario seeds "
         f"{TEST_SEED_OFFSET}..{TEST_SEED_OFFSET + c.test_seeds - 1} (never used for tuning). Random parameter "
         f"sets: `numpy.random.default_rng([{RANDOM_SETS_SEED}, i])`, uniform / log-uniform as in Table 1. "
