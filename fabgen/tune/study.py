@@ -101,7 +101,9 @@ def open_storage(url: str) -> RDBStorage:
                 raise StudyError(f"the folder {parent} of the study storage does not exist; create it or pass "
                                  f"another --storage")
             _use_wal(path)
-        engine_kwargs["connect_args"] = {"timeout": SQLITE_TIMEOUT_S}
+            engine_kwargs["creator"] = lambda: _sqlite_connection(path)
+        else:
+            engine_kwargs["connect_args"] = {"timeout": SQLITE_TIMEOUT_S}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
@@ -120,6 +122,15 @@ def _use_wal(path: str) -> None:
         con.execute("PRAGMA journal_mode=WAL")
     finally:
         con.close()
+
+
+def _sqlite_connection(path: str) -> sqlite3.Connection:
+    """A connection with the lock timeout and ``synchronous=NORMAL``: in WAL mode a commit then skips its
+    fsync (checkpoints still sync), which halves the storage's cost per trial; a committed trial survives a
+    crash or Ctrl-C of the process, only not a power loss of the machine."""
+    con = sqlite3.connect(path, timeout=SQLITE_TIMEOUT_S, check_same_thread=False)
+    con.execute("PRAGMA synchronous=NORMAL")
+    return con
 
 
 def make_sampler(seed: int) -> optuna.samplers.TPESampler:
