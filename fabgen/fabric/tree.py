@@ -82,6 +82,8 @@ class PlannerTree:
     inputs: list[ca.SX]
     terms: dict[str, ca.SX]
     timings: dict[str, float] = field(default_factory=dict)
+    #: leaf Functions the tree calls (not inlined), for instruction counts
+    sub_functions: list[ca.Function] = field(default_factory=list)
 
     def terms_function(self, *names: str) -> ca.Function:
         """A Function of the planner inputs returning intermediate terms by name (for tests, analysis)."""
@@ -90,8 +92,6 @@ class PlannerTree:
             raise KeyError(f"unknown term(s) {unknown}; available: {', '.join(self.terms)}")
         return ca.Function("terms", self.inputs, [self.terms[n] for n in names],
                            [p.name for p in self.layout.inputs], list(names))
-
-    sub_functions: list[ca.Function] = field(default_factory=list)
 
     @property
     def n_instructions(self) -> int:
