@@ -67,6 +67,21 @@ def test_not_a_planner_folder(tmp_path, capsys):
     assert "not a planner folder" in capsys.readouterr().err
 
 
+def test_render_without_a_gl_backend_says_why_and_keeps_the_results(planner_dir, tmp_path, capsys, monkeypatch):
+    import fabgen.sim.render as render
+
+    def unavailable(*a, **k):
+        raise render.RenderUnavailable("offscreen rendering is not available with MUJOCO_GL=none (test)")
+
+    monkeypatch.setattr(render, "render_episode", unavailable)
+    rc = _main(["sim", planner_dir, "--duration", "2", "--render", "--json", "--out", str(tmp_path)])
+    captured = capsys.readouterr()
+    assert rc == cli.EXIT_USAGE and "--render: offscreen rendering is not available" in captured.err
+    info = json.loads(captured.out)
+    assert "render_error" in info and info["metrics"]["steps"] == 40
+    assert (tmp_path / "panda_ring_s0.npz").is_file() and (tmp_path / "panda_ring_s0.png").is_file()
+
+
 def test_render_writes_a_gif_or_says_why_not(planner_dir, tmp_path, capsys):
     rc = _main(["sim", planner_dir, "--duration", "2", "--render", "--render-every", "10", "--out", str(tmp_path)])
     captured = capsys.readouterr()

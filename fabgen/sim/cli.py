@@ -88,16 +88,25 @@ def run(args: argparse.Namespace) -> int:
         files = {"trajectory": out / f"{stem}.npz", "plot": out / f"{stem}.png"}
         result.save_npz(files["trajectory"])
         plot_episode(result, files["plot"])
+        render_error = None
         if args.render:
-            files["render"] = render_episode(sim.scene, result, out / f"{stem}.gif", every=args.render_every)
-    except (PlannerLoadError, ScenarioError, ParamsFileError, RenderUnavailable, ValueError) as e:
+            try:
+                files["render"] = render_episode(sim.scene, result, out / f"{stem}.gif", every=args.render_every)
+            except RenderUnavailable as e:   # the episode's results are still reported below
+                render_error = str(e)
+    except (PlannerLoadError, ScenarioError, ParamsFileError, ValueError) as e:
         print(f"fabgen sim: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     info = {"planner": policy.planner.name, "planner_dir": str(planner_dir), "scenario": scenario.name,
             "seed": scenario.seed, "dt": result.dt, "params": args.params, "metrics": result.metrics.to_dict(),
             "wall_time": result.wall_time, "files": {k: str(v) for k, v in files.items()}}
+    if render_error:
+        info["render_error"] = render_error
     if args.json:
         print(json.dumps(info, indent=2))
     else:
         _print_table(info)
+    if render_error:
+        print(f"fabgen sim: error: --render: {render_error}", file=sys.stderr)
+        return EXIT_USAGE
     return 0
