@@ -62,3 +62,21 @@ def test_malformed_yaml_and_missing_file(tmp_path):
     (tmp_path / "empty.yaml").write_text("")
     with pytest.raises(SpecError, match="empty"):
         load_spec(tmp_path / "empty.yaml")
+
+
+def test_robot_from_a_urdf_path_relative_to_the_spec(tmp_path):
+    import shutil
+
+    from fabgen.robot import available_robots
+
+    (tmp_path / "robots").mkdir()
+    shutil.copy(available_robots()["ur5"], tmp_path / "robots" / "my_arm.urdf")
+    (tmp_path / "specs").mkdir()
+    spec_file = tmp_path / "specs" / "arm.yaml"
+    spec_file.write_text("robot: ../robots/my_arm.urdf\ngoal: {link: tool0}\n"
+                         "collision_spheres: [{link: wrist_3_link, radius: 0.08}]\n")
+    s = load_spec(spec_file)
+    assert s.name == "arm" and s.robot == str(tmp_path / "robots" / "my_arm.urdf")
+    from fabgen.spec import load_robot_for
+
+    assert load_robot_for(s).dof == 6
