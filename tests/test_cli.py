@@ -1,0 +1,29 @@
+"""The top-level command line: robots, check, and error reporting."""
+
+import json
+
+from fabgen.cli import main
+from fabgen.fabric import build_tree
+
+
+def test_robots_lists_the_shipped_robots(capsys):
+    assert main(["robots"]) == 0
+    names = capsys.readouterr().out.split()
+    assert {"panda", "ur5", "xarm7"} <= set(names)
+
+
+def test_check_reports_the_tree(capsys):
+    assert main(["check", "ur5", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    tree = build_tree("ur5")
+    assert info["sx_instructions"] == tree.n_instructions and info["max_obstacles"] == 10
+    assert info["joints"] == tree.robot.joint_names
+
+
+def test_errors_exit_2_with_the_problem(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("robot: panda\ngoal: {link: nowhere}\n")
+    assert main(["check", str(bad)]) == 2
+    assert "goal.link: unknown link 'nowhere'" in capsys.readouterr().err
+    assert main(["build", "nosuchspec", "--out", str(tmp_path / "x")]) == 2
+    assert "does not exist" in capsys.readouterr().err
