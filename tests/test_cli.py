@@ -22,7 +22,7 @@ def test_check_reports_the_tree(capsys):
 
 def test_errors_exit_2_with_the_problem(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
-    bad.write_text("robot: panda\ngoal: {link: nowhere}\n")
+    bad.write_text("robot: panda\ngoal: {link: nowhere}\ncollision_spheres: [{link: panda_hand, radius: 0.08}]\n")
     assert main(["check", str(bad)]) == 2
     assert "goal.link: unknown link 'nowhere'" in capsys.readouterr().err
     assert main(["build", "nosuchspec", "--out", str(tmp_path / "x")]) == 2
