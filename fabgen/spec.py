@@ -42,6 +42,7 @@ from typing import Any
 
 import yaml
 
+from . import validation
 from .robot import Robot, RobotError, load_robot
 
 LEAF_FAMILIES = ("joint_limits", "obstacles", "self_collision")
@@ -135,33 +136,15 @@ def _fail(path: str, msg: str) -> SpecError:
 
 
 def _number(v: Any, path: str, *, positive: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise _fail(path, f"expected a number, got {v!r}")
-    v = float(v)
-    if v != v or v in (float("inf"), float("-inf")):
-        raise _fail(path, f"expected a finite number, got {v}")
-    if positive and v <= 0:
-        raise _fail(path, f"must be > 0, got {v}")
-    return v
+    return validation.number(v, path, positive=positive, error=SpecError)
 
 
 def _vec3(v: Any, path: str) -> tuple[float, float, float]:
-    if not isinstance(v, (list, tuple)) or len(v) != 3:
-        raise _fail(path, f"expected a list of 3 numbers, got {v!r}")
-    return tuple(_number(x, f"{path}[{i}]") for i, x in enumerate(v))  # type: ignore[return-value]
+    return validation.vector(v, path, 3, error=SpecError)  # type: ignore[return-value]
 
 
 def _keys(d: Any, path: str, allowed: set[str], required: set[str] = frozenset()) -> dict:
-    if not isinstance(d, dict):
-        raise _fail(path, f"expected a mapping, got {type(d).__name__}")
-    unknown = set(d) - allowed
-    if unknown:
-        raise _fail(path, f"unknown key(s) {', '.join(sorted(map(str, unknown)))}; allowed: "
-                    f"{', '.join(sorted(allowed))}")
-    missing = required - set(d)
-    if missing:
-        raise _fail(path, f"missing required key(s) {', '.join(sorted(missing))}")
-    return d
+    return validation.mapping(d, path, allowed, required, error=SpecError)
 
 
 def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "planner") -> PlannerSpec:

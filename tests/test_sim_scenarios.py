@@ -115,7 +115,7 @@ def test_yaml_user_file(panda, tmp_path):
 
 
 @pytest.mark.parametrize("text, match", [
-    ("obstacles: []\n", "missing key.*goal"),
+    ("obstacles: []\n", "missing required key.*goal"),
     ("goal: {position: [0, 0]}\n", "goal.position: expected a list of 3 numbers"),
     ("goal: {position: [0, 0, 1], speed: 3}\n", "goal: unknown key.*speed"),
     ("goal: {position: [0, 0, 1]}\nobstacles: [{position: [0, 0, 0], radius: -1}]\n", r"obstacles\[0\].radius"),

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .. import validation
 from ..layout import OBSTACLE_STRIDE
 from ..robot import Robot
 from .scene import Table
@@ -224,28 +225,15 @@ BUILTIN = {"ring": ring_scenario, "table": table_scenario}
 
 
 def _vec(v: Any, path: str, n: int = 3) -> tuple[float, ...]:
-    if not (isinstance(v, (list, tuple)) and len(v) == n
-            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
-        raise ScenarioError(f"{path}: expected a list of {n} numbers, got {v!r}")
-    return _floats(v)
+    return validation.vector(v, path, n, error=ScenarioError)
 
 
 def _number(v: Any, path: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-        raise ScenarioError(f"{path}: expected a number, got {v!r}")
-    return float(v)
+    return validation.number(v, path, error=ScenarioError)
 
 
 def _keys(d: Any, path: str, allowed: set[str], required: set[str] = frozenset()) -> dict:
-    if not isinstance(d, dict):
-        raise ScenarioError(f"{path}: expected a mapping, got {d!r}")
-    unknown = set(d) - allowed
-    if unknown:
-        raise ScenarioError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}; allowed: {', '.join(sorted(allowed))}")
-    missing = required - set(d)
-    if missing:
-        raise ScenarioError(f"{path}: missing key(s) {', '.join(sorted(missing))}")
-    return d
+    return validation.mapping(d, path, allowed, required, error=ScenarioError)
 
 
 def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom") -> Scenario:
