@@ -142,3 +142,15 @@ def test_panda_passes_into_the_ring_without_touching():
     err, contact, min_dist, _ = _integrate(tree, goal, ring_obstacles(goal[:3]), 15.0)
     assert not contact and min_dist > 0
     assert err < 0.05   # inside the ring: the ring's spheres are 0.27 m from the goal
+
+
+def test_goal_function_gives_zero_attractor_error(panda_tree):
+    goal_of = panda_tree.goal_function("goal")
+    errors = panda_tree.terms_function("goal_error", "orientation_error")
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        q = panda_tree.robot.random_configuration(rng)
+        goal = np.array(goal_of(q)).ravel()
+        assert goal.shape == (6,) and abs(np.linalg.norm(goal[3:]) - 1) < 1e-12
+        e_pos, e_axis = (float(v) for v in errors(q, np.zeros(7), goal, np.zeros(12), P))
+        assert e_pos < 1e-12 and e_axis < 1e-12

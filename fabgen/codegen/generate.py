@@ -25,7 +25,6 @@ from pathlib import Path
 from typing import Any
 
 import casadi as ca
-import numpy as np
 
 #: CodeGenerator options. ``with_export`` off: the library exports only the wrapper API (see the header's
 #: ``*_API`` macro); ``verbose`` off: the per-instruction comments would triple the file for no reader.
@@ -82,17 +81,6 @@ def check_signature(fn: ca.Function, layout) -> None:
     ports("output", fn.n_out(), fn.name_out, fn.sparsity_out, layout.outputs)
 
 
-def fk_function(tree, name: str) -> ca.Function:
-    """``q -> goal``: the goal input at which configuration ``q`` has zero attractor error."""
-    robot, spec = tree.robot, tree.spec
-    q = ca.SX.sym("q", robot.dof)
-    R, p = robot.frame_pose(q, spec.goal.link)
-    out = [p]
-    if spec.goal.orientation is not None:
-        out.append(R @ ca.DM(np.asarray(spec.goal.orientation.axis, dtype=float)))
-    return ca.Function(f"{name}_fk", [q], [ca.vertcat(*out)], ["q"], ["goal"])
-
-
 def _rename(fn: ca.Function, new_name: str) -> ca.Function:
     """``fn`` under the C symbol ``new_name`` (an MX wrapper with one call node when the name differs)."""
     if fn.name() == new_name:
@@ -134,7 +122,7 @@ def generate_c(tree, out_dir: Path, name: str) -> GeneratedCode:
     t0 = time.perf_counter()
     check_signature(tree.function, tree.layout)
     tree_fn = _rename(tree.function, f"{name}_tree")
-    fk_fn = fk_function(tree, name)
+    fk_fn = tree.goal_function(f"{name}_fk")
     out_dir.mkdir(parents=True, exist_ok=True)
     basename = f"{name}_tree"
     cg = ca.CodeGenerator(f"{basename}.c", dict(CODEGEN_OPTIONS))

@@ -93,6 +93,10 @@ class PlannerTree:
         return ca.Function("terms", self.inputs, [self.terms[n] for n in names],
                            [p.name for p in self.layout.inputs], list(names))
 
+    def goal_function(self, name: str) -> ca.Function:
+        """``q -> goal``: the goal input at which configuration ``q`` has zero attractor error."""
+        return ca.Function(name, [self.inputs[0]], [self.terms["goal_at_q"]], ["q"], ["goal"])
+
     @property
     def n_instructions(self) -> int:
         """SX instructions of the tree plus those of each leaf Function it calls (counted once)."""
@@ -168,12 +172,13 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     h = cholesky_solve(root.M, root.f)
     att = attractor(ee.p - goal[:3], ee.J, ee.Jdq, params[index("w_goal_position")])
     forced = root + att.spec
-    goal_terms = {"goal_error": att.error_norm, "potential": att.potential}
+    goal_terms = {"goal_error": att.error_norm, "potential": att.potential, "goal_at_q": ee.p}
     if tip is not None:
         o = spec.goal.orientation
         att_o = attractor(tip.p - goal[3:6] * o.length, tip.J, tip.Jdq, params[index("w_goal_orientation")])
         forced = forced + att_o.spec
         goal_terms["orientation_error"] = att_o.error_norm
+        goal_terms["goal_at_q"] = ca.vertcat(ee.p, tip.p / o.length)
         goal_terms["potential"] = goal_terms["potential"] + att_o.potential
     h_f = cholesky_solve(forced.M, forced.f)
     sc = speed_control(qdot, root.M, root.f, root.f_le, h, h_f, att.error_norm, params)
