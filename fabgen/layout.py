@@ -56,7 +56,7 @@ def planner_layout(dof: int, max_obstacles: int, goal_size: int) -> Layout:
     """Inputs and outputs of the planner function, in argument order."""
     goal_doc = ("goal position x, y, z [m] in the robot base frame" if goal_size == 3 else
                 "goal position x, y, z [m] in the robot base frame, then the desired direction of the tool "
-                "axis (unit vector)")
+                "axis (any non-zero length; the planner normalizes it)")
     inputs = (
         Port("q", dof, "joint positions [rad or m], actuated joints in manifest order"),
         Port("qdot", dof, "joint velocities"),

@@ -154,3 +154,13 @@ def test_goal_function_gives_zero_attractor_error(panda_tree):
         assert goal.shape == (6,) and abs(np.linalg.norm(goal[3:]) - 1) < 1e-12
         e_pos, e_axis = (float(v) for v in errors(q, np.zeros(7), goal, np.zeros(12), P))
         assert e_pos < 1e-12 and e_axis < 1e-12
+
+
+def test_goal_direction_is_normalized(panda_tree):
+    q = PANDA_Q0 + 0.1
+    goal = np.array([0.6, 0.0, 0.6, 0.2, 0.1, 0.9])
+    scaled = goal.copy()
+    scaled[3:] *= 7.0
+    a = panda_tree.function(q, np.full(7, 0.1), goal, np.zeros(12), P)[0]
+    b = panda_tree.function(q, np.full(7, 0.1), scaled, np.zeros(12), P)[0]
+    np.testing.assert_allclose(np.array(a), np.array(b), rtol=1e-12, atol=1e-12)

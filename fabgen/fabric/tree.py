@@ -175,7 +175,8 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     goal_terms = {"goal_error": att.error_norm, "potential": att.potential, "goal_at_q": ee.p}
     if tip is not None:
         o = spec.goal.orientation
-        att_o = attractor(tip.p - goal[3:6] * o.length, tip.J, tip.Jdq, params[index("w_goal_orientation")])
+        direction = goal[3:6] / ca.fmax(ca.norm_2(goal[3:6]), 1e-9)   # any length; normalized here
+        att_o = attractor(tip.p - direction * o.length, tip.J, tip.Jdq, params[index("w_goal_orientation")])
         forced = forced + att_o.spec
         goal_terms["orientation_error"] = att_o.error_norm
         goal_terms["goal_at_q"] = ca.vertcat(ee.p, tip.p / o.length)
