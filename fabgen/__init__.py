@@ -11,6 +11,7 @@ __version__ = "0.1.0"
 from .codegen import BuildResult, build_planner
 from .fabric import PlannerTree, build_tree
 from .params import PARAMETERS, manual_vector, vector_from
+from .params_file import load_params_file, save_params_file
 from .robot import Robot, available_robots, load_robot
 from .runtime import Planner, PlannerError, PlannerLoadError, Status
 from .spec import PlannerSpec, SpecError, load_spec
@@ -19,4 +20,4 @@ from .spec import PlannerSpec, SpecError, load_spec
 # re-exported here so that `import fabgen` stays light for users who only build and run planners.
 __all__ = ["PARAMETERS", "BuildResult", "Planner", "PlannerError", "PlannerLoadError", "PlannerSpec", "PlannerTree",
            "Robot", "SpecError", "Status", "__version__", "available_robots", "build_planner", "build_tree",
-           "load_robot", "load_spec", "manual_vector", "vector_from"]
+           "load_params_file", "load_robot", "load_spec", "manual_vector", "save_params_file", "vector_from"]

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import ctypes
 import enum
+import os
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +29,7 @@ import numpy as np
 
 from .codegen.manifest import STATUS_CODES, ManifestError, load_manifest
 from .params import vector_from
+from .params_file import load_params_file
 
 Status = enum.IntEnum("Status", {name.removeprefix("ERR_"): value for name, value, _ in STATUS_CODES})
 Status.__doc__ = "Status codes of the generated C API (0: success, negative: error)."
@@ -35,6 +37,13 @@ Status.__doc__ = "Status codes of the generated C API (0: success, negative: err
 _F64 = np.dtype(np.float64)
 _ND = np.ndarray
 _c_double_p = ctypes.c_void_p
+
+
+def _param_vector(values) -> np.ndarray:
+    """A full parameter vector from a dict, a vector, None, or the path of a parameter file."""
+    if isinstance(values, (str, os.PathLike)):
+        return load_params_file(values)
+    return np.array(vector_from(values), dtype=float)
 
 
 class PlannerError(RuntimeError):
@@ -155,7 +164,8 @@ class Planner:
 
     Args:
         path: the folder written by ``fabgen build`` (or a :class:`fabgen.codegen.BuildResult`).
-        params: initial runtime parameters (a dict by name, a full vector, or None for the manual values).
+        params: initial runtime parameters (a dict by name, a full vector, a parameter file such as the
+            ``best.yaml`` of ``fabgen tune``, or None for the manual values).
 
     Raises:
         PlannerLoadError: missing manifest or library, or a library that does not match the manifest.
@@ -164,7 +174,8 @@ class Planner:
     is not synchronized with calls running in other threads; they see the new values from their next call.
     """
 
-    def __init__(self, path: str | Path | Any, params: Mapping[str, float] | Iterable[float] | None = None):
+    def __init__(self, path: str | Path | Any,
+                 params: Mapping[str, float] | Iterable[float] | str | os.PathLike | None = None):
         self.path = _as_path(path)
         try:
             self.manifest: dict[str, Any] = load_manifest(self.path)
@@ -191,7 +202,7 @@ class Planner:
         self._obstacle_shapes = frozenset((k, self.obstacle_stride) for k in range(self.max_obstacles + 1))
         self._lib = self._load_library()
         self._check_library()
-        self._params = np.array(vector_from(params), dtype=float)
+        self._params = _param_vector(params)
         self._params_version = 0
         self._local = threading.local()
 
@@ -261,10 +272,11 @@ class Planner:
     def params(self, values: Mapping[str, float] | Iterable[float] | None) -> None:
         self.set_params(values)
 
-    def set_params(self, values: Mapping[str, float] | Iterable[float] | None) -> None:
+    def set_params(self, values: Mapping[str, float] | Iterable[float] | str | os.PathLike | None) -> None:
         """Set the runtime parameters: a dict by name (missing names get their manual value), a full vector in
-        table order, or None (the manual values). An unknown name raises KeyError listing the valid ones."""
-        vec = vector_from(values)
+        table order, a parameter file (``best.yaml`` of ``fabgen tune``) or None (the manual values). An unknown
+        name raises KeyError listing the valid ones."""
+        vec = _param_vector(values)
         self._params[:] = vec
         self._params_version += 1
 

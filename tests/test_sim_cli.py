@@ -11,7 +11,7 @@ import pytest
 
 from fabgen.params import index, manual_vector
 from fabgen.sim import cli
-from fabgen.sim.params_file import save_params_file
+from fabgen.params_file import save_params_file
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,7 @@ from fabgen.runtime import Planner
 from fabgen.sim.metrics import FAILURE_COST
 from fabgen.tune import cli
 from fabgen.tune.objective import EpisodeRecipe, ObjectiveError, Weights
-from fabgen.sim.params_file import load_params_file
+from fabgen.params_file import load_params_file
 from fabgen.tune.search_space import search_space, vector_from_trial_params
 from fabgen.tune.study import StudyConfig, StudyError, run_study
 
@@ -160,6 +160,10 @@ def test_best_parameters_file_and_header_round_trip(planner_dir, tmp_path, capsy
     assert summary["best"]["params"] == dict(zip(PARAM_NAMES, [int(v) if float(v).is_integer() and n.startswith("beta")
                                                                 else v for n, v in zip(PARAM_NAMES, vec)]))
     planner = Planner(planner_dir, params=vec)
+    np.testing.assert_array_equal(planner.params, vec)
+    np.testing.assert_array_equal(Planner(planner_dir, params=out / "best.yaml").params, vec)   # by path
+    planner.set_params(None)
+    planner.set_params(str(out / "best.yaml"))
     np.testing.assert_array_equal(planner.params, vec)
     header = (out / "best_params.h").read_text()
     values = re.search(r"#define PANDA_TUNED_PARAMS \{ (.*) \}", header).group(1)

@@ -2,7 +2,7 @@
 
 Modules, in data-flow order: :mod:`.scene` (MjSpec scene from the robot model), :mod:`.scenarios`
 (ring, table, YAML files), :mod:`.control` (low-level velocity servos), :mod:`.policy` (planner protocol and
-adapters), :mod:`.episode` (runner), :mod:`.metrics`, :mod:`.params_file`, :mod:`.plot`, :mod:`.render`,
+adapters), :mod:`.episode` (runner), :mod:`.metrics`, :mod:`.plot`, :mod:`.render`,
 :mod:`.cli` (``fabgen sim``).
 """
 
@@ -15,7 +15,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from .control import ControlConfig  # noqa: E402
 from .episode import EpisodeResult, Simulator, run_episode, simulator_for  # noqa: E402
 from .metrics import FAILURE_COST, EpisodeMetrics  # noqa: E402
-from .params_file import ParamsFileError, load_params_file, save_params_file  # noqa: E402
+from ..params_file import ParamsFileError, load_params_file, save_params_file  # noqa: E402
 from .policy import PlannerPolicy, Policy, TreePolicy  # noqa: E402
 from .scenarios import Scenario, ScenarioError, load_scenario_file, make_scenario  # noqa: E402
 from .scene import Scene, Table, build_scene  # noqa: E402

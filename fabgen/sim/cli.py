@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     from ..spec import load_robot_for
     from .episode import simulator_for
     from .metrics import DEFAULT_TOLERANCE
-    from .params_file import ParamsFileError, load_params_file
+    from ..params_file import ParamsFileError, load_params_file
     from .plot import plot_episode
     from .policy import PlannerPolicy
     from .render import RenderUnavailable, render_episode

@@ -165,7 +165,7 @@ def run_tune(args: argparse.Namespace) -> int:
 def run_evaluate(args: argparse.Namespace) -> int:
     """``fabgen evaluate``."""
     from fabgen.runtime import PlannerLoadError
-    from fabgen.sim.params_file import ParamsFileError
+    from fabgen.params_file import ParamsFileError
     from fabgen.tune.objective import check_planner_dir
     from fabgen.tune.workflow import evaluate_and_plot
 

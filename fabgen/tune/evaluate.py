@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from fabgen.params import manual_vector
-from fabgen.sim.params_file import load_params_file
+from fabgen.params_file import load_params_file
 from fabgen.tune.objective import (EPISODE_METRICS, TEST_SEED_OFFSET, EpisodeObjective, ObjectiveError, Weights,
                                    compiled_policy, episode_cost)
 from fabgen.tune.search_space import random_vector

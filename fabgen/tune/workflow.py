@@ -1,7 +1,7 @@
 """The files of a ``fabgen tune`` and a ``fabgen evaluate`` run.
 
 A tune output folder holds ``best.yaml`` (the best parameters, for ``fabgen sim --params`` and
-``Planner(dir, params=load_params_file(...))``), ``best_params.h`` (a C initializer for controllers),
+``Planner(dir, params=path)``), ``best_params.h`` (a C initializer for controllers),
 ``summary.json``, ``history.png`` and ``importances.png``. An evaluate folder holds ``evaluate.json`` and
 ``boxplot.png``.
 """
@@ -17,7 +17,7 @@ import optuna
 
 from fabgen.tune.evaluate import evaluate_sets, finite_or_none, parse_param_sets, test_seeds
 from fabgen.tune.objective import Weights, asdict_weights
-from fabgen.sim.params_file import save_params_file
+from fabgen.params_file import save_params_file
 from fabgen.tune.plots import plot_boxes, plot_history, plot_importances
 from fabgen.tune.report import best_trial, header_snippet, study_summary, trial_vector
 

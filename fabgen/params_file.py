@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..params import as_dict, vector_from
+from .params import as_dict, vector_from
 
 
 class ParamsFileError(ValueError):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fabgen.params import PARAM_NAMES, index, manual_vector
-from fabgen.sim.params_file import ParamsFileError, load_params_file, save_params_file
+from fabgen.params_file import ParamsFileError, load_params_file, save_params_file
 
 
 @pytest.mark.parametrize("suffix", [".yaml", ".json"])
