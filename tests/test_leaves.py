@@ -109,3 +109,51 @@ def test_pulled_obstacle_leaves_equal_numerical_chain_rule():
         np.testing.assert_allclose(M, M_ref, rtol=1e-6, atol=1e-8)
         np.testing.assert_allclose(f.ravel(), f_ref, rtol=1e-4, atol=1e-6)
         np.testing.assert_allclose(fle.ravel(), fle_ref, rtol=1e-4, atol=1e-6)
+
+
+def test_pulled_self_collision_leaves_equal_numerical_chain_rule():
+    d = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())
+    d["leaves"] = {"joint_limits": False, "obstacles": False, "self_collision": True}
+    tree = build_tree(parse_spec(d))
+    spec, robot = tree.spec, tree.robot
+    terms = tree.terms_function("M", "f", "f_le")
+    leaf = SelfCollisionLeaves()
+    data = robot.model.createData()
+
+    def centre(q, k):
+        s = spec.collision_spheres[k]
+        pin.framesForwardKinematics(robot.model, data, robot.pinocchio_q(q))
+        M = data.oMf[robot.model.getFrameId(s.link)]
+        return M.translation + M.rotation @ np.array(s.offset)
+
+    rng = np.random.default_rng(12)
+    p = manual_vector()
+    goal = np.array([0.5, 0, 0.5, 1, 0, 0])
+    e, eps = 1e-6, 1e-4
+    checked = active = 0
+    while checked < 10:
+        q = robot.random_configuration(rng)
+        qd = rng.normal(size=robot.dof)
+        M_ref = p[index("m_base")] * np.eye(robot.dof)
+        f_ref = np.zeros(robot.dof)
+        fle_ref = np.zeros(robot.dof)
+        xs = []
+        for i, j in spec.sphere_pairs():
+            r = spec.collision_spheres[i].radius + spec.collision_spheres[j].radius
+            phi = lambda qq: np.linalg.norm(centre(qq, i) - centre(qq, j)) / r - 1
+            xs.append(phi(q))
+            J = np.array([(phi(q + e * ei) - phi(q - e * ei)) / (2 * e) for ei in np.eye(robot.dof)])
+            Jdq = (phi(q + eps * qd) - 2 * phi(q) + phi(q - eps * qd)) / eps**2
+            m, f, fle, _ = (float(a) for a in leaf.scalar_function(phi(q), J @ qd, p))
+            M_ref += m * np.outer(J, J)
+            f_ref += J * (f + m * Jdq)
+            fle_ref += J * (fle + m * Jdq)
+        if min(xs) < 0.1:   # keep clear of the penetration floor
+            continue
+        M, f, fle = (np.array(a) for a in terms(q, qd, goal, np.zeros(0), p))
+        np.testing.assert_allclose(M, M_ref, rtol=1e-6, atol=1e-8)
+        np.testing.assert_allclose(f.ravel(), f_ref, rtol=1e-4, atol=1e-6)
+        np.testing.assert_allclose(fle.ravel(), fle_ref, rtol=1e-4, atol=1e-6)
+        checked += 1
+        active += bool(np.abs(M_ref - p[index("m_base")] * np.eye(robot.dof)).max() > 0)
+    assert active >= 3   # approaching pairs were part of the comparison
