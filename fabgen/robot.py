@@ -255,7 +255,8 @@ def load_robot(source: str | os.PathLike, joints: Sequence[str] | None = None,
 
     Args:
         source: robot name (see :func:`available_robots`) or path to a URDF file.
-        joints: actuated joints in the order of ``q``; ``None`` actuates every movable joint.
+        joints: actuated joints, in kinematic-tree order (the order of ``q``); ``None`` actuates every
+            movable joint.
         locked: values of locked joints (default: 0 clipped into the joint's limits).
     """
     urdf = resolve_urdf(source)
@@ -282,7 +283,7 @@ def load_robot(source: str | os.PathLike, joints: Sequence[str] | None = None,
             continue
         jid = full.getJointId(name)
         jm = full.joints[jid]
-        kind, continuous = _classify(jm)
+        _, continuous = _classify(jm)
         lo, hi = full.lowerPositionLimit[jm.idx_q], full.upperPositionLimit[jm.idx_q]
         value = locked.get(name, float(np.clip(0.0, lo, hi)) if np.isfinite(lo) and np.isfinite(hi) else 0.0)
         locked[name] = value
@@ -292,10 +293,13 @@ def load_robot(source: str | os.PathLike, joints: Sequence[str] | None = None,
             q_ref[jm.idx_q] = value
         lock_ids.append(jid)
     model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+    # The FK walker needs parents before children, and q is indexed by joint id: q is in tree order.
+    tree_order = [model.names[j] for j in range(1, model.njoints)]
+    if tree_order != joints:
+        raise RobotError(f"list the joints in kinematic-tree order: {', '.join(tree_order)}")
 
-    # The reduced model keeps the joints in tree order; q follows the requested order.
-    steps_by_name: dict[str, _JointStep] = {}
-    q_min, q_max = {}, {}
+    steps: list[_JointStep] = []
+    q_min, q_max = [], []
     for j in range(1, model.njoints):
         jm = model.joints[j]
         kind, continuous = _classify(jm)
@@ -306,22 +310,16 @@ def load_robot(source: str | os.PathLike, joints: Sequence[str] | None = None,
         axis = axis / np.linalg.norm(axis)
         M = model.jointPlacements[j]
         name = model.names[j]
-        steps_by_name[name] = _JointStep(name, int(model.parents[j]), np.array(M.rotation), np.array(M.translation),
-                                         kind, axis, continuous)
+        steps.append(_JointStep(name, int(model.parents[j]), np.array(M.rotation), np.array(M.translation),
+                                kind, axis, continuous))
         if continuous:
             lo, hi = -np.pi, np.pi
         else:
             lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
             if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= lo:
                 raise RobotError(f"joint {name} has no finite limits in the URDF; the limit leaves need them")
-        q_min[name], q_max[name] = float(lo), float(hi)
-    tree_order = [model.names[j] for j in range(1, model.njoints)]
-    if tree_order != joints:
-        # FK needs parents before children: keep tree order internally and require it of the user.
-        if sorted(tree_order) == sorted(joints):
-            raise RobotError(f"list the joints in kinematic-tree order: {', '.join(tree_order)}")
-    robot = Robot(name=str(source) if not str(source).endswith(".urdf") else urdf.stem, urdf=urdf, model=model,
-                  full_model=full, joint_names=joints, locked=locked,
-                  q_min=np.array([q_min[n] for n in joints]), q_max=np.array([q_max[n] for n in joints]),
-                  _steps=[steps_by_name[n] for n in joints])
-    return robot
+        q_min.append(float(lo))
+        q_max.append(float(hi))
+    return Robot(name=str(source) if not str(source).endswith(".urdf") else urdf.stem, urdf=urdf, model=model,
+                 full_model=full, joint_names=joints, locked=locked, q_min=np.array(q_min), q_max=np.array(q_max),
+                 _steps=steps)
