@@ -43,7 +43,7 @@ from typing import Any
 import yaml
 
 from . import validation
-from .robot import Robot, RobotError, load_robot
+from .robot import Robot, RobotError, load_robot, resolve_urdf
 
 LEAF_FAMILIES = ("joint_limits", "obstacles", "self_collision")
 SPECS_DIR = Path(__file__).parent / "specs"
@@ -113,7 +113,7 @@ class PlannerSpec:
     def hash(self) -> str:
         """SHA-256 of the canonical spec content (robot file included), the cache key of builds."""
         d = self.to_dict()
-        urdf = load_robot_for(self).urdf
+        urdf = resolve_urdf(self.robot)   # the file only: no need to load the model again
         d["_urdf_sha"] = hashlib.sha256(urdf.read_bytes()).hexdigest()
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
 
