@@ -48,6 +48,10 @@ class TaskPoint:
     J: ca.SX
     Jdq: ca.SX
 
+    def __sub__(self, other: "TaskPoint") -> "TaskPoint":
+        """The relative point ``self - other`` (its kinematics are the differences)."""
+        return TaskPoint(self.p - other.p, self.pdot - other.pdot, self.J - other.J, self.Jdq - other.Jdq)
+
 
 @dataclass
 class TreeContext:
@@ -64,11 +68,9 @@ class TreeContext:
     def zero_spec(self) -> WeightedSpec:
         return WeightedSpec.zeros(self.robot.dof)
 
-    def pull(self, J: ca.SX, Jdq: ca.SX, M: ca.SX, f: ca.SX, f_le: ca.SX, L: ca.SX) -> WeightedSpec:
-        return WeightedSpec(M, f, f_le, L).pull(J, Jdq)
-
     def pull_point(self, pt: TaskPoint, M: ca.SX, f: ca.SX, f_le: ca.SX, L: ca.SX) -> WeightedSpec:
-        return self.pull(pt.J, pt.Jdq, M, f, f_le, L)
+        """A spec in the 3-D space of ``pt``, pulled into configuration space."""
+        return WeightedSpec(M, f, f_le, L).pull(pt.J, pt.Jdq)
 
 
 @dataclass

@@ -50,6 +50,12 @@ class Contribution:
     #: leaf Functions called (not inlined) by the contribution, for instruction counts
     functions: list[ca.Function] = field(default_factory=list)
 
+    def add(self, spec: WeightedSpec, contact: ca.SX, distance: ca.SX) -> None:
+        """Sum one pulled leaf group into the contribution."""
+        self.spec = self.spec + spec
+        self.contact = self.contact + contact
+        self.distances.append(distance)
+
 
 class LeafFamily(ABC):
     """A family of scalar leaves sharing a geometry and a Finsler energy."""

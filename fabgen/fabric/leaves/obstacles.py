@@ -19,13 +19,11 @@ class ObstacleLeaves(LeafFamily):
     suffix = "col"
 
     def contribute(self, ctx) -> Contribution:
-        total = ctx.zero_spec()
-        contact = ca.SX(0)
-        distances = []
         n_slots = ctx.obstacles.shape[1]
         if n_slots == 0:
-            return Contribution(total)
+            return Contribution(ctx.zero_spec())
         leaf = sphere_distance_function(self)
+        out = Contribution(ctx.zero_spec(), functions=[leaf])
         mapped = leaf.map(f"{self.family}_slots", "serial", n_slots, [0, 1, 3, 4], [0, 1, 2, 3, 4])
         for k, sphere in enumerate(ctx.spec.collision_spheres):
             if not sphere.obstacles:
@@ -34,7 +32,5 @@ class ObstacleLeaves(LeafFamily):
             # never_inline: one call node per sphere; the C loops over the slots instead of copying the graph
             M3, f3, fle3, L, c, x = mapped.call([pt.p, pt.pdot, ctx.obstacles, sphere.radius, ctx.params],
                                                 False, True)
-            total = total + ctx.pull_point(pt, M3, f3, fle3, L)
-            contact = contact + c
-            distances.append(ca.mmin(x))
-        return Contribution(total, contact, distances, [leaf])
+            out.add(ctx.pull_point(pt, M3, f3, fle3, L), c, ca.mmin(x))
+        return out

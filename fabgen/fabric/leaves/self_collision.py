@@ -18,17 +18,12 @@ class SelfCollisionLeaves(LeafFamily):
     suffix = "self"
 
     def contribute(self, ctx) -> Contribution:
-        total = ctx.zero_spec()
-        contact = ca.SX(0)
-        distances = []
         leaf = sphere_distance_function(self)
+        out = Contribution(ctx.zero_spec(), functions=[leaf])
         for i, j in ctx.spec.sphere_pairs():
-            a, b = ctx.points[i], ctx.points[j]
-            rj = ctx.spec.collision_spheres[j].radius
-            other = ca.vertcat(0, 0, 0, rj)
-            M3, f3, fle3, L, c, x = leaf.call([a.p - b.p, a.pdot - b.pdot, other,
-                                               ctx.spec.collision_spheres[i].radius, ctx.params], False, True)
-            total = total + ctx.pull(a.J - b.J, a.Jdq - b.Jdq, M3, f3, fle3, L)
-            contact = contact + c
-            distances.append(x)
-        return Contribution(total, contact, distances, [leaf])
+            rel = ctx.points[i] - ctx.points[j]
+            other = ca.vertcat(0, 0, 0, ctx.spec.collision_spheres[j].radius)
+            M3, f3, fle3, L, c, x = leaf.call([rel.p, rel.pdot, other, ctx.spec.collision_spheres[i].radius,
+                                               ctx.params], False, True)
+            out.add(ctx.pull_point(rel, M3, f3, fle3, L), c, x)
+        return out
