@@ -101,6 +101,16 @@ def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray) -> 
     return gap.min(axis=(1, 2))
 
 
+def weighted_cost(c_dist: float, c_path: float, c_clear: float, *, failed: bool = False,
+                  weights: tuple[float, float, float] = (W_DIST, W_PATH, W_CLEAR)) -> float:
+    """``w_dist c_dist + w_path c_path + w_clear c_clear`` (the paper's weights by default), or
+    ``FAILURE_COST`` after a planner failure."""
+    if failed:
+        return FAILURE_COST
+    w_dist, w_path, w_clear = weights
+    return float(w_dist * c_dist + w_path * c_path + w_clear * c_clear)
+
+
 def distance_cost(distance: np.ndarray) -> float:
     """``c_dist``: the mean of ``d_i / d_0`` over the samples."""
     return float(np.mean(distance) / max(distance[0], _D0_FLOOR))
@@ -150,7 +160,7 @@ def episode_metrics(ee: np.ndarray, goal: np.ndarray, clear: np.ndarray, *, dt: 
     c_path = path_cost(ee, distance[0])
     c_clear = clearance_cost(clear)
     failed = failure is not None
-    cost = FAILURE_COST if failed else W_DIST * c_dist + W_PATH * c_path + W_CLEAR * c_clear
+    cost = weighted_cost(c_dist, c_path, c_clear, failed=failed)
     times = np.zeros(1) if planner_times is None or len(planner_times) == 0 else np.asarray(planner_times)
     return EpisodeMetrics(
         cost=float(cost), c_dist=c_dist, c_path=c_path, c_clear=c_clear,

@@ -93,10 +93,6 @@ class Weights:
             values[key] = w
         return cls(**values)
 
-    def cost(self, c_dist: float, c_path: float, c_clear: float) -> float:
-        """The weighted sum of the terms."""
-        return self.dist * c_dist + self.path * c_path + self.clear * c_clear
-
 
 def asdict_weights(w: Weights) -> dict[str, float]:
     """``{"dist": .., "path": .., "clear": ..}``."""
@@ -111,11 +107,10 @@ EPISODE_METRICS = ("c_dist", "c_path", "c_clear", "success", "failed", "final_di
 def episode_cost(metrics: Any, weights: Weights) -> float:
     """Cost of one episode's :class:`~fabgen.sim.metrics.EpisodeMetrics` under ``weights`` (the failure cost
     after a planner failure)."""
-    from fabgen.sim.metrics import FAILURE_COST
+    from fabgen.sim.metrics import weighted_cost
 
-    if metrics.failed:
-        return FAILURE_COST
-    return weights.cost(metrics.c_dist, metrics.c_path, metrics.c_clear)
+    return weighted_cost(metrics.c_dist, metrics.c_path, metrics.c_clear, failed=metrics.failed,
+                         weights=(weights.dist, weights.path, weights.clear))
 
 
 def check_planner_dir(planner_dir: str | Path) -> Path:
