@@ -176,21 +176,18 @@ class EpisodeObjective:
                  duration: float | None = None) -> None:
         from fabgen.sim.episode import Simulator
         from fabgen.sim.scenarios import ScenarioError, make_scenario
+        from fabgen.spec import load_robot_for
 
         if not seeds:
             raise ObjectiveError("an objective needs at least one episode (--episodes >= 1)")
         self.policy = policy
         self.weights = weights
-        robot = None
-        self.simulators = []
-        for s in seeds:
-            try:
-                sim = Simulator(policy.spec, make_scenario(scenario, _robot(policy, robot), s, duration),
-                                robot=robot)
-            except ScenarioError as e:
-                raise ObjectiveError(str(e)) from None
-            robot = sim.robot
-            self.simulators.append(sim)
+        robot = load_robot_for(policy.spec)
+        try:
+            self.simulators = [Simulator(policy.spec, make_scenario(scenario, robot, s, duration), robot=robot)
+                               for s in seeds]
+        except ScenarioError as e:
+            raise ObjectiveError(str(e)) from None
 
     def episodes(self, params: np.ndarray) -> list[Any]:
         """The :class:`~fabgen.sim.episode.EpisodeResult` of every episode."""
@@ -201,12 +198,3 @@ class EpisodeObjective:
         costs = [episode_cost(r.metrics, self.weights) for r in results]
         metrics = {k: float(np.mean([float(getattr(r.metrics, k)) for r in results])) for k in EPISODE_METRICS}
         return Evaluation(cost=float(np.mean(costs)), metrics=metrics, failed=any(r.metrics.failed for r in results))
-
-
-def _robot(policy: Any, robot: Any) -> Any:
-    """The policy's robot, loaded once."""
-    if robot is not None:
-        return robot
-    from fabgen.spec import load_robot_for
-
-    return load_robot_for(policy.spec)
