@@ -117,7 +117,7 @@ def run_tune(args: argparse.Namespace) -> int:
     from fabgen.runtime import PlannerLoadError
     from fabgen.tune.objective import EpisodeRecipe, check_planner_dir
     from fabgen.tune.report import finite_complete
-    from fabgen.tune.study import StudyConfig, StudyError, run_study
+    from fabgen.tune.study import StudyConfig, StudyError, run_study, storage_url
     from fabgen.tune.workflow import write_outputs
 
     try:
@@ -157,8 +157,7 @@ def run_tune(args: argparse.Namespace) -> int:
               + (" (interrupted: rerun the command to resume)" if outcome.interrupted else ""))
         for k, v in summary["files"].items():
             print(f"{k:12s} {v}")
-        url = storage if "://" in storage else f"sqlite:///{Path(storage).resolve()}"
-        print(f"dashboard    optuna-dashboard {url}")
+        print(f"dashboard    optuna-dashboard {storage_url(storage)}")
     return EXIT_INTERRUPTED if outcome.interrupted else 0
 
 
