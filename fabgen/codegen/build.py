@@ -31,7 +31,7 @@ from ..spec import PlannerSpec, SpecError, load_spec
 from . import compile as _compile
 from .generate import generate_c
 from .manifest import MANIFEST_NAME, ManifestError, load_manifest, make_manifest, versions, write_manifest
-from .render import render_all, templates_digest
+from .render import render_all, templates_dir
 
 _PKG = Path(__file__).resolve().parents[1]
 #: sources whose change changes what a build produces (part of the build id)
@@ -95,15 +95,28 @@ def _check_name(name: str) -> str:
     return name
 
 
-def _sources_digest() -> str:
+def _digest(files: Sequence[Path], root: Path) -> str:
+    """SHA-256 over the names (relative to ``root``) and contents of ``files``."""
     h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(root)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _sources_digest() -> str:
+    """The code of the stages whose change changes what a build produces."""
+    files = []
     for entry in _BUILD_SOURCES:
         p = _PKG / entry
-        files = sorted(p.rglob("*.py")) if p.is_dir() else [p]
-        for f in files:
-            h.update(str(f.relative_to(_PKG)).encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()
+        files += sorted(p.rglob("*.py")) if p.is_dir() else [p]
+    return _digest(files, _PKG)
+
+
+def _templates_digest() -> str:
+    """Every template file: a template change invalidates the cache."""
+    d = templates_dir()
+    return _digest(sorted(d.glob("*.j2")), d)
 
 
 def _tree_builder_id(builder: Callable | None) -> str:
@@ -116,7 +129,7 @@ def build_id(spec_hash: str, *, name: str, opt: Sequence[str], compiler: _compil
              tree_builder: Callable | None = None) -> str:
     """The cache key of a build."""
     key = {"spec_hash": spec_hash, "name": name, "versions": versions(), "sources": _sources_digest(),
-           "templates": templates_digest(), "opt": list(opt), "cc": compiler.identity(),
+           "templates": _templates_digest(), "opt": list(opt), "cc": compiler.identity(),
            "tree_builder": _tree_builder_id(tree_builder)}
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
 

@@ -106,14 +106,3 @@ def render_all(manifest: dict[str, Any], out_dir: Path) -> dict[str, Path]:
         path.write_text(render_template(template, manifest, env))
         written[template] = path
     return written
-
-
-def templates_digest() -> str:
-    """SHA-256 over every template file (part of the build id: a template change invalidates the cache)."""
-    import hashlib
-
-    h = hashlib.sha256()
-    for f in sorted(templates_dir().glob("*.j2")):
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()
