@@ -4,9 +4,10 @@ import casadi as ca
 import numpy as np
 import yaml
 
-from conftest import PANDA_Q0, ring_obstacles
+from conftest import PANDA_Q0
 from fabgen.fabric import build_tree
 from fabgen.params import index, manual_vector
+from fabgen.sim.scenarios import ring_scenario
 from fabgen.spec import SPECS_DIR, parse_spec
 
 P = manual_vector()
@@ -138,10 +139,12 @@ def test_panda_reaches_goal_without_obstacles():
 
 def test_panda_passes_into_the_ring_without_touching():
     tree = build_tree(_spec(max_obstacles=10))
-    goal = np.array([0.6, 0.0, 0.65, 1, 0, 0])
-    err, contact, min_dist, _ = _integrate(tree, goal, ring_obstacles(goal[:3]), 15.0)
-    assert not contact and min_dist > 0
-    assert err < 0.05   # inside the ring: the ring's spheres are 0.27 m from the goal
+    for seed in (0, 1):   # the ring scenario's geometry: 10 spheres of 0.08 m, 0.27 m around the goal
+        ring = ring_scenario(tree.robot, seed)
+        goal = ring.goal_vector(tree.layout.goal_size)
+        err, contact, min_dist, _ = _integrate(tree, goal, ring.obstacle_vector(10), 15.0)
+        assert not contact and min_dist > 0
+        assert err < 0.05   # inside the ring
 
 
 def test_goal_function_gives_zero_attractor_error(panda_tree):
