@@ -7,7 +7,7 @@ Data flow (all symbolic, CasADi SX)::
     leaves (joint limits, obstacles x slots, self-collision)  --pull, sum-->  root geometry (M, f, f_le, L)
     + base inertia  (M += max(m_base, M_BASE_FLOOR) I)
     h   = M^-1 f                      (Cholesky)
-    forced geometry: M_f = M + pulled attractor metric, f_f = f + pulled attractor forcing
+    forced geometry: M_f = M + pulled attractor metric (2 G), f_f = f + pulled attractor forcing (2 w G grad psi)
     h_f = M_f^-1 f_f                  (Cholesky)
     speed control -> qddot
 
@@ -172,13 +172,14 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
         subs += c.functions
 
     h = cholesky_solve(root.M, root.f)
-    att = attractor(ee.p - goal[:3], ee.J, ee.Jdq, params[index("w_goal_position")])
+    att = attractor(ee.p - goal[:3], ee.pdot, ee.J, ee.Jdq, params[index("w_goal_position")])
     forced = root + att.spec
     goal_terms = {"goal_error": att.error_norm, "potential": att.potential, "goal_at_q": ee.p}
     if tip is not None:
         o = spec.goal.orientation
         direction = goal[3:6] / ca.fmax(ca.norm_2(goal[3:6]), 1e-9)   # any length; normalized here
-        att_o = attractor(tip.p - direction * o.length, tip.J, tip.Jdq, params[index("w_goal_orientation")])
+        att_o = attractor(tip.p - direction * o.length, tip.pdot, tip.J, tip.Jdq,
+                          params[index("w_goal_orientation")])
         forced = forced + att_o.spec
         goal_terms["orientation_error"] = att_o.error_norm
         goal_terms["goal_at_q"] = ca.vertcat(ee.p, tip.p / o.length)
