@@ -1,4 +1,8 @@
-"""Command line: ``fabgen robots | check | build | sim | tune | evaluate | experiments``."""
+"""Command line: ``fabgen robots | check | build | sim | tune | evaluate | experiments``.
+
+Exit codes: 0 on success, 2 for a usage or input error (an invalid spec, robot, formula, a failed build, an
+output path that cannot be written), 130 after Ctrl-C. Errors are one line on stderr, never a traceback.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +13,7 @@ import sys
 from .codegen.compile import DEFAULT_OPT, BuildError
 from .fabric.formulas import FormulaError
 from .robot import RobotError
-from .spec import SpecError
+from .spec import MAX_OBSTACLES, SpecError
 
 
 def _robots(args: argparse.Namespace) -> int:
@@ -34,9 +38,16 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _build(args: argparse.Namespace) -> int:
-    from .codegen.build import build_planner
+    from pathlib import Path
 
-    res = build_planner(args.spec, out_dir=args.out, name=args.name, opt=args.opt, cc=args.cc,
+    from .codegen.build import build_planner
+    from .spec import load_spec
+    from .validation import output_folder
+
+    spec = load_spec(args.spec)
+    # the folder is checked before the (long) build; generated/<name>/ is build_planner's default too
+    out = output_folder(args.out or Path.cwd() / "generated" / (args.name or spec.name), error=BuildError)
+    res = build_planner(spec, out_dir=out, name=args.name, opt=args.opt, cc=args.cc,
                         max_obstacles=args.max_obstacles, force=args.force)
     if args.json:
         print(json.dumps({"dir": str(res.dir), "name": res.name, "cached": res.cached, "timings": res.timings,
@@ -63,7 +74,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--name", help="planner name, the C prefix [the spec's name]")
     b.add_argument("--opt", default=DEFAULT_OPT, help=f"C compiler optimization flags [{DEFAULT_OPT}]")
     b.add_argument("--cc", help="C compiler [$CC, else cc, else gcc]")
-    b.add_argument("--max-obstacles", type=int, help="override the spec's number of obstacle slots")
+    b.add_argument("--max-obstacles", type=int,
+                   help=f"override the spec's number of obstacle slots, 0 .. {MAX_OBSTACLES}")
     b.add_argument("--force", action="store_true", help="rebuild even if an identical build exists")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=_build)
@@ -88,6 +100,10 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except (SpecError, RobotError, FormulaError, BuildError) as e:
         print(f"fabgen {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:   # an output path that cannot be written: a read-only folder, a file in the way
+        hint = "; pass a writable folder as --out" if args.command == "build" else ""
+        print(f"fabgen {args.command}: error: {e.filename or 'a file'}: {e.strerror or e}{hint}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"fabgen {args.command}: interrupted", file=sys.stderr)

@@ -18,8 +18,10 @@ Pinocchio stores as ``(cos, sin)``; :meth:`Robot.pinocchio_q` converts).
 from __future__ import annotations
 
 import functools
+import math
 import os
 import re
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -87,6 +89,107 @@ def resolve_urdf(source: str | os.PathLike) -> Path:
         raise RobotError(f"unknown robot {s!r}; use a URDF path or one of: {', '.join(robots)} "
                          "(`fabgen robots` lists them)")
     return robots[s]
+
+
+#: the largest URDF file that is read [bytes] (example-robot-data's largest is a few hundred KiB)
+MAX_URDF_BYTES = 32 * 1024 * 1024
+#: URDF joint types and whether they need a ``<limit>`` element (the URDF specification's rule)
+_URDF_JOINT_TYPES = {"revolute": True, "prismatic": True, "continuous": False, "fixed": False,
+                     "floating": False, "planar": False}
+
+
+def _limit_value(limit: ET.Element, key: str, where: str, urdf: Path) -> float | None:
+    """The number of attribute ``key`` of a ``<limit>`` element (``None`` when absent)."""
+    raw = limit.get(key)
+    if raw is None:
+        return None
+    try:
+        v = float(raw)
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v):
+        raise RobotError(f"URDF {urdf}: {where}: <limit {key}=\"{raw}\"> must be a finite number")
+    return v
+
+
+def check_urdf(urdf: Path) -> None:
+    """Check the structure of a URDF file before Pinocchio reads it, so that errors say what is wrong.
+
+    Checked: size (at most :data:`MAX_URDF_BYTES`), well-formed XML without a DTD, a ``<robot>`` root with at
+    least one named ``<link>`` and unique link names, every joint's name, type, parent and child links (links
+    of the file), and the ``<limit>`` of revolute and prismatic joints: present, with ``effort`` and
+    ``velocity``, finite numbers, ``lower <= upper``.
+
+    Raises:
+        RobotError: naming the file, the element and the fix.
+    """
+    size = urdf.stat().st_size
+    if size > MAX_URDF_BYTES:
+        raise RobotError(f"URDF {urdf}: {size} bytes, more than the {MAX_URDF_BYTES} a robot file may have")
+    text = urdf.read_bytes()
+    if not text.strip():
+        raise RobotError(f"URDF {urdf}: the file is empty; a URDF is an XML <robot> with links and joints")
+    if b"<!DOCTYPE" in text or b"<!ENTITY" in text:
+        raise RobotError(f"URDF {urdf}: a DOCTYPE or ENTITY declaration is not accepted in a URDF; remove it")
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as e:
+        raise RobotError(f"URDF {urdf}: not well-formed XML ({e}); is the file truncated?") from None
+    if root.tag != "robot":
+        raise RobotError(f"URDF {urdf}: the root element is <{root.tag}>, a URDF's is <robot>")
+    links: list[str] = []
+    for i, link in enumerate(root.findall("link")):
+        name = link.get("name")
+        if not name:
+            raise RobotError(f"URDF {urdf}: <link> number {i + 1} has no name attribute")
+        if name in links:
+            raise RobotError(f"URDF {urdf}: link {name!r} is defined twice")
+        links.append(name)
+    if not links:
+        raise RobotError(f"URDF {urdf}: no <link> element; a robot needs at least one link")
+    known = set(links)
+    for i, joint in enumerate(root.findall("joint")):
+        name = joint.get("name")
+        if not name:
+            raise RobotError(f"URDF {urdf}: <joint> number {i + 1} has no name attribute")
+        where = f"joint {name!r}"
+        kind = joint.get("type")
+        if kind not in _URDF_JOINT_TYPES:
+            raise RobotError(f"URDF {urdf}: {where}: type {kind!r} is not a URDF joint type; use one of "
+                             f"{', '.join(_URDF_JOINT_TYPES)}")
+        for role in ("parent", "child"):
+            el = joint.find(role)
+            link = None if el is None else el.get("link")
+            if link is None:
+                raise RobotError(f"URDF {urdf}: {where}: missing <{role} link=\"...\"/>")
+            if link not in known:
+                raise RobotError(f"URDF {urdf}: {where}: {role} link {link!r} is not a <link> of the file; "
+                                 f"links: {', '.join(links)}")
+        if not _URDF_JOINT_TYPES[kind]:
+            continue
+        limit = joint.find("limit")
+        if limit is None:
+            raise RobotError(f"URDF {urdf}: {where} ({kind}) has no <limit>; add <limit lower=\"..\" "
+                             "upper=\"..\" effort=\"..\" velocity=\"..\"/> (or make it continuous)")
+        for key in ("effort", "velocity"):
+            if _limit_value(limit, key, where, urdf) is None:
+                raise RobotError(f"URDF {urdf}: {where}: <limit> has no {key} attribute (the URDF needs it)")
+        lower = _limit_value(limit, "lower", where, urdf)
+        upper = _limit_value(limit, "upper", where, urdf)
+        lower = 0.0 if lower is None else lower   # the URDF default of both is 0
+        upper = 0.0 if upper is None else upper
+        if lower > upper:
+            raise RobotError(f"URDF {urdf}: {where}: lower limit {lower:g} > upper limit {upper:g}; swap them")
+
+
+def _build_model(urdf: Path) -> pin.Model:
+    """The Pinocchio model of a checked URDF; what Pinocchio still refuses becomes a :class:`RobotError`."""
+    check_urdf(urdf)
+    try:
+        return pin.buildModelFromUrdf(str(urdf))
+    except (ValueError, RuntimeError) as e:
+        raise RobotError(f"URDF {urdf}: Pinocchio cannot build a model from it ({e}); check the file "
+                         "against the URDF specification") from None
 
 
 def package_dirs_for(urdf: Path) -> list[str]:
@@ -260,11 +363,16 @@ def load_robot(source: str | os.PathLike, joints: Sequence[str] | None = None,
         locked: values of locked joints (default: 0 clipped into the joint's limits).
     """
     urdf = resolve_urdf(source)
-    full = pin.buildModelFromUrdf(str(urdf))
+    full = _build_model(urdf)
     movable = [full.names[j] for j in range(1, full.njoints) if full.joints[j].nv > 0]
+    if not movable:
+        raise RobotError(f"URDF {urdf}: the robot has no movable joint; a planner needs at least one")
     if joints is None:
         joints = movable
     joints = list(joints)
+    if not joints:
+        raise RobotError(f"no actuated joint: list at least one of the movable joints ({', '.join(movable)}), "
+                         "or leave joints out to actuate them all")
     unknown = [j for j in joints if j not in movable]
     if unknown:
         raise RobotError(f"unknown joint(s) {', '.join(map(repr, unknown))} for robot {urdf.stem}; "
@@ -316,8 +424,9 @@ def load_robot(source: str | os.PathLike, joints: Sequence[str] | None = None,
             lo, hi = -np.pi, np.pi
         else:
             lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
-            if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= lo:
-                raise RobotError(f"joint {name} has no finite limits in the URDF; the limit leaves need them")
+            if not lo < hi:   # check_urdf refused non-finite limits and lower > upper
+                raise RobotError(f"URDF {urdf}: joint {name!r}: lower and upper limit are both {lo:g}; give it a "
+                                 "range, or lock it (leave it out of joints)")
         q_min.append(float(lo))
         q_max.append(float(hi))
     return Robot(name=str(source) if not str(source).endswith(".urdf") else urdf.stem, urdf=urdf, model=model,

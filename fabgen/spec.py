@@ -4,16 +4,17 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
 
     name: panda                  # planner name, a C identifier [file stem]
     robot: panda                 # example-robot-data name, or a URDF path (relative to the spec file)
-    joints: [panda_joint1, ...]  # actuated joints in kinematic-tree order [every movable joint]
+    joints: [panda_joint1, ...]  # actuated joints in kinematic-tree order, at least one [every movable joint]
     locked: {panda_finger_joint1: 0.0}   # values of the other movable joints [0, clipped into limits]
     collision_spheres:           # spheres that stand for the robot's links
       - link: panda_link4        # a link of the robot
         radius: 0.1              # metres, > 0
         offset: [0, 0, 0]        # centre in the link frame [origin]
         obstacles: true          # takes part in obstacle avoidance [true]; false: self-collision only
+                                 # (no two spheres with the same link, radius and offset)
     self_collision_pairs:        # every sphere of the first link against every sphere of the second
-      - [panda_hand, panda_link2]
-    max_obstacles: 10            # sphere obstacle slots of the runtime input [10]
+      - [panda_hand, panda_link2]  # two different links; a pair counts both ways, so list it once
+    max_obstacles: 10            # sphere obstacle slots of the runtime input, 0 .. MAX_OBSTACLES (1000) [10]
     goal:
       link: panda_hand           # end-effector link whose origin reaches the goal position
       orientation:               # optional second sub-goal: align a tool axis of the end effector
@@ -29,6 +30,9 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
         energy: "k_fin_col / x**beta_fin_col * (-0.5 * (sgn(xdot) - 1)) * xdot**2"
 
 Every error is a :class:`SpecError` whose message starts with the field that is wrong.
+
+``max_obstacles`` is bounded by :data:`MAX_OBSTACLES`: the generated C grows with the number of slots and the C
+compiler's time grows faster (Panda, gcc -O1: 2 s at 100 slots, 24 s at 1000, more than 15 minutes at 10000).
 """
 
 from __future__ import annotations
@@ -47,10 +51,21 @@ from .robot import Robot, RobotError, load_robot, resolve_urdf
 
 LEAF_FAMILIES = ("joint_limits", "obstacles", "self_collision")
 SPECS_DIR = Path(__file__).parent / "specs"
+#: the most obstacle slots a planner may have (see the module docstring)
+MAX_OBSTACLES = 1000
 
 
 class SpecError(ValueError):
     """An invalid planner spec; the message names the field and the fix."""
+
+
+def check_max_obstacles(value: Any, path: str = "max_obstacles") -> int:
+    """``value`` as a number of obstacle slots, an integer in ``[0, MAX_OBSTACLES]``."""
+    n = validation.integer(value, path, error=SpecError)
+    if n > MAX_OBSTACLES:
+        raise SpecError(f"{path}: must be at most {MAX_OBSTACLES} obstacle slots, got {n}; the C compiler's time "
+                        "grows faster than the number of slots")
+    return n
 
 
 @dataclass(frozen=True)
@@ -104,6 +119,10 @@ class PlannerSpec:
     formulas: dict[str, LeafFormulas] = field(default_factory=dict)
     source: Path | None = None
 
+    def __post_init__(self) -> None:
+        # also checks the copies that override the number of slots (dataclasses.replace)
+        check_max_obstacles(self.max_obstacles)
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d.pop("source")
@@ -147,6 +166,23 @@ def _keys(d: Any, path: str, allowed: set[str], required: set[str] = frozenset()
     return validation.mapping(d, path, allowed, required, error=SpecError)
 
 
+def _robot_links(robot: str, joints: list[str] | None, locked: dict[str, float]) -> list[str]:
+    """The link names of the spec's robot (reduced to its actuated joints)."""
+    try:
+        return load_robot(robot, joints, locked).link_names
+    except RobotError as e:
+        raise SpecError(f"robot: {e}") from None
+
+
+def _link(name: Any, path: str, links: list[str]) -> str:
+    """``name`` as a link of the robot; an unknown one lists the valid links."""
+    if not isinstance(name, str):
+        raise _fail(path, f"expected a link name, got {name!r}")
+    if name not in links:
+        raise _fail(path, f"unknown link {name!r}; valid links: {', '.join(links)}")
+    return name
+
+
 def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "planner") -> PlannerSpec:
     """Validate a spec given as plain data (as loaded from YAML)."""
     top = {"name", "robot", "joints", "locked", "collision_spheres", "self_collision_pairs", "max_obstacles",
@@ -163,27 +199,38 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
     joints = d.get("joints")
     if joints is not None and (not isinstance(joints, list) or not all(isinstance(j, str) for j in joints)):
         raise _fail("joints", "expected a list of joint names")
+    if joints == []:
+        raise _fail("joints", "the list is empty; name at least one joint to actuate, or leave joints out to "
+                    "actuate every movable joint")
     locked = d.get("locked") or {}
     if not isinstance(locked, dict):
         raise _fail("locked", "expected a mapping joint -> value")
     locked = {str(k): _number(v, f"locked.{k}") for k, v in locked.items()}
+    links = _robot_links(robot, joints, locked)
 
     spheres = []
+    seen_spheres: dict[tuple, int] = {}
     raw_spheres = d.get("collision_spheres", [])
     if not isinstance(raw_spheres, list):
         raise _fail("collision_spheres", "expected a list")
     for i, s in enumerate(raw_spheres):
         p = f"collision_spheres[{i}]"
         s = _keys(s, p, {"link", "radius", "offset", "obstacles"}, {"link", "radius"})
-        if not isinstance(s["link"], str):
-            raise _fail(f"{p}.link", f"expected a link name, got {s['link']!r}")
+        _link(s["link"], f"{p}.link", links)
         obst = s.get("obstacles", True)
         if not isinstance(obst, bool):
             raise _fail(f"{p}.obstacles", f"expected true or false, got {obst!r}")
-        spheres.append(CollisionSphere(s["link"], _number(s["radius"], f"{p}.radius", positive=True),
-                                       _vec3(s.get("offset", [0, 0, 0]), f"{p}.offset"), obst))
+        sphere = CollisionSphere(s["link"], _number(s["radius"], f"{p}.radius", positive=True),
+                                 _vec3(s.get("offset", [0, 0, 0]), f"{p}.offset"), obst)
+        key = (sphere.link, sphere.radius, sphere.offset)
+        if key in seen_spheres:
+            raise _fail(p, f"duplicate of collision_spheres[{seen_spheres[key]}] (same link, radius and offset); "
+                        "remove one")
+        seen_spheres[key] = i
+        spheres.append(sphere)
 
     pairs = []
+    seen_pairs: dict[frozenset, int] = {}
     raw_pairs = d.get("self_collision_pairs", [])
     if not isinstance(raw_pairs, list):
         raise _fail("self_collision_pairs", "expected a list of [link_a, link_b]")
@@ -192,21 +239,26 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
         p = f"self_collision_pairs[{i}]"
         if not (isinstance(pr, list) and len(pr) == 2 and all(isinstance(x, str) for x in pr)):
             raise _fail(p, f"expected [link_a, link_b], got {pr!r}")
+        if pr[0] == pr[1]:
+            raise _fail(p, f"[{pr[0]}, {pr[1]}]: a link cannot collide with itself; pair two different links")
         for x in pr:
+            _link(x, p, links)
             if x not in sphere_links:
                 raise _fail(p, f"link {x!r} has no collision sphere; add one to collision_spheres "
                             "(obstacles: false for a self-collision-only sphere)")
-        if pr[0] == pr[1]:
-            raise _fail(p, "a link cannot collide with itself")
+        key = frozenset(pr)
+        if key in seen_pairs:
+            j = seen_pairs[key]
+            how = "a duplicate" if tuple(pr) == pairs[j] else "the reverse"
+            raise _fail(p, f"[{pr[0]}, {pr[1]}] is {how} of self_collision_pairs[{j}]; a pair counts both ways, "
+                        "list it once")
+        seen_pairs[key] = i
         pairs.append((pr[0], pr[1]))
 
-    max_obst = d.get("max_obstacles", 10)
-    if isinstance(max_obst, bool) or not isinstance(max_obst, int) or max_obst < 0:
-        raise _fail("max_obstacles", f"expected an integer >= 0, got {max_obst!r}")
+    max_obst = check_max_obstacles(d.get("max_obstacles", 10))
 
     g = _keys(d["goal"], "goal", {"link", "orientation"}, {"link"})
-    if not isinstance(g["link"], str):
-        raise _fail("goal.link", f"expected a link name, got {g['link']!r}")
+    _link(g["link"], "goal.link", links)
     orient = None
     if g.get("orientation") is not None:
         o = _keys(g["orientation"], "goal.orientation", {"axis", "length"}, {"axis"})
@@ -238,7 +290,6 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
     spec = PlannerSpec(name=name, robot=robot, joints=joints, locked=locked, collision_spheres=spheres,
                        self_collision_pairs=pairs, max_obstacles=max_obst, goal=GoalSpec(g["link"], orient),
                        leaves=leaves, formulas=formulas, source=source)
-    validate_against_robot(spec)
     return spec
 
 
@@ -248,18 +299,6 @@ def load_robot_for(spec: PlannerSpec) -> Robot:
         return load_robot(spec.robot, spec.joints, spec.locked)
     except RobotError as e:
         raise SpecError(f"robot: {e}") from None
-
-
-def validate_against_robot(spec: PlannerSpec) -> Robot:
-    """Check every link name of the spec against the robot; errors list the valid links."""
-    robot = load_robot_for(spec)
-    links = robot.link_names
-    for i, s in enumerate(spec.collision_spheres):
-        if s.link not in links:
-            raise _fail(f"collision_spheres[{i}].link", f"unknown link {s.link!r}; valid links: {', '.join(links)}")
-    if spec.goal.link not in links:
-        raise _fail("goal.link", f"unknown link {spec.goal.link!r}; valid links: {', '.join(links)}")
-    return robot
 
 
 def load_spec(path_or_name: str | Path) -> PlannerSpec:

@@ -1,12 +1,15 @@
-"""Checks of user-written YAML data (planner specs, scenarios), shared by their parsers.
+"""Checks of user input, shared by their parsers and commands: YAML data (planner specs, scenarios) and
+output folders.
 
-Each check takes the ``path`` of the value in the document (``collision_spheres[1].radius``) and the
-exception class of the caller, and raises it with a message that starts with the path.
+Each check takes the ``path`` of the value in the document (``collision_spheres[1].radius``) or the option
+(``--out``) and the exception class of the caller, and raises it with a message that starts with the path.
 """
 
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 from typing import Any
 
 
@@ -37,8 +40,38 @@ def number(v: Any, path: str, *, positive: bool = False, error: type[Exception] 
     return v
 
 
+def integer(v: Any, path: str, *, minimum: int = 0, error: type[Exception] = ValueError) -> int:
+    """An integer ``>= minimum``; bools and floats are not integers here."""
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise error(f"{path}: expected an integer >= {minimum}, got {v!r}")
+    if v < minimum:
+        raise error(f"{path}: expected an integer >= {minimum}, got {v}")
+    return v
+
+
 def vector(v: Any, path: str, n: int = 3, *, error: type[Exception] = ValueError) -> tuple[float, ...]:
     """A list of ``n`` finite numbers."""
     if not isinstance(v, (list, tuple)) or len(v) != n:
         raise error(f"{path}: expected a list of {n} numbers, got {v!r}")
     return tuple(number(x, f"{path}[{i}]", error=error) for i, x in enumerate(v))
+
+
+def output_folder(folder: str | os.PathLike, option: str = "--out", *,
+                  error: type[Exception] = ValueError) -> Path:
+    """``folder`` as a path where an output folder can be written (it may not exist yet), checked before
+    any work is done.
+
+    Refused with a message naming ``folder``: an existing file where the folder should be, a file among its
+    parents, a folder (or the nearest existing parent) without write permission or on a read-only file system.
+    """
+    out = Path(folder)
+    existing = out
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        where = "exists and is not a folder" if existing == out else f"cannot be created: {existing} is a file"
+        raise error(f"{option} {out}: {where}; pass a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        where = "" if existing == out else f" (its parent {existing} is not writable)"
+        raise error(f"{option} {out}: no permission to write{where}; pass a writable folder")
+    return out

@@ -70,3 +70,99 @@ def test_robot_errors():
     with pytest.raises(RobotError, match="does not exist"):
         load_robot("/tmp/missing_robot.urdf")
     assert {"panda", "ur5", "xarm7"} <= set(available_robots())
+
+
+def _ur5_urdf(tmp_path, mutate=None, text=None):
+    """The ur5 URDF written to tmp_path, after ``mutate(root)`` edits its XML tree (or replaced by ``text``)."""
+    import xml.etree.ElementTree as ET
+
+    path = tmp_path / "arm.urdf"
+    if text is not None:
+        path.write_text(text)
+        return path
+    root = ET.parse(available_robots()["ur5"]).getroot()
+    if mutate is not None:
+        mutate(root)
+    path.write_bytes(ET.tostring(root))
+    return path
+
+
+def _joint(root, name):
+    return root.find(f"joint[@name='{name}']")
+
+
+def _set_limit(name, **attrs):
+    return lambda root: _joint(root, name).find("limit").attrib.update(attrs)
+
+
+_MALFORMED = {
+    "no_limit": (lambda r: _joint(r, "elbow_joint").remove(_joint(r, "elbow_joint").find("limit")),
+                 r"joint 'elbow_joint' \(revolute\) has no <limit>"),
+    "nan_limit": (_set_limit("shoulder_lift_joint", lower="nan"),
+                  r"joint 'shoulder_lift_joint': <limit lower=\"nan\"> must be a finite number"),
+    "text_limit": (_set_limit("wrist_1_joint", upper="pi"), r"joint 'wrist_1_joint': <limit upper=\"pi\">"),
+    "no_velocity": (lambda r: _joint(r, "wrist_2_joint").find("limit").attrib.pop("velocity"),
+                    r"joint 'wrist_2_joint': <limit> has no velocity attribute"),
+    "lower_above_upper": (_set_limit("wrist_3_joint", lower="1.0", upper="-1.0"),
+                          r"joint 'wrist_3_joint': lower limit 1 > upper limit -1; swap them"),
+    "bad_parent": (lambda r: _joint(r, "elbow_joint").find("parent").set("link", "no_such_link"),
+                   r"joint 'elbow_joint': parent link 'no_such_link' is not a <link> of the file; links: .*forearm"),
+    "bad_child": (lambda r: _joint(r, "elbow_joint").find("child").set("link", "ghost"),
+                  r"joint 'elbow_joint': child link 'ghost' is not a <link>"),
+    "no_links": (lambda r: [r.remove(el) for el in r.findall("link")], r"no <link> element"),
+    "duplicate_link": (lambda r: r.append(r.find("link")), r"link 'base_link' is defined twice"),
+    "bad_joint_type": (lambda r: _joint(r, "elbow_joint").set("type", "hinge"),
+                       r"joint 'elbow_joint': type 'hinge' is not a URDF joint type"),
+}
+
+
+@pytest.mark.parametrize("case", list(_MALFORMED))
+def test_malformed_urdfs_name_the_file_and_the_problem(tmp_path, case):
+    mutate, match = _MALFORMED[case]
+    path = _ur5_urdf(tmp_path, mutate)
+    with pytest.raises(RobotError, match=match) as err:
+        load_robot(str(path))
+    assert str(err.value).startswith(f"URDF {path}: ")
+
+
+@pytest.mark.parametrize("text, match", [
+    ("", "the file is empty"),
+    ("  \n", "the file is empty"),
+    ("<robot name='x'><link name='a'/>", "not well-formed XML .*truncated"),
+    ("<model/>", "the root element is <model>, a URDF's is <robot>"),
+    ("<!DOCTYPE robot [<!ENTITY a 'x'>]><robot name='r'><link name='&a;'/></robot>", "DOCTYPE or ENTITY"),
+    ("<robot name='r'><link name='a'/><link name='b'/>"
+     "<joint name='j' type='fixed'><parent link='a'/><child link='b'/></joint></robot>", "no movable joint"),
+])
+def test_broken_urdf_files(tmp_path, text, match):
+    path = _ur5_urdf(tmp_path, text=text)
+    with pytest.raises(RobotError, match=match):
+        load_robot(str(path))
+
+
+def test_truncated_urdf_is_refused(tmp_path):
+    text = available_robots()["ur5"].read_text()
+    path = _ur5_urdf(tmp_path, text=text[:len(text) // 2])
+    with pytest.raises(RobotError, match=rf"URDF {path}: not well-formed XML \(.*line \d+"):
+        load_robot(str(path))
+
+
+def test_equal_limits_of_an_actuated_joint(tmp_path):
+    path = _ur5_urdf(tmp_path, _set_limit("elbow_joint", lower="0.5", upper="0.5"))
+    with pytest.raises(RobotError, match="joint 'elbow_joint': lower and upper limit are both 0.5"):
+        load_robot(str(path))
+    # locked, the same joint is fine: only actuated joints need a range
+    joints = [j for j in load_robot("ur5").joint_names if j != "elbow_joint"]
+    assert load_robot(str(path), joints).dof == 5
+
+
+def test_every_shipped_robot_passes_the_urdf_check():
+    from fabgen.robot import check_urdf
+
+    for path in available_robots().values():
+        check_urdf(path)   # raises on a false alarm
+
+
+def test_no_actuated_joint():
+    with pytest.raises(RobotError, match="no actuated joint: list at least one of the movable joints"):
+        load_robot("ur5", [])

@@ -5,7 +5,7 @@ import copy
 import pytest
 import yaml
 
-from fabgen.spec import SPECS_DIR, SpecError, load_spec, parse_spec
+from fabgen.spec import MAX_OBSTACLES, SPECS_DIR, SpecError, load_spec, parse_spec
 
 BASE = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())
 
@@ -80,3 +80,60 @@ def test_robot_from_a_urdf_path_relative_to_the_spec(tmp_path):
     from fabgen.spec import load_robot_for
 
     assert load_robot_for(s).dof == 6
+
+
+def test_empty_joint_list_is_refused():
+    _bad(lambda d: d.update(joints=[]), r"^joints: the list is empty; name at least one joint")
+
+
+def test_sphere_on_an_unknown_link_names_the_sphere_not_a_pair():
+    # the pairs name panda_hand, whose only sphere is the misspelt one: the sphere is the error
+    _bad(lambda d: d["collision_spheres"][4].update(link="panda_hnd"),
+         r"^collision_spheres\[4\]\.link: unknown link 'panda_hnd'; valid links: .*panda_hand")
+    _bad(lambda d: d["self_collision_pairs"].append(["panda_hand", "nowhere"]),
+         r"^self_collision_pairs\[2\]: unknown link 'nowhere'; valid links: ")
+
+
+def test_duplicate_spheres_and_pairs_are_refused():
+    _bad(lambda d: d["collision_spheres"].append({"link": "panda_link4", "radius": 0.1, "offset": [0, 0, 0]}),
+         r"^collision_spheres\[8\]: duplicate of collision_spheres\[0\] \(same link, radius and offset\)")
+    _bad(lambda d: d["collision_spheres"].append({"link": "panda_link5", "radius": 0.06, "offset": [0, 0.075, 0],
+                                                  "obstacles": False}),
+         r"^collision_spheres\[8\]: duplicate of collision_spheres\[5\]")
+    _bad(lambda d: d["self_collision_pairs"].append(["panda_hand", "panda_link2"]),
+         r"^self_collision_pairs\[2\]: \[panda_hand, panda_link2\] is a duplicate of self_collision_pairs\[0\]")
+    _bad(lambda d: d["self_collision_pairs"].append(["panda_link4", "panda_hand"]),
+         r"^self_collision_pairs\[2\]: \[panda_link4, panda_hand\] is the reverse of self_collision_pairs\[1\]; "
+         "a pair counts both ways")
+    _bad(lambda d: d["self_collision_pairs"].append(["panda_link2", "panda_link2"]),
+         r"^self_collision_pairs\[2\]: \[panda_link2, panda_link2\]: a link cannot collide with itself")
+    # a sphere of another radius or offset on the same link is a different sphere
+    d = copy.deepcopy(BASE)
+    d["collision_spheres"].append({"link": "panda_link4", "radius": 0.05, "offset": [0, 0, 0.1]})
+    assert len(parse_spec(d).collision_spheres) == len(BASE["collision_spheres"]) + 1
+
+
+@pytest.mark.parametrize("n", [MAX_OBSTACLES + 1, 10**12])
+def test_max_obstacles_is_bounded(n):
+    _bad(lambda d: d.update(max_obstacles=n), rf"^max_obstacles: must be at most {MAX_OBSTACLES} obstacle slots, "
+                                              rf"got {n}")
+
+
+def test_max_obstacles_bound_holds_for_overrides():
+    import dataclasses
+
+    from fabgen.codegen.build import build_planner
+    from fabgen.fabric import build_tree
+
+    d = copy.deepcopy(BASE)
+    d["max_obstacles"] = MAX_OBSTACLES   # the bound itself is a valid spec
+    spec = parse_spec(d)
+    assert spec.max_obstacles == MAX_OBSTACLES
+    with pytest.raises(SpecError, match="max_obstacles: must be at most"):
+        dataclasses.replace(spec, max_obstacles=MAX_OBSTACLES + 1)
+    with pytest.raises(SpecError, match="max_obstacles: must be at most"):
+        build_tree(spec, max_obstacles=10**12)
+    with pytest.raises(SpecError, match="max_obstacles: must be at most"):
+        build_planner(spec, out_dir="unused", max_obstacles=10_000)
+    for bad in (1.5, True, "3"):
+        _bad(lambda d: d.update(max_obstacles=bad), r"^max_obstacles: expected an integer >= 0")

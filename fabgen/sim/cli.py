@@ -2,7 +2,8 @@
 
 ``fabgen/cli.py`` calls :func:`add_parser`; the subcommand's ``func`` (:func:`run`) takes the
 parsed Namespace and returns the exit code: 0 when the episode ran (its outcome is in the metrics),
-2 for a usage or input error (planner folder, scenario, parameter file, rendering unavailable).
+2 for a usage or input error (planner folder, scenario, duration, tolerance, parameter file, an output
+folder that cannot be created or written, rendering unavailable).
 """
 
 from __future__ import annotations
@@ -28,8 +29,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of a generated scenario [0]")
     p.add_argument("--params", default=None, metavar="FILE",
                    help="YAML/JSON file of parameters by name (fabgen tune's best.yaml) [the manual values]")
-    p.add_argument("--duration", type=float, default=None, metavar="S", help="episode length [the scenario's, 30 s]")
-    p.add_argument("--tolerance", type=float, default=None, metavar="M", help="goal tolerance of success [0.05 m]")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="episode length, > 0 and at most 3600 s [the scenario's, 30 s]")
+    p.add_argument("--tolerance", type=float, default=None, metavar="M",
+                   help="goal tolerance of success, > 0 [0.05 m]")
     p.add_argument("--out", default=None, help="output folder [PLANNER_DIR/sim]")
     p.add_argument("--render", action="store_true",
                    help="also write an animated GIF (needs an offscreen GL backend: MUJOCO_GL=egl or osmesa)")
@@ -69,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
     from .policy import PlannerPolicy
     from .render import RenderUnavailable, render_episode
     from .scenarios import ScenarioError, make_scenario
+    from ..validation import output_folder
 
     try:
         planner_dir = Path(args.planner_dir)
@@ -80,10 +84,10 @@ def run(args: argparse.Namespace) -> int:
         scenario = make_scenario(args.scenario, load_robot_for(policy.spec), args.seed, args.duration)
         if args.render_every < 1:
             raise ScenarioError("--render-every must be >= 1")
+        out = output_folder(args.out or planner_dir / "sim")
+        out.mkdir(parents=True, exist_ok=True)
         sim = simulator_for(policy.spec, scenario)
         result = sim.run(policy, params, tolerance=DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance)
-        out = Path(args.out) if args.out else planner_dir / "sim"
-        out.mkdir(parents=True, exist_ok=True)
         stem = f"{policy.planner.name}_{scenario.name}" + ("" if scenario.seed is None else f"_s{scenario.seed}")
         files = {"trajectory": out / f"{stem}.npz", "plot": out / f"{stem}.png"}
         result.save_npz(files["trajectory"])
@@ -96,6 +100,10 @@ def run(args: argparse.Namespace) -> int:
                 render_error = str(e)
     except (PlannerLoadError, ScenarioError, ParamsFileError, ValueError) as e:
         print(f"fabgen sim: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as e:   # an output file that cannot be written (read-only folder, full disk)
+        print(f"fabgen sim: error: {e.filename or 'an output file'}: {e.strerror or e}; pass a writable folder as "
+              "--out", file=sys.stderr)
         return EXIT_USAGE
     info = {"planner": policy.planner.name, "planner_dir": str(planner_dir), "scenario": scenario.name,
             "seed": scenario.seed, "dt": result.dt, "params": args.params, "metrics": result.metrics.to_dict(),

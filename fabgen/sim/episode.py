@@ -26,13 +26,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from .. import validation
 from ..params import PARAM_NAMES, vector_from
 from ..robot import Robot
 from ..spec import PlannerSpec, load_robot_for
 from .control import ControlConfig, velocity_command
 from .metrics import DEFAULT_TOLERANCE, EpisodeMetrics, clearance, episode_metrics
 from .policy import STATUS_OK, Policy
-from .scenarios import Scenario, make_scenario
+from .scenarios import Scenario, ScenarioError, make_scenario
 from .scene import Scene, build_scene
 
 _CACHE_SIZE = 8
@@ -133,8 +134,13 @@ class Simulator:
         Args:
             policy: the planner (see :mod:`fabgen.sim.policy`).
             params: parameter vector or ``{name: value}`` (``fabgen.params.vector_from``); ``None``: manual.
-            tolerance: goal tolerance of ``success`` [m].
+            tolerance: goal tolerance of ``success`` [m], a finite number > 0.
+
+        Raises:
+            ScenarioError: a tolerance that is not a finite positive number.
+            ValueError: a policy of another robot or spec.
         """
+        tolerance = validation.number(tolerance, "tolerance", positive=True, error=ScenarioError)
         self._check(policy)
         params = vector_from(params)
         goal = self.scenario.goal_vector(policy.goal_size)

@@ -25,7 +25,7 @@ pointing forward. Other robots start at their mid-range pose with the Panda's bo
 Users' scenarios are YAML files (:func:`load_scenario_file`)::
 
     name: shelf                         # [file stem]
-    duration: 30.0                      # episode length [s] [30]
+    duration: 30.0                      # episode length [s], > 0 and at most MAX_DURATION (3600) [30]
     start: [0, -1, 0, -1.501, 0, 1.8675, 0]   # joint positions, planner order; or {robot: [...], ...};
                                         # [the robot's default start pose]
     goal:
@@ -67,6 +67,8 @@ TABLE_GOAL_EXCLUSION = 0.15
 TABLE_TOP = -0.1
 #: episode length of the paper's experiments [s]
 DEFAULT_DURATION = 30.0
+#: the longest episode [s]: one hour, 72 000 control steps (the trajectory buffers are allocated up front)
+MAX_DURATION = 3600.0
 #: centre and radius of an unused obstacle slot of the planner input (radius <= 0 disables it; the centre is
 #: far away so that no leaf formula meets a zero distance)
 UNUSED_SLOT = (0.0, 0.0, -1000.0, 0.0)
@@ -74,6 +76,15 @@ UNUSED_SLOT = (0.0, 0.0, -1000.0, 0.0)
 
 class ScenarioError(ValueError):
     """An invalid scenario or scenario file; the message names the field."""
+
+
+def check_duration(value: Any) -> float:
+    """``value`` as an episode length [s]: a finite number in ``(0, MAX_DURATION]``."""
+    is_number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+    if not (is_number and 0.0 < float(value) <= MAX_DURATION):   # NaN fails the comparison too
+        raise ScenarioError(f"duration: must be > 0 and at most {MAX_DURATION:g} (the episode length in seconds), "
+                            f"got {value!r}")
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -128,6 +139,10 @@ class Scenario:
     table: Table | None = None
     duration: float = DEFAULT_DURATION
     seed: int | None = None
+
+    def __post_init__(self) -> None:
+        # every scenario (built in, from a file, or a copy with another duration) has a valid length
+        object.__setattr__(self, "duration", check_duration(self.duration))
 
     def goal_vector(self, goal_size: int) -> np.ndarray:
         """The planner's goal input: position (3), or position and desired tool axis (6)."""
@@ -276,9 +291,7 @@ def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom") -> Sc
                       size=_vec(t.get("size", Table.size), "table.size"))
         if min(table.size) <= 0:
             raise ScenarioError(f"table.size: every extent must be > 0, got {list(table.size)}")
-    duration = _number(d.get("duration", DEFAULT_DURATION), "duration")
-    if duration <= 0:
-        raise ScenarioError(f"duration: must be > 0 s, got {duration}")
+    duration = check_duration(d.get("duration", DEFAULT_DURATION))
     seed = d.get("seed")
     return Scenario(str(d.get("name", default_name)), start, _vec(g["position"], "goal.position"), direction,
                     tuple(obstacles), table, duration, None if seed is None else int(seed))
@@ -306,7 +319,11 @@ def save_scenario_file(path: str | Path, scenario: Scenario) -> None:
 
 def make_scenario(name_or_file: str | Path, robot: Robot, seed: int = 0,
                   duration: float | None = None) -> Scenario:
-    """``ring`` or ``table`` with ``seed``, or a YAML file; ``duration`` overrides the scenario's."""
+    """``ring`` or ``table`` with ``seed``, or a YAML file; ``duration`` overrides the scenario's.
+
+    Raises:
+        ScenarioError: an unknown scenario, an invalid file, or a duration outside ``(0, MAX_DURATION]`` s.
+    """
     key = str(name_or_file)
     if key in BUILTIN:
         sc = BUILTIN[key](robot, seed)
@@ -315,5 +332,5 @@ def make_scenario(name_or_file: str | Path, robot: Robot, seed: int = 0,
     else:
         raise ScenarioError(f"unknown scenario {key!r}; use one of {', '.join(BUILTIN)} or a YAML file")
     if duration is not None:
-        sc = replace(sc, duration=float(duration))
+        sc = replace(sc, duration=check_duration(duration))
     return sc
