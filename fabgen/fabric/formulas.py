@@ -61,6 +61,7 @@ class FormulaError(ValueError):
 
 
 def _sgn(v: float) -> float:
+    """``sign(v)`` as sympy defines it (0 at 0)."""
     return math.copysign(1.0, v) if v else 0.0
 
 
@@ -71,6 +72,7 @@ class _Function:
     sympy: Callable[..., sp.Expr]
     value: Callable[..., float]
     min_args: int = 1
+    #: at most this many arguments (``MAX_LENGTH`` for Max/Min: as many as the text holds)
     max_args: int = 1
 
 
@@ -132,6 +134,7 @@ class _Builder:
         self.text, self.leaf, self.what, self.shift = text, leaf, what, column_shift
 
     def fail(self, message: str) -> FormulaError:
+        """The error for this formula: leaf family, field, then what is wrong."""
         return FormulaError(f"leaf {self.leaf!r}: {self.what} formula: {message}")
 
     def part(self, node: ast.AST) -> str:
@@ -142,6 +145,7 @@ class _Builder:
         return f"{seg} ({line}column {col})"
 
     def build(self, node: ast.AST, depth: int = 1) -> _Term:
+        """The sympy term of a syntax node at nesting ``depth``, or the error for a node off the whitelist."""
         if depth > MAX_DEPTH:
             raise self.fail(f"nests deeper than {MAX_DEPTH} levels at {self.part(node)}; "
                             f"split it into fewer, simpler terms")
@@ -169,9 +173,11 @@ class _Builder:
 
     @staticmethod
     def allowed() -> str:
+        """The names and functions a formula may use, for error messages."""
         return f"names x, xdot, {', '.join(PARAM_NAMES)} and calls of {', '.join(_FUNCTIONS)}"
 
     def constant(self, node: ast.Constant) -> _Term:
+        """A real number literal (integers up to ``MAX_INTEGER``, finite floats up to ``MAX_MAGNITUDE``)."""
         v = node.value
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             kind = {str: "string", bytes: "bytes", complex: "complex number"}.get(type(v), "constant")
@@ -187,6 +193,7 @@ class _Builder:
         return _Term(sp.Float(ast.get_source_segment(self.text, node).replace("_", "")), v)
 
     def name(self, node: ast.Name) -> _Term:
+        """One of the symbols ``x``, ``xdot`` and the parameter names."""
         if node.id in _SYMBOLS:
             return _Term(_SYMBOLS[node.id])
         if node.id in _FUNCTIONS:
@@ -219,6 +226,7 @@ class _Builder:
             raise self.fail(f"{self.part(node)} is not a real expression: {e}") from None
 
     def binop(self, node: ast.BinOp, a: _Term, b: _Term) -> _Term:
+        """``a op b`` for ``+ - * / **``; bounds are checked before sympy evaluates anything."""
         op = type(node.op)
         if op is ast.Pow and b.value is not None:
             if abs(b.value) > MAX_EXPONENT:
@@ -246,6 +254,7 @@ class _Builder:
         return _Term(expr, value)
 
     def call(self, node: ast.Call, depth: int) -> _Term:
+        """A call of a function of ``_FUNCTIONS`` with positional arguments only."""
         if not isinstance(node.func, ast.Name) or node.func.id not in _FUNCTIONS:
             what = (f"function {node.func.id!r}" if isinstance(node.func, ast.Name)
                     else f"call of {self.part(node.func)}")
