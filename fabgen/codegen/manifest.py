@@ -98,6 +98,7 @@ def make_manifest(*, name: str, spec, tree, generated, spec_hash: str, build_id:
         "diagnostics": diagnostics,
         "status_codes": [{"name": n, "value": v, "doc": d} for n, v, d in STATUS_CODES],
         "codegen": generated.to_dict(),
+        "output_bound": tree.output_bound,
         "files": {"header": f"{name}.h", "wrapper": f"{name}.c", "tree_source": f"{name}_tree.c",
                   "tree_header": f"{name}_tree.h", "traits": f"{name}_traits.hpp", "library": f"lib{name}.so",
                   "spec": "spec.yaml", "cmake": "CMakeLists.txt", "cmake_config": f"{name}Config.cmake"},

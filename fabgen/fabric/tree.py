@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -29,7 +30,7 @@ from ..robot import Robot
 from ..spec import PlannerSpec, load_robot_for, load_spec
 from .algebra import WeightedSpec
 from .leaves.attractor import attractor
-from .leaves.base import LeafFamily
+from .leaves.base import X_FLOOR, LeafFamily
 from .leaves.limits import JointLimitLeaves
 from .leaves.obstacles import ObstacleLeaves
 from .leaves.self_collision import SelfCollisionLeaves
@@ -86,6 +87,9 @@ class PlannerTree:
     timings: dict[str, float] = field(default_factory=dict)
     #: leaf Functions the tree calls (not inlined), for instruction counts
     sub_functions: list[ca.Function] = field(default_factory=list)
+    #: what bounds the outputs (documented in the header): the distance floor, the floor of m_base and, per
+    #: leaf family, its largest metric and geometry at the floor (:meth:`LeafFamily.bounds_at_floor`)
+    output_bound: dict[str, Any] = field(default_factory=dict)
 
     def terms_function(self, *names: str) -> ca.Function:
         """A Function of the planner inputs returning intermediate terms by name (for tests, analysis)."""
@@ -160,7 +164,7 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
 
     m_base = ca.fmax(params[index("m_base")], M_BASE_FLOOR)
     root = WeightedSpec(m_base * ca.SX.eye(n), ca.SX.zeros(n, 1), ca.SX.zeros(n, 1), 0.5 * m_base * ca.dot(qdot, qdot))
-    contact, distances, subs = ca.SX(0), [], []
+    contact, distances, subs, bounds = ca.SX(0), [], [], {}
     for cls in LEAF_CLASSES:
         if not spec.leaves[cls.family]:
             continue
@@ -170,8 +174,9 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
         contact = contact + c.contact
         distances += c.distances
         subs += c.functions
+        bounds[cls.family] = fam.bounds_at_floor()
 
-    h = cholesky_solve(root.M, root.f)
+    h = cholesky_solve(root.M, root.f, M_BASE_FLOOR)
     att = attractor(ee.p - goal[:3], ee.pdot, ee.J, ee.Jdq, params[index("w_goal_position")])
     forced = root + att.spec
     goal_terms = {"goal_error": att.error_norm, "potential": att.potential, "goal_at_q": ee.p}
@@ -184,7 +189,7 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
         goal_terms["orientation_error"] = att_o.error_norm
         goal_terms["goal_at_q"] = ca.vertcat(ee.p, tip.p / o.length)
         goal_terms["potential"] = goal_terms["potential"] + att_o.potential
-    h_f = cholesky_solve(forced.M, forced.f)
+    h_f = cholesky_solve(forced.M, forced.f, M_BASE_FLOOR)
     sc = speed_control(qdot, root.M, root.f, root.f_le, h, h_f, att.error_norm, params)
 
     contact_flag = ca.if_else(contact > 0, 1, 0)
@@ -199,4 +204,5 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     terms = {"M": root.M, "f": root.f, "f_le": root.f_le, "L": root.L, "h": h, "M_f": forced.M, "f_f": forced.f,
              "h_f": h_f, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi, **goal_terms, **outputs}
     return PlannerTree(spec, robot, layout, fn, inputs, terms,
-                       {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs)
+                       {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs,
+                       {"x_floor": X_FLOOR, "m_base_floor": M_BASE_FLOOR, "leaf_terms": bounds})

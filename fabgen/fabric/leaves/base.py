@@ -14,13 +14,14 @@ rules of :mod:`fabgen.fabric.formulas` are checked at build time.
 
 from __future__ import annotations
 
+import itertools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import casadi as ca
 
-from ...params import N_PARAMS
+from ...params import N_PARAMS, PARAMETERS, index, manual_vector
 from ..algebra import WeightedSpec
 from ..formulas import LeafTerms, check_rules, euler_lagrange, parse, to_casadi
 
@@ -28,8 +29,14 @@ if TYPE_CHECKING:
     from ..tree import TreeContext
     from ...spec import LeafFormulas
 
-#: task variables below this floor count as penetration; the leaf is evaluated at the floor instead
-X_FLOOR = 1e-3
+#: distance floor of every leaf: a leaf with task variable ``x < X_FLOOR`` (near contact, or penetration at
+#: ``x <= 0``) is evaluated at ``x = X_FLOOR``. It bounds the barrier terms: for parameters inside Table 1 the
+#: default leaf's metric is at most ``2 k_fin X_FLOOR^-beta_fin <= 2e10`` and its geometry at most
+#: ``k_geo X_FLOOR^-beta_geo xdot^2 <= 1e10 xdot^2``, which keeps the root metric's condition number below
+#: ~1e13 (with ``m_b >= 1e-3``), so the Cholesky root solve stays accurate (measured relative error <= 1e-5 on
+#: near-contact and penetration states); at ``1e-3`` it reached 1e18 and the solve returned garbage up to 1e200.
+#: For the Panda's spheres (``r + r_o ~ 0.16 m``) the floor sits 1.6 mm before contact.
+X_FLOOR = 1e-2
 
 
 def default_geometry(suffix: str) -> str:
@@ -90,6 +97,31 @@ class LeafFamily(ABC):
     def scalar(self, x: ca.SX, xdot: ca.SX, params: ca.SX) -> WeightedSpec:
         """The leaf's weighted spec at a task variable (inlined expressions)."""
         return WeightedSpec(*self._scalar.call([x, xdot, params], True, False))
+
+    def bounds_at_floor(self) -> dict[str, float]:
+        """The largest leaf terms the planner can see, for documentation of the output bound.
+
+        Evaluated at the distance floor ``x = X_FLOOR`` while approaching (``xdot = -1``) over every corner of
+        the family's parameter box (``k_geo, k_fin, beta_geo, beta_fin`` at their Table 1 bounds, the other
+        parameters at their manual values): ``metric_max`` bounds the leaf metric ``m`` and ``geometry_max``
+        bounds ``|h| / xdot^2``. For the default formulas (monotone in every parameter and decreasing in ``x``)
+        these are the exact maxima over the search space and ``x >= X_FLOOR``; for a custom formula they are the
+        maxima over the corners.
+        """
+        x, xd = ca.SX.sym("x"), ca.SX.sym("xdot")
+        th = ca.SX.sym("params", N_PARAMS)
+        fn = ca.Function("bounds", [x, xd, th], [self._scalar(x, xd, th)[0],
+                                                 to_casadi(self.terms.geometry, x, xd, th)])
+        names = [f"{k}_{self.suffix}" for k in ("k_geo", "k_fin", "beta_geo", "beta_fin")]
+        idx = [index(n) for n in names]
+        boxes = [(PARAMETERS[i].low, PARAMETERS[i].high) for i in idx]
+        metric, geometry = 0.0, 0.0
+        for corner in itertools.product(*boxes):
+            vec = manual_vector()
+            vec[idx] = corner
+            m, h = (abs(float(v)) for v in fn(X_FLOOR, -1.0, vec))
+            metric, geometry = max(metric, m), max(geometry, h)
+        return {"metric_max": metric, "geometry_max": geometry}
 
     @abstractmethod
     def contribute(self, ctx: "TreeContext") -> Contribution:

@@ -11,8 +11,13 @@ so ``xdot = g . pdot``, and the curvature of the map is
     M3 = m g g^T,   f3 = g (f + m c),   f_le3 = g (f_le + m c),   c = pdot^T (d^2 x/dp^2) pdot
 
 and summed over obstacle slots there, so each sphere is pulled into q-space once, with its Jacobian
-computed once for all its leaves. A slot with ``r_o <= 0`` contributes exactly zero. ``x <= 0`` is a
-contact: the leaf is evaluated at ``X_FLOOR`` (finite) and the contact output is 1.
+computed once for all its leaves. A slot with ``r_o <= 0`` contributes exactly zero.
+
+Near and inside contact (``x < X_FLOOR``) the leaf is evaluated as at the floor along the same direction:
+``x = X_FLOOR`` and the curvature with ``|p - o|`` replaced by ``(1 + X_FLOOR)(r_o + r)``, the centre distance
+at the floor (the real ``|p - o|`` goes to 0 when the centres meet, which would make ``c`` unbounded). Both are
+continuous at ``x = X_FLOOR``, and every term stays within the leaf's values at the floor. ``x <= 0`` is a
+contact: the contact output is 1.
 """
 
 from __future__ import annotations
@@ -36,9 +41,11 @@ def sphere_distance_function(family: LeafFamily) -> ca.Function:
     u = d / dist
     g = u / denom
     x_raw = dist / denom - 1
-    x = ca.fmax(x_raw, X_FLOOR)
+    # the centre distance the leaf is evaluated at: |p - o|, or the floor's (x = max(x_raw, X_FLOOR))
+    dist_leaf = ca.fmax(dist, (1 + X_FLOOR) * denom)
+    x = dist_leaf / denom - 1
     xdot = ca.dot(g, pdot)
-    curv = (ca.dot(pdot, pdot) - ca.dot(u, pdot) ** 2) / (denom * dist)
+    curv = (ca.dot(pdot, pdot) - ca.dot(u, pdot) ** 2) / (denom * dist_leaf)
     leaf = family.scalar(x, xdot, th)
     m = leaf.M
     outs = [m * (g @ g.T), g * (leaf.f + m * curv), g * (leaf.f_le + m * curv), leaf.L]
