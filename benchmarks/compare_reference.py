@@ -1,0 +1,529 @@
+"""fabgen against the reference implementation (the ``fabrics`` package, 0.10.0) on the same Panda URDF.
+
+Both planners are built with matched components, in four cumulative stages (joint limits + position
+attractor; + sphere obstacles; + self-collision; + tool-axis orientation attractor), and evaluated on the
+same seeded states (configuration within the limits, velocity, goal, obstacles near the collision spheres,
+every leaf clear of contact). Per stage the script reports the largest absolute and relative difference of
+``qddot`` (relative: ``max_i |dq_i| / max_i |q_fabgen_i|`` per state) between fabgen and
+
+* the reference as installed,
+* the reference with the sign of its curvature term flipped (its ``DifferentialMap`` defaults to
+  ``Jdot_sign = -1``, i.e. pulls with ``- Jdot qdot``; fabgen pulls with ``+ Jdot qdot``, which a
+  finite-difference chain rule confirms: ``tests/test_conventions.py``),
+* the reference with the flipped sign and ``Spec.Minv = inv(M)`` (installed: ``pinv(M + 1e-6 I)``, which
+  is regularized and squares the condition number of ``M``; fabgen solves ``M x = b`` by Cholesky of ``M``),
+
+and times both side by side: fabgen's compiled C step (``templates/bench_planner.c.j2``, as
+``bench_planner.py`` does) and its ctypes ``Planner.compute``, the reference's ``compute_action`` from
+Python and, with ``--reference-c``, the reference's exported C in a C timing loop.
+
+The reference runs in its own virtual environment (it pins numpy < 2 and pulls forwardkinematics and
+others; fabgen's environment stays free of them)::
+
+    python3 -m venv .venv-reference && .venv-reference/bin/pip install fabrics==0.10.0
+    .venv/bin/python benchmarks/compare_reference.py [--reference-python .venv-reference/bin/python]
+        [--states 500] [--obstacles 3] [--reference-c]
+
+Two processes: this script draws the states and runs fabgen, then runs itself with ``--worker`` under the
+reference's interpreter (which imports only ``fabrics``, ``casadi`` and ``numpy``); they exchange a JSON
+description and ``.npz`` arrays. Results: ``benchmarks/results/compare_reference.json`` and ``.md``.
+
+Alignments made on the reference's side (its public building blocks, no change to its code):
+
+* leaf formulas: fabgen's defaults with Table 1's manual values (``fabgen/params.py``) as the reference's
+  formula strings. The reference's own defaults differ in values and put the switch ``s(xdot)`` in the
+  geometry of obstacle and self-collision leaves; fabgen puts it in the Finsler energy of every family;
+* damper: the reference's ``damper_beta``/``damper_eta`` strings with the manual ``alpha_b, r_shift,
+  B_max, B_min, ex_factor`` and fabgen's ``0.5 L_ex`` in ``s_eta`` (the reference's default has 0.9/2);
+  base energy ``0.5 m_base |qdot|^2`` with the manual ``m_base``;
+* collision spheres: one reference leaf per fabgen sphere, on an expression of the reference's own
+  forward kinematics (``forwardkinematics``, from the same URDF) with the sphere's offset, each sphere
+  with its own radius parameter (the reference's helpers key radii by link name, and fabgen's Panda has
+  three spheres on ``panda_link5``);
+* orientation: the reference's ``GenericAttractor`` on the tool-axis tip ``R_ee a l`` with the goal
+  ``l d_goal`` (its sub-goal helper only takes differences of link origins);
+* attractor weight: none needed. Both use the Lagrangian ``xdot^T G xdot`` (metric ``2 G``) with the
+  weight on the potential only (``f = 2 w G grad psi``), so ``w_goal_position``/``w_goal_orientation``
+  go to the reference's ``weight_goal_0``/``weight_goal_1`` unchanged.
+
+The reference's ``compute_action`` zeroes an action whose norm is below 1e-6 or above 1e6; the states
+here stay far from both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results"
+#: (name, obstacles, self-collision, orientation); joint limits and the position attractor are always on
+STAGES = (("limits + attractor", False, False, False), ("+ obstacles", True, False, False),
+          ("+ self-collision", True, True, False), ("+ orientation", True, True, True))
+#: reference variants: (name, Jdot_sign, exact inverse: Spec.Minv = inv(M) instead of pinv(M + 1e-6 I))
+VARIANTS = (("as installed", -1, False), ("Jdot flipped", 1, False), ("Jdot flipped, inv(M)", 1, True))
+TIMING_STATES = 64
+#: every leaf's task variable at least this far from contact in the drawn states (fabgen floors x at 1e-3)
+MIN_CLEARANCE = 0.05
+
+
+# ---------------------------------------------------------------------------------------------------------
+# reference side (runs under the reference's interpreter: no fabgen import here)
+# ---------------------------------------------------------------------------------------------------------
+def _formulas(p: dict) -> dict:
+    """The reference's configuration strings carrying fabgen's formulas with the given parameter values."""
+    s = "(-0.5 * (ca.sign(xdot) - 1))"
+    geo = lambda k: f"-{p[f'k_geo_{k}']!r} / (x ** {p[f'beta_geo_{k}']!r}) * xdot ** 2"
+    fin = lambda k: f"{p[f'k_fin_{k}']!r} / (x ** {p[f'beta_fin_{k}']!r}) * {s} * xdot ** 2"
+    return {
+        "forcing_type": "speed-controlled",
+        "base_energy": f"0.5 * {p['m_base']!r} * ca.dot(xdot, xdot)",
+        "collision_geometry": geo("col"), "collision_finsler": fin("col"),
+        "self_collision_geometry": geo("self"), "self_collision_finsler": fin("self"),
+        "limit_geometry": geo("limit"), "limit_finsler": fin("limit"),
+        "damper_beta": (f"0.5 * (ca.tanh(-{p['alpha_b']!r} * (ca.norm_2(x) - {p['r_shift']!r})) + 1) * "
+                        f"{p['B_max']!r} + {p['B_min']!r} + ca.fmax(0, sym('a_ex') - sym('a_le'))"),
+        "damper_eta": f"0.5 * (ca.tanh(-0.5 * ca.dot(xdot, xdot) * (1 - {p['ex_factor']!r}) - 0.5) + 1)",
+    }
+
+
+def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: bool):
+    """The reference planner of one stage, built from its public components."""
+    import casadi as ca
+    import fabrics.diffGeometry.diffMap as diff_map
+    import fabrics.diffGeometry.spec as spec_module
+    from fabrics.components.energies.execution_energies import ExecutionLagrangian
+    from fabrics.components.leaves.attractor import GenericAttractor
+    from fabrics.components.leaves.geometry import SelfCollisionLeaf
+    from fabrics.planner.parameterized_planner import ParameterizedFabricPlanner
+    from forwardkinematics.urdfFks.generic_urdf_fk import GenericURDFFk
+
+    original = getattr(diff_map.DifferentialMap, "_original_init", diff_map.DifferentialMap.__init__)
+
+    def init(self, phi, variables, **kwargs):
+        kwargs.setdefault("Jdot_sign", jdot_sign)
+        original(self, phi, variables, **kwargs)
+
+    init._original_init = original
+    diff_map.DifferentialMap._original_init = original
+    diff_map.DifferentialMap.__init__ = init
+    original_minv = getattr(spec_module.Spec, "_original_minv", spec_module.Spec.Minv)
+    spec_module.Spec._original_minv = original_minv
+    # inv(M): a solve with M itself; the installed pinv(M + 1e-6 I) is regularized and, through the normal
+    # equations, squares M's condition number
+    spec_module.Spec.Minv = (lambda self: ca.inv(self._M)) if exact_inverse else original_minv
+
+    _, obstacles, self_collision, orientation = stage
+    fk = GenericURDFFk(Path(desc["urdf"]).read_text(), root_link=desc["root_link"], end_links=[desc["goal_link"]])
+    planner = ParameterizedFabricPlanner(len(desc["q_min"]), fk, **_formulas(desc["params"]))
+    q = planner.variables.position_variable()
+    frames = {}
+
+    def frame(link):
+        if link not in frames:
+            frames[link] = fk.casadi(q, link, position_only=False)
+        return frames[link]
+
+    centres = [frame(s["link"])[:3, 3] + frame(s["link"])[:3, :3] @ ca.DM(s["offset"]) for s in desc["spheres"]]
+    if obstacles:
+        for k, s in enumerate(desc["spheres"]):
+            if s["obstacles"]:
+                for j in range(desc["n_obstacles"]):
+                    planner.add_spherical_obstacle_geometry(f"obst_{j}", f"sphere_{k}", centres[k])
+    if self_collision:
+        for i, j in desc["pairs"]:
+            leaf = SelfCollisionLeaf(planner.variables, centres[i] - centres[j], f"sphere_{i}", f"sphere_{j}")
+            leaf.set_geometry(planner.config.self_collision_geometry)
+            leaf.set_finsler_structure(planner.config.self_collision_finsler)
+            planner.add_leaf(leaf)
+    for i, limited in enumerate(desc["limited"]):
+        if limited:
+            planner.add_limit_geometry(i, [desc["q_min"][i], desc["q_max"][i]])
+    T_ee = frame(desc["goal_link"])
+    maps = [("goal_0", T_ee[:3, 3])]
+    if orientation:
+        o = desc["orientation"]
+        maps.append(("goal_1", T_ee[:3, :3] @ ca.DM(np.asarray(o["axis"]) * o["length"])))
+    for k, (name, expr) in enumerate(maps):
+        attractor = GenericAttractor(planner.variables, expr, name)
+        attractor.set_potential(planner.config.attractor_potential)
+        attractor.set_metric(planner.config.attractor_metric)
+        planner.add_leaf(attractor, prime_leaf=(k == 0))
+    planner.set_execution_energy(ExecutionLagrangian(planner.variables))
+    planner.set_speed_control()
+    planner.concretize()
+    return planner, fk
+
+
+def _reference_inputs(desc: dict, stage: tuple, states: dict, i: int) -> dict:
+    """The keyword arguments of the reference's ``compute_action`` for state ``i``."""
+    p, o = desc["params"], desc["orientation"]
+    kw = {"q": states["q"][i], "qdot": states["qdot"][i], "x_goal_0": states["goal"][i, :3],
+          "weight_goal_0": p["w_goal_position"]}
+    if stage[3]:
+        d = states["goal"][i, 3:6]
+        kw.update(x_goal_1=d / np.linalg.norm(d) * o["length"], weight_goal_1=p["w_goal_orientation"])
+    if stage[1]:
+        for j, (x, y, z, r) in enumerate(states["obstacles"][i]):
+            kw[f"x_obst_{j}"], kw[f"radius_obst_{j}"] = np.array([x, y, z]), r
+    for k, s in enumerate(desc["spheres"]):
+        kw[f"radius_body_sphere_{k}"] = s["radius"]
+    return kw
+
+
+def _median_us(fn, n: int, rounds: int) -> float:
+    fn()
+    times = []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - t0) / n)
+    return float(np.median(times) * 1e6)
+
+
+C_HARNESS = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+typedef long long int casadi_int;
+int funs(const double **arg, double **res, casadi_int *iw, double *w, int mem);
+int funs_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+static const int offsets[] = {OFFSETS};
+static int cmp(const void *a, const void *b) { double x = *(const double *)a, y = *(const double *)b;
+                                               return (x > y) - (x < y); }
+static double now_us(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t);
+                             return t.tv_sec * 1e6 + t.tv_nsec * 1e-3; }
+int main(int argc, char **argv) {
+    int n_states = atoi(argv[2]), rounds = atoi(argv[3]), n_in = sizeof offsets / sizeof offsets[0] - 1;
+    double *in = malloc(sizeof(double) * n_states * offsets[n_in]), *out = malloc(sizeof(double) * n_states * DOF);
+    FILE *f = fopen(argv[1], "rb");
+    if (!f || fread(in, sizeof(double) * offsets[n_in], n_states, f) != (size_t)n_states) return 2;
+    fclose(f);
+    casadi_int sz_arg, sz_res, sz_iw, sz_w;
+    funs_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+    const double **arg = malloc(sizeof(double *) * sz_arg);
+    double **res = malloc(sizeof(double *) * sz_res), *w = malloc(sizeof(double) * (sz_w + 1));
+    casadi_int *iw = malloc(sizeof(casadi_int) * (sz_iw + 1));
+    double *per_call = malloc(sizeof(double) * rounds);
+    for (int r = 0; r < rounds; ++r) {
+        double t0 = now_us();
+        for (int s = 0; s < n_states; ++s) {
+            for (int k = 0; k < n_in; ++k) arg[k] = in + s * offsets[n_in] + offsets[k];
+            res[0] = out + s * DOF;
+            funs(arg, res, iw, w, 0);
+        }
+        per_call[r] = (now_us() - t0) / n_states;
+    }
+    qsort(per_call, rounds, sizeof(double), cmp);
+    f = fopen(argv[4], "wb");
+    fwrite(out, sizeof(double), n_states * DOF, f);
+    fclose(f);
+    printf("{\"median_us\": %.4f, \"min_us\": %.4f}\n", per_call[rounds / 2], per_call[0]);
+    return 0;
+}
+"""
+
+
+def _reference_c(planner, desc: dict, stage: tuple, states: dict, rounds: int, workdir: Path) -> dict:
+    """Export the reference planner as C, compile it with gcc -O1 and time it in a C loop."""
+    fn = planner._funs.function()
+    names = fn.name_in()
+    sizes = [fn.size1_in(k) * fn.size2_in(k) for k in range(fn.n_in())]
+    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+    n = min(TIMING_STATES, len(states["q"]))
+    packed = np.zeros((n, offsets[-1]))
+    for i in range(n):
+        kw = _reference_inputs(desc, stage, states, i)
+        for k, name in enumerate(names):
+            packed[i, offsets[k]:offsets[k + 1]] = np.ravel(kw[name])
+    t0 = time.perf_counter()
+    planner.export_as_c(str(workdir / "funs.c"))
+    t1 = time.perf_counter()
+    (workdir / "harness.c").write_text(C_HARNESS.replace("OFFSETS", ", ".join(map(str, offsets)))
+                                       .replace("DOF", str(len(desc["q_min"]))))
+    exe = workdir / "reference_bench"
+    subprocess.run(["gcc", "-std=c99", "-O1", "-o", str(exe), str(workdir / "funs.c"), str(workdir / "harness.c"),
+                    "-lm"], check=True)
+    t2 = time.perf_counter()
+    packed.tofile(workdir / "states.bin")
+    run = subprocess.run([str(exe), str(workdir / "states.bin"), str(n), str(rounds), str(workdir / "out.bin")],
+                         check=True, capture_output=True, text=True)
+    out = np.fromfile(workdir / "out.bin").reshape(n, -1)
+    python = np.array([planner.compute_action(**{k: v for k, v in _reference_inputs(desc, stage, states, i).items()
+                                                 if k in names}) for i in range(n)])
+    return {**json.loads(run.stdout), "export_s": t1 - t0, "compile_s": t2 - t1,
+            "c_bytes": (workdir / "funs.c").stat().st_size,
+            "max_abs_c_vs_python": float(np.abs(out - python).max())}
+
+
+def worker(desc_path: Path, states_path: Path, out_path: Path) -> None:
+    """Build the reference planners of every stage and variant, evaluate them and time them."""
+    import casadi as ca
+    import fabrics
+
+    desc = json.loads(desc_path.read_text())
+    states = dict(np.load(states_path))
+    n = len(states["q"])
+    result = {"fabrics": getattr(fabrics, "__version__", "?"), "casadi": ca.__version__, "stages": []}
+    arrays = {}
+    for s, stage in enumerate(desc["stages"]):
+        stage = tuple(stage)
+        row = {"stage": stage[0], "variants": []}
+        for v, (vname, sign, exact) in enumerate(VARIANTS):
+            t0 = time.perf_counter()
+            planner, fk = _reference_planner(desc, stage, sign, exact)
+            build_s = time.perf_counter() - t0
+            names = planner._funs.function().name_in()
+            inputs = [{k: kw[k] for k in names} for kw in (_reference_inputs(desc, stage, states, i)
+                                                           for i in range(n))]
+            arrays[f"qddot_{s}_{v}"] = np.array([planner.compute_action(**kw) for kw in inputs])
+            entry = {"variant": vname, "jdot_sign": sign, "exact_inverse": exact, "build_s": build_s}
+            if v == 0:
+                m = min(TIMING_STATES, n)
+                entry["compute_action_us"] = _median_us(
+                    lambda: [planner.compute_action(**kw) for kw in inputs[:m]], m, desc["python_rounds"])
+                if desc["reference_c"] and s == len(desc["stages"]) - 1:
+                    with tempfile.TemporaryDirectory(prefix="fabrics-c-") as tmp:
+                        entry["c"] = _reference_c(planner, desc, stage, states, desc["c_rounds"], Path(tmp))
+            row["variants"].append(entry)
+            print(f"reference: {stage[0]}, {vname}: built in {build_s:.1f} s", flush=True)
+        result["stages"].append(row)
+    # forward kinematics agreement: the reference's sphere centres against fabgen's (from Pinocchio)
+    q = planner.variables.position_variable()
+    link_fk = {s["link"]: ca.Function("fk", [q], [fk.casadi(q, s["link"], position_only=False)])
+               for s in desc["spheres"]}
+    centres = np.array([[np.array(link_fk[s["link"]](states["q"][i]))[:3, :3] @ s["offset"]
+                         + np.array(link_fk[s["link"]](states["q"][i]))[:3, 3] for s in desc["spheres"]]
+                        for i in range(n)])
+    result["fk_max_abs_m"] = float(np.abs(centres - states["centres"]).max())
+    out_path.with_suffix(".json").write_text(json.dumps(result))
+    np.savez(out_path, **arrays)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# fabgen side
+# ---------------------------------------------------------------------------------------------------------
+def _stage_spec(stage: tuple, n_obstacles: int):
+    import yaml
+
+    from fabgen.spec import SPECS_DIR, parse_spec
+
+    _, obstacles, self_collision, orientation = stage
+    d = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())
+    d["leaves"] = {"joint_limits": True, "obstacles": obstacles, "self_collision": self_collision}
+    d["max_obstacles"] = n_obstacles if obstacles else 0
+    if not orientation:
+        d["goal"].pop("orientation", None)
+    return parse_spec(d)
+
+
+def draw_states(robot, spec, n: int, n_obstacles: int, seed: int) -> dict:
+    """Seeded states: q within the limits (5 % margin), qdot ~ N(0, 0.5^2), a goal position in front of the
+    robot with a random tool-axis direction, obstacles of radius 0.05..0.15 m near random collision
+    spheres; every obstacle and self-collision leaf at x >= MIN_CLEARANCE."""
+    import pinocchio as pin
+
+    rng = np.random.default_rng(seed)
+    data = robot.model.createData()
+    spheres = spec.collision_spheres
+    pairs = spec.sphere_pairs()
+    margin = 0.05 * (robot.q_max - robot.q_min)
+    out = {k: [] for k in ("q", "qdot", "goal", "obstacles", "centres")}
+    while len(out["q"]) < n:
+        q = rng.uniform(robot.q_min + margin, robot.q_max - margin)
+        pin.framesForwardKinematics(robot.model, data, robot.pinocchio_q(q))
+        c = []
+        for s in spheres:
+            T = data.oMf[robot.model.getFrameId(s.link)]
+            c.append(T.translation + T.rotation @ np.asarray(s.offset))
+        c = np.array(c)
+        if any(np.linalg.norm(c[i] - c[j]) / (spheres[i].radius + spheres[j].radius) - 1 < MIN_CLEARANCE
+               for i, j in pairs):
+            continue
+        obstacle_idx = [k for k, s in enumerate(spheres) if s.obstacles]
+        obst = []
+        while len(obst) < n_obstacles:
+            k = rng.choice(obstacle_idx)
+            r_o = rng.uniform(0.05, 0.15)
+            u = rng.normal(size=3)
+            o = c[k] + u / np.linalg.norm(u) * (r_o + spheres[k].radius) * rng.uniform(1.1, 2.5)
+            if all(np.linalg.norm(c[m] - o) / (r_o + spheres[m].radius) - 1 >= MIN_CLEARANCE for m in obstacle_idx):
+                obst.append([*o, r_o])
+        d = rng.normal(size=3)
+        out["q"].append(q)
+        out["qdot"].append(rng.normal(scale=0.5, size=robot.dof))
+        out["goal"].append(np.r_[rng.uniform([0.3, -0.4, 0.2], [0.7, 0.4, 0.8]), d / np.linalg.norm(d)])
+        out["obstacles"].append(np.array(obst).reshape(n_obstacles, 4))
+        out["centres"].append(c)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def _pack(planner, q, qd, goal, obst) -> np.ndarray:
+    """Packed input rows (the C layout of ``<name>_compute_packed``) for the C timing program."""
+    from fabgen.params import manual_vector
+
+    off = {p["name"]: (p["offset"], p["size"]) for p in planner.manifest["layout"]["inputs"]}
+    rows = np.zeros((len(q), sum(s for _, s in off.values())))
+    for i in range(len(q)):
+        vals = {"q": q[i], "qdot": qd[i], "goal": goal[i], "obstacles": obst[i].ravel(), "params": manual_vector()}
+        for name, (o, s) in off.items():
+            rows[i, o:o + s] = vals[name]
+    return rows
+
+
+def run_fabgen(stage: tuple, states: dict, n_obstacles: int, workdir: Path, rounds: int, cc: str) -> dict:
+    """Build fabgen's planner of a stage, evaluate it on the states, time it in C and through ctypes."""
+    sys.path.insert(0, str(HERE))
+    from bench_planner import time_in_c  # noqa: E402  (the C timing program of bench_planner.py)
+
+    from fabgen.codegen import build_planner
+    from fabgen.fabric import build_tree
+    from fabgen.params import manual_vector
+    from fabgen.runtime import Planner
+
+    spec = _stage_spec(stage, n_obstacles)
+    build = build_planner(spec, out_dir=workdir / f"stage_{spec.leaves['obstacles']}_{spec.leaves['self_collision']}"
+                                                  f"_{spec.goal.orientation is not None}", force=True, cc=cc)
+    planner = Planner(build.dir)
+    gs = spec.goal.size
+    n_obst = n_obstacles if stage[1] else 0
+    obst = states["obstacles"][:, :n_obst]
+    qddot = np.array([planner.compute(states["q"][i], states["qdot"][i], states["goal"][i, :gs], obst[i])
+                      for i in range(len(states["q"]))])
+    M_f = build_tree(spec).terms_function("M_f")
+    cond = [np.linalg.cond(np.array(M_f(states["q"][i], states["qdot"][i], states["goal"][i, :gs], obst[i].ravel(),
+                                        manual_vector()))) for i in range(len(states["q"]))]
+    m = min(TIMING_STATES, len(states["q"]))
+    packed = _pack(planner, states["q"][:m], states["qdot"][:m], states["goal"][:m, :gs], obst[:m])
+    c = time_in_c(build, planner, packed, n_obst, rounds, cc)
+    args = [(states["q"][i], states["qdot"][i], states["goal"][i, :gs], obst[i]) for i in range(m)]
+    ctypes_us = _median_us(lambda: [planner.compute(*a) for a in args], m, max(rounds // 2, 20))
+    return {"qddot": qddot, "max_cond_M_f": float(max(cond)), "build_s": build.timings["total"], "c_bytes": build.c_bytes,
+            "c_step_us": c["median_us"], "ctypes_compute_us": ctypes_us}
+
+
+def _errors(a: np.ndarray, ref: np.ndarray) -> dict:
+    diff = np.abs(a - ref)
+    rel = diff.max(axis=1) / np.maximum(np.abs(a).max(axis=1), 1e-12)
+    return {"max_abs": float(diff.max()), "max_rel": float(rel.max()), "median_rel": float(np.median(rel))}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reference-python", default=str(HERE.parent / ".venv-reference" / "bin" / "python"),
+                    help="interpreter of the environment with fabrics==0.10.0 [.venv-reference/bin/python]")
+    ap.add_argument("--states", type=int, default=500, help="seeded states per stage [500]")
+    ap.add_argument("--obstacles", type=int, default=3, help="obstacle slots (all in use) [3]")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the states [0]")
+    ap.add_argument("--rounds", type=int, default=200, help="timing rounds of fabgen's C step [200]")
+    ap.add_argument("--python-rounds", type=int, default=5, help="timing rounds of compute_action [5]")
+    ap.add_argument("--reference-c", action="store_true",
+                    help="also export, compile (gcc -O1) and time the reference's C of the last stage")
+    ap.add_argument("--worker", nargs=3, metavar=("DESC", "STATES", "OUT"), help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.worker:
+        worker(*map(Path, args.worker))
+        return 0
+    if not (args.states >= 1 and args.obstacles >= 1):
+        ap.error("--states and --obstacles must be >= 1")
+    ref_python = Path(args.reference_python)
+    if not ref_python.exists():
+        print(f"compare_reference: no interpreter at {ref_python}; create the reference's environment with\n"
+              f"  python3 -m venv .venv-reference && .venv-reference/bin/pip install fabrics==0.10.0\n"
+              f"or pass --reference-python PATH", file=sys.stderr)
+        return 2
+
+    import casadi as ca
+
+    from fabgen.codegen.compile import find_compiler
+    from fabgen.params import M_BASE_FLOOR, as_dict, manual_vector
+    from fabgen.spec import load_robot_for
+
+    full = _stage_spec(STAGES[-1], args.obstacles)
+    robot = load_robot_for(full)
+    states = draw_states(robot, full, args.states, args.obstacles, args.seed)
+    values = as_dict(manual_vector())
+    values["m_base"] = max(values["m_base"], M_BASE_FLOOR)   # fabgen's clamp, applied inside its planner
+    o = full.goal.orientation
+    desc = {"urdf": str(robot.urdf), "root_link": robot.model.frames[1].name, "goal_link": full.goal.link,
+            "q_min": robot.q_min.tolist(), "q_max": robot.q_max.tolist(), "limited": robot.limited.tolist(),
+            "spheres": [{"link": s.link, "offset": list(s.offset), "radius": s.radius, "obstacles": s.obstacles}
+                        for s in full.collision_spheres],
+            "pairs": full.sphere_pairs(), "orientation": {"axis": list(o.axis), "length": o.length},
+            "params": values, "n_obstacles": args.obstacles, "stages": STAGES, "reference_c": args.reference_c,
+            "python_rounds": args.python_rounds, "c_rounds": max(args.rounds // 10, 5)}
+    cc = find_compiler().path
+    with tempfile.TemporaryDirectory(prefix="fabgen-compare-") as tmp:
+        tmp = Path(tmp)
+        (tmp / "desc.json").write_text(json.dumps(desc))
+        np.savez(tmp / "states.npz", **states)
+        t0 = time.perf_counter()
+        # the reference's URDF parser and planner print a lot; only the worker's own progress lines are shown
+        ref = subprocess.run([str(ref_python), str(Path(__file__).resolve()), "--worker", str(tmp / "desc.json"),
+                              str(tmp / "states.npz"), str(tmp / "reference.npz")], text=True,
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        if ref.returncode != 0:
+            print(ref.stdout[-4000:], file=sys.stderr)
+            print(f"compare_reference: the reference's worker failed (exit {ref.returncode}); its output's end is above",
+                  file=sys.stderr)
+            return 1
+        print("\n".join(line for line in ref.stdout.splitlines() if line.startswith("reference:")))
+        ref_s = time.perf_counter() - t0
+        ref_info = json.loads((tmp / "reference.json").read_text())
+        ref_q = dict(np.load(tmp / "reference.npz"))
+        fab = [run_fabgen(stage, states, args.obstacles, tmp, args.rounds, cc) for stage in STAGES]
+
+    rows = []
+    for s, (stage, f, r) in enumerate(zip(STAGES, fab, ref_info["stages"])):
+        errs = {v["variant"]: _errors(f["qddot"], ref_q[f"qddot_{s}_{k}"]) for k, v in enumerate(r["variants"])}
+        base = r["variants"][0]
+        rows.append({"stage": stage[0], "errors": errs, "fabgen": {k: v for k, v in f.items() if k != "qddot"},
+                     "reference": {"build_s": base["build_s"], "compute_action_us": base["compute_action_us"],
+                                   **({"c": base["c"]} if "c" in base else {})}})
+    lines = [f"fabgen vs fabrics {ref_info['fabrics']} on the Panda: {args.states} seeded states per stage, "
+             f"{args.obstacles} obstacles, seed {args.seed}; reference FK vs Pinocchio: "
+             f"{ref_info['fk_max_abs_m']:.1e} m", "",
+             "qddot difference, max abs / max rel (median rel); rel = max_i |dqddot_i| / max_i |qddot_i| of a "
+             "state; cond: largest condition number of fabgen's forced metric M_f over the states:", "",
+             "| stage | " + " | ".join(v[0] for v in VARIANTS) + " | cond(M_f) |", "|---|" + "---|" * (len(VARIANTS) + 1)]
+    for row in rows:
+        lines.append(f"| {row['stage']} | " + " | ".join(
+            f"{e['max_abs']:.1e} / {e['max_rel']:.1e} ({e['median_rel']:.0e})"
+            for e in (row['errors'][v[0]] for v in VARIANTS)) + f" | {row['fabgen']['max_cond_M_f']:.0e} |")
+    lines += ["", "time per step (us) and build (s), same machine, same run:", "",
+              "| stage | fabgen C | fabgen ctypes | reference compute_action | reference C | fabgen build | "
+              "reference build |", "|---|---|---|---|---|---|---|"]
+    for row in rows:
+        f, r = row["fabgen"], row["reference"]
+        c = f"{r['c']['median_us']:.1f} (gcc {r['c']['compile_s']:.0f} s, {r['c']['c_bytes'] / 2**20:.1f} MiB)" \
+            if "c" in r else "-"
+        lines.append(f"| {row['stage']} | {f['c_step_us']:.2f} | {f['ctypes_compute_us']:.2f} | "
+                     f"{r['compute_action_us']:.0f} | {c} | {f['build_s']:.1f} | {r['build_s']:.1f} |")
+    table = "\n".join(lines)
+    print(table)
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "compare_reference.md").write_text(
+        "# fabgen vs the reference implementation\n\nWritten by `benchmarks/compare_reference.py` "
+        f"(`{' '.join(sys.argv[1:]) or 'no options'}`); its docstring lists the alignments.\n\n" + table + "\n")
+    (RESULTS / "compare_reference.json").write_text(json.dumps({
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "casadi": ca.__version__},
+        "reference": {"fabrics": ref_info["fabrics"], "casadi": ref_info["casadi"], "worker_s": ref_s},
+        "options": {"states": args.states, "obstacles": args.obstacles, "seed": args.seed,
+                    "reference_c": args.reference_c},
+        "fk_max_abs_m": ref_info["fk_max_abs_m"], "stages": rows}, indent=2) + "\n")
+    print(f"wrote {RESULTS / 'compare_reference.json'} and .md")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
