@@ -5,9 +5,14 @@
 >>> status, qddot = planner.try_compute(q, qdot, goal)         # never raises on a planner status
 >>> res = planner.compute_batch(Q, QD, goal, obstacles)        # many states, the loop runs in C
 
-Loading checks the library against ``manifest.json`` (spec hash, build id, fabgen and CasADi versions, sizes)
-and refuses a mismatch. Inputs are validated for shape and dtype here; finiteness is checked by the C
-library (no extra pass over the data) and reported as :class:`PlannerError` naming the offending input.
+Loading checks the folder before it trusts it: ``manifest.json`` is checked key by key
+(:func:`fabgen.codegen.manifest.check_manifest`), the library file's SHA-256 is compared with the manifest's
+*before* ``dlopen`` (a truncated or damaged library would crash the process inside the dynamic loader), and
+the loaded library's own spec hash, build id, fabgen and CasADi versions, sizes and packed layout
+(``<name>_layout``) are compared with the manifest's. Any failure is a :class:`PlannerLoadError` that names
+the file and says to rebuild. Inputs are validated for shape and dtype (real numbers: no booleans, complex
+or objects) here; finiteness is checked by the C library (no extra pass over the data) and reported as
+:class:`PlannerError` naming the offending input.
 
 Calls are cheap: each thread has a preallocated packed input/output buffer (the layout of
 ``<name>_compute_packed``), so a step copies the small inputs once and makes one foreign call with two
@@ -27,9 +32,9 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from .codegen.manifest import STATUS_CODES, ManifestError, load_manifest
-from .params import vector_from
-from .params_file import load_params_file
+from .codegen.manifest import STATUS_CODES, ManifestError, file_sha256, load_manifest
+from .params import N_PARAMS, vector_from
+from .params_file import ParamsFileError, load_params_file
 
 Status = enum.IntEnum("Status", {name.removeprefix("ERR_"): value for name, value, _ in STATUS_CODES})
 Status.__doc__ = "Status codes of the generated C API (0: success, negative: error)."
@@ -39,11 +44,54 @@ _ND = np.ndarray
 _c_double_p = ctypes.c_void_p
 
 
-def _param_vector(values) -> np.ndarray:
-    """A full parameter vector from a dict, a vector, None, or the path of a parameter file."""
+#: dtype kinds of real numbers: float, signed and unsigned int (not bool, complex, object, strings)
+_REAL_KINDS = "fiu"
+
+
+def _real_array(x: Any, name: str) -> np.ndarray:
+    """``x`` as an array of real numbers, or a TypeError naming the argument."""
+    a = x if x.__class__ is np.ndarray else np.asarray(x)
+    if a.dtype.kind not in _REAL_KINDS:
+        raise TypeError(f"{name} has dtype {a.dtype}; pass real numbers (float64 preferred)")
+    return a
+
+
+def _param_vector(values: Any, base: np.ndarray | None = None) -> np.ndarray:
+    """A full parameter vector from a dict by name (over ``base``, by default the manual values), a vector
+    of N_PARAMS real numbers, None (``base``), or the path of a parameter file (a ``str`` or ``os.PathLike``
+    is always a path, never a vector: ``"0.1,0.2"`` is refused).
+
+    Raises ParamsFileError (a ValueError) for a path that is not a readable parameter file, TypeError for
+    values that are not real numbers, KeyError for an unknown name, ValueError for a wrong length or a
+    non-finite value.
+    """
     if isinstance(values, (str, os.PathLike)):
+        if not os.path.isfile(values):
+            text = repr(os.fspath(values))
+            text = text if len(text) <= 80 else text[:77] + "..."
+            raise ParamsFileError(f"params={text} is not an existing parameter file: a string is "
+                                  "read as the path of a YAML/JSON file of 'params: {name: value}' (fabgen tune "
+                                  f"writes best.yaml); pass values as a dict by name or a vector of {N_PARAMS} "
+                                  "numbers")
         return load_params_file(values)
-    return np.array(vector_from(values), dtype=float)
+    if values is None:
+        return vector_from(None, base=base)
+    if isinstance(values, Mapping):
+        bad = [k for k, v in values.items()
+               if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating))]
+        if bad:
+            raise TypeError(f"params {', '.join(map(repr, bad))}: values must be real numbers, got "
+                            + ", ".join(type(values[k]).__name__ for k in bad))
+        return vector_from(values, base=base)
+    if isinstance(values, (bytes, bytearray)):
+        raise TypeError(f"params is {type(values).__name__}; pass a dict by name, a vector of {N_PARAMS} "
+                        "numbers or the path of a parameter file")
+    try:
+        arr = values if isinstance(values, np.ndarray) else np.asarray(list(values))
+    except TypeError:
+        raise TypeError(f"params is {type(values).__name__}; pass a dict by name, a vector of {N_PARAMS} numbers "
+                        "or the path of a parameter file") from None
+    return vector_from(_real_array(arr, "params"))
 
 
 class PlannerError(RuntimeError):
@@ -112,16 +160,17 @@ class PlannerBuffers:
 
     Write the inputs in place (``buf.q[:] = ...``, ``buf.obstacles[:k] = rows``, ``buf.n_obstacles = k``),
     call :meth:`step`, read ``buf.qddot`` and ``buf.diagnostics`` (views that the next step overwrites). One
-    foreign call with two pointers, nothing copied or checked in Python: the C library still checks
-    finiteness and ``n_obstacles``. Not to be shared between threads (each thread makes its own with
-    :meth:`Planner.buffers`; :meth:`Planner.compute` does that internally).
+    foreign call with two pointers, nothing copied or checked in :meth:`step`: ``n_obstacles`` is checked
+    when it is set (an integer in [0, max_obstacles]) and the C library checks finiteness. Not to be shared
+    between threads (each thread makes its own with :meth:`Planner.buffers`; :meth:`Planner.compute` does
+    that internally).
 
     ``params`` holds the planner's parameters and follows :meth:`Planner.set_params`; values written into it
     directly hold until the next ``set_params``.
     """
 
     __slots__ = ("planner", "inp", "out", "q", "qdot", "goal", "obstacles", "params", "qddot", "diagnostics",
-                 "n_obstacles", "_inp_ptr", "_out_ptr", "_params_version", "_obstacle_rows")
+                 "_n_obstacles", "_inp_ptr", "_out_ptr", "_params_version", "_obstacle_rows")
 
     def __init__(self, planner: "Planner"):
         self.planner = planner
@@ -134,11 +183,25 @@ class PlannerBuffers:
         self._obstacle_rows = [self.obstacles[:k] for k in range(planner.max_obstacles + 1)]
         self.qddot = self.out[:planner.dof]
         self.diagnostics = self.out[planner.dof:]
-        self.n_obstacles = 0
+        self._n_obstacles = 0
         self._inp_ptr = ctypes.c_void_p(self.inp.ctypes.data)
         self._out_ptr = ctypes.c_void_p(self.out.ctypes.data)
         self._params_version = -1
         self.sync_params()
+
+    @property
+    def n_obstacles(self) -> int:
+        """The obstacle slots :meth:`step` uses (the first rows of :attr:`obstacles`)."""
+        return self._n_obstacles
+
+    @n_obstacles.setter
+    def n_obstacles(self, k: int) -> None:
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
+            raise TypeError(f"n_obstacles must be an integer, got {type(k).__name__} {k!r}")
+        if not 0 <= k <= self.planner.max_obstacles:
+            raise ValueError(f"n_obstacles = {k} is outside [0, {self.planner.max_obstacles}], the obstacle slots "
+                             f"of planner {self.planner.name}")
+        self._n_obstacles = int(k)
 
     def sync_params(self) -> None:
         """Copy the planner's parameters in (done by :meth:`step` after a ``set_params``)."""
@@ -149,7 +212,7 @@ class PlannerBuffers:
         """Run the planner on the buffers; returns the status (qddot is filled for 0 and CONTACT)."""
         if self._params_version != self.planner._params_version:
             self.sync_params()
-        return self.planner._c_compute_packed(self._inp_ptr, self.n_obstacles, self._out_ptr)
+        return self.planner._c_compute_packed(self._inp_ptr, self._n_obstacles, self._out_ptr)
 
     def diagnostics_dict(self) -> dict[str, float]:
         return dict(zip(self.planner.diagnostic_names, self.diagnostics.tolist()))
@@ -194,29 +257,45 @@ class Planner:
         self.diagnostic_names: tuple[str, ...] = tuple(d["name"] for d in m["diagnostics"])
         self.n_diagnostics = sum(d["size"] for d in m["diagnostics"])
         self.spec_hash: str = m["spec_hash"]
+        self._lib = self._load_library()
+        self._check_library()
+        # sized by the manifest: only now that the library has confirmed its sizes and layout
         self._offsets = {p["name"]: (p["offset"], p["size"]) for p in lay["inputs"]}
         self._n_in = sum(p["size"] for p in lay["inputs"])
         self._n_out = sum(p["size"] for p in lay["outputs"])
-        self._shape_q, self._shape_goal = (self.dof,), (self.goal_size,)
+        self._shape_q, self._shape_goal, self._shape_params = (self.dof,), (self.goal_size,), (self.n_params,)
         #: the (k, 4) obstacle shapes of the fast path, k = 0 .. max_obstacles
         self._obstacle_shapes = frozenset((k, self.obstacle_stride) for k in range(self.max_obstacles + 1))
-        self._lib = self._load_library()
-        self._check_library()
         self._params = _param_vector(params)
         self._params_version = 0
         self._local = threading.local()
 
     # ---- loading -------------------------------------------------------------------------------------
+    def _rebuild_hint(self) -> str:
+        return f"rebuild the planner with `fabgen build SPEC --out {self.path} --force`"
+
     def _load_library(self) -> ctypes.CDLL:
+        """Check the library file's SHA-256 against the manifest, then load it and bind its entry points."""
         lib_path = (self.path / self.manifest["files"]["library"]).resolve()
         if not lib_path.is_file():
             raise PlannerLoadError(f"{lib_path} is missing; rebuild the planner with `fabgen build` into "
                                    f"{self.path}")
+        # before dlopen: a truncated or corrupted ELF file can kill the process inside the loader
+        try:
+            digest = file_sha256(lib_path)
+        except OSError as e:
+            raise PlannerLoadError(f"cannot read {lib_path}: {e}; {self._rebuild_hint()}") from None
+        want = self.manifest["library_sha256"]
+        if digest != want:
+            raise PlannerLoadError(f"{lib_path} is not the library that {self.path / 'manifest.json'} describes "
+                                   f"(SHA-256 {digest[:16]}..., manifest {want[:16]}...): it is damaged, truncated "
+                                   f"or from another build; {self._rebuild_hint()}")
         try:
             lib = ctypes.CDLL(str(lib_path))
         except OSError as e:
-            raise PlannerLoadError(f"cannot load {lib_path}: {e}; rebuild the planner with `fabgen build`") from None
+            raise PlannerLoadError(f"cannot load {lib_path}: {e}; {self._rebuild_hint()}") from None
         n = self.name
+        int_p = ctypes.POINTER(ctypes.c_int)
         sigs: dict[str, tuple[Any, list[Any]]] = {
             "compute_packed": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p]),
             "compute_batch": (ctypes.c_int, [ctypes.c_int, _c_double_p, ctypes.c_ssize_t, _c_double_p,
@@ -229,15 +308,16 @@ class Planner:
             "build_id": (ctypes.c_char_p, []),
             "fabgen_version": (ctypes.c_char_p, []),
             "casadi_version": (ctypes.c_char_p, []),
-            "sizes": (None, [ctypes.POINTER(ctypes.c_int)] * 5),
+            "sizes": (None, [int_p] * 5),
+            "layout": (ctypes.c_int, [int_p, int_p, ctypes.c_int, int_p, int_p, ctypes.c_int]),
         }
         for short, (restype, argtypes) in sigs.items():
             try:
                 fn = getattr(lib, f"{n}_{short}")
             except AttributeError:
                 raise PlannerLoadError(f"{lib_path} does not export {n}_{short}: it is not the library of planner "
-                                       f"{n!r} described by {self.path / 'manifest.json'}; rebuild the "
-                                       "planner") from None
+                                       f"{n!r} described by {self.path / 'manifest.json'}; "
+                                       f"{self._rebuild_hint()}") from None
             fn.restype, fn.argtypes = restype, argtypes
             setattr(self, f"_c_{short}", fn)
         # the hot path: no argtypes (80 ns less per call); only PlannerBuffers calls it, always with
@@ -245,7 +325,18 @@ class Planner:
         self._c_compute_packed.argtypes = None
         return lib
 
+    def _library_layout(self) -> dict[str, tuple[tuple[int, int], ...]] | None:
+        """``{"inputs": ((offset, size), ...), "outputs": ...}`` as compiled into the library, or None when the
+        library has another number of inputs or outputs than the manifest."""
+        lay = self.manifest["layout"]
+        n_in, n_out = len(lay["inputs"]), len(lay["outputs"])
+        arrays = [(ctypes.c_int * n)() for n in (n_in, n_in, n_out, n_out)]
+        if self._c_layout(arrays[0], arrays[1], n_in, arrays[2], arrays[3], n_out) != 0:
+            return None
+        return {"inputs": tuple(zip(arrays[0], arrays[1])), "outputs": tuple(zip(arrays[2], arrays[3]))}
+
     def _check_library(self) -> None:
+        """The loaded library's identity, sizes and packed layout against the manifest's."""
         m = self.manifest
         got = {"spec hash": self._c_spec_hash().decode(), "build id": self._c_build_id().decode(),
                "fabgen version": self._c_fabgen_version().decode(),
@@ -257,10 +348,21 @@ class Planner:
         got["sizes"] = tuple(s.value for s in sizes)
         want["sizes"] = (self.dof, self.max_obstacles, self.goal_size, self.n_params, self.n_diagnostics)
         bad = [f"{k}: library {got[k]!r}, manifest {want[k]!r}" for k in want if got[k] != want[k]]
+        lay = m["layout"]
+        compiled = self._library_layout()
+        if compiled is None:
+            bad.append(f"layout: the library does not have {len(lay['inputs'])} inputs and "
+                       f"{len(lay['outputs'])} outputs")
+        else:
+            for kind in ("inputs", "outputs"):
+                for i, (port, (offset, size)) in enumerate(zip(lay[kind], compiled[kind])):
+                    if (port["offset"], port["size"]) != (offset, size):
+                        bad.append(f"layout.{kind}[{i}] ({port['name']}): library offset {offset} size {size}, "
+                                   f"manifest offset {port['offset']} size {port['size']}")
         if bad:
             raise PlannerLoadError(f"the library of {self.path} does not match its manifest.json ("
-                                   + "; ".join(bad) + "); the folder mixes files of different builds, rebuild "
-                                   f"it with `fabgen build SPEC --out {self.path} --force`")
+                                   + "; ".join(bad) + "); the folder mixes files of different builds or the "
+                                   f"manifest was edited, {self._rebuild_hint()}")
 
     # ---- parameters ----------------------------------------------------------------------------------
     @property
@@ -269,13 +371,14 @@ class Planner:
         return self._params.copy()
 
     @params.setter
-    def params(self, values: Mapping[str, float] | Iterable[float] | None) -> None:
+    def params(self, values: Mapping[str, float] | Iterable[float] | str | os.PathLike | None) -> None:
         self.set_params(values)
 
     def set_params(self, values: Mapping[str, float] | Iterable[float] | str | os.PathLike | None) -> None:
         """Set the runtime parameters: a dict by name (missing names get their manual value), a full vector in
-        table order, a parameter file (``best.yaml`` of ``fabgen tune``) or None (the manual values). An unknown
-        name raises KeyError listing the valid ones."""
+        table order, a parameter file (``best.yaml`` of ``fabgen tune``; a string is always a path) or None
+        (the manual values). An unknown name raises KeyError listing the valid ones; values that are not real
+        numbers raise TypeError."""
         vec = _param_vector(values)
         self._params[:] = vec
         self._params_version += 1
@@ -298,22 +401,15 @@ class Planner:
             b = self._local.buffers = PlannerBuffers(self)
             return b
 
-    @staticmethod
-    def _array(x: Any, name: str) -> np.ndarray:
-        a = x if x.__class__ is np.ndarray else np.asarray(x)
-        if a.dtype.kind not in "fiub":
-            raise TypeError(f"{name} has dtype {a.dtype}; pass real numbers (float64 preferred)")
-        return a
-
     def _bad_shape(self, x: Any, name: str, size: int) -> np.ndarray:
         """The slow path of argument checks: convert, check dtype and shape, or raise."""
-        a = self._array(x, name)
+        a = _real_array(x, name)
         if a.shape != (size,):
             raise ValueError(f"{name} has shape {a.shape}, expected ({size},)")
         return a
 
     def _put_obstacles(self, buf: PlannerBuffers, obstacles: Any) -> int:
-        a = self._array(obstacles, "obstacles")
+        a = _real_array(obstacles, "obstacles")
         s = self.obstacle_stride
         if a.ndim == 2 and a.shape[1] == s:
             k = a.shape[0]
@@ -348,23 +444,42 @@ class Planner:
         buf.q[...] = q
         buf.qdot[...] = qdot
         buf.goal[...] = goal
+        # the counts below are in range by construction: set the slot, not the checking property
         if obstacles is None:
-            buf.n_obstacles = 0
+            buf._n_obstacles = 0
         elif obstacles.__class__ is _ND and obstacles.shape in self._obstacle_shapes and obstacles.dtype is _F64:
-            k = buf.n_obstacles = obstacles.shape[0]
+            k = buf._n_obstacles = obstacles.shape[0]
             buf._obstacle_rows[k][...] = obstacles
         else:
-            buf.n_obstacles = self._put_obstacles(buf, obstacles)
+            buf._n_obstacles = self._put_obstacles(buf, obstacles)
         if params is None:
             if buf._params_version != self._params_version:
                 buf.sync_params()
         else:
-            if params.__class__ is np.ndarray and params.shape == (self.n_params,):
-                buf.params[...] = self._array(params, "params")
+            if params.__class__ is _ND and params.shape == self._shape_params and params.dtype is _F64:
+                buf.params[...] = params
+            elif params.__class__ is _ND and params.shape == self._shape_params:
+                buf.params[...] = _real_array(params, "params")  # finiteness: checked and reported by C
             else:
-                buf.params[...] = vector_from(params, base=self._params)
+                buf.params[...] = _param_vector(params, base=self._params)
             buf._params_version = -1
-        return self._c_compute_packed(buf._inp_ptr, buf.n_obstacles, buf._out_ptr), buf
+        return self._c_compute_packed(buf._inp_ptr, buf._n_obstacles, buf._out_ptr), buf
+
+    def _out(self, out: Any) -> np.ndarray:
+        """``out`` checked to receive qddot: a contiguous float64 array of shape (dof,)."""
+        if out.__class__ is _ND and out.dtype is _F64 and out.shape == self._shape_q and out.flags.c_contiguous:
+            return out
+        if not isinstance(out, np.ndarray):
+            raise TypeError(f"out is {type(out).__name__}; pass a float64 array of shape ({self.dof},), e.g. "
+                            f"np.empty({self.dof})")
+        if out.dtype != _F64:
+            raise TypeError(f"out has dtype {out.dtype}; pass a float64 array (qddot would be converted)")
+        if out.shape != self._shape_q:
+            raise ValueError(f"out has shape {out.shape}, expected ({self.dof},)")
+        if not out.flags.c_contiguous:
+            raise ValueError("out is not contiguous (a strided view); pass a contiguous float64 array, e.g. "
+                             f"np.empty({self.dof})")
+        return out
 
     def _detail(self, status: int, buf: PlannerBuffers) -> str:
         if status == Status.NONFINITE_INPUT:
@@ -382,9 +497,12 @@ class Planner:
                     out: np.ndarray | None = None) -> tuple[int, np.ndarray]:
         """One step without raising on a planner status: ``(status, qddot)``.
 
-        ``qddot`` is filled for status 0 and for :attr:`Status.CONTACT`, zero otherwise. ``out`` (a float64
-        array of shape (dof,)) receives qddot instead of a new array. Shape and dtype errors still raise.
+        ``qddot`` is filled for status 0 and for :attr:`Status.CONTACT`, zero otherwise. ``out`` (a contiguous
+        float64 array of shape (dof,); anything else raises TypeError or ValueError) receives qddot instead of
+        a new array. Shape and dtype errors still raise.
         """
+        if out is not None:
+            out = self._out(out)
         status, buf = self._call(q, qdot, goal, obstacles, params)
         if out is None:
             return status, buf.qddot.copy()
@@ -393,13 +511,16 @@ class Planner:
 
     def compute(self, q, qdot, goal, obstacles=None, params=None, *, out: np.ndarray | None = None) -> np.ndarray:
         """Joint accelerations for the state (q, qdot), the goal and obstacles ((k, 4) rows of x, y, z, radius,
-        k <= max_obstacles, or None). ``params``: a vector, or a dict by name applied over the planner's
-        params, for this call only [the planner's params].
+        k <= max_obstacles, or None). ``params``: a vector, a dict by name applied over the planner's params,
+        or the path of a parameter file (read on every call: use :meth:`set_params` in a loop), for this call
+        only [the planner's params]. ``out``: as in :meth:`try_compute`.
 
         Raises:
             PlannerError: on any negative status (contact included; see :meth:`try_compute`).
-            ValueError, TypeError: bad shapes or dtypes.
+            ValueError, TypeError: bad shapes or dtypes (booleans, complex numbers and objects are refused).
         """
+        if out is not None:
+            out = self._out(out)
         status, buf = self._call(q, qdot, goal, obstacles, params)
         if status:
             raise PlannerError(status, self.status_string(status), self._detail(status, buf))
@@ -423,15 +544,16 @@ class Planner:
             q, qdot: (n, dof).
             goal: (goal_size,) shared or (n, goal_size).
             obstacles: None, (k, 4) (or flat (4k,)) shared by all states, or (n, k, 4) per state.
-            params: None (the planner's), a dict or vector (n_params,) shared, or (n, n_params) per state.
+            params: None (the planner's), a dict, a vector (n_params,) or a parameter file shared, or
+                (n, n_params) per state.
 
         Returns a :class:`BatchResult`; per-state statuses never raise.
         """
-        qa = np.ascontiguousarray(self._array(q, "q"), dtype=float)
+        qa = np.ascontiguousarray(_real_array(q, "q"), dtype=float)
         if qa.ndim != 2 or qa.shape[1] != self.dof:
             raise ValueError(f"q has shape {qa.shape}, expected (n, {self.dof})")
         n = qa.shape[0]
-        qd = np.ascontiguousarray(self._array(qdot, "qdot"), dtype=float)
+        qd = np.ascontiguousarray(_real_array(qdot, "qdot"), dtype=float)
         if qd.shape != qa.shape:
             raise ValueError(f"qdot has shape {qd.shape}, expected {qa.shape} like q")
         g, g_stride = self._per_state(goal, "goal", n, self.goal_size)
@@ -439,7 +561,7 @@ class Planner:
             o, k, o_stride = None, 0, 0
         else:
             s = self.obstacle_stride
-            o = np.ascontiguousarray(self._array(obstacles, "obstacles"), dtype=float)
+            o = np.ascontiguousarray(_real_array(obstacles, "obstacles"), dtype=float)
             if o.ndim == 2 and o.shape[1] == s or o.ndim == 1 and o.shape[0] % s == 0:
                 k, o_stride = o.size // s, 0
             elif o.ndim == 3 and o.shape[0] == n and o.shape[2] == s:
@@ -451,10 +573,14 @@ class Planner:
                 raise ValueError(f"{k} obstacles per state but planner {self.name} has {self.max_obstacles} slots")
         if params is None:
             p, p_stride = self._params.copy(), 0
-        elif isinstance(params, Mapping) or np.ndim(params) == 1:
-            p, p_stride = vector_from(params, base=self._params), 0
+        elif isinstance(params, (Mapping, str, os.PathLike, bytes, bytearray)):
+            p, p_stride = _param_vector(params, base=self._params), 0
         else:
-            p, p_stride = self._per_state(params, "params", n, self.n_params)
+            pa = _real_array(params, "params")
+            if pa.ndim == 1:
+                p, p_stride = _param_vector(pa), 0
+            else:
+                p, p_stride = self._per_state(pa, "params", n, self.n_params)
         qddot = np.empty((n, self.dof))
         diag = np.empty((n, self.n_diagnostics))
         status = np.empty(n, dtype=np.intc)
@@ -466,7 +592,7 @@ class Planner:
         return BatchResult(status, qddot, diag, self.diagnostic_names)
 
     def _per_state(self, x: Any, name: str, n: int, size: int) -> tuple[np.ndarray, int]:
-        a = np.ascontiguousarray(self._array(x, name), dtype=float)
+        a = np.ascontiguousarray(_real_array(x, name), dtype=float)
         if a.shape == (size,):
             return a, 0
         if a.shape == (n, size):
@@ -476,7 +602,7 @@ class Planner:
     def forward_kinematics(self, q) -> np.ndarray:
         """The goal vector at which ``q`` has zero attractor error (end-effector position, then the tool axis
         direction when the planner has an orientation goal)."""
-        qa = np.ascontiguousarray(self._array(q, "q"), dtype=float)
+        qa = np.ascontiguousarray(_real_array(q, "q"), dtype=float)
         if qa.shape != (self.dof,):
             raise ValueError(f"q has shape {qa.shape}, expected ({self.dof},)")
         goal = np.empty(self.goal_size)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import json
 import shutil
 import threading
@@ -276,10 +277,16 @@ def test_mismatched_library_is_refused(panda_build, tmp_path):
     (d / "manifest.json").write_text(json.dumps(m))
     with pytest.raises(PlannerLoadError, match="CasADi version"):
         Planner(d)
-    # another planner's library in the folder
+    # another planner's library in the folder: refused by its hash before it is loaded
     d2 = tmp_path / "foreign"
     shutil.copytree(panda_build.dir, d2)
     shutil.copy(_build.build("ur5").library, d2 / "libpanda.so")
+    with pytest.raises(PlannerLoadError, match="libpanda.so is not the library that .*manifest.json describes"):
+        Planner(d2)
+    # and by its symbols when the manifest records its hash
+    m = json.loads((panda_build.dir / "manifest.json").read_text())
+    m["library_sha256"] = hashlib.sha256((d2 / "libpanda.so").read_bytes()).hexdigest()
+    (d2 / "manifest.json").write_text(json.dumps(m))
     with pytest.raises(PlannerLoadError, match="does not export panda_compute"):
         Planner(d2)
 

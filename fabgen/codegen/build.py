@@ -4,13 +4,15 @@ Data flows one way::
 
     spec --fabric.build_tree--> PlannerTree --generate.generate_c--> <name>_tree.c/.h
          --manifest.make_manifest--> manifest dict --render.render_all--> <name>.h/.c, traits, CMake
-         --compile.compile_library--> lib<name>.so --manifest.write_manifest--> manifest.json (last)
+         --compile.compile_library--> lib<name>.so --manifest.file_sha256--> library_sha256
+         --manifest.write_manifest--> manifest.json (last)
 
 The build folder is a cache keyed by the *build id*: a hash of the spec hash, the fabgen and CasADi versions,
 the sources of the stages above, the templates, the compiler and its flags. When ``manifest.json`` in the
-folder has the same build id and the library is there, :func:`build_planner` returns at once with
-``cached=True``. The manifest is written last, and removed before a rebuild starts, so an interrupted build is
-never mistaken for a finished one.
+folder has the same build id and the library is there with the SHA-256 the manifest records,
+:func:`build_planner` returns at once with ``cached=True`` (a damaged or replaced library is rebuilt). The
+manifest is written last, after the library's hash is taken, and removed before a rebuild starts, so an
+interrupted build is never mistaken for a finished one.
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ import yaml
 from ..spec import PlannerSpec, SpecError, load_spec
 from . import compile as _compile
 from .generate import generate_c
-from .manifest import MANIFEST_NAME, ManifestError, load_manifest, make_manifest, versions, write_manifest
+from .manifest import (MANIFEST_NAME, ManifestError, file_sha256, load_manifest, make_manifest, versions,
+                       write_manifest)
 from .render import render_all, templates_dir
 
 _PKG = Path(__file__).resolve().parents[1]
@@ -163,13 +166,19 @@ def spec_document(spec: PlannerSpec) -> dict[str, Any]:
 
 
 def _cached(out_dir: Path, bid: str) -> dict[str, Any] | None:
+    """The manifest of a complete earlier build with build id ``bid`` in ``out_dir``, else None: its files are
+    there and the library is the one it was compiled into (same SHA-256)."""
     try:
         m = load_manifest(out_dir)
     except ManifestError:
         return None
-    if m.get("build_id") != bid:
+    if m["build_id"] != bid:
         return None
-    if not all((out_dir / m["files"][k]).is_file() for k in ("library", "header", "wrapper", "tree_source")):
+    files = m["files"]
+    names = [files.get(k) for k in ("library", "header", "wrapper", "tree_source")]
+    if not all(isinstance(f, str) and (out_dir / f).is_file() for f in names):
+        return None
+    if file_sha256(out_dir / files["library"]) != m["library_sha256"]:
         return None
     return m
 
@@ -244,6 +253,7 @@ def build_planner(spec_or_path: PlannerSpec | str | Path, out_dir: str | Path | 
     t3 = time.perf_counter()
     timings = {"symbolic": t1 - t0, "codegen": t2 - t1, "compile": t3 - t2, "total": t3 - t_start}
     manifest["build"]["timings"] = timings
+    manifest["library_sha256"] = file_sha256(lib)
     write_manifest(manifest, out)
     return _result(out, manifest, False, timings)
 

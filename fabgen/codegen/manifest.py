@@ -4,7 +4,12 @@ The manifest is written by ``fabgen build`` next to the library and read back by
 and by the CMake files. It holds the robot (joints with limits, links, collision spheres), the input and
 output layout with offsets (:func:`fabgen.layout.Layout.to_dict`), every parameter with bounds, type,
 distribution and manual value (:func:`fabgen.params.table_rows`), the status codes, the spec hash, the
-build id and the fabgen and CasADi versions.
+build id, the fabgen and CasADi versions and the SHA-256 of the library file (``library_sha256``, added
+once the library is compiled; the runtime checks it before loading the library, so a damaged file is refused
+instead of crashing the process).
+
+:func:`load_manifest` reads it back through :func:`check_manifest`, which checks every key the runtime reads
+(type and range; the layout's offsets and sizes are then compared with the library's own by the runtime).
 
 Status codes are defined here, once: the header's macros, the wrapper's ``*_status_string``, the C++
 ``fabgen::Status`` enum (checked against the header at compile time) and :class:`fabgen.runtime.Status`
@@ -13,16 +18,18 @@ all come from :data:`STATUS_CODES`.
 
 from __future__ import annotations
 
+import hashlib
 import importlib.metadata
 import json
 import math
+import re
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import casadi as ca
 
-from ..layout import OBSTACLE_STRIDE
-from ..params import table_rows
+from ..layout import OBSTACLE_STRIDE, planner_layout
+from ..params import N_PARAMS, PARAM_NAMES, table_rows
 
 MANIFEST_NAME = "manifest.json"
 MANIFEST_VERSION = 1
@@ -114,12 +121,149 @@ def write_manifest(manifest: dict[str, Any], out_dir: Path) -> Path:
     return path
 
 
-REQUIRED_KEYS = ("manifest_version", "name", "spec_hash", "build_id", "versions", "layout", "parameters",
-                 "files", "joints")
+def file_sha256(path: Path) -> str:
+    """The SHA-256 (hex) of a file's bytes, read in 1 MiB chunks (under 1 ms for a 200 KiB library)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+#: a manifest is a few tens of KiB; anything far larger is not one
+MAX_MANIFEST_BYTES = 4 << 20
+#: sizes and offsets are C ints in the library
+_C_INT_MAX = 2**31 - 1
+#: the port names of the layout (they do not depend on the sizes)
+_PORTS = planner_layout(1, 0, 3)
+INPUT_NAMES = tuple(p.name for p in _PORTS.inputs)
+OUTPUT_NAMES = tuple(p.name for p in _PORTS.outputs)
+
+
+def _fail(path: Path, key: str, problem: str) -> NoReturn:
+    raise ManifestError(f"{path}: {key} {problem}; the file was not written by this fabgen or was edited, "
+                        f"rebuild the planner with `fabgen build SPEC --out {path.parent} --force`")
+
+
+#: JSON names of the Python types that ``json.loads`` produces
+_JSON_TYPES = {dict: "an object", list: "a list", str: "a string", int: "an integer", float: "a number",
+               bool: "a boolean", type(None): "null"}
+
+
+def _field(path: Path, obj: dict[str, Any], key: str, where: str, kind: type) -> Any:
+    """``obj[key]``, checked to be of ``kind`` (dict, list, str or int; a boolean is no integer); errors name
+    ``where.key``."""
+    name = f"{where}.{key}" if where else key
+    if key not in obj:
+        _fail(path, name, "is missing")
+    v = obj[key]
+    if not isinstance(v, kind) or (kind is int and isinstance(v, bool)):
+        _fail(path, name, f"must be {_JSON_TYPES[kind]}, got {_described(v)}")
+    return v
+
+
+def _described(v: Any) -> str:
+    """``a string 'x'``: the JSON type and the (shortened) value."""
+    if v is None:
+        return "null"
+    return f"{_JSON_TYPES.get(type(v), type(v).__name__)} {_short(v)}"
+
+
+def _short(v: Any) -> str:
+    r = repr(v)
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
+def _int(path: Path, obj: dict[str, Any], key: str, where: str, low: int, high: int = _C_INT_MAX) -> int:
+    v = _field(path, obj, key, where, int)
+    if not low <= v <= high:
+        _fail(path, f"{where}.{key}", f"must be an integer in [{low}, {high}], got {v}")
+    return v
+
+
+def _dicts(path: Path, obj: dict[str, Any], key: str, where: str) -> list[dict[str, Any]]:
+    """A list of objects, each with a string ``name``."""
+    items = _field(path, obj, key, where, list)
+    name = f"{where}.{key}" if where else key
+    for i, item in enumerate(items):
+        if not isinstance(item, dict):
+            _fail(path, f"{name}[{i}]", f"must be an object, got {_described(item)}")
+        _field(path, item, "name", f"{name}[{i}]", str)
+    return items
+
+
+def _names(path: Path, items: list[dict[str, Any]], name: str, want: tuple[str, ...]) -> None:
+    got = tuple(item["name"] for item in items)
+    if got != want:
+        _fail(path, name, f"names are {list(got)}, this fabgen's are {list(want)}")
+
+
+def _ports(path: Path, obj: dict[str, Any], key: str, where: str, want: tuple[str, ...]) -> list[dict[str, Any]]:
+    """Ports ``{name, offset, size}`` with the names ``want`` in order (offsets and sizes are compared with
+    the library's own layout by the runtime)."""
+    ports = _dicts(path, obj, key, where)
+    _names(path, ports, f"{where}.{key}", want)
+    for i, p in enumerate(ports):
+        _int(path, p, "offset", f"{where}.{key}[{i}]", 0)
+        _int(path, p, "size", f"{where}.{key}[{i}]", 0)
+    return ports
+
+
+def check_manifest(m: Any, path: Path) -> dict[str, Any]:
+    """Check every key that :class:`fabgen.Planner` reads, its type and range; returns ``m``.
+
+    Types and ranges only: whether the sizes and offsets are the library's is checked against the library
+    itself when it is loaded (``<name>_sizes``, ``<name>_layout``). Errors name the key
+    (``layout.inputs[1].offset``) and say to rebuild.
+    """
+    if not isinstance(m, dict):
+        _fail(path, "the top level", f"must be a JSON object, got {_JSON_TYPES.get(type(m), type(m).__name__)}")
+    version = _field(path, m, "manifest_version", "", int)
+    if version != MANIFEST_VERSION:
+        raise ManifestError(f"{path} has manifest version {version}, this fabgen reads version "
+                            f"{MANIFEST_VERSION}; rebuild the planner with `fabgen build SPEC --out {path.parent}`")
+    name = _field(path, m, "name", "", str)
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        _fail(path, "name", f"must be a C identifier, got {_short(name)}")
+    for key in ("spec_hash", "build_id"):
+        _field(path, m, key, "", str)
+    versions_ = _field(path, m, "versions", "", dict)
+    for key in ("fabgen", "casadi"):
+        _field(path, versions_, key, "versions", str)
+    digest = _field(path, m, "library_sha256", "", str)
+    if not re.fullmatch(r"[0-9a-f]{64}", digest):
+        _fail(path, "library_sha256", f"must be 64 lowercase hex digits, got {_short(digest)}")
+    files = _field(path, m, "files", "", dict)
+    library = _field(path, files, "library", "files", str)
+    if library in ("", ".", "..") or "/" in library or "\\" in library or "\0" in library:
+        _fail(path, "files.library", f"must be a file name in the planner folder, got {_short(library)}")
+    lay = _field(path, m, "layout", "", dict)
+    dof = _int(path, lay, "dof", "layout", 1)
+    _int(path, lay, "max_obstacles", "layout", 0)
+    _int(path, lay, "goal_size", "layout", 1)
+    _int(path, lay, "obstacle_stride", "layout", OBSTACLE_STRIDE, OBSTACLE_STRIDE)
+    _int(path, lay, "n_params", "layout", N_PARAMS, N_PARAMS)
+    param_names = _field(path, lay, "param_names", "layout", list)
+    if tuple(param_names) != PARAM_NAMES:
+        _fail(path, "layout.param_names", f"are {_short(param_names)}, not the parameter table's "
+                                          f"{list(PARAM_NAMES)}")
+    _ports(path, lay, "inputs", "layout", INPUT_NAMES)
+    outputs = _ports(path, lay, "outputs", "layout", OUTPUT_NAMES)
+    _names(path, _dicts(path, m, "parameters", ""), "parameters", PARAM_NAMES)
+    joints = _dicts(path, m, "joints", "")
+    if len(joints) != dof:
+        _fail(path, "joints", f"lists {len(joints)} joints, layout.dof is {dof}")
+    diagnostics = _ports(path, m, "diagnostics", "", OUTPUT_NAMES[1:])
+    for i, (d, o) in enumerate(zip(diagnostics, outputs[1:])):
+        if (d["offset"], d["size"]) != (o["offset"], o["size"]):
+            _fail(path, f"diagnostics[{i}]", f"(offset {d['offset']}, size {d['size']}) differs from "
+                                             f"layout.outputs[{i + 1}] (offset {o['offset']}, size {o['size']})")
+    return m
 
 
 def load_manifest(planner_dir: str | Path) -> dict[str, Any]:
-    """Read and check ``manifest.json`` of a build folder; errors say what is wrong and how to fix it."""
+    """Read and check ``manifest.json`` of a build folder (:func:`check_manifest`); errors say what is wrong
+    and how to fix it."""
     d = Path(planner_dir)
     path = d / MANIFEST_NAME
     if not d.is_dir():
@@ -129,13 +273,21 @@ def load_manifest(planner_dir: str | Path) -> dict[str, Any]:
         raise ManifestError(f"{path} is missing: {d} is not a complete fabgen build (an interrupted build?); "
                             f"rebuild it with `fabgen build SPEC --out {d}`")
     try:
-        m = json.loads(path.read_text())
-    except json.JSONDecodeError as e:
-        raise ManifestError(f"{path} is not valid JSON ({e}); rebuild the planner") from None
-    missing = [k for k in REQUIRED_KEYS if k not in m]
-    if missing:
-        raise ManifestError(f"{path} lacks {', '.join(missing)}; it was not written by this fabgen, rebuild it")
-    if m["manifest_version"] != MANIFEST_VERSION:
-        raise ManifestError(f"{path} has manifest version {m['manifest_version']}, this fabgen reads version "
-                            f"{MANIFEST_VERSION}; rebuild the planner")
-    return m
+        with open(path, "rb") as f:
+            raw = f.read(MAX_MANIFEST_BYTES + 1)
+    except OSError as e:
+        raise ManifestError(f"cannot read {path}: {e}") from None
+    if len(raw) > MAX_MANIFEST_BYTES:
+        raise ManifestError(f"{path} is larger than {MAX_MANIFEST_BYTES >> 20} MiB, it is not a fabgen manifest; "
+                            f"rebuild the planner with `fabgen build SPEC --out {d} --force`")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ManifestError(f"{path} is not UTF-8 text (byte {raw[e.start]:#04x} at offset {e.start}); rebuild "
+                            f"the planner with `fabgen build SPEC --out {d} --force`") from None
+    try:
+        m = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as e:
+        raise ManifestError(f"{path} is not valid JSON ({e}); rebuild the planner with `fabgen build SPEC --out "
+                            f"{d} --force`") from None
+    return check_manifest(m, path)
