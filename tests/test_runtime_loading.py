@@ -268,7 +268,7 @@ def test_out_must_be_a_contiguous_float64_vector(planner, goal):
         np.testing.assert_array_equal(np.asarray(out), before, err_msg=name)  # nothing written
 
 
-def test_strings_are_parameter_file_paths_never_vectors(planner, goal, tmp_path):
+def test_strings_are_parameter_file_paths_never_vectors(planner, goal):
     digits = "0" * N_PARAMS  # N_PARAMS characters: once read as a vector of zeros
     for text in ("123", "0.1,0.2", digits, ""):
         for call in (planner.compute, planner.try_compute, planner.compute_ex):
