@@ -249,7 +249,7 @@ def build_planner(spec_or_path: PlannerSpec | str | Path, out_dir: str | Path | 
     t2 = time.perf_counter()
 
     lib, _ = _compile.compile_library(out, name, [out / manifest["files"]["wrapper"], generated.source],
-                                      wrapper=out / manifest["files"]["wrapper"], compiler=compiler, opt=flags)
+                                      compiler=compiler, opt=flags)
     t3 = time.perf_counter()
     timings = {"symbolic": t1 - t0, "codegen": t2 - t1, "compile": t3 - t2, "total": t3 - t_start}
     manifest["build"]["timings"] = timings

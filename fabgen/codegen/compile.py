@@ -18,9 +18,11 @@ from pathlib import Path
 from typing import Sequence
 
 DEFAULT_OPT = "-O1"
-#: flags for every object; the wrapper is also checked with warnings (the tree is CasADi's)
+#: flags for every object
 BASE_FLAGS = ("-std=c99", "-fPIC", "-fvisibility=hidden")
-WRAPPER_WARNINGS = ("-Wall", "-Wextra")
+#: warnings of every object, written to the build log: the wrapper and the generated tree compile without any
+#: (the tree switches off CasADi's unused parameters itself, see :data:`fabgen.codegen.generate.TREE_PRELUDE`)
+WARNINGS = ("-Wall", "-Wextra")
 LOG_NAME = "build.log"
 
 
@@ -105,9 +107,9 @@ def _run_all(cmds: list[list[str]], log, cwd: Path) -> list[int]:
     return codes
 
 
-def compile_library(out_dir: Path, name: str, sources: Sequence[Path], *, wrapper: Path,
-                    compiler: Compiler, opt: Sequence[str]) -> tuple[Path, float]:
-    """Compile ``sources`` (the wrapper gets warnings on) into ``out_dir/lib<name>.so``; returns (path, s)."""
+def compile_library(out_dir: Path, name: str, sources: Sequence[Path], *, compiler: Compiler,
+                    opt: Sequence[str]) -> tuple[Path, float]:
+    """Compile ``sources`` (with :data:`WARNINGS`) into ``out_dir/lib<name>.so``; returns (path, seconds)."""
     t0 = time.perf_counter()
     log_path = out_dir / LOG_NAME
     lib = out_dir / f"lib{name}.so"
@@ -116,8 +118,7 @@ def compile_library(out_dir: Path, name: str, sources: Sequence[Path], *, wrappe
         log.write(f"compiler: {compiler.identity()}\n")
         cmds = []
         for src, obj in zip(sources, objs):
-            warn = list(WRAPPER_WARNINGS) if src == wrapper else []
-            cmds.append([*compiler.command, *BASE_FLAGS, *opt, *warn, "-c", "-o", str(obj), str(src)])
+            cmds.append([*compiler.command, *BASE_FLAGS, *opt, *WARNINGS, "-c", "-o", str(obj), str(src)])
         try:
             codes = _run_all(cmds, log, out_dir)
         except OSError as e:

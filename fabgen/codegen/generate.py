@@ -14,6 +14,9 @@ CasADi's generated code is reentrant: it keeps no mutable global state (``*_chec
 ``mem`` argument is unused for SX functions), constants are ``static const``, and every scratch value lives
 in the caller's ``arg``/``res``/``iw``/``w`` arrays or in local variables. :func:`check_reentrant` verifies
 that on the generated text, so a future CasADi version that changes it fails loudly at build time.
+
+The tree source compiles without warnings under ``-Wall -Wextra`` (and ``-pedantic``): :data:`TREE_PRELUDE`,
+prepended to it, switches off the one warning that CasADi's calling convention raises, for that file only.
 """
 
 from __future__ import annotations
@@ -37,6 +40,26 @@ CODEGEN_OPTIONS: dict[str, Any] = {
 }
 
 WORK_FIELDS = ("sz_arg", "sz_res", "sz_iw", "sz_w")
+
+#: Prepended to ``<name>_tree.c``. Every function CasADi generates has the signature of its function interface,
+#: ``(arg, res, iw, w, mem)``, whether or not its body uses the work arrays ``iw``, ``w`` or the memory index
+#: ``mem`` (an SX function never uses ``mem``), and ``<function>_release(int mem)`` ignores its argument: under
+#: ``-Wextra`` each is a ``-Wunused-parameter`` warning. That is the interface, not a
+#: defect, so this translation unit alone switches that warning off; every other warning stays on, and the
+#: wrapper fabgen writes (``<name>.c``) switches off none.
+TREE_PRELUDE = """\
+/*
+ * fabgen: compiler diagnostics of this CasADi-generated file. Every generated function has CasADi's
+ * signature (arg, res, iw, w, mem) whether or not it uses iw, w or mem, and <function>_release(int mem)
+ * ignores mem: -Wunused-parameter is switched off here, for this file only, and every other warning stays on.
+ */
+#if defined(__GNUC__)
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#elif defined(_MSC_VER)
+#pragma warning(disable : 4100)
+#endif
+
+"""
 
 
 class CodegenError(RuntimeError):
@@ -131,7 +154,8 @@ def generate_c(tree, out_dir: Path, name: str) -> GeneratedCode:
     # CodeGenerator writes into a prefix folder; keep everything in the build folder.
     cg.generate(str(out_dir) + "/")
     source, header = out_dir / f"{basename}.c", out_dir / f"{basename}.h"
-    c_text, h_text = source.read_text(), header.read_text()
+    c_text, h_text = TREE_PRELUDE + source.read_text(), header.read_text()
+    source.write_text(c_text)
     check_reentrant(c_text)
     work = {tree_fn.name(): parse_work_sizes(h_text, tree_fn.name()),
             fk_fn.name(): parse_work_sizes(h_text, fk_fn.name())}
