@@ -1,5 +1,7 @@
 """cpp_runtime: the C++ wrapper compiles cleanly, the CMake project links a generated planner (both
-add_subdirectory and find_package), the example controller reaches its goal around an obstacle, ctest passes."""
+add_subdirectory and find_package), the example controller reaches its goal around an obstacle, ctest passes,
+and a project outside the repository links the fabgen::runtime target (installed, from the build tree, or by
+add_subdirectory)."""
 
 from __future__ import annotations
 
@@ -8,9 +10,11 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import _build
+from fabgen import Planner
 
 CPP_RUNTIME = Path(__file__).resolve().parents[1] / "cpp_runtime"
 CMAKE = shutil.which("cmake")
@@ -83,3 +87,68 @@ def test_cmake_refuses_a_folder_that_is_not_a_planner(tmp_path):
     p = subprocess.run([CMAKE, "-S", str(CPP_RUNTIME), "-B", str(tmp_path / "b"), f"-DFABGEN_PLANNER_DIR={tmp_path}"],
                        capture_output=True, text=True)
     assert p.returncode != 0 and "is not a planner folder" in p.stderr
+
+
+def _consumer_step(consumer_build: Path) -> tuple[int, np.ndarray]:
+    """Run the consumer project's program: its status and qddot."""
+    out = _run([str(consumer_build / "consumer")])
+    m = re.fullmatch(r"status (-?\d+) qddot((?: \S+)+)\n", out)
+    assert m, out
+    return int(m.group(1)), np.array([float(v) for v in m.group(2).split()])
+
+
+def _python_step(panda) -> np.ndarray:
+    """The consumer's step (middle of the joint ranges, at rest, goal 10 cm along x) through the Python wrapper."""
+    planner = Planner(panda.dir)
+    joints = planner.manifest["joints"]
+    q = np.array([0.5 * (j["lower"] + j["upper"]) if j["lower"] is not None and j["upper"] is not None else 0.0
+                  for j in joints])
+    goal = planner.forward_kinematics(q)
+    goal[0] += 0.1
+    return planner.compute(q, np.zeros(len(joints)), goal)
+
+
+def _build_consumer(tmp_path: Path, panda, name: str, *defs: str) -> Path:
+    """Configure and build cpp_runtime/tests/consumer, copied outside the repository, with the -D definitions."""
+    src = tmp_path / "consumer"
+    if not src.exists():
+        shutil.copytree(CPP_RUNTIME / "tests" / "consumer", src)
+    build = tmp_path / name
+    _run([CMAKE, "-S", str(src), "-B", str(build), f"-DFABGEN_PLANNER_DIR={panda.dir}", *defs])
+    _run([CMAKE, "--build", str(build), "-j", "2"])
+    return build
+
+
+@needs_toolchain
+def test_external_project_finds_the_installed_and_the_build_tree_runtime(panda, tmp_path):
+    """cpp_runtime configured without a planner defines and exports fabgen::runtime only; a project elsewhere
+    finds it with find_package, installed (cmake --install) or in the build folder, and links it."""
+    runtime_build, prefix = tmp_path / "runtime-build", tmp_path / "prefix"
+    out = _run([CMAKE, "-S", str(CPP_RUNTIME), "-B", str(runtime_build), f"-DCMAKE_INSTALL_PREFIX={prefix}"])
+    assert "no FABGEN_PLANNER_DIR, so no examples or tests" in out
+    _run([CMAKE, "--install", str(runtime_build)])
+    assert (prefix / "include" / "fabgen" / "planner.hpp").read_bytes() == \
+        (CPP_RUNTIME / "include" / "fabgen" / "planner.hpp").read_bytes()
+    expected = _python_step(panda)
+    for name, root, include in (("installed", prefix, prefix / "include"),
+                                ("build-tree", runtime_build, CPP_RUNTIME / "include")):
+        build = _build_consumer(tmp_path, panda, name, f"-DCMAKE_PREFIX_PATH={root}")
+        cache = (build / "CMakeCache.txt").read_text()
+        assert re.search(rf"^fabgen_runtime_DIR:PATH={re.escape(str(root))}", cache, re.M), name
+        # the consumer compiles against the package's include folder
+        flags = (build / "CMakeFiles" / "consumer.dir" / "flags.make").read_text()
+        assert str(include) in flags, (name, flags)
+        status, qddot = _consumer_step(build)
+        assert status == 0
+        np.testing.assert_allclose(qddot, expected, rtol=1e-12, atol=1e-12)
+
+
+@needs_toolchain
+def test_external_project_adds_the_runtime_as_a_subdirectory(panda, tmp_path):
+    build = _build_consumer(tmp_path, panda, "sub", f"-DFABGEN_RUNTIME_SOURCE_DIR={CPP_RUNTIME}")
+    # a subproject adds no install rules of its own, and builds no examples
+    assert not (build / "fabgen_runtime" / "fabgen_runtimeConfig.cmake").exists()
+    assert not (build / "fabgen_runtime" / "reach_around_obstacle").exists()
+    status, qddot = _consumer_step(build)
+    assert status == 0
+    np.testing.assert_allclose(qddot, _python_step(panda), rtol=1e-12, atol=1e-12)
