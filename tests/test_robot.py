@@ -72,8 +72,8 @@ def test_robot_errors():
     assert {"panda", "ur5", "xarm7"} <= set(available_robots())
 
 
-def _ur5_urdf(tmp_path, mutate=None, text=None):
-    """The ur5 URDF written to tmp_path, after ``mutate(root)`` edits its XML tree (or replaced by ``text``)."""
+def _urdf_file(tmp_path, mutate=None, text=None):
+    """A URDF in tmp_path: the ur5 one after ``mutate(root)`` edits its XML tree, or ``text``."""
     import xml.etree.ElementTree as ET
 
     path = tmp_path / "arm.urdf"
@@ -119,13 +119,32 @@ _MALFORMED = {
 @pytest.mark.parametrize("case", list(_MALFORMED))
 def test_malformed_urdfs_name_the_file_and_the_problem(tmp_path, case):
     mutate, match = _MALFORMED[case]
-    path = _ur5_urdf(tmp_path, mutate)
+    path = _urdf_file(tmp_path, mutate)
     with pytest.raises(RobotError, match=match) as err:
         load_robot(str(path))
     assert str(err.value).startswith(f"URDF {path}: ")
 
 
+def _tiny(*joints: str, links: str = "abc") -> str:
+    """A URDF with one-letter links and the given joints (``"parent child type"``, limits [-1, 1])."""
+    body = "".join(f"<link name='{n}'/>" for n in links)
+    for i, joint in enumerate(joints):
+        parent, child, kind, *extra = joint.split(maxsplit=3)
+        body += (f"<joint name='j{i}' type='{kind}'><parent link='{parent}'/><child link='{child}'/>{''.join(extra)}"
+                 "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint>")
+    return f"<robot name='tiny'>{body}</robot>"
+
+
 @pytest.mark.parametrize("text, match", [
+    (_tiny("a b revolute"), r"2 root links \(a, c\); a URDF is one tree"),
+    (_tiny("a b revolute", "a c fixed", "c b fixed"), "link 'b' is the child of two joints, 'j0' and 'j2'"),
+    (_tiny("a b revolute", "b a revolute", links="ab"), r"no root link \(the joints form a cycle\)"),
+    (_tiny("a b revolute", "c a fixed", "b c fixed"), r"no root link \(the joints form a cycle\)"),
+    (_tiny("a b revolute", "b c fixed", "c b fixed", links="abcd"), "link 'b' is the child of two joints"),
+    (_tiny("a b revolute", "c d fixed", "d c fixed", links="abcd"), "links c, d are not connected to the root link a"),
+    (_tiny("a b revolute <origin xyz='0 0 zz'/>", links="ab"), r"joint 'j0': <origin xyz=\"0 0 zz\"> must be three"),
+    (_tiny("a b revolute <axis xyz='0 0.0 0'/>", links="ab"), r"<axis xyz=\"0 0.0 0\"> is not a direction"),
+    (_tiny("a b prismatic <axis xyz='1 nan 0'/>", links="ab"), r"<axis xyz=\"1 nan 0\"> must be three finite"),
     ("", "the file is empty"),
     ("  \n", "the file is empty"),
     ("<robot name='x'><link name='a'/>", "not well-formed XML .*truncated"),
@@ -135,20 +154,20 @@ def test_malformed_urdfs_name_the_file_and_the_problem(tmp_path, case):
      "<joint name='j' type='fixed'><parent link='a'/><child link='b'/></joint></robot>", "no movable joint"),
 ])
 def test_broken_urdf_files(tmp_path, text, match):
-    path = _ur5_urdf(tmp_path, text=text)
+    path = _urdf_file(tmp_path, text=text)
     with pytest.raises(RobotError, match=match):
         load_robot(str(path))
 
 
 def test_truncated_urdf_is_refused(tmp_path):
     text = available_robots()["ur5"].read_text()
-    path = _ur5_urdf(tmp_path, text=text[:len(text) // 2])
+    path = _urdf_file(tmp_path, text=text[:len(text) // 2])
     with pytest.raises(RobotError, match=rf"URDF {path}: not well-formed XML \(.*line \d+"):
         load_robot(str(path))
 
 
 def test_equal_limits_of_an_actuated_joint(tmp_path):
-    path = _ur5_urdf(tmp_path, _set_limit("elbow_joint", lower="0.5", upper="0.5"))
+    path = _urdf_file(tmp_path, _set_limit("elbow_joint", lower="0.5", upper="0.5"))
     with pytest.raises(RobotError, match="joint 'elbow_joint': lower and upper limit are both 0.5"):
         load_robot(str(path))
     # locked, the same joint is fine: only actuated joints need a range
@@ -166,3 +185,23 @@ def test_every_shipped_robot_passes_the_urdf_check():
 def test_no_actuated_joint():
     with pytest.raises(RobotError, match="no actuated joint: list at least one of the movable joints"):
         load_robot("ur5", [])
+
+
+@pytest.mark.parametrize("inertial, match", [
+    ("<mass value='heavy'/>", r"link 'b' <inertial>: <mass value=\"heavy\"> must be a finite number"),
+    ("<mass value='-1'/>", r"link 'b' <inertial>: <mass value> must be a number >= 0, got '-1'"),
+    ("<inertia ixx='1' ixy='0' ixz='0' iyy='inf' iyz='0' izz='1'/>", r"<inertia iyy=\"inf\"> must be a finite"),
+    ("<origin xyz='0 0'/>", r"link 'b' <inertial>: <origin xyz=\"0 0\"> must be three finite numbers"),
+])
+def test_link_numbers_are_not_silently_dropped(tmp_path, inertial, match):
+    # Pinocchio's parser would skip such an inertial (mass 0) with a message on stderr and load the model
+    text = _tiny("a b revolute", links="ab").replace("<link name='b'/>", f"<link name='b'><inertial>{inertial}"
+                                                                         "</inertial></link>")
+    with pytest.raises(RobotError, match=match):
+        load_robot(str(_urdf_file(tmp_path, text=text)))
+
+
+def test_what_only_pinocchio_refuses_is_a_robot_error(tmp_path):
+    path = _urdf_file(tmp_path, text=_tiny("a b revolute <dynamics damping='strong'/>", links="ab"))
+    with pytest.raises(RobotError, match=rf"^URDF {path}: Pinocchio cannot build a model from it"):
+        load_robot(str(path))
