@@ -94,8 +94,7 @@ def _summary(line: str) -> dict[str, int]:
         r"fuzz_panda: seed (?P<seed>\d+), (?P<calls>\d+) calls; ok (?P<ok>\d+), contact (?P<contact>\d+), "
         r"bad_argument (?P<bad>\d+), nonfinite_input (?P<input>\d+), nonfinite_result (?P<result>\d+); "
         r"obstacle at a sphere centre (?P<centre_contact>\d+)/(?P<centre>\d+) contact, around the base "
-        r"(?P<base_contact>\d+)/(?P<base>\d+) contact; penetration with a non-finite result (?P<pen_result>\d+); "
-        r"disabled-slot checks (?P<disabled>\d+); checksum (?P<checksum>[0-9a-f]{16})", line.strip())
+        r"(?P<base_contact>\d+)/(?P<base>\d+) contact; disabled-slot checks (?P<disabled>\d+); checksum (?P<checksum>[0-9a-f]{16})", line.strip())
     assert m, line
     return {k: (int(v, 16) if k == "checksum" else int(v)) for k, v in m.groupdict().items()}
 
@@ -110,10 +109,9 @@ def test_fuzzed_c_api_keeps_its_contract_under_sanitizers(fuzzer):
     # every status the header documents was produced, and every kind of case ran
     for key in ("ok", "contact", "bad", "input", "result", "centre", "base", "disabled"):
         assert s[key] > 0, (key, p.stdout)
-    # a sphere of radius 1 around the Panda's base swallows its elbow sphere in every configuration; an
-    # obstacle centred on the hand sphere is a contact, or (rarely, deep in penetration) a non-finite result
-    assert s["base_contact"] == s["base"]
-    assert s["centre_contact"] >= 0.99 * s["centre"]
+    # a sphere of radius 1 around the Panda's base swallows its elbow sphere in every configuration (the
+    # fuzzer itself requires contact of an obstacle centred on the hand sphere)
+    assert s["base_contact"] == s["base"] and s["centre_contact"] == s["centre"]
 
 
 def test_fuzzer_is_deterministic_per_seed(fuzzer):
