@@ -71,12 +71,12 @@ def fuzzer(tmp_path_factory) -> Path:
     planner = _build.build("panda")
     src = d / "fuzz_panda.c"
     src.write_text(render_template("fuzz_planner.c.j2", load_manifest(planner.dir)))
-    flags = ["-std=c99", "-O1", "-g", "-fno-omit-frame-pointer", *SANITIZE, f"-I{planner.dir}"]
+    flags = ["-std=c99", "-O1", "-g", "-fno-omit-frame-pointer", *SANITIZE, f"-I{planner.dir}", "-Wall", "-Wextra",
+             "-Werror", "-pedantic"]
     objs = []
     for c in (src, planner.dir / "panda.c", planner.dir / "panda_tree.c"):
         obj = d / (c.stem + ".o")
-        warn = ["-Wall", "-Wextra", "-Werror", "-pedantic"]
-        p = _compile([*flags, *warn, "-c", "-o", str(obj), str(c)], d)
+        p = _compile([*flags, "-c", "-o", str(obj), str(c)], d)
         assert p.returncode == 0, f"{c.name}:\n{p.stderr}"
         objs.append(str(obj))
     p = _compile([*SANITIZE, "-o", str(d / "fuzz_panda"), *objs, "-lm"], d)
