@@ -12,6 +12,7 @@ optional tool-axis orientation term), runtime inputs that are not tuned.
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from typing import Iterable, Mapping
 
@@ -108,15 +109,20 @@ def vector_from(values: Mapping[str, float] | Iterable[float] | None = None, *,
     """A full parameter vector from a dict by name (missing names keep their value in ``base``, by default
     the manual values), a full sequence in table order, or ``None`` (``base``, by default the manual values).
 
-    Raises ``KeyError`` for an unknown name, ``ValueError`` for a wrong length, a non-finite value or
-    (with ``check_bounds``) a value outside its bounds.
+    Raises ``KeyError`` for an unknown name, ``TypeError`` for a value by name that is not a real number (a
+    string or a bool), ``ValueError`` for a wrong length, a non-finite value or (with ``check_bounds``) a value
+    outside its bounds.
     """
     vec = manual_vector() if base is None else np.array(base, dtype=float).reshape(N_PARAMS)
     if values is None:
         return vec
     if isinstance(values, Mapping):
         for name, value in values.items():
-            vec[index(name)] = float(value)
+            i = index(name)
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+                raise TypeError(f"parameter {name} = {value!r} is not a number; give a number such as "
+                                f"{PARAMETERS[i].manual:g}")
+            vec[i] = float(value)
     else:
         arr = np.asarray(list(values) if not isinstance(values, np.ndarray) else values, dtype=float)
         if arr.shape != (N_PARAMS,):

@@ -20,6 +20,7 @@ import numpy as np
 import yaml
 
 from .params import as_dict, vector_from
+from .validation import load_yaml_file
 
 
 class ParamsFileError(ValueError):
@@ -43,10 +44,7 @@ def load_params_file(path: str | Path) -> np.ndarray:
     if not p.is_file():
         raise ParamsFileError(f"parameter file {p} does not exist; pass a YAML/JSON file of "
                               "'params: {name: value}' (fabgen tune writes best.yaml)")
-    try:
-        doc = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as e:
-        raise ParamsFileError(f"parameter file {p} is not valid YAML or JSON: {e}") from None
+    doc = load_yaml_file(p, "parameter file", error=ParamsFileError)
     values = doc.get("params", doc) if isinstance(doc, dict) else None
     if not isinstance(values, dict):
         raise ParamsFileError(f"parameter file {p} must hold a mapping 'params: {{name: value}}'")

@@ -24,7 +24,7 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
       joint_limits: true
       obstacles: true
       self_collision: true
-    formulas:                    # custom leaf formulas (sympy syntax), per family: geometry h, energy L
+    formulas:                    # custom leaf formulas (Python arithmetic syntax), per family: geometry h, energy L
       obstacles:                 # symbols: x, xdot, sgn(), and the parameter names of params.py
         geometry: "-k_geo_col / x**beta_geo_col * xdot**2"
         energy: "k_fin_col / x**beta_fin_col * (-0.5 * (sgn(xdot) - 1)) * xdot**2"
@@ -43,8 +43,6 @@ import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
-
-import yaml
 
 from . import validation
 from .robot import Robot, RobotError, load_robot, resolve_urdf
@@ -312,10 +310,7 @@ def load_spec(path_or_name: str | Path) -> PlannerSpec:
             names = ", ".join(sorted(f.stem for f in SPECS_DIR.glob("*.yaml")))
             raise SpecError(f"spec file {str(path_or_name)!r} does not exist; give a YAML path or a shipped spec: "
                             f"{names}")
-    try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as e:
-        raise SpecError(f"{p}: malformed YAML: {e}") from None
+    data = validation.load_yaml_file(p, "spec file", error=SpecError)
     if data is None:
         raise SpecError(f"{p}: the file is empty; a spec needs at least robot and goal")
     try:

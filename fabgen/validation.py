@@ -1,5 +1,5 @@
-"""Checks of user input, shared by their parsers and commands: YAML data (planner specs, scenarios) and
-output folders.
+"""Checks of user input, shared by their parsers and commands: YAML files (planner specs, scenarios,
+parameter files), the values in them, and output folders.
 
 Each check takes the ``path`` of the value in the document (``collision_spheres[1].radius``) or the option
 (``--out``) and the exception class of the caller, and raises it with a message that starts with the path.
@@ -11,6 +11,47 @@ import math
 import os
 from pathlib import Path
 from typing import Any
+
+import yaml
+
+#: the largest YAML file a parser reads (specs, scenarios and parameter files are a few KiB)
+MAX_YAML_BYTES = 1 << 20
+
+
+class _DataLoader(yaml.SafeLoader):
+    """PyYAML's safe loader without aliases: a document is a tree of plain data, so no small file can stand
+    for an exponentially large one ("billion laughs")."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(None, None, "aliases (*name) are not allowed; write the value out",
+                                              event.start_mark)
+        return super().compose_node(parent, index)
+
+
+def load_yaml_file(path: str | os.PathLike, what: str, *, error: type[Exception] = ValueError) -> Any:
+    """The data of a YAML (or JSON) file of at most :data:`MAX_YAML_BYTES`, as plain dicts, lists and scalars.
+
+    Refused with a message naming ``what`` and the file: a larger file, bytes that are not UTF-8, malformed
+    YAML, aliases, and tags beyond YAML's plain types (the safe loader's).
+    """
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise error(f"{what} {p} has {size} bytes, more than the {MAX_YAML_BYTES} a {what} may have")
+        text = p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise error(f"{what} {p} is not UTF-8 text (byte {e.start}); save it as UTF-8") from None
+    except OSError as e:
+        raise error(f"cannot read {what} {p}: {e.strerror or e}") from None
+    try:
+        return yaml.load(text, Loader=_DataLoader)
+    except yaml.YAMLError as e:
+        raise error(f"{p}: malformed YAML: {e}") from None
+    except RecursionError:
+        raise error(f"{p}: malformed YAML: nested too deeply") from None
 
 
 def mapping(d: Any, path: str, allowed: set[str], required: set[str] = frozenset(), *,

@@ -39,7 +39,11 @@ def test_partial_and_bare_mappings(tmp_path):
     ("params: {k_geo: 1}\n", "unknown parameter 'k_geo'"),
     ("params: [1, 2]\n", "must hold a mapping"),
     ("params: {B_max: .nan}\n", "non-finite"),
-    ("params: {B_max: [\n", "not valid YAML"),
+    ("params: {B_max: [\n", "malformed YAML"),
+    ("params: {B_max: '8'}\n", "B_max = '8' is not a number"),
+    ("params: {B_max: true}\n", "B_max = True is not a number"),
+    ("a: &x {B_max: 8}\nparams: *x\n", "aliases .* are not allowed"),
+    ("params: !!python/object/apply:os.system [touch pwned]\n", "malformed YAML"),
 ])
 def test_errors(tmp_path, text, match):
     p = tmp_path / "bad.yaml"
@@ -48,3 +52,14 @@ def test_errors(tmp_path, text, match):
         load_params_file(p)
     with pytest.raises(ParamsFileError, match="does not exist"):
         load_params_file(tmp_path / "missing.yaml")
+
+
+def test_file_size_and_encoding_are_bounded(tmp_path):
+    big = tmp_path / "big.yaml"
+    big.write_text("params: {B_max: 8}\n" + "#" * (1 << 20))
+    with pytest.raises(ParamsFileError, match="more than the 1048576"):
+        load_params_file(big)
+    latin = tmp_path / "latin.yaml"
+    latin.write_bytes(b"params: {B_max: 8} # \xe9\n")
+    with pytest.raises(ParamsFileError, match="not UTF-8"):
+        load_params_file(latin)

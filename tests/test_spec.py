@@ -137,3 +137,23 @@ def test_max_obstacles_bound_holds_for_overrides():
         build_planner(spec, out_dir="unused", max_obstacles=10_000)
     for bad in (1.5, True, "3"):
         _bad(lambda d: d.update(max_obstacles=bad), r"^max_obstacles: expected an integer >= 0")
+
+
+def test_yaml_aliases_tags_and_size_are_refused(tmp_path):
+    """A spec is plain data: no aliases (a few lines could expand exponentially), no Python tags,
+    at most 1 MiB."""
+    base = (SPECS_DIR / "panda.yaml").read_text()
+    cases = {
+        "alias.yaml": base + "\nx: &s {link: panda_hand, radius: 0.1}\ny: [*s, *s]\n",
+        "tag.yaml": base + "\nname: !!python/object/apply:os.system [touch pwned]\n",
+        "big.yaml": base + "#" * (1 << 20),
+    }
+    for name, text in cases.items():
+        (tmp_path / name).write_text(text)
+    with pytest.raises(SpecError, match="aliases .* are not allowed"):
+        load_spec(tmp_path / "alias.yaml")
+    with pytest.raises(SpecError, match="malformed YAML"):
+        load_spec(tmp_path / "tag.yaml")
+    with pytest.raises(SpecError, match="more than the 1048576 a spec file may have"):
+        load_spec(tmp_path / "big.yaml")
+    assert not (tmp_path / "pwned").exists()

@@ -302,10 +302,7 @@ def load_scenario_file(path: str | Path, robot: Robot) -> Scenario:
     p = Path(path)
     if not p.is_file():
         raise ScenarioError(f"scenario file {str(path)!r} does not exist; use ring, table or a YAML file")
-    try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as e:
-        raise ScenarioError(f"{p}: malformed YAML: {e}") from None
+    data = validation.load_yaml_file(p, "scenario file", error=ScenarioError)
     try:
         return scenario_from_dict(data, robot, default_name=p.stem)
     except ScenarioError as e:
