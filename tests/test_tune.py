@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import signal
 
 import numpy as np
 import optuna
@@ -19,8 +20,8 @@ from fabgen.sim.metrics import FAILURE_COST
 from fabgen.tune import cli
 from fabgen.tune.objective import EpisodeRecipe, ObjectiveError, Weights
 from fabgen.params_file import load_params_file
-from fabgen.tune.search_space import search_space, vector_from_trial_params
-from fabgen.tune.study import StudyConfig, StudyError, run_study
+from fabgen.tune.search_space import search_space, tuned_values, vector_from_trial_params
+from fabgen.tune.study import FailureStreakError, StudyConfig, StudyError, run_study
 
 from tune_fakes import InterruptRecipe, NanPlannerRecipe, QuadraticRecipe
 
@@ -108,21 +109,55 @@ def test_nan_planner_trial_is_recorded_and_study_goes_on(planner_dir, tmp_path):
     assert any(not t.user_attrs["planner_failed"] and t.value < FAILURE_COST for t in trials)
 
 
-def test_nan_cost_and_exceptions_fail_the_trial_only(tmp_path):
+def test_failed_trials_do_not_count_towards_the_total(tmp_path):
     config = StudyConfig(storage=str(tmp_path / "f.db"), study_name="f", n_trials=15, seed=1, progress=False)
     outcome = run_study(config, QuadraticRecipe(nan_band=(0.5, 0.75), raise_band=(0.75, 1.0)))
-    states = [t.state for t in outcome.study.get_trials()]
-    assert len(states) == 15 and TrialState.FAIL in states and TrialState.COMPLETE in states
+    trials = outcome.study.get_trials()
+    complete = [t for t in trials if t.state == TrialState.COMPLETE]
+    failed = [t for t in trials if t.state == TrialState.FAIL]
+    assert len(complete) == 15 == outcome.new_trials and len(trials) == 15 + len(failed)
+    assert all(not 0.5 <= t.params["m_base"] <= 1.0 for t in complete)
+    assert failed and all(0.5 <= t.params["m_base"] <= 1.0 for t in failed)
+    errors = {t.user_attrs["error"] for t in failed}
+    assert {"RuntimeError: injected objective error", "the objective returned the cost nan"} >= errors
+    assert any(e.startswith("RuntimeError") for e in errors) and any("nan" in e for e in errors)
+
+
+def test_an_objective_that_always_fails_stops_after_a_streak(tmp_path):
+    config = StudyConfig(storage=str(tmp_path / "a.db"), study_name="a", n_trials=5, progress=False,
+                         enqueue_manual=False, max_failure_streak=4)
+    with pytest.raises(FailureStreakError, match=r"failed 4 trials in a row .*injected objective error"):
+        run_study(config, QuadraticRecipe(raise_band=(0.0, 1.0)))
+    study = optuna.load_study(study_name="a", storage=f"sqlite:///{tmp_path / 'a.db'}")
+    assert [t.state for t in study.trials] == [TrialState.FAIL] * 4
 
 
 def test_ctrl_c_keeps_finished_trials_and_resumes(tmp_path):
     config = StudyConfig(storage=str(tmp_path / "i.db"), study_name="i", n_trials=6, seed=0, progress=False)
     first = run_study(config, InterruptRecipe(at=3))
-    assert first.interrupted and first.new_trials == 2
+    assert first.interrupted and first.signal == signal.SIGINT and first.new_trials == 2 == first.complete
     trials = first.study.get_trials()
     assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE, TrialState.FAIL]
+    assert trials[2].user_attrs["interrupted"] and not trials[0].user_attrs.get("interrupted")
     second = run_study(config, InterruptRecipe(at=99))
-    assert not second.interrupted and second.new_trials == 4
+    assert not second.interrupted and second.new_trials == 4 and second.complete == 6
+    assert sum(t.state == TrialState.COMPLETE for t in second.study.get_trials()) == 6
+
+
+def test_an_interrupted_manual_trial_is_queued_again(tmp_path):
+    config = StudyConfig(storage=str(tmp_path / "q.db"), study_name="q", n_trials=3, seed=0, progress=False)
+    first = run_study(config, InterruptRecipe(at=1))
+    assert first.interrupted and first.new_trials == 0
+    manual = tuned_values(manual_vector())
+    [stopped, queued] = first.study.get_trials()
+    assert stopped.state == TrialState.FAIL and stopped.user_attrs == {"source": "manual", "interrupted": True,
+                                                                       "worker": stopped.user_attrs["worker"]}
+    assert queued.state == TrialState.WAITING and queued.system_attrs["fixed_params"] == manual
+    assert queued.system_attrs["failed_trial"] == stopped.number
+    second = run_study(config, InterruptRecipe(at=99))
+    runs = [t for t in second.study.get_trials() if t.state == TrialState.COMPLETE]
+    assert len(runs) == 3 and runs[0].number == queued.number and runs[0].params == manual
+    assert runs[0].user_attrs["source"] == "manual"
 
 
 def test_ctrl_c_before_any_trial_completes_exits_cleanly(planner_dir, tmp_path, monkeypatch, capsys):
@@ -130,7 +165,8 @@ def test_ctrl_c_before_any_trial_completes_exits_cleanly(planner_dir, tmp_path, 
 
     monkeypatch.setattr(objective, "EpisodeRecipe", lambda *a, **k: InterruptRecipe(at=1))
     rc = _run(["tune", planner_dir, "--storage", str(tmp_path / "c.db"), "--trials", "3", "--quiet"])
-    assert rc == 130 and "rerun the command to resume" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert rc == 130 and "interrupted by SIGINT: 0 of 3 trials complete" in err and "rerun the same command" in err
 
 
 def test_sampler_seed_is_separate_from_the_scenario_seed(planner_dir, tmp_path, capsys):

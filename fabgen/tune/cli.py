@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,7 @@ from fabgen.tune.objective import TEST_SEED_OFFSET, ObjectiveError, Weights
 
 #: exit code of a usage or input error (as the rest of fabgen)
 EXIT_USAGE = 2
-#: exit code after Ctrl-C
+#: exit code after Ctrl-C (SIGINT); a signal N gives 128 + N (SIGTERM: 143)
 EXIT_INTERRUPTED = 130
 
 
@@ -52,6 +53,9 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="SQLite file or Optuna RDB URL (postgresql://...) [PLANNER_DIR/tune/studies.db]")
     p.add_argument("--study", default=None, help="study name [PLANNER-SCENARIO-sSEED-kK]")
     p.add_argument("--jobs", type=int, default=1, help="worker processes on this machine [1]")
+    p.add_argument("--heartbeat", type=int, default=None, metavar="S",
+                   help="seconds between two heartbeats of a running trial; a trial silent for 3 heartbeats "
+                        "belongs to a dead worker and is retried; use the same value on every machine [10]")
     p.add_argument("--out", default=None, help="folder of the outputs [PLANNER_DIR/tune/STUDY]")
     p.add_argument("--no-manual", action="store_true", help="do not enqueue the manual parameters as trial 0")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -112,13 +116,13 @@ def default_study_name(planner: str, scenario: str, seed: int, episodes: int, we
 
 
 def run_tune(args: argparse.Namespace) -> int:
-    """``fabgen tune``."""
+    """``fabgen tune``: exit 0 when the study has its total, 2 on bad input, 128 + N after signal N."""
     from fabgen.codegen.manifest import load_manifest
     from fabgen.runtime import PlannerLoadError
     from fabgen.tune.objective import EpisodeRecipe, check_planner_dir
     from fabgen.tune.report import finite_complete
     from fabgen.tune.study import StudyConfig, StudyError, run_study, storage_url
-    from fabgen.tune.workflow import write_outputs
+    from fabgen.tune.workflow import OutputError, prepare_folder, write_outputs
 
     try:
         planner_dir = check_planner_dir(args.planner_dir)
@@ -131,19 +135,23 @@ def run_tune(args: argparse.Namespace) -> int:
         study_name = args.study or default_study_name(name, args.scenario, args.seed, args.episodes, weights)
         storage = args.storage or str(planner_dir / "tune" / "studies.db")
         if "://" not in storage:
-            Path(storage).expanduser().resolve().parent.mkdir(parents=True, exist_ok=True)
+            prepare_folder(Path(storage).expanduser().resolve().parent, "--storage")
         out = Path(args.out) if args.out else planner_dir / "tune" / study_name
+        prepare_folder(out, "--out")  # before tuning, not after
         sampler_seed = args.seed if args.sampler_seed is None else args.sampler_seed
         config = StudyConfig(storage=storage, study_name=study_name, n_trials=args.trials, seed=sampler_seed,
                              jobs=args.jobs, enqueue_manual=not args.no_manual,
-                             progress=not (args.quiet or args.json))
+                             progress=not (args.quiet or args.json),
+                             heartbeat=StudyConfig.heartbeat if args.heartbeat is None else args.heartbeat)
         outcome = run_study(config, recipe)
-        if outcome.interrupted and not finite_complete(outcome.study):
-            print("fabgen tune: interrupted before any trial completed; rerun the command to resume",
-                  file=sys.stderr)
-            return EXIT_INTERRUPTED
+        if outcome.interrupted:
+            print(f"fabgen tune: interrupted by {signal.Signals(outcome.signal).name}: "
+                  f"{outcome.complete} of {args.trials} trials complete ({outcome.new_trials} new); rerun "
+                  f"the same command to resume", file=sys.stderr)
+            if not finite_complete(outcome.study):
+                return 128 + outcome.signal
         summary = write_outputs(outcome.study, out, name, plots=not args.no_plots)
-    except (ObjectiveError, StudyError, PlannerLoadError) as e:
+    except (ObjectiveError, StudyError, PlannerLoadError, OutputError) as e:
         return _error("tune", str(e))
     summary.update({"storage": storage, "new_trials": outcome.new_trials, "wall_s": round(outcome.wall_s, 3),
                     "interrupted": outcome.interrupted})
@@ -158,7 +166,7 @@ def run_tune(args: argparse.Namespace) -> int:
         for k, v in summary["files"].items():
             print(f"{k:12s} {v}")
         print(f"dashboard    optuna-dashboard {storage_url(storage)}")
-    return EXIT_INTERRUPTED if outcome.interrupted else 0
+    return 128 + outcome.signal if outcome.interrupted else 0
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
@@ -166,15 +174,16 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from fabgen.runtime import PlannerLoadError
     from fabgen.params_file import ParamsFileError
     from fabgen.tune.objective import check_planner_dir
-    from fabgen.tune.workflow import evaluate_and_plot
+    from fabgen.tune.workflow import OutputError, evaluate_and_plot, prepare_folder
 
     try:
         planner_dir = check_planner_dir(args.planner_dir)
         weights = Weights.parse(args.weights)
         out = Path(args.out) if args.out else planner_dir / "evaluate"
+        prepare_folder(out, "--out")
         report = evaluate_and_plot(planner_dir, args.scenario, args.params, args.seeds, args.seed_offset, weights,
                                    args.duration, out)
-    except (ObjectiveError, ParamsFileError, PlannerLoadError) as e:
+    except (ObjectiveError, ParamsFileError, PlannerLoadError, OutputError) as e:
         return _error("evaluate", str(e))
     if args.json:
         print(json.dumps(report, indent=2))

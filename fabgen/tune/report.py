@@ -12,7 +12,7 @@ from optuna.trial import FrozenTrial, TrialState
 from fabgen.codegen.render import c_double
 from fabgen.params import PARAMETERS, as_dict, manual_vector
 from fabgen.tune.search_space import vector_from_trial_params
-from fabgen.tune.study import StudyError, counted
+from fabgen.tune.study import StudyError, counted, interrupted, objective_failed
 
 #: metrics shown in the best-vs-manual table, in this order (when the objective reports them)
 TABLE_METRICS = ("c_dist", "c_path", "c_clear", "success", "contact_steps", "final_distance")
@@ -61,8 +61,9 @@ def study_summary(study: optuna.Study) -> dict[str, Any]:
         "study": study.study_name,
         "objective": study.user_attrs.get("objective"),
         "trials": sum(counted(t) for t in trials),
-        "complete": sum(t.state == TrialState.COMPLETE for t in trials),
-        "failed": sum(t.state == TrialState.FAIL and counted(t) for t in trials),
+        "failed": sum(objective_failed(t) for t in trials),
+        "interrupted": sum(interrupted(t) for t in trials),
+        "retried": sum(t.state == TrialState.FAIL and not objective_failed(t) and not interrupted(t) for t in trials),
         "planner_failures": sum(bool(t.user_attrs.get("planner_failed")) for t in trials),
         "best": _entry(best),
         "manual": None if manual is None else _entry(manual),
@@ -88,8 +89,9 @@ def summary_table(summary: dict[str, Any]) -> str:
     man_m = manual["metrics"] if manual else {}
     rows = [("cost", manual["cost"] if manual else None, best["cost"])]
     rows += [(k, man_m.get(k), best["metrics"].get(k)) for k in TABLE_METRICS if k in best["metrics"]]
-    lines = [f"study {summary['study']}: {summary['trials']} trials ({summary['complete']} complete, "
-             f"{summary['failed']} failed, {summary['planner_failures']} with planner failures)",
+    lines = [f"study {summary['study']}: {summary['trials']} complete trials ({summary['planner_failures']} with "
+             f"planner failures); not counted: {summary['failed']} failed, {summary['interrupted']} interrupted, "
+             f"{summary['retried']} retried after their worker died",
              f"{'':22s} {'manual':>12s} {'best (trial ' + str(best['trial']) + ')':>18s}"]
     lines += [f"{name:22s} {_fmt(m):>12s} {_fmt(b):>18s}" for name, m, b in rows]
     lines.append("parameters:")

@@ -1,52 +1,102 @@
 """The Optuna study: seeded TPE over the Table 1 search space, on an RDB storage, with local worker processes.
 
 * Storage: a path is an SQLite file (created on first use, so rerunning the same command resumes the study);
-  anything with ``://`` is an Optuna RDB URL (e.g. PostgreSQL, for workers on many machines). SQLite gets a
-  30 s lock timeout so that several worker processes can share it; heartbeats mark trials of a killed worker
-  as failed.
-* ``n_trials`` is the study's *total*: a rerun finishes an interrupted study and a larger number extends it.
-  The trials still missing are split exactly between ``jobs`` worker processes (``spawn``), each opening the
-  same storage with :func:`optuna.load_study`; a guard callback also stops workers of other machines once
-  the total is reached (overshoot at most the trials in flight).
+  anything with ``://`` is an Optuna RDB URL (e.g. PostgreSQL, for workers on many machines). SQLite runs in
+  WAL mode with a 30 s lock timeout, and every transaction of fabgen's connections begins with
+  ``BEGIN IMMEDIATE``: a read followed by a write (claiming a waiting trial, creating the schema) is atomic
+  between processes, as ``SELECT ... FOR UPDATE`` makes it on a server database. Several processes may open a
+  new storage and a new study at once: creating the schema or the study retries on the errors of a
+  concurrent creation, only the process that created the study enqueues the manual trial, and the others
+  wait until that is done.
+* What counts: ``n_trials`` is the study's total of COMPLETE trials. A trial whose objective raises or
+  returns a non-finite cost is FAIL (``user_attrs["error"]``) and does not count, so it does not eat the
+  budget; ``max_failure_streak`` failures in a row (trials of this run, by completion time) stop the run with
+  a :class:`FailureStreakError`, so an objective that always fails cannot loop for ever. A planner failure
+  inside an episode is a COMPLETE trial with the episode runner's worst-case cost.
+* Exact totals with any number of workers, here or on other machines: a worker starts a trial ``T`` only if
+  ``C + A < n_trials``, with ``C`` the COMPLETE trials and ``A`` the RUNNING and WAITING trials numbered
+  below ``T``; otherwise it puts ``T`` back in the queue (WAITING) and waits. Trial numbers are assigned in
+  creation order, so every trial that finally runs counts all the running ones before it: the study never
+  ends with more than ``n_trials`` COMPLETE trials, and workers only stop once it has them.
+* Crashes: every running trial records a heartbeat each ``heartbeat`` seconds; a RUNNING trial whose last
+  heartbeat is older than ``grace_period`` belongs to a dead worker, and the next worker that checks
+  (before every trial, and while it waits) marks it FAIL, and Optuna's
+  :class:`~optuna.storages.RetryHeartbeatStaleTrialCallback` enqueues a copy with the same parameters
+  (``system_attrs["failed_trial"]``, up to :data:`MAX_RETRY` times, so a parameter set that kills its worker
+  each time cannot stall the study). A local worker that dies is noticed at once by the main process, which
+  does the same without waiting for the grace period.
+* Interruption: SIGINT and SIGTERM of the main process reach every worker (the main process forwards them).
+  A worker stops at the next safe point (inside the objective, or between two storage operations, never in
+  the middle of one), marks its running trial FAIL with ``user_attrs["interrupted"]`` (not counted; an
+  enqueued trial, the manual one or a retry, is enqueued again) and exits; the main process waits
+  :data:`STOP_TIMEOUT_S` for them, kills the rest and marks their trials the same way. No trial is left
+  RUNNING and every finished trial stays in the storage; rerunning the command resumes the study.
 * Trial 0 of a new study is the manual parameter set (``user_attrs["source"] == "manual"``), so "best vs
-  manual" is always measured on the same objective. Enqueued trials run in the main process before the
-  workers start (SQLite cannot keep two processes from claiming the same waiting trial).
-* A trial whose objective raises or returns NaN is recorded as FAIL and the study goes on; a planner failure
-  inside an episode is a COMPLETE trial with the episode runner's worst-case cost. Ctrl-C stops every worker
-  after its current trial is marked FAIL (``user_attrs["interrupted"]``, not counted towards the total);
-  every finished trial stays in the storage.
+  manual" is always measured on the same objective.
 """
 
 from __future__ import annotations
 
+import functools
 import json
+import logging
 import math
 import multiprocessing as mp
+import os
+import signal
+import socket
 import sqlite3
+import sys
+import threading
 import time
 import warnings
+import weakref
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 import optuna
-from optuna.storages import RDBStorage
+import sqlalchemy
+from optuna.exceptions import DuplicatedStudyError, StorageInternalError, UpdateFinishedTrialError
+from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
 from optuna.trial import FrozenTrial, TrialState
 
 from fabgen.params import manual_vector
 from fabgen.tune.objective import Objective, ObjectiveRecipe
 from fabgen.tune.search_space import suggest, tuned_values
 
-#: Seconds between two heartbeats of a running trial, and after which a silent trial counts as failed.
-HEARTBEAT_INTERVAL_S = 30
-HEARTBEAT_GRACE_S = 90
+#: Default seconds between two heartbeats of a running trial (``fabgen tune --heartbeat``).
+HEARTBEAT_INTERVAL_S = 10
+#: Default grace period: a trial silent for this many heartbeat intervals belongs to a dead worker.
+GRACE_INTERVALS = 3
+#: A trial whose worker died is retried at most this many times.
+MAX_RETRY = 2
+#: Objective failures in a row that stop a run.
+MAX_FAILURE_STREAK = 10
 #: SQLite lock timeout [s] for concurrent workers.
 SQLITE_TIMEOUT_S = 30
+#: Seconds a waiting worker sleeps between two looks at the study.
+POLL_S = 0.2
+#: Seconds the workers get after a signal to record their trials before they are killed.
+STOP_TIMEOUT_S = 10
+#: Seconds a process that did not create the study waits for its creator to initialize it.
+INIT_WAIT_S = 10
+#: Attempts at opening a storage or a study that another process is creating at the same time.
+OPEN_ATTEMPTS = 8
+#: Exit status of a worker process stopped by :class:`FailureStreakError`.
+EXIT_FAILURE_STREAK = 3
+
+_log = logging.getLogger("fabgen.tune")
 
 
 class StudyError(RuntimeError):
-    """A study that cannot be opened or resumed as asked (the message names the fix)."""
+    """A study that cannot be opened, resumed or run as asked (the message names the fix)."""
+
+
+class FailureStreakError(StudyError):
+    """The objective failed ``max_failure_streak`` trials in a row."""
 
 
 @dataclass(frozen=True)
@@ -56,11 +106,16 @@ class StudyConfig:
     Attributes:
         storage: an SQLite file path or an Optuna RDB URL.
         study_name: the study's name in the storage.
-        n_trials: total number of finished trials the study should have.
+        n_trials: total number of COMPLETE trials the study should have.
         seed: TPE seed (worker ``i`` of a run derives its own seed from it and the trials already done).
         jobs: worker processes on this machine.
         enqueue_manual: make trial 0 of a new study the manual parameters.
         progress: show a progress bar on stderr.
+        heartbeat: seconds between two heartbeats of a running trial (every process sharing a study should
+            use the same value).
+        grace_period: seconds without a heartbeat after which a RUNNING trial counts as dead and is retried
+            (``None``: ``GRACE_INTERVALS * heartbeat``).
+        max_failure_streak: objective failures in a row that stop the run.
     """
 
     storage: str
@@ -70,17 +125,42 @@ class StudyConfig:
     jobs: int = 1
     enqueue_manual: bool = True
     progress: bool = True
+    heartbeat: int = HEARTBEAT_INTERVAL_S
+    grace_period: int | None = None
+    max_failure_streak: int = MAX_FAILURE_STREAK
+
+    @property
+    def grace_s(self) -> int:
+        """The grace period in seconds."""
+        return GRACE_INTERVALS * self.heartbeat if self.grace_period is None else self.grace_period
 
 
 @dataclass(frozen=True)
 class StudyOutcome:
-    """What :func:`run_study` did."""
+    """What :func:`run_study` did.
+
+    Attributes:
+        study: the study.
+        new_trials: COMPLETE trials added by this run.
+        wall_s: wall time of the run.
+        complete: COMPLETE trials of the study after the run.
+        signal: the signal that interrupted the run (SIGINT for a KeyboardInterrupt), ``None`` if it ran to
+            the end.
+    """
 
     study: optuna.Study
     new_trials: int
     wall_s: float
-    interrupted: bool
+    complete: int
+    signal: int | None = None
 
+    @property
+    def interrupted(self) -> bool:
+        """Whether a signal stopped the run before the study had its total."""
+        return self.signal is not None
+
+
+# --------------------------------------------------------------------------------------------- storage
 
 def storage_url(storage: str | Path) -> str:
     """An RDB URL from a URL (returned as is) or an SQLite file path (made absolute)."""
@@ -90,28 +170,27 @@ def storage_url(storage: str | Path) -> str:
     return f"sqlite:///{Path(s).expanduser().resolve()}"
 
 
-def open_storage(url: str) -> RDBStorage:
-    """The RDB storage at ``url``, with a lock timeout for SQLite and heartbeats for stale trials."""
-    engine_kwargs: dict[str, Any] = {}
-    if url.startswith("sqlite"):
-        path = url.split(":///", 1)[-1]
-        if path and path != ":memory:":
-            parent = Path(path).parent
-            if not parent.is_dir():
-                raise StudyError(f"the folder {parent} of the study storage does not exist; create it or pass "
-                                 f"another --storage")
-            _use_wal(path)
-            engine_kwargs["creator"] = lambda: _sqlite_connection(path)
-        else:
-            engine_kwargs["connect_args"] = {"timeout": SQLITE_TIMEOUT_S}
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            return RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=HEARTBEAT_INTERVAL_S,
-                              grace_period=HEARTBEAT_GRACE_S)
-    except Exception as e:  # sqlalchemy / driver errors: bad URL, missing driver, unreachable server
-        raise StudyError(f"cannot open the study storage {url!r}: {e}; pass an SQLite file path or a valid "
-                         f"Optuna RDB URL (e.g. postgresql://user:pass@host/db)") from None
+#: Engines of SQLite storages whose transactions begin with BEGIN IMMEDIATE (added once the storage is open).
+_IMMEDIATE_ENGINES: "weakref.WeakSet[sqlalchemy.engine.Engine]" = weakref.WeakSet()
+
+
+@sqlalchemy.event.listens_for(sqlalchemy.engine.Engine, "begin")
+def _begin_immediate(conn: sqlalchemy.engine.Connection) -> None:
+    """Begin every transaction of an opened SQLite study storage with the write lock (other engines are left
+    alone): sqlite3 would otherwise begin a transaction only at its first write, after the reads it depends
+    on. Optuna's storage set-up nests connections, so it runs before the switch, in sqlite3's own mode."""
+    if conn.engine in _IMMEDIATE_ENGINES:
+        conn.connection.dbapi_connection.isolation_level = None  # sqlite3 emits no BEGIN of its own
+        conn.exec_driver_sql("BEGIN IMMEDIATE")
+
+
+def _sqlite_connection(path: str) -> sqlite3.Connection:
+    """A connection with the lock timeout and ``synchronous=NORMAL``: in WAL mode a commit then skips its
+    fsync (checkpoints still sync), which halves the storage's cost per trial; a committed trial survives a
+    crash or Ctrl-C of the process, only not a power loss of the machine."""
+    con = sqlite3.connect(path, timeout=SQLITE_TIMEOUT_S, check_same_thread=False)
+    con.execute("PRAGMA synchronous=NORMAL")
+    return con
 
 
 def _use_wal(path: str) -> None:
@@ -124,13 +203,70 @@ def _use_wal(path: str) -> None:
         con.close()
 
 
-def _sqlite_connection(path: str) -> sqlite3.Connection:
-    """A connection with the lock timeout and ``synchronous=NORMAL``: in WAL mode a commit then skips its
-    fsync (checkpoints still sync), which halves the storage's cost per trial; a committed trial survives a
-    crash or Ctrl-C of the process, only not a power loss of the machine."""
-    con = sqlite3.connect(path, timeout=SQLITE_TIMEOUT_S, check_same_thread=False)
-    con.execute("PRAGMA synchronous=NORMAL")
-    return con
+def _sqlite_error(path: Path, e: BaseException) -> StudyError:
+    """A clear error for an SQLite file that cannot be opened or written."""
+    text = str(e)
+    if "not a database" in text:
+        fix = "it is not an SQLite file; pass another --storage (a new file is created there)"
+    else:
+        fix = "the file and its folder must be writable; fix their permissions or pass another --storage"
+    return StudyError(f"cannot use the study storage {path}: {text}; {fix}")
+
+
+def _check_sqlite_file(path: Path) -> None:
+    """Fail with a clear error unless ``path`` is (or can become) a writable SQLite file; switch it to WAL."""
+    if path.is_dir():
+        raise StudyError(f"the study storage {path} is a folder; pass another --storage, a file path "
+                         f"(e.g. {path / 'studies.db'})")
+    if not path.parent.is_dir():
+        raise StudyError(f"the folder {path.parent} of the study storage does not exist or is not a folder; "
+                         f"create it or pass another --storage")
+    try:
+        _use_wal(str(path))
+    except (sqlite3.Error, OSError) as e:
+        raise _sqlite_error(path, e) from None
+
+
+def _concurrent_creation(e: BaseException) -> bool:
+    """Whether ``e`` is what a process gets when another one creates the same schema or study at once."""
+    text = str(e).lower()
+    return isinstance(e, sqlalchemy.exc.IntegrityError) or any(
+        s in text for s in ("already exists", "unique constraint", "duplicate", "database is locked"))
+
+
+def open_storage(url: str, heartbeat: int = HEARTBEAT_INTERVAL_S, grace_period: int | None = None) -> RDBStorage:
+    """The RDB storage at ``url``, with the SQLite settings above, heartbeats every ``heartbeat`` seconds and
+    retries of trials silent for ``grace_period`` seconds (default ``GRACE_INTERVALS * heartbeat``)."""
+    engine_kwargs: dict[str, Any] = {}
+    sqlite_path: Path | None = None
+    if url.startswith("sqlite"):
+        path = url.split(":///", 1)[-1]
+        if path and path != ":memory:":
+            sqlite_path = Path(path)
+            _check_sqlite_file(sqlite_path)
+            engine_kwargs["creator"] = functools.partial(_sqlite_connection, path)
+        else:
+            engine_kwargs["connect_args"] = {"timeout": SQLITE_TIMEOUT_S}
+    grace = GRACE_INTERVALS * heartbeat if grace_period is None else grace_period
+    for attempt in range(OPEN_ATTEMPTS):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                storage = RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat,
+                                     grace_period=grace,
+                                     heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY))
+            if sqlite_path is not None:
+                _IMMEDIATE_ENGINES.add(storage.engine)
+            return storage
+        except Exception as e:  # sqlalchemy / driver errors: bad URL, missing driver, unreachable server, ...
+            if attempt + 1 < OPEN_ATTEMPTS and _concurrent_creation(e):
+                time.sleep(0.05 * 2 ** attempt)
+                continue
+            if sqlite_path is not None:
+                raise _sqlite_error(sqlite_path, e) from None
+            raise StudyError(f"cannot open the study storage {url!r}: {e}; pass an SQLite file path or a valid "
+                             f"Optuna RDB URL (e.g. postgresql://user:pass@host/db)") from None
+    raise AssertionError("unreachable")
 
 
 def make_sampler(seed: int) -> optuna.samplers.TPESampler:
@@ -144,11 +280,11 @@ def worker_seed(seed: int, trials_done: int, worker: int) -> int:
     return int(np.random.SeedSequence([seed, trials_done, worker]).generate_state(1)[0])
 
 
+# --------------------------------------------------------------------------------------------- counting
+
 def counted(trial: FrozenTrial) -> bool:
-    """Whether a trial counts towards the total: finished, and not failed by an interruption."""
-    if trial.state == TrialState.COMPLETE or trial.state == TrialState.PRUNED:
-        return True
-    return trial.state == TrialState.FAIL and not trial.user_attrs.get("interrupted", False)
+    """Whether a trial counts towards the total: COMPLETE (failed, interrupted and retried trials do not)."""
+    return trial.state == TrialState.COMPLETE
 
 
 def n_counted(study: optuna.Study) -> int:
@@ -156,19 +292,79 @@ def n_counted(study: optuna.Study) -> int:
     return sum(counted(t) for t in study.get_trials(deepcopy=False))
 
 
-def open_study(config: StudyConfig, recipe: ObjectiveRecipe) -> optuna.Study:
-    """Create the study or load it; a loaded study must have been created for the same objective."""
+def interrupted(trial: FrozenTrial) -> bool:
+    """Whether a trial was stopped by a signal."""
+    return trial.state == TrialState.FAIL and bool(trial.user_attrs.get("interrupted", False))
+
+
+def objective_failed(trial: FrozenTrial) -> bool:
+    """Whether a trial failed because its objective raised or returned a non-finite cost."""
+    return trial.state == TrialState.FAIL and "error" in trial.user_attrs
+
+
+def has_slot(trials: list[FrozenTrial], number: float, total: int) -> bool:
+    """Whether trial ``number`` may run: ``C + A < total`` (C: COMPLETE trials; A: RUNNING and WAITING trials
+    numbered below it)."""
+    ahead = sum(t.state == TrialState.COMPLETE
+                or (t.state in (TrialState.RUNNING, TrialState.WAITING) and t.number < number) for t in trials)
+    return ahead < total
+
+
+def failure_streak(trials: list[FrozenTrial], since: int) -> list[FrozenTrial]:
+    """The objective failures after the last COMPLETE trial, among trials numbered ``since`` or higher, in
+    order of completion."""
+    finished = sorted((t for t in trials if t.number >= since and (counted(t) or objective_failed(t))),
+                      key=lambda t: (t.datetime_complete is None, t.datetime_complete, t.number))
+    streak: list[FrozenTrial] = []
+    for t in reversed(finished):
+        if counted(t):
+            break
+        streak.append(t)
+    return streak[::-1]
+
+
+def _check_streak(trials: list[FrozenTrial], since: int, limit: int) -> None:
+    """Raise :class:`FailureStreakError` when the last ``limit`` finished trials of this run all failed."""
+    streak = failure_streak(trials, since)
+    if len(streak) >= limit:
+        last = streak[-1]
+        raise FailureStreakError(
+            f"the objective failed {len(streak)} trials in a row (last: trial {last.number}: "
+            f"{last.user_attrs['error']}); fix the objective (planner, scenario, options) and rerun the command "
+            f"to resume, the finished trials are kept")
+
+
+# --------------------------------------------------------------------------------------------- opening
+
+def open_study(config: StudyConfig, recipe: ObjectiveRecipe, storage: RDBStorage | None = None) -> optuna.Study:
+    """Create the study or load it; a loaded study must have been created for the same objective.
+
+    Only the process that creates the study initializes it (the manual trial, then the stored objective);
+    a process that finds it created waits up to :data:`INIT_WAIT_S` for that to happen."""
     url = storage_url(config.storage)
-    storage = open_storage(url)
+    storage = storage or open_storage(url, config.heartbeat, config.grace_period)
     described = json.loads(json.dumps(recipe.describe()))  # as stored: tuples become lists
-    study = optuna.create_study(storage=storage, study_name=config.study_name, direction="minimize",
-                                sampler=make_sampler(config.seed), load_if_exists=True)
-    stored = study.user_attrs.get("objective")
-    if stored is None:
-        study.set_user_attr("objective", described)
-        if config.enqueue_manual and not study.get_trials(deepcopy=False):
-            study.enqueue_trial(tuned_values(manual_vector()), user_attrs={"source": "manual"})
-    elif stored != described:
+    try:
+        study, created = _create_or_load(storage, config)
+        if created:
+            if config.enqueue_manual:
+                study.enqueue_trial(tuned_values(manual_vector()), user_attrs={"source": "manual"})
+            study.set_user_attr("objective", described)
+            return study
+        stored = study.user_attrs.get("objective")
+        deadline = time.monotonic() + INIT_WAIT_S
+        while stored is None and time.monotonic() < deadline:
+            time.sleep(POLL_S)
+            stored = study.user_attrs.get("objective")
+        if stored is None:  # its creator stopped before initializing it
+            if config.enqueue_manual and not study.get_trials(deepcopy=False):
+                study.enqueue_trial(tuned_values(manual_vector()), user_attrs={"source": "manual"})
+            study.set_user_attr("objective", described)
+            return study
+    except (sqlalchemy.exc.SQLAlchemyError, StorageInternalError) as e:
+        raise StudyError(f"cannot open study {config.study_name!r} in {url}: {e}; check that the storage is "
+                         f"writable or pass another --storage") from None
+    if stored != described:
         diff = {k: (stored.get(k), described.get(k)) for k in sorted(set(stored) | set(described))
                 if stored.get(k) != described.get(k)}
         raise StudyError(f"study {config.study_name!r} in {url} was created for another objective "
@@ -177,131 +373,411 @@ def open_study(config: StudyConfig, recipe: ObjectiveRecipe) -> optuna.Study:
     return study
 
 
-def optuna_objective(objective: Objective) -> Callable[[optuna.Trial], float]:
-    """Wrap an :class:`Objective` for ``study.optimize``: metrics go to ``user_attrs["metrics"]``."""
-
-    def run(trial: optuna.Trial) -> float:
-        params = suggest(trial)
+def _create_or_load(storage: RDBStorage, config: StudyConfig) -> tuple[optuna.Study, bool]:
+    """The study and whether this call created it (retried while another process creates it)."""
+    sampler = make_sampler(config.seed)
+    for attempt in range(OPEN_ATTEMPTS):
         try:
-            ev = objective(params)
-        except KeyboardInterrupt:
-            trial.set_user_attr("interrupted", True)
+            try:
+                return optuna.create_study(storage=storage, study_name=config.study_name, direction="minimize",
+                                           sampler=sampler), True
+            except DuplicatedStudyError:
+                return optuna.load_study(study_name=config.study_name, storage=storage, sampler=sampler), False
+        except (sqlalchemy.exc.SQLAlchemyError, StorageInternalError, KeyError) as e:
+            cause = e.__cause__ or e
+            if attempt + 1 < OPEN_ATTEMPTS and (isinstance(e, KeyError) or _concurrent_creation(cause)):
+                time.sleep(0.05 * 2 ** attempt)
+                continue
             raise
-        trial.set_user_attr("metrics", {k: float(v) if math.isfinite(float(v)) else None
-                                        for k, v in ev.metrics.items()})
-        trial.set_user_attr("planner_failed", bool(ev.failed))
-        return float(ev.cost)  # NaN: Optuna records the trial as FAIL
-
-    return run
+    raise AssertionError("unreachable")
 
 
-class _StopAtTotal:
-    """Callback: stop this worker once the study has ``total`` counted trials (guards other machines)."""
+# --------------------------------------------------------------------------------------------- signals
 
-    def __init__(self, total: int) -> None:
-        self.total = total
+class _Signals:
+    """SIGINT and SIGTERM as a request to stop.
 
-    def __call__(self, study: optuna.Study, trial: FrozenTrial) -> None:
-        if n_counted(study) >= self.total:
-            study.stop()
+    The first signal is recorded; it raises :class:`KeyboardInterrupt` at once only inside
+    :meth:`interruptible` (the objective, waits), elsewhere at the next :meth:`check`, so that no storage
+    operation is cut in the middle. Later signals are ignored (the trials are being recorded)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._raise = False
+        self._previous: dict[int, Any] = {}
+
+    def install(self) -> "_Signals":
+        """Handle the signals in this thread, and unblock them: a worker starts with them blocked, so one sent
+        while it started is delivered now (only possible in the main thread; elsewhere a no-op)."""
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, self.SIGNALS)
+        return self
+
+    def restore(self) -> None:
+        """Put the previous handlers back."""
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+        self._previous = {}
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.signum is not None:
+            return
+        self.signum = signum
+        if self._raise:
+            raise KeyboardInterrupt
+
+    def check(self) -> None:
+        """Raise :class:`KeyboardInterrupt` if a signal arrived."""
+        if self.signum is not None:
+            raise KeyboardInterrupt
+
+    @contextmanager
+    def interruptible(self) -> Iterator[None]:
+        """A block that a signal interrupts at once."""
+        self._raise = True
+        try:
+            self.check()
+            yield
+        finally:
+            self._raise = False
+
+    def sleep(self, seconds: float) -> None:
+        """An interruptible sleep."""
+        with self.interruptible():
+            time.sleep(seconds)
+
+    def exit_status(self) -> int:
+        """``128 + signal`` (130 for SIGINT, 143 for SIGTERM)."""
+        return 128 + (self.signum or signal.SIGINT)
 
 
-def _optimize(url: str, study_name: str, recipe: ObjectiveRecipe, n_trials: int, total: int, seed: int,
-              on_trial: Callable[[optuna.Study, FrozenTrial], None] | None = None) -> None:
-    """One worker: load the study, build the objective, run up to ``n_trials`` trials."""
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.load_study(study_name=study_name, storage=open_storage(url), sampler=make_sampler(seed))
-    callbacks: list[Callable[[optuna.Study, FrozenTrial], None]] = [_StopAtTotal(total)]
-    if on_trial is not None:
-        callbacks.append(on_trial)
-    study.optimize(optuna_objective(recipe.build()), n_trials=n_trials, catch=(Exception,), callbacks=callbacks,
-                   gc_after_trial=False)
+@contextmanager
+def _children_ignore_signals() -> Iterator[None]:
+    """Start child processes with SIGINT and SIGTERM blocked and ignored: a signal sent to a worker before it
+    installs its handlers stays pending until :meth:`_Signals.install` unblocks it (the main process also
+    repeats its signals until the workers are gone); one sent to this process meanwhile stays pending too."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    from multiprocessing import resource_tracker
 
-
-def _worker_main(url: str, study_name: str, recipe: ObjectiveRecipe, n_trials: int, total: int,
-                 seed: int) -> None:
-    """Entry point of a worker process; Ctrl-C ends it quietly (its trial is already recorded)."""
+    resource_tracker.ensure_running()  # it unblocks the signals itself when it starts
+    sigs = set(_Signals.SIGNALS)
+    signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
+    previous = {s: signal.signal(s, signal.SIG_IGN) for s in sigs}
     try:
-        _optimize(url, study_name, recipe, n_trials, total, seed)
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, sigs)
+
+
+# --------------------------------------------------------------------------------------------- trials
+
+def worker_id(pid: int | None = None) -> str:
+    """``host:pid`` of a worker process (``user_attrs["worker"]`` of its trials)."""
+    return f"{socket.gethostname()}:{os.getpid() if pid is None else pid}"
+
+
+class _Heartbeat:
+    """Records a trial's heartbeat now and then every ``interval`` seconds in a thread, while in the block."""
+
+    def __init__(self, storage: RDBStorage, trial_id: int, interval: int) -> None:
+        self.storage, self.trial_id, self.interval = storage, trial_id, interval
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"heartbeat-{trial_id}", daemon=True)
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.interval):
+            try:
+                self.storage.record_heartbeat(self.trial_id)
+            except Exception as e:  # a busy storage: the next beat may succeed
+                _log.warning("heartbeat of trial id %d not recorded: %s", self.trial_id, e)
+
+    def __enter__(self) -> "_Heartbeat":
+        self.storage.record_heartbeat(self.trial_id)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+def _enqueued(trial: FrozenTrial) -> bool:
+    """Whether a trial came from the queue with its parameters (the manual trial, a retry)."""
+    return "fixed_params" in trial.system_attrs or "failed_trial" in trial.system_attrs
+
+
+def _requeue(study: optuna.Study, trial: FrozenTrial) -> None:
+    """Enqueue a copy of ``trial`` with its parameters (bookkept as Optuna's retries are)."""
+    system_attrs = {**trial.system_attrs, "failed_trial": trial.system_attrs.get("failed_trial", trial.number),
+                    "retry_history": [*trial.system_attrs.get("retry_history", []), trial.number]}
+    study.add_trial(optuna.trial.create_trial(
+        state=TrialState.WAITING, params=trial.params, distributions=trial.distributions,
+        user_attrs={k: v for k, v in trial.user_attrs.items() if k not in ("worker", "interrupted")},
+        system_attrs=system_attrs))
+
+
+def _abandon(study: optuna.Study, storage: RDBStorage, trial_id: int) -> None:
+    """Mark a RUNNING trial FAIL with ``user_attrs["interrupted"]`` (an enqueued one goes back in the queue)."""
+    trial = storage.get_trial(trial_id)
+    if trial.state != TrialState.RUNNING:
+        return
+    try:
+        storage.set_trial_user_attr(trial_id, "interrupted", True)
+        storage.set_trial_state_values(trial_id, TrialState.FAIL)
+    except UpdateFinishedTrialError:
+        return
+    if _enqueued(trial):
+        _requeue(study, trial)
+
+
+def _retry_dead(study: optuna.Study, storage: RDBStorage, trial_id: int) -> None:
+    """Mark a RUNNING trial of a dead worker FAIL and let the storage's retry callback enqueue a copy."""
+    try:
+        if not storage.set_trial_state_values(trial_id, TrialState.FAIL):
+            return
+    except UpdateFinishedTrialError:
+        return
+    callback = storage.get_heartbeat_stale_trial_callback()
+    if callback is not None:
+        callback(study, storage.get_trial(trial_id))
+
+
+def _running_of(study: optuna.Study, workers: set[str]) -> list[FrozenTrial]:
+    """RUNNING trials whose ``user_attrs["worker"]`` is one of ``workers``."""
+    return [t for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+            if t.user_attrs.get("worker") in workers]
+
+
+def _fail_stale(study: optuna.Study) -> None:
+    """Fail (and retry) the RUNNING trials whose heartbeat is older than the grace period."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        optuna.storages.fail_stale_trials(study)
+
+
+def _fail(study: optuna.Study, storage: RDBStorage, trial: optuna.Trial, error: str) -> None:
+    """Record an objective failure (``user_attrs["error"]``) as a FAIL trial."""
+    _log.warning("trial %d failed: %s", trial.number, error)
+    try:
+        storage.set_trial_user_attr(trial._trial_id, "error", error[:500])
+    except UpdateFinishedTrialError:
+        return
+    study.tell(trial, state=TrialState.FAIL, skip_if_finished=True)
+
+
+def _run_trial(study: optuna.Study, storage: RDBStorage, trial: optuna.Trial, objective: Objective,
+               heartbeat: int, signals: _Signals) -> None:
+    """Sample, evaluate and record one trial (FAIL on an objective error; interrupted on a signal)."""
+    with _Heartbeat(storage, trial._trial_id, heartbeat):
+        try:
+            storage.set_trial_user_attr(trial._trial_id, "worker", worker_id())
+            params = suggest(trial)
+            with signals.interruptible():
+                ev = objective(params)
+        except KeyboardInterrupt:
+            _abandon(study, storage, trial._trial_id)
+            raise
+        except UpdateFinishedTrialError:
+            ev = None
+        except Exception as e:
+            _fail(study, storage, trial, f"{type(e).__name__}: {e}")
+            return
+        if ev is not None:
+            try:
+                storage.set_trial_user_attr(trial._trial_id, "metrics", {
+                    k: float(v) if math.isfinite(float(v)) else None for k, v in ev.metrics.items()})
+                storage.set_trial_user_attr(trial._trial_id, "planner_failed", bool(ev.failed))
+            except UpdateFinishedTrialError:
+                ev = None
+        if ev is not None and not math.isfinite(float(ev.cost)):
+            _fail(study, storage, trial, f"the objective returned the cost {ev.cost}")
+            return
+        if ev is not None:
+            study.tell(trial, float(ev.cost), skip_if_finished=True)
+    if storage.get_trial(trial._trial_id).state != TrialState.COMPLETE:
+        _log.warning("trial %d was failed by another worker while it ran (its heartbeat stopped for more than "
+                     "the grace period); a copy of it is retried", trial.number)
+
+
+def _work(study: optuna.Study, storage: RDBStorage, objective: Objective, config: StudyConfig, since: int,
+          signals: _Signals, on_trial: Callable[[optuna.Study], None] | None = None) -> None:
+    """One worker: run trials until the study has ``config.n_trials`` COMPLETE trials.
+
+    Raises KeyboardInterrupt on a signal (its trial recorded as interrupted) and FailureStreakError."""
+    while True:
+        signals.check()
+        _fail_stale(study)
+        trials = study.get_trials(deepcopy=False)
+        if sum(counted(t) for t in trials) >= config.n_trials:
+            return
+        _check_streak(trials, since, config.max_failure_streak)
+        waiting = [t.number for t in trials if t.state == TrialState.WAITING]
+        if not has_slot(trials, min(waiting, default=math.inf), config.n_trials):
+            signals.sleep(POLL_S)  # the trials in flight may complete the study
+            continue
+        with warnings.catch_warnings():  # heartbeats are recorded by _run_trial, not by Study.optimize
+            warnings.filterwarnings("ignore", message="Heartbeat of storage", category=UserWarning)
+            trial = study.ask()
+        if not has_slot(study.get_trials(deepcopy=False), trial.number, config.n_trials):
+            storage.set_trial_state_values(trial._trial_id, TrialState.WAITING)  # another worker was first
+            signals.sleep(POLL_S)
+            continue
+        _run_trial(study, storage, trial, objective, config.heartbeat, signals)
+        if on_trial is not None:
+            on_trial(study)
+
+
+def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: int, seed: int) -> None:
+    """Entry point of a worker process; exits with 128 + signal after a signal, EXIT_FAILURE_STREAK after a
+    failure streak, 1 after another error (one line on stderr)."""
+    signals = _Signals().install()
+    try:
+        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        storage = open_storage(url, config.heartbeat, config.grace_period)
+        study = optuna.load_study(study_name=config.study_name, storage=storage, sampler=make_sampler(seed))
+        with signals.interruptible():
+            objective = recipe.build()
+        _work(study, storage, objective, config, since, signals)
     except KeyboardInterrupt:
-        pass
+        sys.exit(signals.exit_status())
+    except FailureStreakError:
+        sys.exit(EXIT_FAILURE_STREAK)
+    except Exception as e:
+        _log.error("fabgen tune worker %s: %s: %s", worker_id(), type(e).__name__, e)
+        sys.exit(1)
 
 
-def split_trials(remaining: int, jobs: int) -> list[int]:
-    """``remaining`` trials split as evenly as possible over ``jobs`` workers (workers with 0 are dropped)."""
-    shares = [remaining // jobs + (1 if i < remaining % jobs else 0) for i in range(jobs)]
-    return [s for s in shares if s > 0]
-
+# --------------------------------------------------------------------------------------------- the run
 
 def run_study(config: StudyConfig, recipe: ObjectiveRecipe) -> StudyOutcome:
-    """Open (or resume) the study and run it up to ``config.n_trials`` counted trials."""
-    if config.n_trials < 1:
-        raise StudyError(f"--trials must be at least 1, got {config.n_trials}")
-    if config.jobs < 1:
-        raise StudyError(f"--jobs must be at least 1, got {config.jobs}")
+    """Open (or resume) the study and run it up to ``config.n_trials`` COMPLETE trials.
+
+    SIGINT and SIGTERM (in the main thread) stop the run cleanly: the outcome names the signal."""
+    for name, value in (("--trials", config.n_trials), ("--jobs", config.jobs), ("--heartbeat", config.heartbeat),
+                        ("max_failure_streak", config.max_failure_streak)):
+        if value < 1:
+            raise StudyError(f"{name} must be at least 1, got {value}")
+    if config.grace_s <= config.heartbeat:
+        raise StudyError(f"the grace period ({config.grace_s} s) must be longer than the heartbeat interval "
+                         f"({config.heartbeat} s)")
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = open_study(config, recipe)
     url = storage_url(config.storage)
-    done = start = n_counted(study)
-    shares = split_trials(max(0, config.n_trials - done), config.jobs)
-    t0 = time.perf_counter()
-    bar = _progress_bar(config, done)
-    tick = None if bar is None else (lambda s, t: _update_bar(bar, s))
-    interrupted = False
+    signals = _Signals().install()
     try:
-        waiting = len(study.get_trials(deepcopy=False, states=(TrialState.WAITING,)))
-        if len(shares) > 1 and waiting:
-            # enqueued trials (the manual one) run here first: SQLite cannot stop two processes from
-            # claiming the same waiting trial
-            _optimize(url, config.study_name, recipe, min(waiting, sum(shares)), config.n_trials,
-                      worker_seed(config.seed, done, 0), on_trial=tick)
-            done = n_counted(study)
-            shares = split_trials(max(0, config.n_trials - done), config.jobs)
-        if len(shares) == 1:
-            _optimize(url, config.study_name, recipe, shares[0], config.n_trials,
-                      worker_seed(config.seed, done, 0), on_trial=tick)
-        elif shares:
-            interrupted = _run_processes(url, config, recipe, shares, done, study, bar)
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        if bar is not None:
-            _update_bar(bar, study)
-            bar.close()
-    return StudyOutcome(study=study, new_trials=n_counted(study) - start, wall_s=time.perf_counter() - t0,
-                        interrupted=interrupted)
-
-
-def _run_processes(url: str, config: StudyConfig, recipe: ObjectiveRecipe, shares: list[int], done: int,
-                   study: optuna.Study, bar: Any) -> bool:
-    """Run one spawned worker process per share; returns whether Ctrl-C stopped them."""
-    ctx = mp.get_context("spawn")
-    procs = [ctx.Process(target=_worker_main, name=f"fabgen-tune-{i}",
-                         args=(url, config.study_name, recipe, n, config.n_trials, worker_seed(config.seed, done, i)))
-             for i, n in enumerate(shares)]
-    for p in procs:
-        p.start()
-    interrupted = False
-    try:
-        while any(p.is_alive() for p in procs):
+        storage = open_storage(url, config.heartbeat, config.grace_period)
+        study = open_study(config, recipe, storage)
+        trials = study.get_trials(deepcopy=False)
+        since, start = len(trials), sum(counted(t) for t in trials)
+        t0 = time.perf_counter()
+        bar = _progress_bar(config, start)
+        try:
+            signals.check()
+            if config.jobs == 1:
+                study = optuna.load_study(study_name=config.study_name, storage=storage,
+                                          sampler=make_sampler(worker_seed(config.seed, since, 0)))
+                with signals.interruptible():
+                    objective = recipe.build()
+                _work(study, storage, objective, config, since, signals,
+                      on_trial=None if bar is None else functools.partial(_update_bar, bar))
+            else:
+                _run_processes(url, config, recipe, since, study, storage, signals, bar)
+        except KeyboardInterrupt:
+            signals.signum = signals.signum or signal.SIGINT
+        except (sqlalchemy.exc.SQLAlchemyError, StorageInternalError) as e:
+            raise StudyError(f"the study storage {url} failed: {e}; the finished trials are kept, rerun the "
+                             f"command to resume") from None
+        finally:
             if bar is not None:
                 _update_bar(bar, study)
-            time.sleep(0.5)
-    except KeyboardInterrupt:
-        interrupted = True  # the workers got the same SIGINT; let them record their trials
-        deadline = time.monotonic() + 30
+                bar.close()
+        complete = n_counted(study)
+        return StudyOutcome(study=study, new_trials=complete - start, wall_s=time.perf_counter() - t0,
+                            complete=complete, signal=signals.signum)
+    finally:
+        signals.restore()
+
+
+def _run_processes(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: int, study: optuna.Study,
+                   storage: RDBStorage, signals: _Signals, bar: Any) -> None:
+    """Run ``config.jobs`` spawned workers until they end; raises KeyboardInterrupt after a signal (once every
+    worker is gone and no trial of theirs is RUNNING) and StudyError when they end short of the total."""
+    ctx = mp.get_context("spawn")
+    procs = [ctx.Process(target=_worker_main, name=f"fabgen-tune-{i}",
+                         args=(url, config, recipe, since, worker_seed(config.seed, since, i)))
+             for i in range(config.jobs)]
+    with _children_ignore_signals():
         for p in procs:
-            p.join(max(0.0, deadline - time.monotonic()))
+            p.start()
+    ids = {p.name: worker_id(p.pid) for p in procs}
+    dead: dict[str, int] = {}
+    while signals.signum is None and any(p.is_alive() for p in procs):
         for p in procs:
-            if p.is_alive():
-                p.terminate()
+            if p.exitcode not in (None, 0) and p.name not in dead:  # retry its trial now
+                dead[p.name] = p.exitcode
+                for t in _running_of(study, {ids[p.name]}):
+                    _retry_dead(study, storage, t._trial_id)
+        if bar is not None:
+            _update_bar(bar, study)
+        time.sleep(POLL_S)
+    if signals.signum is not None:
+        _stop_workers(procs, signals.signum)
+        for t in _running_of(study, set(ids.values())):
+            _abandon(study, storage, t._trial_id)
+        raise KeyboardInterrupt
     for p in procs:
         p.join()
-    failed = [p.name for p in procs if p.exitcode not in (0, None) and not interrupted]
-    if failed:
-        raise StudyError(f"worker processes {failed} exited with an error (see their output above); the "
-                         f"finished trials are kept, rerun the command to resume")
-    return interrupted
+    codes = {p.name: p.exitcode for p in procs}
+    running = _running_of(study, set(ids.values()))
+    for t in running:  # a worker that died after the last check
+        _retry_dead(study, storage, t._trial_id)
+    trials = study.get_trials(deepcopy=False)
+    if sum(counted(t) for t in trials) >= config.n_trials:
+        for name, code in codes.items():
+            if code != 0:
+                _log.warning("worker %s (%s) %s; its trial was retried by the others", name, ids[name],
+                             _describe_exit(code))
+        return
+    if any(code in (128 + s for s in _Signals.SIGNALS) for code in codes.values()):
+        signals.signum = next(code - 128 for code in codes.values() if code in (128 + s for s in _Signals.SIGNALS))
+        raise KeyboardInterrupt
+    _check_streak(trials, since, config.max_failure_streak)
+    failed = ", ".join(f"{name} {_describe_exit(code)}" for name, code in codes.items() if code != 0)
+    raise StudyError(f"the study has {sum(counted(t) for t in trials)} of {config.n_trials} trials but its "
+                     f"workers ended ({failed or 'all exited'}); the finished trials are kept and the trials of "
+                     f"dead workers are queued again, rerun the command to resume")
+
+
+def _describe_exit(code: int) -> str:
+    """``exited with status N`` or ``was killed by SIGNAME``."""
+    if code < 0:
+        return f"was killed by {signal.Signals(-code).name}"
+    return f"exited with status {code}"
+
+
+def _stop_workers(procs: list[Any], signum: int) -> None:
+    """Forward ``signum`` to the live workers (again every POLL_S, in case one had not yet installed its
+    handler), kill those still alive after STOP_TIMEOUT_S."""
+    deadline = time.monotonic() + STOP_TIMEOUT_S
+    alive = [p for p in procs if p.is_alive()]
+    while alive and time.monotonic() < deadline:
+        for p in alive:
+            try:
+                os.kill(p.pid, signum)
+            except ProcessLookupError:
+                pass
+        alive[0].join(POLL_S)
+        alive = [p for p in procs if p.is_alive()]
+    for p in alive:
+        p.kill()
+    for p in procs:
+        p.join()
 
 
 def _progress_bar(config: StudyConfig, done: int) -> Any:
@@ -315,7 +791,7 @@ def _progress_bar(config: StudyConfig, done: int) -> Any:
 
 
 def _update_bar(bar: Any, study: optuna.Study) -> None:
-    """Move the bar to the study's counted trials and show the best cost so far."""
+    """Move the bar to the study's COMPLETE trials and show the best cost so far."""
     trials = study.get_trials(deepcopy=False)
     n = sum(counted(t) for t in trials)
     values = [t.value for t in trials if t.state == TrialState.COMPLETE and t.value is not None

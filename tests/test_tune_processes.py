@@ -1,0 +1,317 @@
+"""`fabgen tune` as real processes under real signals: interruption, killed workers, concurrent starts, and
+outputs that cannot be written. Every study is checked afterwards by opening its storage with Optuna."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import optuna
+import pytest
+from optuna.storages import RetryHeartbeatStaleTrialCallback
+from optuna.trial import FrozenTrial, TrialState
+
+import _build
+from fabgen.cli import main as fabgen_main
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDY = "s"
+
+
+@pytest.fixture(scope="module")
+def planner() -> str:
+    """A compiled Panda planner with the 10 obstacle slots of the ring scenario."""
+    return str(_build.build("panda", 10).dir)
+
+
+def _argv(planner: str, db: Path, trials: int, *extra: str, out: str = "out", duration: float = 10) -> list[str]:
+    """``fabgen tune`` on a study of ``trials`` trials, heartbeats every second; 10 s episodes (200 steps,
+    tens of ms) keep trials in flight long enough to be caught by a signal."""
+    return ["tune", planner, "--duration", str(duration), "--storage", str(db), "--study", STUDY, "--trials", str(trials),
+            "--heartbeat", "1", "--quiet", "--no-plots", "--out", str(db.parent / out), *extra]
+
+
+def _start(argv: list[str]) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "fabgen.cli", *argv], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _finish(proc: subprocess.Popen, timeout: float = 120) -> tuple[int, str]:
+    _, err = proc.communicate(timeout=timeout)
+    assert "Traceback" not in err, err
+    return proc.returncode, err
+
+
+def _trials(db: Path) -> list[FrozenTrial]:
+    return optuna.load_study(study_name=STUDY, storage=f"sqlite:///{db}").get_trials()
+
+
+def _states(trials: list[FrozenTrial]) -> dict[TrialState, int]:
+    return {s: sum(t.state == s for t in trials) for s in TrialState}
+
+
+def _proc_table() -> dict[int, tuple[int, str, str]]:
+    """pid -> (parent pid, state letter, command line) of every process."""
+    table = {}
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            stat = Path(f"/proc/{d}/stat").read_text()
+            cmd = Path(f"/proc/{d}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        table[int(d)] = (int(fields[1]), fields[0], cmd)
+    return table
+
+
+def _descendants(pid: int) -> dict[int, str]:
+    """Live descendants of ``pid`` and their command lines."""
+    table = _proc_table()
+    found: dict[int, str] = {}
+    frontier = [pid]
+    while frontier:
+        parent = frontier.pop()
+        for child, (ppid, state, cmd) in table.items():
+            if ppid == parent and child not in found and state != "Z":
+                found[child] = cmd
+                frontier.append(child)
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _wait_for(condition, timeout: float = 60, what: str = "condition"):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def _query(db: Path, sql: str) -> list[tuple]:
+    """Rows of ``sql`` on the storage while processes use it (plain SQLite: opening it with Optuna would create
+    the schema of a storage that a process under test is about to create); none before the schema exists."""
+    if not db.exists():
+        return []
+    con = sqlite3.connect(db, timeout=30)
+    try:
+        return con.execute(sql).fetchall()
+    except sqlite3.OperationalError as e:
+        if "no such table" in str(e):
+            return []
+        raise
+    finally:
+        con.close()
+
+
+def _complete_count(db: Path) -> int:
+    rows = _query(db, "SELECT count(*) FROM trials WHERE state = 'COMPLETE'")
+    return rows[0][0] if rows else 0
+
+
+def _running_of(db: Path, pids: set[int]) -> list[tuple[int, int]]:
+    """(trial number, worker pid) of the RUNNING trials of ``pids``."""
+    rows = _query(db, "SELECT t.number, a.value_json FROM trials t JOIN trial_user_attributes a "
+                      "ON a.trial_id = t.trial_id WHERE t.state = 'RUNNING' AND a.key = 'worker'")
+    found = [(number, int(json.loads(worker).rsplit(":", 1)[1])) for number, worker in rows]
+    return [(number, pid) for number, pid in found if pid in pids]
+
+
+def _kill_in_a_trial(db: Path, pids: set[int]) -> FrozenTrial:
+    """Freeze (SIGSTOP) one of ``pids`` while a trial of it is RUNNING in the storage, kill -9 it, and return
+    that trial as stored."""
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        number, pid = _wait_for(lambda: _running_of(db, pids), what="a running trial")[0]
+        os.kill(pid, signal.SIGSTOP)
+        if (number, pid) in _running_of(db, {pid}):
+            os.kill(pid, signal.SIGKILL)
+            _wait_for(lambda: not _alive(pid), 10, "the killed process to go")
+            return next(t for t in _trials(db) if t.number == number)
+        os.kill(pid, signal.SIGCONT)  # it finished that trial just before the stop: catch the next one
+    raise AssertionError("no trial caught running")
+
+
+def _workers(proc: subprocess.Popen) -> set[int]:
+    """The two spawned worker processes of a ``--jobs 2`` run."""
+    def two_workers() -> set[int] | None:
+        workers = {p for p, cmd in _descendants(proc.pid).items() if "spawn_main" in cmd}
+        return workers if len(workers) == 2 else None
+
+    return _wait_for(two_workers, what="the worker processes")
+
+
+def _assert_numbers_unique(trials: list[FrozenTrial]) -> None:
+    assert sorted(t.number for t in trials) == list(range(len(trials)))
+
+
+def test_sigint_stops_every_worker_and_a_resume_completes_exactly(planner, tmp_path):
+    db = tmp_path / "i.db"
+    proc = _start(_argv(planner, db, 40, "--jobs", "2"))
+    _workers(proc)
+    _wait_for(lambda: _complete_count(db) >= 2, what="two complete trials")
+    family = set(_descendants(proc.pid))  # the workers and multiprocessing's resource tracker
+    os.kill(proc.pid, signal.SIGINT)
+    rc, err = _finish(proc, 30)
+    assert rc == 130 and len(family) >= 2
+    _wait_for(lambda: not any(_alive(p) for p in family), 5, "every worker to exit")
+    first = _trials(db)
+    n_done = _states(first)[TrialState.COMPLETE]
+    assert f"interrupted by SIGINT: {n_done} of 40 trials complete" in err
+    assert 2 <= n_done < 40 and _states(first)[TrialState.RUNNING] == 0
+    assert all(t.user_attrs.get("interrupted") for t in first if t.state == TrialState.FAIL)
+    _assert_numbers_unique(first)
+
+    rc, err = _finish(_start(_argv(planner, db, 40, "--jobs", "2")))
+    assert rc == 0, err
+    second = _trials(db)
+    _assert_numbers_unique(second)
+    assert _states(second)[TrialState.COMPLETE] == 40 and _states(second)[TrialState.RUNNING] == 0
+    kept = {t.number: (t.value, t.params) for t in second if t.state == TrialState.COMPLETE}
+    assert all(kept[t.number] == (t.value, t.params) for t in first if t.state == TrialState.COMPLETE)
+
+
+def test_sigterm_exits_143_and_leaves_no_running_trial(planner, tmp_path):
+    db = tmp_path / "t.db"
+    proc = _start(_argv(planner, db, 200))
+    _wait_for(lambda: _complete_count(db) >= 2, what="two complete trials")
+    os.kill(proc.pid, signal.SIGTERM)
+    rc, err = _finish(proc, 30)
+    trials = _trials(db)
+    assert rc == 143 and "interrupted by SIGTERM" in err
+    assert _states(trials)[TrialState.RUNNING] == 0 and _states(trials)[TrialState.COMPLETE] < 200
+    assert all(t.user_attrs.get("interrupted") for t in trials if t.state == TrialState.FAIL)
+
+
+def _assert_retried(trials: list[FrozenTrial], lost: FrozenTrial) -> None:
+    """The lost trial is FAIL and a COMPLETE copy with its parameters records it as the retried trial."""
+    by_number = {t.number: t for t in trials}
+    assert by_number[lost.number].state == TrialState.FAIL
+    [copy] = [t for t in trials if RetryHeartbeatStaleTrialCallback.retried_trial_number(t) == lost.number]
+    assert copy.state == TrialState.COMPLETE and copy.number > lost.number
+    assert {k: copy.params[k] for k in lost.params} == lost.params
+    assert copy.user_attrs.get("source") == lost.user_attrs.get("source")
+
+
+def test_a_killed_worker_trial_is_retried_and_the_total_is_exact(planner, tmp_path):
+    db = tmp_path / "k.db"
+    proc = _start(_argv(planner, db, 30, "--jobs", "2"))
+    lost = _kill_in_a_trial(db, _workers(proc))
+    rc, err = _finish(proc)
+    assert rc == 0 and "was killed by SIGKILL" in err
+    trials = _trials(db)
+    _assert_numbers_unique(trials)
+    assert _states(trials)[TrialState.COMPLETE] == 30 and _states(trials)[TrialState.RUNNING] == 0
+    _assert_retried(trials, lost)
+
+
+def test_a_run_killed_mid_trial_resumes_with_the_trial_retried(planner, tmp_path):
+    db = tmp_path / "r.db"
+    proc = _start(_argv(planner, db, 12))
+    _wait_for(lambda: _complete_count(db) >= 2, what="two complete trials")
+    lost = _kill_in_a_trial(db, {proc.pid})
+    assert proc.wait(10) == -signal.SIGKILL
+    assert next(t for t in _trials(db) if t.number == lost.number).state == TrialState.RUNNING  # as it died
+
+    rc, err = _finish(_start(_argv(planner, db, 12)))
+    assert rc == 0, err
+    trials = _trials(db)
+    _assert_numbers_unique(trials)
+    assert _states(trials)[TrialState.COMPLETE] == 12 and _states(trials)[TrialState.RUNNING] == 0
+    _assert_retried(trials, lost)
+
+
+def test_processes_started_together_on_a_new_storage_all_succeed(planner, tmp_path):
+    db = tmp_path / "c.db"
+    procs = [_start(_argv(planner, db, 9, out=f"out-{i}", duration=0.5)) for i in range(3)]
+    results = [_finish(p) for p in procs]
+    assert [rc for rc, _ in results] == [0, 0, 0], [err for _, err in results]
+    trials = _trials(db)
+    _assert_numbers_unique(trials)
+    assert _states(trials)[TrialState.COMPLETE] == 9 and _states(trials)[TrialState.RUNNING] == 0
+    assert [t.number for t in trials if t.user_attrs.get("source") == "manual"] == [0]
+
+
+# ------------------------------------------------------------------------- outputs that cannot be written
+
+@pytest.fixture()
+def a_file(tmp_path) -> Path:
+    f = tmp_path / "a_file"
+    f.write_text("not a folder, not a database\n")
+    return f
+
+
+@pytest.mark.parametrize("case", ["storage under a file", "storage is a folder", "storage not sqlite",
+                                  "out is a file", "out under a file", "evaluate out is a file"])
+def test_unwritable_outputs_name_the_path(planner, tmp_path, a_file, case, capsys):
+    storage, out, named = tmp_path / "ok.db", tmp_path / "out", None
+    if case == "storage under a file":
+        storage, named = a_file / "studies.db", a_file  # the error names the part that is a file
+    elif case == "storage is a folder":
+        storage = named = tmp_path
+    elif case == "storage not sqlite":
+        storage = named = a_file
+    elif case in ("out is a file", "evaluate out is a file"):
+        out = named = a_file
+    else:
+        out, named = a_file / "out", a_file
+    if case.startswith("evaluate"):
+        argv = ["evaluate", planner, "--params", "manual", "--seeds", "1", "--duration", "0.5", "--out", str(out)]
+    else:
+        argv = ["tune", planner, "--duration", "0.5", "--trials", "1", "--quiet", "--storage", str(storage),
+                "--out", str(out)]
+    assert fabgen_main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"fabgen {argv[0]}: error: ") and err.count("\n") == 1 and str(named) in err, err
+    assert "pass another --" in err
+    if case.startswith("out"):
+        assert not (tmp_path / "ok.db").exists()  # the outputs are checked before any tuning
+
+
+def _read_only_run(target: Path, argv: list[str]) -> subprocess.CompletedProcess:
+    """``fabgen ARGV`` in a mount namespace where the file or folder ``target`` is mounted read-only (read-only
+    even for root, who ignores permission bits)."""
+    if shutil.which("unshare") is None:
+        pytest.skip("needs unshare(1) for a read-only bind mount")
+    probe = subprocess.run(["unshare", "-m", "sh", "-c", f'mount --bind "{target}" "{target}"'], capture_output=True)
+    if probe.returncode != 0:
+        pytest.skip(f"mount namespaces are not available here: {probe.stderr.decode().strip()}")
+    script = (f'mount --bind "{target}" "{target}" && mount -o remount,bind,ro "{target}" "{target}" && '
+              f'exec "{sys.executable}" -m fabgen.cli "$@"')
+    return subprocess.run(["unshare", "-m", "sh", "-c", script, "sh", *argv], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+
+
+@pytest.mark.parametrize("case", ["storage folder", "storage file", "out folder"])
+def test_read_only_storage_and_outputs_name_the_path(planner, tmp_path, case):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    storage, out = tmp_path / "ok.db", tmp_path / "out"
+    if case == "storage folder":
+        storage, target = ro / "studies.db", ro
+    elif case == "storage file":  # an existing SQLite file that cannot be written (as after chmod 444)
+        storage = target = tmp_path / "studies.db"
+        sqlite3.connect(storage).execute("CREATE TABLE t (x)").connection.close()
+    else:
+        out = target = ro
+    res = _read_only_run(target, ["tune", planner, "--duration", "0.5", "--trials", "1", "--quiet",
+                                  "--storage", str(storage), "--out", str(out)])
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert res.stderr.startswith("fabgen tune: error: ") and res.stderr.count("\n") == 1, res.stderr
+    assert str(target) in res.stderr and "pass another --" in res.stderr, res.stderr
