@@ -155,6 +155,23 @@ class BatchResult:
         return self.diagnostics[:, self.diagnostic_names.index(name)]
 
 
+class _View:
+    """A named view of a :class:`PlannerBuffers` array: read it and write into it, never rebind it."""
+
+    def __init__(self, slot: str, doc: str):
+        self.slot, self.__doc__ = slot, doc
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        return self if obj is None else getattr(obj, self.slot)
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        raise AttributeError(f"PlannerBuffers.{self.name} is a view into the buffers the C call reads and writes; "
+                             f"write into it (buf.{self.name}[...] = values) instead of replacing it")
+
+
 class PlannerBuffers:
     """Preallocated packed inputs and outputs of one planner, for the cheapest calls from Python.
 
@@ -169,23 +186,34 @@ class PlannerBuffers:
     directly hold until the next ``set_params``.
     """
 
-    __slots__ = ("planner", "inp", "out", "q", "qdot", "goal", "obstacles", "params", "qddot", "diagnostics",
-                 "_n_obstacles", "_inp_ptr", "_out_ptr", "_params_version", "_obstacle_rows")
+    __slots__ = ("planner", "_inp", "_out", "_q", "_qdot", "_goal", "_obstacles", "_params", "_qddot",
+                 "_diagnostics", "_n_obstacles", "_inp_ptr", "_out_ptr", "_params_version", "_obstacle_rows")
+
+    #: the packed input and output vectors, and views of them by name: written and read in place, never
+    #: rebound (``buf.q = x`` would leave the C call reading the old array; it raises AttributeError)
+    inp = _View("_inp", "the packed input vector (the layout of <name>_compute_packed)")
+    out = _View("_out", "the packed output vector: qddot, then the diagnostics")
+    q = _View("_q", "joint positions (a view of inp)")
+    qdot = _View("_qdot", "joint velocities (a view of inp)")
+    goal = _View("_goal", "the goal (a view of inp)")
+    obstacles = _View("_obstacles", "(max_obstacles, 4) rows of x, y, z, radius; the first n_obstacles are used")
+    params = _View("_params", "the runtime parameters (a view of inp)")
+    qddot = _View("_qddot", "joint accelerations of the last step (a view of out)")
+    diagnostics = _View("_diagnostics", "diagnostics of the last step (a view of out)")
 
     def __init__(self, planner: "Planner"):
         self.planner = planner
-        self.inp = np.zeros(planner._n_in)
-        self.out = np.zeros(planner._n_out)
-        views = {name: self.inp[off:off + size] for name, (off, size) in planner._offsets.items()}
-        self.q, self.qdot, self.goal, self.params = views["q"], views["qdot"], views["goal"], views["params"]
-        #: (max_obstacles, 4) rows of x, y, z, radius; only the first n_obstacles are used
-        self.obstacles = views["obstacles"].reshape(planner.max_obstacles, planner.obstacle_stride)
-        self._obstacle_rows = [self.obstacles[:k] for k in range(planner.max_obstacles + 1)]
-        self.qddot = self.out[:planner.dof]
-        self.diagnostics = self.out[planner.dof:]
+        self._inp = np.zeros(planner._n_in)
+        self._out = np.zeros(planner._n_out)
+        views = {name: self._inp[off:off + size] for name, (off, size) in planner._offsets.items()}
+        self._q, self._qdot, self._goal, self._params = views["q"], views["qdot"], views["goal"], views["params"]
+        self._obstacles = views["obstacles"].reshape(planner.max_obstacles, planner.obstacle_stride)
+        self._obstacle_rows = [self._obstacles[:k] for k in range(planner.max_obstacles + 1)]
+        self._qddot = self._out[:planner.dof]
+        self._diagnostics = self._out[planner.dof:]
         self._n_obstacles = 0
-        self._inp_ptr = ctypes.c_void_p(self.inp.ctypes.data)
-        self._out_ptr = ctypes.c_void_p(self.out.ctypes.data)
+        self._inp_ptr = ctypes.c_void_p(self._inp.ctypes.data)
+        self._out_ptr = ctypes.c_void_p(self._out.ctypes.data)
         self._params_version = -1
         self.sync_params()
 
@@ -205,7 +233,7 @@ class PlannerBuffers:
 
     def sync_params(self) -> None:
         """Copy the planner's parameters in (done by :meth:`step` after a ``set_params``)."""
-        self.params[:] = self.planner._params
+        self._params[:] = self.planner._params
         self._params_version = self.planner._params_version
 
     def step(self) -> int:
@@ -441,9 +469,9 @@ class Planner:
             qdot = self._bad_shape(qdot, "qdot", self.dof)
         if goal.__class__ is not _ND or goal.shape != self._shape_goal or goal.dtype is not _F64:
             goal = self._bad_shape(goal, "goal", self.goal_size)
-        buf.q[...] = q
-        buf.qdot[...] = qdot
-        buf.goal[...] = goal
+        buf._q[...] = q
+        buf._qdot[...] = qdot
+        buf._goal[...] = goal
         # the counts below are in range by construction: set the slot, not the checking property
         if obstacles is None:
             buf._n_obstacles = 0
@@ -457,7 +485,7 @@ class Planner:
                 buf.sync_params()
         else:
             if params.__class__ is _ND and params.shape == self._shape_params and params.dtype is _F64:
-                buf.params[...] = params
+                buf._params[...] = params
             elif params.__class__ is _ND and params.shape == self._shape_params:
                 buf.params[...] = _real_array(params, "params")  # finiteness: checked and reported by C
             else:
@@ -505,8 +533,8 @@ class Planner:
             out = self._out(out)
         status, buf = self._call(q, qdot, goal, obstacles, params)
         if out is None:
-            return status, buf.qddot.copy()
-        out[...] = buf.qddot
+            return status, buf._qddot.copy()
+        out[...] = buf._qddot
         return status, out
 
     def compute(self, q, qdot, goal, obstacles=None, params=None, *, out: np.ndarray | None = None) -> np.ndarray:
@@ -525,8 +553,8 @@ class Planner:
         if status:
             raise PlannerError(status, self.status_string(status), self._detail(status, buf))
         if out is None:
-            return buf.qddot.copy()
-        out[...] = buf.qddot
+            return buf._qddot.copy()
+        out[...] = buf._qddot
         return out
 
     __call__ = compute

@@ -346,3 +346,17 @@ def test_buffers_n_obstacles_is_checked_when_set(planner, goal):
     assert buf.step() == 0
     np.testing.assert_array_equal(buf.qddot, planner.compute(Q0, QD, goal))
 
+
+
+def test_buffer_views_cannot_be_rebound(planner, goal):
+    """``buf.q = x`` would leave the C call reading the old array: every view refuses to be replaced, and
+    writing into it reaches the planner."""
+    buf = planner.buffers()
+    for name in ("inp", "out", "q", "qdot", "goal", "obstacles", "params", "qddot", "diagnostics"):
+        view = getattr(buf, name)
+        with pytest.raises(AttributeError, match=rf"PlannerBuffers\.{name} is a view .*buf\.{name}\[\.\.\.\]"):
+            setattr(buf, name, np.zeros_like(view))
+        assert getattr(buf, name) is view
+    buf.q[...], buf.qdot[...], buf.goal[...] = Q0, QD, goal
+    assert buf.step() == 0
+    np.testing.assert_array_equal(buf.qddot, planner.compute(Q0, QD, goal))
