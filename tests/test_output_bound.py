@@ -1,7 +1,8 @@
 """The planner's outputs stay finite and below the documented bound near and inside contact.
 
 For seeded random states (free, near contact, penetration) and random parameter vectors inside the search
-space, the compiled C returns OK or CONTACT, every output is finite, and
+space, the compiled C returns OK or CONTACT, every output is finite (also with velocities or coordinates
+scaled to 1e50, the documented input magnitude), and
 
     |qddot| <= 3 max(|f|, |f_f|) / m_b + (B_max + B_min + |alpha_le|) |qdot|,   m_b = max(m_base, 1e-3)
 
@@ -76,6 +77,17 @@ def test_outputs_finite_and_below_the_documented_bound(robot):
         assert np.all(np.isfinite(batch.qddot)) and np.all(np.isfinite(batch.diagnostics)), mode
         if mode == "penetration":
             assert np.all(batch.status == Status.CONTACT)
+        # the documented magnitude of inputs: velocities and coordinates up to 1e50
+        for key, scale in (("qdot", 1e50), ("goal", 1e50), ("obstacles", 1e50)):
+            big = {k: v.copy() for k, v in st.items()}
+            if key == "qdot":
+                big["qdot"] *= scale
+            else:
+                big["goal"][:, :3] *= scale
+                big["obstacles"][:, :, :3] *= scale
+            far = planner.compute_batch(big["q"], big["qdot"], big["goal"], big["obstacles"], big["params"])
+            assert set(np.unique(far.status)) <= {Status.OK, Status.CONTACT}, (mode, key)
+            assert np.all(np.isfinite(far.qddot)) and np.all(np.isfinite(far.diagnostics)), (mode, key)
 
         f, f_f, M_f, h_f, alpha_le = (np.array(o) for o in terms(
             st["q"].T, st["qdot"].T, st["goal"].T, st["obstacles"].reshape(N_STATES, -1).T, st["params"].T))
