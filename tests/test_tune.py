@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import re
 import signal
@@ -221,6 +222,8 @@ def test_evaluate_compares_sets_on_test_seeds(planner_dir, tmp_path, capsys):
     (["tune", "/nonexistent/planner"], "does not exist"),
     (["tune", "{planner}", "--weights", "dist=0.7,speed=1"], "bad --weights"),
     (["tune", "{planner}", "--scenario", "nowhere"], "unknown scenario"),
+    (["tune", "{planner}", "--heartbeat", "0", "--duration", "1"], "--heartbeat must be at least 1, got 0"),
+    (["tune", "{planner}", "--trials", "0", "--duration", "1"], "--trials must be at least 1, got 0"),
     (["evaluate", "{planner}", "--params", "random:x"], "random:N"),
     (["evaluate", "{planner}", "--params", "missing.yaml"], "does not exist"),
 ])
@@ -233,3 +236,17 @@ def test_weights_parse():
     assert Weights.parse("clear=0.5") == Weights(0.7, 0.1, 0.5)
     with pytest.raises(ObjectiveError):
         Weights.parse("dist=-1")
+
+
+def test_a_trial_orphaned_before_its_first_heartbeat_is_retried(tmp_path):
+    # a process that created a trial and died before its first heartbeat leaves a RUNNING trial without a worker
+    config = StudyConfig(storage=str(tmp_path / "o.db"), study_name="o", n_trials=4, progress=False,
+                         enqueue_manual=False, heartbeat=1)
+    run_study(dataclasses.replace(config, n_trials=1), QuadraticRecipe())
+    orphan = optuna.load_study(study_name="o", storage=f"sqlite:///{tmp_path / 'o.db'}").ask()
+    outcome = run_study(config, QuadraticRecipe())   # waits out the grace period (3 s), then retries it
+    trials = outcome.study.get_trials()
+    assert [t.state for t in trials].count(TrialState.COMPLETE) == 4 == outcome.complete
+    assert trials[orphan.number].state == TrialState.FAIL and TrialState.RUNNING not in [t.state for t in trials]
+    [retry] = [t for t in trials if t.system_attrs.get("failed_trial") == orphan.number]
+    assert retry.state == TrialState.COMPLETE

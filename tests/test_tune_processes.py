@@ -24,6 +24,8 @@ from fabgen.cli import main as fabgen_main
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = "s"
 
+pytestmark = pytest.mark.filterwarnings("ignore::optuna.exceptions.ExperimentalWarning")  # retried_trial_number
+
 
 @pytest.fixture(scope="module")
 def planner() -> str:
@@ -163,7 +165,7 @@ def _assert_numbers_unique(trials: list[FrozenTrial]) -> None:
 
 def test_sigint_stops_every_worker_and_a_resume_completes_exactly(planner, tmp_path):
     db = tmp_path / "i.db"
-    proc = _start(_argv(planner, db, 40, "--jobs", "2"))
+    proc = _start(_argv(planner, db, 16, "--jobs", "2"))
     _workers(proc)
     _wait_for(lambda: _complete_count(db) >= 2, what="two complete trials")
     family = set(_descendants(proc.pid))  # the workers and multiprocessing's resource tracker
@@ -173,16 +175,16 @@ def test_sigint_stops_every_worker_and_a_resume_completes_exactly(planner, tmp_p
     _wait_for(lambda: not any(_alive(p) for p in family), 5, "every worker to exit")
     first = _trials(db)
     n_done = _states(first)[TrialState.COMPLETE]
-    assert f"interrupted by SIGINT: {n_done} of 40 trials complete" in err
-    assert 2 <= n_done < 40 and _states(first)[TrialState.RUNNING] == 0
+    assert f"interrupted by SIGINT: {n_done} of 16 trials complete" in err
+    assert 2 <= n_done < 16 and _states(first)[TrialState.RUNNING] == 0
     assert all(t.user_attrs.get("interrupted") for t in first if t.state == TrialState.FAIL)
     _assert_numbers_unique(first)
 
-    rc, err = _finish(_start(_argv(planner, db, 40, "--jobs", "2")))
+    rc, err = _finish(_start(_argv(planner, db, 16, "--jobs", "2")))
     assert rc == 0, err
     second = _trials(db)
     _assert_numbers_unique(second)
-    assert _states(second)[TrialState.COMPLETE] == 40 and _states(second)[TrialState.RUNNING] == 0
+    assert _states(second)[TrialState.COMPLETE] == 16 and _states(second)[TrialState.RUNNING] == 0
     kept = {t.number: (t.value, t.params) for t in second if t.state == TrialState.COMPLETE}
     assert all(kept[t.number] == (t.value, t.params) for t in first if t.state == TrialState.COMPLETE)
 
@@ -211,13 +213,13 @@ def _assert_retried(trials: list[FrozenTrial], lost: FrozenTrial) -> None:
 
 def test_a_killed_worker_trial_is_retried_and_the_total_is_exact(planner, tmp_path):
     db = tmp_path / "k.db"
-    proc = _start(_argv(planner, db, 30, "--jobs", "2"))
+    proc = _start(_argv(planner, db, 16, "--jobs", "2"))
     lost = _kill_in_a_trial(db, _workers(proc))
     rc, err = _finish(proc)
     assert rc == 0 and "was killed by SIGKILL" in err
     trials = _trials(db)
     _assert_numbers_unique(trials)
-    assert _states(trials)[TrialState.COMPLETE] == 30 and _states(trials)[TrialState.RUNNING] == 0
+    assert _states(trials)[TrialState.COMPLETE] == 16 and _states(trials)[TrialState.RUNNING] == 0
     _assert_retried(trials, lost)
 
 

@@ -37,6 +37,7 @@
 
 from __future__ import annotations
 
+import datetime
 import functools
 import json
 import logging
@@ -234,6 +235,15 @@ def _concurrent_creation(e: BaseException) -> bool:
         s in text for s in ("already exists", "unique constraint", "duplicate", "database is locked"))
 
 
+class _Retry(RetryHeartbeatStaleTrialCallback):
+    """Optuna's retry of a trial whose worker died, minus that worker's ``user_attrs["worker"]``: the copy
+    has no worker until one takes it (see :func:`_fail_orphans`)."""
+
+    def __call__(self, study: optuna.Study, trial: FrozenTrial) -> None:
+        trial.user_attrs = {k: v for k, v in trial.user_attrs.items() if k != "worker"}
+        super().__call__(study, trial)
+
+
 def open_storage(url: str, heartbeat: int = HEARTBEAT_INTERVAL_S, grace_period: int | None = None) -> RDBStorage:
     """The RDB storage at ``url``, with the SQLite settings above, heartbeats every ``heartbeat`` seconds and
     retries of trials silent for ``grace_period`` seconds (default ``GRACE_INTERVALS * heartbeat``)."""
@@ -253,8 +263,7 @@ def open_storage(url: str, heartbeat: int = HEARTBEAT_INTERVAL_S, grace_period: 
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
                 storage = RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat,
-                                     grace_period=grace,
-                                     heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY))
+                                     grace_period=grace, heartbeat_stale_trial_callback=_Retry(max_retry=MAX_RETRY))
             if sqlite_path is not None:
                 _IMMEDIATE_ENGINES.add(storage.engine)
             return storage
@@ -555,11 +564,19 @@ def _running_of(study: optuna.Study, workers: set[str]) -> list[FrozenTrial]:
             if t.user_attrs.get("worker") in workers]
 
 
-def _fail_stale(study: optuna.Study) -> None:
-    """Fail (and retry) the RUNNING trials whose heartbeat is older than the grace period."""
+def _fail_stale(study: optuna.Study, storage: RDBStorage, grace_s: float) -> None:
+    """Fail (and retry) the RUNNING trials of dead workers: those whose heartbeat is older than the grace
+    period, and those started more than the grace period ago that never recorded a worker (a worker sets
+    ``user_attrs["worker"]`` right after its first heartbeat, so such a trial lost its process in between and
+    has no heartbeat that could go stale)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         optuna.storages.fail_stale_trials(study)
+    now = datetime.datetime.now()
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        if "worker" not in t.user_attrs and t.datetime_start is not None \
+                and (now - t.datetime_start).total_seconds() > grace_s:
+            _retry_dead(study, storage, t._trial_id)
 
 
 def _fail(study: optuna.Study, storage: RDBStorage, trial: optuna.Trial, error: str) -> None:
@@ -613,7 +630,7 @@ def _work(study: optuna.Study, storage: RDBStorage, objective: Objective, config
     Raises KeyboardInterrupt on a signal (its trial recorded as interrupted) and FailureStreakError."""
     while True:
         signals.check()
-        _fail_stale(study)
+        _fail_stale(study, storage, config.grace_s)
         trials = study.get_trials(deepcopy=False)
         if sum(counted(t) for t in trials) >= config.n_trials:
             return
@@ -679,7 +696,9 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe) -> StudyOutcome:
         bar = _progress_bar(config, start)
         try:
             signals.check()
-            if config.jobs == 1:
+            if start >= config.n_trials:
+                pass  # nothing to add (a smaller --trials than the study has is not an error)
+            elif config.jobs == 1:
                 study = optuna.load_study(study_name=config.study_name, storage=storage,
                                           sampler=make_sampler(worker_seed(config.seed, since, 0)))
                 with signals.interruptible():
@@ -741,7 +760,7 @@ def _run_processes(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since
     if sum(counted(t) for t in trials) >= config.n_trials:
         for name, code in codes.items():
             if code != 0:
-                _log.warning("worker %s (%s) %s; its trial was retried by the others", name, ids[name],
+                _log.warning("worker %s (%s) %s; the other workers completed the study", name, ids[name],
                              _describe_exit(code))
         return
     if any(code in (128 + s for s in _Signals.SIGNALS) for code in codes.values()):
