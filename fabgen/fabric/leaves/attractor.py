@@ -64,7 +64,8 @@ def attractor_leaf(x: ca.SX, xdot: ca.SX, weight: ca.SX) -> WeightedSpec:
     xs, vs = ca.SX.sym("x", x.shape[0]), ca.SX.sym("xdot", x.shape[0])
     L = _g_of_r2(ca.dot(xs, xs)) * ca.dot(vs, vs)
     M, f_le = euler_lagrange(L, xs, vs)
-    M, f_le, L = ca.substitute([M, f_le, L], [xs, vs], [x, xdot])
+    # densified: a goal link whose position has a structurally zero component (a planar robot) is fine too
+    M, f_le, L = ca.substitute([M, f_le, L], [xs, vs], [ca.densify(x), ca.densify(xdot)])
     return WeightedSpec(M, M @ (weight * grad), f_le, L)
 
 
