@@ -21,6 +21,7 @@ from fabgen.sim.metrics import FAILURE_COST
 from fabgen.tune import cli
 from fabgen.tune.objective import EpisodeRecipe, ObjectiveError, Weights
 from fabgen.params_file import load_params_file
+from fabgen.tune.report import study_summary
 from fabgen.tune.search_space import search_space, tuned_values, vector_from_trial_params
 from fabgen.tune.study import FailureStreakError, StudyConfig, StudyError, run_study
 
@@ -122,6 +123,9 @@ def test_failed_trials_do_not_count_towards_the_total(tmp_path):
     errors = {t.user_attrs["error"] for t in failed}
     assert {"RuntimeError: injected objective error", "the objective returned the cost nan"} >= errors
     assert any(e.startswith("RuntimeError") for e in errors) and any("nan" in e for e in errors)
+    summary = study_summary(outcome.study)
+    assert summary["trials"] == 15 and summary["not_counted"] == {"failed": len(failed), "interrupted": 0,
+                                                                  "lost_worker": 0}
 
 
 def test_an_objective_that_always_fails_stops_after_a_streak(tmp_path):
@@ -142,6 +146,7 @@ def test_ctrl_c_keeps_finished_trials_and_resumes(tmp_path):
     assert trials[2].user_attrs["interrupted"] and not trials[0].user_attrs.get("interrupted")
     second = run_study(config, InterruptRecipe(at=99))
     assert not second.interrupted and second.new_trials == 4 and second.complete == 6
+    assert study_summary(second.study)["not_counted"] == {"failed": 0, "interrupted": 1, "lost_worker": 0}
     assert sum(t.state == TrialState.COMPLETE for t in second.study.get_trials()) == 6
 
 

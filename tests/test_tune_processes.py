@@ -201,8 +201,10 @@ def test_sigterm_exits_143_and_leaves_no_running_trial(planner, tmp_path):
     assert all(t.user_attrs.get("interrupted") for t in trials if t.state == TrialState.FAIL)
 
 
-def _assert_retried(trials: list[FrozenTrial], lost: FrozenTrial) -> None:
-    """The lost trial is FAIL and a COMPLETE copy with its parameters records it as the retried trial."""
+def _assert_retried(trials: list[FrozenTrial], lost: FrozenTrial, summary: Path) -> None:
+    """The lost trial is FAIL and a COMPLETE copy with its parameters records it as the retried trial; the
+    command's summary counts it as lost with its worker."""
+    assert json.loads(summary.read_text())["not_counted"]["lost_worker"] == 1
     by_number = {t.number: t for t in trials}
     assert by_number[lost.number].state == TrialState.FAIL
     [copy] = [t for t in trials if RetryHeartbeatStaleTrialCallback.retried_trial_number(t) == lost.number]
@@ -220,7 +222,7 @@ def test_a_killed_worker_trial_is_retried_and_the_total_is_exact(planner, tmp_pa
     trials = _trials(db)
     _assert_numbers_unique(trials)
     assert _states(trials)[TrialState.COMPLETE] == 16 and _states(trials)[TrialState.RUNNING] == 0
-    _assert_retried(trials, lost)
+    _assert_retried(trials, lost, db.parent / "out" / "summary.json")
 
 
 def test_a_run_killed_mid_trial_resumes_with_the_trial_retried(planner, tmp_path):
@@ -236,7 +238,7 @@ def test_a_run_killed_mid_trial_resumes_with_the_trial_retried(planner, tmp_path
     trials = _trials(db)
     _assert_numbers_unique(trials)
     assert _states(trials)[TrialState.COMPLETE] == 12 and _states(trials)[TrialState.RUNNING] == 0
-    _assert_retried(trials, lost)
+    _assert_retried(trials, lost, db.parent / "out" / "summary.json")
 
 
 def test_processes_started_together_on_a_new_storage_all_succeed(planner, tmp_path):

@@ -29,7 +29,7 @@ def best_trial(study: optuna.Study) -> FrozenTrial:
     trials = finite_complete(study)
     if not trials:
         raise StudyError(f"study {study.study_name!r} has no completed trial with a finite cost yet; run more "
-                           f"trials (failed trials: see `optuna-dashboard` or the summary's 'failed' count)")
+                           f"trials (failed trials: see `optuna-dashboard` or the summary's 'not_counted')")
     return min(trials, key=lambda t: (t.value, t.number))
 
 
@@ -61,9 +61,10 @@ def study_summary(study: optuna.Study) -> dict[str, Any]:
         "study": study.study_name,
         "objective": study.user_attrs.get("objective"),
         "trials": sum(counted(t) for t in trials),
-        "failed": sum(objective_failed(t) for t in trials),
-        "interrupted": sum(interrupted(t) for t in trials),
-        "retried": sum(t.state == TrialState.FAIL and not objective_failed(t) and not interrupted(t) for t in trials),
+        "not_counted": {"failed": sum(objective_failed(t) for t in trials),
+                        "interrupted": sum(interrupted(t) for t in trials),
+                        "lost_worker": sum(t.state == TrialState.FAIL and not objective_failed(t)
+                                           and not interrupted(t) for t in trials)},
         "planner_failures": sum(bool(t.user_attrs.get("planner_failed")) for t in trials),
         "best": _entry(best),
         "manual": None if manual is None else _entry(manual),
@@ -89,9 +90,10 @@ def summary_table(summary: dict[str, Any]) -> str:
     man_m = manual["metrics"] if manual else {}
     rows = [("cost", manual["cost"] if manual else None, best["cost"])]
     rows += [(k, man_m.get(k), best["metrics"].get(k)) for k in TABLE_METRICS if k in best["metrics"]]
+    skipped = summary["not_counted"]
     lines = [f"study {summary['study']}: {summary['trials']} complete trials ({summary['planner_failures']} with "
-             f"planner failures); not counted: {summary['failed']} failed, {summary['interrupted']} interrupted, "
-             f"{summary['retried']} retried after their worker died",
+             f"planner failures); not counted: {skipped['failed']} failed, {skipped['interrupted']} interrupted, "
+             f"{skipped['lost_worker']} lost with their worker (and retried)",
              f"{'':22s} {'manual':>12s} {'best (trial ' + str(best['trial']) + ')':>18s}"]
     lines += [f"{name:22s} {_fmt(m):>12s} {_fmt(b):>18s}" for name, m, b in rows]
     lines.append("parameters:")

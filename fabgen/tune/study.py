@@ -591,36 +591,31 @@ def _fail(study: optuna.Study, storage: RDBStorage, trial: optuna.Trial, error: 
 
 def _run_trial(study: optuna.Study, storage: RDBStorage, trial: optuna.Trial, objective: Objective,
                heartbeat: int, signals: _Signals) -> None:
-    """Sample, evaluate and record one trial (FAIL on an objective error; interrupted on a signal)."""
+    """Sample, evaluate and record one trial: COMPLETE with its cost, FAIL on an objective error or a
+    non-finite cost, FAIL ``interrupted`` on a signal (then KeyboardInterrupt is raised again)."""
     with _Heartbeat(storage, trial._trial_id, heartbeat):
         try:
             storage.set_trial_user_attr(trial._trial_id, "worker", worker_id())
             params = suggest(trial)
             with signals.interruptible():
                 ev = objective(params)
+            storage.set_trial_user_attr(trial._trial_id, "metrics", {
+                k: float(v) if math.isfinite(float(v)) else None for k, v in ev.metrics.items()})
+            storage.set_trial_user_attr(trial._trial_id, "planner_failed", bool(ev.failed))
         except KeyboardInterrupt:
             _abandon(study, storage, trial._trial_id)
             raise
-        except UpdateFinishedTrialError:
-            ev = None
+        except UpdateFinishedTrialError:  # another worker took it for dead and retries it
+            _log.warning("trial %d was failed by another worker while it ran (no heartbeat for the grace "
+                         "period); a copy of it is retried", trial.number)
+            return
         except Exception as e:
             _fail(study, storage, trial, f"{type(e).__name__}: {e}")
             return
-        if ev is not None:
-            try:
-                storage.set_trial_user_attr(trial._trial_id, "metrics", {
-                    k: float(v) if math.isfinite(float(v)) else None for k, v in ev.metrics.items()})
-                storage.set_trial_user_attr(trial._trial_id, "planner_failed", bool(ev.failed))
-            except UpdateFinishedTrialError:
-                ev = None
-        if ev is not None and not math.isfinite(float(ev.cost)):
+        if not math.isfinite(float(ev.cost)):
             _fail(study, storage, trial, f"the objective returned the cost {ev.cost}")
-            return
-        if ev is not None:
+        else:
             study.tell(trial, float(ev.cost), skip_if_finished=True)
-    if storage.get_trial(trial._trial_id).state != TrialState.COMPLETE:
-        _log.warning("trial %d was failed by another worker while it ran (its heartbeat stopped for more than "
-                     "the grace period); a copy of it is retried", trial.number)
 
 
 def _work(study: optuna.Study, storage: RDBStorage, objective: Objective, config: StudyConfig, since: int,
