@@ -345,13 +345,13 @@ def _check_streak(trials: list[FrozenTrial], since: int, limit: int) -> None:
 
 # --------------------------------------------------------------------------------------------- opening
 
-def open_study(config: StudyConfig, recipe: ObjectiveRecipe, storage: RDBStorage | None = None) -> optuna.Study:
-    """Create the study or load it; a loaded study must have been created for the same objective.
+def open_study(config: StudyConfig, recipe: ObjectiveRecipe, storage: RDBStorage) -> optuna.Study:
+    """Create the study in ``storage`` or load it; a loaded study must have been created for the same
+    objective.
 
     Only the process that creates the study initializes it (the manual trial, then the stored objective);
     a process that finds it created waits up to :data:`INIT_WAIT_S` for that to happen."""
     url = storage_url(config.storage)
-    storage = storage or open_storage(url, config.heartbeat, config.grace_period)
     described = json.loads(json.dumps(recipe.describe()))  # as stored: tuples become lists
     try:
         study, created = _create_or_load(storage, config)
@@ -466,8 +466,8 @@ class _Signals:
 @contextmanager
 def _children_ignore_signals() -> Iterator[None]:
     """Start child processes with SIGINT and SIGTERM blocked and ignored: a signal sent to a worker before it
-    installs its handlers stays pending until :meth:`_Signals.install` unblocks it (the main process also
-    repeats its signals until the workers are gone); one sent to this process meanwhile stays pending too."""
+    installs its handlers stays pending until :meth:`_Signals.install` unblocks it, and one sent to this
+    process meanwhile stays pending too."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -748,8 +748,7 @@ def _run_processes(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since
     for p in procs:
         p.join()
     codes = {p.name: p.exitcode for p in procs}
-    running = _running_of(study, set(ids.values()))
-    for t in running:  # a worker that died after the last check
+    for t in _running_of(study, set(ids.values())):  # a worker that died after the last check
         _retry_dead(study, storage, t._trial_id)
     trials = study.get_trials(deepcopy=False)
     if sum(counted(t) for t in trials) >= config.n_trials:
@@ -758,8 +757,9 @@ def _run_processes(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since
                 _log.warning("worker %s (%s) %s; the other workers completed the study", name, ids[name],
                              _describe_exit(code))
         return
-    if any(code in (128 + s for s in _Signals.SIGNALS) for code in codes.values()):
-        signals.signum = next(code - 128 for code in codes.values() if code in (128 + s for s in _Signals.SIGNALS))
+    stopped = [code - 128 for code in codes.values() if code - 128 in _Signals.SIGNALS]
+    if stopped:  # a signal to the workers only
+        signals.signum = stopped[0]
         raise KeyboardInterrupt
     _check_streak(trials, since, config.max_failure_streak)
     failed = ", ".join(f"{name} {_describe_exit(code)}" for name, code in codes.items() if code != 0)
@@ -776,22 +776,20 @@ def _describe_exit(code: int) -> str:
 
 
 def _stop_workers(procs: list[Any], signum: int) -> None:
-    """Forward ``signum`` to the live workers (again every POLL_S, in case one had not yet installed its
-    handler), kill those still alive after STOP_TIMEOUT_S."""
-    deadline = time.monotonic() + STOP_TIMEOUT_S
-    alive = [p for p in procs if p.is_alive()]
-    while alive and time.monotonic() < deadline:
-        for p in alive:
+    """Forward ``signum`` to the live workers (one still starting keeps it pending until it can handle it)
+    and kill those still alive after STOP_TIMEOUT_S."""
+    for p in procs:
+        if p.is_alive():
             try:
                 os.kill(p.pid, signum)
             except ProcessLookupError:
                 pass
-        alive[0].join(POLL_S)
-        alive = [p for p in procs if p.is_alive()]
-    for p in alive:
-        p.kill()
+    deadline = time.monotonic() + STOP_TIMEOUT_S
     for p in procs:
-        p.join()
+        p.join(max(0.0, deadline - time.monotonic()))
+        if p.is_alive():
+            p.kill()
+            p.join()
 
 
 def _progress_bar(config: StudyConfig, done: int) -> Any:
