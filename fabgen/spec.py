@@ -15,6 +15,8 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
     self_collision_pairs:        # every sphere of the first link against every sphere of the second
       - [panda_hand, panda_link2]  # two different links; a pair counts both ways, so list it once
     max_obstacles: 10            # sphere obstacle slots of the runtime input, 0 .. MAX_OBSTACLES (1000) [10]
+    max_acceleration: 10000      # cap of every |qddot_i| [rad/s^2 or m/s^2]; larger outputs are scaled down,
+                                 # direction kept (see the header's output bound) [1e4]
     goal:
       link: panda_hand           # end-effector link whose origin reaches the goal position
       orientation:               # optional second sub-goal: align a tool axis of the end effector
@@ -51,6 +53,10 @@ LEAF_FAMILIES = ("joint_limits", "obstacles", "self_collision")
 SPECS_DIR = Path(__file__).parent / "specs"
 #: the most obstacle slots a planner may have (see the module docstring)
 MAX_OBSTACLES = 1000
+#: default cap of the planner's joint accelerations [rad/s^2 or m/s^2], far above what the fabric asks for away
+#: from contact (on random Panda states: median 15 with the manual parameters, 170 with random Table 1 sets);
+#: reached by the barriers near their distance floor
+DEFAULT_MAX_ACCELERATION = 1e4
 
 
 class SpecError(ValueError):
@@ -115,6 +121,7 @@ class PlannerSpec:
     goal: GoalSpec
     leaves: dict[str, bool]
     formulas: dict[str, LeafFormulas] = field(default_factory=dict)
+    max_acceleration: float = DEFAULT_MAX_ACCELERATION
     source: Path | None = None
 
     def __post_init__(self) -> None:
@@ -184,7 +191,7 @@ def _link(name: Any, path: str, links: list[str]) -> str:
 def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "planner") -> PlannerSpec:
     """Validate a spec given as plain data (as loaded from YAML)."""
     top = {"name", "robot", "joints", "locked", "collision_spheres", "self_collision_pairs", "max_obstacles",
-           "goal", "leaves", "formulas"}
+           "goal", "leaves", "formulas", "max_acceleration"}
     d = _keys(data, "spec", top, {"robot", "goal"})
     name = d.get("name", default_name)
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
@@ -285,9 +292,11 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
                 raise _fail(f"formulas.{fam}.{k}", f"expected a formula string, got {v!r}")
         formulas[fam] = LeafFormulas(fd.get("geometry"), fd.get("energy"))
 
+    max_acc = _number(d.get("max_acceleration", DEFAULT_MAX_ACCELERATION), "max_acceleration", positive=True)
+
     spec = PlannerSpec(name=name, robot=robot, joints=joints, locked=locked, collision_spheres=spheres,
                        self_collision_pairs=pairs, max_obstacles=max_obst, goal=GoalSpec(g["link"], orient),
-                       leaves=leaves, formulas=formulas, source=source)
+                       leaves=leaves, formulas=formulas, max_acceleration=max_acc, source=source)
     return spec
 
 

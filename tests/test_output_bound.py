@@ -2,13 +2,15 @@
 
 For seeded random states (free, near contact, penetration) and random parameter vectors inside the search
 space, the compiled C returns OK or CONTACT, every output is finite (also with velocities or coordinates
-scaled to 1e50, the documented input magnitude), and
+scaled to 1e50, the documented input magnitude), every ``|qddot_i|`` is within the spec's max_acceleration,
+and qddot is the fabric's acceleration ``a`` scaled by ``min(1, cap / max_i |a_i|)``. The fabric's ``a`` obeys
+the bound of the exact solve documented in the header,
 
-    |qddot| <= 3 max(|f|, |f_f|) / m_b + (B_max + B_min + |alpha_le|) |qdot|,   m_b = max(m_base, 1e-3)
+    |a| <= 3 max(|f|, |f_f|) / m_b + (B_max + B_min + |alpha_le|) |qdot|,   m_b = max(m_base, 1e-3),
 
-(the bound documented in the header), with f, f_f, alpha_le from the symbolic tree at the same inputs. The root
-solve is checked against a 40-digit solve of the same linear system on the worst states, and a leaf nearer
-than the distance floor is shown to be evaluated exactly as at the floor.
+with f, f_f, alpha_le from the symbolic tree at the same inputs; the root solve is checked against a 40-digit
+solve of the same linear system on the worst states, and a leaf nearer than the distance floor is shown to be
+evaluated exactly as at the floor.
 """
 
 from __future__ import annotations
@@ -69,7 +71,9 @@ def test_outputs_finite_and_below_the_documented_bound(robot):
     res = _build.build(robot)
     planner = Planner(res.dir)
     tree = _build.tree(robot)
-    terms = tree.terms_function("f", "f_f", "M_f", "h_f", "alpha_le").map(N_STATES)
+    cap = planner.manifest["output_bound"]["max_acceleration"]
+    assert cap == tree.spec.max_acceleration > 0
+    terms = tree.terms_function("f", "f_f", "M_f", "h_f", "alpha_le", "qddot_fabric").map(N_STATES)
     for seed, mode in enumerate(MODES):
         st = _states(planner.manifest, tree, mode, seed)
         batch = planner.compute_batch(st["q"], st["qdot"], st["goal"], st["obstacles"], st["params"])
@@ -88,15 +92,26 @@ def test_outputs_finite_and_below_the_documented_bound(robot):
             far = planner.compute_batch(big["q"], big["qdot"], big["goal"], big["obstacles"], big["params"])
             assert set(np.unique(far.status)) <= {Status.OK, Status.CONTACT}, (mode, key)
             assert np.all(np.isfinite(far.qddot)) and np.all(np.isfinite(far.diagnostics)), (mode, key)
+            assert np.all(np.abs(far.qddot) <= cap * (1 + 1e-12)), (mode, key)
 
-        f, f_f, M_f, h_f, alpha_le = (np.array(o) for o in terms(
+        f, f_f, M_f, h_f, alpha_le, fabric = (np.array(o) for o in terms(
             st["q"].T, st["qdot"].T, st["goal"].T, st["obstacles"].reshape(N_STATES, -1).T, st["params"].T))
+        # the cap: every component within it, and the output is the fabric's acceleration scaled by
+        # min(1, cap / max_i |a_i|), direction kept
+        peak = np.max(np.abs(fabric), axis=0)
+        assert np.all(np.max(np.abs(batch.qddot), axis=1) <= cap * (1 + 1e-12)), mode
+        expected = (fabric * np.minimum(1.0, cap / peak)).T
+        np.testing.assert_allclose(batch.qddot, expected, rtol=0, atol=1e-9 * cap, err_msg=mode)
+        if mode != "free":
+            assert np.any(peak > cap), f"{mode}: no state reaches the cap, the test does not exercise it"
+
+        # the fabric's acceleration obeys the bound of the exact solve
         p = st["params"]
         m_b = np.maximum(p[:, index("m_base")], M_BASE_FLOOR)
         qdot = np.linalg.norm(st["qdot"], axis=1)
         bound = (3 * np.maximum(np.linalg.norm(f, axis=0), np.linalg.norm(f_f, axis=0)) / m_b
                  + (p[:, index("B_max")] + p[:, index("B_min")] + np.abs(alpha_le.ravel())) * qdot)
-        norm = np.linalg.norm(batch.qddot, axis=1)
+        norm = np.linalg.norm(fabric, axis=0)
         assert np.all(norm <= bound * (1 + 1e-6)), (mode, np.max(norm / bound))
 
         # the root solve of the worst states against a 40-digit solve of the same system
@@ -151,3 +166,26 @@ def test_leaf_nearer_than_the_floor_is_evaluated_as_at_the_floor():
     # concentric: finite, bounded by the floor's curvature
     out = [np.array(v) for v in leaf(np.zeros(3), np.ones(3), np.r_[0, 0, 0, 0.1], 0.1, params)]
     assert all(np.all(np.isfinite(v)) for v in out)
+
+
+def test_a_lower_cap_scales_the_fabric_keeping_its_direction():
+    """With ``max_acceleration: 100`` (below the fabric's peak at about half of these random states) the
+    planner returns the fabric's acceleration where it is within 100 and the same direction scaled to a largest
+    component of exactly 100 elsewhere."""
+    from dataclasses import replace
+
+    from fabgen.fabric import build_tree
+
+    cap = 100.0
+    tree = build_tree(replace(_build.tree("panda").spec, max_acceleration=cap))
+    manifest = Planner(_build.build("panda").dir).manifest
+    st = _build.random_states(manifest, 400, 11)
+    f = tree.terms_function("qddot", "qddot_fabric").map(400)
+    qddot, fabric = (np.array(o) for o in f(st["q"].T, st["qdot"].T, st["goal"].T,
+                                            st["obstacles"].reshape(400, -1).T, st["params"].T))
+    peak = np.max(np.abs(fabric), axis=0)
+    low, high = peak <= cap, peak > cap
+    assert low.sum() > 50 and high.sum() > 50
+    np.testing.assert_array_equal(qddot[:, low], fabric[:, low])
+    np.testing.assert_allclose(np.max(np.abs(qddot[:, high]), axis=0), cap, rtol=1e-15)
+    np.testing.assert_allclose(qddot[:, high] * peak[high] / cap, fabric[:, high], rtol=1e-14)

@@ -157,3 +157,13 @@ def test_yaml_aliases_tags_and_size_are_refused(tmp_path):
     with pytest.raises(SpecError, match="more than the 1048576 a spec file may have"):
         load_spec(tmp_path / "big.yaml")
     assert not (tmp_path / "pwned").exists()
+
+
+def test_max_acceleration_is_a_positive_number():
+    base = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())
+    assert parse_spec(base).max_acceleration == 1e4
+    assert parse_spec({**base, "max_acceleration": 50}).max_acceleration == 50.0
+    for bad, pattern in ((0, "must be > 0"), (-5, "must be > 0"), ("fast", "expected a number"),
+                         (float("inf"), "finite"), (True, "expected a number")):
+        with pytest.raises(SpecError, match=rf"max_acceleration: .*{pattern}"):
+            parse_spec({**base, "max_acceleration": bad})

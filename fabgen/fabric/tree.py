@@ -9,7 +9,7 @@ Data flow (all symbolic, CasADi SX)::
     h   = M^-1 f                      (Cholesky)
     forced geometry: M_f = M + pulled attractor metric (2 G), f_f = f + pulled attractor forcing (2 w G grad psi)
     h_f = M_f^-1 f_f                  (Cholesky)
-    speed control -> qddot
+    speed control -> qddot, capped at the spec's max_acceleration (scaled, direction kept)
 
 The resulting Function has the inputs and outputs of :func:`fabgen.layout.planner_layout`, in order.
 """
@@ -87,8 +87,9 @@ class PlannerTree:
     timings: dict[str, float] = field(default_factory=dict)
     #: leaf Functions the tree calls (not inlined), for instruction counts
     sub_functions: list[ca.Function] = field(default_factory=list)
-    #: what bounds the outputs (documented in the header): the distance floor, the floor of m_base and, per
-    #: leaf family, its largest metric and geometry at the floor (:meth:`LeafFamily.bounds_at_floor`)
+    #: what bounds the outputs (documented in the header): the cap of |qddot_i|, the distance floor, the floor
+    #: of m_base and, per leaf family, its largest metric and geometry at the floor
+    #: (:meth:`LeafFamily.bounds_at_floor`)
     output_bound: dict[str, Any] = field(default_factory=dict)
 
     def terms_function(self, *names: str) -> ca.Function:
@@ -136,6 +137,14 @@ def _task_points(robot: Robot, spec: PlannerSpec, q: ca.SX, qdot: ca.SX) -> tupl
            for k in range(len(positions))]
     n_s = len(spec.collision_spheres)
     return pts[:n_s], pts[n_s], (pts[n_s + 1] if spec.goal.orientation else None)
+
+
+def capped(qddot: ca.SX, limit: float) -> ca.SX:
+    """``qddot`` scaled down, direction kept, so that every ``|qddot_i| <= limit``:
+    ``qddot * min(1, limit / max_i |qddot_i|)``. Below the limit it is ``qddot`` exactly; a non-finite
+    ``qddot`` stays non-finite (the C wrapper reports it)."""
+    peak = ca.mmax(ca.fabs(qddot))
+    return qddot * ca.if_else(peak > limit, limit / peak, 1.0)
 
 
 def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> PlannerTree:
@@ -191,10 +200,11 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
         goal_terms["potential"] = goal_terms["potential"] + att_o.potential
     h_f = cholesky_solve(forced.M, forced.f, M_BASE_FLOOR)
     sc = speed_control(qdot, root.M, root.f, root.f_le, h, h_f, att.error_norm, params)
+    qddot = capped(sc.qddot, spec.max_acceleration)
 
     contact_flag = ca.if_else(contact > 0, 1, 0)
     min_dist = ca.mmin(ca.vertcat(*distances)) if distances else ca.SX(1e6)
-    outputs = {"qddot": sc.qddot, "contact": contact_flag, "min_distance": min_dist, "alpha_ex": sc.alpha_ex,
+    outputs = {"qddot": qddot, "contact": contact_flag, "min_distance": min_dist, "alpha_ex": sc.alpha_ex,
                "alpha_le": sc.alpha_le, "beta": sc.beta}
     inputs = [q, qdot, goal, obstacles, params]
     t1 = time.perf_counter()
@@ -202,7 +212,9 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
                      [p.name for p in layout.inputs], [p.name for p in layout.outputs])
     t2 = time.perf_counter()
     terms = {"M": root.M, "f": root.f, "f_le": root.f_le, "L": root.L, "h": h, "M_f": forced.M, "f_f": forced.f,
-             "h_f": h_f, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi, **goal_terms, **outputs}
+             "h_f": h_f, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi, "qddot_fabric": sc.qddot,
+             **goal_terms, **outputs}
     return PlannerTree(spec, robot, layout, fn, inputs, terms,
                        {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs,
-                       {"x_floor": X_FLOOR, "m_base_floor": M_BASE_FLOOR, "leaf_terms": bounds})
+                       {"max_acceleration": spec.max_acceleration, "x_floor": X_FLOOR, "m_base_floor": M_BASE_FLOOR,
+                        "leaf_terms": bounds})
