@@ -252,6 +252,32 @@ def test_processes_started_together_on_a_new_storage_all_succeed(planner, tmp_pa
     assert [t.number for t in trials if t.user_attrs.get("source") == "manual"] == [0]
 
 
+_RACE = """
+import sys, time
+from fabgen.tune.study import StudyConfig, run_study
+from tune_fakes import QuadraticRecipe
+config = StudyConfig(storage=sys.argv[1], study_name="{study}", n_trials=int(sys.argv[2]), progress=False)
+time.sleep(max(0.0, float(sys.argv[3]) - time.time()))
+outcome = run_study(config, QuadraticRecipe())
+print(outcome.new_trials)
+""".format(study=STUDY)
+
+
+def test_processes_started_at_the_same_instant_create_one_study_and_an_exact_total(tmp_path):
+    # fast trials from four processes released at once: the schema, the study and the last slots are contended
+    db, start = tmp_path / "x.db", time.time() + 4
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")])}
+    procs = [subprocess.Popen([sys.executable, "-c", _RACE, str(db), "25", str(start)], env=env, text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(4)]
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert [p.returncode for p in procs] == [0] * 4, [err for _, err in outs]
+    trials = _trials(db)
+    _assert_numbers_unique(trials)
+    assert _states(trials)[TrialState.COMPLETE] == 25 == sum(int(out) for out, _ in outs)
+    assert _states(trials)[TrialState.RUNNING] == 0
+    assert [t.number for t in trials if t.user_attrs.get("source") == "manual"] == [0]
+
+
 # ------------------------------------------------------------------------- outputs that cannot be written
 
 @pytest.fixture()

@@ -55,7 +55,7 @@ import weakref
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterator, TypeVar
 
 import numpy as np
 import optuna
@@ -90,6 +90,7 @@ OPEN_ATTEMPTS = 8
 EXIT_FAILURE_STREAK = 3
 
 _log = logging.getLogger("fabgen.tune")
+_T = TypeVar("_T")
 
 
 class StudyError(RuntimeError):
@@ -142,7 +143,7 @@ class StudyOutcome:
 
     Attributes:
         study: the study.
-        new_trials: COMPLETE trials added by this run.
+        new_trials: COMPLETE trials run by this run's workers (other processes on the study not included).
         wall_s: wall time of the run.
         complete: COMPLETE trials of the study after the run.
         signal: the signal that interrupted the run (SIGINT for a KeyboardInterrupt), ``None`` if it ran to
@@ -223,16 +224,33 @@ def _check_sqlite_file(path: Path) -> None:
         raise StudyError(f"the folder {path.parent} of the study storage does not exist or is not a folder; "
                          f"create it or pass another --storage")
     try:
-        _use_wal(str(path))
+        _retry_concurrent(lambda: _use_wal(str(path)))
     except (sqlite3.Error, OSError) as e:
         raise _sqlite_error(path, e) from None
 
 
 def _concurrent_creation(e: BaseException) -> bool:
-    """Whether ``e`` is what a process gets when another one creates the same schema or study at once."""
-    text = str(e).lower()
-    return isinstance(e, sqlalchemy.exc.IntegrityError) or any(
-        s in text for s in ("already exists", "unique constraint", "duplicate", "database is locked"))
+    """Whether ``e`` (or its cause) is what a process gets when another one creates the same file, schema or
+    study at the same time."""
+    for err in (e, e.__cause__):
+        text = str(err).lower()
+        if isinstance(err, sqlalchemy.exc.IntegrityError) or any(
+                s in text for s in ("already exists", "unique constraint", "duplicate", "database is locked")):
+            return True
+    return False
+
+
+def _retry_concurrent(fn: Callable[[], _T]) -> _T:
+    """``fn()``, tried up to OPEN_ATTEMPTS times with a doubling pause while it fails as a concurrent creation
+    would (sqlite3 reports some lock conflicts at once instead of waiting for the lock timeout)."""
+    for attempt in range(OPEN_ATTEMPTS - 1):
+        try:
+            return fn()
+        except Exception as e:
+            if not _concurrent_creation(e):
+                raise
+        time.sleep(0.05 * 2 ** attempt)
+    return fn()
 
 
 class _Retry(RetryHeartbeatStaleTrialCallback):
@@ -258,24 +276,23 @@ def open_storage(url: str, heartbeat: int = HEARTBEAT_INTERVAL_S, grace_period: 
         else:
             engine_kwargs["connect_args"] = {"timeout": SQLITE_TIMEOUT_S}
     grace = GRACE_INTERVALS * heartbeat if grace_period is None else grace_period
-    for attempt in range(OPEN_ATTEMPTS):
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-                storage = RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat,
-                                     grace_period=grace, heartbeat_stale_trial_callback=_Retry(max_retry=MAX_RETRY))
-            if sqlite_path is not None:
-                _IMMEDIATE_ENGINES.add(storage.engine)
-            return storage
-        except Exception as e:  # sqlalchemy / driver errors: bad URL, missing driver, unreachable server, ...
-            if attempt + 1 < OPEN_ATTEMPTS and _concurrent_creation(e):
-                time.sleep(0.05 * 2 ** attempt)
-                continue
-            if sqlite_path is not None:
-                raise _sqlite_error(sqlite_path, e) from None
-            raise StudyError(f"cannot open the study storage {url!r}: {e}; pass an SQLite file path or a valid "
-                             f"Optuna RDB URL (e.g. postgresql://user:pass@host/db)") from None
-    raise AssertionError("unreachable")
+
+    def create() -> RDBStorage:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            return RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat, grace_period=grace,
+                              heartbeat_stale_trial_callback=_Retry(max_retry=MAX_RETRY))
+
+    try:
+        storage = _retry_concurrent(create)
+    except Exception as e:  # sqlalchemy / driver errors: bad URL, missing driver, unreachable server, ...
+        if sqlite_path is not None:
+            raise _sqlite_error(sqlite_path, e) from None
+        raise StudyError(f"cannot open the study storage {url!r}: {e}; pass an SQLite file path or a valid "
+                         f"Optuna RDB URL (e.g. postgresql://user:pass@host/db)") from None
+    if sqlite_path is not None:
+        _IMMEDIATE_ENGINES.add(storage.engine)
+    return storage
 
 
 def make_sampler(seed: int) -> optuna.samplers.TPESampler:
@@ -294,11 +311,6 @@ def worker_seed(seed: int, trials_done: int, worker: int) -> int:
 def counted(trial: FrozenTrial) -> bool:
     """Whether a trial counts towards the total: COMPLETE (failed, interrupted and retried trials do not)."""
     return trial.state == TrialState.COMPLETE
-
-
-def n_counted(study: optuna.Study) -> int:
-    """Trials of ``study`` that count towards the total."""
-    return sum(counted(t) for t in study.get_trials(deepcopy=False))
 
 
 def interrupted(trial: FrozenTrial) -> bool:
@@ -385,20 +397,15 @@ def open_study(config: StudyConfig, recipe: ObjectiveRecipe, storage: RDBStorage
 def _create_or_load(storage: RDBStorage, config: StudyConfig) -> tuple[optuna.Study, bool]:
     """The study and whether this call created it (retried while another process creates it)."""
     sampler = make_sampler(config.seed)
-    for attempt in range(OPEN_ATTEMPTS):
+
+    def create_or_load() -> tuple[optuna.Study, bool]:
         try:
-            try:
-                return optuna.create_study(storage=storage, study_name=config.study_name, direction="minimize",
-                                           sampler=sampler), True
-            except DuplicatedStudyError:
-                return optuna.load_study(study_name=config.study_name, storage=storage, sampler=sampler), False
-        except (sqlalchemy.exc.SQLAlchemyError, StorageInternalError, KeyError) as e:
-            cause = e.__cause__ or e
-            if attempt + 1 < OPEN_ATTEMPTS and (isinstance(e, KeyError) or _concurrent_creation(cause)):
-                time.sleep(0.05 * 2 ** attempt)
-                continue
-            raise
-    raise AssertionError("unreachable")
+            return optuna.create_study(storage=storage, study_name=config.study_name, direction="minimize",
+                                       sampler=sampler), True
+        except DuplicatedStudyError:
+            return optuna.load_study(study_name=config.study_name, storage=storage, sampler=sampler), False
+
+    return _retry_concurrent(create_or_load)
 
 
 # --------------------------------------------------------------------------------------------- signals
@@ -687,8 +694,9 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe) -> StudyOutcome:
         study = open_study(config, recipe, storage)
         trials = study.get_trials(deepcopy=False)
         since, start = len(trials), sum(counted(t) for t in trials)
-        t0 = time.perf_counter()
+        t0, began = time.perf_counter(), datetime.datetime.now()
         bar = _progress_bar(config, start)
+        workers = {worker_id()}
         try:
             signals.check()
             if start >= config.n_trials:
@@ -701,7 +709,7 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe) -> StudyOutcome:
                 _work(study, storage, objective, config, since, signals,
                       on_trial=None if bar is None else functools.partial(_update_bar, bar))
             else:
-                _run_processes(url, config, recipe, since, study, storage, signals, bar)
+                _run_processes(url, config, recipe, since, study, storage, signals, bar, workers)
         except KeyboardInterrupt:
             signals.signum = signals.signum or signal.SIGINT
         except (sqlalchemy.exc.SQLAlchemyError, StorageInternalError) as e:
@@ -711,17 +719,20 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe) -> StudyOutcome:
             if bar is not None:
                 _update_bar(bar, study)
                 bar.close()
-        complete = n_counted(study)
-        return StudyOutcome(study=study, new_trials=complete - start, wall_s=time.perf_counter() - t0,
-                            complete=complete, signal=signals.signum)
+        trials = study.get_trials(deepcopy=False)
+        new = sum(counted(t) and t.user_attrs.get("worker") in workers and t.datetime_complete >= began
+                  for t in trials)
+        return StudyOutcome(study=study, new_trials=new, wall_s=time.perf_counter() - t0,
+                            complete=sum(counted(t) for t in trials), signal=signals.signum)
     finally:
         signals.restore()
 
 
 def _run_processes(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: int, study: optuna.Study,
-                   storage: RDBStorage, signals: _Signals, bar: Any) -> None:
-    """Run ``config.jobs`` spawned workers until they end; raises KeyboardInterrupt after a signal (once every
-    worker is gone and no trial of theirs is RUNNING) and StudyError when they end short of the total."""
+                   storage: RDBStorage, signals: _Signals, bar: Any, workers: set[str]) -> None:
+    """Run ``config.jobs`` spawned workers (their ids go into ``workers``) until they end; raises
+    KeyboardInterrupt after a signal (once every worker is gone and no trial of theirs is RUNNING) and
+    StudyError when they end short of the total."""
     ctx = mp.get_context("spawn")
     procs = [ctx.Process(target=_worker_main, name=f"fabgen-tune-{i}",
                          args=(url, config, recipe, since, worker_seed(config.seed, since, i)))
@@ -730,6 +741,7 @@ def _run_processes(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since
         for p in procs:
             p.start()
     ids = {p.name: worker_id(p.pid) for p in procs}
+    workers.update(ids.values())
     dead: dict[str, int] = {}
     while signals.signum is None and any(p.is_alive() for p in procs):
         for p in procs:
