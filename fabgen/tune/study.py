@@ -2,12 +2,12 @@
 
 * Storage: a path is an SQLite file (created on first use, so rerunning the same command resumes the study);
   anything with ``://`` is an Optuna RDB URL (e.g. PostgreSQL, for workers on many machines). SQLite runs in
-  WAL mode with a 30 s lock timeout, and every transaction of fabgen's connections begins with
-  ``BEGIN IMMEDIATE``: a read followed by a write (claiming a waiting trial, creating the schema) is atomic
-  between processes, as ``SELECT ... FOR UPDATE`` makes it on a server database. Several processes may open a
-  new storage and a new study at once: creating the schema or the study retries on the errors of a
-  concurrent creation, only the process that created the study enqueues the manual trial, and the others
-  wait until that is done.
+  WAL mode with a 30 s lock timeout, and once a storage is open every transaction begins with
+  ``BEGIN IMMEDIATE``: a read followed by a write (claiming a waiting trial) is atomic between processes, as
+  ``SELECT ... FOR UPDATE`` makes it on a server database. Several processes may open a new storage and a new
+  study at once: setting up the file, the schema or the study retries on the errors of a concurrent
+  creation, only the process that created the study enqueues the manual trial, and the others wait until
+  that is done.
 * What counts: ``n_trials`` is the study's total of COMPLETE trials. A trial whose objective raises or
   returns a non-finite cost is FAIL (``user_attrs["error"]``) and does not count, so it does not eat the
   budget; ``max_failure_streak`` failures in a row (trials of this run, by completion time) stop the run with
@@ -23,8 +23,10 @@
   (before every trial, and while it waits) marks it FAIL, and Optuna's
   :class:`~optuna.storages.RetryHeartbeatStaleTrialCallback` enqueues a copy with the same parameters
   (``system_attrs["failed_trial"]``, up to :data:`MAX_RETRY` times, so a parameter set that kills its worker
-  each time cannot stall the study). A local worker that dies is noticed at once by the main process, which
-  does the same without waiting for the grace period.
+  each time cannot stall the study). A worker records itself (``user_attrs["worker"]``) right after the
+  first heartbeat of its trial; a RUNNING trial without one for the grace period lost its process in between
+  and is retried the same way. A local worker that dies is noticed at once by the main process, which does
+  the same without waiting for the grace period.
 * Interruption: SIGINT and SIGTERM of the main process reach every worker (the main process forwards them).
   A worker stops at the next safe point (inside the objective, or between two storage operations, never in
   the middle of one), marks its running trial FAIL with ``user_attrs["interrupted"]`` (not counted; an
