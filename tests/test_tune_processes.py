@@ -166,12 +166,12 @@ def _assert_numbers_unique(trials: list[FrozenTrial]) -> None:
 def test_sigint_stops_every_worker_and_a_resume_completes_exactly(planner, tmp_path):
     db = tmp_path / "i.db"
     proc = _start(_argv(planner, db, 16, "--jobs", "2"))
-    _workers(proc)
+    workers = _workers(proc)
     _wait_for(lambda: _complete_count(db) >= 2, what="two complete trials")
-    family = set(_descendants(proc.pid))  # the workers and multiprocessing's resource tracker
-    os.kill(proc.pid, signal.SIGINT)
+    family = workers | set(_descendants(proc.pid))  # with multiprocessing's resource tracker
+    os.kill(proc.pid, signal.SIGINT)  # to the main process only, not its process group
     rc, err = _finish(proc, 30)
-    assert rc == 130 and len(family) >= 2
+    assert rc == 130
     _wait_for(lambda: not any(_alive(p) for p in family), 5, "every worker to exit")
     first = _trials(db)
     n_done = _states(first)[TrialState.COMPLETE]
