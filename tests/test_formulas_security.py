@@ -43,7 +43,10 @@ PAYLOADS = [
     ("[i for i in (x,)]", "comprehension is not allowed"),
     ("exp(*(x,))", "starred arguments are not allowed"),
     ("exp(x=1)", "keyword arguments are not allowed"),
-    ("Max(x)", "Max takes at least 2 argument"),
+    ("Max(x)", "Max takes 2 to 8 argument"),
+    ("Max(" + ", ".join(f"{k}*x" for k in range(1, 10)) + ")", "Max takes 2 to 8 argument"),
+    ("1e-400*x*xdot**2", "smaller than 1e-300 in magnitude"),
+    ("1e-301*x*xdot**2", "smaller than 1e-300 in magnitude"),
     ("exp", "function 'exp' must be called"),
     ("pi * x", "name 'pi' is not allowed.*allowed: x, xdot, m_base"),
     ("x ^ 2", r"operator '\^' is not allowed.*write powers as a\*\*b"),
@@ -60,7 +63,7 @@ PAYLOADS = [
     ("1 / (2 - 2) * x", "division by zero in '1 / \\(2 - 2\\)'"),
     ("log(-1) * x", "outside the domain of log"),
     ("sqrt(-Abs(x)) * xdot**2", "is not a finite real expression"),
-    ("Max(sqrt(-2*Max(8.75, xdot)), 1)", "is not a real expression"),
+    ("Max(sqrt(-2*Max(8.75, xdot)), 1)", "is not a finite real expression"),
     ("x" * 100_000, f"is 100000 characters long; the limit is {MAX_LENGTH}"),
     ("(" * 1000 + "x" + ")" * 1000, "is 2001 characters long"),
     ("(" * 300 + "x" + ")" * 300, "does not parse: too many nested parentheses"),
@@ -123,3 +126,17 @@ def test_cli_check_refuses_payload_spec(field, payload, message, tmp_path):
     assert p.stderr.startswith(f"fabgen check: error: leaf 'obstacles': {field} formula")
     assert re.search(message, p.stderr), p.stderr
     assert not target.exists() and list(work.iterdir()) == []
+
+
+def test_long_max_min_chains_parse_fast():
+    """Max/Min are built unevaluated: sympy would flatten a nested chain into one call and compare every pair
+    of its ~120 arguments (95 s for this 1930-character formula)."""
+    terms = [f"sqrt({p})*x" for p in (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53)]
+    text, k = "x", 0
+    while len(text) < MAX_LENGTH - 120:
+        text = f"Max({text}, " + ", ".join(terms[(k + j) % len(terms)] + f"*{k + j + 1}" for j in range(7)) + ")"
+        k += 7
+    t0 = time.perf_counter()
+    expr = parse(text, leaf="obstacles", what="geometry")
+    assert time.perf_counter() - t0 < HANG_S
+    assert expr.subs("x", 1.0) > 0

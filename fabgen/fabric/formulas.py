@@ -51,6 +51,8 @@ MAX_INTEGER = 10**15
 MAX_EXPONENT = 100
 #: every constant part c of a formula has c = 0 or 1/MAX_MAGNITUDE <= |c| <= MAX_MAGNITUDE
 MAX_MAGNITUDE = 1e300
+#: most arguments of one call of Max or Min
+MAX_FUNCTION_ARGS = 8
 #: most bits of an exact rational's numerator or denominator, in the formula, in a power's base (times
 #: the exponent) and in a function's arguments
 MAX_BITS = 4096
@@ -72,7 +74,7 @@ class _Function:
     sympy: Callable[..., sp.Expr]
     value: Callable[..., float]
     min_args: int = 1
-    #: at most this many arguments (``MAX_LENGTH`` for Max/Min: as many as the text holds)
+    #: at most this many arguments
     max_args: int = 1
 
 
@@ -80,7 +82,9 @@ _FUNCTIONS = {"sgn": _Function(sp.sign, _sgn), "sign": _Function(sp.sign, _sgn),
               "exp": _Function(sp.exp, math.exp), "log": _Function(sp.log, math.log),
               "tanh": _Function(sp.tanh, math.tanh), "sqrt": _Function(sp.sqrt, math.sqrt),
               "Abs": _Function(sp.Abs, abs), "abs": _Function(sp.Abs, abs),
-              "Max": _Function(sp.Max, max, 2, MAX_LENGTH), "Min": _Function(sp.Min, min, 2, MAX_LENGTH)}
+              # unevaluated: sympy would flatten nested Max/Min and compare every pair of arguments (minutes)
+              "Max": _Function(lambda *a: sp.Max(*a, evaluate=False), max, 2, MAX_FUNCTION_ARGS),
+              "Min": _Function(lambda *a: sp.Min(*a, evaluate=False), min, 2, MAX_FUNCTION_ARGS)}
 _SIGN = sp.Function("casadi_sign")
 _CASADI = {"casadi_sign": ca.sign, "exp": ca.exp, "log": ca.log, "tanh": ca.tanh, "sqrt": ca.sqrt, "Abs": ca.fabs,
            "Max": lambda *a: reduce(ca.fmax, a), "Min": lambda *a: reduce(ca.fmin, a)}
@@ -189,8 +193,12 @@ class _Builder:
             return _Term(sp.Integer(v), float(v))
         if not math.isfinite(v) or abs(v) > MAX_MAGNITUDE:
             raise self.fail(f"number {self.part(node)} is larger than {MAX_MAGNITUDE:g}")
+        literal = ast.get_source_segment(self.text, node).replace("_", "")
+        if 0 < abs(v) < 1 / MAX_MAGNITUDE or (v == 0 and any(c in "123456789" for c in literal.lower().split("e")[0])):
+            raise self.fail(f"number {self.part(node)} is smaller than {1 / MAX_MAGNITUDE:g} in magnitude; write 0 "
+                            "for zero")
         # from the literal's own digits, as sympy's parser reads a float literal
-        return _Term(sp.Float(ast.get_source_segment(self.text, node).replace("_", "")), v)
+        return _Term(sp.Float(literal), v)
 
     def name(self, node: ast.Name) -> _Term:
         """One of the symbols ``x``, ``xdot`` and the parameter names."""
@@ -265,7 +273,7 @@ class _Builder:
         if any(isinstance(a, ast.Starred) for a in node.args):
             raise self.fail(f"starred arguments are not allowed in {self.part(node)}")
         if not fn.min_args <= len(node.args) <= fn.max_args:
-            want = str(fn.min_args) if fn.min_args == fn.max_args else f"at least {fn.min_args}"
+            want = str(fn.min_args) if fn.min_args == fn.max_args else f"{fn.min_args} to {fn.max_args}"
             raise self.fail(f"{name} takes {want} argument(s), got {len(node.args)} in {self.part(node)}")
         args = [self.build(a, depth + 1) for a in node.args]
         for a, arg in zip(node.args, args):
