@@ -42,7 +42,8 @@ def load_params_file(path: str | Path) -> np.ndarray:
     """The full parameter vector of a file (bounds are not enforced: the planner takes any finite value)."""
     p = Path(path)
     if not p.is_file():
-        raise ParamsFileError(f"parameter file {p} does not exist; pass a YAML/JSON file of "
+        where = "is a folder" if p.is_dir() else "does not exist"
+        raise ParamsFileError(f"parameter file {p} {where}; pass a YAML/JSON file of "
                               "'params: {name: value}' (fabgen tune writes best.yaml)")
     doc = load_yaml_file(p, "parameter file", error=ParamsFileError)
     values = doc.get("params", doc) if isinstance(doc, dict) else None

@@ -463,7 +463,8 @@ def load_robot(source: str | os.PathLike, joints: Sequence[str] | None = None,
         raise RobotError(f"unknown joint(s) {', '.join(map(repr, unknown))} for robot {urdf.stem}; "
                          f"movable joints: {', '.join(movable)}")
     if len(set(joints)) != len(joints):
-        raise RobotError(f"joints listed twice: {joints}")
+        twice = sorted({j for j in joints if joints.count(j) > 1})
+        raise RobotError(f"joint(s) {', '.join(map(repr, twice))} listed more than once in joints; list each once")
     locked = dict(locked or {})
     bad_locked = [j for j in locked if j not in movable or j in joints]
     if bad_locked:

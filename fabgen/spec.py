@@ -317,7 +317,8 @@ def load_spec(path_or_name: str | Path) -> PlannerSpec:
             p = shipped
         else:
             names = ", ".join(sorted(f.stem for f in SPECS_DIR.glob("*.yaml")))
-            raise SpecError(f"spec file {str(path_or_name)!r} does not exist; give a YAML path or a shipped spec: "
+            where = "is a folder" if p.is_dir() else "does not exist"
+            raise SpecError(f"spec file {str(path_or_name)!r} {where}; give a YAML path or a shipped spec: "
                             f"{names}")
     data = validation.load_yaml_file(p, "spec file", error=SpecError)
     if data is None:

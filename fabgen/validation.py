@@ -30,6 +30,19 @@ class _DataLoader(yaml.SafeLoader):
         return super().compose_node(parent, index)
 
 
+def _yaml_position(e: yaml.YAMLError) -> str:
+    """``:line:column`` of a YAML error (1-based), or nothing."""
+    mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
+    return f":{mark.line + 1}:{mark.column + 1}" if mark is not None else ""
+
+
+def _yaml_problem(e: yaml.YAMLError) -> str:
+    """The YAML error's description on one line, without PyYAML's excerpt of the text."""
+    parts = [getattr(e, "context", None), getattr(e, "problem", None)]
+    text = "; ".join(str(x) for x in parts if x) or str(e).splitlines()[0]
+    return " ".join(text.split())
+
+
 def load_yaml_file(path: str | os.PathLike, what: str, *, error: type[Exception] = ValueError) -> Any:
     """The data of a YAML (or JSON) file of at most :data:`MAX_YAML_BYTES`, as plain dicts, lists and scalars.
 
@@ -43,13 +56,14 @@ def load_yaml_file(path: str | os.PathLike, what: str, *, error: type[Exception]
             raise error(f"{what} {p} has {size} bytes, more than the {MAX_YAML_BYTES} a {what} may have")
         text = p.read_bytes().decode("utf-8")
     except UnicodeDecodeError as e:
-        raise error(f"{what} {p} is not UTF-8 text (byte {e.start}); save it as UTF-8") from None
+        raise error(f"{what} {p} is not UTF-8 text (byte 0x{e.object[e.start]:02x} at offset {e.start}); save it "
+                    "as UTF-8") from None
     except OSError as e:
         raise error(f"cannot read {what} {p}: {e.strerror or e}") from None
     try:
         return yaml.load(text, Loader=_DataLoader)
     except yaml.YAMLError as e:
-        raise error(f"{p}: malformed YAML: {e}") from None
+        raise error(f"{p}{_yaml_position(e)}: malformed YAML: {_yaml_problem(e)}") from None
     except RecursionError:
         raise error(f"{p}: malformed YAML: nested too deeply") from None
 

@@ -167,3 +167,29 @@ def test_max_acceleration_is_a_positive_number():
                          (float("inf"), "finite"), (True, "expected a number")):
         with pytest.raises(SpecError, match=rf"max_acceleration: .*{pattern}"):
             parse_spec({**base, "max_acceleration": bad})
+
+
+def test_file_errors_are_one_line_naming_the_place(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("robot: panda\ngoal: [\n")
+    with pytest.raises(SpecError) as e:
+        load_spec(bad)
+    assert str(e.value).startswith(f"{bad}:3:1: malformed YAML") and "\n" not in str(e.value)
+    alias = tmp_path / "alias.yaml"
+    alias.write_text("robot: panda\nx: &s {a: 1}\ny: [*s]\n")
+    with pytest.raises(SpecError, match=r"alias\.yaml:3:5: malformed YAML: aliases") as e:
+        load_spec(alias)
+    assert "\n" not in str(e.value)
+    with pytest.raises(SpecError, match="is a folder; give a YAML path"):
+        load_spec(tmp_path)
+    latin = tmp_path / "latin.yaml"
+    latin.write_bytes(b"robot: \xff\n")
+    with pytest.raises(SpecError, match="not UTF-8 text .byte 0xff at offset 7."):
+        load_spec(latin)
+
+
+def test_a_joint_listed_twice_is_named():
+    base = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())
+    joints = base["joints"] + [base["joints"][2]]
+    with pytest.raises(SpecError, match=r"joint\(s\) 'panda_joint3' listed more than once in joints"):
+        parse_spec({**base, "joints": joints})

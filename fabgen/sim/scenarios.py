@@ -301,7 +301,8 @@ def load_scenario_file(path: str | Path, robot: Robot) -> Scenario:
     """A scenario from a YAML file (format in the module docstring)."""
     p = Path(path)
     if not p.is_file():
-        raise ScenarioError(f"scenario file {str(path)!r} does not exist; use ring, table or a YAML file")
+        where = "is a folder" if p.is_dir() else "does not exist"
+        raise ScenarioError(f"scenario file {str(path)!r} {where}; use ring, table or a YAML file")
     data = validation.load_yaml_file(p, "scenario file", error=ScenarioError)
     try:
         return scenario_from_dict(data, robot, default_name=p.stem)
