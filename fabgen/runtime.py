@@ -28,7 +28,7 @@ import os
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -77,20 +77,11 @@ def _param_vector(values: Any, base: np.ndarray | None = None) -> np.ndarray:
     if values is None:
         return vector_from(None, base=base)
     if isinstance(values, Mapping):
-        bad = [k for k, v in values.items()
-               if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating))]
-        if bad:
-            raise TypeError(f"params {', '.join(map(repr, bad))}: values must be real numbers, got "
-                            + ", ".join(type(values[k]).__name__ for k in bad))
-        return vector_from(values, base=base)
-    if isinstance(values, (bytes, bytearray)):
+        return vector_from(values, base=base)   # values by name: real numbers, checked there
+    if isinstance(values, (bytes, bytearray, set, frozenset)) or not isinstance(values, (Sequence, np.ndarray)):
         raise TypeError(f"params is {type(values).__name__}; pass a dict by name, a vector of {N_PARAMS} "
                         "numbers or the path of a parameter file")
-    try:
-        arr = values if isinstance(values, np.ndarray) else np.asarray(list(values))
-    except TypeError:
-        raise TypeError(f"params is {type(values).__name__}; pass a dict by name, a vector of {N_PARAMS} numbers "
-                        "or the path of a parameter file") from None
+    arr = values if isinstance(values, np.ndarray) else np.asarray(list(values))
     return vector_from(_real_array(arr, "params"))
 
 

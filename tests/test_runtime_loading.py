@@ -207,7 +207,8 @@ EDITS = {
     "hash": (_set("library_sha256", "abc"), r"library_sha256 must be 64 lowercase hex digits"),
     "library path": (_set("files.library", "../panda/libpanda.so"), r"files\.library must be a file name in the "
                                                                      r"planner folder"),
-    "version 2": (_set("manifest_version", 2), r"manifest version 2, this fabgen reads version 1"),
+    "version 1": (_set("manifest_version", 1), r"manifest version 1, this fabgen reads version 2"),
+    "version 3": (_set("manifest_version", 3), r"manifest version 3, this fabgen reads version 2"),
 }
 
 
@@ -281,9 +282,10 @@ def test_strings_are_parameter_file_paths_never_vectors(planner, goal):
         with pytest.raises(ParamsFileError, match="not an existing parameter file"):
             planner.set_params(text)
     np.testing.assert_array_equal(planner.params, manual_vector())  # the failed set_params changed nothing
-    for values, pattern in (({"B_max": "8"}, r"params 'B_max': values must be real numbers, got str"),
-                            ({"B_max": True}, r"values must be real numbers, got bool"),
-                            (b"12", r"params is bytes"), (12.0, r"params is float")):
+    for values, pattern in (({"B_max": "8"}, r"parameter B_max = '8' is not a number"),
+                            ({"B_max": True}, r"parameter B_max = True is not a number"),
+                            (b"12", r"params is bytes"), (12.0, r"params is float"),
+                            (set(range(N_PARAMS)), r"params is set"), (iter(range(N_PARAMS)), r"params is range_it")):
         with pytest.raises(TypeError, match=pattern):
             planner.compute(Q0, QD, goal, params=values)
 

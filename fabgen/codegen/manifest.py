@@ -32,7 +32,8 @@ from ..layout import OBSTACLE_STRIDE, planner_layout
 from ..params import N_PARAMS, PARAM_NAMES, table_rows
 
 MANIFEST_NAME = "manifest.json"
-MANIFEST_VERSION = 1
+#: 2: library_sha256, output_bound and the <name>_layout entry point
+MANIFEST_VERSION = 2
 
 #: (name, value, description). The C macro is ``<NAME>_<name>``; 0 is success, errors are negative.
 STATUS_CODES: tuple[tuple[str, int, str], ...] = (
