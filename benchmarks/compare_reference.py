@@ -72,7 +72,7 @@ STAGES = (("limits + attractor", False, False, False), ("+ obstacles", True, Fal
 #: reference variants: (name, Jdot_sign, exact inverse: Spec.Minv = inv(M) instead of pinv(M + 1e-6 I))
 VARIANTS = (("as installed", -1, False), ("Jdot flipped", 1, False), ("Jdot flipped, inv(M)", 1, True))
 TIMING_STATES = 64
-#: every leaf's task variable at least this far from contact in the drawn states (fabgen floors x at 1e-3)
+#: every leaf's task variable at least this far from contact in the drawn states (fabgen evaluates nearer leaves at its floor x = 0.01)
 MIN_CLEARANCE = 0.05
 
 

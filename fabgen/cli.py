@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"fabgen {args.command}: error: {e}", file=sys.stderr)
         return 2
     except OSError as e:   # an output path that cannot be written: a read-only folder, a file in the way
-        hint = "; pass a writable folder as --out" if args.command == "build" else ""
+        hint = "; pass a writable folder as --out" if args.command == "build" and e.filename else ""
         print(f"fabgen {args.command}: error: {e.filename or 'a file'}: {e.strerror or e}{hint}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -248,3 +248,12 @@ def test_sim_refuses_unwritable_outputs(planner_dir, tmp_path):
     (tmp_path / "out" / "panda_ring_s0.npz").mkdir(parents=True)
     _refused(_fabgen("sim", planner_dir, "--duration", "0.5", "--out", tmp_path / "out"),
              "fabgen sim: error: ", str(tmp_path / "out" / "panda_ring_s0.npz"), "pass a writable folder as --out")
+
+
+def test_experiments_refuse_bad_sizes_before_building(tmp_path):
+    build_dir = tmp_path / "builds"
+    _refused(_fabgen("experiments", "--duration", "-1", "--out", tmp_path / "o", "--build-dir", build_dir),
+             "fabgen experiments: error: --duration: must be > 0 and at most 3600", "got -1.0")
+    _refused(_fabgen("experiments", "--trials", "0", "--out", tmp_path / "o", "--build-dir", build_dir),
+             "fabgen experiments: error: --trials must be an integer >= 1, got 0")
+    assert not build_dir.exists()

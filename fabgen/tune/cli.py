@@ -201,9 +201,9 @@ def run_experiments(args: argparse.Namespace) -> int:
     """``fabgen experiments``."""
     from fabgen.tune.experiments import ExperimentConfig, run_all
 
-    config = ExperimentConfig(trials=args.trials, test_seeds=args.test_seeds, random_sets=args.random_sets,
-                              duration=args.duration, jobs=args.jobs, seed=args.seed)
     try:
+        config = ExperimentConfig(trials=args.trials, test_seeds=args.test_seeds, random_sets=args.random_sets,
+                                  duration=args.duration, jobs=args.jobs, seed=args.seed)
         path = run_all(config, Path(args.out), Path(args.build_dir))
     except (ObjectiveError, RuntimeError) as e:
         return _error("experiments", str(e))

@@ -25,8 +25,9 @@ import numpy as np
 from fabgen.codegen.build import build_planner
 from fabgen.params import manual_vector, tuned_parameters
 from fabgen.sim.control import ControlConfig
+from fabgen.sim.scenarios import ScenarioError, check_duration
 from fabgen.tune.evaluate import RANDOM_SETS_SEED, SetResult, evaluate_sets, test_seeds
-from fabgen.tune.objective import TEST_SEED_OFFSET, EpisodeRecipe, Weights
+from fabgen.tune.objective import TEST_SEED_OFFSET, EpisodeRecipe, ObjectiveError, Weights
 from fabgen.tune.plots import plot_boxes, plot_history, plot_importances
 from fabgen.tune.report import best_trial, trial_vector
 from fabgen.tune.search_space import random_vector
@@ -48,6 +49,19 @@ class ExperimentConfig:
     duration: float = 30.0
     jobs: int = 1
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        """Refuse bad sizes before any planner is built."""
+        for name in ("trials", "test_seeds", "jobs"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ObjectiveError(f"--{name.replace('_', '-')} must be an integer >= 1, got {value!r}")
+        if isinstance(self.random_sets, bool) or not isinstance(self.random_sets, int) or self.random_sets < 0:
+            raise ObjectiveError(f"--random-sets must be an integer >= 0, got {self.random_sets!r}")
+        try:
+            check_duration(self.duration)
+        except ScenarioError as e:
+            raise ObjectiveError(f"--{e}") from None
 
 
 DEFAULTS = ExperimentConfig()
@@ -79,7 +93,7 @@ class _Runner:
         outcome = run_study(StudyConfig(self.storage, name, c.trials, c.seed, c.jobs, progress=False), recipe)
         best = best_trial(outcome.study)
         manual = [t for t in outcome.study.get_trials() if t.user_attrs.get("source") == "manual"]
-        self.studies.append({"study": name, "robot": robot, "scenario": scenario, "trials": len(outcome.study.trials),
+        self.studies.append({"study": name, "robot": robot, "scenario": scenario, "trials": outcome.complete,
                              "best_trial": best.number, "best_cost": float(best.value),
                              "manual_cost": float(manual[0].value) if manual and manual[0].value is not None else None,
                              "wall_s": round(outcome.wall_s, 1)})
