@@ -131,3 +131,18 @@ target_link_libraries(test_planner PRIVATE Threads::Threads)
 enable_testing()
 add_test(NAME reach_around_obstacle COMMAND reach_around_obstacle)
 add_test(NAME planner_wrapper COMMAND test_planner)
+
+# an outside project (tests/consumer) that links fabgen::runtime and the planner, configured, built and run
+# both ways: add_subdirectory of this folder, and find_package(fabgen_runtime) of this build folder's package
+set(_consumer_args --build-generator "${CMAKE_GENERATOR}" --build-makeprogram "${CMAKE_MAKE_PROGRAM}"
+    --build-noclean --build-options "-DFABGEN_PLANNER_DIR=${FABGEN_PLANNER_DIR}")
+add_test(NAME consumer_add_subdirectory
+  COMMAND "${CMAKE_CTEST_COMMAND}" --build-and-test "${CMAKE_CURRENT_SOURCE_DIR}/tests/consumer"
+          "${CMAKE_CURRENT_BINARY_DIR}/consumer_add_subdirectory" ${_consumer_args}
+          "-DFABGEN_RUNTIME_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}" --test-command consumer)
+if(FABGEN_RUNTIME_INSTALL)
+  add_test(NAME consumer_find_package
+    COMMAND "${CMAKE_CTEST_COMMAND}" --build-and-test "${CMAKE_CURRENT_SOURCE_DIR}/tests/consumer"
+            "${CMAKE_CURRENT_BINARY_DIR}/consumer_find_package" ${_consumer_args}
+            "-DCMAKE_PREFIX_PATH=${PROJECT_BINARY_DIR}" --test-command consumer)
+endif()

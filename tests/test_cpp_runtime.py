@@ -52,13 +52,17 @@ def test_wrapper_and_traits_compile_with_werror(panda, tmp_path):
 
 @needs_toolchain
 def test_cmake_project_builds_and_ctest_passes(panda, tmp_path):
-    """add_subdirectory of the planner folder, -Werror on the wrapper and examples, then ctest."""
+    """add_subdirectory of the planner folder, -Werror on the wrapper and examples, then ctest (which also
+    builds and runs the outside consumer project with add_subdirectory and with find_package of fabgen::runtime)."""
     build = tmp_path / "build"
     _run([CMAKE, "-S", str(CPP_RUNTIME), "-B", str(build), f"-DFABGEN_PLANNER_DIR={panda.dir}",
           "-DFABGEN_WERROR=ON", "-DCMAKE_BUILD_TYPE=Release"])
     _run([CMAKE, "--build", str(build), "-j", "2"])
     out = _run(["ctest", "--test-dir", str(build), "--output-on-failure"])
     assert "100% tests passed" in out
+    # ctest also builds and runs the outside consumer project both ways (add_subdirectory, find_package)
+    for name in ("reach_around_obstacle", "planner_wrapper", "consumer_add_subdirectory", "consumer_find_package"):
+        assert re.search(rf"Test +#\d+: {name} \.+ +Passed", out), (name, out)
     # the example on its own: the goal is reached with the obstacle present
     example = _run([str(build / "reach_around_obstacle")])
     m = re.search(r"with obstacle: reached after \d+ steps .* error ([0-9.]+) m", example)
