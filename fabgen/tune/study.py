@@ -211,8 +211,7 @@ def _sqlite_error(path: Path, e: BaseException) -> StudyError:
     """A clear error for an SQLite file that cannot be opened or written."""
     text = str(e)
     if "not a database" in text:
-        fix = "it is not an SQLite file; pass the path of a study file, or of a file that does not exist yet " \
-              "(it is created)"
+        fix = "it is not an SQLite file; pass another --storage: a study file, or a path where one is created"
     else:
         fix = "the file and its folder must be writable; fix their permissions or pass another --storage"
     return StudyError(f"cannot use the study storage {path}: {text}; {fix}")
