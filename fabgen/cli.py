@@ -61,14 +61,23 @@ def _build(args: argparse.Namespace) -> int:
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fabgen", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("robots", help="list the robots that specs can name")
+    r = sub.add_parser("robots", help="list the robots that specs can name",
+                       description="Lists the robot names a spec's `robot:` field accepts (example-robot-data "
+                                   "models); a spec may also give a URDF path instead.")
     r.add_argument("--paths", action="store_true", help="also print each URDF path")
     r.set_defaults(func=_robots)
-    c = sub.add_parser("check", help="validate a spec and build its symbolic tree (no C)")
+    c = sub.add_parser("check", help="validate a spec and build its symbolic tree (no C)",
+                       description="Validates a planner spec (every error names its field and the fix), builds "
+                                   "its symbolic tree of fabrics without generating or compiling C, and prints "
+                                   "its size: joints, collision spheres, obstacle slots, SX instructions and "
+                                   "the time it took.")
     c.add_argument("spec", help="spec YAML path or shipped spec name (panda, ur5, xarm7)")
-    c.add_argument("--json", action="store_true")
+    c.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     c.set_defaults(func=_check)
-    b = sub.add_parser("build", help="generate and compile the C planner library of a spec")
+    b = sub.add_parser("build", help="generate and compile the C planner library of a spec",
+                       description="Builds the symbolic tree of a spec, generates its C library, header, "
+                                   "manifest.json and CMake files and compiles the shared library into --out; "
+                                   "an identical build already there is reused (the cache key is the spec hash).")
     b.add_argument("spec", help="spec YAML path or shipped spec name (panda, ur5, xarm7)")
     b.add_argument("--out", help="output folder [generated/<name>/]")
     b.add_argument("--name", help="planner name, the C prefix [the spec's name]")
@@ -77,7 +86,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--max-obstacles", type=int,
                    help=f"override the spec's number of obstacle slots, 0 .. {MAX_OBSTACLES}")
     b.add_argument("--force", action="store_true", help="rebuild even if an identical build exists")
-    b.add_argument("--json", action="store_true")
+    b.add_argument("--json", action="store_true", help="print the build result as JSON on stdout")
     b.set_defaults(func=_build)
     _add_stage_parsers(sub)
     return p
