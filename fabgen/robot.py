@@ -63,16 +63,35 @@ def example_robot_data_dir() -> Path:
     raise RobotError("could not locate example-robot-data's robots folder in its installed files")
 
 
+def _urdf_files(robots: Path) -> list[Path]:
+    """Every URDF that example-robot-data ships: ``<package>/urdf/*.urdf`` and ``<package>/robots/*.urdf``."""
+    return sorted([*robots.glob("*/urdf/*.urdf"), *robots.glob("*/robots/*.urdf")])
+
+
+def _package_prefix(urdf: Path) -> str:
+    """The package folder of an example-robot-data URDF without its ``_description``/``_data`` suffix."""
+    return re.sub(r"_(description|data)$", "", urdf.parent.parent.name)
+
+
 @functools.lru_cache(maxsize=1)
 def available_robots() -> dict[str, Path]:
-    """Every robot name that :func:`load_robot` accepts, mapped to its URDF path (aliases first)."""
+    """Every robot name that :func:`load_robot` accepts, mapped to its URDF path (aliases first).
+
+    A URDF is named by its file stem; a stem that several packages ship (``anymal``) or that an alias takes
+    (``ur3``) is prefixed with the package (``anymal_b_simple_anymal``, ``ur_ur3``), so every URDF has a name.
+    """
     robots = example_robot_data_dir() / "example-robot-data" / "robots"
     out: dict[str, Path] = {}
     for alias, rel in _ALIASES.items():
         if (robots / rel).is_file():
             out[alias] = robots / rel
-    for urdf in sorted(robots.glob("*/urdf/*.urdf")):
-        out.setdefault(urdf.stem, urdf)
+    files = _urdf_files(robots)
+    stems = [urdf.stem for urdf in files]
+    for urdf in files:
+        if urdf in out.values():
+            continue
+        unique = stems.count(urdf.stem) == 1 and urdf.stem not in out
+        out[urdf.stem if unique else f"{_package_prefix(urdf)}_{urdf.stem}"] = urdf
     return out
 
 
@@ -237,9 +256,9 @@ def check_urdf(urdf: Path) -> None:
     only that the file "does not contain a valid URDF model", and it loads some broken links with mass 0).
 
     Checked: size (at most :data:`MAX_URDF_BYTES`), well-formed XML without a DTD, a ``<robot>`` root with at
-    least one named ``<link>`` and unique link names, link masses, inertias and origins (finite numbers), every
-    joint's name, type, parent and child links (links of the file), origin and axis (three finite numbers, a
-    non-zero axis), the ``<limit>`` of revolute and prismatic joints (present, with ``effort`` and
+    least one named ``<link>``, unique link names and joint names, link masses, inertias and origins (finite
+    numbers), every joint's name, type, parent and child links (links of the file), origin and axis (three
+    finite numbers, a non-zero axis), the ``<limit>`` of revolute and prismatic joints (present, with ``effort`` and
     ``velocity``, finite numbers, ``lower <= upper``), and the tree: one root link, at most one parent joint
     per link, every link connected to the root.
 
@@ -263,6 +282,8 @@ def check_urdf(urdf: Path) -> None:
         name = joint.get("name")
         if not name:
             raise RobotError(f"URDF {urdf}: <joint> number {i + 1} has no name attribute")
+        if any(name == e[0] for e in edges):
+            raise RobotError(f"URDF {urdf}: joint {name!r} is defined twice; give every joint its own name")
         edges.append((name, *_check_joint(joint, f"joint {name!r}", links, urdf)))
     _check_tree(links, edges, urdf)
 
@@ -355,19 +376,39 @@ class Robot:
 
     @property
     def frame_names(self) -> list[str]:
-        """Every frame of the reduced model (links, fixed frames, joints), universe excluded."""
-        return [f.name for f in self.model.frames if f.name != "universe"]
+        """Every frame name of the reduced model (links, fixed frames, joints), once each, universe excluded;
+        a name that a link and a joint share means the link (see :meth:`frame_id`)."""
+        return list(dict.fromkeys(f.name for f in self.model.frames if f.name != "universe"))
 
     @property
     def link_names(self) -> list[str]:
         """Frames that are URDF links (bodies), the valid names for collision spheres and goals."""
         return [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
 
+    def frame_id(self, name: str, what: str = "link") -> int:
+        """Id of frame ``name`` of the reduced model, resolved by kind.
+
+        A URDF may give a link and a joint the same name (z1's fixed joint and link ``gripperStator``,
+        so100's joint and link ``gripper``), so Pinocchio has several frames of that name. A link (body frame)
+        of that name is meant first (collision spheres and goals name links); otherwise the one frame of that
+        name (a joint frame). Raises a :class:`RobotError` listing the valid links when no frame has the
+        name, or when several frames of the same kind have it.
+        """
+        matches = [i for i, f in enumerate(self.model.frames) if f.name == name]
+        bodies = [i for i in matches if self.model.frames[i].type == pin.FrameType.BODY]
+        chosen = bodies if bodies else matches
+        if len(chosen) == 1:
+            return chosen[0]
+        if not chosen:
+            raise RobotError(f"unknown {what} {name!r} for robot {self.name}; valid links: "
+                             f"{', '.join(self.link_names)}")
+        kinds = ", ".join(str(self.model.frames[i].type) for i in chosen)
+        raise RobotError(f"{what} {name!r} of robot {self.name} is ambiguous: {len(chosen)} frames have the name "
+                         f"({kinds}); rename one of them in the URDF")
+
     def check_link(self, link: str, what: str = "link") -> None:
         """Raise a :class:`RobotError` listing the valid links when ``link`` is not a frame of the robot."""
-        if not self.model.existFrame(link):
-            raise RobotError(f"unknown {what} {link!r} for robot {self.name}; valid links: "
-                             f"{', '.join(self.link_names)}")
+        self.frame_id(link, what)
 
     # --- symbolic kinematics ------------------------------------------------------------------------
     def joint_poses(self, q: ca.SX) -> list[tuple[ca.SX, ca.SX]]:
@@ -390,8 +431,7 @@ class Robot:
 
     def frame_pose(self, q: ca.SX, frame: str, poses: list | None = None) -> tuple[ca.SX, ca.SX]:
         """World rotation (3x3) and position (3x1) of ``frame`` as CasADi SX of ``q``."""
-        self.check_link(frame, "frame")
-        f = self.model.frames[self.model.getFrameId(frame)]
+        f = self.model.frames[self.frame_id(frame, "frame")]
         Rj, pj = (poses or self.joint_poses(q))[f.parentJoint]
         return Rj @ ca.DM(f.placement.rotation), pj + Rj @ ca.DM(f.placement.translation)
 
@@ -435,6 +475,42 @@ def _classify(jm) -> tuple[str, bool]:
     if short.startswith("JointModelP") and ("Prismatic" in short or re.fullmatch(r"JointModelP[XYZ]", short)):
         return "prismatic", False
     raise RobotError(f"joint type {short} is not supported (revolute, continuous, prismatic and fixed are)")
+
+
+def _reduced_model(full: pin.Model, lock_ids: list[int], q_ref: np.ndarray) -> pin.Model:
+    """``full`` with the joints ``lock_ids`` locked at ``q_ref`` (Pinocchio's ``buildReducedModel``), also when
+    a joint shares its name with another frame (a link of the same name).
+
+    Pinocchio looks joints up by name while it reduces and refuses a name that several frames have, so such
+    joints are renamed in a copy of the model for the reduction and get their names back afterwards (the
+    locked ones become fixed-joint frames of their own name).
+    """
+    work = pin.Model(full)
+    taken = {f.name for f in full.frames}
+    renamed: dict[str, str] = {}
+    for j in range(1, full.njoints):
+        name = full.names[j]
+        if sum(f.name == name for f in full.frames) > 1:
+            tmp = f"{name}#joint"
+            while tmp in taken:
+                tmp += "#"
+            taken.add(tmp)
+            renamed[tmp] = name
+            work.names[j] = tmp
+            for i, f in enumerate(work.frames):
+                if f.type == pin.FrameType.JOINT and f.name == name and f.parentJoint == j:
+                    frame = work.frames[i]
+                    frame.name = tmp
+                    work.frames[i] = frame
+    reduced = pin.buildReducedModel(work, lock_ids, q_ref)
+    for j in range(1, reduced.njoints):
+        reduced.names[j] = renamed.get(reduced.names[j], reduced.names[j])
+    for i, f in enumerate(reduced.frames):
+        if f.name in renamed:
+            frame = reduced.frames[i]
+            frame.name = renamed[f.name]
+            reduced.frames[i] = frame
+    return reduced
 
 
 def load_robot(source: str | os.PathLike, joints: Sequence[str] | None = None,
@@ -486,7 +562,7 @@ def load_robot(source: str | os.PathLike, joints: Sequence[str] | None = None,
         else:
             q_ref[jm.idx_q] = value
         lock_ids.append(jid)
-    model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full
+    model = _reduced_model(full, lock_ids, q_ref) if lock_ids else full
     # The FK walker needs parents before children, and q is indexed by joint id: q is in tree order.
     tree_order = [model.names[j] for j in range(1, model.njoints)]
     if tree_order != joints:

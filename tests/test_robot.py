@@ -7,7 +7,7 @@ import pytest
 
 from fabgen.robot import RobotError, available_robots, load_robot
 
-ROBOTS = {"panda": [f"panda_joint{i}" for i in range(1, 8)], "ur5": None, "xarm7": None,
+ROBOTS = {"panda": [f"panda_joint{i}" for i in range(1, 8)], "ur5": None, "xarm7": None, "z1": None, "so100": None,
           # prismatic (aligned and unaligned) finger joints actuated; continuous joints
           "panda_fingers": None, "double_pendulum_continuous": None}
 
@@ -39,7 +39,7 @@ def test_fk_and_jacobians_match_pinocchio(name):
         pin.updateFramePlacements(robot.model, data)
         res = f(qv)
         for k, fr in enumerate(frames):
-            fid = robot.model.getFrameId(fr)
+            fid = robot.frame_id(fr)
             M = data.oMf[fid]
             J = pin.getFrameJacobian(robot.model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             np.testing.assert_allclose(np.array(res[4 * k]), M.rotation, atol=1e-10, rtol=0)
@@ -176,10 +176,61 @@ def test_equal_limits_of_an_actuated_joint(tmp_path):
 
 
 def test_every_shipped_robot_passes_the_urdf_check():
+    import xml.etree.ElementTree as ET
+
     from fabgen.robot import check_urdf
 
-    for path in available_robots().values():
-        check_urdf(path)   # raises on a false alarm
+    robots = available_robots()
+    assert len(set(robots.values())) == len(robots)   # one name per URDF
+    for path in robots.values():
+        if ET.parse(path).getroot().find("link") is None:   # example-robot-data ships an empty ur3.urdf
+            with pytest.raises(RobotError, match=rf"^URDF {path}: no <link> element"):
+                check_urdf(path)
+        else:
+            check_urdf(path)   # raises on a false alarm
+
+
+def test_every_urdf_of_example_robot_data_has_a_name():
+    from fabgen.robot import example_robot_data_dir
+
+    root = example_robot_data_dir() / "example-robot-data" / "robots"
+    shipped = {p.resolve() for p in root.rglob("*.urdf")}
+    assert shipped == {p.resolve() for p in available_robots().values()}
+    assert available_robots()["kinova"].parent.name == "robots"   # <package>/robots/*.urdf are found too
+
+
+def test_duplicate_joint_names_are_refused(tmp_path):
+    text = _tiny("a b revolute", "b c revolute").replace("name='j1'", "name='j0'")
+    with pytest.raises(RobotError, match="joint 'j0' is defined twice"):
+        load_robot(str(_urdf_file(tmp_path, text=text)))
+
+
+# URDFs whose links and joints share names: z1 (fixed joint and link gripperStator), so100 (joint and link gripper)
+_CLASHES = {"z1": ("gripperStator", [f"joint{i}" for i in range(1, 7)]),
+            "so100": ("gripper", ["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll"])}
+
+
+@pytest.mark.parametrize("name", list(_CLASHES))
+def test_a_name_shared_by_a_link_and_a_joint_resolves_by_kind(name):
+    link, joints = _CLASHES[name]
+    full = load_robot(name).full_model
+    kinds = {f.type for f in full.frames if f.name == link}
+    assert pin.FrameType.BODY in kinds and len(kinds) == 2   # the clash is in the model
+    robot = load_robot(name, joints)   # the rest is locked (so100's joint "gripper" included)
+    assert link in robot.link_names and robot.joint_names == joints
+    fid = robot.frame_id(link)
+    assert robot.model.frames[fid].type == pin.FrameType.BODY
+    # the body frame's pose, against Pinocchio's own FK of the link (looked up by name and kind)
+    data = robot.model.createData()
+    qv = robot.random_configuration(np.random.default_rng(3))
+    pin.framesForwardKinematics(robot.model, data, robot.pinocchio_q(qv))
+    M = data.oMf[robot.model.getFrameId(link, pin.FrameType.BODY)]
+    R, p = robot.fk_function([link])(qv)
+    np.testing.assert_allclose(np.array(p).ravel(), M.translation, atol=1e-12)
+    np.testing.assert_allclose(np.array(R), M.rotation, atol=1e-12)
+    # the reduced model keeps the original names of joints and locked joints' frames
+    assert [robot.model.names[j] for j in range(1, robot.model.njoints)] == joints
+    assert not any("#" in f.name for f in robot.model.frames)
 
 
 def test_no_actuated_joint():
