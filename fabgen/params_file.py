@@ -3,16 +3,22 @@
 ::
 
     params: {m_base: 0.23, k_geo_col: 0.05, ...}   # any subset; missing names keep their manual value
-    meta: {study: panda-ring-s0, trial: 41, cost: 0.21}
+    meta: {planner: panda, spec_hash: 3f1c..., study: panda-ring-s0, trial: 41, cost: 0.21}
 
 A bare mapping of names to values (no ``params`` key) is read too. ``.json`` files are written as JSON,
 everything else as YAML (JSON is read by the same YAML parser). ``fabgen sim --params FILE`` reads them;
 the tuner writes its best parameters with :func:`save_params_file`.
+
+``meta.planner`` and ``meta.spec_hash`` name the planner a set was tuned for (its ``manifest.json`` name and
+spec hash); :func:`read_params_file` returns them (from ``meta.objective`` in files written before these
+two fields existed, ``None`` where a file records neither) so that a caller can tell a set tuned for another
+planner (:meth:`ParamsFile.mismatch`).
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -38,8 +44,33 @@ def save_params_file(path: str | Path, vec, meta: dict[str, Any] | None = None) 
     return p
 
 
+@dataclass(frozen=True)
+class ParamsFile:
+    """A parameter file as read: the full vector and the planner it was tuned for (``None``: not recorded)."""
+
+    path: Path
+    vector: np.ndarray
+    planner: str | None
+    spec_hash: str | None
+
+    def mismatch(self, planner: str, spec_hash: str) -> str | None:
+        """What differs between the planner this set was tuned for and ``planner`` / ``spec_hash`` (the
+        planner it is about to be used with), or ``None`` when both match or the file records neither."""
+        if self.planner is None and self.spec_hash is None:
+            return None
+        if (self.planner, self.spec_hash) == (planner, spec_hash):
+            return None
+        return (f"{self.path} was tuned for planner {self.planner or '?'} (spec hash "
+                f"{(self.spec_hash or '?')[:12]}), not for planner {planner} (spec hash {spec_hash[:12]})")
+
+
 def load_params_file(path: str | Path) -> np.ndarray:
     """The full parameter vector of a file (bounds are not enforced: the planner takes any finite value)."""
+    return read_params_file(path).vector
+
+
+def read_params_file(path: str | Path) -> ParamsFile:
+    """The vector of a file and the planner recorded in its ``meta`` (see the module docstring)."""
     p = Path(path)
     if not p.is_file():
         where = "is a folder" if p.is_dir() else "does not exist"
@@ -50,6 +81,20 @@ def load_params_file(path: str | Path) -> np.ndarray:
     if not isinstance(values, dict):
         raise ParamsFileError(f"parameter file {p} must hold a mapping 'params: {{name: value}}'")
     try:
-        return vector_from(values)
+        vector = vector_from(values)
     except (KeyError, ValueError, TypeError) as e:
         raise ParamsFileError(f"parameter file {p}: {e}") from None
+    meta = doc.get("meta", {}) if "params" in doc else {}
+    if not isinstance(meta, dict):
+        raise ParamsFileError(f"parameter file {p}: meta must be a mapping, got {meta!r}")
+    objective = meta.get("objective")
+    older = objective if isinstance(objective, dict) else {}
+    return ParamsFile(p, vector, _text(meta.get("planner", older.get("planner")), p, "planner"),
+                      _text(meta.get("spec_hash", older.get("spec_hash")), p, "spec_hash"))
+
+
+def _text(value: Any, path: Path, key: str) -> str | None:
+    """An optional string field of ``meta``."""
+    if value is not None and not isinstance(value, str):
+        raise ParamsFileError(f"parameter file {path}: meta.{key} must be a string, got {value!r}; fix or remove it")
+    return value

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fabgen.tune.objective import TEST_SEED_OFFSET, ObjectiveError, Weights
+from fabgen.tune.objective import DEFAULT_TEST_SEEDS, TEST_SEED_OFFSET, ObjectiveError, Weights
 
 #: exit code of a usage or input error (as the rest of fabgen)
 EXIT_USAGE = 2
@@ -51,7 +51,9 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "(seeds SEED .. SEED+K-1) [1]")
     p.add_argument("--storage", default=None,
                    help="SQLite file or Optuna RDB URL (postgresql://...) [PLANNER_DIR/tune/studies.db]")
-    p.add_argument("--study", default=None, help="study name [PLANNER-SCENARIO-sSEED-kK]")
+    p.add_argument("--study", default=None,
+                   help="study name [PLANNER-SCENARIO-sSEED-kK; a scenario file adds 8 hex digits of its content's "
+                        "SHA-256, so an edited file starts a new study]")
     p.add_argument("--jobs", type=int, default=1, help="worker processes on this machine [1]")
     p.add_argument("--heartbeat", type=int, default=None, metavar="S",
                    help="seconds between two heartbeats of a running trial; a trial silent for 3 heartbeats "
@@ -70,14 +72,25 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
         "evaluate", help="compare parameter sets on randomized test episodes",
         description=f"Runs every parameter set on the same randomized test episodes, scenario seeds "
                     f"{TEST_SEED_OFFSET} + i (disjoint from the tuning seeds), and reports mean and spread of the "
-                    f"cost and each metric, success and contact rates, and a box plot.")
+                    f"cost and each metric, success and contact rates, and a box plot. A scenario file is one "
+                    f"fixed scenario (the format describes no randomization): it is evaluated once per set. A "
+                    f"parameter file tuned for another planner (best.yaml records the planner's name and spec "
+                    f"hash) is refused unless --allow-transfer.")
     _add_objective_args(p)
     p.add_argument("--params", nargs="+", default=["manual"], metavar="SET",
                    help="manual, random:N (N random sets from the search space) or parameter files [manual]")
-    p.add_argument("--seeds", type=int, default=20, help="number of test episodes [20]")
-    p.add_argument("--seed-offset", type=int, default=TEST_SEED_OFFSET,
-                   help=f"first test scenario seed [{TEST_SEED_OFFSET}]")
-    p.add_argument("--out", default=None, help="folder of the box plot and JSON [PLANNER_DIR/evaluate]")
+    p.add_argument("--seeds", type=int, default=None,
+                   help=f"number of test episodes of ring or table [{DEFAULT_TEST_SEEDS}]; a scenario file is "
+                        f"evaluated once")
+    p.add_argument("--seed-offset", type=int, default=None,
+                   help=f"first test scenario seed of ring or table [{TEST_SEED_OFFSET}]")
+    p.add_argument("--allow-transfer", action="store_true",
+                   help="use parameter files tuned for another planner (another name or spec hash), with a note "
+                        "(a transfer across robots or specs)")
+    p.add_argument("--out", default=None,
+                   help="folder of the box plot and JSON [PLANNER_DIR/evaluate/NAME, one per evaluation: "
+                        "SCENARIO-SETS-nN-HASH]")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_evaluate)
     return p
 
@@ -86,8 +99,14 @@ def add_experiments_parser(subparsers: Any) -> argparse.ArgumentParser:
     """The ``experiments`` subcommand (the paper's experiments, see :mod:`fabgen.tune.experiments`)."""
     from fabgen.tune.experiments import DEFAULTS
 
-    p = subparsers.add_parser("experiments", help="run the paper's tuning experiments and write docs/results.md")
-    p.add_argument("--out", default="docs", help="folder of results.md and the figures [docs]")
+    p = subparsers.add_parser(
+        "experiments", help="run the paper's tuning experiments and write results.md with its figures",
+        description="Tunes the Panda on ring and table and the UR5 and xArm7 on ring (one study each, resumable "
+                    "in BUILD_DIR/experiments.db), evaluates the tuned, manual and random parameter sets on "
+                    "held-out test episodes, and writes results.md and figures/ into --out, by default the build "
+                    "folder. The repository's results page is regenerated deliberately: "
+                    "`fabgen experiments --out docs`.")
+    p.add_argument("--out", default=None, help="folder of results.md and the figures [--build-dir]")
     p.add_argument("--build-dir", default="generated/experiments", help="planner builds [generated/experiments]")
     p.add_argument("--trials", type=int, default=DEFAULTS.trials, help=f"trials per study [{DEFAULTS.trials}]")
     p.add_argument("--test-seeds", type=int, default=DEFAULTS.test_seeds,
@@ -97,6 +116,7 @@ def add_experiments_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=DEFAULTS.duration, help="episode length [s] [30]")
     p.add_argument("--jobs", type=int, default=DEFAULTS.jobs, help=f"workers per study [{DEFAULTS.jobs}]")
     p.add_argument("--seed", type=int, default=DEFAULTS.seed, help=f"tuning seed [{DEFAULTS.seed}]")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run_experiments)
     return p
 
@@ -107,8 +127,15 @@ def _error(command: str, message: str) -> int:
 
 
 def default_study_name(planner: str, scenario: str, seed: int, episodes: int, weights: Weights) -> str:
-    """``PLANNER-SCENARIO-sSEED-kK`` (plus the weights when they are not the paper's)."""
+    """``PLANNER-SCENARIO-sSEED-kK`` (plus the weights when they are not the paper's); for a scenario file,
+    ``SCENARIO`` is its stem and the first 8 hex digits of its content's SHA-256, so that a file edited in
+    place gives a new study, as an edited spec gives a new build."""
+    from fabgen.tune.objective import scenario_sha256
+
+    digest = scenario_sha256(scenario)
     scen = re.sub(r"[^A-Za-z0-9_.]+", "_", Path(scenario).stem if scenario.endswith((".yaml", ".yml")) else scenario)
+    if digest is not None:
+        scen += f"-{digest[:8]}"
     name = f"{planner}-{scen}-s{seed}-k{episodes}"
     if weights != Weights.paper():
         name += f"-w{weights.dist:g}_{weights.path:g}_{weights.clear:g}"
@@ -119,7 +146,7 @@ def run_tune(args: argparse.Namespace) -> int:
     """``fabgen tune``: exit 0 when the study has its total, 2 on bad input, 128 + N after signal N."""
     from fabgen.codegen.manifest import load_manifest
     from fabgen.runtime import PlannerLoadError
-    from fabgen.tune.objective import EpisodeRecipe, check_planner_dir
+    from fabgen.tune.objective import EpisodeRecipe, check_planner_dir, is_fixed_scenario
     from fabgen.tune.report import finite_complete
     from fabgen.tune.study import StudyConfig, StudyError, run_study, storage_url
     from fabgen.tune.workflow import OutputError, prepare_folder, write_outputs
@@ -129,9 +156,14 @@ def run_tune(args: argparse.Namespace) -> int:
         weights = Weights.parse(args.weights)
         if args.episodes < 1:
             raise ObjectiveError(f"--episodes must be at least 1, got {args.episodes}")
+        if args.episodes > 1 and is_fixed_scenario(args.scenario):
+            raise ObjectiveError(f"--episodes {args.episodes}: scenario file {args.scenario} is one fixed scenario "
+                                 f"(a scenario file describes no randomization), so its {args.episodes} episodes "
+                                 f"would be identical; leave out --episodes, or tune on ring or table")
         recipe = EpisodeRecipe(str(planner_dir), args.scenario, args.seed, args.episodes, weights, args.duration)
         recipe.build()  # fail fast on a bad scenario or planner, before any worker starts
-        name = load_manifest(planner_dir)["name"]
+        manifest = load_manifest(planner_dir)
+        name = manifest["name"]
         study_name = args.study or default_study_name(name, args.scenario, args.seed, args.episodes, weights)
         storage = args.storage or str(planner_dir / "tune" / "studies.db")
         if "://" not in storage:
@@ -150,7 +182,7 @@ def run_tune(args: argparse.Namespace) -> int:
                   f"the same command to resume", file=sys.stderr)
             if not finite_complete(outcome.study):
                 return 128 + outcome.signal
-        summary = write_outputs(outcome.study, out, name, plots=not args.no_plots)
+        summary = write_outputs(outcome.study, out, name, manifest["spec_hash"], plots=not args.no_plots)
     except (ObjectiveError, StudyError, PlannerLoadError, OutputError) as e:
         return _error("tune", str(e))
     summary.update({"storage": storage, "new_trials": outcome.new_trials, "wall_s": round(outcome.wall_s, 3),
@@ -170,27 +202,48 @@ def run_tune(args: argparse.Namespace) -> int:
 
 
 def run_evaluate(args: argparse.Namespace) -> int:
-    """``fabgen evaluate``."""
-    from fabgen.runtime import PlannerLoadError
+    """``fabgen evaluate``: a tqdm bar per episode on stderr (not with --quiet or --json), notes on stderr."""
+    from fabgen.codegen.manifest import load_manifest
     from fabgen.params_file import ParamsFileError
+    from fabgen.runtime import PlannerLoadError
+    from fabgen.tune.evaluate import evaluation_seeds, parse_param_sets
     from fabgen.tune.objective import check_planner_dir
-    from fabgen.tune.workflow import OutputError, evaluate_and_plot, prepare_folder
+    from fabgen.tune.workflow import OutputError, evaluate_and_plot, evaluation_name, prepare_folder
 
+    bar = None
     try:
         planner_dir = check_planner_dir(args.planner_dir)
         weights = Weights.parse(args.weights)
-        out = Path(args.out) if args.out else planner_dir / "evaluate"
+        manifest = load_manifest(planner_dir)
+        seeds = evaluation_seeds(args.scenario, args.seeds, args.seed_offset)
+        sets = parse_param_sets(args.params, manifest["name"], manifest["spec_hash"], args.allow_transfer)
+        for note in sets.notes:
+            print(f"fabgen evaluate: {note}", file=sys.stderr)
+        out = Path(args.out) if args.out else planner_dir / "evaluate" / evaluation_name(
+            args.scenario, args.params, sets, seeds, weights, args.duration)
         prepare_folder(out, "--out")
-        report = evaluate_and_plot(planner_dir, args.scenario, args.params, args.seeds, args.seed_offset, weights,
-                                   args.duration, out)
+        if not (args.quiet or args.json):
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=len(sets.vectors) * (1 if seeds is None else len(seeds)), desc="evaluate",
+                       unit="episode", dynamic_ncols=True)
+        report = evaluate_and_plot(planner_dir, args.scenario, sets, seeds, weights, args.duration, out,
+                                   on_episode=None if bar is None else bar.update)
     except (ObjectiveError, ParamsFileError, PlannerLoadError, OutputError) as e:
         return _error("evaluate", str(e))
+    finally:
+        if bar is not None:
+            bar.close()
     if args.json:
         print(json.dumps(report, indent=2))
     else:
         from fabgen.tune.evaluate import results_table
 
-        print(f"{args.scenario}: {args.seeds} test episodes, seeds {args.seed_offset}..{args.seed_offset + args.seeds - 1}")
+        if seeds is None:
+            print(f"{args.scenario}: a fixed scenario (a scenario file describes no randomization): 1 episode "
+                  f"per set")
+        else:
+            print(f"{args.scenario}: {len(seeds)} test episodes, seeds {seeds[0]}..{seeds[-1]}")
         print(results_table(report["sets"]))
         for k, v in report["files"].items():
             print(f"{k:12s} {v}")
@@ -198,13 +251,18 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
 
 def run_experiments(args: argparse.Namespace) -> int:
-    """``fabgen experiments``."""
+    """``fabgen experiments``: one line on stderr per study and evaluation (not with --quiet)."""
     from fabgen.tune.experiments import ExperimentConfig, run_all
+
+    def progress(line: str) -> None:
+        print(f"fabgen experiments: {line}", file=sys.stderr, flush=True)
 
     try:
         config = ExperimentConfig(trials=args.trials, test_seeds=args.test_seeds, random_sets=args.random_sets,
                                   duration=args.duration, jobs=args.jobs, seed=args.seed)
-        path = run_all(config, Path(args.out), Path(args.build_dir))
+        build_dir = Path(args.build_dir)
+        path = run_all(config, Path(args.out) if args.out else build_dir, build_dir,
+                       progress=None if args.quiet else progress)
     except (ObjectiveError, RuntimeError) as e:
         return _error("experiments", str(e))
     print(f"wrote {path}")

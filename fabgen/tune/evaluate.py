@@ -3,7 +3,8 @@
 Test episodes use the scenario seeds ``TEST_SEED_OFFSET + i`` (i = 0 .. n-1), disjoint from the tuning seeds
 ``seed .. seed + K - 1`` of ``fabgen tune`` for any ``seed`` + ``K`` below 1e6. Parameter sets are named on
 the command line as ``manual``, ``random:N`` (N sets drawn uniformly / log-uniformly from the Table 1 search
-space, the i-th with ``numpy.random.default_rng([RANDOM_SETS_SEED, i])``) or a parameter file.
+space, the i-th with ``numpy.random.default_rng([RANDOM_SETS_SEED, i])``) or a parameter file. A scenario
+file is one fixed scenario (the format describes no randomization): it is evaluated once per set.
 """
 
 from __future__ import annotations
@@ -11,23 +12,46 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
 from fabgen.params import manual_vector
-from fabgen.params_file import load_params_file
-from fabgen.tune.objective import (EPISODE_METRICS, TEST_SEED_OFFSET, EpisodeObjective, ObjectiveError, Weights,
-                                   compiled_policy, episode_cost)
+from fabgen.params_file import read_params_file
+from fabgen.tune.objective import (DEFAULT_TEST_SEEDS, EPISODE_METRICS, TEST_SEED_OFFSET, EpisodeObjective,
+                                   ObjectiveError, Weights, compiled_policy, episode_cost, is_fixed_scenario)
 from fabgen.tune.search_space import random_vector
 
 #: Root seed of the ``random:N`` parameter sets.
 RANDOM_SETS_SEED = 7
 
 
-def parse_param_sets(items: list[str]) -> dict[str, np.ndarray]:
-    """``manual``, ``random:N`` or a file path -> ``{label: vector}`` (labels: manual, random-0.., file stem)."""
+@dataclass(frozen=True)
+class ParamSets:
+    """Parameter sets by label, with what the command line should tell the user about them.
+
+    Attributes:
+        vectors: ``{label: full parameter vector}`` in command-line order.
+        tuned_for: for each set read from a file, the planner it records (``{"planner", "spec_hash"}``,
+            ``None`` values where the file records none).
+        notes: one line per set used on a planner it was not tuned for, or that records no planner.
+    """
+
+    vectors: dict[str, np.ndarray]
+    tuned_for: dict[str, dict[str, str | None]]
+    notes: list[str]
+
+
+def parse_param_sets(items: list[str], planner: str, spec_hash: str, allow_transfer: bool = False) -> ParamSets:
+    """``manual``, ``random:N`` or a file path -> the sets (labels: manual, random-0.., file stem, or the
+    folder of a ``best.yaml``), for the planner named ``planner`` with spec hash ``spec_hash``.
+
+    A file tuned for another planner (another name or spec hash) is refused unless ``allow_transfer``; then
+    it is used with a note, as is a file that records no planner (written before files named it).
+    """
     sets: dict[str, np.ndarray] = {}
+    tuned_for: dict[str, dict[str, str | None]] = {}
+    notes: list[str] = []
     for item in items:
         if item == "manual":
             sets["manual"] = manual_vector()
@@ -45,10 +69,23 @@ def parse_param_sets(items: list[str]) -> dict[str, np.ndarray]:
             label = path.parent.name if path.stem == "best" and path.parent.name else path.stem
             while label in sets:
                 label += "'"
-            sets[label] = load_params_file(path)
+            pf = read_params_file(path)
+            mismatch = pf.mismatch(planner, spec_hash)
+            if mismatch is not None and not allow_transfer:
+                raise ObjectiveError(f"{mismatch}; parameters tuned for one planner need not suit another: "
+                                     f"evaluate them on the planner they were tuned for, or pass "
+                                     f"--allow-transfer to use them here on purpose (a transfer across robots "
+                                     f"or specs)")
+            if mismatch is not None:
+                notes.append(f"note: {mismatch}; used as a transfer (--allow-transfer)")
+            elif pf.planner is None and pf.spec_hash is None:
+                notes.append(f"note: {path} records no planner (meta.planner, meta.spec_hash); it cannot be "
+                             f"checked against planner {planner}")
+            sets[label] = pf.vector
+            tuned_for[label] = {"planner": pf.planner, "spec_hash": pf.spec_hash}
     if not sets:
         raise ObjectiveError("no parameter sets given; pass e.g. --params manual random:7 best.yaml")
-    return sets
+    return ParamSets(sets, tuned_for, notes)
 
 
 def test_seeds(n: int, offset: int = TEST_SEED_OFFSET) -> list[int]:
@@ -56,6 +93,26 @@ def test_seeds(n: int, offset: int = TEST_SEED_OFFSET) -> list[int]:
     if n < 1:
         raise ObjectiveError(f"--seeds must be at least 1, got {n}")
     return [offset + i for i in range(n)]
+
+
+def evaluation_seeds(scenario: str, n_seeds: int | None, seed_offset: int | None) -> list[int] | None:
+    """Seeds of the test episodes of ``scenario`` (``None`` values: the defaults, 20 seeds from
+    :data:`TEST_SEED_OFFSET`); ``None`` for a scenario file, which is one fixed scenario evaluated once.
+
+    A scenario file has no randomization, so N seeds would be N identical episodes: ``n_seeds`` > 1 or a
+    ``seed_offset`` with a file is refused, not run.
+    """
+    if not is_fixed_scenario(scenario):
+        return test_seeds(DEFAULT_TEST_SEEDS if n_seeds is None else n_seeds,
+                          TEST_SEED_OFFSET if seed_offset is None else seed_offset)
+    if n_seeds is not None and n_seeds != 1:
+        raise ObjectiveError(f"--seeds {n_seeds}: scenario file {scenario} is one fixed scenario (a scenario file "
+                             f"describes no randomization), so its {n_seeds} episodes would be identical; leave "
+                             f"out --seeds (one episode per set) or evaluate on ring or table")
+    if seed_offset is not None:
+        raise ObjectiveError(f"--seed-offset: scenario file {scenario} is one fixed scenario and has no seeds; "
+                             f"leave out --seed-offset")
+    return None
 
 
 @dataclass(frozen=True)
@@ -82,14 +139,18 @@ class SetResult:
         return out
 
 
-def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.ndarray], seeds: list[int],
-                  weights: Weights, duration: float | None = None) -> list[SetResult]:
-    """Run every parameter set on the same test episodes (scenes compiled once)."""
-    objective = EpisodeObjective(compiled_policy(planner_dir), scenario, seeds, weights, duration)
+def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.ndarray], seeds: list[int] | None,
+                  weights: Weights, duration: float | None = None,
+                  on_episode: Callable[[], None] | None = None) -> list[SetResult]:
+    """Run every parameter set on the same test episodes (scenes compiled once); ``seeds`` ``None``: the one
+    episode of a fixed scenario file. ``on_episode`` is called after every episode."""
+    # a scenario file ignores the seed: one instance, whatever its value
+    objective = EpisodeObjective(compiled_policy(planner_dir), scenario, [0] if seeds is None else seeds, weights,
+                                 duration)
     results = []
     for label, vec in sets.items():
         episodes = []
-        for r in objective.episodes(vec):
+        for r in objective.episodes(vec, on_episode):
             e = {k: getattr(r.metrics, k) for k in EPISODE_METRICS}
             e["cost"] = episode_cost(r.metrics, weights)
             e["seed"] = r.scenario.seed
@@ -98,20 +159,23 @@ def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.nda
     return results
 
 
-def _pm(s: dict[str, Any]) -> str:
+def _pm(s: dict[str, Any], episodes: int) -> str:
     if s["mean"] is None:
         return "-"
-    return f"{s['mean']:.3g} ± {s['std']:.2g}"
+    return f"{s['mean']:.3g}" if episodes == 1 else f"{s['mean']:.3g} ± {s['std']:.2g}"
 
 
 def results_table(stats: list[dict[str, Any]]) -> str:
-    """Plain-text table, one row per parameter set."""
+    """Plain-text table, one row per parameter set: mean ± sd over its episodes (the value of a single
+    episode alone)."""
     head = (f"{'set':24s} {'cost':>16s} {'c_dist':>14s} {'c_path':>14s} {'c_clear':>14s} {'success':>8s} "
             f"{'contact':>8s} {'failed':>7s}")
     rows = [head]
     for s in stats:
-        rows.append(f"{s['label'][:24]:24s} {_pm(s['cost']):>16s} {_pm(s['c_dist']):>14s} {_pm(s['c_path']):>14s} "
-                    f"{_pm(s['c_clear']):>14s} {s['success_rate']:>8.0%} {s['contact_rate']:>8.0%} "
+        n = s["episodes"]
+        rows.append(f"{s['label'][:24]:24s} {_pm(s['cost'], n):>16s} {_pm(s['c_dist'], n):>14s} "
+                    f"{_pm(s['c_path'], n):>14s} {_pm(s['c_clear'], n):>14s} {s['success_rate']:>8.0%} "
+                    f"{s['contact_rate']:>8.0%} "
                     f"{s['failure_rate']:>7.0%}")
     return "\n".join(rows)
 

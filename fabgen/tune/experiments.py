@@ -8,7 +8,10 @@
 
 Every study tunes on the fixed scenario of ``seed`` (as in the paper) with the manual parameters as trial 0;
 every comparison runs on the same held-out test episodes (seeds ``TEST_SEED_OFFSET + i``). Studies live in
-one SQLite file under the build folder, so a rerun with the same options reuses them.
+one SQLite file under the build folder, so a rerun with the same options reuses them. ``results.md`` and its
+figures go to the output folder (``fabgen experiments`` defaults it to the build folder; the repository's
+``docs/results.md`` is regenerated on purpose with ``--out docs``). A ``progress`` callback gets one line
+before and after each of the :data:`N_STUDIES` studies and :data:`N_EVALUATIONS` evaluations.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -37,6 +40,8 @@ from fabgen.tune.study import StudyConfig, run_study
 TRANSFER_ROBOTS = ("ur5", "xarm7")
 #: obstacle slots of the experiment planners (ring and table both have 10 spheres)
 MAX_OBSTACLES = 10
+#: studies and evaluations of one run: the Panda on ring and table, each transfer robot on ring
+N_STUDIES = N_EVALUATIONS = 2 + len(TRANSFER_ROBOTS)
 
 
 @dataclass(frozen=True)
@@ -70,8 +75,12 @@ DEFAULTS = ExperimentConfig()
 class _Runner:
     """Builds planners and runs studies on one storage, remembering what it did for the report."""
 
-    def __init__(self, config: ExperimentConfig, out: Path, build_dir: Path) -> None:
+    def __init__(self, config: ExperimentConfig, out: Path, build_dir: Path,
+                 progress: Callable[[str], None] | None) -> None:
         self.config, self.out, self.build_dir = config, out, build_dir.resolve()
+        self.progress = progress or (lambda line: None)
+        self.n_evaluations = 0
+        self.figure_names = ["history"]   # the study figures of Panda / ring that were drawn
         self.figures = out / "figures"
         self.figures.mkdir(parents=True, exist_ok=True)
         self.build_dir.mkdir(parents=True, exist_ok=True)
@@ -83,6 +92,7 @@ class _Runner:
 
     def planner(self, robot: str) -> Path:
         if robot not in self.planners:
+            self.progress(f"planner {robot}: building (or reusing) {self.build_dir / robot}")
             self.planners[robot] = build_planner(robot, out_dir=self.build_dir / robot, max_obstacles=MAX_OBSTACLES).dir
         return self.planners[robot]
 
@@ -90,8 +100,11 @@ class _Runner:
         c = self.config
         recipe = EpisodeRecipe(str(self.planner(robot)), scenario, c.seed, 1, self.weights, c.duration)
         name = f"{robot}-{scenario}-s{c.seed}-n{c.trials}-d{c.duration:g}"
+        self.progress(f"study {len(self.studies) + 1}/{N_STUDIES} {name}: tuning {c.trials} trials ...")
         outcome = run_study(StudyConfig(self.storage, name, c.trials, c.seed, c.jobs, progress=False), recipe)
         best = best_trial(outcome.study)
+        self.progress(f"study {len(self.studies) + 1}/{N_STUDIES} {name}: {outcome.complete} trials "
+                      f"({outcome.new_trials} new) in {outcome.wall_s:.1f} s, best cost {best.value:.4f}")
         manual = [t for t in outcome.study.get_trials() if t.user_attrs.get("source") == "manual"]
         self.studies.append({"study": name, "robot": robot, "scenario": scenario, "trials": outcome.complete,
                              "best_trial": best.number, "best_cost": float(best.value),
@@ -100,7 +113,15 @@ class _Runner:
         return trial_vector(best), outcome.study
 
     def evaluate(self, robot: str, scenario: str, sets: dict[str, np.ndarray]) -> list[SetResult]:
-        return evaluate_sets(self.planner(robot), scenario, sets, self.seeds, self.weights, self.config.duration)
+        self.n_evaluations += 1
+        what = f"evaluation {self.n_evaluations}/{N_EVALUATIONS} {robot} on {scenario}"
+        self.progress(f"{what}: {len(sets)} sets x {len(self.seeds)} test episodes ...")
+        t0 = time.perf_counter()
+        results = evaluate_sets(self.planner(robot), scenario, sets, self.seeds, self.weights, self.config.duration)
+        best = min(results, key=lambda r: float(np.mean(r.costs)))
+        self.progress(f"{what}: done in {time.perf_counter() - t0:.1f} s, lowest mean cost {best.label} "
+                      f"{np.mean(best.costs):.4f}")
+        return results
 
 
 def _md_table(results: list[SetResult], prefix: str = "") -> list[str]:
@@ -118,13 +139,19 @@ def _md_table(results: list[SetResult], prefix: str = "") -> list[str]:
     return lines
 
 
-def run_all(config: ExperimentConfig, out: Path, build_dir: Path) -> Path:
-    """Run the three experiments and write ``out/results.md`` with figures under ``out/figures``."""
+def run_all(config: ExperimentConfig, out: Path, build_dir: Path,
+            progress: Callable[[str], None] | None = None) -> Path:
+    """Run the three experiments and write ``out/results.md`` with figures under ``out/figures``;
+    ``progress`` gets a line before and after each study and evaluation."""
     t0 = time.perf_counter()
-    run = _Runner(config, out, build_dir)
+    run = _Runner(config, out, build_dir, progress)
     ring_best, ring_study = run.tune("panda", "ring")
     plot_history(ring_study, run.figures / "history_panda_ring.png")
-    plot_importances(ring_study, run.figures / "importances_panda_ring.png")
+    try:
+        plot_importances(ring_study, run.figures / "importances_panda_ring.png")
+        run.figure_names.append("importances")
+    except ValueError as e:   # too few trials (--trials 1)
+        run.progress(f"no importance figure: {e}")
 
     sets = {"manual": manual_vector()}
     sets.update({f"random-{i}": random_vector(np.random.default_rng([RANDOM_SETS_SEED, i]))
@@ -183,7 +210,7 @@ def _markdown(run: _Runner, exp1: list[SetResult], cross: dict[str, list[SetResu
         man = "-" if s["manual_cost"] is None else f"{s['manual_cost']:.4f}"
         lines.append(f"| {s['study']} | {s['robot']} | {s['scenario']} | {s['trials']} | {man} | {s['best_cost']:.4f} | "
                      f"{s['best_trial']} | {s['wall_s']} |")
-    lines += ["", "![history](figures/history_panda_ring.png) ![importances](figures/importances_panda_ring.png)", "",
+    lines += ["", " ".join(f"![{f}](figures/{f}_panda_ring.png)" for f in run.figure_names), "",
               "## 1. Importance of tuning (Panda, ring)", ""]
     lines += _md_table(exp1)
     lines += ["", "![importance of tuning](figures/importance_of_tuning.png)", "",

@@ -8,10 +8,11 @@ to optimise the same objective.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Callable, Protocol
 
 import numpy as np
 
@@ -52,6 +53,8 @@ class ObjectiveRecipe(Protocol):
 
 #: Seeds of test episodes (``fabgen evaluate``) start here, far from the tuning seeds 0, 1, 2, ...
 TEST_SEED_OFFSET = 1_000_000
+#: Test episodes of ``ring`` and ``table`` when ``fabgen evaluate --seeds`` is not given.
+DEFAULT_TEST_SEEDS = 20
 
 
 class ObjectiveError(ValueError):
@@ -124,6 +127,26 @@ def check_planner_dir(planner_dir: str | Path) -> Path:
     return p
 
 
+def is_fixed_scenario(scenario: str) -> bool:
+    """Whether ``scenario`` is a scenario file: one fixed instance (the YAML format describes no
+    randomization, so every seed gives the same episode), unlike the seeded ``ring`` and ``table``."""
+    from fabgen.sim.scenarios import BUILTIN
+
+    return scenario not in BUILTIN
+
+
+def scenario_sha256(scenario: str) -> str | None:
+    """SHA-256 of a scenario file's bytes (``None`` for ``ring`` and ``table``): the scenario's identity, so
+    that a file edited in place is another objective, as a changed spec is another build."""
+    if not is_fixed_scenario(scenario):
+        return None
+    try:
+        return hashlib.sha256(Path(scenario).read_bytes()).hexdigest()
+    except OSError as e:
+        raise ObjectiveError(f"scenario file {scenario}: cannot read it ({e.strerror}); use ring, table or a "
+                             f"readable YAML file") from None
+
+
 def compiled_policy(planner_dir: str | Path) -> Any:
     """The compiled planner of ``planner_dir`` as a policy of the episode runner
     (:class:`fabgen.sim.policy.PlannerPolicy`)."""
@@ -161,8 +184,12 @@ class EpisodeRecipe:
         from fabgen.codegen.manifest import load_manifest
 
         m = load_manifest(check_planner_dir(self.planner_dir))
-        return {"kind": "episodes", "planner": m["name"], "spec_hash": m["spec_hash"], "scenario": self.scenario,
-                "seeds": self.seeds(), "weights": asdict_weights(self.weights), "duration": self.duration}
+        out = {"kind": "episodes", "planner": m["name"], "spec_hash": m["spec_hash"], "scenario": self.scenario,
+               "seeds": self.seeds(), "weights": asdict_weights(self.weights), "duration": self.duration}
+        digest = scenario_sha256(self.scenario)
+        if digest is not None:   # a scenario file: its content, not its path, is the objective
+            out["scenario_sha256"] = digest
+        return out
 
     def build(self) -> "EpisodeObjective":
         return EpisodeObjective(compiled_policy(self.planner_dir), self.scenario, self.seeds(), self.weights,
@@ -176,6 +203,7 @@ class EpisodeObjective:
                  duration: float | None = None) -> None:
         from fabgen.sim.episode import Simulator
         from fabgen.sim.scenarios import ScenarioError, make_scenario
+        from fabgen.sim.scene import SceneError
         from fabgen.spec import load_robot_for
 
         if not seeds:
@@ -186,12 +214,18 @@ class EpisodeObjective:
         try:
             self.simulators = [Simulator(policy.spec, make_scenario(scenario, robot, s, duration), robot=robot)
                                for s in seeds]
-        except ScenarioError as e:
+        except (ScenarioError, SceneError) as e:
             raise ObjectiveError(str(e)) from None
 
-    def episodes(self, params: np.ndarray) -> list[Any]:
-        """The :class:`~fabgen.sim.episode.EpisodeResult` of every episode."""
-        return [sim.run(self.policy, params) for sim in self.simulators]
+    def episodes(self, params: np.ndarray, on_episode: Callable[[], None] | None = None) -> list[Any]:
+        """The :class:`~fabgen.sim.episode.EpisodeResult` of every episode (``on_episode`` is called after
+        each one, e.g. to move a progress bar)."""
+        results = []
+        for sim in self.simulators:
+            results.append(sim.run(self.policy, params))
+            if on_episode is not None:
+                on_episode()
+        return results
 
     def __call__(self, params: np.ndarray) -> Evaluation:
         results = self.episodes(params)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import warnings
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -102,21 +103,32 @@ def plot_importances(study: optuna.Study, path: str | Path) -> Path:
     return Path(path)
 
 
-def plot_boxes(costs: dict[str, list[float]], path: str | Path, title: str, ylabel: str = "weighted cost") -> Path:
-    """Box plot of per-episode costs, one box per parameter set (the paper's "importance of tuning")."""
+def box_figure(costs: dict[str, list[float]], title: str, xlabel: str = "weighted cost") -> Any:
+    """The figure of :func:`plot_boxes`: one horizontal box per parameter set, its label on the y axis.
+
+    Labels stand one per row, so they cannot overlap however long they are; the figure grows with the
+    number of sets (0.42 in per box) and the width of the longest label (about 0.08 in per character).
+    """
     labels = list(costs)
-    fig, ax = plt.subplots(figsize=(max(6.4, 0.9 * len(labels) + 2), 4.2))
+    width = max(6.4, 3.5 + 0.08 * max((len(k) for k in labels), default=0))
+    fig, ax = plt.subplots(figsize=(width, 1.6 + 0.42 * max(len(labels), 1)))
     data = [np.asarray(costs[k], dtype=float) for k in labels]
-    ax.boxplot(data, showmeans=True)
-    ax.set_xticks(range(1, len(labels) + 1), labels, rotation=30 if len(labels) > 5 else 0, ha="right"
-                  if len(labels) > 5 else "center")
+    ax.boxplot(data, orientation="horizontal", showmeans=True)
+    ax.set_yticks(range(1, len(labels) + 1), labels)
+    ax.invert_yaxis()   # the first set on top, as listed
     finite = np.concatenate([d[np.isfinite(d)] for d in data]) if data else np.array([])
     if finite.size and finite.max() > 20 * max(np.median(finite), 1e-9):
-        ax.set_yscale("log")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.grid(axis="y", alpha=0.3)
+        ax.set_xscale("log")
+    ax.set_xlabel(xlabel)
+    fig.suptitle(title)   # centred on the figure, which tight_layout keeps inside it
+    ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
+    return fig
+
+
+def plot_boxes(costs: dict[str, list[float]], path: str | Path, title: str, xlabel: str = "weighted cost") -> Path:
+    """Box plot of per-episode costs, one box per parameter set (the paper's "importance of tuning")."""
+    fig = box_figure(costs, title, xlabel)
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)

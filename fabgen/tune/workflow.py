@@ -3,23 +3,26 @@
 A tune output folder holds ``best.yaml`` (the best parameters, for ``fabgen sim --params`` and
 ``Planner(dir, params=path)``), ``best_params.h`` (a C initializer for controllers),
 ``summary.json``, ``history.png`` and ``importances.png``. An evaluate folder holds ``evaluate.json`` and
-``boxplot.png``. Folders are created and checked before the work (:func:`prepare_folder`); a folder or file
+``boxplot.png``; by default each evaluation gets its own folder, named by what it evaluated
+(:func:`evaluation_name`). Folders are created and checked before the work (:func:`prepare_folder`); a folder or file
 that cannot be written is an :class:`OutputError` that names it.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import re
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import optuna
 
-from fabgen.tune.evaluate import evaluate_sets, finite_or_none, parse_param_sets, test_seeds
-from fabgen.tune.objective import Weights, asdict_weights
+from fabgen.tune.evaluate import ParamSets, evaluate_sets, finite_or_none
+from fabgen.tune.objective import Weights, asdict_weights, scenario_sha256
 from fabgen.params_file import save_params_file
 from fabgen.tune.plots import plot_boxes, plot_history, plot_importances
 from fabgen.tune.report import best_trial, header_snippet, study_summary, trial_vector
@@ -55,17 +58,19 @@ def _writing(out: Path) -> Iterator[None]:
         raise OutputError(f"cannot write {e.filename or out}: {e.strerror or e}; pass another --out") from None
 
 
-def write_outputs(study: optuna.Study, out: Path, planner_name: str, *, plots: bool = True) -> dict[str, Any]:
-    """Write the tune outputs of ``study`` into ``out``; returns the summary with ``files``."""
+def write_outputs(study: optuna.Study, out: Path, planner_name: str, spec_hash: str, *,
+                  plots: bool = True) -> dict[str, Any]:
+    """Write the tune outputs of ``study`` into ``out``; returns the summary with ``files``. ``best.yaml``
+    records the planner's name and spec hash, so that using it on another planner can be told."""
     with _writing(out):
-        return _write_outputs(study, prepare_folder(out, "--out"), planner_name, plots)
+        return _write_outputs(study, prepare_folder(out, "--out"), planner_name, spec_hash, plots)
 
 
-def _write_outputs(study: optuna.Study, out: Path, planner_name: str, plots: bool) -> dict[str, Any]:
+def _write_outputs(study: optuna.Study, out: Path, planner_name: str, spec_hash: str, plots: bool) -> dict[str, Any]:
     summary = study_summary(study)
     best = best_trial(study)
     vec = trial_vector(best)
-    meta = {"study": study.study_name, "trial": best.number, "cost": float(best.value),
+    meta = {"planner": planner_name, "spec_hash": spec_hash, "study": study.study_name, "trial": best.number, "cost": float(best.value),
             "objective": summary["objective"], "manual_cost": summary["manual"]["cost"] if summary["manual"] else None}
     files: dict[str, str] = {"params": str(save_params_file(out / "best.yaml", vec, meta))}
     comment = (f"Parameters tuned by `fabgen tune` for planner {planner_name}: study {study.study_name}, trial "
@@ -86,23 +91,48 @@ def _write_outputs(study: optuna.Study, out: Path, planner_name: str, plots: boo
     return summary
 
 
-def evaluate_and_plot(planner_dir: Path, scenario: str, param_sets: list[str], n_seeds: int, seed_offset: int,
-                      weights: Weights, duration: float | None, out: Path, title: str | None = None) -> dict[str, Any]:
-    """Run ``fabgen evaluate`` and write its JSON and box plot into ``out``; returns the report."""
-    sets = parse_param_sets(param_sets)
-    seeds = test_seeds(n_seeds, seed_offset)
-    results = evaluate_sets(planner_dir, scenario, sets, seeds, weights, duration)
+def evaluation_name(scenario: str, items: list[str], sets: ParamSets, seeds: list[int] | None, weights: Weights,
+                    duration: float | None) -> str:
+    """The folder name of an evaluation: ``SCENARIO-SETS-nN-HASH`` (``fixed`` for the one episode of a
+    scenario file), e.g. ``ring-manual+random7+panda-ring-s0-k1-n20-1a2b3c4d``.
+
+    The readable part is the scenario and the ``--params`` items (a file by its label), cut at 60
+    characters; ``HASH`` (8 hex digits of a SHA-256) covers everything the results depend on: the scenario
+    (a file's content), every parameter vector, the seeds, weights and duration. The same evaluation gets the
+    same folder; any other one a folder of its own.
+    """
+    scen = Path(scenario).stem if scenario.endswith((".yaml", ".yml")) else scenario
+    files = iter(sets.tuned_for)   # the labels of the files, in command-line order
+    tags = [item.replace(":", "") if item == "manual" or item.startswith("random:") else next(files)
+            for item in items]
+    readable = re.sub(r"[^A-Za-z0-9_.+-]+", "_", f"{scen}-{'+'.join(tags)}")[:60]
+    key = {"scenario": scenario, "scenario_sha256": scenario_sha256(scenario), "seeds": seeds,
+           "weights": asdict_weights(weights), "duration": duration,
+           "sets": {k: [float(x) for x in v] for k, v in sets.vectors.items()}}
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:8]
+    return f"{readable}-{'fixed' if seeds is None else f'n{len(seeds)}'}-{digest}"
+
+
+def evaluate_and_plot(planner_dir: Path, scenario: str, sets: ParamSets, seeds: list[int] | None, weights: Weights,
+                      duration: float | None, out: Path, title: str | None = None,
+                      on_episode: Callable[[], None] | None = None) -> dict[str, Any]:
+    """Run ``fabgen evaluate`` (``seeds`` ``None``: the one episode of a fixed scenario file) and write its
+    JSON and box plot into ``out``; returns the report."""
+    results = evaluate_sets(planner_dir, scenario, sets.vectors, seeds, weights, duration, on_episode)
     with _writing(out):
         prepare_folder(out, "--out")
-        return _write_evaluation(planner_dir, scenario, n_seeds, seeds, weights, duration, results, out, title)
+        return _write_evaluation(planner_dir, scenario, sets, seeds, weights, duration, results, out, title)
 
 
-def _write_evaluation(planner_dir: Path, scenario: str, n_seeds: int, seeds: list[int], weights: Weights,
+def _write_evaluation(planner_dir: Path, scenario: str, sets: ParamSets, seeds: list[int] | None, weights: Weights,
                       duration: float | None, results: list[Any], out: Path, title: str | None) -> dict[str, Any]:
+    what = "the fixed scenario (1 episode)" if seeds is None else f"{len(seeds)} test episodes"
     box = plot_boxes({r.label: r.costs for r in results}, out / "boxplot.png",
-                     title or f"{Path(planner_dir).name} on {scenario}: {n_seeds} test episodes")
-    report = {"planner_dir": str(planner_dir), "scenario": scenario, "seeds": seeds,
+                     title or f"{Path(planner_dir).name} on {Path(scenario).name}: {what}")
+    report = {"planner_dir": str(planner_dir), "scenario": scenario, "fixed_scenario": seeds is None,
+              "scenario_sha256": scenario_sha256(scenario), "seeds": seeds,
               "weights": asdict_weights(weights), "duration": duration,
+              "tuned_for": sets.tuned_for, "notes": sets.notes,
               "sets": [r.stats() for r in results],
               "episodes": {r.label: [{k: finite_or_none(v) for k, v in e.items()} for e in r.episodes]
                            for r in results},
