@@ -125,3 +125,87 @@ def test_obstacles_with_nonpositive_radius_are_skipped():
     scene = build_scene(load_robot_for(spec), spec, obstacles=np.array([[0.5, 0, 0.5, 0.1], [0, 0, -1000, 0.0]]))
     assert len(scene.obstacle_geoms) == 1
     assert scene.obstacles.shape == (1, 4)
+
+
+# A planar base (two massless virtual links on prismatic x and y joints, a heading joint) carrying a 2-link arm.
+_PLANAR_BASE_ARM = """<robot name="planar_arm">
+  <link name="world"/><link name="base_x"/><link name="base_y"/>
+  <link name="base"><inertial><mass value="10"/><inertia ixx="0.5" ixy="0" ixz="0" iyy="0.4" iyz="0" izz="0.3"/>
+    </inertial><collision><geometry><box size="0.4 0.4 0.2"/></geometry></collision></link>
+  <link name="arm"><inertial><origin xyz="0 0 0.2"/><mass value="2"/>
+    <inertia ixx="0.03" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.01"/></inertial>
+    <collision><origin xyz="0 0 0.2"/><geometry><cylinder radius="0.05" length="0.4"/></geometry></collision></link>
+  <link name="tool"/>
+  <joint name="x" type="prismatic"><parent link="world"/><child link="base_x"/><axis xyz="1 0 0"/>
+    <limit lower="-2" upper="2" effort="100" velocity="1"/></joint>
+  <joint name="y" type="prismatic"><parent link="base_x"/><child link="base_y"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="100" velocity="1"/></joint>
+  <joint name="theta" type="revolute"><parent link="base_y"/><child link="base"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="100" velocity="1"/></joint>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><origin xyz="0 0 0.1"/>
+    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="100" velocity="1"/></joint>
+  <joint name="tool_joint" type="fixed"><parent link="arm"/><child link="tool"/><origin xyz="0 0 0.4"/></joint>
+</robot>"""
+
+
+def _spec_file(tmp_path, urdf_text: str, spheres: str, goal: str):
+    (tmp_path / "robot.urdf").write_text(urdf_text)
+    (tmp_path / "spec.yaml").write_text(f"name: test_robot\nrobot: robot.urdf\ncollision_spheres: {spheres}\n"
+                                        f"goal: {{link: {goal}}}\n")
+    return load_spec(tmp_path / "spec.yaml")
+
+
+def test_massless_moving_links_get_the_minimal_inertia_in_the_scene_only(tmp_path):
+    from fabgen.sim.scene import MIN_BODY_INERTIA, MIN_BODY_MASS
+
+    spec = _spec_file(tmp_path, _PLANAR_BASE_ARM, "[{link: tool, radius: 0.05}]", "tool")
+    robot = load_robot_for(spec)
+    scene = build_scene(robot, spec)   # MuJoCo refuses a moving body of mass 0 ("larger than mjMINVAL")
+    m = scene.model
+    full = robot.full_model
+    for name, joint in (("base_x", "x"), ("base_y", "y")):
+        assert full.inertias[full.getJointId(joint)].mass == 0   # the planner's model keeps mass 0
+        b = m.body(name).id
+        assert m.body_mass[b] == MIN_BODY_MASS
+        np.testing.assert_allclose(m.body_inertia[b], [MIN_BODY_INERTIA] * 3)
+    for link, joint in (("base", "theta"), ("arm", "shoulder")):   # massive links: Pinocchio's inertia
+        b, I = m.body(link).id, full.inertias[full.getJointId(joint)]
+        assert m.body_mass[b] == pytest.approx(I.mass, rel=1e-12)
+        np.testing.assert_allclose(np.sort(m.body_inertia[b]), np.sort(np.linalg.eigvalsh(I.inertia)), rtol=1e-9)
+        np.testing.assert_allclose(m.body_ipos[b], I.lever, atol=1e-12)
+    d = mujoco.MjData(m)
+    for _ in range(200):   # the scene steps: 1 s at rest, gravity compensated, nothing moves
+        mujoco.mj_step(m, d)
+    assert np.all(np.isfinite(d.qpos)) and np.abs(d.qpos).max() < 1e-9
+
+
+def test_shipped_scenes_keep_every_body_mass(robot_scene):
+    from fabgen.sim.scene import MIN_BODY_MASS
+
+    spec, robot, scene = robot_scene
+    full = robot.full_model
+    masses = sorted(float(full.inertias[j].mass) for j in range(1, full.njoints) if full.inertias[j].mass > 0)
+    body = sorted(float(x) for x in scene.model.body_mass if x > 0)
+    np.testing.assert_allclose(body, masses, rtol=1e-12)
+    assert MIN_BODY_MASS not in body
+
+
+def test_a_collada_collision_mesh_is_a_scene_error_naming_the_file_and_the_fix():
+    from fabgen.sim.scene import SceneError
+    from fabgen.spec import parse_spec
+
+    spec = parse_spec({"robot": "kinova", "collision_spheres": [{"link": "j2s6s200_end_effector", "radius": 0.05}],
+                       "goal": {"link": "j2s6s200_end_effector"}})
+    with pytest.raises(SceneError, match=r"collision mesh .*kinova_description/meshes/\w+\.dae of .*MuJoCo reads only "
+                                         r"\.stl, \.obj, \.msh meshes; convert the file to \.stl or \.obj"):
+        build_scene(load_robot_for(spec), spec)
+
+
+def test_a_missing_mesh_is_a_scene_error_naming_the_urdf_and_the_fix(tmp_path):
+    from fabgen.sim.scene import SceneError
+
+    urdf = _PLANAR_BASE_ARM.replace('<box size="0.4 0.4 0.2"/>', '<mesh filename="meshes/base.stl"/>')
+    spec = _spec_file(tmp_path, urdf, "[{link: tool, radius: 0.05}]", "tool")
+    with pytest.raises(SceneError, match=rf"^URDF {tmp_path / 'robot.urdf'}: its collision geometry cannot be "
+                                         r"loaded \(Mesh meshes/base.stl could not be found.\); .*put the mesh files"):
+        build_scene(load_robot_for(spec), spec)

@@ -10,7 +10,10 @@ kinematics walks (``Robot.full_model``), so simulated and planned kinematics agr
 * every other URDF link (fixed joints: ``panda_link8``, ``panda_hand``, ...) becomes a joint-less child
   body at its frame placement, so every link of the planner exists as a body (``MjData.xpos``, ``xmat``);
 * inertias are Pinocchio's (fixed links already merged into their joint's body); every robot body has
-  ``gravcomp = 1`` (gravity is compensated, see :mod:`fabgen.sim.control`);
+  ``gravcomp = 1`` (gravity is compensated, see :mod:`fabgen.sim.control`). A massless body that moves (the
+  virtual links of a planar or omnidirectional base: one prismatic/revolute joint per massless link) gets the
+  minimal inertia :data:`MIN_BODY_MASS`, :data:`MIN_BODY_INERTIA` in the scene only (MuJoCo refuses a moving
+  body whose mass or inertia is below ``mjMINVAL`` = 1e-15; the planner never sees inertias);
 * collision geometry is the URDF's ``<collision>`` elements (Pinocchio's geometry model: STL/OBJ meshes,
   boxes, spheres, cylinders, capsules); visual meshes are not loaded (the Panda's are COLLADA, which MuJoCo
   cannot read), the collision meshes are drawn instead;
@@ -39,6 +42,12 @@ OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 0, 1
 #: geom groups (MuJoCo's viewer shows groups 0-2 by default)
 ROBOT_GROUP, OBSTACLE_GROUP, SPHERE_GROUP = 1, 2, 4
 _MESH_SUFFIXES = (".stl", ".obj", ".msh")
+#: mass [kg] and principal moments of inertia [kg m^2] (at the joint origin) of a massless moving body: far
+#: above MuJoCo's floor ``mjMINVAL`` (1e-15), so the joint-space inertia stays well conditioned, and well below
+#: a robot's bodies (the lightest body of the shipped Panda, UR5 and xArm7 scenes is a Panda finger, 0.015 kg;
+#: their arm links weigh 0.17 kg and more), so the simulated dynamics do not change noticeably
+MIN_BODY_MASS = 1e-3
+MIN_BODY_INERTIA = 1e-6
 
 
 class SceneError(ValueError):
@@ -137,9 +146,18 @@ def _joint_axis(jm) -> tuple[str, np.ndarray]:
 
 
 def _collision_model(robot: Robot) -> pin.GeometryModel:
-    """The URDF's collision geometry, placed relative to the joints of ``robot.full_model``."""
-    return pin.buildGeomFromUrdf(robot.full_model, str(robot.urdf), pin.COLLISION,
-                                 package_dirs=package_dirs_for(robot.urdf))
+    """The URDF's collision geometry, placed relative to the joints of ``robot.full_model``.
+
+    Raises:
+        SceneError: a mesh file that Pinocchio cannot find or read, naming the URDF, the search folders and the fix.
+    """
+    dirs = package_dirs_for(robot.urdf)
+    try:
+        return pin.buildGeomFromUrdf(robot.full_model, str(robot.urdf), pin.COLLISION, package_dirs=dirs)
+    except (ValueError, RuntimeError) as e:
+        raise SceneError(f"URDF {robot.urdf}: its collision geometry cannot be loaded ({str(e).strip()}); relative "
+                         f"mesh paths resolve against the URDF's folder, package:// paths against {', '.join(dirs)}: "
+                         "put the mesh files there, or replace the <collision> meshes with primitive shapes") from None
 
 
 def _add_geometry(mj: mujoco.MjSpec, body, obj, meshes: dict[str, str]) -> None:
@@ -161,8 +179,9 @@ def _add_geometry(mj: mujoco.MjSpec, body, obj, meshes: dict[str, str]) -> None:
     elif obj.meshPath:
         path = Path(obj.meshPath)
         if path.suffix.lower() not in _MESH_SUFFIXES:
-            raise SceneError(f"collision mesh {path} of {obj.name}: MuJoCo reads only "
-                             f"{', '.join(_MESH_SUFFIXES)} meshes; convert it or use primitive collision shapes")
+            raise SceneError(f"collision mesh {path} of {obj.name}: MuJoCo reads only {', '.join(_MESH_SUFFIXES)} "
+                             "meshes; convert the file to .stl or .obj (e.g. with trimesh or MeshLab) and point "
+                             "the URDF's <mesh filename> at it, or replace the <collision> with primitive shapes")
         scale = tuple(float(s) for s in obj.meshScale)
         key = f"{path}|{scale}"
         if key not in meshes:
@@ -212,6 +231,11 @@ def _add_robot(mj: mujoco.MjSpec, robot: Robot, config: ControlConfig) -> dict[s
             body.mass = float(inertia.mass)
             body.ipos = np.array(inertia.lever, dtype=float)
             body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+        elif name in robot.joint_names:   # a massless moving body: the scene's minimal inertia
+            body.explicitinertial = True
+            body.mass = MIN_BODY_MASS
+            body.ipos = np.zeros(3)
+            body.inertia = [MIN_BODY_INERTIA] * 3
         if j in joint_link:
             links[joint_link[j]] = body
     for f in frames:  # links on fixed joints
