@@ -27,3 +27,16 @@ def test_errors_exit_2_with_the_problem(tmp_path, capsys):
     assert "goal.link: unknown link 'nowhere'" in capsys.readouterr().err
     assert main(["build", "nosuchspec", "--out", str(tmp_path / "x")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_every_command_and_option_is_described():
+    import argparse
+
+    from fabgen.cli import _parser
+
+    [sub] = [a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    assert {"robots", "check", "build", "sim", "tune", "evaluate", "experiments"} <= set(sub.choices)
+    for name, parser in sub.choices.items():
+        assert parser.description, f"fabgen {name} has no description"
+        for action in parser._actions:
+            assert action.help, f"fabgen {name} {'/'.join(action.option_strings) or action.dest} has no help text"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fabgen.params import PARAM_NAMES, index, manual_vector
-from fabgen.params_file import ParamsFileError, load_params_file, save_params_file
+from fabgen.params_file import ParamsFileError, load_params_file, read_params_file, save_params_file
 
 
 @pytest.mark.parametrize("suffix", [".yaml", ".json"])
@@ -63,3 +63,31 @@ def test_file_size_and_encoding_are_bounded(tmp_path):
     latin.write_bytes(b"params: {B_max: 8} # \xe9\n")
     with pytest.raises(ParamsFileError, match="not UTF-8"):
         load_params_file(latin)
+
+
+def test_the_planner_a_set_was_tuned_for(tmp_path):
+    path = save_params_file(tmp_path / "best.yaml", manual_vector(), {"planner": "panda", "spec_hash": "ab" * 32})
+    pf = read_params_file(path)
+    assert (pf.planner, pf.spec_hash) == ("panda", "ab" * 32)
+    assert pf.mismatch("panda", "ab" * 32) is None
+    assert "tuned for planner panda (spec hash abababababab), not for planner ur5 (spec hash cdcdcdcdcdcd)" in \
+        pf.mismatch("ur5", "cd" * 32)
+    assert "not for planner panda (spec hash cdcdcdcdcdcd)" in pf.mismatch("panda", "cd" * 32)
+    older = tmp_path / "older.yaml"   # written before meta.planner: the objective of its study names it
+    older.write_text("params: {B_max: 8}\nmeta: {objective: {planner: ur5, spec_hash: ef}}\n")
+    assert (read_params_file(older).planner, read_params_file(older).spec_hash) == ("ur5", "ef")
+    for text in ("params: {B_max: 8}\n", "B_max: 8\n", "params: {B_max: 8}\nmeta: {trial: 3}\n"):
+        older.write_text(text)
+        pf = read_params_file(older)
+        assert pf.planner is None and pf.spec_hash is None and pf.mismatch("panda", "ab") is None
+        assert pf.vector[index("B_max")] == 8
+
+
+@pytest.mark.parametrize("meta, match", [("[1, 2]", "meta must be a mapping"),
+                                         ("{planner: 3}", "meta.planner must be a string, got 3"),
+                                         ("{spec_hash: [a]}", "meta.spec_hash must be a string")])
+def test_bad_meta_is_named(tmp_path, meta, match):
+    p = tmp_path / "bad.yaml"
+    p.write_text(f"params: {{B_max: 8}}\nmeta: {meta}\n")
+    with pytest.raises(ParamsFileError, match=match):
+        read_params_file(p)

@@ -20,7 +20,8 @@ from fabgen.runtime import Planner
 from fabgen.sim.metrics import FAILURE_COST
 from fabgen.tune import cli
 from fabgen.tune.objective import EpisodeRecipe, ObjectiveError, Weights
-from fabgen.params_file import load_params_file
+from fabgen.codegen.manifest import load_manifest
+from fabgen.params_file import load_params_file, read_params_file
 from fabgen.tune.report import study_summary
 from fabgen.tune.search_space import search_space, tuned_values, vector_from_trial_params
 from fabgen.tune.study import FailureStreakError, StudyConfig, StudyError, run_study
@@ -199,6 +200,9 @@ def test_best_parameters_file_and_header_round_trip(planner_dir, tmp_path, capsy
                  "--out", str(out), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     vec = load_params_file(out / "best.yaml")
+    manifest = load_manifest(planner_dir)
+    tuned = read_params_file(out / "best.yaml")   # it names the planner it was tuned for
+    assert (tuned.planner, tuned.spec_hash) == (manifest["name"], manifest["spec_hash"])
     assert summary["best"]["params"] == dict(zip(PARAM_NAMES, [int(v) if float(v).is_integer() and n.startswith("beta")
                                                                 else v for n, v in zip(PARAM_NAMES, vec)]))
     planner = Planner(planner_dir, params=vec)
@@ -235,6 +239,27 @@ def test_evaluate_compares_sets_on_test_seeds(planner_dir, tmp_path, capsys):
 def test_errors_name_the_problem(planner_dir, argv, message, capsys):
     assert _run([a.format(planner=planner_dir) for a in argv]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_a_study_on_a_scenario_file_is_keyed_on_its_content(planner_dir, tmp_path, capsys):
+    scenario = tmp_path / "shelf.yaml"
+    scenario.write_text("goal: {position: [0.5, 0.1, 0.5], direction: [1, 0, 0]}\n"
+                        "obstacles: [{position: [0.5, -0.3, 0.5], radius: 0.05}]\n")
+    base = ["tune", planner_dir, "--scenario", str(scenario), "--duration", "0.5", "--storage",
+            str(tmp_path / "k.db"), "--no-plots", "--json"]
+    assert _run(base + ["--trials", "1", "--out", str(tmp_path / "o1")]) == 0
+    first = json.loads(capsys.readouterr().out)
+    scenario.write_text(scenario.read_text().replace("0.05}", "0.07}"))   # edited in place
+    assert _run(base + ["--trials", "2", "--out", str(tmp_path / "o2")]) == 0
+    second = json.loads(capsys.readouterr().out)
+    assert first["study"] != second["study"] and second["new_trials"] == 2   # a new study, not a resumed one
+    assert first["study"].startswith("panda-shelf-") and second["study"].startswith("panda-shelf-")
+    assert first["objective"]["scenario_sha256"] != second["objective"]["scenario_sha256"]
+    # the same study name asked for the edited file: refused, not mixed
+    assert _run(base + ["--trials", "2", "--study", first["study"], "--out", str(tmp_path / "o3")]) == 2
+    assert "another objective" in capsys.readouterr().err
+    assert _run(base + ["--trials", "2", "--episodes", "3"]) == 2
+    assert "--episodes 3: scenario file" in capsys.readouterr().err
 
 
 def test_weights_parse():

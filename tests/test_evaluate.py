@@ -1,0 +1,145 @@
+"""``fabgen evaluate`` and ``fabgen experiments`` through the real command line: a scenario file is one fixed
+scenario, a parameter file tuned for another planner is refused (or used on purpose), every evaluation gets
+its own folder, progress goes to stderr, and the box plot's labels do not overlap."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import _build
+import numpy as np
+import pytest
+
+from fabgen.codegen.manifest import load_manifest
+from fabgen.params import index, manual_vector
+from fabgen.params_file import save_params_file
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIO = """name: small
+duration: 0.5
+goal: {position: [0.5, 0.1, 0.5], direction: [1, 0, 0]}
+obstacles:
+  - {position: [0.5, -0.3, 0.5], radius: 0.05}
+"""
+
+
+def _fabgen(*args: object, cwd: Path = REPO) -> subprocess.CompletedProcess:
+    """``fabgen ARGS`` in a fresh interpreter."""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    return subprocess.run([sys.executable, "-m", "fabgen.cli", *map(str, args)], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def panda() -> Path:
+    return _build.build("panda").dir
+
+
+@pytest.fixture()
+def scenario(tmp_path) -> Path:
+    path = tmp_path / "small.yaml"
+    path.write_text(SCENARIO)
+    return path
+
+
+def test_a_scenario_file_is_evaluated_once_and_said_fixed(panda, scenario, tmp_path):
+    proc = _fabgen("evaluate", panda, "--scenario", scenario, "--params", "manual", "random:1",
+                   "--out", tmp_path / "o")
+    assert proc.returncode == 0, proc.stderr
+    assert "a fixed scenario" in proc.stdout and "1 episode per set" in proc.stdout
+    assert "±" not in proc.stdout   # no spread of a single episode
+    assert "2/2" in proc.stderr and "episode" in proc.stderr   # the progress bar, per episode
+    report = json.loads((tmp_path / "o" / "evaluate.json").read_text())
+    assert report["fixed_scenario"] and report["seeds"] is None
+    assert [len(report["episodes"][k]) for k in ("manual", "random-0")] == [1, 1]
+    refused = _fabgen("evaluate", panda, "--scenario", scenario, "--seeds", "5", "--out", tmp_path / "r")
+    assert refused.returncode == 2 and "Traceback" not in refused.stderr
+    assert "--seeds 5: scenario file" in refused.stderr and "one fixed scenario" in refused.stderr
+    assert not (tmp_path / "r" / "evaluate.json").exists()
+
+
+def test_a_parameter_file_for_another_planner_is_refused_unless_transfer(panda, scenario, tmp_path):
+    ur5 = load_manifest(_build.build("ur5").dir)
+    own = load_manifest(panda)
+    vec = manual_vector()
+    vec[index("B_max")] = 9.5
+    (tmp_path / "ur5").mkdir()
+    foreign = save_params_file(tmp_path / "ur5" / "best.yaml", vec,
+                               {"planner": ur5["name"], "spec_hash": ur5["spec_hash"]})
+    old = save_params_file(tmp_path / "old.yaml", vec, {"study": "from before"})
+    proc = _fabgen("evaluate", panda, "--scenario", scenario, "--params", foreign, "--json", "--out", tmp_path / "a")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    [line] = [x for x in proc.stderr.splitlines() if "error" in x]
+    assert f"tuned for planner ur5 (spec hash {ur5['spec_hash'][:12]})" in line
+    assert f"not for planner panda (spec hash {own['spec_hash'][:12]})" in line and "--allow-transfer" in line
+    proc = _fabgen("evaluate", panda, "--scenario", scenario, "--params", foreign, old, "--allow-transfer",
+                   "--json", "--out", tmp_path / "b")
+    assert proc.returncode == 0, proc.stderr
+    assert "note:" in proc.stderr and "used as a transfer" in proc.stderr
+    assert f"{old} records no planner" in proc.stderr   # an older file loads, with a note
+    report = json.loads(proc.stdout)
+    assert report["tuned_for"] == {"ur5": {"planner": "ur5", "spec_hash": ur5["spec_hash"]},
+                                   "old": {"planner": None, "spec_hash": None}}
+    assert [s["label"] for s in report["sets"]] == ["ur5", "old"]
+    # the transfer ran the file's values: the two sets hold the same vector, so their episodes agree
+    assert report["episodes"]["ur5"][0]["cost"] == report["episodes"]["old"][0]["cost"]
+    same = save_params_file(tmp_path / "same.yaml", vec, {"planner": own["name"], "spec_hash": own["spec_hash"]})
+    proc = _fabgen("evaluate", panda, "--scenario", scenario, "--params", same, "--json", "--out", tmp_path / "c")
+    assert proc.returncode == 0 and "note:" not in proc.stderr, proc.stderr
+
+
+def test_every_evaluation_gets_its_own_folder(panda, scenario):
+    folder = Path(panda) / "evaluate"
+    before = set(folder.iterdir()) if folder.is_dir() else set()
+    runs = [("manual",), ("random:1",), ("manual",)]
+    outs = []
+    for params in runs:
+        proc = _fabgen("evaluate", panda, "--scenario", scenario, "--params", *params, "--json", "--quiet")
+        assert proc.returncode == 0, proc.stderr
+        assert proc.stderr == ""   # --quiet and --json: no progress bar
+        outs.append(Path(json.loads(proc.stdout)["files"]["json"]).parent)
+    assert outs[0] != outs[1] and outs[0] == outs[2]   # another evaluation, another folder; the same, the same
+    assert outs[0].name.startswith("small-manual-fixed-") and outs[1].name.startswith("small-random1-fixed-")
+    assert set(folder.iterdir()) - before == {outs[0], outs[1]}
+    assert json.loads((outs[0] / "evaluate.json").read_text())["sets"][0]["label"] == "manual"
+    scenario.write_text(SCENARIO.replace("0.05}", "0.06}"))   # the same name, another scenario
+    proc = _fabgen("evaluate", panda, "--scenario", scenario, "--params", "manual", "--json", "--quiet")
+    assert Path(json.loads(proc.stdout)["files"]["json"]).parent not in outs
+
+
+def test_box_plot_labels_do_not_overlap():
+    from fabgen.tune.plots import box_figure
+
+    labels = ["manual"] + [f"random-{i}" for i in range(7)] + ["ur5, ring: panda-ring-tuned",
+                                                              "xarm7, ring: a much longer label of a parameter set"]
+    rng = np.random.default_rng(0)
+    fig = box_figure({k: list(rng.uniform(0.3, 0.8, 5)) for k in labels}, "a title")
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    ticks = [t for t in fig.axes[0].get_yticklabels() if t.get_text()]
+    assert [t.get_text() for t in ticks] == labels
+    boxes = [t.get_window_extent(renderer) for t in ticks]
+    for i, a in enumerate(boxes):
+        assert 0 <= a.x0 and a.x1 <= fig.bbox.width and 0 <= a.y0 and a.y1 <= fig.bbox.height   # not clipped
+        for b in boxes[i + 1:]:
+            assert not a.overlaps(b)
+
+
+def test_experiments_report_progress_and_write_into_the_build_folder(tmp_path):
+    proc = _fabgen("experiments", "--trials", "1", "--test-seeds", "1", "--random-sets", "0", "--duration", "0.5",
+                   "--build-dir", "b", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "b" / "results.md").is_file() and (tmp_path / "b" / "figures").is_dir()
+    assert not (tmp_path / "docs").exists()   # the old default, which overwrote the repository's page
+    lines = proc.stderr.splitlines()
+    for i in range(1, 5):
+        assert sum(line.startswith(f"fabgen experiments: study {i}/4 ") for line in lines) == 2, proc.stderr
+        assert sum(line.startswith(f"fabgen experiments: evaluation {i}/4 ") for line in lines) == 2, proc.stderr
+    quiet = _fabgen("experiments", "--trials", "1", "--test-seeds", "1", "--random-sets", "0", "--duration", "0.5",
+                    "--build-dir", "b", "--out", "elsewhere", "--quiet", cwd=tmp_path)
+    assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
+    assert (tmp_path / "elsewhere" / "results.md").is_file()
