@@ -1,6 +1,7 @@
 """The paper's experiments: ``python scripts/paper_experiments.py [options]`` (same as ``fabgen experiments``).
 
-Writes ``docs/results.md`` and ``docs/figures/*.png``; see :mod:`fabgen.tune.experiments`.
+Writes ``results.md`` and ``figures/*.png`` into ``--out`` (default: the build folder; ``--out docs`` regenerates
+the repository's page); see :mod:`fabgen.tune.experiments`.
 """
 
 from __future__ import annotations
