@@ -17,10 +17,37 @@ from .spec import MAX_OBSTACLES, SpecError
 
 
 def _robots(args: argparse.Namespace) -> int:
-    from .robot import available_robots
+    """Every example-robot-data URDF by group (:func:`fabgen.robot.describe_robot` states the rule), with its
+    actuated joint count, end-effector candidates and the shipped specs that use it."""
+    import yaml
 
+    from .robot import ROBOT_GROUPS, available_robots, describe_robot
+    from .spec import SPECS_DIR
+
+    specs: dict[str, list[str]] = {}
+    for f in sorted(SPECS_DIR.glob("*.yaml")):   # the package's own files
+        specs.setdefault(str(yaml.safe_load(f.read_text())["robot"]), []).append(f.stem)
+    rows = []
     for name, path in available_robots().items():
-        print(f"{name:32s} {path}" if args.paths else name)
+        d = describe_robot(path)
+        rows.append({"name": name, "group": d.group, "actuated_joints": d.actuated_joints,
+                     "end_effectors": list(d.end_effectors), "specs": specs.get(name, []), "path": str(path),
+                     **({"note": d.note} if d.note else {})})
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    titles = {"arm": "fixed-base arms", "mobile": "mobile bases", "legged": "legged robots", "hand": "hands",
+              "other": "not usable as a planner's robot"}
+    print("name, actuated joints, shipped spec, end-effector candidates (leaf links behind a movable joint)")
+    for group in ROBOT_GROUPS:
+        members = [r for r in rows if r["group"] == group]
+        print(f"\n{titles[group]} ({len(members)}):")
+        for r in members:
+            spec = f"spec: {','.join(r['specs'])}" if r["specs"] else ""
+            ends = r["end_effectors"]
+            what = r.get("note") or ", ".join(ends[:6]) + (f", ... ({len(ends) - 6} more)" if len(ends) > 6 else "")
+            print(f"  {r['name']:28s} {r['actuated_joints']:3d}  {spec:12s} {what}"
+                  + (f"\n      {r['path']}" if args.paths else ""))
     return 0
 
 
@@ -65,6 +92,8 @@ def _parser() -> argparse.ArgumentParser:
                        description="Lists the robot names a spec's `robot:` field accepts (example-robot-data "
                                    "models); a spec may also give a URDF path instead.")
     r.add_argument("--paths", action="store_true", help="also print each URDF path")
+    r.add_argument("--json", action="store_true", help="print a JSON list (name, group, actuated_joints, "
+                   "end_effectors, specs, path, note)")
     r.set_defaults(func=_robots)
     c = sub.add_parser("check", help="validate a spec and build its symbolic tree (no C)",
                        description="Validates a planner spec (every error names its field and the fix), builds "

@@ -594,3 +594,88 @@ def load_robot(source: str | os.PathLike, joints: Sequence[str] | None = None,
     return Robot(name=str(source) if not str(source).endswith(".urdf") else urdf.stem, urdf=urdf, model=model,
                  full_model=full, joint_names=joints, locked=locked, q_min=np.array(q_min), q_max=np.array(q_max),
                  _steps=steps)
+
+
+#: groups of :func:`describe_robot`, in the order ``fabgen robots`` lists them
+ROBOT_GROUPS = ("arm", "mobile", "legged", "hand", "other")
+_LEG_WORDS = {"leg", "hip", "knee", "foot", "thigh", "calf", "shank", "ankle", "haa", "hfe", "kfe"}
+_MOBILE_WORDS = {"wheel", "caster", "rotor", "propeller"}
+#: the most movable joints of one finger chain of a hand (from the palm to the fingertip)
+_MAX_FINGER_JOINTS = 5
+
+
+@dataclass(frozen=True)
+class RobotSummary:
+    """What ``fabgen robots`` says of a URDF, read from its XML (no model is built).
+
+    Attributes:
+        group: ``arm`` (fixed-base arms), ``mobile`` (mobile bases), ``legged``, ``hand`` or ``other``.
+        actuated_joints: movable joints (revolute, continuous, prismatic).
+        end_effectors: leaf links reached through at least one movable joint (end-effector candidates).
+        note: why a URDF is ``other`` (no movable joint, not a valid URDF).
+    """
+
+    group: str
+    actuated_joints: int
+    end_effectors: tuple[str, ...]
+    note: str = ""
+
+
+def _words(name: str) -> set[str]:
+    """The words of a link or joint name, lower case (``LHipYaw`` -> hip, l, yaw; ``FL_KFE`` -> fl, kfe)."""
+    return {w.lower() for w in re.findall(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+", name)}
+
+
+def describe_robot(urdf: Path) -> RobotSummary:
+    """Classify a URDF from its kinematic tree and names (the first rule that holds):
+
+    1. ``other``: it fails :func:`check_urdf` or has no movable joint;
+    2. ``legged``: a word of a link or joint name speaks of legs (leg, hip, knee, ankle, foot, thigh, calf,
+       shank, or the HAA/HFE/KFE joints of quadrupeds); humanoids and legged robots that carry an arm are legged;
+    3. ``mobile``: a floating or planar joint, or wheels, casters, rotors or propellers by name;
+    4. ``hand``: at least 3 leaf chains with movable joints that branch off the root without a movable joint in
+       between (a palm), each with at most 5 movable joints (fingers);
+    5. ``arm``: every other fixed-base robot (one or several arms).
+    """
+    try:
+        check_urdf(urdf)
+    except RobotError as e:
+        return RobotSummary("other", 0, (), str(e).removeprefix(f"URDF {urdf}: "))
+    root = _read_urdf_xml(urdf)
+    joints = [(j.get("name"), j.get("type"), j.find("parent").get("link"), j.find("child").get("link"))
+              for j in root.findall("joint")]
+    movable = [j for j in joints if j[1] in ("revolute", "continuous", "prismatic")]
+    if not movable:
+        return RobotSummary("other", 0, (), "no movable joint")
+    parent_of = {child: (name, kind, parent) for name, kind, parent, child in joints}
+    has_children = {parent for _, _, parent, _ in joints}
+    leaves = [link.get("name") for link in root.findall("link") if link.get("name") not in has_children]
+
+    def chain(link: str) -> list[tuple[str, str, str]]:
+        """Joints from the root to ``link`` (root first) as (joint, type, parent link)."""
+        out = []
+        while link in parent_of:
+            out.append(parent_of[link])
+            link = parent_of[link][2]
+        return out[::-1]
+
+    chains = {leaf: chain(leaf) for leaf in leaves}
+    moving = {leaf: c for leaf, c in chains.items()
+              if any(k in ("revolute", "continuous", "prismatic") for _, k, _ in c)}
+    words = set().union(*(_words(x) for x in [link.get("name") for link in root.findall("link")] +
+                          [name for name, *_ in joints]))
+    n = len(movable)
+    ends = tuple(moving)
+    if words & _LEG_WORDS:
+        return RobotSummary("legged", n, ends)
+    if any(k in ("floating", "planar") for _, k, _, _ in joints) or words & _MOBILE_WORDS:
+        return RobotSummary("mobile", n, ends)
+    if len(moving) >= 3:
+        def movable_count(c: list) -> int:
+            return sum(k != "fixed" for _, k, _ in c)
+
+        first_moving = [next(i for i, (_, k, _) in enumerate(c) if k != "fixed") for c in moving.values()]
+        palm = [c[i][2] for c, i in zip(moving.values(), first_moving)]
+        if len(set(palm)) == 1 and all(movable_count(c) <= _MAX_FINGER_JOINTS for c in moving.values()):
+            return RobotSummary("hand", n, ends)
+    return RobotSummary("arm", n, ends)

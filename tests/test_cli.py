@@ -40,3 +40,31 @@ def test_every_command_and_option_is_described():
         assert parser.description, f"fabgen {name} has no description"
         for action in parser._actions:
             assert action.help, f"fabgen {name} {'/'.join(action.option_strings) or action.dest} has no help text"
+
+
+def test_robots_lists_every_urdf_grouped_with_the_shipped_specs(capsys):
+    import xml.etree.ElementTree as ET
+    from pathlib import Path
+
+    from fabgen.robot import example_robot_data_dir
+
+    assert main(["robots", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    shipped = sorted(str(p.resolve()) for p in (example_robot_data_dir() / "example-robot-data").rglob("*.urdf"))
+    assert sorted(str(Path(r["path"]).resolve()) for r in rows) == shipped   # */robots/*.urdf included
+    by_name = {r["name"]: r for r in rows}
+    for name, group in (("panda", "arm"), ("kinova", "arm"), ("tiago", "mobile"), ("solo12", "legged"),
+                        ("talos_reduced", "legged"), ("allegro_right_hand", "hand"), ("ur_ur3", "other")):
+        assert by_name[name]["group"] == group, name
+    assert by_name["panda"]["specs"] == ["panda"] and by_name["ur3"]["specs"] == []
+    for r in rows:   # joint counts and end effectors against the URDF's own elements
+        root = ET.parse(r["path"]).getroot()
+        movable = [j for j in root.findall("joint") if j.get("type") in ("revolute", "continuous", "prismatic")]
+        assert r["actuated_joints"] == len(movable), r["name"]
+        parents = {j.find("parent").get("link") for j in root.findall("joint")}
+        assert all(e not in parents for e in r["end_effectors"]), r["name"]   # leaf links
+    assert {"panda_leftfinger", "panda_hand_tcp"} <= set(by_name["panda"]["end_effectors"])
+    assert by_name["ur5"]["end_effectors"] == ["ee_link", "tool0"]
+    assert main(["robots", "--paths"]) == 0
+    text = capsys.readouterr().out
+    assert "fixed-base arms" in text and "hands (2):" in text and str(by_name["kinova"]["path"]) in text
