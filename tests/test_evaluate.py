@@ -1,6 +1,7 @@
 """``fabgen evaluate`` and ``fabgen experiments`` through the real command line: a scenario file is one fixed
 scenario, a parameter file tuned for another planner is refused (or used on purpose), every evaluation gets
-its own folder, progress goes to stderr, and the box plot's labels do not overlap."""
+its own folder, progress goes to stderr, the box plot's labels do not overlap, and the experiments compare
+the paper's and the robust tuning protocol."""
 
 from __future__ import annotations
 
@@ -131,15 +132,91 @@ def test_box_plot_labels_do_not_overlap():
 
 def test_experiments_report_progress_and_write_into_the_build_folder(tmp_path):
     proc = _fabgen("experiments", "--trials", "1", "--test-seeds", "1", "--random-sets", "0", "--duration", "0.5",
-                   "--build-dir", "b", cwd=tmp_path)
+                   "--tuning-seeds", "1", "--build-dir", "b", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "b" / "results.md").is_file() and (tmp_path / "b" / "figures").is_dir()
     assert not (tmp_path / "docs").exists()   # the old default, which overwrote the repository's page
     lines = proc.stderr.splitlines()
-    for i in range(1, 5):
-        assert sum(line.startswith(f"fabgen experiments: study {i}/4 ") for line in lines) == 2, proc.stderr
-        assert sum(line.startswith(f"fabgen experiments: evaluation {i}/4 ") for line in lines) == 2, proc.stderr
+    # 4 studies of experiments 1-3; experiment 4 adds one robust study per scenario (the paper ones are shared)
+    for i in range(1, 7):
+        assert sum(line.startswith(f"fabgen experiments: study {i}/6 ") for line in lines) == 2, proc.stderr
+        assert sum(line.startswith(f"fabgen experiments: evaluation {i}/6 ") for line in lines) == 2, proc.stderr
     quiet = _fabgen("experiments", "--trials", "1", "--test-seeds", "1", "--random-sets", "0", "--duration", "0.5",
                     "--build-dir", "b", "--out", "elsewhere", "--quiet", cwd=tmp_path)
     assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
     assert (tmp_path / "elsewhere" / "results.md").is_file()
+
+
+def _table_rows(page: str, heading: str) -> dict[str, list[str]]:
+    """The rows of the first table after ``heading`` in a results page, by their first cell."""
+    rows: dict[str, list[str]] = {}
+    lines = page.split(heading, 1)[1].splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        rows[cells[0] if cells[0] not in ("ring", "table") else f"{cells[0]} {cells[1]}"] = cells
+    return rows
+
+
+def test_experiments_compare_the_paper_and_the_robust_protocol(tmp_path):
+    """Both protocols' rows on ring and table; the robust studies optimise the mean over K seeded scenarios
+    (checked against episodes simulated here); the summary's numbers follow from the per-set table."""
+    import optuna
+
+    from fabgen.sim.episode import Simulator
+    from fabgen.sim.policy import PlannerPolicy
+    from fabgen.sim.scenarios import make_scenario
+    from fabgen.spec import load_robot_for
+    from fabgen.tune.objective import Weights, episode_cost
+
+    proc = _fabgen("experiments", "--protocol", "robust", "--episodes", "2", "--trials", "2", "--test-seeds", "1",
+                   "--random-sets", "0", "--duration", "0.5", "--out", "tmp", "--build-dir", "tmp2", "--quiet",
+                   cwd=tmp_path)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    page = (tmp_path / "tmp" / "results.md").read_text()
+    assert "--protocol robust --episodes 2 --tuning-seeds 3" in page
+    assert "## 4. Tuning protocols" in page and (tmp_path / "tmp" / "figures" / "protocols.png").is_file()
+    summary = _table_rows(page, "## 4. Tuning protocols")
+    assert set(summary) == {"ring paper (1 fixed scenario)", "ring robust (K = 2)", "table paper (1 fixed scenario)",
+                            "table robust (K = 2)"}
+    for scenario in ("ring", "table"):
+        sets = _table_rows(page, f"### panda, {scenario}: every tuned set")
+        paper, robust = ["paper-s0", "paper-s1", "paper-s2"], ["robust-k2-s0", "robust-k2-s2", "robust-k2-s4"]
+        assert list(sets) == ["manual"] + paper + robust
+        held_out = {label: float(sets[label][1].split(" ± ")[0]) for label in paper + robust}
+        for name, labels in (("paper (1 fixed scenario)", paper), ("robust (K = 2)", robust)):
+            mean, sd = (float(v) for v in summary[f"{scenario} {name}"][3].split(" ± "))
+            values = [held_out[label] for label in labels]
+            assert mean == pytest.approx(np.mean(values), abs=1.5e-3)
+            assert sd == pytest.approx(np.std(values, ddof=1), abs=1.5e-3)
+            assert float(summary[f"{scenario} {name}"][4]) == pytest.approx(max(values), abs=5e-4)
+        diff = float(page.split(f"- {scenario}: robust - paper = ")[1].split()[0])
+        assert diff == pytest.approx(np.mean([held_out[r] - held_out[p] for p, r in zip(paper, robust)]), abs=1.5e-3)
+    # experiments 1-3 ran the robust protocol too: the Panda ring study of seed 0 averages scenarios 0 and 1
+    storage = f"sqlite:///{tmp_path / 'tmp2' / 'experiments.db'}"
+    policy = PlannerPolicy(tmp_path / "tmp2" / "panda")
+    robot = load_robot_for(policy.spec)
+    for name, seeds in (("panda-ring-s0-k2-n2-d0.5", [0, 1]), ("panda-ring-s2-k2-n2-d0.5", [2, 3]),
+                        ("panda-ring-s1-n2-d0.5", [1])):
+        study = optuna.load_study(study_name=name, storage=storage)
+        assert study.user_attrs["objective"]["seeds"] == seeds
+        manual = next(t for t in study.trials if t.user_attrs.get("source") == "manual")
+        costs = [episode_cost(Simulator(policy.spec, make_scenario("ring", robot, s, 0.5), robot=robot)
+                              .run(policy, manual_vector()).metrics, Weights.paper()) for s in seeds]
+        assert manual.value == pytest.approx(np.mean(costs), rel=1e-9)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--protocol", "fast"], "--protocol must be one of paper, robust, got 'fast'"),
+    (["--episodes", "0"], "--episodes must be an integer >= 2"),
+    (["--protocol", "robust", "--episodes", "1"], "one fixed scenario is --protocol paper"),
+    (["--tuning-seeds", "0"], "--tuning-seeds must be an integer >= 1, got 0"),
+])
+def test_experiments_refuse_a_bad_protocol_before_building(tmp_path, args, message):
+    proc = _fabgen("experiments", *args, "--out", "o", "--build-dir", "b", cwd=tmp_path)
+    assert proc.returncode == 2 and proc.stdout == "", proc
+    assert proc.stderr.startswith("fabgen experiments: error: ") and message in proc.stderr, proc.stderr
+    assert len(proc.stderr.splitlines()) == 1, proc.stderr
+    assert not (tmp_path / "b").exists() and not (tmp_path / "o").exists()

@@ -102,10 +102,11 @@ def add_experiments_parser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "experiments", help="run the paper's tuning experiments and write results.md with its figures",
         description="Tunes the Panda on ring and table and the UR5 and xArm7 on ring (one study each, resumable "
-                    "in BUILD_DIR/experiments.db), evaluates the tuned, manual and random parameter sets on "
-                    "held-out test episodes, and writes results.md and figures/ into --out, by default the build "
-                    "folder. The repository's results page is regenerated deliberately: "
-                    "`fabgen experiments --out docs`.")
+                    "in BUILD_DIR/experiments.db) under --protocol, evaluates the tuned, manual and random "
+                    "parameter sets on held-out test episodes, compares both protocols on the Panda in ring and "
+                    "table (--tuning-seeds studies per protocol and scenario), and writes results.md and "
+                    "figures/ into --out, by default the build folder. The repository's results page is "
+                    "regenerated deliberately: `fabgen experiments --out docs`.")
     p.add_argument("--out", default=None, help="folder of results.md and the figures [--build-dir]")
     p.add_argument("--build-dir", default="generated/experiments", help="planner builds [generated/experiments]")
     p.add_argument("--trials", type=int, default=DEFAULTS.trials, help=f"trials per study [{DEFAULTS.trials}]")
@@ -116,6 +117,15 @@ def add_experiments_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=DEFAULTS.duration, help="episode length [s] [30]")
     p.add_argument("--jobs", type=int, default=DEFAULTS.jobs, help=f"workers per study [{DEFAULTS.jobs}]")
     p.add_argument("--seed", type=int, default=DEFAULTS.seed, help=f"tuning seed [{DEFAULTS.seed}]")
+    p.add_argument("--protocol", default=DEFAULTS.protocol, metavar="paper|robust",
+                   help="objective of the studies of experiments 1-3: paper (the fixed scenario of --seed, as in "
+                        "the paper) or robust (the mean over --episodes seeded scenarios, for deployment); the "
+                        f"protocol comparison always runs both [{DEFAULTS.protocol}]")
+    p.add_argument("--episodes", type=int, default=DEFAULTS.episodes, metavar="K",
+                   help=f"scenarios of one robust objective, seeds SEED .. SEED+K-1 (>= 2) [{DEFAULTS.episodes}]")
+    p.add_argument("--tuning-seeds", type=int, default=DEFAULTS.tuning_seeds, metavar="N",
+                   help="studies per protocol and scenario in the protocol comparison, for the spread across "
+                        f"tuning seeds [{DEFAULTS.tuning_seeds}]")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run_experiments)
     return p
@@ -259,7 +269,8 @@ def run_experiments(args: argparse.Namespace) -> int:
 
     try:
         config = ExperimentConfig(trials=args.trials, test_seeds=args.test_seeds, random_sets=args.random_sets,
-                                  duration=args.duration, jobs=args.jobs, seed=args.seed)
+                                  duration=args.duration, jobs=args.jobs, seed=args.seed, protocol=args.protocol,
+                                  episodes=args.episodes, tuning_seeds=args.tuning_seeds)
         build_dir = Path(args.build_dir)
         path = run_all(config, Path(args.out) if args.out else build_dir, build_dir,
                        progress=None if args.quiet else progress)

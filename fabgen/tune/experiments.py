@@ -5,13 +5,22 @@
 2. Transfer across robots: the Panda's ring-tuned parameters on the UR5 and the xArm7 (our stand-in for the
    paper's iiwa, which example-robot-data lacks) against parameters tuned on each robot.
 3. Transfer across scenarios: the ring-tuned parameters on ``table`` against parameters tuned on ``table``.
+4. Tuning protocols: the Panda on ring and table, tuned by the paper's protocol (one fixed scenario) and by
+   the robust protocol (the mean cost over K seeded scenarios), each with several tuning seeds.
 
-Every study tunes on the fixed scenario of ``seed`` (as in the paper) with the manual parameters as trial 0;
-every comparison runs on the same held-out test episodes (seeds ``TEST_SEED_OFFSET + i``). Studies live in
-one SQLite file under the build folder, so a rerun with the same options reuses them. ``results.md`` and its
-figures go to the output folder (``fabgen experiments`` defaults it to the build folder; the repository's
+A *protocol* is the objective of a study. ``paper``: the weighted cost of the one fixed scenario of the tuning
+seed ``S`` (``fabgen tune --seed S``). ``robust``: the mean weighted cost over the K scenarios of seeds
+``S .. S+K-1`` (``fabgen tune --seed S --episodes K``). The sampler is seeded with ``S`` in both. Experiments
+1-3 use :attr:`ExperimentConfig.protocol` with ``S = seed``; experiment 4 always runs both protocols, the
+i-th tuning seed being ``seed + i`` for ``paper`` and ``seed + i K`` for ``robust`` (disjoint scenario sets),
+so that its spread across tuning seeds is the spread of what one ``fabgen tune`` run gives.
+
+Every study has the manual parameters as trial 0; every comparison runs on the same held-out test episodes
+(seeds ``TEST_SEED_OFFSET + i``). Studies live in one SQLite file under the build folder, so a rerun with the
+same options reuses them; a study shared by two experiments runs once. ``results.md`` and its figures go to
+the output folder (``fabgen experiments`` defaults it to the build folder; the repository's
 ``docs/results.md`` is regenerated on purpose with ``--out docs``). A ``progress`` callback gets one line
-before and after each of the :data:`N_STUDIES` studies and :data:`N_EVALUATIONS` evaluations.
+before and after each study and evaluation (``study i/N``, ``evaluation i/M``).
 """
 
 from __future__ import annotations
@@ -40,13 +49,21 @@ from fabgen.tune.study import StudyConfig, run_study
 TRANSFER_ROBOTS = ("ur5", "xarm7")
 #: obstacle slots of the experiment planners (ring and table both have 10 spheres)
 MAX_OBSTACLES = 10
-#: studies and evaluations of one run: the Panda on ring and table, each transfer robot on ring
-N_STUDIES = N_EVALUATIONS = 2 + len(TRANSFER_ROBOTS)
+#: scenarios of the protocol comparison (experiment 4)
+PROTOCOL_SCENARIOS = ("ring", "table")
+#: tuning protocols: the paper's fixed scenario, or the mean over K seeded scenarios
+PROTOCOLS = ("paper", "robust")
 
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    """Sizes of the experiments (defaults: the paper's 60 trials, 7 random sets)."""
+    """Sizes of the experiments (defaults: the paper's 60 trials, 7 random sets).
+
+    Attributes:
+        protocol: ``paper`` or ``robust``, the objective of the studies of experiments 1-3.
+        episodes: K, the scenarios of one robust objective (>= 2; K = 1 is the paper's protocol).
+        tuning_seeds: tuning seeds per protocol and scenario in experiment 4.
+    """
 
     trials: int = 60
     test_seeds: int = 20
@@ -54,10 +71,18 @@ class ExperimentConfig:
     duration: float = 30.0
     jobs: int = 1
     seed: int = 0
+    protocol: str = "paper"
+    episodes: int = 5
+    tuning_seeds: int = 3
 
     def __post_init__(self) -> None:
         """Refuse bad sizes before any planner is built."""
-        for name in ("trials", "test_seeds", "jobs"):
+        if self.protocol not in PROTOCOLS:
+            raise ObjectiveError(f"--protocol must be one of {', '.join(PROTOCOLS)}, got {self.protocol!r}")
+        if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) or self.episodes < 2:
+            raise ObjectiveError(f"--episodes must be an integer >= 2 (the scenarios of one robust objective; "
+                                 f"one fixed scenario is --protocol paper), got {self.episodes!r}")
+        for name in ("trials", "test_seeds", "jobs", "tuning_seeds"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ObjectiveError(f"--{name.replace('_', '-')} must be an integer >= 1, got {value!r}")
@@ -72,6 +97,43 @@ class ExperimentConfig:
 DEFAULTS = ExperimentConfig()
 
 
+@dataclass(frozen=True)
+class Protocol:
+    """One study's objective: ``episodes`` scenarios from tuning seed ``seed`` (the sampler's seed too)."""
+
+    name: str
+    seed: int
+    episodes: int
+
+    @property
+    def label(self) -> str:
+        """``paper-s0`` or ``robust-k5-s0``."""
+        return f"paper-s{self.seed}" if self.name == "paper" else f"robust-k{self.episodes}-s{self.seed}"
+
+
+def protocol(config: ExperimentConfig, name: str, i: int = 0) -> Protocol:
+    """The ``i``-th tuning seed of protocol ``name``: ``seed + i`` (paper) or ``seed + i K`` (robust)."""
+    if name == "paper":
+        return Protocol("paper", config.seed + i, 1)
+    return Protocol("robust", config.seed + i * config.episodes, config.episodes)
+
+
+def planned_studies(config: ExperimentConfig) -> list[tuple[str, str, Protocol]]:
+    """Every distinct study of one run, in run order: ``(robot, scenario, protocol)``."""
+    main = protocol(config, config.protocol)
+    plan = [("panda", "ring", main)] + [(r, "ring", main) for r in TRANSFER_ROBOTS] + [("panda", "table", main)]
+    for scenario in PROTOCOL_SCENARIOS:
+        for name in PROTOCOLS:
+            plan += [("panda", scenario, protocol(config, name, i)) for i in range(config.tuning_seeds)]
+    return list(dict.fromkeys(plan))
+
+
+def study_name(robot: str, scenario: str, proto: Protocol, config: ExperimentConfig) -> str:
+    """``ROBOT-SCENARIO-sSEED-nTRIALS-dDURATION``, with ``-kK`` for a robust study."""
+    k = "" if proto.name == "paper" else f"-k{proto.episodes}"
+    return f"{robot}-{scenario}-s{proto.seed}{k}-n{config.trials}-d{config.duration:g}"
+
+
 class _Runner:
     """Builds planners and runs studies on one storage, remembering what it did for the report."""
 
@@ -79,7 +141,10 @@ class _Runner:
                  progress: Callable[[str], None] | None) -> None:
         self.config, self.out, self.build_dir = config, out, build_dir.resolve()
         self.progress = progress or (lambda line: None)
+        self.n_studies = len(planned_studies(config))
         self.n_evaluations = 0
+        self.n_planned_evaluations = 2 + len(TRANSFER_ROBOTS) + len(PROTOCOL_SCENARIOS)
+        self.done: dict[str, tuple[np.ndarray, Any]] = {}
         self.figure_names = ["history"]   # the study figures of Panda / ring that were drawn
         self.figures = out / "figures"
         self.figures.mkdir(parents=True, exist_ok=True)
@@ -96,25 +161,32 @@ class _Runner:
             self.planners[robot] = build_planner(robot, out_dir=self.build_dir / robot, max_obstacles=MAX_OBSTACLES).dir
         return self.planners[robot]
 
-    def tune(self, robot: str, scenario: str) -> tuple[np.ndarray, Any]:
+    def tune(self, robot: str, scenario: str, proto: Protocol) -> tuple[np.ndarray, Any]:
+        """The best parameter vector and the study of ``robot`` on ``scenario`` under ``proto`` (a study
+        already run by this run is not run again)."""
         c = self.config
-        recipe = EpisodeRecipe(str(self.planner(robot)), scenario, c.seed, 1, self.weights, c.duration)
-        name = f"{robot}-{scenario}-s{c.seed}-n{c.trials}-d{c.duration:g}"
-        self.progress(f"study {len(self.studies) + 1}/{N_STUDIES} {name}: tuning {c.trials} trials ...")
-        outcome = run_study(StudyConfig(self.storage, name, c.trials, c.seed, c.jobs, progress=False), recipe)
+        name = study_name(robot, scenario, proto, c)
+        if name in self.done:
+            return self.done[name]
+        recipe = EpisodeRecipe(str(self.planner(robot)), scenario, proto.seed, proto.episodes, self.weights,
+                               c.duration)
+        what = f"study {len(self.studies) + 1}/{self.n_studies} {name}"
+        self.progress(f"{what}: tuning {c.trials} trials ...")
+        outcome = run_study(StudyConfig(self.storage, name, c.trials, proto.seed, c.jobs, progress=False), recipe)
         best = best_trial(outcome.study)
-        self.progress(f"study {len(self.studies) + 1}/{N_STUDIES} {name}: {outcome.complete} trials "
-                      f"({outcome.new_trials} new) in {outcome.wall_s:.1f} s, best cost {best.value:.4f}")
+        self.progress(f"{what}: {outcome.complete} trials ({outcome.new_trials} new) in {outcome.wall_s:.1f} s, "
+                      f"best cost {best.value:.4f}")
         manual = [t for t in outcome.study.get_trials() if t.user_attrs.get("source") == "manual"]
-        self.studies.append({"study": name, "robot": robot, "scenario": scenario, "trials": outcome.complete,
-                             "best_trial": best.number, "best_cost": float(best.value),
+        self.studies.append({"study": name, "robot": robot, "scenario": scenario, "protocol": proto,
+                             "trials": outcome.complete, "best_trial": best.number, "best_cost": float(best.value),
                              "manual_cost": float(manual[0].value) if manual and manual[0].value is not None else None,
                              "wall_s": round(outcome.wall_s, 1)})
-        return trial_vector(best), outcome.study
+        self.done[name] = (trial_vector(best), outcome.study)
+        return self.done[name]
 
     def evaluate(self, robot: str, scenario: str, sets: dict[str, np.ndarray]) -> list[SetResult]:
         self.n_evaluations += 1
-        what = f"evaluation {self.n_evaluations}/{N_EVALUATIONS} {robot} on {scenario}"
+        what = f"evaluation {self.n_evaluations}/{self.n_planned_evaluations} {robot} on {scenario}"
         self.progress(f"{what}: {len(sets)} sets x {len(self.seeds)} test episodes ...")
         t0 = time.perf_counter()
         results = evaluate_sets(self.planner(robot), scenario, sets, self.seeds, self.weights, self.config.duration)
@@ -139,13 +211,54 @@ def _md_table(results: list[SetResult], prefix: str = "") -> list[str]:
     return lines
 
 
+@dataclass(frozen=True)
+class ProtocolComparison:
+    """Experiment 4 on one scenario: the held-out results of the manual set and of every tuned set.
+
+    Attributes:
+        scenario: ``ring`` or ``table``.
+        results: the manual set, then each protocol's tuning seeds, labelled by :attr:`Protocol.label`.
+        protocols: ``{protocol name: its tuning seeds}`` in :data:`PROTOCOLS` order.
+        wall_s: ``{protocol name: tuning wall time of its studies [s]}`` (0 for a study resumed complete).
+    """
+
+    scenario: str
+    results: list[SetResult]
+    protocols: dict[str, list[Protocol]]
+    wall_s: dict[str, float]
+
+    def costs(self, proto: Protocol) -> np.ndarray:
+        """Held-out costs of the set tuned under ``proto``, one per test seed."""
+        return np.array(next(r.costs for r in self.results if r.label == proto.label), dtype=float)
+
+
+def spread(values: np.ndarray | list[float]) -> tuple[float, float | None]:
+    """Mean and sample standard deviation ``sqrt(sum (v - mean)^2 / (n - 1))`` (``None`` for one value)."""
+    v = np.asarray(values, dtype=float)
+    return float(v.mean()), (float(v.std(ddof=1)) if v.size > 1 else None)
+
+
+def _compare_protocols(run: _Runner, scenario: str) -> ProtocolComparison:
+    c = run.config
+    protos = {name: [protocol(c, name, i) for i in range(c.tuning_seeds)] for name in PROTOCOLS}
+    sets = {"manual": manual_vector()}
+    wall = {}
+    for name, seeds in protos.items():
+        for p in seeds:
+            sets[p.label] = run.tune("panda", scenario, p)[0]
+        names = {study_name("panda", scenario, p, c) for p in seeds}
+        wall[name] = float(sum(s["wall_s"] for s in run.studies if s["study"] in names))
+    return ProtocolComparison(scenario, run.evaluate("panda", scenario, sets), protos, wall)
+
+
 def run_all(config: ExperimentConfig, out: Path, build_dir: Path,
             progress: Callable[[str], None] | None = None) -> Path:
-    """Run the three experiments and write ``out/results.md`` with figures under ``out/figures``;
+    """Run the four experiments and write ``out/results.md`` with figures under ``out/figures``;
     ``progress`` gets a line before and after each study and evaluation."""
     t0 = time.perf_counter()
     run = _Runner(config, out, build_dir, progress)
-    ring_best, ring_study = run.tune("panda", "ring")
+    main = protocol(config, config.protocol)
+    ring_best, ring_study = run.tune("panda", "ring", main)
     plot_history(ring_study, run.figures / "history_panda_ring.png")
     try:
         plot_importances(ring_study, run.figures / "importances_panda_ring.png")
@@ -163,40 +276,99 @@ def run_all(config: ExperimentConfig, out: Path, build_dir: Path,
 
     cross: dict[str, list[SetResult]] = {}
     for robot in TRANSFER_ROBOTS:
-        own, _ = run.tune(robot, "ring")
+        own, _ = run.tune(robot, "ring", main)
         cross[f"{robot}, ring"] = run.evaluate(robot, "ring", {"manual": manual_vector(), "panda-ring-tuned": ring_best,
                                                                 f"{robot}-tuned": own})
-    table_best, _ = run.tune("panda", "table")
+    table_best, _ = run.tune("panda", "table", main)
     cross["panda, table"] = run.evaluate("panda", "table", {"manual": manual_vector(), "ring-tuned": ring_best,
                                                              "table-tuned": table_best})
     plot_boxes({f"{case}: {r.label}": r.costs for case, rs in cross.items() for r in rs if r.label != "manual"},
                run.figures / "cross_evaluation.png", "transferred (panda / ring) vs tuned on the target")
 
+    comparisons = [_compare_protocols(run, scenario) for scenario in PROTOCOL_SCENARIOS]
+    plot_boxes({f"{cmp.scenario}: {r.label}": r.costs for cmp in comparisons for r in cmp.results},
+               run.figures / "protocols.png", f"Panda: paper vs robust protocol, {len(run.seeds)} test episodes")
+
     wall = time.perf_counter() - t0
     path = out / "results.md"
-    path.write_text(_markdown(run, exp1, cross, wall))
+    path.write_text(_markdown(run, exp1, cross, comparisons, wall))
     return path
 
 
-def _markdown(run: _Runner, exp1: list[SetResult], cross: dict[str, list[SetResult]], wall: float) -> str:
+def _protocol_section(run: _Runner, comparisons: list[ProtocolComparison]) -> list[str]:
+    c = run.config
+    n = len(run.seeds)
+    paper, robust = (protocol(c, name) for name in PROTOCOLS)
+    lines = [
+        f"## 4. Tuning protocols: one fixed scenario vs the mean over K = {c.episodes} (Panda, ring and table)", "",
+        f"Paper protocol: a study tunes on the fixed scenario of its tuning seed S (`fabgen tune --seed S`), "
+        f"S = {', '.join(str(p.seed) for p in comparisons[0].protocols['paper'])}. Robust protocol: on the mean "
+        f"cost of the {c.episodes} scenarios of seeds S..S+{c.episodes - 1} (`fabgen tune --seed S --episodes "
+        f"{c.episodes}`), S = {', '.join(str(p.seed) for p in comparisons[0].protocols['robust'])} (no scenario "
+        f"in two robust studies). Same sampler, {c.trials} trials per study, manual parameters as trial 0; every tuned "
+        f"set and the manual one run on the same {n} held-out test episodes as above. "
+        f"`{paper.label}` / `{robust.label}`: the set tuned under that protocol from tuning seed S. Held-out "
+        f"cost: mean ± sd over the {n} test episodes (population sd, as in the tables above); across tuning "
+        f"seeds: mean ± sample sd (n - 1) of those means; paired: robust - paper on the same test episode, "
+        f"the i-th tuning seed of each protocol paired, over all {n} x {c.tuning_seeds} pairs.", "",
+        "| scenario | protocol | held-out cost per tuning seed | across tuning seeds | worst tuning seed | "
+        "tuning wall [s] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for cmp in comparisons:
+        for name, protos in cmp.protocols.items():
+            per = [spread(cmp.costs(p)) for p in protos]
+            means = [m for m, _ in per]
+            mean, sd = spread(means)
+            per_text = ", ".join(f"{p.seed}: {np.mean(cmp.costs(p)):.3f} ± {np.std(cmp.costs(p)):.3f}"
+                                 for p in protos)
+            across = f"{mean:.3f}" + ("" if sd is None else f" ± {sd:.3f}")
+            k = "1 fixed scenario" if name == "paper" else f"K = {c.episodes}"
+            lines.append(f"| {cmp.scenario} | {name} ({k}) | {per_text} | {across} | {max(means):.3f} | "
+                         f"{cmp.wall_s[name]:.1f} |")
+    lines.append("")
+    for cmp in comparisons:
+        d = np.concatenate([cmp.costs(r) - cmp.costs(p)
+                            for p, r in zip(cmp.protocols["paper"], cmp.protocols["robust"])])
+        mean, sd = spread(d)
+        lines.append(f"- {cmp.scenario}: robust - paper = {mean:+.4f}" + ("" if sd is None else f" ± {sd:.4f}")
+                     + f" (paired, {d.size} pairs); robust lower on {int(np.sum(d < 0))}, equal on "
+                     f"{int(np.sum(d == 0))}, higher on {int(np.sum(d > 0))}.")
+    lines.append("")
+    for cmp in comparisons:
+        lines += [f"### panda, {cmp.scenario}: every tuned set", ""] + _md_table(cmp.results) + [""]
+    lines += ["![protocols](figures/protocols.png)", ""]
+    return lines
+
+
+def _markdown(run: _Runner, exp1: list[SetResult], cross: dict[str, list[SetResult]],
+              comparisons: list[ProtocolComparison], wall: float) -> str:
     c = run.config
     dt = ControlConfig().dt
     steps = round(c.duration / dt)
     w = Weights.paper()
+    main = protocol(c, c.protocol)
+    if main.episodes == 1:
+        objective = (f"one {c.duration:g} s episode ({steps} control steps at {dt:g} s) of the fixed tuning "
+                     f"scenario of seed {main.seed}")
+    else:
+        objective = (f"{main.episodes} {c.duration:g} s episodes ({steps} control steps at {dt:g} s) averaged, "
+                     f"the scenarios of seeds {main.seed}..{main.seed + main.episodes - 1}")
     label = "the paper's sizes" if (c.trials, c.random_sets) == (60, 7) else \
         f"REDUCED run: {c.trials} trials per study, {c.random_sets} random sets, {c.test_seeds} test episodes"
     lines = [
         "# Results: autotuning the compiled fabric planners",
         "",
         f"Generated by `fabgen experiments --trials {c.trials} --test-seeds {c.test_seeds} --random-sets "
-        f"{c.random_sets} --duration {c.duration:g} --jobs {c.jobs} --seed {c.seed}` ({label}); total run time "
+        f"{c.random_sets} --duration {c.duration:g} --jobs {c.jobs} --seed {c.seed} --protocol {c.protocol} "
+        f"--episodes {c.episodes} --tuning-seeds {c.tuning_seeds}` ({label}); total run time "
         f"{wall:.0f} s on {os.cpu_count()} CPUs ({platform.machine()}, Python {platform.python_version()}).",
         "",
         f"Setup: Optuna TPE (seeded, manual parameters enqueued as trial 0) over the {len(tuned_parameters())} "
         f"parameters of Table 1; objective: the weighted cost {w.dist:g} c_dist + {w.path:g} c_path + {w.clear:g} "
-        f"c_clear (see `fabgen/sim/metrics.py` for the terms) of one {c.duration:g} s episode ({steps} control "
-        f"steps at {dt:g} s) of the fixed tuning scenario of "
-        f"seed {c.seed}. Evaluation: {c.test_seeds} randomized test episodes, scenario seeds "
+        f"c_clear (see `fabgen/sim/metrics.py` for the terms) of {objective}, in experiments 1-3 (protocol "
+        f"`{c.protocol}`; experiment 4 compares both). "
+        f"Evaluation: {c.test_seeds} randomized test episodes, scenario seeds "
         f"{TEST_SEED_OFFSET}..{TEST_SEED_OFFSET + c.test_seeds - 1} (never used for tuning). Random parameter "
         f"sets: `numpy.random.default_rng([{RANDOM_SETS_SEED}, i])`, uniform / log-uniform as in Table 1. "
         "The iiwa of the paper is replaced by the xArm7 (example-robot-data has no iiwa).",
@@ -219,8 +391,9 @@ def _markdown(run: _Runner, exp1: list[SetResult], cross: dict[str, list[SetResu
               ""]
     for case, results in cross.items():
         lines += [f"### {case}", ""] + _md_table(results) + [""]
-    lines += ["![cross evaluation](figures/cross_evaluation.png)", "",
-              "Reproduce: `fabgen experiments` (options above); the studies are in "
+    lines += ["![cross evaluation](figures/cross_evaluation.png)", ""]
+    lines += _protocol_section(run, comparisons)
+    lines += ["Reproduce: `fabgen experiments` (options above); the studies are in "
               f"`{Path(run.storage).name}` under the build folder (`optuna-dashboard sqlite:///...`).", ""]
     return "\n".join(lines)
 
