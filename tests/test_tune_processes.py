@@ -15,11 +15,13 @@ from pathlib import Path
 
 import optuna
 import pytest
+import sqlalchemy
 from optuna.storages import RetryHeartbeatStaleTrialCallback
 from optuna.trial import FrozenTrial, TrialState
 
 import _build
 from fabgen.cli import main as fabgen_main
+from fabgen.tune.study import storage_url
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = "s"
@@ -51,8 +53,8 @@ def _finish(proc: subprocess.Popen, timeout: float = 120) -> tuple[int, str]:
     return proc.returncode, err
 
 
-def _trials(db: Path) -> list[FrozenTrial]:
-    return optuna.load_study(study_name=STUDY, storage=f"sqlite:///{db}").get_trials()
+def _trials(db: Path | str) -> list[FrozenTrial]:
+    return optuna.load_study(study_name=STUDY, storage=storage_url(db)).get_trials()
 
 
 def _states(trials: list[FrozenTrial]) -> dict[TrialState, int]:
@@ -106,9 +108,21 @@ def _wait_for(condition, timeout: float = 60, what: str = "condition"):
     raise AssertionError(f"timed out waiting for {what}")
 
 
-def _query(db: Path, sql: str) -> list[tuple]:
-    """Rows of ``sql`` on the storage while processes use it (plain SQLite: opening it with Optuna would create
-    the schema of a storage that a process under test is about to create); none before the schema exists."""
+def _query(db: Path | str, sql: str) -> list[tuple]:
+    """Rows of ``sql`` on the storage while processes use it (plain SQL: opening it with Optuna would create
+    the schema of a storage that a process under test is about to create); none before the schema exists.
+    ``db`` is an SQLite file or a database server's URL."""
+    if isinstance(db, str):
+        engine = sqlalchemy.create_engine(storage_url(db), poolclass=sqlalchemy.pool.NullPool)
+        try:
+            with engine.connect() as con:
+                return [tuple(row) for row in con.execute(sqlalchemy.text(sql))]
+        except sqlalchemy.exc.ProgrammingError as e:
+            if "does not exist" in str(e):
+                return []
+            raise
+        finally:
+            engine.dispose()
     if not db.exists():
         return []
     con = sqlite3.connect(db, timeout=30)
@@ -122,12 +136,12 @@ def _query(db: Path, sql: str) -> list[tuple]:
         con.close()
 
 
-def _complete_count(db: Path) -> int:
+def _complete_count(db: Path | str) -> int:
     rows = _query(db, "SELECT count(*) FROM trials WHERE state = 'COMPLETE'")
     return rows[0][0] if rows else 0
 
 
-def _running_of(db: Path, pids: set[int]) -> list[tuple[int, int]]:
+def _running_of(db: Path | str, pids: set[int]) -> list[tuple[int, int]]:
     """(trial number, worker pid) of the RUNNING trials of ``pids``."""
     rows = _query(db, "SELECT t.number, a.value_json FROM trials t JOIN trial_user_attributes a "
                       "ON a.trial_id = t.trial_id WHERE t.state = 'RUNNING' AND a.key = 'worker'")
@@ -135,7 +149,7 @@ def _running_of(db: Path, pids: set[int]) -> list[tuple[int, int]]:
     return [(number, pid) for number, pid in found if pid in pids]
 
 
-def _kill_in_a_trial(db: Path, pids: set[int]) -> FrozenTrial:
+def _kill_in_a_trial(db: Path | str, pids: set[int]) -> FrozenTrial:
     """Freeze (SIGSTOP) one of ``pids`` while a trial of it is RUNNING in the storage, kill -9 it, and return
     that trial as stored."""
     deadline = time.monotonic() + 60

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import datetime
 import functools
+import importlib.util
 import json
 import logging
 import math
@@ -166,12 +167,25 @@ class StudyOutcome:
 
 # --------------------------------------------------------------------------------------------- storage
 
+#: PostgreSQL drivers for a ``postgresql://`` URL that names none, in order of preference: (module, dialect).
+POSTGRES_DRIVERS = (("psycopg2", "psycopg2"), ("psycopg", "psycopg"))
+
+
 def storage_url(storage: str | Path) -> str:
-    """An RDB URL from a URL (returned as is) or an SQLite file path (made absolute)."""
+    """An RDB URL from a URL or an SQLite file path (made absolute). A ``postgresql://`` URL without a driver
+    gets the first installed one of :data:`POSTGRES_DRIVERS` (SQLAlchemy 2.1 would take psycopg 3 only, 2.0
+    psycopg2 only), so the same URL works with either driver."""
     s = str(storage)
-    if "://" in s:
+    if "://" not in s:
+        return f"sqlite:///{Path(s).expanduser().resolve()}"
+    scheme, rest = s.split("://", 1)
+    if scheme != "postgresql":
         return s
-    return f"sqlite:///{Path(s).expanduser().resolve()}"
+    for module, dialect in POSTGRES_DRIVERS:
+        if importlib.util.find_spec(module) is not None:
+            return f"postgresql+{dialect}://{rest}"
+    raise StudyError(f"the study storage {s!r} needs a PostgreSQL driver and none is installed; install one "
+                     f"(pip install psycopg2-binary, or 'psycopg[binary]')")
 
 
 #: Engines of SQLite storages whose transactions begin with BEGIN IMMEDIATE (added once the storage is open).
@@ -277,6 +291,10 @@ def open_storage(url: str, heartbeat: int = HEARTBEAT_INTERVAL_S, grace_period: 
             engine_kwargs["creator"] = functools.partial(_sqlite_connection, path)
         else:
             engine_kwargs["connect_args"] = {"timeout": SQLITE_TIMEOUT_S}
+    elif url.startswith("postgresql"):
+        # whatever the server's default_transaction_isolation: claiming a trial relies on SELECT ... FOR UPDATE
+        # re-reading the row another worker just changed, where REPEATABLE READ or SERIALIZABLE would abort
+        engine_kwargs["isolation_level"] = "READ COMMITTED"
     grace = GRACE_INTERVALS * heartbeat if grace_period is None else grace_period
 
     def create() -> RDBStorage:
