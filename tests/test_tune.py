@@ -126,7 +126,7 @@ def test_failed_trials_do_not_count_towards_the_total(tmp_path):
     assert any(e.startswith("RuntimeError") for e in errors) and any("nan" in e for e in errors)
     summary = study_summary(outcome.study)
     assert summary["trials"] == 15 and summary["not_counted"] == {"failed": len(failed), "interrupted": 0,
-                                                                  "lost_worker": 0}
+                                                                  "lost_worker": 0, "surplus": 0}
 
 
 def test_an_objective_that_always_fails_stops_after_a_streak(tmp_path):
@@ -147,7 +147,8 @@ def test_ctrl_c_keeps_finished_trials_and_resumes(tmp_path):
     assert trials[2].user_attrs["interrupted"] and not trials[0].user_attrs.get("interrupted")
     second = run_study(config, InterruptRecipe(at=99))
     assert not second.interrupted and second.new_trials == 4 and second.complete == 6
-    assert study_summary(second.study)["not_counted"] == {"failed": 0, "interrupted": 1, "lost_worker": 0}
+    assert study_summary(second.study)["not_counted"] == {"failed": 0, "interrupted": 1, "lost_worker": 0,
+                                                          "surplus": 0}
     assert sum(t.state == TrialState.COMPLETE for t in second.study.get_trials()) == 6
 
 
@@ -280,3 +281,25 @@ def test_a_trial_orphaned_before_its_first_heartbeat_is_retried(tmp_path):
     assert trials[orphan.number].state == TrialState.FAIL and TrialState.RUNNING not in [t.state for t in trials]
     [retry] = [t for t in trials if t.system_attrs.get("failed_trial") == orphan.number]
     assert retry.state == TrialState.COMPLETE
+
+
+def test_a_queued_retry_runs_before_new_samples():
+    """A trial with queued parameters (a retry of a lost trial, the manual set) takes the last slot even when a
+    newer sample was asked for first: the new trial has no slot (and is given up as surplus), the queued one
+    then has it. Without that, the study completes on new samples and the retry stays WAITING."""
+    from optuna.trial import create_trial
+
+    from fabgen.tune.study import has_slot, queued
+
+    study = optuna.create_study()
+    for v in (1.0, 2.0):
+        study.add_trial(create_trial(value=v))
+    new = study.ask()                      # number 2, no fixed parameters
+    study.enqueue_trial({"x": 1.0})        # number 3: the retry, queued with its parameters
+    trials = study.get_trials(deepcopy=False)
+    retry = trials[3]
+    assert queued(retry) and not queued(trials[2])
+    assert not has_slot(trials, new.number, 3, fixed=False)
+    assert has_slot(trials, new.number, 3, fixed=True)   # number order alone would let the new sample run
+    study.tell(new, state=TrialState.FAIL)               # given up as surplus
+    assert has_slot(study.get_trials(deepcopy=False), retry.number, 3, fixed=True)

@@ -12,7 +12,7 @@ from optuna.trial import FrozenTrial, TrialState
 from fabgen.codegen.render import c_double
 from fabgen.params import PARAMETERS, as_dict, manual_vector
 from fabgen.tune.search_space import vector_from_trial_params
-from fabgen.tune.study import StudyError, counted, interrupted, objective_failed
+from fabgen.tune.study import StudyError, counted, interrupted, objective_failed, surplus
 
 #: metrics shown in the best-vs-manual table, in this order (when the objective reports them)
 TABLE_METRICS = ("c_dist", "c_path", "c_clear", "success", "contact_steps", "final_distance")
@@ -63,8 +63,9 @@ def study_summary(study: optuna.Study) -> dict[str, Any]:
         "trials": sum(counted(t) for t in trials),
         "not_counted": {"failed": sum(objective_failed(t) for t in trials),
                         "interrupted": sum(interrupted(t) for t in trials),
+                        "surplus": sum(surplus(t) for t in trials),
                         "lost_worker": sum(t.state == TrialState.FAIL and not objective_failed(t)
-                                           and not interrupted(t) for t in trials)},
+                                           and not interrupted(t) and not surplus(t) for t in trials)},
         "planner_failures": sum(bool(t.user_attrs.get("planner_failed")) for t in trials),
         "best": _entry(best),
         "manual": None if manual is None else _entry(manual),
@@ -93,7 +94,8 @@ def summary_table(summary: dict[str, Any]) -> str:
     skipped = summary["not_counted"]
     lines = [f"study {summary['study']}: {summary['trials']} complete trials ({summary['planner_failures']} with "
              f"planner failures); not counted: {skipped['failed']} failed, {skipped['interrupted']} interrupted, "
-             f"{skipped['lost_worker']} lost with their worker (and retried)",
+             f"{skipped['lost_worker']} lost with their worker (and retried), {skipped['surplus']} given up as "
+             "surplus (the total was in flight)",
              f"{'':22s} {'manual':>12s} {'best (trial ' + str(best['trial']) + ')':>18s}"]
     lines += [f"{name:22s} {_fmt(m):>12s} {_fmt(b):>18s}" for name, m, b in rows]
     lines.append("parameters:")

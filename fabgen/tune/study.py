@@ -15,9 +15,11 @@
   inside an episode is a COMPLETE trial with the episode runner's worst-case cost.
 * Exact totals with any number of workers, here or on other machines: a worker starts a trial ``T`` only if
   ``C + A < n_trials``, with ``C`` the COMPLETE trials and ``A`` the RUNNING and WAITING trials numbered
-  below ``T``; otherwise it puts ``T`` back in the queue (WAITING) and waits. Trial numbers are assigned in
-  creation order, so every trial that finally runs counts all the running ones before it: the study never
-  ends with more than ``n_trials`` COMPLETE trials, and workers only stop once it has them.
+  below ``T`` (for a newly sampled ``T``, also every queued trial with parameters: retries and the manual set
+  run first); otherwise it gives ``T`` up (a queued trial goes back to the queue, a new one is FAIL with
+  ``user_attrs["surplus"]``, not counted) and waits. Trial numbers are assigned in creation order, so every
+  trial that finally runs counts all the running ones before it: the study never ends with more than
+  ``n_trials`` COMPLETE trials, and workers only stop once it has them.
 * Crashes: every running trial records a heartbeat each ``heartbeat`` seconds; a RUNNING trial whose last
   heartbeat is older than ``grace_period`` belongs to a dead worker, and the next worker that checks
   (before every trial, and while it waits) marks it FAIL, and Optuna's
@@ -343,11 +345,23 @@ def objective_failed(trial: FrozenTrial) -> bool:
     return trial.state == TrialState.FAIL and "error" in trial.user_attrs
 
 
-def has_slot(trials: list[FrozenTrial], number: float, total: int) -> bool:
+def queued(trial: FrozenTrial) -> bool:
+    """Whether a WAITING trial carries its parameters (the manual set, a retry of a lost trial)."""
+    return trial.state == TrialState.WAITING and "fixed_params" in trial.system_attrs
+
+
+def surplus(trial: FrozenTrial) -> bool:
+    """Whether a trial was given up before it ran because the study's total was already in flight."""
+    return trial.state == TrialState.FAIL and bool(trial.user_attrs.get("surplus", False))
+
+
+def has_slot(trials: list[FrozenTrial], number: float, total: int, *, fixed: bool = True) -> bool:
     """Whether trial ``number`` may run: ``C + A < total`` (C: COMPLETE trials; A: RUNNING and WAITING trials
-    numbered below it)."""
+    numbered below it and, for a trial without fixed parameters (``fixed=False``), every queued trial with
+    parameters: a retry of a lost trial or the manual set runs before new samples, whatever its number)."""
     ahead = sum(t.state == TrialState.COMPLETE
-                or (t.state in (TrialState.RUNNING, TrialState.WAITING) and t.number < number) for t in trials)
+                or (t.state in (TrialState.RUNNING, TrialState.WAITING) and t.number < number)
+                or (not fixed and t.number > number and queued(t)) for t in trials)
     return ahead < total
 
 
@@ -664,8 +678,16 @@ def _work(study: optuna.Study, storage: RDBStorage, objective: Objective, config
         with warnings.catch_warnings():  # heartbeats are recorded by _run_trial, not by Study.optimize
             warnings.filterwarnings("ignore", message="Heartbeat of storage", category=UserWarning)
             trial = study.ask()
-        if not has_slot(study.get_trials(deepcopy=False), trial.number, config.n_trials):
-            storage.set_trial_state_values(trial._trial_id, TrialState.WAITING)  # another worker was first
+        fixed = "fixed_params" in storage.get_trial_system_attrs(trial._trial_id)
+        if not has_slot(study.get_trials(deepcopy=False), trial.number, config.n_trials, fixed=fixed):
+            # another worker was first: a queued trial goes back to the queue with its parameters; a new one is
+            # given up (FAIL, user_attrs["surplus"], not counted): an empty WAITING trial would be popped before
+            # a later retry and run new samples in its place
+            if fixed:
+                storage.set_trial_state_values(trial._trial_id, TrialState.WAITING)
+            else:
+                storage.set_trial_user_attr(trial._trial_id, "surplus", True)
+                storage.set_trial_state_values(trial._trial_id, TrialState.FAIL)
             signals.sleep(POLL_S)
             continue
         _run_trial(study, storage, trial, objective, config.heartbeat, signals)
