@@ -1,4 +1,4 @@
-"""Shared fixtures: symbolic trees are built once per test session."""
+"""Shared fixtures: the Panda tree, build, planner and a goal, each made once per test session."""
 
 from __future__ import annotations
 
@@ -11,6 +11,28 @@ from fabgen.spec import load_spec
 
 #: the paper's Panda start pose, as the scenarios define it
 PANDA_Q0 = np.array(ROBOT_SETUPS["panda"].start)
+
+
+@pytest.fixture(scope="session")
+def panda_build():
+    """The Panda planner of tests/_build.py (3 obstacle slots), built once per session."""
+    import _build
+
+    return _build.build("panda")
+
+
+@pytest.fixture(scope="session")
+def planner(panda_build):
+    """The loaded Panda planner (tests that change its parameters make their own)."""
+    from fabgen.runtime import Planner
+
+    return Planner(panda_build.dir)
+
+
+@pytest.fixture(scope="session")
+def goal(planner):
+    """A reachable goal near the paper's start pose."""
+    return planner.forward_kinematics(PANDA_Q0 + 0.2)
 
 
 @pytest.fixture(scope="session")

@@ -21,21 +21,6 @@ from fabgen.runtime import Planner, PlannerError, PlannerLoadError, Status
 Q0 = PANDA_Q0
 
 
-@pytest.fixture(scope="session")
-def panda_build():
-    return _build.build("panda")
-
-
-@pytest.fixture(scope="session")
-def planner(panda_build):
-    return Planner(panda_build.dir)
-
-
-@pytest.fixture(scope="session")
-def goal(planner):
-    return planner.forward_kinematics(Q0 + 0.2)
-
-
 def test_entry_points_agree(planner, goal):
     qd = np.linspace(-0.3, 0.3, 7)
     obs = np.array([[0.5, 0.1, 0.5, 0.08], [0.2, -0.4, 0.3, 0.1]])

@@ -27,21 +27,6 @@ QD = np.linspace(-0.3, 0.3, 7)
 OBS = np.array([[0.5, 0.1, 0.5, 0.08], [0.2, -0.4, 0.3, 0.1]])
 
 
-@pytest.fixture(scope="module")
-def panda_build():
-    return _build.build("panda")
-
-
-@pytest.fixture(scope="module")
-def planner(panda_build):
-    return Planner(panda_build.dir)
-
-
-@pytest.fixture(scope="module")
-def goal(planner):
-    return planner.forward_kinematics(Q0 + 0.2)
-
-
 @pytest.fixture()
 def folder(panda_build, tmp_path) -> Path:
     """A private copy of the Panda build folder."""
