@@ -125,8 +125,8 @@ def output_folder(folder: str | os.PathLike, option: str = "--out", *,
         existing = existing.parent
     if not existing.is_dir():
         where = "exists and is not a folder" if existing == out else f"cannot be created: {existing} is a file"
-        raise error(f"{option} {out}: {where}; pass a folder")
+        raise error(f"{option} {out}: {where}; pass another {option}, a folder")
     if not os.access(existing, os.W_OK | os.X_OK):
         where = "" if existing == out else f" (its parent {existing} is not writable)"
-        raise error(f"{option} {out}: no permission to write{where}; pass a writable folder")
+        raise error(f"{option} {out}: no permission to write{where}; pass another {option}, a writable folder")
     return out

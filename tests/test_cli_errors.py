@@ -135,7 +135,7 @@ def test_output_folder_check(tmp_path):
 
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
-    with pytest.raises(ValueError, match=f"^--out {blocker}: exists and is not a folder; pass a folder"):
+    with pytest.raises(ValueError, match=f"^--out {blocker}: exists and is not a folder; pass another --out, a folder"):
         output_folder(blocker)
     with pytest.raises(ValueError, match=f"^--out {blocker / 'a' / 'b'}: cannot be created: {blocker} is a file"):
         output_folder(blocker / "a" / "b")

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 import warnings
 from contextlib import contextmanager
@@ -26,6 +25,7 @@ from fabgen.tune.objective import Weights, asdict_weights, scenario_sha256
 from fabgen.params_file import save_params_file
 from fabgen.tune.plots import plot_boxes, plot_history, plot_importances
 from fabgen.tune.report import best_trial, header_snippet, study_summary, trial_vector
+from fabgen.validation import output_folder
 
 
 class OutputError(RuntimeError):
@@ -33,19 +33,14 @@ class OutputError(RuntimeError):
 
 
 def prepare_folder(folder: Path, option: str) -> Path:
-    """Create ``folder`` (and its parents) and check that it is writable; :class:`OutputError` names the path
-    and the option ``option`` that sets it otherwise."""
+    """Check ``folder`` as :func:`fabgen.validation.output_folder` does, then create it (and its parents);
+    :class:`OutputError` names the path and the option ``option`` that sets it otherwise."""
+    output_folder(folder, option, error=OutputError)
     try:
         folder.mkdir(parents=True, exist_ok=True)
-    except FileExistsError:
-        raise OutputError(f"{option} {folder}: a file of that name exists where a folder is needed (or in its "
-                          f"path); pass another {option}") from None
     except OSError as e:
         raise OutputError(f"{option} {folder}: cannot create the folder ({e.strerror}); pass another "
                           f"{option}") from None
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise OutputError(f"{option} {folder}: the folder is not writable; fix its permissions or pass another "
-                          f"{option}")
     return folder
 
 
