@@ -79,20 +79,21 @@ class ExperimentConfig:
         """Refuse bad sizes before any planner is built."""
         if self.protocol not in PROTOCOLS:
             raise ObjectiveError(f"--protocol must be one of {', '.join(PROTOCOLS)}, got {self.protocol!r}")
-        if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) or self.episodes < 2:
-            raise ObjectiveError(f"--episodes must be an integer >= 2 (the scenarios of one robust objective; "
-                                 f"one fixed scenario is --protocol paper), got {self.episodes!r}")
+        _check_size("episodes", self.episodes, 2, " (the scenarios of one robust objective; one fixed scenario "
+                                                  "is --protocol paper)")
         for name in ("trials", "test_seeds", "jobs", "tuning_seeds"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ObjectiveError(f"--{name.replace('_', '-')} must be an integer >= 1, got {value!r}")
-        if isinstance(self.random_sets, bool) or not isinstance(self.random_sets, int) or self.random_sets < 0:
-            raise ObjectiveError(f"--random-sets must be an integer >= 0, got {self.random_sets!r}")
+            _check_size(name, getattr(self, name), 1)
+        _check_size("random_sets", self.random_sets, 0)
         try:
             check_duration(self.duration)
         except ScenarioError as e:
             raise ObjectiveError(f"--{e}") from None
 
+
+def _check_size(name: str, value: Any, minimum: int, why: str = "") -> None:
+    """``value`` of the option ``--name`` must be an integer ``>= minimum`` (bools are not integers here)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ObjectiveError(f"--{name.replace('_', '-')} must be an integer >= {minimum}{why}, got {value!r}")
 
 DEFAULTS = ExperimentConfig()
 
