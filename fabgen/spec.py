@@ -14,7 +14,10 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
                                  # (no two spheres with the same link, radius and offset)
     self_collision_pairs:        # every sphere of the first link against every sphere of the second
       - [panda_hand, panda_link2]  # two different links; a pair counts both ways, so list it once
-    max_obstacles: 10            # sphere obstacle slots of the runtime input, 0 .. MAX_OBSTACLES (1000) [10]
+    max_obstacles: 10            # sphere obstacle slots of the runtime input, 0 .. MAX_OBSTACLES (1000) [10];
+                                 # every slot has position, radius, velocity and acceleration (layout.py)
+    max_planes: 1                # half-space slots (a table top, a wall), 0 .. MAX_PLANES (100) [0]
+    max_boxes: 4                 # box slots (centre, half extents, yaw; shelves), 0 .. MAX_BOXES (100) [0]
     max_acceleration: 10000      # cap of every |qddot_i| [rad/s^2 or m/s^2]; larger outputs are scaled down,
                                  # direction kept (see the header's output bound) [1e4]
     goal:
@@ -33,7 +36,8 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
 
 Every error is a :class:`SpecError` whose message starts with the field that is wrong.
 
-``max_obstacles`` is bounded by :data:`MAX_OBSTACLES`: the generated C grows with the number of slots and the C
+Planes and boxes are obstacle leaves too: they use the ``obstacles`` family's formulas and parameters
+(``leaves.obstacles: false`` turns every kind off). ``max_obstacles`` is bounded by :data:`MAX_OBSTACLES`: the generated C grows with the number of slots and the C
 compiler's time grows faster (Panda, gcc -O1: 2 s at 100 slots, 24 s at 1000, more than 15 minutes at 10000).
 """
 
@@ -53,6 +57,9 @@ LEAF_FAMILIES = ("joint_limits", "obstacles", "self_collision")
 SPECS_DIR = Path(__file__).parent / "specs"
 #: the most obstacle slots a planner may have (see the module docstring)
 MAX_OBSTACLES = 1000
+#: the most plane and box slots a planner may have
+MAX_PLANES = 100
+MAX_BOXES = 100
 #: default cap of the planner's joint accelerations [rad/s^2 or m/s^2], far above what the fabric asks for away
 #: from contact (on random Panda states: median 15 with the manual parameters, 170 with random Table 1 sets);
 #: reached by the barriers near their distance floor
@@ -63,11 +70,11 @@ class SpecError(ValueError):
     """An invalid planner spec; the message names the field and the fix."""
 
 
-def check_max_obstacles(value: Any, path: str = "max_obstacles") -> int:
-    """``value`` as a number of obstacle slots, an integer in ``[0, MAX_OBSTACLES]``."""
+def check_max_obstacles(value: Any, path: str = "max_obstacles", limit: int = MAX_OBSTACLES) -> int:
+    """``value`` as a number of slots of a world family, an integer in ``[0, limit]``."""
     n = validation.integer(value, path, error=SpecError)
-    if n > MAX_OBSTACLES:
-        raise SpecError(f"{path}: must be at most {MAX_OBSTACLES} obstacle slots, got {n}; the C compiler's time "
+    if n > limit:
+        raise SpecError(f"{path}: must be at most {limit} slots, got {n}; the C compiler's time "
                         "grows faster than the number of slots")
     return n
 
@@ -122,11 +129,15 @@ class PlannerSpec:
     leaves: dict[str, bool]
     formulas: dict[str, LeafFormulas] = field(default_factory=dict)
     max_acceleration: float = DEFAULT_MAX_ACCELERATION
+    max_planes: int = 0
+    max_boxes: int = 0
     source: Path | None = None
 
     def __post_init__(self) -> None:
         # also checks the copies that override the number of slots (dataclasses.replace)
         check_max_obstacles(self.max_obstacles)
+        check_max_obstacles(self.max_planes, "max_planes", MAX_PLANES)
+        check_max_obstacles(self.max_boxes, "max_boxes", MAX_BOXES)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -191,7 +202,7 @@ def _link(name: Any, path: str, links: list[str]) -> str:
 def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "planner") -> PlannerSpec:
     """Validate a spec given as plain data (as loaded from YAML)."""
     top = {"name", "robot", "joints", "locked", "collision_spheres", "self_collision_pairs", "max_obstacles",
-           "goal", "leaves", "formulas", "max_acceleration"}
+           "goal", "leaves", "formulas", "max_acceleration", "max_planes", "max_boxes"}
     d = _keys(data, "spec", top, {"robot", "goal"})
     name = d.get("name", default_name)
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
@@ -261,6 +272,8 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
         pairs.append((pr[0], pr[1]))
 
     max_obst = check_max_obstacles(d.get("max_obstacles", 10))
+    max_planes = check_max_obstacles(d.get("max_planes", 0), "max_planes", MAX_PLANES)
+    max_boxes = check_max_obstacles(d.get("max_boxes", 0), "max_boxes", MAX_BOXES)
 
     g = _keys(d["goal"], "goal", {"link", "orientation"}, {"link"})
     _link(g["link"], "goal.link", links)
@@ -280,7 +293,7 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
         if not isinstance(v, bool):
             raise _fail(f"leaves.{k}", f"expected true or false, got {v!r}")
         leaves[k] = v
-    if leaves["obstacles"] and max_obst > 0 and not any(s.obstacles for s in spheres):
+    if leaves["obstacles"] and max_obst + max_planes + max_boxes > 0 and not any(s.obstacles for s in spheres):
         raise _fail("collision_spheres", "obstacle avoidance is on but no sphere has obstacles: true")
 
     formulas = {}
@@ -296,7 +309,8 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
 
     spec = PlannerSpec(name=name, robot=robot, joints=joints, locked=locked, collision_spheres=spheres,
                        self_collision_pairs=pairs, max_obstacles=max_obst, goal=GoalSpec(g["link"], orient),
-                       leaves=leaves, formulas=formulas, max_acceleration=max_acc, source=source)
+                       leaves=leaves, formulas=formulas, max_acceleration=max_acc, max_planes=max_planes,
+                       max_boxes=max_boxes, source=source)
     return spec
 
 

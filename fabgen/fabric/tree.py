@@ -24,7 +24,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..layout import OBSTACLE_STRIDE, Layout, planner_layout
+from ..layout import BOX_STRIDE, GOAL_MOTION_SIZE, OBSTACLE_STRIDE, PLANE_STRIDE, Layout, planner_layout
 from ..params import M_BASE_FLOOR, N_PARAMS, index
 from ..robot import Robot
 from ..spec import PlannerSpec, load_robot_for, load_spec
@@ -160,12 +160,16 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
             raise ValueError(f"max_obstacles must be >= 0, got {max_obstacles}")
         spec = dataclasses.replace(spec, max_obstacles=int(max_obstacles))
     robot = load_robot_for(spec)
-    n_obst = spec.max_obstacles if spec.leaves["obstacles"] else 0
-    layout = planner_layout(robot.dof, n_obst, spec.goal.size)
+    on = spec.leaves["obstacles"]
+    n_obst, n_planes, n_boxes = (spec.max_obstacles, spec.max_planes, spec.max_boxes) if on else (0, 0, 0)
+    layout = planner_layout(robot.dof, n_obst, spec.goal.size, n_planes, n_boxes)
     n = robot.dof
     q, qdot = ca.SX.sym("q", n), ca.SX.sym("qdot", n)
     goal = ca.SX.sym("goal", spec.goal.size)
+    goal_vel, goal_acc = ca.SX.sym("goal_velocity", GOAL_MOTION_SIZE), ca.SX.sym("goal_acceleration", GOAL_MOTION_SIZE)
     obstacles = ca.SX.sym("obstacles", OBSTACLE_STRIDE * n_obst)
+    planes = ca.SX.sym("planes", PLANE_STRIDE * n_planes)
+    boxes = ca.SX.sym("boxes", BOX_STRIDE * n_boxes)
     params = ca.SX.sym("params", N_PARAMS)
 
     spheres, ee, tip = _task_points(robot, spec, q, qdot)
@@ -206,7 +210,7 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     min_dist = ca.mmin(ca.vertcat(*distances)) if distances else ca.SX(1e6)
     outputs = {"qddot": qddot, "contact": contact_flag, "min_distance": min_dist, "alpha_ex": sc.alpha_ex,
                "alpha_le": sc.alpha_le, "beta": sc.beta}
-    inputs = [q, qdot, goal, obstacles, params]
+    inputs = [q, qdot, goal, goal_vel, goal_acc, obstacles, planes, boxes, params]
     t1 = time.perf_counter()
     fn = ca.Function(f"{spec.name}_tree", inputs, [outputs[p.name] for p in layout.outputs],
                      [p.name for p in layout.inputs], [p.name for p in layout.outputs])

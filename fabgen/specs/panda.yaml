@@ -20,6 +20,9 @@ self_collision_pairs:
   - [panda_hand, panda_link2]
   - [panda_hand, panda_link4]
 max_obstacles: 10
+# the table top (a plane) and a shelf (four boxes) of the table and shelf scenarios
+max_planes: 1
+max_boxes: 4
 goal:
   link: panda_hand
   orientation: {axis: [0, 0, 1], length: 0.1}

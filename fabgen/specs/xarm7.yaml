@@ -11,6 +11,9 @@ collision_spheres:
 self_collision_pairs:
   - [link_eef, link2]
 max_obstacles: 10
+# the table top (a plane) and a shelf (four boxes) of the table and shelf scenarios
+max_planes: 1
+max_boxes: 4
 goal:
   link: link_eef
   orientation: {axis: [0, 0, 1], length: 0.1}

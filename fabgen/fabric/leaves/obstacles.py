@@ -30,7 +30,7 @@ class ObstacleLeaves(LeafFamily):
                 continue
             pt = ctx.points[k]
             # never_inline: one call node per sphere; the C loops over the slots instead of copying the graph
-            M3, f3, fle3, L, c, x = mapped.call([pt.p, pt.pdot, ctx.obstacles, sphere.radius, ctx.params],
+            M3, f3, fle3, L, c, x = mapped.call([pt.p, pt.pdot, ctx.obstacles[:4, :], sphere.radius, ctx.params],
                                                 False, True)
             out.add(ctx.pull_point(pt, M3, f3, fle3, L), c, ca.mmin(x))
         return out
