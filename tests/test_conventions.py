@@ -97,7 +97,7 @@ def test_pullback_curvature_term_is_plus_jdot_qdot(panda_tree):
         for _ in range(5):
             q = PANDA_Q0 + rng.normal(scale=0.3, size=7)
             qd, qdd = rng.normal(size=7), rng.normal(size=7)
-            M, f, M_f, f_f = (np.array(a) for a in terms(q, qd, goal, np.zeros(12), p))
+            M, f, M_f, f_f = (np.array(a) for a in terms(*tree.args(q, qd, goal, None, p)))
             # the forced tree minus the root tree: the two pulled attractors
             pulled = (M_f - M) @ qdd + (f_f - f).ravel()
             e, h = 1e-6, 1e-4

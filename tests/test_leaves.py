@@ -105,7 +105,7 @@ def test_pulled_obstacle_leaves_equal_numerical_chain_rule():
                 M_ref += m * np.outer(J, J)
                 f_ref += J * (f + m * Jdq)
                 fle_ref += J * (fle + m * Jdq)
-        M, f, fle = (np.array(a) for a in terms(q, qd, goal, obst, p))
+        M, f, fle = (np.array(a) for a in terms(*tree.args(q, qd, goal, obst.reshape(-1, 4), p)))
         np.testing.assert_allclose(M, M_ref, rtol=1e-6, atol=1e-8)
         np.testing.assert_allclose(f.ravel(), f_ref, rtol=1e-4, atol=1e-6)
         np.testing.assert_allclose(fle.ravel(), fle_ref, rtol=1e-4, atol=1e-6)
@@ -150,7 +150,7 @@ def test_pulled_self_collision_leaves_equal_numerical_chain_rule():
             fle_ref += J * (fle + m * Jdq)
         if min(xs) < 0.1:   # keep clear of the penetration floor
             continue
-        M, f, fle = (np.array(a) for a in terms(q, qd, goal, np.zeros(0), p))
+        M, f, fle = (np.array(a) for a in terms(*tree.args(q, qd, goal, None, p)))
         np.testing.assert_allclose(M, M_ref, rtol=1e-6, atol=1e-8)
         np.testing.assert_allclose(f.ravel(), f_ref, rtol=1e-4, atol=1e-6)
         np.testing.assert_allclose(fle.ravel(), fle_ref, rtol=1e-4, atol=1e-6)

@@ -155,8 +155,8 @@ def test_leaf_nearer_than_the_floor_is_evaluated_as_at_the_floor():
         u = rng.normal(size=3)
         u /= np.linalg.norm(u)
         x_raw = rng.uniform(-0.95, X_FLOOR)
-        inside = np.r_[p - u * (r + r_o) * (1 + x_raw), r_o]
-        at_floor = np.r_[p - u * (r + r_o) * (1 + X_FLOOR), r_o]
+        inside = np.r_[p - u * (r + r_o) * (1 + x_raw), r_o, np.zeros(6)]
+        at_floor = np.r_[p - u * (r + r_o) * (1 + X_FLOOR), r_o, np.zeros(6)]
         a = [np.array(v) for v in leaf(p, pdot, inside, r, params)]
         b = [np.array(v) for v in leaf(p, pdot, at_floor, r, params)]
         for name, va, vb in zip(("M3", "f3", "f_le3", "L"), a[:4], b[:4]):
@@ -164,7 +164,7 @@ def test_leaf_nearer_than_the_floor_is_evaluated_as_at_the_floor():
         assert a[5].item() == pytest.approx(x_raw)            # the reported distance is the real one
         assert a[4].item() == (1.0 if x_raw <= 0 else 0.0)      # contact flag
     # concentric: finite, bounded by the floor's curvature
-    out = [np.array(v) for v in leaf(np.zeros(3), np.ones(3), np.r_[0, 0, 0, 0.1], 0.1, params)]
+    out = [np.array(v) for v in leaf(np.zeros(3), np.ones(3), np.r_[0, 0, 0, 0.1, np.zeros(6)], 0.1, params)]
     assert all(np.all(np.isfinite(v)) for v in out)
 
 

@@ -13,6 +13,11 @@ from fabgen.spec import SPECS_DIR, parse_spec
 P = manual_vector()
 
 
+def _rows(obstacles):
+    """Flat (x, y, z, r) obstacle values as (k, 4) rows at rest."""
+    return np.reshape(obstacles, (-1, 4))
+
+
 def _spec(**changes):
     d = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())
     d.update(changes)
@@ -28,13 +33,13 @@ def test_energized_unforced_system_conserves_its_lagrangian(panda_tree):
     rng = np.random.default_rng(5)
 
     def rhs(q, qd):
-        h, a, _ = F(q, qd, goal, obst, P)
+        h, a, _ = F(*panda_tree.args(q, qd, goal, _rows(obst), P))
         return qd, -np.array(h).ravel() - float(a) * qd
 
     for _ in range(3):
         q = PANDA_Q0 + rng.normal(scale=0.1, size=7)
         qd = rng.normal(scale=0.5, size=7)
-        E0 = float(F(q, qd, goal, obst, P)[2])
+        E0 = float(F(*panda_tree.args(q, qd, goal, _rows(obst), P))[2])
         dt = 1e-3
         for _ in range(1000):
             k1 = rhs(q, qd)
@@ -43,7 +48,7 @@ def test_energized_unforced_system_conserves_its_lagrangian(panda_tree):
             k4 = rhs(q + dt * k3[0], qd + dt * k3[1])
             q = q + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
             qd = qd + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-        E1 = float(F(q, qd, goal, obst, P)[2])
+        E1 = float(F(*panda_tree.args(q, qd, goal, _rows(obst), P))[2])
         assert abs(E1 - E0) / E0 < 1e-4
 
 
@@ -60,16 +65,16 @@ def test_obstacle_approaching_repels_receding_is_ignored_disabled_is_nothing(pan
     obst_ahead = np.concatenate([hand + np.array([0.25, 0, 0]), [0.05], np.zeros(8)])
     none = np.zeros(12)
     # approaching: the obstacle term accelerates the hand away from the obstacle (-x)
-    d = np.array(f(q, qd_towards, goal, obst_ahead, P)[0]).ravel() - np.array(f(q, qd_towards, goal, none, P)[0]).ravel()
+    d = np.array(f(*panda_tree.args(q, qd_towards, goal, _rows(obst_ahead), P))[0]).ravel() - np.array(f(*panda_tree.args(q, qd_towards, goal, _rows(none), P))[0]).ravel()
     assert (J @ d)[0] < -1e-3
     # receding: exactly no obstacle term in M, f
-    M1, f1 = R(q, -qd_towards, goal, obst_ahead, P)
-    M0, f0 = R(q, -qd_towards, goal, none, P)
+    M1, f1 = R(*panda_tree.args(q, -qd_towards, goal, _rows(obst_ahead), P))
+    M0, f0 = R(*panda_tree.args(q, -qd_towards, goal, _rows(none), P))
     assert np.array_equal(np.array(M1), np.array(M0)) and np.array_equal(np.array(f1), np.array(f0))
     # a disabled slot (radius <= 0) anywhere, even at the hand, changes nothing
     disabled = np.concatenate([hand, [-1.0], hand, [0.0], np.zeros(4)])
     for qd in (qd_towards, -qd_towards):
-        assert np.array_equal(np.array(f(q, qd, goal, disabled, P)[0]), np.array(f(q, qd, goal, none, P)[0]))
+        assert np.array_equal(np.array(f(*panda_tree.args(q, qd, goal, _rows(disabled), P))[0]), np.array(f(*panda_tree.args(q, qd, goal, _rows(none), P))[0]))
 
 
 def test_disabled_slots_equal_a_spec_with_fewer_slots():
@@ -81,7 +86,7 @@ def test_disabled_slots_equal_a_spec_with_fewer_slots():
         qd = rng.normal(size=7)
         obs2 = np.concatenate([rng.uniform(-0.8, 0.8, 3), [0.1], rng.uniform(-0.8, 0.8, 3), [0.05]])
         obs3 = np.concatenate([obs2, rng.uniform(-0.8, 0.8, 3), [0.0]])
-        o2, o3 = t2.function(q, qd, goal, obs2, P), t3.function(q, qd, goal, obs3, P)
+        o2, o3 = t2.function(*t2.args(q, qd, goal, _rows(obs2), P)), t3.function(*t3.args(q, qd, goal, _rows(obs3), P))
         for a, b in zip(o2, o3):
             np.testing.assert_allclose(np.array(a), np.array(b), rtol=1e-13, atol=1e-13)
 
@@ -93,7 +98,7 @@ def test_at_rest_at_the_goal_stays_at_rest(panda_tree):
         q = PANDA_Q0 + rng.normal(scale=0.2, size=7)
         R, p = (np.array(a) for a in fk(q))
         goal = np.concatenate([p.ravel(), R[:, 2]])
-        out = panda_tree.function(q, np.zeros(7), goal, np.array([1.5, 1.5, 1.5, 0.1] * 3), P)
+        out = panda_tree.function(*panda_tree.args(q, np.zeros(7), goal, _rows(np.array([1.5, 1.5, 1.5, 0.1] * 3)), P))
         assert np.abs(np.array(out[0])).max() < 1e-10
         assert float(out[1]) == 0
 
@@ -102,7 +107,7 @@ def test_penetration_is_finite_and_flagged(panda_tree):
     fk = panda_tree.robot.fk_function(["panda_hand"])
     hand = np.array(fk(PANDA_Q0)[1]).ravel()
     obst = np.concatenate([hand + 0.01, [0.1], np.zeros(8)])
-    out = panda_tree.function(PANDA_Q0, np.full(7, 0.2), np.array([0.6, 0, 0.6, 1, 0, 0]), obst, P)
+    out = panda_tree.function(*panda_tree.args(PANDA_Q0, np.full(7, 0.2), np.array([0.6, 0, 0.6, 1, 0, 0]), _rows(obst), P))
     assert float(out[1]) == 1 and float(out[2]) < 0
     assert np.all(np.isfinite(np.array(out[0])))
 
@@ -113,13 +118,13 @@ def _integrate(tree, goal, obst, seconds, dt=0.01, p=P):
     q, qd = PANDA_Q0.copy(), np.zeros(7)
     contact, min_dist, min_err = False, np.inf, np.inf
     for _ in range(int(seconds / dt)):
-        qdd, c, md, *_ = f(q, qd, goal, obst, p)
-        min_err = min(min_err, float(err(q, qd, goal, obst, p)))
+        qdd, c, md, *_ = f(*tree.args(q, qd, goal, _rows(obst), p))
+        min_err = min(min_err, float(err(*tree.args(q, qd, goal, _rows(obst), p))))
         contact |= float(c) > 0
         min_dist = min(min_dist, float(md))
         qd = qd + dt * np.array(qdd).ravel()
         q = q + dt * qd
-    return float(err(q, qd, goal, obst, p)), contact, min_dist, min_err
+    return float(err(*tree.args(q, qd, goal, _rows(obst), p))), contact, min_dist, min_err
 
 
 def test_panda_reaches_goal_without_obstacles():
@@ -142,7 +147,7 @@ def test_panda_passes_into_the_ring_without_touching():
     for seed in (0, 1):   # the ring scenario's geometry: 10 spheres of 0.08 m, 0.27 m around the goal
         ring = ring_scenario(tree.robot, seed)
         goal = ring.goal_vector(tree.layout.goal_size)
-        err, contact, min_dist, _ = _integrate(tree, goal, ring.obstacle_vector(10), 15.0)
+        err, contact, min_dist, _ = _integrate(tree, goal, np.array(ring.obstacles, dtype=float)[:, :4], 15.0)
         assert not contact and min_dist > 0
         assert err < 0.05   # inside the ring
 
@@ -155,7 +160,7 @@ def test_goal_function_gives_zero_attractor_error(panda_tree):
         q = panda_tree.robot.random_configuration(rng)
         goal = np.array(goal_of(q)).ravel()
         assert goal.shape == (6,) and abs(np.linalg.norm(goal[3:]) - 1) < 1e-12
-        e_pos, e_axis = (float(v) for v in errors(q, np.zeros(7), goal, np.zeros(12), P))
+        e_pos, e_axis = (float(v) for v in errors(*panda_tree.args(q, np.zeros(7), goal, _rows(np.zeros(12)), P)))
         assert e_pos < 1e-12 and e_axis < 1e-12
 
 
@@ -164,6 +169,6 @@ def test_goal_direction_is_normalized(panda_tree):
     goal = np.array([0.6, 0.0, 0.6, 0.2, 0.1, 0.9])
     scaled = goal.copy()
     scaled[3:] *= 7.0
-    a = panda_tree.function(q, np.full(7, 0.1), goal, np.zeros(12), P)[0]
-    b = panda_tree.function(q, np.full(7, 0.1), scaled, np.zeros(12), P)[0]
+    a = panda_tree.function(*panda_tree.args(q, np.full(7, 0.1), goal, _rows(np.zeros(12)), P))[0]
+    b = panda_tree.function(*panda_tree.args(q, np.full(7, 0.1), scaled, _rows(np.zeros(12)), P))[0]
     np.testing.assert_allclose(np.array(a), np.array(b), rtol=1e-12, atol=1e-12)

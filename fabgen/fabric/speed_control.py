@@ -10,9 +10,10 @@ implementation's sign convention (an energization coefficient ``alpha`` enters a
     a_ex   = s_eta alpha_ex0 + (1 - s_eta) alpha_expsi
     s_beta = 0.5 (tanh(-alpha_b (|x_goal| - r_shift)) + 1)
     beta   = s_beta B_max + B_min + max(0, alpha_le - a_ex)
-    qddot  = -h_f - (a_ex + beta) qdot
+    qddot  = -h_f - (a_ex + beta) (qdot - qdot_ref)
 
-i.e. the paper's ``qddot = -h_2 - M^-1 dpsi + alpha_ex qdot - beta qdot`` with its sign convention
+with ``qdot_ref`` the joint velocity that moves the end effector with a moving goal (zero for a goal at rest,
+the paper's planner exactly); i.e., for a goal at rest, the paper's ``qddot = -h_2 - M^-1 dpsi + alpha_ex qdot - beta qdot`` with its sign convention
 for ``alpha_ex``. The ``max`` term adds damping whenever the speed regulation would inject more energy
 than the unforced fabric conserves, which keeps the system convergent.
 
@@ -46,8 +47,9 @@ class SpeedControl:
 
 
 def speed_control(qdot: ca.SX, M: ca.SX, f: ca.SX, f_le: ca.SX, h: ca.SX, h_f: ca.SX, goal_error: ca.SX,
-                  params: ca.SX) -> SpeedControl:
-    """Damped, speed-controlled acceleration of the forced root fabric (see the module docstring)."""
+                  params: ca.SX, qdot_ref: ca.SX | None = None) -> SpeedControl:
+    """Damped, speed-controlled acceleration of the forced root fabric (see the module docstring); the damping
+    acts on ``qdot - qdot_ref`` (the velocity relative to a moving goal's, :func:`fabgen.fabric.tree.reference_velocity`)."""
     n = qdot.shape[0]
     p = {name: params[index(name)] for name in ("alpha_b", "B_min", "B_max", "r_shift", "ex_factor")}
     M_ex, f_ex = 2 * ca.SX.eye(n), ca.SX.zeros(n, 1)
@@ -59,5 +61,6 @@ def speed_control(qdot: ca.SX, M: ca.SX, f: ca.SX, f_le: ca.SX, h: ca.SX, h_f: c
     a_ex = s_eta * alpha_ex0 + (1 - s_eta) * alpha_expsi
     s_beta = 0.5 * (ca.tanh(-p["alpha_b"] * (goal_error - p["r_shift"])) + 1)
     beta = s_beta * p["B_max"] + p["B_min"] + ca.fmax(0, alpha_le - a_ex)
-    qddot = -h_f - (a_ex + beta) * qdot
+    qdot_rel = qdot if qdot_ref is None else qdot - qdot_ref
+    qddot = -h_f - (a_ex + beta) * qdot_rel
     return SpeedControl(qddot, alpha_ex0, alpha_expsi, a_ex, alpha_le, beta)

@@ -7,9 +7,11 @@ Data flow (all symbolic, CasADi SX)::
     leaves (joint limits, obstacles x slots, self-collision)  --pull, sum-->  root geometry (M, f, f_le, L)
     + base inertia  (M += max(m_base, M_BASE_FLOOR) I)
     h   = M^-1 f                      (Cholesky)
-    forced geometry: M_f = M + pulled attractor metric (2 G), f_f = f + pulled attractor forcing (2 w G grad psi)
+    forced geometry: M_f = M + pulled attractor metric (2 G), f_f = f + pulled attractor forcing (2 w G grad psi),
+                     the attractor on x = p_ee - g(t) with xdot = pdot_ee - gdot, pulled with Jdot qdot - gddot
     h_f = M_f^-1 f_f                  (Cholesky)
-    speed control -> qddot, capped at the spec's max_acceleration (scaled, direction kept)
+    qdot_ref = J^+ gdot               (damped least squares, zero for a goal at rest)
+    speed control on qdot - qdot_ref -> qddot, capped at the spec's max_acceleration (scaled, direction kept)
 
 The resulting Function has the inputs and outputs of :func:`fabgen.layout.planner_layout`, in order.
 """
@@ -24,11 +26,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..layout import BOX_STRIDE, GOAL_MOTION_SIZE, OBSTACLE_STRIDE, PLANE_STRIDE, Layout, planner_layout
-from ..params import M_BASE_FLOOR, N_PARAMS, index
+from ..layout import BOX_STRIDE, GOAL_MOTION_SIZE, OBSTACLE_STRIDE, PLANE_STRIDE, Layout, WorldInputs, planner_layout
+from ..params import M_BASE_FLOOR, N_PARAMS, index, manual_vector
 from ..robot import Robot
 from ..spec import PlannerSpec, load_robot_for, load_spec
 from .algebra import WeightedSpec
+from .context import TaskPoint, TreeContext, World
 from .leaves.attractor import attractor
 from .leaves.base import X_FLOOR, LeafFamily
 from .leaves.limits import JointLimitLeaves
@@ -38,40 +41,6 @@ from .linalg import cholesky_solve
 from .speed_control import speed_control
 
 LEAF_CLASSES: tuple[type[LeafFamily], ...] = (JointLimitLeaves, ObstacleLeaves, SelfCollisionLeaves)
-
-
-@dataclass
-class TaskPoint:
-    """A point on the robot with its kinematics: position, velocity, Jacobian, ``Jdot qdot``."""
-
-    p: ca.SX
-    pdot: ca.SX
-    J: ca.SX
-    Jdq: ca.SX
-
-    def __sub__(self, other: "TaskPoint") -> "TaskPoint":
-        """The relative point ``self - other`` (its kinematics are the differences)."""
-        return TaskPoint(self.p - other.p, self.pdot - other.pdot, self.J - other.J, self.Jdq - other.Jdq)
-
-
-@dataclass
-class TreeContext:
-    """Everything a leaf family needs to contribute to the tree."""
-
-    robot: Robot
-    spec: PlannerSpec
-    q: ca.SX
-    qdot: ca.SX
-    params: ca.SX
-    obstacles: ca.SX          # 4 x max_obstacles
-    points: list[TaskPoint]   # one per collision sphere, in spec order
-
-    def zero_spec(self) -> WeightedSpec:
-        return WeightedSpec.zeros(self.robot.dof)
-
-    def pull_point(self, pt: TaskPoint, M: ca.SX, f: ca.SX, f_le: ca.SX, L: ca.SX) -> WeightedSpec:
-        """A spec in the 3-D space of ``pt``, pulled into configuration space."""
-        return WeightedSpec(M, f, f_le, L).pull(pt.J, pt.Jdq)
 
 
 @dataclass
@@ -91,6 +60,20 @@ class PlannerTree:
     #: of m_base and, per leaf family, its largest metric and geometry at the floor
     #: (:meth:`LeafFamily.bounds_at_floor`)
     output_bound: dict[str, Any] = field(default_factory=dict)
+
+    def args(self, q, qdot, goal, obstacles=None, params=None, *, world: WorldInputs | None = None) -> list:
+        """The positional inputs of :attr:`function` for one state: ``obstacles`` as ``(k, 4)`` rows at rest or
+        ``(k, 10)`` rows, or a :class:`~fabgen.layout.WorldInputs` ``world`` (not both); unused slots disabled;
+        ``params`` None for the manual values."""
+        if world is None:
+            world = WorldInputs(obstacles=np.zeros((0, OBSTACLE_STRIDE)) if obstacles is None
+                                else np.asarray(obstacles, dtype=float).reshape(-1, np.shape(obstacles)[-1]))
+        elif obstacles is not None:
+            raise ValueError("pass obstacles or world, not both")
+        packed = world.packed(self.layout)
+        p = manual_vector() if params is None else np.asarray(params, dtype=float)
+        return [np.asarray(q, dtype=float), np.asarray(qdot, dtype=float), np.asarray(goal, dtype=float),
+                *(packed[name] for name in ("goal_velocity", "goal_acceleration", "obstacles", "planes", "boxes")), p]
 
     def terms_function(self, *names: str) -> ca.Function:
         """A Function of the planner inputs returning intermediate terms by name (for tests, analysis)."""
@@ -139,6 +122,27 @@ def _task_points(robot: Robot, spec: PlannerSpec, q: ca.SX, qdot: ca.SX) -> tupl
     return pts[:n_s], pts[n_s], (pts[n_s + 1] if spec.goal.orientation else None)
 
 
+#: damping of the least-squares reference velocity [m/s per m/s]: (J J^T + REFERENCE_DAMPING^2 I) is solved
+REFERENCE_DAMPING = 1e-2
+
+
+def reference_velocity(points: list[TaskPoint], velocities: list[ca.SX]) -> ca.SX:
+    """The joint velocity that moves the goal points with the goal: ``qdot_ref = J^T (J J^T + lambda^2 I)^-1 v``.
+
+    ``J`` stacks the Jacobians of the sub-goal points (the end effector, and the tool-axis tip whose target is at
+    rest) and ``v`` their target velocities (the goal velocity, and zero); ``lambda`` = :data:`REFERENCE_DAMPING`
+    (damped least squares: bounded near singular configurations, ``J qdot_ref = v`` up to ``lambda^2 / sigma^2``
+    elsewhere). The speed control damps ``qdot - qdot_ref``, the velocity relative to the moving goal, so that a
+    goal moving at constant speed is followed without a steady lag; a goal at rest gives ``qdot_ref = 0``
+    exactly (the static planner, bit for bit).
+    """
+    J = ca.vertcat(*[p.J for p in points])
+    v = ca.vertcat(*velocities)
+    lam2 = REFERENCE_DAMPING ** 2
+    A = J @ J.T + lam2 * ca.SX.eye(J.shape[0])
+    return J.T @ cholesky_solve(A, v, lam2)
+
+
 def capped(qddot: ca.SX, limit: float) -> ca.SX:
     """``qddot`` scaled down, direction kept, so that every ``|qddot_i| <= limit``:
     ``qddot * min(1, limit / max_i |qddot_i|)``. Below the limit it is ``qddot`` exactly; a non-finite
@@ -173,7 +177,9 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     params = ca.SX.sym("params", N_PARAMS)
 
     spheres, ee, tip = _task_points(robot, spec, q, qdot)
-    ctx = TreeContext(robot, spec, q, qdot, params, ca.reshape(obstacles, OBSTACLE_STRIDE, n_obst), spheres)
+    world = World(ca.reshape(obstacles, OBSTACLE_STRIDE, n_obst), ca.reshape(planes, PLANE_STRIDE, n_planes),
+                  ca.reshape(boxes, BOX_STRIDE, n_boxes))
+    ctx = TreeContext(robot, spec, q, qdot, params, world, spheres)
 
     m_base = ca.fmax(params[index("m_base")], M_BASE_FLOOR)
     root = WeightedSpec(m_base * ca.SX.eye(n), ca.SX.zeros(n, 1), ca.SX.zeros(n, 1), 0.5 * m_base * ca.dot(qdot, qdot))
@@ -190,7 +196,8 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
         bounds[cls.family] = fam.bounds_at_floor()
 
     h = cholesky_solve(root.M, root.f, M_BASE_FLOOR)
-    att = attractor(ee.p - goal[:3], ee.pdot, ee.J, ee.Jdq, params[index("w_goal_position")])
+    # the dynamic attractor: x = p - g(t), xdot = pdot - gdot, pulled with Jdot qdot - gddot
+    att = attractor(ee.p - goal[:3], ee.pdot - goal_vel, ee.J, ee.Jdq - goal_acc, params[index("w_goal_position")])
     forced = root + att.spec
     goal_terms = {"goal_error": att.error_norm, "potential": att.potential, "goal_at_q": ee.p}
     if tip is not None:
@@ -203,7 +210,8 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
         goal_terms["goal_at_q"] = ca.vertcat(ee.p, tip.p / o.length)
         goal_terms["potential"] = goal_terms["potential"] + att_o.potential
     h_f = cholesky_solve(forced.M, forced.f, M_BASE_FLOOR)
-    sc = speed_control(qdot, root.M, root.f, root.f_le, h, h_f, att.error_norm, params)
+    qdot_ref = reference_velocity([ee] if tip is None else [ee, tip], [goal_vel] + ([ca.SX.zeros(3)] if tip else []))
+    sc = speed_control(qdot, root.M, root.f, root.f_le, h, h_f, att.error_norm, params, qdot_ref)
     qddot = capped(sc.qddot, spec.max_acceleration)
 
     contact_flag = ca.if_else(contact > 0, 1, 0)
@@ -216,7 +224,7 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
                      [p.name for p in layout.inputs], [p.name for p in layout.outputs])
     t2 = time.perf_counter()
     terms = {"M": root.M, "f": root.f, "f_le": root.f_le, "L": root.L, "h": h, "M_f": forced.M, "f_f": forced.f,
-             "h_f": h_f, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi, "qddot_fabric": sc.qddot,
+             "h_f": h_f, "qdot_ref": qdot_ref, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi, "qddot_fabric": sc.qddot,
              **goal_terms, **outputs}
     return PlannerTree(spec, robot, layout, fn, inputs, terms,
                        {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs,

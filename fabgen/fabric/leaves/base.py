@@ -23,10 +23,10 @@ import casadi as ca
 
 from ...params import N_PARAMS, PARAMETERS, index, manual_vector
 from ..algebra import WeightedSpec
+from ..context import TreeContext
 from ..formulas import LeafTerms, check_rules, euler_lagrange, parse, to_casadi
 
 if TYPE_CHECKING:
-    from ..tree import TreeContext
     from ...spec import LeafFormulas
 
 #: distance floor of every leaf: a leaf with task variable ``x < X_FLOOR`` (near contact, or penetration at
@@ -124,5 +124,5 @@ class LeafFamily(ABC):
         return {"metric_max": metric, "geometry_max": geometry}
 
     @abstractmethod
-    def contribute(self, ctx: "TreeContext") -> Contribution:
+    def contribute(self, ctx: TreeContext) -> Contribution:
         """The family's leaves, pulled into configuration space and summed."""

@@ -11,6 +11,7 @@ import casadi as ca
 import numpy as np
 
 from ..algebra import WeightedSpec
+from ..context import TreeContext
 from .base import X_FLOOR, Contribution, LeafFamily
 
 
@@ -18,7 +19,7 @@ class JointLimitLeaves(LeafFamily):
     family = "joint_limits"
     suffix = "limit"
 
-    def contribute(self, ctx) -> Contribution:
+    def contribute(self, ctx: TreeContext) -> Contribution:
         n = ctx.robot.dof
         M = ca.SX.zeros(n, n)
         f = ca.SX.zeros(n, 1)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from ..context import TreeContext
 from .base import Contribution, LeafFamily
 from .distance import sphere_distance_function
 
@@ -17,8 +18,8 @@ class SelfCollisionLeaves(LeafFamily):
     family = "self_collision"
     suffix = "self"
 
-    def contribute(self, ctx) -> Contribution:
-        leaf = sphere_distance_function(self)
+    def contribute(self, ctx: TreeContext) -> Contribution:
+        leaf = sphere_distance_function(self, moving=False)
         out = Contribution(ctx.zero_spec(), functions=[leaf])
         for i, j in ctx.spec.sphere_pairs():
             rel = ctx.points[i] - ctx.points[j]

@@ -1,0 +1,58 @@
+"""Shared types of the tree and its leaves: task points and the context a leaf family contributes from.
+
+Both :mod:`fabgen.fabric.tree` and the leaf families (:mod:`fabgen.fabric.leaves`) import this module; it
+imports neither, so the import graph stays one-way (tree -> leaves -> context).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from ..robot import Robot
+from ..spec import PlannerSpec
+from .algebra import WeightedSpec
+
+
+@dataclass
+class TaskPoint:
+    """A point on the robot with its kinematics: position, velocity, Jacobian, ``Jdot qdot``."""
+
+    p: ca.SX
+    pdot: ca.SX
+    J: ca.SX
+    Jdq: ca.SX
+
+    def __sub__(self, other: "TaskPoint") -> "TaskPoint":
+        """The relative point ``self - other`` (its kinematics are the differences)."""
+        return TaskPoint(self.p - other.p, self.pdot - other.pdot, self.J - other.J, self.Jdq - other.Jdq)
+
+
+@dataclass
+class World:
+    """The symbolic world inputs, one column per slot (layout strides as rows)."""
+
+    obstacles: ca.SX   # OBSTACLE_STRIDE x max_obstacles: centre, radius, velocity, acceleration
+    planes: ca.SX      # PLANE_STRIDE x max_planes: normal, offset
+    boxes: ca.SX       # BOX_STRIDE x max_boxes: centre, half extents, yaw
+
+
+@dataclass
+class TreeContext:
+    """Everything a leaf family needs to contribute to the tree."""
+
+    robot: Robot
+    spec: PlannerSpec
+    q: ca.SX
+    qdot: ca.SX
+    params: ca.SX
+    world: World
+    points: list[TaskPoint]   # one per collision sphere, in spec order
+
+    def zero_spec(self) -> WeightedSpec:
+        return WeightedSpec.zeros(self.robot.dof)
+
+    def pull_point(self, pt: TaskPoint, M: ca.SX, f: ca.SX, f_le: ca.SX, L: ca.SX) -> WeightedSpec:
+        """A spec in the 3-D space of ``pt``, pulled into configuration space."""
+        return WeightedSpec(M, f, f_le, L).pull(pt.J, pt.Jdq)
