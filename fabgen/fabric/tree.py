@@ -123,20 +123,21 @@ def _task_points(robot: Robot, spec: PlannerSpec, q: ca.SX, qdot: ca.SX) -> tupl
 
 
 #: damping of the least-squares reference velocity [m/s per m/s]: (J J^T + REFERENCE_DAMPING^2 I) is solved
-REFERENCE_DAMPING = 1e-2
+REFERENCE_DAMPING = 3e-3
 
 
-def reference_velocity(points: list[TaskPoint], velocities: list[ca.SX]) -> ca.SX:
+def reference_velocity(jacobians: list[ca.SX], velocities: list[ca.SX]) -> ca.SX:
     """The joint velocity that moves the goal points with the goal: ``qdot_ref = J^T (J J^T + lambda^2 I)^-1 v``.
 
-    ``J`` stacks the Jacobians of the sub-goal points (the end effector, and the tool-axis tip whose target is at
-    rest) and ``v`` their target velocities (the goal velocity, and zero); ``lambda`` = :data:`REFERENCE_DAMPING`
+    ``J`` stacks the Jacobians of the sub-goals (the end effector's position, and the tool axis, i.e. the tip
+    Jacobian divided by the lever length, whose target is at rest) and ``v`` their target velocities (the goal
+    velocity, and zero); ``lambda`` = :data:`REFERENCE_DAMPING`
     (damped least squares: bounded near singular configurations, ``J qdot_ref = v`` up to ``lambda^2 / sigma^2``
     elsewhere). The speed control damps ``qdot - qdot_ref``, the velocity relative to the moving goal, so that a
     goal moving at constant speed is followed without a steady lag; a goal at rest gives ``qdot_ref = 0``
     exactly (the static planner, bit for bit).
     """
-    J = ca.vertcat(*[p.J for p in points])
+    J = ca.vertcat(*jacobians)
     v = ca.vertcat(*velocities)
     lam2 = REFERENCE_DAMPING ** 2
     A = J @ J.T + lam2 * ca.SX.eye(J.shape[0])
@@ -210,7 +211,8 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
         goal_terms["goal_at_q"] = ca.vertcat(ee.p, tip.p / o.length)
         goal_terms["potential"] = goal_terms["potential"] + att_o.potential
     h_f = cholesky_solve(forced.M, forced.f, M_BASE_FLOOR)
-    qdot_ref = reference_velocity([ee] if tip is None else [ee, tip], [goal_vel] + ([ca.SX.zeros(3)] if tip else []))
+    qdot_ref = reference_velocity([ee.J] if tip is None else [ee.J, tip.J / spec.goal.orientation.length],
+                                  [goal_vel] + ([ca.SX.zeros(3)] if tip is not None else []))
     sc = speed_control(qdot, root.M, root.f, root.f_le, h, h_f, att.error_norm, params, qdot_ref)
     qddot = capped(sc.qddot, spec.max_acceleration)
 
