@@ -1,7 +1,9 @@
 """The conventions fabgen shares with the reference implementation, and the one it does not.
 
 * attractor: Lagrangian ``xdot^T G xdot`` (metric ``2 G``), the weight scales the forcing only;
-* pullback: the curvature term is ``+ Jdot qdot`` (the reference computes it with the opposite sign).
+* pullback: the curvature term is ``+ Jdot qdot`` (the reference computes it with the opposite sign);
+* moving goal: the damping acts on ``qdot - J^+ gdot`` (the reference's ``qdot - M_f^-1 J^T gdot`` does not move
+  the hand with the goal).
 """
 
 import casadi as ca
@@ -115,3 +117,27 @@ def test_pullback_curvature_term_is_plus_jdot_qdot(panda_tree):
                 wrong += J.T @ (Mx @ (xddot - 2 * Jdq) + fx)   # J qddot - Jdot qdot
             np.testing.assert_allclose(pulled, ref, rtol=1e-5, atol=1e-5)
             assert np.abs(wrong - pulled).max() > 1e3 * 1e-5
+
+
+def test_moving_goal_reference_velocity_moves_the_hand_with_the_goal_unlike_the_reference(panda_tree):
+    """fabgen's ``qdot_ref`` moves the hand at the goal velocity (``J qdot_ref = gdot`` within 1 %); the
+    reference's target velocity ``M_f^-1 J^T gdot`` (its ``_target_velocity`` through ``Minv`` of the forced
+    geometry) moves it at a fraction of it, off by more than 30 %."""
+    from fabgen.layout import WorldInputs
+
+    tree = panda_tree
+    fk = tree.robot.fk_function([tree.spec.goal.link])
+    s = ca.SX.sym("q", 7)
+    J_of = ca.Function("J", [s], [ca.jacobian(fk(s)[1], s)])
+    terms = tree.terms_function("qdot_ref", "M_f")
+    rng = np.random.default_rng(22)
+    for _ in range(10):
+        q = PANDA_Q0 + rng.normal(scale=0.2, size=7)
+        R, p = (np.array(v) for v in fk(q))
+        goal = np.r_[p.ravel() + rng.normal(scale=0.02, size=3), R[:, 2]]     # near the goal, as when tracking
+        gdot = rng.normal(size=3) * 0.1
+        ref, M_f = (np.array(v) for v in terms(*tree.args(q, np.zeros(7), goal, world=WorldInputs(goal_velocity=gdot))))
+        J = np.array(J_of(q))
+        np.testing.assert_allclose(J @ ref.ravel(), gdot, atol=1e-2 * np.linalg.norm(gdot))
+        reference = np.linalg.solve(M_f, J.T @ gdot)
+        assert np.linalg.norm(J @ reference - gdot) > 0.3 * np.linalg.norm(gdot)
