@@ -74,7 +74,8 @@ def check_max_obstacles(value: Any, path: str = "max_obstacles", limit: int = MA
     """``value`` as a number of slots of a world family, an integer in ``[0, limit]``."""
     n = validation.integer(value, path, error=SpecError)
     if n > limit:
-        raise SpecError(f"{path}: must be at most {limit} slots, got {n}; the C compiler's time "
+        kind = {"max_planes": "plane", "max_boxes": "box"}.get(path.rsplit(".", 1)[-1], "obstacle")
+        raise SpecError(f"{path}: must be at most {limit} {kind} slots, got {n}; the C compiler's time "
                         "grows faster than the number of slots")
     return n
 

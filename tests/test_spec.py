@@ -1,11 +1,12 @@
 """Planner spec validation: clear errors naming the field."""
 
 import copy
+import dataclasses
 
 import pytest
 import yaml
 
-from fabgen.spec import MAX_OBSTACLES, SPECS_DIR, SpecError, load_spec, parse_spec
+from fabgen.spec import MAX_BOXES, MAX_OBSTACLES, MAX_PLANES, SPECS_DIR, SpecError, load_spec, parse_spec
 
 BASE = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())
 
@@ -117,6 +118,28 @@ def test_duplicate_spheres_and_pairs_are_refused():
 def test_max_obstacles_is_bounded(n):
     _bad(lambda d: d.update(max_obstacles=n), rf"^max_obstacles: must be at most {MAX_OBSTACLES} obstacle slots, "
                                               rf"got {n}")
+
+
+@pytest.mark.parametrize("field, limit, kind", [("max_planes", MAX_PLANES, "plane"), ("max_boxes", MAX_BOXES, "box")])
+def test_plane_and_box_slots_are_bounded_integers(field, limit, kind):
+    _bad(lambda d: d.update({field: limit + 1}), rf"^{field}: must be at most {limit} {kind} slots, got {limit + 1}")
+    for bad in (-1, 1.5, "2", True):
+        _bad(lambda d: d.update({field: bad}), rf"^{field}: expected an integer >= 0")
+    d = copy.deepcopy(BASE)
+    d.pop(field)
+    assert getattr(parse_spec(d), field) == 0           # the family is compiled out by default
+    d[field] = limit
+    assert getattr(parse_spec(d), field) == limit
+    with pytest.raises(SpecError, match=rf"{field}: must be at most"):
+        dataclasses.replace(parse_spec(d), **{field: limit + 1})
+
+
+def test_world_slots_need_an_obstacle_sphere():
+    def no_obstacle_spheres(d):
+        d.update(max_obstacles=0, max_planes=1, max_boxes=0)
+        for sphere in d["collision_spheres"]:
+            sphere["obstacles"] = False
+    _bad(no_obstacle_spheres, r"^collision_spheres: obstacle avoidance is on but no sphere has obstacles: true")
 
 
 def test_max_obstacles_bound_holds_for_overrides():
