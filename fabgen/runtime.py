@@ -2,8 +2,14 @@
 
 >>> planner = Planner("generated/panda")                       # doctest: +SKIP
 >>> qddot = planner.compute(q, qdot, goal, obstacles)          # raises PlannerError on a negative status
+>>> qddot = planner.compute(q, qdot, goal, obstacles, goal_velocity=v, planes=planes, boxes=boxes)
 >>> status, qddot = planner.try_compute(q, qdot, goal)         # never raises on a planner status
+>>> status, qddot = planner.step_world(q, qdot, goal, world)   # a fabgen.layout.WorldInputs (the simulator)
 >>> res = planner.compute_batch(Q, QD, goal, obstacles)        # many states, the loop runs in C
+
+The world: obstacles as (k, 10) rows (centre, radius, velocity, acceleration) or (k, 4) rows at rest, planes as
+(k, 4) rows (normal, offset), boxes as (k, 7) rows (centre, half extents, yaw), the goal's velocity and
+acceleration as (3,) vectors (None: at rest); see :mod:`fabgen.layout`.
 
 Loading checks the folder before it trusts it: ``manifest.json`` is checked key by key
 (:func:`fabgen.codegen.manifest.check_manifest`), the library file's SHA-256 is compared with the manifest's
@@ -15,8 +21,9 @@ or objects) here; finiteness is checked by the C library (no extra pass over the
 :class:`PlannerError` naming the offending input.
 
 Calls are cheap: each thread has a preallocated packed input/output buffer (the layout of
-``<name>_compute_packed``), so a step copies the small inputs once and makes one foreign call with two
-pointers; the runtime parameters are copied into it only when they change. A Planner may be shared by
+``<name>_compute_packed``), so a step copies the small inputs once and makes one foreign call with three
+pointers (inputs, the world counts, outputs); the runtime parameters are copied into it only when they change,
+and a family or goal motion left out costs a comparison (it is zeroed once, not on every call). A Planner may be shared by
 threads: ctypes releases the GIL during the call and the C library is reentrant.
 """
 
@@ -33,6 +40,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from .codegen.manifest import STATUS_CODES, ManifestError, file_sha256, load_manifest
+from .layout import OBSTACLE_STATIC_STRIDE, WORLD_FAMILIES, WorldInputs
 from .params import N_PARAMS, vector_from
 from .params_file import ParamsFileError, load_params_file
 
@@ -163,22 +171,29 @@ class _View:
                              f"write into it (buf.{self.name}[...] = values) instead of replacing it")
 
 
+#: per world family: (input port, count attribute, index in the counts array, Planner attribute of its slots)
+_FAMILIES = tuple((port, f"n_{port}", i, attr) for i, (port, attr, _, _) in enumerate(WORLD_FAMILIES))
+
+
 class PlannerBuffers:
     """Preallocated packed inputs and outputs of one planner, for the cheapest calls from Python.
 
-    Write the inputs in place (``buf.q[:] = ...``, ``buf.obstacles[:k] = rows``, ``buf.n_obstacles = k``),
-    call :meth:`step`, read ``buf.qddot`` and ``buf.diagnostics`` (views that the next step overwrites). One
-    foreign call with two pointers, nothing copied or checked in :meth:`step`: ``n_obstacles`` is checked
-    when it is set (an integer in [0, max_obstacles]) and the C library checks finiteness. Not to be shared
-    between threads (each thread makes its own with :meth:`Planner.buffers`; :meth:`Planner.compute` does
-    that internally).
+    Write the inputs in place (``buf.q[:] = ...``, ``buf.goal_velocity[:] = v``, ``buf.obstacles[:k] = rows``,
+    ``buf.n_obstacles = k``, the same for ``planes`` and ``boxes``), call :meth:`step`, read ``buf.qddot`` and
+    ``buf.diagnostics`` (views that the next step overwrites). One foreign call with three pointers
+    (``<name>_compute_packed(inputs, counts, outputs)``), nothing copied or checked in :meth:`step`: the counts
+    are checked when they are set (integers in [0, slots]) and the C library checks finiteness. Slots beyond a
+    count are not read (the library disables them). Not to be shared between threads (each thread makes its
+    own with :meth:`Planner.buffers`; :meth:`Planner.compute` does that internally).
 
     ``params`` holds the planner's parameters and follows :meth:`Planner.set_params`; values written into it
     directly hold until the next ``set_params``.
     """
 
-    __slots__ = ("planner", "_inp", "_out", "_q", "_qdot", "_goal", "_obstacles", "_params", "_qddot",
-                 "_diagnostics", "_n_obstacles", "_inp_ptr", "_out_ptr", "_params_version", "_obstacle_rows")
+    __slots__ = ("planner", "_inp", "_out", "_q", "_qdot", "_goal", "_goal_velocity", "_goal_acceleration",
+                 "_obstacles", "_planes", "_boxes", "_params", "_qddot", "_diagnostics", "_counts", "_n_obstacles",
+                 "_n_planes", "_n_boxes", "_inp_ptr", "_counts_ptr", "_out_ptr", "_params_version", "_rows",
+                 "_static_rows", "_moving_rows", "_extras")
 
     #: the packed input and output vectors, and views of them by name: written and read in place, never
     #: rebound (``buf.q = x`` would leave the C call reading the old array; it raises AttributeError)
@@ -187,7 +202,12 @@ class PlannerBuffers:
     q = _View("_q", "joint positions (a view of inp)")
     qdot = _View("_qdot", "joint velocities (a view of inp)")
     goal = _View("_goal", "the goal (a view of inp)")
-    obstacles = _View("_obstacles", "(max_obstacles, 4) rows of x, y, z, radius; the first n_obstacles are used")
+    goal_velocity = _View("_goal_velocity", "velocity of the goal position, (3,) (a view of inp)")
+    goal_acceleration = _View("_goal_acceleration", "acceleration of the goal position, (3,) (a view of inp)")
+    obstacles = _View("_obstacles", "(max_obstacles, 10) rows of x, y, z, radius, velocity, acceleration; the "
+                                    "first n_obstacles are used")
+    planes = _View("_planes", "(max_planes, 4) rows of nx, ny, nz, d; the first n_planes are used")
+    boxes = _View("_boxes", "(max_boxes, 7) rows of centre, half extents, yaw; the first n_boxes are used")
     params = _View("_params", "the runtime parameters (a view of inp)")
     qddot = _View("_qddot", "joint accelerations of the last step (a view of out)")
     diagnostics = _View("_diagnostics", "diagnostics of the last step (a view of out)")
@@ -198,15 +218,40 @@ class PlannerBuffers:
         self._out = np.zeros(planner._n_out)
         views = {name: self._inp[off:off + size] for name, (off, size) in planner._offsets.items()}
         self._q, self._qdot, self._goal, self._params = views["q"], views["qdot"], views["goal"], views["params"]
-        self._obstacles = views["obstacles"].reshape(planner.max_obstacles, planner.obstacle_stride)
-        self._obstacle_rows = [self._obstacles[:k] for k in range(planner.max_obstacles + 1)]
+        self._goal_velocity, self._goal_acceleration = views["goal_velocity"], views["goal_acceleration"]
+        for port, attr, stride, unused in WORLD_FAMILIES:
+            rows = views[port].reshape(getattr(planner, attr), stride)
+            rows[:] = unused   # a slot beyond its count is never read; disabled all the same
+            setattr(self, f"_{port}", rows)
+        #: the fast path of Planner._call: by the shape of the rows given, (k, stride) per family and (k, 4) for
+        #: obstacles at rest, the view of the first k rows (the first 4 columns at rest) and k, k = 0 .. slots
+        self._rows = tuple({(k, stride): (getattr(self, f"_{port}")[:k], k) for k in range(getattr(planner, attr) + 1)}
+                           for port, attr, stride, _ in WORLD_FAMILIES)
+        self._static_rows = {(k, OBSTACLE_STATIC_STRIDE): (self._obstacles[:k, :OBSTACLE_STATIC_STRIDE], k)
+                             for k in range(planner.max_obstacles + 1)}
+        #: rows of obstacles whose velocity and acceleration may be non-zero, and whether a goal motion, planes
+        #: or boxes may be set: Planner._call clears them (once) for a call with obstacles at rest or without
+        #: those inputs
+        self._moving_rows = 0
+        self._extras = False
         self._qddot = self._out[:planner.dof]
         self._diagnostics = self._out[planner.dof:]
-        self._n_obstacles = 0
+        self._counts = np.zeros(len(WORLD_FAMILIES), dtype=np.intc)
+        self._n_obstacles = self._n_planes = self._n_boxes = 0
         self._inp_ptr = ctypes.c_void_p(self._inp.ctypes.data)
+        self._counts_ptr = ctypes.c_void_p(self._counts.ctypes.data)
         self._out_ptr = ctypes.c_void_p(self._out.ctypes.data)
         self._params_version = -1
         self.sync_params()
+
+    def _set_count(self, port: str, index: int, slots: int, k: Any) -> None:
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
+            raise TypeError(f"n_{port} must be an integer, got {type(k).__name__} {k!r}")
+        if not 0 <= k <= slots:
+            raise ValueError(f"n_{port} = {k} is outside [0, {slots}], the {port} slots of planner "
+                             f"{self.planner.name}")
+        setattr(self, f"_n_{port}", int(k))
+        self._counts[index] = k
 
     @property
     def n_obstacles(self) -> int:
@@ -215,12 +260,25 @@ class PlannerBuffers:
 
     @n_obstacles.setter
     def n_obstacles(self, k: int) -> None:
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
-            raise TypeError(f"n_obstacles must be an integer, got {type(k).__name__} {k!r}")
-        if not 0 <= k <= self.planner.max_obstacles:
-            raise ValueError(f"n_obstacles = {k} is outside [0, {self.planner.max_obstacles}], the obstacle slots "
-                             f"of planner {self.planner.name}")
-        self._n_obstacles = int(k)
+        self._set_count("obstacles", 0, self.planner.max_obstacles, k)
+
+    @property
+    def n_planes(self) -> int:
+        """The plane slots :meth:`step` uses (the first rows of :attr:`planes`)."""
+        return self._n_planes
+
+    @n_planes.setter
+    def n_planes(self, k: int) -> None:
+        self._set_count("planes", 1, self.planner.max_planes, k)
+
+    @property
+    def n_boxes(self) -> int:
+        """The box slots :meth:`step` uses (the first rows of :attr:`boxes`)."""
+        return self._n_boxes
+
+    @n_boxes.setter
+    def n_boxes(self, k: int) -> None:
+        self._set_count("boxes", 2, self.planner.max_boxes, k)
 
     def sync_params(self) -> None:
         """Copy the planner's parameters in (done by :meth:`step` after a ``set_params``)."""
@@ -231,7 +289,7 @@ class PlannerBuffers:
         """Run the planner on the buffers; returns the status (qddot is filled for 0 and CONTACT)."""
         if self._params_version != self.planner._params_version:
             self.sync_params()
-        return self.planner._c_compute_packed(self._inp_ptr, self._n_obstacles, self._out_ptr)
+        return self.planner._c_compute_packed(self._inp_ptr, self._counts_ptr, self._out_ptr)
 
     def diagnostics_dict(self) -> dict[str, float]:
         return dict(zip(self.planner.diagnostic_names, self.diagnostics.tolist()))
@@ -268,9 +326,14 @@ class Planner:
         lay = m["layout"]
         self.dof: int = lay["dof"]
         self.max_obstacles: int = lay["max_obstacles"]
+        self.max_planes: int = lay["max_planes"]
+        self.max_boxes: int = lay["max_boxes"]
         self.goal_size: int = lay["goal_size"]
+        self.goal_motion_size: int = lay["goal_motion_size"]
         self.n_params: int = lay["n_params"]
         self.obstacle_stride: int = lay["obstacle_stride"]
+        self.plane_stride: int = lay["plane_stride"]
+        self.box_stride: int = lay["box_stride"]
         self.param_names: tuple[str, ...] = tuple(p["name"] for p in m["parameters"])
         self.joint_names: tuple[str, ...] = tuple(j["name"] for j in m["joints"])
         self.diagnostic_names: tuple[str, ...] = tuple(d["name"] for d in m["diagnostics"])
@@ -283,8 +346,7 @@ class Planner:
         self._n_in = sum(p["size"] for p in lay["inputs"])
         self._n_out = sum(p["size"] for p in lay["outputs"])
         self._shape_q, self._shape_goal, self._shape_params = (self.dof,), (self.goal_size,), (self.n_params,)
-        #: the (k, 4) obstacle shapes of the fast path, k = 0 .. max_obstacles
-        self._obstacle_shapes = frozenset((k, self.obstacle_stride) for k in range(self.max_obstacles + 1))
+        self._shape_motion = (self.goal_motion_size,)
         self._params = _param_vector(params)
         self._params_version = 0
         self._local = threading.local()
@@ -316,11 +378,9 @@ class Planner:
         n = self.name
         int_p = ctypes.POINTER(ctypes.c_int)
         sigs: dict[str, tuple[Any, list[Any]]] = {
-            "compute_packed": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p]),
-            "compute_batch": (ctypes.c_int, [ctypes.c_int, _c_double_p, ctypes.c_ssize_t, _c_double_p,
-                                             ctypes.c_ssize_t, _c_double_p, ctypes.c_ssize_t, _c_double_p,
-                                             ctypes.c_int, ctypes.c_ssize_t, _c_double_p, ctypes.c_ssize_t,
-                                             _c_double_p, _c_double_p, _c_double_p]),
+            "compute_packed": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]),
+            "compute_batch": (ctypes.c_int, [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                                             _c_double_p, _c_double_p, ctypes.c_void_p]),
             "forward_kinematics": (ctypes.c_int, [_c_double_p, _c_double_p]),
             "status_string": (ctypes.c_char_p, [ctypes.c_int]),
             "spec_hash": (ctypes.c_char_p, []),
@@ -328,6 +388,7 @@ class Planner:
             "fabgen_version": (ctypes.c_char_p, []),
             "casadi_version": (ctypes.c_char_p, []),
             "sizes": (None, [int_p] * 5),
+            "world_sizes": (None, [int_p] * 2),
             "layout": (ctypes.c_int, [int_p, int_p, ctypes.c_int, int_p, int_p, ctypes.c_int]),
         }
         for short, (restype, argtypes) in sigs.items():
@@ -340,7 +401,7 @@ class Planner:
             fn.restype, fn.argtypes = restype, argtypes
             setattr(self, f"_c_{short}", fn)
         # the hot path: no argtypes (80 ns less per call); only PlannerBuffers calls it, always with
-        # (c_void_p, int, c_void_p)
+        # (c_void_p, c_void_p, c_void_p)
         self._c_compute_packed.argtypes = None
         return lib
 
@@ -362,10 +423,12 @@ class Planner:
                "CasADi version": self._c_casadi_version().decode()}
         want = {"spec hash": m["spec_hash"], "build id": m["build_id"], "fabgen version": m["versions"]["fabgen"],
                 "CasADi version": m["versions"]["casadi"]}
-        sizes = [ctypes.c_int() for _ in range(5)]
-        self._c_sizes(*sizes)
+        sizes = [ctypes.c_int() for _ in range(7)]
+        self._c_sizes(*sizes[:5])
+        self._c_world_sizes(*sizes[5:])
         got["sizes"] = tuple(s.value for s in sizes)
-        want["sizes"] = (self.dof, self.max_obstacles, self.goal_size, self.n_params, self.n_diagnostics)
+        want["sizes"] = (self.dof, self.max_obstacles, self.goal_size, self.n_params, self.n_diagnostics,
+                         self.max_planes, self.max_boxes)
         bad = [f"{k}: library {got[k]!r}, manifest {want[k]!r}" for k in want if got[k] != want[k]]
         lay = m["layout"]
         compiled = self._library_layout()
@@ -427,25 +490,65 @@ class Planner:
             raise ValueError(f"{name} has shape {a.shape}, expected ({size},)")
         return a
 
-    def _put_obstacles(self, buf: PlannerBuffers, obstacles: Any) -> int:
-        a = _real_array(obstacles, "obstacles")
-        s = self.obstacle_stride
-        if a.ndim == 2 and a.shape[1] == s:
-            k = a.shape[0]
-        elif a.ndim == 1 and a.shape[0] % s == 0:
-            k = a.shape[0] // s
-            a = a.reshape(k, s)
+    def _rows(self, x: Any, port: str, stride: int, slots: int) -> np.ndarray:
+        """The slow path of world arguments: ``(k, stride)`` rows from rows, a flat array of ``stride * k``
+        values (the packed layout) or lists; obstacles also as ``(k, 4)`` rows at rest (zero velocity and
+        acceleration). Raises ValueError naming the argument, its shape and the fix."""
+        a = _real_array(x, port)
+        static = port == "obstacles"
+        if a.ndim == 2 and (a.shape[1] == stride or static and a.shape[1] == OBSTACLE_STATIC_STRIDE):
+            rows = a
+        elif a.ndim == 1 and a.shape[0] % stride == 0:
+            rows = a.reshape(-1, stride)
         else:
-            raise ValueError(f"obstacles has shape {a.shape}; pass (k, {s}) rows of x, y, z, radius with "
-                             f"k <= {self.max_obstacles}, or a flat array of {s}*k values")
-        if k > self.max_obstacles:
-            raise ValueError(f"{k} obstacles given but planner {self.name} has {self.max_obstacles} slots; "
-                             f"drop the farthest ones or rebuild with a larger max_obstacles")
+            widths = f"{stride} (or {OBSTACLE_STATIC_STRIDE}: obstacles at rest)" if static else f"{stride}"
+            raise ValueError(f"{port} has shape {a.shape}; pass (k, {widths}) rows with k <= {slots}, or a flat "
+                             f"array of {stride}*k values")
+        if rows.shape[0] > slots:
+            raise ValueError(f"{rows.shape[0]} {port} given but planner {self.name} has {slots} {port} slots; drop "
+                             f"the farthest ones or rebuild with a larger max_{port} in the spec")
+        if rows.shape[1] != stride:
+            rows = np.hstack([rows, np.zeros((rows.shape[0], stride - rows.shape[1]))])
+        return rows
+
+    def _put_world(self, buf: PlannerBuffers, family: int, x: Any) -> int:
+        """Write the rows of world family ``family`` (an index of WORLD_FAMILIES) into ``buf``: its count. The
+        fast path takes float64 ndarrays of the family's row shape (``_call`` takes (k, 4) obstacles at rest
+        itself)."""
+        if x is None:
+            return 0
+        views = buf._rows[family]
+        rows = views.get(x.shape) if x.__class__ is _ND and x.dtype is _F64 else None
+        if rows is None:
+            port, attr, stride, _ = WORLD_FAMILIES[family]
+            x = self._rows(x, port, stride, getattr(self, attr))
+            rows = views[x.shape]
+        view, k = rows
         if k:
-            buf.obstacles[:k] = a
+            view[...] = x
+            if family == 0 and k > buf._moving_rows:
+                buf._moving_rows = k
         return k
 
-    def _call(self, q, qdot, goal, obstacles, params) -> tuple[int, PlannerBuffers]:
+    def _put_extras(self, buf: PlannerBuffers, goal_velocity: Any, goal_acceleration: Any, planes: Any,
+                    boxes: Any) -> None:
+        """The goal motion, planes and boxes into ``buf`` (None: zero motion, no plane, no box), and
+        ``buf._extras``: whether any of them is set, so that the next call without them clears them once."""
+        shape = self._shape_motion
+        for name, x, view in (("goal_velocity", goal_velocity, buf._goal_velocity),
+                              ("goal_acceleration", goal_acceleration, buf._goal_acceleration)):
+            if x is None:
+                view[...] = 0.0
+            elif x.__class__ is _ND and x.shape == shape and x.dtype is _F64:
+                view[...] = x
+            else:
+                view[...] = self._bad_shape(x, name, self.goal_motion_size)
+        buf._n_planes = buf._counts[1] = self._put_world(buf, 1, planes)
+        buf._n_boxes = buf._counts[2] = self._put_world(buf, 2, boxes)
+        buf._extras = not (goal_velocity is None and goal_acceleration is None and planes is None and boxes is None)
+
+    def _call(self, q, qdot, goal, obstacles, params, goal_velocity=None, goal_acceleration=None, planes=None,
+              boxes=None) -> tuple[int, PlannerBuffers]:
         """Copy one step's arguments into this thread's buffers (shapes and dtypes checked) and run the C
         planner on them: ``(status, buffers)``. The hot path of every single-step call."""
         try:
@@ -463,14 +566,25 @@ class Planner:
         buf._q[...] = q
         buf._qdot[...] = qdot
         buf._goal[...] = goal
-        # the counts below are in range by construction: set the slot, not the checking property
         if obstacles is None:
-            buf._n_obstacles = 0
-        elif obstacles.__class__ is _ND and obstacles.shape in self._obstacle_shapes and obstacles.dtype is _F64:
-            k = buf._n_obstacles = obstacles.shape[0]
-            buf._obstacle_rows[k][...] = obstacles
+            k = 0
+        elif obstacles.__class__ is _ND and obstacles.dtype is _F64 and \
+                (rows := buf._static_rows.get(obstacles.shape)) is not None:
+            # obstacles at rest, inline: the most common call
+            view, k = rows
+            view[...] = obstacles
+            if buf._moving_rows:
+                buf._obstacles[:buf._moving_rows, OBSTACLE_STATIC_STRIDE:] = 0.0
+                buf._moving_rows = 0
         else:
-            buf._n_obstacles = self._put_obstacles(buf, obstacles)
+            k = self._put_world(buf, 0, obstacles)
+        # the counts are in range by construction: set the slots, not the checking properties
+        if k != buf._n_obstacles:
+            buf._n_obstacles = buf._counts[0] = k
+        if goal_velocity is not None or goal_acceleration is not None or planes is not None or boxes is not None:
+            self._put_extras(buf, goal_velocity, goal_acceleration, planes, boxes)
+        elif buf._extras:
+            self._put_extras(buf, None, None, None, None)
         if params is None:
             if buf._params_version != self._params_version:
                 buf.sync_params()
@@ -482,7 +596,7 @@ class Planner:
             else:
                 buf.params[...] = _param_vector(params, base=self._params)
             buf._params_version = -1
-        return self._c_compute_packed(buf._inp_ptr, buf._n_obstacles, buf._out_ptr), buf
+        return self._c_compute_packed(buf._inp_ptr, buf._counts_ptr, buf._out_ptr), buf
 
     def _out(self, out: Any) -> np.ndarray:
         """``out`` checked to receive qddot: a contiguous float64 array of shape (dof,)."""
@@ -502,8 +616,9 @@ class Planner:
 
     def _detail(self, status: int, buf: PlannerBuffers) -> str:
         if status == Status.NONFINITE_INPUT:
-            parts = {"q": buf.q, "qdot": buf.qdot, "goal": buf.goal, "obstacles": buf.obstacles[:buf.n_obstacles],
-                     "params": buf.params}
+            parts = {"q": buf.q, "qdot": buf.qdot, "goal": buf.goal, "goal_velocity": buf.goal_velocity,
+                     "goal_acceleration": buf.goal_acceleration, "obstacles": buf.obstacles[:buf.n_obstacles],
+                     "planes": buf.planes[:buf.n_planes], "boxes": buf.boxes[:buf.n_boxes], "params": buf.params}
             bad = [f"{k} at {np.argwhere(~np.isfinite(v)).tolist()}" for k, v in parts.items()
                    if not np.all(np.isfinite(v))]
             return "non-finite values in " + ", ".join(bad)
@@ -512,9 +627,9 @@ class Planner:
         return ""
 
     # ---- calls ---------------------------------------------------------------------------------------
-    def try_compute(self, q, qdot, goal, obstacles=None, params=None, *,
-                    out: np.ndarray | None = None) -> tuple[int, np.ndarray]:
-        """One step without raising on a planner status: ``(status, qddot)``.
+    def try_compute(self, q, qdot, goal, obstacles=None, params=None, *, goal_velocity=None, goal_acceleration=None,
+                    planes=None, boxes=None, out: np.ndarray | None = None) -> tuple[int, np.ndarray]:
+        """One step without raising on a planner status: ``(status, qddot)``; the arguments of :meth:`compute`.
 
         ``qddot`` is filled for status 0 and for :attr:`Status.CONTACT`, zero otherwise. ``out`` (a contiguous
         float64 array of shape (dof,); anything else raises TypeError or ValueError) receives qddot instead of
@@ -522,17 +637,27 @@ class Planner:
         """
         if out is not None:
             out = self._out(out)
-        status, buf = self._call(q, qdot, goal, obstacles, params)
+        status, buf = self._call(q, qdot, goal, obstacles, params, goal_velocity, goal_acceleration, planes, boxes)
         if out is None:
             return status, buf._qddot.copy()
         out[...] = buf._qddot
         return status, out
 
-    def compute(self, q, qdot, goal, obstacles=None, params=None, *, out: np.ndarray | None = None) -> np.ndarray:
-        """Joint accelerations for the state (q, qdot), the goal and obstacles ((k, 4) rows of x, y, z, radius,
-        k <= max_obstacles, or None). ``params``: a vector, a dict by name applied over the planner's params,
-        or the path of a parameter file (read on every call: use :meth:`set_params` in a loop), for this call
-        only [the planner's params]. ``out``: as in :meth:`try_compute`.
+    def compute(self, q, qdot, goal, obstacles=None, params=None, *, goal_velocity=None, goal_acceleration=None,
+                planes=None, boxes=None, out: np.ndarray | None = None) -> np.ndarray:
+        """Joint accelerations for the state (q, qdot), the goal and the world.
+
+        Args:
+            q, qdot: (dof,). goal: (goal_size,).
+            obstacles: (k, 10) rows of x, y, z, radius, velocity vx, vy, vz, acceleration ax, ay, az, or (k, 4)
+                rows of x, y, z, radius (obstacles at rest), or a flat array of 10 * k values; k <= max_obstacles;
+                None: no obstacle.
+            params: a vector, a dict by name applied over the planner's params, or the path of a parameter file
+                (read on every call: use :meth:`set_params` in a loop), for this call only [the planner's].
+            goal_velocity, goal_acceleration: (3,) of the goal position; None is zero (a goal at rest).
+            planes: (k, 4) rows of nx, ny, nz, d (free side n . p >= d), k <= max_planes; None: no plane.
+            boxes: (k, 7) rows of centre x, y, z, half extents hx, hy, hz, yaw, k <= max_boxes; None: no box.
+            out: as in :meth:`try_compute`.
 
         Raises:
             PlannerError: on any negative status (contact included; see :meth:`try_compute`).
@@ -540,7 +665,7 @@ class Planner:
         """
         if out is not None:
             out = self._out(out)
-        status, buf = self._call(q, qdot, goal, obstacles, params)
+        status, buf = self._call(q, qdot, goal, obstacles, params, goal_velocity, goal_acceleration, planes, boxes)
         if status:
             raise PlannerError(status, self.status_string(status), self._detail(status, buf))
         if out is None:
@@ -550,19 +675,41 @@ class Planner:
 
     __call__ = compute
 
-    def compute_ex(self, q, qdot, goal, obstacles=None, params=None) -> StepResult:
-        """One step with its diagnostics (contact, min_distance, alpha_ex, alpha_le, beta); never raises on
-        a planner status (check ``.status``)."""
-        status, buf = self._call(q, qdot, goal, obstacles, params)
+    def compute_ex(self, q, qdot, goal, obstacles=None, params=None, *, goal_velocity=None, goal_acceleration=None,
+                   planes=None, boxes=None) -> StepResult:
+        """One step with its diagnostics (contact, min_distance, alpha_ex, alpha_le, beta); the arguments of
+        :meth:`compute`; never raises on a planner status (check ``.status``)."""
+        status, buf = self._call(q, qdot, goal, obstacles, params, goal_velocity, goal_acceleration, planes, boxes)
         return StepResult(status, buf.qddot.copy(), buf.diagnostics_dict())
 
-    def compute_batch(self, q, qdot, goal, obstacles=None, params=None) -> BatchResult:
+    def step_world(self, q, qdot, goal, world: WorldInputs, params=None,
+                   out: np.ndarray | None = None) -> tuple[int, np.ndarray]:
+        """One step on a :class:`fabgen.layout.WorldInputs` (the simulator's call): ``(status, qddot)`` as
+        :meth:`try_compute` with the world's goal motion, obstacles, planes and boxes; never raises on a
+        planner status. ``params`` and ``out`` as in :meth:`compute`."""
+        if not isinstance(world, WorldInputs):
+            raise TypeError(f"world is {type(world).__name__}; pass a fabgen.layout.WorldInputs (rows per world "
+                            "family and the goal motion)")
+        if out is not None:
+            out = self._out(out)
+        status, buf = self._call(q, qdot, goal, world.obstacles, params, world.goal_velocity,
+                                 world.goal_acceleration, world.planes, world.boxes)
+        if out is None:
+            return status, buf._qddot.copy()
+        out[...] = buf._qddot
+        return status, out
+
+    def compute_batch(self, q, qdot, goal, obstacles=None, params=None, *, goal_velocity=None,
+                      goal_acceleration=None, planes=None, boxes=None) -> BatchResult:
         """Many steps in one C call.
 
         Args:
             q, qdot: (n, dof).
             goal: (goal_size,) shared or (n, goal_size).
-            obstacles: None, (k, 4) (or flat (4k,)) shared by all states, or (n, k, 4) per state.
+            obstacles, planes, boxes: None, rows shared by all states (the forms of :meth:`compute`), or
+                (n, k, stride) per state (obstacles also (n, k, 4) at rest); every state uses k slots (pad a state
+                that has fewer with disabled rows: radius 0, a zero normal, a zero half extent).
+            goal_velocity, goal_acceleration: None (zero), (3,) shared or (n, 3) per state.
             params: None (the planner's), a dict, a vector (n_params,) or a parameter file shared, or
                 (n, n_params) per state.
 
@@ -575,40 +722,58 @@ class Planner:
         qd = np.ascontiguousarray(_real_array(qdot, "qdot"), dtype=float)
         if qd.shape != qa.shape:
             raise ValueError(f"qdot has shape {qd.shape}, expected {qa.shape} like q")
-        g, g_stride = self._per_state(goal, "goal", n, self.goal_size)
-        if obstacles is None:
-            o, k, o_stride = None, 0, 0
-        else:
-            s = self.obstacle_stride
-            o = np.ascontiguousarray(_real_array(obstacles, "obstacles"), dtype=float)
-            if o.ndim == 2 and o.shape[1] == s or o.ndim == 1 and o.shape[0] % s == 0:
-                k, o_stride = o.size // s, 0
-            elif o.ndim == 3 and o.shape[0] == n and o.shape[2] == s:
-                k, o_stride = o.shape[1], o.shape[1] * s
-            else:
-                raise ValueError(f"obstacles has shape {o.shape}; pass (k, {s}) rows shared by all states or "
-                                 f"(n, k, {s}) per state, k <= {self.max_obstacles}")
-            if k > self.max_obstacles:
-                raise ValueError(f"{k} obstacles per state but planner {self.name} has {self.max_obstacles} slots")
+        ports: dict[str, tuple[np.ndarray | None, int]] = {"q": (qa, self.dof), "qdot": (qd, self.dof),
+                                                           "goal": self._per_state(goal, "goal", n, self.goal_size)}
+        for name, x in (("goal_velocity", goal_velocity), ("goal_acceleration", goal_acceleration)):
+            ports[name] = (None, 0) if x is None else self._per_state(x, name, n, self.goal_motion_size)
+        counts = []
+        for (port, attr, stride, _), x in zip(WORLD_FAMILIES, (obstacles, planes, boxes)):
+            arr, k, st = self._batch_rows(x, port, stride, getattr(self, attr), n)
+            ports[port] = (arr, st)
+            counts.append(k)
         if params is None:
-            p, p_stride = self._params.copy(), 0
+            ports["params"] = (self._params.copy(), 0)
         elif isinstance(params, (Mapping, str, os.PathLike, bytes, bytearray)):
-            p, p_stride = _param_vector(params, base=self._params), 0
+            ports["params"] = (_param_vector(params, base=self._params), 0)
         else:
             pa = _real_array(params, "params")
-            if pa.ndim == 1:
-                p, p_stride = _param_vector(pa), 0
-            else:
-                p, p_stride = self._per_state(pa, "params", n, self.n_params)
+            ports["params"] = ((_param_vector(pa), 0) if pa.ndim == 1 else
+                               self._per_state(pa, "params", n, self.n_params))
+        names = tuple(self._offsets)
+        inputs = (ctypes.c_void_p * len(names))(*(None if ports[k][0] is None else ports[k][0].ctypes.data
+                                                  for k in names))
+        strides = (ctypes.c_ssize_t * len(names))(*(ports[k][1] for k in names))
+        c_counts = (ctypes.c_int * len(counts))(*counts)
         qddot = np.empty((n, self.dof))
         diag = np.empty((n, self.n_diagnostics))
         status = np.empty(n, dtype=np.intc)
-        rc = self._c_compute_batch(n, qa.ctypes.data, self.dof, qd.ctypes.data, self.dof, g.ctypes.data, g_stride,
-                                   None if o is None else o.ctypes.data, k, o_stride, p.ctypes.data, p_stride,
-                                   qddot.ctypes.data, diag.ctypes.data, status.ctypes.data)
+        rc = self._c_compute_batch(n, inputs, strides, c_counts, qddot.ctypes.data, diag.ctypes.data,
+                                   status.ctypes.data)
         if rc == Status.BAD_ARGUMENT:  # pragma: no cover - shapes are checked above
             raise PlannerError(rc, self.status_string(rc), "compute_batch arguments")
         return BatchResult(status, qddot, diag, self.diagnostic_names)
+
+    def _batch_rows(self, x: Any, port: str, stride: int, slots: int, n: int) -> tuple[np.ndarray | None, int, int]:
+        """A world family of :meth:`compute_batch`: ``(contiguous array or None, k, per-state stride in doubles)``
+        from None, shared rows or (n, k, stride) per state (obstacles also (n, k, 4) at rest)."""
+        if x is None:
+            return None, 0, 0
+        a = _real_array(x, port)
+        static = port == "obstacles" and a.shape[-1:] == (OBSTACLE_STATIC_STRIDE,)
+        if a.ndim == 3 and a.shape[0] == n and (a.shape[2] == stride or static):
+            k = a.shape[1]
+            if k > slots:
+                raise ValueError(f"{k} {port} per state but planner {self.name} has {slots} {port} slots; rebuild "
+                                 f"with a larger max_{port} in the spec")
+            if static:
+                a = np.concatenate([a, np.zeros((n, k, stride - OBSTACLE_STATIC_STRIDE))], axis=2)
+            return np.ascontiguousarray(a, dtype=float), k, k * stride
+        if a.ndim == 3:
+            widths = f"{stride} (or {OBSTACLE_STATIC_STRIDE})" if port == "obstacles" else str(stride)
+            raise ValueError(f"{port} has shape {a.shape}; pass (k, {widths}) rows shared by all states or "
+                             f"({n}, k, {widths}) per state, k <= {slots}")
+        rows = np.ascontiguousarray(self._rows(a, port, stride, slots), dtype=float)
+        return rows, rows.shape[0], 0
 
     def _per_state(self, x: Any, name: str, n: int, size: int) -> tuple[np.ndarray, int]:
         a = np.ascontiguousarray(_real_array(x, name), dtype=float)
@@ -632,7 +797,7 @@ class Planner:
 
     def __repr__(self) -> str:
         return (f"Planner({str(self.path)!r}: {self.name}, dof={self.dof}, max_obstacles={self.max_obstacles}, "
-                f"goal_size={self.goal_size})")
+                f"max_planes={self.max_planes}, max_boxes={self.max_boxes}, goal_size={self.goal_size})")
 
 
 __all__ = ["Planner", "PlannerError", "PlannerLoadError", "Status", "StepResult", "BatchResult"]

@@ -28,23 +28,42 @@ from typing import Any, NoReturn
 
 import casadi as ca
 
-from ..layout import OBSTACLE_STRIDE, planner_layout
+from ..layout import (BOX_STRIDE, GOAL_MOTION_SIZE, OBSTACLE_STRIDE, PLANE_STRIDE, WORLD_FAMILIES,
+                      planner_layout)
 from ..params import N_PARAMS, PARAM_NAMES, table_rows
 
 MANIFEST_NAME = "manifest.json"
-#: 2: library_sha256, output_bound and the <name>_layout entry point
-MANIFEST_VERSION = 2
+#: 2: library_sha256, output_bound and the <name>_layout entry point; 3: the dynamic world (goal motion,
+#: 10-value obstacle slots, plane and box slots: layout.max_planes/max_boxes/plane_stride/box_stride/
+#: goal_motion_size and the ``world`` families), the <name>_world struct and <name>_world_sizes
+MANIFEST_VERSION = 3
 
 #: (name, value, description). The C macro is ``<NAME>_<name>``; 0 is success, errors are negative.
 STATUS_CODES: tuple[tuple[str, int, str], ...] = (
     ("OK", 0, "success"),
-    ("ERR_BAD_ARGUMENT", -1, "bad argument: a NULL pointer, or n_obstacles outside [0, max_obstacles]"),
-    ("ERR_NONFINITE_INPUT", -2, "non-finite input: NaN or infinity in q, qdot, goal, the used obstacle slots "
-                                "or params"),
+    ("ERR_BAD_ARGUMENT", -1, "bad argument: a NULL pointer, or a count (n_obstacles, n_planes, n_boxes) "
+                             "outside [0, its number of slots]"),
+    ("ERR_NONFINITE_INPUT", -2, "non-finite input: NaN or infinity in q, qdot, goal, the goal motion, the used "
+                                "obstacle, plane or box slots or params"),
     ("ERR_NONFINITE_RESULT", -3, "non-finite result: the planner produced NaN or infinity; qddot is set to 0"),
-    ("ERR_CONTACT", -4, "contact: a collision sphere penetrates an obstacle or another sphere; qddot is "
-                        "still filled (finite, leaves evaluated at their distance floor)"),
+    ("ERR_CONTACT", -4, "contact: a collision sphere penetrates an obstacle, a plane, a box or another sphere; "
+                        "qddot is still filled (finite, leaves evaluated at their distance floor)"),
 )
+
+#: the count argument of each world family (``<name>_world``, the counts of compute_packed/compute_batch)
+COUNT_NAMES = {"obstacles": "n_obstacles", "planes": "n_planes", "boxes": "n_boxes"}
+#: one slot of each world family, in words (the C macros <NAME>_<SLOT>_STRIDE)
+SLOT_NAMES = {"obstacles": "obstacle", "planes": "plane", "boxes": "box"}
+
+
+def world_families(layout) -> list[dict[str, Any]]:
+    """The world families of a layout, in :data:`fabgen.layout.WORLD_FAMILIES` order, for the templates:
+    input port, count argument, one slot in words, compiled slots (and the layout key holding them), doubles
+    per slot, the values of a disabled slot and the port's documentation."""
+    return [{"port": port, "count": COUNT_NAMES[port], "slot": SLOT_NAMES[port], "slots_key": attr,
+             "slots": layout.slots(port),
+             "stride": stride, "unused": list(unused), "doc": layout.input(port).doc}
+            for port, attr, stride, unused in WORLD_FAMILIES]
 
 
 class ManifestError(ValueError):
@@ -101,7 +120,7 @@ def make_manifest(*, name: str, spec, tree, generated, spec_hash: str, build_id:
         "leaves": dict(spec.leaves),
         "goal": goal,
         "layout": lay,
-        "obstacle_stride": OBSTACLE_STRIDE,
+        "world": world_families(layout),
         "parameters": table_rows(),
         "diagnostics": diagnostics,
         "status_codes": [{"name": n, "value": v, "doc": d} for n, v, d in STATUS_CODES],
@@ -242,7 +261,12 @@ def check_manifest(m: Any, path: Path) -> dict[str, Any]:
     dof = _int(path, lay, "dof", "layout", 1)
     _int(path, lay, "max_obstacles", "layout", 0)
     _int(path, lay, "goal_size", "layout", 1)
+    _int(path, lay, "max_planes", "layout", 0)
+    _int(path, lay, "max_boxes", "layout", 0)
     _int(path, lay, "obstacle_stride", "layout", OBSTACLE_STRIDE, OBSTACLE_STRIDE)
+    _int(path, lay, "plane_stride", "layout", PLANE_STRIDE, PLANE_STRIDE)
+    _int(path, lay, "box_stride", "layout", BOX_STRIDE, BOX_STRIDE)
+    _int(path, lay, "goal_motion_size", "layout", GOAL_MOTION_SIZE, GOAL_MOTION_SIZE)
     _int(path, lay, "n_params", "layout", N_PARAMS, N_PARAMS)
     param_names = _field(path, lay, "param_names", "layout", list)
     if tuple(param_names) != PARAM_NAMES:
@@ -250,6 +274,7 @@ def check_manifest(m: Any, path: Path) -> dict[str, Any]:
                                           f"{list(PARAM_NAMES)}")
     _ports(path, lay, "inputs", "layout", INPUT_NAMES)
     outputs = _ports(path, lay, "outputs", "layout", OUTPUT_NAMES)
+    _check_world(path, m, lay)
     _names(path, _dicts(path, m, "parameters", ""), "parameters", PARAM_NAMES)
     joints = _dicts(path, m, "joints", "")
     if len(joints) != dof:
@@ -260,6 +285,33 @@ def check_manifest(m: Any, path: Path) -> dict[str, Any]:
             _fail(path, f"diagnostics[{i}]", f"(offset {d['offset']}, size {d['size']}) differs from "
                                              f"layout.outputs[{i + 1}] (offset {o['offset']}, size {o['size']})")
     return m
+
+
+def _check_world(path: Path, m: dict[str, Any], lay: dict[str, Any]) -> None:
+    """``world``: one entry per world family, in layout order, whose slots and stride are the layout's and
+    whose disabled slot has ``stride`` numbers (the templates compile them into the wrapper)."""
+    world = _field(path, m, "world", "", list)
+    want = tuple(port for port, *_ in WORLD_FAMILIES)
+    for i, fam in enumerate(world):
+        if not isinstance(fam, dict):
+            _fail(path, f"world[{i}]", f"must be an object, got {_described(fam)}")
+        _field(path, fam, "port", f"world[{i}]", str)
+    got = tuple(fam["port"] for fam in world)
+    if got != want:
+        _fail(path, "world", f"ports are {list(got)}, this fabgen's are {list(want)}")
+    for i, (fam, (port, attr, stride, _)) in enumerate(zip(world, WORLD_FAMILIES)):
+        where = f"world[{i}]"
+        for key, want_name in (("count", COUNT_NAMES[port]), ("slot", SLOT_NAMES[port])):
+            if _field(path, fam, key, where, str) != want_name:
+                _fail(path, f"{where}.{key}", f"must be {want_name!r}, got {_short(fam[key])}")
+        slots = _int(path, fam, "slots", where, 0)
+        if slots != lay[attr]:
+            _fail(path, f"{where}.slots", f"is {slots}, layout.{attr} is {lay[attr]}")
+        _int(path, fam, "stride", where, stride, stride)
+        unused = _field(path, fam, "unused", where, list)
+        if len(unused) != stride or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                            and math.isfinite(v) for v in unused):
+            _fail(path, f"{where}.unused", f"must be {stride} finite numbers, got {_short(unused)}")
 
 
 def load_manifest(planner_dir: str | Path) -> dict[str, Any]:
