@@ -501,9 +501,9 @@ class Planner:
         elif a.ndim == 1 and a.shape[0] % stride == 0:
             rows = a.reshape(-1, stride)
         else:
-            widths = f"{stride} (or {OBSTACLE_STATIC_STRIDE}: obstacles at rest)" if static else f"{stride}"
-            raise ValueError(f"{port} has shape {a.shape}; pass (k, {widths}) rows with k <= {slots}, or a flat "
-                             f"array of {stride}*k values")
+            rest = f" (or (k, {OBSTACLE_STATIC_STRIDE}) rows of obstacles at rest)" if static else ""
+            raise ValueError(f"{port} has shape {a.shape}; pass (k, {stride}) rows{rest} with k <= {slots}, or a "
+                             f"flat array of {stride}*k values")
         if rows.shape[0] > slots:
             raise ValueError(f"{rows.shape[0]} {port} given but planner {self.name} has {slots} {port} slots; drop "
                              f"the farthest ones or rebuild with a larger max_{port} in the spec")

@@ -1,7 +1,7 @@
 """Planners built once per test session (shared by test_codegen, test_runtime and test_cpp_runtime).
 
 Builds go into one temporary folder, removed at exit; each (robot, slots) pair is built once however many test
-files ask for it. Few obstacle slots keep the compiler fast.
+files ask for it. Few obstacle slots keep the compiler fast; the plane and box slots are the spec's (1 and 4).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import numpy as np
 
 from fabgen.codegen import BuildResult, build_planner
 from fabgen.fabric import build_tree
+from fabgen.layout import GOAL_MOTION_SIZE, WORLD_FAMILIES
 from fabgen.params import PARAMETERS
 from fabgen.spec import load_spec
 
@@ -65,33 +66,63 @@ def random_params(rng: np.random.Generator, n: int) -> np.ndarray:
     return np.stack(cols, axis=1)
 
 
-def random_states(manifest: dict, n: int, seed: int) -> dict[str, np.ndarray]:
-    """Seeded random planner inputs: q in the joint limits, qdot ~ N(0, 0.5), goals in the workspace,
-    per-state obstacle counts 0..max (padded with disabled all-zero slots), parameters inside their bounds."""
+def _disabled(n: int, slots: int, unused: tuple[float, ...]) -> np.ndarray:
+    """(n, slots, stride) disabled slots (the values the C wrapper writes beyond a count)."""
+    return np.tile(np.asarray(unused, dtype=float), (n, slots, 1))
+
+
+def random_states(manifest: dict, n: int, seed: int, world: bool = True) -> dict[str, np.ndarray]:
+    """Seeded random planner inputs: q in the joint limits, qdot ~ N(0, 0.5), goals in the workspace, parameters
+    inside their bounds, and per-state counts 0..max of each world family (the other slots disabled as the C
+    wrapper disables them, so that every slot can be passed): moving sphere obstacles (velocity ~ N(0, 0.3),
+    acceleration ~ N(0, 1)), planes with a normal near +z (a tilted table top between z = -0.3 and 0.3),
+    yawed boxes in the workspace, and the goal's velocity ~ N(0, 0.2) and acceleration ~ N(0, 0.5).
+    ``world=False``: static spheres only (obstacles at rest, no plane, box or goal motion)."""
     rng = np.random.default_rng(seed)
     lay = manifest["layout"]
-    dof, m, gs = lay["dof"], lay["max_obstacles"], lay["goal_size"]
+    dof, gs = lay["dof"], lay["goal_size"]
     lo, hi = joint_box(manifest)
     goal = np.empty((n, gs))
     goal[:, :3] = rng.uniform([-0.6, -0.6, 0.1], [0.8, 0.6, 1.0], (n, 3))
     if gs == 6:
         axis = rng.normal(size=(n, 3))
         goal[:, 3:] = axis / np.linalg.norm(axis, axis=1, keepdims=True)
-    k = rng.integers(0, m + 1, n)
-    obstacles = np.zeros((n, m, 4))
+    out = {"q": rng.uniform(lo, hi, (n, dof)), "qdot": rng.normal(0.0, 0.5, (n, dof)), "goal": goal,
+           "goal_velocity": np.zeros((n, GOAL_MOTION_SIZE)), "goal_acceleration": np.zeros((n, GOAL_MOTION_SIZE))}
+    for port, attr, _, unused in WORLD_FAMILIES:
+        m = lay[attr] if world or port == "obstacles" else 0
+        out[port] = _disabled(n, lay[attr], unused)
+        out[f"n_{port}"] = rng.integers(0, m + 1, n)
     for i in range(n):
-        obstacles[i, :k[i], :3] = rng.uniform([-0.8, -0.8, 0.0], [0.8, 0.8, 1.2], (k[i], 3))
-        obstacles[i, :k[i], 3] = rng.uniform(0.03, 0.15, k[i])
-    return {"q": rng.uniform(lo, hi, (n, dof)), "qdot": rng.normal(0.0, 0.5, (n, dof)), "goal": goal,
-            "obstacles": obstacles, "n_obstacles": k, "params": random_params(rng, n)}
+        k = out["n_obstacles"][i]
+        out["obstacles"][i, :k, :3] = rng.uniform([-0.8, -0.8, 0.0], [0.8, 0.8, 1.2], (k, 3))
+        out["obstacles"][i, :k, 3] = rng.uniform(0.03, 0.15, k)
+        out["obstacles"][i, :k, 4:] = (np.c_[rng.normal(0.0, 0.3, (k, 3)), rng.normal(0.0, 1.0, (k, 3))] if world
+                                       else 0.0)
+        k = out["n_planes"][i]
+        normal = np.c_[rng.normal(0.0, 0.2, (k, 2)), np.ones(k)] * rng.uniform(0.5, 2.0, (k, 1))
+        out["planes"][i, :k, :3] = normal
+        out["planes"][i, :k, 3] = rng.uniform(-0.3, 0.3, k) * np.linalg.norm(normal, axis=1)
+        k = out["n_boxes"][i]
+        out["boxes"][i, :k, :3] = rng.uniform([-0.8, -0.8, 0.0], [0.8, 0.8, 1.0], (k, 3))
+        out["boxes"][i, :k, 3:6] = rng.uniform(0.02, 0.15, (k, 3))
+        out["boxes"][i, :k, 6] = rng.uniform(-np.pi, np.pi, k)
+    if world:
+        out["goal_velocity"] = rng.normal(0.0, 0.2, (n, GOAL_MOTION_SIZE))
+        out["goal_acceleration"] = rng.normal(0.0, 0.5, (n, GOAL_MOTION_SIZE))
+    out["params"] = random_params(rng, n)
+    return out
+
+
+#: the inputs of the tree Function that random_states holds, in layout order
+INPUTS = ("q", "qdot", "goal", "goal_velocity", "goal_acceleration", "obstacles", "planes", "boxes", "params")
 
 
 def evaluate_tree(tree, states: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The CasADi Function of the tree on every state (obstacles padded to all slots): {output: (n, size)}."""
+    """The CasADi Function of the tree on every state (every slot passed): {output: (n, size)}."""
     n = states["q"].shape[0]
     f = tree.function.map(n)
-    args = [states["q"].T, states["qdot"].T, states["goal"].T, states["obstacles"].reshape(n, -1).T,
-            states["params"].T]
+    args = [np.asarray(states[name]).reshape(n, -1).T for name in INPUTS]
     outs = f(*args)
     names = [tree.function.name_out(i) for i in range(tree.function.n_out())]
     return {name: np.array(o).T for name, o in zip(names, outs)}

@@ -18,7 +18,7 @@ import _build
 from fabgen.codegen import BuildError, CodegenError, CompileError, CompilerNotFound, build_planner, load_manifest
 from fabgen.codegen.generate import check_reentrant, check_signature
 from fabgen.codegen.manifest import STATUS_CODES
-from fabgen.layout import planner_layout
+from fabgen.layout import WORLD_FAMILIES, planner_layout
 from fabgen.params import N_PARAMS, PARAMETERS, table_rows
 from fabgen.runtime import Planner, Status
 from fabgen.spec import load_spec, parse_spec
@@ -33,9 +33,19 @@ def _relative_error(got: np.ndarray, ref: np.ndarray) -> float:
     return float(np.max(np.abs(got - ref) / np.maximum(1.0, np.abs(ref)))) if got.size else 0.0
 
 
+def _world(st: dict, i: int, used: bool = True) -> dict:
+    """The world keywords of Planner.compute for state i: the used rows of each family (every slot when
+    ``used`` is False) and the goal motion."""
+    out = {"goal_velocity": st["goal_velocity"][i], "goal_acceleration": st["goal_acceleration"][i]}
+    for port in ("planes", "boxes"):
+        out[port] = st[port][i, :st[f"n_{port}"][i]] if used else st[port][i]
+    return out
+
+
 @pytest.mark.parametrize("robot", _build.ROBOTS)
 def test_c_output_equals_casadi_function(robot):
-    """200 seeded random states: every output of the C library equals the tree's CasADi Function (1e-9)."""
+    """200 seeded random states of the dynamic world (moving obstacles, planes, boxes, a moving goal): every
+    output of the C library equals the tree's CasADi Function (1e-9)."""
     res = _build.build(robot)
     planner = Planner(res.dir)
     tree = _build.tree(robot)
@@ -44,8 +54,10 @@ def test_c_output_equals_casadi_function(robot):
     ref = _build.evaluate_tree(tree, st)
     assert all(np.all(np.isfinite(v)) for v in ref.values()), "reference outputs must be finite"
 
-    # batch entry point, every slot passed (unused ones disabled by a zero radius)
-    b = planner.compute_batch(st["q"], st["qdot"], st["goal"], st["obstacles"], st["params"])
+    # batch entry point, every slot of every state passed (unused ones disabled), every input per state
+    b = planner.compute_batch(st["q"], st["qdot"], st["goal"], st["obstacles"], st["params"],
+                              goal_velocity=st["goal_velocity"], goal_acceleration=st["goal_acceleration"],
+                              planes=st["planes"], boxes=st["boxes"])
     contact = ref["contact"][:, 0] > 0.5
     assert 0 < contact.sum() < n, "the random states should include some contacts and some free states"
     np.testing.assert_array_equal(b.status, np.where(contact, Status.CONTACT, Status.OK))
@@ -56,11 +68,68 @@ def test_c_output_equals_casadi_function(robot):
     # single-step entry point with only the used slots: the wrapper disables the others itself
     for i in range(50):
         k = st["n_obstacles"][i]
-        r = planner.compute_ex(st["q"][i], st["qdot"][i], st["goal"][i], st["obstacles"][i, :k], st["params"][i])
+        r = planner.compute_ex(st["q"][i], st["qdot"][i], st["goal"][i], st["obstacles"][i, :k], st["params"][i],
+                               **_world(st, i))
         assert r.status == (Status.CONTACT if contact[i] else Status.OK)
         assert _relative_error(r.qddot, ref["qddot"][i]) <= 1e-9
         assert _relative_error(np.array([r.min_distance, r.beta]),
                                np.array([ref["min_distance"][i, 0], ref["beta"][i, 0]])) <= 1e-9
+
+
+#: each new input kind alone: the random_states key that holds it
+KINDS = {"goal_velocity": "goal_velocity", "goal_acceleration": "goal_acceleration", "moving obstacles": "obstacles",
+         "planes": "planes", "boxes": "boxes"}
+
+
+@pytest.mark.parametrize("kind", list(KINDS))
+def test_each_new_input_kind_in_c_equals_casadi(panda, kind):
+    """One new input kind at a time, the others empty or at rest: the C library equals the CasADi Function
+    (1e-9) through compute, compute_batch (shared and per state) and PlannerBuffers, and the kind changes the
+    output (it reaches the tree through the right port)."""
+    planner = Planner(panda.dir)
+    tree = _build.tree("panda")
+    n = 40
+    full = _build.random_states(planner.manifest, n, seed=77)
+    without = _build.random_states(planner.manifest, n, seed=77, world=False)
+    st = {k: v.copy() for k, v in without.items()}
+    key = KINDS[kind]
+    st[key] = full[key]
+    if key in ("obstacles", "planes", "boxes"):
+        # at least one used slot per state; the others disabled
+        _, attr, _, unused = next(f for f in WORLD_FAMILIES if f[0] == key)
+        st[f"n_{key}"] = k = np.maximum(full[f"n_{key}"], 1)
+        used = np.arange(planner.manifest["layout"][attr])[None, :] < k[:, None]
+        st[key] = np.where(used[:, :, None], full[key], np.asarray(unused))
+    if key == "obstacles":   # the reference: the same spheres at rest
+        without = {**st, "obstacles": st["obstacles"].copy()}
+        without["obstacles"][:, :, 4:] = 0.0
+    ref = _build.evaluate_tree(tree, st)
+    without = _build.evaluate_tree(tree, without)
+    assert np.max(np.abs(ref["qddot"] - without["qddot"])) > 1e-6, f"{kind} does not change qddot"
+    kw = {"goal_velocity": st["goal_velocity"], "goal_acceleration": st["goal_acceleration"], "planes": st["planes"],
+          "boxes": st["boxes"]}
+    b = planner.compute_batch(st["q"], st["qdot"], st["goal"], st["obstacles"], st["params"], **kw)
+    assert _relative_error(b.qddot, ref["qddot"]) <= 1e-9
+    assert _relative_error(b.diagnostic("min_distance"), ref["min_distance"][:, 0]) <= 1e-9
+    buf = planner.buffers()
+    for i in range(n):
+        k = st["n_obstacles"][i]
+        status, qddot = planner.try_compute(st["q"][i], st["qdot"][i], st["goal"][i], st["obstacles"][i, :k],
+                                            st["params"][i], **_world(st, i))
+        assert status == b.status[i] and _relative_error(qddot, ref["qddot"][i]) <= 1e-9, i
+        # the same state written into PlannerBuffers, every slot of every family
+        buf.q[:], buf.qdot[:], buf.goal[:], buf.params[:] = st["q"][i], st["qdot"][i], st["goal"][i], st["params"][i]
+        buf.goal_velocity[:], buf.goal_acceleration[:] = st["goal_velocity"][i], st["goal_acceleration"][i]
+        buf.obstacles[:], buf.planes[:], buf.boxes[:] = st["obstacles"][i], st["planes"][i], st["boxes"][i]
+        buf.n_obstacles, buf.n_planes, buf.n_boxes = planner.max_obstacles, planner.max_planes, planner.max_boxes
+        assert buf.step() == b.status[i]
+        np.testing.assert_array_equal(buf.qddot, b.qddot[i])
+    # shared: state 0's world for every state
+    shared = {name: v[0] for name, v in kw.items()}
+    s = planner.compute_batch(st["q"], st["qdot"], st["goal"][0], st["obstacles"][0], st["params"][0], **shared)
+    ref0 = _build.evaluate_tree(tree, {**{k: np.repeat(v[:1], n, axis=0) for k, v in st.items()},
+                                       "q": st["q"], "qdot": st["qdot"]})
+    assert _relative_error(s.qddot, ref0["qddot"]) <= 1e-9
 
 
 def test_header_documents_the_api(panda):
@@ -73,7 +142,17 @@ def test_header_documents_the_api(panda):
         return found.group(1).strip()
 
     assert macro("DOF") == "7" and macro("MAX_OBSTACLES") == str(_build.SLOTS)
+    assert macro("MAX_PLANES") == "1" and macro("MAX_BOXES") == "4" and macro("GOAL_MOTION_SIZE") == "3"
+    assert (macro("OBSTACLE_STRIDE"), macro("PLANE_STRIDE"), macro("BOX_STRIDE")) == ("10", "4", "7")
     assert macro("N_PARAMS") == str(N_PARAMS) and macro("GOAL_SIZE") == "6"
+    assert macro("N_WORLD_COUNTS") == "3" and macro("N_INPUT_PORTS") == str(len(m["layout"]["inputs"]))
+    for i, port in enumerate(m["layout"]["inputs"]):
+        assert macro(f"PORT_{port['name'].upper()}") == str(i)
+        # every input documented, from the layout's own text
+        assert re.search(rf"^ \*   {port['name']} +{port['size']} doubles at offset +{port['offset']}: "
+                         rf"{re.escape(port['doc'])}$", h, re.M), port["name"]
+    for i, port in enumerate(("OBSTACLES", "PLANES", "BOXES")):
+        assert macro(f"COUNT_{port}") == str(i)
     assert macro("SPEC_HASH") == f'"{m["spec_hash"]}"'
     assert macro("FABGEN_VERSION") == f'"{m["versions"]["fabgen"]}"'
     assert macro("CASADI_VERSION") == f'"{ca.__version__}"'
@@ -84,9 +163,19 @@ def test_header_documents_the_api(panda):
     for i, p in enumerate(PARAMETERS):
         assert macro(f"PARAM_{p.name.upper()}") == str(i)
     compact = re.sub(r"\s+", " ", h)
-    assert ("int panda_compute(const double *q, const double *qdot, const double *goal, const double *obstacles, "
-            "int n_obstacles, const double *params, double *qddot);") in compact
-    for fn in ("panda_compute_ex(", "panda_compute_batch(", "*panda_default_params(void)",
+    assert ("int panda_compute(const double *q, const double *qdot, const double *goal, const panda_world *world, "
+            "const double *params, double *qddot);") in compact
+    assert ("typedef struct panda_world { /** PANDA_GOAL_MOTION_SIZE doubles or NULL (zero): velocity of the goal "
+            "position [m/s] (0: a goal at rest). */ const double *goal_velocity;") in compact
+    for field in ("const double *goal_acceleration;", "const double *obstacles; int n_obstacles;",
+                  "const double *planes; int n_planes;", "const double *boxes; int n_boxes; } panda_world;"):
+        assert field in compact, field
+    for fn in ("int panda_compute_ex(const double *q, const double *qdot, const double *goal, const panda_world "
+               "*world, const double *params, double *qddot, panda_diagnostics *diagnostics);",
+               "int panda_compute_batch(int n_states, const double *const *inputs, const ptrdiff_t *strides, "
+               "const int *counts, double *qddot, double *diagnostics, int *status);",
+               "int panda_compute_packed(const double *inputs, const int *counts, double *outputs);",
+               "void panda_world_sizes(int *max_planes, int *max_boxes);", "*panda_default_params(void)",
                "*panda_param_name(int index)", "*panda_status_string(int status)", "*panda_spec_hash(void)",
                "panda_forward_kinematics("):
         assert fn in compact, fn
@@ -102,7 +191,13 @@ def test_wrapper_and_header_compile_without_warnings(panda, tmp_path):
     user = tmp_path / "user.c"
     user.write_text('#include "panda.h"\nint main(void) {\n  double q[PANDA_DOF] = {0}, qd[PANDA_DOF] = {0}, '
                     'g[PANDA_GOAL_SIZE] = {0}, p[PANDA_N_PARAMS] = PANDA_MANUAL_PARAMS, a[PANDA_DOF];\n'
-                    '  panda_diagnostics d;\n  return panda_compute_ex(q, qd, g, 0, 0, p, a, &d) == PANDA_OK ? 0 : 1;\n}\n')
+                    '  const double v[PANDA_GOAL_MOTION_SIZE] = {0.1, 0.0, 0.0};\n'
+                    '  const double o[PANDA_OBSTACLE_STRIDE] = {0.5, 0.0, 0.4, 0.05, 0.0, -0.1, 0.0, 0.0, 0.0, 0.0};\n'
+                    '  const double pl[PANDA_PLANE_STRIDE] = {0.0, 0.0, 1.0, -0.05};\n'
+                    '  panda_world w = {0};\n  panda_diagnostics d;\n'
+                    '  w.goal_velocity = v;\n  w.obstacles = o;\n  w.n_obstacles = 1;\n  w.planes = pl;\n'
+                    '  w.n_planes = 1;\n'
+                    '  return panda_compute_ex(q, qd, g, &w, p, a, &d) == PANDA_OK ? 0 : 1;\n}\n')
     subprocess.run([cc, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", f"-I{panda.dir}", "-c", "-o",
                     str(tmp_path / "u.o"), str(user)], check=True, capture_output=True, text=True)
 
@@ -141,8 +236,15 @@ def test_manifest_describes_the_build(panda):
     tree = _build.tree("panda")
     assert m["name"] == "panda" and m["robot"]["name"] == "panda"
     assert [j["name"] for j in m["joints"]] == tree.robot.joint_names
-    assert m["layout"] == planner_layout(7, _build.SLOTS, 6).to_dict()
-    assert [p["offset"] for p in m["layout"]["inputs"]] == [0, 7, 14, 20, 20 + 4 * _build.SLOTS]
+    assert m["layout"] == planner_layout(7, _build.SLOTS, 6, 1, 4).to_dict()
+    n_obst = 10 * _build.SLOTS
+    assert [p["offset"] for p in m["layout"]["inputs"]] == [0, 7, 14, 20, 23, 26, 26 + n_obst, 30 + n_obst,
+                                                            58 + n_obst]
+    assert m["manifest_version"] == 3
+    assert m["world"] == [{"port": port, "count": f"n_{port}", "slot": slot, "slots_key": attr,
+                           "slots": m["layout"][attr], "stride": stride, "unused": list(unused),
+                           "doc": next(p["doc"] for p in m["layout"]["inputs"] if p["name"] == port)}
+                          for (port, attr, stride, unused), slot in zip(WORLD_FAMILIES, ("obstacle", "plane", "box"))]
     assert m["parameters"] == table_rows()
     assert {"low", "high", "type", "distribution", "manual"} <= set(m["parameters"][0])
     assert m["versions"]["casadi"] == ca.__version__
@@ -264,5 +366,7 @@ def test_tree_function_under_another_name_is_wrapped(tmp_path):
     planner = Planner(res.dir)
     st = _build.random_states(planner.manifest, 20, seed=5)
     ref = _build.evaluate_tree(_build.tree("xarm7", 1), st)
-    b = planner.compute_batch(st["q"], st["qdot"], st["goal"], st["obstacles"], st["params"])
+    b = planner.compute_batch(st["q"], st["qdot"], st["goal"], st["obstacles"], st["params"],
+                              goal_velocity=st["goal_velocity"], goal_acceleration=st["goal_acceleration"],
+                              planes=st["planes"], boxes=st["boxes"])
     assert _relative_error(b.qddot, ref["qddot"]) <= 1e-9

@@ -14,6 +14,7 @@ import pytest
 import _build
 from conftest import PANDA_Q0
 from fabgen.codegen.manifest import STATUS_CODES
+from fabgen.layout import UNUSED_BOX, UNUSED_OBSTACLE, UNUSED_PLANE, WorldInputs
 from fabgen.params import N_PARAMS, PARAM_NAMES, manual_vector
 from fabgen.runtime import Planner, PlannerError, PlannerLoadError, Status
 
@@ -30,7 +31,7 @@ def test_entry_points_agree(planner, goal):
     batch = planner.compute_batch(Q0[None], qd[None], goal, obs)
     buf = planner.buffers()
     buf.q[:], buf.qdot[:], buf.goal[:] = Q0, qd, goal
-    buf.obstacles[:2] = obs
+    buf.obstacles[:2, :4] = obs
     buf.n_obstacles = 2
     assert buf.step() == 0 and status == 0 and ex.ok and batch.ok
     for other in (b, ex.qddot, batch.qddot[0], buf.qddot):
@@ -39,9 +40,12 @@ def test_entry_points_agree(planner, goal):
     assert ex.diagnostics == buf.diagnostics_dict()
     out = np.empty(7)
     assert planner.compute(Q0, qd, goal, obs, out=out) is out
-    # the obstacle forms: (k, 4) rows, a flat array, lists
-    np.testing.assert_array_equal(planner.compute(Q0, qd, goal, obs.ravel()), a)
+    # the obstacle forms: (k, 4) rows at rest, (k, 10) rows with zero motion, a flat array of 10 k, lists
+    rows = np.hstack([obs, np.zeros((2, 6))])
+    np.testing.assert_array_equal(planner.compute(Q0, qd, goal, rows), a)
+    np.testing.assert_array_equal(planner.compute(Q0, qd, goal, rows.ravel()), a)
     np.testing.assert_array_equal(planner.compute(list(Q0), list(qd), list(goal), obs.tolist()), a)
+    np.testing.assert_array_equal(planner.step_world(Q0, qd, goal, WorldInputs(obstacles=obs))[1], a)
     # obstacles change the result (of some approaching motion: receding leaves contribute nothing)
     rng = np.random.default_rng(0)
     near = np.array([[*(planner.forward_kinematics(Q0)[:3] + [0.0, 0.0, -0.2]), 0.05]])
@@ -94,10 +98,36 @@ def test_shape_and_dtype_errors(planner, goal):
         planner.compute(Q0.astype(complex), np.zeros(7), goal)
     with pytest.raises(TypeError, match="dtype"):
         planner.compute(["a"] * 7, np.zeros(7), goal)
-    with pytest.raises(ValueError, match="4 obstacles given but planner panda has 3 slots"):
+    with pytest.raises(ValueError, match="4 obstacles given but planner panda has 3 obstacles slots; .*max_obstacles"):
         planner.compute(Q0, np.zeros(7), goal, np.ones((4, 4)))
-    with pytest.raises(ValueError, match=r"obstacles has shape \(2, 3\)"):
+    with pytest.raises(ValueError, match=r"obstacles has shape \(2, 3\); pass \(k, 10\) rows \(or \(k, 4\) rows of "
+                                         r"obstacles at rest\) with k <= 3"):
         planner.compute(Q0, np.zeros(7), goal, np.ones((2, 3)))
+    with pytest.raises(ValueError, match=r"obstacles has shape \(8,\); .* a flat array of 10\*k values"):
+        planner.compute(Q0, np.zeros(7), goal, np.ones(8))  # flat arrays are slots of 10, not rows of 4
+    with pytest.raises(ValueError, match="2 planes given but planner panda has 1 planes slots; .*max_planes"):
+        planner.compute(Q0, np.zeros(7), goal, planes=np.ones((2, 4)))
+    with pytest.raises(ValueError, match=r"planes has shape \(1, 3\); pass \(k, 4\) rows"):
+        planner.compute(Q0, np.zeros(7), goal, planes=np.ones((1, 3)))
+    with pytest.raises(ValueError, match=r"boxes has shape \(1, 4\); pass \(k, 7\) rows with k <= 4"):
+        planner.compute(Q0, np.zeros(7), goal, boxes=np.ones((1, 4)))
+    with pytest.raises(ValueError, match=r"5 boxes given but planner panda has 4 boxes slots"):
+        planner.try_compute(Q0, np.zeros(7), goal, boxes=np.ones((5, 7)))
+    with pytest.raises(ValueError, match=r"goal_velocity has shape \(2,\), expected \(3,\)"):
+        planner.compute(Q0, np.zeros(7), goal, goal_velocity=np.ones(2))
+    with pytest.raises(ValueError, match=r"goal_acceleration has shape \(\), expected \(3,\)"):
+        planner.compute_ex(Q0, np.zeros(7), goal, goal_acceleration=1.0)   # a scalar must not broadcast
+    with pytest.raises(TypeError, match="goal_velocity has dtype complex128"):
+        planner.compute(Q0, np.zeros(7), goal, goal_velocity=np.ones(3, dtype=complex))
+    with pytest.raises(TypeError, match="world is dict; pass a fabgen.layout.WorldInputs"):
+        planner.step_world(Q0, np.zeros(7), goal, {"obstacles": np.zeros((1, 10))})
+    with pytest.raises(ValueError, match=r"planes has shape \(2, 2, 4\); pass \(k, 4\) rows shared by all states "
+                                         r"or \(3, k, 4\) per state"):
+        planner.compute_batch(np.zeros((3, 7)), np.zeros((3, 7)), goal, planes=np.ones((2, 2, 4)))
+    with pytest.raises(ValueError, match="4 obstacles per state but planner panda has 3 obstacles slots"):
+        planner.compute_batch(np.zeros((3, 7)), np.zeros((3, 7)), goal, np.ones((3, 4, 10)))
+    with pytest.raises(ValueError, match=r"goal_velocity has shape \(2, 3\), expected \(3,\) shared or \(3, 3\)"):
+        planner.compute_batch(np.zeros((3, 7)), np.zeros((3, 7)), goal, goal_velocity=np.ones((2, 3)))
     with pytest.raises(ValueError, match=r"q has shape \(3, 6\), expected \(n, 7\)"):
         planner.compute_batch(np.zeros((3, 6)), np.zeros((3, 6)), goal)
     with pytest.raises(ValueError, match="goal has shape"):
@@ -120,14 +150,32 @@ def test_nonfinite_input_status(planner, goal):
         planner.compute(Q0, np.zeros(7), goal, np.array([[0.5, 0.0, np.inf, 0.1]]))
     with pytest.raises(PlannerError, match="params at"):
         planner.compute(Q0, np.zeros(7), goal, params=np.full(N_PARAMS, np.nan))
+    # the new inputs: each named (with the index of the bad value), the used rows only
+    for kw, where in (({"goal_velocity": np.array([0.0, np.nan, 0.0])}, r"goal_velocity at \[\[1\]\]"),
+                      ({"goal_acceleration": np.array([0.0, 0.0, -np.inf])}, r"goal_acceleration at \[\[2\]\]"),
+                      ({"obstacles": np.array([[0.5, 0.0, 0.4, 0.05, 0.0, np.nan, 0, 0, 0, 0]])},
+                       r"obstacles at \[\[0, 5\]\]"),
+                      ({"planes": np.array([[0.0, 0.0, 1.0, np.inf]])}, r"planes at \[\[0, 3\]\]"),
+                      ({"boxes": np.array([[0.5, 0, 0.2, 0.1, 0.1, 0.1, 0.0], [0.5, 0, 0.2, 0.1, 0.1, 0.1, np.nan]])},
+                       r"boxes at \[\[1, 6\]\]")):
+        with pytest.raises(PlannerError, match=where) as err:
+            planner.compute(Q0, np.zeros(7), goal, **kw)
+        assert err.value.status == Status.NONFINITE_INPUT
+        # and the next call without them is clean: the buffers forget them
+        assert planner.try_compute(Q0, np.zeros(7), goal)[0] == Status.OK
     # slots beyond n_obstacles are never read
     buf = planner.buffers()
     buf.q[:], buf.goal[:] = Q0, goal
     buf.obstacles[:] = np.nan
-    buf.obstacles[0] = [0.5, 0.0, 0.4, 0.05]
+    buf.obstacles[0] = [0.5, 0.0, 0.4, 0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     buf.n_obstacles = 1
     assert buf.step() == Status.OK
     buf.n_obstacles = 2
+    assert buf.step() == Status.NONFINITE_INPUT
+    buf.n_obstacles = 0
+    buf.planes[:], buf.boxes[:] = np.nan, np.nan
+    assert buf.step() == Status.OK
+    buf.n_boxes = 1
     assert buf.step() == Status.NONFINITE_INPUT
 
 
@@ -145,35 +193,149 @@ def test_contact_status_fills_qddot(planner, goal):
     np.testing.assert_array_equal(ex.qddot, qddot)
 
 
-def _raw(planner):
-    lib = planner._lib
-    f = getattr(lib, f"{planner.name}_compute")
-    f.restype = ctypes.c_int
-    f.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int] + [ctypes.c_void_p] * 2
+class _World(ctypes.Structure):
+    """<name>_world as the header declares it."""
+
+    _fields_ = [("goal_velocity", ctypes.c_void_p), ("goal_acceleration", ctypes.c_void_p),
+                ("obstacles", ctypes.c_void_p), ("n_obstacles", ctypes.c_int),
+                ("planes", ctypes.c_void_p), ("n_planes", ctypes.c_int),
+                ("boxes", ctypes.c_void_p), ("n_boxes", ctypes.c_int)]
+
+
+def _raw(planner, entry: str, argtypes: list):
+    f = getattr(planner._lib, f"{planner.name}_{entry}")
+    f.restype, f.argtypes = ctypes.c_int, argtypes
     return f
 
 
+def _ptr(a: np.ndarray | None) -> int | None:
+    return None if a is None else a.ctypes.data
+
+
 def test_c_status_codes_for_bad_arguments(planner, goal):
-    f = _raw(planner)
-    q, qd, g = Q0.copy(), np.zeros(7), goal.copy()
-    obs = np.zeros(4 * planner.max_obstacles)
+    """The C API's NULL and count errors: ERR_BAD_ARGUMENT and qddot set to 0 (compute, compute_ex,
+    compute_packed), nothing written (compute_batch); NULL goal motion, NULL params and NULL families with a
+    count of 0 are valid."""
+    vp, ip = ctypes.c_void_p, ctypes.c_int
+    compute = _raw(planner, "compute", [vp] * 6)
+    compute_ex = _raw(planner, "compute_ex", [vp] * 7)
+    packed = _raw(planner, "compute_packed", [vp] * 3)
+    batch = _raw(planner, "compute_batch", [ip] + [vp] * 6)
+    q, qd, g, p = Q0.copy(), np.full(7, 0.1), goal.copy(), manual_vector()
+    gv, ga = np.array([0.05, 0.0, 0.0]), np.zeros(3)
+    obst = np.tile(np.array([0.5, 0.3, 0.5, 0.05, 0.0, -0.1, 0.0, 0.0, 0.0, 0.0]), (planner.max_obstacles, 1))
+    planes, boxes = np.array([[0.0, 0.0, 1.0, -0.2]]), np.tile([0.6, -0.4, 0.2, 0.05, 0.05, 0.1, 0.3], (4, 1))
     out = np.full(7, 5.0)
-    ptr = lambda a: a.ctypes.data  # noqa: E731
-    assert f(ptr(q), ptr(qd), ptr(g), ptr(obs), 0, None, ptr(out)) == Status.OK
+
+    def world(**kw):
+        w = _World(_ptr(gv), _ptr(ga), _ptr(obst), planner.max_obstacles, _ptr(planes), 1, _ptr(boxes), 4)
+        for k, v in kw.items():
+            setattr(w, k, _ptr(v) if isinstance(v, np.ndarray) else v)
+        return w
+
+    assert compute(_ptr(q), _ptr(qd), _ptr(g), ctypes.byref(world()), None, _ptr(out)) == Status.OK
     ref = out.copy()
-    p = manual_vector()
-    assert f(ptr(q), ptr(qd), ptr(g), None, 0, ptr(p), ptr(out)) == Status.OK
+    np.testing.assert_array_equal(ref, planner.compute(Q0, qd, goal, obst, goal_velocity=gv, planes=planes,
+                                                       boxes=boxes))
+    assert compute(_ptr(q), _ptr(qd), _ptr(g), ctypes.byref(world()), _ptr(p), _ptr(out)) == Status.OK
     np.testing.assert_array_equal(out, ref)  # params NULL means the manual values
-    for n in (-1, planner.max_obstacles + 1):
+    # NULL goal motion: zero; a NULL world: the goal at rest in an empty world
+    assert compute(_ptr(q), _ptr(qd), _ptr(g), ctypes.byref(world(goal_velocity=None, goal_acceleration=None)),
+                   None, _ptr(out)) == Status.OK
+    np.testing.assert_array_equal(out, planner.compute(Q0, qd, goal, obst, planes=planes, boxes=boxes))
+    assert compute(_ptr(q), _ptr(qd), _ptr(g), None, None, _ptr(out)) == Status.OK
+    np.testing.assert_array_equal(out, planner.compute(Q0, qd, goal))
+    # NULL families with count 0 are an empty family
+    assert compute(_ptr(q), _ptr(qd), _ptr(g), ctypes.byref(world(obstacles=None, n_obstacles=0, planes=None,
+                                                                  n_planes=0, boxes=None, n_boxes=0)),
+                   None, _ptr(out)) == Status.OK
+    np.testing.assert_array_equal(out, planner.compute(Q0, qd, goal, goal_velocity=gv))
+
+    bad_worlds = {f"n_{port} = {n}": {f"n_{port}": n} for port, m in (("obstacles", planner.max_obstacles),
+                                                                      ("planes", 1), ("boxes", 4))
+                  for n in (-1, m + 1, -2**31, 2**31 - 1)}
+    bad_worlds.update({f"{port} NULL": {port: None} for port in ("obstacles", "planes", "boxes")})
+    diag = (ctypes.c_double * planner.n_diagnostics)()
+    for what, kw in bad_worlds.items():
+        w = world(**kw)
+        for call, extra in ((compute, ()), (compute_ex, (ctypes.cast(diag, vp),))):
+            out[:] = 5.0
+            diag[:] = [5.0] * planner.n_diagnostics
+            assert call(_ptr(q), _ptr(qd), _ptr(g), ctypes.byref(w), None, _ptr(out), *extra) == Status.BAD_ARGUMENT, what
+            assert np.all(out == 0), what
+            assert not extra or list(diag) == [0.0] * planner.n_diagnostics, what
+    for args in ((None, _ptr(qd), _ptr(g)), (_ptr(q), None, _ptr(g)), (_ptr(q), _ptr(qd), None)):
         out[:] = 5.0
-        assert f(ptr(q), ptr(qd), ptr(g), ptr(obs), n, None, ptr(out)) == Status.BAD_ARGUMENT
-        assert np.all(out == 0)
-    assert f(None, ptr(qd), ptr(g), None, 0, None, ptr(out)) == Status.BAD_ARGUMENT
-    assert f(ptr(q), ptr(qd), ptr(g), None, 1, None, ptr(out)) == Status.BAD_ARGUMENT  # NULL obstacles, n = 1
-    assert f(ptr(q), ptr(qd), ptr(g), None, 0, None, None) == Status.BAD_ARGUMENT
+        assert compute(*args, None, None, _ptr(out)) == Status.BAD_ARGUMENT and np.all(out == 0)
+    assert compute(_ptr(q), _ptr(qd), _ptr(g), None, None, None) == Status.BAD_ARGUMENT
+    assert compute_ex(_ptr(q), _ptr(qd), _ptr(g), None, None, None, None) == Status.BAD_ARGUMENT
+
+    # compute_packed: counts NULL = every slot as it is; counts out of range
+    buf = planner.buffers()
+    inp, outputs = buf.inp.copy(), np.full(planner._n_out, 5.0)
+    counts = np.zeros(3, dtype=np.intc)
+    assert packed(_ptr(inp), None, _ptr(outputs)) == Status.OK   # every slot disabled (UNUSED_*): no world
+    np.testing.assert_array_equal(outputs[:7], planner.compute(np.zeros(7), np.zeros(7), np.zeros(6)))
+    for i, m in enumerate((planner.max_obstacles, 1, 4)):
+        for n in (-1, m + 1):
+            counts[:] = 0
+            counts[i] = n
+            outputs[:] = 5.0
+            assert packed(_ptr(inp), _ptr(counts), _ptr(outputs)) == Status.BAD_ARGUMENT
+            assert np.all(outputs == 0)
+    assert packed(None, None, _ptr(outputs)) == Status.BAD_ARGUMENT
+    assert packed(_ptr(inp), None, None) == Status.BAD_ARGUMENT
+
+    # compute_batch: bad arguments write nothing
+    n = 2
+    Q, QD = np.stack([q, q]), np.stack([qd, qd])
+    ports = [Q, QD, g, gv, ga, obst, planes, boxes, p]
+    strides = np.array([7, 7] + [0] * 7, dtype=np.intp)
+    res, status = np.full((n, 7), 5.0), np.full(n, 99, dtype=np.intc)
+
+    def run(ports, strides=strides, counts=np.array([planner.max_obstacles, 1, 4], dtype=np.intc), n=n):
+        arr = (vp * 9)(*(_ptr(a) for a in ports))
+        return batch(n, arr, _ptr(strides), _ptr(counts), _ptr(res), None, _ptr(status))
+
+    assert run(ports) == Status.OK and np.all(status == 0)
+    np.testing.assert_array_equal(res[1], ref)
+    for what, call in {"q NULL": lambda: run([None] + ports[1:]), "goal NULL": lambda: run(ports[:2] + [None] + ports[3:]),
+                       "obstacles NULL, count 3": lambda: run(ports[:5] + [None] + ports[6:]),
+                       "n_boxes 5": lambda: run(ports, counts=np.array([0, 0, 5], dtype=np.intc)),
+                       "n_planes -1": lambda: run(ports, counts=np.array([0, -1, 0], dtype=np.intc)),
+                       "n_states -1": lambda: run(ports, n=-1), "strides NULL": lambda: run(ports, strides=None),
+                       "inputs NULL": lambda: batch(n, None, _ptr(strides), None, _ptr(res), None, _ptr(status))}.items():
+        res[:], status[:] = 5.0, 99
+        assert call() == Status.BAD_ARGUMENT, what
+        assert np.all(res == 5.0) and np.all(status == 99), what
+    # NULL goal motion, families with count 0 and params; counts NULL: no world
+    res[:] = 5.0
+    assert batch(n, (vp * 9)(_ptr(Q), _ptr(QD), _ptr(g), *[None] * 6), _ptr(strides), None, _ptr(res), None,
+                 None) == Status.OK
+    np.testing.assert_array_equal(res[0], planner.compute(Q0, qd, goal))
     assert {int(s): planner.status_string(s) for s in Status} == {v: d for _, v, d in STATUS_CODES}
     assert planner.status_string(-99) == "unknown status"
     assert [s.name for s in Status] == ["OK", "BAD_ARGUMENT", "NONFINITE_INPUT", "NONFINITE_RESULT", "CONTACT"]
+
+
+def test_unused_slots_are_disabled_by_the_library(planner, goal):
+    """Rows beyond a count are never read: the library writes the disabled slots of layout.py (UNUSED_*) there,
+    so k used rows equal k rows followed by disabled rows in every slot (and NaN beyond a count is ignored)."""
+    qd = np.full(7, 0.2)
+    obst = np.array([[0.5, 0.3, 0.5, 0.05, 0.0, -0.1, 0.0, 0.0, 0.0, 0.0]])
+    planes = np.zeros((0, 4))
+    boxes = np.array([[0.6, -0.4, 0.2, 0.05, 0.05, 0.1, 0.3]])
+    few = planner.compute(Q0, qd, goal, obst, planes=planes, boxes=boxes)
+    padded = planner.compute(Q0, qd, goal, np.vstack([obst, np.tile(UNUSED_OBSTACLE, (2, 1))]),
+                             planes=np.array([UNUSED_PLANE]), boxes=np.vstack([boxes, np.tile(UNUSED_BOX, (3, 1))]))
+    np.testing.assert_array_equal(few, padded)
+    buf = planner.buffers()
+    buf.q[:], buf.qdot[:], buf.goal[:] = Q0, qd, goal
+    buf.obstacles[:], buf.planes[:], buf.boxes[:] = np.nan, np.nan, np.nan
+    buf.obstacles[:1], buf.boxes[:1] = obst, boxes
+    buf.n_obstacles, buf.n_boxes = 1, 1
+    assert buf.step() == Status.OK
+    np.testing.assert_array_equal(buf.qddot, few)
 
 
 def test_threads_give_the_serial_results(planner):
@@ -235,6 +397,64 @@ def test_batch_shared_and_per_state_inputs(planner, goal):
     np.testing.assert_array_equal(by_name.qddot, planner.compute_batch(st["q"], st["qdot"], goal, params=vec).qddot)
     empty = planner.compute_batch(np.zeros((0, 7)), np.zeros((0, 7)), goal)
     assert empty.qddot.shape == (0, 7) and empty.ok
+
+
+def test_batch_with_per_state_and_shared_world(planner, goal):
+    """The new inputs in compute_batch, per state (a leading n axis) and shared, in every combination with the
+    others: each state equals try_compute on that state's rows."""
+    n = 12
+    st = _build.random_states(planner.manifest, n, seed=21)
+    world = ("goal_velocity", "goal_acceleration", "obstacles", "planes", "boxes")
+    rng = np.random.default_rng(5)
+    for trial in range(6):
+        per = {name: bool(rng.integers(2)) if trial else True for name in world}
+        kw = {name: st[name] if per[name] else st[name][3] for name in world}
+        b = planner.compute_batch(st["q"], st["qdot"], st["goal"], kw.pop("obstacles"), st["params"], **kw)
+        for i in range(n):
+            one = {name: (st[name][i] if per[name] else st[name][3]) for name in world}
+            s, qddot = planner.try_compute(st["q"][i], st["qdot"][i], st["goal"][i], one.pop("obstacles"),
+                                           st["params"][i], **one)
+            assert b.status[i] == s, (per, i)
+            np.testing.assert_array_equal(b.qddot[i], qddot, err_msg=str((per, i)))
+    # obstacles at rest per state, (n, k, 4): zero velocity and acceleration
+    rest = st["obstacles"].copy()
+    rest[:, :, 4:] = 0.0
+    np.testing.assert_array_equal(planner.compute_batch(st["q"], st["qdot"], goal, rest[:, :, :4]).qddot,
+                                  planner.compute_batch(st["q"], st["qdot"], goal, rest).qddot)
+    # None is zero goal motion and an empty family
+    zero = planner.compute_batch(st["q"], st["qdot"], goal, goal_velocity=np.zeros(3),
+                                 goal_acceleration=np.zeros((n, 3)), planes=np.zeros((0, 4)), boxes=np.zeros((n, 0, 7)))
+    np.testing.assert_array_equal(zero.qddot, planner.compute_batch(st["q"], st["qdot"], goal).qddot)
+
+
+def test_step_world_is_try_compute_on_the_world(planner, goal):
+    """step_world equals try_compute with the world's rows; calls in any order leave nothing behind (a call
+    without goal motion, planes or boxes, or with obstacles at rest, after one with them)."""
+    st = _build.random_states(planner.manifest, 8, seed=4)
+    fresh = Planner(planner.path)
+    out = np.empty(7)
+    for i in range(8):
+        w = WorldInputs(goal_velocity=st["goal_velocity"][i], goal_acceleration=st["goal_acceleration"][i],
+                        obstacles=st["obstacles"][i, :st["n_obstacles"][i]], planes=st["planes"][i, :st["n_planes"][i]],
+                        boxes=st["boxes"][i, :st["n_boxes"][i]])
+        s, qddot = planner.step_world(st["q"][i], st["qdot"][i], st["goal"][i], w, st["params"][i])
+        ref = fresh.try_compute(st["q"][i], st["qdot"][i], st["goal"][i], w.obstacles, st["params"][i],
+                                goal_velocity=w.goal_velocity, goal_acceleration=w.goal_acceleration,
+                                planes=w.planes, boxes=w.boxes)
+        assert s == ref[0]
+        np.testing.assert_array_equal(qddot, ref[1])
+        assert planner.step_world(st["q"][i], st["qdot"][i], st["goal"][i], w, st["params"][i], out=out)[1] is out
+        np.testing.assert_array_equal(out, qddot)
+        # then a static call on the same thread's buffers: as on a planner that never saw the world
+        rest = w.obstacles[:, :4]
+        np.testing.assert_array_equal(planner.try_compute(st["q"][i], st["qdot"][i], st["goal"][i], rest)[1],
+                                      Planner(planner.path).try_compute(st["q"][i], st["qdot"][i], st["goal"][i],
+                                                                        rest)[1])
+    # a WorldInputs whose rows were replaced by a wrong shape is refused naming the family
+    w = WorldInputs()
+    w.boxes = np.zeros((1, 6))
+    with pytest.raises(ValueError, match=r"boxes has shape \(1, 6\); pass \(k, 7\) rows"):
+        planner.step_world(Q0, np.zeros(7), goal, w)
 
 
 def test_forward_kinematics_matches_the_robot(planner):

@@ -120,7 +120,10 @@ def _path(m: dict, key: str) -> tuple[object, str | int]:
 #: every key the Planner reads
 REQUIRED = ("manifest_version", "name", "spec_hash", "build_id", "versions", "versions.fabgen", "versions.casadi",
             "library_sha256", "files", "files.library", "layout", "layout.dof", "layout.max_obstacles",
-            "layout.goal_size", "layout.obstacle_stride", "layout.n_params", "layout.param_names",
+            "layout.max_planes", "layout.max_boxes", "layout.goal_size", "layout.obstacle_stride",
+            "layout.plane_stride", "layout.box_stride", "layout.goal_motion_size", "layout.n_params",
+            "layout.param_names", "world", "world[0].port", "world[0].count", "world[1].slot", "world[1].slots",
+            "world[2].stride", "world[2].unused",
             "layout.inputs", "layout.outputs", "layout.inputs[1].name", "layout.inputs[2].offset",
             "layout.inputs[4].size", "layout.outputs[0].size", "parameters", "parameters[3].name", "joints",
             "joints[6].name", "diagnostics", "diagnostics[1].size", "diagnostics[0].offset")
@@ -163,8 +166,10 @@ EDITS = {
                                           r"manifest offset 0"),
     "qddot size 1": (_set("layout.outputs[0].size", 1), r"layout\.outputs\[0\] \(qddot\): library offset 0 size 7, "
                                                          r"manifest offset 0 size 1"),
-    "params size": (_set("layout.inputs[4].size", N_PARAMS - 1), r"layout\.inputs\[4\] \(params\): library"),
-    "obstacles offset": (_set("layout.inputs[3].offset", 21), r"layout\.inputs\[3\] \(obstacles\): library offset 20"),
+    "params size": (_set("layout.inputs[8].size", N_PARAMS - 1), r"layout\.inputs\[8\] \(params\): library"),
+    "obstacles offset": (_set("layout.inputs[5].offset", 27), r"layout\.inputs\[5\] \(obstacles\): library offset 26"),
+    "goal velocity size": (_set("layout.inputs[3].size", 2), r"layout\.inputs\[3\] \(goal_velocity\): library "
+                                                              r"offset 20 size 3, manifest offset 20 size 2"),
     "diagnostic size": (_set("diagnostics[0].size", 0), r"diagnostics\[0\] \(offset 7, size 0\) differs from "
                                                         r"layout\.outputs\[1\]"),
     "dof as string": (_set("layout.dof", "7"), r"layout\.dof must be an integer, got a string '7'"),
@@ -174,9 +179,22 @@ EDITS = {
     "negative size": (_set("layout.inputs[0].size", -7), r"layout\.inputs\[0\]\.size must be an integer in \[0, "),
     "huge slots": (_set("layout.max_obstacles", 2**40),
                    r"layout\.max_obstacles must be an integer in \[0, 2147483647\], got 1099511627776"),
-    "slots mismatch": (_set("layout.max_obstacles", 2), r"sizes: library \(7, 3, 6, \d+, 5\), manifest \(7, 2, 6"),
+    "slots mismatch": (lambda m: (_set("layout.max_obstacles", 2)(m), _set("world[0].slots", 2)(m)), r"sizes: library \(7, 3, 6, \d+, 5, 1, 4\), manifest \(7, 2, 6"),
+    "planes mismatch": (lambda m: (_set("layout.max_planes", 2)(m), _set("world[1].slots", 2)(m)),
+                        r"sizes: library \(7, 3, 6, \d+, 5, 1, 4\), manifest \(7, 3, 6, \d+, 5, 2, 4\)"),
+    "world slots": (_set("world[2].slots", 3), r"world\[2\]\.slots is 3, layout\.max_boxes is 4"),
+    "world order": (lambda m: m["world"].reverse(), r"world ports are \['boxes', 'planes', 'obstacles'\], this "
+                                                    r"fabgen's are \['obstacles', 'planes', 'boxes'\]"),
+    "world unused": (_set("world[0].unused", [0.0] * 4), r"world\[0\]\.unused must be 10 finite numbers"),
+    "world unused nan": (_set("world[1].unused", [0.0, 0.0, None, 0.0]), r"world\[1\]\.unused must be 4 finite"),
+    "world count": (_set("world[1].count", "n_plane"), r"world\[1\]\.count must be 'n_planes', got 'n_plane'"),
+    "world entry": (_set("world[0]", [1]), r"world\[0\] must be an object, got a list"),
+    "plane stride": (_set("layout.plane_stride", 3), r"layout\.plane_stride must be an integer in \[4, 4\]"),
+    "box stride": (_set("layout.box_stride", 9), r"layout\.box_stride must be an integer in \[7, 7\]"),
+    "goal motion": (_set("layout.goal_motion_size", 6), r"layout\.goal_motion_size must be an integer in \[3, 3\]"),
+    "negative planes": (_set("layout.max_planes", -1), r"layout\.max_planes must be an integer in \[0, "),
     "offset as string": (_set("layout.inputs[2].offset", "14"), r"layout\.inputs\[2\]\.offset must be an integer"),
-    "stride": (_set("layout.obstacle_stride", 3), r"layout\.obstacle_stride must be an integer in \[4, 4\]"),
+    "stride": (_set("layout.obstacle_stride", 4), r"layout\.obstacle_stride must be an integer in \[10, 10\]"),
     "param names": (_set("layout.param_names", list(reversed(PARAM_NAMES))),
                     r"layout\.param_names are .* not the parameter table's"),
     "param table": (_rename_param, r"parameters names are .*k_geo_collision.*, this fabgen's are"),
@@ -192,8 +210,8 @@ EDITS = {
     "hash": (_set("library_sha256", "abc"), r"library_sha256 must be 64 lowercase hex digits"),
     "library path": (_set("files.library", "../panda/libpanda.so"), r"files\.library must be a file name in the "
                                                                      r"planner folder"),
-    "version 1": (_set("manifest_version", 1), r"manifest version 1, this fabgen reads version 2"),
-    "version 3": (_set("manifest_version", 3), r"manifest version 3, this fabgen reads version 2"),
+    "version 2": (_set("manifest_version", 2), r"manifest version 2, this fabgen reads version 3"),
+    "version 4": (_set("manifest_version", 4), r"manifest version 4, this fabgen reads version 3"),
 }
 
 
@@ -314,7 +332,7 @@ def test_bool_complex_and_object_arrays_are_refused(planner, goal, dtype):
 def test_buffers_n_obstacles_is_checked_when_set(planner, goal):
     buf = planner.buffers()
     buf.q[:], buf.qdot[:], buf.goal[:] = Q0, QD, goal
-    buf.obstacles[:2] = OBS
+    buf.obstacles[:2, :4] = OBS
     buf.n_obstacles = np.int64(2)
     assert buf.step() == 0 and type(buf.n_obstacles) is int
     np.testing.assert_array_equal(buf.qddot, planner.compute(Q0, QD, goal, OBS))
@@ -332,6 +350,22 @@ def test_buffers_n_obstacles_is_checked_when_set(planner, goal):
     buf.n_obstacles = 0
     assert buf.step() == 0
     np.testing.assert_array_equal(buf.qddot, planner.compute(Q0, QD, goal))
+    # the other counts, the same way
+    for name, m in (("n_planes", planner.max_planes), ("n_boxes", planner.max_boxes)):
+        with pytest.raises(ValueError, match=rf"{name} = {m + 1} is outside \[0, {m}\], the {name[2:]} slots"):
+            setattr(buf, name, m + 1)
+        with pytest.raises(TypeError, match=rf"{name} must be an integer, got float"):
+            setattr(buf, name, 0.0)
+        setattr(buf, name, np.int32(m))
+        assert getattr(buf, name) == m and type(getattr(buf, name)) is int
+    # the counts reach the library: a plane and boxes in the buffers act as passed to compute
+    planes, boxes = np.array([[0.0, 0.2, 1.0, 0.1]]), np.tile([0.4, 0.3, 0.5, 0.05, 0.1, 0.05, 0.7], (4, 1))
+    buf.planes[:], buf.boxes[:] = planes, boxes
+    assert buf.step() == 0
+    np.testing.assert_array_equal(buf.qddot, planner.compute(Q0, QD, goal, planes=planes, boxes=boxes))
+    buf.n_boxes = 1
+    assert buf.step() == 0
+    np.testing.assert_array_equal(buf.qddot, planner.compute(Q0, QD, goal, planes=planes, boxes=boxes[:1]))
 
 
 
@@ -339,7 +373,8 @@ def test_buffer_views_cannot_be_rebound(planner, goal):
     """``buf.q = x`` would leave the C call reading the old array: every view refuses to be replaced, and
     writing into it reaches the planner."""
     buf = planner.buffers()
-    for name in ("inp", "out", "q", "qdot", "goal", "obstacles", "params", "qddot", "diagnostics"):
+    for name in ("inp", "out", "q", "qdot", "goal", "goal_velocity", "goal_acceleration", "obstacles", "planes",
+                 "boxes", "params", "qddot", "diagnostics"):
         view = getattr(buf, name)
         with pytest.raises(AttributeError, match=rf"PlannerBuffers\.{name} is a view .*buf\.{name}\[\.\.\.\]"):
             setattr(buf, name, np.zeros_like(view))
