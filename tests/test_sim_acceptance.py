@@ -1,11 +1,14 @@
-"""Acceptance: the compiled planner with the manual parameters in the paper's scenarios, 10 seeds each.
+"""Acceptance: the compiled planner with the manual parameters in the built-in scenarios, 10 seeds each.
 
 Success = reached within the goal tolerance (0.05 m) with no MuJoCo contact. With the paper's five Panda
-spheres the table scenario gave 7/10: seeds 4 and 6 touched obstacles with panda_link5's mesh where the
-spheres do not cover it (its wrist-side hump reaches 0.13 m from the link origin, its sphere 0.08 m). The
-shipped spec adds two spheres on panda_link5, which removes every table contact. Seed 1 stays a miss of
-the scenario, not the planner: it puts an obstacle 1.2 cm inside the hand's sphere at the goal (the 0.15 m xy
-exclusion of the paper's scenario is smaller than obstacle radius + sphere radius), so the planner stops short.
+spheres the (old, table 0.1 m below the base) table scenario gave 7/10: seeds 4 and 6 touched obstacles with
+panda_link5's mesh where the spheres do not cover it (its wrist-side hump reaches 0.13 m from the link origin,
+its sphere 0.08 m). The shipped spec adds two spheres on panda_link5, which removed every table contact. On
+the table at the base height (seen by the planner as a plane, goal 0.14 m above it) seed 4 is a miss of the
+scenario, not the planner: it puts an obstacle's surface 3.1 cm from the goal, inside the hand's spheres
+(0.1 m and 0.08 m) at the goal (the 0.15 m xy exclusion of the paper's scenario is smaller than obstacle radius
++ sphere radius), so the planner stops short. ``benchmarks/scenario_success.py`` measures the dynamic world's
+scenarios (dynamic, shelf, table, tracking) in one table.
 """
 
 from __future__ import annotations
@@ -47,10 +50,20 @@ def test_ring_reached_without_contact(robot):
 
 
 @pytest.mark.slow
-def test_table_panda_reached_without_contact():
-    n, rows = _reached_without_contact(_policy("panda"), "table")
+@pytest.mark.parametrize("scenario", ["table", "shelf"])
+def test_panda_table_and_shelf_reached_without_contact(scenario):
+    n, rows = _reached_without_contact(_policy("panda"), scenario)
     assert n >= 8, rows
     assert all(contacts == 0 for *_, contacts, _ in rows), rows
+
+
+@pytest.mark.slow
+def test_panda_tracks_a_goal_at_0_1_m_s_within_1_cm():
+    policy = _policy("panda")
+    robot = load_robot_for(policy.spec)
+    lags = [Simulator(policy.spec, make_scenario("tracking", robot, seed), robot=robot).run(policy).metrics.tracking_lag
+            for seed in SEEDS]
+    assert np.mean(lags) < 0.01, lags
 
 
 def test_compiled_and_symbolic_planners_drive_the_same_episode():

@@ -1,4 +1,6 @@
-"""The episode runner with stand-in policies: the loop, the low-level control, failures, contacts, reuse."""
+"""The episode runner with stand-in policies: the loop, the low-level control, failures, contacts, reuse, and the
+dynamic world: mocap obstacles following their motion, the world the policy sees (true state or position
+estimates), slot checks, moving goals."""
 
 from __future__ import annotations
 
@@ -8,11 +10,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from fabgen.layout import WorldInputs
 from fabgen.sim.control import ControlConfig
-from fabgen.sim.episode import Simulator, run_episode, simulator_for
+from fabgen.sim.episode import Simulator, position_estimates, run_episode, simulator_for
 from fabgen.sim.metrics import FAILURE_COST
+from fabgen.sim.motions import BackAndForth, Circular, Linear, Smooth
 from fabgen.sim.policy import Policy
-from fabgen.sim.scenarios import make_scenario
+from fabgen.sim.scenarios import ScenarioError, make_scenario
 from fabgen.spec import load_robot_for, load_spec
 
 SPEC = load_spec("panda")
@@ -23,12 +27,12 @@ Q_TARGET = np.array([0.3, 0.4, -0.2, -2.0, 0.1, 2.4, 0.5])
 class JointPD:
     """A damped PD in joint space toward a fixed configuration (the planner's stand-in)."""
 
-    spec, dof, max_obstacles, goal_size = SPEC, 7, 10, 6
+    spec, dof, max_obstacles, max_planes, max_boxes, goal_size = SPEC, 7, 10, 1, 4, 6
 
     def __init__(self, target=Q_TARGET, kp=4.0, kd=4.0):
         self.target, self.kp, self.kd = np.asarray(target, float), kp, kd
 
-    def step(self, q, qdot, goal, obstacles, params):
+    def step(self, q, qdot, goal, world, params):
         return 0, self.kp * (self.target - q) - self.kd * qdot
 
 
@@ -39,11 +43,25 @@ class Failing(JointPD):
         super().__init__()
         self.at, self.status, self.calls = at, status, 0
 
-    def step(self, q, qdot, goal, obstacles, params):
+    def step(self, q, qdot, goal, world, params):
         self.calls += 1
         if self.calls > self.at:
             return (self.status, np.zeros(7)) if self.status else (0, np.full(7, np.nan))
-        return super().step(q, qdot, goal, obstacles, params)
+        return super().step(q, qdot, goal, world, params)
+
+
+class Spy(JointPD):
+    """Holds the start pose and records, at every step, what it was given and where MuJoCo has the obstacles."""
+
+    def __init__(self, sim):
+        super().__init__(target=sim.scenario.start, kp=25.0, kd=10.0)
+        self.sim, self.goals, self.worlds, self.mujoco = sim, [], [], []
+
+    def step(self, q, qdot, goal, world, params):
+        self.goals.append(goal.copy())
+        self.worlds.append(world)
+        self.mujoco.append(self.sim.data.geom_xpos[self.sim.scene.obstacle_geoms].copy())
+        return super().step(q, qdot, goal, world, params)
 
 
 @pytest.fixture(scope="module")
@@ -151,3 +169,133 @@ def test_control_period_must_be_a_multiple_of_the_physics_step():
     with pytest.raises(ValueError, match="multiple"):
         ControlConfig(dt=0.05, timestep=0.003).substeps
     assert ControlConfig(dt=0.05, timestep=0.005).substeps == 10
+
+
+MOVING = (Linear((0.0, 0.3, 0.0)), Circular((0.5, 0.0, 0.5), (0.0, 0.0, 1.0), 1.2), None,
+          BackAndForth((0.0, 0.0, 1.0), 0.1, 1.5))
+MOVING_OBSTACLES = ((0.3, -0.6, 0.3, 0.05), (0.7, 0.0, 0.5, 0.05), (0.6, 0.5, 0.2, 0.05), (0.2, 0.5, 0.5, 0.05))
+START = np.array([0.4, 0.1, 0.5])
+
+
+@pytest.fixture(scope="module")
+def moving_sim(free):
+    sc = replace(free, name="moving", obstacles=MOVING_OBSTACLES, motions=MOVING, duration=3.0)
+    return Simulator(SPEC, sc, robot=ROBOT)
+
+
+def test_mocap_obstacles_follow_their_motion_in_mujoco(moving_sim):
+    spy = Spy(moving_sim)
+    r = moving_sim.run(spy)
+    t = r.t[:-1]
+    for i, (o, m) in enumerate(zip(MOVING_OBSTACLES, MOVING)):
+        truth = np.tile(o[:3], (len(t), 1)) if m is None else m.state(o[:3], t)[0]
+        np.testing.assert_allclose(np.array(spy.mujoco)[:, i], truth, atol=1e-12)   # MuJoCo's geom at t_k
+        np.testing.assert_allclose(r.obstacles[:-1, i, :3], truth, atol=1e-12)     # what the clearance used
+    end = MOVING[0].state(MOVING_OBSTACLES[0][:3], [3.0])[0][0]
+    np.testing.assert_allclose(moving_sim.data.geom_xpos[moving_sim.scene.obstacle_geoms[0]], end, atol=1e-12)
+    # the mocap body moves every physics step, not only every control period
+    h = moving_sim.control.timestep
+    np.testing.assert_allclose(moving_sim.mocap_trajectory[7, 0],
+                               MOVING[0].state(MOVING_OBSTACLES[0][:3], [7 * h])[0][0])
+
+
+def test_the_policy_sees_the_true_state_of_the_world(moving_sim):
+    spy = Spy(moving_sim)
+    moving_sim.run(spy)
+    rows = np.array([w.obstacles for w in spy.worlds])
+    t = moving_sim.control.dt * np.arange(len(rows))
+    for i, (o, m) in enumerate(zip(MOVING_OBSTACLES, MOVING)):
+        p, v, a = (np.tile(o[:3], (len(t), 1)), np.zeros((len(t), 3)), np.zeros((len(t), 3))) if m is None \
+            else m.state(o[:3], t)
+        np.testing.assert_array_equal(rows[:, i, :3], p)
+        np.testing.assert_array_equal(rows[:, i, 3], o[3])
+        np.testing.assert_array_equal(rows[:, i, 4:7], v)
+        np.testing.assert_array_equal(rows[:, i, 7:10], a)
+    assert all(isinstance(w, WorldInputs) for w in spy.worlds)
+    np.testing.assert_array_equal(spy.worlds[5].goal_velocity, 0.0)
+
+
+def test_observe_position_gives_backward_difference_estimates(moving_sim):
+    spy = Spy(moving_sim)
+    moving_sim.run(spy, observe="position")
+    rows = np.array([w.obstacles for w in spy.worlds])
+    dt = moving_sim.control.dt
+    np.testing.assert_array_equal(rows[0, :, 4:], 0.0)                      # no history at the first step
+    np.testing.assert_allclose(rows[1:, :, 4:7], (rows[1:, :, :3] - rows[:-1, :, :3]) / dt, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(rows[1, :, 7:10], 0.0)
+    second = (rows[2:, :, :3] - 2 * rows[1:-1, :, :3] + rows[:-2, :, :3]) / dt ** 2
+    np.testing.assert_allclose(rows[2:, :, 7:10], second, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(rows[1:, 0, 4:7], [[0.0, 0.3, 0.0]] * (len(rows) - 1), atol=1e-12)   # exact: linear
+    np.testing.assert_array_equal(rows[:, 2, 4:], 0.0)                      # an obstacle at rest stays at rest
+    with pytest.raises(ScenarioError, match="observe: expected one of state, position, got 'camera'"):
+        moving_sim.run(spy, observe="camera")
+
+
+@pytest.mark.parametrize("motion", [MOVING[1], MOVING[3], Smooth(2, (0.1, 0.2, 0.1), 0.3)], ids=lambda m: m.kind)
+def test_position_estimates_converge_to_the_truth(motion):
+    """Backward differences lag the truth by half a period (velocity) and a period (acceleration): errors O(dt)."""
+    errors = []
+    for dt in (0.02, 0.01, 0.005):
+        t = np.arange(0.0, 4.0 + dt / 2, dt)
+        p, v, a = motion.state(START, t)
+        v_est, a_est = position_estimates(p, dt)
+        late = t >= 1.0
+        errors.append((np.abs(v_est - v)[late].max(), np.abs(a_est - a)[late].max()))
+    errors = np.array(errors)
+    ratios = errors[:-1] / errors[1:]
+    np.testing.assert_allclose(ratios, 2.0, rtol=0.1)      # halving dt halves both errors
+    peak = np.abs(motion.state(START, np.linspace(0, 4, 100))[1]).max()
+    assert errors[-1, 0] < 0.02 * peak                     # 2 % of the peak speed at dt = 5 ms
+
+
+def test_a_moving_obstacle_sweeping_through_the_resting_hand_is_a_contact(free):
+    sim = Simulator(SPEC, replace(free, duration=3.0), robot=ROBOT)
+    spy = Spy(sim)
+    hand = sim.run(spy).ee[0]
+    sweep = replace(free, name="sweep", duration=3.0, obstacles=((hand[0], hand[1] - 0.5, hand[2], 0.05),),
+                    motions=(Linear((0.0, 0.5, 0.0)),))   # through the hand at t = 1 s
+    swept = Simulator(SPEC, sweep, robot=ROBOT)
+    r = swept.run(Spy(swept))
+    hit = np.flatnonzero(r.penetration > 0) * r.dt
+    assert r.metrics.contact_steps > 0 and 0.5 < hit.min() < 1.0 < hit.max() < 1.6
+    assert r.metrics.min_clearance < 0 and r.clearance[0] > 0.2 and r.clearance[-1] > 0.5
+
+
+def test_more_objects_than_the_policys_slots_is_an_error_naming_the_spec_field(free):
+    sim = Simulator(SPEC, make_scenario("table", ROBOT, 0), robot=ROBOT)
+    few = JointPD()
+    few.max_planes = 0
+    with pytest.raises(ScenarioError, match=r"scenario table has 1 planes, planner 'panda' has 0 planes slots; "
+                                            r"rebuild it with max_planes: 1 \(or more\) in the spec"):
+        sim.run(few)
+    few.max_planes, few.max_obstacles = 1, 9
+    with pytest.raises(ScenarioError, match=r"max_obstacles: 10"):
+        sim.run(few)
+
+
+def test_a_planner_without_obstacle_leaves_gets_an_empty_world():
+    blind_spec = replace(SPEC, leaves={**SPEC.leaves, "obstacles": False})
+    sim = Simulator(blind_spec, make_scenario("table", ROBOT, 0), robot=ROBOT)
+    spy = Spy(sim)
+    spy.spec, spy.max_obstacles, spy.max_planes, spy.max_boxes = blind_spec, 0, 0, 0
+    r = sim.run(spy)
+    assert r.metrics.steps == 600
+    w = spy.worlds[0]
+    assert w.obstacles.shape == (0, 10) and w.planes.shape == (0, 4) and w.boxes.shape == (0, 7)
+    assert np.isfinite(r.metrics.min_clearance)   # the simulation still has the world
+
+
+def test_a_moving_goal_is_given_each_step_and_tracked():
+    sc = replace(make_scenario("tracking", ROBOT, 3), duration=4.0)
+    sim = Simulator(SPEC, sc, robot=ROBOT)
+    spy = Spy(sim)
+    r = sim.run(spy)
+    p, v, a = sc.goal_path.state(sc.goal, r.t)
+    np.testing.assert_allclose(np.array(spy.goals)[:, :3], p[:-1], atol=1e-15)
+    np.testing.assert_allclose(np.array(spy.goals)[:, 3:], np.tile(sc.direction, (len(r.t) - 1, 1)))
+    np.testing.assert_allclose(np.array([w.goal_velocity for w in spy.worlds]), v[:-1], atol=1e-15)
+    np.testing.assert_allclose(np.array([w.goal_acceleration for w in spy.worlds]), a[:-1], atol=1e-15)
+    np.testing.assert_allclose(r.goal, p)
+    np.testing.assert_allclose(r.distance, np.linalg.norm(r.ee - p, axis=1))
+    assert r.metrics.tracking_lag == pytest.approx(r.distance[40:].mean())
+    assert r.metrics.final_distance == pytest.approx(r.distance[-1])

@@ -87,3 +87,39 @@ def test_to_dict_is_json_ready():
     assert d["contact_steps"] == 3 and d["max_penetration"] == 0.002
     assert json.loads(json.dumps(d, allow_nan=False)) == d
     assert not any(isinstance(v, float) and not math.isfinite(v) for v in d.values())
+
+
+def test_clearance_follows_moving_obstacles_step_by_step():
+    spheres = np.zeros((3, 1, 3))                       # one robot sphere at rest at the origin, radius 0.1
+    moving = np.array([[[1.0, 0, 0, 0.2]], [[0.5, 0, 0, 0.2]], [[0.3, 0.4, 0, 0.2]]])   # (T, n, 4)
+    np.testing.assert_allclose(clearance(spheres, RADII, moving), [0.7, 0.2, 0.2])
+    # per-step rows equal to a static row give the static clearance
+    static = clearance(EE[:, None, :], RADII, OBST)
+    np.testing.assert_allclose(clearance(EE[:, None, :], RADII, np.repeat(OBST[None], 4, axis=0)), static)
+
+
+def test_clearance_of_planes_and_boxes():
+    spheres = np.array([[[0.0, 0.0, 0.3]], [[0.0, 0.0, 0.05]], [[2.0, 0.0, 1.0]]])
+    table = np.array([[0.0, 0.0, 2.0, 0.0]])            # z >= 0, a normal of any length
+    np.testing.assert_allclose(clearance(spheres, RADII, np.zeros((0, 4)), planes=table), [0.2, -0.05, 0.9])
+    # a box of half extents (0.5, 0.5, 0.1) about (0, 0, 0.6) yawed by 45 degrees: its bottom face is nearest to
+    # the first two spheres, its corner (sqrt(0.5), 0, 0.7) (box frame (0.5, -0.5, 0.1)) to the third
+    box = np.array([[0.0, 0.0, 0.6, 0.5, 0.5, 0.1, np.pi / 4]])
+    got = clearance(spheres, RADII, np.zeros((0, 4)), boxes=box)
+    corner = np.hypot(2.0 - np.sqrt(0.5), 1.0 - 0.7)
+    np.testing.assert_allclose(got, [0.1, 0.35, corner - 0.1], atol=1e-12)
+    # every kind at once: the smallest gap wins
+    both = clearance(spheres, RADII, np.array([[0.0, 0.0, 0.0, 0.01]]), planes=table, boxes=box)
+    np.testing.assert_allclose(both, [0.1, -0.06, 0.9], atol=1e-12)
+
+
+def test_tracking_lag_is_the_mean_distance_over_the_last_half():
+    from fabgen.sim.metrics import tracking_lag
+
+    assert tracking_lag(np.array([9.0, 9.0, 1.0, 3.0, 2.0])) == pytest.approx(2.0)     # T = 4: steps 2, 3, 4
+    assert tracking_lag(np.array([9.0, 9.0, 1.0, 3.0])) == pytest.approx(2.0)          # T = 3: steps 2, 3
+    goal = np.array([[0.0, 0, 0], [0.1, 0, 0], [0.2, 0, 0], [0.3, 0, 0]])             # a goal moving along x
+    ee = goal - [0.01, 0.0, 0.0]                                                       # 1 cm behind it
+    m = episode_metrics(ee, goal, np.full(4, np.inf), dt=0.05)
+    assert m.tracking_lag == pytest.approx(0.01) and m.final_distance == pytest.approx(0.01) and m.success
+    assert episode_metrics(ee, goal[0], np.full(4, np.inf), dt=0.05).tracking_lag is None   # a goal at rest

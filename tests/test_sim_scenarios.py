@@ -1,13 +1,18 @@
-"""Scenarios: the paper's ring and table as the paper's experiments (the public optuna_fabrics harness) build them, deterministic by seed; YAML files."""
+"""Scenarios: the paper's ring and table as the paper's experiments (the public optuna_fabrics harness) build them,
+the dynamic world's dynamic, shelf and tracking, deterministic by seed; YAML files."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from fabgen.layout import OBSTACLE_STRIDE
-from fabgen.sim.scenarios import (ROBOT_SETUPS, TABLE_TOP, UNUSED_SLOT, ScenarioError, load_scenario_file,
-                                  make_scenario, ring_scenario, save_scenario_file, table_scenario)
+from fabgen.geometry import box_distance
+from fabgen.layout import OBSTACLE_STRIDE, UNUSED_OBSTACLE
+from fabgen.sim import scenarios as S
+from fabgen.sim.motions import Circular, Linear, Smooth
+from fabgen.sim.scenarios import (BUILTIN, ROBOT_SETUPS, TABLE_GOAL_Z, TABLE_TOP, UNUSED_SLOT, ScenarioError,
+                                  load_scenario_file, make_scenario, ring_scenario, save_scenario_file,
+                                  table_scenario, wrist_position)
 from fabgen.spec import load_robot_for, load_spec
 
 SEEDS = range(20)
@@ -18,16 +23,17 @@ def panda():
     return load_robot_for(load_spec("panda"))
 
 
-@pytest.mark.parametrize("kind", ["ring", "table"])
+@pytest.mark.parametrize("kind", list(BUILTIN))
 def test_deterministic_by_seed(panda, kind):
     a, b, c = (make_scenario(kind, panda, s) for s in (3, 3, 4))
-    assert a == b
-    assert a.obstacles != c.obstacles and a.goal != c.goal
+    assert a == b and hash(a) == hash(b)
+    assert a != c and a.goal != c.goal
+    assert a.name == kind and a.seed == 3 and a.duration == 30.0
 
 
-def test_panda_start_pose_is_the_papers(panda):
-    assert make_scenario("ring", panda, 0).start == (0.0, -1.0, 0.0, -1.501, 0.0, 1.8675, 0.0)
-    assert make_scenario("table", panda, 0).start == (0.0, -1.0, 0.0, -1.501, 0.0, 1.8675, 0.0)
+@pytest.mark.parametrize("kind", list(BUILTIN))
+def test_panda_start_pose_is_the_papers(panda, kind):
+    assert make_scenario(kind, panda, 0).start == (0.0, -1.0, 0.0, -1.501, 0.0, 1.8675, 0.0)
 
 
 def test_ring_geometry(panda):
@@ -52,14 +58,85 @@ def test_table_geometry(panda):
     for seed in SEEDS:
         sc = table_scenario(panda, seed)
         g = np.array(sc.goal)
-        assert g[2] == 0.07 and 0.4 <= g[0] <= 0.8 and -0.5 <= g[1] <= 0.5
+        assert g[2] == TABLE_GOAL_Z == 0.14 and 0.4 <= g[0] <= 0.8 and -0.5 <= g[1] <= 0.5
         assert sc.direction == (0.0, 0.0, -1.0)
         obst = sc.obstacle_array()
         assert obst.shape == (10, 4)
         assert np.all(obst[:, :3] >= [0.2, -0.7, 0.0]) and np.all(obst[:, :3] <= [1.0, 0.7, 0.2])
         assert np.all((obst[:, 3] >= 0.05) & (obst[:, 3] <= 0.15))
         assert np.all(np.hypot(obst[:, 0] - g[0], obst[:, 1] - g[1]) >= 0.15)
-        assert sc.table is not None and sc.table.top == TABLE_TOP
+        # the table top at the base height, given to the planner as the plane z >= 0
+        assert sc.table is not None and sc.table.top == TABLE_TOP == 0.0 and sc.table.plane
+        np.testing.assert_array_equal(sc.plane_rows(), [[0.0, 0.0, 1.0, 0.0]])
+        assert sc.planes == () and sc.boxes == () and not sc.moving
+
+
+def test_dynamic_spheres_cross_the_path_at_their_speed(panda):
+    wrist = wrist_position(panda, ROBOT_SETUPS["panda"].start)
+    low, high = ROBOT_SETUPS["panda"].ring_goal
+    speeds = []
+    for seed in SEEDS:
+        sc = make_scenario("dynamic", panda, seed)
+        g = np.array(sc.goal)
+        assert np.all(g >= low) and np.all(g <= high) and sc.direction == (1.0, 0.0, 0.0)
+        assert len(sc.obstacles) == len(sc.motions) == S.DYNAMIC_SPHERES and sc.moving
+        line = (g - wrist) / np.linalg.norm(g - wrist)
+        for (x, y, z, r), m in zip(sc.obstacles, sc.motions):
+            assert isinstance(m, Linear) and S.DYNAMIC_RADIUS_RANGE[0] <= r <= S.DYNAMIC_RADIUS_RANGE[1]
+            p0, v = np.array([x, y, z]), np.array(m.velocity)
+            speed = np.linalg.norm(v)
+            speeds.append(speed)
+            assert 0.1 <= speed <= 0.5 and abs(v @ line) < 1e-12            # perpendicular to the path
+            # its line meets the path: the closest approach to the segment's line is zero, at the crossing time
+            t = -((p0 - wrist) - ((p0 - wrist) @ line) * line) @ v / speed ** 2
+            crossing = p0 + t * v
+            s = (crossing - wrist) @ line / np.linalg.norm(g - wrist)
+            np.testing.assert_allclose(crossing, wrist + s * (g - wrist), atol=1e-12)
+            assert S.DYNAMIC_CROSSING_RANGE[0] <= s <= S.DYNAMIC_CROSSING_RANGE[1]
+            assert S.DYNAMIC_TIME_RANGE[0] <= t <= S.DYNAMIC_TIME_RANGE[1]
+            assert speed * t >= r + S.DYNAMIC_START_CLEARANCE                  # starts away from the path
+            assert abs(v[2]) <= speed * np.sin(S.DYNAMIC_ELEVATION) + 1e-12
+    assert min(speeds) < 0.2 and max(speeds) > 0.4                            # the range is used
+
+
+def test_shelf_goal_is_inside_the_opening_of_four_boxes(panda):
+    depth, width, height = S.SHELF_INNER
+    for seed in SEEDS:
+        sc = make_scenario("shelf", panda, seed)
+        assert sc.obstacles == () and sc.table is None and len(sc.boxes) == 4
+        boxes = sc.box_rows()
+        yaw = boxes[0, 6]
+        assert np.all(boxes[:, 6] == yaw) and abs(yaw) <= S.SHELF_YAW
+        axis = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        np.testing.assert_allclose(sc.direction, axis, atol=1e-12)   # the tool points into the shelf
+        g = np.array(sc.goal)
+        bottom, top, left, right = boxes
+        # the inner opening: height between the boards, width between the walls
+        assert top[2] - top[5] - (bottom[2] + bottom[5]) == pytest.approx(height)
+        assert np.linalg.norm(left[:2] - right[:2]) - left[4] - right[4] == pytest.approx(width)
+        gaps = [float(box_distance(g, b)) for b in boxes]
+        np.testing.assert_allclose(gaps, [height / 2, height / 2, width / 2, width / 2], atol=1e-12)
+        # the goal lies SHELF_GOAL_DEPTH behind the front edge, which faces the robot
+        front = bottom[:3] - depth / 2 * axis
+        assert (g - front) @ axis == pytest.approx(S.SHELF_GOAL_DEPTH)
+        assert front[:2] @ axis[:2] > 0.3
+        low, high = ROBOT_SETUPS["panda"].shelf
+        assert low[0] <= front[0] <= high[0] and low[1] <= front[1] <= high[1]
+        assert low[2] <= bottom[2] + bottom[5] <= high[2]
+
+
+def test_tracking_goal_path_stays_in_the_ring_box_at_its_peak_speed(panda):
+    low, high = ROBOT_SETUPS["panda"].ring_goal
+    for seed in SEEDS:
+        sc = make_scenario("tracking", panda, seed)
+        assert isinstance(sc.goal_path, Smooth) and sc.goal_path.seed == seed and sc.moving
+        assert sc.obstacles == () and sc.direction == (1.0, 0.0, 0.0)
+        t = np.linspace(0, sc.goal_path.period, 4000)
+        p, v, _ = sc.goal_states(t)
+        np.testing.assert_allclose(p[0], sc.goal)
+        assert np.all(p >= np.array(low) - 1e-5) and np.all(p <= np.array(high) + 1e-5)   # extent sampled
+        assert np.linalg.norm(v, axis=1).max() == pytest.approx(S.TRACKING_SPEED, rel=1e-3)
+        np.testing.assert_allclose(p.max(axis=0) - p.min(axis=0), 2 * np.array(S.TRACKING_EXTENT), rtol=1e-3)
 
 
 @pytest.mark.parametrize("name", ["ur5", "xarm7"])
@@ -79,19 +156,52 @@ def test_other_robots_have_start_poses_and_reachable_boxes(name):
 
 def test_obstacle_vector_layout(panda):
     sc = make_scenario("ring", panda, 1)
-    vec = sc.obstacle_vector(12)
-    assert vec.shape == (12 * OBSTACLE_STRIDE,)
-    np.testing.assert_array_equal(vec[:40].reshape(10, 4), sc.obstacle_array())
-    np.testing.assert_array_equal(vec[40:].reshape(2, 4), [UNUSED_SLOT] * 2)
-    with pytest.raises(ScenarioError, match="max_obstacles >= 10"):
+    vec = sc.obstacle_vector(12).reshape(12, OBSTACLE_STRIDE)
+    np.testing.assert_array_equal(vec[:10, :4], sc.obstacle_array())
+    np.testing.assert_array_equal(vec[:10, 4:], 0.0)             # at rest
+    np.testing.assert_array_equal(vec[10:], [UNUSED_OBSTACLE] * 2)
+    assert UNUSED_SLOT == UNUSED_OBSTACLE[:4]
+    with pytest.raises(ScenarioError, match=r"has 10 obstacles, the planner has 5 obstacles slots; rebuild it with "
+                                            r"max_obstacles: 10 \(or more\) in the spec"):
         sc.obstacle_vector(5)
-    assert sc.obstacle_vector(0).shape == (0,)  # a planner without obstacle leaves
     np.testing.assert_array_equal(sc.goal_vector(3), sc.goal)
     np.testing.assert_array_equal(sc.goal_vector(6), sc.goal + sc.direction)
 
 
+def test_world_rows_carry_each_obstacles_motion(panda):
+    sc = make_scenario("dynamic", panda, 2)
+    t = np.array([0.0, 1.3, 2.0])
+    rows = sc.obstacle_states(t)
+    assert rows.shape == (3, len(sc.obstacles), OBSTACLE_STRIDE)
+    for i, (o, m) in enumerate(zip(sc.obstacles, sc.motions)):
+        p, v, a = m.state(o[:3], t)
+        np.testing.assert_array_equal(rows[:, i, :3], p)
+        np.testing.assert_array_equal(rows[:, i, 3], o[3])
+        np.testing.assert_array_equal(rows[:, i, 4:7], v)
+        np.testing.assert_array_equal(rows[:, i, 7:10], a)
+    w = sc.world(1.3)
+    np.testing.assert_array_equal(w.obstacles, rows[1])
+    np.testing.assert_array_equal(w.goal_velocity, 0.0)
+    tr = make_scenario("tracking", panda, 2)
+    p, v, a = tr.goal_path.state(tr.goal, [4.0])
+    w = tr.world(4.0)
+    np.testing.assert_array_equal(w.goal_velocity, v[0])
+    np.testing.assert_array_equal(w.goal_acceleration, a[0])
+    np.testing.assert_array_equal(tr.goal_vector(6, p[0]), np.concatenate([p[0], tr.direction]))
+
+
+def test_check_slots_names_the_spec_field(panda):
+    table = make_scenario("table", panda, 0)
+    table.check_slots({"obstacles": 10, "planes": 1, "boxes": 0})
+    with pytest.raises(ScenarioError, match=r"^scenario table has 1 planes, the planner has 0 planes slots; rebuild "
+                                            r"it with max_planes: 1 \(or more\) in the spec$"):
+        table.check_slots({"obstacles": 10, "planes": 0, "boxes": 0})
+    with pytest.raises(ScenarioError, match=r"max_boxes: 4"):
+        make_scenario("shelf", panda, 0).check_slots({"obstacles": 0, "planes": 0, "boxes": 3})
+
+
 def test_yaml_round_trip(panda, tmp_path):
-    for kind in ("ring", "table"):
+    for kind in BUILTIN:
         sc = make_scenario(kind, panda, 5)
         path = tmp_path / f"{kind}.yaml"
         save_scenario_file(path, sc)
@@ -124,12 +234,56 @@ def test_yaml_user_file(panda, tmp_path):
     ("goal: {position: [0, 0, 1]}\nstart: [5, 0, 0, -1, 0, 1, 0]\n", "outside the joint limits"),
     ("goal: {position: [0, 0, 1]}\nduration: 0\n", "duration: must be > 0"),
     ("goal: [0, 0\n", "malformed YAML"),
+    ("goal: {position: [0, 0, 1], path: {type: linear}}\n", r"goal.path: missing required key\(s\) velocity"),
+    ("goal: {position: [0, 0, 1], path: {type: smooth, seed: 0, extent: [0.1, 0, 0], speed: -1}}\n",
+     r"goal.path.speed: must be > 0"),
+    ("goal: {position: [0, 0, 1]}\nobstacles: [{position: [0, 0, 0], radius: 0.1, motion: {type: orbit}}]\n",
+     r"obstacles\[0\].motion.type: expected one of linear, circular, back_and_forth, smooth, got 'orbit'"),
+    ("goal: {position: [0, 0, 1]}\nobstacles: [{position: [0, 0, 0], radius: 0.1, motion: {type: back_and_forth, "
+     "direction: [0, 0, 0], amplitude: 0.1, period: 2}}]\n", r"obstacles\[0\].motion.direction: must be a non-zero"),
+    ("goal: {position: [0, 0, 1]}\nobstacles: {position: [0, 0, 0]}\n", "obstacles: expected a list, got dict"),
+    ("goal: {position: [0, 0, 1]}\nplanes: [{normal: [0, 0, 0], offset: 0}]\n", r"planes\[0\].normal: must be a "
+                                                                               r"non-zero vector"),
+    ("goal: {position: [0, 0, 1]}\nplanes: [{normal: [0, 0, 1]}]\n", r"planes\[0\]: missing required key\(s\) "
+                                                                    r"offset"),
+    ("goal: {position: [0, 0, 1]}\nboxes: [{center: [0, 0, 0], half_extents: [0.1, 0, 0.1]}]\n",
+     r"boxes\[0\].half_extents: every half extent must be > 0"),
+    ("goal: {position: [0, 0, 1]}\nboxes: [{center: [0, 0, 0], half_extents: [0.1, 0.1, 0.1], yaw: .inf}]\n",
+     r"boxes\[0\].yaw: expected a finite number"),
+    ("goal: {position: [0, 0, 1]}\nboxes: [{center: [0, 0, 0], size: [0.1, 0.1, 0.1]}]\n",
+     r"boxes\[0\]: unknown key\(s\) size"),
+    ("goal: {position: [0, 0, 1]}\ntable: {top: 0, plane: 1}\n", "table.plane: expected true or false"),
+    ("goal: {position: [0, 0, 1]}\nseed: one\n", "seed: expected an integer"),
+    ("goal: {position: [0, 0, 1]}\nplanes: [" + ", ".join(["{normal: [0, 0, 1], offset: 0}"] * 101) + "]\n",
+     r"planes: 101 entries, more than the 100 that a planner may have \(max_planes is at most 100\)"),
 ])
 def test_yaml_errors_name_the_field(panda, tmp_path, text, match):
     path = tmp_path / "bad.yaml"
     path.write_text(text)
     with pytest.raises(ScenarioError, match=match):
         load_scenario_file(path, panda)
+
+
+def test_yaml_dynamic_world(panda, tmp_path):
+    path = tmp_path / "world.yaml"
+    path.write_text(
+        "goal:\n  position: [0.6, 0.0, 0.6]\n  direction: [1, 0, 0]\n"
+        "  path: {type: circular, center: [0.6, 0.0, 0.5], axis: [1, 0, 0], angular_velocity: 0.5}\n"
+        "obstacles:\n  - {position: [0.5, 0.3, 0.6], radius: 0.05, motion: {type: linear, velocity: [0, -0.2, 0]}}\n"
+        "  - {position: [0.4, 0.0, 0.9], radius: 0.07}\n"
+        "planes: [{normal: [0, -2, 0], offset: -1.0}]\n"
+        "boxes: [{center: [0.7, 0, 0.3], half_extents: [0.1, 0.2, 0.01], yaw: 0.2}, "
+        "{center: [0.7, 0, 0.1], half_extents: [0.1, 0.2, 0.01]}]\n"
+        "table: {top: -0.05, plane: false}\n")
+    sc = make_scenario(path, panda)
+    assert sc.goal_path == Circular((0.6, 0.0, 0.5), (1.0, 0.0, 0.0), 0.5)
+    assert sc.motions == (Linear((0.0, -0.2, 0.0)), None) and sc.moving
+    assert sc.planes == ((0.0, -2.0, 0.0, -1.0),) and sc.boxes[1] == (0.7, 0.0, 0.1, 0.1, 0.2, 0.01, 0.0)
+    assert not sc.table.plane
+    np.testing.assert_array_equal(sc.plane_rows(), [[0.0, -2.0, 0.0, -1.0]])   # the table is not the planner's
+    assert sc.counts() == {"obstacles": 2, "planes": 1, "boxes": 2}
+    save_scenario_file(tmp_path / "again.yaml", sc)
+    assert load_scenario_file(tmp_path / "again.yaml", panda) == sc
 
 
 def test_orientation_goal_needs_a_direction(panda, tmp_path):
@@ -151,6 +305,10 @@ def test_shipped_example_loads(panda):
 
     import fabgen
 
-    path = Path(fabgen.__file__).parent / "scenarios" / "under_shelf.yaml"
-    sc = load_scenario_file(path, panda)
+    folder = Path(fabgen.__file__).parent / "scenarios"
+    sc = load_scenario_file(folder / "under_shelf.yaml", panda)
     assert sc.name == "under_shelf" and len(sc.obstacles) == 4 and sc.table is not None
+    files = sorted(folder.glob("*.yaml"))
+    assert len(files) >= 4
+    for f in files:   # every shipped example loads, for the Panda
+        assert load_scenario_file(f, panda).name == f.stem

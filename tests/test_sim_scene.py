@@ -209,3 +209,104 @@ def test_a_missing_mesh_is_a_scene_error_naming_the_urdf_and_the_fix(tmp_path):
     with pytest.raises(SceneError, match=rf"^URDF {tmp_path / 'robot.urdf'}: its collision geometry cannot be "
                                          r"loaded \(Mesh meshes/base.stl could not be found.\); .*put the mesh files"):
         build_scene(load_robot_for(spec), spec)
+
+
+# --- the dynamic world: planes, boxes, mocap obstacles, the table at the base height ---------------------------
+
+PLANES = np.array([[0.0, 0.0, 1.0, 0.02], [0.3, -1.0, 0.2, -0.5]])          # z >= 0.02; a tilted wall
+BOXES = np.array([[0.6, 0.1, 0.4, 0.15, 0.2, 0.01, 0.3], [0.5, -0.3, 0.7, 0.05, 0.1, 0.2, -1.1]])
+
+
+@pytest.fixture(scope="module")
+def world_scene():
+    spec = load_spec("panda")
+    robot = load_robot_for(spec)
+    probe = np.array([[0.0, 0.0, 2.0, 0.04]])   # a mocap sphere, moved around as a distance probe
+    return build_scene(robot, spec, obstacles=probe, moving=[True], planes=PLANES, boxes=BOXES)
+
+
+def test_plane_and_box_clearance_equals_mujocos_geom_distance(world_scene):
+    from fabgen.sim.metrics import clearance
+
+    scene = world_scene
+    m, d = scene.model, mujoco.MjData(scene.model)
+    probe = scene.obstacle_geoms[0]
+    radius = scene.obstacles[0, 3]
+    assert list(scene.obstacle_mocap) == [0] and len(scene.plane_geoms) == 2 and len(scene.box_geoms) == 2
+    rng = np.random.default_rng(5)
+    checked = {"outside": 0, "inside": 0}
+    for _ in range(400):
+        p = rng.uniform([0.3, -0.5, 0.0], [0.9, 0.4, 1.0])
+        d.mocap_pos[0] = p
+        mujoco.mj_kinematics(m, d)
+        for geom, kind, row in ([(g, "planes", r) for g, r in zip(scene.plane_geoms, PLANES)]
+                                + [(g, "boxes", r) for g, r in zip(scene.box_geoms, BOXES)]):
+            ours = float(clearance(p[None, None], np.array([radius]), np.zeros((0, 4)), **{kind: row[None]})[0])
+            if abs(ours) > 0.2:
+                continue   # mj_geomDistance reports distances up to distmax only
+            theirs = mujoco.mj_geomDistance(m, d, int(probe), int(geom), 0.5, np.zeros(6))
+            assert ours == pytest.approx(theirs, abs=1e-6), (kind, row, p)
+            checked["inside" if ours < 0 else "outside"] += 1
+    assert checked["outside"] > 50 and checked["inside"] > 10
+
+
+def test_moving_obstacles_are_mocap_bodies_with_contacts(world_scene):
+    scene = world_scene
+    m, d = scene.model, mujoco.MjData(scene.model)
+    assert m.nmocap == 1 and m.body_mocapid[m.geom_bodyid[scene.obstacle_geoms[0]]] == 0
+    d.qpos[:] = ROBOT_SETUPS["panda"].start
+    mujoco.mj_kinematics(m, d)
+    hand = d.xpos[scene.goal_body].copy()
+    d.mocap_pos[0] = hand + [0.5, 0, 0]
+    mujoco.mj_forward(m, d)
+    assert d.ncon == 0
+    d.mocap_pos[0] = hand                      # moved onto the hand: a real contact
+    mujoco.mj_forward(m, d)
+    assert d.ncon > 0 and all(scene.obstacle_geoms[0] in c.geom for c in d.contact[:d.ncon])
+    np.testing.assert_allclose(d.geom_xpos[scene.obstacle_geoms[0]], hand)
+    # static obstacles stay on the world body: no mocap
+    static = build_scene(load_robot_for(load_spec("panda")), load_spec("panda"),
+                         obstacles=np.array([[0.5, 0, 0.5, 0.1], [0.5, 0.3, 0.5, 0.1]]), moving=[False, True])
+    assert list(static.obstacle_mocap) == [-1, 0] and static.model.nmocap == 1
+
+
+def test_the_base_rests_on_a_table_at_its_height_without_contact():
+    spec = load_spec("panda")
+    robot = load_robot_for(spec)
+    scene = build_scene(robot, spec, table=Table(top=0.0))
+    m, d = scene.model, mujoco.MjData(scene.model)
+    table = m.geom("table").id
+    d.qpos[:] = ROBOT_SETUPS["panda"].start
+    mujoco.mj_forward(m, d)
+    base = [g for g in np.flatnonzero(scene.robot_geoms) if m.geom_bodyid[g] == 0]   # panda_link0's mesh
+    assert base and min(mujoco.mj_geomDistance(m, d, int(g), table, 0.1, np.zeros(6)) for g in base) <= 1e-9
+    assert d.ncon == 0                          # it touches the table top, and MuJoCo reports no contact
+    # a moving link that reaches into the table is a contact
+    moving = [g for g in np.flatnonzero(scene.robot_geoms) if m.geom_bodyid[g] != 0]
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        d.qpos[:] = robot.random_configuration(rng)
+        mujoco.mj_forward(m, d)
+        if min(mujoco.mj_geomDistance(m, d, int(g), table, 0.1, np.zeros(6)) for g in moving) < -0.01:
+            assert d.ncon > 0
+            break
+    else:
+        pytest.fail("no random configuration reaches into the table")
+
+
+def test_panda_fingertip_reach_and_the_table_goal_height():
+    from fabgen.sim.scenarios import PANDA_FINGERTIP_REACH, TABLE_GOAL_Z
+
+    spec = load_spec("panda")
+    scene = build_scene(load_robot_for(spec), spec)
+    m, d = scene.model, mujoco.MjData(scene.model)
+    mujoco.mj_kinematics(m, d)
+    R, p = d.xmat[scene.goal_body].reshape(3, 3), d.xpos[scene.goal_body]
+    reach = 0.0
+    for g in np.flatnonzero(scene.robot_geoms):
+        if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX or "finger" not in m.body(m.geom_bodyid[g]).name:
+            continue
+        Rl = R.T @ d.geom_xmat[g].reshape(3, 3)      # the finger box in the hand frame, along the tool axis z
+        reach = max(reach, (R.T @ (d.geom_xpos[g] - p))[2] + np.abs(Rl[2]) @ m.geom_size[g])
+    assert reach == pytest.approx(PANDA_FINGERTIP_REACH, abs=5e-4)
+    assert 0.02 <= TABLE_GOAL_Z - reach <= 0.04    # fingertips 2-4 cm above the table top at the goal

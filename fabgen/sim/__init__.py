@@ -1,9 +1,10 @@
 """MuJoCo harness: the planner's robot in simulation, the paper's scenarios, metrics and the episode runner.
 
-Modules, in data-flow order: :mod:`.scene` (MjSpec scene from the robot model), :mod:`.scenarios`
-(ring, table, YAML files), :mod:`.control` (low-level velocity servos), :mod:`.policy` (planner protocol and
-adapters), :mod:`.episode` (runner), :mod:`.metrics`, :mod:`.plot`, :mod:`.render`,
-:mod:`.cli` (``fabgen sim``).
+Modules, in data-flow order: :mod:`.motions` (scripted motions of obstacles and goals), :mod:`.scene` (MjSpec
+scene from the robot model: static and mocap obstacles, planes, boxes, a table), :mod:`.scenarios` (ring, table,
+dynamic, shelf, tracking, YAML files), :mod:`.control` (low-level velocity servos), :mod:`.policy` (planner
+protocol and adapters), :mod:`.episode` (runner: the world each control period, true or position-only),
+:mod:`.metrics`, :mod:`.plot`, :mod:`.render`, :mod:`.cli` (``fabgen sim``).
 """
 
 import os

@@ -10,9 +10,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 from typing import Any
+
+from .episode import OBSERVE_MODES
+from .scenarios import BUILTIN
 
 EXIT_USAGE = 2
 
@@ -22,10 +26,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "sim", help="run one MuJoCo episode of a compiled planner and report the paper's metrics",
         description="Simulates the planner's robot in MuJoCo in a scenario (the paper's reaching-in-ring or "
-                    "reaching-on-table, randomized by --seed, or a scenario YAML file), prints the metrics and "
-                    "writes the trajectory (npz) and a plot (PNG) to --out.")
+                    "reaching-on-table, the dynamic world's crossing spheres, shelf or moving-goal tracking, "
+                    "randomized by --seed, or a scenario YAML file), prints the metrics and writes the trajectory "
+                    "(npz) and a plot (PNG) to --out.")
     p.add_argument("planner_dir", help="planner folder written by `fabgen build`")
-    p.add_argument("--scenario", default="ring", help="ring, table or a scenario YAML file [ring]")
+    p.add_argument("--scenario", default="ring", help=f"{', '.join(BUILTIN)} or a scenario YAML file [ring]")
     p.add_argument("--seed", type=int, default=0, help="seed of a generated scenario [0]")
     p.add_argument("--params", default=None, metavar="FILE",
                    help="YAML/JSON file of parameters by name (fabgen tune's best.yaml) [the manual values]")
@@ -33,6 +38,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="episode length, > 0 and at most 3600 s [the scenario's, 30 s]")
     p.add_argument("--tolerance", type=float, default=None, metavar="M",
                    help="goal tolerance of success, > 0 [0.05 m]")
+    p.add_argument("--observe", default="state", choices=OBSERVE_MODES,
+                   help="what the planner sees of moving obstacles and a moving goal: their true state (position, "
+                        "velocity, acceleration), or positions only, velocity and acceleration then being "
+                        "finite-difference estimates, as from a camera [state]")
     p.add_argument("--out", default=None, help="output folder [PLANNER_DIR/sim]")
     p.add_argument("--render", action="store_true",
                    help="also write an animated GIF (needs an offscreen GL backend: MUJOCO_GL=egl or osmesa)")
@@ -53,6 +62,8 @@ def _print_table(info: dict[str, Any]) -> None:
             ("max penetration [m]", m["max_penetration"]),
             ("planner step mean / max [us]", f"{1e6 * m['planner_time_mean']:.1f} / {1e6 * m['planner_time_max']:.1f}"),
             ("episode wall time [s]", info["wall_time"])]
+    if m["tracking_lag"] is not None:   # a moving goal
+        rows.insert(8, ("tracking lag [m]", m["tracking_lag"]))
     for name, value in rows:
         if isinstance(value, float):
             value = f"{value:.4g}"
@@ -87,8 +98,10 @@ def run(args: argparse.Namespace) -> int:
         out = output_folder(args.out or planner_dir / "sim")
         out.mkdir(parents=True, exist_ok=True)
         sim = simulator_for(policy.spec, scenario)
-        result = sim.run(policy, params, tolerance=DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance)
-        stem = f"{policy.planner.name}_{scenario.name}" + ("" if scenario.seed is None else f"_s{scenario.seed}")
+        result = sim.run(policy, params, tolerance=DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance,
+                         observe=args.observe)
+        name = re.sub(r"[^A-Za-z0-9_.-]+", "_", scenario.name)   # a file's name: any text, made a file name
+        stem = f"{policy.planner.name}_{name}" + ("" if scenario.seed is None else f"_s{scenario.seed}")
         files = {"trajectory": out / f"{stem}.npz", "plot": out / f"{stem}.png"}
         result.save_npz(files["trajectory"])
         plot_episode(result, files["plot"])
@@ -106,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
               "--out", file=sys.stderr)
         return EXIT_USAGE
     info = {"planner": policy.planner.name, "planner_dir": str(planner_dir), "scenario": scenario.name,
-            "seed": scenario.seed, "dt": result.dt, "params": args.params, "metrics": result.metrics.to_dict(),
+            "seed": scenario.seed, "dt": result.dt, "params": args.params, "observe": args.observe,
+            "metrics": result.metrics.to_dict(),
             "wall_time": result.wall_time, "files": {k: str(v) for k, v in files.items()}}
     if render_error:
         info["render_error"] = render_error

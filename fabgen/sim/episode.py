@@ -1,12 +1,27 @@
 """The episode runner: a policy drives the simulated robot through a scenario; metrics and trajectory out.
 
-One episode of ``T = round(duration / dt)`` control steps (600 for the paper's 30 s at 0.05 s)::
+One episode of ``T = round(duration / dt)`` control steps (600 for the paper's 30 s at 0.05 s), at the times
+``t_k = k dt``::
 
-    reset: q = start, qdot = 0
+    reset: q = start, qdot = 0, moving obstacles at their start
     for k in 0..T-1:
-        qddot_k = policy(q_k, qdot_k, goal, obstacles, params)       (measured MuJoCo state)
+        qddot_k = policy(q_k, qdot_k, goal(t_k), world_k, params)   (measured MuJoCo state)
         ctrl = qdot_k + dt qddot_k                                    (fabgen.sim.control)
-        substeps x mj_step                                            (contacts checked every physics step)
+        substeps x (moving obstacles to o(t), mj_step)                (contacts checked every physics step)
+
+``world_k`` (a :class:`fabgen.layout.WorldInputs`) holds the goal's velocity and acceleration and the obstacle,
+plane and box rows at ``t_k`` as the policy observes them (``observe``):
+
+* ``"state"`` (default): the true position, velocity and acceleration of every obstacle and of the goal, from
+  their motions (:mod:`fabgen.sim.motions`);
+* ``"position"``: positions only, as a camera gives them; velocity and acceleration are the backward
+  differences of the observed positions (:func:`position_estimates`), zero until there are two (three)
+  positions.
+
+Moving obstacles are MuJoCo mocap bodies, moved to their scripted position before every physics step (and at the
+end of each control period, so that the recorded state of step ``k`` sees them at ``t_k``). The trajectories of
+the scripted world do not depend on the robot, so they are computed once per simulator, at the physics-step
+times, and reused by every episode.
 
 A failing policy (non-zero status, non-finite ``qddot``) ends the episode early with ``metrics.failed``
 and the failure cost; nothing is raised. :class:`Simulator` compiles the scene once and reuses its
@@ -27,6 +42,7 @@ import mujoco
 import numpy as np
 
 from .. import validation
+from ..layout import BOX_STRIDE, PLANE_STRIDE, WorldInputs
 from ..params import PARAM_NAMES, vector_from
 from ..robot import Robot
 from ..spec import PlannerSpec, load_robot_for
@@ -37,6 +53,25 @@ from .scenarios import Scenario, ScenarioError, make_scenario
 from .scene import Scene, build_scene
 
 _CACHE_SIZE = 8
+#: what the policy observes of the moving world (module docstring)
+OBSERVE_MODES = ("state", "position")
+#: the policy attribute that gives its slots of each world family
+_SLOT_ATTRIBUTES = {"obstacles": "max_obstacles", "planes": "max_planes", "boxes": "max_boxes"}
+
+
+def position_estimates(positions: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity and acceleration estimates from positions sampled every ``dt`` (axis 0 is time), as from a
+    camera: ``v_k = (p_k - p_{k-1}) / dt`` and ``a_k = (p_k - 2 p_{k-1} + p_{k-2}) / dt^2``, zero where the
+    history is too short (``v_0 = 0``, ``a_0 = a_1 = 0``).
+
+    Both are backward differences: exact for a constant velocity from the second (third) sample on; otherwise
+    they estimate the value half a period (a period) earlier, an error of ``O(dt)``.
+    """
+    p = np.asarray(positions, dtype=float)
+    v, a = np.zeros_like(p), np.zeros_like(p)
+    v[1:] = (p[1:] - p[:-1]) / dt
+    a[2:] = (p[2:] - 2.0 * p[1:-1] + p[:-2]) / dt ** 2
+    return v, a
 
 
 @dataclass
@@ -49,10 +84,12 @@ class EpisodeResult:
         t: (K + 1,) times [s]; ``q``, ``qdot``: (K + 1, dof) measured joint states.
         qddot: (K, dof) planner accelerations.
         ee: (K + 1, 3) goal-link positions; ``spheres``: (K + 1, S, 3) collision-sphere centres.
-        distance: (K + 1,) goal distance [m]; ``clearance``: (K + 1,) sphere-obstacle clearance [m].
+        goal: (K + 1, 3) goal positions; ``obstacles``: (K + 1, n, 4) obstacle centres and radii, at each step.
+        distance: (K + 1,) goal distance [m]; ``clearance``: (K + 1,) clearance to every obstacle kind [m].
         penetration: (K,) deepest MuJoCo contact during each control period [m] (0 without contact).
         planner_time: (K,) wall time of each planner call [s]; ``wall_time`` of the whole episode [s].
         status: the policy's status of its last call.
+        observe: what the policy observed (:data:`OBSERVE_MODES`).
     """
 
     metrics: EpisodeMetrics
@@ -65,12 +102,15 @@ class EpisodeResult:
     qddot: np.ndarray
     ee: np.ndarray
     spheres: np.ndarray
+    goal: np.ndarray
+    obstacles: np.ndarray
     distance: np.ndarray
     clearance: np.ndarray
     penetration: np.ndarray
     planner_time: np.ndarray
     wall_time: float
     status: int
+    observe: str = "state"
 
     def save_npz(self, path: str | Path) -> None:
         """Trajectory arrays plus ``metrics``, ``scenario`` (JSON strings) and the named parameters."""
@@ -78,16 +118,20 @@ class EpisodeResult:
             path, t=self.t, q=self.q, qdot=self.qdot, qddot=self.qddot, ee=self.ee, spheres=self.spheres,
             distance=self.distance, clearance=self.clearance, penetration=self.penetration,
             planner_time=self.planner_time, params=self.params, param_names=np.array(PARAM_NAMES),
-            goal=np.array(self.scenario.goal), obstacles=self.scenario.obstacle_array(),
+            goal=self.goal, obstacles=self.obstacles, observe=self.observe,
             metrics=json.dumps(self.metrics.to_dict()), scenario=json.dumps(self.scenario.to_dict()))
 
 
 class Simulator:
-    """A scenario's compiled MuJoCo scene with reusable data and buffers.
+    """A scenario's compiled MuJoCo scene with reusable data, buffers and scripted-world trajectories.
+
+    Attributes:
+        mocap_trajectory: positions of the moving obstacles' mocap bodies (in mocap order) at the physics-step
+            times ``j * timestep``, ``(steps * substeps + 1, n_moving, 3)``; ``None`` when nothing moves.
 
     Args:
         spec: the planner spec (robot, collision spheres, goal link).
-        scenario: the world; its obstacles and table are compiled into the model.
+        scenario: the world; its obstacles, planes, boxes and table are compiled into the model.
         control: control period, physics step and servo gains.
         robot: the spec's robot, if already loaded.
     """
@@ -101,8 +145,10 @@ class Simulator:
         if len(scenario.start) != self.robot.dof:
             raise ValueError(f"scenario {scenario.name} starts with {len(scenario.start)} joint values, robot "
                              f"{self.robot.name} has {self.robot.dof} joints")
+        moving = [m is not None for m in scenario.motions] if scenario.motions else None
         self.scene: Scene = build_scene(self.robot, spec, obstacles=scenario.obstacle_array(), table=scenario.table,
-                                        control=control)
+                                        control=control, moving=moving, planes=np.array(scenario.planes),
+                                        boxes=scenario.box_rows())
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.steps = max(1, round(scenario.duration / control.dt))
@@ -114,46 +160,110 @@ class Simulator:
         self._spheres = np.zeros((n + 1, s, 3))
         self._pen = np.zeros(n)
         self._times = np.zeros(n)
+        # the scripted world at the control steps, and the mocap positions at the physics steps
+        times = control.dt * np.arange(n + 1)
+        self._obstacle_rows = scenario.obstacle_states(times)                    # (n + 1, obstacles, 10)
+        self._goal_p, self._goal_v, self._goal_a = scenario.goal_states(times)
+        mocap = self.scene.obstacle_mocap
+        order = np.argsort(mocap[mocap >= 0])
+        self.mocap_trajectory = (scenario.obstacle_states(control.timestep * np.arange(n * control.substeps + 1))
+                       [:, np.flatnonzero(mocap >= 0)[order], :3] if np.any(mocap >= 0) else None)
+        self._worlds: dict[tuple[str, bool], list[WorldInputs]] = {}
+        self._goals: dict[int, np.ndarray] = {}
+        clear_boxes = scenario.box_rows()
+        table = scenario.table
+        if table is not None and not table.plane:   # the table the planner does not see counts as its box
+            lx, ly, th = table.size
+            clear_boxes = np.vstack([clear_boxes, [table.center[0], table.center[1], table.top - th / 2, lx / 2,
+                                                   ly / 2, th / 2, 0.0]])
+        self._clearance_world = (scenario.plane_rows(), clear_boxes)
 
     def reset(self) -> None:
-        """Start state: ``q = scenario.start``, at rest, kinematics up to date."""
+        """Start state: ``q = scenario.start``, at rest, moving obstacles at their start, kinematics up to date."""
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:self.scene.dof] = self.scenario.start
+        if self.mocap_trajectory is not None:
+            self.data.mocap_pos[:] = self.mocap_trajectory[0]
         mujoco.mj_forward(self.model, self.data)
 
-    def _check(self, policy: Policy) -> None:
+    def worlds(self, observe: str = "state", planner_world: bool = True) -> list[WorldInputs]:
+        """The policy's :class:`~fabgen.layout.WorldInputs` of every control step (built once per mode).
+
+        Args:
+            observe: ``"state"`` or ``"position"`` (module docstring).
+            planner_world: False: an empty world (goal motion only), for a planner without obstacle leaves.
+        """
+        key = (observe, planner_world)
+        if key not in self._worlds:
+            sc, dt = self.scenario, self.control.dt
+            rows = self._obstacle_rows.copy()
+            gv, ga = self._goal_v, self._goal_a
+            if observe == "position":
+                rows[:, :, 4:7], rows[:, :, 7:10] = position_estimates(rows[:, :, :3], dt)
+                gv, ga = position_estimates(self._goal_p, dt)
+            if not planner_world:
+                rows = rows[:, :0]
+            planes = sc.plane_rows() if planner_world else np.zeros((0, PLANE_STRIDE))
+            boxes = sc.box_rows() if planner_world else np.zeros((0, BOX_STRIDE))
+
+            def world(k: int) -> WorldInputs:
+                return WorldInputs(gv[k], ga[k], rows[k], planes, boxes)
+
+            # nothing moves: one world for every step
+            self._worlds[key] = [world(k) for k in range(len(rows))] if sc.moving else [world(0)] * len(rows)
+        return self._worlds[key]
+
+    def goal_inputs(self, goal_size: int) -> np.ndarray:
+        """The goal input of every control step, ``(T + 1, goal_size)``."""
+        if goal_size not in self._goals:
+            self._goals[goal_size] = np.array([self.scenario.goal_vector(goal_size, p) for p in self._goal_p])
+        return self._goals[goal_size]
+
+    def _check(self, policy: Policy) -> bool:
+        """Check that ``policy`` fits the scene; whether it models the world (has obstacle leaves)."""
         if policy.dof != self.scene.dof:
             raise ValueError(f"policy has {policy.dof} joints, the scene's robot {self.scene.dof}")
         if policy.spec is not self.spec and policy.spec.to_dict() != self.spec.to_dict():
             raise ValueError(f"policy was built from spec {policy.spec.name!r}, the simulator from "
                              f"{self.spec.name!r} with different content")
+        if not policy.spec.leaves["obstacles"]:
+            return False   # the planner models no world: every object exists in the simulation only
+        counts = self.scenario.counts()
+        self.scenario.check_slots({family: getattr(policy, attr) for family, attr in _SLOT_ATTRIBUTES.items()
+                                   if counts[family]}, f"planner {policy.spec.name!r} has")
+        return True
 
-    def run(self, policy: Policy, params=None, *, tolerance: float = DEFAULT_TOLERANCE) -> EpisodeResult:
+    def run(self, policy: Policy, params=None, *, tolerance: float = DEFAULT_TOLERANCE,
+            observe: str = "state") -> EpisodeResult:
         """Run one episode from the start state (see the module docstring).
 
         Args:
             policy: the planner (see :mod:`fabgen.sim.policy`).
             params: parameter vector or ``{name: value}`` (``fabgen.params.vector_from``); ``None``: manual.
             tolerance: goal tolerance of ``success`` [m], a finite number > 0.
+            observe: what the policy sees of the moving world, ``"state"`` or ``"position"``.
 
         Raises:
-            ScenarioError: a tolerance that is not a finite positive number.
+            ScenarioError: a tolerance that is not a finite positive number, an unknown ``observe``, a scenario
+                with more objects of a kind than the policy has slots.
             ValueError: a policy of another robot or spec.
         """
         tolerance = validation.number(tolerance, "tolerance", positive=True, error=ScenarioError)
-        self._check(policy)
+        if observe not in OBSERVE_MODES:
+            raise ScenarioError(f"observe: expected one of {', '.join(OBSERVE_MODES)}, got {observe!r}")
+        worlds = self.worlds(observe, self._check(policy))
         params = vector_from(params)
-        goal = self.scenario.goal_vector(policy.goal_size)
-        obstacles = self.scenario.obstacle_vector(policy.max_obstacles)
+        goals = self.goal_inputs(policy.goal_size)
         m, d, sc = self.model, self.data, self.scene
         dof, dt, nsub = sc.dof, self.control.dt, self.control.substeps
         sites, gb = sc.sphere_sites, sc.goal_body
         Q, QD, QDD, EE, SP, PEN, TIMES = (self._q, self._qdot, self._qddot, self._ee, self._spheres, self._pen,
                                           self._times)
+        mocap = self.mocap_trajectory
         step, kinematics, clock, isfinite = mujoco.mj_step, mujoco.mj_kinematics, time.perf_counter, np.isfinite
         start = clock()
         self.reset()
-        q, qdot, ctrl = d.qpos[:dof], d.qvel[:dof], d.ctrl
+        q, qdot, ctrl, mocap_pos = d.qpos[:dof], d.qvel[:dof], d.ctrl, d.mocap_pos
         failure, status, contact_steps, k = None, STATUS_OK, 0, 0
         PEN[:] = 0.0
         for k in range(self.steps):
@@ -162,7 +272,7 @@ class Simulator:
             EE[k] = d.xpos[gb]
             SP[k] = d.site_xpos[sites]
             t0 = clock()
-            status, qddot = policy.step(q, qdot, goal, obstacles, params)
+            status, qddot = policy.step(q, qdot, goals[k], worlds[k], params)
             TIMES[k] = clock() - t0
             if status != STATUS_OK:
                 failure = f"planner status {status} at step {k}"
@@ -172,11 +282,15 @@ class Simulator:
                 break
             QDD[k] = qddot
             velocity_command(qdot, qddot, dt, ctrl)
-            for _ in range(nsub):
+            for j in range(nsub):
+                if mocap is not None:
+                    mocap_pos[:] = mocap[k * nsub + j]
                 step(m, d)
                 if d.ncon:
                     contact_steps += 1
                     PEN[k] = max(PEN[k], -float(d.contact.dist.min()))
+            if mocap is not None:
+                mocap_pos[:] = mocap[(k + 1) * nsub]
             kinematics(m, d)  # xpos, site_xpos of the new qpos (mj_step leaves those of the previous one)
         else:
             k = self.steps
@@ -192,18 +306,21 @@ class Simulator:
             axis_error = float(np.arccos(np.clip(axis @ np.array(self.scenario.direction), -1.0, 1.0)))
         ee = EE[:n_steps + 1].copy()
         spheres = SP[:n_steps + 1].copy()
-        clear = clearance(spheres, sc.sphere_radii, sc.obstacles)
+        obstacles = self._obstacle_rows[:n_steps + 1, :, :4].copy()
+        goal = self._goal_p[:n_steps + 1].copy()
+        clear = clearance(spheres, sc.sphere_radii, obstacles, *self._clearance_world)
         # a failed call still took time: include it in the step-time statistics
         times = TIMES[:n_steps + (failure is not None)].copy()
-        metrics = episode_metrics(ee, np.array(self.scenario.goal), clear, dt=dt, failure=failure,
-                                  contact_steps=contact_steps, max_penetration=float(PEN[:n_steps].max(initial=0.0)),
-                                  axis_error=axis_error, planner_times=times, tolerance=tolerance)
+        metrics = episode_metrics(ee, goal if self.scenario.goal_path is not None else goal[0], clear, dt=dt,
+                                  failure=failure, contact_steps=contact_steps,
+                                  max_penetration=float(PEN[:n_steps].max(initial=0.0)), axis_error=axis_error,
+                                  planner_times=times, tolerance=tolerance)
         return EpisodeResult(
             metrics=metrics, scenario=self.scenario, params=params, dt=dt, t=dt * np.arange(n_steps + 1),
             q=Q[:n_steps + 1].copy(), qdot=QD[:n_steps + 1].copy(), qddot=QDD[:n_steps].copy(), ee=ee,
-            spheres=spheres, distance=np.linalg.norm(ee - np.array(self.scenario.goal), axis=1), clearance=clear,
-            penetration=PEN[:n_steps].copy(), planner_time=times, wall_time=wall, status=int(status))
-
+            spheres=spheres, goal=goal, obstacles=obstacles, distance=np.linalg.norm(ee - goal, axis=1),
+            clearance=clear, penetration=PEN[:n_steps].copy(), planner_time=times, wall_time=wall,
+            status=int(status), observe=observe)
 
 _SIMULATORS: OrderedDict[tuple, Simulator] = OrderedDict()
 _ROBOTS: dict[str, Robot] = {}
@@ -237,7 +354,8 @@ def simulator_for(spec: PlannerSpec, scenario: Scenario, control: ControlConfig 
 
 
 def run_episode(policy: Policy, scenario: Scenario | str, params=None, *, seed: int = 0,
-                control: ControlConfig = ControlConfig(), tolerance: float = DEFAULT_TOLERANCE) -> EpisodeResult:
+                control: ControlConfig = ControlConfig(), tolerance: float = DEFAULT_TOLERANCE,
+                observe: str = "state") -> EpisodeResult:
     """Run one episode of ``policy`` in ``scenario`` with ``params``.
 
     The scene of (policy.spec, scenario, control) is compiled on the first call and reused afterwards
@@ -245,12 +363,13 @@ def run_episode(policy: Policy, scenario: Scenario | str, params=None, *, seed: 
 
     Args:
         policy: the planner (:class:`~fabgen.sim.policy.PlannerPolicy`, :class:`~fabgen.sim.policy.TreePolicy`).
-        scenario: a :class:`Scenario`, or ``ring``, ``table`` (generated with ``seed``) or a YAML path.
+        scenario: a :class:`Scenario`, a built-in scenario's name (generated with ``seed``) or a YAML path.
         params: parameter vector or ``{name: value}``; ``None``: the manual values.
         seed: seed of a generated scenario.
         control: control period, physics step and servo gains.
         tolerance: goal tolerance of ``success`` [m].
+        observe: what the policy sees of the moving world, ``"state"`` or ``"position"`` (module docstring).
     """
     if not isinstance(scenario, Scenario):
         scenario = make_scenario(scenario, _robot(policy.spec, _spec_key(policy.spec)), seed)
-    return simulator_for(policy.spec, scenario, control).run(policy, params, tolerance=tolerance)
+    return simulator_for(policy.spec, scenario, control).run(policy, params, tolerance=tolerance, observe=observe)

@@ -1,12 +1,17 @@
 """Episode metrics: the paper's objective terms, their weighted sum, and what MuJoCo measured.
 
-Notation: ``x_i`` is the goal link's origin at control step ``i = 0..T``, ``x_g`` the goal position,
-``d_i = |x_i - x_g|`` and ``d_0`` the initial distance (floored at 1 mm so that a start at the goal does not
-divide by zero). ``D_i`` is the clearance at step ``i``: the smallest surface distance between the planner's
-collision spheres (centres ``p_s``, radii ``r_s``, the spec's spheres that avoid obstacles) and the obstacle
-spheres (``o_j``, ``r_j``)::
+Notation: ``x_i`` is the goal link's origin at control step ``i = 0..T``, ``g_i`` the goal position at that
+step (constant for a goal at rest), ``d_i = |x_i - g_i|`` and ``d_0`` the initial distance (floored at 1 mm so
+that a start at the goal does not divide by zero). ``D_i`` is the clearance at step ``i``: the smallest surface
+distance between the planner's collision spheres (centres ``p_s``, radii ``r_s``, the spec's spheres that
+avoid obstacles) and every obstacle at that step, the paper's ``o_i^j`` (signed distances of
+:mod:`fabgen.geometry`, negative inside)::
 
-    D_i = min_{s, j} |p_s,i - o_j| - r_s - r_j            (< 0: the spheres overlap; +inf without obstacles)
+    D_i = min_s ( min_j dist(p_s,i, obstacle_j at step i) ) - r_s        (+inf without obstacles)
+
+over the sphere obstacles (at their positions of step ``i``: moving obstacles count where they are), the planes
+(the table's top among them when the planner sees it) and the boxes (a table the planner does not see counts as
+its box).
 
 * Distance (paper: ``sum_i d_i / d_0``): ``c_dist = (1 / (T + 1)) sum_{i=0}^{T} d_i / d_0``. The paper's
   sum grows with the number of steps (a 600-step episode that never moves scores 601), so its weight 0.7
@@ -29,8 +34,10 @@ spheres (``o_j``, ``r_j``)::
 
 Reported alongside: ``success`` (no failure and final ``d_T <= tolerance``), ``time_to_goal`` (the first
 time after which ``d_i`` stays within the tolerance), ``min_clearance = min_i D_i``, MuJoCo's contacts
-(``contact_steps``: physics steps with at least one robot contact with an obstacle or the table;
-``max_penetration``: the deepest of them), the final tool-axis error and the planner's step time.
+(``contact_steps``: physics steps with at least one robot contact with an obstacle, a plane, a box or the table;
+``max_penetration``: the deepest of them), the final tool-axis error, the planner's step time and, for a
+moving goal, the tracking lag: the mean goal distance once the transient is over, over the last half of the
+steps, ``(1 / (T - h + 1)) sum_{i=h}^{T} d_i`` with ``h = ceil(T / 2)``.
 """
 
 from __future__ import annotations
@@ -39,6 +46,8 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from ..geometry import box_distance, plane_distance, sphere_distance
 
 #: the paper's weights of the objective terms
 W_DIST, W_PATH, W_CLEAR = 0.7, 0.1, 0.2
@@ -67,6 +76,7 @@ class EpisodeMetrics:
         final_axis_error: angle [rad] between the tool axis and the desired one at the end (``None`` without).
         planner_time_mean, planner_time_max: wall time of one planner call [s].
         steps: control steps run; ``tolerance`` the goal tolerance [m].
+        tracking_lag: mean goal distance over the last half of the steps [m] for a moving goal, else ``None``.
     """
 
     cost: float
@@ -86,19 +96,41 @@ class EpisodeMetrics:
     planner_time_max: float
     steps: int
     tolerance: float
+    tracking_lag: float | None = None
 
     def to_dict(self) -> dict:
         """Plain JSON-ready values (non-finite floats become ``None``)."""
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
 
 
-def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
-    """``D_i`` for every step: spheres (T, S, 3), radii (S,), obstacles (n, 4) -> (T,); +inf without obstacles."""
-    if len(obstacles) == 0 or spheres.shape[1] == 0:
+def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, planes: np.ndarray | None = None,
+              boxes: np.ndarray | None = None) -> np.ndarray:
+    """``D_i`` for every step, (T,); +inf without obstacles.
+
+    Args:
+        spheres: (T, S, 3) collision-sphere centres; ``radii`` (S,) their radii.
+        obstacles: sphere obstacles: (n, 4) centres and radii for all steps, or (T, n, 4) per step.
+        planes: (k, 4) plane rows; ``boxes``: (k, 7) box rows (the layout's, :mod:`fabgen.layout`).
+    """
+    spheres = np.asarray(spheres, dtype=float)
+    obstacles = np.asarray(obstacles, dtype=float)
+    gaps = []
+    if obstacles.size and spheres.shape[1]:
+        per_step = obstacles if obstacles.ndim == 3 else np.broadcast_to(obstacles, (len(spheres),) + obstacles.shape)
+        for j in range(per_step.shape[1]):   # in obstacle j's frame at each step: a sphere at the origin
+            gaps.append(sphere_distance(spheres - per_step[:, j, None, :3], (0.0, 0.0, 0.0, per_step[0, j, 3])))
+    for rows, distance in ((planes, plane_distance), (boxes, box_distance)):
+        if rows is not None and spheres.shape[1]:
+            gaps += [distance(spheres, row) for row in np.asarray(rows, dtype=float)]
+    if not gaps:
         return np.full(spheres.shape[0], np.inf)
-    diff = spheres[:, :, None, :] - obstacles[None, None, :, :3]
-    gap = np.linalg.norm(diff, axis=-1) - radii[None, :, None] - obstacles[None, None, :, 3]
-    return gap.min(axis=(1, 2))
+    return (np.min(gaps, axis=0) - radii[None, :]).min(axis=1)
+
+
+def tracking_lag(distance: np.ndarray) -> float:
+    """Mean of the goal distances ``d_i`` over the last half of the steps (``i >= ceil(T / 2)``)."""
+    steps = len(distance) - 1
+    return float(np.mean(distance[(steps + 1) // 2:]))
 
 
 def weighted_cost(c_dist: float, c_path: float, c_clear: float, *, failed: bool = False,
@@ -146,7 +178,7 @@ def episode_metrics(ee: np.ndarray, goal: np.ndarray, clear: np.ndarray, *, dt: 
 
     Args:
         ee: (T + 1, 3) goal-link positions at the control steps.
-        goal: goal position (3,).
+        goal: goal position (3,), or (T + 1, 3) per step for a moving goal (then ``tracking_lag`` is set).
         clear: (T + 1,) clearances ``D_i`` (see :func:`clearance`).
         dt: control period [s].
         failure: why the planner failed, ``None`` if it did not.
@@ -155,7 +187,9 @@ def episode_metrics(ee: np.ndarray, goal: np.ndarray, clear: np.ndarray, *, dt: 
         planner_times: (T,) wall times of the planner calls [s].
         tolerance: goal tolerance [m].
     """
-    distance = np.linalg.norm(ee - np.asarray(goal)[None, :3], axis=1)
+    goal = np.asarray(goal, dtype=float)
+    moving = goal.ndim == 2
+    distance = np.linalg.norm(ee - (goal[:, :3] if moving else goal[None, :3]), axis=1)
     c_dist = distance_cost(distance)
     c_path = path_cost(ee, distance[0])
     c_clear = clearance_cost(clear)
@@ -169,4 +203,4 @@ def episode_metrics(ee: np.ndarray, goal: np.ndarray, clear: np.ndarray, *, dt: 
         min_clearance=float(clear.min()), contact_steps=int(contact_steps), max_penetration=float(max_penetration),
         final_axis_error=None if axis_error is None else float(axis_error),
         planner_time_mean=float(times.mean()), planner_time_max=float(times.max()), steps=len(ee) - 1,
-        tolerance=float(tolerance))
+        tolerance=float(tolerance), tracking_lag=tracking_lag(distance) if moving else None)

@@ -1,29 +1,66 @@
-"""Plot of one episode: end-effector path (side and top view, with the obstacles) and distances over time."""
+"""Plot of one episode: end-effector path (side and top view, with the world) and distances over time.
+
+Static obstacles are discs at their position; a moving obstacle is drawn at its start (light) and end (dark)
+with its path; a moving goal's path is a green line. Boxes are their projected edges; planes are their trace
+in the view's coordinate plane through the goal (the table's top among them when the planner sees it).
+"""
 
 from __future__ import annotations
 
+from itertools import product
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from ..geometry import yaw_matrix
 from .episode import EpisodeResult
+
+_BOX_EDGES = [(a, b) for a, b in product(range(8), repeat=2) if a < b and bin(a ^ b).count("1") == 1]
 
 
 def _view(ax, result: EpisodeResult, i: int, j: int, labels: tuple[str, str]) -> None:
     sc = result.scenario
-    for x, y, z, r in sc.obstacles:
-        c = (x, y, z)
-        ax.add_patch(Circle((c[i], c[j]), r, color="tab:red", alpha=0.35, lw=0))
-    if sc.table is not None and j == 2:
+    motions = sc.motions or (None,) * len(sc.obstacles)
+    for n, m in enumerate(motions):
+        path = result.obstacles[:, n]
+        r = path[0, 3]
+        if m is None:
+            ax.add_patch(Circle((path[0, i], path[0, j]), r, color="tab:red", alpha=0.35, lw=0))
+            continue
+        ax.add_patch(Circle((path[0, i], path[0, j]), r, color="tab:red", alpha=0.12, lw=0))
+        ax.add_patch(Circle((path[-1, i], path[-1, j]), r, color="tab:red", alpha=0.35, lw=0))
+        ax.plot(path[:, i], path[:, j], color="tab:red", lw=0.8, ls="--")
+    for row in sc.box_rows():
+        c, h, R = row[:3], row[3:6], yaw_matrix(row[6])
+        corners = c + (np.array(list(product((-1, 1), repeat=3))) * h) @ R.T
+        for a, b in _BOX_EDGES:
+            ax.plot(corners[[a, b], i], corners[[a, b], j], color="tab:brown", lw=1)
+    g0 = result.goal[0]
+    k = 3 - i - j
+    for row in sc.plane_rows():
+        n, d = row[:3], row[3] - row[k] * g0[k]   # n_i x + n_j y = d - n_k g_k in the view plane through the goal
+        if abs(n[i]) + abs(n[j]) > 1e-12:
+            point = d * np.array([n[i], n[j]]) / (n[i] ** 2 + n[j] ** 2)
+            ax.axline(point, point + np.array([-n[j], n[i]]), color="tab:brown", lw=2)
+    if sc.table is not None and not sc.table.plane and j == 2:   # else its top is the first plane row
         ax.axhline(sc.table.top, color="tab:brown", lw=2, label="table top")
     ax.plot(result.ee[:, i], result.ee[:, j], color="tab:blue", lw=1.5, label="end effector")
     ax.plot(*result.ee[0, [i, j]], "o", color="tab:blue", label="start")
-    ax.plot(sc.goal[i], sc.goal[j], "*", color="tab:green", ms=14, label="goal")
+    if sc.goal_path is not None:
+        ax.plot(result.goal[:, i], result.goal[:, j], color="tab:green", lw=1, label="goal path")
+    ax.plot(result.goal[-1, i], result.goal[-1, j], "*", color="tab:green", ms=14, label="goal")
+    # the limits frame the robot's path, the goal and the static world; a moving obstacle's path may leave them
+    near = [result.ee, result.goal] + [result.obstacles[0, [n], :3] for n, m in enumerate(motions) if m is None]
+    near += [sc.box_rows()[:, :3]]
+    pts = np.vstack(near)
+    low, high = pts.min(axis=0) - 0.3, pts.max(axis=0) + 0.3
+    ax.set_xlim(low[i], high[i])
+    ax.set_ylim(low[j], high[j])
     ax.set_xlabel(f"{labels[0]} [m]")
     ax.set_ylabel(f"{labels[1]} [m]")
-    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_aspect("equal", adjustable="box")
     ax.grid(alpha=0.3)
 
 
@@ -41,11 +78,15 @@ def plot_episode(result: EpisodeResult, path: str | Path, title: str | None = No
     ax.plot(result.t, result.distance, label="goal distance", color="tab:blue")
     if np.isfinite(result.clearance).any():
         ax.plot(result.t, result.clearance, label="clearance (collision spheres)", color="tab:orange")
+    if m.tracking_lag is not None:
+        ax.axhline(m.tracking_lag, color="tab:green", ls="--", lw=1, label=f"tracking lag {m.tracking_lag:.3g} m")
     ax.axhline(m.tolerance, color="tab:blue", ls=":", lw=1, label=f"goal tolerance {m.tolerance:g} m")
     ax.axhline(0.0, color="k", lw=0.8)
     contact = np.flatnonzero(result.penetration > 0)
     if len(contact):
         ax.plot(result.t[contact], np.zeros(len(contact)), "x", color="tab:red", label="MuJoCo contact")
+    low = min(0.0, float(np.min(result.clearance))) if np.isfinite(result.clearance).any() else 0.0
+    ax.set_ylim(low - 0.02, 1.1 * max(float(result.distance.max()), m.tolerance))   # clearance far off: clipped
     ax.set_xlabel("t [s]")
     ax.set_ylabel("[m]")
     ax.set_title(f"cost {m.cost:.3f}: c_dist {m.c_dist:.3f}, c_path {m.c_path:.3f}, c_clear {m.c_clear:.3f}")

@@ -1,13 +1,20 @@
 """The policy protocol of the episode runner and its adapters for fabgen's planners.
 
-A policy maps the measured state and the scenario's inputs to joint accelerations, with the input layout of
-:func:`fabgen.layout.planner_layout`::
+A policy maps the measured state, the goal and the world of one control period to joint accelerations, with
+the input layout of :func:`fabgen.layout.planner_layout`::
 
-    status, qddot = policy.step(q, qdot, goal, obstacles, params)
+    status, qddot = policy.step(q, qdot, goal, world, params)
 
-``status == 0`` means success; any other value is a failure of the policy (its own code), which ends the
-episode (so does a non-finite ``qddot``). The arrays passed in may be views into the simulator's state:
-a policy must not keep references to them.
+``goal`` is the goal input (position, and the desired tool axis for an orientation goal) at the step's time,
+``world`` a :class:`fabgen.layout.WorldInputs` (goal velocity and acceleration, obstacle, plane and box rows as
+the policy observes them). ``status == 0`` means success; any other value is a failure of the policy (its
+own code), which ends the episode (so does a non-finite ``qddot``). The arrays passed in may be views into
+the simulator's state and the world is shared between steps and episodes: a policy must neither keep
+references to them nor change them.
+
+A policy also says how many slots of each world family it has (``max_obstacles``, ``max_planes``,
+``max_boxes``); the runner refuses a scenario with more objects of a family than that
+(:meth:`fabgen.sim.scenarios.Scenario.check_slots`).
 """
 
 from __future__ import annotations
@@ -18,7 +25,7 @@ from typing import Protocol, runtime_checkable
 import casadi as ca
 import numpy as np
 
-from ..layout import OBSTACLE_STRIDE
+from ..layout import WorldInputs
 from ..spec import PlannerSpec, load_spec
 
 STATUS_OK = 0
@@ -35,7 +42,7 @@ class Policy(Protocol):
     max_obstacles: int
     goal_size: int
 
-    def step(self, q: np.ndarray, qdot: np.ndarray, goal: np.ndarray, obstacles: np.ndarray,
+    def step(self, q: np.ndarray, qdot: np.ndarray, goal: np.ndarray, world: WorldInputs,
              params: np.ndarray) -> tuple[int, np.ndarray]:
         """Joint accelerations for the state; ``(status, qddot)`` with ``status == 0`` on success."""
         ...
@@ -46,14 +53,17 @@ class TreePolicy:
 
     def __init__(self, tree) -> None:
         self.spec: PlannerSpec = tree.spec
+        self.tree = tree
         self.dof = tree.layout.dof
         self.max_obstacles = tree.layout.max_obstacles
+        self.max_planes = tree.layout.max_planes
+        self.max_boxes = tree.layout.max_boxes
         self.goal_size = tree.layout.goal_size
         self._function: ca.Function = tree.function
 
-    def step(self, q, qdot, goal, obstacles, params) -> tuple[int, np.ndarray]:
+    def step(self, q, qdot, goal, world: WorldInputs, params) -> tuple[int, np.ndarray]:
         try:
-            out = self._function.call([ca.DM(q), ca.DM(qdot), ca.DM(goal), ca.DM(obstacles), ca.DM(params)])
+            out = self._function.call([ca.DM(x) for x in self.tree.args(q, qdot, goal, params=params, world=world)])
         except RuntimeError:
             return STATUS_EVALUATION_ERROR, np.full(self.dof, np.nan)
         return STATUS_OK, out[0].full().reshape(self.dof)
@@ -80,12 +90,12 @@ class PlannerPolicy:
         self.spec: PlannerSpec = load_spec(Path(planner.path) / "spec.yaml")
         self.dof = planner.dof
         self.max_obstacles = planner.max_obstacles
+        self.max_planes = planner.max_planes
+        self.max_boxes = planner.max_boxes
         self.goal_size = planner.goal_size
         self._contact = int(Status.CONTACT)
         self._out = np.zeros(self.dof)
 
-    def step(self, q, qdot, goal, obstacles, params) -> tuple[int, np.ndarray]:
-        # (k, 4) rows take the runtime's fast path; the flat layout vector is a view of them
-        status, qddot = self.planner.try_compute(q, qdot, goal, obstacles.reshape(-1, OBSTACLE_STRIDE), params,
-                                                 out=self._out)
+    def step(self, q, qdot, goal, world: WorldInputs, params) -> tuple[int, np.ndarray]:
+        status, qddot = self.planner.step_world(q, qdot, goal, world, params, out=self._out)
         return (STATUS_OK if status == self._contact else status), qddot

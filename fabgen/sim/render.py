@@ -4,7 +4,8 @@ MuJoCo's offscreen renderer needs an OpenGL backend without a display: EGL (``MU
 that :mod:`fabgen.sim` sets; Debian/Ubuntu package ``libegl1`` with Mesa's ``libegl-mesa0`` or an NVIDIA
 driver) or OSMesa (``MUJOCO_GL=osmesa``, package ``libosmesa6``). ``MUJOCO_GL`` must be set before
 ``mujoco`` is first imported. Without a backend :func:`render_episode` raises :class:`RenderUnavailable`
-with that advice. The scene's obstacles are static, so replaying ``q`` reproduces every frame exactly.
+with that advice. Each frame replays the recorded ``q`` and the obstacle positions of that step (moving
+obstacles are mocap bodies), so it reproduces the episode's state exactly.
 """
 
 from __future__ import annotations
@@ -46,8 +47,10 @@ def render_episode(scene: Scene, result: EpisodeResult, path: str | Path, *, eve
     cam.lookat[:] = [0.35, 0.0, 0.35]
     cam.distance, cam.azimuth, cam.elevation = 2.3, 215.0, -20.0
     frames = []
-    for q in result.q[::every]:
-        data.qpos[:scene.dof] = q
+    moving = np.flatnonzero(scene.obstacle_mocap >= 0)
+    for k in range(0, len(result.q), every):
+        data.qpos[:scene.dof] = result.q[k]
+        data.mocap_pos[scene.obstacle_mocap[moving]] = result.obstacles[k, moving, :3]
         mujoco.mj_kinematics(model, data)
         renderer.update_scene(data, camera=cam)
         frames.append(Image.fromarray(np.asarray(renderer.render())))

@@ -1,39 +1,83 @@
-"""Scenarios: start pose, goal, sphere obstacles, optional table and duration of one episode.
+"""Scenarios: start pose, goal (optionally moving), sphere obstacles (optionally moving), planes, boxes, an
+optional table and the duration of one episode.
 
-The paper's two experiments, as the public tuning harness (optuna_fabrics) builds them, randomized by a seed
-(``numpy.random.default_rng(seed)``; the same seed gives the same scenario):
+Built-in scenarios are randomized by a seed (``numpy.random.default_rng(seed)``; the same seed gives the same
+scenario). The paper's two experiments, as the public tuning harness (optuna_fabrics) builds them:
 
 * ``ring`` (reaching-in-ring): goal position uniform in the robot's ring box (the Panda's:
   [0.5, 0.7] x [-0.2, 0.2] x [0.6, 0.7] in the base frame); ring normal ``n = Rz(yaw) Ry(pitch) e_x`` with
   yaw and pitch uniform in [-0.1, 0.1] rad; 10 spheres of radius 0.08 at ``goal + 0.27 (cos t_i u + sin t_i v)``,
   ``t_i = 2 pi i / 10``, with ``u = n x e_z / |n x e_z|`` and ``v = n x u`` spanning the ring plane. The
   desired tool axis is ``n``: the end effector points along the approach direction, through the ring.
-* ``table`` (reaching-on-table): goal ``(x, y, 0.07)`` with x, y uniform in the robot's table box (the
+* ``table`` (reaching-on-table): goal ``(x, y, TABLE_GOAL_Z)`` with x, y uniform in the robot's table box (the
   Panda's: [0.4, 0.8] x [-0.5, 0.5]); 10 spheres with centres uniform in [0.2, 1.0] x [-0.7, 0.7] x [0, 0.2]
   and radii uniform in [0.05, 0.15], a centre within 0.15 m (in xy) of the goal is drawn again. The desired
-  tool axis points down (-z). The reference gives no table geometry; ours is a static box whose top lies at
-  ``TABLE_TOP`` = -0.1 m, 0.1 m below the robot's base (a base on a riser): with the hand's origin at the
-  goal height 0.07 m and the tool pointing down, the Panda's closed fingertips reach down to -0.043 m, so a
-  table at the base height 0 would make every goal unreachable without contact, and one at -0.06 m was
-  still touched by the fingertips while the hand settles.
+  tool axis points down (-z). The table is a box whose top lies at the robot base height ``TABLE_TOP = 0``
+  (the base rests on it), and the planner sees that top as a plane (``Table.plane``). The goal height is the
+  hand's: the Panda's closed fingertips reach :data:`PANDA_FINGERTIP_REACH` = 0.113 m beyond the hand origin
+  along the tool axis (their collision boxes, measured in the scene), so a goal at ``TABLE_GOAL_Z = 0.14`` m
+  puts them 2.7 cm above the table when the goal is reached with the tool pointing down (the paper's "goal
+  just above the surface"); its hand spheres (0.1 m, 0.08 m) then keep 4 cm and 6 cm from the plane.
+
+Scenarios of the dynamic world (the planner sees each object's true position, velocity and acceleration):
+
+* ``dynamic``: the ring's goal box, tool axis +x, no ring; :data:`DYNAMIC_SPHERES` spheres (radius uniform in
+  :data:`DYNAMIC_RADIUS_RANGE`) cross the path at constant velocity. The path is the segment from the wrist
+  at the start pose (the frame of the last actuated joint, ``w``) to the goal ``g``; sphere ``i`` crosses it at
+  ``c_i = w + s_i (g - w)``, ``s_i`` uniform in :data:`DYNAMIC_CROSSING_RANGE`, at the time ``t_i`` uniform in
+  :data:`DYNAMIC_TIME_RANGE` s, moving at a speed uniform in :data:`DYNAMIC_SPEED_RANGE` (0.1 .. 0.5 m/s) along
+  ``u_i = cos(e_i) h + sin(e_i) (l x h)``, perpendicular to the path: ``l = (g - w) / |g - w|``,
+  ``h = +-(l x e_z) / |l x e_z|`` (horizontal, a random side) and the elevation ``e_i`` uniform in
+  ``[-DYNAMIC_ELEVATION, DYNAMIC_ELEVATION]``. It starts at ``c_i - speed t_i u_i``; a draw whose start lies
+  within :data:`DYNAMIC_START_CLEARANCE` + its radius of the path is drawn again (no sphere starts on the robot).
+* ``shelf``: a shelf of four boxes (bottom and top boards, two side walls; no back) whose opening faces the
+  robot; the goal is inside, :data:`SHELF_GOAL_DEPTH` past the front edge at mid-height, the tool axis along
+  the shelf's depth axis. The shelf's front-edge centre is uniform in the robot's shelf box (the Panda's:
+  [0.45, 0.55] x [-0.2, 0.2], bottom board's top at [0.3, 0.45]) and its yaw uniform in
+  ``[-SHELF_YAW, SHELF_YAW]``. The inner opening is :data:`SHELF_INNER` (depth, width, height), boards
+  :data:`SHELF_BOARD` thick: at mid-height the Panda's largest hand sphere (0.1 m, at the hand origin) keeps
+  9 cm from the top and bottom boards. (With a 0.32 m high opening the uncovered fingers touched the top
+  board's front edge on the way in, in 4 of 10 seeds.)
+* ``tracking`` (a visual-servoing stand-in): the goal moves along a seeded smooth closed path
+  (:class:`~fabgen.sim.motions.Smooth`, the scenario's seed) of peak speed :data:`TRACKING_SPEED` (0.1 m/s),
+  spanning ``+-`` :data:`TRACKING_EXTENT` about a centre drawn so that the whole path stays in the ring goal
+  box (where every goal is reachable with the tool along +x); tool axis +x, no obstacles. Near the box's far
+  corners (the Panda's x = 0.72 m, z = 0.74 m) the wrist joint nears its limit and the lag grows threefold.
 
 Start poses and goal boxes are per robot (:data:`ROBOT_SETUPS`): the Panda's are the paper's; the UR5 and
 xArm7 (shorter reach) get boxes that keep every goal reachable with the tool axis along the approach
 direction, and a start pose that, like the Panda's, holds the tool above and behind the goal region,
 pointing forward. Other robots start at their mid-range pose with the Panda's boxes.
 
-Users' scenarios are YAML files (:func:`load_scenario_file`)::
+Users' scenarios are YAML files (:func:`load_scenario_file`), parsed as plain data (no tags, no aliases)::
 
     name: shelf                         # [file stem]
     duration: 30.0                      # episode length [s], > 0 and at most MAX_DURATION (3600) [30]
     start: [0, -1, 0, -1.501, 0, 1.8675, 0]   # joint positions, planner order; or {robot: [...], ...};
                                         # [the robot's default start pose]
     goal:
-      position: [0.6, 0.0, 0.65]        # [m], robot base frame
+      position: [0.6, 0.0, 0.65]        # [m], robot base frame (at t = 0 for a moving goal)
       direction: [1, 0, 0]              # desired tool axis (needed by planners with an orientation goal)
-    obstacles:                          # spheres [none]
+      path: {type: smooth, seed: 0, extent: [0.05, 0.15, 0.08], speed: 0.1}   # optional goal motion
+    obstacles:                          # spheres [none]; position at t = 0
       - {position: [0.6, 0.27, 0.65], radius: 0.08}
-    table: {top: -0.1, center: [0.4, 0.0], size: [1.6, 1.6, 0.05]}   # optional, see scene.Table
+      - {position: [0.4, -0.5, 0.5], radius: 0.06, motion: {type: linear, velocity: [0, 0.3, 0]}}
+    planes:                             # half-spaces n . p >= d (planner and MuJoCo plane geom) [none]
+      - {normal: [0, -1, 0], offset: -0.6}
+    boxes:                              # boxes (planner and MuJoCo box geom) [none]
+      - {center: [0.6, 0.0, 0.3], half_extents: [0.15, 0.2, 0.01], yaw: 0.0}
+    table: {top: 0.0, center: [0.4, 0.0], size: [1.6, 1.6, 0.05], plane: true}   # optional, see scene.Table
+
+Motions (``motion:`` of an obstacle, ``path:`` of the goal; formulas in :mod:`fabgen.sim.motions`)::
+
+    {type: linear, velocity: [vx, vy, vz]}
+    {type: circular, center: [x, y, z], axis: [0, 0, 1], angular_velocity: 0.5}    # axis [0, 0, 1]
+    {type: back_and_forth, direction: [0, 1, 0], amplitude: 0.2, period: 4.0}
+    {type: smooth, seed: 0, extent: [ex, ey, ez], speed: 0.1, harmonics: 3}        # harmonics [3]
+
+Lists hold at most as many entries as a planner may have slots (``fabgen.spec``: 1000 obstacles, 100 planes,
+100 boxes); a planner needs at least as many slots as the scenario has objects of a kind (the table counts as
+one plane when ``plane`` is true), or it refuses to run it (:meth:`Scenario.check_slots`).
 """
 
 from __future__ import annotations
@@ -46,8 +90,11 @@ import numpy as np
 import yaml
 
 from .. import validation
-from ..layout import OBSTACLE_STRIDE
+from ..layout import (BOX_STRIDE, OBSTACLE_STATIC_STRIDE, OBSTACLE_STRIDE, PLANE_STRIDE, UNUSED_OBSTACLE,
+                      WorldInputs, pack_slots)
 from ..robot import Robot
+from ..spec import MAX_BOXES, MAX_OBSTACLES, MAX_PLANES
+from .motions import Linear, Motion, Smooth, motion_from_dict
 from .scene import Table
 
 Vec3 = tuple[float, float, float]
@@ -57,21 +104,40 @@ RING_RADIUS = 0.27
 RING_SPHERES = 10
 RING_SPHERE_RADIUS = 0.08
 RING_TILT = 0.1
-#: reaching-on-table scenario
-TABLE_GOAL_Z = 0.07
+#: reaching-on-table scenario: the table top at the base height, the goal just above it
+TABLE_TOP = 0.0
+TABLE_GOAL_Z = 0.14
+#: how far the Panda's closed fingertips reach beyond the hand origin along the tool axis [m]
+PANDA_FINGERTIP_REACH = 0.113
 TABLE_SPHERES = 10
 TABLE_OBSTACLE_LOW = (0.2, -0.7, 0.0)
 TABLE_OBSTACLE_HIGH = (1.0, 0.7, 0.2)
 TABLE_RADIUS_RANGE = (0.05, 0.15)
 TABLE_GOAL_EXCLUSION = 0.15
-TABLE_TOP = -0.1
+#: dynamic scenario: spheres crossing the path from the start to the goal
+DYNAMIC_SPHERES = 2
+DYNAMIC_RADIUS_RANGE = (0.05, 0.08)
+DYNAMIC_SPEED_RANGE = (0.1, 0.5)
+DYNAMIC_CROSSING_RANGE = (0.3, 0.8)
+DYNAMIC_TIME_RANGE = (1.0, 4.0)
+DYNAMIC_ELEVATION = 0.3
+DYNAMIC_START_CLEARANCE = 0.2
+#: shelf scenario: inner opening (depth x, width y, height z) [m], board thickness [m], goal depth past the front
+SHELF_INNER = (0.3, 0.4, 0.38)
+SHELF_BOARD = 0.02
+SHELF_GOAL_DEPTH = 0.12
+SHELF_YAW = 0.3
+#: tracking scenario: peak goal speed [m/s] and the path's half span per axis [m]
+TRACKING_SPEED = 0.1
+TRACKING_EXTENT = (0.05, 0.15, 0.05)
 #: episode length of the paper's experiments [s]
 DEFAULT_DURATION = 30.0
 #: the longest episode [s]: one hour, 72 000 control steps (the trajectory buffers are allocated up front)
 MAX_DURATION = 3600.0
-#: centre and radius of an unused obstacle slot of the planner input (radius <= 0 disables it; the centre is
-#: far away so that no leaf formula meets a zero distance)
-UNUSED_SLOT = (0.0, 0.0, -1000.0, 0.0)
+#: centre and radius of an unused obstacle slot (the static part of :data:`fabgen.layout.UNUSED_OBSTACLE`)
+UNUSED_SLOT = UNUSED_OBSTACLE[:OBSTACLE_STATIC_STRIDE]
+#: the spec fields that give a planner's slots of each world family
+SLOT_FIELDS = {"obstacles": "max_obstacles", "planes": "max_planes", "boxes": "max_boxes"}
 
 
 class ScenarioError(ValueError):
@@ -93,26 +159,29 @@ class RobotSetup:
 
     Attributes:
         start: start joint positions (planner order).
-        ring_goal: (low, high) corners of the ring scenario's goal box [m].
+        ring_goal: (low, high) corners of the ring scenario's goal box [m] (also dynamic and tracking).
         table_goal: (low, high) of the table scenario's goal x, y [m].
+        shelf: (low, high) of the shelf's front-edge centre x, y and bottom board top z [m].
     """
 
     start: tuple[float, ...]
     ring_goal: tuple[Vec3, Vec3]
     table_goal: tuple[tuple[float, float], tuple[float, float]]
+    shelf: tuple[Vec3, Vec3]
 
 
 _PANDA_RING = ((0.5, -0.2, 0.6), (0.7, 0.2, 0.7))
 _PANDA_TABLE = ((0.4, -0.5), (0.8, 0.5))
+_PANDA_SHELF = ((0.45, -0.2, 0.3), (0.55, 0.2, 0.45))
 
 ROBOT_SETUPS: dict[str, RobotSetup] = {
-    "panda": RobotSetup((0.0, -1.0, 0.0, -1.501, 0.0, 1.8675, 0.0), _PANDA_RING, _PANDA_TABLE),
+    "panda": RobotSetup((0.0, -1.0, 0.0, -1.501, 0.0, 1.8675, 0.0), _PANDA_RING, _PANDA_TABLE, _PANDA_SHELF),
     # tool0 at (0.15, 0.10, 0.75), pointing +x, elbow up
     "ur5": RobotSetup((-0.15, -1.87, 0.77, 1.1, 1.42, 0.0), ((0.4, -0.2, 0.4), (0.6, 0.2, 0.5)),
-                      ((0.35, -0.35), (0.6, 0.35))),
+                      ((0.35, -0.35), (0.6, 0.35)), ((0.3, -0.15, 0.25), (0.4, 0.15, 0.35))),
     # link_eef at (0.05, 0.0, 0.80), pointing +x
     "xarm7": RobotSetup((0.0, -1.15, 0.0, 1.17, 0.0, 0.75, 0.0), ((0.35, -0.2, 0.4), (0.55, 0.2, 0.5)),
-                        ((0.3, -0.3), (0.55, 0.3))),
+                        ((0.3, -0.3), (0.55, 0.3)), ((0.25, -0.15, 0.25), (0.35, 0.15, 0.35))),
 }
 
 
@@ -121,14 +190,18 @@ class Scenario:
     """One episode's world, for one robot.
 
     Attributes:
-        name: ``ring``, ``table`` or a file's name.
+        name: a built-in scenario's name or a file's name.
         start: start joint positions (planner order); the robot starts at rest.
-        goal: goal position [m] in the robot base frame.
+        goal: goal position [m] in the robot base frame, at ``t = 0``.
         direction: desired unit tool axis, or ``None``.
-        obstacles: sphere obstacles ``(x, y, z, radius)``.
+        obstacles: sphere obstacles ``(x, y, z, radius)``, centres at ``t = 0``.
         table: the table, or ``None``.
         duration: episode length [s].
         seed: the seed of a generated scenario, else ``None``.
+        motions: per obstacle its motion or ``None`` (at rest); empty: every obstacle at rest.
+        planes: half-spaces ``(nx, ny, nz, d)``, free side ``n . p >= d`` (the table's plane is not among them).
+        boxes: boxes ``(x, y, z, hx, hy, hz, yaw)``.
+        goal_path: motion of the goal position, or ``None`` (a goal at rest).
     """
 
     name: str
@@ -139,48 +212,119 @@ class Scenario:
     table: Table | None = None
     duration: float = DEFAULT_DURATION
     seed: int | None = None
+    motions: tuple[Motion | None, ...] = ()
+    planes: tuple[tuple[float, float, float, float], ...] = ()
+    boxes: tuple[tuple[float, ...], ...] = ()
+    goal_path: Motion | None = None
 
     def __post_init__(self) -> None:
         # every scenario (built in, from a file, or a copy with another duration) has a valid length
         object.__setattr__(self, "duration", check_duration(self.duration))
+        if self.motions and len(self.motions) != len(self.obstacles):
+            raise ScenarioError(f"scenario {self.name}: {len(self.motions)} motions for {len(self.obstacles)} "
+                                "obstacles; give one motion (or None) per obstacle")
+        if not any(m is not None for m in self.motions):
+            object.__setattr__(self, "motions", ())
 
-    def goal_vector(self, goal_size: int) -> np.ndarray:
-        """The planner's goal input: position (3), or position and desired tool axis (6)."""
+    # --- the goal ---------------------------------------------------------------------------------------
+    def goal_states(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Goal position, velocity and acceleration at the times ``t``, each ``(len(t), 3)``."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.goal_path is None:
+            return np.tile(np.array(self.goal, dtype=float), (len(t), 1)), np.zeros((len(t), 3)), np.zeros((len(t), 3))
+        return self.goal_path.state(self.goal, t)
+
+    def goal_vector(self, goal_size: int, position=None) -> np.ndarray:
+        """The planner's goal input: position (3), or position and desired tool axis (6); ``position`` replaces
+        the goal position (a moving goal's at some time)."""
+        p = np.array(self.goal if position is None else position, dtype=float)
         if goal_size == 3:
-            return np.array(self.goal, dtype=float)
+            return p
         if goal_size == 6:
             if self.direction is None:
                 raise ScenarioError(f"scenario {self.name}: the planner has an orientation goal; give the "
                                     "desired tool axis as goal.direction")
-            return np.array(self.goal + self.direction, dtype=float)
+            return np.concatenate([p, self.direction])
         raise ScenarioError(f"unsupported goal size {goal_size} (3 or 6)")
 
+    # --- the world ------------------------------------------------------------------------------------
+    @property
+    def moving(self) -> bool:
+        """Whether an obstacle or the goal moves."""
+        return bool(self.motions) or self.goal_path is not None
+
     def obstacle_array(self) -> np.ndarray:
-        """Obstacles as an (n, 4) array of centres and radii."""
-        return np.array(self.obstacles, dtype=float).reshape(-1, OBSTACLE_STRIDE)
+        """Obstacles as an (n, 4) array of centres (at ``t = 0``) and radii."""
+        return np.array(self.obstacles, dtype=float).reshape(-1, OBSTACLE_STATIC_STRIDE)
+
+    def obstacle_states(self, t) -> np.ndarray:
+        """Obstacle rows of the planner layout at the times ``t``: ``(len(t), n, 10)``, each row centre,
+        radius, velocity and acceleration (zero for an obstacle at rest)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        base = self.obstacle_array()
+        rows = np.zeros((len(t), len(base), OBSTACLE_STRIDE))
+        rows[:, :, :OBSTACLE_STATIC_STRIDE] = base[None]
+        for i, m in enumerate(self.motions):
+            if m is not None:
+                p, v, a = m.state(base[i, :3], t)
+                rows[:, i, :3], rows[:, i, 4:7], rows[:, i, 7:10] = p, v, a
+        return rows
+
+    def plane_rows(self) -> np.ndarray:
+        """The planner's planes, ``(k, 4)``: the table's top (when ``table.plane``), then :attr:`planes`."""
+        rows = [(0.0, 0.0, 1.0, self.table.top)] if self.table is not None and self.table.plane else []
+        return np.array(rows + list(self.planes), dtype=float).reshape(-1, PLANE_STRIDE)
+
+    def box_rows(self) -> np.ndarray:
+        """The planner's boxes, ``(k, 7)``."""
+        return np.array(self.boxes, dtype=float).reshape(-1, BOX_STRIDE)
+
+    def world(self, t: float = 0.0) -> WorldInputs:
+        """The world at time ``t`` as the planner sees it (true positions, velocities and accelerations)."""
+        _, v, a = self.goal_states([t])
+        return WorldInputs(goal_velocity=v[0], goal_acceleration=a[0], obstacles=self.obstacle_states([t])[0],
+                           planes=self.plane_rows(), boxes=self.box_rows())
+
+    def counts(self) -> dict[str, int]:
+        """Objects per world family (the rows the planner gets)."""
+        return {"obstacles": len(self.obstacles), "planes": len(self.plane_rows()), "boxes": len(self.boxes)}
+
+    def check_slots(self, slots: dict[str, int], planner: str = "the planner has") -> None:
+        """Raise a :class:`ScenarioError` naming the spec field when a family of ``slots`` (family -> slots) has
+        more objects than slots."""
+        counts = self.counts()
+        for family, n_slots in slots.items():
+            if counts[family] > n_slots:
+                n, field = counts[family], SLOT_FIELDS[family]
+                raise ScenarioError(f"scenario {self.name} has {n} {family}, {planner} {n_slots} {family} slots; "
+                                    f"rebuild it with {field}: {n} (or more) in the spec")
 
     def obstacle_vector(self, max_obstacles: int) -> np.ndarray:
-        """The planner's flat obstacle input (``4 * max_obstacles``), unused slots disabled.
-
-        A planner without obstacle slots (its spec turns the obstacle leaves off) gets an empty input: the
-        obstacles are then only in the simulation.
-        """
-        if max_obstacles == 0:
-            return np.zeros(0)
-        if len(self.obstacles) > max_obstacles:
-            raise ScenarioError(f"scenario {self.name} has {len(self.obstacles)} obstacles, the planner "
-                                f"{max_obstacles} slots; rebuild it with max_obstacles >= {len(self.obstacles)}")
-        slots = np.tile(np.array(UNUSED_SLOT), (max_obstacles, 1))
-        slots[:len(self.obstacles)] = self.obstacle_array()
-        return slots.reshape(-1)
+        """The planner's flat obstacle input at ``t = 0`` (``10 * max_obstacles``), unused slots disabled."""
+        self.check_slots({"obstacles": max_obstacles})
+        return pack_slots(self.obstacle_states([0.0])[0], max_obstacles, OBSTACLE_STRIDE, UNUSED_OBSTACLE,
+                          "obstacles")
 
     def to_dict(self) -> dict[str, Any]:
         """The YAML form (see the module docstring)."""
         goal: dict[str, Any] = {"position": list(self.goal)}
         if self.direction is not None:
             goal["direction"] = list(self.direction)
+        if self.goal_path is not None:
+            goal["path"] = self.goal_path.to_dict()
+        motions = self.motions or (None,) * len(self.obstacles)
+        obstacles = []
+        for o, m in zip(self.obstacles, motions):
+            entry: dict[str, Any] = {"position": list(o[:3]), "radius": o[3]}
+            if m is not None:
+                entry["motion"] = m.to_dict()
+            obstacles.append(entry)
         d: dict[str, Any] = {"name": self.name, "duration": self.duration, "start": list(self.start), "goal": goal,
-                             "obstacles": [{"position": list(o[:3]), "radius": o[3]} for o in self.obstacles]}
+                             "obstacles": obstacles}
+        if self.planes:
+            d["planes"] = [{"normal": list(p[:3]), "offset": p[3]} for p in self.planes]
+        if self.boxes:
+            d["boxes"] = [{"center": list(b[:3]), "half_extents": list(b[3:6]), "yaw": b[6]} for b in self.boxes]
         if self.table is not None:
             d["table"] = self.table.to_dict()
         if self.seed is not None:
@@ -192,7 +336,7 @@ def robot_setup(robot: Robot) -> RobotSetup:
     """The robot's entry of :data:`ROBOT_SETUPS`, or its mid-range pose with the Panda's boxes."""
     setup = ROBOT_SETUPS.get(robot.name)
     if setup is None or len(setup.start) != robot.dof:
-        return RobotSetup(tuple(float(v) for v in robot.neutral()), _PANDA_RING, _PANDA_TABLE)
+        return RobotSetup(tuple(float(v) for v in robot.neutral()), _PANDA_RING, _PANDA_TABLE, _PANDA_SHELF)
     return setup
 
 
@@ -202,6 +346,18 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def _floats(v) -> tuple[float, ...]:
     return tuple(float(x) for x in v)
+
+
+def _yaw(psi: float) -> np.ndarray:
+    c, s = np.cos(psi), np.sin(psi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def wrist_position(robot: Robot, q) -> np.ndarray:
+    """Position of the frame of the robot's last actuated joint at ``q`` (the wrist: where the path of the
+    dynamic scenario starts)."""
+    _, p = robot.fk_function([robot.joint_names[-1]])(np.asarray(q, dtype=float))
+    return np.array(p, dtype=float).ravel()
 
 
 def ring_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION) -> Scenario:
@@ -236,24 +392,113 @@ def table_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION) 
                     duration, seed)
 
 
-BUILTIN = {"ring": ring_scenario, "table": table_scenario}
+def dynamic_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION) -> Scenario:
+    """Spheres crossing the path from the start to the goal at constant velocity (see the module docstring),
+    deterministic for ``seed``."""
+    rng = np.random.default_rng(seed)
+    setup = robot_setup(robot)
+    goal = rng.uniform(setup.ring_goal[0], setup.ring_goal[1])
+    wrist = wrist_position(robot, setup.start)
+    line = _unit(goal - wrist)
+    across = np.cross(line, [0.0, 0.0, 1.0])
+    h0 = _unit(across) if np.linalg.norm(across) > 1e-6 else np.array([0.0, 1.0, 0.0])
+    obstacles, motions = [], []
+    while len(obstacles) < DYNAMIC_SPHERES:
+        r = rng.uniform(*DYNAMIC_RADIUS_RANGE)
+        crossing = wrist + rng.uniform(*DYNAMIC_CROSSING_RANGE) * (goal - wrist)
+        h = h0 * rng.choice([-1.0, 1.0])
+        e = rng.uniform(-DYNAMIC_ELEVATION, DYNAMIC_ELEVATION)
+        u = np.cos(e) * h + np.sin(e) * np.cross(line, h)
+        speed, t_cross = rng.uniform(*DYNAMIC_SPEED_RANGE), rng.uniform(*DYNAMIC_TIME_RANGE)
+        if speed * t_cross < r + DYNAMIC_START_CLEARANCE:
+            continue
+        obstacles.append(_floats(crossing - speed * t_cross * u) + (float(r),))
+        motions.append(Linear(_floats(speed * u)))
+    return Scenario("dynamic", setup.start, _floats(goal), (1.0, 0.0, 0.0), tuple(obstacles), None, duration, seed,
+                    motions=tuple(motions))
+
+
+def shelf_boxes(front: np.ndarray, bottom: float, yaw: float) -> tuple[tuple[float, ...], ...]:
+    """The four boxes of a shelf: front-edge centre ``front`` (x, y), top of the bottom board at ``bottom``,
+    depth axis ``Rz(yaw) e_x`` (the opening faces ``-Rz(yaw) e_x``); inner opening :data:`SHELF_INNER`."""
+    depth, width, height = SHELF_INNER
+    t = SHELF_BOARD
+    R = _yaw(yaw)
+    mid = np.array([front[0], front[1], 0.0]) + R @ np.array([depth / 2, 0.0, 0.0])
+
+    def box(dy: float, z: float, half: tuple[float, float, float]) -> tuple[float, ...]:
+        c = mid + R @ np.array([0.0, dy, 0.0]) + np.array([0.0, 0.0, z])
+        return _floats(c) + _floats(half) + (float(yaw),)
+
+    board = (depth / 2, width / 2 + t, t / 2)
+    wall = (depth / 2, t / 2, height / 2)
+    return (box(0.0, bottom - t / 2, board), box(0.0, bottom + height + t / 2, board),
+            box(width / 2 + t / 2, bottom + height / 2, wall), box(-width / 2 - t / 2, bottom + height / 2, wall))
+
+
+def shelf_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION) -> Scenario:
+    """Reaching into a shelf of four boxes (see the module docstring), deterministic for ``seed``."""
+    rng = np.random.default_rng(seed)
+    setup = robot_setup(robot)
+    x, y, bottom = rng.uniform(setup.shelf[0], setup.shelf[1])
+    yaw = rng.uniform(-SHELF_YAW, SHELF_YAW)
+    axis = _yaw(yaw)[:, 0]
+    goal = np.array([x, y, bottom + SHELF_INNER[2] / 2]) + SHELF_GOAL_DEPTH * axis
+    return Scenario("shelf", setup.start, _floats(goal), _floats(axis), (), None, duration, seed,
+                    boxes=shelf_boxes(np.array([x, y]), bottom, yaw))
+
+
+def tracking_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION) -> Scenario:
+    """A goal on a seeded smooth path (see the module docstring), deterministic for ``seed``."""
+    rng = np.random.default_rng(seed)
+    setup = robot_setup(robot)
+    extent = np.array(TRACKING_EXTENT)
+    low, high = np.array(setup.ring_goal[0]) + extent, np.array(setup.ring_goal[1]) - extent
+    low = np.minimum(low, high)   # an axis the path spans fully (rounding) has one centre
+    centre = rng.uniform(low, high)
+    path = Smooth(int(seed), TRACKING_EXTENT, TRACKING_SPEED)
+    start = centre - path.midrange   # the path spans centre +- TRACKING_EXTENT
+    return Scenario("tracking", setup.start, _floats(start), (1.0, 0.0, 0.0), (), None, duration, seed,
+                    goal_path=path)
+
+
+BUILTIN = {"ring": ring_scenario, "table": table_scenario, "dynamic": dynamic_scenario, "shelf": shelf_scenario,
+           "tracking": tracking_scenario}
 
 
 def _vec(v: Any, path: str, n: int = 3) -> tuple[float, ...]:
     return validation.vector(v, path, n, error=ScenarioError)
 
 
-def _number(v: Any, path: str) -> float:
-    return validation.number(v, path, error=ScenarioError)
+def _number(v: Any, path: str, positive: bool = False) -> float:
+    return validation.number(v, path, positive=positive, error=ScenarioError)
 
 
 def _keys(d: Any, path: str, allowed: set[str], required: set[str] = frozenset()) -> dict:
     return validation.mapping(d, path, allowed, required, error=ScenarioError)
 
 
+def _entries(d: dict, key: str, limit: int, spec_field: str) -> list:
+    """The list ``d[key]`` (empty when absent), at most ``limit`` long (a planner's most slots)."""
+    raw = d.get(key)
+    if raw is None:
+        return []
+    if not isinstance(raw, list):
+        raise ScenarioError(f"{key}: expected a list, got {type(raw).__name__}")
+    if len(raw) > limit:
+        raise ScenarioError(f"{key}: {len(raw)} entries, more than the {limit} that a planner may have "
+                            f"({spec_field} is at most {limit})")
+    return raw
+
+
+def _motion(d: Any, path: str) -> Motion:
+    return motion_from_dict(d, path, error=ScenarioError)
+
+
 def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom") -> Scenario:
     """Parse and validate the YAML form of a scenario for ``robot``."""
-    d = _keys(d, "scenario", {"name", "duration", "start", "goal", "obstacles", "table", "seed"}, {"goal"})
+    d = _keys(d, "scenario", {"name", "duration", "start", "goal", "obstacles", "planes", "boxes", "table", "seed"},
+              {"goal"})
     start = d.get("start")
     if isinstance(start, dict):
         if robot.name not in start:
@@ -266,35 +511,58 @@ def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom") -> Sc
     if np.any(q < robot.q_min - 1e-9) or np.any(q > robot.q_max + 1e-9):
         raise ScenarioError(f"{start_path}: {list(start)} is outside the joint limits [{robot.q_min.tolist()}, "
                             f"{robot.q_max.tolist()}]")
-    g = _keys(d["goal"], "goal", {"position", "direction"}, {"position"})
+    g = _keys(d["goal"], "goal", {"position", "direction", "path"}, {"position"})
     direction = None
     if g.get("direction") is not None:
         dvec = np.array(_vec(g["direction"], "goal.direction"))
         if np.linalg.norm(dvec) < 1e-9:
             raise ScenarioError("goal.direction: must be a non-zero vector")
-        direction = _floats(_unit(dvec))
-    obstacles = []
-    raw = d.get("obstacles") or []
-    if not isinstance(raw, list):
-        raise ScenarioError(f"obstacles: expected a list, got {raw!r}")
-    for i, o in enumerate(raw):
-        o = _keys(o, f"obstacles[{i}]", {"position", "radius"}, {"position", "radius"})
+        # normalized; a unit vector (as save_scenario_file writes one) is kept as written, so a file round-trips
+        direction = _floats(dvec if abs(np.linalg.norm(dvec) - 1.0) <= 1e-12 else _unit(dvec))
+    goal_path = None if g.get("path") is None else _motion(g["path"], "goal.path")
+    obstacles, motions = [], []
+    for i, o in enumerate(_entries(d, "obstacles", MAX_OBSTACLES, "max_obstacles")):
+        o = _keys(o, f"obstacles[{i}]", {"position", "radius", "motion"}, {"position", "radius"})
         r = _number(o["radius"], f"obstacles[{i}].radius")
         if r <= 0:
             raise ScenarioError(f"obstacles[{i}].radius: must be > 0, got {r}")
         obstacles.append(_vec(o["position"], f"obstacles[{i}].position") + (r,))
+        motions.append(None if o.get("motion") is None else _motion(o["motion"], f"obstacles[{i}].motion"))
+    planes = []
+    for i, p in enumerate(_entries(d, "planes", MAX_PLANES, "max_planes")):
+        p = _keys(p, f"planes[{i}]", {"normal", "offset"}, {"normal", "offset"})
+        n = _vec(p["normal"], f"planes[{i}].normal")
+        if np.linalg.norm(n) < 1e-9:
+            raise ScenarioError(f"planes[{i}].normal: must be a non-zero vector (the free side is normal . p >= "
+                                f"offset), got {list(n)}")
+        planes.append(n + (_number(p["offset"], f"planes[{i}].offset"),))
+    boxes = []
+    for i, b in enumerate(_entries(d, "boxes", MAX_BOXES, "max_boxes")):
+        b = _keys(b, f"boxes[{i}]", {"center", "half_extents", "yaw"}, {"center", "half_extents"})
+        half = _vec(b["half_extents"], f"boxes[{i}].half_extents")
+        if min(half) <= 0:
+            raise ScenarioError(f"boxes[{i}].half_extents: every half extent must be > 0, got {list(half)}")
+        boxes.append(_vec(b["center"], f"boxes[{i}].center") + half
+                     + (_number(b.get("yaw", 0.0), f"boxes[{i}].yaw"),))
     table = None
     if d.get("table") is not None:
-        t = _keys(d["table"], "table", {"top", "center", "size"})
+        t = _keys(d["table"], "table", {"top", "center", "size", "plane"})
+        plane = t.get("plane", True)
+        if not isinstance(plane, bool):
+            raise ScenarioError(f"table.plane: expected true or false (whether the planner sees the table top "
+                                f"as a plane), got {plane!r}")
         table = Table(top=_number(t.get("top", 0.0), "table.top"),
                       center=_vec(t.get("center", Table.center), "table.center", 2),
-                      size=_vec(t.get("size", Table.size), "table.size"))
+                      size=_vec(t.get("size", Table.size), "table.size"), plane=plane)
         if min(table.size) <= 0:
             raise ScenarioError(f"table.size: every extent must be > 0, got {list(table.size)}")
     duration = check_duration(d.get("duration", DEFAULT_DURATION))
     seed = d.get("seed")
+    if seed is not None:
+        seed = validation.integer(seed, "seed", error=ScenarioError)
     return Scenario(str(d.get("name", default_name)), start, _vec(g["position"], "goal.position"), direction,
-                    tuple(obstacles), table, duration, None if seed is None else int(seed))
+                    tuple(obstacles), table, duration, seed, motions=tuple(motions), planes=tuple(planes),
+                    boxes=tuple(boxes), goal_path=goal_path)
 
 
 def load_scenario_file(path: str | Path, robot: Robot) -> Scenario:
@@ -302,7 +570,7 @@ def load_scenario_file(path: str | Path, robot: Robot) -> Scenario:
     p = Path(path)
     if not p.is_file():
         where = "is a folder" if p.is_dir() else "does not exist"
-        raise ScenarioError(f"scenario file {str(path)!r} {where}; use ring, table or a YAML file")
+        raise ScenarioError(f"scenario file {str(path)!r} {where}; use {', '.join(BUILTIN)} or a YAML file")
     data = validation.load_yaml_file(p, "scenario file", error=ScenarioError)
     try:
         return scenario_from_dict(data, robot, default_name=p.stem)
@@ -317,7 +585,8 @@ def save_scenario_file(path: str | Path, scenario: Scenario) -> None:
 
 def make_scenario(name_or_file: str | Path, robot: Robot, seed: int = 0,
                   duration: float | None = None) -> Scenario:
-    """``ring`` or ``table`` with ``seed``, or a YAML file; ``duration`` overrides the scenario's.
+    """A built-in scenario (:data:`BUILTIN`) with ``seed``, or a YAML file; ``duration`` overrides the
+    scenario's.
 
     Raises:
         ScenarioError: an unknown scenario, an invalid file, or a duration outside ``(0, MAX_DURATION]`` s.

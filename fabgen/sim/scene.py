@@ -18,9 +18,14 @@ kinematics walks (``Robot.full_model``), so simulated and planned kinematics agr
   boxes, spheres, cylinders, capsules); visual meshes are not loaded (the Panda's are COLLADA, which MuJoCo
   cannot read), the collision meshes are drawn instead;
 * the planner's collision spheres are sites (``sphere_sites``), used by the clearance metrics;
-* obstacles are static sphere geoms and the table a static box, so contacts are real MuJoCo contacts.
-  Robot geoms collide with obstacles and the table only (``contype``/``conaffinity`` bits); the robot's
-  self-collision is left to the planner's self-collision leaves and not simulated.
+* obstacles are sphere geoms: static ones on the world body, moving ones on mocap bodies (``mocap="true"``,
+  one per moving obstacle) whose position the episode runner sets before every physics step from the
+  obstacle's motion; planes are plane geoms (infinite half-spaces for contacts, drawn 3 m wide), boxes and the
+  table static box geoms, so contacts are real MuJoCo contacts. Robot geoms collide with obstacles, planes,
+  boxes and the table only (``contype``/``conaffinity`` bits); the robot's self-collision is left to the
+  planner's self-collision leaves and not simulated. The robot's base link is fixed to the world body, as the
+  table, planes, boxes and static obstacles are, and MuJoCo never collides geoms of one body: a base resting on
+  the table (the ``table`` scenario's, top at the base height) is no contact.
 """
 
 from __future__ import annotations
@@ -62,14 +67,17 @@ class Table:
         top: height of the table's top face [m] in the robot base frame.
         center: (x, y) of the top face's centre [m].
         size: (length x, width y, thickness) [m].
+        plane: whether the planner sees the top face, as the plane ``z >= top`` (the scenario gives it as
+            the first plane row); false: the table exists only in the simulation.
     """
 
     top: float = 0.0
     center: tuple[float, float] = (0.4, 0.0)
     size: tuple[float, float, float] = (1.6, 1.6, 0.05)
+    plane: bool = True
 
     def to_dict(self) -> dict:
-        return {"top": self.top, "center": list(self.center), "size": list(self.size)}
+        return {"top": self.top, "center": list(self.center), "size": list(self.size), "plane": self.plane}
 
 
 @dataclass
@@ -85,7 +93,9 @@ class Scene:
         sphere_sites: site ids of the spec's collision spheres that take part in obstacle avoidance.
         sphere_radii: their radii [m].
         obstacle_geoms: geom ids of the obstacles, in scenario order.
-        obstacles: (n, 4) obstacle centres and radii.
+        obstacles: (n, 4) obstacle centres (at the start) and radii.
+        obstacle_mocap: (n,) mocap index (``MjData.mocap_pos`` row) of each obstacle, -1 for a static one.
+        plane_geoms, box_geoms: geom ids of the planes and boxes, in scenario order (the table is ``table``).
         robot_geoms: boolean mask over geoms: True for the robot's collision geoms.
     """
 
@@ -99,6 +109,9 @@ class Scene:
     obstacle_geoms: np.ndarray
     obstacles: np.ndarray
     robot_geoms: np.ndarray
+    obstacle_mocap: np.ndarray
+    plane_geoms: np.ndarray
+    box_geoms: np.ndarray
 
     @property
     def dof(self) -> int:
@@ -252,16 +265,39 @@ def _add_robot(mj: mujoco.MjSpec, robot: Robot, config: ControlConfig) -> dict[s
     return links
 
 
+def _obstacle_geom(parent, name: str, radius: float, pos) -> None:
+    parent.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0], pos=list(pos),
+                    contype=OBSTACLE_CONTYPE, conaffinity=OBSTACLE_CONAFFINITY, group=OBSTACLE_GROUP,
+                    rgba=[0.9, 0.3, 0.2, 1.0])
+
+
+def _plane_placement(row) -> tuple[np.ndarray, np.ndarray]:
+    """Position and quaternion of a MuJoCo plane geom (its z axis the unit normal, through the point of the
+    plane closest to the origin) for the half-space row ``(nx, ny, nz, d)``, ``n . p >= d``."""
+    n, d = np.asarray(row[:3], dtype=float), float(row[3])
+    norm = np.linalg.norm(n)
+    if not norm > 0:
+        raise SceneError(f"plane {list(row)} has a zero normal")
+    quat = np.zeros(4)
+    mujoco.mju_quatZ2Vec(quat, n / norm)
+    return n * d / norm ** 2, quat
+
+
 def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None = None, table: Table | None = None,
-                control: ControlConfig = ControlConfig()) -> Scene:
-    """Compile the MuJoCo scene of ``robot`` (the robot of ``spec``) with sphere obstacles and a table.
+                control: ControlConfig = ControlConfig(), moving=None, planes: np.ndarray | None = None,
+                boxes: np.ndarray | None = None) -> Scene:
+    """Compile the MuJoCo scene of ``robot`` (the robot of ``spec``) with its world.
 
     Args:
         robot: the planner's robot (``load_robot_for(spec)``).
         spec: the planner spec (collision spheres, goal link and tool axis).
-        obstacles: (n, 4) array of sphere centres x, y, z and radii [m]; radius <= 0 rows are skipped.
+        obstacles: (n, 4) array of sphere centres x, y, z (at the start) and radii [m]; radius <= 0 rows are
+            skipped.
         table: an optional table.
         control: physics time step and servo gains.
+        moving: (n,) booleans, True for an obstacle that moves (a mocap body); ``None``: all static.
+        planes: (k, 4) half-spaces ``nx, ny, nz, d`` (free side ``n . p >= d``).
+        boxes: (k, 7) boxes: centre, half extents, yaw about z.
     """
     mj = mujoco.MjSpec()
     mj.modelname = f"fabgen_{spec.name}"
@@ -275,11 +311,28 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
                                group=SPHERE_GROUP, rgba=[0.2, 0.6, 1.0, 0.3])
     mj.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     obst = np.zeros((0, 4)) if obstacles is None else np.asarray(obstacles, dtype=float).reshape(-1, 4)
-    obst = obst[obst[:, 3] > 0]
-    for i, (x, y, z, r) in enumerate(obst):
-        mj.worldbody.add_geom(name=f"obstacle{i}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0],
-                              pos=[x, y, z], contype=OBSTACLE_CONTYPE, conaffinity=OBSTACLE_CONAFFINITY,
-                              group=OBSTACLE_GROUP, rgba=[0.9, 0.3, 0.2, 1.0])
+    moves = np.zeros(len(obst), dtype=bool) if moving is None else np.asarray(moving, dtype=bool).reshape(-1)
+    if len(moves) != len(obst):
+        raise SceneError(f"moving has {len(moves)} entries for {len(obst)} obstacles")
+    keep = obst[:, 3] > 0
+    obst, moves = obst[keep], moves[keep]
+    for i, ((x, y, z, r), m) in enumerate(zip(obst, moves)):
+        if m:   # a mocap body at the start position; the geom at its origin
+            body = mj.worldbody.add_body(name=f"obstacle{i}", mocap=True, pos=[x, y, z])
+            _obstacle_geom(body, f"obstacle{i}", r, (0.0, 0.0, 0.0))
+        else:
+            _obstacle_geom(mj.worldbody, f"obstacle{i}", r, (x, y, z))
+    plane_rows = np.zeros((0, 4)) if planes is None else np.asarray(planes, dtype=float).reshape(-1, 4)
+    for i, row in enumerate(plane_rows):
+        pos, quat = _plane_placement(row)
+        mj.worldbody.add_geom(name=f"plane{i}", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5, 1.5, 0.05], pos=pos,
+                              quat=quat, contype=OBSTACLE_CONTYPE, conaffinity=OBSTACLE_CONAFFINITY,
+                              group=OBSTACLE_GROUP, rgba=[0.5, 0.6, 0.7, 0.5])
+    box_rows = np.zeros((0, 7)) if boxes is None else np.asarray(boxes, dtype=float).reshape(-1, 7)
+    for i, (x, y, z, hx, hy, hz, yaw) in enumerate(box_rows):
+        mj.worldbody.add_geom(name=f"box{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, hz], pos=[x, y, z],
+                              quat=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)], contype=OBSTACLE_CONTYPE,
+                              conaffinity=OBSTACLE_CONAFFINITY, group=OBSTACLE_GROUP, rgba=[0.55, 0.4, 0.25, 1.0])
     if table is not None:
         lx, ly, th = table.size
         mj.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[lx / 2, ly / 2, th / 2],
@@ -310,4 +363,8 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
         obstacle_geoms=np.array([model.geom(f"obstacle{i}").id for i in range(len(obst))], dtype=int),
         obstacles=obst,
         robot_geoms=np.array(model.geom_contype == ROBOT_CONTYPE, dtype=bool) & (model.geom_group == ROBOT_GROUP),
+        obstacle_mocap=np.array([model.body_mocapid[model.body(f"obstacle{i}").id] if m else -1
+                                 for i, m in enumerate(moves)], dtype=int),
+        plane_geoms=np.array([model.geom(f"plane{i}").id for i in range(len(plane_rows))], dtype=int),
+        box_geoms=np.array([model.geom(f"box{i}").id for i in range(len(box_rows))], dtype=int),
     )
