@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from fabgen.sim.scenarios import BUILTIN
 from fabgen.tune.objective import DEFAULT_TEST_SEEDS, TEST_SEED_OFFSET, ObjectiveError, Weights
 
 #: exit code of a usage or input error (as the rest of fabgen)
@@ -24,7 +25,7 @@ EXIT_INTERRUPTED = 130
 
 def _add_objective_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("planner_dir", help="planner folder written by `fabgen build`")
-    p.add_argument("--scenario", default="ring", help="ring, table or a scenario YAML file [ring]")
+    p.add_argument("--scenario", default="ring", help=f"{', '.join(BUILTIN)} or a scenario YAML file [ring]")
     p.add_argument("--weights", default=None, metavar="dist=W,path=W,clear=W",
                    help="weights of the cost terms [the paper's dist=0.7,path=0.1,clear=0.2]")
     p.add_argument("--duration", type=float, default=None, metavar="S",
@@ -80,10 +81,10 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--params", nargs="+", default=["manual"], metavar="SET",
                    help="manual, random:N (N random sets from the search space) or parameter files [manual]")
     p.add_argument("--seeds", type=int, default=None,
-                   help=f"number of test episodes of ring or table [{DEFAULT_TEST_SEEDS}]; a scenario file is "
+                   help=f"number of test episodes of a built-in scenario [{DEFAULT_TEST_SEEDS}]; a scenario file is "
                         f"evaluated once")
     p.add_argument("--seed-offset", type=int, default=None,
-                   help=f"first test scenario seed of ring or table [{TEST_SEED_OFFSET}]")
+                   help=f"first test scenario seed of a built-in scenario [{TEST_SEED_OFFSET}]")
     p.add_argument("--allow-transfer", action="store_true",
                    help="use parameter files tuned for another planner (another name or spec hash), with a note "
                         "(a transfer across robots or specs)")
@@ -169,7 +170,8 @@ def run_tune(args: argparse.Namespace) -> int:
         if args.episodes > 1 and is_fixed_scenario(args.scenario):
             raise ObjectiveError(f"--episodes {args.episodes}: scenario file {args.scenario} is one fixed scenario "
                                  f"(a scenario file describes no randomization), so its {args.episodes} episodes "
-                                 f"would be identical; leave out --episodes, or tune on ring or table")
+                                 f"would be identical; leave out --episodes, or tune on a built-in scenario "
+                                 f"({', '.join(BUILTIN)})")
         recipe = EpisodeRecipe(str(planner_dir), args.scenario, args.seed, args.episodes, weights, args.duration)
         recipe.build()  # fail fast on a bad scenario or planner, before any worker starts
         manifest = load_manifest(planner_dir)

@@ -18,6 +18,7 @@ import numpy as np
 
 from fabgen.params import manual_vector
 from fabgen.params_file import read_params_file
+from fabgen.sim.scenarios import BUILTIN
 from fabgen.tune.objective import (DEFAULT_TEST_SEEDS, EPISODE_METRICS, TEST_SEED_OFFSET, EpisodeObjective,
                                    ObjectiveError, Weights, compiled_policy, episode_cost, is_fixed_scenario)
 from fabgen.tune.search_space import random_vector
@@ -108,7 +109,8 @@ def evaluation_seeds(scenario: str, n_seeds: int | None, seed_offset: int | None
     if n_seeds is not None and n_seeds != 1:
         raise ObjectiveError(f"--seeds {n_seeds}: scenario file {scenario} is one fixed scenario (a scenario file "
                              f"describes no randomization), so its {n_seeds} episodes would be identical; leave "
-                             f"out --seeds (one episode per set) or evaluate on ring or table")
+                             f"out --seeds (one episode per set) or evaluate on a built-in scenario "
+                             f"({', '.join(BUILTIN)})")
     if seed_offset is not None:
         raise ObjectiveError(f"--seed-offset: scenario file {scenario} is one fixed scenario and has no seeds; "
                              f"leave out --seed-offset")

@@ -53,7 +53,7 @@ class ObjectiveRecipe(Protocol):
 
 #: Seeds of test episodes (``fabgen evaluate``) start here, far from the tuning seeds 0, 1, 2, ...
 TEST_SEED_OFFSET = 1_000_000
-#: Test episodes of ``ring`` and ``table`` when ``fabgen evaluate --seeds`` is not given.
+#: Test episodes of a built-in scenario (ring, table, dynamic, ...) when ``fabgen evaluate --seeds`` is not given.
 DEFAULT_TEST_SEEDS = 20
 
 
@@ -129,21 +129,21 @@ def check_planner_dir(planner_dir: str | Path) -> Path:
 
 def is_fixed_scenario(scenario: str) -> bool:
     """Whether ``scenario`` is a scenario file: one fixed instance (the YAML format describes no
-    randomization, so every seed gives the same episode), unlike the seeded ``ring`` and ``table``."""
+    randomization, so every seed gives the same episode), unlike the seeded built-in scenarios."""
     from fabgen.sim.scenarios import BUILTIN
 
     return scenario not in BUILTIN
 
 
 def scenario_sha256(scenario: str) -> str | None:
-    """SHA-256 of a scenario file's bytes (``None`` for ``ring`` and ``table``): the scenario's identity, so
+    """SHA-256 of a scenario file's bytes (``None`` for a built-in scenario): the scenario's identity, so
     that a file edited in place is another objective, as a changed spec is another build."""
     if not is_fixed_scenario(scenario):
         return None
     try:
         return hashlib.sha256(Path(scenario).read_bytes()).hexdigest()
     except OSError as e:
-        raise ObjectiveError(f"scenario file {scenario}: cannot read it ({e.strerror}); use ring, table or a "
+        raise ObjectiveError(f"scenario file {scenario}: cannot read it ({e.strerror}); use a built-in scenario or a "
                              f"readable YAML file") from None
 
 
@@ -161,7 +161,7 @@ class EpisodeRecipe:
 
     Attributes:
         planner_dir: folder written by ``fabgen build``.
-        scenario: ``ring``, ``table`` or a scenario YAML file.
+        scenario: a built-in scenario (``ring``, ``table``, ``dynamic``, ``shelf``, ``tracking``) or a YAML file.
         seed: seed of the (first) scenario instance.
         episodes: 1: the fixed scenario of ``seed`` (as in the paper); K > 1: the mean over the K scenario
             instances of seeds ``seed .. seed + K - 1``.
