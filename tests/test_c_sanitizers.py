@@ -94,24 +94,30 @@ def _summary(line: str) -> dict[str, int]:
         r"fuzz_panda: seed (?P<seed>\d+), (?P<calls>\d+) calls; ok (?P<ok>\d+), contact (?P<contact>\d+), "
         r"bad_argument (?P<bad>\d+), nonfinite_input (?P<input>\d+), nonfinite_result (?P<result>\d+); "
         r"obstacle at a sphere centre (?P<centre_contact>\d+)/(?P<centre>\d+) contact, around the base "
-        r"(?P<base_contact>\d+)/(?P<base>\d+) contact; disabled-slot checks (?P<disabled>\d+); checksum (?P<checksum>[0-9a-f]{16})", line.strip())
+        r"(?P<base_contact>\d+)/(?P<base>\d+) contact, plane above the robot (?P<plane_contact>\d+)/(?P<plane>\d+) "
+        r"contact, box around the robot (?P<box_contact>\d+)/(?P<box>\d+) contact; disabled-slot checks "
+        r"(?P<disabled>\d+), NULL-default checks (?P<defaults>\d+); checksum (?P<checksum>[0-9a-f]{16})", line.strip())
     assert m, line
     return {k: (int(v, 16) if k == "checksum" else int(v)) for k, v in m.groupdict().items()}
 
 
 def test_fuzzed_c_api_keeps_its_contract_under_sanitizers(fuzzer):
-    """Random states, NaN/inf/1e300/denormals, every NULL argument, bad counts, penetration and disabled slots:
-    no sanitizer report, no contract violation (the fuzzer checks every call), every case exercised."""
+    """Random states of the dynamic world (moving obstacles, planes, boxes, a moving goal), NaN/inf/1e300/denormals
+    in every input, every NULL argument, bad counts of every family, penetration of each kind and disabled slots
+    of each family: no sanitizer report, no contract violation (the fuzzer checks every call), every case
+    exercised."""
     p = _fuzz(fuzzer, FUZZ_SEED, FUZZ_CALLS)
     assert p.returncode == 0 and p.stderr == "", f"exit {p.returncode}\n{p.stdout}\n{p.stderr}"
     s = _summary(p.stdout)
     assert s["seed"] == FUZZ_SEED and s["calls"] >= FUZZ_CALLS
     # every status the header documents was produced, and every kind of case ran
-    for key in ("ok", "contact", "bad", "input", "result", "centre", "base", "disabled"):
+    for key in ("ok", "contact", "bad", "input", "result", "centre", "base", "plane", "box", "disabled", "defaults"):
         assert s[key] > 0, (key, p.stdout)
     # a sphere of radius 1 around the Panda's base swallows its elbow sphere in every configuration (the
-    # fuzzer itself requires contact of an obstacle centred on the hand sphere)
+    # fuzzer itself requires contact of an obstacle centred on the hand sphere, of a plane above the robot and
+    # of a box around it)
     assert s["base_contact"] == s["base"] and s["centre_contact"] == s["centre"]
+    assert s["plane_contact"] == s["plane"] and s["box_contact"] == s["box"]
 
 
 def test_fuzzer_is_deterministic_per_seed(fuzzer):
@@ -122,22 +128,40 @@ def test_fuzzer_is_deterministic_per_seed(fuzzer):
     assert first["checksum"] != other["checksum"]
 
 
-def test_sanitized_planner_reports_a_short_input_array(fuzzer):
-    """The control: the planner objects are instrumented, so a q array one double short (what the fuzzer's
-    exact-length heap blocks would expose) is a heap-buffer-overflow report and an abort."""
+#: a C program calling panda_compute with one array one double short: (declarations, the call's arguments)
+SHORT_ARRAYS = {
+    "q": ("double *q = calloc(PANDA_DOF - 1, sizeof(double)), *x = q;",
+          "panda_compute(q, qdot, goal, NULL, NULL, qddot)"),
+    "obstacles": ("double q[PANDA_DOF] = {0}, *x = calloc(2 * PANDA_OBSTACLE_STRIDE - 1, sizeof(double));\n"
+                  "    panda_world w = {0};\n    w.obstacles = x;\n    w.n_obstacles = 2;",
+                  "panda_compute(q, qdot, goal, &w, NULL, qddot)"),
+    "boxes": ("double q[PANDA_DOF] = {0}, *x = calloc(PANDA_BOX_STRIDE - 1, sizeof(double));\n"
+              "    panda_world w = {0};\n    w.boxes = x;\n    w.n_boxes = 1;",
+              "panda_compute(q, qdot, goal, &w, NULL, qddot)"),
+    "goal_velocity": ("double q[PANDA_DOF] = {0}, *x = calloc(PANDA_GOAL_MOTION_SIZE - 1, sizeof(double));\n"
+                      "    panda_world w = {0};\n    w.goal_velocity = x;",
+                      "panda_compute(q, qdot, goal, &w, NULL, qddot)"),
+}
+
+
+@pytest.mark.parametrize("array", list(SHORT_ARRAYS))
+def test_sanitized_planner_reports_a_short_input_array(fuzzer, array):
+    """The control: the planner objects are instrumented, so an input array one double short (what the
+    fuzzer's exact-length heap blocks would expose), q or an array of the world, is a heap-buffer-overflow report
+    and an abort."""
     d = fuzzer.parent
-    src = d / "short_q.c"
+    src = d / f"short_{array}.c"
+    decl, call = SHORT_ARRAYS[array]
     src.write_text('#include <stdlib.h>\n#include "panda.h"\nint main(void) {\n'
-                   "    double *q = calloc(PANDA_DOF - 1, sizeof(double));\n"
+                   f"    {decl}\n"
                    "    double qdot[PANDA_DOF] = {0}, goal[PANDA_GOAL_SIZE] = {0}, qddot[PANDA_DOF];\n"
-                   "    int status = panda_compute(q, qdot, goal, NULL, 0, NULL, qddot);\n"
-                   "    free(q);\n    return status == PANDA_OK ? 0 : 3;\n}\n")
+                   f"    int status = {call};\n"
+                   "    free(x);\n    return status == PANDA_OK ? 0 : 3;\n}\n")
     planner = _build.build("panda")
-    exe = d / "short_q"
+    exe = d / f"short_{array}"
     p = _compile(["-std=c99", "-g", *SANITIZE, f"-I{planner.dir}", "-o", str(exe), str(src),
                   str(d / "panda.o"), str(d / "panda_tree.o"), "-lm"], d)
     assert p.returncode == 0, p.stderr
     run = subprocess.run([str(exe)], capture_output=True, text=True, env={**os.environ, **SANITIZER_ENV})
     assert run.returncode != 0
     assert "heap-buffer-overflow" in run.stderr and "panda_compute" in run.stderr, run.stderr
-
