@@ -1,10 +1,13 @@
 """Benchmark of the MuJoCo harness: wall time of one 600-step (30 s) Panda episode, split into planner and physics.
 
-The compiled Panda planner (10 obstacle slots, manual parameters) runs the reaching-in-ring and -on-table
-scenarios (seed 0) through :class:`fabgen.sim.episode.Simulator`; the scene is compiled once and each
-repetition resets it. ``planner`` is the sum of the timed policy calls, ``physics`` the time of the same
-episode's ``mj_step`` calls replayed alone (same controls, so the same contacts), ``loop`` the rest (state
-copies, commands, contact checks). Target: at most 0.15 s per ring episode.
+The compiled Panda planner (the shipped spec: 10 sphere, 1 plane and 4 box slots, manual parameters) runs the
+reaching-in-ring and -on-table scenarios and the dynamic world's ``dynamic`` (two spheres crossing the path, mocap
+bodies moved every physics step, the planner given their velocity and acceleration) (seed 0) through
+:class:`fabgen.sim.episode.Simulator`; the scene is compiled once and each repetition resets it. ``planner`` is
+the sum of the timed policy calls, ``physics`` the time of the same episode's ``mj_step`` calls replayed alone
+(same controls and mocap positions, so the same contacts), ``loop`` the rest (state copies, commands, mocap
+updates, contact checks). ``ratio`` is each episode's time over the ring episode's of the same run. Target: at
+most 0.15 s per ring episode.
 
     python benchmarks/bench_sim.py
 """
@@ -29,18 +32,24 @@ from fabgen.spec import load_robot_for
 
 REPEATS = 20
 TARGET_S = 0.15
+SCENARIOS = ("ring", "table", "dynamic")
 
 
 def physics_time(sim: Simulator, result) -> float:
     """Wall time of the episode's physics steps alone: the recorded commands replayed from the start state."""
     m, d = sim.model, sim.data
-    nsub, dt = sim.control.substeps, sim.control.dt
+    nsub, dt, mocap = sim.control.substeps, sim.control.dt, sim.mocap_trajectory
     sim.reset()
     ctrl = d.ctrl
     t0 = time.perf_counter()
     for k in range(len(result.qddot)):
         velocity_command(result.qdot[k], result.qddot[k], dt, ctrl)
-        mujoco.mj_step(m, d, nstep=nsub)
+        if mocap is None:
+            mujoco.mj_step(m, d, nstep=nsub)
+            continue
+        for j in range(nsub):   # the moving obstacles, as the episode moves them
+            d.mocap_pos[:] = mocap[k * nsub + j]
+            mujoco.mj_step(m, d)
     return time.perf_counter() - t0
 
 
@@ -67,14 +76,16 @@ def measure(policy: PlannerPolicy, scenario: str) -> dict:
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         policy = PlannerPolicy(build_planner("panda", Path(tmp) / "panda").dir)
-        rows = [measure(policy, s) for s in ("ring", "table")]
+        rows = [measure(policy, s) for s in SCENARIOS]
+    ring = rows[0]
+    for r in rows:
+        r["ratio_to_ring"] = r["episode_s"] / ring["episode_s"]
     print(f"{'scenario':>8} {'steps':>5} {'episode [s]':>11} {'min [s]':>8} {'planner [s]':>11} {'physics [s]':>11} "
-          f"{'loop [s]':>8} {'planner/step [us]':>17} {'mj_step [us]':>12}")
+          f"{'loop [s]':>8} {'planner/step [us]':>17} {'mj_step [us]':>12} {'ratio':>6}")
     for r in rows:
         print(f"{r['scenario']:>8} {r['steps']:>5} {r['episode_s']:>11.4f} {r['episode_min_s']:>8.4f} "
               f"{r['planner_s']:>11.4f} {r['physics_s']:>11.4f} {r['loop_s']:>8.4f} {r['planner_step_us']:>17.1f} "
-              f"{r['mj_step_us']:>12.2f}")
-    ring = rows[0]
+              f"{r['mj_step_us']:>12.2f} {r['ratio_to_ring']:>6.2f}")
     targets = {"ring_episode_s": ring["episode_s"], "target_s": TARGET_S, "pass": ring["episode_s"] <= TARGET_S}
     print(f"ring episode {ring['episode_s']:.4f} s (median of {REPEATS}; target <= {TARGET_S} s); physics step "
           f"{ring['timestep_s'] * 1e3:g} ms, {ring['substeps']} per control step")
