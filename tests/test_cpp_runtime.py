@@ -1,5 +1,6 @@
 """cpp_runtime: the C++ wrapper compiles cleanly, the CMake project links a generated planner (both
-add_subdirectory and find_package), the example controller reaches its goal around an obstacle, ctest passes,
+add_subdirectory and find_package), the example controller reaches its goal around a moving obstacle above a
+floor plane and tracks a moving goal given its velocity, ctest passes,
 and a project outside the repository links the fabgen::runtime target (installed, from the build tree, or by
 add_subdirectory)."""
 
@@ -37,10 +38,16 @@ def _run(cmd: list[str], cwd: Path | None = None) -> str:
 @needs_toolchain
 def test_wrapper_and_traits_compile_with_werror(panda, tmp_path):
     tu = tmp_path / "tu.cpp"
-    tu.write_text('#include <fabgen/planner.hpp>\n#include "panda_traits.hpp"\n'
+    tu.write_text('#include <fabgen/planner.hpp>\n#include <vector>\n#include "panda_traits.hpp"\n'
                   "int main() {\n  const fabgen::Planner<fabgen_planners::panda> p;\n"
                   "  fabgen::Planner<fabgen_planners::panda>::Joints q{}, qd{};\n"
-                  "  return p.step(q, qd, p.forward_kinematics(q)).ok() ? 0 : 1;\n}\n")
+                  "  const std::vector<fabgen::Obstacle> o{{0.5, 0.0, 0.4, 0.05, 0.0, -0.1, 0.0}};\n"
+                  "  const std::array<fabgen::Plane, 1> pl{{{0.0, 0.0, 1.0, 0.0}}};\n"
+                  "  const fabgen::Box b[1] = {{0.5, 0.3, 0.2, 0.1, 0.1, 0.1, 0.3}};\n"
+                  "  fabgen::World w;\n  w.goal_velocity = {0.05, 0.0, 0.0};\n  w.set_obstacles(o).set_planes(pl);\n"
+                  "  w.boxes = b;\n  w.n_boxes = 1;\n"
+                  "  return p.step(q, qd, p.forward_kinematics(q), w).ok() &&\n"
+                  "         p.step(q, qd, p.forward_kinematics(q)).ok() ? 0 : 1;\n}\n")
     _run([CXX, "-std=c++17", "-Wall", "-Wextra", "-Werror", "-pedantic", f"-I{CPP_RUNTIME / 'include'}",
           f"-I{panda.dir}", "-fsyntax-only", str(tu)])
     # the C header alone, compiled as C++
@@ -63,11 +70,19 @@ def test_cmake_project_builds_and_ctest_passes(panda, tmp_path):
     # ctest also builds and runs the outside consumer project both ways (add_subdirectory, find_package)
     for name in ("reach_around_obstacle", "planner_wrapper", "consumer_add_subdirectory", "consumer_find_package"):
         assert re.search(rf"Test +#\d+: {name} \.+ +Passed", out), (name, out)
-    # the example on its own: the goal is reached with the obstacle present
+    # the example on its own: the goal is reached with the moving obstacle and the floor present, and the
+    # moving goal is tracked when the planner is told its velocity (and lags behind when it is not)
     example = _run([str(build / "reach_around_obstacle")])
+    assert re.search(r"obstacle: radius 0\.05 m, velocity \(-?[0-9.]+, -?[0-9.]+, 0\) m/s", example), example
+    assert "floor: the plane z = " in example
     m = re.search(r"with obstacle: reached after \d+ steps .* error ([0-9.]+) m", example)
     assert m, example
     assert float(m.group(1)) < 0.02
+    m = re.search(r"moving goal \(velocity .* m/s for 2\.0 s\): lag ([0-9.]+) m with its velocity, ([0-9.]+) m without",
+                  example)
+    assert m, example
+    told, blind = float(m.group(1)), float(m.group(2))
+    assert told < 0.01 and blind > 2 * told, example
     # it fails (exit code 1) when it cannot reach the goal in time
     p = subprocess.run([str(build / "reach_around_obstacle"), "--steps", "20"], capture_output=True, text=True)
     assert p.returncode == 1 and "NOT reached" in p.stdout
@@ -102,14 +117,17 @@ def _consumer_step(consumer_build: Path) -> tuple[int, np.ndarray]:
 
 
 def _python_step(panda) -> np.ndarray:
-    """The consumer's step (middle of the joint ranges, at rest, goal 10 cm along x) through the Python wrapper."""
+    """The consumer's step (middle of the joint ranges, at rest, goal 10 cm along x moving along y, a rising
+    obstacle below the end effector, a floor) through the Python wrapper."""
     planner = Planner(panda.dir)
     joints = planner.manifest["joints"]
     q = np.array([0.5 * (j["lower"] + j["upper"]) if j["lower"] is not None and j["upper"] is not None else 0.0
                   for j in joints])
     goal = planner.forward_kinematics(q)
+    obstacle = np.array([[*goal[:3] - [0.0, 0.0, 0.3], 0.05, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0]])
     goal[0] += 0.1
-    return planner.compute(q, np.zeros(len(joints)), goal)
+    return planner.compute(q, np.zeros(len(joints)), goal, obstacle, goal_velocity=np.array([0.0, 0.05, 0.0]),
+                           planes=np.array([[0.0, 0.0, 1.0, -1.0]]))
 
 
 def _build_consumer(tmp_path: Path, panda, name: str, *defs: str) -> Path:

@@ -1,9 +1,11 @@
-// Tests of the C++ wrapper and of the C library it wraps, run by ctest: status codes, exceptions, parameters
-// by name, and 8 threads calling one planner giving exactly the serial results.
+// Tests of the C++ wrapper and of the C library it wraps, run by ctest: status codes, exceptions, the world
+// (moving obstacles, planes, boxes, the goal's motion) passed through fabgen::World as the C API gets it,
+// parameters by name, and 8 threads calling one planner giving exactly the serial results.
 #include <fabgen/planner.hpp>
 
 #include FABGEN_PLANNER_TRAITS_HEADER
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -64,6 +66,76 @@ int main() {
     check(planner.step(q, qdot, goal, many).status == fabgen::Status::bad_argument,
           "n_obstacles > max_obstacles -> bad_argument");
 
+    // too many planes or boxes -> bad argument, qddot 0
+    std::vector<fabgen::Plane> planes(static_cast<std::size_t>(PlannerT::max_planes) + 1, {0, 0, 1, -1});
+    std::vector<fabgen::Box> boxes(static_cast<std::size_t>(PlannerT::max_boxes) + 1, {0, 0, -5, 0.1, 0.1, 0.1, 0});
+    fabgen::World crowded;
+    crowded.set_planes(planes);
+    r = planner.step(q, qdot, goal, crowded);
+    check(r.status == fabgen::Status::bad_argument && r.qddot == PlannerT::Joints{}, "n_planes > max_planes -> bad_argument");
+    crowded = fabgen::World{};
+    crowded.set_boxes(boxes);
+    check(planner.step(q, qdot, goal, crowded).status == fabgen::Status::bad_argument,
+          "n_boxes > max_boxes -> bad_argument");
+    threw = false;
+    try {
+        planner.compute(q, qdot, goal, crowded);
+    } catch (const fabgen::PlannerError& e) {
+        threw = e.status() == fabgen::Status::bad_argument;
+    }
+    check(threw, "compute(world) throws PlannerError(bad_argument)");
+
+    // the world reaches the C API as it is: the wrapper's step equals the C call on the same arrays
+    {
+        const std::vector<fabgen::Obstacle> moving{{0.4, 0.2, 0.5, 0.08, 0.0, -0.2, 0.05, 0.0, 0.5, 0.0}};
+        const std::vector<fabgen::Plane> floor{{0.0, 0.1, 1.0, -0.2}};
+        const std::vector<fabgen::Box> shelf{{0.5, -0.3, 0.3, 0.1, 0.2, 0.02, 0.4}};
+        fabgen::World world;
+        world.goal_velocity = {0.05, -0.02, 0.0};
+        world.goal_acceleration = {0.0, 0.1, 0.0};
+        world.set_obstacles(PlannerT::max_obstacles > 0 ? moving : std::vector<fabgen::Obstacle>{});
+        if (PlannerT::max_planes > 0) world.set_planes(floor);
+        if (PlannerT::max_boxes > 0) world.set_boxes(shelf);
+        PlannerT::Joints qd{};
+        for (int i = 0; i < PlannerT::dof; ++i) qd[i] = 0.2 * std::sin(1.0 + i);
+        const PlannerT::Result wrapped = planner.step(q, qd, goal, world);
+        T::world_type c_world{};
+        c_world.goal_velocity = world.goal_velocity.data();
+        c_world.goal_acceleration = world.goal_acceleration.data();
+        c_world.obstacles = reinterpret_cast<const double*>(world.obstacles);
+        c_world.n_obstacles = static_cast<int>(world.n_obstacles);
+        c_world.planes = reinterpret_cast<const double*>(world.planes);
+        c_world.n_planes = static_cast<int>(world.n_planes);
+        c_world.boxes = reinterpret_cast<const double*>(world.boxes);
+        c_world.n_boxes = static_cast<int>(world.n_boxes);
+        PlannerT::Joints direct{};
+        const int s = T::compute(q.data(), qd.data(), goal.data(), &c_world, T::manual_params.data(), direct.data());
+        check(s == static_cast<int>(wrapped.status) && direct == wrapped.qddot, "step(world) is the C compute");
+        // the goal's motion and a moving obstacle change the step; a World of nothing is the plain step
+        check(planner.step(q, qd, goal, fabgen::World{}).qddot == planner.step(q, qd, goal).qddot,
+              "an empty World is the plain step");
+        fabgen::World still = world;
+        still.goal_velocity = {};
+        still.goal_acceleration = {};
+        check(planner.step(q, qd, goal, still).qddot != wrapped.qddot, "the goal's motion changes qddot");
+    }
+
+    if (PlannerT::max_planes > 0) {
+        // a plane above the robot (free side z >= 10) -> contact, qddot finite
+        const std::vector<fabgen::Plane> above{{0.0, 0.0, 1.0, 10.0}};
+        fabgen::World world;
+        world.set_planes(above);
+        r = planner.step(q, qdot, goal, world);
+        check(r.status == fabgen::Status::contact && r.diagnostics.contact, "plane above the robot -> contact");
+    }
+    if (PlannerT::max_boxes > 0) {
+        const std::vector<fabgen::Box> around{{0.0, 0.0, 0.0, 3.0, 3.0, 3.0, 0.3}};
+        fabgen::World world;
+        world.set_boxes(around);
+        r = planner.step(q, qdot, goal, world);
+        check(r.status == fabgen::Status::contact && r.diagnostics.contact, "box around the robot -> contact");
+    }
+
     if (PlannerT::max_obstacles > 0) {
         // an obstacle centred on the end effector's collision sphere -> contact, qddot still filled and finite
         const std::vector<fabgen::Obstacle> hit{{goal[0], goal[1], goal[2], 0.1}};
@@ -73,6 +145,15 @@ int main() {
         finite = true;
         for (double v : r.qddot) finite = finite && std::isfinite(v);
         check(finite, "qddot in contact is finite");
+        // at rest, a sphere moving towards the hand pushes it away; the same sphere at rest barely does
+        const std::vector<fabgen::Obstacle> near{{goal[0], goal[1], goal[2] - 0.3, 0.05}};
+        std::vector<fabgen::Obstacle> approaching = near;
+        approaching[0].vz = 0.3;
+        const PlannerT::Joints at_rest = planner.step(at_goal, qdot, goal, near).qddot;
+        const PlannerT::Joints pushed = planner.step(at_goal, qdot, goal, approaching).qddot;
+        double change = 0;
+        for (int i = 0; i < PlannerT::dof; ++i) change = std::max(change, std::fabs(pushed[i] - at_rest[i]));
+        check(change > 1e-3, "a moving obstacle changes qddot of a robot at rest");
     }
 
     // parameters by name

@@ -8,13 +8,21 @@
 //
 //     fabgen::Planner<fabgen_planners::panda> planner;                 // manual parameters
 //     fabgen::Planner<fabgen_planners::panda>::Joints q{}, qdot{};
-//     std::array<fabgen::Obstacle, 1> obstacles{{{0.5, 0.0, 0.4, 0.05}}};
+//     std::array<fabgen::Obstacle, 1> obstacles{{{0.5, 0.0, 0.4, 0.05}}};   // x, y, z, radius: at rest
 //     auto qddot = planner.compute(q, qdot, goal, obstacles);         // throws fabgen::PlannerError
 //     auto r = planner.step(q, qdot, goal, obstacles);                // never throws: r.status, r.qddot
 //
-// Fixed-size std::array types for every vector; obstacles as any contiguous container of fabgen::Obstacle
-// (std::array, std::vector, a C array via pointer + count). No allocation, no global state: a const Planner
-// can be used from many threads at once.
+//     std::vector<fabgen::Obstacle> moving{{0.5, 0.0, 0.4, 0.05, 0.0, -0.1, 0.0}};  // + velocity [m/s]
+//     std::array<fabgen::Plane, 1> table{{{0.0, 0.0, 1.0, 0.0}}};     // free side n . p >= d: above z = 0
+//     fabgen::World world;
+//     world.goal_velocity = {0.05, 0.0, 0.0};                         // the goal moves at 5 cm/s along x
+//     world.set_obstacles(moving).set_planes(table);
+//     r = planner.step(q, qdot, goal, world);
+//
+// Fixed-size std::array types for every vector; the world's families as any contiguous containers of
+// fabgen::Obstacle, fabgen::Plane and fabgen::Box (std::array, std::vector, a C array via pointer + count),
+// viewed, not copied, by fabgen::World. No allocation, no global state: a const Planner can be used from many
+// threads at once.
 #ifndef FABGEN_PLANNER_HPP
 #define FABGEN_PLANNER_HPP
 
@@ -31,18 +39,74 @@ namespace fabgen {
 /// Status codes of the generated C API (the same values in every planner; checked against its traits).
 enum class Status : int {
     ok = 0,
-    bad_argument = -1,      ///< a null pointer, or n_obstacles outside [0, max_obstacles]
+    bad_argument = -1,      ///< a null pointer, or more obstacles, planes or boxes than the planner has slots
     nonfinite_input = -2,   ///< NaN or infinity in an input; qddot is 0
     nonfinite_result = -3,  ///< the planner produced NaN or infinity; qddot is 0
-    contact = -4,           ///< a collision sphere penetrates an obstacle; qddot is still filled
+    contact = -4,           ///< a collision sphere penetrates an obstacle, a plane, a box or another sphere;
+                            ///< qddot is still filled
 };
 
-/// A sphere obstacle: centre [m] and radius [m] (radius <= 0 disables the slot).
+/// A point in or a vector of the robot base frame.
+using Vec3 = std::array<double, 3>;
+
+/// A sphere obstacle: centre [m], radius [m] (radius <= 0 disables the slot), and the centre's velocity
+/// [m/s] and acceleration [m/s^2]: {x, y, z, radius} is an obstacle at rest.
 struct Obstacle {
-    double x, y, z, radius;
+    double x = 0, y = 0, z = 0, radius = 0;
+    double vx = 0, vy = 0, vz = 0;
+    double ax = 0, ay = 0, az = 0;
 };
-static_assert(sizeof(Obstacle) == 4 * sizeof(double) && std::is_standard_layout<Obstacle>::value,
-              "fabgen::Obstacle must be layout-compatible with 4 doubles");
+static_assert(sizeof(Obstacle) == 10 * sizeof(double) && std::is_standard_layout<Obstacle>::value,
+              "fabgen::Obstacle must be layout-compatible with an obstacle slot of 10 doubles");
+
+/// A half-space: the free side is n . p >= d (any non-zero length of n; a zero normal disables the slot).
+struct Plane {
+    double nx = 0, ny = 0, nz = 0, d = 0;
+};
+static_assert(sizeof(Plane) == 4 * sizeof(double) && std::is_standard_layout<Plane>::value,
+              "fabgen::Plane must be layout-compatible with a plane slot of 4 doubles");
+
+/// A box: centre [m], half extents [m] along its own axes (one <= 0 disables the slot), and the yaw [rad] of
+/// those axes about the base z axis.
+struct Box {
+    double x = 0, y = 0, z = 0, hx = 0, hy = 0, hz = 0, yaw = 0;
+};
+static_assert(sizeof(Box) == 7 * sizeof(double) && std::is_standard_layout<Box>::value,
+              "fabgen::Box must be layout-compatible with a box slot of 7 doubles");
+
+/// What the planner sees besides the robot and the goal: the goal's motion and views of contiguous arrays of
+/// obstacles, planes and boxes (not copied: they must outlive the calls that use the World). A default World
+/// is the goal at rest in an empty world.
+struct World {
+    Vec3 goal_velocity{};      ///< velocity of the goal position [m/s] (zero: at rest)
+    Vec3 goal_acceleration{};  ///< acceleration of the goal position [m/s^2]
+    const Obstacle* obstacles = nullptr;
+    std::size_t n_obstacles = 0;
+    const Plane* planes = nullptr;
+    std::size_t n_planes = 0;
+    const Box* boxes = nullptr;
+    std::size_t n_boxes = 0;
+
+    /// View a contiguous container (std::array, std::vector, ...) of each family.
+    template <class Container>
+    World& set_obstacles(const Container& c) noexcept {
+        obstacles = c.data();
+        n_obstacles = c.size();
+        return *this;
+    }
+    template <class Container>
+    World& set_planes(const Container& c) noexcept {
+        planes = c.data();
+        n_planes = c.size();
+        return *this;
+    }
+    template <class Container>
+    World& set_boxes(const Container& c) noexcept {
+        boxes = c.data();
+        n_boxes = c.size();
+        return *this;
+    }
+};
 
 /// Thrown by the throwing calls on a negative status.
 class PlannerError : public std::runtime_error {
@@ -57,7 +121,8 @@ private:
 /// Diagnostics of one step.
 struct Diagnostics {
     bool contact = false;      ///< a collision sphere penetrates an obstacle or another sphere
-    double min_distance = 0;   ///< smallest leaf distance x = |p - o| / (r_o + r_i) - 1 (1e6 with no leaf)
+    double min_distance = 0;   ///< smallest leaf distance (spheres: x = |p - o| / (r_o + r_i) - 1; planes and boxes:
+                               ///< x = d / r_i - 1; 1e6 with no leaf)
     double alpha_ex = 0;       ///< speed-control energization coefficient
     double alpha_le = 0;       ///< energization coefficient of the system Lagrangian
     double beta = 0;           ///< damping coefficient
@@ -68,10 +133,15 @@ class Planner {
 public:
     static constexpr int dof = Traits::dof;
     static constexpr int max_obstacles = Traits::max_obstacles;
+    static constexpr int max_planes = Traits::max_planes;
+    static constexpr int max_boxes = Traits::max_boxes;
     static constexpr int goal_size = Traits::goal_size;
     static constexpr int n_params = Traits::n_params;
 
-    static_assert(Traits::obstacle_stride == 4, "fabgen::Obstacle holds 4 doubles per slot");
+    static_assert(Traits::obstacle_stride == 10, "fabgen::Obstacle holds 10 doubles per slot");
+    static_assert(Traits::plane_stride == 4, "fabgen::Plane holds 4 doubles per slot");
+    static_assert(Traits::box_stride == 7, "fabgen::Box holds 7 doubles per slot");
+    static_assert(Traits::goal_motion_size == 3, "fabgen::World holds 3 doubles of goal velocity and acceleration");
     static_assert(Traits::status_ok == static_cast<int>(Status::ok) &&
                       Traits::status_bad_argument == static_cast<int>(Status::bad_argument) &&
                       Traits::status_nonfinite_input == static_cast<int>(Status::nonfinite_input) &&
@@ -113,18 +183,33 @@ public:
                                     "; valid names: " + valid);
     }
 
-    /// One step, never throws. `obstacles` points to `n_obstacles` slots (may be null when 0).
-    Result step(const Joints& q, const Joints& qdot, const Goal& goal, const Obstacle* obstacles,
-                std::size_t n_obstacles) const noexcept {
+    /// One step in a world, never throws (more obstacles, planes or boxes than slots: Status::bad_argument).
+    Result step(const Joints& q, const Joints& qdot, const Goal& goal, const World& world) const noexcept {
         Result r;
+        typename Traits::world_type w{};
+        w.goal_velocity = world.goal_velocity.data();
+        w.goal_acceleration = world.goal_acceleration.data();
+        w.obstacles = reinterpret_cast<const double*>(world.obstacles);
+        w.n_obstacles = count(world.n_obstacles);
+        w.planes = reinterpret_cast<const double*>(world.planes);
+        w.n_planes = count(world.n_planes);
+        w.boxes = reinterpret_cast<const double*>(world.boxes);
+        w.n_boxes = count(world.n_boxes);
         typename Traits::diagnostics_type d{};
-        const int n = n_obstacles > static_cast<std::size_t>(INT_MAX) ? -1 : static_cast<int>(n_obstacles);
-        const int s = Traits::compute_ex(q.data(), qdot.data(), goal.data(),
-                                         reinterpret_cast<const double*>(obstacles), n, params_.data(),
-                                         r.qddot.data(), &d);
+        const int s = Traits::compute_ex(q.data(), qdot.data(), goal.data(), &w, params_.data(), r.qddot.data(), &d);
         r.status = static_cast<Status>(s);
         r.diagnostics = Diagnostics{d.contact > 0.5, d.min_distance, d.alpha_ex, d.alpha_le, d.beta};
         return r;
+    }
+
+    /// One step with obstacles only (goal at rest), never throws. `obstacles` points to `n_obstacles` slots
+    /// (may be null when 0).
+    Result step(const Joints& q, const Joints& qdot, const Goal& goal, const Obstacle* obstacles,
+                std::size_t n_obstacles) const noexcept {
+        World world;
+        world.obstacles = obstacles;
+        world.n_obstacles = n_obstacles;
+        return step(q, qdot, goal, world);
     }
 
     /// One step with a contiguous container of Obstacle (std::array, std::vector, ...).
@@ -133,13 +218,18 @@ public:
         return step(q, qdot, goal, obstacles.data(), obstacles.size());
     }
 
-    /// One step without obstacles.
+    /// One step without obstacles, planes or boxes, the goal at rest.
     Result step(const Joints& q, const Joints& qdot, const Goal& goal) const noexcept {
-        return step(q, qdot, goal, nullptr, 0);
+        return step(q, qdot, goal, World{});
     }
 
     /// Joint accelerations; throws PlannerError on any negative status (contact included: use step() to
     /// apply the planner's output in contact).
+    Joints compute(const Joints& q, const Joints& qdot, const Goal& goal, const World& world) const {
+        Result r = step(q, qdot, goal, world);
+        if (!r.ok()) throw error(r.status);
+        return r.qddot;
+    }
     Joints compute(const Joints& q, const Joints& qdot, const Goal& goal, const Obstacle* obstacles,
                    std::size_t n_obstacles) const {
         Result r = step(q, qdot, goal, obstacles, n_obstacles);
@@ -173,6 +263,11 @@ public:
     }
 
 private:
+    /// A count for the C API: out of the int range is -1, which the library refuses (bad_argument).
+    static int count(std::size_t n) noexcept {
+        return n > static_cast<std::size_t>(INT_MAX) ? -1 : static_cast<int>(n);
+    }
+
     Params params_;
 };
 

@@ -1,14 +1,17 @@
 // consumer: one planner step from a project outside fabgen (see CMakeLists.txt next to this file).
 //
-// At the middle of the joint ranges, at rest, with the goal 10 cm along x from the end effector and no
-// obstacle, it prints the status and qddot (17 significant digits) on one line, and exits 0 when the step is
-// ok. tests/test_cpp_runtime.py compares the numbers with the Python wrapper's on the same inputs.
+// At the middle of the joint ranges, at rest, with the goal 10 cm along x from the end effector and moving
+// along y at 5 cm/s, an obstacle 30 cm below the end effector rising at 0.2 m/s and a floor 1 m below the
+// base (each where the planner has slots), it prints the status and qddot (17 significant digits) on one line,
+// and exits 0 when the step is ok. tests/test_cpp_runtime.py compares the numbers with the Python wrapper's on
+// the same inputs.
 #include <fabgen/planner.hpp>
 
 #include FABGEN_PLANNER_TRAITS_HEADER
 
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 int main() {
     using Traits = FABGEN_PLANNER_TRAITS;
@@ -20,8 +23,14 @@ int main() {
         q[i] = std::isfinite(lo) && std::isfinite(hi) ? 0.5 * (lo + hi) : 0.0;
     }
     PlannerT::Goal goal = planner.forward_kinematics(q);
+    const std::vector<fabgen::Obstacle> obstacles{{goal[0], goal[1], goal[2] - 0.3, 0.05, 0.0, 0.0, 0.2}};
+    const std::vector<fabgen::Plane> floor{{0.0, 0.0, 1.0, -1.0}};
     goal[0] += 0.1;
-    const PlannerT::Result r = planner.step(q, qdot, goal);
+    fabgen::World world;
+    world.goal_velocity = {0.0, 0.05, 0.0};
+    if (PlannerT::max_obstacles > 0) world.set_obstacles(obstacles);
+    if (PlannerT::max_planes > 0) world.set_planes(floor);
+    const PlannerT::Result r = planner.step(q, qdot, goal, world);
     std::printf("status %d qddot", static_cast<int>(r.status));
     for (double a : r.qddot) std::printf(" %.17g", a);
     std::printf("\n");
