@@ -1,20 +1,32 @@
 """Benchmark of the generated planner: build time, C size, and the time of one step in C, through ctypes and
-through the CasADi Function from Python.
+through the CasADi Function from Python, for the static world and the dynamic one.
 
-Panda spec with 1, 10 and 50 obstacle slots, every slot in use, side by side in one run. For each:
+Rows, side by side in one run (Panda spec, every slot in use):
+
+* ``static`` 1, 10, 15 and 50 sphere slots, no plane or box slot (``max_planes = max_boxes = 0``): spheres at
+  rest, the goal at rest;
+* ``dynamic inputs`` the 10-slot static build's step on moving spheres and a moving goal (velocity and
+  acceleration of each): the same code on other values;
+* ``world`` 10 moving spheres + 1 plane + 4 boxes and a moving goal (the shipped spec's plane and box slots).
+
+For each:
 
 * build: a fresh ``build_planner`` (``force=True``), split into symbolic (tree), codegen (CasADi C, templates,
   manifest) and compile (gcc -O1), and the size of the generated tree C file;
 * C: median over rounds of the time per ``<name>_compute`` call, timed inside a C program
   (``templates/bench_planner.c.j2``, ``clock_gettime`` around 64 consecutive calls on different states);
-* ctypes: :meth:`fabgen.Planner.compute` (validated numpy arguments) and :meth:`PlannerBuffers.step` (inputs
-  written in place, one foreign call), the same 64 states per round;
+* ctypes: :meth:`fabgen.Planner.compute` (validated numpy arguments; the world rows by keyword),
+  :meth:`fabgen.Planner.step_world` on a :class:`fabgen.layout.WorldInputs` (dynamic rows), and
+  :meth:`PlannerBuffers.step` (inputs written in place, one foreign call), the same 64 states per round;
 * CasADi: the tree's ``casadi.Function`` called from Python with DM arguments.
 
 Every timing is the smallest of 3 medians (the machine is shared; the three are measured interleaved).
 
 Targets (2 cores): 10 obstacles <= 10 us in C, ctypes <= 1.3x C, 50 obstacles <= 40 us in C, build <= 10 s at
-10 and <= 20 s at 50, C size 50/10 <= 1.5. Prints a table and writes benchmarks/results/bench_planner.json.
+10 and <= 20 s at 50, C size 50/10 <= 1.5; issue 9: the dynamic inputs cost at most 1.3x the static step at the
+same slot count (the 10-slot build on moving values; and the world's 15 slots, 10 spheres + 1 plane + 4 boxes,
+against 15 static sphere slots), and the SX instruction count at 50 sphere slots within 1.5x of 10. Prints a
+table and writes benchmarks/results/bench_planner.json.
 
     python benchmarks/bench_planner.py [--rounds 200]
 """
@@ -22,6 +34,7 @@ Targets (2 cores): 10 obstacles <= 10 us in C, ctypes <= 1.3x C, 50 obstacles <=
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import json
 import os
@@ -38,39 +51,63 @@ from fabgen.codegen import build_planner
 from fabgen.codegen.compile import find_compiler
 from fabgen.codegen.render import render_template
 from fabgen.fabric import build_tree
+from fabgen.layout import WorldInputs, planner_layout
 from fabgen.params import manual_vector
 from fabgen.runtime import Planner
 from fabgen.sim.scenarios import ROBOT_SETUPS, TABLE_OBSTACLE_HIGH, TABLE_OBSTACLE_LOW, TABLE_RADIUS_RANGE
+from fabgen.spec import PlannerSpec, load_spec
 
-SLOTS = (1, 10, 50)
+#: (row name, sphere slots, plane slots, box slots, dynamic values); "dynamic inputs" reuses the static
+#: 10-slot build
+ROWS = (("static", 1, 0, 0, False), ("static", 10, 0, 0, False), ("static", 15, 0, 0, False),
+        ("static", 50, 0, 0, False), ("dynamic inputs", 10, 0, 0, True), ("world", 10, 1, 4, True))
 N_STATES = 64
 REPEATS = 3
 PANDA = ROBOT_SETUPS["panda"]
 Q0 = np.array(PANDA.start)
 RESULTS = Path(__file__).parent / "results" / "bench_planner.json"
+#: the table top at the base height and four shelf boards beside the ring goals (centre, half extents, yaw)
+TABLE = np.array([[0.0, 0.0, 1.0, 0.0]])
+SHELF = np.array([[0.55, -0.45, z, 0.15, 0.25, 0.01, 0.3] for z in (0.15, 0.35, 0.55, 0.75)])
 
 
-def make_states(planner: Planner, n_obstacles: int, seed: int = 0) -> np.ndarray:
-    """(N_STATES, N_INPUTS) packed inputs: states near the paper's start pose, a goal of the ring scenario and
-    ``n_obstacles`` spheres drawn like the table scenario's."""
+def panda_spec(n_obstacles: int, n_planes: int, n_boxes: int) -> PlannerSpec:
+    """The shipped Panda spec with the given slot counts."""
+    return dataclasses.replace(load_spec("panda"), max_obstacles=n_obstacles, max_planes=n_planes, max_boxes=n_boxes)
+
+
+def make_states(planner: Planner, n_obstacles: int, seed: int = 0, *, dynamic: bool = False, n_planes: int = 0,
+                n_boxes: int = 0) -> np.ndarray:
+    """(N_STATES, N_INPUTS) packed inputs: states near the paper's start pose, a goal of the ring scenario,
+    ``n_obstacles`` spheres drawn like the table scenario's, the first ``n_planes`` rows of :data:`TABLE` and
+    ``n_boxes`` of :data:`SHELF`; ``dynamic``: the spheres move (velocity ~ N(0, 0.2) m/s, acceleration ~
+    N(0, 0.5) m/s^2) and so does the goal (~ N(0, 0.1) m/s, ~ N(0, 0.3) m/s^2). Unused slots are disabled."""
     rng = np.random.default_rng(seed)
     offsets = {p["name"]: (p["offset"], p["size"]) for p in planner.manifest["layout"]["inputs"]}
+    layout = planner_layout(planner.dof, planner.max_obstacles, planner.goal_size, planner.max_planes,
+                            planner.max_boxes)
     n_in = sum(s for _, s in offsets.values())
     out = np.zeros((N_STATES, n_in))
-    obst = np.zeros((n_obstacles, 4))
+    obst = np.zeros((n_obstacles, 10))
     obst[:, :3] = rng.uniform(TABLE_OBSTACLE_LOW, TABLE_OBSTACLE_HIGH, (n_obstacles, 3))
     obst[:, 3] = rng.uniform(*TABLE_RADIUS_RANGE, n_obstacles)
     for i in range(N_STATES):
+        if dynamic:
+            obst[:, 4:7] = rng.normal(0, 0.2, (n_obstacles, 3))
+            obst[:, 7:] = rng.normal(0, 0.5, (n_obstacles, 3))
+        world = WorldInputs(goal_velocity=rng.normal(0, 0.1, 3) if dynamic else np.zeros(3),
+                            goal_acceleration=rng.normal(0, 0.3, 3) if dynamic else np.zeros(3),
+                            obstacles=obst, planes=TABLE[:n_planes], boxes=SHELF[:n_boxes])
         row = {"q": Q0 + rng.normal(0, 0.2, 7), "qdot": rng.normal(0, 0.3, 7),
-               "goal": np.r_[rng.uniform(*PANDA.ring_goal), 1.0, 0.0, 0.0],
-               "obstacles": np.r_[obst.ravel(), np.zeros(4 * (planner.max_obstacles - n_obstacles))],
-               "params": manual_vector()}
+               "goal": np.r_[rng.uniform(*PANDA.ring_goal), 1.0, 0.0, 0.0], "params": manual_vector(),
+               **world.packed(layout)}
         for name, (off, size) in offsets.items():
             out[i, off:off + size] = row[name]
     return out
 
 
-def time_in_c(build, planner: Planner, packed: np.ndarray, n_obstacles: int, rounds: int, cc: str) -> dict:
+def time_in_c(build, planner: Planner, packed: np.ndarray, n_obstacles: int, rounds: int, cc: str, n_planes: int = 0,
+              n_boxes: int = 0) -> dict:
     d = Path(build.dir)
     src = d / f"bench_{build.name}.c"
     src.write_text(render_template("bench_planner.c.j2", planner.manifest))
@@ -79,8 +116,8 @@ def time_in_c(build, planner: Planner, packed: np.ndarray, n_obstacles: int, rou
                     f"-l{build.name}", f"-Wl,-rpath,{d}"], check=True)
     states = d / "bench_states.bin"
     packed.astype(np.float64).tofile(states)
-    out = subprocess.run([str(exe), str(states), str(n_obstacles), str(rounds)], check=True, capture_output=True,
-                         text=True).stdout
+    out = subprocess.run([str(exe), str(states), str(n_obstacles), str(rounds), str(n_planes), str(n_boxes)],
+                         check=True, capture_output=True, text=True).stdout
     return json.loads(out)
 
 
@@ -94,38 +131,62 @@ def _median_per_call(fn, rounds: int, n: int) -> float:
     return float(np.median(times) * 1e6)
 
 
-def time_ctypes(planner: Planner, packed: np.ndarray, n_obstacles: int, rounds: int) -> dict:
+def time_ctypes(planner: Planner, packed: np.ndarray, n_obstacles: int, rounds: int, n_planes: int = 0,
+                n_boxes: int = 0, dynamic: bool = False) -> dict:
+    """Planner.compute (obstacles as (k, 4) rows at rest, or (k, 10) rows and the world by keyword when
+    ``dynamic``), Planner.step_world (dynamic only) and PlannerBuffers.step, per call [us]."""
     off = {p["name"]: (p["offset"], p["size"]) for p in planner.manifest["layout"]["inputs"]}
     cols = {k: [np.ascontiguousarray(packed[i, o:o + s]) for i in range(N_STATES)] for k, (o, s) in off.items()}
-    obst = [c[:4 * n_obstacles].reshape(n_obstacles, 4) for c in cols["obstacles"]]
+    width = 10 if dynamic else 4
+    obst = [np.ascontiguousarray(c.reshape(-1, 10)[:n_obstacles, :width]) for c in cols["obstacles"]]
     q, qd, g = cols["q"], cols["qdot"], cols["goal"]
     compute = planner.compute
+    out = {}
+    if dynamic:
+        worlds = [WorldInputs(goal_velocity=cols["goal_velocity"][i], goal_acceleration=cols["goal_acceleration"][i],
+                              obstacles=obst[i], planes=cols["planes"][i].reshape(-1, 4)[:n_planes],
+                              boxes=cols["boxes"][i].reshape(-1, 7)[:n_boxes]) for i in range(N_STATES)]
 
-    def convenience():
-        for i in range(N_STATES):
-            compute(q[i], qd[i], g[i], obst[i])
+        def convenience():
+            for i in range(N_STATES):
+                w = worlds[i]
+                compute(q[i], qd[i], g[i], w.obstacles, goal_velocity=w.goal_velocity,
+                        goal_acceleration=w.goal_acceleration, planes=w.planes, boxes=w.boxes)
+
+        step_world = planner.step_world
+
+        def simulator():
+            for i in range(N_STATES):
+                step_world(q[i], qd[i], g[i], worlds[i])
+
+        out["step_world_us"] = _median_per_call(simulator, rounds, N_STATES)
+    else:
+        def convenience():
+            for i in range(N_STATES):
+                compute(q[i], qd[i], g[i], obst[i])
 
     buffers = [planner.buffers() for _ in range(N_STATES)]
     for i, b in enumerate(buffers):
         b.inp[:] = packed[i]
-        b.n_obstacles = n_obstacles
+        b.n_obstacles, b.n_planes, b.n_boxes = n_obstacles, n_planes, n_boxes
     steps = [b.step for b in buffers]
 
     def fast():
         for s in steps:
             s()
 
-    return {"compute_us": _median_per_call(convenience, rounds, N_STATES),
-            "buffers_step_us": _median_per_call(fast, rounds, N_STATES)}
+    out["compute_us"] = _median_per_call(convenience, rounds, N_STATES)
+    out["buffers_step_us"] = _median_per_call(fast, rounds, N_STATES)
+    return out
 
 
 @functools.lru_cache(maxsize=None)
-def _tree_function(n_obstacles_slots: int) -> ca.Function:
-    return build_tree("panda", max_obstacles=n_obstacles_slots).function
+def _tree_function(n_obstacles: int, n_planes: int, n_boxes: int) -> ca.Function:
+    return build_tree(panda_spec(n_obstacles, n_planes, n_boxes)).function
 
 
-def time_casadi(n_obstacles_slots: int, packed: np.ndarray, rounds: int) -> float:
-    f = _tree_function(n_obstacles_slots)
+def time_casadi(slots: tuple[int, int, int], packed: np.ndarray, rounds: int) -> float:
+    f = _tree_function(*slots)
     sizes = [f.size1_in(i) for i in range(f.n_in())]
     bounds = np.cumsum([0] + sizes)
     args = [[ca.DM(packed[i, bounds[k]:bounds[k + 1]]) for k in range(f.n_in())] for i in range(N_STATES)]
@@ -137,25 +198,32 @@ def time_casadi(n_obstacles_slots: int, packed: np.ndarray, rounds: int) -> floa
     return _median_per_call(run, rounds, N_STATES)
 
 
-def measure(n: int, rounds: int, workdir: Path, cc: str) -> dict:
-    build = build_planner("panda", out_dir=workdir / f"panda_{n}", max_obstacles=n, force=True, cc=cc)
-    planner = Planner(build.dir)
-    packed = make_states(planner, n)
+def measure(row: tuple, rounds: int, workdir: Path, cc: str, builds: dict) -> dict:
+    """One row of :data:`ROWS`; ``builds`` caches the build of each slot count (``dynamic inputs`` reuses the
+    static build)."""
+    name, n, n_planes, n_boxes, dynamic = row
+    slots = (n, n_planes, n_boxes)
+    if slots not in builds:
+        build = build_planner(panda_spec(*slots), out_dir=workdir / f"panda_{n}_{n_planes}_{n_boxes}", force=True,
+                              cc=cc)
+        builds[slots] = (build, Planner(build.dir))
+    build, planner = builds[slots]
+    packed = make_states(planner, n, dynamic=dynamic, n_planes=n_planes, n_boxes=n_boxes)
     # a shared machine: each figure is the smallest of REPEATS medians, measured interleaved
     cs, pys, cass = [], [], []
     for _ in range(REPEATS):
-        cs.append(time_in_c(build, planner, packed, n, rounds, cc))
-        pys.append(time_ctypes(planner, packed, n, max(rounds // 2, 20)))
-        cass.append(time_casadi(n, packed, max(rounds // 20, 5)))
+        cs.append(time_in_c(build, planner, packed, n, rounds, cc, n_planes, n_boxes))
+        pys.append(time_ctypes(planner, packed, n, max(rounds // 2, 20), n_planes, n_boxes, dynamic))
+        cass.append(time_casadi(slots, packed, max(rounds // 20, 5)))
     c = min(cs, key=lambda r: r["median_us"])
     py = {k: min(r[k] for r in pys) for k in pys[0]}
-    cas = min(cass)
     t = build.timings
-    return {"obstacles": n, "sx_instructions": build.n_instructions, "c_bytes": build.c_bytes,
-            "symbolic_s": t["symbolic"], "codegen_s": t["codegen"], "compile_s": t["compile"],
-            "build_s": t["total"], "c_step_us": c["median_us"], "c_step_min_us": c["min_us"],
-            "ctypes_compute_us": py["compute_us"], "ctypes_buffers_us": py["buffers_step_us"],
-            "casadi_python_us": cas, "c_failures": c["failures"]}
+    return {"row": name, "obstacles": n, "planes": n_planes, "boxes": n_boxes, "dynamic": dynamic,
+            "sx_instructions": build.n_instructions, "c_bytes": build.c_bytes, "symbolic_s": t["symbolic"],
+            "codegen_s": t["codegen"], "compile_s": t["compile"], "build_s": t["total"], "c_step_us": c["median_us"],
+            "c_step_min_us": c["min_us"], "ctypes_compute_us": py["compute_us"],
+            "ctypes_step_world_us": py.get("step_world_us"), "ctypes_buffers_us": py["buffers_step_us"],
+            "casadi_python_us": min(cass), "c_failures": c["failures"]}
 
 
 def main() -> None:
@@ -163,20 +231,32 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=200, help="timing rounds of 64 calls in C [200]")
     args = ap.parse_args()
     compiler = find_compiler()
+    builds: dict = {}
     with tempfile.TemporaryDirectory(prefix="fabgen-bench-") as tmp:
-        rows = [measure(n, args.rounds, Path(tmp), compiler.path) for n in SLOTS]
-    by = {r["obstacles"]: r for r in rows}
+        rows = [measure(row, args.rounds, Path(tmp), compiler.path, builds) for row in ROWS]
+    static = {r["obstacles"]: r for r in rows if r["row"] == "static"}
+    dyn = next(r for r in rows if r["row"] == "dynamic inputs")
+    world = next(r for r in rows if r["row"] == "world")
 
-    head = (f"{'obst':>4} {'SX instr':>8} {'C KiB':>6} {'symb s':>6} {'cgen s':>6} {'cc s':>5} {'build s':>7} "
-            f"{'C us':>6} {'ctypes us':>9} {'ratio':>5} {'buffers us':>10} {'ratio':>5} {'CasADi us':>9}")
+    head = (f"{'row':<14} {'obst':>4} {'pl':>2} {'box':>3} {'SX instr':>8} {'C KiB':>6} {'symb s':>6} {'cgen s':>6} "
+            f"{'cc s':>5} {'build s':>7} {'C us':>6} {'ctypes us':>9} {'ratio':>5} {'world us':>8} {'buffers us':>10} "
+            f"{'ratio':>5} {'CasADi us':>9}")
     print(head)
     for r in rows:
-        print(f"{r['obstacles']:>4} {r['sx_instructions']:>8} {r['c_bytes'] / 1024:>6.0f} {r['symbolic_s']:>6.2f} "
-              f"{r['codegen_s']:>6.2f} {r['compile_s']:>5.2f} {r['build_s']:>7.2f} {r['c_step_us']:>6.2f} "
-              f"{r['ctypes_compute_us']:>9.2f} {r['ctypes_compute_us'] / r['c_step_us']:>5.2f} "
+        sw = r["ctypes_step_world_us"]
+        print(f"{r['row']:<14} {r['obstacles']:>4} {r['planes']:>2} {r['boxes']:>3} {r['sx_instructions']:>8} "
+              f"{r['c_bytes'] / 1024:>6.0f} {r['symbolic_s']:>6.2f} {r['codegen_s']:>6.2f} {r['compile_s']:>5.2f} "
+              f"{r['build_s']:>7.2f} {r['c_step_us']:>6.2f} {r['ctypes_compute_us']:>9.2f} "
+              f"{r['ctypes_compute_us'] / r['c_step_us']:>5.2f} {'-' if sw is None else f'{sw:.2f}':>8} "
               f"{r['ctypes_buffers_us']:>10.2f} {r['ctypes_buffers_us'] / r['c_step_us']:>5.2f} "
               f"{r['casadi_python_us']:>9.1f}")
-    ten, fifty = by[10], by[50]
+    ten, fifty = static[10], static[50]
+    ratios = {
+        "dynamic_inputs_10 / static_10 (C step)": dyn["c_step_us"] / ten["c_step_us"],
+        "world_10+1+4 / static_15 (C step)": world["c_step_us"] / static[15]["c_step_us"],
+        "world_10+1+4 / static_10 (C step)": world["c_step_us"] / ten["c_step_us"],
+        "sx_instructions_50 / 10": fifty["sx_instructions"] / ten["sx_instructions"],
+    }
     checks = {
         "c_step_10_us <= 10": (ten["c_step_us"], ten["c_step_us"] <= 10),
         "ctypes_compute_10 / c <= 1.3": (ten["ctypes_compute_us"] / ten["c_step_us"],
@@ -187,14 +267,24 @@ def main() -> None:
         "build_10_s <= 10": (ten["build_s"], ten["build_s"] <= 10),
         "build_50_s <= 20": (fifty["build_s"], fifty["build_s"] <= 20),
         "c_bytes_50 / 10 <= 1.5": (fifty["c_bytes"] / ten["c_bytes"], fifty["c_bytes"] / ten["c_bytes"] <= 1.5),
+        # issue 9
+        "dynamic_inputs_10 / static_10 <= 1.3": (ratios["dynamic_inputs_10 / static_10 (C step)"],
+                                                 ratios["dynamic_inputs_10 / static_10 (C step)"] <= 1.3),
+        "world_10+1+4 / static_15 <= 1.3": (ratios["world_10+1+4 / static_15 (C step)"],
+                                            ratios["world_10+1+4 / static_15 (C step)"] <= 1.3),
+        "sx_instructions_50 / 10 <= 1.5": (ratios["sx_instructions_50 / 10"], ratios["sx_instructions_50 / 10"] <= 1.5),
+        "ctypes_step_world / c <= 1.3 (world)": (world["ctypes_step_world_us"] / world["c_step_us"],
+                                                 world["ctypes_step_world_us"] / world["c_step_us"] <= 1.3),
     }
+    print(f"  (world_10+1+4 / static_10, C step: {ratios['world_10+1+4 / static_10 (C step)']:.3f}: the cost of "
+          "adding a plane and four boxes)")
     for name, (value, ok) in checks.items():
         print(f"  {'PASS' if ok else 'MISS'}  {name}: {value:.3f}")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps({
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "compiler": compiler.identity(),
                     "casadi": ca.__version__},
-        "states_per_round": N_STATES, "rows": rows,
+        "states_per_round": N_STATES, "rows": rows, "ratios": ratios,
         "targets": {k: {"value": v, "pass": ok} for k, (v, ok) in checks.items()}}, indent=2) + "\n")
     print(f"wrote {RESULTS}")
 

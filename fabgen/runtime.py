@@ -535,16 +535,26 @@ class Planner:
         """The goal motion, planes and boxes into ``buf`` (None: zero motion, no plane, no box), and
         ``buf._extras``: whether any of them is set, so that the next call without them clears them once."""
         shape = self._shape_motion
-        for name, x, view in (("goal_velocity", goal_velocity, buf._goal_velocity),
-                              ("goal_acceleration", goal_acceleration, buf._goal_acceleration)):
-            if x is None:
-                view[...] = 0.0
-            elif x.__class__ is _ND and x.shape == shape and x.dtype is _F64:
-                view[...] = x
-            else:
-                view[...] = self._bad_shape(x, name, self.goal_motion_size)
-        buf._n_planes = buf._counts[1] = self._put_world(buf, 1, planes)
-        buf._n_boxes = buf._counts[2] = self._put_world(buf, 2, boxes)
+        if goal_velocity is None:
+            buf._goal_velocity[...] = 0.0
+        elif goal_velocity.__class__ is _ND and goal_velocity.shape == shape and goal_velocity.dtype is _F64:
+            buf._goal_velocity[...] = goal_velocity
+        else:
+            buf._goal_velocity[...] = self._bad_shape(goal_velocity, "goal_velocity", self.goal_motion_size)
+        if goal_acceleration is None:
+            buf._goal_acceleration[...] = 0.0
+        elif (goal_acceleration.__class__ is _ND and goal_acceleration.shape == shape
+              and goal_acceleration.dtype is _F64):
+            buf._goal_acceleration[...] = goal_acceleration
+        else:
+            buf._goal_acceleration[...] = self._bad_shape(goal_acceleration, "goal_acceleration",
+                                                          self.goal_motion_size)
+        k = 0 if planes is None else self._put_world(buf, 1, planes)
+        if k != buf._n_planes:
+            buf._n_planes = buf._counts[1] = k
+        k = 0 if boxes is None else self._put_world(buf, 2, boxes)
+        if k != buf._n_boxes:
+            buf._n_boxes = buf._counts[2] = k
         buf._extras = not (goal_velocity is None and goal_acceleration is None and planes is None and boxes is None)
 
     def _call(self, q, qdot, goal, obstacles, params, goal_velocity=None, goal_acceleration=None, planes=None,
