@@ -10,8 +10,8 @@ mean goal distance over the last half of the episode, :func:`fabgen.sim.metrics.
 Further rows, for the same seeds:
 
 * ``dynamic, static world``: the planner is given the obstacles' positions only, with zero velocity and
-  acceleration (a dynamic leaf with a zero-velocity obstacle is the static leaf), i.e. the static-only planner
-  re-planning on the moving positions each period;
+  acceleration (``--observe static``; a dynamic leaf with a zero-velocity obstacle is the static leaf), i.e. the
+  static-only planner re-planning on the moving positions each period;
 * ``dynamic, observe position`` and ``tracking, observe position``: velocity and acceleration are
   finite-difference estimates of the positions (``fabgen sim --observe position``);
 * ``circle 0.1 m/s`` and ``circle 0.3 m/s``: the tracking lag of a goal on a circle at constant speed (radius
@@ -37,7 +37,6 @@ from pathlib import Path
 import numpy as np
 
 from fabgen.codegen import build_planner
-from fabgen.layout import WorldInputs
 from fabgen.params_file import load_params_file
 from fabgen.sim.episode import Simulator
 from fabgen.sim.motions import Circular, Linear
@@ -47,26 +46,13 @@ from fabgen.spec import load_robot_for
 
 TARGET_SUCCESS = 8      # of 10 seeds
 TARGET_LAG = 0.01       # [m], the mean over the seeds
-#: (label, scenario, observe, static world)
-ROWS = (("dynamic", "dynamic", "state", False), ("shelf", "shelf", "state", False), ("table", "table", "state", False),
-        ("tracking", "tracking", "state", False), ("dynamic, static world", "dynamic", "state", True),
-        ("dynamic, observe position", "dynamic", "position", False),
-        ("tracking, observe position", "tracking", "position", False))
+#: (label, scenario, observe)
+ROWS = (("dynamic", "dynamic", "state"), ("shelf", "shelf", "state"), ("table", "table", "state"),
+        ("tracking", "tracking", "state"), ("dynamic, static world", "dynamic", "static"),
+        ("dynamic, observe position", "dynamic", "position"),
+        ("tracking, observe position", "tracking", "position"))
 #: constant-speed circles of the goal: (speed [m/s], radius [m])
 CIRCLES = ((0.1, 0.1), (0.3, 0.15))
-
-
-class StaticWorld:
-    """The planner given the obstacles at rest: each step's positions with zero velocity and acceleration."""
-
-    def __init__(self, inner: PlannerPolicy) -> None:
-        self.inner = inner
-        for name in ("spec", "dof", "max_obstacles", "max_planes", "max_boxes", "goal_size"):
-            setattr(self, name, getattr(inner, name))
-
-    def step(self, q, qdot, goal, world: WorldInputs, params):
-        return self.inner.step(q, qdot, goal, WorldInputs(world.goal_velocity, world.goal_acceleration,
-                                                          world.obstacles[:, :4], world.planes, world.boxes), params)
 
 
 def circle_scenario(robot, seed: int, speed: float, radius: float):
@@ -96,19 +82,17 @@ def episode_row(m) -> dict:
 def measure(policy: PlannerPolicy, seeds: list[int], params) -> list[dict]:
     robot = load_robot_for(policy.spec)
     out = []
-    cases = [(label, lambda s, n=name: make_scenario(n, robot, s), observe, static)
-             for label, name, observe, static in ROWS]
-    cases += [(f"circle {v:g} m/s", lambda s, v=v, r=r: circle_scenario(robot, s, v, r), "state", False)
+    cases = [(label, lambda s, n=name: make_scenario(n, robot, s), observe) for label, name, observe in ROWS]
+    cases += [(f"circle {v:g} m/s", lambda s, v=v, r=r: circle_scenario(robot, s, v, r), "state")
               for v, r in CIRCLES]
-    cases += [("line 0.1 m/s", lambda s: line_scenario(robot, s), "state", False)]
-    for label, make, observe, static in cases:
-        runner = StaticWorld(policy) if static else policy
+    cases += [("line 0.1 m/s", lambda s: line_scenario(robot, s), "state")]
+    for label, make, observe in cases:
         episodes = []
         for seed in seeds:
             sim = Simulator(policy.spec, make(seed), robot=robot)
-            episodes.append({"seed": seed, **episode_row(sim.run(runner, params, observe=observe).metrics)})
+            episodes.append({"seed": seed, **episode_row(sim.run(policy, params, observe=observe).metrics)})
         lags = [e["tracking_lag"] for e in episodes if e["tracking_lag"] is not None]
-        out.append({"row": label, "observe": observe, "static_world": static, "episodes": episodes,
+        out.append({"row": label, "observe": observe, "episodes": episodes,
                     "ok": sum(e["ok"] for e in episodes), "n": len(episodes),
                     "contacts": sum(e["contact_steps"] > 0 for e in episodes),
                     "min_clearance": float(np.min([e["min_clearance"] for e in episodes])),

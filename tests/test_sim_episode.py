@@ -227,8 +227,21 @@ def test_observe_position_gives_backward_difference_estimates(moving_sim):
     np.testing.assert_allclose(rows[2:, :, 7:10], second, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(rows[1:, 0, 4:7], [[0.0, 0.3, 0.0]] * (len(rows) - 1), atol=1e-12)   # exact: linear
     np.testing.assert_array_equal(rows[:, 2, 4:], 0.0)                      # an obstacle at rest stays at rest
-    with pytest.raises(ScenarioError, match="observe: expected one of state, position, got 'camera'"):
+    with pytest.raises(ScenarioError, match="observe: expected one of state, position, static, got 'camera'"):
         moving_sim.run(spy, observe="camera")
+
+
+def test_observe_static_gives_the_true_positions_at_rest(moving_sim):
+    """``observe="static"``: each period's true positions with zero velocity and acceleration (the static-world
+    planner's view), the goal at rest."""
+    truth, static = Spy(moving_sim), Spy(moving_sim)
+    moving_sim.run(truth)
+    moving_sim.run(static, observe="static")
+    a, b = (np.array([w.obstacles for w in spy.worlds]) for spy in (truth, static))
+    np.testing.assert_array_equal(b[:, :, :4], a[:, :, :4])
+    np.testing.assert_array_equal(b[:, :, 4:], 0.0)
+    assert np.abs(a[:, :, 4:]).max() > 0.1      # the true world moves
+    assert all(not w.goal_velocity.any() and not w.goal_acceleration.any() for w in static.worlds)
 
 
 @pytest.mark.parametrize("motion", [MOVING[1], MOVING[3], Smooth(2, (0.1, 0.2, 0.1), 0.3)], ids=lambda m: m.kind)

@@ -16,7 +16,10 @@ plane and box rows at ``t_k`` as the policy observes them (``observe``):
   their motions (:mod:`fabgen.sim.motions`);
 * ``"position"``: positions only, as a camera gives them; velocity and acceleration are the backward
   differences of the observed positions (:func:`position_estimates`), zero until there are two (three)
-  positions.
+  positions;
+* ``"static"``: positions only, with zero velocity and acceleration for the obstacles and the goal: the planner
+  re-plans on each period's positions as a static-world planner would (a moving leaf at zero velocity is the
+  static leaf, exactly), the baseline that shows what the dynamic leaves buy.
 
 Moving obstacles are MuJoCo mocap bodies, moved to their scripted position before every physics step (and at the
 end of each control period, so that the recorded state of step ``k`` sees them at ``t_k``). The trajectories of
@@ -54,7 +57,7 @@ from .scene import Scene, build_scene
 
 _CACHE_SIZE = 8
 #: what the policy observes of the moving world (module docstring)
-OBSERVE_MODES = ("state", "position")
+OBSERVE_MODES = ("state", "position", "static")
 #: the policy attribute that gives its slots of each world family
 _SLOT_ATTRIBUTES = {"obstacles": "max_obstacles", "planes": "max_planes", "boxes": "max_boxes"}
 
@@ -190,7 +193,7 @@ class Simulator:
         """The policy's :class:`~fabgen.layout.WorldInputs` of every control step (built once per mode).
 
         Args:
-            observe: ``"state"`` or ``"position"`` (module docstring).
+            observe: ``"state"``, ``"position"`` or ``"static"`` (module docstring).
             planner_world: False: an empty world (goal motion only), for a planner without obstacle leaves.
         """
         key = (observe, planner_world)
@@ -201,6 +204,9 @@ class Simulator:
             if observe == "position":
                 rows[:, :, 4:7], rows[:, :, 7:10] = position_estimates(rows[:, :, :3], dt)
                 gv, ga = position_estimates(self._goal_p, dt)
+            elif observe == "static":
+                rows[:, :, 4:] = 0.0
+                gv, ga = np.zeros_like(gv), np.zeros_like(ga)
             if not planner_world:
                 rows = rows[:, :0]
             planes = sc.plane_rows() if planner_world else np.zeros((0, PLANE_STRIDE))

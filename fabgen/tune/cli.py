@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from fabgen.sim.episode import OBSERVE_MODES
 from fabgen.sim.scenarios import BUILTIN
 from fabgen.tune.objective import DEFAULT_TEST_SEEDS, TEST_SEED_OFFSET, ObjectiveError, Weights
 
@@ -50,6 +51,10 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=1, metavar="K",
                    help="1: the fixed scenario of --seed (as in the paper); K: mean over K randomized scenarios "
                         "(seeds SEED .. SEED+K-1) [1]")
+    p.add_argument("--observe", default="state", choices=OBSERVE_MODES,
+                   help="what the planner observes of moving obstacles and goals: the true state, positions with "
+                        "finite-difference velocities (a camera), or positions at rest (a static-world planner) "
+                        "[state]")
     p.add_argument("--storage", default=None,
                    help="SQLite file or Optuna RDB URL (postgresql://...) [PLANNER_DIR/tune/studies.db]")
     p.add_argument("--study", default=None,
@@ -137,8 +142,10 @@ def _error(command: str, message: str) -> int:
     return EXIT_USAGE
 
 
-def default_study_name(planner: str, scenario: str, seed: int, episodes: int, weights: Weights) -> str:
-    """``PLANNER-SCENARIO-sSEED-kK`` (plus the weights when they are not the paper's); for a scenario file,
+def default_study_name(planner: str, scenario: str, seed: int, episodes: int, weights: Weights,
+                       observe: str = "state") -> str:
+    """``PLANNER-SCENARIO-sSEED-kK`` (plus the weights when they are not the paper's, and ``-oMODE`` when the
+    planner observes other than the true state); for a scenario file,
     ``SCENARIO`` is its stem and the first 8 hex digits of its content's SHA-256, so that a file edited in
     place gives a new study, as an edited spec gives a new build."""
     from fabgen.tune.objective import scenario_sha256
@@ -150,6 +157,8 @@ def default_study_name(planner: str, scenario: str, seed: int, episodes: int, we
     name = f"{planner}-{scen}-s{seed}-k{episodes}"
     if weights != Weights.paper():
         name += f"-w{weights.dist:g}_{weights.path:g}_{weights.clear:g}"
+    if observe != "state":
+        name += f"-o{observe}"
     return name
 
 
@@ -172,11 +181,13 @@ def run_tune(args: argparse.Namespace) -> int:
                                  f"(a scenario file describes no randomization), so its {args.episodes} episodes "
                                  f"would be identical; leave out --episodes, or tune on a built-in scenario "
                                  f"({', '.join(BUILTIN)})")
-        recipe = EpisodeRecipe(str(planner_dir), args.scenario, args.seed, args.episodes, weights, args.duration)
+        recipe = EpisodeRecipe(str(planner_dir), args.scenario, args.seed, args.episodes, weights, args.duration,
+                               args.observe)
         recipe.build()  # fail fast on a bad scenario or planner, before any worker starts
         manifest = load_manifest(planner_dir)
         name = manifest["name"]
-        study_name = args.study or default_study_name(name, args.scenario, args.seed, args.episodes, weights)
+        study_name = args.study or default_study_name(name, args.scenario, args.seed, args.episodes, weights,
+                                                        args.observe)
         storage = args.storage or str(planner_dir / "tune" / "studies.db")
         if "://" not in storage:
             prepare_folder(Path(storage).expanduser().resolve().parent, "--storage")

@@ -143,12 +143,13 @@ class SetResult:
 
 def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.ndarray], seeds: list[int] | None,
                   weights: Weights, duration: float | None = None,
-                  on_episode: Callable[[], None] | None = None) -> list[SetResult]:
+                  on_episode: Callable[[], None] | None = None, observe: str = "state") -> list[SetResult]:
     """Run every parameter set on the same test episodes (scenes compiled once); ``seeds`` ``None``: the one
-    episode of a fixed scenario file. ``on_episode`` is called after every episode."""
+    episode of a fixed scenario file. ``on_episode`` is called after every episode; ``observe``: what the planner
+    observes of the moving world (``fabgen.sim.episode.OBSERVE_MODES``)."""
     # a scenario file ignores the seed: one instance, whatever its value
     objective = EpisodeObjective(compiled_policy(planner_dir), scenario, [0] if seeds is None else seeds, weights,
-                                 duration)
+                                 duration, observe)
     results = []
     for label, vec in sets.items():
         episodes = []

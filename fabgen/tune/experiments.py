@@ -7,6 +7,11 @@
 3. Transfer across scenarios: the ring-tuned parameters on ``table`` against parameters tuned on ``table``.
 4. Tuning protocols: the Panda on ring and table, tuned by the paper's protocol (one fixed scenario) and by
    the robust protocol (the mean cost over K seeded scenarios), each with several tuning seeds.
+5. The dynamic world: the Panda on ``dynamic`` (spheres crossing its path) with the dynamic leaves given the
+   obstacles' true velocity and acceleration, given finite-difference estimates (a camera), and given positions
+   only (the static-world planner: a moving leaf at zero velocity is the static leaf), for the manual and the
+   dynamic-tuned parameters.
+6. Tuned vs manual on ``dynamic`` and ``shelf`` (and the ring-tuned parameters transferred to them).
 
 A *protocol* is the objective of a study. ``paper``: the weighted cost of the one fixed scenario of the tuning
 seed ``S`` (``fabgen tune --seed S``). ``robust``: the mean weighted cost over the K scenarios of seeds
@@ -53,6 +58,12 @@ MAX_OBSTACLES = 10
 PROTOCOL_SCENARIOS = ("ring", "table")
 #: tuning protocols: the paper's fixed scenario, or the mean over K seeded scenarios
 PROTOCOLS = ("paper", "robust")
+#: scenarios of the dynamic world's tuned-vs-manual comparison (experiment 6)
+WORLD_SCENARIOS = ("dynamic", "shelf")
+#: what the planner observes in experiment 5 (fabgen.sim.episode.OBSERVE_MODES), with the rows' labels
+OBSERVATIONS = (("state", "dynamic leaves, true velocity and acceleration"),
+                ("position", "dynamic leaves, finite-difference estimates of the positions"),
+                ("static", "static leaves: positions only, at rest"))
 
 
 @dataclass(frozen=True)
@@ -126,6 +137,7 @@ def planned_studies(config: ExperimentConfig) -> list[tuple[str, str, Protocol]]
     for scenario in PROTOCOL_SCENARIOS:
         for name in PROTOCOLS:
             plan += [("panda", scenario, protocol(config, name, i)) for i in range(config.tuning_seeds)]
+    plan += [("panda", scenario, main) for scenario in WORLD_SCENARIOS]
     return list(dict.fromkeys(plan))
 
 
@@ -144,7 +156,8 @@ class _Runner:
         self.progress = progress or (lambda line: None)
         self.n_studies = len(planned_studies(config))
         self.n_evaluations = 0
-        self.n_planned_evaluations = 2 + len(TRANSFER_ROBOTS) + len(PROTOCOL_SCENARIOS)
+        self.n_planned_evaluations = (2 + len(TRANSFER_ROBOTS) + len(PROTOCOL_SCENARIOS) + len(OBSERVATIONS)
+                                      + len(WORLD_SCENARIOS))
         self.done: dict[str, tuple[np.ndarray, Any]] = {}
         self.figure_names = ["history"]   # the study figures of Panda / ring that were drawn
         self.figures = out / "figures"
@@ -185,12 +198,16 @@ class _Runner:
         self.done[name] = (trial_vector(best), outcome.study)
         return self.done[name]
 
-    def evaluate(self, robot: str, scenario: str, sets: dict[str, np.ndarray]) -> list[SetResult]:
+    def evaluate(self, robot: str, scenario: str, sets: dict[str, np.ndarray],
+                 observe: str = "state") -> list[SetResult]:
         self.n_evaluations += 1
         what = f"evaluation {self.n_evaluations}/{self.n_planned_evaluations} {robot} on {scenario}"
+        if observe != "state":
+            what += f" (observe {observe})"
         self.progress(f"{what}: {len(sets)} sets x {len(self.seeds)} test episodes ...")
         t0 = time.perf_counter()
-        results = evaluate_sets(self.planner(robot), scenario, sets, self.seeds, self.weights, self.config.duration)
+        results = evaluate_sets(self.planner(robot), scenario, sets, self.seeds, self.weights, self.config.duration,
+                                observe=observe)
         best = min(results, key=lambda r: float(np.mean(r.costs)))
         self.progress(f"{what}: done in {time.perf_counter() - t0:.1f} s, lowest mean cost {best.label} "
                       f"{np.mean(best.costs):.4f}")
@@ -290,10 +307,55 @@ def run_all(config: ExperimentConfig, out: Path, build_dir: Path,
     plot_boxes({f"{cmp.scenario}: {r.label}": r.costs for cmp in comparisons for r in cmp.results},
                run.figures / "protocols.png", f"Panda: paper vs robust protocol, {len(run.seeds)} test episodes")
 
+    world_best = {scenario: run.tune("panda", scenario, main)[0] for scenario in WORLD_SCENARIOS}
+    observed = {mode: run.evaluate("panda", "dynamic", {"manual": manual_vector(), "dynamic-tuned": world_best["dynamic"]},
+                                   observe=mode)
+                for mode, _ in OBSERVATIONS}
+    world = {scenario: run.evaluate("panda", scenario, {"manual": manual_vector(), "ring-tuned": ring_best,
+                                                        f"{scenario}-tuned": best})
+             for scenario, best in world_best.items()}
+    plot_boxes({f"{scenario}: {r.label}": r.costs for scenario, rs in world.items() for r in rs},
+               run.figures / "dynamic_world.png", f"Panda: dynamic and shelf, {len(run.seeds)} test episodes")
+
     wall = time.perf_counter() - t0
     path = out / "results.md"
-    path.write_text(_markdown(run, exp1, cross, comparisons, wall))
+    path.write_text(_markdown(run, exp1, cross, comparisons, wall, _world_section(run, observed, world)))
     return path
+
+
+def _world_section(run: _Runner, observed: dict[str, list[SetResult]],
+                   world: dict[str, list[SetResult]]) -> list[str]:
+    """Experiments 5 and 6 (the dynamic world), as markdown."""
+    n = len(run.seeds)
+    lines = [
+        "## 5. The dynamic world: dynamic vs static-only leaves (Panda, dynamic)", "",
+        f"`dynamic`: spheres crossing the path to the goal at 0.1-0.5 m/s ({n} held-out test episodes, the same for "
+        "every row). The same compiled planner observes the obstacles three ways (`fabgen sim --observe`): their "
+        "true position, velocity and acceleration; finite-difference estimates from the positions (a camera); or "
+        "their positions only, at rest, which is exactly the static-world planner re-planning on each period's "
+        "positions. Success: the goal reached (within 5 cm at the end); contact: any MuJoCo contact of the "
+        "robot with an obstacle; min clearance: the smallest signed distance of the collision spheres to the "
+        "obstacles over the episode (negative: penetration of the planner's model).", "",
+        "| planner observes | parameter set | success | contact | success without contact | min clearance "
+        "(mean, worst) [m] | cost (mean ± sd) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    labels = dict(OBSERVATIONS)
+    for mode, results in observed.items():
+        for r in results:
+            s = r.stats()
+            clean = np.mean([bool(e["success"]) and e["contact_steps"] == 0 for e in r.episodes])
+            worst = min(float(e["min_clearance"]) for e in r.episodes)
+            lines.append(f"| {labels[mode]} | {r.label} | {s['success_rate']:.0%} | {s['contact_rate']:.0%} | "
+                         f"{clean:.0%} | {s['min_clearance']['mean']:.3f}, {worst:.3f} | "
+                         f"{s['cost']['mean']:.3f} ± {s['cost']['std']:.3f} |")
+    lines += ["", "## 6. Tuned vs manual in the dynamic world (Panda, dynamic and shelf)", "",
+              "Each scenario's own tuned set (protocol and trials as in experiments 1-3), the manual set and the "
+              f"ring-tuned set, on {n} held-out test episodes.", ""]
+    for scenario, results in world.items():
+        lines += [f"### panda, {scenario}", ""] + _md_table(results) + [""]
+    lines += ["![dynamic world](figures/dynamic_world.png)", ""]
+    return lines
 
 
 def _protocol_section(run: _Runner, comparisons: list[ProtocolComparison]) -> list[str]:
@@ -343,7 +405,7 @@ def _protocol_section(run: _Runner, comparisons: list[ProtocolComparison]) -> li
 
 
 def _markdown(run: _Runner, exp1: list[SetResult], cross: dict[str, list[SetResult]],
-              comparisons: list[ProtocolComparison], wall: float) -> str:
+              comparisons: list[ProtocolComparison], wall: float, world: list[str]) -> str:
     c = run.config
     dt = ControlConfig().dt
     steps = round(c.duration / dt)
@@ -394,6 +456,7 @@ def _markdown(run: _Runner, exp1: list[SetResult], cross: dict[str, list[SetResu
         lines += [f"### {case}", ""] + _md_table(results) + [""]
     lines += ["![cross evaluation](figures/cross_evaluation.png)", ""]
     lines += _protocol_section(run, comparisons)
+    lines += world
     lines += ["Reproduce: `fabgen experiments` (options above); the studies are in "
               f"`{Path(run.storage).name}` under the build folder (`optuna-dashboard sqlite:///...`).", ""]
     return "\n".join(lines)

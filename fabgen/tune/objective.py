@@ -167,6 +167,7 @@ class EpisodeRecipe:
             instances of seeds ``seed .. seed + K - 1``.
         weights: weights of the cost terms.
         duration: episode length [s] (``None``: the scenario's, 30 s = 600 steps).
+        observe: what the planner observes of the moving world (``fabgen.sim.episode.OBSERVE_MODES``).
     """
 
     planner_dir: str
@@ -175,6 +176,7 @@ class EpisodeRecipe:
     episodes: int = 1
     weights: Weights = field(default_factory=Weights.paper)
     duration: float | None = None
+    observe: str = "state"
 
     def seeds(self) -> list[int]:
         """Scenario seeds of the objective."""
@@ -186,6 +188,8 @@ class EpisodeRecipe:
         m = load_manifest(check_planner_dir(self.planner_dir))
         out = {"kind": "episodes", "planner": m["name"], "spec_hash": m["spec_hash"], "scenario": self.scenario,
                "seeds": self.seeds(), "weights": asdict_weights(self.weights), "duration": self.duration}
+        if self.observe != "state":   # the default keeps the description (and the studies) of earlier versions
+            out["observe"] = self.observe
         digest = scenario_sha256(self.scenario)
         if digest is not None:   # a scenario file: its content, not its path, is the objective
             out["scenario_sha256"] = digest
@@ -193,23 +197,26 @@ class EpisodeRecipe:
 
     def build(self) -> "EpisodeObjective":
         return EpisodeObjective(compiled_policy(self.planner_dir), self.scenario, self.seeds(), self.weights,
-                                self.duration)
+                                self.duration, self.observe)
 
 
 class EpisodeObjective:
     """Runs the episodes of fixed scenario instances (their MuJoCo scenes are compiled once)."""
 
     def __init__(self, policy: Any, scenario: str, seeds: list[int], weights: Weights,
-                 duration: float | None = None) -> None:
-        from fabgen.sim.episode import Simulator
+                 duration: float | None = None, observe: str = "state") -> None:
+        from fabgen.sim.episode import OBSERVE_MODES, Simulator
         from fabgen.sim.scenarios import ScenarioError, make_scenario
         from fabgen.sim.scene import SceneError
         from fabgen.spec import load_robot_for
 
         if not seeds:
             raise ObjectiveError("an objective needs at least one episode (--episodes >= 1)")
+        if observe not in OBSERVE_MODES:
+            raise ObjectiveError(f"observe {observe!r}: choose one of {', '.join(OBSERVE_MODES)}")
         self.policy = policy
         self.weights = weights
+        self.observe = observe
         robot = load_robot_for(policy.spec)
         try:
             self.simulators = [Simulator(policy.spec, make_scenario(scenario, robot, s, duration), robot=robot)
@@ -222,7 +229,7 @@ class EpisodeObjective:
         each one, e.g. to move a progress bar)."""
         results = []
         for sim in self.simulators:
-            results.append(sim.run(self.policy, params))
+            results.append(sim.run(self.policy, params, observe=self.observe))
             if on_episode is not None:
                 on_episode()
         return results
