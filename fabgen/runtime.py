@@ -23,8 +23,8 @@ or objects) here; finiteness is checked by the C library (no extra pass over the
 Calls are cheap: each thread has a preallocated packed input/output buffer (the layout of
 ``<name>_compute_packed``), so a step copies the small inputs once and makes one foreign call with three
 pointers (inputs, the world counts, outputs); the runtime parameters are copied into it only when they change,
-and a family or goal motion left out costs a comparison (it is zeroed once, not on every call). A Planner may be shared by
-threads: ctypes releases the GIL during the call and the C library is reentrant.
+and a family or goal motion left out costs a comparison (it is zeroed once, not on every call). A Planner may be
+shared by threads: ctypes releases the GIL during the call and the C library is reentrant.
 """
 
 from __future__ import annotations

@@ -261,7 +261,8 @@ def test_c_status_codes_for_bad_arguments(planner, goal):
         for call, extra in ((compute, ()), (compute_ex, (ctypes.cast(diag, vp),))):
             out[:] = 5.0
             diag[:] = [5.0] * planner.n_diagnostics
-            assert call(_ptr(q), _ptr(qd), _ptr(g), ctypes.byref(w), None, _ptr(out), *extra) == Status.BAD_ARGUMENT, what
+            status = call(_ptr(q), _ptr(qd), _ptr(g), ctypes.byref(w), None, _ptr(out), *extra)
+            assert status == Status.BAD_ARGUMENT, what
             assert np.all(out == 0), what
             assert not extra or list(diag) == [0.0] * planner.n_diagnostics, what
     for args in ((None, _ptr(qd), _ptr(g)), (_ptr(q), None, _ptr(g)), (_ptr(q), _ptr(qd), None)):
@@ -299,12 +300,13 @@ def test_c_status_codes_for_bad_arguments(planner, goal):
 
     assert run(ports) == Status.OK and np.all(status == 0)
     np.testing.assert_array_equal(res[1], ref)
-    for what, call in {"q NULL": lambda: run([None] + ports[1:]), "goal NULL": lambda: run(ports[:2] + [None] + ports[3:]),
-                       "obstacles NULL, count 3": lambda: run(ports[:5] + [None] + ports[6:]),
-                       "n_boxes 5": lambda: run(ports, counts=np.array([0, 0, 5], dtype=np.intc)),
-                       "n_planes -1": lambda: run(ports, counts=np.array([0, -1, 0], dtype=np.intc)),
-                       "n_states -1": lambda: run(ports, n=-1), "strides NULL": lambda: run(ports, strides=None),
-                       "inputs NULL": lambda: batch(n, None, _ptr(strides), None, _ptr(res), None, _ptr(status))}.items():
+    bad_calls = {"q NULL": lambda: run([None] + ports[1:]), "goal NULL": lambda: run(ports[:2] + [None] + ports[3:]),
+                 "obstacles NULL, count 3": lambda: run(ports[:5] + [None] + ports[6:]),
+                 "n_boxes 5": lambda: run(ports, counts=np.array([0, 0, 5], dtype=np.intc)),
+                 "n_planes -1": lambda: run(ports, counts=np.array([0, -1, 0], dtype=np.intc)),
+                 "n_states -1": lambda: run(ports, n=-1), "strides NULL": lambda: run(ports, strides=None),
+                 "inputs NULL": lambda: batch(n, None, _ptr(strides), None, _ptr(res), None, _ptr(status))}
+    for what, call in bad_calls.items():
         res[:], status[:] = 5.0, 99
         assert call() == Status.BAD_ARGUMENT, what
         assert np.all(res == 5.0) and np.all(status == 99), what

@@ -72,7 +72,8 @@ int main() {
     fabgen::World crowded;
     crowded.set_planes(planes);
     r = planner.step(q, qdot, goal, crowded);
-    check(r.status == fabgen::Status::bad_argument && r.qddot == PlannerT::Joints{}, "n_planes > max_planes -> bad_argument");
+    check(r.status == fabgen::Status::bad_argument && r.qddot == PlannerT::Joints{},
+          "n_planes > max_planes -> bad_argument");
     crowded = fabgen::World{};
     crowded.set_boxes(boxes);
     check(planner.step(q, qdot, goal, crowded).status == fabgen::Status::bad_argument,

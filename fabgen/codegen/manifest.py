@@ -2,7 +2,9 @@
 
 The manifest is written by ``fabgen build`` next to the library and read back by :class:`fabgen.Planner`
 and by the CMake files. It holds the robot (joints with limits, links, collision spheres), the input and
-output layout with offsets (:func:`fabgen.layout.Layout.to_dict`), every parameter with bounds, type,
+output layout with offsets (:func:`fabgen.layout.Layout.to_dict`), the world families (``world``: per family
+its input port, count argument, slots, stride, disabled slot and documentation, from which the templates write
+the ``<name>_world`` struct and the wrapper's slot handling), every parameter with bounds, type,
 distribution and manual value (:func:`fabgen.params.table_rows`), the status codes, the spec hash, the
 build id, the fabgen and CasADi versions and the SHA-256 of the library file (``library_sha256``, added
 once the library is compiled; the runtime checks it before loading the library, so a damaged file is refused
