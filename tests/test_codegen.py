@@ -21,7 +21,7 @@ from fabgen.codegen.manifest import STATUS_CODES
 from fabgen.layout import WORLD_FAMILIES, planner_layout
 from fabgen.params import N_PARAMS, PARAMETERS, table_rows
 from fabgen.runtime import Planner, Status
-from fabgen.spec import load_spec, parse_spec
+from fabgen.spec import SpecError, load_spec, parse_spec
 
 
 @pytest.fixture(scope="session")
@@ -274,6 +274,17 @@ def test_identical_build_is_cached_and_changes_rebuild(tmp_path):
     assert Planner(renamed.dir).compute(np.zeros(6), np.zeros(6), np.array([0.3, 0.2, 0.4, 0, 0, 1.0])).shape == (6,)
 
 
+def test_slot_overrides_set_the_layout(tmp_path):
+    """max_obstacles, max_planes and max_boxes override the spec's slots; zero compiles a family out."""
+    res = build_planner("ur5", out_dir=tmp_path / "ur5", max_obstacles=2, max_planes=0, max_boxes=1)
+    planner = Planner(res.dir)
+    assert (planner.max_obstacles, planner.max_planes, planner.max_boxes) == (2, 0, 1)
+    assert [p["size"] for p in planner.manifest["layout"]["inputs"][5:8]] == [20, 0, 7]
+    assert "#define UR5_MAX_PLANES 0" in res.header.read_text()
+    with pytest.raises(ValueError, match="1 planes given but planner ur5 has 0 planes slots; .*max_planes"):
+        planner.compute(np.zeros(6), np.zeros(6), np.array([0.3, 0.2, 0.4, 0, 0, 1.0]), planes=[[0, 0, 1.0, 0]])
+
+
 def test_relative_output_folder(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     res = build_planner("ur5", out_dir="rel/ur5", max_obstacles=1)
@@ -326,6 +337,10 @@ def test_bad_arguments_are_rejected(tmp_path):
         build_planner("panda", out_dir=tmp_path / "a", opt="O2")
     with pytest.raises(BuildError, match="max_obstacles"):
         build_planner("panda", out_dir=tmp_path / "a", max_obstacles=-1)
+    with pytest.raises(BuildError, match="max_planes must be an integer >= 0, got 1.0"):
+        build_planner("panda", out_dir=tmp_path / "a", max_planes=1.0)
+    with pytest.raises(SpecError, match="max_boxes: must be at most"):
+        build_planner("panda", out_dir=tmp_path / "a", max_boxes=10**6)
     f = tmp_path / "file"
     f.write_text("")
     with pytest.raises(BuildError, match="not a folder"):

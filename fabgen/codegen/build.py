@@ -138,15 +138,17 @@ def build_id(spec_hash: str, *, name: str, opt: Sequence[str], compiler: _compil
 
 
 def _resolve_spec(spec_or_path: PlannerSpec | str | Path, name: str | None,
-                  max_obstacles: int | None) -> PlannerSpec:
+                  slots: dict[str, int | None]) -> PlannerSpec:
     spec = spec_or_path if isinstance(spec_or_path, PlannerSpec) else load_spec(spec_or_path)
     changes: dict[str, Any] = {}
     if name is not None:
         changes["name"] = _check_name(name)
-    if max_obstacles is not None:
-        if isinstance(max_obstacles, bool) or not isinstance(max_obstacles, int) or max_obstacles < 0:
-            raise _compile.BuildError(f"max_obstacles must be an integer >= 0, got {max_obstacles!r}")
-        changes["max_obstacles"] = max_obstacles
+    for key, value in slots.items():
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise _compile.BuildError(f"{key} must be an integer >= 0, got {value!r}")
+        changes[key] = value   # the upper bounds: checked by the spec
     # a copy: the caller's spec is never modified
     spec = dataclasses.replace(spec, **changes)
     _check_name(spec.name)
@@ -194,7 +196,8 @@ def _result(out_dir: Path, m: dict[str, Any], cached: bool, timings: dict[str, A
 
 def build_planner(spec_or_path: PlannerSpec | str | Path, out_dir: str | Path | None = None,
                   name: str | None = None, opt: str | Sequence[str] = _compile.DEFAULT_OPT,
-                  cc: str | None = None, *, max_obstacles: int | None = None, force: bool = False,
+                  cc: str | None = None, *, max_obstacles: int | None = None, max_planes: int | None = None,
+                  max_boxes: int | None = None, force: bool = False,
                   tree_builder: Callable[[PlannerSpec], Any] | None = None) -> BuildResult:
     """Build the C planner library of a spec (``fabgen build``).
 
@@ -204,7 +207,7 @@ def build_planner(spec_or_path: PlannerSpec | str | Path, out_dir: str | Path | 
         name: planner name (C prefix) [the spec's name].
         opt: compiler optimization flags [``-O1``].
         cc: C compiler [``$CC``, else ``cc``, else ``gcc``].
-        max_obstacles: override the spec's obstacle slots.
+        max_obstacles, max_planes, max_boxes: override the spec's sphere, plane and box slots.
         force: rebuild even when the folder holds an identical build.
         tree_builder: ``spec -> PlannerTree`` [:func:`fabgen.fabric.build_tree`]; tests pass stand-ins.
 
@@ -212,7 +215,8 @@ def build_planner(spec_or_path: PlannerSpec | str | Path, out_dir: str | Path | 
         SpecError: invalid spec. BuildError (CompilerNotFound, CompileError with ``.log``): build failures.
     """
     t_start = time.perf_counter()
-    spec = _resolve_spec(spec_or_path, name, max_obstacles)
+    spec = _resolve_spec(spec_or_path, name, {"max_obstacles": max_obstacles, "max_planes": max_planes,
+                                              "max_boxes": max_boxes})
     name = spec.name
     out = (Path(out_dir) if out_dir is not None else Path.cwd() / "generated" / name).resolve()
     if out.exists() and not out.is_dir():
