@@ -31,7 +31,8 @@ def test_valid_custom_formula_is_accepted_and_used():
     import math
     assert M == pytest.approx(2 * 0.03 * math.exp(-0.5))
     assert f == pytest.approx(M * -2 * 0.1 / 0.5**3)
-    assert build_tree(parse_spec(d)).function.n_in() == 5
+    tree = build_tree(parse_spec(d))
+    assert tree.function.n_in() == len(tree.layout.inputs) == 9
 
 
 @pytest.mark.parametrize("geometry,energy,rule", [

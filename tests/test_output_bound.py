@@ -21,9 +21,11 @@ import numpy as np
 import pytest
 
 import _build
+from fabgen.fabric.algebra import ALPHA_EPS
 from fabgen.fabric.leaves.base import X_FLOOR
 from fabgen.fabric.leaves.distance import sphere_distance_function
 from fabgen.fabric.leaves.obstacles import ObstacleLeaves
+from fabgen.fabric.tree import REFERENCE_DAMPING
 from fabgen.params import M_BASE_FLOOR, N_PARAMS, PARAMETERS, index
 from fabgen.runtime import Planner, Status
 
@@ -39,6 +41,13 @@ def _sphere_positions(tree) -> ca.Function:
         R, p = tree.robot.frame_pose(q, s.link)
         cols.append(p + R @ ca.DM(s.offset))
     return ca.Function("spheres", [q], [ca.horzcat(*cols)])
+
+
+def _batch(planner, st: dict[str, np.ndarray]):
+    """``compute_batch`` on every input of the states (every slot passed, per state)."""
+    return planner.compute_batch(st["q"], st["qdot"], st["goal"], st["obstacles"], st["params"],
+                                 goal_velocity=st["goal_velocity"], goal_acceleration=st["goal_acceleration"],
+                                 planes=st["planes"], boxes=st["boxes"])
 
 
 def _states(manifest: dict, tree, mode: str, seed: int) -> dict[str, np.ndarray]:
@@ -73,29 +82,33 @@ def test_outputs_finite_and_below_the_documented_bound(robot):
     tree = _build.tree(robot)
     cap = planner.manifest["output_bound"]["max_acceleration"]
     assert cap == tree.spec.max_acceleration > 0
-    terms = tree.terms_function("f", "f_f", "M_f", "h_f", "alpha_le", "qddot_fabric").map(N_STATES)
+    terms = tree.terms_function("f", "f_f", "M_f", "h_f", "alpha_le", "qddot_fabric", "qdot_ref").map(N_STATES)
     for seed, mode in enumerate(MODES):
         st = _states(planner.manifest, tree, mode, seed)
-        batch = planner.compute_batch(st["q"], st["qdot"], st["goal"], st["obstacles"], st["params"])
+        batch = _batch(planner, st)
         assert set(np.unique(batch.status)) <= {Status.OK, Status.CONTACT}, (mode, np.unique(batch.status))
         assert np.all(np.isfinite(batch.qddot)) and np.all(np.isfinite(batch.diagnostics)), mode
         if mode == "penetration":
             assert np.all(batch.status == Status.CONTACT)
         # the documented magnitude of inputs: velocities and coordinates up to 1e50
-        for key, scale in (("qdot", 1e50), ("goal", 1e50), ("obstacles", 1e50)):
+        for key, scale in (("velocities", 1e50), ("coordinates", 1e50)):
             big = {k: v.copy() for k, v in st.items()}
-            if key == "qdot":
+            if key == "velocities":
                 big["qdot"] *= scale
+                big["goal_velocity"] *= scale
+                big["obstacles"][:, :, 4:7] *= scale
             else:
                 big["goal"][:, :3] *= scale
                 big["obstacles"][:, :, :3] *= scale
-            far = planner.compute_batch(big["q"], big["qdot"], big["goal"], big["obstacles"], big["params"])
+                big["planes"][:, :, 3] *= scale
+                big["boxes"][:, :, :3] *= scale
+            far = _batch(planner, big)
             assert set(np.unique(far.status)) <= {Status.OK, Status.CONTACT}, (mode, key)
             assert np.all(np.isfinite(far.qddot)) and np.all(np.isfinite(far.diagnostics)), (mode, key)
             assert np.all(np.abs(far.qddot) <= cap * (1 + 1e-12)), (mode, key)
 
-        f, f_f, M_f, h_f, alpha_le, fabric = (np.array(o) for o in terms(
-            st["q"].T, st["qdot"].T, st["goal"].T, st["obstacles"].reshape(N_STATES, -1).T, st["params"].T))
+        f, f_f, M_f, h_f, alpha_le, fabric, qdot_ref = (np.array(o) for o in terms(
+            *[np.asarray(st[k]).reshape(N_STATES, -1).T for k in _build.INPUTS]))
         # the cap: every component within it, and the output is the fabric's acceleration scaled by
         # min(1, cap / max_i |a_i|), direction kept
         peak = np.max(np.abs(fabric), axis=0)
@@ -105,12 +118,18 @@ def test_outputs_finite_and_below_the_documented_bound(robot):
         if mode != "free":
             assert np.any(peak > cap), f"{mode}: no state reaches the cap, the test does not exercise it"
 
-        # the fabric's acceleration obeys the bound of the exact solve
+        # the fabric's acceleration obeys the header's bound (exact solve): with H = max(|f|, |f_f|) / m_b,
+        # |a| <= H (1 + 4 |qdot| |qdot_rel| / (2 |qdot|^2 + eps)) + (B_max + B_min + |alpha_le|) |qdot_rel|,
+        # qdot_rel = qdot - qdot_ref; the reference velocity is within |gdot| / (2 lambda)
         p = st["params"]
         m_b = np.maximum(p[:, index("m_base")], M_BASE_FLOOR)
         qdot = np.linalg.norm(st["qdot"], axis=1)
-        bound = (3 * np.maximum(np.linalg.norm(f, axis=0), np.linalg.norm(f_f, axis=0)) / m_b
-                 + (p[:, index("B_max")] + p[:, index("B_min")] + np.abs(alpha_le.ravel())) * qdot)
+        rel = np.linalg.norm(st["qdot"] - qdot_ref.T, axis=1)
+        assert np.all(np.linalg.norm(qdot_ref, axis=0)
+                      <= np.linalg.norm(st["goal_velocity"], axis=1) / (2 * REFERENCE_DAMPING) * (1 + 1e-9))
+        H = np.maximum(np.linalg.norm(f, axis=0), np.linalg.norm(f_f, axis=0)) / m_b
+        bound = (H * (1 + 4 * qdot * rel / (2 * qdot ** 2 + ALPHA_EPS))
+                 + (p[:, index("B_max")] + p[:, index("B_min")] + np.abs(alpha_le.ravel())) * rel)
         norm = np.linalg.norm(fabric, axis=0)
         assert np.all(norm <= bound * (1 + 1e-6)), (mode, np.max(norm / bound))
 
@@ -181,8 +200,7 @@ def test_a_lower_cap_scales_the_fabric_keeping_its_direction():
     manifest = Planner(_build.build("panda").dir).manifest
     st = _build.random_states(manifest, 400, 11)
     f = tree.terms_function("qddot", "qddot_fabric").map(400)
-    qddot, fabric = (np.array(o) for o in f(st["q"].T, st["qdot"].T, st["goal"].T,
-                                            st["obstacles"].reshape(400, -1).T, st["params"].T))
+    qddot, fabric = (np.array(o) for o in f(*[np.asarray(st[k]).reshape(400, -1).T for k in _build.INPUTS]))
     peak = np.max(np.abs(fabric), axis=0)
     low, high = peak <= cap, peak > cap
     assert low.sum() > 50 and high.sum() > 50

@@ -231,4 +231,4 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     return PlannerTree(spec, robot, layout, fn, inputs, terms,
                        {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs,
                        {"max_acceleration": spec.max_acceleration, "x_floor": X_FLOOR, "m_base_floor": M_BASE_FLOOR,
-                        "leaf_terms": bounds})
+                        "reference_damping": REFERENCE_DAMPING, "leaf_terms": bounds})
