@@ -322,6 +322,7 @@ def _stage_spec(stage: tuple, n_obstacles: int):
     d = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())
     d["leaves"] = {"joint_limits": True, "obstacles": obstacles, "self_collision": self_collision}
     d["max_obstacles"] = n_obstacles if obstacles else 0
+    d["max_planes"] = d["max_boxes"] = 0      # the reference comparison covers sphere obstacles only
     if not orientation:
         d["goal"].pop("orientation", None)
     return parse_spec(d)
@@ -372,10 +373,15 @@ def _pack(planner, q, qd, goal, obst) -> np.ndarray:
     """Packed input rows (the C layout of ``<name>_compute_packed``) for the C timing program."""
     from fabgen.params import manual_vector
 
-    off = {p["name"]: (p["offset"], p["size"]) for p in planner.manifest["layout"]["inputs"]}
+    from fabgen.layout import WorldInputs, planner_layout
+
+    lay = planner.manifest["layout"]
+    layout = planner_layout(lay["dof"], lay["max_obstacles"], lay["goal_size"], lay["max_planes"], lay["max_boxes"])
+    off = {p["name"]: (p["offset"], p["size"]) for p in lay["inputs"]}
     rows = np.zeros((len(q), sum(s for _, s in off.values())))
     for i in range(len(q)):
-        vals = {"q": q[i], "qdot": qd[i], "goal": goal[i], "obstacles": obst[i].ravel(), "params": manual_vector()}
+        world = WorldInputs(obstacles=obst[i]).packed(layout)
+        vals = {"q": q[i], "qdot": qd[i], "goal": goal[i], **world, "params": manual_vector()}
         for name, (o, s) in off.items():
             rows[i, o:o + s] = vals[name]
     return rows
@@ -388,7 +394,6 @@ def run_fabgen(stage: tuple, states: dict, n_obstacles: int, workdir: Path, roun
 
     from fabgen.codegen import build_planner
     from fabgen.fabric import build_tree
-    from fabgen.params import manual_vector
     from fabgen.runtime import Planner
 
     spec = _stage_spec(stage, n_obstacles)
@@ -400,9 +405,10 @@ def run_fabgen(stage: tuple, states: dict, n_obstacles: int, workdir: Path, roun
     obst = states["obstacles"][:, :n_obst]
     qddot = np.array([planner.compute(states["q"][i], states["qdot"][i], states["goal"][i, :gs], obst[i])
                       for i in range(len(states["q"]))])
-    M_f = build_tree(spec).terms_function("M_f")
-    cond = [np.linalg.cond(np.array(M_f(states["q"][i], states["qdot"][i], states["goal"][i, :gs], obst[i].ravel(),
-                                        manual_vector()))) for i in range(len(states["q"]))]
+    tree = build_tree(spec)
+    M_f = tree.terms_function("M_f")
+    cond = [np.linalg.cond(np.array(M_f(*tree.args(states["q"][i], states["qdot"][i], states["goal"][i, :gs], obst[i]))))
+            for i in range(len(states["q"]))]
     m = min(TIMING_STATES, len(states["q"]))
     packed = _pack(planner, states["q"][:m], states["qdot"][:m], states["goal"][:m, :gs], obst[:m])
     c = time_in_c(build, planner, packed, n_obst, rounds, cc)

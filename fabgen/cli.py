@@ -13,7 +13,7 @@ import sys
 from .codegen.compile import DEFAULT_OPT, BuildError
 from .fabric.formulas import FormulaError
 from .robot import RobotError
-from .spec import MAX_OBSTACLES, SpecError
+from .spec import MAX_BOXES, MAX_OBSTACLES, MAX_PLANES, SpecError
 
 
 def _robots(args: argparse.Namespace) -> int:
@@ -58,6 +58,7 @@ def _check(args: argparse.Namespace) -> int:
     tree = build_tree(load_spec(args.spec))
     info = {"name": tree.spec.name, "robot": tree.robot.name, "joints": tree.robot.joint_names,
             "collision_spheres": len(tree.spec.collision_spheres), "max_obstacles": tree.layout.max_obstacles,
+            "max_planes": tree.layout.max_planes, "max_boxes": tree.layout.max_boxes,
             "goal_size": tree.layout.goal_size, "sx_instructions": tree.n_instructions,
             "build_s": round(tree.timings["total"], 3)}
     print(json.dumps(info, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in info.items()))
@@ -75,7 +76,8 @@ def _build(args: argparse.Namespace) -> int:
     # the folder is checked before the (long) build; generated/<name>/ is build_planner's default too
     out = output_folder(args.out or Path.cwd() / "generated" / (args.name or spec.name), error=BuildError)
     res = build_planner(spec, out_dir=out, name=args.name, opt=args.opt, cc=args.cc,
-                        max_obstacles=args.max_obstacles, force=args.force)
+                        max_obstacles=args.max_obstacles, max_planes=args.max_planes, max_boxes=args.max_boxes,
+                        force=args.force)
     if args.json:
         print(json.dumps({"dir": str(res.dir), "name": res.name, "cached": res.cached, "timings": res.timings,
                           "library": str(res.library), "c_bytes": res.c_bytes,
@@ -113,7 +115,9 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--opt", default=DEFAULT_OPT, help=f"C compiler optimization flags [{DEFAULT_OPT}]")
     b.add_argument("--cc", help="C compiler [$CC, else cc, else gcc]")
     b.add_argument("--max-obstacles", type=int,
-                   help=f"override the spec's number of obstacle slots, 0 .. {MAX_OBSTACLES}")
+                   help=f"override the spec's number of sphere obstacle slots, 0 .. {MAX_OBSTACLES}")
+    b.add_argument("--max-planes", type=int, help=f"override the spec's number of plane slots, 0 .. {MAX_PLANES}")
+    b.add_argument("--max-boxes", type=int, help=f"override the spec's number of box slots, 0 .. {MAX_BOXES}")
     b.add_argument("--force", action="store_true", help="rebuild even if an identical build exists")
     b.add_argument("--json", action="store_true", help="print the build result as JSON on stdout")
     b.set_defaults(func=_build)

@@ -111,11 +111,14 @@ def planner_layout(dof: int, max_obstacles: int, goal_size: int, max_planes: int
         Port("goal_velocity", GOAL_MOTION_SIZE, "velocity of the goal position [m/s] (0: a goal at rest)"),
         Port("goal_acceleration", GOAL_MOTION_SIZE, "acceleration of the goal position [m/s^2]"),
         Port("obstacles", OBSTACLE_STRIDE * max_obstacles,
-             "sphere obstacles, x, y, z, radius, vx, vy, vz, ax, ay, az per slot; radius <= 0 disables a slot"),
+             "sphere obstacles, per slot x, y, z [m], radius [m], vx, vy, vz [m/s], ax, ay, az [m/s^2]; "
+             "radius <= 0 disables a slot"),
         Port("planes", PLANE_STRIDE * max_planes,
-             "half-spaces, nx, ny, nz, d per slot (free side n . p >= d); a zero normal disables a slot"),
+             "half-spaces, per slot the normal nx, ny, nz (any length) and the offset d [m times |n|] (free side "
+             "n . p >= d); a zero normal disables a slot"),
         Port("boxes", BOX_STRIDE * max_boxes,
-             "boxes, x, y, z, hx, hy, hz (half extents), yaw per slot; a half extent <= 0 disables a slot"),
+             "boxes, per slot the centre x, y, z [m], half extents hx, hy, hz [m] and yaw [rad] about the base z "
+             "axis; a half extent <= 0 disables a slot"),
         Port("params", N_PARAMS, "runtime parameter vector, order of the parameter table"),
     )
     outputs = (

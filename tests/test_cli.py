@@ -17,7 +17,20 @@ def test_check_reports_the_tree(capsys):
     info = json.loads(capsys.readouterr().out)
     tree = build_tree("ur5")
     assert info["sx_instructions"] == tree.n_instructions and info["max_obstacles"] == 10
+    assert (info["max_planes"], info["max_boxes"]) == (1, 4)
     assert info["joints"] == tree.robot.joint_names
+
+
+def test_build_overrides_the_world_slots(tmp_path, capsys):
+    """``--max-planes`` / ``--max-boxes`` set the compiled slots (the library reports them), bounded like the spec."""
+    from fabgen.runtime import Planner
+
+    assert main(["build", "panda", "--out", str(tmp_path / "p"), "--max-planes", "2", "--max-boxes", "0"]) == 0
+    p = Planner(tmp_path / "p")
+    assert (p.max_obstacles, p.max_planes, p.max_boxes) == (10, 2, 0)
+    capsys.readouterr()
+    assert main(["build", "panda", "--out", str(tmp_path / "q"), "--max-boxes", "101"]) == 2
+    assert "max_boxes: must be at most 100 box slots, got 101" in capsys.readouterr().err
 
 
 def test_errors_exit_2_with_the_problem(tmp_path, capsys):
