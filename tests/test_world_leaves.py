@@ -17,7 +17,7 @@ import yaml
 
 from fabgen.fabric import build_tree
 from fabgen.fabric.leaves.box import box_signed_distance
-from fabgen.fabric.leaves.distance import sphere_distance_function
+from fabgen.fabric.leaves.distance import MOVING_SPEED_SCALE, sphere_distance_function
 from fabgen.fabric.leaves.obstacles import ObstacleLeaves
 from fabgen.fabric.leaves.plane import plane_distance_function
 from fabgen.fabric.leaves.box import box_distance_function
@@ -101,7 +101,8 @@ def _world_rows(kind: str, rng, centres: list[np.ndarray], radii: list[float]):
 def test_pulled_world_leaves_equal_numerical_chain_rule(world_tree, kind):
     """``M_q = m_b I + sum m J J^T``, ``f_q = sum J (f + m xddot_0)`` with ``J = dphi/dq``, ``xdot = d/dt phi`` and
     ``xddot_0 = d^2/dt^2 phi(q + qdot t, t)`` (the curvature, the obstacle's motion included) by finite
-    differences of the numpy distance; for moving spheres this is the relative map and dynamic pull."""
+    differences of the numpy distance; for moving spheres this is the relative map and dynamic pull, less the
+    documented share ``(1 - s)`` of the relative curvature (``fabgen.fabric.leaves.distance``)."""
     tree = world_tree
     spec, robot = tree.spec, tree.robot
     terms = tree.terms_function("M", "f", "f_le")
@@ -129,6 +130,16 @@ def test_pulled_world_leaves_equal_numerical_chain_rule(world_tree, kind):
                 J = np.array([(along(0, e * ei) - along(0, -e * ei)) / (2 * e) for ei in np.eye(robot.dof)])
                 xdot = (along(eps) - along(-eps)) / (2 * eps)
                 xddot0 = (along(eps) - 2 * along(0) + along(-eps)) / eps ** 2
+                if kind == "spheres":
+                    # the documented departure: the relative map's curvature enters with the static share s
+                    row = world.obstacles[j]
+                    share = MOVING_SPEED_SCALE ** 2 / (MOVING_SPEED_SCALE ** 2 + row[4:7] @ row[4:7])   # s
+                    c = centres(q)[k]
+                    pdot = (centres(q + eps * qd)[k] - centres(q - eps * qd)[k]) / (2 * eps)
+                    d, v = c - row[:3], pdot - row[4:7]
+                    u = d / np.linalg.norm(d)
+                    curvature = (v @ v - (u @ v) ** 2) / ((row[3] + radii[k]) * np.linalg.norm(d))
+                    xddot0 -= (1 - share) * curvature
                 m, f, fle, _ = (float(a) for a in leaf.scalar_function(along(0), xdot, p))
                 M_ref += m * np.outer(J, J)
                 f_ref += J * (f + m * xddot0)
@@ -223,7 +234,7 @@ def test_box_leaf_disabled_slot_and_penetration():
     off = [np.array(v) for v in leaf(p, pdot, np.r_[0.1, 0, 0, 0.1, 0.0, 0.1, 0.3], 0.05, params)]
     assert all(np.all(v == 0) for v in off[:5]) and off[5].item() == 1e6
     box = np.r_[0.0, 0.0, 0.0, 0.2, 0.2, 0.2, 0.0]
-    M3, f3, _, _, contact, x = (np.array(v) for v in leaf(np.array([0.15, 0.0, 0.0]), np.array([-0.1, 0, 0]), box,
+    M3, f3, _, _, contact, x, _ = (np.array(v) for v in leaf(np.array([0.15, 0.0, 0.0]), np.array([-0.1, 0, 0]), box,
                                                            0.05, params))
     assert contact.item() == 1 and x.item() < 0
     assert np.all(np.isfinite(M3)) and np.all(np.isfinite(f3))
@@ -263,6 +274,28 @@ def test_obstacle_moving_at_a_resting_robot_repels_it(panda_tree):
     receding[0, 5] = 0.3
     qdd = np.array(f(*panda_tree.args(q, np.zeros(7), goal, receding))[0]).ravel()
     assert np.abs(qdd).max() < 1e-10               # moving away: no leaf
+
+
+def test_a_moving_obstacle_does_not_inflate_the_damping(panda_tree):
+    """A sphere approaching a slowly moving robot: ``alpha_le`` (and with it the damping's energy term) is that of
+    the same obstacle at rest where it is (with the full moving leaf it diverged to 1e3-1e5 as the robot's speed
+    went to zero, and the damping cancelled the repulsion)."""
+    terms = panda_tree.terms_function("alpha_le")
+    fk = panda_tree.robot.fk_function(["panda_hand"])
+    rng = np.random.default_rng(14)
+    p = manual_vector()
+    for _ in range(20):
+        q = PANDA_Q0 + rng.normal(scale=0.1, size=7)
+        qd = rng.normal(scale=1e-3, size=7)                          # nearly at rest
+        R, hand = (np.array(v) for v in fk(q))
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        row = np.r_[hand.ravel() + 0.2 * u, 0.05, -0.4 * u, np.zeros(3)]   # 2 cm from the hand sphere, closing
+        goal = np.r_[hand.ravel() + 0.3, R[:, 2]]
+        at_rest = row.copy()
+        at_rest[4:] = 0.0
+        a_le = float(terms(*panda_tree.args(q, qd, goal, row[None], p))[0])
+        assert a_le == pytest.approx(float(terms(*panda_tree.args(q, qd, goal, at_rest[None], p))[0]), rel=1e-12)
 
 
 def test_goal_at_rest_is_the_static_planner_exactly(panda_tree):

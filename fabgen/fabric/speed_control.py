@@ -5,7 +5,9 @@ implementation's sign convention (an energization coefficient ``alpha`` enters a
 
     alpha_ex0   = alpha of the root geometry       (h   = M^-1 f)     weighted by L_ex
     alpha_expsi = alpha of the forced geometry     (h_f = M_f^-1 f_f) weighted by L_ex
-    alpha_le    = alpha of the root geometry weighted by its own summed Lagrangian (M, f_le)
+    alpha_le    = alpha of the root geometry weighted by its own summed Lagrangian (M, f_le), computed by the tree
+                  from the leaves' energy terms (a moving obstacle's leaf with its static share only, see
+                  :mod:`fabgen.fabric.leaves.distance`)
     s_eta  = 0.5 (tanh(-0.5 L_ex (1 - ex_factor) - 0.5) + 1)
     a_ex   = s_eta alpha_ex0 + (1 - s_eta) alpha_expsi
     s_beta = 0.5 (tanh(-alpha_b (|x_goal| - r_shift)) + 1)
@@ -46,7 +48,7 @@ class SpeedControl:
     beta: ca.SX
 
 
-def speed_control(qdot: ca.SX, M: ca.SX, f: ca.SX, f_le: ca.SX, h: ca.SX, h_f: ca.SX, goal_error: ca.SX,
+def speed_control(qdot: ca.SX, h: ca.SX, h_f: ca.SX, alpha_le: ca.SX, goal_error: ca.SX,
                   params: ca.SX, qdot_ref: ca.SX | None = None) -> SpeedControl:
     """Damped, speed-controlled acceleration of the forced root fabric (see the module docstring); the damping
     acts on ``qdot - qdot_ref`` (the velocity relative to a moving goal's, :func:`fabgen.fabric.tree.reference_velocity`)."""
@@ -56,7 +58,6 @@ def speed_control(qdot: ca.SX, M: ca.SX, f: ca.SX, f_le: ca.SX, h: ca.SX, h_f: c
     L_ex = ca.dot(qdot, qdot)
     alpha_ex0 = energization_alpha(qdot, M_ex, f_ex, M_ex @ h)
     alpha_expsi = energization_alpha(qdot, M_ex, f_ex, M_ex @ h_f)
-    alpha_le = energization_alpha(qdot, M, f_le, f)  # M h = f
     s_eta = 0.5 * (ca.tanh(-0.5 * L_ex * (1 - p["ex_factor"]) - 0.5) + 1)
     a_ex = s_eta * alpha_ex0 + (1 - s_eta) * alpha_expsi
     s_beta = 0.5 * (ca.tanh(-p["alpha_b"] * (goal_error - p["r_shift"])) + 1)

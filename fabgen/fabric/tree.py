@@ -30,7 +30,7 @@ from ..layout import BOX_STRIDE, GOAL_MOTION_SIZE, OBSTACLE_STRIDE, PLANE_STRIDE
 from ..params import M_BASE_FLOOR, N_PARAMS, index, manual_vector
 from ..robot import Robot
 from ..spec import PlannerSpec, load_robot_for, load_spec
-from .algebra import WeightedSpec
+from .algebra import ALPHA_EPS, WeightedSpec
 from .context import TaskPoint, TreeContext, World
 from .leaves.attractor import attractor
 from .leaves.base import X_FLOOR, LeafFamily
@@ -185,16 +185,21 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     m_base = ca.fmax(params[index("m_base")], M_BASE_FLOOR)
     root = WeightedSpec(m_base * ca.SX.eye(n), ca.SX.zeros(n, 1), ca.SX.zeros(n, 1), 0.5 * m_base * ca.dot(qdot, qdot))
     contact, distances, subs, bounds = ca.SX(0), [], [], {}
+    # the root's energy terms [qdot^T M qdot, qdot^T (f - f_le)], base first (its f = f_le = 0)
+    energy = ca.vertcat(m_base * ca.dot(qdot, qdot), 0)
     for cls in LEAF_CLASSES:
         if not spec.leaves[cls.family]:
             continue
         fam = cls(spec.formulas.get(cls.family))
         c = fam.contribute(ctx)
         root = root + c.spec
+        energy = energy + c.energy_terms(qdot)
         contact = contact + c.contact
         distances += c.distances
         subs += c.functions
         bounds[cls.family] = fam.bounds_at_floor()
+    # alpha of the root geometry with its own Lagrangian (algebra.energization_alpha with M h = f, f_e = f_le)
+    alpha_le = -energy[1] / (energy[0] + ALPHA_EPS)
 
     h = cholesky_solve(root.M, root.f, M_BASE_FLOOR)
     # the dynamic attractor: x = p - g(t), xdot = pdot - gdot, pulled with Jdot qdot - gddot
@@ -213,7 +218,7 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     h_f = cholesky_solve(forced.M, forced.f, M_BASE_FLOOR)
     qdot_ref = reference_velocity([ee.J] if tip is None else [ee.J, tip.J / spec.goal.orientation.length],
                                   [goal_vel] + ([ca.SX.zeros(3)] if tip is not None else []))
-    sc = speed_control(qdot, root.M, root.f, root.f_le, h, h_f, att.error_norm, params, qdot_ref)
+    sc = speed_control(qdot, h, h_f, alpha_le, att.error_norm, params, qdot_ref)
     qddot = capped(sc.qddot, spec.max_acceleration)
 
     contact_flag = ca.if_else(contact > 0, 1, 0)

@@ -49,19 +49,31 @@ def default_energy(suffix: str) -> str:
 
 @dataclass
 class Contribution:
-    """What a leaf family adds to the tree: a spec in q-space and diagnostics."""
+    """What a leaf family adds to the tree: a spec in q-space and diagnostics.
+
+    ``energy`` is the family's part ``[qdot^T M qdot, qdot^T (f - f_le)]`` of the system energy's coefficient
+    ``alpha_le`` (summed over families by the tree); ``None``: computed from ``spec`` (every leaf counts in full).
+    """
 
     spec: WeightedSpec
     contact: ca.SX = field(default_factory=lambda: ca.SX(0))
     distances: list[ca.SX] = field(default_factory=list)
     #: leaf Functions called (not inlined) by the contribution, for instruction counts
     functions: list[ca.Function] = field(default_factory=list)
+    energy: ca.SX | None = None
 
-    def add(self, spec: WeightedSpec, contact: ca.SX, distance: ca.SX) -> None:
-        """Sum one pulled leaf group into the contribution."""
+    def add(self, spec: WeightedSpec, contact: ca.SX, distance: ca.SX, energy: ca.SX) -> None:
+        """Sum one pulled leaf group into the contribution, with its part of ``energy``."""
         self.spec = self.spec + spec
         self.contact = self.contact + contact
         self.distances.append(distance)
+        self.energy = energy if self.energy is None else self.energy + energy
+
+    def energy_terms(self, qdot: ca.SX) -> ca.SX:
+        """``[qdot^T M qdot, qdot^T (f - f_le)]`` of the family (``energy``, or from the spec)."""
+        if self.energy is not None:
+            return self.energy
+        return ca.vertcat(ca.dot(qdot, self.spec.M @ qdot), ca.dot(qdot, self.spec.f - self.spec.f_le))
 
 
 class LeafFamily(ABC):

@@ -23,9 +23,26 @@ the obstacle's frame, on the relative position ``d = p - o`` and velocity ``ddot
     a_ref = oddot
 
 so ``xddot = g . (pddot - oddot) + c`` and ``m xddot + f = 0`` reads ``M3 pddot + f3 = 0`` in the sphere's space
-with ``f3 = g (f + m c) - M3 oddot``. With ``odot = oddot = 0`` every term is today's static leaf, bit for bit.
-An obstacle approaching a resting robot has ``xdot < 0``: its leaf is active (metric and repulsion) even with
-``qdot = 0``.
+with ``f3 = g (f + m c) - M3 oddot``. An obstacle approaching a resting robot has ``xdot < 0``: its leaf is active
+(metric and repulsion) even with ``qdot = 0``.
+
+Two departures from that pull; both leave a static obstacle (``odot = oddot = 0``) today's static leaf, bit for
+bit:
+
+* the curvature enters with the obstacle's *static share* ``s c``, ``s = v0^2 / (v0^2 + |odot|^2)``
+  (``v0`` = :data:`MOVING_SPEED_SCALE` = 0.02 m/s; ``s = 1`` exactly at rest, ``s -> 0`` for a moving one). The
+  relative map's ``c`` carries the obstacle's own tangential speed: for an obstacle passing a robot the leaf then
+  asks the robot to follow it around (measured on ``dynamic``: the net demand of 61 % of the approaching leaves
+  within x < 0.5 pointed towards the obstacle), so the sphere arrives fast and the barrier acts too late. Without
+  it the leaf asks ``g . (pddot - oddot) = -h``; the true ``xddot = -h + c >= -h`` (``c >= 0``) separates at least
+  as fast as the geometry demands;
+* the leaf enters the system energy's coefficient ``alpha_le`` (its ``E`` output) as the leaf of the obstacle at
+  rest where it is (its terms at ``xdot_s = g . pdot``, the robot's own approach): a moving leaf's Lagrangian
+  depends on time through ``o(t)`` and has no conserved energy in joint space (the attractor's is left out for
+  the same kind of reason). With the full moving leaf, ``alpha_le`` diverged when the robot was slow and the
+  obstacle approached (the denominator ``m (g . pdot)^2`` -> 0 while ``xdot`` did not): measured ``alpha_le`` up
+  to 1e5, a damping ``beta`` that cancelled the repulsion (134 against -133 m/s^2 on the nearest sphere) and
+  command reversals at the 0.05 s control period. At rest the two evaluations coincide.
 
 Near contact the leaf is evaluated at ``x = X_FLOOR`` with ``|d|`` in the curvature replaced by the centre
 distance at the floor, ``(1 + X_FLOOR)(r_o + r)`` (the real ``|d|`` goes to 0 when the centres meet).
@@ -45,29 +62,41 @@ from .base import X_FLOOR, LeafFamily
 NO_DISTANCE = 1e6
 #: the smallest centre distance the maps divide by (coincident centres)
 EPS_DISTANCE = 1e-9
-LEAF_OUTPUTS = ["M3", "f3", "f_le3", "L", "contact", "x"]
+LEAF_OUTPUTS = ["M3", "f3", "f_le3", "L", "contact", "x", "E"]
+#: speed scale v0 [m/s] of a moving obstacle's static share ``v0^2 / (v0^2 + |odot|^2)`` (module docstring)
+MOVING_SPEED_SCALE = 0.02
 
 
 def point_leaf_terms(family: LeafFamily, active: ca.SX, x_raw: ca.SX, x: ca.SX, g: ca.SX, xdot: ca.SX,
-                     curvature: ca.SX, params: ca.SX, a_ref: ca.SX | None = None) -> list[ca.SX]:
-    """``[M3, f3, f_le3, L, contact, x_raw]`` of one leaf pulled into a sphere's 3-D space (module docstring).
+                     curvature: ca.SX, params: ca.SX, pdot: ca.SX, a_ref: ca.SX | None = None) -> list[ca.SX]:
+    """``[M3, f3, f_le3, L, contact, x_raw, E]`` of one leaf pulled into a sphere's 3-D space (module docstring).
 
     ``x`` is the (floored) task variable the leaf is evaluated at and ``x_raw`` the true one (reported, and
     ``<= 0`` is a contact); every output is zero, and the distance :data:`NO_DISTANCE`, where ``active`` is 0.
+    ``E = [m_s (g . pdot)^2, (g . pdot)(f_s - f_le_s)]`` is the leaf's part of the system energy's coefficient
+    ``alpha_le`` (the pulled ``qdot^T M_q qdot`` and ``qdot^T (f_q - f_le_q)`` of the leaf at rest,
+    ``pdot = J qdot`` the sphere's own velocity): ``m_s, f_s, f_le_s`` are the leaf's terms at ``xdot_s = g . pdot``,
+    which is ``xdot`` for static geometry and for a moving obstacle the leaf of that obstacle at rest where it is
+    (:func:`sphere_distance_function`).
     """
     leaf = family.scalar(x, xdot, params)
     m = leaf.M
     M3 = m * (g @ g.T)
     f3, fle3 = g * (leaf.f + m * curvature), g * (leaf.f_le + m * curvature)
+    gp = ca.dot(g, pdot)
+    at_rest = leaf
     if a_ref is not None:
         Ma = M3 @ a_ref
         f3, fle3 = f3 - Ma, fle3 - Ma
+        at_rest = family.scalar(x, gp, params)
+    energy = ca.vertcat(at_rest.M * gp ** 2, gp * (at_rest.f - at_rest.f_le))
     outs = [ca.if_else(active, e, ca.SX.zeros(e.shape)) for e in (M3, f3, fle3, leaf.L)]
-    return outs + [ca.if_else(active, x_raw <= 0, 0), ca.if_else(active, x_raw, NO_DISTANCE)]
+    return outs + [ca.if_else(active, x_raw <= 0, 0), ca.if_else(active, x_raw, NO_DISTANCE),
+                   ca.if_else(active, energy, ca.SX.zeros(2))]
 
 
 def sphere_distance_function(family: LeafFamily, moving: bool = True) -> ca.Function:
-    """``(p, pdot, other, r, params) -> (M3, f3, f_le3, L, contact, x)`` for one sphere-sphere leaf.
+    """``(p, pdot, other, r, params) -> (M3, f3, f_le3, L, contact, x, E)`` for one sphere-sphere leaf.
 
     ``other`` is an obstacle slot of the layout, ``[o; r_o; odot; oddot]`` (10 values), or with
     ``moving=False`` a sphere at rest ``[o; r_o]`` (4 values).
@@ -88,7 +117,10 @@ def sphere_distance_function(family: LeafFamily, moving: bool = True) -> ca.Func
     dist_leaf = ca.fmax(dist, (1 + X_FLOOR) * denom)
     x = dist_leaf / denom - 1
     curv = (ca.dot(v_rel, v_rel) - ca.dot(u, v_rel) ** 2) / (denom * dist_leaf)
-    outs = point_leaf_terms(family, active, x_raw, x, g, ca.dot(g, v_rel), curv, th,
+    if moving:
+        # the curvature's static share: 1 at rest (exactly), -> 0 for |odot| >> v0
+        curv = MOVING_SPEED_SCALE ** 2 / (MOVING_SPEED_SCALE ** 2 + ca.dot(other[4:7], other[4:7])) * curv
+    outs = point_leaf_terms(family, active, x_raw, x, g, ca.dot(g, v_rel), curv, th, pdot,
                             other[7:10] if moving else None)
     return ca.Function(f"{family.family}_sphere_leaf", [p, pdot, other, r, th], outs,
                        ["p", "pdot", "other", "r", "params"], LEAF_OUTPUTS)

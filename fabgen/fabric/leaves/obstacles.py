@@ -38,18 +38,18 @@ class ObstacleLeaves(LeafFamily):
             out.functions.append(leaf)
             n = slots.shape[1]
             mapped.append((slots, leaf.map(f"{self.family}_{kind}_slots", "serial", n, [0, 1, 3, 4],
-                                           [0, 1, 2, 3, 4])))
+                                           [0, 1, 2, 3, 4, 6])))
         if not mapped:
             return out
         for k, sphere in enumerate(ctx.spec.collision_spheres):
             if not sphere.obstacles:
                 continue
             pt = ctx.points[k]
-            M3, f3, fle3, L, contact, dist = (ca.SX(0),) * 4 + (ca.SX(0), [])
+            M3, f3, fle3, L, contact, energy, dist = (ca.SX(0),) * 6 + ([],)
             for slots, fn in mapped:
                 # never_inline: one call node per sphere and kind; the C loops over the slots
-                m, f, fl, l, c, x = fn.call([pt.p, pt.pdot, slots, sphere.radius, ctx.params], False, True)
-                M3, f3, fle3, L, contact = M3 + m, f3 + f, fle3 + fl, L + l, contact + c
+                m, f, fl, l, c, x, e = fn.call([pt.p, pt.pdot, slots, sphere.radius, ctx.params], False, True)
+                M3, f3, fle3, L, contact, energy = M3 + m, f3 + f, fle3 + fl, L + l, contact + c, energy + e
                 dist.append(ca.mmin(x))
-            out.add(ctx.pull_point(pt, M3, f3, fle3, L), contact, ca.mmin(ca.vertcat(*dist)))
+            out.add(ctx.pull_point(pt, M3, f3, fle3, L), contact, ca.mmin(ca.vertcat(*dist)), energy)
         return out

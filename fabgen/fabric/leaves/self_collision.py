@@ -24,7 +24,7 @@ class SelfCollisionLeaves(LeafFamily):
         for i, j in ctx.spec.sphere_pairs():
             rel = ctx.points[i] - ctx.points[j]
             other = ca.vertcat(0, 0, 0, ctx.spec.collision_spheres[j].radius)
-            M3, f3, fle3, L, c, x = leaf.call([rel.p, rel.pdot, other, ctx.spec.collision_spheres[i].radius,
-                                               ctx.params], False, True)
-            out.add(ctx.pull_point(rel, M3, f3, fle3, L), c, x)
+            M3, f3, fle3, L, c, x, e = leaf.call([rel.p, rel.pdot, other, ctx.spec.collision_spheres[i].radius,
+                                                  ctx.params], False, True)
+            out.add(ctx.pull_point(rel, M3, f3, fle3, L), c, x, e)
         return out
