@@ -7,8 +7,9 @@ its sphere 0.08 m). The shipped spec adds two spheres on panda_link5, which remo
 the table at the base height (seen by the planner as a plane, goal 0.14 m above it) seed 4 is a miss of the
 scenario, not the planner: it puts an obstacle's surface 3.1 cm from the goal, inside the hand's spheres
 (0.1 m and 0.08 m) at the goal (the 0.15 m xy exclusion of the paper's scenario is smaller than obstacle radius
-+ sphere radius), so the planner stops short. ``benchmarks/scenario_success.py`` measures the dynamic world's
-scenarios (dynamic, shelf, table, tracking) in one table.
++ sphere radius), so the planner stops short. On ``dynamic`` seed 9 brushes a crossing sphere for one
+control step (1.2 mm deep). ``benchmarks/scenario_success.py`` measures the dynamic world's scenarios
+(dynamic, shelf, table, tracking) in one table.
 """
 
 from __future__ import annotations
@@ -55,6 +56,21 @@ def test_panda_table_and_shelf_reached_without_contact(scenario):
     n, rows = _reached_without_contact(_policy("panda"), scenario)
     assert n >= 8, rows
     assert all(contacts == 0 for *_, contacts, _ in rows), rows
+
+
+@pytest.mark.slow
+def test_panda_dodges_crossing_spheres_and_static_leaves_do_not():
+    """``dynamic``: with the obstacles' velocity and acceleration at least 8 of 10 seeds reach the goal without
+    contact (measured 9); the same planner given the positions at rest (the static-world planner) fails on
+    more than half (measured 3 of 10)."""
+    policy = _policy("panda")
+    n, rows = _reached_without_contact(policy, "dynamic")
+    assert n >= 8, rows
+    robot = load_robot_for(policy.spec)
+    static = sum(bool(m.success and m.contact_steps == 0) for m in
+                 (Simulator(policy.spec, make_scenario("dynamic", robot, seed), robot=robot)
+                  .run(policy, observe="static").metrics for seed in SEEDS))
+    assert static <= 5 and static < n, static
 
 
 @pytest.mark.slow
