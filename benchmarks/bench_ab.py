@@ -1,6 +1,7 @@
 """A/B benchmark of the C step: the working tree against a baseline git revision, side by side in one run.
 
-Builds the Panda planner (``--slots`` obstacle slots, all in use, states as in ``bench_planner.py``) once from
+Builds the Panda planner (``--slots`` sphere obstacle slots, all in use, no plane or box slots, static states as
+in ``bench_planner.py``) once from
 a checkout of ``--baseline`` (a temporary ``git worktree``, removed afterwards) and once from the working tree,
 each in its own Python process (the checkout's ``fabgen`` comes first on ``sys.path``), then times both C
 libraries with the same C timing program, interleaved (A B A B ...), and reports the medians and their ratio.
@@ -39,7 +40,12 @@ from fabgen.codegen.render import render_template
 from fabgen.runtime import Planner
 assert Path(fabgen.__file__).resolve().is_relative_to(Path(sys.argv[1]).resolve()), fabgen.__file__
 out, n = Path(sys.argv[2]), int(sys.argv[3])
-build = build_planner("panda", out_dir=out, max_obstacles=n, force=True)
+import dataclasses
+from fabgen.spec import load_spec
+spec = load_spec("panda")
+if hasattr(spec, "max_planes"):   # sphere slots only, so that revisions before plane and box slots compare
+    spec = dataclasses.replace(spec, max_planes=0, max_boxes=0)
+build = build_planner(spec, out_dir=out, max_obstacles=n, force=True)
 planner = Planner(build.dir)
 bp.make_states(planner, n).astype("float64").tofile(out / "bench_states.bin")
 (out / "bench.c").write_text(render_template("bench_planner.c.j2", planner.manifest))

@@ -31,7 +31,7 @@ import casadi as ca
 
 from ...params import N_PARAMS
 from .base import X_FLOOR, LeafFamily
-from .distance import EPS_DISTANCE, LEAF_OUTPUTS, point_leaf_terms
+from .distance import EPS_DISTANCE, LEAF_OPTIONS, LEAF_OUTPUTS, point_leaf_terms
 
 
 def box_frame(box: ca.SX) -> ca.SX:
@@ -79,4 +79,4 @@ def box_distance_function(family: LeafFamily) -> ca.Function:
     g = R @ grad / r
     outs = point_leaf_terms(family, active, x_raw, ca.fmax(x_raw, X_FLOOR), g, ca.dot(g, pdot), curv, th, pdot)
     return ca.Function(f"{family.family}_box_leaf", [p, pdot, box, r, th], outs,
-                       ["p", "pdot", "box", "r", "params"], LEAF_OUTPUTS)
+                       ["p", "pdot", "box", "r", "params"], LEAF_OUTPUTS, LEAF_OPTIONS)

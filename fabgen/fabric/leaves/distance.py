@@ -63,6 +63,9 @@ NO_DISTANCE = 1e6
 #: the smallest centre distance the maps divide by (coincident centres)
 EPS_DISTANCE = 1e-9
 LEAF_OUTPUTS = ["M3", "f3", "f_le3", "L", "contact", "x", "E"]
+#: leaf Functions merge common subexpressions (the powers x^beta of a moving leaf's two evaluations, among
+#: others): cheap on these small graphs, and they run once per slot
+LEAF_OPTIONS = {"cse": True}
 #: speed scale v0 [m/s] of a moving obstacle's static share ``v0^2 / (v0^2 + |odot|^2)`` (module docstring)
 MOVING_SPEED_SCALE = 0.02
 
@@ -123,4 +126,4 @@ def sphere_distance_function(family: LeafFamily, moving: bool = True) -> ca.Func
     outs = point_leaf_terms(family, active, x_raw, x, g, ca.dot(g, v_rel), curv, th, pdot,
                             other[7:10] if moving else None)
     return ca.Function(f"{family.family}_sphere_leaf", [p, pdot, other, r, th], outs,
-                       ["p", "pdot", "other", "r", "params"], LEAF_OUTPUTS)
+                       ["p", "pdot", "other", "r", "params"], LEAF_OUTPUTS, LEAF_OPTIONS)

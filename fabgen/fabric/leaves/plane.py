@@ -17,7 +17,7 @@ import casadi as ca
 
 from ...params import N_PARAMS
 from .base import X_FLOOR, LeafFamily
-from .distance import LEAF_OUTPUTS, point_leaf_terms
+from .distance import LEAF_OPTIONS, LEAF_OUTPUTS, point_leaf_terms
 
 
 def plane_distance_function(family: LeafFamily) -> ca.Function:
@@ -34,4 +34,4 @@ def plane_distance_function(family: LeafFamily) -> ca.Function:
     g = n_hat / r
     outs = point_leaf_terms(family, active, x_raw, ca.fmax(x_raw, X_FLOOR), g, ca.dot(g, pdot), ca.SX(0), th, pdot)
     return ca.Function(f"{family.family}_plane_leaf", [p, pdot, plane, r, th], outs,
-                       ["p", "pdot", "plane", "r", "params"], LEAF_OUTPUTS)
+                       ["p", "pdot", "plane", "r", "params"], LEAF_OUTPUTS, LEAF_OPTIONS)
