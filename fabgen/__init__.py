@@ -10,6 +10,7 @@ __version__ = "0.1.0"
 
 from .codegen import BuildResult, build_planner
 from .fabric import PlannerTree, build_tree
+from .layout import WorldInputs
 from .params import PARAMETERS, manual_vector, vector_from
 from .params_file import load_params_file, save_params_file
 from .robot import Robot, available_robots, load_robot
@@ -19,5 +20,5 @@ from .spec import PlannerSpec, SpecError, load_spec
 # The simulation and tuning stages (fabgen.sim, fabgen.tune) import MuJoCo and Optuna; they are not
 # re-exported here so that `import fabgen` stays light for users who only build and run planners.
 __all__ = ["PARAMETERS", "BuildResult", "Planner", "PlannerError", "PlannerLoadError", "PlannerSpec", "PlannerTree",
-           "Robot", "SpecError", "Status", "__version__", "available_robots", "build_planner", "build_tree",
+           "Robot", "SpecError", "Status", "WorldInputs", "__version__", "available_robots", "build_planner", "build_tree",
            "load_params_file", "load_robot", "load_spec", "manual_vector", "save_params_file", "vector_from"]
