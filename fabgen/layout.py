@@ -177,7 +177,9 @@ class WorldInputs:
 
     def packed(self, layout: Layout) -> dict[str, np.ndarray]:
         """The flat world inputs of ``layout`` by port name (unused slots disabled); ValueError when a
-        family has more rows than the layout has slots."""
+        family has more rows than the layout has slots. The fields are checked again (they may have been
+        replaced since construction)."""
+        self.__post_init__()
         out = {"goal_velocity": self.goal_velocity.copy(), "goal_acceleration": self.goal_acceleration.copy()}
         for port, attr, stride, unused in WORLD_FAMILIES:
             out[port] = pack_slots(self.family(port), layout.slots(port), stride, unused, port)

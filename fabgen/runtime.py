@@ -492,12 +492,19 @@ class Planner:
 
     def _rows(self, x: Any, port: str, stride: int, slots: int) -> np.ndarray:
         """The slow path of world arguments: ``(k, stride)`` rows from rows, a flat array of ``stride * k``
-        values (the packed layout) or lists; obstacles also as ``(k, 4)`` rows at rest (zero velocity and
-        acceleration). Raises ValueError naming the argument, its shape and the fix."""
+        values (planes and boxes) or lists; obstacles as ``(k, 10)`` rows or ``(k, 4)`` rows at rest (zero
+        velocity and acceleration), never flat (ambiguous between the two). Raises ValueError naming the
+        argument, its shape and the fix."""
         a = _real_array(x, port)
         static = port == "obstacles"
         if a.ndim == 2 and (a.shape[1] == stride or static and a.shape[1] == OBSTACLE_STATIC_STRIDE):
             rows = a
+        elif static and a.ndim == 1 and a.size:
+            # a flat array would be ambiguous: a slot held 4 values (x, y, z, r) before it held 10
+            raise ValueError(f"obstacles has shape {a.shape}: a flat obstacle array is ambiguous (4 values per "
+                             f"obstacle at rest, or {stride} with velocity and acceleration); pass rows, "
+                             f"(k, {stride}) or (k, {OBSTACLE_STATIC_STRIDE}), e.g. obstacles.reshape(-1, "
+                             f"{OBSTACLE_STATIC_STRIDE})")
         elif a.ndim == 1 and a.shape[0] % stride == 0:
             rows = a.reshape(-1, stride)
         else:
@@ -660,8 +667,8 @@ class Planner:
         Args:
             q, qdot: (dof,). goal: (goal_size,).
             obstacles: (k, 10) rows of x, y, z, radius, velocity vx, vy, vz, acceleration ax, ay, az, or (k, 4)
-                rows of x, y, z, radius (obstacles at rest), or a flat array of 10 * k values; k <= max_obstacles;
-                None: no obstacle.
+                rows of x, y, z, radius (obstacles at rest); k <= max_obstacles; None: no obstacle. A flat array is
+                refused (4 or 10 values per obstacle would be ambiguous).
             params: a vector, a dict by name applied over the planner's params, or the path of a parameter file
                 (read on every call: use :meth:`set_params` in a loop), for this call only [the planner's].
             goal_velocity, goal_acceleration: (3,) of the goal position; None is zero (a goal at rest).

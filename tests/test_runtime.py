@@ -40,10 +40,9 @@ def test_entry_points_agree(planner, goal):
     assert ex.diagnostics == buf.diagnostics_dict()
     out = np.empty(7)
     assert planner.compute(Q0, qd, goal, obs, out=out) is out
-    # the obstacle forms: (k, 4) rows at rest, (k, 10) rows with zero motion, a flat array of 10 k, lists
+    # the obstacle forms: (k, 4) rows at rest, (k, 10) rows with zero motion, lists
     rows = np.hstack([obs, np.zeros((2, 6))])
     np.testing.assert_array_equal(planner.compute(Q0, qd, goal, rows), a)
-    np.testing.assert_array_equal(planner.compute(Q0, qd, goal, rows.ravel()), a)
     np.testing.assert_array_equal(planner.compute(list(Q0), list(qd), list(goal), obs.tolist()), a)
     np.testing.assert_array_equal(planner.step_world(Q0, qd, goal, WorldInputs(obstacles=obs))[1], a)
     # obstacles change the result (of some approaching motion: receding leaves contribute nothing)
@@ -103,8 +102,12 @@ def test_shape_and_dtype_errors(planner, goal):
     with pytest.raises(ValueError, match=r"obstacles has shape \(2, 3\); pass \(k, 10\) rows \(or \(k, 4\) rows of "
                                          r"obstacles at rest\) with k <= 3"):
         planner.compute(Q0, np.zeros(7), goal, np.ones((2, 3)))
-    with pytest.raises(ValueError, match=r"obstacles has shape \(8,\); .* a flat array of 10\*k values"):
-        planner.compute(Q0, np.zeros(7), goal, np.ones(8))  # flat arrays are slots of 10, not rows of 4
+    # a flat obstacle array is refused, even where its length fits both slot sizes (20 = 5 x 4 = 2 x 10)
+    for flat in (np.ones(8), np.ones(20)):
+        with pytest.raises(ValueError, match=r"obstacles has shape \(\d+,\): a flat obstacle array is ambiguous"):
+            planner.compute(Q0, np.zeros(7), goal, flat)
+        with pytest.raises(ValueError, match=r"a flat obstacle array is ambiguous"):
+            planner.compute_batch(np.tile(Q0, (2, 1)), np.zeros((2, 7)), goal, flat)
     with pytest.raises(ValueError, match="2 planes given but planner panda has 1 planes slots; .*max_planes"):
         planner.compute(Q0, np.zeros(7), goal, planes=np.ones((2, 4)))
     with pytest.raises(ValueError, match=r"planes has shape \(1, 3\); pass \(k, 4\) rows"):

@@ -217,8 +217,8 @@ def test_plane_distance_against_the_leaf_and_mujoco():
         n_hat = n / np.linalg.norm(n)
         quat = np.zeros(4)
         mujoco.mju_quatZ2Vec(quat, n_hat)
-        mj = _mujoco_distance(dict(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1], pos=n_hat * row[3] / np.linalg.norm(n),
-                                   quat=quat), p, r)
+        mj = _mujoco_distance(dict(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1],
+                                   pos=n_hat * row[3] / np.linalg.norm(n), quat=quat), p, r)
         if mj < 5.0:   # within the query's distmax
             assert mj == pytest.approx(plane_distance(p, row) - r, abs=1e-9)
     off = [np.array(v) for v in leaf(p, rng.normal(size=3), np.zeros(4), r, params)]
@@ -240,6 +240,33 @@ def test_box_leaf_disabled_slot_and_penetration():
     assert np.all(np.isfinite(M3)) and np.all(np.isfinite(f3))
     # M3 pddot + f3 = 0 pushes along +x, out through the nearest face (x = +0.2)
     assert -f3.ravel()[0] > 0 and abs(f3.ravel()[1]) < 1e-12
+
+
+def test_box_leaf_keeps_its_direction_just_outside_the_surface():
+    """Within nanometres outside a face the leaf is the face's barrier at full strength (the gradient stays a
+    unit vector; a floored norm shrank it and reversed the push at 1e-12 m)."""
+    leaf = box_distance_function(ObstacleLeaves())
+    params = manual_vector()
+    box = np.r_[0.0, 0.0, 0.0, 0.1, 0.2, 0.3, 0.0]
+    f3x = []
+    for eps in (1e-3, 1e-8, 1e-10, 1e-12, 0.0, -1e-12):
+        M3, f3, *_ = (np.array(v) for v in leaf(np.array([0.1 + eps, 0, 0]), np.array([-0.1, 0, 0]), box, 0.05, params))
+        f3x.append(f3.ravel()[0])
+    assert all(v < 0 for v in f3x), f3x                       # M3 pddot = -f3 pushes along +x, out of the box
+    np.testing.assert_allclose(f3x[1:], f3x[1], rtol=1e-6)     # the floor's value, whatever the side
+
+
+def test_world_inputs_are_checked_again_when_packed(panda_tree):
+    """A field replaced after construction is validated by ``packed``: (k, 4) obstacle rows are obstacles at rest,
+    as the runtime reads them, never 10-value slots of the same numbers."""
+    w = WorldInputs()
+    w.obstacles = np.array([[0.5, 0.0, 0.5, 0.1], [0.4, 0.2, 0.6, 0.05]])
+    packed = w.packed(panda_tree.layout)["obstacles"].reshape(-1, 10)
+    np.testing.assert_array_equal(packed[:2, :4], w.obstacles[:, :4])
+    np.testing.assert_array_equal(packed[:2, 4:], 0.0)
+    w.planes = np.zeros((2, 3))
+    with pytest.raises(ValueError, match=r"planes has shape \(2, 3\)"):
+        w.packed(panda_tree.layout)
 
 
 def test_obstacle_moving_at_a_resting_robot_repels_it(panda_tree):

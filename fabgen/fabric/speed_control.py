@@ -15,7 +15,8 @@ implementation's sign convention (an energization coefficient ``alpha`` enters a
     qddot  = -h_f - (a_ex + beta) (qdot - qdot_ref)
 
 with ``qdot_ref`` the joint velocity that moves the end effector with a moving goal (zero for a goal at rest,
-the paper's planner exactly); i.e., for a goal at rest, the paper's ``qddot = -h_2 - M^-1 dpsi + alpha_ex qdot - beta qdot`` with its sign convention
+the paper's planner exactly); i.e., for a goal at rest, the paper's
+``qddot = -h_2 - M^-1 dpsi + alpha_ex qdot - beta qdot`` with its sign convention
 for ``alpha_ex``. The ``max`` term adds damping whenever the speed regulation would inject more energy
 than the unforced fabric conserves, which keeps the system convergent.
 
@@ -51,7 +52,8 @@ class SpeedControl:
 def speed_control(qdot: ca.SX, h: ca.SX, h_f: ca.SX, alpha_le: ca.SX, goal_error: ca.SX,
                   params: ca.SX, qdot_ref: ca.SX | None = None) -> SpeedControl:
     """Damped, speed-controlled acceleration of the forced root fabric (see the module docstring); the damping
-    acts on ``qdot - qdot_ref`` (the velocity relative to a moving goal's, :func:`fabgen.fabric.tree.reference_velocity`)."""
+    acts on ``qdot - qdot_ref`` (the velocity relative to a moving goal's,
+    :func:`fabgen.fabric.tree.reference_velocity`)."""
     n = qdot.shape[0]
     p = {name: params[index(name)] for name in ("alpha_b", "B_min", "B_max", "r_shift", "ex_factor")}
     M_ex, f_ex = 2 * ca.SX.eye(n), ca.SX.zeros(n, 1)

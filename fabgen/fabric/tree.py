@@ -231,8 +231,8 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
                      [p.name for p in layout.inputs], [p.name for p in layout.outputs])
     t2 = time.perf_counter()
     terms = {"M": root.M, "f": root.f, "f_le": root.f_le, "L": root.L, "h": h, "M_f": forced.M, "f_f": forced.f,
-             "h_f": h_f, "qdot_ref": qdot_ref, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi, "qddot_fabric": sc.qddot,
-             **goal_terms, **outputs}
+             "h_f": h_f, "qdot_ref": qdot_ref, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi,
+             "qddot_fabric": sc.qddot, **goal_terms, **outputs}
     return PlannerTree(spec, robot, layout, fn, inputs, terms,
                        {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs,
                        {"max_acceleration": spec.max_acceleration, "x_floor": X_FLOOR, "m_base_floor": M_BASE_FLOOR,

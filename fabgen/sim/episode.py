@@ -247,7 +247,7 @@ class Simulator:
             policy: the planner (see :mod:`fabgen.sim.policy`).
             params: parameter vector or ``{name: value}`` (``fabgen.params.vector_from``); ``None``: manual.
             tolerance: goal tolerance of ``success`` [m], a finite number > 0.
-            observe: what the policy sees of the moving world, ``"state"`` or ``"position"``.
+            observe: what the policy sees of the moving world, ``"state"``, ``"position"`` or ``"static"``.
 
         Raises:
             ScenarioError: a tolerance that is not a finite positive number, an unknown ``observe``, a scenario
@@ -374,7 +374,8 @@ def run_episode(policy: Policy, scenario: Scenario | str, params=None, *, seed: 
         seed: seed of a generated scenario.
         control: control period, physics step and servo gains.
         tolerance: goal tolerance of ``success`` [m].
-        observe: what the policy sees of the moving world, ``"state"`` or ``"position"`` (module docstring).
+        observe: what the policy sees of the moving world, ``"state"``, ``"position"`` or ``"static"`` (module
+            docstring).
     """
     if not isinstance(scenario, Scenario):
         scenario = make_scenario(scenario, _robot(policy.spec, _spec_key(policy.spec)), seed)

@@ -31,7 +31,7 @@ import casadi as ca
 
 from ...params import N_PARAMS
 from .base import X_FLOOR, LeafFamily
-from .distance import EPS_DISTANCE, LEAF_OPTIONS, LEAF_OUTPUTS, point_leaf_terms
+from .distance import LEAF_OPTIONS, LEAF_OUTPUTS, point_leaf_terms
 
 
 def box_frame(box: ca.SX) -> ca.SX:
@@ -50,7 +50,7 @@ def box_signed_distance(p: ca.SX, box: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.S
     vv = ca.dot(v, v)
     outside = vv > 0
     d_out = ca.sqrt(vv)
-    u = v / ca.fmax(d_out, EPS_DISTANCE)
+    u = v / ca.if_else(outside, d_out, 1.0)                     # unit length whenever outside (vv > 0)
     depth = h - ca.fabs(b)                                     # >= 0 on every axis inside
     first = ca.logic_and(depth[0] <= depth[1], depth[0] <= depth[2])
     second = ca.logic_and(ca.logic_not(first), depth[1] <= depth[2])
