@@ -172,9 +172,6 @@ class WorldInputs:
         self.planes = _rows(self.planes, PLANE_STRIDE, "planes")
         self.boxes = _rows(self.boxes, BOX_STRIDE, "boxes")
 
-    def family(self, name: str) -> np.ndarray:
-        return getattr(self, name)
-
     def packed(self, layout: Layout) -> dict[str, np.ndarray]:
         """The flat world inputs of ``layout`` by port name (unused slots disabled); ValueError when a
         family has more rows than the layout has slots. The fields are checked again (they may have been
@@ -182,7 +179,7 @@ class WorldInputs:
         self.__post_init__()
         out = {"goal_velocity": self.goal_velocity.copy(), "goal_acceleration": self.goal_acceleration.copy()}
         for port, attr, stride, unused in WORLD_FAMILIES:
-            out[port] = pack_slots(self.family(port), layout.slots(port), stride, unused, port)
+            out[port] = pack_slots(getattr(self, port), layout.slots(port), stride, unused, port)
         return out
 
 

@@ -171,8 +171,20 @@ class _View:
                              f"write into it (buf.{self.name}[...] = values) instead of replacing it")
 
 
-#: per world family: (input port, count attribute, index in the counts array, Planner attribute of its slots)
-_FAMILIES = tuple((port, f"n_{port}", i, attr) for i, (port, attr, _, _) in enumerate(WORLD_FAMILIES))
+class _Count:
+    """The count of a world family in :class:`PlannerBuffers` (``n_obstacles``, ``n_planes``, ``n_boxes``): the
+    slots :meth:`PlannerBuffers.step` uses, the first rows of the family's view; checked when set."""
+
+    def __init__(self, index: int):
+        self.index = index
+        self.port, self.slots_attr = WORLD_FAMILIES[index][:2]
+        self.__doc__ = f"The {self.port} slots step() uses (the first rows of {self.port})."
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        return self if obj is None else getattr(obj, f"_n_{self.port}")
+
+    def __set__(self, obj: Any, k: Any) -> None:
+        obj._set_count(self.port, self.index, getattr(obj.planner, self.slots_attr), k)
 
 
 class PlannerBuffers:
@@ -211,6 +223,8 @@ class PlannerBuffers:
     params = _View("_params", "the runtime parameters (a view of inp)")
     qddot = _View("_qddot", "joint accelerations of the last step (a view of out)")
     diagnostics = _View("_diagnostics", "diagnostics of the last step (a view of out)")
+    #: the counts of the world families (the C call's counts array mirrors them)
+    n_obstacles, n_planes, n_boxes = _Count(0), _Count(1), _Count(2)
 
     def __init__(self, planner: "Planner"):
         self.planner = planner
@@ -252,33 +266,6 @@ class PlannerBuffers:
                              f"{self.planner.name}")
         setattr(self, f"_n_{port}", int(k))
         self._counts[index] = k
-
-    @property
-    def n_obstacles(self) -> int:
-        """The obstacle slots :meth:`step` uses (the first rows of :attr:`obstacles`)."""
-        return self._n_obstacles
-
-    @n_obstacles.setter
-    def n_obstacles(self, k: int) -> None:
-        self._set_count("obstacles", 0, self.planner.max_obstacles, k)
-
-    @property
-    def n_planes(self) -> int:
-        """The plane slots :meth:`step` uses (the first rows of :attr:`planes`)."""
-        return self._n_planes
-
-    @n_planes.setter
-    def n_planes(self, k: int) -> None:
-        self._set_count("planes", 1, self.planner.max_planes, k)
-
-    @property
-    def n_boxes(self) -> int:
-        """The box slots :meth:`step` uses (the first rows of :attr:`boxes`)."""
-        return self._n_boxes
-
-    @n_boxes.setter
-    def n_boxes(self, k: int) -> None:
-        self._set_count("boxes", 2, self.planner.max_boxes, k)
 
     def sync_params(self) -> None:
         """Copy the planner's parameters in (done by :meth:`step` after a ``set_params``)."""

@@ -13,6 +13,24 @@ from fabgen.spec import load_spec
 PANDA_Q0 = np.array(ROBOT_SETUPS["panda"].start)
 
 
+def sphere_centres(tree):
+    """``q -> [centre of each obstacle sphere of tree.spec]`` from Pinocchio's forward kinematics (a
+    computation independent of the tree's CasADi kinematics)."""
+    import pinocchio as pin
+
+    robot, spec = tree.robot, tree.spec
+    data = robot.model.createData()
+
+    def centres(q):
+        pin.framesForwardKinematics(robot.model, data, robot.pinocchio_q(q))
+        out = []
+        for s in spec.obstacle_spheres():
+            M = data.oMf[robot.model.getFrameId(s.link)]
+            out.append(M.translation + M.rotation @ np.array(s.offset))
+        return out
+    return centres
+
+
 @pytest.fixture(scope="session")
 def panda_build():
     """The Panda planner of tests/_build.py (3 obstacle slots), built once per session."""

@@ -13,6 +13,8 @@ from fabgen.fabric.leaves.self_collision import SelfCollisionLeaves
 from fabgen.params import index, manual_vector
 from fabgen.spec import SPECS_DIR, parse_spec
 
+from conftest import sphere_centres
+
 FAMILIES = [(JointLimitLeaves, "limit"), (ObstacleLeaves, "col"), (SelfCollisionLeaves, "self")]
 
 
@@ -63,15 +65,7 @@ def test_pulled_obstacle_leaves_equal_numerical_chain_rule():
     spec, robot = tree.spec, tree.robot
     terms = tree.terms_function("M", "f", "f_le")
     leaf = ObstacleLeaves()
-    data = robot.model.createData()
-
-    def centres(q):
-        pin.framesForwardKinematics(robot.model, data, robot.pinocchio_q(q))
-        out = []
-        for s in spec.obstacle_spheres():
-            M = data.oMf[robot.model.getFrameId(s.link)]
-            out.append(M.translation + M.rotation @ np.array(s.offset))
-        return out
+    centres = sphere_centres(tree)
 
     rng = np.random.default_rng(11)
     p = manual_vector()

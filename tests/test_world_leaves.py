@@ -11,22 +11,20 @@ from __future__ import annotations
 import casadi as ca
 import mujoco
 import numpy as np
-import pinocchio as pin
 import pytest
 import yaml
 
 from fabgen.fabric import build_tree
-from fabgen.fabric.leaves.box import box_signed_distance
+from fabgen.fabric.leaves.box import box_distance_function, box_frame, box_signed_distance
 from fabgen.fabric.leaves.distance import MOVING_SPEED_SCALE, sphere_distance_function
 from fabgen.fabric.leaves.obstacles import ObstacleLeaves
 from fabgen.fabric.leaves.plane import plane_distance_function
-from fabgen.fabric.leaves.box import box_distance_function
 from fabgen.geometry import box_distance, plane_distance, sphere_distance, yaw_matrix
 from fabgen.layout import WorldInputs
 from fabgen.params import index, manual_vector
 from fabgen.spec import SPECS_DIR, parse_spec
 
-from conftest import PANDA_Q0
+from conftest import PANDA_Q0, sphere_centres
 
 
 def _world_tree():
@@ -54,20 +52,6 @@ def test_moving_sphere_leaf_at_rest_is_the_static_leaf():
         b = [np.array(v) for v in static(p, pdot, np.r_[o, r_o], r, p_vec)]
         for va, vb in zip(a, b):
             np.testing.assert_allclose(va, vb, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(vb).max()))
-
-
-def _centres(tree):
-    robot, spec = tree.robot, tree.spec
-    data = robot.model.createData()
-
-    def centres(q):
-        pin.framesForwardKinematics(robot.model, data, robot.pinocchio_q(q))
-        out = []
-        for s in spec.obstacle_spheres():
-            M = data.oMf[robot.model.getFrameId(s.link)]
-            out.append(M.translation + M.rotation @ np.array(s.offset))
-        return out
-    return centres
 
 
 def _world_rows(kind: str, rng, centres: list[np.ndarray], radii: list[float]):
@@ -107,7 +91,7 @@ def test_pulled_world_leaves_equal_numerical_chain_rule(world_tree, kind):
     spec, robot = tree.spec, tree.robot
     terms = tree.terms_function("M", "f", "f_le")
     leaf = ObstacleLeaves()
-    centres = _centres(tree)
+    centres = sphere_centres(tree)
     radii = [s.radius for s in spec.obstacle_spheres()]
     rng = np.random.default_rng({"spheres": 31, "planes": 32, "boxes": 33}[kind])
     p = manual_vector()
@@ -170,7 +154,6 @@ def test_box_distance_gradient_against_finite_differences_and_mujoco():
     sphere-box distance."""
     p_sym, box_sym = ca.SX.sym("p", 3), ca.SX.sym("box", 7)
     s, grad_b, _, _ = box_signed_distance(p_sym, box_sym)
-    from fabgen.fabric.leaves.box import box_frame
     fn = ca.Function("box", [p_sym, box_sym], [s, box_frame(box_sym) @ grad_b])
     rng = np.random.default_rng(5)
     n_out = n_in = 0
@@ -285,7 +268,7 @@ def test_obstacle_moving_at_a_resting_robot_repels_it(panda_tree):
     assert np.abs(base).max() < 1e-10
     moving = np.r_[obstacle, 0.0, -0.3, 0.0, 0.0, 0.0, 0.0][None]     # towards the hand at 0.3 m/s
     qdd = np.array(f(*panda_tree.args(q, np.zeros(7), goal, moving))[0]).ravel()
-    centres = _centres(panda_tree)
+    centres = sphere_centres(panda_tree)
     spheres = panda_tree.spec.obstacle_spheres()
     e = 1e-6
     xs, rates = [], []
