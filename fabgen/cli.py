@@ -19,7 +19,8 @@ from .spheres import SpheresError
 
 def _robots(args: argparse.Namespace) -> int:
     """fabgen's own robot models and every example-robot-data URDF by group (:func:`fabgen.robot.describe_robot`
-    states the rule), with its actuated joint count, end-effector candidates and the shipped specs that use it."""
+    states the rules), with the shipped specs that use it: an arm with its chain's joint count (the gripper's
+    apart) and its tool frames, any other robot with its movable joints and leaf links."""
     import yaml
 
     from .robot import ROBOT_GROUPS, available_robots, describe_robot, shipped_robots
@@ -36,23 +37,30 @@ def _robots(args: argparse.Namespace) -> int:
                 continue
             d = describe_robot(path)
             rows.append({"name": name, "group": d.group, "actuated_joints": d.actuated_joints,
+                         "arm_joints": list(d.arm_joints), "gripper_joints": list(d.gripper_joints),
+                         "tool_frames": list(d.tool_frames), "joint_count": d.joint_count,
                          "end_effectors": list(d.end_effectors), "specs": specs.get(name, []), "path": str(path),
                          "source": source, **({"note": d.note} if d.note else {})})
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
-    titles = {"arm": "fixed-base arms", "mobile": "mobile bases", "legged": "legged robots", "hand": "hands",
-              "other": "not usable as a planner's robot"}
-    print("name, actuated joints, shipped spec, end-effector candidates (leaf links behind a movable joint)")
+    titles = {"arm": "fixed-base arms: joints of the chain to the tool (+ the gripper's), tool frames best first",
+              "multi_arm": "humanoid upper bodies and multi-arm robots (fixed base, branching chains)",
+              "mobile": "mobile bases", "legged": "legged robots (humanoids with legs included)",
+              "aerial": "aerial robots and flying arms", "hand": "hands",
+              "other": "other: not an arm, or not usable as a planner's robot"}
+    print("name, movable joints, shipped spec, end-effector candidates (an arm's tool frames; otherwise leaf links "
+          "behind a movable joint)")
     for group in ROBOT_GROUPS:
         members = [r for r in rows if r["group"] == group]
         print(f"\n{titles[group]} ({len(members)}):")
         for r in members:
             spec = f"spec: {','.join(r['specs'])}" if r["specs"] else ""
-            ends = r["end_effectors"]
-            what = r.get("note") or ", ".join(ends[:6]) + (f", ... ({len(ends) - 6} more)" if len(ends) > 6 else "")
+            ends = r["tool_frames"] or r["end_effectors"]
+            what = ", ".join(ends[:6]) + (f", ... ({len(ends) - 6} more)" if len(ends) > 6 else "")
+            what = "; ".join(x for x in (what, r.get("note", "")) if x)
             mark = " (fabgen's model)" if r["source"] == "fabgen" else ""
-            print(f"  {r['name'] + mark:28s} {r['actuated_joints']:3d}  {spec:12s} {what}"
+            print(f"  {r['name'] + mark:28s} {r['joint_count']:>14s}  {spec:12s} {what}"
                   + (f"\n      {r['path']}" if args.paths else ""))
     return 0
 
@@ -133,8 +141,8 @@ def _parser() -> argparse.ArgumentParser:
                        description="Lists the robot names a spec's `robot:` field accepts (example-robot-data "
                                    "models); a spec may also give a URDF path instead.")
     r.add_argument("--paths", action="store_true", help="also print each URDF path")
-    r.add_argument("--json", action="store_true", help="print a JSON list (name, group, actuated_joints, "
-                   "end_effectors, specs, path, note)")
+    r.add_argument("--json", action="store_true", help="print a JSON list (name, group, actuated_joints, arm_joints, "
+                   "gripper_joints, tool_frames, joint_count, end_effectors, specs, path, source, note)")
     r.set_defaults(func=_robots)
     c = sub.add_parser("check", help="validate a spec and build its symbolic tree (no C)",
                        description="Validates a planner spec (every error names its field and the fix), builds "

@@ -47,9 +47,14 @@ Two links are adjacent when they move together (the same joint of the reduced mo
 locked fingers, the links fixed to the world) or one joint connects them. A pair of links that are not adjacent is
 proposed when their spheres overlap in at least :data:`PAIR_MIN_FRACTION` of :data:`PAIR_SAMPLES` configurations
 drawn uniformly within the joint limits, and are farther apart at the neutral (mid-range) pose than the two links'
-tolerances together: they can approach each other, and not by the spheres' margins alone (:func:`propose_pairs`). The goal link is the deepest link (most joints from the root) named like
-a tool frame (:data:`GOAL_NAMES`, in that order of preference), else the deepest link; the joints from the root to
-it are actuated and every other movable joint is locked at 0 (clipped into its limits).
+tolerances together: they can approach each other, and not by the spheres' margins alone (:func:`propose_pairs`).
+
+The goal link of an arm (:func:`fabgen.robot.describe_robot`: one chain from a fixed base) is its best tool frame:
+the link its last joint moves or a link fixed to it, the first by :data:`fabgen.robot.TOOL_NAMES` (tcp, tool,
+flange, end effector, hand, gripper), then the deeper; a gripper's or fingers' joints (:func:`fabgen.robot.gripper_joints`)
+are not part of the chain. Of another robot it is the deepest link (most joints from the root) named like a tool
+frame, else the deepest link, never one of a gripper or fingers. The joints from the root to the goal link are
+actuated and every other movable joint (the gripper's among them) is locked at 0 (clipped into its limits).
 """
 
 from __future__ import annotations
@@ -67,7 +72,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .robot import Robot, _read_urdf_xml, load_robot, package_dirs_for, resolve_urdf
+from .robot import (TOOL_NAMES, Robot, _read_urdf_xml, describe_robot, gripper_links, load_robot,
+                    package_dirs_for, resolve_urdf, tool_rank)
 
 
 class SpheresError(ValueError):
@@ -96,10 +102,10 @@ PAIR_SAMPLES = 1000
 PAIR_MIN_FRACTION = 0.01
 #: the seed of every random draw (surface samples, fresh samples, configurations) unless one is given
 DEFAULT_SEED = 0
-#: link names that mark a tool frame, in order of preference (regular expressions on the lower-case name)
-GOAL_NAMES = (("a tool centre point", r"tcp"), ("a tool frame", r"tool"), ("a flange", r"flange"),
-              ("an end effector", r"(^|_)ee($|_)|eef|end_?effector"), ("a hand", r"hand"),
-              ("a gripper", r"gripper|grasp"))
+#: the goal frame's offset from the last actuated joint above which it gives the tool axis [m]
+TOOL_AXIS_MIN_OFFSET = 0.01
+#: an axis within this angle of a coordinate axis of the goal frame is written as that axis [rad]
+TOOL_AXIS_SNAP = math.radians(2.0)
 
 
 # --- shapes ---------------------------------------------------------------------------------------------------
@@ -871,16 +877,28 @@ def _frame_depth(robot: Robot, link: str) -> int:
 
 
 def propose_goal(robot: Robot) -> tuple[str, str]:
-    """(goal link, why) of a robot with every movable joint (see the module docstring)."""
-    links = robot.link_names
-    for what, pattern in GOAL_NAMES:
+    """(goal link, why) of a robot with every movable joint (see the module docstring): an arm's best tool frame
+    (:func:`fabgen.robot.describe_robot`: its chain's last link or a link fixed to it, by
+    :data:`~fabgen.robot.TOOL_NAMES`), else the deepest link named like a tool frame, else the deepest link; never a
+    link of the gripper or fingers (:func:`fabgen.robot.gripper_links`), whose joints are locked."""
+    summary = describe_robot(robot.urdf)
+    grip = f"; gripper joint{'s' if len(summary.gripper_joints) > 1 else ''} {', '.join(summary.gripper_joints)} " \
+           "locked" if summary.gripper_joints else ""
+    if summary.group == "arm":
+        link = summary.tool_frames[0]
+        rank = tool_rank(link)
+        what = f"{TOOL_NAMES[rank][0]} by its name" if rank < len(TOOL_NAMES) else "no link is named like a tool frame"
+        return link, f"{what}, at the end of the arm's chain of {len(summary.arm_joints)} joints{grip}"
+    skip = gripper_links(robot.urdf)
+    links = [link for link in robot.link_names if link not in skip] or robot.link_names
+    for what, pattern in TOOL_NAMES:
         named = [link for link in links if re.search(pattern, link.lower())]
         if named:
             link = max(named, key=lambda x: (_depth(robot, x), _frame_depth(robot, x)))
-            return link, f"{what} by its name, {_depth(robot, link)} joints from the root"
+            return link, f"{what} by its name, {_depth(robot, link)} joints from the root{grip}"
     link = max(links, key=lambda x: (_depth(robot, x), _frame_depth(robot, x)))
     return link, (f"no link is named like a tool frame: the last link of the longest chain ({_depth(robot, link)} "
-                  "joints)")
+                  f"joints){grip}")
 
 
 def chain_joints(robot: Robot, link: str) -> list[str]:
@@ -890,6 +908,32 @@ def chain_joints(robot: Robot, link: str) -> list[str]:
         out.append(robot.model.names[j])
         j = int(robot.model.parents[j])
     return out[::-1]
+
+
+def propose_tool_axis(robot: Robot, goal: str) -> tuple[tuple[float, float, float], str]:
+    """(tool axis in the goal link's frame, why) of a robot reduced to the chain to ``goal``: the direction from
+    the last actuated joint's origin to the goal frame's origin, ``a = R_g^T (p_g - p_j) / |p_g - p_j|`` at the
+    neutral pose (constant along the chain's last link), when that offset is at least
+    :data:`TOOL_AXIS_MIN_OFFSET` (the tool points away from the wrist: the Panda's TCP, the UR's tool0, the
+    Kinova's end effector along x); else the last joint's axis ``R_g^T R_j s`` (a roll joint at the flange: the
+    xArm7's link_eef). An axis within :data:`TOOL_AXIS_SNAP` of a coordinate axis is that axis exactly."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.pinocchio_q(robot.neutral()))
+    G = data.oMf[robot.frame_id(goal)]
+    last = robot.model.njoints - 1
+    J = data.oMi[last]
+    offset = G.rotation.T @ (G.translation - J.translation)
+    joint = robot.joint_names[-1]
+    if np.linalg.norm(offset) >= TOOL_AXIS_MIN_OFFSET:
+        axis, why = offset / np.linalg.norm(offset), (f"from joint {joint} to the goal frame, "
+                                                      f"{np.linalg.norm(offset):.3f} m")
+    else:
+        axis = G.rotation.T @ J.rotation @ robot._steps[-1].axis
+        why = f"the axis of joint {joint} (the goal frame is {np.linalg.norm(offset) * 1e3:.0f} mm from it)"
+    k = int(np.argmax(np.abs(axis)))
+    if math.acos(min(1.0, abs(float(axis[k])))) <= TOOL_AXIS_SNAP:
+        axis = np.where(np.arange(3) == k, np.sign(axis[k]), 0.0)
+    return tuple(float(round(x, 4)) + 0.0 for x in axis), why
 
 
 # --- the whole robot ----------------------------------------------------------------------------------------------
@@ -910,6 +954,8 @@ class SphereFit:
     tolerance: float | None
     per_link: int | None
     seconds: float
+    tool_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    tool_axis_reason: str = ""
     warnings: list[str] = field(default_factory=list)
 
     def spheres(self, link: str) -> list[tuple[float, tuple[float, float, float]]]:
@@ -1013,9 +1059,11 @@ def fit_robot(source: str, *, tolerance: float | None = None, per_link: int | No
         raise SpheresError(f"robot {robot.name}: every fitted link ({', '.join(fits)}) is fixed to the world, so no "
                            "sphere can avoid obstacles; fit links behind the joints (--links)")
     pairs, rejected = propose_pairs(robot, fits, np.random.default_rng([seed, len(geometry)]), pair_samples)
+    axis, axis_why = propose_tool_axis(robot, goal)
     return SphereFit(source=str(source), robot=robot, goal=goal, goal_reason=why, joints=joints, locked=locked,
                      fits=fits, world_fixed=world_fixed, pairs=pairs, rejected=rejected, tolerance=tolerance,
-                     per_link=per_link, seconds=time.perf_counter() - start, warnings=warnings)
+                     per_link=per_link, seconds=time.perf_counter() - start, tool_axis=axis,
+                     tool_axis_reason=axis_why, warnings=warnings)
 
 
 # --- output --------------------------------------------------------------------------------------------------------
@@ -1076,7 +1124,8 @@ def spec_yaml(result: SphereFit, out: Path, pair_samples: int = PAIR_SAMPLES) ->
         "max_boxes: 4",
         "goal:",
         f"  link: {result.goal}   # {result.goal_reason}",
-        "  orientation: {axis: [0, 0, 1], length: 0.1}   # the tool axis in the goal link's frame: review it",
+        f"  orientation: {{axis: [{', '.join(_number(x) for x in result.tool_axis)}], length: 0.1}}   # the tool axis "
+        f"in the goal link's frame, {result.tool_axis_reason}: review it",
         "leaves: {joint_limits: true, obstacles: true, self_collision: true}",
     ]
     return "\n".join(lines) + "\n"
@@ -1105,5 +1154,7 @@ def table(result: SphereFit) -> list[str]:
                 "within their tolerances at the neutral pose" + (f" ({neutral})" if neutral else ""))
     rows.append(f"goal link: {result.goal} ({result.goal_reason}); actuated: {', '.join(result.joints)}"
                 + (f"; locked: {', '.join(result.locked)}" if result.locked else ""))
+    rows.append(f"tool axis: [{', '.join(_number(x) for x in result.tool_axis)}] in the goal link's frame "
+                f"({result.tool_axis_reason})")
     return rows
 

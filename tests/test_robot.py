@@ -279,3 +279,109 @@ def test_what_only_pinocchio_refuses_is_a_robot_error(tmp_path):
     path = _urdf_file(tmp_path, text=_tiny("a b revolute <dynamics damping='strong'/>", links="ab"))
     with pytest.raises(RobotError, match=rf"^URDF {path}: Pinocchio cannot build a model from it"):
         load_robot(str(path))
+
+
+# --- fabgen robots: groups, an arm's chain and tool frames ---------------------------------------------------------
+#: (group, arm joints, gripper joints) of named robots; arm joints None: not an arm
+_GROUPS = {
+    "panda": ("arm", 7, ["panda_finger_joint1", "panda_finger_joint2"]),
+    "ur5": ("arm", 6, []),
+    "kinova": ("arm", 6, []),   # its fingers are fixed joints
+    "z1": ("arm", 6, ["jointGripper"]),
+    "so100": ("arm", 5, ["gripper"]),   # the joint "gripper" moves the jaw; the link "gripper" is the arm's last
+    "talos_left_arm": ("arm", 6, ["gripper_left_joint"]),   # the URDF starts at arm_left_1_link
+    "iiwa7": ("arm", 7, []),
+    "tiago": ("mobile", None, None),
+    "solo12": ("legged", None, None),
+    "talos_reduced": ("legged", None, None),
+    "allegro_right_hand": ("hand", None, None),
+    "baxter": ("multi_arm", None, None),   # two arms and a head on a torso
+    "alex_nub_hands": ("multi_arm", None, None),   # a humanoid upper body
+    "iris": ("aerial", None, None),
+    "hextilt_flying_arm_5": ("aerial", None, None),
+    "double_pendulum": ("other", None, None),
+    "finger_edu": ("other", None, None),
+}
+
+
+@pytest.mark.parametrize("name", list(_GROUPS))
+def test_robot_groups(name):
+    from fabgen.robot import describe_robot, resolve_urdf
+
+    group, n_arm, grip = _GROUPS[name]
+    d = describe_robot(resolve_urdf(name))
+    assert d.group == group, (name, d)
+    if n_arm is not None:
+        assert len(d.arm_joints) == n_arm and list(d.gripper_joints) == grip, d
+        assert d.joint_count == f"{n_arm}" + (f" (+{len(grip)} gripper)" if grip else "")
+    if group == "multi_arm":
+        assert d.note.startswith("its movable joints branch at ") and not d.arm_joints
+
+
+def test_tool_frames_best_first():
+    from fabgen.robot import describe_robot, resolve_urdf
+
+    assert describe_robot(resolve_urdf("panda")).tool_frames == ("panda_hand_tcp", "panda_hand", "panda_link8",
+                                                                 "panda_link7")
+    assert describe_robot(resolve_urdf("ur5")).tool_frames == ("tool0", "ee_link", "wrist_3_link")
+    kinova = describe_robot(resolve_urdf("kinova")).tool_frames
+    assert kinova == ("j2s6s200_end_effector", "j2s6s200_link_6")   # the fixed finger links are not tools
+    assert describe_robot(resolve_urdf("z1")).tool_frames == ("gripperStator", "link06")
+
+
+def test_every_arm_is_one_chain_with_its_gripper_apart():
+    """For every URDF classified ``arm``, against Pinocchio's model of it (every joint movable): the arm joints
+    are the chain from the root to the first tool frame, root first; every movable joint is an arm joint or a
+    gripper joint; the tool frames ride on the last arm joint; no gripper joint lies on the chain."""
+    from fabgen.robot import describe_robot, shipped_robots
+
+    arms = 0
+    for name, path in {**available_robots(), **shipped_robots()}.items():
+        d = describe_robot(path)
+        if d.group != "arm":
+            continue
+        arms += 1
+        model = load_robot(str(path)).model
+        chain, j = [], model.frames[model.getFrameId(d.tool_frames[0], pin.FrameType.BODY)].parentJoint
+        while j > 0:
+            chain.append(model.names[j])
+            j = model.parents[j]
+        assert tuple(chain[::-1]) == d.arm_joints, name
+        movable = {model.names[j] for j in range(1, model.njoints)}
+        assert movable == set(d.arm_joints) | set(d.gripper_joints) and not set(d.arm_joints) & set(d.gripper_joints)
+        last = model.getJointId(d.arm_joints[-1])
+        for frame in d.tool_frames:
+            assert model.frames[model.getFrameId(frame, pin.FrameType.BODY)].parentJoint == last, (name, frame)
+    assert arms >= 15
+
+
+def _branch_urdf(tmp_path, joints: list[str]) -> str:
+    """A URDF of links named after the joints' children: ``"name parent child"`` revolute joints from link
+    ``base``."""
+    links = {"base"} | {j.split()[2] for j in joints}
+    body = "".join(f"<link name='{n}'/>" for n in sorted(links))
+    for joint in joints:
+        name, parent, child = joint.split()
+        body += (f"<joint name='{name}' type='revolute'><parent link='{parent}'/><child link='{child}'/>"
+                 "<axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' velocity='1'/></joint>")
+    path = tmp_path / "robot.urdf"
+    path.write_text(f"<robot name='r'>{body}</robot>")
+    return path
+
+
+@pytest.mark.parametrize("joints, group, arm, grip, note", [
+    # a gripper joint is one behind an arm joint: named so, or moving a finger's link
+    (["a1 base l1", "a2 l1 l2", "a3 l2 l3", "grip_finger l3 f1", "j_jaw l3 jaw_link"], "arm", 3,
+     ["grip_finger", "j_jaw"], ""),
+    # a finger robot: its finger-named joints are the chain, not a gripper's
+    (["finger_j1 base l1", "finger_j2 l1 l2", "finger_j3 l2 l3"], "other", 0, [], "one chain of 3 finger joints"),
+    # two arms on a torso
+    (["t base torso", "l1 torso la1", "l2 la1 la2", "r1 torso ra1", "r2 ra1 ra2"], "multi_arm", 0, [],
+     "its movable joints branch at torso"),
+    (["a1 base l1", "a2 l1 l2"], "other", 0, [], "one chain of 2 movable joints"),
+])
+def test_groups_of_small_trees(tmp_path, joints, group, arm, grip, note):
+    from fabgen.robot import describe_robot
+
+    d = describe_robot(_branch_urdf(tmp_path, joints))
+    assert (d.group, len(d.arm_joints), list(d.gripper_joints)) == (group, arm, grip) and d.note.startswith(note), d

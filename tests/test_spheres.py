@@ -336,3 +336,49 @@ def test_bad_robot_and_output_paths(tmp_path, capsys):
         main(["spheres", "panda", "--tolerance", "0.03", "--per-link", "2", "--out", str(tmp_path / "y.yaml")])
     with pytest.raises(SpheresError, match="give one of them"):
         fit_robot("panda", tolerance=0.03, per_link=2)
+
+
+def test_z1_gripper_is_locked_and_the_goal_is_the_arms_tool_frame(tmp_path):
+    """z1's gripper joint moves gripperMover: it is locked, and the goal is the arm's tool frame (the gripper's
+    stator, fixed to link06); the written spec names both and builds."""
+    fit = fit_robot("z1")
+    assert fit.joints == [f"joint{i}" for i in range(1, 7)] and fit.locked == {"jointGripper": 0.0}
+    assert fit.goal == "gripperStator" and "gripper joint jointGripper locked" in fit.goal_reason
+    out = tmp_path / "z1.yaml"
+    out.write_text(spec_yaml(fit, out))
+    spec = load_spec(out)
+    assert spec.joints == fit.joints and spec.locked == fit.locked and spec.goal.link == "gripperStator"
+    assert tuple(spec.goal.orientation.axis) == fit.tool_axis == (1.0, 0.0, 0.0)
+    assert build_tree(spec).robot.dof == 6
+
+
+@pytest.mark.parametrize("name, goal, axis", [
+    ("panda", "panda_hand_tcp", (0.0, 0.0, 1.0)), ("ur5", "tool0", (0.0, 0.0, 1.0)),
+    ("kinova", "j2s6s200_end_effector", (1.0, 0.0, 0.0)), ("z1", "gripperStator", (1.0, 0.0, 0.0)),
+    ("talos_left_arm", "wrist_left_ft_tool_link", (0.0, 0.0, -1.0)),
+    ("xarm7", "link_eef", (0.0, 0.0, 1.0)),   # link_eef sits on joint7's axis: the axis is the joint's
+])
+def test_the_tool_axis_points_from_the_wrist_through_the_goal_frame(name, goal, axis):
+    """Against Pinocchio's FK at random configurations of the chain: the goal frame's axis, in the world, is the
+    direction from the last joint's origin to the goal frame's origin (or the last joint's axis when the goal
+    frame lies on it)."""
+    from fabgen.robot import describe_robot
+    from fabgen.spheres import TOOL_AXIS_MIN_OFFSET, propose_goal, propose_tool_axis
+
+    full = load_robot(name)
+    assert propose_goal(full)[0] == goal
+    d = describe_robot(full.urdf)
+    robot = load_robot(name, list(d.arm_joints))
+    assert propose_tool_axis(robot, goal)[0] == axis
+    data = robot.model.createData()
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        pin.framesForwardKinematics(robot.model, data, robot.pinocchio_q(robot.random_configuration(rng)))
+        G, J = data.oMf[robot.frame_id(goal)], data.oMi[robot.model.njoints - 1]
+        world_axis = G.rotation @ np.array(axis)
+        offset = G.translation - J.translation
+        if np.linalg.norm(offset) >= TOOL_AXIS_MIN_OFFSET:
+            np.testing.assert_allclose(world_axis, offset / np.linalg.norm(offset), atol=1e-3)
+        else:
+            joint_axis = J.rotation @ robot._steps[-1].axis
+            np.testing.assert_allclose(world_axis, joint_axis, atol=1e-3)
