@@ -42,6 +42,13 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
       max_velocity: {linear: 1.0, angular: 1.0}       # [m/s, rad/s], at most the model's [the model's]
       max_acceleration: {linear: 1.0, angular: 1.0}   # [m/s^2, rad/s^2], at most the model's [the model's]
       footprint_spheres: true    # the model's spheres covering the base body join collision_spheres [true]
+    setup:                       # the built-in scenarios' start pose and goal regions for this robot (each key
+                                 # optional) [fabgen's table for the shipped robots, else derived from the
+                                 # robot: fabgen.sim.setups]
+      start: [0, -1, 0, -1.501, 0, 1.8675, 0]          # joint positions, planner order
+      ring_goal: {low: [0.5, -0.2, 0.6], high: [0.7, 0.2, 0.7]}   # goal box of ring, dynamic, tracking [m]
+      table_goal: {low: [0.4, -0.5], high: [0.8, 0.5]}            # goal x, y box of table [m]
+      shelf: {low: [0.45, -0.2, 0.3], high: [0.55, 0.2, 0.45]}    # shelf front-edge x, y and bottom z [m]
 
 With a base, ``q = (base_x, base_y, base_yaw, joints...)`` (:mod:`fabgen.bases`, :mod:`fabgen.robot`); ``joints``
 lists the arm's joints only, and collision spheres and self-collision pairs may name the base's link
@@ -126,6 +133,30 @@ class GoalSpec:
 
 
 @dataclass(frozen=True)
+class SetupSpec:
+    """The spec's ``setup`` section: the scenarios' start pose and goal boxes ``(low, high)``; ``None``: not
+    given (:func:`fabgen.sim.setups.robot_setup` uses the robot's own)."""
+
+    start: tuple[float, ...] | None = None
+    ring_goal: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    table_goal: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    shelf: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The YAML form (what :func:`parse_setup` reads)."""
+        d: dict[str, Any] = {} if self.start is None else {"start": list(self.start)}
+        for key in SETUP_BOXES:
+            box = getattr(self, key)
+            if box is not None:
+                d[key] = {"low": list(box[0]), "high": list(box[1])}
+        return d
+
+
+#: the goal boxes of a spec's setup section and their dimension
+SETUP_BOXES = {"ring_goal": 3, "table_goal": 2, "shelf": 3}
+
+
+@dataclass(frozen=True)
 class LeafFormulas:
     geometry: str | None = None
     energy: str | None = None
@@ -149,6 +180,7 @@ class PlannerSpec:
     max_planes: int = 0
     max_boxes: int = 0
     base: BaseSpec | None = None
+    setup: SetupSpec | None = None
     source: Path | None = None
 
     def __post_init__(self) -> None:
@@ -162,6 +194,10 @@ class PlannerSpec:
         d.pop("source")
         if self.base is None:   # a fixed base: the dict (and hash) of a spec without a base section
             d.pop("base")
+        if self.setup is None:  # likewise without a setup section
+            d.pop("setup")
+        else:
+            d["setup"] = self.setup.to_dict()
         d["self_collision_pairs"] = [list(p) for p in self.self_collision_pairs]
         return d
 
@@ -268,6 +304,29 @@ def parse_base(raw: Any) -> BaseSpec | None:
                     max_velocity=v_max, max_acceleration=a_max, footprint_spheres=footprint)
 
 
+def parse_setup(raw: Any, dof: int | None) -> SetupSpec:
+    """The ``setup`` section; ``dof`` (the actuated joints, when the spec names them) checks ``start``'s length.
+    Each box's low corner must lie below its high corner."""
+    d = _keys(raw, "setup", {"start", *SETUP_BOXES})
+    start = d.get("start")
+    if start is not None:
+        if not isinstance(start, list) or not start or (dof is not None and len(start) != dof):
+            want = f"{dof} joint positions (one per actuated joint, planner order)" if dof else "joint positions"
+            raise _fail("setup.start", f"expected a list of {want}, got {start!r}")
+        start = validation.vector(start, "setup.start", len(start), error=SpecError)
+    boxes = {}
+    for key, n in SETUP_BOXES.items():
+        if d.get(key) is None:
+            continue
+        b = _keys(d[key], f"setup.{key}", {"low", "high"}, {"low", "high"})
+        low = validation.vector(b["low"], f"setup.{key}.low", n, error=SpecError)
+        high = validation.vector(b["high"], f"setup.{key}.high", n, error=SpecError)
+        if any(lo > hi for lo, hi in zip(low, high)):
+            raise _fail(f"setup.{key}", f"low {list(low)} must not exceed high {list(high)} in any coordinate")
+        boxes[key] = (low, high)
+    return SetupSpec(start, **boxes)
+
+
 def _link(name: Any, path: str, links: list[str]) -> str:
     """``name`` as a link of the robot; an unknown one lists the valid links."""
     if not isinstance(name, str):
@@ -280,7 +339,7 @@ def _link(name: Any, path: str, links: list[str]) -> str:
 def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "planner") -> PlannerSpec:
     """Validate a spec given as plain data (as loaded from YAML)."""
     top = {"name", "robot", "joints", "locked", "collision_spheres", "self_collision_pairs", "max_obstacles",
-           "goal", "leaves", "formulas", "max_acceleration", "max_planes", "max_boxes", "base"}
+           "goal", "leaves", "formulas", "max_acceleration", "max_planes", "max_boxes", "base", "setup"}
     d = _keys(data, "spec", top, {"robot", "goal"})
     name = d.get("name", default_name)
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
@@ -398,7 +457,9 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
     spec = PlannerSpec(name=name, robot=robot, joints=joints, locked=locked, collision_spheres=spheres,
                        self_collision_pairs=pairs, max_obstacles=max_obst, goal=GoalSpec(g["link"], orient),
                        leaves=leaves, formulas=formulas, max_acceleration=max_acc, max_planes=max_planes,
-                       max_boxes=max_boxes, base=base, source=source)
+                       max_boxes=max_boxes, base=base, source=source,
+                       setup=None if d.get("setup") is None else parse_setup(
+                           d["setup"], None if joints is None else len(joints) + (3 if base is not None else 0)))
     return spec
 
 

@@ -215,11 +215,12 @@ def test_yaml_round_trip(panda, tmp_path):
 def test_yaml_user_file(panda, tmp_path):
     path = tmp_path / "mine.yaml"
     path.write_text("goal: {position: [0.5, 0.1, 0.4], direction: [2, 0, 0]}\n"
-                    "obstacles:\n  - {position: [0.4, 0, 0.6], radius: 0.1}\n"
+                    "obstacles:\n  - {position: [0.4, -0.4, 0.6], radius: 0.1}\n"
                     "start: {panda: [0, -0.5, 0, -2.0, 0, 1.5, 0.7]}\nduration: 10\n")
     sc = make_scenario(path, panda)
     assert sc.name == "mine" and sc.duration == 10.0 and sc.seed is None and sc.table is None
-    assert sc.direction == (1.0, 0.0, 0.0) and sc.obstacles == ((0.4, 0.0, 0.6, 0.1),)
+    assert sc.direction == (1.0, 0.0, 0.0) and sc.obstacles == ((0.4, -0.4, 0.6, 0.1),)
+    assert sc.unreachable is None and sc.draws is None
     assert sc.start == (0, -0.5, 0, -2.0, 0, 1.5, 0.7)
     default = tmp_path / "default_start.yaml"
     default.write_text("goal: {position: [0.5, 0.1, 0.4]}\n")

@@ -122,7 +122,7 @@ one plane when ``plane`` is true), or it refuses to run it (:meth:`Scenario.chec
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -134,9 +134,16 @@ from ..bases import BASE_JOINTS
 from ..layout import (BOX_STRIDE, OBSTACLE_STATIC_STRIDE, OBSTACLE_STRIDE, PLANE_STRIDE, UNUSED_OBSTACLE,
                       WorldInputs, pack_slots)
 from ..robot import Robot
-from ..spec import MAX_BOXES, MAX_OBSTACLES, MAX_PLANES
+from ..spec import MAX_BOXES, MAX_OBSTACLES, MAX_PLANES, SPECS_DIR, PlannerSpec, load_spec
+from .feasibility import World, goal_pose_problem, pose_violation
 from .motions import Linear, Motion, Smooth, motion_from_dict
 from .scene import Table
+from .setups import (PANDA_REACH, ROBOT_SETUPS, TABLE_GOAL_Z, TABLE_OBSTACLE_HIGH, TABLE_OBSTACLE_LOW, TABLE_TOP,
+                     MobileGoal, RobotSetup, ScenarioError, robot_setup)
+
+__all__ = ["PANDA_REACH", "ROBOT_SETUPS", "TABLE_GOAL_Z", "TABLE_OBSTACLE_HIGH", "TABLE_OBSTACLE_LOW", "TABLE_TOP",
+           "MobileGoal", "RobotSetup", "Scenario", "ScenarioError", "check_scenario", "load_scenario_file",
+           "make_scenario", "robot_setup", "save_scenario_file", "scenario_from_dict"]
 
 Vec3 = tuple[float, float, float]
 
@@ -145,14 +152,9 @@ RING_RADIUS = 0.27
 RING_SPHERES = 10
 RING_SPHERE_RADIUS = 0.08
 RING_TILT = 0.1
-#: reaching-on-table scenario: the table top at the base height, the goal just above it
-TABLE_TOP = 0.0
-TABLE_GOAL_Z = 0.14
 #: how far the Panda's closed fingertips reach beyond the hand origin along the tool axis [m]
 PANDA_FINGERTIP_REACH = 0.113
 TABLE_SPHERES = 10
-TABLE_OBSTACLE_LOW = (0.2, -0.7, 0.0)
-TABLE_OBSTACLE_HIGH = (1.0, 0.7, 0.2)
 TABLE_RADIUS_RANGE = (0.05, 0.15)
 TABLE_GOAL_EXCLUSION = 0.15
 #: dynamic scenario: spheres crossing the path from the start to the goal
@@ -203,16 +205,16 @@ MOBILE_FLOOR = (0.0, 0.0, 1.0, 0.0)
 MOBILE_DURATION = 20.0
 #: episode length of the paper's experiments [s]
 DEFAULT_DURATION = 30.0
+#: the most draws of a built-in scenario's world until one is feasible (:func:`check_scenario`)
+MAX_DRAWS = 20
+#: points of a moving goal's path whose goal pose is checked, evenly in time over the episode
+GOAL_PATH_CHECKS = 8
 #: the longest episode [s]: one hour, 72 000 control steps (the trajectory buffers are allocated up front)
 MAX_DURATION = 3600.0
 #: centre and radius of an unused obstacle slot (the static part of :data:`fabgen.layout.UNUSED_OBSTACLE`)
 UNUSED_SLOT = UNUSED_OBSTACLE[:OBSTACLE_STATIC_STRIDE]
 #: the spec fields that give a planner's slots of each world family
 SLOT_FIELDS = {"obstacles": "max_obstacles", "planes": "max_planes", "boxes": "max_boxes"}
-
-
-class ScenarioError(ValueError):
-    """An invalid scenario or scenario file; the message names the field."""
 
 
 def check_duration(value: Any) -> float:
@@ -222,71 +224,6 @@ def check_duration(value: Any) -> float:
         raise ScenarioError(f"duration: must be > 0 and at most {MAX_DURATION:g} (the episode length in seconds), "
                             f"got {value!r}")
     return float(value)
-
-
-@dataclass(frozen=True)
-class MobileGoal:
-    """Where the mobile scenarios put the shelf's goal, for a robot on a mobile base (module docstring).
-
-    Attributes:
-        distance: (low, high) horizontal distance [m] of the goal line's middle from the start (the origin).
-        bearing: the largest angle [rad] of that point's direction from the start heading (+x), either side.
-        height: (low, high) of the goal's height above the floor [m].
-        reach: the arm's reach [m]: the largest distance of the goal link from the arm's first joint frame (the
-            feasibility check, :func:`mobile_feasible`).
-    """
-
-    distance: tuple[float, float]
-    bearing: float
-    height: tuple[float, float]
-    reach: float
-
-
-@dataclass(frozen=True)
-class RobotSetup:
-    """Per-robot start pose and goal boxes of the built-in scenarios; a scenario whose box is ``None`` is not
-    offered for the robot (the fixed-arm scenarios for a robot on a mobile base, the mobile ones for an arm).
-
-    Attributes:
-        start: start joint positions (planner order).
-        ring_goal: (low, high) corners of the ring scenario's goal box [m] (also dynamic and tracking).
-        table_goal: (low, high) of the table scenario's goal x, y [m].
-        shelf: (low, high) of the shelf's front-edge centre x, y and bottom board top z [m].
-        mobile: the goal region of ``mobile_reach`` and ``mobile_picking``.
-    """
-
-    start: tuple[float, ...]
-    ring_goal: tuple[Vec3, Vec3] | None = None
-    table_goal: tuple[tuple[float, float], tuple[float, float]] | None = None
-    shelf: tuple[Vec3, Vec3] | None = None
-    mobile: MobileGoal | None = None
-
-
-_PANDA_RING = ((0.5, -0.2, 0.6), (0.7, 0.2, 0.7))
-_PANDA_TABLE = ((0.4, -0.5), (0.8, 0.5))
-_PANDA_SHELF = ((0.45, -0.2, 0.3), (0.55, 0.2, 0.45))
-_PANDA_START = (0.0, -1.0, 0.0, -1.501, 0.0, 1.8675, 0.0)
-#: the Panda's reach, 855 mm (Franka Emika's data sheet)
-PANDA_REACH = 0.855
-_MOBILE_GOAL = MobileGoal(distance=(3.0, 3.9), bearing=0.2, height=(0.6, 1.0), reach=PANDA_REACH)
-
-ROBOT_SETUPS: dict[str, RobotSetup] = {
-    "panda": RobotSetup(_PANDA_START, _PANDA_RING, _PANDA_TABLE, _PANDA_SHELF),
-    # tool0 at (0.15, 0.10, 0.75), pointing +x, elbow up
-    "ur5": RobotSetup((-0.15, -1.87, 0.77, 1.1, 1.42, 0.0), ((0.4, -0.2, 0.4), (0.6, 0.2, 0.5)),
-                      ((0.35, -0.35), (0.6, 0.35)), ((0.3, -0.15, 0.25), (0.4, 0.15, 0.35))),
-    # link_eef at (0.05, 0.0, 0.80), pointing +x
-    "xarm7": RobotSetup((0.0, -1.15, 0.0, 1.17, 0.0, 0.75, 0.0), ((0.35, -0.2, 0.4), (0.55, 0.2, 0.5)),
-                        ((0.3, -0.3), (0.55, 0.3)), ((0.25, -0.15, 0.25), (0.35, 0.15, 0.35))),
-    # iiwa_link_ee (the flange) at (0.15, 0.0, 0.81), pointing +x, the elbow up (a seeded IK on fabgen's FK: the
-    # flange's position and tool axis, near the middle of the joint ranges, 0.2 rad inside them); with the manual
-    # parameters 8/10 ring and 9/10 table seeds (0-9) reach the goal without contact
-    "iiwa7": RobotSetup((0.0, -0.888, 0.0, -1.894, 0.0, 0.565, 0.0), ((0.4, -0.2, 0.4), (0.6, 0.2, 0.5)),
-                        ((0.35, -0.3), (0.6, 0.3)), ((0.3, -0.15, 0.25), (0.4, 0.15, 0.35))),
-    # the Boxer at the origin heading +x, the Panda in its ring start pose (the hand 1.33 m above the floor over
-    # the base, pointing forward): the travel pose of the mobile scenarios
-    "boxer_panda": RobotSetup((0.0, 0.0, 0.0) + _PANDA_START, mobile=_MOBILE_GOAL),
-}
 
 
 @dataclass(frozen=True)
@@ -306,6 +243,11 @@ class Scenario:
         planes: half-spaces ``(nx, ny, nz, d)``, free side ``n . p >= d`` (the table's plane is not among them).
         boxes: boxes ``(x, y, z, hx, hy, hz, yaw)``.
         goal_path: motion of the goal position, or ``None`` (a goal at rest).
+        draws: how many worlds the generator drew until one was feasible (:func:`check_scenario`); ``None``: not
+            checked (a file's scenario, or no spec to check against).
+        unreachable: why a file's scenario is infeasible for the planner (:func:`make_scenario` with
+            ``strict=False``), else ``None``. Neither takes part in comparisons: they say how the scenario was
+            made, not what it is.
     """
 
     name: str
@@ -320,6 +262,8 @@ class Scenario:
     planes: tuple[tuple[float, float, float, float], ...] = ()
     boxes: tuple[tuple[float, ...], ...] = ()
     goal_path: Motion | None = None
+    draws: int | None = field(default=None, compare=False)
+    unreachable: str | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         # every scenario (built in, from a file, or a copy with another duration) has a valid length
@@ -436,28 +380,6 @@ class Scenario:
         return d
 
 
-def robot_setup(robot: Robot, scenario: str | None = None) -> RobotSetup:
-    """The robot's entry of :data:`ROBOT_SETUPS`; for another arm its mid-range pose with the Panda's boxes, for
-    another robot on a mobile base the base at the origin and the arm at its mid-range pose with the Panda's
-    mobile goal region (and its reach).
-
-    Raises:
-        ScenarioError: ``scenario`` (a built-in scenario's name) is not offered for the robot.
-    """
-    setup = ROBOT_SETUPS.get(robot.name)
-    if setup is None or len(setup.start) != robot.dof:
-        start = tuple(float(v) for v in robot.neutral())
-        setup = (RobotSetup(start, _PANDA_RING, _PANDA_TABLE, _PANDA_SHELF) if robot.base is None
-                 else RobotSetup(start, mobile=_MOBILE_GOAL))
-    field = _SETUP_FIELDS.get(scenario)
-    if field is not None and getattr(setup, field) is None:
-        offered = ", ".join(name for name, f in _SETUP_FIELDS.items() if getattr(setup, f) is not None)
-        kind = (f"a robot on a {robot.base.kind} base" if robot.base is not None else "a fixed-base arm")
-        raise ScenarioError(f"scenario {scenario!r} is not offered for robot {robot.name} ({kind}); use one of "
-                            f"{offered} or a YAML file")
-    return setup
-
-
 def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
@@ -478,62 +400,139 @@ def wrist_position(robot: Robot, q) -> np.ndarray:
     return np.array(p, dtype=float).ravel()
 
 
-def ring_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION) -> Scenario:
+def _spec_for(robot: Robot, spec: PlannerSpec | None) -> PlannerSpec | None:
+    """``spec``, else the shipped spec named like the robot (``panda``, ``ur5``, ...) when it is that robot's, else
+    ``None`` (no spheres to check a scenario against)."""
+    if spec is not None or not (SPECS_DIR / f"{robot.name}.yaml").is_file():
+        return spec
+    shipped = load_spec(robot.name)
+    return shipped if (shipped.robot == robot.name and shipped.base is None and robot.base is None
+                       and len(shipped.joints or ()) == robot.dof) else None
+
+
+def check_scenario(sc: Scenario, robot: Robot, spec: PlannerSpec,
+                   rng: np.random.Generator | None = None) -> str | None:
+    """Why ``sc`` is infeasible for ``spec``'s collision spheres, or ``None`` when it is feasible: the start pose
+    is collision-free (every obstacle, plane and box at ``t = 0``, and the self-collision pairs) and a
+    collision-free goal pose exists (:mod:`fabgen.sim.feasibility`, the obstacles at rest; a moving goal at
+    :data:`GOAL_PATH_CHECKS` times of the episode; moving obstacles pass, so they are left out)."""
+    start = np.array(sc.start, dtype=float)
+    now = World(sc.obstacle_array(), sc.plane_rows(), sc.box_rows())
+    v, what = pose_violation(robot, spec, start, world=now, margin=0.0)
+    if v > 0.0:
+        return f"the start pose collides: {what} by {v:.3f} m"
+    motions = sc.motions or (None,) * len(sc.obstacles)
+    resting = World(np.array([o for o, m in zip(sc.obstacles, motions) if m is None]).reshape(-1, 4),
+                    sc.plane_rows(), sc.box_rows())
+    if sc.goal_path is None:
+        goals = np.array([sc.goal], dtype=float)
+    else:
+        goals = sc.goal_states(np.linspace(0.0, sc.duration, GOAL_PATH_CHECKS))[0]
+    problem = goal_pose_problem(robot, spec, resting, orientation=sc.direction is not None)
+    guesses = [start]
+    for goal in goals:
+        result = problem.solve(goal, sc.direction, resting, guesses, q_ref=start, rng=rng)
+        if not result.feasible:
+            return (f"no collision-free pose of the goal link at {np.round(goal, 3).tolist()}"
+                    + (f" with the tool along {np.round(sc.direction, 3).tolist()}" if sc.direction else "")
+                    + f" (the closest violates {result.what} by {result.violation:.3g})")
+        guesses = [result.q, start]
+    return None
+
+
+def _feasible_draw(name: str, robot: Robot, spec: PlannerSpec | None, seed: int, draw) -> Scenario:
+    """The first of ``draw()``'s worlds (each draw continues the seeded generator, so a seed's first draw is the
+    scenario it always was) that :func:`check_scenario` passes, with its number of draws; without a spec, the
+    first draw unchecked.
+
+    Raises:
+        ScenarioError: none of :data:`MAX_DRAWS` draws is feasible: the robot's goal region is out of reach.
+    """
+    spec = _spec_for(robot, spec)
+    if spec is None:
+        return draw()
+    rng = np.random.default_rng([seed, 3])
+    for n in range(1, MAX_DRAWS + 1):
+        sc = draw()
+        reason = check_scenario(sc, robot, spec, rng)
+        if reason is None:
+            return replace(sc, draws=n)
+    raise ScenarioError(f"scenario {name}, seed {seed}: none of {MAX_DRAWS} draws is feasible for spec {spec.name}'s "
+                        f"collision spheres (the last: {reason}); the robot's goal region is out of its reach: give "
+                        "the spec a setup section (docs/scenarios.md) with goal boxes that it reaches")
+
+
+def ring_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                  spec: PlannerSpec | None = None) -> Scenario:
     """reaching-in-ring (see the module docstring), deterministic for ``seed``."""
     rng = np.random.default_rng(seed)
-    setup = robot_setup(robot, "ring")
-    goal = rng.uniform(setup.ring_goal[0], setup.ring_goal[1])
-    yaw, pitch = rng.uniform(-RING_TILT, RING_TILT, size=2)
-    cy, sy, cp, sp = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch)
-    normal = np.array([cy * cp, sy * cp, -sp])  # Rz(yaw) Ry(pitch) e_x
-    u = _unit(np.cross(normal, [0.0, 0.0, 1.0]))
-    v = np.cross(normal, u)
-    angles = 2 * np.pi * np.arange(RING_SPHERES) / RING_SPHERES
-    centres = goal + RING_RADIUS * (np.cos(angles)[:, None] * u + np.sin(angles)[:, None] * v)
-    obstacles = tuple(_floats(c) + (RING_SPHERE_RADIUS,) for c in centres)
-    return Scenario("ring", setup.start, _floats(goal), _floats(normal), obstacles, None, duration, seed)
+    setup = robot_setup(robot, "ring", spec)
+
+    def draw() -> Scenario:
+        goal = rng.uniform(setup.ring_goal[0], setup.ring_goal[1])
+        yaw, pitch = rng.uniform(-RING_TILT, RING_TILT, size=2)
+        cy, sy, cp, sp = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch)
+        normal = np.array([cy * cp, sy * cp, -sp])  # Rz(yaw) Ry(pitch) e_x
+        u = _unit(np.cross(normal, [0.0, 0.0, 1.0]))
+        v = np.cross(normal, u)
+        angles = 2 * np.pi * np.arange(RING_SPHERES) / RING_SPHERES
+        centres = goal + RING_RADIUS * (np.cos(angles)[:, None] * u + np.sin(angles)[:, None] * v)
+        obstacles = tuple(_floats(c) + (RING_SPHERE_RADIUS,) for c in centres)
+        return Scenario("ring", setup.start, _floats(goal), _floats(normal), obstacles, None, duration, seed)
+
+    return _feasible_draw("ring", robot, spec, seed, draw)
 
 
-def table_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION) -> Scenario:
+def table_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                   spec: PlannerSpec | None = None) -> Scenario:
     """reaching-on-table (see the module docstring), deterministic for ``seed``."""
     rng = np.random.default_rng(seed)
-    setup = robot_setup(robot, "table")
-    xy = rng.uniform(setup.table_goal[0], setup.table_goal[1])
-    goal = (float(xy[0]), float(xy[1]), TABLE_GOAL_Z)
-    obstacles = []
-    while len(obstacles) < TABLE_SPHERES:
-        c = rng.uniform(TABLE_OBSTACLE_LOW, TABLE_OBSTACLE_HIGH)
-        r = rng.uniform(*TABLE_RADIUS_RANGE)
-        if np.hypot(c[0] - goal[0], c[1] - goal[1]) >= TABLE_GOAL_EXCLUSION:
-            obstacles.append(_floats(c) + (float(r),))
-    return Scenario("table", setup.start, goal, (0.0, 0.0, -1.0), tuple(obstacles), Table(top=TABLE_TOP),
-                    duration, seed)
+    setup = robot_setup(robot, "table", spec)
+
+    def draw() -> Scenario:
+        xy = rng.uniform(setup.table_goal[0], setup.table_goal[1])
+        goal = (float(xy[0]), float(xy[1]), TABLE_GOAL_Z)
+        obstacles = []
+        while len(obstacles) < TABLE_SPHERES:
+            c = rng.uniform(*setup.table_obstacles)
+            r = rng.uniform(*TABLE_RADIUS_RANGE)
+            if np.hypot(c[0] - goal[0], c[1] - goal[1]) >= TABLE_GOAL_EXCLUSION:
+                obstacles.append(_floats(c) + (float(r),))
+        return Scenario("table", setup.start, goal, (0.0, 0.0, -1.0), tuple(obstacles), Table(top=TABLE_TOP),
+                        duration, seed)
+
+    return _feasible_draw("table", robot, spec, seed, draw)
 
 
-def dynamic_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION) -> Scenario:
+def dynamic_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                     spec: PlannerSpec | None = None) -> Scenario:
     """Spheres crossing the path from the start to the goal at constant velocity (see the module docstring),
     deterministic for ``seed``."""
     rng = np.random.default_rng(seed)
-    setup = robot_setup(robot, "dynamic")
-    goal = rng.uniform(setup.ring_goal[0], setup.ring_goal[1])
+    setup = robot_setup(robot, "dynamic", spec)
     wrist = wrist_position(robot, setup.start)
-    line = _unit(goal - wrist)
-    across = np.cross(line, [0.0, 0.0, 1.0])
-    h0 = _unit(across) if np.linalg.norm(across) > 1e-6 else np.array([0.0, 1.0, 0.0])
-    obstacles, motions = [], []
-    while len(obstacles) < DYNAMIC_SPHERES:
-        r = rng.uniform(*DYNAMIC_RADIUS_RANGE)
-        crossing = wrist + rng.uniform(*DYNAMIC_CROSSING_RANGE) * (goal - wrist)
-        h = h0 * rng.choice([-1.0, 1.0])
-        e = rng.uniform(-DYNAMIC_ELEVATION, DYNAMIC_ELEVATION)
-        u = np.cos(e) * h + np.sin(e) * np.cross(line, h)
-        speed, t_cross = rng.uniform(*DYNAMIC_SPEED_RANGE), rng.uniform(*DYNAMIC_TIME_RANGE)
-        if speed * t_cross < r + DYNAMIC_START_CLEARANCE:
-            continue
-        obstacles.append(_floats(crossing - speed * t_cross * u) + (float(r),))
-        motions.append(Linear(_floats(speed * u)))
-    return Scenario("dynamic", setup.start, _floats(goal), (1.0, 0.0, 0.0), tuple(obstacles), None, duration, seed,
-                    motions=tuple(motions))
+
+    def draw() -> Scenario:
+        goal = rng.uniform(setup.ring_goal[0], setup.ring_goal[1])
+        line = _unit(goal - wrist)
+        across = np.cross(line, [0.0, 0.0, 1.0])
+        h0 = _unit(across) if np.linalg.norm(across) > 1e-6 else np.array([0.0, 1.0, 0.0])
+        obstacles, motions = [], []
+        while len(obstacles) < DYNAMIC_SPHERES:
+            r = rng.uniform(*DYNAMIC_RADIUS_RANGE)
+            crossing = wrist + rng.uniform(*DYNAMIC_CROSSING_RANGE) * (goal - wrist)
+            h = h0 * rng.choice([-1.0, 1.0])
+            e = rng.uniform(-DYNAMIC_ELEVATION, DYNAMIC_ELEVATION)
+            u = np.cos(e) * h + np.sin(e) * np.cross(line, h)
+            speed, t_cross = rng.uniform(*DYNAMIC_SPEED_RANGE), rng.uniform(*DYNAMIC_TIME_RANGE)
+            if speed * t_cross < r + DYNAMIC_START_CLEARANCE:
+                continue
+            obstacles.append(_floats(crossing - speed * t_cross * u) + (float(r),))
+            motions.append(Linear(_floats(speed * u)))
+        return Scenario("dynamic", setup.start, _floats(goal), (1.0, 0.0, 0.0), tuple(obstacles), None, duration,
+                        seed, motions=tuple(motions))
+
+    return _feasible_draw("dynamic", robot, spec, seed, draw)
 
 
 def shelf_boxes(front: np.ndarray, bottom: float, yaw: float) -> tuple[tuple[float, ...], ...]:
@@ -554,30 +553,40 @@ def shelf_boxes(front: np.ndarray, bottom: float, yaw: float) -> tuple[tuple[flo
             box(width / 2 + t / 2, bottom + height / 2, wall), box(-width / 2 - t / 2, bottom + height / 2, wall))
 
 
-def shelf_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION) -> Scenario:
+def shelf_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                   spec: PlannerSpec | None = None) -> Scenario:
     """Reaching into a shelf of four boxes (see the module docstring), deterministic for ``seed``."""
     rng = np.random.default_rng(seed)
-    setup = robot_setup(robot, "shelf")
-    x, y, bottom = rng.uniform(setup.shelf[0], setup.shelf[1])
-    yaw = rng.uniform(-SHELF_YAW, SHELF_YAW)
-    axis = _yaw(yaw)[:, 0]
-    goal = np.array([x, y, bottom + SHELF_INNER[2] / 2]) + SHELF_GOAL_DEPTH * axis
-    return Scenario("shelf", setup.start, _floats(goal), _floats(axis), (), None, duration, seed,
-                    boxes=shelf_boxes(np.array([x, y]), bottom, yaw))
+    setup = robot_setup(robot, "shelf", spec)
+
+    def draw() -> Scenario:
+        x, y, bottom = rng.uniform(setup.shelf[0], setup.shelf[1])
+        yaw = rng.uniform(-SHELF_YAW, SHELF_YAW)
+        axis = _yaw(yaw)[:, 0]
+        goal = np.array([x, y, bottom + SHELF_INNER[2] / 2]) + SHELF_GOAL_DEPTH * axis
+        return Scenario("shelf", setup.start, _floats(goal), _floats(axis), (), None, duration, seed,
+                        boxes=shelf_boxes(np.array([x, y]), bottom, yaw))
+
+    return _feasible_draw("shelf", robot, spec, seed, draw)
 
 
-def tracking_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION) -> Scenario:
+def tracking_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                      spec: PlannerSpec | None = None) -> Scenario:
     """A goal on a seeded smooth path (see the module docstring), deterministic for ``seed``."""
     rng = np.random.default_rng(seed)
-    setup = robot_setup(robot, "tracking")
+    setup = robot_setup(robot, "tracking", spec)
     extent = np.array(TRACKING_EXTENT)
     low, high = np.array(setup.ring_goal[0]) + extent, np.array(setup.ring_goal[1]) - extent
     low = np.minimum(low, high)   # an axis the path spans fully (rounding) has one centre
-    centre = rng.uniform(low, high)
     path = Smooth(int(seed), TRACKING_EXTENT, TRACKING_SPEED)
-    start = centre - path.midrange   # the path spans centre +- TRACKING_EXTENT
-    return Scenario("tracking", setup.start, _floats(start), (1.0, 0.0, 0.0), (), None, duration, seed,
-                    goal_path=path)
+
+    def draw() -> Scenario:
+        centre = rng.uniform(low, high)
+        start = centre - path.midrange   # the path spans centre +- TRACKING_EXTENT
+        return Scenario("tracking", setup.start, _floats(start), (1.0, 0.0, 0.0), (), None, duration, seed,
+                        goal_path=path)
+
+    return _feasible_draw("tracking", robot, spec, seed, draw)
 
 
 @dataclass(frozen=True)
@@ -626,13 +635,13 @@ def mobile_feasible(robot: Robot, goal, start=None) -> float:
     return float(np.hypot(np.hypot(ahead, shoulder[1]), float(goal[2]) - shoulder[2]))
 
 
-def mobile_world(robot: Robot, seed: int) -> MobileWorld:
+def mobile_world(robot: Robot, seed: int, spec: PlannerSpec | None = None) -> MobileWorld:
     """The seeded world of ``mobile_reach`` and ``mobile_picking`` (module docstring).
 
     Raises:
         ScenarioError: a robot without a mobile base, or an arm too short for the goal region.
     """
-    setup = robot_setup(robot, "mobile_reach")
+    setup = robot_setup(robot, "mobile_reach", spec)
     goal_region = setup.mobile
     rng = np.random.default_rng(seed)
     distance = rng.uniform(*goal_region.distance)
@@ -689,29 +698,31 @@ def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 
 
 def _mobile_scenario(name: str, robot: Robot, seed: int, world: MobileWorld, goal: np.ndarray, duration: float,
-                     path: Motion | None = None) -> Scenario:
-    return Scenario(name, robot_setup(robot).start, _floats(goal), _floats(np.r_[world.axis, 0.0]),
+                     spec: PlannerSpec | None, path: Motion | None = None) -> Scenario:
+    return Scenario(name, robot_setup(robot, spec=spec).start, _floats(goal), _floats(np.r_[world.axis, 0.0]),
                     world.obstacles, None, duration, seed, planes=(MOBILE_FLOOR,), boxes=world.boxes,
                     goal_path=path)
 
 
-def mobile_reach_scenario(robot: Robot, seed: int, duration: float = MOBILE_DURATION) -> Scenario:
+def mobile_reach_scenario(robot: Robot, seed: int, duration: float = MOBILE_DURATION,
+                          spec: PlannerSpec | None = None) -> Scenario:
     """Driving past obstacles on the floor to a shelf 3-4 m away and reaching a goal on it (module docstring),
     deterministic for ``seed``."""
-    world = mobile_world(robot, seed)
+    world = mobile_world(robot, seed, spec)
     offset = np.random.default_rng([seed, 1]).uniform(-MOBILE_REACH_SPAN, MOBILE_REACH_SPAN)
-    return _mobile_scenario("mobile_reach", robot, seed, world, world.goal(offset), duration)
+    return _mobile_scenario("mobile_reach", robot, seed, world, world.goal(offset), duration, spec)
 
 
-def mobile_picking_scenario(robot: Robot, seed: int, duration: float = MOBILE_DURATION) -> Scenario:
+def mobile_picking_scenario(robot: Robot, seed: int, duration: float = MOBILE_DURATION,
+                            spec: PlannerSpec | None = None) -> Scenario:
     """The world of ``mobile_reach`` with the goal (a product) carried along the shelf at 2-5 cm/s while the
     robot approaches (module docstring), deterministic for ``seed``."""
-    world = mobile_world(robot, seed)
+    world = mobile_world(robot, seed, spec)
     rng = np.random.default_rng([seed, 2])
     velocity = rng.uniform(*MOBILE_PICKING_SPEED) * rng.choice([-1.0, 1.0]) * world.along
     travel = min(MOBILE_GOAL_HALF_SPAN, 0.5 * np.linalg.norm(velocity) * MOBILE_DURATION)
     start = world.goal(-travel * np.sign(velocity @ world.along))
-    return _mobile_scenario("mobile_picking", robot, seed, world, start, duration,
+    return _mobile_scenario("mobile_picking", robot, seed, world, start, duration, spec,
                             Linear(_floats(np.r_[velocity, 0.0])))
 
 
@@ -720,9 +731,6 @@ BUILTIN = {"ring": ring_scenario, "table": table_scenario, "dynamic": dynamic_sc
            "mobile_picking": mobile_picking_scenario}
 #: the built-in scenarios of a robot on a mobile base (the others are a fixed-base arm's)
 MOBILE_SCENARIOS = ("mobile_reach", "mobile_picking")
-#: the field of :class:`RobotSetup` that each built-in scenario needs
-_SETUP_FIELDS = {"ring": "ring_goal", "table": "table_goal", "dynamic": "ring_goal", "shelf": "shelf",
-                 "tracking": "ring_goal", "mobile_reach": "mobile", "mobile_picking": "mobile"}
 
 
 def _vec(v: Any, path: str, n: int = 3) -> tuple[float, ...]:
@@ -754,8 +762,10 @@ def _motion(d: Any, path: str) -> Motion:
     return motion_from_dict(d, path, error=ScenarioError)
 
 
-def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom") -> Scenario:
-    """Parse and validate the YAML form of a scenario for ``robot``."""
+def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom",
+                       spec: PlannerSpec | None = None) -> Scenario:
+    """Parse and validate the YAML form of a scenario for ``robot`` (``spec``: the planner's, whose setup gives
+    the default start pose)."""
     d = _keys(d, "scenario", {"name", "duration", "start", "goal", "obstacles", "planes", "boxes", "table", "seed"},
               {"goal"})
     start = d.get("start")
@@ -765,7 +775,7 @@ def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom") -> Sc
         start_path, start = f"start.{robot.name}", start[robot.name]
     else:
         start_path = "start"
-    start = robot_setup(robot).start if start is None else _vec(start, start_path, robot.dof)
+    start = robot_setup(robot, spec=spec).start if start is None else _vec(start, start_path, robot.dof)
     q = np.array(start)
     if np.any(q < robot.q_min - 1e-9) or np.any(q > robot.q_max + 1e-9):
         raise ScenarioError(f"{start_path}: {list(start)} is outside the joint limits [{robot.q_min.tolist()}, "
@@ -824,15 +834,15 @@ def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom") -> Sc
                     boxes=tuple(boxes), goal_path=goal_path)
 
 
-def load_scenario_file(path: str | Path, robot: Robot) -> Scenario:
-    """A scenario from a YAML file (format in the module docstring)."""
+def load_scenario_file(path: str | Path, robot: Robot, spec: PlannerSpec | None = None) -> Scenario:
+    """A scenario from a YAML file (format in the module docstring); ``spec`` gives the default start pose."""
     p = Path(path)
     if not p.is_file():
         where = "is a folder" if p.is_dir() else "does not exist"
         raise ScenarioError(f"scenario file {str(path)!r} {where}; use {', '.join(BUILTIN)} or a YAML file")
     data = validation.load_yaml_file(p, "scenario file", error=ScenarioError)
     try:
-        return scenario_from_dict(data, robot, default_name=p.stem)
+        return scenario_from_dict(data, robot, default_name=p.stem, spec=spec)
     except ScenarioError as e:
         raise ScenarioError(f"{p}: {e}") from None
 
@@ -842,21 +852,32 @@ def save_scenario_file(path: str | Path, scenario: Scenario) -> None:
     Path(path).write_text(yaml.safe_dump(scenario.to_dict(), sort_keys=False))
 
 
-def make_scenario(name_or_file: str | Path, robot: Robot, seed: int = 0,
-                  duration: float | None = None) -> Scenario:
+def make_scenario(name_or_file: str | Path, robot: Robot, seed: int = 0, duration: float | None = None, *,
+                  spec: PlannerSpec | None = None, strict: bool = True) -> Scenario:
     """A built-in scenario (:data:`BUILTIN`) with ``seed``, or a YAML file; ``duration`` overrides the
-    scenario's.
+    scenario's. ``spec`` is the planner's spec [the shipped spec of the robot's name, when there is one]: its
+    setup section and collision spheres decide the start pose, goal regions and feasibility.
+
+    A built-in scenario is drawn until it is feasible for the spec (:func:`check_scenario`; ``draws`` records
+    how many draws it took). A file's scenario is checked once: when it is infeasible, ``strict`` raises, else
+    the reason is kept in ``unreachable`` (``fabgen sim`` warns and runs it).
 
     Raises:
-        ScenarioError: an unknown scenario, an invalid file, or a duration outside ``(0, MAX_DURATION]`` s.
+        ScenarioError: an unknown scenario, an invalid file, a duration outside ``(0, MAX_DURATION]`` s, a
+            built-in scenario with no feasible draw, or (``strict``) an infeasible file.
     """
     key = str(name_or_file)
+    length = {} if duration is None else {"duration": check_duration(duration)}
     if key in BUILTIN:
-        sc = BUILTIN[key](robot, seed)
-    elif key.endswith((".yaml", ".yml")) or Path(key).is_file():
-        sc = load_scenario_file(key, robot)
-    else:
+        return BUILTIN[key](robot, seed, spec=spec, **length)
+    if not (key.endswith((".yaml", ".yml")) or Path(key).is_file()):
         raise ScenarioError(f"unknown scenario {key!r}; use one of {', '.join(BUILTIN)} or a YAML file")
-    if duration is not None:
-        sc = replace(sc, duration=check_duration(duration))
+    sc = replace(load_scenario_file(key, robot, spec), **length)
+    checked = _spec_for(robot, spec)
+    if checked is not None and robot.base is None:
+        reason = check_scenario(sc, robot, checked, np.random.default_rng(0))
+        if reason is not None and strict:
+            raise ScenarioError(f"{key}: infeasible for spec {checked.name}'s collision spheres: {reason}; move the "
+                                "goal or the obstacles (fabgen sim runs it anyway and shows the episode)")
+        sc = replace(sc, unreachable=reason)
     return sc

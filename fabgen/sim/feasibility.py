@@ -1,0 +1,295 @@
+"""Is a scenario feasible for a planner? A collision-free configuration that puts the goal link on the goal.
+
+For the spec's collision spheres ``c_i(q)`` (link frame ``(R_l(q), p_l(q))``, offset ``o_i``:
+``c_i = p_l + R_l o_i``, radius ``r_i``), a world of sphere obstacles ``(o_j, rho_j)``, half-spaces
+``n_k . p >= d_k`` and boxes, the goal position ``g`` and, when the spec has an orientation goal and the
+scenario a tool direction, the desired axis ``a*``, the goal pose problem is::
+
+    find q  in [q_min + LIMIT_MARGIN, q_max - LIMIT_MARGIN]       (joints with limits)
+    min     |q - q_ref|^2                                       (the nearest such pose to a reference)
+    s.t.    |p_goal(q) - g|^2               <= POSITION_TOLERANCE^2
+            a(q) . a*                       >= cos(AXIS_TOLERANCE)      a(q) = R_goal(q) axis
+            |c_i - o_j| - r_i - rho_j       >= MARGIN              obstacle spheres i, every obstacle j
+            n_k . c_i - d_k - r_i           >= 0                   every half-space k (the spheres of the links
+                                                                   next to the base may rest on a table top)
+            sd_box(c_i) - r_i               >= MARGIN              every box (exact signed distance)
+            |c_a - c_b| - r_a - r_b         >= 0                   the spec's self-collision sphere pairs
+
+It is solved by IPOPT (CasADi's ``nlpsol``, the forward kinematics of :mod:`fabgen.robot`) from a few seeded
+initial guesses, and a solution counts only when an independent check passes: Pinocchio's forward kinematics
+of the same model, every constraint evaluated in numpy (:func:`pose_violation`). A pose that this finds proves
+that the scenario is feasible for the planner's own model of the robot (its spheres cover the links, so the
+links are collision-free too); a failure after every guess is taken as infeasible (IPOPT is a local method:
+this can refuse a feasible scenario, never accept an infeasible one).
+
+The scenario generators (:mod:`fabgen.sim.scenarios`) redraw a world until its goal pose is feasible and its
+start pose collision-free, and record how many draws it took.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from ..robot import Robot
+from ..spec import PlannerSpec
+
+#: clearance [m] that the goal pose keeps from every obstacle, plane and box (room for the fabric's barrier)
+MARGIN = 0.01
+#: how far [m] the goal link's origin may be from the goal
+POSITION_TOLERANCE = 1e-3
+#: largest angle [rad] between the tool axis and the desired axis
+AXIS_TOLERANCE = 0.1
+#: distance [rad or m] that the pose keeps from every joint limit
+LIMIT_MARGIN = 0.05
+#: slack of the independent check [m]: IPOPT meets constraints to its tolerance (1e-8), not exactly
+CHECK_SLACK = 1e-6
+#: how much stricter than the check IPOPT's constraints are: the position tolerance is halved and the clearances
+#: grow by SOLVER_SLACK [m], so that a solution within IPOPT's tolerance passes the check
+SOLVER_SLACK = 1e-4
+#: IPOPT iterations per initial guess
+MAX_ITERATIONS = 300
+#: random initial guesses tried after the given ones
+RANDOM_GUESSES = 8
+
+
+@dataclass(frozen=True)
+class World:
+    """The obstacles a pose must clear: spheres ``(n, 4)`` (centre, radius), half-spaces ``(k, 4)``
+    (``n . p >= d``, ``n`` any length) and boxes ``(m, 7)`` (centre, half extents, yaw)."""
+
+    obstacles: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    planes: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
+
+    def __post_init__(self) -> None:
+        for name, width in (("obstacles", 4), ("planes", 4), ("boxes", 7)):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float).reshape(-1, width))
+
+    @property
+    def counts(self) -> tuple[int, int, int]:
+        return len(self.obstacles), len(self.planes), len(self.boxes)
+
+
+@dataclass(frozen=True)
+class PoseResult:
+    """The outcome of a goal pose search.
+
+    Attributes:
+        feasible: a pose passed the independent check.
+        q: that pose (planner order), or the best pose found (the one that violated the constraints least).
+        violation: the largest violation of ``q`` [m, or the axis's ``1 - cos``]: 0 when feasible.
+        what: the constraint that ``q`` violates most (``"clear"`` when feasible).
+        clearance: the smallest clearance [m] of ``q`` from the world (inf without obstacles).
+        guesses: initial guesses tried.
+    """
+
+    feasible: bool
+    q: np.ndarray
+    violation: float
+    what: str
+    clearance: float
+    guesses: int
+
+
+def _pnorm(v: ca.SX) -> ca.SX:
+    """Euclidean norm, smooth at 0 (``sqrt(|v|^2 + 1e-12)``) so that IPOPT's derivatives exist everywhere."""
+    return ca.sqrt(ca.sumsqr(v) + 1e-12)
+
+
+def box_signed_distance(p, box, xp=np):
+    """Signed distance of the point ``p`` from a box ``(centre, half extents, yaw)`` (the layout's box slot):
+    ``|max(d, 0)| + min(max_i d_i, 0)`` with ``d = |R^T (p - centre)| - h`` and ``R = Rz(yaw)``. ``xp`` is
+    numpy or casadi; the norm is ``sqrt(|.|^2 + 1e-12) - 1e-6``, smooth at the surface, within 1e-6 m."""
+    c, h = box[0:3], box[3:6]
+    cy, sy = xp.cos(box[6]), xp.sin(box[6])
+    dx, dy, dz = p[0] - c[0], p[1] - c[1], p[2] - c[2]
+    local = (cy * dx + sy * dy, -sy * dx + cy * dy, dz)
+    d = [xp.fmax(local[i], -local[i]) - h[i] for i in range(3)]
+    outside = xp.sqrt(xp.fmax(d[0], 0) ** 2 + xp.fmax(d[1], 0) ** 2 + xp.fmax(d[2], 0) ** 2 + 1e-12) - 1e-6
+    return outside + xp.fmin(xp.fmax(xp.fmax(d[0], d[1]), d[2]), 0)
+
+
+class GoalPoseProblem:
+    """The goal pose problem (module docstring) of one spec for worlds of fixed counts, built once."""
+
+    def __init__(self, robot: Robot, spec: PlannerSpec, counts: tuple[int, int, int], orientation: bool,
+                 limit_margin: float = LIMIT_MARGIN, position_tolerance: float = POSITION_TOLERANCE):
+        self.robot, self.spec, self.counts = robot, spec, counts
+        self.position_tolerance = position_tolerance
+        self.orientation = orientation and spec.goal.orientation is not None
+        n_obs, n_planes, n_boxes = counts
+        dof = robot.dof
+        q = ca.SX.sym("q", dof)
+        goal, axis_star, q_ref = ca.SX.sym("goal", 3), ca.SX.sym("axis", 3), ca.SX.sym("q_ref", dof)
+        obs, planes, boxes = ca.SX.sym("obs", 4, n_obs), ca.SX.sym("planes", 4, n_planes), ca.SX.sym("boxes", 7, n_boxes)
+        poses = robot.joint_poses(q)
+        frames = {}
+
+        def pose(link):
+            if link not in frames:
+                frames[link] = robot.frame_pose(q, link, poses)
+            return frames[link]
+
+        spheres = spec.collision_spheres
+        centres = [pose(s.link)[1] + pose(s.link)[0] @ ca.DM(s.offset) for s in spheres]
+        g: list[ca.SX] = []
+        self.labels: list[str] = []
+        R_goal, p_goal = pose(spec.goal.link)
+        g.append(ca.sumsqr(p_goal - goal) - (position_tolerance / 2) ** 2)
+        self.labels.append("goal position")
+        if self.orientation:
+            a = R_goal @ ca.DM(spec.goal.orientation.axis)
+            g.append(np.cos(AXIS_TOLERANCE) + SOLVER_SLACK - ca.dot(a, axis_star))
+            self.labels.append("tool axis")
+        for i, s in enumerate(spheres):
+            if not s.obstacles:
+                continue
+            for j in range(n_obs):
+                g.append(obs[3, j] + s.radius + MARGIN + SOLVER_SLACK - _pnorm(centres[i] - obs[0:3, j]))
+                self.labels.append(f"sphere {s.label} - obstacle {j}")
+            for k in range(n_planes):
+                n = planes[0:3, k]
+                g.append(planes[3, k] + s.radius + SOLVER_SLACK - ca.dot(n, centres[i]) / _pnorm(n))
+                self.labels.append(f"sphere {s.label} - plane {k}")
+            for k in range(n_boxes):
+                sd = box_signed_distance(centres[i], boxes[:, k], xp=ca)
+                g.append(s.radius + MARGIN + SOLVER_SLACK - sd)
+                self.labels.append(f"sphere {s.label} - box {k}")
+        for a_i, b_i in spec.sphere_pairs():
+            sa, sb = spheres[a_i], spheres[b_i]
+            g.append(sa.radius + sb.radius + SOLVER_SLACK - _pnorm(centres[a_i] - centres[b_i]))
+            self.labels.append(f"sphere {sa.label} - sphere {sb.label}")
+        low, high = robot.sampling_box()
+        margin = np.where(robot.limited, limit_margin, 0.0)
+        self.lbx, self.ubx = low + margin, high - margin
+        scale = 1.0 / np.maximum(high - low, 1e-3) ** 2
+        p = ca.vertcat(goal, axis_star, q_ref, ca.vec(obs), ca.vec(planes), ca.vec(boxes))
+        f = ca.sum1(ca.DM(scale) * (q - q_ref) ** 2)
+        self._g = ca.Function("g", [q, p], [ca.vertcat(*g)])
+        self.solver = ca.nlpsol("goal_pose", "ipopt", {"x": q, "p": p, "f": f, "g": ca.vertcat(*g)},
+                                {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+                                 "ipopt.max_iter": MAX_ITERATIONS, "ipopt.tol": 1e-8,
+                                 "ipopt.constr_viol_tol": 1e-8, "error_on_fail": False})
+        self.ng = len(g)
+
+    def parameters(self, goal, direction, q_ref, world: World) -> np.ndarray:
+        axis = np.zeros(3) if direction is None else np.asarray(direction, dtype=float)
+        return np.concatenate([np.asarray(goal, dtype=float), axis, np.asarray(q_ref, dtype=float),
+                               world.obstacles.T.ravel(order="F"), world.planes.T.ravel(order="F"),
+                               world.boxes.T.ravel(order="F")])
+
+    def solve(self, goal, direction, world: World, guesses: Sequence[np.ndarray], q_ref=None,
+              rng: np.random.Generator | None = None) -> PoseResult:
+        """Try each guess (then :data:`RANDOM_GUESSES` random ones from ``rng``) until a pose passes
+        :func:`pose_violation`; ``q_ref`` [the first guess] is the pose that the solution stays near."""
+        guesses = [np.asarray(g, dtype=float) for g in guesses]
+        if rng is not None:
+            guesses += [self.robot.random_configuration(rng) for _ in range(RANDOM_GUESSES)]
+        q_ref = guesses[0] if q_ref is None else np.asarray(q_ref, dtype=float)
+        p = self.parameters(goal, direction, q_ref, world)
+        best: tuple[float, np.ndarray, str] | None = None
+        for n, x0 in enumerate(guesses, 1):
+            sol = self.solver(x0=np.clip(x0, self.lbx, self.ubx), p=p, lbx=self.lbx, ubx=self.ubx,
+                              ubg=np.zeros(self.ng))
+            q = np.array(sol["x"], dtype=float).ravel()
+            v, what = pose_violation(self.robot, self.spec, q, goal, direction if self.orientation else None, world,
+                                     position_tolerance=self.position_tolerance)
+            if best is None or v < best[0]:
+                best = (v, q, what)
+            if v <= 0.0:
+                return PoseResult(True, q, 0.0, "clear", clearance(self.robot, self.spec, q, world), n)
+        v, q, what = best
+        return PoseResult(False, q, v, what, clearance(self.robot, self.spec, q, world), len(guesses))
+
+
+_PROBLEMS: dict[tuple, GoalPoseProblem] = {}
+
+
+def goal_pose_problem(robot: Robot, spec: PlannerSpec, world: World, orientation: bool,
+                      limit_margin: float = LIMIT_MARGIN,
+                      position_tolerance: float = POSITION_TOLERANCE) -> GoalPoseProblem:
+    """The (cached) :class:`GoalPoseProblem` of ``spec`` for worlds with ``world``'s counts."""
+    key = (spec.hash(), robot.name, world.counts, orientation and spec.goal.orientation is not None, limit_margin,
+           position_tolerance)
+    if key not in _PROBLEMS:
+        _PROBLEMS[key] = GoalPoseProblem(robot, spec, world.counts, orientation, limit_margin, position_tolerance)
+    return _PROBLEMS[key]
+
+
+def _sphere_centres(robot: Robot, spec: PlannerSpec, q: np.ndarray) -> tuple[np.ndarray, dict[str, pin.SE3]]:
+    """Sphere centres ``(n, 3)`` and the link placements by Pinocchio's forward kinematics (independent of
+    fabgen's CasADi walker)."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.pinocchio_q(q))
+    links = {s.link for s in spec.collision_spheres} | {spec.goal.link}
+    placements = {link: data.oMf[robot.frame_id(link)] for link in links}
+    centres = np.array([placements[s.link].act(np.array(s.offset, dtype=float)) for s in spec.collision_spheres])
+    return centres.reshape(-1, 3), placements
+
+
+def _world_distances(robot: Robot, spec: PlannerSpec, q: np.ndarray, world: World) -> list[tuple[float, str, bool]]:
+    """Every obstacle sphere's clearance from every obstacle, plane and box, with a label and whether the
+    clearance must keep :data:`MARGIN` (planes need not: module docstring)."""
+    centres, _ = _sphere_centres(robot, spec, q)
+    out = []
+    for i, s in enumerate(spec.collision_spheres):
+        if not s.obstacles:
+            continue
+        c = centres[i]
+        for j, o in enumerate(world.obstacles):
+            out.append((float(np.linalg.norm(c - o[:3]) - o[3] - s.radius), f"sphere {s.label} - obstacle {j}", True))
+        for k, pl in enumerate(world.planes):
+            out.append((float(pl[:3] @ c / np.linalg.norm(pl[:3]) - pl[3] - s.radius), f"sphere {s.label} - plane {k}",
+                        False))
+        for k, b in enumerate(world.boxes):
+            out.append((float(box_signed_distance(c, b)) - s.radius, f"sphere {s.label} - box {k}", True))
+    return out
+
+
+def clearance(robot: Robot, spec: PlannerSpec, q: np.ndarray, world: World) -> float:
+    """The smallest clearance [m] of the spec's obstacle spheres at ``q`` from the world (inf if it is empty)."""
+    d = _world_distances(robot, spec, q, world)
+    return min(v for v, _, _ in d) if d else float("inf")
+
+
+def pose_violation(robot: Robot, spec: PlannerSpec, q: np.ndarray, goal=None, direction=None,
+                   world: World | None = None, margin: float = MARGIN,
+                   position_tolerance: float = POSITION_TOLERANCE) -> tuple[float, str]:
+    """The largest violation at ``q`` of the goal pose problem's constraints (0 when every one holds, up to
+    :data:`CHECK_SLACK`), and which: the joint limits, the goal position and axis (when given), clearances
+    of at least ``margin`` from the world and the self-collision pairs; by Pinocchio's FK."""
+    q = np.asarray(q, dtype=float)
+    worst: tuple[float, str] = (0.0, "clear")
+
+    def take(v: float, what: str) -> None:
+        nonlocal worst
+        if v > CHECK_SLACK and v > worst[0]:
+            worst = (float(v), what)
+
+    low, high = robot.sampling_box()
+    for i in np.flatnonzero(robot.limited):
+        take(max(low[i] - q[i], q[i] - high[i]), f"joint limit of {robot.joint_names[i]}")
+    centres, placements = _sphere_centres(robot, spec, q)
+    if goal is not None:
+        M = placements[spec.goal.link]
+        take(float(np.linalg.norm(M.translation - np.asarray(goal, dtype=float))) - position_tolerance,
+             "goal position")
+        if direction is not None and spec.goal.orientation is not None:
+            a = M.rotation @ np.array(spec.goal.orientation.axis)
+            take(np.cos(AXIS_TOLERANCE) - float(a @ np.asarray(direction, dtype=float)), "tool axis")
+    for v, what, keeps_margin in _world_distances(robot, spec, q, world or World()):
+        take((margin if keeps_margin else 0.0) - v, what)
+    spheres = spec.collision_spheres
+    for a_i, b_i in spec.sphere_pairs():
+        d = float(np.linalg.norm(centres[a_i] - centres[b_i])) - spheres[a_i].radius - spheres[b_i].radius
+        take(-d, f"sphere {spheres[a_i].label} - sphere {spheres[b_i].label}")
+    return worst
+
+
+__all__ = ["AXIS_TOLERANCE", "MARGIN", "POSITION_TOLERANCE", "GoalPoseProblem", "PoseResult", "World",
+           "box_signed_distance", "clearance", "goal_pose_problem", "pose_violation"]
