@@ -328,11 +328,13 @@ class EpisodeObjective:
         robot = load_robot_for(policy.spec)
         control = ControlConfig() if control is None else control
         try:
-            self.simulators = [Simulator(policy.spec, make_scenario(scenario, robot, s, duration), control,
-                                         robot=robot) for s in seeds]
+            scenarios = [make_scenario(scenario, robot, s, duration, spec=policy.spec) for s in seeds]
+            self.simulators = [Simulator(policy.spec, sc, control, robot=robot) for sc in scenarios]
         except (ScenarioError, SceneError) as e:
             raise ObjectiveError(str(e)) from None
         self.report_every = max(1, round(REPORT_EVERY_S / control.dt))
+        #: per seed, the draws its scenario took until it was feasible (None: a file's scenario)
+        self.draws = {s: sc.draws for s, sc in zip(seeds, scenarios)}
 
     def episodes(self, params: np.ndarray, on_episode: Callable[[], None] | None = None,
                  report: Report | None = None) -> list[Any]:
