@@ -1,7 +1,9 @@
-"""Robots beyond the shipped specs: link/joint name clashes (z1, so100) build, and a scene that MuJoCo cannot
-make (kinova's COLLADA collision meshes) is one clean error in ``sim``, ``tune`` and ``evaluate``."""
+"""Robots beyond the shipped specs: link/joint name clashes (z1, so100) build, and kinova's COLLADA collision
+meshes, which MuJoCo cannot read, reach its scene through coal in ``sim``, ``tune`` and ``evaluate``."""
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 import pytest
@@ -62,14 +64,43 @@ def kinova_dir(tmp_path_factory):
     return tmp / "planner"
 
 
+def test_kinova_scene_has_the_meshes_coal_reads(kinova_dir):
+    import coal
+    import mujoco
+    import pinocchio as pin
+
+    from fabgen.robot import package_dirs_for
+    from fabgen.sim.scene import build_scene
+    from fabgen.spec import load_robot_for, load_spec
+
+    spec = load_spec(kinova_dir / "spec.yaml")
+    robot = load_robot_for(spec)
+    scene = build_scene(robot, spec)
+    m = scene.model
+    geometry = pin.buildGeomFromUrdf(robot.full_model, str(robot.urdf), pin.COLLISION,
+                                     package_dirs=package_dirs_for(robot.urdf), mesh_loader=coal.MeshLoader())
+    dae = [obj for obj in geometry.geometryObjects if obj.meshPath.endswith(".dae")]
+    assert len(dae) >= 9 and scene.unusable_meshes == ()
+    for obj in dae:
+        g = m.geom(obj.name)
+        assert g.type == mujoco.mjtGeom.mjGEOM_MESH and scene.robot_geoms[g.id]
+        assert scene.geom_labels[g.id] == robot.full_model.frames[obj.parentFrame].name
+        mesh = m.geom_dataid[g.id]
+        assert m.mesh_vertnum[mesh] == obj.geometry.num_vertices and m.mesh_facenum[mesh] == obj.geometry.num_tris
+
+
 @pytest.mark.parametrize("argv", [["sim", "--duration", "1"], ["tune", "--trials", "1", "--quiet", "--no-plots"],
                                   ["evaluate", "--seeds", "1", "--quiet"]])
-def test_an_unreadable_collision_mesh_is_one_clean_error_in_every_stage(kinova_dir, argv, tmp_path, capsys):
+def test_collada_collision_meshes_run_in_every_stage(kinova_dir, argv, tmp_path, capsys):
     command, *options = argv
     capsys.readouterr()
-    assert main([command, str(kinova_dir), *options, "--out", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1, err
-    assert err[0].startswith(f"fabgen {command}: error: collision mesh ")
-    assert "kinova_description/meshes/" in err[0] and ".dae of " in err[0]
-    assert "convert the file to .stl or .obj" in err[0]
+    assert main([command, str(kinova_dir), *options, "--out", str(tmp_path / "out"), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.strip() == ""   # no warning: every mesh is used
+    info = json.loads(captured.out)
+    if command == "sim":
+        assert info["metrics"]["steps"] == 20 and info["collision"] == "urdf"
+    elif command == "tune":
+        assert info["trials"] == 1
+    else:
+        assert [s["episodes"] for s in info["sets"]] == [1]

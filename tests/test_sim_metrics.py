@@ -89,6 +89,16 @@ def test_to_dict_is_json_ready():
     assert not any(isinstance(v, float) and not math.isfinite(v) for v in d.values())
 
 
+def test_contact_pairs_come_most_steps_first():
+    touching = {("panda_hand", "table"): 3, ("panda_link5", "obstacle 3"): 12, ("panda_hand", "obstacle 0"): 3}
+    m = episode_metrics(EE, GOAL, np.full(4, np.inf), dt=0.05, contact_steps=14, contact_pairs=touching)
+    assert [(p.link, p.other, p.steps) for p in m.contact_pairs] == [
+        ("panda_link5", "obstacle 3", 12), ("panda_hand", "obstacle 0", 3), ("panda_hand", "table", 3)]
+    d = json.loads(json.dumps(m.to_dict()))
+    assert d["contact_pairs"][0] == {"link": "panda_link5", "other": "obstacle 3", "steps": 12}
+    assert episode_metrics(EE, GOAL, np.full(4, np.inf), dt=0.05).contact_pairs == ()
+
+
 def test_clearance_follows_moving_obstacles_step_by_step():
     spheres = np.zeros((3, 1, 3))                       # one robot sphere at rest at the origin, radius 0.1
     moving = np.array([[[1.0, 0, 0, 0.2]], [[0.5, 0, 0, 0.2]], [[0.3, 0.4, 0, 0.2]]])   # (T, n, 4)

@@ -190,25 +190,15 @@ def test_shipped_scenes_keep_every_body_mass(robot_scene):
     assert MIN_BODY_MASS not in body
 
 
-def test_a_collada_collision_mesh_is_a_scene_error_naming_the_file_and_the_fix():
-    from fabgen.sim.scene import SceneError
-    from fabgen.spec import parse_spec
-
-    spec = parse_spec({"robot": "kinova", "collision_spheres": [{"link": "j2s6s200_end_effector", "radius": 0.05}],
-                       "goal": {"link": "j2s6s200_end_effector"}})
-    with pytest.raises(SceneError, match=r"collision mesh .*kinova_description/meshes/\w+\.dae of .*MuJoCo reads only "
-                                         r"\.stl, \.obj, \.msh meshes; convert the file to \.stl or \.obj"):
-        build_scene(load_robot_for(spec), spec)
-
-
-def test_a_missing_mesh_is_a_scene_error_naming_the_urdf_and_the_fix(tmp_path):
-    from fabgen.sim.scene import SceneError
+def test_a_missing_mesh_leaves_its_link_without_geometry_and_says_so(tmp_path):
+    from fabgen.sim.scene import SceneWarning
 
     urdf = _PLANAR_BASE_ARM.replace('<box size="0.4 0.4 0.2"/>', '<mesh filename="meshes/base.stl"/>')
     spec = _spec_file(tmp_path, urdf, "[{link: tool, radius: 0.05}]", "tool")
-    with pytest.raises(SceneError, match=rf"^URDF {tmp_path / 'robot.urdf'}: its collision geometry cannot be "
-                                         r"loaded \(Mesh meshes/base.stl could not be found.\); .*put the mesh files"):
-        build_scene(load_robot_for(spec), spec)
+    with pytest.warns(SceneWarning, match=r"the collision meshes of base cannot be used in the simulation \(base: "
+                                          r"meshes/base.stl not found\); base has no sphere in the spec"):
+        scene = build_scene(load_robot_for(spec), spec)
+    assert [scene.geom_labels[g] for g in np.flatnonzero(scene.robot_geoms)] == ["arm"]   # the cylinder
 
 
 # --- the dynamic world: planes, boxes, mocap obstacles, the table at the base height ---------------------------

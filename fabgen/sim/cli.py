@@ -2,8 +2,9 @@
 
 ``fabgen/cli.py`` calls :func:`add_parser`; the subcommand's ``func`` (:func:`run`) takes the
 parsed Namespace and returns the exit code: 0 when the episode ran (its outcome is in the metrics),
-2 for a usage or input error (planner folder, scenario, duration, tolerance, parameter file, an output
-folder that cannot be created or written, rendering unavailable).
+2 for a usage or input error (planner folder, scenario, duration, tolerance, parameter file, a robot whose
+scene cannot be built, an output folder that cannot be created or written, rendering unavailable). A collision
+mesh the scene replaced by the spec's spheres is one warning line (:func:`scene_warnings`).
 """
 
 from __future__ import annotations
@@ -12,14 +13,50 @@ import argparse
 import json
 import re
 import sys
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
-from .control import CONTROLLERS
+from .control import COLLISION_MODELS, CONTROLLERS
 from .episode import OBSERVE_MODES
 from .scenarios import BUILTIN, MOBILE_SCENARIOS
+from .scene import SceneWarning
 
 EXIT_USAGE = 2
+#: contact pairs listed by the table output (the JSON has all)
+CONTACT_LINES = 10
+
+
+@contextmanager
+def scene_warnings(command: str) -> Iterator[None]:
+    """Show each distinct :class:`~fabgen.sim.scene.SceneWarning` raised inside once, as the line ``fabgen
+    COMMAND: warning: ...`` on stderr (a scene is built once per scenario seed, and again in each tuning worker,
+    forked ones included); other warnings as Python shows them. A context manager, or a decorator of a
+    subcommand's function."""
+    seen: set[str] = set()
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        if not issubclass(category, SceneWarning):
+            python_show(message, category, filename, lineno, file, line)
+        elif str(message) not in seen:
+            seen.add(str(message))
+            print(f"fabgen {command}: warning: {message}", file=sys.stderr, flush=True)
+
+    with warnings.catch_warnings():
+        python_show = warnings.showwarning
+        warnings.simplefilter("always", SceneWarning)
+        warnings.showwarning = show
+        yield
+
+
+def add_collision_argument(p: argparse.ArgumentParser) -> None:
+    """``--collision urdf|spheres`` (:attr:`fabgen.sim.control.ControlConfig.collision`), shared by sim, tune and
+    evaluate."""
+    p.add_argument("--collision", default="urdf", choices=COLLISION_MODELS,
+                   help="the robot's collision geometry in MuJoCo: the URDF's <collision> elements (the spec's "
+                        "spheres where a mesh is missing or unreadable, with a warning), or the spec's collision "
+                        "spheres on every link, the planner's own model of the robot [urdf]")
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -51,9 +88,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="low-level controller: ideal (a stiff velocity servo) or hardware (a proxy of a real arm's "
                         "interface: torque limits, a PI controller's gains, one period of latency, measurement noise, "
                         "friction; docs/tuning.md) [ideal]")
+    add_collision_argument(p)
     p.add_argument("--out", default=None, help="output folder [PLANNER_DIR/sim]")
     p.add_argument("--render", action="store_true",
                    help="also write an animated GIF (needs an offscreen GL backend: MUJOCO_GL=egl or osmesa)")
+    p.add_argument("--no-spheres", action="store_true",
+                   help="do not draw the spec's collision spheres (the planner's model of the robot) in the plot and "
+                        "the GIF [drawn: at the start and the end in the plot, in every frame of the GIF]")
     p.add_argument("--render-every", type=int, default=5, metavar="K", help="one GIF frame every K control steps [5]")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     p.set_defaults(func=run)
@@ -63,7 +104,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 def _print_table(info: dict[str, Any]) -> None:
     m = info["metrics"]
     print(f"planner {info['planner']}, scenario {info['scenario']} (seed {info['seed']}), "
-          f"{m['steps']} steps of {info['dt']} s, {info['controller']} controller")
+          f"{m['steps']} steps of {info['dt']} s, {info['controller']} controller, {info['collision']} collision "
+          "geometry")
     rows = [("cost", m["cost"]), ("c_dist", m["c_dist"]), ("c_path", m["c_path"]), ("c_clear", m["c_clear"]),
             ("success", m["success"]), ("failure", m["failure"]), ("final distance [m]", m["final_distance"]),
             ("time to goal [s]", m["time_to_goal"]), ("min clearance [m]", m["min_clearance"]),
@@ -79,10 +121,18 @@ def _print_table(info: dict[str, Any]) -> None:
         if isinstance(value, float):
             value = f"{value:.4g}"
         print(f"  {name:30s} {value}")
+    pairs = m["contact_pairs"]
+    if pairs:
+        print("  contacts (robot link / what it touched: physics steps)")
+        for pair in pairs[:CONTACT_LINES]:
+            print(f"    {pair['link'] + ' / ' + pair['other']:40s} {pair['steps']}")
+        if len(pairs) > CONTACT_LINES:
+            print(f"    and {len(pairs) - CONTACT_LINES} more pairs")
     for kind, path in info["files"].items():
         print(f"  {kind:30s} {path}")
 
 
+@scene_warnings("sim")
 def run(args: argparse.Namespace) -> int:
     """Run the episode and write its outputs."""
     from ..runtime import PlannerLoadError
@@ -91,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     from .episode import simulator_for
     from .metrics import DEFAULT_TOLERANCE
     from ..params_file import ParamsFileError, load_params_file
-    from .plot import plot_episode
+    from .plot import plot_episode, sphere_states
     from .policy import PlannerPolicy
     from .render import RenderUnavailable, render_episode
     from .scenarios import ScenarioError, make_scenario
@@ -111,18 +161,21 @@ def run(args: argparse.Namespace) -> int:
             raise ScenarioError("--render-every must be >= 1")
         out = output_folder(args.out or planner_dir / "sim")
         out.mkdir(parents=True, exist_ok=True)
-        sim = simulator_for(policy.spec, scenario, ControlConfig(controller=args.controller))
+        sim = simulator_for(policy.spec, scenario, ControlConfig(controller=args.controller,
+                                                                 collision=args.collision))
         result = sim.run(policy, params, tolerance=DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance,
                          observe=args.observe)
         name = re.sub(r"[^A-Za-z0-9_.-]+", "_", scenario.name)   # a file's name: any text, made a file name
         stem = f"{policy.planner.name}_{name}" + ("" if scenario.seed is None else f"_s{scenario.seed}")
         files = {"trajectory": out / f"{stem}.npz", "plot": out / f"{stem}.png"}
         result.save_npz(files["trajectory"])
-        plot_episode(result, files["plot"])
+        spheres = None if args.no_spheres else sphere_states(robot, policy.spec.collision_spheres, result.q[[0, -1]])
+        plot_episode(result, files["plot"], spheres=spheres)
         render_error = None
         if args.render:
             try:
-                files["render"] = render_episode(sim.scene, result, out / f"{stem}.gif", every=args.render_every)
+                files["render"] = render_episode(sim.scene, result, out / f"{stem}.gif", every=args.render_every,
+                                                 spheres=not args.no_spheres)
             except RenderUnavailable as e:   # the episode's results are still reported below
                 render_error = str(e)
     except (PlannerLoadError, ScenarioError, ParamsFileError, ValueError) as e:
@@ -134,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     info = {"planner": policy.planner.name, "planner_dir": str(planner_dir), "scenario": scenario.name,
             "seed": scenario.seed, "dt": result.dt, "params": args.params, "observe": args.observe,
-            "controller": args.controller,
+            "controller": args.controller, "collision": args.collision,
             "metrics": result.metrics.to_dict(),
             "wall_time": result.wall_time, "files": {k: str(v) for k, v in files.items()}}
     if render_error:

@@ -80,6 +80,8 @@ import numpy as np
 
 #: the low-level controllers (module docstring)
 CONTROLLERS = ("ideal", "hardware")
+#: the robot's collision geometry in the simulation (:mod:`fabgen.sim.scene`): the URDF's, or the spec's spheres
+COLLISION_MODELS = ("urdf", "spheres")
 
 
 class ControlError(ValueError):
@@ -188,6 +190,10 @@ class ControlConfig:
             through the broadphase.
         controller: ``"ideal"`` (the velocity servo) or ``"hardware"`` (:class:`HardwareModel`).
         hardware: the hardware controller's model (used when ``controller == "hardware"``).
+        collision: the robot's collision geometry (:data:`COLLISION_MODELS`): ``"urdf"``, the URDF's
+            ``<collision>`` elements (the spec's spheres where a mesh is missing or unreadable), or ``"spheres"``,
+            the spec's collision spheres on every link, the planner's own model of the robot
+            (:mod:`fabgen.sim.scene`).
     """
 
     dt: float = 0.05
@@ -197,10 +203,13 @@ class ControlConfig:
     contact_pairs: bool = True
     controller: str = "ideal"
     hardware: HardwareModel = field(default_factory=HardwareModel)
+    collision: str = "urdf"
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
             raise ControlError(f"controller: expected one of {', '.join(CONTROLLERS)}, got {self.controller!r}")
+        if self.collision not in COLLISION_MODELS:
+            raise ControlError(f"collision: expected one of {', '.join(COLLISION_MODELS)}, got {self.collision!r}")
 
     @property
     def substeps(self) -> int:

@@ -34,7 +34,12 @@ sees the measured state and its command arrives ``L`` periods late::
     qddot_k = policy(q~_k, qdot~_k, ...)
     c_k = qdot~_k + dt qddot_k;  ctrl = c_{k-L} (0 for k < L) to the PI controller's two actuators per joint
 
-the recorded trajectory and the metrics being the true state's. ``Simulator.run``'s ``progress`` callback gets
+the recorded trajectory and the metrics being the true state's. Every physics step with contacts (``MjData.ncon`` > 0, MuJoCo's own list)
+counts once for each (robot link, what it touched) among them (``metrics.contact_pairs``). The names
+(``Scene.geom_labels``) of a step's geom pairs are looked up once per simulator for each distinct list of contact
+geoms (the bytes of ``MjData.contact.geom``, the same over many consecutive steps), so a step in contact costs a
+dictionary look-up and one count per touching pair (measured in ``benchmarks/bench_scene.py``).
+``Simulator.run``'s ``progress`` callback gets
 the metrics of the episode cut at every ``progress_every``-th step (the intermediate costs of a pruned study);
 the clearance of each state is computed once, when first needed.
 
@@ -88,6 +93,8 @@ from .mobile import MobileBase
 from .scene import Scene, build_scene
 
 _CACHE_SIZE = 8
+#: distinct lists of contact geoms a simulator remembers the names of (Simulator._contact_set)
+_CONTACT_SETS = 4096
 #: what the policy observes of the moving world (module docstring)
 OBSERVE_MODES = ("state", "position", "static")
 #: the policy attribute that gives its slots of each world family
@@ -236,6 +243,8 @@ class Simulator:
                                        for name in self.scene.joint_names], dtype=int)
                              if control.is_hardware else None)
         self._worlds: dict[tuple[str, bool], list[WorldInputs]] = {}
+        #: the bytes of a step's MjData.contact.geom -> its distinct (robot link, what it touched), as they occur
+        self._contact_sets: dict[bytes, tuple[tuple[str, str], ...]] = {}
         self._goals: dict[int, np.ndarray] = {}
         clear_boxes = scenario.box_rows()
         table = scenario.table
@@ -298,6 +307,19 @@ class Simulator:
         if goal_size not in self._goals:
             self._goals[goal_size] = np.array([self.scenario.goal_vector(goal_size, p) for p in self._goal_p])
         return self._goals[goal_size]
+
+    def _contact_set(self, geoms: np.ndarray) -> tuple[tuple[str, str], ...]:
+        """The distinct (robot link, what it touched) of a step's contact geoms ``(ncon, 2)``: the robot's geom
+        first, two links in name order (``Scene.geom_labels``); remembered by the geoms' bytes."""
+        names, robot = self.scene.geom_labels, self.scene.robot_geoms
+        pairs = set()
+        for g1, g2 in geoms.tolist():
+            a, b = names[g1], names[g2]
+            pairs.add((b, a) if (robot[g2] and not robot[g1]) or (robot[g1] and robot[g2] and b < a) else (a, b))
+        if len(self._contact_sets) >= _CONTACT_SETS:   # bounded: a long study meets many lists of contacts
+            self._contact_sets.clear()
+        self._contact_sets[geoms.tobytes()] = out = tuple(sorted(pairs))
+        return out
 
     def _check(self, policy: Policy) -> bool:
         """Check that ``policy`` fits the scene; whether it models the world (has obstacle leaves)."""
@@ -379,6 +401,8 @@ class Simulator:
         q, qdot, ctrl, mocap_pos, qpos = d.qpos[:dof], d.qvel[:dof], d.ctrl, d.mocap_pos, d.qpos
         velocity = qdot
         failure, status, contact_steps, k = None, STATUS_OK, 0, 0
+        touching: dict[tuple[str, str], int] = {}   # physics steps in contact per (robot link, what it touched)
+        contact_sets, contact_set = self._contact_sets, self._contact_set
         PEN[:] = 0.0
         for k in range(self.steps):
             Q[k] = q
@@ -387,7 +411,7 @@ class Simulator:
             SP[k] = d.site_xpos[sites]
             if k == checkpoint:
                 checkpoint += progress_every
-                progress(k, self._metrics(k, None, contact_steps, None, TIMES[:k], tolerance))
+                progress(k, self._metrics(k, None, contact_steps, None, TIMES[:k], tolerance, touching=touching))
             if base is not None:
                 base.velocity(d, u)
                 u[n_base:] = qdot[len(BASE_JOINTS):]
@@ -429,8 +453,13 @@ class Simulator:
                     if SLIP is not None:
                         SLIP[k] = max(SLIP[k], abs(base.slip(yaw_before, d)))
                 if d.ncon:
+                    contact = d.contact
                     contact_steps += 1
-                    PEN[k] = max(PEN[k], -float(d.contact.dist.min()))
+                    PEN[k] = max(PEN[k], -float(contact.dist.min()))
+                    geoms = contact.geom
+                    pairs = contact_sets.get(geoms.tobytes()) or contact_set(geoms)
+                    for pair in pairs:
+                        touching[pair] = touching.get(pair, 0) + 1
             if mocap is not None:
                 mocap_pos[:] = mocap[(k + 1) * nsub]
             kinematics(m, d)  # xpos, site_xpos of the new qpos (mj_step leaves those of the previous one)
@@ -454,7 +483,7 @@ class Simulator:
         times = TIMES[:n_steps + (failure is not None)].copy()
         slip = None if base is None or SLIP is None else SLIP[:n_steps].copy()
         metrics = self._metrics(n_steps, failure, contact_steps, axis_error, times, tolerance,
-                                None if slip is None else float(slip.max(initial=0.0)))
+                                None if slip is None else float(slip.max(initial=0.0)), touching)
         goal = self._goal_p[:n_steps + 1].copy()
         ee = EE[:n_steps + 1].copy()
         return EpisodeResult(
@@ -467,9 +496,11 @@ class Simulator:
             slip=slip)
 
     def _metrics(self, n_steps: int, failure: str | None, contact_steps: int, axis_error: float | None,
-                 times: np.ndarray, tolerance: float, max_slip: float | None = None) -> EpisodeMetrics:
-        """The metrics of the recorded states ``0..n_steps`` (:func:`fabgen.sim.metrics.episode_metrics`); the
-        clearance of each state is computed once per episode, into ``_clear``, as the states are reached."""
+                 times: np.ndarray, tolerance: float, max_slip: float | None = None,
+                 touching: dict[tuple[str, str], int] | None = None) -> EpisodeMetrics:
+        """The metrics of the recorded states ``0..n_steps`` (:func:`fabgen.sim.metrics.episode_metrics`;
+        ``touching``: the contact steps per pair so far); the clearance of each state is computed once per episode,
+        into ``_clear``, as the states are reached."""
         done = self._cleared
         if n_steps + 1 > done:   # the clearance of the states not measured yet
             self._clear[done:n_steps + 1] = clearance(self._spheres[done:n_steps + 1], self.scene.sphere_radii,
@@ -480,7 +511,7 @@ class Simulator:
         return episode_metrics(self._ee[:n_steps + 1], goal, self._clear[:n_steps + 1], dt=self.control.dt,
                                failure=failure, contact_steps=contact_steps,
                                max_penetration=float(self._pen[:n_steps].max(initial=0.0)), axis_error=axis_error,
-                               planner_times=times, tolerance=tolerance, max_slip=max_slip)
+                               planner_times=times, tolerance=tolerance, max_slip=max_slip, contact_pairs=touching)
 
 _SIMULATORS: OrderedDict[tuple, Simulator] = OrderedDict()
 _ROBOTS: dict[str, Robot] = {}

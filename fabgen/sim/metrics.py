@@ -35,7 +35,9 @@ its box).
 Reported alongside: ``success`` (no failure and final ``d_T <= tolerance``), ``time_to_goal`` (the first
 time after which ``d_i`` stays within the tolerance), ``min_clearance = min_i D_i``, MuJoCo's contacts
 (``contact_steps``: physics steps with at least one robot contact with an obstacle, a plane, a box or the table;
-``max_penetration``: the deepest of them), the final tool-axis error, the planner's step time and, for a
+``max_penetration``: the deepest of them; ``contact_pairs``: for every robot link and what it touched, ``obstacle
+i``, ``plane i``, ``box i``, ``table`` or another link, the physics steps in which the two touched, most steps
+first), the final tool-axis error, the planner's step time and, for a
 moving goal, the tracking lag: the mean goal distance once the transient is over, over the last half of the
 steps, ``(1 / (T - h + 1)) sum_{i=h}^{T} d_i`` with ``h = ceil(T / 2)``, and for a differential drive the largest
 lateral slip of its axle (``max_slip``, :mod:`fabgen.sim.mobile`).
@@ -62,6 +64,21 @@ _CLEARANCE_FLOOR = 0.01
 
 
 @dataclass(frozen=True)
+class ContactPair:
+    """A robot link and what it touched in an episode.
+
+    Attributes:
+        link: the robot's URDF link.
+        other: ``obstacle i``, ``plane i``, ``box i`` (scenario order), ``table``, or another robot link.
+        steps: physics steps in which the two were in contact (at least one MuJoCo contact between their geoms).
+    """
+
+    link: str
+    other: str
+    steps: int
+
+
+@dataclass(frozen=True)
 class EpisodeMetrics:
     """The metrics of one episode (see the module docstring for the definitions).
 
@@ -74,6 +91,7 @@ class EpisodeMetrics:
         time_to_goal: [s], ``None`` when the goal was not reached and kept.
         min_clearance: ``min_i D_i`` [m], ``inf`` without obstacles.
         contact_steps: physics steps in contact; ``max_penetration`` [m] the deepest contact.
+        contact_pairs: the contacts per robot link and what it touched, most steps first (then by name).
         final_axis_error: angle [rad] between the tool axis and the desired one at the end (``None`` without).
         planner_time_mean, planner_time_max: wall time of one planner call [s].
         steps: control steps run; ``tolerance`` the goal tolerance [m].
@@ -101,10 +119,14 @@ class EpisodeMetrics:
     tolerance: float
     tracking_lag: float | None = None
     max_slip: float | None = None
+    contact_pairs: tuple[ContactPair, ...] = ()
 
     def to_dict(self) -> dict:
-        """Plain JSON-ready values (non-finite floats become ``None``)."""
-        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
+        """Plain JSON-ready values (non-finite floats become ``None``; ``contact_pairs`` a list of ``{"link",
+        "other", "steps"}``)."""
+        out = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
+        out["contact_pairs"] = list(out["contact_pairs"])
+        return out
 
 
 def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, planes: np.ndarray | None = None,
@@ -183,7 +205,8 @@ def time_to_goal(distance: np.ndarray, dt: float, tolerance: float) -> float | N
 def episode_metrics(ee: np.ndarray, goal: np.ndarray, clear: np.ndarray, *, dt: float, failure: str | None = None,
                     contact_steps: int = 0, max_penetration: float = 0.0, axis_error: float | None = None,
                     planner_times: np.ndarray | None = None,
-                    tolerance: float = DEFAULT_TOLERANCE, max_slip: float | None = None) -> EpisodeMetrics:
+                    tolerance: float = DEFAULT_TOLERANCE, max_slip: float | None = None,
+                    contact_pairs: dict[tuple[str, str], int] | None = None) -> EpisodeMetrics:
     """Metrics of a trajectory.
 
     Args:
@@ -197,6 +220,7 @@ def episode_metrics(ee: np.ndarray, goal: np.ndarray, clear: np.ndarray, *, dt: 
         planner_times: (T,) wall times of the planner calls [s].
         tolerance: goal tolerance [m].
         max_slip: a differential drive's largest lateral slip [m/s], ``None`` for other bases.
+        contact_pairs: ``{(link, other): physics steps in contact}`` (:class:`ContactPair`).
     """
     goal = np.asarray(goal, dtype=float)
     moving = goal.ndim == 2
@@ -215,4 +239,6 @@ def episode_metrics(ee: np.ndarray, goal: np.ndarray, clear: np.ndarray, *, dt: 
         final_axis_error=None if axis_error is None else float(axis_error),
         planner_time_mean=float(times.mean()), planner_time_max=float(times.max()), steps=len(ee) - 1,
         tolerance=float(tolerance), tracking_lag=tracking_lag(distance) if moving else None,
-        max_slip=None if max_slip is None else float(max_slip))
+        max_slip=None if max_slip is None else float(max_slip),
+        contact_pairs=tuple(ContactPair(link, other, int(n)) for (link, other), n
+                            in sorted((contact_pairs or {}).items(), key=lambda item: (-item[1], item[0]))))

@@ -3,25 +3,57 @@ view) and distances over time.
 
 Static obstacles are discs at their position; a moving obstacle is drawn at its start (light) and end (dark)
 with its path; a moving goal's path is a green line. Boxes are their projected edges; planes are their trace
-in the view's coordinate plane through the goal (the table's top among them when the planner sees it).
+in the view's coordinate plane through the goal (the table's top among them when the planner sees it). The
+planner's model of the robot, the spec's collision spheres, is drawn as circles (the spheres' outlines in the
+view) at the start (dashed) and final (filled) configurations, placed by fabgen's own forward kinematics
+(:func:`sphere_states`), so the plot shows the robot as the planner sees it against the obstacles.
 """
 
 from __future__ import annotations
 
 from itertools import product
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
 from ..geometry import yaw_matrix
+from ..robot import Robot
+from ..spec import CollisionSphere
 from .episode import EpisodeResult
 
 _BOX_EDGES = [(a, b) for a, b in product(range(8), repeat=2) if a < b and bin(a ^ b).count("1") == 1]
 
 
-def _view(ax, result: EpisodeResult, i: int, j: int, labels: tuple[str, str]) -> None:
+def sphere_states(robot: Robot, spheres: Sequence[CollisionSphere], qs: np.ndarray) -> np.ndarray:
+    """``(len(qs), S, 4)``: centre ``p_l(q) + R_l(q) offset`` [m] and radius of each sphere at each configuration,
+    from the planner's forward kinematics (``Robot.fk_function`` of the spheres' links)."""
+    links = list(dict.fromkeys(s.link for s in spheres))
+    fk = robot.fk_function(links)
+    out = np.zeros((len(qs), len(spheres), 4))
+    out[:, :, 3] = [s.radius for s in spheres]
+    for n, q in enumerate(np.asarray(qs, dtype=float)):
+        poses = fk(q)
+        frame = {link: (np.array(poses[2 * k]), np.array(poses[2 * k + 1]).ravel()) for k, link in enumerate(links)}
+        for m, s in enumerate(spheres):
+            R, p = frame[s.link]
+            out[n, m, :3] = p + R @ np.array(s.offset, dtype=float)
+    return out
+
+
+def _spheres(ax, spheres: np.ndarray, i: int, j: int) -> None:
+    """The robot's collision spheres at the start (``spheres[0]``, dashed outlines) and at the end (filled)."""
+    for n, (state, style) in enumerate(zip((spheres[0], spheres[-1]),
+                                           ({"fill": False, "ls": "--", "lw": 0.8, "alpha": 0.6},
+                                            {"alpha": 0.3, "lw": 0}))):
+        for m, (x, r) in enumerate(zip(state[:, :3], state[:, 3])):
+            label = None if m else f"collision spheres ({'start' if n == 0 else 'end'})"
+            ax.add_patch(Circle((x[i], x[j]), r, color="tab:cyan", label=label, **style))
+
+
+def _view(ax, result: EpisodeResult, i: int, j: int, labels: tuple[str, str], spheres: np.ndarray | None) -> None:
     sc = result.scenario
     motions = sc.motions or (None,) * len(sc.obstacles)
     for n, m in enumerate(motions):
@@ -50,6 +82,8 @@ def _view(ax, result: EpisodeResult, i: int, j: int, labels: tuple[str, str]) ->
     base = result.base_pose
     if base is not None and (i, j) == (0, 1):   # the top view: the base's planned point on the floor
         ax.plot(base[:, 0], base[:, 1], color="tab:purple", lw=1.5, label="base (reference point)")
+    if spheres is not None:
+        _spheres(ax, spheres, i, j)
     ax.plot(result.ee[:, i], result.ee[:, j], color="tab:blue", lw=1.5, label="end effector")
     ax.plot(*result.ee[0, [i, j]], "o", color="tab:blue", label="start")
     if sc.goal_path is not None:
@@ -58,6 +92,7 @@ def _view(ax, result: EpisodeResult, i: int, j: int, labels: tuple[str, str]) ->
     # the limits frame the robot's path, the goal and the static world; a moving obstacle's path may leave them
     near = [result.ee, result.goal] + [result.obstacles[0, [n], :3] for n, m in enumerate(motions) if m is None]
     near += [sc.box_rows()[:, :3]] + ([] if base is None else [np.c_[base[:, :2], result.ee[:len(base), 2]]])
+    near += [] if spheres is None else [spheres[[0, -1], :, :3].reshape(-1, 3)]
     pts = np.vstack(near)
     low, high = pts.min(axis=0) - 0.3, pts.max(axis=0) + 0.3
     ax.set_xlim(low[i], high[i])
@@ -68,16 +103,18 @@ def _view(ax, result: EpisodeResult, i: int, j: int, labels: tuple[str, str]) ->
     ax.grid(alpha=0.3)
 
 
-def plot_episode(result: EpisodeResult, path: str | Path, title: str | None = None) -> Path:
-    """Write a PNG: side view (x-z) and top view (x-y) of the path (and of the base's), goal distance and clearance
-    over time."""
+def episode_figure(result: EpisodeResult, title: str | None = None, spheres: np.ndarray | None = None) -> Figure:
+    """The figure of :func:`plot_episode`: side view (x-z) and top view (x-y) of the path (and of the base's), with
+    the robot's collision spheres at the start and the end when ``spheres`` (``(2, S, 4)`` or more states, the
+    first and last drawn: :func:`sphere_states` of ``result.q[[0, -1]]``), goal distance and clearance over
+    time."""
     m = result.metrics
     fig = Figure(figsize=(16, 5))  # no pyplot: no global backend, nothing left open
     axes = fig.subplots(1, 3)
-    _view(axes[0], result, 0, 2, ("x", "z"))
+    _view(axes[0], result, 0, 2, ("x", "z"), spheres)
     axes[0].set_title("side view")
     axes[0].legend(loc="best", fontsize=8)
-    _view(axes[1], result, 0, 1, ("x", "y"))
+    _view(axes[1], result, 0, 1, ("x", "y"), spheres)
     axes[1].set_title("top view")
     ax = axes[2]
     ax.plot(result.t, result.distance, label="goal distance", color="tab:blue")
@@ -100,6 +137,12 @@ def plot_episode(result: EpisodeResult, path: str | Path, title: str | None = No
     status = "FAILED: " + m.failure if m.failed else ("success" if m.success else "goal not reached")
     fig.suptitle(title or f"{result.scenario.name} (seed {result.scenario.seed}): {status}")
     fig.tight_layout()
+    return fig
+
+
+def plot_episode(result: EpisodeResult, path: str | Path, title: str | None = None,
+                 spheres: np.ndarray | None = None) -> Path:
+    """Write the PNG of :func:`episode_figure`."""
     out = Path(path)
-    fig.savefig(out, dpi=100)
+    episode_figure(result, title, spheres).savefig(out, dpi=100)
     return out

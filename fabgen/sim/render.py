@@ -5,7 +5,9 @@ that :mod:`fabgen.sim` sets; Debian/Ubuntu package ``libegl1`` with Mesa's ``lib
 driver) or OSMesa (``MUJOCO_GL=osmesa``, package ``libosmesa6``). ``MUJOCO_GL`` must be set before
 ``mujoco`` is first imported. Without a backend :func:`render_episode` raises :class:`RenderUnavailable`
 with that advice. Each frame replays the recorded ``q`` and the obstacle positions of that step (moving
-obstacles are mocap bodies), so it reproduces the episode's state exactly.
+obstacles are mocap bodies), so it reproduces the episode's state exactly. The spec's collision spheres, the
+planner's model of the robot, are drawn on it as translucent blue spheres (the scene's drawn sphere geoms, geom
+group :data:`fabgen.sim.scene.SPHERE_GROUP`, which MuJoCo hides by default; ``spheres=False`` leaves them hidden).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import mujoco
 import numpy as np
 
 from .episode import EpisodeResult
-from .scene import Scene
+from .scene import SPHERE_GROUP, Scene
 
 
 class RenderUnavailable(RuntimeError):
@@ -35,9 +37,18 @@ def _renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer
             "(apt install libosmesa6) and set MUJOCO_GL=osmesa, before starting Python") from None
 
 
+def scene_options(spheres: bool = True) -> mujoco.MjvOption:
+    """MuJoCo's default visualization options, with the drawn collision spheres' geom group shown when
+    ``spheres``."""
+    option = mujoco.MjvOption()
+    option.geomgroup[SPHERE_GROUP] = int(spheres)
+    return option
+
+
 def render_episode(scene: Scene, result: EpisodeResult, path: str | Path, *, every: int = 5, width: int = 640,
-                   height: int = 480) -> Path:
-    """Write the episode as an animated GIF at real-time speed, one frame every ``every`` control steps."""
+                   height: int = 480, spheres: bool = True) -> Path:
+    """Write the episode as an animated GIF at real-time speed, one frame every ``every`` control steps, with the
+    spec's collision spheres drawn when ``spheres``."""
     from PIL import Image
 
     model = scene.model
@@ -46,13 +57,14 @@ def render_episode(scene: Scene, result: EpisodeResult, path: str | Path, *, eve
     cam = mujoco.MjvCamera()
     cam.lookat[:] = [0.35, 0.0, 0.35]
     cam.distance, cam.azimuth, cam.elevation = 2.3, 215.0, -20.0
+    option = scene_options(spheres)
     frames = []
     moving = np.flatnonzero(scene.obstacle_mocap >= 0)
     for k in range(0, len(result.q), every):
         data.qpos[:scene.dof] = result.q[k]
         data.mocap_pos[scene.obstacle_mocap[moving]] = result.obstacles[k, moving, :3]
         mujoco.mj_kinematics(model, data)
-        renderer.update_scene(data, camera=cam)
+        renderer.update_scene(data, camera=cam, scene_option=option)
         frames.append(Image.fromarray(np.asarray(renderer.render())))
     renderer.close()
     out = Path(path)

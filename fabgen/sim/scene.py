@@ -14,10 +14,25 @@ kinematics walks (``Robot.full_model``), so simulated and planned kinematics agr
   virtual links of a planar or omnidirectional base: one prismatic/revolute joint per massless link) gets the
   minimal inertia :data:`MIN_BODY_MASS`, :data:`MIN_BODY_INERTIA` in the scene only (MuJoCo refuses a moving
   body whose mass or inertia is below ``mjMINVAL`` = 1e-15; the planner never sees inertias);
-* collision geometry is the URDF's ``<collision>`` elements (Pinocchio's geometry model: STL/OBJ meshes,
-  boxes, spheres, cylinders, capsules); visual meshes are not loaded (the Panda's are COLLADA, which MuJoCo
-  cannot read), the collision meshes are drawn instead;
-* the planner's collision spheres are sites (``sphere_sites``), used by the clearance metrics;
+* collision geometry (:attr:`fabgen.sim.control.ControlConfig.collision`): ``"urdf"`` (the default) is the URDF's
+  ``<collision>`` elements as Pinocchio's geometry model loads them (boxes, spheres, cylinders, capsules, and meshes
+  in any format coal reads through assimp: STL, OBJ, COLLADA .dae, ...). A binary STL, OBJ or MSH file goes to
+  MuJoCo's own loader (with the URDF's mesh scale); any other mesh (kinova's .dae, an ASCII STL) is converted at
+  build time: the vertices and triangles of coal's mesh, which already has the scale applied, become a MuJoCo user
+  mesh (``uservert``, ``userface``). Meshes are read once per process (coal's cached loader). A mesh whose file is
+  missing, or that coal cannot read (or that has no triangles), leaves its link to the spec's collision spheres
+  (every ``collision_spheres`` entry of the link, ``obstacles: false`` ones included) as sphere geoms, with one
+  :class:`SceneWarning` that names the links and the files and the links left without any collision geometry
+  (no sphere on them). ``"spheres"``: the spec's collision spheres are the robot's only collision geometry (no URDF
+  geometry, no mobile base box), the planner's own model of the robot. Visual meshes are not loaded; the
+  collision geometry is drawn;
+* the planner's collision spheres are sites (``sphere_sites``, the spheres that avoid obstacles), used by the
+  clearance metrics, and every collision sphere is also a translucent drawn geom (``drawn_spheres``, geom group
+  :data:`SPHERE_GROUP`, which MuJoCo's viewer hides by default and :func:`fabgen.sim.render.render_episode`
+  shows; no contact, no mass);
+* every geom that can touch has a contact label (``Scene.geom_labels``): a robot geom its URDF link (the
+  geometry's own link, also where Pinocchio merged a fixed link into its joint's body), obstacles ``obstacle i``,
+  planes ``plane i``, boxes ``box i`` and ``table`` (the episode's per-pair contact counts use them);
 * obstacles are sphere geoms: static ones on the world body, moving ones on mocap bodies (``mocap="true"``,
   one per moving obstacle) whose position the episode runner sets before every physics step from the
   obstacle's motion; planes are plane geoms (infinite half-spaces for contacts, drawn 3 m wide), boxes and the
@@ -48,9 +63,12 @@ planner and to the contacts as a plane).
 
 from __future__ import annotations
 
+import warnings
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+import coal
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -65,9 +83,16 @@ from .mobile import MobileBase, add_base_servo, base_servo_gains
 #: collision bits: robot geoms touch obstacle geoms, nothing else touches anything
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0
 OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 0, 1
-#: geom groups (MuJoCo's viewer shows groups 0-2 by default)
+#: geom groups (MuJoCo's viewer shows groups 0-2 by default): the drawn collision spheres are in SPHERE_GROUP
 ROBOT_GROUP, OBSTACLE_GROUP, SPHERE_GROUP = 1, 2, 4
-_MESH_SUFFIXES = (".stl", ".obj", ".msh")
+#: the mesh files MuJoCo's own loader reads (an STL only when binary: :func:`_mujoco_reads`)
+_MUJOCO_MESH_SUFFIXES = (".stl", ".obj", ".msh")
+#: coal's mesh loader that keeps what it read (keyed by file and scale, read again when the file changes), so the
+#: scenes of one robot (one per scenario seed in a tuning objective) read its meshes once
+_MESH_LOADER = coal.CachedMeshLoader()
+#: (file, scale, modification time, size) -> (vertices, triangles) of the meshes converted for MuJoCo, so that
+#: each is converted once per process (the triangles are read one call per triangle)
+_USER_MESHES: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 #: mass [kg] and principal moments of inertia [kg m^2] (at the joint origin) of a massless moving body: far
 #: above MuJoCo's floor ``mjMINVAL`` (1e-15), so the joint-space inertia stays well conditioned, and well below
 #: a robot's bodies (the lightest body of the shipped Panda, UR5 and xArm7 scenes is a Panda finger, 0.015 kg;
@@ -78,6 +103,25 @@ MIN_BODY_INERTIA = 1e-6
 
 class SceneError(ValueError):
     """A robot model that cannot be turned into a MuJoCo scene."""
+
+
+class SceneWarning(UserWarning):
+    """Collision geometry of the URDF that the scene replaced by the spec's spheres (module docstring)."""
+
+
+@dataclass(frozen=True)
+class UnusableMesh:
+    """A collision mesh of the URDF that the scene cannot use.
+
+    Attributes:
+        link: the URDF link it belongs to.
+        file: the mesh's file name as the URDF gives it, or the file it resolved to.
+        reason: why (``not found``, ``cannot be read (...)``, ``has no triangles``).
+    """
+
+    link: str
+    file: str
+    reason: str
 
 
 @dataclass(frozen=True)
@@ -118,6 +162,11 @@ class Scene:
         obstacle_mocap: (n,) mocap index (``MjData.mocap_pos`` row) of each obstacle, -1 for a static one.
         plane_geoms, box_geoms: geom ids of the planes and boxes, in scenario order (the table is ``table``).
         robot_geoms: boolean mask over geoms: True for the robot's collision geoms.
+        geom_labels: the contact label of each geom, by geom id (module docstring; ``""`` for a geom that never
+            touches anything: the floor, drawn spheres, wheels).
+        drawn_spheres: geom ids of the drawn collision spheres, in ``spec.collision_spheres`` order.
+        unusable_meshes: the URDF's collision meshes that the scene could not use (their links have the spec's
+            spheres instead).
         base: the mobile base's joints, servos and commands (``None`` for a fixed base).
     """
 
@@ -134,6 +183,9 @@ class Scene:
     obstacle_mocap: np.ndarray
     plane_geoms: np.ndarray
     box_geoms: np.ndarray
+    geom_labels: tuple[str, ...]
+    drawn_spheres: np.ndarray
+    unusable_meshes: tuple[UnusableMesh, ...]
     base: MobileBase | None = None
 
     @property
@@ -181,23 +233,105 @@ def _joint_axis(jm) -> tuple[str, np.ndarray]:
     raise SceneError(f"joint {jm.shortname()} has no motion axis")
 
 
-def _collision_model(robot: Robot) -> pin.GeometryModel:
-    """The URDF's collision geometry, placed relative to the joints of ``robot.full_model``.
+def _collision_model(robot: Robot) -> tuple[pin.GeometryModel, list[UnusableMesh]]:
+    """The URDF's collision geometry, placed relative to the joints of ``robot.full_model``, and the collision
+    meshes left out of it (missing, unreadable or without triangles).
+
+    Pinocchio reads the URDF as it is; when it cannot (a mesh it cannot find or read), the URDF's collision meshes
+    are looked at one by one (:func:`_usable_collision_urdf`) and the geometry is read from a copy without the
+    unusable ones.
 
     Raises:
-        SceneError: a mesh file that Pinocchio cannot find or read, naming the URDF, the search folders and the fix.
+        SceneError: geometry that cannot be loaded even so, naming the URDF, the search folders and the fix.
     """
     dirs = package_dirs_for(robot.urdf)
+    unusable: list[UnusableMesh] = []
     try:
-        return pin.buildGeomFromUrdf(robot.full_model, str(robot.urdf), pin.COLLISION, package_dirs=dirs)
-    except (ValueError, RuntimeError) as e:
-        raise SceneError(f"URDF {robot.urdf}: its collision geometry cannot be loaded ({str(e).strip()}); relative "
-                         f"mesh paths resolve against the URDF's folder, package:// paths against {', '.join(dirs)}: "
-                         "put the mesh files there, or replace the <collision> meshes with primitive shapes") from None
+        geometry = pin.buildGeomFromUrdf(robot.full_model, str(robot.urdf), pin.COLLISION, package_dirs=dirs,
+                                         mesh_loader=_MESH_LOADER)
+    except (ValueError, RuntimeError):
+        text, unusable = _usable_collision_urdf(robot.urdf, dirs)
+        try:
+            geometry = pin.buildGeomFromUrdfString(robot.full_model, text, pin.COLLISION, package_dirs=dirs,
+                                                   mesh_loader=_MESH_LOADER)
+        except (ValueError, RuntimeError) as e:
+            raise SceneError(f"URDF {robot.urdf}: its collision geometry cannot be loaded ({str(e).strip()}); "
+                             f"relative mesh paths resolve against the URDF's folder, package:// paths against "
+                             f"{', '.join(dirs)}: put the mesh files there, or replace the <collision> meshes with "
+                             "primitive shapes") from None
+    frames = robot.full_model.frames
+    for i in reversed(range(len(geometry.geometryObjects))):   # a mesh coal read without a triangle
+        obj = geometry.geometryObjects[i]
+        if obj.meshPath and getattr(obj.geometry, "num_tris", 1) == 0:
+            unusable.append(UnusableMesh(frames[obj.parentFrame].name, obj.meshPath, "has no triangles"))
+            geometry.removeGeometryObject(obj.name)
+    return geometry, unusable
+
+
+def _mesh_file(filename: str, urdf: Path, dirs: list[str]) -> Path | None:
+    """The file of a URDF mesh ``filename`` as Pinocchio resolves it (``package://`` paths under ``dirs``,
+    ``file://`` and absolute paths as they are, others relative to the URDF's folder); ``None`` when missing."""
+    if filename.startswith("package://"):
+        rest = filename[len("package://"):]
+        return next((Path(d) / rest for d in dirs if (Path(d) / rest).is_file()), None)
+    path = Path(filename[len("file://"):] if filename.startswith("file://") else filename)
+    path = path if path.is_absolute() else urdf.parent / path
+    return path if path.is_file() else None
+
+
+def _usable_collision_urdf(urdf: Path, dirs: list[str]) -> tuple[str, list[UnusableMesh]]:
+    """The URDF's text without the ``<collision>`` elements whose mesh is missing or that coal cannot read (or
+    has no triangles), every other mesh path made absolute; and the meshes left out."""
+    root = ET.parse(urdf).getroot()
+    unusable: list[UnusableMesh] = []
+    for link in root.iter("link"):
+        for collision in link.findall("collision"):
+            mesh = collision.find("geometry/mesh")
+            if mesh is None:
+                continue
+            filename = mesh.get("filename", "")
+            path = _mesh_file(filename, urdf, dirs)
+            reason = "not found" if path is None else None
+            if path is not None:
+                scale = [float(v) for v in mesh.get("scale", "1 1 1").split()]
+                try:
+                    bvh = _MESH_LOADER.load(str(path), np.array(scale * 3 if len(scale) == 1 else scale))
+                    reason = None if bvh.num_tris > 0 else "has no triangles"
+                except Exception as e:   # coal's loader raises several kinds of errors for a file it cannot read
+                    reason = f"cannot be read ({str(e).strip().splitlines()[-1] or type(e).__name__})"
+            if reason is None:
+                mesh.set("filename", str(path))
+            else:
+                unusable.append(UnusableMesh(link.get("name", ""), filename if path is None else str(path), reason))
+                link.remove(collision)
+    return ET.tostring(root, encoding="unicode"), unusable
+
+
+def _mujoco_reads(path: Path) -> bool:
+    """Whether MuJoCo's own loader reads the mesh file: an OBJ, an MSH, or a binary STL (whose size is
+    ``84 + 50 n`` bytes for the ``n`` triangles its header counts; MuJoCo reads no ASCII STL)."""
+    suffix = path.suffix.lower()
+    if suffix != ".stl":
+        return suffix in _MUJOCO_MESH_SUFFIXES
+    with open(path, "rb") as f:
+        header = f.read(84)
+    return len(header) == 84 and path.stat().st_size == 84 + 50 * int.from_bytes(header[80:], "little")
+
+
+def _mesh_arrays(bvh, path: Path, scale: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices (n, 3) float, triangles (m, 3) int32) of coal's mesh ``bvh`` of ``path`` at ``scale``."""
+    stat = path.stat()
+    key = (str(path), scale, stat.st_mtime_ns, stat.st_size)
+    if key not in _USER_MESHES:
+        index = bvh.tri_indices
+        faces = np.fromiter((v for i in range(bvh.num_tris) for t in (index(i),) for v in (t[0], t[1], t[2])),
+                            dtype=np.int32, count=3 * bvh.num_tris)
+        _USER_MESHES[key] = np.array(bvh.vertices(), dtype=float), faces.reshape(-1, 3)
+    return _USER_MESHES[key]
 
 
 def _add_geometry(mj: mujoco.MjSpec, body, obj, meshes: dict[str, str]) -> None:
-    """One Pinocchio geometry object as a MuJoCo collision geom of ``body``."""
+    """One Pinocchio geometry object as a MuJoCo collision geom of ``body`` (module docstring)."""
     g = obj.geometry
     kind = type(g).__name__
     geom = body.add_geom(name=obj.name, contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY,
@@ -214,15 +348,15 @@ def _add_geometry(mj: mujoco.MjSpec, body, obj, meshes: dict[str, str]) -> None:
         geom.size = [g.radius, g.halfLength, 0]
     elif obj.meshPath:
         path = Path(obj.meshPath)
-        if path.suffix.lower() not in _MESH_SUFFIXES:
-            raise SceneError(f"collision mesh {path} of {obj.name}: MuJoCo reads only {', '.join(_MESH_SUFFIXES)} "
-                             "meshes; convert the file to .stl or .obj (e.g. with trimesh or MeshLab) and point "
-                             "the URDF's <mesh filename> at it, or replace the <collision> with primitive shapes")
         scale = tuple(float(s) for s in obj.meshScale)
         key = f"{path}|{scale}"
         if key not in meshes:
             meshes[key] = f"mesh{len(meshes)}"
-            mj.add_mesh(name=meshes[key], file=str(path), scale=list(scale))
+            if _mujoco_reads(path):
+                mj.add_mesh(name=meshes[key], file=str(path), scale=list(scale))
+            else:   # coal's mesh, its vertices already scaled
+                vertices, faces = _mesh_arrays(g, path, scale)
+                mj.add_mesh(name=meshes[key], uservert=vertices.ravel(), userface=faces.ravel())
         geom.type = mujoco.mjtGeom.mjGEOM_MESH
         geom.meshname = meshes[key]
     else:
@@ -230,8 +364,60 @@ def _add_geometry(mj: mujoco.MjSpec, body, obj, meshes: dict[str, str]) -> None:
                          "(meshes, boxes, spheres, cylinders and capsules are)")
 
 
-def _add_robot(mj: mujoco.MjSpec, robot: Robot, config: ControlConfig) -> dict[str, object]:
-    """The robot's bodies, joints, geoms and servos; returns link name -> MjsBody."""
+def _sphere_geom(body, name: str, sphere, *, collides: bool) -> None:
+    """A spec collision sphere on its link's body: a collision geom of the robot, or drawn only (translucent, in
+    :data:`SPHERE_GROUP`); massless either way (the inertias are Pinocchio's)."""
+    body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[sphere.radius, 0, 0], pos=list(sphere.offset),
+                  contype=ROBOT_CONTYPE if collides else 0, conaffinity=ROBOT_CONAFFINITY if collides else 0,
+                  group=ROBOT_GROUP if collides else SPHERE_GROUP, density=0.0,
+                  rgba=[0.85, 0.85, 0.9, 1.0] if collides else [0.2, 0.6, 1.0, 0.3])
+
+
+def _unusable_warning(robot: Robot, unusable: list[UnusableMesh], covered: set[str]) -> str:
+    """The one warning about the meshes a scene could not use (:class:`SceneWarning`)."""
+    links = list(dict.fromkeys(u.link for u in unusable))
+    what = "; ".join(f"{u.link}: {u.file} {u.reason}" for u in unusable)
+    stand_in = [link for link in links if link in covered]
+    bare = [link for link in links if link not in covered]
+    text = f"robot {robot.name}: the collision meshes of {', '.join(links)} cannot be used in the simulation ({what})"
+    if stand_in:
+        text += f"; the spec's collision spheres stand in for {', '.join(stand_in)}"
+    if bare:
+        text += (f"; {', '.join(bare)} {'has' if len(bare) == 1 else 'have'} no sphere in the spec and so no "
+                 "collision geometry in the simulation")
+    return text + ("; fix the mesh files, or simulate the spec's spheres for every link (fabgen sim, tune, evaluate "
+                   "--collision spheres)")
+
+
+def _add_collision_geometry(mj: mujoco.MjSpec, robot: Robot, spec: PlannerSpec, config: ControlConfig,
+                            joint_bodies: dict[int, object], links: dict[str, object]) -> tuple[dict[str, str],
+                                                                                                list[UnusableMesh]]:
+    """The robot's collision geoms (module docstring); returns geom name -> link, and the meshes not used."""
+    labels: dict[str, str] = {}
+    unusable: list[UnusableMesh] = []
+    stand_in: set[str] = {s.link for s in spec.collision_spheres}
+    if config.collision == "urdf":
+        geometry, unusable = _collision_model(robot)
+        frames = robot.full_model.frames
+        meshes: dict[str, str] = {}
+        for obj in geometry.geometryObjects:
+            _add_geometry(mj, joint_bodies[obj.parentJoint], obj, meshes)
+            labels[obj.name] = frames[obj.parentFrame].name
+        if robot.base is not None:
+            labels[_add_base_geometry(links[robot.base.description.link], robot)] = robot.base.description.link
+        if unusable:
+            warnings.warn(_unusable_warning(robot, unusable, stand_in), SceneWarning, stacklevel=3)
+        stand_in &= {u.link for u in unusable}
+    for i, s in enumerate(spec.collision_spheres):
+        if s.link in stand_in:
+            name = f"collision_sphere{i}_{s.link}"
+            _sphere_geom(links[s.link], name, s, collides=True)
+            labels[name] = s.link
+    return labels, unusable
+
+
+def _add_robot(mj: mujoco.MjSpec, robot: Robot, config: ControlConfig) -> tuple[dict[str, object], dict[int, object]]:
+    """The robot's bodies, joints and servos; returns link name -> MjsBody and Pinocchio joint id -> MjsBody."""
     full = robot.full_model
     data = full.createData()
     q_full = _full_configuration(robot)
@@ -311,17 +497,12 @@ def _add_robot(mj: mujoco.MjSpec, robot: Robot, config: ControlConfig) -> dict[s
         add_hardware_integrators(mj, list(robot.joint_names), hardware, limits, config,
                                  [float(full.velocityLimit[full.joints[full.getJointId(n)].idx_v])
                                   for n in robot.joint_names])
-    meshes: dict[str, str] = {}
-    for obj in _collision_model(robot).geometryObjects:
-        _add_geometry(mj, joint_body[obj.parentJoint], obj, meshes)
-    if robot.base is not None:
-        _add_base_geometry(links[robot.base.description.link], robot)
-    return links
+    return links, joint_body
 
 
-def _add_base_geometry(body, robot: Robot) -> None:
-    """The base body's box (a collision geom of the robot) and its two drive wheels (drawn only), in the base
-    frame (the middle of the axle on the floor)."""
+def _add_base_geometry(body, robot: Robot) -> str:
+    """The base body's box (a collision geom of the robot, whose name is returned) and its two drive wheels (drawn
+    only), in the base frame (the middle of the axle on the floor)."""
     desc = robot.base.description
     body.add_geom(name=f"{desc.link}_box", type=mujoco.mjtGeom.mjGEOM_BOX, size=0.5 * np.array(desc.body_size),
                   pos=list(desc.body_center), contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY, group=ROBOT_GROUP,
@@ -331,6 +512,7 @@ def _add_base_geometry(body, robot: Robot) -> None:
         body.add_geom(name=f"{desc.link}_wheel_{side}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                       size=[desc.wheel_radius, 0.02, 0.0], pos=[0.0, y, desc.wheel_radius], quat=axis_y, contype=0,
                       conaffinity=0, group=ROBOT_GROUP, rgba=[0.1, 0.1, 0.1, 1.0], density=0.0)
+    return f"{desc.link}_box"
 
 
 def _obstacle_geom(parent, name: str, radius: float, pos) -> None:
@@ -393,7 +575,7 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
         obstacles: (n, 4) array of sphere centres x, y, z (at the start) and radii [m]; radius <= 0 rows are
             skipped.
         table: an optional table.
-        control: physics time step and servo gains.
+        control: physics time step, servo gains and the robot's collision geometry (``control.collision``).
         moving: (n,) booleans, True for an obstacle that moves (a mocap body); ``None``: all static.
         planes: (k, 4) half-spaces ``nx, ny, nz, d`` (free side ``n . p >= d``).
         boxes: (k, 7) boxes: centre, half extents, yaw about z.
@@ -404,10 +586,13 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
     configure_physics(mj, control)
     mj.visual.global_.offwidth = 1280
     mj.visual.global_.offheight = 960
-    links = _add_robot(mj, robot, control)
+    links, joint_bodies = _add_robot(mj, robot, control)
+    labels, unusable = _add_collision_geometry(mj, robot, spec, control, joint_bodies, links)
     for i, s in enumerate(spec.obstacle_spheres()):
         links[s.link].add_site(name=f"sphere{i}_{s.link}", pos=list(s.offset), size=[s.radius, 0, 0],
                                group=SPHERE_GROUP, rgba=[0.2, 0.6, 1.0, 0.3])
+    for i, s in enumerate(spec.collision_spheres):
+        _sphere_geom(links[s.link], f"drawn_sphere{i}_{s.link}", s, collides=False)
     mj.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     obst = np.zeros((0, 4)) if obstacles is None else np.asarray(obstacles, dtype=float).reshape(-1, 4)
     moves = np.zeros(len(obst), dtype=bool) if moving is None else np.asarray(moving, dtype=bool).reshape(-1)
@@ -427,7 +612,11 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
         mj.worldbody.add_geom(name=f"plane{i}", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5, 1.5, 0.05], pos=pos,
                               quat=quat, contype=OBSTACLE_CONTYPE, conaffinity=OBSTACLE_CONAFFINITY,
                               group=OBSTACLE_GROUP, rgba=[0.5, 0.6, 0.7, 0.5])
+    labels.update({f"obstacle{i}": f"obstacle {i}" for i in range(len(obst))})
+    labels.update({f"plane{i}": f"plane {i}" for i in range(len(plane_rows))})
     box_rows = np.zeros((0, 7)) if boxes is None else np.asarray(boxes, dtype=float).reshape(-1, 7)
+    labels.update({f"box{i}": f"box {i}" for i in range(len(box_rows))})
+    labels["table"] = "table"
     for i, (x, y, z, hx, hy, hz, yaw) in enumerate(box_rows):
         mj.worldbody.add_geom(name=f"box{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, hz], pos=[x, y, z],
                               quat=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)], contype=OBSTACLE_CONTYPE,
@@ -472,5 +661,9 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
                                  for i, m in enumerate(moves)], dtype=int),
         plane_geoms=np.array([model.geom(f"plane{i}").id for i in range(len(plane_rows))], dtype=int),
         box_geoms=np.array([model.geom(f"box{i}").id for i in range(len(box_rows))], dtype=int),
+        geom_labels=tuple(labels.get(model.geom(i).name, "") for i in range(model.ngeom)),
+        drawn_spheres=np.array([model.geom(f"drawn_sphere{i}_{s.link}").id for i, s in enumerate(spec.collision_spheres)],
+                               dtype=int),
+        unusable_meshes=tuple(unusable),
         base=None if robot.base is None else MobileBase.of(model, robot.base),
     )

@@ -2,6 +2,8 @@
 
 ``fabgen/cli.py`` calls :func:`add_tune_parser`, :func:`add_evaluate_parser` and
 :func:`add_experiments_parser`; each subcommand's ``func`` takes the parsed Namespace and returns an exit code.
+A collision mesh that a scene replaced by the spec's spheres is one warning line in ``tune`` and ``evaluate``
+(:func:`fabgen.sim.cli.scene_warnings`), however many scenes the objective builds.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from fabgen.sim.cli import scene_warnings
 from fabgen.sim.control import CONTROLLERS
 from fabgen.sim.episode import OBSERVE_MODES
 from fabgen.sim.scenarios import BUILTIN
@@ -201,6 +204,7 @@ def default_storage(planner_dir: Path) -> str:
     return str(sqlite if sqlite.is_file() and not journal.exists() else journal)
 
 
+@scene_warnings("tune")
 def run_tune(args: argparse.Namespace) -> int:
     """``fabgen tune``: exit 0 when the study has its total, 2 on bad input, 128 + N after signal N."""
     from fabgen.codegen.manifest import load_manifest
@@ -317,6 +321,7 @@ def _pick(args: argparse.Namespace, config: Any, recipe: Any, out: Path, planner
     return 0
 
 
+@scene_warnings("evaluate")
 def run_evaluate(args: argparse.Namespace) -> int:
     """``fabgen evaluate``: a tqdm bar per episode on stderr (not with --quiet or --json), notes on stderr."""
     from fabgen.codegen.manifest import load_manifest
