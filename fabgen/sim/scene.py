@@ -293,11 +293,11 @@ def _usable_collision_urdf(urdf: Path, dirs: list[str]) -> tuple[str, list[Unusa
             path = _mesh_file(filename, urdf, dirs)
             reason = "not found" if path is None else None
             if path is not None:
-                scale = [float(v) for v in mesh.get("scale", "1 1 1").split()]
                 try:
+                    scale = [float(v) for v in mesh.get("scale", "1 1 1").split()]
                     bvh = _MESH_LOADER.load(str(path), np.array(scale * 3 if len(scale) == 1 else scale))
                     reason = None if bvh.num_tris > 0 else "has no triangles"
-                except Exception as e:   # coal's loader raises several kinds of errors for a file it cannot read
+                except Exception as e:   # a bad scale, or one of the errors coal's loader raises for a bad file
                     reason = f"cannot be read ({str(e).strip().splitlines()[-1] or type(e).__name__})"
             if reason is None:
                 mesh.set("filename", str(path))
