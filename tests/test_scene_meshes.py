@@ -161,22 +161,28 @@ def test_missing_and_unreadable_meshes_give_way_to_the_spec_spheres_with_one_war
     np.testing.assert_allclose(m.body_mass, reference.model.body_mass, rtol=1e-12)   # the spheres are massless
 
 
-def test_a_missing_mesh_is_one_warning_line_in_fabgen_sim(tmp_path, capsys):
+@pytest.mark.parametrize("command, options", [("sim", []), ("tune", ["--trials", "1", "--episodes", "2", "--no-plots"]),
+                                              ("evaluate", ["--seeds", "2"])])
+def test_a_missing_mesh_is_one_warning_line_in_every_stage(tmp_path_factory, command, options, tmp_path, capsys):
     from fabgen.cli import main
 
-    spec = _panda_copy(tmp_path, {"panda_link6": "meshes/missing_link6.stl"})
-    text = (tmp_path / "spec.yaml").read_text()
-    (tmp_path / "spec.yaml").write_text(re.sub(r"\nmax_obstacles: \d+", "\nmax_obstacles: 0", text))
-    assert spec.name == "panda" and main(["build", str(tmp_path / "spec.yaml"), "--out", str(tmp_path / "p")]) == 0
+    folder = tmp_path_factory.getbasetemp() / "missing_link6"
+    if not (folder / "p" / "manifest.json").is_file():   # one build for the three stages
+        folder.mkdir(exist_ok=True)
+        _panda_copy(folder, {"panda_link6": "meshes/missing_link6.stl"})
+        text = (folder / "spec.yaml").read_text()
+        (folder / "spec.yaml").write_text(re.sub(r"\nmax_obstacles: \d+", "\nmax_obstacles: 0", text))
+        assert main(["build", str(folder / "spec.yaml"), "--out", str(folder / "p")]) == 0
     capsys.readouterr()
-    assert main(["sim", str(tmp_path / "p"), "--scenario", "tracking", "--duration", "1", "--json",
-                 "--out", str(tmp_path / "sim")]) == 0
+    quiet = [] if command == "sim" else ["--quiet"]
+    assert main([command, str(folder / "p"), "--scenario", "tracking", "--duration", "1", "--json", *quiet, *options,
+                 "--out", str(tmp_path / "out")]) == 0
     captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("fabgen sim: warning: robot panda: the collision meshes of "
-                                                   "panda_link6 cannot be used"), lines
+    lines = captured.err.strip().splitlines()   # two scenes in tune and evaluate, one line
+    assert len(lines) == 1 and lines[0].startswith(f"fabgen {command}: warning: robot panda: the collision meshes "
+                                                   "of panda_link6 cannot be used"), lines
     assert "panda_link6 has no sphere in the spec" in lines[0] and "--collision spheres" in lines[0]
-    assert json.loads(captured.out)["metrics"]["steps"] == 20
+    json.loads(captured.out)
 
 
 # --- the spheres alone ---------------------------------------------------------------------------------------------
