@@ -110,3 +110,18 @@ def test_a_derived_setup_starts_collision_free_and_its_boxes_are_reachable(ur3):
             sc = S.make_scenario(name, robot, seed, spec=spec)
             assert sc.start == setup.start and sc.draws >= 1
             assert S.check_scenario(sc, robot, spec, np.random.default_rng(seed)) is None
+
+
+def test_a_long_tool_raises_the_derived_table_goal():
+    data = yaml.safe_load(UR3)
+    data["collision_spheres"].append({"link": "tool0", "radius": 0.04, "offset": [0, 0, 0.2]})   # a 24 cm tool
+    spec = parse_spec(data)
+    robot = load_robot_for(spec)
+    assert U.tool_reach(robot, spec) == pytest.approx(0.24)
+    # without it: wrist_3_link's sphere (0.045 m) sits 0.082 m behind tool0, reaching nothing beyond it
+    assert U.tool_reach(robot, parse_spec(yaml.safe_load(UR3))) == 0.0
+    setup = U.robot_setup(robot, "table", spec)
+    assert setup.table_goal_z == pytest.approx(U.TABLE_TOP + 0.24 + U.TABLE_TOOL_CLEARANCE)
+    sc = S.make_scenario("table", robot, 0, spec=spec)
+    assert sc.goal[2] == pytest.approx(setup.table_goal_z)
+    assert U.robot_setup(load_robot_for(load_spec("panda")), "table").table_goal_z == U.TABLE_GOAL_Z

@@ -491,7 +491,7 @@ def table_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
 
     def draw() -> Scenario:
         xy = rng.uniform(setup.table_goal[0], setup.table_goal[1])
-        goal = (float(xy[0]), float(xy[1]), TABLE_GOAL_Z)
+        goal = (float(xy[0]), float(xy[1]), setup.table_goal_z)
         obstacles = []
         while len(obstacles) < TABLE_SPHERES:
             c = rng.uniform(*setup.table_obstacles)

@@ -24,7 +24,10 @@ A robot's setup comes from, in this order (later sources fill what earlier ones 
      limits, nearest to the middle of the joint ranges, whose goal link is within :data:`START_TOLERANCE` of the
      mapped Panda start position (:data:`PANDA_START_TOOL`) with the tool along +x; when there is none, the
      target moves :data:`PULL` of the way towards the shoulder, up to :data:`SHRINK_STEPS` times;
-   * the table scenario's obstacle region is the Panda's mapped in x and y (its heights stay).
+   * the table scenario's obstacle region is the Panda's mapped in x and y (its heights stay), and its goal height
+     is :data:`TABLE_GOAL_Z` or, for a tool whose spheres reach farther along the tool axis than
+     ``TABLE_GOAL_Z - TABLE_TOOL_CLEARANCE`` beyond the goal link (a gripper whose goal frame is at its wrist),
+     that reach plus :data:`TABLE_TOOL_CLEARANCE` (:func:`tool_reach`).
 
    A robot on a mobile base gets the Panda's mobile goal region and its mid-range arm pose.
 
@@ -71,6 +74,8 @@ class MobileGoal:
 #: reaching-on-table scenario: the table top at the base height, the goal just above it
 TABLE_TOP = 0.0
 TABLE_GOAL_Z = 0.14
+#: how far [m] a derived table goal keeps the tool's spheres above the table top
+TABLE_TOOL_CLEARANCE = 0.03
 #: the table scenario's region of obstacle centres, the Panda's [m]
 TABLE_OBSTACLE_LOW = (0.2, -0.7, 0.0)
 TABLE_OBSTACLE_HIGH = (1.0, 0.7, 0.2)
@@ -88,6 +93,7 @@ class RobotSetup:
         shelf: (low, high) of the shelf's front-edge centre x, y and bottom board top z [m].
         mobile: the goal region of ``mobile_reach`` and ``mobile_picking``.
         table_obstacles: (low, high) of the table scenario's obstacle centres [m].
+        table_goal_z: the table scenario's goal height [m].
         source: where the setup comes from: ``fabgen`` (:data:`ROBOT_SETUPS`), ``derived``, ``spec``, or
             ``spec + derived`` / ``spec + fabgen`` when the spec gives part of it.
     """
@@ -98,6 +104,7 @@ class RobotSetup:
     shelf: tuple[Vec3, Vec3] | None = None
     mobile: MobileGoal | None = None
     table_obstacles: tuple[Vec3, Vec3] = (TABLE_OBSTACLE_LOW, TABLE_OBSTACLE_HIGH)
+    table_goal_z: float = TABLE_GOAL_Z
     source: str = "fabgen"
 
 
@@ -167,6 +174,23 @@ def sampled_reach(robot: Robot, link: str, samples: int = REACH_SAMPLES, seed: i
     f = robot.fk_function([robot.joint_names[1 if robot.dof > 1 else 0], link]).map(samples)
     _, shoulder, _, tool = f(Q)
     return float(np.linalg.norm(np.array(tool) - np.array(shoulder), axis=0).max())
+
+
+def tool_reach(robot: Robot, spec: PlannerSpec) -> float:
+    """How far [m] the spheres that move with the goal link (their links hang on its joint) reach beyond the goal
+    link's origin along the tool axis (the spec's orientation axis; 0 without one)."""
+    if spec.goal.orientation is None:
+        return 0.0
+    frames = robot.model.frames
+    goal = frames[robot.frame_id(spec.goal.link)]
+    axis = np.array(spec.goal.orientation.axis)
+    reach = 0.0
+    for sphere in spec.collision_spheres:
+        f = frames[robot.frame_id(sphere.link)]
+        if f.parentJoint == goal.parentJoint:
+            centre = goal.placement.actInv(f.placement.act(np.array(sphere.offset, dtype=float)))
+            reach = max(reach, float(centre @ axis) + sphere.radius)
+    return reach
 
 
 def _box_points(low, high) -> np.ndarray:
@@ -240,15 +264,16 @@ def derive_setup(robot: Robot, spec: PlannerSpec) -> RobotSetup:
     table = World(planes=np.array([[0.0, 0.0, 1.0, TABLE_TOP]]))
     ring = _fit_box(robot, spec, mapped(_PANDA_RING[0]), mapped(_PANDA_RING[1]), shoulder, FORWARD, free, start,
                     "ring")
+    goal_z = max(TABLE_GOAL_Z, TABLE_TOP + tool_reach(robot, spec) + TABLE_TOOL_CLEARANCE)
     table_goal = _fit_box(robot, spec, mapped(_PANDA_TABLE[0]), mapped(_PANDA_TABLE[1]), shoulder, DOWN, table,
-                          start, "table", z=TABLE_GOAL_Z)
+                          start, "table", z=goal_z)
     shelf_low, shelf_high = mapped(_PANDA_SHELF[0]), mapped(_PANDA_SHELF[1])
     obstacles_low = np.r_[mapped(TABLE_OBSTACLE_LOW[:2]), TABLE_OBSTACLE_LOW[2]]
     obstacles_high = np.r_[mapped(TABLE_OBSTACLE_HIGH[:2]), TABLE_OBSTACLE_HIGH[2]]
     setup = RobotSetup(tuple(map(float, start)), ring, table_goal,
                        (tuple(map(float, shelf_low)), tuple(map(float, shelf_high))),
                        table_obstacles=(tuple(map(float, obstacles_low)), tuple(map(float, obstacles_high))),
-                       source="derived")
+                       table_goal_z=float(goal_z), source="derived")
     _DERIVED[key] = setup
     return setup
 
