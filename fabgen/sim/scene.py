@@ -385,8 +385,7 @@ def _unusable_warning(robot: Robot, unusable: list[UnusableMesh], covered: set[s
     if bare:
         text += (f"; {', '.join(bare)} {'has' if len(bare) == 1 else 'have'} no sphere in the spec and so no "
                  "collision geometry in the simulation")
-    return text + ("; fix the mesh files, or simulate the spec's spheres for every link (fabgen sim, tune, evaluate "
-                   "--collision spheres)")
+    return text + "; fix the mesh files, or simulate the spec's spheres for every link (--collision spheres)"
 
 
 def _add_collision_geometry(mj: mujoco.MjSpec, robot: Robot, spec: PlannerSpec, config: ControlConfig,
