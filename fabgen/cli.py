@@ -138,8 +138,12 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fabgen", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("robots", help="list the robots that specs can name",
-                       description="Lists the robot names a spec's `robot:` field accepts (example-robot-data "
-                                   "models); a spec may also give a URDF path instead.")
+                       description="Lists the robot names a spec's `robot:` field accepts (fabgen's own models and "
+                                   "every example-robot-data URDF), grouped: fixed-base arms (the joints of the "
+                                   "chain to the tool, a gripper's counted apart, and the tool frames, best first), "
+                                   "humanoid upper bodies and multi-arm robots, mobile bases, legged, aerial, hands, "
+                                   "other (with the reason), and the shipped specs of each; a spec may also give a "
+                                   "URDF path instead.")
     r.add_argument("--paths", action="store_true", help="also print each URDF path")
     r.add_argument("--json", action="store_true", help="print a JSON list (name, group, actuated_joints, arm_joints, "
                    "gripper_joints, tool_frames, joint_count, end_effectors, specs, path, source, note)")

@@ -32,6 +32,13 @@ so the spheres' union lies between G's surface and G grown by M. It is made in f
    cover only samples that others cover are dropped, and each radius shrinks to its farthest sample (each sample
    counted for the sphere it lies deepest in) plus :data:`MARGIN` ``s``, never above ``d(c) + M``.
 
+A link that only turns about vertical axes (the first link of most arms: every joint from the root to it revolute
+about the world's z; :func:`mounting_plane`) keeps its points' heights at every pose. Its spheres stay
+:data:`MOUNTING_CLEARANCE` above the base's mounting plane z = 0 (where a fixed base stands, and the table
+scenario's top lies) when its geometry does: a candidate's radius is also at most its centre's height above the
+plane less the clearance. Otherwise a sphere that reaches below the plane (the UR5 shoulder's, up to M beyond a
+housing 3 cm above the base's bottom) lies inside every table at the base's height, at every pose.
+
 ``per_link = N`` asks instead for the smallest M (bisection, :data:`BISECTION_STEPS` halvings) at which the cover
 needs at most N spheres; for N = 1 it is the best single candidate, exactly. The result states what it achieved,
 measured on points the fit never saw (:func:`measure`): the farthest point of the spheres from G (``excess``, at
@@ -102,6 +109,9 @@ PAIR_SAMPLES = 1000
 PAIR_MIN_FRACTION = 0.01
 #: the seed of every random draw (surface samples, fresh samples, configurations) unless one is given
 DEFAULT_SEED = 0
+#: how far above the base's mounting plane the spheres of a link that only turns about vertical axes stay [m]
+#: (more than the spec's rounding of radii and offsets, 0.1 mm each)
+MOUNTING_CLEARANCE = 0.001
 #: the goal frame's offset from the last actuated joint above which it gives the tool axis [m]
 TOOL_AXIS_MIN_OFFSET = 0.01
 #: an axis within this angle of a coordinate axis of the goal frame is written as that axis [rad]
@@ -587,6 +597,7 @@ class LinkFit:
         samples: the number of surface samples covered.
         source: where the geometry came from (see :class:`LinkGeometry`).
         seconds: the fit's time.
+        mounted: the spheres were kept above the base's mounting plane (:func:`mounting_plane`).
     """
 
     link: str
@@ -599,6 +610,7 @@ class LinkFit:
     samples: int
     source: str
     seconds: float
+    mounted: bool = False
 
 
 def _thin(points: np.ndarray, spacing: float) -> np.ndarray:
@@ -736,9 +748,14 @@ def measure(shapes: Sequence[Shape], centres: np.ndarray, radii: np.ndarray, rng
 
 
 def fit_link(geometry: LinkGeometry, *, tolerance: float | None = None, per_link: int | None = None,
-             rng: np.random.Generator | None = None) -> LinkFit:
+             rng: np.random.Generator | None = None, mounting: tuple[np.ndarray, float] | None = None) -> LinkFit:
     """Spheres covering one link's geometry (see the module docstring): within ``tolerance`` with the fewest
-    the greedy cover finds, or with at most ``per_link`` spheres and the smallest tolerance found."""
+    the greedy cover finds, or with at most ``per_link`` spheres and the smallest tolerance found.
+
+    ``mounting = (n, h)``: a half-space ``n . p >= h`` of the link frame (unit ``n``) that the spheres stay in, at
+    least :data:`MOUNTING_CLEARANCE` inside, when the geometry's samples lie that far inside: a candidate's radius is
+    at most ``n . c - h - MOUNTING_CLEARANCE`` besides ``d(c) + M`` (each sample's own sphere still covers it, so the
+    cover ends)."""
     start = time.perf_counter()
     rng = rng or np.random.default_rng(DEFAULT_SEED)
     shapes = geometry.shapes
@@ -751,13 +768,20 @@ def fit_link(geometry: LinkGeometry, *, tolerance: float | None = None, per_link
     candidates = np.concatenate([samples, inner])
     depth = np.concatenate([np.zeros(len(samples)), inner_depth])
     D = _distances(candidates, samples)
+    ceiling = None
+    if mounting is not None and float((dense @ mounting[0]).min()) >= mounting[1] + MOUNTING_CLEARANCE:
+        ceiling = np.maximum(candidates @ mounting[0] - mounting[1] - MOUNTING_CLEARANCE, 0.0)
+
+    def reach(M: float) -> np.ndarray:
+        """Each candidate's largest radius at tolerance M."""
+        return depth + M if ceiling is None else np.minimum(depth + M, ceiling)
 
     def cover(M: float, cap: int) -> list[int] | None:
         """The greedy cover at tolerance M after the merge step, or ``None`` with more than ``cap`` spheres."""
-        within = D <= (depth + M)[:, None]
+        within = D <= reach(M)[:, None]
         chosen = _greedy(within, depth, GREEDY_SLACK * cap)
         if chosen is not None:
-            chosen = _merge(chosen, within, candidates, depth + M)
+            chosen = _merge(chosen, within, candidates, reach(M))
         return chosen if chosen is not None and len(chosen) <= cap else None
 
     if tolerance is not None:
@@ -766,9 +790,18 @@ def fit_link(geometry: LinkGeometry, *, tolerance: float | None = None, per_link
             raise SpheresError(f"link {geometry.link}: more than {MAX_PER_LINK} spheres are needed for a tolerance of "
                                f"{tolerance:g} m; raise --tolerance, or give --per-link N (at most {MAX_PER_LINK})")
     else:
-        single = D.max(axis=1) - depth      # the tolerance at which each candidate alone covers every sample
+        far = D.max(axis=1)
+        single = far - depth                # the tolerance at which each candidate alone covers every sample
+        if ceiling is not None:             # ... if the mounting plane lets it reach so far
+            single = np.where(ceiling >= far, single, np.inf)
         best = int(np.argmin(single))
-        M, chosen = max(float(single[best]), 0.0), [best]
+        if np.isfinite(single[best]):
+            M, chosen = max(float(single[best]), 0.0), [best]
+        else:                               # no single sphere above the plane: the cover at the largest tolerance
+            M, chosen = TOLERANCE_MAX, cover(TOLERANCE_MAX, per_link)
+            if chosen is None:
+                raise SpheresError(f"link {geometry.link}: {per_link} sphere(s) above the base's mounting plane cannot "
+                                   f"cover it within {TOLERANCE_MAX:g} m; give a larger --per-link")
         lo, hi = 0.0, M
         for _ in range(BISECTION_STEPS if per_link > 1 else 0):
             mid = 0.5 * (lo + hi)
@@ -777,12 +810,11 @@ def fit_link(geometry: LinkGeometry, *, tolerance: float | None = None, per_link
                 lo = mid
             else:
                 hi, M, chosen = mid, mid, c
-    R = depth + M
-    kept, radii = _tighten(chosen, D, R, MARGIN * spacing)
+    kept, radii = _tighten(chosen, D, reach(M), MARGIN * spacing)
     centres = candidates[kept]
     excess, uncovered = measure(shapes, centres, radii, rng)
     return LinkFit(geometry.link, centres, radii, M, excess, uncovered, spacing, len(samples), geometry.source,
-                   time.perf_counter() - start)
+                   time.perf_counter() - start, ceiling is not None)
 
 
 # --- pairs, goal, joints -------------------------------------------------------------------------------------------
@@ -908,6 +940,27 @@ def chain_joints(robot: Robot, link: str) -> list[str]:
         out.append(robot.model.names[j])
         j = int(robot.model.parents[j])
     return out[::-1]
+
+
+def mounting_plane(robot: Robot, link: str) -> tuple[np.ndarray, float] | None:
+    """The base's mounting plane ``z = 0`` (the world's, where a fixed base stands and the table scenario's top
+    lies) as a half-space ``n . p >= h`` of ``link``'s frame, for a link that only turns about vertical axes
+    (every joint from the root to it revolute about the world's z at the neutral pose, so about z at every pose:
+    the link's points keep their heights): ``n = R^T e_z``, ``h = -p_z``. ``None`` for any other link, and for the
+    links fixed to the world (their spheres avoid no obstacle)."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.pinocchio_q(robot.neutral()))
+    j = _carrier(robot, link)
+    if j == 0 or robot.base is not None:
+        return None
+    while j > 0:
+        step = robot._steps[j - 1]
+        axis = data.oMi[j].rotation @ step.axis
+        if step.kind != "revolute" or abs(abs(float(axis[2])) - 1.0) > 1e-9:
+            return None
+        j = int(robot.model.parents[j])
+    M = data.oMf[robot.frame_id(link)]
+    return M.rotation.T @ np.array([0.0, 0.0, 1.0]), -float(M.translation[2])
 
 
 def propose_tool_axis(robot: Robot, goal: str) -> tuple[tuple[float, float, float], str]:
@@ -1052,8 +1105,8 @@ def fit_robot(source: str, *, tolerance: float | None = None, per_link: int | No
                            "to fit; give --links with links that have <collision>, <visual> or <inertial> elements")
     fits = {}
     for i, (link, g) in enumerate(geometry.items()):
-        fits[link] = fit_link(g, tolerance=tolerance, per_link=per_link,
-                              rng=np.random.default_rng([seed, i]))
+        fits[link] = fit_link(g, tolerance=tolerance, per_link=per_link, rng=np.random.default_rng([seed, i]),
+                              mounting=mounting_plane(robot, link))
     world_fixed = [link for link in fits if _carrier(robot, link) == 0]
     if len(world_fixed) == len(fits):
         raise SpheresError(f"robot {robot.name}: every fitted link ({', '.join(fits)}) is fixed to the world, so no "
@@ -1106,7 +1159,8 @@ def spec_yaml(result: SphereFit, out: Path, pair_samples: int = PAIR_SAMPLES) ->
         fixed = link in result.world_fixed
         lines.append(f"  # {link}: {len(spheres)} sphere{'s' if len(spheres) != 1 else ''}, radius {min(radii):.3f}-"
                      f"{max(radii):.3f} m, at most {fit.excess:.3f} m beyond its {fit.source} geometry"
-                     + ("; fixed to the world: self-collision only" if fixed else ""))
+                     + ("; fixed to the world: self-collision only" if fixed else "")
+                     + ("; above the base's mounting plane z = 0" if fit.mounted else ""))
         for r, offset in spheres:
             lines.append(f"  - {{link: {link}, radius: {_number(r)}, offset: [{', '.join(_number(x) for x in offset)}]"
                          + (", obstacles: false}" if fixed else "}"))

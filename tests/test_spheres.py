@@ -382,3 +382,34 @@ def test_the_tool_axis_points_from_the_wrist_through_the_goal_frame(name, goal, 
         else:
             joint_axis = J.rotation @ robot._steps[-1].axis
             np.testing.assert_allclose(world_axis, joint_axis, atol=1e-3)
+
+
+def test_a_link_turning_about_the_vertical_stays_above_the_mounting_plane(tmp_path):
+    """The UR5's shoulder turns about the vertical only: its written spheres stay above z = 0 at every sampled
+    pose (Pinocchio's FK of the spec), and still hold its collision mesh's vertices; links behind a tilted joint
+    and links fixed to the world get no plane."""
+    from fabgen.spheres import MOUNTING_CLEARANCE, mounting_plane
+
+    fit = fit_robot("ur5")
+    robot = fit.robot
+    assert fit.fits["shoulder_link"].mounted and not fit.fits["upper_arm_link"].mounted
+    assert mounting_plane(robot, "upper_arm_link") is None and mounting_plane(robot, "base_link") is None
+    out = tmp_path / "ur5.yaml"
+    out.write_text(spec_yaml(fit, out))
+    spec = load_spec(out)
+    data = robot.model.createData()
+    rng = np.random.default_rng(4)
+    shoulder = [s for s in spec.collision_spheres if s.link == "shoulder_link"]
+    for _ in range(50):
+        pin.framesForwardKinematics(robot.model, data, robot.pinocchio_q(robot.random_configuration(rng)))
+        M = data.oMf[robot.frame_id("shoulder_link")]
+        for s in shoulder:
+            assert (M.translation + M.rotation @ np.array(s.offset))[2] - s.radius >= MOUNTING_CLEARANCE - 2e-4
+    geometry = pin.buildGeomFromUrdf(robot.model, str(robot.urdf), pin.COLLISION,
+                                     package_dirs=package_dirs_for(robot.urdf))
+    [obj] = [o for o in geometry.geometryObjects if robot.model.frames[o.parentFrame].name == "shoulder_link"]
+    placement = robot.model.frames[robot.frame_id("shoulder_link")].placement.inverse() * obj.placement
+    local = np.array(obj.geometry.vertices()) @ placement.rotation.T + placement.translation   # the link's frame
+    centres, radii = np.array([s.offset for s in shoulder]), np.array([s.radius for s in shoulder])
+    outside = (np.linalg.norm(local[:, None] - centres[None], axis=2) - radii).min(axis=1)
+    assert outside.max() <= math.sqrt(3) * fit.fits["shoulder_link"].spacing
