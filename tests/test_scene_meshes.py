@@ -12,6 +12,7 @@ import shutil
 import struct
 import warnings
 from dataclasses import replace
+from pathlib import Path
 
 import _build
 import mujoco
@@ -351,3 +352,27 @@ def test_the_plot_draws_the_spheres_at_the_start_and_the_end(planner_dir):
         circles = drawn.axes[view].patches[-n:]
         np.testing.assert_allclose([c.radius for c in circles], states[:, :, 3].ravel())
         np.testing.assert_allclose([c.center for c in circles], states[:, :, [i, j]].reshape(-1, 2))
+
+
+# --- the collision geometry in tune and evaluate --------------------------------------------------------------------
+
+def test_the_collision_geometry_is_part_of_a_study_and_of_an_evaluation(planner_dir, tmp_path, capsys):
+    from fabgen.cli import main
+
+    storage = str(tmp_path / "studies.journal")
+    tune = ["tune", planner_dir, "--duration", "1", "--quiet", "--no-plots", "--storage", storage, "--json"]
+    assert main([*tune, "--trials", "1", "--collision", "spheres", "--out", str(tmp_path / "t")]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["study"] == "panda-ring-s0-k1-gspheres" and summary["objective"]["collision"] == "spheres"
+    # the same study with the URDF's meshes is another objective: refused, naming the difference
+    assert main([*tune, "--trials", "2", "--study", summary["study"], "--out", str(tmp_path / "u")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "was created for another objective" in err[0] and "'collision': ('spheres', None)" in err[0]
+    evaluate = ["evaluate", planner_dir, "--seeds", "1", "--duration", "1", "--quiet", "--json"]
+    reports = {}
+    for collision in ("urdf", "spheres"):
+        assert main([*evaluate, "--collision", collision]) == 0
+        reports[collision] = json.loads(capsys.readouterr().out)
+    assert reports["spheres"]["collision"] == "spheres" and reports["urdf"]["collision"] == "urdf"
+    folders = {k: Path(r["files"]["json"]).parent.name for k, r in reports.items()}
+    assert folders["spheres"] != folders["urdf"] and "-spheres-" in folders["spheres"]

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fabgen.sim.cli import scene_warnings
+from fabgen.sim.cli import add_collision_argument, scene_warnings
 from fabgen.sim.control import CONTROLLERS
 from fabgen.sim.episode import OBSERVE_MODES
 from fabgen.sim.scenarios import BUILTIN
@@ -40,6 +40,7 @@ def _add_objective_args(p: argparse.ArgumentParser) -> None:
                    help="low-level controller of the episodes: ideal (a stiff velocity servo) or hardware (a proxy of "
                         "a real arm's interface: torque limits, a PI controller's gains, one period of latency, "
                         "measurement noise, friction; docs/tuning.md) [ideal]")
+    add_collision_argument(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
 
@@ -172,10 +173,12 @@ def _error(command: str, message: str) -> int:
 
 
 def default_study_name(planner: str, scenario: str, seed: int, episodes: int, weights: Weights,
-                       observe: str = "state", objectives: tuple[str, ...] = (), controller: str = "ideal") -> str:
+                       observe: str = "state", objectives: tuple[str, ...] = (), controller: str = "ideal",
+                       collision: str = "urdf") -> str:
     """``PLANNER-SCENARIO-sSEED-kK`` (plus the weights when they are not the paper's, ``-oMODE`` when the
     planner observes other than the true state, ``-mNAME_NAME..`` for the objectives of a multi-objective
-    study, and ``-cCONTROLLER`` for another controller than the ideal one); for a scenario file,
+    study, ``-cCONTROLLER`` for another controller than the ideal one, and ``-gspheres`` for the spec's spheres as
+    the robot's collision geometry); for a scenario file,
     ``SCENARIO`` is its stem and the first 8 hex digits of its content's SHA-256, so that a file edited in
     place gives a new study, as an edited spec gives a new build."""
     from fabgen.tune.objective import scenario_sha256
@@ -193,6 +196,8 @@ def default_study_name(planner: str, scenario: str, seed: int, episodes: int, we
         name += "-m" + "_".join(objectives)
     if controller != "ideal":
         name += f"-c{controller}"
+    if collision != "urdf":
+        name += f"-g{collision}"
     return name
 
 
@@ -231,14 +236,15 @@ def run_tune(args: argparse.Namespace) -> int:
                                  f"would be identical; leave out --episodes, or tune on a built-in scenario "
                                  f"({', '.join(BUILTIN)})")
         recipe = EpisodeRecipe(str(planner_dir), args.scenario, args.seed, args.episodes, weights, args.duration,
-                               args.observe, objectives, args.controller)
+                               args.observe, objectives, args.controller, args.collision)
         picking = args.pick is not None or args.pick_trial is not None
         if not picking:
             recipe.build()  # fail fast on a bad scenario or planner, before any worker starts
         manifest = load_manifest(planner_dir)
         name = manifest["name"]
         study_name = args.study or default_study_name(name, args.scenario, args.seed, args.episodes, weights,
-                                                        args.observe, objectives, args.controller)
+                                                        args.observe, objectives, args.controller,
+                                                        args.collision)
         storage = args.storage or default_storage(planner_dir)
         if "://" not in storage:
             prepare_folder(Path(storage).expanduser().resolve().parent, "--storage")
@@ -342,7 +348,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
         for note in sets.notes:
             print(f"fabgen evaluate: {note}", file=sys.stderr)
         out = Path(args.out) if args.out else planner_dir / "evaluate" / evaluation_name(
-            args.scenario, args.params, sets, seeds, weights, args.duration, args.controller)
+            args.scenario, args.params, sets, seeds, weights, args.duration, args.controller, args.collision)
         prepare_folder(out, "--out")
         if not (args.quiet or args.json):
             from tqdm.auto import tqdm
@@ -350,7 +356,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
             bar = tqdm(total=len(sets.vectors) * (1 if seeds is None else len(seeds)), desc="evaluate",
                        unit="episode", dynamic_ncols=True)
         report = evaluate_and_plot(planner_dir, args.scenario, sets, seeds, weights, args.duration, out,
-                                   on_episode=None if bar is None else bar.update, controller=args.controller)
+                                   on_episode=None if bar is None else bar.update, controller=args.controller,
+                                   collision=args.collision)
     except (ObjectiveError, ParamsFileError, PlannerLoadError, OutputError) as e:
         return _error("evaluate", str(e))
     finally:
@@ -363,10 +370,10 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
         if seeds is None:
             print(f"{args.scenario}: a fixed scenario (a scenario file describes no randomization): 1 episode "
-                  f"per set, {args.controller} controller")
+                  f"per set, {args.controller} controller, {args.collision} collision geometry")
         else:
             print(f"{args.scenario}: {len(seeds)} test episodes, seeds {seeds[0]}..{seeds[-1]}, {args.controller} "
-                  f"controller")
+                  f"controller, {args.collision} collision geometry")
         print(results_table(report["sets"]))
         for k, v in report["files"].items():
             print(f"{k:12s} {v}")

@@ -149,14 +149,15 @@ class SetResult:
 def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.ndarray], seeds: list[int] | None,
                   weights: Weights, duration: float | None = None,
                   on_episode: Callable[[], None] | None = None, observe: str = "state",
-                  controller: str = "ideal") -> list[SetResult]:
+                  controller: str = "ideal", collision: str = "urdf") -> list[SetResult]:
     """Run every parameter set on the same test episodes (scenes compiled once); ``seeds`` ``None``: the one
     episode of a fixed scenario file. ``on_episode`` is called after every episode; ``observe``: what the planner
     observes of the moving world (``fabgen.sim.episode.OBSERVE_MODES``); ``controller``: the low-level controller
-    of the episodes (``ideal`` or ``hardware``, :mod:`fabgen.sim.control`)."""
+    of the episodes (``ideal`` or ``hardware``, :mod:`fabgen.sim.control`); ``collision``: the robot's collision
+    geometry (``urdf`` or ``spheres``)."""
     # a scenario file ignores the seed: one instance, whatever its value
     objective = EpisodeObjective(compiled_policy(planner_dir), scenario, [0] if seeds is None else seeds, weights,
-                                 duration, observe, control_config(controller))
+                                 duration, observe, control_config(controller, collision))
     results = []
     for label, vec in sets.items():
         episodes = []

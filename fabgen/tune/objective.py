@@ -8,7 +8,9 @@ single-objective study minimizes, and the terms of :data:`OBJECTIVES` (``dist``,
 stored with the study so that a resumed study is checked to optimise the same objective.
 
 The low-level controller of the episodes (``ideal`` or ``hardware``, :mod:`fabgen.sim.control`) is part of the
-objective: a study tuned on the hardware proxy records it, and is not resumed with the ideal servo.
+objective: a study tuned on the hardware proxy records it, and is not resumed with the ideal servo. So is the
+robot's collision geometry in MuJoCo (``urdf`` or ``spheres``, :attr:`fabgen.sim.control.ControlConfig.collision`):
+a study tuned against the spec's spheres is not resumed against the URDF's meshes.
 
 For a pruner (``fabgen tune --pruner``) an episode objective reports an intermediate cost every
 :data:`REPORT_EVERY_S` simulated seconds: at report ``j`` of a trial of K episodes, the mean of the weighted
@@ -257,6 +259,7 @@ class EpisodeRecipe:
         objectives: the :data:`OBJECTIVES` of a multi-objective study, in its order; empty: the weighted cost
             alone (``weights``), as in the paper.
         controller: the low-level controller of the episodes (:data:`fabgen.sim.control.CONTROLLERS`).
+        collision: the robot's collision geometry in MuJoCo (:data:`fabgen.sim.control.COLLISION_MODELS`).
     """
 
     planner_dir: str
@@ -268,6 +271,7 @@ class EpisodeRecipe:
     observe: str = "state"
     objectives: tuple[str, ...] = ()
     controller: str = "ideal"
+    collision: str = "urdf"
 
     def seeds(self) -> list[int]:
         """Scenario seeds of the objective."""
@@ -287,24 +291,29 @@ class EpisodeRecipe:
         digest = scenario_sha256(self.scenario)
         if digest is not None:   # a scenario file: its content, not its path, is the objective
             out["scenario_sha256"] = digest
-        control = control_config(self.controller)
+        control = control_config(self.controller, self.collision)
         if control.is_hardware:   # the ideal servo keeps the description (and the studies) of earlier versions
             out["controller"] = control.describe()
+        if control.collision != "urdf":   # the URDF's geometry keeps the description of earlier versions
+            out["collision"] = control.collision
         return out
 
     def build(self) -> "EpisodeObjective":
         return EpisodeObjective(compiled_policy(self.planner_dir), self.scenario, self.seeds(), self.weights,
-                                self.duration, self.observe, control_config(self.controller))
+                                self.duration, self.observe, control_config(self.controller, self.collision))
 
 
-def control_config(controller: str) -> Any:
+def control_config(controller: str, collision: str = "urdf") -> Any:
     """The :class:`~fabgen.sim.control.ControlConfig` of the episodes of ``controller`` (the default timing, and
-    the hardware proxy's default model); an :class:`ObjectiveError` names the choices."""
-    from fabgen.sim.control import CONTROLLERS, ControlConfig
+    the hardware proxy's default model) with the robot's ``collision`` geometry; an :class:`ObjectiveError` names
+    the choices."""
+    from fabgen.sim.control import COLLISION_MODELS, CONTROLLERS, ControlConfig
 
     if controller not in CONTROLLERS:
         raise ObjectiveError(f"--controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
-    return ControlConfig(controller=controller)
+    if collision not in COLLISION_MODELS:
+        raise ObjectiveError(f"--collision must be one of {', '.join(COLLISION_MODELS)}, got {collision!r}")
+    return ControlConfig(controller=controller, collision=collision)
 
 
 class EpisodeObjective:

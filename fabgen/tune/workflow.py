@@ -151,15 +151,15 @@ def write_pick(study: optuna.Study, trial: optuna.trial.FrozenTrial, how: dict[s
 
 
 def evaluation_name(scenario: str, items: list[str], sets: ParamSets, seeds: list[int] | None, weights: Weights,
-                    duration: float | None, controller: str = "ideal") -> str:
+                    duration: float | None, controller: str = "ideal", collision: str = "urdf") -> str:
     """The folder name of an evaluation: ``SCENARIO-SETS-nN-HASH`` (``fixed`` for the one episode of a
     scenario file), e.g. ``ring-manual+random7+panda-ring-s0-k1-n20-1a2b3c4d``.
 
     The readable part is the scenario and the ``--params`` items (a file by its label), cut at 60
     characters; ``HASH`` (8 hex digits of a SHA-256) covers everything the results depend on: the scenario
-    (a file's content), every parameter vector, the seeds, weights, duration and the low-level controller
-    (``-hardware`` after the sets for the hardware proxy). The same evaluation gets the same folder; any other
-    one a folder of its own.
+    (a file's content), every parameter vector, the seeds, weights, duration, the low-level controller
+    (``-hardware`` after the sets for the hardware proxy) and the robot's collision geometry (``-spheres`` for the
+    spec's spheres). The same evaluation gets the same folder; any other one a folder of its own.
     """
     scen = Path(scenario).stem if scenario.endswith((".yaml", ".yml")) else scenario
     files = iter(sets.tuned_for)   # the labels of the files, in command-line order
@@ -172,31 +172,37 @@ def evaluation_name(scenario: str, items: list[str], sets: ParamSets, seeds: lis
     if controller != "ideal":   # the ideal servo keeps the names of earlier evaluations
         key["controller"] = controller
         readable += f"-{controller}"
+    if collision != "urdf":   # the URDF's geometry keeps the names of earlier evaluations
+        key["collision"] = collision
+        readable += f"-{collision}"
     digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:8]
     return f"{readable}-{'fixed' if seeds is None else f'n{len(seeds)}'}-{digest}"
 
 
 def evaluate_and_plot(planner_dir: Path, scenario: str, sets: ParamSets, seeds: list[int] | None, weights: Weights,
                       duration: float | None, out: Path, title: str | None = None,
-                      on_episode: Callable[[], None] | None = None, controller: str = "ideal") -> dict[str, Any]:
+                      on_episode: Callable[[], None] | None = None, controller: str = "ideal",
+                      collision: str = "urdf") -> dict[str, Any]:
     """Run ``fabgen evaluate`` (``seeds`` ``None``: the one episode of a fixed scenario file; ``controller`` the
-    low-level controller) and write its JSON and box plot into ``out``; returns the report."""
+    low-level controller, ``collision`` the robot's collision geometry) and write its JSON and box plot into
+    ``out``; returns the report."""
     results = evaluate_sets(planner_dir, scenario, sets.vectors, seeds, weights, duration, on_episode,
-                            controller=controller)
+                            controller=controller, collision=collision)
     with _writing(out):
         prepare_folder(out, "--out")
         return _write_evaluation(planner_dir, scenario, sets, seeds, weights, duration, results, out, title,
-                                 controller)
+                                 controller, collision)
 
 
 def _write_evaluation(planner_dir: Path, scenario: str, sets: ParamSets, seeds: list[int] | None, weights: Weights,
                       duration: float | None, results: list[Any], out: Path, title: str | None,
-                      controller: str) -> dict[str, Any]:
+                      controller: str, collision: str) -> dict[str, Any]:
     what = "the fixed scenario (1 episode)" if seeds is None else f"{len(seeds)} test episodes"
     box = plot_boxes({r.label: r.costs for r in results}, out / "boxplot.png",
                      title or f"{Path(planner_dir).name} on {Path(scenario).name} ({controller} controller): {what}")
     report = {"planner_dir": str(planner_dir), "scenario": scenario, "fixed_scenario": seeds is None,
               "scenario_sha256": scenario_sha256(scenario), "seeds": seeds, "controller": controller,
+              "collision": collision,
               "weights": asdict_weights(weights), "duration": duration,
               "tuned_for": sets.tuned_for, "notes": sets.notes,
               "sets": [r.stats() for r in results],
