@@ -93,3 +93,27 @@ def test_render_writes_a_gif_or_says_why_not(planner_dir, tmp_path, capsys):
 
     with Image.open(tmp_path / "panda_ring_s0.gif") as gif:
         assert gif.n_frames == 5 and gif.size == (640, 480)
+
+
+def test_the_draws_of_a_feasible_world_are_reported(planner_dir, tmp_path, capsys):
+    # table seed 4: the first two worlds leave the Panda's spheres no collision-free pose at the goal
+    assert _main(["sim", planner_dir, "--scenario", "table", "--seed", "4", "--duration", "1", "--out",
+                  str(tmp_path), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["draws"] == 3 and info["setup"] == "fabgen" and info["unreachable"] is None
+    assert _main(["sim", planner_dir, "--scenario", "table", "--seed", "4", "--duration", "1", "--out",
+                  str(tmp_path)]) == 0
+    assert "fabgen setup; the world was drawn 3 time(s) until a collision-free goal pose" in capsys.readouterr().out
+
+
+def test_an_infeasible_scenario_file_is_run_with_one_warning(planner_dir, tmp_path, capsys):
+    path = tmp_path / "blocked.yaml"
+    path.write_text("goal: {position: [0.6, 0.0, 0.6], direction: [1, 0, 0]}\n"
+                    "obstacles:\n  - {position: [0.6, 0.0, 0.6], radius: 0.2}\nduration: 1\n")
+    assert _main(["sim", planner_dir, "--scenario", str(path), "--out", str(tmp_path), "--json"]) == 0
+    captured = capsys.readouterr()
+    warning = captured.err.strip().splitlines()
+    assert len(warning) == 1 and warning[0].startswith(f"fabgen sim: warning: {path}: infeasible for the planner's "
+                                                       "collision spheres: no collision-free pose of the goal link")
+    info = json.loads(captured.out)
+    assert info["draws"] is None and info["unreachable"].startswith("no collision-free pose")

@@ -106,6 +106,9 @@ def _print_table(info: dict[str, Any]) -> None:
     print(f"planner {info['planner']}, scenario {info['scenario']} (seed {info['seed']}), "
           f"{m['steps']} steps of {info['dt']} s, {info['controller']} controller, {info['collision']} collision "
           "geometry")
+    if info["draws"] is not None:
+        print(f"  {info['setup']} setup; the world was drawn {info['draws']} time(s) until a collision-free goal "
+              "pose existed for the planner's spheres")
     rows = [("cost", m["cost"]), ("c_dist", m["c_dist"]), ("c_path", m["c_path"]), ("c_clear", m["c_clear"]),
             ("success", m["success"]), ("failure", m["failure"]), ("final distance [m]", m["final_distance"]),
             ("time to goal [s]", m["time_to_goal"]), ("min clearance [m]", m["min_clearance"]),
@@ -145,6 +148,7 @@ def run(args: argparse.Namespace) -> int:
     from .policy import PlannerPolicy
     from .render import RenderUnavailable, render_episode
     from .scenarios import ScenarioError, make_scenario
+    from .setups import robot_setup
     from ..validation import output_folder
 
     try:
@@ -156,7 +160,11 @@ def run(args: argparse.Namespace) -> int:
         params = load_params_file(args.params) if args.params else None
         robot = load_robot_for(policy.spec)
         default = "ring" if robot.base is None else MOBILE_SCENARIOS[0]
-        scenario = make_scenario(args.scenario or default, robot, args.seed, args.duration)
+        scenario = make_scenario(args.scenario or default, robot, args.seed, args.duration, spec=policy.spec,
+                                 strict=False)
+        if scenario.unreachable:   # a file's scenario: run it anyway, the episode shows what happens
+            print(f"fabgen sim: warning: {args.scenario}: infeasible for the planner's collision spheres: "
+                  f"{scenario.unreachable}", file=sys.stderr)
         if args.render_every < 1:
             raise ScenarioError("--render-every must be >= 1")
         out = output_folder(args.out or planner_dir / "sim")
@@ -186,7 +194,8 @@ def run(args: argparse.Namespace) -> int:
               "--out", file=sys.stderr)
         return EXIT_USAGE
     info = {"planner": policy.planner.name, "planner_dir": str(planner_dir), "scenario": scenario.name,
-            "seed": scenario.seed, "dt": result.dt, "params": args.params, "observe": args.observe,
+            "seed": scenario.seed, "setup": robot_setup(robot, spec=policy.spec).source, "draws": scenario.draws,
+            "unreachable": scenario.unreachable, "dt": result.dt, "params": args.params, "observe": args.observe,
             "controller": args.controller, "collision": args.collision,
             "metrics": result.metrics.to_dict(),
             "wall_time": result.wall_time, "files": {k: str(v) for k, v in files.items()}}

@@ -563,5 +563,5 @@ def run_episode(policy: Policy, scenario: Scenario | str, params=None, *, seed: 
             docstring).
     """
     if not isinstance(scenario, Scenario):
-        scenario = make_scenario(scenario, _robot(policy.spec, _spec_key(policy.spec)), seed)
+        scenario = make_scenario(scenario, _robot(policy.spec, _spec_key(policy.spec)), seed, spec=policy.spec)
     return simulator_for(policy.spec, scenario, control).run(policy, params, tolerance=tolerance, observe=observe)
