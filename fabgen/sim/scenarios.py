@@ -82,12 +82,18 @@ arm's reach (:attr:`MobileGoal.reach`, the Panda's 0.855 m) of the arm's first j
 before the shelf, facing it, its footprint's front :data:`MOBILE_PARK_GAP` from the shelf's face (a robot whose
 arm is too short for the goal region is refused with a :class:`ScenarioError`).
 
-Start poses and goal boxes are per robot (:data:`ROBOT_SETUPS`): the Panda's are the paper's; the UR5 and
-xArm7 (shorter reach) get boxes that keep every goal reachable with the tool axis along the approach
-direction, and a start pose that, like the Panda's, holds the tool above and behind the goal region,
-pointing forward. Other robots start at their mid-range pose with the Panda's boxes. A robot on a mobile base
-(``boxer_panda``) is offered the mobile scenarios only, a fixed-base arm the others only (a
-:class:`ScenarioError` names the scenarios offered).
+Start poses and goal boxes are per robot (:mod:`fabgen.sim.setups`): the spec's ``setup`` section, fabgen's
+table :data:`ROBOT_SETUPS` (the Panda's are the paper's; the UR5, xArm7 and iiwa7 get boxes that keep every goal
+reachable with the tool axis along the approach direction, and a start pose that, like the Panda's, holds the
+tool above and behind the goal region, pointing forward), else a setup derived from the arm and the spec's
+spheres. A robot on a mobile base (``boxer_panda``) is offered the mobile scenarios only, a fixed-base arm the
+others only (a :class:`ScenarioError` names the scenarios offered).
+
+Every built-in scenario of a fixed-base arm is feasible for the planner's spec (:func:`check_scenario`): the
+generator draws its world again, continuing the seed's generator, until the start pose is collision-free and a
+collision-free goal pose exists for the spec's collision spheres (:mod:`fabgen.sim.feasibility`), at most
+:data:`MAX_DRAWS` times; :attr:`Scenario.draws` records how many it took. Without a spec (and no shipped spec of
+the robot's name) the first draw is taken unchecked. A scenario file is checked once (:func:`make_scenario`).
 
 Users' scenarios are YAML files (:func:`load_scenario_file`), parsed as plain data (no tags, no aliases)::
 
