@@ -39,8 +39,10 @@ benchmark:
   planner's local minimum in the clutter near the table. At 0.03 m the table gives 7 of 10 and ``ring`` drops to
   7 (the wrist held 8 mm from the forearm by the ``ee_link`` - ``forearm_link`` pair).
 * ``talos_left_arm``: the scenarios' setup cannot be derived for its spheres: no collision-free start pose with
-  the tool above the shoulder pointing forward (the arm's base is the shoulder, and the table's top at the base's
-  height cuts through it); the spec would need a setup section.
+  the tool above the shoulder pointing forward (the closest misses that tool position by 3.75 cm); the spec would
+  need a setup section. The table would stay infeasible: the URDF's base is the shoulder, and a sphere of
+  ``arm_left_2_link`` (its geometry reaches below the shoulder's joint) lies 2.2 cm below the base's height at
+  every pose, inside a table top there.
 """
 
 from __future__ import annotations
