@@ -126,7 +126,8 @@ class GoalPoseProblem:
         dof = robot.dof
         q = ca.SX.sym("q", dof)
         goal, axis_star, q_ref = ca.SX.sym("goal", 3), ca.SX.sym("axis", 3), ca.SX.sym("q_ref", dof)
-        obs, planes, boxes = ca.SX.sym("obs", 4, n_obs), ca.SX.sym("planes", 4, n_planes), ca.SX.sym("boxes", 7, n_boxes)
+        obs, planes = ca.SX.sym("obs", 4, n_obs), ca.SX.sym("planes", 4, n_planes)
+        boxes = ca.SX.sym("boxes", 7, n_boxes)
         poses = robot.joint_poses(q)
         frames = {}
 
@@ -184,15 +185,17 @@ class GoalPoseProblem:
                                world.boxes.T.ravel(order="F")])
 
     def solve(self, goal, direction, world: World, guesses: Sequence[np.ndarray], q_ref=None,
-              rng: np.random.Generator | None = None) -> PoseResult:
+              rng: np.random.Generator | None = None, nearest: bool = False) -> PoseResult:
         """Try each guess (then :data:`RANDOM_GUESSES` random ones from ``rng``) until a pose passes
-        :func:`pose_violation`; ``q_ref`` [the first guess] is the pose that the solution stays near."""
+        :func:`pose_violation`; ``q_ref`` [the first guess] is the pose that the solution stays near. With
+        ``nearest``, every guess is tried and the passing pose nearest ``q_ref`` (the objective) is taken."""
         guesses = [np.asarray(g, dtype=float) for g in guesses]
         if rng is not None:
             guesses += [self.robot.random_configuration(rng) for _ in range(RANDOM_GUESSES)]
         q_ref = guesses[0] if q_ref is None else np.asarray(q_ref, dtype=float)
         p = self.parameters(goal, direction, q_ref, world)
         best: tuple[float, np.ndarray, str] | None = None
+        found: tuple[float, np.ndarray] | None = None
         for n, x0 in enumerate(guesses, 1):
             sol = self.solver(x0=np.clip(x0, self.lbx, self.ubx), p=p, lbx=self.lbx, ubx=self.ubx,
                               ubg=np.zeros(self.ng))
@@ -202,7 +205,13 @@ class GoalPoseProblem:
             if best is None or v < best[0]:
                 best = (v, q, what)
             if v <= 0.0:
-                return PoseResult(True, q, 0.0, "clear", clearance(self.robot, self.spec, q, world), n)
+                if not nearest:
+                    return PoseResult(True, q, 0.0, "clear", clearance(self.robot, self.spec, q, world), n)
+                if found is None or float(sol["f"]) < found[0]:
+                    found = (float(sol["f"]), q)
+        if found is not None:
+            q = found[1]
+            return PoseResult(True, q, 0.0, "clear", clearance(self.robot, self.spec, q, world), len(guesses))
         v, q, what = best
         return PoseResult(False, q, v, what, clearance(self.robot, self.spec, q, world), len(guesses))
 

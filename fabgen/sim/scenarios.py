@@ -144,12 +144,12 @@ from ..spec import MAX_BOXES, MAX_OBSTACLES, MAX_PLANES, SPECS_DIR, PlannerSpec,
 from .feasibility import World, goal_pose_problem, pose_violation
 from .motions import Linear, Motion, Smooth, motion_from_dict
 from .scene import Table
-from .setups import (PANDA_REACH, ROBOT_SETUPS, TABLE_GOAL_Z, TABLE_OBSTACLE_HIGH, TABLE_OBSTACLE_LOW, TABLE_TOP,
-                     MobileGoal, RobotSetup, ScenarioError, robot_setup)
+from .setups import (PANDA_REACH, ROBOT_SETUPS, TABLE_GOAL_Z, TABLE_OBSTACLE_HIGH, TABLE_OBSTACLE_LOW,
+                     TABLE_RADIUS_RANGE, TABLE_TOP, MobileGoal, RobotSetup, ScenarioError, robot_setup)
 
-__all__ = ["PANDA_REACH", "ROBOT_SETUPS", "TABLE_GOAL_Z", "TABLE_OBSTACLE_HIGH", "TABLE_OBSTACLE_LOW", "TABLE_TOP",
-           "MobileGoal", "RobotSetup", "Scenario", "ScenarioError", "check_scenario", "load_scenario_file",
-           "make_scenario", "robot_setup", "save_scenario_file", "scenario_from_dict"]
+__all__ = ["PANDA_REACH", "ROBOT_SETUPS", "TABLE_GOAL_Z", "TABLE_OBSTACLE_HIGH", "TABLE_OBSTACLE_LOW",
+           "TABLE_RADIUS_RANGE", "TABLE_TOP", "MobileGoal", "RobotSetup", "Scenario", "ScenarioError", "check_scenario",
+           "load_scenario_file", "make_scenario", "robot_setup", "save_scenario_file", "scenario_from_dict"]
 
 Vec3 = tuple[float, float, float]
 
@@ -161,7 +161,6 @@ RING_TILT = 0.1
 #: how far the Panda's closed fingertips reach beyond the hand origin along the tool axis [m]
 PANDA_FINGERTIP_REACH = 0.113
 TABLE_SPHERES = 10
-TABLE_RADIUS_RANGE = (0.05, 0.15)
 TABLE_GOAL_EXCLUSION = 0.15
 #: dynamic scenario: spheres crossing the path from the start to the goal
 DYNAMIC_SPHERES = 2
@@ -501,7 +500,7 @@ def table_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
         obstacles = []
         while len(obstacles) < TABLE_SPHERES:
             c = rng.uniform(*setup.table_obstacles)
-            r = rng.uniform(*TABLE_RADIUS_RANGE)
+            r = rng.uniform(*setup.table_radii)
             if np.hypot(c[0] - goal[0], c[1] - goal[1]) >= TABLE_GOAL_EXCLUSION:
                 obstacles.append(_floats(c) + (float(r),))
         return Scenario("table", setup.start, goal, (0.0, 0.0, -1.0), tuple(obstacles), Table(top=TABLE_TOP),

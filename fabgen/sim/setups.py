@@ -21,11 +21,13 @@ A robot's setup comes from, in this order (later sources fill what earlier ones 
      and its centre moves :data:`PULL` of the way towards the shoulder (at most :data:`SHRINK_STEPS` times);
    * the start pose holds the tool above and behind the goal region, pointing forward, as the Panda's does: a
      collision-free pose (self-collision pairs, the table top) :data:`START_LIMIT_MARGIN` inside the joint
-     limits, nearest to the middle of the joint ranges, whose goal link is within :data:`START_TOLERANCE` of the
-     mapped Panda start position (:data:`PANDA_START_TOOL`) with the tool along +x; when there is none, the
-     target moves :data:`PULL` of the way towards the shoulder, up to :data:`SHRINK_STEPS` times;
-   * the table scenario's obstacle region is the Panda's mapped in x and y (its heights stay), and its goal height
-     is :data:`TABLE_GOAL_Z` or, for a tool whose spheres reach farther along the tool axis than
+     limits, nearest to the middle of the joint ranges (of the poses found from every initial guess), whose goal
+     link is within :data:`START_TOLERANCE` of the mapped Panda start position (:data:`PANDA_START_TOOL`) with
+     the tool along +x; when there is none, the target moves :data:`PULL` of the way towards the shoulder, up to
+     :data:`SHRINK_STEPS` times;
+   * the table scenario's obstacle region is the Panda's mapped in x and y (its heights stay), its obstacle radii
+     the Panda's times ``min(1, s)`` (a smaller arm gets smaller clutter), and its goal height
+     :data:`TABLE_GOAL_Z` or, for a tool whose spheres reach farther along the tool axis than
      ``TABLE_GOAL_Z - TABLE_TOOL_CLEARANCE`` beyond the goal link (a gripper whose goal frame is at its wrist),
      that reach plus :data:`TABLE_TOOL_CLEARANCE` (:func:`tool_reach`).
 
@@ -74,6 +76,8 @@ class MobileGoal:
 #: reaching-on-table scenario: the table top at the base height, the goal just above it
 TABLE_TOP = 0.0
 TABLE_GOAL_Z = 0.14
+#: the table scenario's obstacle radii, the Panda's [m]
+TABLE_RADIUS_RANGE = (0.05, 0.15)
 #: how far [m] a derived table goal keeps the tool's spheres above the table top
 TABLE_TOOL_CLEARANCE = 0.03
 #: the table scenario's region of obstacle centres, the Panda's [m]
@@ -94,6 +98,7 @@ class RobotSetup:
         mobile: the goal region of ``mobile_reach`` and ``mobile_picking``.
         table_obstacles: (low, high) of the table scenario's obstacle centres [m].
         table_goal_z: the table scenario's goal height [m].
+        table_radii: (low, high) of the table scenario's obstacle radii [m].
         source: where the setup comes from: ``fabgen`` (:data:`ROBOT_SETUPS`), ``derived``, ``spec``, or
             ``spec + derived`` / ``spec + fabgen`` when the spec gives part of it.
     """
@@ -105,6 +110,7 @@ class RobotSetup:
     mobile: MobileGoal | None = None
     table_obstacles: tuple[Vec3, Vec3] = (TABLE_OBSTACLE_LOW, TABLE_OBSTACLE_HIGH)
     table_goal_z: float = TABLE_GOAL_Z
+    table_radii: tuple[float, float] = TABLE_RADIUS_RANGE
     source: str = "fabgen"
 
 
@@ -233,13 +239,14 @@ def _start_pose(robot: Robot, spec: PlannerSpec, target: np.ndarray, shoulder: n
                                 position_tolerance=START_TOLERANCE)
     rng = np.random.default_rng(0)
     for _ in range(SHRINK_STEPS + 1):
-        result = problem.solve(target, FORWARD, table, [robot.neutral()], rng=rng)
+        result = problem.solve(target, FORWARD, table, [robot.neutral()], rng=rng, nearest=True)
         if result.feasible:
             return result.q
         target = target + PULL * (shoulder - target)
     raise ScenarioError(f"robot {robot.name}: found no collision-free start pose of spec {spec.name}'s spheres "
-                        f"with the tool above the shoulder pointing forward (the closest violates {result.what} by "
-                        f"{result.violation:.3g}); give the spec a setup section with setup.start")
+                        f"with the tool near the Panda's start, scaled to the arm (above the shoulder), pointing "
+                        f"forward (the closest violates {result.what} by {result.violation:.3g}); give the spec a "
+                        "setup section with setup.start")
 
 
 _DERIVED: dict[str, RobotSetup] = {}
@@ -270,10 +277,11 @@ def derive_setup(robot: Robot, spec: PlannerSpec) -> RobotSetup:
     shelf_low, shelf_high = mapped(_PANDA_SHELF[0]), mapped(_PANDA_SHELF[1])
     obstacles_low = np.r_[mapped(TABLE_OBSTACLE_LOW[:2]), TABLE_OBSTACLE_LOW[2]]
     obstacles_high = np.r_[mapped(TABLE_OBSTACLE_HIGH[:2]), TABLE_OBSTACLE_HIGH[2]]
+    radii = tuple(float(r * min(1.0, s)) for r in TABLE_RADIUS_RANGE)
     setup = RobotSetup(tuple(map(float, start)), ring, table_goal,
                        (tuple(map(float, shelf_low)), tuple(map(float, shelf_high))),
                        table_obstacles=(tuple(map(float, obstacles_low)), tuple(map(float, obstacles_high))),
-                       table_goal_z=float(goal_z), source="derived")
+                       table_goal_z=float(goal_z), table_radii=radii, source="derived")
     _DERIVED[key] = setup
     return setup
 
