@@ -14,9 +14,14 @@ below) and differs in joint limits or collision geometry; its base model's entry
 * ``ur3_gripper``, ``ur5_gripper``: the same +-pi limits (pi/2 written with fewer digits); despite the name,
   neither URDF has a gripper link or joint.
 
-Every qualifying robot is in the matrix: :data:`EXCLUDED` is empty. (The 5-joint SO-100 and SO-101 do not
-qualify; ``talos_left_arm`` qualifies with 6: its URDF starts at ``arm_left_1_link``, behind the shoulder's first
-joint.)
+One qualifying robot is not in the matrix (:data:`EXCLUDED`): ``talos_left_arm``. Its URDF starts at
+``arm_left_1_link``, behind the shoulder's first joint, so its arm hangs from the shoulder and cannot raise its
+tool above it: no start pose like the Panda's (tool above the shoulder, pointing forward) exists for its spheres,
+and the scenarios' setup cannot be derived (the closest pose misses the tool position by 3.75 cm). Its test
+checks that its spec builds and that ``ring`` and ``table`` refuse it with the error that names the fix (a setup
+section in the spec). The table would stay infeasible even so: the URDF's base is the shoulder, and a sphere of
+``arm_left_2_link`` (its geometry reaches below the shoulder's joint) lies 2.2 cm below the base's height at every
+pose, inside a table top there. (The 5-joint SO-100 and SO-101 do not qualify.)
 
 Each robot's planner is built once for the module at ``-O1`` (the tests' build; ``fabgen build`` defaults to
 ``-O2``), from the spec that ``fabgen spheres ROBOT`` writes at its default tolerance (0.04 m), or at
@@ -31,18 +36,9 @@ Episodes last :data:`DURATION` s: with the manual parameters most seeds reach th
 seed's time to the goal); at 10 s two of those rows would be at 8 of 10. The benchmark measures the same matrix
 with the -O2 build and times each step.
 
-Known failures (:data:`KNOWN_FAILURES`, strict: a fixed one fails the test until its mark goes), measured by the
-benchmark:
-
-* ``ur3`` on ``table``: 3 of 10. The arm stops 7-24 cm short, no contact: the upper arm's spheres 1-2 cm above the
-  table and an arm link 1.5-6 cm from an obstacle, ``shoulder_lift_joint`` at its limit in 3 seeds: a reactive
-  planner's local minimum in the clutter near the table. At 0.03 m the table gives 7 of 10 and ``ring`` drops to
-  7 (the wrist held 8 mm from the forearm by the ``ee_link`` - ``forearm_link`` pair).
-* ``talos_left_arm``: the scenarios' setup cannot be derived for its spheres: no collision-free start pose with
-  the tool above the shoulder pointing forward (the closest misses that tool position by 3.75 cm); the spec would
-  need a setup section. The table would stay infeasible: the URDF's base is the shoulder, and a sphere of
-  ``arm_left_2_link`` (its geometry reaches below the shoulder's joint) lies 2.2 cm below the base's height at
-  every pose, inside a table top there.
+The UR3's table row, 3 of 10 when its derived start pose had the shoulder lift at 4.6 rad (1.7 rad from its
+limit, where three seeds stalled) and the Panda's obstacle radii, is 8 of 10 with the start pose nearest the
+middle of the joint ranges and the clutter scaled to the arm (``fabgen/sim/setups.py``).
 """
 
 from __future__ import annotations
@@ -59,20 +55,15 @@ from fabgen.sim.scenarios import ScenarioError, make_scenario
 from fabgen.spec import load_robot_for, load_spec
 
 #: the matrix: one entry per kinematic model
-MATRIX = ("panda", "ur3", "ur5", "ur10", "xarm7", "kinova", "z1", "iiwa7", "talos_left_arm")
+MATRIX = ("panda", "ur3", "ur5", "ur10", "xarm7", "kinova", "z1", "iiwa7")
 #: variant -> its base model in :data:`MATRIX` (module docstring)
 VARIANTS = {"panda_collision": "panda", "ur3_joint_limited_robot": "ur3", "ur3_gripper": "ur3",
             "ur5_joint_limited_robot": "ur5", "ur5_gripper": "ur5", "ur10_joint_limited_robot": "ur10"}
 #: qualifying robots that cannot be in the matrix -> the reason
-EXCLUDED: dict[str, str] = {}
+EXCLUDED = {"talos_left_arm": "its URDF starts behind the shoulder's first joint: no start pose with the tool "
+                               "above the shoulder, so no derived setup (module docstring)"}
 #: ``fabgen spheres --tolerance`` of a robot whose default (0.04 m) is too coarse (module docstring)
 TOLERANCES = {"ur5": 0.03, "ur10": 0.03}
-#: (robot, scenario) -> (the exception, why) of the rows that do not reach 8 of 10 (module docstring)
-KNOWN_FAILURES = {
-    ("ur3", "table"): (AssertionError, "3 of 10: stops short of the goal in the clutter near the table"),
-    ("talos_left_arm", "ring"): (ScenarioError, "no collision-free start pose can be derived for its spheres"),
-    ("talos_left_arm", "table"): (ScenarioError, "no collision-free start pose can be derived for its spheres"),
-}
 #: the fewest chain joints of a matrix arm
 MIN_JOINTS = 6
 SCENARIOS = ("ring", "table")
@@ -141,7 +132,7 @@ def arms(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", MATRIX)
+@pytest.mark.parametrize("name", MATRIX + tuple(EXCLUDED))
 def test_the_spheres_spec_is_the_arms_chain_and_builds(arms, name):
     """The spec actuates the arm's chain, locks the gripper's joints, aims at the arm's best tool frame, and its
     build loads with the chain's joints."""
@@ -152,19 +143,8 @@ def test_the_spheres_spec_is_the_arms_chain_and_builds(arms, name):
     assert policy.dof == len(d.arm_joints) and policy.planner.manifest["joints"][0]["name"] == d.arm_joints[0]
 
 
-def _cases() -> list:
-    """(robot, scenario) of the matrix, the known failures marked (strict)."""
-    out = []
-    for name in MATRIX:
-        for scenario in SCENARIOS:
-            known = KNOWN_FAILURES.get((name, scenario))
-            marks = [pytest.mark.xfail(raises=known[0], reason=known[1], strict=True)] if known else []
-            out.append(pytest.param(name, scenario, marks=marks, id=f"{name}-{scenario}"))
-    return out
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("name, scenario", _cases())
+@pytest.mark.parametrize("name, scenario", [(n, s) for n in MATRIX for s in SCENARIOS])
 def test_reached_without_contact(arms, name, scenario):
     spec, policy = arms(name)
     robot = load_robot_for(spec)
@@ -174,3 +154,14 @@ def test_reached_without_contact(arms, name, scenario):
         rows.append((seed, m.success, round(m.final_distance, 3), m.contact_steps, m.failure))
     ok = sum(success and contacts == 0 and failure is None for _, success, _, contacts, failure in rows)
     assert ok >= NEED, (name, scenario, rows)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(EXCLUDED))
+def test_an_excluded_arm_is_refused_with_the_fix(arms, name):
+    spec, _ = arms(name)
+    robot = load_robot_for(spec)
+    for scenario in SCENARIOS:
+        with pytest.raises(ScenarioError, match=rf"robot {name}: found no collision-free start pose of spec "
+                                                rf"{name}'s spheres .* give the spec a setup section with setup.start"):
+            make_scenario(scenario, robot, 0, DURATION, spec=spec)
