@@ -241,10 +241,10 @@ def _sphere_centres(robot: Robot, spec: PlannerSpec, q: np.ndarray) -> tuple[np.
     return centres.reshape(-1, 3), placements
 
 
-def _world_distances(robot: Robot, spec: PlannerSpec, q: np.ndarray, world: World) -> list[tuple[float, str, bool]]:
-    """Every obstacle sphere's clearance from every obstacle, plane and box, with a label and whether the
-    clearance must keep :data:`MARGIN` (planes need not: module docstring)."""
-    centres, _ = _sphere_centres(robot, spec, q)
+def _world_distances(spec: PlannerSpec, centres: np.ndarray, world: World) -> list[tuple[float, str, bool]]:
+    """Every obstacle sphere's clearance (its centre in ``centres``, :func:`_sphere_centres`) from every obstacle,
+    plane and box, with a label and whether the clearance must keep :data:`MARGIN` (planes need not: module
+    docstring)."""
     out = []
     for i, s in enumerate(spec.collision_spheres):
         if not s.obstacles:
@@ -262,7 +262,7 @@ def _world_distances(robot: Robot, spec: PlannerSpec, q: np.ndarray, world: Worl
 
 def clearance(robot: Robot, spec: PlannerSpec, q: np.ndarray, world: World) -> float:
     """The smallest clearance [m] of the spec's obstacle spheres at ``q`` from the world (inf if it is empty)."""
-    d = _world_distances(robot, spec, q, world)
+    d = _world_distances(spec, _sphere_centres(robot, spec, q)[0], world)
     return min(v for v, _, _ in d) if d else float("inf")
 
 
@@ -291,7 +291,7 @@ def pose_violation(robot: Robot, spec: PlannerSpec, q: np.ndarray, goal=None, di
         if direction is not None and spec.goal.orientation is not None:
             a = M.rotation @ np.array(spec.goal.orientation.axis)
             take(np.cos(AXIS_TOLERANCE) - float(a @ np.asarray(direction, dtype=float)), "tool axis")
-    for v, what, keeps_margin in _world_distances(robot, spec, q, world or World()):
+    for v, what, keeps_margin in _world_distances(spec, centres, world or World()):
         take((margin if keeps_margin else 0.0) - v, what)
     spheres = spec.collision_spheres
     for a_i, b_i in spec.sphere_pairs():
