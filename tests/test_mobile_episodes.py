@@ -10,9 +10,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from _base_motion import base_pose_after
+
 from fabgen.codegen import build_planner
 from fabgen.fabric import build_tree
-from fabgen.fabric.nonholonomic import j_nh
 from fabgen.sim.episode import Simulator
 from fabgen.sim.policy import PlannerPolicy, TreePolicy
 from fabgen.sim.scenarios import make_scenario
@@ -70,21 +71,6 @@ def test_the_diff_drive_does_not_slip(reach):
             assert r.metrics.max_slip < 1e-8
 
 
-def _rk4_j_nh(q_base: np.ndarray, u_base: np.ndarray, offset: float, h: float, steps: int = 20) -> np.ndarray:
-    """The base pose after ``h`` under qdot = J_nh(q) u_base (u_base held), by RK4."""
-    def rate(q):
-        return j_nh(np.r_[q, 0.0], offset)[:3, :2] @ u_base
-
-    q, dt = np.array(q_base, dtype=float), h / steps
-    for _ in range(steps):
-        k1 = rate(q)
-        k2 = rate(q + 0.5 * dt * k1)
-        k3 = rate(q + 0.5 * dt * k2)
-        k4 = rate(q + dt * k3)
-        q = q + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return q
-
-
 def test_j_nh_u_of_the_planners_state_reproduces_the_simulated_base_motion(reach, diff_drive):
     """Per control period: the velocity the planner sees next, u_{k+1} = (v, omega), is the command u_k + dt udot_k
     (clipped to the base's limits), and integrating J_nh(q) u from the pose q_k over dt lands on q_{k+1}."""
@@ -95,7 +81,7 @@ def test_j_nh_u_of_the_planners_state_reproduces_the_simulated_base_motion(reach
         command = np.clip(r.u[:-1, :2] + r.dt * r.qddot[:, :2], -limit, limit)
         np.testing.assert_allclose(r.u[1:, :2], command, atol=1e-9, rtol=0)
         np.testing.assert_array_equal(r.u[:, 2:], r.qdot[:, 3:])   # the arm's entries: its joint velocities
-        predicted = np.array([_rk4_j_nh(r.q[k, :3], r.u[k + 1, :2], base.reference_offset, r.dt)
+        predicted = np.array([base_pose_after(r.q[k, :3], r.u[k + 1, :2], base.reference_offset, r.dt, 20)
                               for k in range(len(r.t) - 1)])
         assert np.abs(predicted - r.q[1:, :3]).max() < 1e-9
         moved = np.abs(np.diff(r.q[:, :3], axis=0)).max()

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
+from _base_motion import base_pose_after
+
 from fabgen.bases import BASE_JOINTS, load_base
 from fabgen.fabric.nonholonomic import j_nh
 from fabgen.sim.mobile import BASE_SERVO_STIFFNESS, base_velocity_command, lateral_slip
@@ -90,21 +92,6 @@ def test_joints_and_servos(mobile):
     assert scene.base.kind == spec.base.kind and scene.base.offset == spec.base.reference_offset
 
 
-def _integral(q_base, u_base, offset, h, substeps=16):
-    """The base's pose after h: RK4 of qdot = J_nh(q) u (constant u) in ``substeps`` steps."""
-    def rate(q):
-        return j_nh(q, offset) @ u_base
-
-    q, dt = np.array(q_base, dtype=float), h / substeps
-    for _ in range(substeps):
-        k1 = rate(q)
-        k2 = rate(q + 0.5 * dt * k1)
-        k3 = rate(q + 0.5 * dt * k2)
-        k4 = rate(q + dt * k3)
-        q = q + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return q
-
-
 def _drive(scene, rng, steps, command, q_arm):
     """Drive the scene from the arm's configuration ``q_arm`` with the arm's velocity servos tracking random ramps
     and the base commanded by ``command(k)`` before each physics step; yields (k, pose before, u_base, data)
@@ -144,9 +131,9 @@ def test_diff_drive_follows_the_integral_of_j_nh_u():
         schedule.append(u.copy())
     errors, slips, q_free = [], [], np.zeros(3)
     for k, before, u_base, d in _drive(scene, rng, len(schedule), lambda k: schedule[k], robot.neutral()[3:]):
-        errors.append(np.abs(d.qpos[:3] - _integral(before, u_base, offset, h)).max())
+        errors.append(np.abs(d.qpos[:3] - base_pose_after(before, u_base, offset, h, 16)).max())
         slips.append(lateral_slip(before[2], d.qvel[:3], offset, h))
-        q_free = _integral(q_free, u_base, offset, h)
+        q_free = base_pose_after(q_free, u_base, offset, h, 16)
     errors, slips = np.array(errors), np.abs(slips)
     assert errors.max() < 1e-9   # measured 2.7e-11
     assert slips.max() < 1e-8    # m/s (measured 5.7e-10, 2.9e-12 m per step)
@@ -154,7 +141,7 @@ def test_diff_drive_follows_the_integral_of_j_nh_u():
     assert np.abs(q_free[:2]).max() > 0.5 and np.abs(np.diff(np.array(schedule), axis=0)).max() > 0
     # the agreement is not the trivial one: over a step the arc differs from h J_nh u by O(h^2)
     q0, u0 = np.array([0.0, 0.0, 0.3]), np.array([1.0, 1.0])
-    assert np.abs(_integral(q0, u0, offset, h) - (q0 + h * j_nh(q0, offset) @ u0)).max() > 1e-5
+    assert np.abs(base_pose_after(q0, u0, offset, h, 16) - (q0 + h * j_nh(q0, offset) @ u0)).max() > 1e-5
 
 
 def test_base_command_and_slip_formulas():
@@ -164,7 +151,7 @@ def test_base_command_and_slip_formulas():
         h = 0.005
         cmd = base_velocity_command(yaw, v, w, offset, h)
         q0 = np.array([0.3, -0.2, yaw])
-        np.testing.assert_allclose(q0 + h * cmd, _integral(q0, np.array([v, w]), offset, h), atol=1e-14)
+        np.testing.assert_allclose(q0 + h * cmd, base_pose_after(q0, np.array([v, w]), offset, h, 16), atol=1e-14)
         np.testing.assert_allclose(base_velocity_command(yaw, v, w, offset, 1e-9), j_nh(q0, offset) @ [v, w],
                                    atol=1e-9)
         assert abs(lateral_slip(yaw, cmd, offset, h)) < 1e-14

@@ -5,7 +5,6 @@ in the GIF's scene and in the plot."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import re
 import shutil
@@ -19,7 +18,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from fabgen.sim import cli
+from fabgen.cli import main
 from fabgen.sim.control import ControlConfig, ControlError
 from fabgen.sim.episode import Simulator
 from fabgen.sim.plot import episode_figure, sphere_states
@@ -165,7 +164,6 @@ def test_missing_and_unreadable_meshes_give_way_to_the_spec_spheres_with_one_war
 @pytest.mark.parametrize("command, options", [("sim", []), ("tune", ["--trials", "1", "--episodes", "2", "--no-plots"]),
                                               ("evaluate", ["--seeds", "2"])])
 def test_a_missing_mesh_is_one_warning_line_in_every_stage(tmp_path_factory, command, options, tmp_path, capsys):
-    from fabgen.cli import main
 
     folder = tmp_path_factory.getbasetemp() / "missing_link6"
     if not (folder / "p" / "manifest.json").is_file():   # one build for the three stages
@@ -274,13 +272,6 @@ def planner_dir():
     return str(_build.build("panda", 10).dir)
 
 
-def _sim(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="fabgen")
-    cli.add_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return args.func(args)
-
-
 def _on_link3_mesh() -> list[float]:
     """The vertex of panda_link3's collision mesh farthest from the spec's spheres at the start pose (the spec has
     no sphere on panda_link3: an obstacle there leaves the start pose collision-free for the planner)."""
@@ -302,14 +293,14 @@ def test_fabgen_sim_names_the_link_and_the_obstacle_of_a_contact(planner_dir, tm
                                                                       "direction": [1, 0, 0]},
                                     "obstacles": [{"position": _on_link3_mesh(), "radius": 0.03}],
                                     "duration": 1.0}))
-    assert _sim(["sim", planner_dir, "--scenario", str(scenario), "--json", "--out", str(tmp_path)]) == 0
+    assert main(["sim", planner_dir, "--scenario", str(scenario), "--json", "--out", str(tmp_path)]) == 0
     info = json.loads(capsys.readouterr().out)
     m = info["metrics"]
     assert m["contact_steps"] > 0 and info["collision"] == "urdf"
     pairs = {(p["link"], p["other"]): p["steps"] for p in m["contact_pairs"]}
     assert ("panda_link3", "obstacle 0") in pairs and all(0 < n <= m["contact_steps"] for n in pairs.values())
     assert sum(pairs.values()) >= m["contact_steps"]   # every contact step has a pair
-    assert _sim(["sim", planner_dir, "--scenario", str(scenario), "--out", str(tmp_path)]) == 0
+    assert main(["sim", planner_dir, "--scenario", str(scenario), "--out", str(tmp_path)]) == 0
     text = capsys.readouterr().out
     assert "contacts (robot link / what it touched: physics steps)" in text
     assert re.search(rf"panda_link3 / obstacle 0 +{pairs[('panda_link3', 'obstacle 0')]}\n", text)
@@ -357,7 +348,6 @@ def test_the_plot_draws_the_spheres_at_the_start_and_the_end(planner_dir):
 # --- the collision geometry in tune and evaluate --------------------------------------------------------------------
 
 def test_the_collision_geometry_is_part_of_a_study_and_of_an_evaluation(planner_dir, tmp_path, capsys):
-    from fabgen.cli import main
 
     storage = str(tmp_path / "studies.journal")
     tune = ["tune", planner_dir, "--duration", "1", "--quiet", "--no-plots", "--storage", storage, "--json"]
