@@ -1,56 +1,44 @@
 """The runtime input/output layout of a planner, defined once.
 
 The symbolic tree, the generated C, the manifest, the ctypes wrapper and the simulator all take their argument
-order, sizes and documentation from :func:`planner_layout`. The world enters as fixed-size slot arrays whose
-counts come from the spec (``max_obstacles``, ``max_planes``, ``max_boxes``; zero compiles a family out), each
-flat and slot-major:
-
-* ``obstacles``: :data:`OBSTACLE_STRIDE` values per sphere slot: centre ``x, y, z`` [m], radius [m], velocity
-  ``vx, vy, vz`` [m/s], acceleration ``ax, ay, az`` [m/s^2]. A static obstacle has zero velocity and
-  acceleration; a slot with radius <= 0 contributes nothing.
-* ``planes``: :data:`PLANE_STRIDE` values per half-space slot: normal ``nx, ny, nz`` (any non-zero length) and
-  offset ``d``: the free side is ``n . p >= d`` (the planner divides both by ``|n|``); a zero normal disables a
-  slot.
-* ``boxes``: :data:`BOX_STRIDE` values per box slot: centre ``x, y, z`` [m], half extents ``hx, hy, hz`` [m]
-  along the box's own axes and the yaw [rad] of those axes about the base z axis; a slot with a half extent
-  <= 0 contributes nothing.
+order, sizes and documentation from :func:`planner_layout`. The world enters as fixed-size slot arrays, one input
+port per world kind (:mod:`fabgen.world`: spheres, planes, boxes, capsules, ...), each flat and slot-major with
+the kind's stride; the slot counts come from the spec (``max_obstacles``, ``max_planes``, ``max_boxes``,
+``max_capsules``, ...; zero compiles a kind out). The kinds marked ``always_compiled`` (spheres, planes, boxes)
+are ports of every layout, the others only of layouts that have slots for them; the ports follow the kinds'
+order, before ``params``.
 
 The goal moves with ``goal_velocity`` and ``goal_acceleration`` (of the goal position, 3 values each; zero: a
 goal at rest, exactly the static attractor).
 
-:class:`WorldInputs` carries one step's world as rows (``(k, stride)`` arrays) between the simulator, the
-policies and the runtime; :func:`pack_slots` writes rows into the fixed slots of the flat layout.
+:class:`WorldInputs` carries one step's world as rows (``(k, stride)`` arrays per kind) between the simulator,
+the policies and the runtime; :func:`pack_slots` writes rows into the fixed slots of the flat layout.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, Mapping
 
 import numpy as np
 
 from .params import ARM_TABLE, ParameterTable
+from .world import KINDS, WorldKind, by_port, compiled_kinds
+from .world.box import KIND as _BOX
+from .world.plane import KIND as _PLANE
+from .world.sphere import KIND as _SPHERE
 
-#: values per sphere-obstacle slot: centre x, y, z [m], radius [m], velocity [m/s] (3), acceleration [m/s^2] (3)
-OBSTACLE_STRIDE = 10
-#: the static part of an obstacle slot (centre and radius): rows of this width are accepted as obstacles at rest
-OBSTACLE_STATIC_STRIDE = 4
-#: values per plane slot: normal nx, ny, nz, offset d (free side n . p >= d)
-PLANE_STRIDE = 4
-#: values per box slot: centre x, y, z [m], half extents hx, hy, hz [m], yaw [rad]
-BOX_STRIDE = 7
+# the three original kinds' strides and unused slots by their historical names (callers of the layout use them)
+OBSTACLE_STRIDE = _SPHERE.stride
+OBSTACLE_STATIC_STRIDE = _SPHERE.static_stride
+PLANE_STRIDE = _PLANE.stride
+BOX_STRIDE = _BOX.stride
+UNUSED_OBSTACLE, UNUSED_PLANE, UNUSED_BOX = _SPHERE.unused, _PLANE.unused, _BOX.unused
 #: length of goal_velocity and goal_acceleration (of the goal position)
 GOAL_MOTION_SIZE = 3
 
-#: an unused obstacle slot: radius 0 disables it; the centre is far away so that no formula meets a zero distance
-UNUSED_OBSTACLE = (0.0, 0.0, -1000.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-#: an unused plane slot (zero normal) and box slot (zero half extents)
-UNUSED_PLANE = (0.0, 0.0, 0.0, 0.0)
-UNUSED_BOX = (0.0, 0.0, -1000.0, 0.0, 0.0, 0.0, 0.0)
-
-#: per world family: (input port, slot count attribute of Layout, stride, unused slot)
-WORLD_FAMILIES = (("obstacles", "max_obstacles", OBSTACLE_STRIDE, UNUSED_OBSTACLE),
-                  ("planes", "max_planes", PLANE_STRIDE, UNUSED_PLANE),
-                  ("boxes", "max_boxes", BOX_STRIDE, UNUSED_BOX))
+#: per world kind: (input port, slot count key, stride, unused slot), in layout order
+WORLD_FAMILIES = tuple((k.port, k.spec_field, k.stride, k.unused) for k in KINDS)
 
 
 @dataclass(frozen=True)
@@ -73,6 +61,8 @@ class Layout:
     table: ParameterTable = ARM_TABLE
     #: ``fixed``, ``holonomic`` or ``diff_drive`` (the spec's base type)
     base: str = "fixed"
+    #: slots of the world kinds that are not always compiled, by port (only those with slots)
+    extra_slots: tuple[tuple[str, int], ...] = ()
 
     @property
     def n_params(self) -> int:
@@ -90,9 +80,22 @@ class Layout:
     def output(self, name: str) -> Port:
         return next(p for p in self.outputs if p.name == name)
 
+    @property
+    def kinds(self) -> tuple[WorldKind, ...]:
+        """The world kinds that are input ports of this layout, in order."""
+        return compiled_kinds(self.slot_counts())
+
+    def slot_counts(self) -> dict[str, int]:
+        """Compiled slots by port, for every world kind (0 for a kind that is not compiled)."""
+        counts = {k.port: 0 for k in KINDS}
+        counts.update(obstacles=self.max_obstacles, planes=self.max_planes, boxes=self.max_boxes)
+        counts.update(dict(self.extra_slots))
+        return counts
+
     def slots(self, family: str) -> int:
-        """Compiled slots of a world family (``obstacles``, ``planes`` or ``boxes``)."""
-        return {"obstacles": self.max_obstacles, "planes": self.max_planes, "boxes": self.max_boxes}[family]
+        """Compiled slots of a world kind's port (``obstacles``, ``planes``, ``boxes``, ...; 0 when not compiled)."""
+        by_port(family)
+        return self.slot_counts()[family]
 
     def to_dict(self) -> dict:
         def ports(ps):
@@ -101,22 +104,34 @@ class Layout:
                 out.append({"name": p.name, "size": p.size, "offset": off, "doc": p.doc})
                 off += p.size
             return out
-        return {"dof": self.dof, "max_obstacles": self.max_obstacles, "max_planes": self.max_planes,
-                "max_boxes": self.max_boxes, "goal_size": self.goal_size,
-                "obstacle_stride": OBSTACLE_STRIDE, "plane_stride": PLANE_STRIDE, "box_stride": BOX_STRIDE,
-                "goal_motion_size": GOAL_MOTION_SIZE, "n_params": self.n_params,
-                "param_names": list(self.table.names), "base": self.base, "n_velocity": self.n_velocity,
-                "inputs": ports(self.inputs), "outputs": ports(self.outputs)}
+        d: dict[str, Any] = {"dof": self.dof, "goal_size": self.goal_size}
+        for k in self.kinds:
+            d[k.spec_field] = self.slots(k.port)
+            d[f"{k.slot}_stride"] = k.stride
+        d.update({"goal_motion_size": GOAL_MOTION_SIZE, "n_params": self.n_params,
+                  "param_names": list(self.table.names), "base": self.base, "n_velocity": self.n_velocity,
+                  "inputs": ports(self.inputs), "outputs": ports(self.outputs)})
+        return d
 
 
 def planner_layout(dof: int, max_obstacles: int, goal_size: int, max_planes: int = 0,
-                   max_boxes: int = 0, *, table: ParameterTable = ARM_TABLE, base: str = "fixed") -> Layout:
+                   max_boxes: int = 0, *, table: ParameterTable = ARM_TABLE, base: str = "fixed",
+                   slots: Mapping[str, int] | None = None) -> Layout:
     """Inputs and outputs of the planner function, in argument order.
 
-    ``base`` is the spec's base type: with ``diff_drive`` the velocity input ``qdot`` and the output ``qddot``
-    hold the actuated velocities ``u = (v, omega, qdot_arm)`` and their rates (``dof - 1`` entries,
-    :mod:`fabgen.fabric.nonholonomic`); otherwise the joint velocities and accelerations (``dof``).
+    ``slots`` gives the slots of the other world kinds by port (``{"capsules": 2}``); a kind that is not
+    ``always_compiled`` is an input port only with at least one slot. ``base`` is the spec's base type: with
+    ``diff_drive`` the velocity input ``qdot`` and the output ``qddot`` hold the actuated velocities
+    ``u = (v, omega, qdot_arm)`` and their rates (``dof - 1`` entries, :mod:`fabgen.fabric.nonholonomic`);
+    otherwise the joint velocities and accelerations (``dof``).
     """
+    extra = dict(slots or {})
+    for port, n in extra.items():
+        if by_port(port).always_compiled:
+            raise ValueError(f"slots: {port} has its own argument of planner_layout")
+        if int(n) < 0:
+            raise ValueError(f"slots: {port} must be >= 0, got {n}")
+    counts = {"obstacles": max_obstacles, "planes": max_planes, "boxes": max_boxes, **extra}
     if base == "diff_drive":
         n_u = dof - 1
         vel_doc = ("actuated velocities u = (v [m/s] forward speed of the base, omega [rad/s] its yaw rate, then "
@@ -129,6 +144,7 @@ def planner_layout(dof: int, max_obstacles: int, goal_size: int, max_planes: int
     goal_doc = ("goal position x, y, z [m] in the robot base frame" if goal_size == 3 else
                 "goal position x, y, z [m] in the robot base frame, then the desired direction of the tool "
                 "axis (any non-zero length; the planner normalizes it)")
+    kinds = compiled_kinds(counts)
     inputs = (
         Port("q", dof, "joint positions [rad or m], actuated joints in manifest order" if base == "fixed" else
              "base x, y [m] (of the planned reference point) and yaw [rad] in the world, then the arm's joint "
@@ -137,20 +153,13 @@ def planner_layout(dof: int, max_obstacles: int, goal_size: int, max_planes: int
         Port("goal", goal_size, goal_doc),
         Port("goal_velocity", GOAL_MOTION_SIZE, "velocity of the goal position [m/s] (0: a goal at rest)"),
         Port("goal_acceleration", GOAL_MOTION_SIZE, "acceleration of the goal position [m/s^2]"),
-        Port("obstacles", OBSTACLE_STRIDE * max_obstacles,
-             "sphere obstacles, per slot x, y, z [m], radius [m], vx, vy, vz [m/s], ax, ay, az [m/s^2]; "
-             "radius <= 0 disables a slot"),
-        Port("planes", PLANE_STRIDE * max_planes,
-             "half-spaces, per slot the normal nx, ny, nz (any length) and the offset d [m times |n|] (free side "
-             "n . p >= d); a zero normal disables a slot"),
-        Port("boxes", BOX_STRIDE * max_boxes,
-             "boxes, per slot the centre x, y, z [m], half extents hx, hy, hz [m] and yaw [rad] about the base z "
-             "axis; a half extent <= 0 disables a slot"),
+        *(Port(k.port, k.stride * counts.get(k.port, 0), k.doc) for k in kinds),
         Port("params", table.n, "runtime parameter vector, order of the parameter table"),
     )
+    words = ", ".join(f"{'an' if k.slot[0] in 'aeiou' else 'a'} {k.slot}" for k in kinds)
     outputs = (
         Port("qddot", n_u, acc_doc),
-        Port("contact", 1, "1 if a collision sphere penetrates an obstacle, a plane, a box or another sphere, "
+        Port("contact", 1, f"1 if a collision sphere penetrates {words} or another sphere, "
                            "else 0"),
         Port("min_distance", 1, "smallest leaf distance x over obstacle, plane, box and self-collision leaves "
                                 "(spheres: x = |p - o| / (r_o + r_i) - 1, planes and boxes: x = d / r_i - 1 with "
@@ -159,55 +168,76 @@ def planner_layout(dof: int, max_obstacles: int, goal_size: int, max_planes: int
         Port("alpha_le", 1, "energization coefficient of the system Lagrangian"),
         Port("beta", 1, "damping coefficient"),
     )
-    return Layout(dof, max_obstacles, goal_size, inputs, outputs, max_planes, max_boxes, table, base)
+    return Layout(dof, max_obstacles, goal_size, inputs, outputs, max_planes, max_boxes, table, base,
+                  tuple((k.port, int(counts[k.port])) for k in kinds if not k.always_compiled))
 
 
-def _rows(x, stride: int, name: str, accept_static: bool = False) -> np.ndarray:
-    a = np.asarray(x, dtype=float)
-    if a.ndim == 1 and a.size == 0:
-        return np.zeros((0, stride))
-    if a.ndim == 1:
-        a = a.reshape(1, -1)
-    if a.ndim != 2 or a.shape[1] not in ((stride, OBSTACLE_STATIC_STRIDE) if accept_static else (stride,)):
-        widths = f"{stride} (or {OBSTACLE_STATIC_STRIDE} for obstacles at rest)" if accept_static else str(stride)
-        raise ValueError(f"{name} has shape {a.shape}; expected (k, {widths}) rows")
-    if a.shape[1] != stride:
-        a = np.hstack([a, np.zeros((a.shape[0], stride - a.shape[1]))])
-    return a
-
-
-@dataclass
 class WorldInputs:
-    """One step's world as the planner sees it: goal motion and rows of each world family.
+    """One step's world as the planner sees it: the goal motion and rows of each world kind.
+
+    ``WorldInputs(goal_velocity, goal_acceleration, obstacles=..., planes=..., boxes=..., capsules=...)``: a
+    keyword per kind's port (:data:`fabgen.world.KINDS`), ``(k, stride)`` rows (a kind with a static width also
+    takes rows at rest, ``(k, 4)`` spheres, ``(k, 7)`` capsules); an absent kind has no rows. Each port is an
+    attribute (``world.boxes``), checked again when the world is packed.
 
     Attributes:
         goal_velocity, goal_acceleration: (3,) of the goal position.
-        obstacles: (k, OBSTACLE_STRIDE) sphere rows (``(k, 4)`` rows are taken as obstacles at rest).
-        planes: (k, PLANE_STRIDE); boxes: (k, BOX_STRIDE).
     """
 
-    goal_velocity: np.ndarray = field(default_factory=lambda: np.zeros(GOAL_MOTION_SIZE))
-    goal_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(GOAL_MOTION_SIZE))
-    obstacles: np.ndarray = field(default_factory=lambda: np.zeros((0, OBSTACLE_STRIDE)))
-    planes: np.ndarray = field(default_factory=lambda: np.zeros((0, PLANE_STRIDE)))
-    boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, BOX_STRIDE)))
+    def __init__(self, goal_velocity: Any = None, goal_acceleration: Any = None, **rows: Any) -> None:
+        unknown = sorted(set(rows) - {k.port for k in KINDS})
+        if unknown:
+            raise TypeError(f"WorldInputs got {', '.join(unknown)}; the world kinds are "
+                            f"{', '.join(k.port for k in KINDS)}")
+        self.goal_velocity = np.zeros(GOAL_MOTION_SIZE) if goal_velocity is None else goal_velocity
+        self.goal_acceleration = np.zeros(GOAL_MOTION_SIZE) if goal_acceleration is None else goal_acceleration
+        self._rows: dict[str, np.ndarray] = {}
+        for k in KINDS:
+            self._rows[k.port] = rows.get(k.port, ())
+        self._check()
 
-    def __post_init__(self) -> None:
+    def _check(self) -> None:
         self.goal_velocity = np.asarray(self.goal_velocity, dtype=float).reshape(GOAL_MOTION_SIZE)
         self.goal_acceleration = np.asarray(self.goal_acceleration, dtype=float).reshape(GOAL_MOTION_SIZE)
-        self.obstacles = _rows(self.obstacles, OBSTACLE_STRIDE, "obstacles", accept_static=True)
-        self.planes = _rows(self.planes, PLANE_STRIDE, "planes")
-        self.boxes = _rows(self.boxes, BOX_STRIDE, "boxes")
+        for k in KINDS:
+            self._rows[k.port] = k.rows(self._rows[k.port])
+
+    def rows(self, port: str) -> np.ndarray:
+        """The ``(k, stride)`` rows of a kind's port."""
+        return self._rows[by_port(port).port]
 
     def packed(self, layout: Layout) -> dict[str, np.ndarray]:
         """The flat world inputs of ``layout`` by port name (unused slots disabled); ValueError when a
-        family has more rows than the layout has slots. The fields are checked again (they may have been
-        replaced since construction)."""
-        self.__post_init__()
+        kind has more rows than the layout has slots (or rows of a kind the layout has no port for). The rows
+        are checked again (they may have been replaced since construction)."""
+        self._check()
         out = {"goal_velocity": self.goal_velocity.copy(), "goal_acceleration": self.goal_acceleration.copy()}
-        for port, attr, stride, unused in WORLD_FAMILIES:
-            out[port] = pack_slots(getattr(self, port), layout.slots(port), stride, unused, port)
+        ports = {k.port for k in layout.kinds}
+        for k in KINDS:
+            if k.port in ports:
+                out[k.port] = pack_slots(self._rows[k.port], layout.slots(k.port), k.stride, k.unused, k.port)
+            elif len(self._rows[k.port]):
+                raise ValueError(f"{len(self._rows[k.port])} {k.port} given but the planner has no {k.port} slots; "
+                                 f"rebuild it with {k.spec_field} in the spec")
         return out
+
+    def __repr__(self) -> str:
+        rows = ", ".join(f"{p}={len(r)}" for p, r in self._rows.items() if len(r))
+        return f"WorldInputs({rows or 'empty'})"
+
+
+def _port_property(port: str) -> property:
+    def get(self: WorldInputs) -> np.ndarray:
+        return self._rows[port]
+
+    def put(self: WorldInputs, value: Any) -> None:
+        self._rows[port] = value
+
+    return property(get, put, doc=f"(k, stride) rows of {port}")
+
+
+for _kind in KINDS:
+    setattr(WorldInputs, _kind.port, _port_property(_kind.port))
 
 
 def pack_slots(rows: np.ndarray, n_slots: int, stride: int, unused: tuple[float, ...], name: str) -> np.ndarray:

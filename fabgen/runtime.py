@@ -47,7 +47,8 @@ from typing import Any, Iterable, Mapping, NamedTuple, Sequence
 import numpy as np
 
 from .codegen.manifest import STATUS_CODES, ManifestError, file_sha256, load_manifest
-from .layout import OBSTACLE_STATIC_STRIDE, WORLD_FAMILIES, WorldInputs
+from .layout import OBSTACLE_STATIC_STRIDE, WorldInputs
+from .world import KINDS, WorldKind, by_port
 from .params import ARM_TABLE, ParameterTable, table_for_names
 from .params_file import ParamsFileError, load_params_file
 
@@ -195,19 +196,21 @@ class _View:
 
 
 class _Count:
-    """The count of a world family in :class:`PlannerBuffers` (``n_obstacles``, ``n_planes``, ``n_boxes``): the
-    slots :meth:`PlannerBuffers.step` uses, the first rows of the family's view; checked when set."""
+    """The count of a world kind in :class:`PlannerBuffers` (``n_obstacles``, ``n_planes``, ``n_boxes``, ...):
+    the slots :meth:`PlannerBuffers.step` uses, the first rows of the kind's view; checked when set."""
 
-    def __init__(self, index: int):
-        self.index = index
-        self.port, self.slots_attr = WORLD_FAMILIES[index][:2]
-        self.__doc__ = f"The {self.port} slots step() uses (the first rows of {self.port})."
+    def __init__(self, port: str):
+        self.port = port
+        self.__doc__ = f"The {port} slots step() uses (the first rows of {port})."
 
     def __get__(self, obj: Any, owner: type | None = None) -> Any:
-        return self if obj is None else getattr(obj, f"_n_{self.port}")
+        if obj is None:
+            return self
+        i = obj.planner._kind_index.get(self.port)
+        return 0 if i is None else int(obj._counts[i])
 
     def __set__(self, obj: Any, k: Any) -> None:
-        obj._set_count(self.port, self.index, getattr(obj.planner, self.slots_attr), k)
+        obj._set_count(self.port, k)
 
 
 class PlannerBuffers:
@@ -226,9 +229,9 @@ class PlannerBuffers:
     """
 
     __slots__ = ("planner", "_inp", "_out", "_q", "_qdot", "_goal", "_goal_velocity", "_goal_acceleration",
-                 "_obstacles", "_planes", "_boxes", "_params", "_qddot", "_diagnostics", "_counts", "_n_obstacles",
-                 "_n_planes", "_n_boxes", "_inp_ptr", "_counts_ptr", "_out_ptr", "_params_version", "_rows",
-                 "_static_rows", "_moving_rows", "_extras")
+                 *(f"_{k.port}" for k in KINDS), "_params", "_qddot", "_diagnostics", "_counts", "_n_obstacles",
+                 "_inp_ptr", "_counts_ptr", "_out_ptr", "_params_version", "_rows", "_static_rows", "_moving_rows",
+                 "_extras")
 
     #: the packed input and output vectors, and views of them by name: written and read in place, never
     #: rebound (``buf.q = x`` would leave the C call reading the old array; it raises AttributeError)
@@ -239,15 +242,10 @@ class PlannerBuffers:
     goal = _View("_goal", "the goal (a view of inp)")
     goal_velocity = _View("_goal_velocity", "velocity of the goal position, (3,) (a view of inp)")
     goal_acceleration = _View("_goal_acceleration", "acceleration of the goal position, (3,) (a view of inp)")
-    obstacles = _View("_obstacles", "(max_obstacles, 10) rows of x, y, z, radius, velocity, acceleration; the "
-                                    "first n_obstacles are used")
-    planes = _View("_planes", "(max_planes, 4) rows of nx, ny, nz, d; the first n_planes are used")
-    boxes = _View("_boxes", "(max_boxes, 7) rows of centre, half extents, yaw; the first n_boxes are used")
+    # per world kind: a view ``(slots, stride)`` of its rows and its count (set after the class, from the kinds)
     params = _View("_params", "the runtime parameters (a view of inp)")
     qddot = _View("_qddot", "joint accelerations of the last step (a view of out)")
     diagnostics = _View("_diagnostics", "diagnostics of the last step (a view of out)")
-    #: the counts of the world families (the C call's counts array mirrors them)
-    n_obstacles, n_planes, n_boxes = _Count(0), _Count(1), _Count(2)
 
     def __init__(self, planner: "Planner"):
         self.planner = planner
@@ -256,14 +254,18 @@ class PlannerBuffers:
         views = {name: self._inp[off:off + size] for name, (off, size) in planner._offsets.items()}
         self._q, self._qdot, self._goal, self._params = views["q"], views["qdot"], views["goal"], views["params"]
         self._goal_velocity, self._goal_acceleration = views["goal_velocity"], views["goal_acceleration"]
-        for port, attr, stride, unused in WORLD_FAMILIES:
-            rows = views[port].reshape(getattr(planner, attr), stride)
-            rows[:] = unused   # a slot beyond its count is never read; disabled all the same
-            setattr(self, f"_{port}", rows)
-        #: the fast path of Planner._call: by the shape of the rows given, (k, stride) per family and (k, 4) for
-        #: obstacles at rest, the view of the first k rows (the first 4 columns at rest) and k, k = 0 .. slots
-        self._rows = tuple({(k, stride): (getattr(self, f"_{port}")[:k], k) for k in range(getattr(planner, attr) + 1)}
-                           for port, attr, stride, _ in WORLD_FAMILIES)
+        for kind in KINDS:
+            if kind.port in planner._kind_index:
+                rows = views[kind.port].reshape(planner.slots(kind.port), kind.stride)
+                rows[:] = kind.unused   # a slot beyond its count is never read; disabled all the same
+            else:
+                rows = np.zeros((0, kind.stride))
+            setattr(self, f"_{kind.port}", rows)
+        #: the fast path of Planner._call: per compiled kind (in the planner's order), by the shape of the rows
+        #: given, (k, stride) (and (k, 4) for obstacles at rest), the view of the first k rows and k,
+        #: k = 0 .. slots
+        self._rows = tuple({(k, kind.stride): (getattr(self, f"_{kind.port}")[:k], k)
+                            for k in range(planner.slots(kind.port) + 1)} for kind in planner.kinds)
         self._static_rows = {(k, OBSTACLE_STATIC_STRIDE): (self._obstacles[:k, :OBSTACLE_STATIC_STRIDE], k)
                              for k in range(planner.max_obstacles + 1)}
         #: rows of obstacles whose velocity and acceleration may be non-zero, and whether a goal motion, planes
@@ -273,22 +275,25 @@ class PlannerBuffers:
         self._extras = False
         self._qddot = self._out[:planner.n_velocity]
         self._diagnostics = self._out[planner.n_velocity:]
-        self._counts = np.zeros(len(WORLD_FAMILIES), dtype=np.intc)
-        self._n_obstacles = self._n_planes = self._n_boxes = 0
+        self._counts = np.zeros(len(planner.kinds), dtype=np.intc)
+        self._n_obstacles = 0   # counts[0], mirrored for the fast path of obstacles
         self._inp_ptr = ctypes.c_void_p(self._inp.ctypes.data)
         self._counts_ptr = ctypes.c_void_p(self._counts.ctypes.data)
         self._out_ptr = ctypes.c_void_p(self._out.ctypes.data)
         self._params_version = -1
         self.sync_params()
 
-    def _set_count(self, port: str, index: int, slots: int, k: Any) -> None:
+    def _set_count(self, port: str, k: Any) -> None:
         if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
             raise TypeError(f"n_{port} must be an integer, got {type(k).__name__} {k!r}")
+        slots = self.planner.slots(port)
         if not 0 <= k <= slots:
             raise ValueError(f"n_{port} = {k} is outside [0, {slots}], the {port} slots of planner "
                              f"{self.planner.name}")
-        setattr(self, f"_n_{port}", int(k))
-        self._counts[index] = k
+        if port == "obstacles":
+            self._n_obstacles = int(k)
+        if port in self.planner._kind_index:
+            self._counts[self.planner._kind_index[port]] = k
 
     def sync_params(self) -> None:
         """Copy the planner's parameters in (done by :meth:`step` after a ``set_params``)."""
@@ -303,6 +308,14 @@ class PlannerBuffers:
 
     def diagnostics_dict(self) -> dict[str, float]:
         return dict(zip(self.planner.diagnostic_names, self.diagnostics.tolist()))
+
+
+for _kind in KINDS:
+    _view = _View(f"_{_kind.port}", f"(slots, {_kind.stride}) rows of {', '.join(_kind.fields)}; the first "
+                                    f"{_kind.count} are used (no rows where the planner has no {_kind.port} slots)")
+    _view.__set_name__(PlannerBuffers, _kind.port)
+    setattr(PlannerBuffers, _kind.port, _view)
+    setattr(PlannerBuffers, _kind.count, _Count(_kind.port))
 
 
 def _as_path(path_or_build: Any) -> Path:
@@ -345,6 +358,13 @@ class Planner:
         self.velocity_limits: np.ndarray = np.array([np.inf if v["limit"] is None else v["limit"]
                                                      for v in m["velocities"]])
         self.velocity_limits.flags.writeable = False
+        #: the world kinds compiled into the planner, in layout order (:mod:`fabgen.world`)
+        self.kinds: tuple[WorldKind, ...] = tuple(by_port(f["port"]) for f in m["world"])
+        self._kind_index = {k.port: i for i, k in enumerate(self.kinds)}
+        self._extra_kinds = tuple((i, k.port) for i, k in enumerate(self.kinds) if k.port != "obstacles")
+        self._absent_ports = tuple(k.port for k in KINDS if k.port not in self._kind_index)
+        #: slots by port of every compiled kind (:meth:`slots` for any kind)
+        self.world_slots: dict[str, int] = {k.port: lay[k.spec_field] for k in self.kinds}
         self.max_obstacles: int = lay["max_obstacles"]
         self.max_planes: int = lay["max_planes"]
         self.max_boxes: int = lay["max_boxes"]
@@ -373,6 +393,10 @@ class Planner:
         self._params = _param_vector(params, table=self.table)
         self._params_version = 0
         self._local = threading.local()
+
+    def slots(self, port: str) -> int:
+        """Compiled slots of a world kind by its port (0 for a kind the planner does not have)."""
+        return self.world_slots.get(by_port(port).port, 0)
 
     # ---- loading -------------------------------------------------------------------------------------
     def _rebuild_hint(self) -> str:
@@ -528,43 +552,43 @@ class Planner:
 
     def _rows(self, x: Any, port: str, stride: int, slots: int) -> np.ndarray:
         """The slow path of world arguments: ``(k, stride)`` rows from rows, a flat array of ``stride * k``
-        values (planes and boxes) or lists; obstacles as ``(k, 10)`` rows or ``(k, 4)`` rows at rest (zero
-        velocity and acceleration), never flat (ambiguous between the two). Raises ValueError naming the
-        argument, its shape and the fix."""
+        values or lists; a kind with rows at rest (obstacles (k, 4), capsules (k, 7)) takes those too (zero
+        motion), never flat (ambiguous between the two). Raises ValueError naming the argument, its shape and
+        the fix."""
         a = _real_array(x, port)
-        static = port == "obstacles"
-        if a.ndim == 2 and (a.shape[1] == stride or static and a.shape[1] == OBSTACLE_STATIC_STRIDE):
+        kind = by_port(port)
+        static = kind.static_stride
+        if a.ndim == 2 and (a.shape[1] == stride or static and a.shape[1] == static):
             rows = a
         elif static and a.ndim == 1 and a.size:
-            # a flat array would be ambiguous: a slot held 4 values (x, y, z, r) before it held 10
-            raise ValueError(f"obstacles has shape {a.shape}: a flat obstacle array is ambiguous (4 values per "
-                             f"obstacle at rest, or {stride} with velocity and acceleration); pass rows, "
-                             f"(k, {stride}) or (k, {OBSTACLE_STATIC_STRIDE}), e.g. obstacles.reshape(-1, "
-                             f"{OBSTACLE_STATIC_STRIDE})")
+            # a flat array would be ambiguous: a slot holds the values at rest or the values with motion
+            raise ValueError(f"{port} has shape {a.shape}: a flat {kind.slot} array is ambiguous ({static} values per "
+                             f"slot at rest, or {stride} with velocity and acceleration); pass rows, "
+                             f"(k, {stride}) or (k, {static}), e.g. {port}.reshape(-1, {static})")
         elif a.ndim == 1 and a.shape[0] % stride == 0:
             rows = a.reshape(-1, stride)
         else:
-            rest = f" (or (k, {OBSTACLE_STATIC_STRIDE}) rows of obstacles at rest)" if static else ""
+            rest = f" (or (k, {static}) rows of {port} at rest)" if static else ""
             raise ValueError(f"{port} has shape {a.shape}; pass (k, {stride}) rows{rest} with k <= {slots}, or a "
                              f"flat array of {stride}*k values")
         if rows.shape[0] > slots:
             raise ValueError(f"{rows.shape[0]} {port} given but planner {self.name} has {slots} {port} slots; drop "
-                             f"the farthest ones or rebuild with a larger max_{port} in the spec")
+                             f"the farthest ones or rebuild with a larger {kind.spec_field} in the spec")
         if rows.shape[1] != stride:
             rows = np.hstack([rows, np.zeros((rows.shape[0], stride - rows.shape[1]))])
         return rows
 
     def _put_world(self, buf: PlannerBuffers, family: int, x: Any) -> int:
-        """Write the rows of world family ``family`` (an index of WORLD_FAMILIES) into ``buf``: its count. The
-        fast path takes float64 ndarrays of the family's row shape (``_call`` takes (k, 4) obstacles at rest
-        itself)."""
+        """Write the rows of the planner's world kind ``family`` (an index of :attr:`kinds`) into ``buf``: its
+        count. The fast path takes float64 ndarrays of the kind's row shape (``_call`` takes (k, 4) obstacles
+        at rest itself)."""
         if x is None:
             return 0
         views = buf._rows[family]
         rows = views.get(x.shape) if x.__class__ is _ND and x.dtype is _F64 else None
         if rows is None:
-            port, attr, stride, _ = WORLD_FAMILIES[family]
-            x = self._rows(x, port, stride, getattr(self, attr))
+            kind = self.kinds[family]
+            x = self._rows(x, kind.port, kind.stride, self.world_slots[kind.port])
             rows = views[x.shape]
         view, k = rows
         if k:
@@ -573,10 +597,24 @@ class Planner:
                 buf._moving_rows = k
         return k
 
-    def _put_extras(self, buf: PlannerBuffers, goal_velocity: Any, goal_acceleration: Any, planes: Any,
-                    boxes: Any) -> None:
-        """The goal motion, planes and boxes into ``buf`` (None: zero motion, no plane, no box), and
-        ``buf._extras``: whether any of them is set, so that the next call without them clears them once."""
+    def _world_arguments(self, world: dict[str, Any]) -> dict[str, Any]:
+        """The world kinds' keyword arguments of a call (``planes=``, ``boxes=``, ``capsules=``, ...) checked:
+        TypeError for a name that is no kind, ValueError for rows of a kind the planner has no slots for."""
+        for port, x in world.items():
+            if port not in self._kind_index:
+                if port == "obstacles" or port not in {k.port for k in KINDS}:
+                    others = ", ".join(k.port for k in KINDS if k.port != "obstacles")
+                    raise TypeError(f"unexpected argument {port}=; the world kinds' arguments are {others}")
+                if x is not None and np.size(x):
+                    raise ValueError(f"{port} given but planner {self.name} has no {port} slots; rebuild it with "
+                                     f"{by_port(port).spec_field} in the spec")
+        return world
+
+    def _put_extras(self, buf: PlannerBuffers, goal_velocity: Any, goal_acceleration: Any,
+                    world: Mapping[str, Any] | None) -> None:
+        """The goal motion and the world kinds other than obstacles (``world`` by port) into ``buf`` (None: zero
+        motion, no rows), and ``buf._extras``: whether any of them is set, so that the next call without them
+        clears them once."""
         shape = self._shape_motion
         if goal_velocity is None:
             buf._goal_velocity[...] = 0.0
@@ -592,18 +630,20 @@ class Planner:
         else:
             buf._goal_acceleration[...] = self._bad_shape(goal_acceleration, "goal_acceleration",
                                                           self.goal_motion_size)
-        k = 0 if planes is None else self._put_world(buf, 1, planes)
-        if k != buf._n_planes:
-            buf._n_planes = buf._counts[1] = k
-        k = 0 if boxes is None else self._put_world(buf, 2, boxes)
-        if k != buf._n_boxes:
-            buf._n_boxes = buf._counts[2] = k
-        buf._extras = not (goal_velocity is None and goal_acceleration is None and planes is None and boxes is None)
+        counts = buf._counts
+        for i, port in self._extra_kinds:
+            x = None if world is None else world.get(port)
+            k = 0 if x is None else self._put_world(buf, i, x)
+            if k != counts[i]:
+                counts[i] = k
+        buf._extras = not (goal_velocity is None and goal_acceleration is None and
+                           (world is None or all(x is None for x in world.values())))
 
-    def _call(self, q, qdot, goal, obstacles, params, goal_velocity=None, goal_acceleration=None, planes=None,
-              boxes=None) -> tuple[int, PlannerBuffers]:
+    def _call(self, q, qdot, goal, obstacles, params, goal_velocity=None, goal_acceleration=None,
+              world: Mapping[str, Any] | None = None) -> tuple[int, PlannerBuffers]:
         """Copy one step's arguments into this thread's buffers (shapes and dtypes checked) and run the C
-        planner on them: ``(status, buffers)``. The hot path of every single-step call."""
+        planner on them: ``(status, buffers)``. ``world``: the rows of the other world kinds by port (already
+        checked, :meth:`_world_arguments`). The hot path of every single-step call."""
         try:
             buf = self._local.buffers
         except AttributeError:
@@ -634,10 +674,10 @@ class Planner:
         # the counts are in range by construction: set the slots, not the checking properties
         if k != buf._n_obstacles:
             buf._n_obstacles = buf._counts[0] = k
-        if goal_velocity is not None or goal_acceleration is not None or planes is not None or boxes is not None:
-            self._put_extras(buf, goal_velocity, goal_acceleration, planes, boxes)
+        if goal_velocity is not None or goal_acceleration is not None or world:
+            self._put_extras(buf, goal_velocity, goal_acceleration, world)
         elif buf._extras:
-            self._put_extras(buf, None, None, None, None)
+            self._put_extras(buf, None, None, None)
         if params is None:
             if buf._params_version != self._params_version:
                 buf.sync_params()
@@ -670,8 +710,9 @@ class Planner:
     def _detail(self, status: int, buf: PlannerBuffers) -> str:
         if status == Status.NONFINITE_INPUT:
             parts = {"q": buf.q, "qdot": buf.qdot, "goal": buf.goal, "goal_velocity": buf.goal_velocity,
-                     "goal_acceleration": buf.goal_acceleration, "obstacles": buf.obstacles[:buf.n_obstacles],
-                     "planes": buf.planes[:buf.n_planes], "boxes": buf.boxes[:buf.n_boxes], "params": buf.params}
+                     "goal_acceleration": buf.goal_acceleration,
+                     **{k.port: getattr(buf, k.port)[:buf._counts[i]] for i, k in enumerate(self.kinds)},
+                     "params": buf.params}
             bad = [f"{k} at {np.argwhere(~np.isfinite(v)).tolist()}" for k, v in parts.items()
                    if not np.all(np.isfinite(v))]
             return "non-finite values in " + ", ".join(bad)
@@ -681,7 +722,7 @@ class Planner:
 
     # ---- calls ---------------------------------------------------------------------------------------
     def try_compute(self, q, qdot, goal, obstacles=None, params=None, *, goal_velocity=None, goal_acceleration=None,
-                    planes=None, boxes=None, out: np.ndarray | None = None) -> tuple[int, np.ndarray]:
+                    out: np.ndarray | None = None, **world: Any) -> tuple[int, np.ndarray]:
         """One step without raising on a planner status: ``(status, qddot)``; the arguments of :meth:`compute`.
 
         ``qddot`` is filled for status 0 and for :attr:`Status.CONTACT`, zero otherwise. ``out`` (a contiguous
@@ -690,14 +731,15 @@ class Planner:
         """
         if out is not None:
             out = self._out(out)
-        status, buf = self._call(q, qdot, goal, obstacles, params, goal_velocity, goal_acceleration, planes, boxes)
+        status, buf = self._call(q, qdot, goal, obstacles, params, goal_velocity, goal_acceleration,
+                                 self._world_arguments(world) if world else None)
         if out is None:
             return status, buf._qddot.copy()
         out[...] = buf._qddot
         return status, out
 
     def compute(self, q, qdot, goal, obstacles=None, params=None, *, goal_velocity=None, goal_acceleration=None,
-                planes=None, boxes=None, out: np.ndarray | None = None) -> np.ndarray:
+                out: np.ndarray | None = None, **world: Any) -> np.ndarray:
         """Joint accelerations for the state (q, qdot), the goal and the world.
 
         Args:
@@ -708,17 +750,21 @@ class Planner:
             params: a vector, a dict by name applied over the planner's params, or the path of a parameter file
                 (read on every call: use :meth:`set_params` in a loop), for this call only [the planner's].
             goal_velocity, goal_acceleration: (3,) of the goal position; None is zero (a goal at rest).
-            planes: (k, 4) rows of nx, ny, nz, d (free side n . p >= d), k <= max_planes; None: no plane.
-            boxes: (k, 7) rows of centre x, y, z, half extents hx, hy, hz, yaw, k <= max_boxes; None: no box.
             out: as in :meth:`try_compute`.
+            world: the rows of the other world kinds by port (:mod:`fabgen.world`), None or absent: none, e.g.
+                ``planes``: (k, 4) rows of nx, ny, nz, d (free side n . p >= d), k <= max_planes;
+                ``boxes``: (k, 7) rows of centre x, y, z, half extents hx, hy, hz, yaw, k <= max_boxes;
+                ``capsules``: (k, 13) rows of end points, radius, velocity, acceleration or (k, 7) at rest.
 
         Raises:
             PlannerError: on any negative status (contact included; see :meth:`try_compute`).
-            ValueError, TypeError: bad shapes or dtypes (booleans, complex numbers and objects are refused).
+            ValueError, TypeError: bad shapes or dtypes (booleans, complex numbers and objects are refused), an
+                argument that is no world kind, rows of a kind the planner has no slots for.
         """
         if out is not None:
             out = self._out(out)
-        status, buf = self._call(q, qdot, goal, obstacles, params, goal_velocity, goal_acceleration, planes, boxes)
+        status, buf = self._call(q, qdot, goal, obstacles, params, goal_velocity, goal_acceleration,
+                                 self._world_arguments(world) if world else None)
         if status:
             raise PlannerError(status, self.status_string(status), self._detail(status, buf))
         if out is None:
@@ -729,39 +775,46 @@ class Planner:
     __call__ = compute
 
     def compute_ex(self, q, qdot, goal, obstacles=None, params=None, *, goal_velocity=None, goal_acceleration=None,
-                   planes=None, boxes=None) -> StepResult:
+                   **world: Any) -> StepResult:
         """One step with its diagnostics (contact, min_distance, alpha_ex, alpha_le, beta); the arguments of
         :meth:`compute`; never raises on a planner status (check ``.status``)."""
-        status, buf = self._call(q, qdot, goal, obstacles, params, goal_velocity, goal_acceleration, planes, boxes)
+        status, buf = self._call(q, qdot, goal, obstacles, params, goal_velocity, goal_acceleration,
+                                 self._world_arguments(world) if world else None)
         return StepResult(status, buf.qddot.copy(), buf.diagnostics_dict())
 
     def step_world(self, q, qdot, goal, world: WorldInputs, params=None,
                    out: np.ndarray | None = None) -> tuple[int, np.ndarray]:
         """One step on a :class:`fabgen.layout.WorldInputs` (the simulator's call): ``(status, qddot)`` as
-        :meth:`try_compute` with the world's goal motion, obstacles, planes and boxes; never raises on a
-        planner status. ``params`` and ``out`` as in :meth:`compute`."""
+        :meth:`try_compute` with the world's goal motion and the rows of every world kind; never raises on a
+        planner status (ValueError for rows of a kind the planner has no slots for). ``params`` and ``out`` as
+        in :meth:`compute`."""
         if not isinstance(world, WorldInputs):
             raise TypeError(f"world is {type(world).__name__}; pass a fabgen.layout.WorldInputs (rows per world "
                             "family and the goal motion)")
         if out is not None:
             out = self._out(out)
-        status, buf = self._call(q, qdot, goal, world.obstacles, params, world.goal_velocity,
-                                 world.goal_acceleration, world.planes, world.boxes)
+        rows = world._rows
+        for port in self._absent_ports:
+            if len(rows[port]):
+                self._world_arguments({port: rows[port]})
+        status, buf = self._call(q, qdot, goal, rows["obstacles"], params, world.goal_velocity,
+                                 world.goal_acceleration, rows)
         if out is None:
             return status, buf._qddot.copy()
         out[...] = buf._qddot
         return status, out
 
     def compute_batch(self, q, qdot, goal, obstacles=None, params=None, *, goal_velocity=None,
-                      goal_acceleration=None, planes=None, boxes=None) -> BatchResult:
+                      goal_acceleration=None, **world: Any) -> BatchResult:
         """Many steps in one C call.
 
         Args:
             q, qdot: (n, dof).
             goal: (goal_size,) shared or (n, goal_size).
-            obstacles, planes, boxes: None, rows shared by all states (the forms of :meth:`compute`), or
-                (n, k, stride) per state (obstacles also (n, k, 4) at rest); every state uses k slots (pad a state
-                that has fewer with disabled rows: radius 0, a zero normal, a zero half extent).
+            obstacles and the other world kinds by port (``planes``, ``boxes``, ...): None, rows shared by all
+                states (the forms of :meth:`compute`), or (n, k, stride) per state (obstacles also (n, k, 4) at
+                rest); every state uses k slots (pad a state that has fewer with disabled rows: radius 0, a zero
+                normal, a zero half extent).
             goal_velocity, goal_acceleration: None (zero), (3,) shared or (n, 3) per state.
             params: None (the planner's), a dict, a vector (n_params,) or a parameter file shared, or
                 (n, n_params) per state.
@@ -780,9 +833,11 @@ class Planner:
         for name, x in (("goal_velocity", goal_velocity), ("goal_acceleration", goal_acceleration)):
             ports[name] = (None, 0) if x is None else self._per_state(x, name, n, self.goal_motion_size)
         counts = []
-        for (port, attr, stride, _), x in zip(WORLD_FAMILIES, (obstacles, planes, boxes)):
-            arr, k, st = self._batch_rows(x, port, stride, getattr(self, attr), n)
-            ports[port] = (arr, st)
+        world = self._world_arguments(world)
+        for kind in self.kinds:
+            x = obstacles if kind.port == "obstacles" else world.get(kind.port)
+            arr, k, st = self._batch_rows(x, kind.port, kind.stride, self.world_slots[kind.port], n)
+            ports[kind.port] = (arr, st)
             counts.append(k)
         if params is None:
             ports["params"] = (self._params.copy(), 0)
@@ -812,17 +867,18 @@ class Planner:
         if x is None:
             return None, 0, 0
         a = _real_array(x, port)
-        static = port == "obstacles" and a.shape[-1:] == (OBSTACLE_STATIC_STRIDE,)
+        kind = by_port(port)
+        static = kind.static_stride is not None and a.shape[-1:] == (kind.static_stride,)
         if a.ndim == 3 and a.shape[0] == n and (a.shape[2] == stride or static):
             k = a.shape[1]
             if k > slots:
                 raise ValueError(f"{k} {port} per state but planner {self.name} has {slots} {port} slots; rebuild "
-                                 f"with a larger max_{port} in the spec")
+                                 f"with a larger {kind.spec_field} in the spec")
             if static:
-                a = np.concatenate([a, np.zeros((n, k, stride - OBSTACLE_STATIC_STRIDE))], axis=2)
+                a = np.concatenate([a, np.zeros((n, k, stride - kind.static_stride))], axis=2)
             return np.ascontiguousarray(a, dtype=float), k, k * stride
         if a.ndim == 3:
-            widths = f"{stride} (or {OBSTACLE_STATIC_STRIDE})" if port == "obstacles" else str(stride)
+            widths = f"{stride} (or {kind.static_stride})" if kind.static_stride else str(stride)
             raise ValueError(f"{port} has shape {a.shape}; pass (k, {widths}) rows shared by all states or "
                              f"({n}, k, {widths}) per state, k <= {slots}")
         rows = np.ascontiguousarray(self._rows(a, port, stride, slots), dtype=float)
@@ -901,8 +957,8 @@ class Planner:
         return goal
 
     def __repr__(self) -> str:
-        return (f"Planner({str(self.path)!r}: {self.name}, dof={self.dof}, max_obstacles={self.max_obstacles}, "
-                f"max_planes={self.max_planes}, max_boxes={self.max_boxes}, goal_size={self.goal_size})")
+        slots = ", ".join(f"{k.spec_field}={self.world_slots[k.port]}" for k in self.kinds)
+        return f"Planner({str(self.path)!r}: {self.name}, dof={self.dof}, {slots}, goal_size={self.goal_size})"
 
 
 __all__ = ["Planner", "PlannerError", "PlannerLoadError", "Status", "StepResult", "BatchResult", "VelocityCommand"]

@@ -18,6 +18,7 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
                                  # every slot has position, radius, velocity and acceleration (layout.py)
     max_planes: 1                # half-space slots (a table top, a wall), 0 .. MAX_PLANES (100) [0]
     max_boxes: 4                 # box slots (centre, half extents, yaw; shelves), 0 .. MAX_BOXES (100) [0]
+    max_capsules: 2              # slots of any other world kind (fabgen.world: capsules, ...) by its field [0]
     max_acceleration: 10000      # cap of every |qddot_i| [rad/s^2 or m/s^2]; larger outputs are scaled down,
                                  # direction kept (see the header's output bound) [1e4]
     goal:
@@ -75,14 +76,17 @@ from . import validation
 from .bases import (BASE_KINDS, BaseError, BaseSpec, PlanarLimits, available_bases, load_base, parse_limits,
                     parse_mount, parse_reference_offset)
 from .robot import Robot, RobotError, load_robot, resolve_urdf
+from .world import KINDS, by_port
 
 LEAF_FAMILIES = ("joint_limits", "obstacles", "self_collision")
 SPECS_DIR = Path(__file__).parent / "specs"
 #: the most obstacle slots a planner may have (see the module docstring)
-MAX_OBSTACLES = 1000
-#: the most plane and box slots a planner may have
-MAX_PLANES = 100
-MAX_BOXES = 100
+MAX_OBSTACLES = by_port("obstacles").limit
+#: the most plane and box slots a planner may have (every kind's limit: fabgen.world)
+MAX_PLANES = by_port("planes").limit
+MAX_BOXES = by_port("boxes").limit
+#: the world kinds whose slot count is not a field of its own of PlannerSpec (PlannerSpec.world_slots)
+_OTHER_KINDS = tuple(k for k in KINDS if not k.always_compiled)
 #: default cap of the planner's joint accelerations [rad/s^2 or m/s^2], far above what the fabric asks for away
 #: from contact (on random Panda states: median 15 with the manual parameters, 170 with random Table 1 sets);
 #: reached by the barriers near their distance floor
@@ -97,7 +101,8 @@ def check_max_obstacles(value: Any, path: str = "max_obstacles", limit: int = MA
     """``value`` as a number of slots of a world family, an integer in ``[0, limit]``."""
     n = validation.integer(value, path, error=SpecError)
     if n > limit:
-        kind = {"max_planes": "plane", "max_boxes": "box"}.get(path.rsplit(".", 1)[-1], "obstacle")
+        field_name = path.rsplit(".", 1)[-1]
+        kind = next((k.slot for k in KINDS if k.spec_field == field_name), "obstacle")
         raise SpecError(f"{path}: must be at most {limit} {kind} slots, got {n}; larger worlds are not "
                         "built or measured by this fabgen")
     return n
@@ -182,12 +187,33 @@ class PlannerSpec:
     base: BaseSpec | None = None
     setup: SetupSpec | None = None
     source: Path | None = None
+    #: slots of the world kinds without a field of their own, by the kind's spec field (``max_capsules``);
+    #: only kinds with slots
+    world_slots: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         # also checks the copies that override the number of slots (dataclasses.replace)
         check_max_obstacles(self.max_obstacles)
         check_max_obstacles(self.max_planes, "max_planes", MAX_PLANES)
         check_max_obstacles(self.max_boxes, "max_boxes", MAX_BOXES)
+        fields = {k.spec_field: k for k in _OTHER_KINDS}
+        for key, n in self.world_slots.items():
+            if key not in fields:
+                raise SpecError(f"{key}: no world kind has this field; the other kinds' are "
+                                f"{', '.join(fields) or 'none'}")
+            check_max_obstacles(n, key, fields[key].limit)
+
+    def slots(self, port: str) -> int:
+        """Slots of a world kind by its port (``obstacles``, ``planes``, ``capsules``, ...)."""
+        kind = by_port(port)
+        if kind.always_compiled:
+            return getattr(self, kind.spec_field)
+        return self.world_slots.get(kind.spec_field, 0)
+
+    def slot_counts(self) -> dict[str, int]:
+        """Slots by port of every world kind; all 0 when the obstacle leaves are off."""
+        on = self.leaves["obstacles"]
+        return {k.port: self.slots(k.port) if on else 0 for k in KINDS}
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -198,6 +224,7 @@ class PlannerSpec:
             d.pop("setup")
         else:
             d["setup"] = self.setup.to_dict()
+        d.update(d.pop("world_slots"))   # as in the file; none: the dict (and hash) of a spec before them
         d["self_collision_pairs"] = [list(p) for p in self.self_collision_pairs]
         return d
 
@@ -339,7 +366,8 @@ def _link(name: Any, path: str, links: list[str]) -> str:
 def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "planner") -> PlannerSpec:
     """Validate a spec given as plain data (as loaded from YAML)."""
     top = {"name", "robot", "joints", "locked", "collision_spheres", "self_collision_pairs", "max_obstacles",
-           "goal", "leaves", "formulas", "max_acceleration", "max_planes", "max_boxes", "base", "setup"}
+           "goal", "leaves", "formulas", "max_acceleration", "max_planes", "max_boxes", "base", "setup",
+           *(k.spec_field for k in _OTHER_KINDS)}
     d = _keys(data, "spec", top, {"robot", "goal"})
     name = d.get("name", default_name)
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
@@ -421,6 +449,8 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
     max_obst = check_max_obstacles(d.get("max_obstacles", 10))
     max_planes = check_max_obstacles(d.get("max_planes", 0), "max_planes", MAX_PLANES)
     max_boxes = check_max_obstacles(d.get("max_boxes", 0), "max_boxes", MAX_BOXES)
+    world_slots = {k.spec_field: check_max_obstacles(d[k.spec_field], k.spec_field, k.limit)
+                   for k in _OTHER_KINDS if d.get(k.spec_field)}
 
     g = _keys(d["goal"], "goal", {"link", "orientation"}, {"link"})
     _link(g["link"], "goal.link", links)
@@ -440,7 +470,8 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
         if not isinstance(v, bool):
             raise _fail(f"leaves.{k}", f"expected true or false, got {v!r}")
         leaves[k] = v
-    if leaves["obstacles"] and max_obst + max_planes + max_boxes > 0 and not any(s.obstacles for s in spheres):
+    if leaves["obstacles"] and max_obst + max_planes + max_boxes + sum(world_slots.values()) > 0 and \
+            not any(s.obstacles for s in spheres):
         raise _fail("collision_spheres", "obstacle avoidance is on but no sphere has obstacles: true")
 
     formulas = {}
@@ -457,7 +488,7 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
     spec = PlannerSpec(name=name, robot=robot, joints=joints, locked=locked, collision_spheres=spheres,
                        self_collision_pairs=pairs, max_obstacles=max_obst, goal=GoalSpec(g["link"], orient),
                        leaves=leaves, formulas=formulas, max_acceleration=max_acc, max_planes=max_planes,
-                       max_boxes=max_boxes, base=base, source=source,
+                       max_boxes=max_boxes, base=base, source=source, world_slots=world_slots,
                        setup=None if d.get("setup") is None else parse_setup(
                            d["setup"], None if joints is None else len(joints) + (3 if base is not None else 0)))
     return spec

@@ -16,7 +16,7 @@ import numpy as np
 
 from fabgen.codegen import BuildResult, build_planner
 from fabgen.fabric import build_tree
-from fabgen.layout import GOAL_MOTION_SIZE, WORLD_FAMILIES
+from fabgen.layout import GOAL_MOTION_SIZE
 from fabgen.params import PARAMETERS
 from fabgen.spec import load_spec
 
@@ -89,9 +89,10 @@ def random_states(manifest: dict, n: int, seed: int, world: bool = True) -> dict
         goal[:, 3:] = axis / np.linalg.norm(axis, axis=1, keepdims=True)
     out = {"q": rng.uniform(lo, hi, (n, dof)), "qdot": rng.normal(0.0, 0.5, (n, dof)), "goal": goal,
            "goal_velocity": np.zeros((n, GOAL_MOTION_SIZE)), "goal_acceleration": np.zeros((n, GOAL_MOTION_SIZE))}
-    for port, attr, _, unused in WORLD_FAMILIES:
-        m = lay[attr] if world or port == "obstacles" else 0
-        out[port] = _disabled(n, lay[attr], unused)
+    for fam in manifest["world"]:
+        port, slots = fam["port"], fam["slots"]
+        m = slots if world or port == "obstacles" else 0
+        out[port] = _disabled(n, slots, tuple(fam["unused"]))
         out[f"n_{port}"] = rng.integers(0, m + 1, n)
     for i in range(n):
         k = out["n_obstacles"][i]
@@ -107,6 +108,13 @@ def random_states(manifest: dict, n: int, seed: int, world: bool = True) -> dict
         out["boxes"][i, :k, :3] = rng.uniform([-0.8, -0.8, 0.0], [0.8, 0.8, 1.0], (k, 3))
         out["boxes"][i, :k, 3:6] = rng.uniform(0.02, 0.15, (k, 3))
         out["boxes"][i, :k, 6] = rng.uniform(-np.pi, np.pi, k)
+        if "capsules" in out:   # end points in the workspace up to 0.5 m apart, moving as the spheres
+            k = out["n_capsules"][i]
+            a = rng.uniform([-0.8, -0.8, 0.0], [0.8, 0.8, 1.2], (k, 3))
+            out["capsules"][i, :k, :6] = np.c_[a, a + rng.uniform(-0.5, 0.5, (k, 3))]
+            out["capsules"][i, :k, 6] = rng.uniform(0.03, 0.15, k)
+            out["capsules"][i, :k, 7:] = (np.c_[rng.normal(0.0, 0.3, (k, 3)), rng.normal(0.0, 1.0, (k, 3))] if world
+                                          else 0.0)
     if world:
         out["goal_velocity"] = rng.normal(0.0, 0.2, (n, GOAL_MOTION_SIZE))
         out["goal_acceleration"] = rng.normal(0.0, 0.5, (n, GOAL_MOTION_SIZE))
@@ -114,7 +122,7 @@ def random_states(manifest: dict, n: int, seed: int, world: bool = True) -> dict
     return out
 
 
-#: the inputs of the tree Function that random_states holds, in layout order
+#: the inputs of the tree Function of a planner without optional world kinds, in layout order
 INPUTS = ("q", "qdot", "goal", "goal_velocity", "goal_acceleration", "obstacles", "planes", "boxes", "params")
 
 
@@ -122,7 +130,7 @@ def evaluate_tree(tree, states: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The CasADi Function of the tree on every state (every slot passed): {output: (n, size)}."""
     n = states["q"].shape[0]
     f = tree.function.map(n)
-    args = [np.asarray(states[name]).reshape(n, -1).T for name in INPUTS]
+    args = [np.asarray(states[p.name]).reshape(n, -1).T for p in tree.layout.inputs]
     outs = f(*args)
     names = [tree.function.name_out(i) for i in range(tree.function.n_out())]
     return {name: np.array(o).T for name, o in zip(names, outs)}

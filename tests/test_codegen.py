@@ -22,6 +22,7 @@ from fabgen.layout import WORLD_FAMILIES, planner_layout
 from fabgen.params import N_PARAMS, PARAMETERS, table_rows
 from fabgen.runtime import Planner, Status
 from fabgen.spec import SpecError, load_spec, parse_spec
+from fabgen.world import by_port
 
 
 @pytest.fixture(scope="session")
@@ -252,7 +253,8 @@ def test_manifest_describes_the_build(panda):
                                                             58 + n_obst]
     assert m["manifest_version"] == 4
     assert m["world"] == [{"port": port, "count": f"n_{port}", "slot": slot, "slots_key": attr,
-                           "slots": m["layout"][attr], "stride": stride, "unused": list(unused),
+                           "slots": m["layout"][attr], "stride": stride, "fields": list(by_port(port).fields),
+                           "unused": list(unused),
                            "doc": next(p["doc"] for p in m["layout"]["inputs"] if p["name"] == port)}
                           for (port, attr, stride, unused), slot in zip(WORLD_FAMILIES, ("obstacle", "plane", "box"))]
     assert m["parameters"] == table_rows()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import fabgen.sim.scenarios as S
-from fabgen.sim.feasibility import (AXIS_TOLERANCE, MARGIN, POSITION_TOLERANCE, World, box_signed_distance,
+from fabgen.sim.feasibility import (AXIS_TOLERANCE, MARGIN, POSITION_TOLERANCE, World,
                                     goal_pose_problem, pose_violation)
 from fabgen.spec import load_robot_for, load_spec
 
@@ -59,23 +59,6 @@ def test_a_goal_inside_an_obstacle_is_refused(panda):
     assert not result.feasible and result.violation > 0.05
     # what it names is violated at the pose it returns, by the amount it says
     assert pose_violation(robot, spec, result.q, goal, (1.0, 0.0, 0.0), world) == (result.violation, result.what)
-
-
-def test_box_signed_distance_against_the_nearest_point():
-    rng = np.random.default_rng(0)
-    box = np.array([0.3, -0.2, 0.5, 0.1, 0.2, 0.05, 0.7])
-    c, s = np.cos(box[6]), np.sin(box[6])
-    R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-    import casadi as ca
-    p_sym = ca.SX.sym("p", 3)
-    f = ca.Function("sd", [p_sym], [box_signed_distance(p_sym, ca.DM(box), xp=ca)])
-    for p in rng.uniform(-0.5, 1.0, size=(200, 3)):
-        local = R.T @ (p - box[:3])
-        nearest = np.clip(local, -box[3:6], box[3:6])
-        inside = np.all(np.abs(local) <= box[3:6])
-        want = -np.min(box[3:6] - np.abs(local)) if inside else np.linalg.norm(local - nearest)
-        assert box_signed_distance(p, box) == pytest.approx(want, abs=2e-6)
-        assert float(f(p)) == pytest.approx(want, abs=2e-6)
 
 
 def test_every_table_scenario_is_feasible_and_its_draws_are_counted(panda):

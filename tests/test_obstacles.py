@@ -29,14 +29,25 @@ import _build
 from fabgen.codegen import build_planner
 from fabgen.fabric import build_tree
 from fabgen.fabric.context import TaskPoint, TreeContext, World
-from fabgen.fabric.leaves.box import box_distance_function
-from fabgen.fabric.leaves.distance import GATE_OUTPUTS, LEAF_OUTPUTS, NO_DISTANCE, sphere_distance_function
-from fabgen.fabric.leaves.obstacles import KINDS, SUM_FIELDS, SUM_SIZE, ObstacleLeaves, sum_offsets
-from fabgen.fabric.leaves.plane import plane_distance_function
-from fabgen.geometry import box_distance, plane_distance, sphere_distance
+from fabgen.fabric.leaves.distance import (GATE_OUTPUTS, LEAF_OUTPUTS, NO_DISTANCE, kind_leaf_function,
+                                            sphere_distance_function)
+from fabgen.fabric.leaves.obstacles import SUM_FIELDS, SUM_SIZE, ObstacleLeaves, sum_offsets
+from fabgen.world import by_port, compiled_kinds
 from fabgen.layout import BOX_STRIDE, OBSTACLE_STRIDE, PLANE_STRIDE
 from fabgen.runtime import Planner, Status
 from fabgen.spec import LeafFormulas, load_spec
+
+sphere_distance, plane_distance, box_distance = (by_port(p).distance for p in ("obstacles", "planes", "boxes"))
+#: the world kinds of a planner without optional kinds: (port, leaf function factory)
+KINDS = [(k.port, lambda fam, gate=False, k=k: kind_leaf_function(fam, k, gate)) for k in compiled_kinds({})]
+
+
+def plane_distance_function(fam, gate=False):
+    return kind_leaf_function(fam, by_port("planes"), gate)
+
+
+def box_distance_function(fam, gate=False):
+    return kind_leaf_function(fam, by_port("boxes"), gate)
 
 #: an obstacle energy that obeys the rules of fabrics (non-negative, 2-homogeneous in xdot, convex) but has no
 #: switch: a receding leaf keeps its metric, so no gate may skip it
@@ -224,7 +235,8 @@ def test_gate_says_approach_0_only_where_the_leaf_is_exactly_zero(kind):
 def test_vanishes_receding_decides_the_gates():
     """The default obstacle energy (the switch) vanishes when receding, so every world kind gets a gate; an
     energy without the switch does not (a receding leaf keeps its metric), so no kind gets one."""
-    world = World(ca.SX.sym("o", OBSTACLE_STRIDE, 2), ca.SX.sym("pl", PLANE_STRIDE, 1), ca.SX.sym("b", BOX_STRIDE, 3))
+    world = World(list(zip(compiled_kinds({}), (ca.SX.sym("o", OBSTACLE_STRIDE, 2), ca.SX.sym("pl", PLANE_STRIDE, 1),
+                                                 ca.SX.sym("b", BOX_STRIDE, 3)))))
     default = ObstacleLeaves()
     assert default.vanishes_receding is True
     assert ObstacleLeaves(LeafFormulas(geometry=None, energy=None)).vanishes_receding is True
@@ -243,7 +255,8 @@ def test_vanishes_receding_decides_the_gates():
         np.random.default_rng(0), 1)[0])
     assert float(out[0][0, 0]) > 0.0 and float(out[3]) > 0.0
     # a kind without slots gets no function at all
-    empty = World(ca.SX(OBSTACLE_STRIDE, 0), ca.SX.sym("pl", PLANE_STRIDE, 1), ca.SX(BOX_STRIDE, 0))
+    empty = World(list(zip(compiled_kinds({}), (ca.SX(OBSTACLE_STRIDE, 0), ca.SX.sym("pl", PLANE_STRIDE, 1),
+                                                 ca.SX(BOX_STRIDE, 0)))))
     assert [k for k, _, _ in default.slot_functions(empty)] == ["planes"]
 
 
@@ -283,7 +296,7 @@ def test_sphere_sums_equal_a_loop_over_the_slots(panda_tree):
     # sphere_sums on symbols of the world, the sphere points and the parameters
     sym = {kind: ca.SX.sym(kind, stride, rows[kind].shape[0])
            for kind, stride in (("obstacles", OBSTACLE_STRIDE), ("planes", PLANE_STRIDE), ("boxes", BOX_STRIDE))}
-    world = World(sym["obstacles"], sym["planes"], sym["boxes"])
+    world = World([(k, sym[k.port]) for k in compiled_kinds({})])
     P = ca.SX.sym("P", 6, len(spec.collision_spheres))
     dof = tree.robot.dof
     pts = [TaskPoint(P[:3, k], P[3:6, k], ca.SX.zeros(3, dof), ca.SX.zeros(3)) for k in range(P.shape[1])]

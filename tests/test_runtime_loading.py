@@ -185,8 +185,11 @@ EDITS = {
     "planes mismatch": (lambda m: (_set("layout.max_planes", 2)(m), _set("world[1].slots", 2)(m)),
                         r"sizes: library \(7, 3, 6, \d+, 5, 1, 4, 7\), manifest \(7, 3, 6, \d+, 5, 2, 4, 7\)"),
     "world slots": (_set("world[2].slots", 3), r"world\[2\]\.slots is 3, layout\.max_boxes is 4"),
-    "world order": (lambda m: m["world"].reverse(), r"world ports are \['boxes', 'planes', 'obstacles'\], this "
-                                                    r"fabgen's are \['obstacles', 'planes', 'boxes'\]"),
+    "world order": (lambda m: m["world"].reverse(), r"world ports are \['boxes', 'planes', 'obstacles'\]; this "
+                                                    r"fabgen's kinds are \['obstacles', 'planes', 'boxes', 'capsules'\] "
+                                                    r"\(in this order, obstacles, planes, boxes always\)"),
+    "world unknown kind": (lambda m: m["world"].append(dict(m["world"][0], port="cones")),
+                           r"world ports are \['obstacles', 'planes', 'boxes', 'cones'\]"),
     "world unused": (_set("world[0].unused", [0.0] * 4), r"world\[0\]\.unused must be 10 finite numbers"),
     "world unused nan": (_set("world[1].unused", [0.0, 0.0, None, 0.0]), r"world\[1\]\.unused must be 4 finite"),
     "world count": (_set("world[1].count", "n_plane"), r"world\[1\]\.count must be 'n_planes', got 'n_plane'"),

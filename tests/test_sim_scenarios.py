@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fabgen.geometry import box_distance
+from fabgen.world import by_port
 from fabgen.layout import OBSTACLE_STRIDE, UNUSED_OBSTACLE
 from fabgen.sim import scenarios as S
 from fabgen.sim.motions import Circular, Linear, Smooth
@@ -117,7 +117,7 @@ def test_shelf_goal_is_inside_the_opening_of_four_boxes(panda):
         # the inner opening: height between the boards, width between the walls
         assert top[2] - top[5] - (bottom[2] + bottom[5]) == pytest.approx(height)
         assert np.linalg.norm(left[:2] - right[:2]) - left[4] - right[4] == pytest.approx(width)
-        gaps = [float(box_distance(g, b)) for b in boxes]
+        gaps = [float(by_port("boxes").distance(g, b)) for b in boxes]
         np.testing.assert_allclose(gaps, [height / 2, height / 2, width / 2, width / 2], atol=1e-12)
         # the goal lies SHELF_GOAL_DEPTH behind the front edge, which faces the robot
         front = bottom[:3] - depth / 2 * axis
@@ -404,7 +404,7 @@ def test_mobile_obstacles_stand_beside_the_way_clear_of_the_start_and_the_goal(b
         centres, radii, _ = _footprint(boxer_panda, MOBILE_START)
         for o in spheres:
             assert np.min(np.linalg.norm(centres - o[:3], axis=1) - radii - o[3]) > 0.1
-        assert np.min(box_distance(centres, crate) - radii) > 0.1
+        assert np.min(by_port("boxes").distance(centres, crate) - radii) > 0.1
         # the goal line (the picking product's path too) keeps 1 m of floor free before it
         pick = make_scenario("mobile_picking", boxer_panda, seed)
         path = pick.goal_states(np.linspace(0.0, pick.duration, 41))[0]
@@ -438,7 +438,7 @@ def test_every_mobile_goal_is_within_the_arms_reach_of_a_base_parked_at_the_shel
         worst = max(worst, distance)
         assert distance == pytest.approx(S.mobile_feasible(boxer_panda, goal), abs=1e-9)
         centres, radii, _ = _footprint(boxer_panda, q)
-        assert np.min(box_distance(centres, shelf) - radii) >= S.MOBILE_PARK_GAP - 1e-9
+        assert np.min(by_port("boxes").distance(centres, shelf) - radii) >= S.MOBILE_PARK_GAP - 1e-9
     assert worst <= S.MOBILE_REACH_FRACTION * S.PANDA_REACH
 
 

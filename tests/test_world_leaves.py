@@ -15,14 +15,26 @@ import pytest
 import yaml
 
 from fabgen.fabric import build_tree
-from fabgen.fabric.leaves.box import box_distance_function, box_frame, box_signed_distance
-from fabgen.fabric.leaves.distance import MOVING_SPEED_SCALE, sphere_distance_function
+from fabgen.fabric.leaves.distance import kind_leaf_function, sphere_distance_function
 from fabgen.fabric.leaves.obstacles import ObstacleLeaves
-from fabgen.fabric.leaves.plane import plane_distance_function
-from fabgen.geometry import box_distance, plane_distance, sphere_distance, yaw_matrix
+from fabgen.world import by_port
+from fabgen.world.box import box_frame, box_signed_distance
+from fabgen.world.kind import yaw_matrix
+from fabgen.world.sphere import MOVING_SPEED_SCALE
 from fabgen.layout import WorldInputs
 from fabgen.params import index, manual_vector
 from fabgen.spec import SPECS_DIR, parse_spec
+
+SPHERE, PLANE, BOX = (by_port(p) for p in ("obstacles", "planes", "boxes"))
+sphere_distance, plane_distance, box_distance = SPHERE.distance, PLANE.distance, BOX.distance
+
+
+def plane_distance_function(fam, gate=False):
+    return kind_leaf_function(fam, PLANE, gate)
+
+
+def box_distance_function(fam, gate=False):
+    return kind_leaf_function(fam, BOX, gate)
 
 from conftest import PANDA_Q0, sphere_centres
 

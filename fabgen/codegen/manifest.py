@@ -33,9 +33,9 @@ from typing import Any, NoReturn
 
 import casadi as ca
 
-from ..layout import (BOX_STRIDE, GOAL_MOTION_SIZE, OBSTACLE_STRIDE, PLANE_STRIDE, WORLD_FAMILIES,
-                      planner_layout)
+from ..layout import GOAL_MOTION_SIZE, planner_layout
 from ..params import table_for_names
+from ..world import KINDS, WorldKind, by_port
 
 MANIFEST_NAME = "manifest.json"
 #: 2: library_sha256, output_bound and the <name>_layout entry point; 3: the dynamic world (goal motion,
@@ -62,20 +62,14 @@ STATUS_CODES: tuple[tuple[str, int, str], ...] = (
                         "qddot is still filled (finite, leaves evaluated at their distance floor)"),
 )
 
-#: the count argument of each world family (``<name>_world``, the counts of compute_packed/compute_batch)
-COUNT_NAMES = {"obstacles": "n_obstacles", "planes": "n_planes", "boxes": "n_boxes"}
-#: one slot of each world family, in words (the C macros <NAME>_<SLOT>_STRIDE)
-SLOT_NAMES = {"obstacles": "obstacle", "planes": "plane", "boxes": "box"}
-
-
 def world_families(layout) -> list[dict[str, Any]]:
-    """The world families of a layout, in :data:`fabgen.layout.WORLD_FAMILIES` order, for the templates:
-    input port, count argument, one slot in words, compiled slots (and the layout key holding them), doubles
-    per slot, the values of a disabled slot and the port's documentation."""
-    return [{"port": port, "count": COUNT_NAMES[port], "slot": SLOT_NAMES[port], "slots_key": attr,
-             "slots": layout.slots(port),
-             "stride": stride, "unused": list(unused), "doc": layout.input(port).doc}
-            for port, attr, stride, unused in WORLD_FAMILIES]
+    """The world kinds of a layout (:attr:`fabgen.layout.Layout.kinds`, in order), for the templates: input port,
+    count argument, one slot in words, compiled slots (and the layout key holding them), doubles per slot, the
+    names of a slot's values, the values of a disabled slot and the port's documentation."""
+    return [{"port": k.port, "count": k.count, "slot": k.slot, "slots_key": k.spec_field,
+             "slots": layout.slots(k.port), "stride": k.stride, "fields": list(k.fields), "unused": list(k.unused),
+             "doc": layout.input(k.port).doc}
+            for k in layout.kinds]
 
 
 class ManifestError(ValueError):
@@ -211,9 +205,8 @@ def file_sha256(path: Path) -> str:
 MAX_MANIFEST_BYTES = 4 << 20
 #: sizes and offsets are C ints in the library
 _C_INT_MAX = 2**31 - 1
-#: the port names of the layout (they do not depend on the sizes)
+#: the output names of the layout (they do not depend on the sizes); the inputs are these and the world's ports
 _PORTS = planner_layout(1, 0, 3)
-INPUT_NAMES = tuple(p.name for p in _PORTS.inputs)
 OUTPUT_NAMES = tuple(p.name for p in _PORTS.outputs)
 
 
@@ -316,13 +309,8 @@ def check_manifest(m: Any, path: Path) -> dict[str, Any]:
         _fail(path, "files.library", f"must be a file name in the planner folder, got {_short(library)}")
     lay = _field(path, m, "layout", "", dict)
     dof = _int(path, lay, "dof", "layout", 1)
-    _int(path, lay, "max_obstacles", "layout", 0)
     _int(path, lay, "goal_size", "layout", 1)
-    _int(path, lay, "max_planes", "layout", 0)
-    _int(path, lay, "max_boxes", "layout", 0)
-    _int(path, lay, "obstacle_stride", "layout", OBSTACLE_STRIDE, OBSTACLE_STRIDE)
-    _int(path, lay, "plane_stride", "layout", PLANE_STRIDE, PLANE_STRIDE)
-    _int(path, lay, "box_stride", "layout", BOX_STRIDE, BOX_STRIDE)
+    kinds = _check_world(path, m, lay)
     _int(path, lay, "goal_motion_size", "layout", GOAL_MOTION_SIZE, GOAL_MOTION_SIZE)
     param_names = _field(path, lay, "param_names", "layout", list)
     try:
@@ -331,9 +319,9 @@ def check_manifest(m: Any, path: Path) -> dict[str, Any]:
         _fail(path, "layout.param_names", f"are {_short(param_names)}, not the parameter table's names of a "
                                           "fixed-base or a mobile planner of this fabgen")
     _int(path, lay, "n_params", "layout", table.n, table.n)
-    _ports(path, lay, "inputs", "layout", INPUT_NAMES)
+    _ports(path, lay, "inputs", "layout", ("q", "qdot", "goal", "goal_velocity", "goal_acceleration",
+                                           *(k.port for k in kinds), "params"))
     outputs = _ports(path, lay, "outputs", "layout", OUTPUT_NAMES)
-    _check_world(path, m, lay)
     _names(path, _dicts(path, m, "parameters", ""), "parameters", table.names)
     joints = _dicts(path, m, "joints", "")
     if len(joints) != dof:
@@ -390,31 +378,41 @@ def _check_base(path: Path, m: dict[str, Any], lay: dict[str, Any], dof: int) ->
             _number(path, entry, "limit", f"velocities[{i}]", 0.0, open_low=True)
 
 
-def _check_world(path: Path, m: dict[str, Any], lay: dict[str, Any]) -> None:
-    """``world``: one entry per world family, in layout order, whose slots and stride are the layout's and
-    whose disabled slot has ``stride`` numbers (the templates compile them into the wrapper)."""
+def _check_world(path: Path, m: dict[str, Any], lay: dict[str, Any]) -> tuple[WorldKind, ...]:
+    """``world``: one entry per compiled world kind (:mod:`fabgen.world`), in layout order, every
+    ``always_compiled`` kind among them; each entry's count and slot names are the kind's, its slots and stride
+    the layout's (``layout.<spec field>``, ``layout.<slot>_stride``) and its disabled slot ``stride`` finite
+    numbers (the templates compile them into the wrapper). Returns the kinds."""
     world = _field(path, m, "world", "", list)
-    want = tuple(port for port, *_ in WORLD_FAMILIES)
+    ports = []
     for i, fam in enumerate(world):
         if not isinstance(fam, dict):
             _fail(path, f"world[{i}]", f"must be an object, got {_described(fam)}")
-        _field(path, fam, "port", f"world[{i}]", str)
-    got = tuple(fam["port"] for fam in world)
-    if got != want:
-        _fail(path, "world", f"ports are {list(got)}, this fabgen's are {list(want)}")
-    for i, (fam, (port, attr, stride, _)) in enumerate(zip(world, WORLD_FAMILIES)):
+        ports.append(_field(path, fam, "port", f"world[{i}]", str))
+    known = [k.port for k in KINDS]
+    order = [known.index(p) for p in ports if p in known]
+    required = [k.port for k in KINDS if k.always_compiled]
+    if len(order) != len(ports) or order != sorted(set(order)) or not set(required) <= set(ports):
+        _fail(path, "world", f"ports are {_short(ports)}; this fabgen's kinds are {known} (in this order, "
+                             f"{', '.join(required)} always)")
+    kinds = tuple(by_port(p) for p in ports)
+    for i, (fam, kind) in enumerate(zip(world, kinds)):
         where = f"world[{i}]"
-        for key, want_name in (("count", COUNT_NAMES[port]), ("slot", SLOT_NAMES[port])):
+        for key, want_name in (("count", kind.count), ("slot", kind.slot)):
             if _field(path, fam, key, where, str) != want_name:
                 _fail(path, f"{where}.{key}", f"must be {want_name!r}, got {_short(fam[key])}")
+        attr = kind.spec_field
+        _int(path, lay, attr, "layout", 0)
+        _int(path, lay, f"{kind.slot}_stride", "layout", kind.stride, kind.stride)
         slots = _int(path, fam, "slots", where, 0)
         if slots != lay[attr]:
             _fail(path, f"{where}.slots", f"is {slots}, layout.{attr} is {lay[attr]}")
-        _int(path, fam, "stride", where, stride, stride)
+        _int(path, fam, "stride", where, kind.stride, kind.stride)
         unused = _field(path, fam, "unused", where, list)
-        if len(unused) != stride or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                            and math.isfinite(v) for v in unused):
-            _fail(path, f"{where}.unused", f"must be {stride} finite numbers, got {_short(unused)}")
+        if len(unused) != kind.stride or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                 and math.isfinite(v) for v in unused):
+            _fail(path, f"{where}.unused", f"must be {kind.stride} finite numbers, got {_short(unused)}")
+    return kinds
 
 
 def load_manifest(planner_dir: str | Path) -> dict[str, Any]:

@@ -12,6 +12,7 @@ import casadi as ca
 
 from ..robot import Robot
 from ..spec import PlannerSpec
+from ..world import WorldKind
 from .algebra import WeightedSpec
 
 
@@ -31,11 +32,13 @@ class TaskPoint:
 
 @dataclass
 class World:
-    """The symbolic world inputs, one column per slot (layout strides as rows)."""
+    """The symbolic world inputs: per world kind of the layout (:mod:`fabgen.world`, in layout order), its slots
+    as a ``stride x slots`` matrix (one column per slot)."""
 
-    obstacles: ca.SX   # OBSTACLE_STRIDE x max_obstacles: centre, radius, velocity, acceleration
-    planes: ca.SX      # PLANE_STRIDE x max_planes: normal, offset
-    boxes: ca.SX       # BOX_STRIDE x max_boxes: centre, half extents, yaw
+    kinds: list[tuple[WorldKind, ca.SX]]
+
+    def slots(self, port: str) -> ca.SX:
+        return next(m for k, m in self.kinds if k.port == port)
 
 
 @dataclass

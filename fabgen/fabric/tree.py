@@ -44,10 +44,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..layout import BOX_STRIDE, GOAL_MOTION_SIZE, OBSTACLE_STRIDE, PLANE_STRIDE, Layout, WorldInputs, planner_layout
+from ..layout import GOAL_MOTION_SIZE, OBSTACLE_STRIDE, Layout, WorldInputs, planner_layout
 from ..params import M_BASE_FLOOR, N_PARAMS, index, parameter_table
 from ..robot import Robot
 from ..spec import PlannerSpec, load_robot_for, load_spec
+from ..world import KINDS
 from .algebra import ALPHA_EPS, WeightedSpec
 from .context import TaskPoint, TreeContext, World
 from .leaves.attractor import attractor
@@ -94,7 +95,7 @@ class PlannerTree:
         packed = world.packed(self.layout)
         p = self.layout.table.manual_vector() if params is None else np.asarray(params, dtype=float)
         return [np.asarray(q, dtype=float), np.asarray(qdot, dtype=float), np.asarray(goal, dtype=float),
-                *(packed[name] for name in ("goal_velocity", "goal_acceleration", "obstacles", "planes", "boxes")), p]
+                packed["goal_velocity"], packed["goal_acceleration"], *(packed[k.port] for k in self.layout.kinds), p]
 
     def terms_function(self, *names: str) -> ca.Function:
         """A Function of the planner inputs returning intermediate terms by name (for tests, analysis)."""
@@ -276,12 +277,13 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
             raise ValueError(f"max_obstacles must be >= 0, got {max_obstacles}")
         spec = dataclasses.replace(spec, max_obstacles=int(max_obstacles))
     robot = load_robot_for(spec)
-    on = spec.leaves["obstacles"]
-    n_obst, n_planes, n_boxes = (spec.max_obstacles, spec.max_planes, spec.max_boxes) if on else (0, 0, 0)
+    slots = spec.slot_counts()   # every kind 0 when the obstacle leaves are off
     mobile = spec.base is not None
     drive = spec.base.kind if mobile else "fixed"
     table = parameter_table(mobile)
-    layout = planner_layout(robot.dof, n_obst, spec.goal.size, n_planes, n_boxes, table=table, base=drive)
+    layout = planner_layout(robot.dof, slots["obstacles"], spec.goal.size, slots["planes"], slots["boxes"],
+                            table=table, base=drive, slots={k.port: slots[k.port] for k in KINDS
+                                                            if not k.always_compiled and slots[k.port]})
     n = robot.dof
     q = ca.SX.sym("q", n)
     # the velocity input: the joint velocities, or for a differential drive the actuated u = (v, omega,
@@ -295,13 +297,11 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
         qdot = u
     goal = ca.SX.sym("goal", spec.goal.size)
     goal_vel, goal_acc = ca.SX.sym("goal_velocity", GOAL_MOTION_SIZE), ca.SX.sym("goal_acceleration", GOAL_MOTION_SIZE)
-    obstacles = ca.SX.sym("obstacles", OBSTACLE_STRIDE * n_obst)
-    planes = ca.SX.sym("planes", PLANE_STRIDE * n_planes)
-    boxes = ca.SX.sym("boxes", BOX_STRIDE * n_boxes)
+    # one flat input per world kind of the layout, seen by the leaves as one column per slot
+    world_inputs = [ca.SX.sym(k.port, k.stride * layout.slots(k.port)) for k in layout.kinds]
     params = ca.SX.sym("params", table.n)
     leaf_params = params[:N_PARAMS]   # the leaves use Table 1 (the prefix every table shares)
-    world = World(ca.reshape(obstacles, OBSTACLE_STRIDE, n_obst), ca.reshape(planes, PLANE_STRIDE, n_planes),
-                  ca.reshape(boxes, BOX_STRIDE, n_boxes))
+    world = World([(k, ca.reshape(x, k.stride, layout.slots(k.port))) for k, x in zip(layout.kinds, world_inputs)])
 
     # stage 1: the kinematics of every task point, in q with qdot given (Jdq = Jdot qdot at that qdot; for a
     # differential drive the base's curvature term Jdot_nh u enters at the root, where the fabric is solved in u)
@@ -396,7 +396,7 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     with_terms = ca.Function("root_terms", root_inputs, [terms[k] for k in term_names])
     full_terms = dict(zip(term_names, with_terms.call([q, u, goal, goal_vel, goal_acc, points, jacobians, sums,
                                                        params])))
-    inputs = [q, u, goal, goal_vel, goal_acc, obstacles, planes, boxes, params]
+    inputs = [q, u, goal, goal_vel, goal_acc, *world_inputs, params]
     fn = ca.Function(f"{spec.name}_tree", inputs, [full_terms[k] for k in out_names],
                      [p.name for p in layout.inputs], out_names)
     t2 = time.perf_counter()

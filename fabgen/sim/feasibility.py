@@ -9,10 +9,11 @@ scenario a tool direction, the desired axis ``a*``, the goal pose problem is::
     min     |q - q_ref|^2                                       (the nearest such pose to a reference)
     s.t.    |p_goal(q) - g|^2               <= POSITION_TOLERANCE^2
             a(q) . a*                       >= cos(AXIS_TOLERANCE)      a(q) = R_goal(q) axis
-            |c_i - o_j| - r_i - rho_j       >= MARGIN              obstacle spheres i, every obstacle j
-            n_k . c_i - d_k - r_i           >= 0                   every half-space k (the spheres of the links
-                                                                   next to the base may rest on a table top)
-            sd_box(c_i) - r_i               >= MARGIN              every box (exact signed distance)
+            sd_w(c_i) - r_i                 >= MARGIN              obstacle spheres i, every slot w of every
+                                                                   world kind (its smooth signed distance,
+                                                                   fabgen.world); >= 0 for a half-space (the
+                                                                   spheres of the links next to the base may
+                                                                   rest on a table top)
             |c_a - c_b| - r_a - r_b         >= 0                   the spec's self-collision sphere pairs
 
 It is solved by IPOPT (CasADi's ``nlpsol``, the forward kinematics of :mod:`fabgen.robot`) from a few seeded
@@ -28,7 +29,7 @@ start pose collision-free, and record how many draws it took.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Sequence
 
 import casadi as ca
@@ -37,6 +38,7 @@ import pinocchio as pin
 
 from ..robot import Robot
 from ..spec import PlannerSpec
+from ..world import KINDS, WorldKind
 
 #: clearance [m] that the goal pose keeps from every obstacle, plane and box (room for the fabric's barrier)
 MARGIN = 0.01
@@ -57,22 +59,34 @@ MAX_ITERATIONS = 300
 RANDOM_GUESSES = 8
 
 
-@dataclass(frozen=True)
+def _width(kind: WorldKind) -> int:
+    """Values of a slot at rest: the kind's static width (spheres 4, capsules 7) or its stride."""
+    return kind.static_stride or kind.stride
+
+
 class World:
-    """The obstacles a pose must clear: spheres ``(n, 4)`` (centre, radius), half-spaces ``(k, 4)``
-    (``n . p >= d``, ``n`` any length) and boxes ``(m, 7)`` (centre, half extents, yaw)."""
+    """The obstacles a pose must clear, at rest: rows per world kind (``World(obstacles, planes, boxes,
+    capsules=...)``): spheres ``(n, 4)`` (centre, radius), half-spaces ``(k, 4)`` (``n . p >= d``, ``n`` any
+    length), boxes ``(m, 7)`` (centre, half extents, yaw), capsules ``(c, 7)`` (end points, radius), ...; each
+    port is an attribute."""
 
-    obstacles: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
-    planes: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
-    boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
+    def __init__(self, obstacles=(), planes=(), boxes=(), **others) -> None:
+        rows = {"obstacles": obstacles, "planes": planes, "boxes": boxes, **others}
+        self.rows = {k.port: np.asarray(rows.get(k.port, ()), dtype=float).reshape(-1, _width(k)) for k in KINDS}
+        unknown = set(rows) - set(self.rows)
+        if unknown:
+            raise TypeError(f"World got {', '.join(sorted(unknown))}; the world kinds are {', '.join(self.rows)}")
 
-    def __post_init__(self) -> None:
-        for name, width in (("obstacles", 4), ("planes", 4), ("boxes", 7)):
-            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float).reshape(-1, width))
+    def __getattr__(self, port: str) -> np.ndarray:
+        try:
+            return self.__dict__["rows"][port]
+        except KeyError:
+            raise AttributeError(port) from None
 
     @property
-    def counts(self) -> tuple[int, int, int]:
-        return len(self.obstacles), len(self.planes), len(self.boxes)
+    def counts(self) -> tuple[int, ...]:
+        """Rows per world kind, in :data:`fabgen.world.KINDS` order."""
+        return tuple(len(self.rows[k.port]) for k in KINDS)
 
 
 @dataclass(frozen=True)
@@ -101,33 +115,18 @@ def _pnorm(v: ca.SX) -> ca.SX:
     return ca.sqrt(ca.sumsqr(v) + 1e-12)
 
 
-def box_signed_distance(p, box, xp=np):
-    """Signed distance of the point ``p`` from a box ``(centre, half extents, yaw)`` (the layout's box slot):
-    ``|max(d, 0)| + min(max_i d_i, 0)`` with ``d = |R^T (p - centre)| - h`` and ``R = Rz(yaw)``. ``xp`` is
-    numpy or casadi; the norm is ``sqrt(|.|^2 + 1e-12) - 1e-6``, smooth at the surface, within 1e-6 m."""
-    c, h = box[0:3], box[3:6]
-    cy, sy = xp.cos(box[6]), xp.sin(box[6])
-    dx, dy, dz = p[0] - c[0], p[1] - c[1], p[2] - c[2]
-    local = (cy * dx + sy * dy, -sy * dx + cy * dy, dz)
-    d = [xp.fmax(local[i], -local[i]) - h[i] for i in range(3)]
-    outside = xp.sqrt(xp.fmax(d[0], 0) ** 2 + xp.fmax(d[1], 0) ** 2 + xp.fmax(d[2], 0) ** 2 + 1e-12) - 1e-6
-    return outside + xp.fmin(xp.fmax(xp.fmax(d[0], d[1]), d[2]), 0)
-
-
 class GoalPoseProblem:
     """The goal pose problem (module docstring) of one spec for worlds of fixed counts, built once."""
 
-    def __init__(self, robot: Robot, spec: PlannerSpec, counts: tuple[int, int, int], orientation: bool,
+    def __init__(self, robot: Robot, spec: PlannerSpec, counts: tuple[int, ...], orientation: bool,
                  limit_margin: float = LIMIT_MARGIN, position_tolerance: float = POSITION_TOLERANCE):
         self.robot, self.spec, self.counts = robot, spec, counts
         self.position_tolerance = position_tolerance
         self.orientation = orientation and spec.goal.orientation is not None
-        n_obs, n_planes, n_boxes = counts
         dof = robot.dof
         q = ca.SX.sym("q", dof)
         goal, axis_star, q_ref = ca.SX.sym("goal", 3), ca.SX.sym("axis", 3), ca.SX.sym("q_ref", dof)
-        obs, planes = ca.SX.sym("obs", 4, n_obs), ca.SX.sym("planes", 4, n_planes)
-        boxes = ca.SX.sym("boxes", 7, n_boxes)
+        slots = [(k, ca.SX.sym(k.port, _width(k), n)) for k, n in zip(KINDS, counts)]
         poses = robot.joint_poses(q)
         frames = {}
 
@@ -150,17 +149,11 @@ class GoalPoseProblem:
         for i, s in enumerate(spheres):
             if not s.obstacles:
                 continue
-            for j in range(n_obs):
-                g.append(obs[3, j] + s.radius + MARGIN + SOLVER_SLACK - _pnorm(centres[i] - obs[0:3, j]))
-                self.labels.append(f"sphere {s.label} - obstacle {j}")
-            for k in range(n_planes):
-                n = planes[0:3, k]
-                g.append(planes[3, k] + s.radius + SOLVER_SLACK - ca.dot(n, centres[i]) / _pnorm(n))
-                self.labels.append(f"sphere {s.label} - plane {k}")
-            for k in range(n_boxes):
-                sd = box_signed_distance(centres[i], boxes[:, k], xp=ca)
-                g.append(s.radius + MARGIN + SOLVER_SLACK - sd)
-                self.labels.append(f"sphere {s.label} - box {k}")
+            for kind, sym in slots:
+                margin = MARGIN if not kind.support else 0.0
+                for j in range(sym.shape[1]):
+                    g.append(s.radius + margin + SOLVER_SLACK - kind.smooth_distance(centres[i], sym[:, j]))
+                    self.labels.append(f"sphere {s.label} - {kind.slot} {j}")
         for a_i, b_i in spec.sphere_pairs():
             sa, sb = spheres[a_i], spheres[b_i]
             g.append(sa.radius + sb.radius + SOLVER_SLACK - _pnorm(centres[a_i] - centres[b_i]))
@@ -169,7 +162,7 @@ class GoalPoseProblem:
         margin = np.where(robot.limited, limit_margin, 0.0)
         self.lbx, self.ubx = low + margin, high - margin
         scale = 1.0 / np.maximum(high - low, 1e-3) ** 2
-        p = ca.vertcat(goal, axis_star, q_ref, ca.vec(obs), ca.vec(planes), ca.vec(boxes))
+        p = ca.vertcat(goal, axis_star, q_ref, *(ca.vec(sym) for _, sym in slots))
         f = ca.sum1(ca.DM(scale) * (q - q_ref) ** 2)
         self._g = ca.Function("g", [q, p], [ca.vertcat(*g)])
         self.solver = ca.nlpsol("goal_pose", "ipopt", {"x": q, "p": p, "f": f, "g": ca.vertcat(*g)},
@@ -181,8 +174,7 @@ class GoalPoseProblem:
     def parameters(self, goal, direction, q_ref, world: World) -> np.ndarray:
         axis = np.zeros(3) if direction is None else np.asarray(direction, dtype=float)
         return np.concatenate([np.asarray(goal, dtype=float), axis, np.asarray(q_ref, dtype=float),
-                               world.obstacles.T.ravel(order="F"), world.planes.T.ravel(order="F"),
-                               world.boxes.T.ravel(order="F")])
+                               *(world.rows[k.port].ravel() for k in KINDS)])
 
     def solve(self, goal, direction, world: World, guesses: Sequence[np.ndarray], q_ref=None,
               rng: np.random.Generator | None = None, nearest: bool = False) -> PoseResult:
@@ -250,13 +242,10 @@ def _world_distances(spec: PlannerSpec, centres: np.ndarray, world: World) -> li
         if not s.obstacles:
             continue
         c = centres[i]
-        for j, o in enumerate(world.obstacles):
-            out.append((float(np.linalg.norm(c - o[:3]) - o[3] - s.radius), f"sphere {s.label} - obstacle {j}", True))
-        for k, pl in enumerate(world.planes):
-            out.append((float(pl[:3] @ c / np.linalg.norm(pl[:3]) - pl[3] - s.radius), f"sphere {s.label} - plane {k}",
-                        False))
-        for k, b in enumerate(world.boxes):
-            out.append((float(box_signed_distance(c, b)) - s.radius, f"sphere {s.label} - box {k}", True))
+        for kind in KINDS:
+            for j, row in enumerate(world.rows[kind.port]):
+                out.append((float(kind.distance(c, row)) - s.radius, f"sphere {s.label} - {kind.slot} {j}",
+                            not kind.support))
     return out
 
 
@@ -301,4 +290,4 @@ def pose_violation(robot: Robot, spec: PlannerSpec, q: np.ndarray, goal=None, di
 
 
 __all__ = ["AXIS_TOLERANCE", "MARGIN", "POSITION_TOLERANCE", "GoalPoseProblem", "PoseResult", "World",
-           "box_signed_distance", "clearance", "goal_pose_problem", "pose_violation"]
+           "clearance", "goal_pose_problem", "pose_violation"]

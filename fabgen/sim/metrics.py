@@ -5,7 +5,7 @@ step (constant for a goal at rest), ``d_i = |x_i - g_i|`` and ``d_0`` the initia
 that a start at the goal does not divide by zero). ``D_i`` is the clearance at step ``i``: the smallest surface
 distance between the planner's collision spheres (centres ``p_s``, radii ``r_s``, the spec's spheres that
 avoid obstacles) and every obstacle at that step, the paper's ``o_i^j`` (signed distances of
-:mod:`fabgen.geometry`, negative inside)::
+each world kind's, :mod:`fabgen.world`, negative inside)::
 
     D_i = min_s ( min_j dist(p_s,i, obstacle_j at step i) ) - r_s        (+inf without obstacles)
 
@@ -50,7 +50,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..geometry import box_distance, plane_distance, sphere_distance
+from ..world import by_port
 
 #: the paper's weights of the objective terms
 W_DIST, W_PATH, W_CLEAR = 0.7, 0.1, 0.2
@@ -130,13 +130,16 @@ class EpisodeMetrics:
 
 
 def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, planes: np.ndarray | None = None,
-              boxes: np.ndarray | None = None, plane_spheres: np.ndarray | None = None) -> np.ndarray:
+              boxes: np.ndarray | None = None, plane_spheres: np.ndarray | None = None,
+              world: dict[str, np.ndarray] | None = None) -> np.ndarray:
     """``D_i`` for every step, (T,); +inf without obstacles.
 
     Args:
         spheres: (T, S, 3) collision-sphere centres; ``radii`` (S,) their radii.
         obstacles: sphere obstacles: (n, 4) centres and radii for all steps, or (T, n, 4) per step.
         planes: (k, 4) plane rows; ``boxes``: (k, 7) box rows (the layout's, :mod:`fabgen.layout`).
+        world: rows of the other world kinds at rest by port (``{"capsules": (k, 13)}``), measured with each
+            kind's signed distance (:meth:`fabgen.world.WorldKind.distance`).
         plane_spheres: (k, S) booleans, the spheres measured against each plane [all]; the simulator leaves out
             a mobile base's spheres against a horizontal plane (the floor), from which they keep a constant
             height.
@@ -144,16 +147,22 @@ def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, pla
     spheres = np.asarray(spheres, dtype=float)
     obstacles = np.asarray(obstacles, dtype=float)
     gaps = []
+    sphere, plane = by_port("obstacles"), by_port("planes")
     if obstacles.size and spheres.shape[1]:
         per_step = obstacles if obstacles.ndim == 3 else np.broadcast_to(obstacles, (len(spheres),) + obstacles.shape)
         for j in range(per_step.shape[1]):   # in obstacle j's frame at each step: a sphere at the origin
-            gaps.append(sphere_distance(spheres - per_step[:, j, None, :3], (0.0, 0.0, 0.0, per_step[0, j, 3])))
+            gaps.append(sphere.distance(spheres - per_step[:, j, None, :3], (0.0, 0.0, 0.0, per_step[0, j, 3])))
     if planes is not None and spheres.shape[1]:
-        planes = np.asarray(planes, dtype=float).reshape(-1, 4)
+        planes = np.asarray(planes, dtype=float).reshape(-1, plane.stride)
         mask = np.ones((len(planes), spheres.shape[1]), dtype=bool) if plane_spheres is None else plane_spheres
-        gaps += [np.where(m, plane_distance(spheres, row), np.inf) for row, m in zip(planes, mask)]
-    if boxes is not None and spheres.shape[1]:
-        gaps += [box_distance(spheres, row) for row in np.asarray(boxes, dtype=float)]
+        gaps += [np.where(m, plane.distance(spheres, row), np.inf) for row, m in zip(planes, mask)]
+    others = dict(world or {})
+    if boxes is not None:
+        others["boxes"] = boxes
+    for port, rows in others.items():
+        kind = by_port(port)
+        if spheres.shape[1]:
+            gaps += [kind.distance(spheres, row) for row in kind.rows(rows)]
     if not gaps:
         return np.full(spheres.shape[0], np.inf)
     return (np.min(gaps, axis=0) - radii[None, :]).min(axis=1)

@@ -19,7 +19,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from ..geometry import yaw_matrix
+from ..world.kind import yaw_matrix
 from ..robot import Robot
 from ..spec import CollisionSphere
 from .episode import EpisodeResult

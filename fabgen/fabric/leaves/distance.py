@@ -12,40 +12,16 @@ pulled into q-space once, with its Jacobian computed once for all its leaves. An
 exactly zero; ``x <= 0`` is a contact (the contact output is 1). Near and inside contact (``x < X_FLOOR``) every
 kind evaluates its leaf as at the floor along the same direction (see each map).
 
-**Moving sphere obstacle** (the relative differential map and dynamic pull of dynamic fabrics, as the
-reference's ``DynamicDifferentialMap`` / ``Spec.dynamic_pull``). For a collision sphere of radius ``r`` at ``p``
-and an obstacle of radius ``r_o`` at ``o(t)`` with velocity ``odot`` and acceleration ``oddot``, the leaf lives in
-the obstacle's frame, on the relative position ``d = p - o`` and velocity ``ddot_rel = pdot - odot``::
-
-    x = |d| / (r_o + r) - 1,     g = u / (r_o + r),     u = d / |d|
-    xdot = g . (pdot - odot)
-    c = (|pdot - odot|^2 - (u . (pdot - odot))^2) / ((r_o + r) |d|)
-    a_ref = oddot
-
-so ``xddot = g . (pddot - oddot) + c`` and ``m xddot + f = 0`` reads ``M3 pddot + f3 = 0`` in the sphere's space
-with ``f3 = g (f + m c) - M3 oddot``. An obstacle approaching a resting robot has ``xdot < 0``: its leaf is active
-(metric and repulsion) even with ``qdot = 0``.
-
-Two departures from that pull; both leave a static obstacle (``odot = oddot = 0``) today's static leaf, bit for
-bit:
-
-* the curvature enters with the obstacle's *static share* ``s c``, ``s = v0^2 / (v0^2 + |odot|^2)``
-  (``v0`` = :data:`MOVING_SPEED_SCALE` = 0.02 m/s; ``s = 1`` exactly at rest, ``s -> 0`` for a moving one). The
-  relative map's ``c`` carries the obstacle's own tangential speed: for an obstacle passing a robot the leaf then
-  asks the robot to follow it around (measured on ``dynamic``: the net demand of 61 % of the approaching leaves
-  within x < 0.5 pointed towards the obstacle), so the sphere arrives fast and the barrier acts too late. Without
-  it the leaf asks ``g . (pddot - oddot) = -h``; the true ``xddot = -h + c >= -h`` (``c >= 0``) separates at least
-  as fast as the geometry demands;
-* the leaf enters the system energy's coefficient ``alpha_le`` (its ``E`` output) as the leaf of the obstacle at
-  rest where it is (its terms at ``xdot_s = g . pdot``, the robot's own approach): a moving leaf's Lagrangian
-  depends on time through ``o(t)`` and has no conserved energy in joint space (the attractor's is left out for
-  the same kind of reason). With the full moving leaf, ``alpha_le`` diverged when the robot was slow and the
-  obstacle approached (the denominator ``m (g . pdot)^2`` -> 0 while ``xdot`` did not): measured ``alpha_le`` up
-  to 1e5, a damping ``beta`` that cancelled the repulsion (134 against -133 m/s^2 on the nearest sphere) and
-  command reversals at the 0.05 s control period. At rest the two evaluations coincide.
-
-Near contact the leaf is evaluated at ``x = X_FLOOR`` with ``|d|`` in the curvature replaced by the centre
-distance at the floor, ``(1 + X_FLOOR)(r_o + r)`` (the real ``|d|`` goes to 0 when the centres meet).
+**Kinds.** Each world kind (:mod:`fabgen.world`) owns its map: :meth:`~fabgen.world.WorldKind.leaf_map` gives
+``x``, ``g``, ``xdot``, ``c`` and ``a_ref`` of a collision sphere against one slot, and :func:`kind_leaf_function`
+makes the leaf of it. A moving leaf (a moving sphere or capsule, ``a_ref`` given) enters the system energy's
+coefficient ``alpha_le`` (its ``E`` output) as the leaf of the obstacle at rest where it is (its terms at
+``xdot_s = g . pdot``, the robot's own approach): a moving leaf's Lagrangian depends on time through the
+obstacle's motion and has no conserved energy in joint space (the attractor's is left out for the same kind
+of reason). With the full moving leaf, ``alpha_le`` diverged when the robot was slow and the obstacle
+approached (the denominator ``m (g . pdot)^2`` -> 0 while ``xdot`` did not), giving a damping ``beta`` that
+cancelled the repulsion and command reversals at the control period (docs/world.md). At rest the two
+evaluations coincide.
 
 Self-collision uses the same map in the space of ``d = p_i - p_j`` against a sphere of radius ``r_j`` at rest at
 the origin (:func:`sphere_distance_function` with ``moving=False``).
@@ -56,19 +32,16 @@ from __future__ import annotations
 import casadi as ca
 
 from ...params import N_PARAMS
+from ...world import WorldKind
+from ...world.sphere import sphere_map
 from .base import X_FLOOR, LeafFamily
 
 #: value of the distance output for an inactive slot
 NO_DISTANCE = 1e6
-#: the smallest centre distance the maps divide by (coincident centres)
-EPS_DISTANCE = 1e-9
 LEAF_OUTPUTS = ["M3", "f3", "f_le3", "L", "contact", "x", "E"]
 #: leaf Functions merge common subexpressions (the powers x^beta of a moving leaf's two evaluations, among
 #: others): cheap on these small graphs, and they run once per slot
 LEAF_OPTIONS = {"cse": True}
-#: speed scale v0 [m/s] of a moving obstacle's static share ``v0^2 / (v0^2 + |odot|^2)`` (module docstring)
-MOVING_SPEED_SCALE = 0.02
-
 
 #: outputs of a leaf's gate (:func:`point_leaf_terms` with ``gate=True``)
 GATE_OUTPUTS = ["approach", "contact", "x"]
@@ -113,34 +86,27 @@ def point_leaf_terms(family: LeafFamily, active: ca.SX, x_raw: ca.SX, x: ca.SX, 
                    ca.if_else(active, energy, ca.SX.zeros(2))]
 
 
-def sphere_distance_function(family: LeafFamily, moving: bool = True, gate: bool = False) -> ca.Function:
-    """``(p, pdot, other, r, params) -> (M3, f3, f_le3, L, contact, x, E)`` for one sphere-sphere leaf.
+def kind_leaf_function(family: LeafFamily, kind: WorldKind, gate: bool = False) -> ca.Function:
+    """``(p, pdot, slot, r, params) -> (M3, f3, f_le3, L, contact, x, E)``: the leaf of ``family`` on the map of
+    ``kind`` for one collision sphere and one slot (``gate``: its gate ``(p, pdot, slot, r) -> (approach,
+    contact, x)``, :func:`point_leaf_terms`). The Function is ``<family>_<kind>_leaf`` (or ``_gate``)."""
+    p, pdot = ca.SX.sym("p", 3), ca.SX.sym("pdot", 3)
+    slot, r = ca.SX.sym(kind.symbol, kind.stride), ca.SX.sym("r")
+    th = ca.SX.sym("params", N_PARAMS)
+    m = kind.leaf_map(p, pdot, slot, r, X_FLOOR)
+    outs = point_leaf_terms(family, m.active, m.x_raw, m.x, m.g, m.xdot, m.curvature, th, pdot, m.a_ref, gate)
+    return leaf_function(f"{family.family}_{kind.name}", [p, pdot, slot, r, th],
+                         ["p", "pdot", kind.symbol, "r", "params"], outs, gate)
 
-    ``other`` is an obstacle slot of the layout, ``[o; r_o; odot; oddot]`` (10 values), or with
-    ``moving=False`` a sphere at rest ``[o; r_o]`` (4 values). ``gate=True``: the leaf's gate
-    ``(p, pdot, other, r) -> (approach, contact, x)`` (:func:`point_leaf_terms`).
-    """
+
+def sphere_distance_function(family: LeafFamily, moving: bool = True, gate: bool = False) -> ca.Function:
+    """The sphere-sphere leaf (:mod:`fabgen.world.sphere`): ``other`` an obstacle slot ``[o; r_o; odot; oddot]``
+    (10 values) or, ``moving=False``, a sphere at rest ``[o; r_o]`` (4 values: self-collision)."""
     p, pdot = ca.SX.sym("p", 3), ca.SX.sym("pdot", 3)
     other, r = ca.SX.sym("other", 10 if moving else 4), ca.SX.sym("r")
     th = ca.SX.sym("params", N_PARAMS)
-    o, r_o = other[:3], other[3]
-    v_rel = pdot - other[4:7] if moving else pdot
-    active = r_o > 0
-    denom = ca.if_else(active, r_o + r, 1.0)
-    d = p - o
-    dist = ca.fmax(ca.norm_2(d), EPS_DISTANCE)
-    u = d / dist
-    g = u / denom
-    x_raw = dist / denom - 1
-    # the centre distance the leaf is evaluated at: |d|, or the floor's (x = max(x_raw, X_FLOOR))
-    dist_leaf = ca.fmax(dist, (1 + X_FLOOR) * denom)
-    x = dist_leaf / denom - 1
-    curv = (ca.dot(v_rel, v_rel) - ca.dot(u, v_rel) ** 2) / (denom * dist_leaf)
-    if moving:
-        # the curvature's static share: 1 at rest (exactly), -> 0 for |odot| >> v0
-        curv = MOVING_SPEED_SCALE ** 2 / (MOVING_SPEED_SCALE ** 2 + ca.dot(other[4:7], other[4:7])) * curv
-    outs = point_leaf_terms(family, active, x_raw, x, g, ca.dot(g, v_rel), curv, th, pdot,
-                            other[7:10] if moving else None, gate)
+    m = sphere_map(p, pdot, other, r, X_FLOOR, moving)
+    outs = point_leaf_terms(family, m.active, m.x_raw, m.x, m.g, m.xdot, m.curvature, th, pdot, m.a_ref, gate)
     return leaf_function(f"{family.family}_sphere", [p, pdot, other, r, th], ["p", "pdot", "other", "r", "params"],
                          outs, gate)
 

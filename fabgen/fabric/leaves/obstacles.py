@@ -1,8 +1,9 @@
-"""Obstacle leaves: every collision sphere against every world slot: moving spheres, planes and boxes.
+"""Obstacle leaves: every collision sphere against every world slot of every world kind (:mod:`fabgen.world`).
 
-Maps (paper, and the reference's kinds): spheres ``x = |fk_i(q) - o(t)| / (r_o + r_i) - 1`` in the obstacle's
-moving frame (:mod:`.distance`), planes ``x = (n . fk_i(q) - d) / (|n| r_i) - 1`` (:mod:`.plane`), boxes
-``x = s_box(fk_i(q)) / r_i - 1`` (:mod:`.box`). All kinds share the family's formulas and parameters (``*_col``).
+Each kind owns its map (spheres ``x = |fk_i(q) - o(t)| / (r_o + r_i) - 1`` in the obstacle's moving frame, planes
+``x = (n . fk_i(q) - d) / (|n| r_i) - 1``, boxes ``x = s_box(fk_i(q)) / r_i - 1``, capsules as spheres about the
+nearest point of their axis); all kinds share the family's formulas and parameters (``*_col``): a collision is a
+collision, and one parameter set keeps the search space the paper's.
 
 Each leaf lives in the 3-D space of its collision sphere's centre, so the family works in two steps:
 
@@ -23,13 +24,7 @@ import casadi as ca
 
 from ..context import TaskPoint, TreeContext, World
 from .base import Contribution, LeafFamily
-from .box import box_distance_function
-from .distance import LEAF_OUTPUTS, NO_DISTANCE, sphere_distance_function
-from .plane import plane_distance_function
-
-#: the world kinds: (field of context.World = the layout's input port, leaf function factory)
-KINDS = (("obstacles", sphere_distance_function), ("planes", plane_distance_function),
-         ("boxes", box_distance_function))
+from .distance import LEAF_OUTPUTS, NO_DISTANCE, kind_leaf_function
 
 #: one collision sphere's leaves reduced over all world slots, the obstacle input of the tree's root stage:
 #: (leaf output, size, reduction) in :data:`~.distance.LEAF_OUTPUTS` order; ``sum`` adds (an inactive slot adds
@@ -63,23 +58,23 @@ class ObstacleLeaves(LeafFamily):
     suffix = "col"
 
     def slot_functions(self, world: World) -> list[tuple[str, ca.Function, ca.Function | None]]:
-        """``(kind, leaf, gate)`` of every world kind with at least one slot, in :data:`KINDS` order: the leaf
+        """``(port, leaf, gate)`` of every world kind with at least one slot, in layout order: the leaf
         ``(p, pdot, slot, r, params) -> LEAF_OUTPUTS`` for one sphere and one slot, and its gate
         ``(p, pdot, slot, r) -> (approach, contact, x)`` where the family's energy vanishes on receding leaves
         (:attr:`~.base.LeafFamily.vanishes_receding`; else None): the C library evaluates the leaf only where
         the gate's ``approach`` is 1, the other leaves' outputs being exact zeros."""
-        return [(kind, _dense(factory(self)), factory(self, gate=True) if self.vanishes_receding else None)
-                for kind, factory in KINDS if getattr(world, kind).shape[1] > 0]
+        return [(kind.port, _dense(kind_leaf_function(self, kind)),
+                 kind_leaf_function(self, kind, gate=True) if self.vanishes_receding else None)
+                for kind, slots in world.kinds if slots.shape[1] > 0]
 
     def sphere_sums(self, points: list[TaskPoint], ctx: TreeContext,
                     leaves: list[tuple[str, ca.Function, ca.Function | None]]) -> ca.SX:
         """``SUM_SIZE x n`` (one column per collision sphere that checks obstacles, in spec order): the sums of
         the module docstring over every slot, each kind's leaf of ``leaves`` (:meth:`slot_functions` of
         ``ctx.world``) mapped serially over its slots."""
-        mapped = [(getattr(ctx.world, kind), leaf.map(f"{self.family}_{kind}_slots", "serial",
-                                                      getattr(ctx.world, kind).shape[1], [0, 1, 3, 4],
-                                                      [0, 1, 2, 3, 4, 6]))
-                  for kind, leaf, _ in leaves]
+        mapped = [(ctx.world.slots(port), leaf.map(f"{self.family}_{port}_slots", "serial",
+                                                   ctx.world.slots(port).shape[1], [0, 1, 3, 4], [0, 1, 2, 3, 4, 6]))
+                  for port, leaf, _ in leaves]
         columns = []
         for k, sphere in enumerate(ctx.spec.collision_spheres):
             if not sphere.obstacles or not mapped:

@@ -1,0 +1,52 @@
+"""The world kinds, one module each (:mod:`.sphere`, :mod:`.plane`, :mod:`.box`, :mod:`.capsule`), and their
+registry.
+
+Every module of this package that defines ``KIND`` (a :class:`~.kind.WorldKind`) is a world kind: found here, in
+the order of its ``order``, and from here looped over by the layout, the spec, the leaves, the manifest and the
+templates, the runtime, the simulator's scene and metrics, scenario files and the goal-pose search. None of those
+names a kind; adding one is adding its module (and its tests).
+
+This package imports numpy only: CasADi and MuJoCo are imported by the methods that need them.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+
+from .kind import LeafMap, WorldKind
+
+__all__ = ["KINDS", "LeafMap", "WorldKind", "by_port", "compiled_kinds"]
+
+
+def _discover() -> tuple[WorldKind, ...]:
+    kinds = []
+    for info in pkgutil.iter_modules(__path__):
+        if info.name == "kind":
+            continue
+        kind = getattr(importlib.import_module(f"{__name__}.{info.name}"), "KIND", None)
+        if isinstance(kind, WorldKind):
+            kinds.append(kind)
+    kinds.sort(key=lambda k: k.order)
+    ports = [k.port for k in kinds]
+    assert len(set(ports)) == len(ports), f"two world kinds share a port: {ports}"
+    return tuple(kinds)
+
+
+#: every world kind, in layout order
+KINDS: tuple[WorldKind, ...] = _discover()
+_BY_PORT = {k.port: k for k in KINDS}
+
+
+def by_port(port: str) -> WorldKind:
+    """The kind of an input port (``obstacles``, ``planes``, ...); KeyError names the ports there are."""
+    try:
+        return _BY_PORT[port]
+    except KeyError:
+        raise KeyError(f"no world kind has the port {port!r}; the kinds are {', '.join(_BY_PORT)}") from None
+
+
+def compiled_kinds(slots: dict[str, int]) -> tuple[WorldKind, ...]:
+    """The kinds of a layout whose slot counts by port are ``slots``: every ``always_compiled`` kind, and any
+    other kind with at least one slot."""
+    return tuple(k for k in KINDS if k.always_compiled or slots.get(k.port, 0) > 0)

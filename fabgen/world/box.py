@@ -1,0 +1,138 @@
+"""Boxes (cuboids: shelf boards, crates): centre ``x, y, z`` [m], half extents ``hx, hy, hz`` [m] along the box's
+own axes and the yaw [rad] of those axes about the base z axis per slot; a half extent <= 0 disables a slot.
+
+A slot ``(c, h, yaw)`` is the box ``|b_i| <= h_i`` in its frame ``b = R^T (p - c)``, ``R = Rz(yaw)``.
+
+**Map**: the signed distance ``s(p)`` of the sphere centre to the box surface in units of the collision sphere's
+radius ``r`` (zero at contact), ``x = s(p) / r - 1``.
+
+* **Outside** (some ``|b_i| > h_i``): ``v = b - clamp(b, -h, h)``, ``s = |v|``, ``u = v / |v|``. Faces, edges and
+  corners are one formula, the distance to the nearest point of the box, continuously differentiable outside::
+
+      g = R u / r,     c = (|D bdot|^2 - (u . bdot)^2) / (r s),     bdot = R^T pdot
+
+  with ``D`` the projection onto the axes outside the extent (``d^2 s / db^2 = D (I - u u^T) D / s``). In front of a
+  face ``c = 0``; near an edge or a corner it is the curvature of the distance to a line or a point (it jumps
+  where the nearest feature changes: the distance is C^1 there, what the fabric needs).
+* **Inside**: ``s = -min_i (h_i - |b_i|)``, the depth below the nearest face ``k``, ``g = sign(b_k) R e_k / r``,
+  ``c = 0`` (at a tie the first axis wins): the leaf at its floor pushes out through the nearest face.
+
+Near and inside contact (``x < x_floor``) the leaf is evaluated at ``x_floor`` with ``s`` in the curvature at its
+floor value ``(1 + x_floor) r``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .kind import LeafMap, WorldKind, fields_of, num, vec, yaw_matrix
+
+
+def box_frame(box):
+    """CasADi ``R = Rz(yaw)`` of a box slot: the box's axes (columns) in the base frame."""
+    import casadi as ca
+
+    c, s = ca.cos(box[6]), ca.sin(box[6])
+    return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+
+
+def box_signed_distance(p, box):
+    """CasADi ``(s, grad_b, outside_axes, b)``: the signed distance of ``p`` to the box surface, its gradient in
+    the box frame (unit length), the 0/1 projection ``D`` onto the axes outside the extent, ``b = R^T (p - c)``."""
+    import casadi as ca
+
+    R = box_frame(box)
+    b = R.T @ (p - box[:3])
+    h = box[3:6]
+    v = b - ca.fmin(ca.fmax(b, -h), h)
+    vv = ca.dot(v, v)
+    outside = vv > 0
+    d_out = ca.sqrt(vv)
+    u = v / ca.if_else(outside, d_out, 1.0)                     # unit length whenever outside (vv > 0)
+    depth = h - ca.fabs(b)                                     # >= 0 on every axis inside
+    first = ca.logic_and(depth[0] <= depth[1], depth[0] <= depth[2])
+    second = ca.logic_and(ca.logic_not(first), depth[1] <= depth[2])
+    third = ca.logic_not(ca.logic_or(first, second))
+    face = ca.vertcat(first, second, third) * ca.if_else(b >= 0, 1, -1)     # sign(b_k) e_k, per axis
+    s = ca.if_else(outside, d_out, -ca.mmin(depth))
+    grad = ca.if_else(outside, u, face)
+    D = ca.fabs(b) > h
+    return s, grad, D, b
+
+
+class Box(WorldKind):
+    name, port, count, slot, order = "box", "boxes", "n_boxes", "box", 2
+    spec_field, limit = "max_boxes", 100
+    stride = 7
+    fields = ("x", "y", "z", "hx", "hy", "hz", "yaw")
+    unused = (0.0, 0.0, -1000.0, 0.0, 0.0, 0.0, 0.0)
+    always_compiled = True
+    symbol = "box"
+    doc = ("boxes, per slot the centre x, y, z [m], half extents hx, hy, hz [m] and yaw [rad] about the base z "
+           "axis; a half extent <= 0 disables a slot")
+    rgba = (0.55, 0.4, 0.25, 1.0)
+
+    def active_mask(self, rows: np.ndarray) -> np.ndarray:
+        return np.all(rows[:, 3:6] > 0, axis=1)
+
+    def leaf_map(self, p, pdot, slot, r, x_floor: float) -> LeafMap:
+        import casadi as ca
+
+        active = ca.logic_and(ca.logic_and(slot[3] > 0, slot[4] > 0), slot[5] > 0)
+        R = box_frame(slot)
+        s, grad, D, _ = box_signed_distance(p, slot)
+        bdot = R.T @ pdot
+        x_raw = s / r - 1
+        s_leaf = ca.fmax(s, (1 + x_floor) * r)                 # the distance at the floor, for the curvature
+        Dbdot = D * bdot
+        curv = (ca.dot(Dbdot, Dbdot) - ca.dot(grad, bdot) ** 2) / (r * s_leaf)
+        curv = ca.if_else(s > 0, curv, 0)                      # inside: the nearest face's plane, affine
+        g = R @ grad / r
+        return LeafMap(active, x_raw, ca.fmax(x_raw, x_floor), g, ca.dot(g, pdot), curv)
+
+    def smooth_distance(self, p, row):
+        """``|max(d, 0)| + min(max_i d_i, 0)`` with ``d = |R^T (p - c)| - h``; the norm is
+        ``sqrt(|.|^2 + 1e-12) - 1e-6``, smooth at the surface, within 1e-6 m."""
+        import casadi as ca
+
+        c, h = row[0:3], row[3:6]
+        cy, sy = ca.cos(row[6]), ca.sin(row[6])
+        dx, dy, dz = p[0] - c[0], p[1] - c[1], p[2] - c[2]
+        local = (cy * dx + sy * dy, -sy * dx + cy * dy, dz)
+        d = [ca.fmax(local[i], -local[i]) - h[i] for i in range(3)]
+        outside = ca.sqrt(ca.fmax(d[0], 0) ** 2 + ca.fmax(d[1], 0) ** 2 + ca.fmax(d[2], 0) ** 2 + 1e-12) - 1e-6
+        return outside + ca.fmin(ca.fmax(ca.fmax(d[0], d[1]), d[2]), 0)
+
+    def distance(self, p: np.ndarray, row) -> np.ndarray:
+        c, h, yaw = np.asarray(row[:3], dtype=float), np.asarray(row[3:6], dtype=float), float(row[6])
+        if np.any(h <= 0):
+            raise ValueError("box row has a half extent <= 0 (a disabled slot): it has no distance")
+        b = (np.asarray(p, dtype=float) - c) @ yaw_matrix(yaw)      # rows: R^T (p - c)
+        outside = np.linalg.norm(b - np.clip(b, -h, h), axis=-1)
+        inside = -np.min(h - np.abs(b), axis=-1)
+        return np.where(np.all(np.abs(b) <= h, axis=-1), inside, outside)
+
+    def add_geom(self, parent, name: str, row, *, at_origin: bool = False, **attrs):
+        import mujoco
+
+        x, y, z, hx, hy, hz, yaw = (float(v) for v in row[:7])
+        return parent.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, hz],
+                               pos=[0.0, 0.0, 0.0] if at_origin else [x, y, z],
+                               quat=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)], rgba=list(self.rgba), **attrs)
+
+    def parse_entry(self, entry: Any, path: str, error: type[Exception]) -> tuple[float, ...]:
+        """``{center: [x, y, z], half_extents: [hx, hy, hz], yaw: psi}`` (yaw [0])."""
+        b = fields_of(entry, path, {"center", "half_extents", "yaw"}, {"center", "half_extents"}, error)
+        half = vec(b["half_extents"], f"{path}.half_extents", error)
+        if min(half) <= 0:
+            raise error(f"{path}.half_extents: every half extent must be > 0, got {list(half)}")
+        return vec(b["center"], f"{path}.center", error) + half + (num(b.get("yaw", 0.0), f"{path}.yaw", error),)
+
+    def entry(self, row) -> dict[str, Any]:
+        return {"center": [float(v) for v in row[:3]], "half_extents": [float(v) for v in row[3:6]],
+                "yaw": float(row[6])}
+
+
+KIND = Box()

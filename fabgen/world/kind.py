@@ -1,0 +1,173 @@
+"""The contract of a world kind: everything about one kind of obstacle the planner sees, in one object.
+
+A world kind (a sphere, a half-space, a box, a capsule) enters the planner as fixed-size slots of one input
+port, flat and slot-major, ``stride`` doubles per slot. Its module (one per kind, beside this one) owns:
+
+* the layout: port name, count argument, slot word, stride, the row of an unused slot, the slot's fields and
+  their documentation (what the manifest, the header and the wrapper print);
+* the spec: the field giving its slot count and the most slots a spec may ask for;
+* the math: its leaf map in CasADi (:meth:`WorldKind.leaf_map`: the distance ``x`` of a collision sphere in
+  units of the leaf's length scale, its gradient, its curvature term, and the motion of the frame it lives in),
+  a smooth signed distance for the goal-pose search (:meth:`WorldKind.smooth_distance`), and the exact signed
+  distance in numpy (:meth:`WorldKind.distance`, for metrics and feasibility);
+* the simulator: its MuJoCo geom (:meth:`WorldKind.add_geom`);
+* the scenario file: the schema of one entry (:meth:`WorldKind.parse_entry`, :meth:`WorldKind.entry`).
+
+Kinds with ``always_compiled`` (spheres, planes, boxes) are part of every planner's layout, compiled out with
+zero slots, so that the C API of a planner stays what it was before a kind was added; any other kind is part of
+a layout only where its spec asks for slots.
+
+Signed distances here are of a *point* ``p`` to the obstacle's surface (negative inside); a collision sphere of
+radius ``r`` at ``p`` clears the obstacle by ``distance(p) - r``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .. import validation
+
+
+class LeafMap(NamedTuple):
+    """One collision sphere against one slot, the terms a point leaf pulls (:mod:`fabgen.fabric.leaves`).
+
+    Attributes:
+        active: 1 where the slot is in use.
+        x_raw: the leaf's task variable (zero at contact, negative inside).
+        x: the variable the leaf is evaluated at (``x_raw`` floored at the leaf family's floor).
+        g: (3,) ``dx/dp`` at the collision sphere's centre.
+        xdot: ``g . (pdot - v_frame)``: the rate of ``x`` (the frame's velocity is the slot's motion).
+        curvature: ``v^T (d^2 x / dp^2) v`` with ``v`` the relative velocity (0 for an affine map).
+        a_ref: (3,) acceleration of the frame the map lives in, or None for geometry at rest by construction.
+    """
+
+    active: Any
+    x_raw: Any
+    x: Any
+    g: Any
+    xdot: Any
+    curvature: Any
+    a_ref: Any = None
+
+
+class WorldKind(ABC):
+    """One world kind (module docstring). Subclasses set the class attributes and implement the methods."""
+
+    #: position in the layout (the order of the input ports and of the counts)
+    order: int
+    #: the kind in one word: the leaf function's suffix (``obstacles_<name>_leaf``) and docs
+    name: str
+    #: the input port (``<name>_world`` field, manifest key) and the scenario file's key
+    port: str
+    #: the count argument (``<name>_world`` field, counts of compute_packed and compute_batch)
+    count: str
+    #: one slot in words: the C macro ``<NAME>_<SLOT>_STRIDE`` and the scene's labels (``box 2``)
+    slot: str
+    #: the spec field holding the number of slots, and the most slots a spec may ask for
+    spec_field: str
+    limit: int
+    #: doubles per slot, their names, the values of an unused slot
+    stride: int
+    fields: tuple[str, ...]
+    unused: tuple[float, ...]
+    #: rows of this width are taken as the slot at rest (motion zero-padded); None: only full rows
+    static_stride: int | None = None
+    #: part of every layout (with zero slots: compiled out); else only where the spec asks for slots
+    always_compiled: bool = False
+    #: the name of the slot's symbol in the leaf Function (CasADi input name)
+    symbol: str = "slot"
+    #: the port's documentation (manifest, header, wrapper)
+    doc: str
+    #: a surface a link may rest on (a table top): a goal pose need not keep a margin from it
+    support: bool = False
+    #: RGBA of the kind's geoms in the simulator
+    rgba: tuple[float, float, float, float] = (0.6, 0.6, 0.6, 1.0)
+
+    # ---- layout -----------------------------------------------------------------------------------------
+    def rows(self, x: Any) -> np.ndarray:
+        """``x`` as ``(k, stride)`` rows: ``(k, stride)``, ``(k, static_stride)`` (padded with zero motion) or
+        a flat array of ``stride * k`` values (not for a kind with a static width: ambiguous). ValueError names
+        the port and the shapes it accepts."""
+        a = np.asarray(x, dtype=float)
+        if a.ndim == 1 and a.size == 0:
+            return np.zeros((0, self.stride))
+        widths = (self.stride,) if self.static_stride is None else (self.stride, self.static_stride)
+        if a.ndim == 1 and self.static_stride is None and a.size % self.stride == 0:
+            a = a.reshape(-1, self.stride)
+        elif a.ndim == 1:
+            a = a.reshape(1, -1)
+        if a.ndim != 2 or a.shape[1] not in widths:
+            rest = f" (or {self.static_stride} for {self.port} at rest)" if self.static_stride else ""
+            raise ValueError(f"{self.port} has shape {a.shape}; expected (k, {self.stride}) rows{rest}")
+        if a.shape[1] != self.stride:
+            a = np.hstack([a, np.zeros((a.shape[0], self.stride - a.shape[1]))])
+        return a
+
+    def in_use(self, rows: np.ndarray) -> np.ndarray:
+        """(k,) booleans: the rows that are not disabled slots."""
+        return np.asarray(self.active_mask(np.asarray(rows, dtype=float).reshape(-1, self.stride)), dtype=bool)
+
+    @abstractmethod
+    def active_mask(self, rows: np.ndarray) -> np.ndarray:
+        """(k,) booleans of ``(k, stride)`` rows: where the planner's slot is in use."""
+
+    # ---- math -------------------------------------------------------------------------------------------
+    @abstractmethod
+    def leaf_map(self, p, pdot, slot, r, x_floor: float) -> LeafMap:
+        """CasADi: the map of a collision sphere of radius ``r`` at ``p`` (velocity ``pdot``) against the slot
+        ``slot`` (``stride`` symbols), evaluated at ``x_floor`` near and inside contact."""
+
+    @abstractmethod
+    def smooth_distance(self, p, row):
+        """CasADi: a smooth signed distance of ``p`` from the slot ``row`` (at rest), within 1e-6 m of
+        :meth:`distance`, with derivatives everywhere (IPOPT's constraints)."""
+
+    @abstractmethod
+    def distance(self, p: np.ndarray, row) -> np.ndarray:
+        """numpy: the signed distance of points ``p`` (..., 3) from the surface of the slot ``row`` (at its
+        current position); ValueError for a disabled slot."""
+
+    # ---- simulator --------------------------------------------------------------------------------------
+    @abstractmethod
+    def add_geom(self, parent, name: str, row, *, at_origin: bool = False, **attrs):
+        """Add the MuJoCo geom of ``row`` (its position at the start) to ``parent`` (an MjSpec body) with the
+        collision attributes ``attrs``; ``at_origin``: the body carries the slot's position (a mocap body)."""
+
+    def position(self, row) -> np.ndarray:
+        """The slot's reference point (a moving slot's mocap body sits there)."""
+        return np.asarray(row[:3], dtype=float)
+
+    # ---- scenario file ----------------------------------------------------------------------------------
+    @abstractmethod
+    def parse_entry(self, entry: Any, path: str, error: type[Exception]) -> tuple[float, ...]:
+        """One entry of the scenario file's list (``path``: ``<port>[i]``) as the slot row at rest; ``error``
+        names the field and the fix."""
+
+    @abstractmethod
+    def entry(self, row) -> dict[str, Any]:
+        """The scenario file's entry of ``row`` (:meth:`parse_entry`'s inverse)."""
+
+    def __repr__(self) -> str:
+        return f"<world kind {self.name}: {self.port}, {self.stride} per slot>"
+
+
+# ---- helpers of the kinds' schemas -------------------------------------------------------------------------
+def fields_of(entry: Any, path: str, allowed: set[str], required: set[str], error: type[Exception]) -> dict:
+    return validation.mapping(entry, path, allowed, required, error=error)
+
+
+def vec(v: Any, path: str, error: type[Exception], n: int = 3) -> tuple[float, ...]:
+    return validation.vector(v, path, n, error=error)
+
+
+def num(v: Any, path: str, error: type[Exception], positive: bool = False) -> float:
+    return validation.number(v, path, positive=positive, error=error)
+
+
+def yaw_matrix(yaw: float) -> np.ndarray:
+    """Rotation about z by ``yaw``: a slot's axes in the base frame (columns)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

@@ -1,0 +1,99 @@
+"""Half-spaces (a table top, a wall): the normal ``nx, ny, nz`` (any non-zero length) and the offset ``d`` per
+slot, the free side ``n . p >= d``; a zero normal disables a slot.
+
+**Map.** With ``n_hat = n / |n|`` and ``d_hat = d / |n|``, the distance of a collision sphere's surface to the
+plane in units of its radius ``r`` (zero at contact, 1 when the gap is one radius)::
+
+    x = (n_hat . p - d_hat) / r - 1,     g = n_hat / r,     c = 0   (the map is affine)
+
+Near and inside contact the leaf is evaluated at ``x = x_floor`` along the same normal.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .kind import LeafMap, WorldKind, fields_of, num, vec
+
+
+class Plane(WorldKind):
+    name, port, count, slot, order = "plane", "planes", "n_planes", "plane", 1
+    spec_field, limit = "max_planes", 100
+    stride = 4
+    fields = ("nx", "ny", "nz", "d")
+    unused = (0.0, 0.0, 0.0, 0.0)
+    always_compiled = True
+    symbol = "plane"
+    support = True
+    doc = ("half-spaces, per slot the normal nx, ny, nz (any length) and the offset d [m times |n|] (free side "
+           "n . p >= d); a zero normal disables a slot")
+    rgba = (0.5, 0.6, 0.7, 0.5)
+
+    def active_mask(self, rows: np.ndarray) -> np.ndarray:
+        return np.any(rows[:, :3] != 0, axis=1)
+
+    def leaf_map(self, p, pdot, slot, r, x_floor: float) -> LeafMap:
+        import casadi as ca
+
+        n = slot[:3]
+        nn = ca.dot(n, n)
+        active = nn > 0
+        norm = ca.sqrt(ca.if_else(active, nn, 1.0))
+        n_hat = n / norm
+        x_raw = (ca.dot(n_hat, p) - slot[3] / norm) / r - 1
+        g = n_hat / r
+        return LeafMap(active, x_raw, ca.fmax(x_raw, x_floor), g, ca.dot(g, pdot), ca.SX(0))
+
+    def smooth_distance(self, p, row):
+        import casadi as ca
+
+        n = row[0:3]
+        return ca.dot(n, p) / ca.sqrt(ca.sumsqr(n) + 1e-12) - row[3] / ca.sqrt(ca.sumsqr(n) + 1e-12)
+
+    def distance(self, p: np.ndarray, row) -> np.ndarray:
+        n, d = np.asarray(row[:3], dtype=float), float(row[3])
+        norm = np.linalg.norm(n)
+        if norm == 0.0:
+            raise ValueError("plane row has a zero normal (a disabled slot): it has no distance")
+        return (np.asarray(p, dtype=float) @ n - d) / norm
+
+    def placement(self, row) -> tuple[np.ndarray, np.ndarray]:
+        """Position and quaternion of a MuJoCo plane geom (its z axis the unit normal, through the point of the
+        plane closest to the origin)."""
+        import mujoco
+
+        n, d = np.asarray(row[:3], dtype=float), float(row[3])
+        norm = np.linalg.norm(n)
+        if not norm > 0:
+            raise ValueError(f"plane {list(row)} has a zero normal")
+        quat = np.zeros(4)
+        mujoco.mju_quatZ2Vec(quat, n / norm)
+        return n * d / norm ** 2, quat
+
+    def position(self, row) -> np.ndarray:
+        return self.placement(row)[0]
+
+    def add_geom(self, parent, name: str, row, *, at_origin: bool = False, **attrs):
+        """An infinite plane for contacts, drawn 3 m wide."""
+        import mujoco
+
+        pos, quat = self.placement(row)
+        return parent.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5, 1.5, 0.05],
+                               pos=[0.0, 0.0, 0.0] if at_origin else pos, quat=quat, rgba=list(self.rgba), **attrs)
+
+    def parse_entry(self, entry: Any, path: str, error: type[Exception]) -> tuple[float, ...]:
+        """``{normal: [nx, ny, nz], offset: d}``."""
+        p = fields_of(entry, path, {"normal", "offset"}, {"normal", "offset"}, error)
+        n = vec(p["normal"], f"{path}.normal", error)
+        if np.linalg.norm(n) < 1e-9:
+            raise error(f"{path}.normal: must be a non-zero vector (the free side is normal . p >= offset), got "
+                        f"{list(n)}")
+        return n + (num(p["offset"], f"{path}.offset", error),)
+
+    def entry(self, row) -> dict[str, Any]:
+        return {"normal": [float(v) for v in row[:3]], "offset": float(row[3])}
+
+
+KIND = Plane()
