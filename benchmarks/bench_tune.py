@@ -2,6 +2,9 @@
 
 Run: ``.venv/bin/python benchmarks/bench_tune.py [--trials 60] [--skip-baseline] [--quality-seeds 3]``; prints the
 tables and writes ``benchmarks/results/bench_tune.json`` (with the machine: CPUs, model, load average).
+``--baseline REV --ab ROUNDS`` instead compares the defaults of the working tree and of revision ``REV`` (the
+same study on both, interleaved ``ROUNDS`` times per worker count, medians and their ratio) and writes
+``benchmarks/results/bench_tune_ab.json``: the check that a change does not slow tuning down.
 
 Targets on the 2-core machine: 60 trials in <= 5 s with one worker and <= 3 s with ``--jobs 2``. Every study is a
 fresh one on a fresh file (the manual parameters as trial 0, TPE seed 0), so the storage, the workers' start-up
@@ -9,7 +12,7 @@ and the scene compilation are included.
 
 Studies (``jobs`` 1 and 2 each):
 
-* ``baseline``: fabgen before these levers (commit :data:`BASELINE_COMMIT`, extracted with ``git archive`` and
+* ``baseline``: fabgen before these levers (commit :data:`BASELINE_COMMIT` or ``--baseline``, extracted with ``git archive`` and
   run in a subprocess on the same planner): SQLite, spawned workers, every contact through MuJoCo's broadphase,
   one transaction per sampled parameter, every SQLite transaction with the write lock, a look for dead workers
   before every trial;
@@ -60,9 +63,9 @@ import json, sys, tempfile
 from fabgen.tune.objective import EpisodeRecipe
 from fabgen.tune.study import StudyConfig, run_study
 if __name__ == "__main__":
-    planner, trials, jobs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+    planner, trials, jobs, suffix = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
     with tempfile.TemporaryDirectory() as tmp:
-        config = StudyConfig(storage=f"{tmp}/b.db", study_name="bench", n_trials=trials, seed=0, jobs=jobs,
+        config = StudyConfig(storage=f"{tmp}/b{suffix}", study_name="bench", n_trials=trials, seed=0, jobs=jobs,
                              progress=False)
         outcome = run_study(config, EpisodeRecipe(planner, "ring", seed=0, duration=30.0))
         best = min(t.value for t in outcome.study.get_trials() if t.value is not None)
@@ -125,12 +128,14 @@ def run(planner: str, trials: int, jobs: int, storage: str, pruner: str | None =
             "pruned": sum(t.state == TrialState.PRUNED for t in got)}
 
 
-def baseline(planner: str, trials: int, jobs: int, tmp: Path) -> dict | None:
-    """The study of the baseline commit's tuner, in a subprocess on its own sources; ``None`` without git."""
-    tree = tmp / "baseline"
+def baseline(planner: str, trials: int, jobs: int, tmp: Path, commit: str = BASELINE_COMMIT,
+             suffix: str = ".db") -> dict | None:
+    """The study of the baseline commit's tuner (storage ``suffix``: ``.db`` SQLite, ``.journal`` a journal
+    file), in a subprocess on its own sources; ``None`` without git."""
+    tree = tmp / f"baseline-{commit}"
     if not tree.exists():
         try:
-            archive = subprocess.run(["git", "archive", BASELINE_COMMIT, "fabgen"], cwd=ROOT, capture_output=True,
+            archive = subprocess.run(["git", "archive", commit, "fabgen"], cwd=ROOT, capture_output=True,
                                      check=True).stdout
         except (OSError, subprocess.CalledProcessError):
             return None
@@ -138,7 +143,7 @@ def baseline(planner: str, trials: int, jobs: int, tmp: Path) -> dict | None:
         tarfile.open(fileobj=BytesIO(archive)).extractall(tree)
     script = tree / "bench_baseline.py"
     script.write_text(_BASELINE_SCRIPT)
-    out = subprocess.run([sys.executable, str(script), planner, str(trials), str(jobs)], cwd=tree, text=True,
+    out = subprocess.run([sys.executable, str(script), planner, str(trials), str(jobs), suffix], cwd=tree, text=True,
                          capture_output=True, env={**os.environ, "PYTHONPATH": str(tree)}, check=True)
     r = json.loads(out.stdout.strip().splitlines()[-1])
     return {"wall_s": round(r["wall_s"], 3), "trials": r["trials"], "best_cost": round(r["best_cost"], 5), "pruned": 0}
@@ -199,13 +204,55 @@ def startup(planner: str) -> dict:
     return {"import_s": round(min(float(r[0]) for r in runs), 3), "build_objective_s": round(min(float(r[1]) for r in runs), 3)}
 
 
+#: the A/B comparison's target: the working tree's 60 trials at most this many times the baseline's
+AB_TARGET = 1.05
+
+
+def ab(commit: str, trials: int, rounds: int) -> None:
+    """The defaults (a journal file) of the working tree and of ``commit`` on the same planner, A B A B ...
+    ``rounds`` times per worker count: medians, their ratio and the target's pass or miss, to
+    ``bench_tune_ab.json``."""
+    from fabgen.codegen.build import build_planner
+
+    out = {"benchmark": "tune_ab", "baseline_commit": commit, "trials": trials, "rounds": rounds,
+           "target_ratio": AB_TARGET, "jobs": {}}
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        planner = str(build_planner("panda", out_dir=tmp / "panda", max_obstacles=10).dir)
+        for jobs in (1, 2):
+            walls: dict[str, list[float]] = {"baseline": [], "working tree": []}
+            for i in range(rounds):
+                b = baseline(planner, trials, jobs, tmp, commit, ".journal")
+                if b is None:
+                    raise SystemExit(f"git archive {commit} failed: run from a clone with the commit")
+                walls["baseline"].append(b["wall_s"])
+                walls["working tree"].append(run(planner, trials, jobs, str(tmp / f"ab{jobs}-{i}.journal"))["wall_s"])
+            med = {k: statistics.median(v) for k, v in walls.items()}
+            ratio = med["working tree"] / med["baseline"]
+            out["jobs"][str(jobs)] = {"walls_s": walls, "median_s": med, "ratio": round(ratio, 3),
+                                     "met": ratio <= AB_TARGET}
+            print(f"jobs {jobs}: baseline {med['baseline']:.2f} s, working tree {med['working tree']:.2f} s, ratio "
+                  f"{ratio:.3f} (target <= {AB_TARGET}: {'met' if ratio <= AB_TARGET else 'MISSED'})", flush=True)
+    out["machine"] = machine()
+    path = RESULTS.with_name("bench_tune_ab.json")
+    path.write_text(json.dumps(out, indent=2) + "\n")
+    print(f"wrote {path}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--trials", type=int, default=60)
     ap.add_argument("--skip-baseline", action="store_true", help="do not run the baseline commit's tuner")
     ap.add_argument("--quality-seeds", type=int, default=3, help="tuning seeds of the pruners' best-cost comparison")
+    ap.add_argument("--baseline", default=BASELINE_COMMIT, help="the baseline revision [%(default)s]")
+    ap.add_argument("--ab", type=int, default=0, metavar="ROUNDS",
+                    help="only compare the defaults with the baseline's (a journal study on both), ROUNDS times")
     args = ap.parse_args()
     from fabgen.codegen.build import build_planner
+
+    if args.ab:
+        ab(args.baseline, args.trials, args.ab)
+        return
 
     rows: list[dict] = []
     with tempfile.TemporaryDirectory() as tmp_name:
@@ -225,7 +272,7 @@ def main() -> None:
 
         for jobs in (1, 2):
             if not args.skip_baseline:
-                b = baseline(planner, args.trials, jobs, tmp)
+                b = baseline(planner, args.trials, jobs, tmp, args.baseline)
                 if b is not None:
                     rows.append({"study": "baseline", "jobs": jobs, "storage": "sqlite", **b})
                     print(f"  {'baseline':28s} jobs {jobs}: {b['wall_s']:6.2f} s", flush=True)
@@ -276,7 +323,7 @@ def main() -> None:
     print(f"process start-up: {json.dumps(start)}")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps({"benchmark": "tune", "scenario": "ring", "steps": 600, "trials": args.trials,
-                                   "baseline_commit": BASELINE_COMMIT, "machine": info, "targets": targets,
+                                   "baseline_commit": args.baseline, "machine": info, "targets": targets,
                                    "rows": rows, "pruner_quality": quality, "episode_levers": episodes,
                                    "startup": start}, indent=2) + "\n")
     print(f"wrote {RESULTS}")

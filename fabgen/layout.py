@@ -37,10 +37,6 @@ UNUSED_OBSTACLE, UNUSED_PLANE, UNUSED_BOX = _SPHERE.unused, _PLANE.unused, _BOX.
 #: length of goal_velocity and goal_acceleration (of the goal position)
 GOAL_MOTION_SIZE = 3
 
-#: per world kind: (input port, slot count key, stride, unused slot), in layout order
-WORLD_FAMILIES = tuple((k.port, k.spec_field, k.stride, k.unused) for k in KINDS)
-
-
 @dataclass(frozen=True)
 class Port:
     name: str

@@ -636,8 +636,7 @@ class Planner:
             k = 0 if x is None else self._put_world(buf, i, x)
             if k != counts[i]:
                 counts[i] = k
-        buf._extras = not (goal_velocity is None and goal_acceleration is None and
-                           (world is None or all(x is None for x in world.values())))
+        buf._extras = not (goal_velocity is None and goal_acceleration is None and not world)
 
     def _call(self, q, qdot, goal, obstacles, params, goal_velocity=None, goal_acceleration=None,
               world: Mapping[str, Any] | None = None) -> tuple[int, PlannerBuffers]:

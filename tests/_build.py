@@ -13,12 +13,13 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from fabgen.codegen import BuildResult, build_planner
 from fabgen.fabric import build_tree
 from fabgen.layout import GOAL_MOTION_SIZE
 from fabgen.params import PARAMETERS
-from fabgen.spec import load_spec
+from fabgen.spec import SPECS_DIR, load_spec
 
 ROBOTS = ("panda", "ur5", "xarm7")
 SLOTS = 3
@@ -37,8 +38,19 @@ def root() -> Path:
 
 @lru_cache(maxsize=None)
 def build(robot: str, max_obstacles: int = SLOTS) -> BuildResult:
-    """The planner of a shipped spec, built once per session."""
-    return build_planner(robot, out_dir=root() / f"{robot}_{max_obstacles}", max_obstacles=max_obstacles)
+    """The planner of a shipped spec (or a spec file, :func:`spec_file`), built once per session."""
+    return build_planner(robot, out_dir=root() / f"{Path(robot).stem}_{max_obstacles}", max_obstacles=max_obstacles)
+
+
+@lru_cache(maxsize=None)
+def spec_file(shipped: str, name: str, **changes) -> str:
+    """A shipped spec with the top-level ``changes`` (``max_capsules=2``) and another name, written once into the
+    session's folder: its path (for :func:`build` and :func:`tree`)."""
+    data = yaml.safe_load((SPECS_DIR / f"{shipped}.yaml").read_text())
+    data.update(name=name, **changes)
+    path = root() / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return str(path)
 
 
 @lru_cache(maxsize=None)

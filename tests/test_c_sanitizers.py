@@ -19,7 +19,6 @@ import pytest
 
 import _build
 from fabgen.codegen.manifest import load_manifest
-from fabgen.layout import WORLD_FAMILIES
 from fabgen.codegen.render import render_template
 
 CC = shutil.which("cc") or shutil.which("gcc")
@@ -91,15 +90,16 @@ def test_every_c_file_of_a_planner_compiles_with_werror(robot, tmp_path):
     assert log.count("-Wall -Wextra") == 2 and "warning" not in log, log
 
 
-def _make_fuzzer(tmp_path_factory, robot: str) -> Path:
-    """The fuzzer of a shipped spec's planner (tests/_build.py), linked with the planner's sources, all compiled
-    with the sanitizers."""
+def _make_fuzzer(tmp_path_factory, spec: str) -> Path:
+    """The fuzzer of a shipped spec's planner (or a spec file's, tests/_build.py), linked with the planner's
+    sources, all compiled with the sanitizers."""
     if CC is None:
         pytest.skip("a C compiler (cc or gcc) is needed")
-    d = tmp_path_factory.mktemp(f"fuzz_{robot}")
+    d = tmp_path_factory.mktemp(f"fuzz_{Path(spec).stem}")
     if not _sanitizers_link(d):
         pytest.skip(f"{CC} cannot build programs with {' '.join(SANITIZE)} (sanitizer runtimes not installed)")
-    planner = _build.build(robot)
+    planner = _build.build(spec)
+    robot = planner.name
     src = d / f"fuzz_{robot}.c"
     src.write_text(render_template("fuzz_planner.c.j2", load_manifest(planner.dir)))
     flags = ["-std=c99", "-O1", "-g", "-fno-omit-frame-pointer", *SANITIZE, f"-I{planner.dir}", "-Wall", "-Wextra",
@@ -176,6 +176,19 @@ def test_fuzzed_c_api_keeps_its_contract_under_sanitizers(fuzzer):
     # of a box around it)
     assert s["base_contact"] == s["base"] and s["centre_contact"] == s["centre"]
     assert s["plane_contact"] == s["plane"] and s["box_contact"] == s["box"]
+
+
+def test_fuzzed_c_api_with_capsules_keeps_its_contract(tmp_path_factory):
+    """A planner with an optional world kind (two capsule slots, fabgen/world/capsule.py) under the same
+    fuzzer: random, moving, degenerate (a = b) and disabled capsules among the other kinds, its count's bad
+    values, and no sanitizer report or contract violation."""
+    exe = _make_fuzzer(tmp_path_factory, _build.spec_file("panda", "panda_capsules", max_capsules=2))
+    p = _fuzz(exe, FUZZ_SEED, DIFF_DRIVE_FUZZ_CALLS)
+    assert p.returncode == 0 and p.stderr == "", f"exit {p.returncode}\n{p.stdout}\n{p.stderr}"
+    s = _summary(p.stdout, "panda_capsules")
+    assert s["calls"] >= DIFF_DRIVE_FUZZ_CALLS
+    for key in ("ok", "contact", "bad", "input", "result", "disabled", "defaults", "work"):
+        assert s[key] > 0, (key, p.stdout)
 
 
 @pytest.fixture(scope="module")
@@ -412,7 +425,7 @@ def _thread_inputs(d: Path, manifest: dict) -> tuple[Path, Path]:
     st = _build.random_states(manifest, n, seed=THREAD_SEED)
     packed = np.concatenate([np.asarray(st[name], dtype=np.float64).reshape(n, -1) for name in _build.INPUTS], axis=1)
     assert packed.shape[1] == sum(p["size"] for p in lay["inputs"])
-    counts = np.stack([st[f"n_{port}"] for port, *_ in WORLD_FAMILIES], axis=1).astype(np.intc)
+    counts = np.stack([st[f"n_{fam['port']}"] for fam in manifest["world"]], axis=1).astype(np.intc)
     inputs, count_file = d / "thread_inputs.bin", d / "thread_counts.bin"
     inputs.write_bytes(np.ascontiguousarray(packed).tobytes())
     count_file.write_bytes(np.ascontiguousarray(counts).tobytes())

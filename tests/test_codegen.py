@@ -18,7 +18,7 @@ import _build
 from fabgen.codegen import BuildError, CodegenError, CompileError, CompilerNotFound, build_planner, load_manifest
 from fabgen.codegen.generate import check_reentrant, check_signature
 from fabgen.codegen.manifest import STATUS_CODES
-from fabgen.layout import WORLD_FAMILIES, planner_layout
+from fabgen.layout import planner_layout
 from fabgen.params import N_PARAMS, PARAMETERS, table_rows
 from fabgen.runtime import Planner, Status
 from fabgen.spec import SpecError, load_spec, parse_spec
@@ -97,7 +97,8 @@ def test_each_new_input_kind_in_c_equals_casadi(panda, kind):
     st[key] = full[key]
     if key in ("obstacles", "planes", "boxes"):
         # at least one used slot per state; the others disabled
-        _, attr, _, unused = next(f for f in WORLD_FAMILIES if f[0] == key)
+        kind = by_port(key)
+        attr, unused = kind.spec_field, kind.unused
         st[f"n_{key}"] = k = np.maximum(full[f"n_{key}"], 1)
         used = np.arange(planner.manifest["layout"][attr])[None, :] < k[:, None]
         st[key] = np.where(used[:, :, None], full[key], np.asarray(unused))
@@ -256,7 +257,8 @@ def test_manifest_describes_the_build(panda):
                            "slots": m["layout"][attr], "stride": stride, "fields": list(by_port(port).fields),
                            "unused": list(unused),
                            "doc": next(p["doc"] for p in m["layout"]["inputs"] if p["name"] == port)}
-                          for (port, attr, stride, unused), slot in zip(WORLD_FAMILIES, ("obstacle", "plane", "box"))]
+                          for (port, attr, stride, unused), slot in [((k.port, k.spec_field, k.stride, k.unused), k.slot)
+                                                                     for k in Planner(panda.dir).kinds]]
     assert m["parameters"] == table_rows()
     assert {"low", "high", "type", "distribution", "manual"} <= set(m["parameters"][0])
     assert m["versions"]["casadi"] == ca.__version__

@@ -26,7 +26,6 @@ from fabgen.codegen.manifest import load_manifest, velocity_entries
 from fabgen.codegen.render import render_template
 from fabgen.fabric import build_tree
 from fabgen.fabric.nonholonomic import j_nh
-from fabgen.layout import WORLD_FAMILIES
 from fabgen.runtime import Planner, PlannerError, PlannerLoadError, Status
 from fabgen.spec import load_spec
 
@@ -103,9 +102,9 @@ def mobile_states(planner: Planner, n: int, seed: int) -> dict[str, np.ndarray]:
     goal[:, 3:] = axis / np.linalg.norm(axis, axis=1, keepdims=True)
     out = {"q": q, "qdot": rng.normal(0.0, 0.5, (n, planner.n_velocity)), "goal": goal,
            "goal_velocity": rng.normal(0.0, 0.2, (n, 3)), "goal_acceleration": rng.normal(0.0, 0.5, (n, 3))}
-    for port, attr, _, unused in WORLD_FAMILIES:
-        slots = getattr(planner, attr)
-        out[port] = np.tile(np.asarray(unused, dtype=float), (n, slots, 1))
+    for kind in planner.kinds:
+        port, slots = kind.port, planner.slots(kind.port)
+        out[port] = np.tile(np.asarray(kind.unused, dtype=float), (n, slots, 1))
         out[f"n_{port}"] = rng.integers(0, slots + 1, n)
     for i in range(n):
         k = out["n_obstacles"][i]
@@ -174,7 +173,7 @@ def test_c_equals_casadi_on_states_anywhere_in_the_plane(mobile):
     raw = np.full(work_size + align, 0xA5, dtype=np.uint8)   # garbage: the work area needs no initialisation
     work = ctypes.c_void_p(raw.ctypes.data + (-raw.ctypes.data) % align)
     for i in range(N_STATES):
-        rows = {port: np.ascontiguousarray(st[port][i, :st[f"n_{port}"][i]]) for port, *_ in WORLD_FAMILIES}
+        rows = {port: np.ascontiguousarray(st[port][i, :st[f"n_{port}"][i]]) for port in mobile.planner.world_slots}
         motion = {k: np.ascontiguousarray(st[k][i]) for k in ("goal_velocity", "goal_acceleration")}
         world = World(_ptr(motion["goal_velocity"]), _ptr(motion["goal_acceleration"]),
                       _ptr(rows["obstacles"]), len(rows["obstacles"]), _ptr(rows["planes"]), len(rows["planes"]),

@@ -20,6 +20,8 @@ from typing import Any, Callable
 
 import jinja2
 
+from ..world import KINDS
+
 #: template file -> output file name (``{name}`` is the planner name)
 OUTPUTS: dict[str, str] = {
     "planner.h.j2": "{name}.h",
@@ -114,6 +116,8 @@ def environment(directory: Path | None = None) -> jinja2.Environment:
                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
                              autoescape=False)
     env.filters.update(FILTERS)
+    # the world kinds by port: what a template needs of a kind beyond the manifest's data (the fuzzer's C)
+    env.globals["kinds"] = {k.port: k for k in KINDS}
     return env
 
 

@@ -82,6 +82,7 @@ import numpy as np
 from .. import validation
 from ..bases import BASE_JOINTS
 from ..layout import BOX_STRIDE, PLANE_STRIDE, WorldInputs
+from ..world import by_port
 from ..params import parameter_table
 from ..robot import Robot
 from ..spec import PlannerSpec, load_robot_for
@@ -97,8 +98,6 @@ _CACHE_SIZE = 8
 _CONTACT_SETS = 4096
 #: what the policy observes of the moving world (module docstring)
 OBSERVE_MODES = ("state", "position", "static")
-#: the policy attribute that gives its slots of each world family
-_SLOT_ATTRIBUTES = {"obstacles": "max_obstacles", "planes": "max_planes", "boxes": "max_boxes"}
 
 
 def position_estimates(positions: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -180,6 +179,15 @@ class EpisodeResult:
             metrics=json.dumps(self.metrics.to_dict()), scenario=json.dumps(self.scenario.to_dict()))
 
 
+def _policy_slots(policy: Policy, port: str) -> int:
+    """A policy's slots of a world kind: its attribute named as the kind's spec field (``max_planes``), else its
+    ``slots(port)``, else none."""
+    n = getattr(policy, by_port(port).spec_field, None)
+    if n is None:
+        n = policy.slots(port) if hasattr(policy, "slots") else 0
+    return n
+
+
 class Simulator:
     """A scenario's compiled MuJoCo scene with reusable data, buffers and scripted-world trajectories.
 
@@ -206,7 +214,7 @@ class Simulator:
         moving = [m is not None for m in scenario.motions] if scenario.motions else None
         self.scene: Scene = build_scene(self.robot, spec, obstacles=scenario.obstacle_array(), table=scenario.table,
                                         control=control, moving=moving, planes=np.array(scenario.planes),
-                                        boxes=scenario.box_rows())
+                                        boxes=scenario.box_rows(), world=scenario.other_rows())
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.steps = max(1, round(scenario.duration / control.dt))
@@ -259,7 +267,7 @@ class Simulator:
                                dtype=bool)
             horizontal = np.linalg.norm(planes[:, :2], axis=1) <= 1e-12 * np.linalg.norm(planes[:, :3], axis=1)
             plane_spheres[np.ix_(horizontal, on_base)] = False
-        self._clearance_world = (planes, clear_boxes, plane_spheres)
+        self._clearance_world = (planes, clear_boxes, plane_spheres, scenario.other_rows())
 
     def reset(self) -> None:
         """Start state: ``q = scenario.start``, at rest, moving obstacles at their start, kinematics up to date."""
@@ -294,9 +302,10 @@ class Simulator:
                 rows = rows[:, :0]
             planes = sc.plane_rows() if planner_world else np.zeros((0, PLANE_STRIDE))
             boxes = sc.box_rows() if planner_world else np.zeros((0, BOX_STRIDE))
+            others = sc.other_rows() if planner_world else {}
 
             def world(k: int) -> WorldInputs:
-                return WorldInputs(gv[k], ga[k], rows[k], planes, boxes)
+                return WorldInputs(gv[k], ga[k], obstacles=rows[k], planes=planes, boxes=boxes, **others)
 
             # nothing moves: one world for every step
             self._worlds[key] = [world(k) for k in range(len(rows))] if sc.moving else [world(0)] * len(rows)
@@ -335,8 +344,8 @@ class Simulator:
         if not policy.spec.leaves["obstacles"]:
             return False   # the planner models no world: every object exists in the simulation only
         counts = self.scenario.counts()
-        self.scenario.check_slots({family: getattr(policy, attr) for family, attr in _SLOT_ATTRIBUTES.items()
-                                   if counts[family]}, f"planner {policy.spec.name!r} has")
+        self.scenario.check_slots({family: _policy_slots(policy, family) for family, n in counts.items() if n},
+                                  f"planner {policy.spec.name!r} has")
         return True
 
     def run(self, policy: Policy, params=None, *, tolerance: float = DEFAULT_TOLERANCE,

@@ -17,8 +17,8 @@ own code), which ends the episode (so does a non-finite ``qddot``). The arrays p
 the simulator's state and the world is shared between steps and episodes: a policy must neither keep
 references to them nor change them.
 
-A policy also says how many slots of each world family it has (``max_obstacles``, ``max_planes``,
-``max_boxes``); the runner refuses a scenario with more objects of a family than that
+A policy also says how many slots of each world kind it has (``slots(port)``, and ``max_obstacles``,
+``max_planes``, ``max_boxes``); the runner refuses a scenario with more objects of a kind than that
 (:meth:`fabgen.sim.scenarios.Scenario.check_slots`).
 """
 
@@ -64,6 +64,7 @@ class TreePolicy:
         self.max_obstacles = tree.layout.max_obstacles
         self.max_planes = tree.layout.max_planes
         self.max_boxes = tree.layout.max_boxes
+        self.slots = tree.layout.slots
         self.goal_size = tree.layout.goal_size
         self._function: ca.Function = tree.function
 
@@ -106,6 +107,7 @@ class PlannerPolicy:
         self.max_obstacles = planner.max_obstacles
         self.max_planes = planner.max_planes
         self.max_boxes = planner.max_boxes
+        self.slots = planner.slots
         self.goal_size = planner.goal_size
         self._contact = int(Status.CONTACT)
         self._out = np.zeros(self.n_velocity)

@@ -112,6 +112,8 @@ Users' scenarios are YAML files (:func:`load_scenario_file`), parsed as plain da
       - {normal: [0, -1, 0], offset: -0.6}
     boxes:                              # boxes (planner and MuJoCo box geom) [none]
       - {center: [0.6, 0.0, 0.3], half_extents: [0.15, 0.2, 0.01], yaw: 0.0}
+    capsules:                           # capsules at rest (planner and MuJoCo capsule geom) [none]; every
+      - {from: [0.3, -0.3, 0.9], to: [0.3, 0.3, 0.9], radius: 0.04}   # world kind has its list (fabgen.world)
     table: {top: 0.0, center: [0.4, 0.0], size: [1.6, 1.6, 0.05], plane: true}   # optional, see scene.Table
 
 Motions (``motion:`` of an obstacle, ``path:`` of the goal; formulas in :mod:`fabgen.sim.motions`)::
@@ -121,8 +123,8 @@ Motions (``motion:`` of an obstacle, ``path:`` of the goal; formulas in :mod:`fa
     {type: back_and_forth, direction: [0, 1, 0], amplitude: 0.2, period: 4.0}
     {type: smooth, seed: 0, extent: [ex, ey, ez], speed: 0.1, harmonics: 3}        # harmonics [3]
 
-Lists hold at most as many entries as a planner may have slots (``fabgen.spec``: 1000 obstacles, 100 planes,
-100 boxes); a planner needs at least as many slots as the scenario has objects of a kind (the table counts as
+Lists hold at most as many entries as a planner may have slots (each kind's limit, :mod:`fabgen.world`: 1000
+obstacles, 100 planes, 100 boxes, 100 capsules); a planner needs at least as many slots as the scenario has objects of a kind (the table counts as
 one plane when ``plane`` is true), or it refuses to run it (:meth:`Scenario.check_slots`).
 """
 
@@ -140,7 +142,8 @@ from ..bases import BASE_JOINTS
 from ..layout import (BOX_STRIDE, OBSTACLE_STATIC_STRIDE, OBSTACLE_STRIDE, PLANE_STRIDE, UNUSED_OBSTACLE,
                       WorldInputs, pack_slots)
 from ..robot import Robot
-from ..spec import MAX_BOXES, MAX_OBSTACLES, MAX_PLANES, SPECS_DIR, PlannerSpec, load_spec
+from ..spec import SPECS_DIR, PlannerSpec, load_spec
+from ..world import KINDS, by_port
 from .feasibility import World, goal_pose_problem, pose_violation
 from .motions import Linear, Motion, Smooth, motion_from_dict
 from .scene import Table
@@ -218,8 +221,8 @@ GOAL_PATH_CHECKS = 8
 MAX_DURATION = 3600.0
 #: centre and radius of an unused obstacle slot (the static part of :data:`fabgen.layout.UNUSED_OBSTACLE`)
 UNUSED_SLOT = UNUSED_OBSTACLE[:OBSTACLE_STATIC_STRIDE]
-#: the spec fields that give a planner's slots of each world family
-SLOT_FIELDS = {"obstacles": "max_obstacles", "planes": "max_planes", "boxes": "max_boxes"}
+#: the world kinds without a field of their own in :class:`Scenario` (rows at rest in ``Scenario.others``)
+OTHER_KINDS = tuple(k for k in KINDS if not k.always_compiled)
 
 
 def check_duration(value: Any) -> float:
@@ -247,6 +250,8 @@ class Scenario:
         motions: per obstacle its motion or ``None`` (at rest); empty: every obstacle at rest.
         planes: half-spaces ``(nx, ny, nz, d)``, free side ``n . p >= d`` (the table's plane is not among them).
         boxes: boxes ``(x, y, z, hx, hy, hz, yaw)``.
+        others: the rows at rest of the other world kinds (:data:`OTHER_KINDS`), ``(port, rows)`` pairs in
+            kind order, only kinds with rows: capsules ``(ax, ay, az, bx, by, bz, radius)``, ...
         goal_path: motion of the goal position, or ``None`` (a goal at rest).
         draws: how many worlds the generator drew until one was feasible (:func:`check_scenario`); ``None``: not
             checked (a file's scenario, or no spec to check against).
@@ -267,6 +272,7 @@ class Scenario:
     planes: tuple[tuple[float, float, float, float], ...] = ()
     boxes: tuple[tuple[float, ...], ...] = ()
     goal_path: Motion | None = None
+    others: tuple[tuple[str, tuple[tuple[float, ...], ...]], ...] = ()
     draws: int | None = field(default=None, compare=False)
     unreachable: str | None = field(default=None, compare=False)
 
@@ -332,15 +338,24 @@ class Scenario:
         """The planner's boxes, ``(k, 7)``."""
         return np.array(self.boxes, dtype=float).reshape(-1, BOX_STRIDE)
 
+    def other_rows(self) -> dict[str, np.ndarray]:
+        """The planner's rows of the other world kinds by port (:attr:`others`; every kind of
+        :data:`OTHER_KINDS`, empty where the scenario has none), padded to the kind's stride (at rest)."""
+        given = dict(self.others)
+        return {k.port: k.rows(np.array(given.get(k.port, ()), dtype=float).reshape(-1, k.static_stride or k.stride))
+                for k in OTHER_KINDS}
+
     def world(self, t: float = 0.0) -> WorldInputs:
         """The world at time ``t`` as the planner sees it (true positions, velocities and accelerations)."""
         _, v, a = self.goal_states([t])
         return WorldInputs(goal_velocity=v[0], goal_acceleration=a[0], obstacles=self.obstacle_states([t])[0],
-                           planes=self.plane_rows(), boxes=self.box_rows())
+                           planes=self.plane_rows(), boxes=self.box_rows(), **self.other_rows())
 
     def counts(self) -> dict[str, int]:
-        """Objects per world family (the rows the planner gets)."""
-        return {"obstacles": len(self.obstacles), "planes": len(self.plane_rows()), "boxes": len(self.boxes)}
+        """Objects per world kind (the rows the planner gets): spheres, planes, boxes, and the other kinds the
+        scenario has."""
+        return {"obstacles": len(self.obstacles), "planes": len(self.plane_rows()), "boxes": len(self.boxes),
+                **{port: len(rows) for port, rows in self.others}}
 
     def check_slots(self, slots: dict[str, int], planner: str = "the planner has") -> None:
         """Raise a :class:`ScenarioError` naming the spec field when a family of ``slots`` (family -> slots) has
@@ -348,7 +363,7 @@ class Scenario:
         counts = self.counts()
         for family, n_slots in slots.items():
             if counts[family] > n_slots:
-                n, field = counts[family], SLOT_FIELDS[family]
+                n, field = counts[family], by_port(family).spec_field
                 raise ScenarioError(f"scenario {self.name} has {n} {family}, {planner} {n_slots} {family} slots; "
                                     f"rebuild it with {field}: {n} (or more) in the spec")
 
@@ -374,10 +389,9 @@ class Scenario:
             obstacles.append(entry)
         d: dict[str, Any] = {"name": self.name, "duration": self.duration, "start": list(self.start), "goal": goal,
                              "obstacles": obstacles}
-        if self.planes:
-            d["planes"] = [{"normal": list(p[:3]), "offset": p[3]} for p in self.planes]
-        if self.boxes:
-            d["boxes"] = [{"center": list(b[:3]), "half_extents": list(b[3:6]), "yaw": b[6]} for b in self.boxes]
+        for port, rows in (("planes", self.planes), ("boxes", self.boxes), *self.others):
+            if rows:
+                d[port] = [by_port(port).entry(r) for r in rows]
         if self.table is not None:
             d["table"] = self.table.to_dict()
         if self.seed is not None:
@@ -422,13 +436,15 @@ def check_scenario(sc: Scenario, robot: Robot, spec: PlannerSpec,
     collision-free goal pose exists (:mod:`fabgen.sim.feasibility`, the obstacles at rest; a moving goal at
     :data:`GOAL_PATH_CHECKS` times of the episode; moving obstacles pass, so they are left out)."""
     start = np.array(sc.start, dtype=float)
-    now = World(sc.obstacle_array(), sc.plane_rows(), sc.box_rows())
+    others = {port: rows[:, :by_port(port).static_stride or by_port(port).stride]
+              for port, rows in sc.other_rows().items()}
+    now = World(sc.obstacle_array(), sc.plane_rows(), sc.box_rows(), **others)
     v, what = pose_violation(robot, spec, start, world=now, margin=0.0)
     if v > 0.0:
         return f"the start pose collides: {what} by {v:.3f} m"
     motions = sc.motions or (None,) * len(sc.obstacles)
     resting = World(np.array([o for o, m in zip(sc.obstacles, motions) if m is None]).reshape(-1, 4),
-                    sc.plane_rows(), sc.box_rows())
+                    sc.plane_rows(), sc.box_rows(), **others)
     if sc.goal_path is None:
         goals = np.array([sc.goal], dtype=float)
     else:
@@ -771,7 +787,7 @@ def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom",
                        spec: PlannerSpec | None = None) -> Scenario:
     """Parse and validate the YAML form of a scenario for ``robot`` (``spec``: the planner's, whose setup gives
     the default start pose)."""
-    d = _keys(d, "scenario", {"name", "duration", "start", "goal", "obstacles", "planes", "boxes", "table", "seed"},
+    d = _keys(d, "scenario", {"name", "duration", "start", "goal", "table", "seed", *(k.port for k in KINDS)},
               {"goal"})
     start = d.get("start")
     if isinstance(start, dict):
@@ -795,29 +811,14 @@ def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom",
         direction = _floats(dvec if abs(np.linalg.norm(dvec) - 1.0) <= 1e-12 else _unit(dvec))
     goal_path = None if g.get("path") is None else _motion(g["path"], "goal.path")
     obstacles, motions = [], []
-    for i, o in enumerate(_entries(d, "obstacles", MAX_OBSTACLES, "max_obstacles")):
-        o = _keys(o, f"obstacles[{i}]", {"position", "radius", "motion"}, {"position", "radius"})
-        r = _number(o["radius"], f"obstacles[{i}].radius")
-        if r <= 0:
-            raise ScenarioError(f"obstacles[{i}].radius: must be > 0, got {r}")
-        obstacles.append(_vec(o["position"], f"obstacles[{i}].position") + (r,))
+    sphere = by_port("obstacles")
+    for i, o in enumerate(_entries(d, "obstacles", sphere.limit, sphere.spec_field)):
+        obstacles.append(sphere.parse_entry(o, f"obstacles[{i}]", ScenarioError))
         motions.append(None if o.get("motion") is None else _motion(o["motion"], f"obstacles[{i}].motion"))
-    planes = []
-    for i, p in enumerate(_entries(d, "planes", MAX_PLANES, "max_planes")):
-        p = _keys(p, f"planes[{i}]", {"normal", "offset"}, {"normal", "offset"})
-        n = _vec(p["normal"], f"planes[{i}].normal")
-        if np.linalg.norm(n) < 1e-9:
-            raise ScenarioError(f"planes[{i}].normal: must be a non-zero vector (the free side is normal . p >= "
-                                f"offset), got {list(n)}")
-        planes.append(n + (_number(p["offset"], f"planes[{i}].offset"),))
-    boxes = []
-    for i, b in enumerate(_entries(d, "boxes", MAX_BOXES, "max_boxes")):
-        b = _keys(b, f"boxes[{i}]", {"center", "half_extents", "yaw"}, {"center", "half_extents"})
-        half = _vec(b["half_extents"], f"boxes[{i}].half_extents")
-        if min(half) <= 0:
-            raise ScenarioError(f"boxes[{i}].half_extents: every half extent must be > 0, got {list(half)}")
-        boxes.append(_vec(b["center"], f"boxes[{i}].center") + half
-                     + (_number(b.get("yaw", 0.0), f"boxes[{i}].yaw"),))
+    rows = {k.port: tuple(k.parse_entry(e, f"{k.port}[{i}]", ScenarioError)
+                          for i, e in enumerate(_entries(d, k.port, k.limit, k.spec_field)))
+            for k in KINDS if k is not sphere}   # spheres have motions: above
+    planes, boxes = rows.pop("planes"), rows.pop("boxes")
     table = None
     if d.get("table") is not None:
         t = _keys(d["table"], "table", {"top", "center", "size", "plane"})
@@ -835,8 +836,8 @@ def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom",
     if seed is not None:
         seed = validation.integer(seed, "seed", error=ScenarioError)
     return Scenario(str(d.get("name", default_name)), start, _vec(g["position"], "goal.position"), direction,
-                    tuple(obstacles), table, duration, seed, motions=tuple(motions), planes=tuple(planes),
-                    boxes=tuple(boxes), goal_path=goal_path)
+                    tuple(obstacles), table, duration, seed, motions=tuple(motions), planes=planes,
+                    boxes=boxes, goal_path=goal_path, others=tuple((p, r) for p, r in rows.items() if r))
 
 
 def load_scenario_file(path: str | Path, robot: Robot, spec: PlannerSpec | None = None) -> Scenario:

@@ -65,7 +65,7 @@ from __future__ import annotations
 
 import warnings
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import coal
@@ -76,6 +76,7 @@ import pinocchio as pin
 from ..bases import BASE_JOINTS
 from ..robot import Robot, package_dirs_for
 from ..spec import PlannerSpec
+from ..world import by_port
 from .control import (ControlConfig, ControlError, add_hardware_integrators, add_hardware_joint, add_velocity_servo,
                       configure_physics)
 from .mobile import MobileBase, add_base_servo, base_servo_gains
@@ -161,6 +162,7 @@ class Scene:
         obstacles: (n, 4) obstacle centres (at the start) and radii.
         obstacle_mocap: (n,) mocap index (``MjData.mocap_pos`` row) of each obstacle, -1 for a static one.
         plane_geoms, box_geoms: geom ids of the planes and boxes, in scenario order (the table is ``table``).
+        other_geoms: geom ids of the other world kinds' objects by port (``capsules``), in scenario order.
         robot_geoms: boolean mask over geoms: True for the robot's collision geoms.
         geom_labels: the contact label of each geom, by geom id (module docstring; ``""`` for a geom that never
             touches anything: the floor, drawn spheres, wheels).
@@ -187,6 +189,7 @@ class Scene:
     drawn_spheres: np.ndarray
     unusable_meshes: tuple[UnusableMesh, ...]
     base: MobileBase | None = None
+    other_geoms: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def dof(self) -> int:
@@ -514,22 +517,17 @@ def _add_base_geometry(body, robot: Robot) -> str:
     return f"{desc.link}_box"
 
 
-def _obstacle_geom(parent, name: str, radius: float, pos) -> None:
-    parent.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0], pos=list(pos),
-                    contype=OBSTACLE_CONTYPE, conaffinity=OBSTACLE_CONAFFINITY, group=OBSTACLE_GROUP,
-                    rgba=[0.9, 0.3, 0.2, 1.0])
-
-
-def _plane_placement(row) -> tuple[np.ndarray, np.ndarray]:
-    """Position and quaternion of a MuJoCo plane geom (its z axis the unit normal, through the point of the
-    plane closest to the origin) for the half-space row ``(nx, ny, nz, d)``, ``n . p >= d``."""
-    n, d = np.asarray(row[:3], dtype=float), float(row[3])
-    norm = np.linalg.norm(n)
-    if not norm > 0:
-        raise SceneError(f"plane {list(row)} has a zero normal")
-    quat = np.zeros(4)
-    mujoco.mju_quatZ2Vec(quat, n / norm)
-    return n * d / norm ** 2, quat
+def _world_geom(parent, port: str, i: int, row, at_origin: bool = False) -> str:
+    """The geom of object ``i`` of a world kind (:meth:`fabgen.world.WorldKind.add_geom`), named ``<slot><i>``,
+    colliding with the robot's geoms; its name."""
+    kind = by_port(port)
+    name = f"{kind.slot}{i}"
+    try:
+        kind.add_geom(parent, name, row, at_origin=at_origin, contype=OBSTACLE_CONTYPE,
+                      conaffinity=OBSTACLE_CONAFFINITY, group=OBSTACLE_GROUP)
+    except ValueError as e:
+        raise SceneError(f"{kind.slot} {i}: {e}") from None
+    return name
 
 
 def _fixed_bodies(body, fixed: bool = True) -> set[str]:
@@ -565,7 +563,7 @@ def _explicit_pairs(mj: mujoco.MjSpec, robot_geoms: list[str], obstacles: list[s
 
 def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None = None, table: Table | None = None,
                 control: ControlConfig = ControlConfig(), moving=None, planes: np.ndarray | None = None,
-                boxes: np.ndarray | None = None) -> Scene:
+                boxes: np.ndarray | None = None, world: dict[str, np.ndarray] | None = None) -> Scene:
     """Compile the MuJoCo scene of ``robot`` (the robot of ``spec``) with its world.
 
     Args:
@@ -578,6 +576,8 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
         moving: (n,) booleans, True for an obstacle that moves (a mocap body); ``None``: all static.
         planes: (k, 4) half-spaces ``nx, ny, nz, d`` (free side ``n . p >= d``).
         boxes: (k, 7) boxes: centre, half extents, yaw about z.
+        world: rows at rest of the other world kinds by port (``{"capsules": (k, 13)}``), static geoms colliding
+            through the broadphase.
     """
     mj = mujoco.MjSpec()
     mj.modelname = f"fabgen_{spec.name}"
@@ -599,27 +599,20 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
         raise SceneError(f"moving has {len(moves)} entries for {len(obst)} obstacles")
     keep = obst[:, 3] > 0
     obst, moves = obst[keep], moves[keep]
-    for i, ((x, y, z, r), m) in enumerate(zip(obst, moves)):
+    for i, (row, m) in enumerate(zip(obst, moves)):
         if m:   # a mocap body at the start position; the geom at its origin
-            body = mj.worldbody.add_body(name=f"obstacle{i}", mocap=True, pos=[x, y, z])
-            _obstacle_geom(body, f"obstacle{i}", r, (0.0, 0.0, 0.0))
+            body = mj.worldbody.add_body(name=f"obstacle{i}", mocap=True, pos=list(row[:3]))
+            _world_geom(body, "obstacles", i, row, at_origin=True)
         else:
-            _obstacle_geom(mj.worldbody, f"obstacle{i}", r, (x, y, z))
-    plane_rows = np.zeros((0, 4)) if planes is None else np.asarray(planes, dtype=float).reshape(-1, 4)
-    for i, row in enumerate(plane_rows):
-        pos, quat = _plane_placement(row)
-        mj.worldbody.add_geom(name=f"plane{i}", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5, 1.5, 0.05], pos=pos,
-                              quat=quat, contype=OBSTACLE_CONTYPE, conaffinity=OBSTACLE_CONAFFINITY,
-                              group=OBSTACLE_GROUP, rgba=[0.5, 0.6, 0.7, 0.5])
-    labels.update({f"obstacle{i}": f"obstacle {i}" for i in range(len(obst))})
-    labels.update({f"plane{i}": f"plane {i}" for i in range(len(plane_rows))})
-    box_rows = np.zeros((0, 7)) if boxes is None else np.asarray(boxes, dtype=float).reshape(-1, 7)
-    labels.update({f"box{i}": f"box {i}" for i in range(len(box_rows))})
+            _world_geom(mj.worldbody, "obstacles", i, row)
+    rows = {"planes": planes, "boxes": boxes, **(world or {})}
+    rows = {port: np.zeros((0, by_port(port).stride)) if r is None else by_port(port).rows(r)
+            for port, r in rows.items()}
+    named = {port: [_world_geom(mj.worldbody, port, i, row) for i, row in enumerate(r)] for port, r in rows.items()}
+    for port, names in {"obstacles": [f"obstacle{i}" for i in range(len(obst))], **named}.items():
+        labels.update({name: f"{by_port(port).slot} {i}" for i, name in enumerate(names)})
     labels["table"] = "table"
-    for i, (x, y, z, hx, hy, hz, yaw) in enumerate(box_rows):
-        mj.worldbody.add_geom(name=f"box{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, hz], pos=[x, y, z],
-                              quat=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)], contype=OBSTACLE_CONTYPE,
-                              conaffinity=OBSTACLE_CONAFFINITY, group=OBSTACLE_GROUP, rgba=[0.55, 0.4, 0.25, 1.0])
+    plane_rows, box_rows = rows["planes"], rows["boxes"]
     if table is not None:
         lx, ly, th = table.size
         mj.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[lx / 2, ly / 2, th / 2],
@@ -665,4 +658,6 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
                                dtype=int),
         unusable_meshes=tuple(unusable),
         base=None if robot.base is None else MobileBase.of(model, robot.base),
+        other_geoms={port: np.array([model.geom(n).id for n in names], dtype=int) for port, names in named.items()
+                     if port not in ("planes", "boxes")},
     )

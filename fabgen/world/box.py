@@ -73,6 +73,16 @@ class Box(WorldKind):
     doc = ("boxes, per slot the centre x, y, z [m], half extents hx, hy, hz [m] and yaw [rad] about the base z "
            "axis; a half extent <= 0 disables a slot")
     rgba = (0.55, 0.4, 0.25, 1.0)
+    c_random_slot = """\
+slot[0] = uniform(-0.8, 0.8);
+slot[1] = uniform(-0.8, 0.8);
+slot[2] = uniform(0.0, 1.0);
+for (i = 3; i < 6; ++i) slot[i] = uniform(0.02, 0.2);
+if (chance(0.1)) slot[3 + below(3)] = k_disabled_size[below(N_DISABLED)];
+slot[6] = uniform(-3.5, 3.5);"""
+    c_disabled_slot = """\
+slot[3 + below(3)] = k_disabled_size[below(N_DISABLED)];
+if (chance(0.3)) slot[3 + below(3)] = k_disabled_size[below(N_DISABLED)];"""
 
     def active_mask(self, rows: np.ndarray) -> np.ndarray:
         return np.all(rows[:, 3:6] > 0, axis=1)

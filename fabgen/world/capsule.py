@@ -37,6 +37,13 @@ class Capsule(WorldKind):
     doc = ("capsules, per slot the axis end points ax, ay, az and bx, by, bz [m], the radius [m], the velocity vx, vy, "
            "vz [m/s] and acceleration wx, wy, wz [m/s^2] of the whole capsule; radius <= 0 disables a slot")
     rgba = (0.3, 0.5, 0.8, 1.0)
+    c_random_slot = """\
+for (i = 0; i < 3; ++i) slot[i] = i < 2 ? uniform(-0.8, 0.8) : uniform(0.0, 1.2);
+for (i = 3; i < 6; ++i) slot[i] = chance(0.1) ? slot[i - 3] : slot[i - 3] + uniform(-0.5, 0.5);   /* a = b: a sphere */
+slot[6] = chance(0.1) ? k_disabled_size[below(N_DISABLED)] : uniform(0.02, 0.2);
+for (i = 7; i < 10; ++i) slot[i] = chance(0.5) ? 0.0 : uniform(-0.5, 0.5);   /* half of them at rest */
+for (i = 10; i < 13; ++i) slot[i] = chance(0.5) ? 0.0 : uniform(-2.0, 2.0);"""
+    c_disabled_slot = "slot[6] = k_disabled_size[below(N_DISABLED)];"
 
     def active_mask(self, rows: np.ndarray) -> np.ndarray:
         return rows[:, 6] > 0

@@ -85,6 +85,12 @@ class WorldKind(ABC):
     support: bool = False
     #: RGBA of the kind's geoms in the simulator
     rgba: tuple[float, float, float, float] = (0.6, 0.6, 0.6, 1.0)
+    #: C statements of the generated fuzzer (``templates/fuzz_planner.c.j2``): write a slot in use inside the
+    #: documented ranges into ``double *slot`` (about 10 % of them disabled), and disable a slot whose values are
+    #: otherwise anything finite; they may use ``int i``, ``uniform(lo, hi)``, ``chance(p)``, ``below(n)``,
+    #: ``any_finite()`` and the disabling sizes ``k_disabled_size[below(N_DISABLED)]`` (zeros, negatives)
+    c_random_slot: str
+    c_disabled_slot: str
 
     # ---- layout -----------------------------------------------------------------------------------------
     def rows(self, x: Any) -> np.ndarray:

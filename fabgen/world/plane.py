@@ -30,6 +30,25 @@ class Plane(WorldKind):
     doc = ("half-spaces, per slot the normal nx, ny, nz (any length) and the offset d [m times |n|] (free side "
            "n . p >= d); a zero normal disables a slot")
     rgba = (0.5, 0.6, 0.7, 0.5)
+    c_random_slot = """\
+{   /* a tilted table top between z = -0.3 and 0.2, normal of any length; or a wall */
+    const double len = uniform(0.5, 2.0);
+    if (chance(0.1)) {
+        for (i = 0; i < 3; ++i) slot[i] = chance(0.5) ? 0.0 : -0.0;
+        slot[3] = any_finite();
+    } else if (chance(0.2)) {
+        slot[0] = -len;
+        slot[1] = uniform(-0.2, 0.2) * len;
+        slot[2] = 0.0;
+        slot[3] = -uniform(0.9, 1.5) * len;
+    } else {
+        slot[0] = uniform(-0.3, 0.3) * len;
+        slot[1] = uniform(-0.3, 0.3) * len;
+        slot[2] = len;
+        slot[3] = uniform(-0.3, 0.2) * len;
+    }
+}"""
+    c_disabled_slot = "for (i = 0; i < 3; ++i) slot[i] = chance(0.5) ? 0.0 : -0.0;"
 
     def active_mask(self, rows: np.ndarray) -> np.ndarray:
         return np.any(rows[:, :3] != 0, axis=1)

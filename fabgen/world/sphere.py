@@ -64,6 +64,14 @@ class Sphere(WorldKind):
     doc = ("sphere obstacles, per slot x, y, z [m], radius [m], vx, vy, vz [m/s], ax, ay, az [m/s^2]; "
            "radius <= 0 disables a slot")
     rgba = (0.9, 0.3, 0.2, 1.0)
+    c_random_slot = """\
+slot[0] = uniform(-0.8, 0.8);
+slot[1] = uniform(-0.8, 0.8);
+slot[2] = uniform(0.0, 1.2);
+slot[3] = chance(0.1) ? k_disabled_size[below(N_DISABLED)] : uniform(0.03, 0.2);
+for (i = 4; i < 7; ++i) slot[i] = chance(0.5) ? 0.0 : uniform(-0.5, 0.5);   /* half of them at rest */
+for (i = 7; i < 10; ++i) slot[i] = chance(0.5) ? 0.0 : uniform(-2.0, 2.0);"""
+    c_disabled_slot = "slot[3] = k_disabled_size[below(N_DISABLED)];"
 
     def active_mask(self, rows: np.ndarray) -> np.ndarray:
         return rows[:, 3] > 0
