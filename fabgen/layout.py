@@ -22,6 +22,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .bases import base_type
 from .params import ARM_TABLE, ParameterTable
 from .world import KINDS, WorldKind, by_port, compiled_kinds
 from .world.box import KIND as _BOX
@@ -55,7 +56,7 @@ class Layout:
     max_boxes: int = 0
     #: the planner's parameter table (:func:`fabgen.params.parameter_table`)
     table: ParameterTable = ARM_TABLE
-    #: ``fixed``, ``holonomic`` or ``diff_drive`` (the spec's base type)
+    #: the spec's base type's name (:func:`fabgen.bases.base_type`)
     base: str = "fixed"
     #: slots of the world kinds that are not always compiled, by port (only those with slots)
     extra_slots: tuple[tuple[str, int], ...] = ()
@@ -116,11 +117,12 @@ def planner_layout(dof: int, max_obstacles: int, goal_size: int, max_planes: int
     """Inputs and outputs of the planner function, in argument order.
 
     ``slots`` gives the slots of the other world kinds by port (``{"capsules": 2}``); a kind that is not
-    ``always_compiled`` is an input port only with at least one slot. ``base`` is the spec's base type: with
-    ``diff_drive`` the velocity input ``qdot`` and the output ``qddot`` hold the actuated velocities
-    ``u = (v, omega, qdot_arm)`` and their rates (``dof - 1`` entries, :mod:`fabgen.fabric.nonholonomic`);
-    otherwise the joint velocities and accelerations (``dof``).
+    ``always_compiled`` is an input port only with at least one slot. ``base`` names the spec's base type
+    (:mod:`fabgen.bases`): for a type with a velocity map (a differential drive) the velocity input ``qdot`` and
+    the output ``qddot`` hold the actuated velocities ``u`` (``u = (v, omega, qdot_arm)``) and their rates;
+    otherwise the joint velocities and accelerations (``dof``). The type words the ports' documentation.
     """
+    bt = base_type(base)
     extra = dict(slots or {})
     for port, n in extra.items():
         if by_port(port).always_compiled:
@@ -128,24 +130,14 @@ def planner_layout(dof: int, max_obstacles: int, goal_size: int, max_planes: int
         if int(n) < 0:
             raise ValueError(f"slots: {port} must be >= 0, got {n}")
     counts = {"obstacles": max_obstacles, "planes": max_planes, "boxes": max_boxes, **extra}
-    if base == "diff_drive":
-        n_u = dof - 1
-        vel_doc = ("actuated velocities u = (v [m/s] forward speed of the base, omega [rad/s] its yaw rate, then "
-                   "the arm's joint velocities); the base's world velocity is J_nh(q) u")
-        acc_doc = "actuated accelerations udot = (vdot [m/s^2], omegadot [rad/s^2], the arm's joint accelerations)"
-    else:
-        n_u = dof
-        vel_doc = "joint velocities" if base == "fixed" else "joint velocities (base xdot, ydot, yawdot first)"
-        acc_doc = "joint accelerations of the planner"
+    n_u = bt.n_velocity(dof)
     goal_doc = ("goal position x, y, z [m] in the robot base frame" if goal_size == 3 else
                 "goal position x, y, z [m] in the robot base frame, then the desired direction of the tool "
                 "axis (any non-zero length; the planner normalizes it)")
     kinds = compiled_kinds(counts)
     inputs = (
-        Port("q", dof, "joint positions [rad or m], actuated joints in manifest order" if base == "fixed" else
-             "base x, y [m] (of the planned reference point) and yaw [rad] in the world, then the arm's joint "
-             "positions [rad or m] in manifest order"),
-        Port("qdot", n_u, vel_doc),
+        Port("q", dof, bt.q_doc),
+        Port("qdot", n_u, bt.velocity_doc),
         Port("goal", goal_size, goal_doc),
         Port("goal_velocity", GOAL_MOTION_SIZE, "velocity of the goal position [m/s] (0: a goal at rest)"),
         Port("goal_acceleration", GOAL_MOTION_SIZE, "acceleration of the goal position [m/s^2]"),
@@ -154,7 +146,7 @@ def planner_layout(dof: int, max_obstacles: int, goal_size: int, max_planes: int
     )
     words = ", ".join(f"{'an' if k.slot[0] in 'aeiou' else 'a'} {k.slot}" for k in kinds)
     outputs = (
-        Port("qddot", n_u, acc_doc),
+        Port("qddot", n_u, bt.acceleration_doc),
         Port("contact", 1, f"1 if a collision sphere penetrates {words} or another sphere, "
                            "else 0"),
         Port("min_distance", 1, "smallest leaf distance x over obstacle, plane, box and self-collision leaves "

@@ -46,6 +46,7 @@ from typing import Any, Iterable, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
+from .bases import base_type
 from .codegen.manifest import STATUS_CODES, ManifestError, file_sha256, load_manifest
 from .layout import OBSTACLE_STATIC_STRIDE, WorldInputs
 from .world import KINDS, WorldKind, by_port
@@ -350,8 +351,9 @@ class Planner:
         self.dof: int = lay["dof"]
         #: entries of qdot and qddot: dof, or dof - 1 for a differential drive (u = (v, omega, qdot_arm))
         self.n_velocity: int = lay["n_velocity"]
-        #: "fixed", "holonomic" or "diff_drive"
+        #: the base type's name ("fixed", "holonomic", "diff_drive", ...; :func:`fabgen.bases.base_type`)
         self.base: str = lay["base"]
+        self._base_type = base_type(self.base)
         #: the names of the entries of qdot and qddot (a differential drive's "v", "omega", then the arm's joints)
         self.velocity_names: tuple[str, ...] = tuple(v["name"] for v in m["velocities"])
         #: (n_velocity,) the bounds velocity_command clips to (inf: not clipped)
@@ -442,7 +444,7 @@ class Planner:
             "velocity_limits": (ctypes.c_int, [_c_double_p]),
             "velocity_command": (ctypes.c_int, [_c_double_p, _c_double_p, ctypes.c_double, _c_double_p]),
         }
-        if self.base == "diff_drive":
+        if self._base_type.mapped:
             sigs["base_world_velocity"] = (ctypes.c_int, [_c_double_p, _c_double_p, _c_double_p])
         for short, (restype, argtypes) in sigs.items():
             try:
@@ -929,12 +931,12 @@ class Planner:
         differential drive ``J_nh(q)[:3] u = (v cos(yaw) - l omega sin(yaw), v sin(yaw) + l omega cos(yaw),
         omega)`` with ``u = qdot`` (the library's ``<name>_base_world_velocity``); for a holonomic base
         ``qdot[:3]``, already its world velocity. ValueError for a fixed base, which has none."""
-        if self.base == "fixed":
+        if not self._base_type.mobile:
             raise ValueError(f"planner {self.name} has a fixed base: it has no base velocity (base_world_velocity "
-                             "is for planners with a holonomic or diff_drive base)")
+                             "is for planners on a mobile base)")
         qa = np.ascontiguousarray(self._bad_shape(q, "q", self.dof), dtype=float)
         u = np.ascontiguousarray(self._bad_shape(qdot, "qdot", self.n_velocity), dtype=float)
-        if self.base == "holonomic":
+        if not self._base_type.mapped:   # u is the joints' velocity: the base's world velocity first
             return u[:3].copy()
         out = np.empty(3)
         status = self._c_base_world_velocity(qa.ctypes.data, u.ctypes.data, out.ctypes.data)

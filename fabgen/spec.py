@@ -73,8 +73,8 @@ from pathlib import Path
 from typing import Any
 
 from . import validation
-from .bases import (BASE_KINDS, BaseError, BaseSpec, PlanarLimits, available_bases, load_base, parse_limits,
-                    parse_mount, parse_reference_offset)
+from .bases import (BASE_KINDS, BaseError, BaseSpec, PlanarLimits, available_bases, base_type, load_base,
+                    parse_limits, parse_mount, parse_reference_offset)
 from .robot import Robot, RobotError, load_robot, resolve_urdf
 from .world import KINDS, by_port
 
@@ -292,18 +292,21 @@ def parse_base(raw: Any) -> BaseSpec | None:
     """The spec's ``base`` section (see the module docstring); ``None`` for a fixed base."""
     d = _keys(raw, "base", _BASE_KEYS, {"type"})
     kind = d["type"]
-    if kind not in BASE_KINDS:
+    if not isinstance(kind, str) or kind not in BASE_KINDS:
         raise _fail("base.type", f"expected one of {', '.join(BASE_KINDS)}, got {kind!r}")
-    if kind == "fixed":
+    bt = base_type(kind)
+    if not bt.mobile:
         extra = sorted(set(d) - {"type"})
         if extra:
-            raise _fail(f"base.{extra[0]}", "a fixed base has no base model, mount or limits; remove it, or set "
-                        "base.type to holonomic or diff_drive")
+            mobile = " or ".join(k for k in BASE_KINDS if base_type(k).mobile)
+            raise _fail(f"base.{extra[0]}", f"a {kind} base has no base model, mount or limits; remove it, or set "
+                        f"base.type to {mobile}")
         return None
     if "model" not in d:
         raise _fail("base.model", f"missing; name a shipped base model: {', '.join(available_bases())}")
-    if kind != "diff_drive" and "reference_offset" in d:
-        raise _fail("base.reference_offset", f"only a diff_drive base plans a point ahead of its axle; remove it for "
+    if not bt.reference_point and "reference_offset" in d:
+        planners = ", ".join(k for k in BASE_KINDS if base_type(k).reference_point)
+        raise _fail("base.reference_offset", f"only a {planners} base plans a point ahead of its axle; remove it for "
                     f"a {kind} base")
     footprint = d.get("footprint_spheres", True)
     if not isinstance(footprint, bool):
@@ -318,7 +321,7 @@ def parse_base(raw: Any) -> BaseSpec | None:
     try:
         xyz, rpy = parse_mount(d["mount"], "base.mount") if "mount" in d else (desc.mount_xyz, desc.mount_rpy)
         offset = 0.0
-        if kind == "diff_drive":
+        if bt.reference_point:
             offset = parse_reference_offset(d.get("reference_offset", desc.reference_offset), "base.reference_offset")
         v_max = parse_limits(d["max_velocity"], "base.max_velocity") if "max_velocity" in d else desc.max_velocity
         a_max = (parse_limits(d["max_acceleration"], "base.max_acceleration") if "max_acceleration" in d

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fabgen.fabric.nonholonomic import j_nh
+from fabgen.bases.diff_drive import j_nh
 
 
 def base_pose_after(q_base, u_base, offset: float, h: float, steps: int) -> np.ndarray:

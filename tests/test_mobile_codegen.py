@@ -25,7 +25,7 @@ from fabgen.codegen import build_planner
 from fabgen.codegen.manifest import load_manifest, velocity_entries
 from fabgen.codegen.render import render_template
 from fabgen.fabric import build_tree
-from fabgen.fabric.nonholonomic import j_nh
+from fabgen.bases.diff_drive import j_nh
 from fabgen.runtime import Planner, PlannerError, PlannerLoadError, Status
 from fabgen.spec import load_spec
 

@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from fabgen.fabric import build_tree
-from fabgen.fabric.nonholonomic import j_nh, jdot_nh_u
+from fabgen.bases.diff_drive import j_nh, jdot_nh_u
 from fabgen.layout import WorldInputs
 from fabgen.params import ARM_TABLE, BASE_PARAMETERS, MOBILE_TABLE, N_PARAMS, index
 from fabgen.spec import SPECS_DIR, load_spec

@@ -11,8 +11,9 @@ import yaml
 from _base_motion import base_pose_after
 
 from fabgen.bases import BASE_JOINTS, load_base
-from fabgen.fabric.nonholonomic import j_nh
-from fabgen.sim.mobile import BASE_SERVO_STIFFNESS, base_velocity_command, lateral_slip
+from fabgen.bases.diff_drive import j_nh
+from fabgen.bases.diff_drive import base_velocity_command, lateral_slip
+from fabgen.sim.mobile import BASE_SERVO_STIFFNESS
 from fabgen.sim.scene import ROBOT_CONTYPE, build_scene
 from fabgen.spec import SPECS_DIR, load_robot_for, load_spec, parse_spec
 
@@ -89,7 +90,7 @@ def test_joints_and_servos(mobile):
     mujoco.mj_fullM(m, d, M)
     stiffness = m.opt.timestep * m.actuator_gainprm[:3, 0] / np.diag(M)[:3]
     np.testing.assert_allclose(stiffness, BASE_SERVO_STIFFNESS, rtol=1e-4)   # MuJoCo's virtual bodies: 1e-3 kg
-    assert scene.base.kind == spec.base.kind and scene.base.offset == spec.base.reference_offset
+    assert scene.base.type is spec.base.type and scene.base.offset == spec.base.reference_offset
 
 
 def _drive(scene, rng, steps, command, q_arm):

@@ -7,7 +7,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from fabgen.fabric.nonholonomic import j_nh, jdot_nh_u, solve_in_u
+from fabgen.bases.diff_drive import j_nh, jdot_nh_u
+from fabgen.fabric.nonholonomic import solve_in_u
 from fabgen.spec import load_robot_for, load_spec
 
 N = 10   # a base and a 7-joint arm

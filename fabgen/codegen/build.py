@@ -172,7 +172,7 @@ def spec_document(spec: PlannerSpec) -> dict[str, Any]:
                      "max_velocity": {"linear": b.max_velocity.linear, "angular": b.max_velocity.angular},
                      "max_acceleration": {"linear": b.max_acceleration.linear, "angular": b.max_acceleration.angular},
                      "footprint_spheres": b.footprint_spheres}
-        if b.kind == "diff_drive":
+        if b.type.reference_point:
             d["base"]["reference_offset"] = b.reference_offset
         if b.footprint_spheres:
             d["collision_spheres"] = d["collision_spheres"][:-len(b.description.footprint_spheres)]

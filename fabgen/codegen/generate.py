@@ -13,6 +13,8 @@ Input: a :class:`fabgen.fabric.PlannerTree` (its ``.function`` has exactly the i
 * ``<name>_root``: the task points and the per-sphere obstacle sums -> ``qddot`` and the diagnostics,
 * ``<name>_fk``: ``q -> goal``, the goal vector at which a configuration has zero attractor error
   (end-effector position, then the tool axis direction when the spec has an orientation goal),
+* ``<name>_base_velocity`` for a base with a velocity map ``qdot = J(q) u`` (:mod:`fabgen.bases`): ``(q, qdot)
+  -> (J(q) u)[:3]``, the base's world velocity, from the same CasADi ``J`` as the tree,
 
 and a :class:`GeneratedCode` record with their work-array sizes, which the C wrapper shares (one stage runs at
 a time): none of them grows with the number of slots, so neither does the code nor the stack.
@@ -172,7 +174,20 @@ def stage_description(tree) -> dict[str, Any]:
             "obstacle_spheres": [{"point": k, "radius": r} for k, r in st.obstacle_spheres],
             "sum_size": SUM_SIZE, "no_distance": NO_DISTANCE,
             "sum_fields": [{"name": n, "offset": at[n], "size": size, "reduction": red}
-                           for n, size, red in SUM_FIELDS]}
+                           for n, size, red in SUM_FIELDS],
+            "base_velocity_reads": None if st.base_velocity is None else reads(st.base_velocity)}
+
+
+def reads(fn: ca.Function) -> dict[str, list[int]]:
+    """The entries of each input that a Function's outputs depend on (its Jacobian's sparsity), by input name:
+    what the wrapper checks for NaN and infinity before it calls the Function."""
+    out = {}
+    for i in range(fn.n_in()):
+        used = set()
+        for j in range(fn.n_out()):
+            used |= {c for _, c in zip(*fn.jac_sparsity(j, i).get_triplet())}
+        out[fn.name_in(i)] = sorted(used)
+    return out
 
 
 def check_root_signature(root: ca.Function, tree) -> None:
@@ -205,11 +220,12 @@ def generate_c(tree, out_dir: Path, name: str) -> GeneratedCode:
     leaves = [(port, _rename(leaf, f"{name}_{port}_leaf"), gate and _rename(gate, f"{name}_{port}_gate"))
               for port, leaf, gate in st.leaves]
     fk_fn = tree.goal_function(f"{name}_fk")
+    base_velocity = None if st.base_velocity is None else _rename(st.base_velocity, f"{name}_base_velocity")
     out_dir.mkdir(parents=True, exist_ok=True)
     basename = f"{name}_tree"
     cg = ca.CodeGenerator(f"{basename}.c", dict(CODEGEN_OPTIONS))
     functions = [kinematics, *(fn for _, leaf, gate in leaves for fn in (leaf, gate) if fn is not None), root,
-                 fk_fn]
+                 fk_fn, *([base_velocity] if base_velocity is not None else [])]
     for fn in functions:
         check_dense(fn)
         cg.add(fn)
@@ -223,7 +239,10 @@ def generate_c(tree, out_dir: Path, name: str) -> GeneratedCode:
     n_instr = getattr(tree, "n_instructions", None)
     if not isinstance(n_instr, int):
         n_instr = tree.function.n_instructions()
-    return GeneratedCode({"kinematics": kinematics.name(), "root": root.name(), "fk": fk_fn.name()},
+    roles = {"kinematics": kinematics.name(), "root": root.name(), "fk": fk_fn.name()}
+    if base_velocity is not None:
+        roles["base_velocity"] = base_velocity.name()
+    return GeneratedCode(roles,
                          [{"port": port, "function": leaf.name(), "gate": gate.name() if gate else None}
                           for port, leaf, gate in leaves], stage_description(tree),
                          source, header, work, n_instr, source.stat().st_size, time.perf_counter() - t0)

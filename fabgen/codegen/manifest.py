@@ -33,6 +33,7 @@ from typing import Any, NoReturn
 
 import casadi as ca
 
+from ..bases import BASE_JOINTS, BASE_KINDS, base_type
 from ..layout import GOAL_MOTION_SIZE, planner_layout
 from ..params import table_for_names
 from ..world import KINDS, WorldKind, by_port
@@ -45,10 +46,6 @@ MANIFEST_NAME = "manifest.json"
 #: <name>_base_type, <name>_velocity_limits, <name>_velocity_command (and <name>_base_world_velocity of a
 #: differential drive)
 MANIFEST_VERSION = 4
-
-#: the base types of a planner (``layout.base``, ``base.type``): qdot holds the joint velocities, except for a
-#: differential drive, whose qdot holds u = (v, omega, qdot_arm)
-BASE_TYPES = ("fixed", "holonomic", "diff_drive")
 
 #: (name, value, description). The C macro is ``<NAME>_<name>``; 0 is success, errors are negative.
 STATUS_CODES: tuple[tuple[str, int, str], ...] = (
@@ -122,15 +119,9 @@ def velocity_entries(spec, robot, layout) -> list[dict[str, Any]]:
     """
     arm = list(robot.joint_names)
     entries: list[tuple[str, float | None, str | None]] = []
-    if layout.base != "fixed":
-        v = spec.base.max_velocity
-        lin = (v.linear, "base.max_velocity.linear")
-        ang = (v.angular, "base.max_velocity.angular")
-        if layout.base == "diff_drive":
-            entries += [("v", *lin), ("omega", *ang)]
-        else:
-            entries += [(arm[0], *lin), (arm[1], *lin), (arm[2], *ang)]
-        arm = arm[3:]
+    if spec.base is not None:
+        entries += spec.base.type.velocity_bounds(spec.base, arm)
+        arm = arm[len(BASE_JOINTS):]
     model = robot.model
     for joint in arm:
         limit = float(model.velocityLimit[model.joints[model.getJointId(joint)].idx_v])
@@ -348,22 +339,24 @@ def _number(path: Path, obj: dict[str, Any], key: str, where: str, low: float, *
 
 
 def _check_base(path: Path, m: dict[str, Any], lay: dict[str, Any], dof: int) -> None:
-    """``layout.base`` (one of :data:`BASE_TYPES`), ``layout.n_velocity`` (``dof``, or ``dof - 1`` for a
-    differential drive), ``base`` (its type the layout's; a mobile base's reference offset and positive velocity
+    """``layout.base`` (a base type, :data:`fabgen.bases.BASE_KINDS`), ``layout.n_velocity`` (the type's for
+    ``dof``: ``dof``, or ``dof - 1`` for a differential drive), ``base`` (its type the layout's; a mobile base's reference offset and positive velocity
     bounds) and ``velocities`` (``n_velocity`` entries, each limit null or positive). The sizes of ``qdot`` and
     ``qddot`` and ``n_velocity`` are compared with the library's own when it is loaded."""
     kind = _field(path, lay, "base", "layout", str)
-    if kind not in BASE_TYPES:
-        _fail(path, "layout.base", f"must be one of {', '.join(map(repr, BASE_TYPES))}, got {_short(kind)}")
-    want = dof - 1 if kind == "diff_drive" else dof
+    if kind not in BASE_KINDS:
+        _fail(path, "layout.base", f"must be one of {', '.join(map(repr, BASE_KINDS))}, got {_short(kind)}")
+    bt = base_type(kind)
+    want = bt.n_velocity(dof)
     n_velocity = _field(path, lay, "n_velocity", "layout", int)
     if n_velocity != want:
-        rule = "dof - 1: u = (v, omega, the arm's joints)" if kind == "diff_drive" else "dof: the joint velocities"
+        rule = (f"dof - {dof - want}: u = ({', '.join(bt.actuated)}, the arm's joints)" if bt.mapped else
+                "dof: the joint velocities")
         _fail(path, "layout.n_velocity", f"is {n_velocity}, a {kind} planner with layout.dof {dof} has {want} ({rule})")
     base = _field(path, m, "base", "", dict)
     if _field(path, base, "type", "base", str) != kind:
         _fail(path, "base.type", f"is {_short(base['type'])}, layout.base is {kind!r}")
-    if kind != "fixed":
+    if bt.mobile:
         _number(path, base, "reference_offset", "base", 0.0)
         bounds = _field(path, base, "max_velocity", "base", dict)
         for key in ("linear", "angular"):

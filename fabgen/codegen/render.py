@@ -20,6 +20,7 @@ from typing import Any, Callable
 
 import jinja2
 
+from ..bases import BASE_KINDS, base_type
 from ..world import KINDS
 
 #: template file -> output file name (``{name}`` is the planner name)
@@ -111,13 +112,23 @@ FILTERS: dict[str, Callable[..., Any]] = {"c_double": c_double, "c_double_or": c
                                           "param_value": param_value, "comment": comment}
 
 
+@jinja2.pass_context
+def render(context: jinja2.runtime.Context, text: str) -> str:
+    """``text`` (a jinja snippet a strategy owns, e.g. a base type's header text) rendered with the variables of
+    the template that renders it."""
+    return context.environment.from_string(text).render(context.get_all())
+
+
 def environment(directory: Path | None = None) -> jinja2.Environment:
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(directory or templates_dir())),
                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
                              autoescape=False)
     env.filters.update(FILTERS)
-    # the world kinds by port: what a template needs of a kind beyond the manifest's data (the fuzzer's C)
+    # the world kinds by port and the base types by name: what a template needs of them beyond the manifest's
+    # data (the fuzzer's C, a base type's header text)
     env.globals["kinds"] = {k.port: k for k in KINDS}
+    env.globals["base_types"] = {name: base_type(name) for name in BASE_KINDS}
+    env.filters["render"] = render
     return env
 
 

@@ -44,6 +44,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..bases import base_type
 from ..layout import GOAL_MOTION_SIZE, OBSTACLE_STRIDE, Layout, WorldInputs, planner_layout
 from ..params import M_BASE_FLOOR, N_PARAMS, index, parameter_table
 from ..robot import Robot
@@ -57,7 +58,7 @@ from .leaves.limits import JointLimitLeaves
 from .leaves.obstacles import SUM_SIZE, ObstacleLeaves
 from .leaves.self_collision import SelfCollisionLeaves
 from .linalg import cholesky_solve
-from .nonholonomic import j_nh, jdot_nh_u, solve_in_u
+from .nonholonomic import solve_in_u
 from .speed_control import speed_control
 
 LEAF_CLASSES: tuple[type[LeafFamily], ...] = (JointLimitLeaves, ObstacleLeaves, SelfCollisionLeaves)
@@ -184,8 +185,7 @@ def acceleration_limits(spec: PlannerSpec, n_u: int) -> float | list[float]:
     and ``.angular`` on the yaw's, then the spec's number on the arm's joints."""
     if spec.base is None:
         return spec.max_acceleration
-    a = spec.base.max_acceleration
-    base = [a.linear, a.angular] if spec.base.kind == "diff_drive" else [a.linear, a.linear, a.angular]
+    base = spec.base.type.acceleration_bounds(spec.base)
     return base + [spec.max_acceleration] * (n_u - len(base))
 
 
@@ -239,6 +239,9 @@ class Stages:
     #: (task point index, radius) of each collision sphere that checks obstacles: the columns of obstacle_sums
     obstacle_spheres: list[tuple[int, float]]
     n_points: int
+    #: for a base with a velocity map, ``(q, qdot) -> velocity``: the first three rows of ``J(q) u``, the base's
+    #: world velocity (the C library's ``<name>_base_world_velocity``); None otherwise
+    base_velocity: ca.Function | None = None
 
 
 def _point_columns(points: list[TaskPoint]) -> tuple[ca.SX, ca.SX]:
@@ -279,22 +282,19 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     robot = load_robot_for(spec)
     slots = spec.slot_counts()   # every kind 0 when the obstacle leaves are off
     mobile = spec.base is not None
-    drive = spec.base.kind if mobile else "fixed"
+    drive = spec.base.type if mobile else base_type("fixed")
+    offset = spec.base.reference_offset if mobile else 0.0
     table = parameter_table(mobile)
     layout = planner_layout(robot.dof, slots["obstacles"], spec.goal.size, slots["planes"], slots["boxes"],
-                            table=table, base=drive, slots={k.port: slots[k.port] for k in KINDS
+                            table=table, base=drive.name, slots={k.port: slots[k.port] for k in KINDS
                                                             if not k.always_compiled and slots[k.port]})
     n = robot.dof
     q = ca.SX.sym("q", n)
-    # the velocity input: the joint velocities, or for a differential drive the actuated u = (v, omega,
-    # qdot_arm), from which the joint velocities are qdot = J_nh(q) u (fabric.nonholonomic)
+    # the velocity input: the joint velocities, or for a base with a velocity map (a differential drive's
+    # u = (v, omega, qdot_arm)) the actuated u, from which the joint velocities are qdot = J(q) u
     u = ca.SX.sym("qdot", layout.n_velocity)
-    if drive == "diff_drive":
-        offset = spec.base.reference_offset
-        J_nh = j_nh(q, offset)
-        qdot = J_nh @ u
-    else:
-        qdot = u
+    J_u = drive.velocity_map(q, offset)
+    qdot = u if J_u is None else J_u @ u
     goal = ca.SX.sym("goal", spec.goal.size)
     goal_vel, goal_acc = ca.SX.sym("goal_velocity", GOAL_MOTION_SIZE), ca.SX.sym("goal_acceleration", GOAL_MOTION_SIZE)
     # one flat input per world kind of the layout, seen by the leaves as one column per slot
@@ -305,13 +305,13 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
 
     # stage 1: the kinematics of every task point, in q with qdot given (Jdq = Jdot qdot at that qdot; for a
     # differential drive the base's curvature term Jdot_nh u enters at the root, where the fabric is solved in u)
-    qdot_q = qdot if drive != "diff_drive" else ca.SX.sym("qdot_q", n)
+    qdot_q = qdot if J_u is None else ca.SX.sym("qdot_q", n)
     spheres, ee, tip = _task_points(robot, spec, q, qdot_q)
     task_points = spheres + [ee] + ([tip] if tip is not None else [])
     points, jacobians = _point_columns(task_points)
     # dense: the C wrapper reads every entry (a Jacobian column of a joint after the link is a structural zero)
     kin_out = [ca.densify(points), ca.densify(jacobians)]
-    if drive == "diff_drive":
+    if J_u is not None:
         kin_out = ca.Function("kinematics_q", [q, qdot_q], kin_out).call([q, qdot], True, False)
         points, jacobians = kin_out
         spheres, ee, tip = _task_points_of(points, jacobians, n, len(spheres), tip is not None)
@@ -371,10 +371,10 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     h_f = cholesky_solve(forced.M, forced.f, M_BASE_FLOOR)
     ref_jacobians = [ee_s.J] if tip_s is None else [ee_s.J, tip_s.J / spec.goal.orientation.length]
     actuated = None
-    if drive == "diff_drive":
+    if J_u is not None:
         # the forced fabric solved in u (least squares in M_f's norm), the reference velocity in u
-        ref_jacobians = [Jk @ J_nh for Jk in ref_jacobians]
-        actuated = (u, solve_in_u(forced.M, forced.f, J_nh, jdot_nh_u(q, u, offset), M_BASE_FLOOR))
+        ref_jacobians = [Jk @ J_u for Jk in ref_jacobians]
+        actuated = (u, solve_in_u(forced.M, forced.f, J_u, drive.jdot_u(q, u, offset), M_BASE_FLOOR))
     qdot_ref = reference_velocity(ref_jacobians, [goal_vel] + ([ca.SX.zeros(3)] if tip_s is not None else []))
     sc = speed_control(qdot, h, h_f, alpha_le, att.error_norm, params, qdot_ref, actuated)
     qddot = capped(sc.qddot, acceleration_limits(spec, layout.n_velocity))
@@ -400,7 +400,9 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     fn = ca.Function(f"{spec.name}_tree", inputs, [full_terms[k] for k in out_names],
                      [p.name for p in layout.inputs], out_names)
     t2 = time.perf_counter()
-    stages = Stages(kinematics, leaves, root_fn, obstacle_spheres, len(task_points))
+    base_velocity = None if J_u is None else ca.Function(f"{spec.name}_base_velocity", [q, u],
+                                                          [ca.densify((J_u @ u)[:3])], ["q", "qdot"], ["velocity"])
+    stages = Stages(kinematics, leaves, root_fn, obstacle_spheres, len(task_points), base_velocity)
     return PlannerTree(spec, robot, layout, fn, inputs, full_terms,
                        {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs,
                        {"max_acceleration": acceleration_limits(spec, layout.n_velocity), "x_floor": X_FLOOR,

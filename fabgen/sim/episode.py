@@ -22,7 +22,7 @@ velocities ``u`` (``n_velocity`` entries; :mod:`fabgen.fabric.nonholonomic`)::
                                    MobileBase.command before every physics step (clipped to the base's
                                    max_velocity, the differential drive's world velocity the chord of its arc)
 
-and the differential drive's lateral slip (the axle's sideways velocity, :func:`fabgen.sim.mobile.lateral_slip`)
+and the differential drive's lateral slip (the axle's sideways velocity, :func:`fabgen.bases.diff_drive.lateral_slip`)
 is measured after every physics step: per control period in ``EpisodeResult.slip``, its maximum in
 ``metrics.max_slip``; the base's path is ``EpisodeResult.base_pose`` (``q[:, :3]``). A fixed-base episode runs
 exactly the loop above (bit for bit the same trajectory).
@@ -136,7 +136,7 @@ class EpisodeResult:
             velocities of a holonomic one, ``u = (v, omega, qdot_arm)`` of a differential drive (whose ``qddot``
             holds ``udot``); ``None`` for a fixed base (its input is ``qdot``).
         slip: (K,) the largest lateral slip [m/s] of a differential drive's axle over each control period
-            (:func:`fabgen.sim.mobile.lateral_slip`, absolute value), ``None`` for other bases.
+            (:func:`fabgen.bases.diff_drive.lateral_slip`, absolute value), ``None`` for other bases.
     """
 
     metrics: EpisodeMetrics
@@ -221,15 +221,15 @@ class Simulator:
         n, dof, s = self.steps, self.scene.dof, len(self.scene.sphere_sites)
         self.base: MobileBase | None = self.scene.base
         self.table = parameter_table(self.base is not None)
-        diff_drive = self.base is not None and self.base.kind == "diff_drive"
+        base_kind = self.base.type if self.base is not None else None
         #: entries of the planner's velocity input and output (module docstring)
-        self.n_velocity = dof - 1 if diff_drive else dof
+        self.n_velocity = dof if base_kind is None else base_kind.n_velocity(dof)
         self._q = np.zeros((n + 1, dof))
         self._qdot = np.zeros((n + 1, dof))
         self._qddot = np.zeros((n, self.n_velocity))
         if self.base is not None:
             self._u = np.zeros((n + 1, self.n_velocity))
-            self._slip = np.zeros(n) if diff_drive else None
+            self._slip = np.zeros(n) if base_kind.measures_slip else None
             arm = self.scene.joint_names[len(BASE_JOINTS):]
             self._arm_ctrl = np.array([self.model.actuator(f"servo_{name}").id for name in arm], dtype=int)
         self._ee = np.zeros((n + 1, 3))

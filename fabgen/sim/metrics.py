@@ -97,7 +97,7 @@ class EpisodeMetrics:
         steps: control steps run; ``tolerance`` the goal tolerance [m].
         tracking_lag: mean goal distance over the last half of the steps [m] for a moving goal, else ``None``.
         max_slip: the largest lateral slip [m/s] of a differential drive's axle over the episode's physics steps
-            (:func:`fabgen.sim.mobile.lateral_slip`), else ``None``.
+            (:func:`fabgen.bases.diff_drive.lateral_slip`), else ``None``.
     """
 
     cost: float

@@ -21,58 +21,22 @@ explicit force is zero at the start of every step. The base's velocity change is
 alone: the arm is carried along and does not feel the base's acceleration as an inertial load. Contacts do not
 stop the base either: one that drives into an obstacle penetrates it, which the episode counts as a collision.
 
-Differential drive. For ``u_base = (v, omega)`` held over a physics step ``h``, the exact motion of the
-reference point ``P`` (``l`` ahead of the axle, :mod:`fabgen.fabric.nonholonomic`) is the unicycle's arc: with
-``phi = omega h / 2`` and the heading at mid-step ``theta_m = theta + phi``::
-
-    P(t + h) - P(t) = h sinc(phi) (v h(theta_m) + l omega n(theta_m)),   theta(t + h) - theta(t) = omega h
-
-(``sinc(phi) = sin(phi) / phi``; the chord of the axle's arc points along ``h(theta_m)``). MuJoCo's semi-implicit
-Euler step moves every slide and hinge by ``h qvel`` of the new velocity, so :func:`base_velocity_command`
-commands that chord divided by ``h``: the simulated pose then lies on the exact path of ``qdot = J_nh(q) u``
-for ``u`` piecewise constant over the physics steps, with no discretization error (as ``h -> 0`` the command is
-``J_nh u`` itself). The velocities ``v`` and ``omega`` are clipped to the base's limits, never the world
-velocity's components, which would turn the base sideways.
-
-Slip. The axle's lateral velocity over a step, from the measured ``qvel`` and the heading before the step::
-
-    s = (C(t + h) - C(t)) . n(theta_m) / h = qvel_xy . n(theta_m) - l omega' sinc(phi'),
-    C = P - l h(theta),  omega' = qvel_yaw,  phi' = omega' h / 2,  theta_m = theta + phi'
-
-is 0 for a rolling wheel (:func:`lateral_slip`); measured on the Boxer with a Panda it stays at the servo's
-and the integrator's rounding (``tests/test_mobile_scene.py``).
-
-The planner's velocity back from the simulated state (:meth:`MobileBase.velocity`): ``omega`` is the yaw
-joint's ``qvel``, and ``v`` the reference point's velocity along the heading. After a physics step the joints
-hold the chord velocity above, so with ``theta_m = theta - phi`` (``theta`` the heading after the step)::
-
-    v = qvel_xy . h(theta_m) / sinc(phi)
-
-recovers the ``v`` that was commanded, exactly (``h(theta_m) . n(theta_m) = 0``). The heading after the step
-would see ``h(theta) . qvel_xy = sinc(phi) (v cos(phi) + l omega sin(phi))``, off by about ``l omega phi``
-(5e-4 m/s at ``omega = 1 rad/s``, ``h = 5 ms``).
-
-Holonomic base: ``u_base = (xdot, ydot, yawdot)`` is the world velocity of the joints, clipped per coordinate.
+How a base type moves its planar joints for a command, and how its velocity is read back, is the type's
+(:mod:`fabgen.bases`: a differential drive's exact arc, its slip and the velocity recovery are in
+:mod:`fabgen.bases.diff_drive`; a holonomic base takes its world velocity as it is).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from ..bases import BASE_JOINTS, BaseSpec, PlanarLimits
-from ..fabric.nonholonomic import j_nh
+from ..bases import BASE_JOINTS, BaseSpec, BaseType, PlanarLimits
 
 #: ``h kv / M_ii`` of the base's velocity servos (module docstring)
 BASE_SERVO_STIFFNESS = 1e7
-
-
-def _sinc(phi: float) -> float:
-    """``sin(phi) / phi`` (1 at 0), of a scalar: the physics step's hot path (``numpy.sinc`` costs 5 us a call)."""
-    return math.sin(phi) / phi if phi != 0.0 else 1.0
 
 
 def base_servo_gains(inertia_diagonal: np.ndarray, timestep: float) -> np.ndarray:
@@ -88,88 +52,61 @@ def add_base_servo(mj: mujoco.MjSpec, joint: str, kv: float) -> None:
     act.set_to_velocity(kv=kv)
 
 
-def base_velocity_command(yaw: float, v: float, omega: float, offset: float, dt: float) -> np.ndarray:
-    """World velocity ``(xdot, ydot, yawdot)`` of the base joints that moves a differential drive's reference
-    point (``offset`` [m] ahead of the axle) along its exact arc for ``(v, omega)`` held over ``dt`` [s], when
-    integrated as ``q += dt * command`` (module docstring); ``J_nh u`` in the limit ``dt -> 0``."""
-    phi = 0.5 * omega * dt
-    planar = _sinc(phi) * (j_nh(np.array([0.0, 0.0, yaw + phi]), offset)[:2] @ np.array([v, omega]))
-    return np.array([planar[0], planar[1], omega])
-
-
-def lateral_slip(yaw: float, qvel: np.ndarray, offset: float, dt: float) -> float:
-    """Sideways velocity [m/s] of the axle over a physics step of ``dt`` [s] that started at heading ``yaw``, from
-    the base joints' velocity ``qvel`` (``xdot, ydot, yawdot``) after it (module docstring); 0 without slip."""
-    phi = 0.5 * qvel[2] * dt
-    normal = np.array([-np.sin(yaw + phi), np.cos(yaw + phi)])
-    return float(qvel[:2] @ normal - offset * qvel[2] * _sinc(phi))
-
-
 @dataclass(frozen=True)
 class MobileBase:
     """The base of a compiled scene: where its joints and servos are, and how to command them.
 
     Attributes:
-        kind: ``holonomic`` or ``diff_drive``.
+        type: the base type (:mod:`fabgen.bases`), which says how its joints carry out a command.
         offset: the reference point's distance ahead of the axle [m] (0 for a holonomic base).
         max_velocity: bounds of ``|v|, |omega|`` (differential drive) or of each world velocity (holonomic).
         qpos, dofs, actuators: indices of ``base_x, base_y, base_yaw`` in ``qpos``, ``qvel`` and ``ctrl``.
         timestep: the physics time step [s].
+        bound: the bounds of ``u``'s base entries (the type's, from ``max_velocity``).
     """
 
-    kind: str
+    type: BaseType
     offset: float
     max_velocity: PlanarLimits
     qpos: np.ndarray
     dofs: np.ndarray
     actuators: np.ndarray
     timestep: float
+    bound: np.ndarray
 
     @classmethod
     def of(cls, model: mujoco.MjModel, base: BaseSpec) -> MobileBase:
         """The base of ``model``, a scene compiled with the base joints and :func:`add_base_servo` servos."""
         joints = [model.joint(name) for name in BASE_JOINTS]
-        return cls(kind=base.kind, offset=base.reference_offset, max_velocity=base.max_velocity,
+        return cls(type=base.type, offset=base.reference_offset, max_velocity=base.max_velocity,
                    qpos=np.array([int(j.qposadr[0]) for j in joints]),
                    dofs=np.array([int(j.dofadr[0]) for j in joints]),
                    actuators=np.array([model.actuator(f"servo_{name}").id for name in BASE_JOINTS]),
-                   timestep=float(model.opt.timestep))
+                   timestep=float(model.opt.timestep),
+                   bound=np.array([b for _, b, _ in base.type.velocity_bounds(base, list(BASE_JOINTS))]))
 
     def clip(self, u_base: np.ndarray) -> np.ndarray:
-        """``u_base`` clipped to the limits: ``(v, omega)`` of a differential drive, ``(xdot, ydot, yawdot)`` of a
-        holonomic base."""
-        lin, ang = self.max_velocity.linear, self.max_velocity.angular
-        bound = np.array([lin, ang] if self.kind == "diff_drive" else [lin, lin, ang])
-        return np.clip(np.asarray(u_base, dtype=float), -bound, bound)
+        """``u_base`` clipped to the base type's velocity bounds (``(v, omega)`` of a differential drive,
+        ``(xdot, ydot, yawdot)`` of a holonomic base)."""
+        return np.clip(np.asarray(u_base, dtype=float), -self.bound, self.bound)
 
     def command(self, data: mujoco.MjData, u_base: np.ndarray) -> None:
         """Set the base joints' velocity and servo commands for the next physics step from the base velocities
-        ``u_base`` (clipped, :meth:`clip`; module docstring): a differential drive's ``(v, omega)`` through
-        :func:`base_velocity_command` at the current heading (call it before every physics step), a holonomic
-        base's world velocity as it is."""
+        ``u_base`` (clipped, :meth:`clip`; module docstring), as the base type carries them out from the current
+        heading (:meth:`fabgen.bases.BaseType.joint_velocity`; call it before every physics step)."""
         u = self.clip(u_base)
-        if self.kind == "diff_drive":
-            yaw = float(data.qpos[self.qpos[2]])
-            target = base_velocity_command(yaw, u[0], u[1], self.offset, self.timestep)
-        else:
-            target = u
+        target = self.type.joint_velocity(float(data.qpos[self.qpos[2]]), u, self.offset, self.timestep)
         data.qvel[self.dofs] = target   # the step starts at the commanded velocity ...
         data.ctrl[self.actuators] = target   # ... and the servo holds it
 
     def velocity(self, data: mujoco.MjData, out: np.ndarray) -> None:
-        """The base's entries of the planner's velocity from the simulated state, into ``out``: ``(v, omega)`` of a
-        differential drive (module docstring), the joints' world velocity ``(xdot, ydot, yawdot)`` of a holonomic
-        base."""
-        qvel = data.qvel[self.dofs]
-        if self.kind != "diff_drive":
-            out[:3] = qvel
-            return
-        omega = float(qvel[2])
-        phi = 0.5 * omega * self.timestep
-        heading = float(data.qpos[self.qpos[2]]) - phi
-        out[0] = (qvel[0] * np.cos(heading) + qvel[1] * np.sin(heading)) / _sinc(phi)
-        out[1] = omega
+        """The base's entries of the planner's velocity from the simulated state, into ``out``
+        (:meth:`fabgen.bases.BaseType.measured_velocity`)."""
+        u = self.type.measured_velocity(float(data.qpos[self.qpos[2]]), data.qvel[self.dofs], self.offset,
+                                        self.timestep)
+        out[:len(u)] = u
 
-    def slip(self, yaw_before: float, data: mujoco.MjData) -> float:
-        """:func:`lateral_slip` of the physics step that started at heading ``yaw_before`` and ended in ``data``."""
-        return lateral_slip(yaw_before, data.qvel[self.dofs], self.offset, self.timestep)
+    def slip(self, yaw_before: float, data: mujoco.MjData) -> float | None:
+        """The base type's slip over the physics step that started at heading ``yaw_before`` and ended in
+        ``data`` (:meth:`fabgen.bases.BaseType.slip`; None for a type without a constraint)."""
+        return self.type.slip(yaw_before, data.qvel[self.dofs], self.offset, self.timestep)
