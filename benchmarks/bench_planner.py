@@ -8,14 +8,13 @@ Rows, side by side in one run (Panda spec, every slot in use):
 * ``dynamic inputs`` the 10-slot static build's step on moving spheres and a moving goal (velocity and
   acceleration of each): the same code on other values;
 * ``world`` 10 moving spheres + 1 plane + 4 boxes and a moving goal (the shipped spec's plane and box slots);
-* ``large`` 1000 sphere slots, all in use; ``used 10/1000`` the same build with 10 of them in use (issue 13: the
-  step's cost follows the slots in use);
+* ``large`` 1000 sphere slots, all in use; ``used 10/1000`` the same build with 10 of them in use (the step's
+  cost follows the slots in use);
 * ``native`` 10 and 50 slots built with ``fabgen build --native`` (``-march=native``: this CPU only);
 * ``boxer_panda`` the mobile manipulator (``fabgen/specs/boxer_panda.yaml``: differential drive, 10 coordinates,
   u = (v, omega, qdot_arm), the base's six footprint spheres) with 10 moving spheres, the floor plane and its
   2 box slots, a moving goal; compared with ``world`` (the Panda's 10 + 1 + 4) of the same run;
-* ``baseline`` 10 and 50 slots built from ``--baseline`` (default: the revision before the staged step of
-  issue 13) in a git worktree, timed with the same C program interleaved with the rows above: the targets'
+* ``baseline`` 10 and 50 slots built from ``--baseline`` (default: the revision before the staged step) in a git worktree, timed with the same C program interleaved with the rows above: the targets'
   ratios are to these figures of the same run.
 
 For each:
@@ -31,11 +30,11 @@ For each:
 
 Every timing is the smallest of 3 medians (the machine is shared; the three are measured interleaved).
 
-Targets (2 cores): issue 13: C step <= 6 us at 10 slots and <= 20 us at 50, each <= 0.7x the baseline of the
+Targets (2 cores), of the staged step: C step <= 6 us at 10 slots and <= 20 us at 50, each <= 0.7x the baseline of the
 same run; 1000 slots build in <= 10 s, step <= 150 us, linear (its per-slot cost within 1.5x of the 10-50 one),
 10 used of 1000 <= 1.2x 10 of 10; the work area (``<name>_work_size()``) the same at 10 and 1000 slots. Earlier:
 10 obstacles <= 10 us in C, ctypes <= 1.3x C, 50 obstacles <= 40 us in C, build <= 10 s at
-10 and <= 20 s at 50, C size 50/10 <= 1.5; issue 9: the dynamic inputs cost at most 1.3x the static step at the
+10 and <= 20 s at 50, C size 50/10 <= 1.5; of the dynamic world: the dynamic inputs cost at most 1.3x the static step at the
 same slot count (the 10-slot build on moving values; and the world's 15 slots, 10 spheres + 1 plane + 4 boxes,
 against 15 static sphere slots), and the SX instruction count at 50 sphere slots within 1.5x of 10. Prints a
 table and writes benchmarks/results/bench_planner.json.
@@ -75,7 +74,7 @@ ROWS = (("static", 1, 0, 0, False), ("static", 10, 0, 0, False), ("static", 15, 
         ("static", 50, 0, 0, False), ("dynamic inputs", 10, 0, 0, True), ("world", 10, 1, 4, True),
         ("large", 1000, 0, 0, False), ("used 10/1000", 1000, 0, 0, False, 10), ("native", 10, 0, 0, False),
         ("native", 50, 0, 0, False), ("boxer_panda", 10, 1, 2, True))
-#: the revision before issue 13's staged step (the baseline of its targets)
+#: the revision before the staged step (the baseline of its targets)
 BASELINE = "0f3453d"
 #: the slot counts the baseline is built with
 BASELINE_SLOTS = (10, 50)
@@ -290,10 +289,11 @@ def measure_baseline(rev: str, rounds: int, workdir: Path, cc: str) -> list[dict
     subprocess.run(["git", "worktree", "add", "--detach", str(worktree), rev], cwd=bench_ab.ROOT, check=True,
                    capture_output=True)
     try:
-        builds = {n: bench_ab._prepare(worktree, workdir / f"baseline_{n}", n, cc) for n in BASELINE_SLOTS}
+        builds = {n: bench_ab._prepare(worktree, workdir / f"baseline_{n}", n, (0, 0), cc) for n in BASELINE_SLOTS}
         return [{"row": "baseline", "revision": rev, "obstacles": n, "used": n, "planes": 0, "boxes": 0,
                  "sx_instructions": b["sx_instructions"],
-                 "c_step_us": min(bench_ab._time(b, n, rounds) for _ in range(REPEATS))} for n, b in builds.items()]
+                 "c_step_us": min(bench_ab._time(b, n, (0, 0), rounds) for _ in range(REPEATS))}
+                for n, b in builds.items()]
     finally:
         subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=bench_ab.ROOT, check=False,
                        capture_output=True)
@@ -348,7 +348,7 @@ def main() -> None:
         "world_10+1+4 / static_15 (C step)": world["c_step_us"] / static[15]["c_step_us"],
         "world_10+1+4 / static_10 (C step)": world["c_step_us"] / ten["c_step_us"],
         "sx_instructions_50 / 10": fifty["sx_instructions"] / ten["sx_instructions"],
-        # issue 13
+        # the staged step
         "c_step_10 / baseline_10": ten["c_step_us"] / baseline[10]["c_step_us"],
         "c_step_50 / baseline_50": fifty["c_step_us"] / baseline[50]["c_step_us"],
         "native_10 / c_step_10": native[10]["c_step_us"] / ten["c_step_us"],
@@ -357,7 +357,7 @@ def main() -> None:
                                             / ((fifty["c_step_us"] - ten["c_step_us"]) / 40),
         "used_10_of_1000 / static_10": used10["c_step_us"] / ten["c_step_us"],
         "work_bytes_1000 / 10": large["work_bytes"] / static[10]["work_bytes"],
-        # issue 11
+        # the mobile manipulator
         "boxer_panda_10+1+2 / world_10+1+4 (C step)": boxer["c_step_us"] / world["c_step_us"],
         "boxer_panda build / world build": boxer["build_s"] / world["build_s"],
     }
@@ -371,7 +371,7 @@ def main() -> None:
         "build_10_s <= 10": (ten["build_s"], ten["build_s"] <= 10),
         "build_50_s <= 20": (fifty["build_s"], fifty["build_s"] <= 20),
         "c_bytes_50 / 10 <= 1.5": (fifty["c_bytes"] / ten["c_bytes"], fifty["c_bytes"] / ten["c_bytes"] <= 1.5),
-        # issue 9
+        # the dynamic world
         "dynamic_inputs_10 / static_10 <= 1.3": (ratios["dynamic_inputs_10 / static_10 (C step)"],
                                                  ratios["dynamic_inputs_10 / static_10 (C step)"] <= 1.3),
         "world_10+1+4 / static_15 <= 1.3": (ratios["world_10+1+4 / static_15 (C step)"],
@@ -379,7 +379,7 @@ def main() -> None:
         "sx_instructions_50 / 10 <= 1.5": (ratios["sx_instructions_50 / 10"], ratios["sx_instructions_50 / 10"] <= 1.5),
         "ctypes_step_world / c <= 1.3 (world)": (world["ctypes_step_world_us"] / world["c_step_us"],
                                                  world["ctypes_step_world_us"] / world["c_step_us"] <= 1.3),
-        # issue 13
+        # the staged step
         "c_step_10_us <= 6": (ten["c_step_us"], ten["c_step_us"] <= 6),
         "c_step_10 / baseline_10 <= 0.7": (ratios["c_step_10 / baseline_10"], ratios["c_step_10 / baseline_10"] <= 0.7),
         "c_step_50_us <= 20": (fifty["c_step_us"], fifty["c_step_us"] <= 20),

@@ -208,10 +208,9 @@ def startup(planner: str) -> dict:
 AB_TARGET = 1.05
 
 
-def ab(commit: str, trials: int, rounds: int) -> None:
+def ab(commit: str, trials: int, rounds: int, path: Path) -> None:
     """The defaults (a journal file) of the working tree and of ``commit`` on the same planner, A B A B ...
-    ``rounds`` times per worker count: medians, their ratio and the target's pass or miss, to
-    ``bench_tune_ab.json``."""
+    ``rounds`` times per worker count: medians, their ratio and the target's pass or miss, to ``path``."""
     from fabgen.codegen.build import build_planner
 
     out = {"benchmark": "tune_ab", "baseline_commit": commit, "trials": trials, "rounds": rounds,
@@ -234,7 +233,7 @@ def ab(commit: str, trials: int, rounds: int) -> None:
             print(f"jobs {jobs}: baseline {med['baseline']:.2f} s, working tree {med['working tree']:.2f} s, ratio "
                   f"{ratio:.3f} (target <= {AB_TARGET}: {'met' if ratio <= AB_TARGET else 'MISSED'})", flush=True)
     out["machine"] = machine()
-    path = RESULTS.with_name("bench_tune_ab.json")
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")
     print(f"wrote {path}")
 
@@ -247,11 +246,12 @@ def main() -> None:
     ap.add_argument("--baseline", default=BASELINE_COMMIT, help="the baseline revision [%(default)s]")
     ap.add_argument("--ab", type=int, default=0, metavar="ROUNDS",
                     help="only compare the defaults with the baseline's (a journal study on both), ROUNDS times")
+    ap.add_argument("--out", default=None, help="the JSON file of --ab [benchmarks/results/bench_tune_ab.json]")
     args = ap.parse_args()
     from fabgen.codegen.build import build_planner
 
     if args.ab:
-        ab(args.baseline, args.trials, args.ab)
+        ab(args.baseline, args.trials, args.ab, Path(args.out) if args.out else RESULTS.with_name("bench_tune_ab.json"))
         return
 
     rows: list[dict] = []

@@ -3,7 +3,7 @@
 The compiled ``boxer_panda`` planner (the Panda on the Boxer-like differential drive) and its holonomic variant
 (the same spec with ``base: {type: holonomic}`` and the same limits) run seeds ``first .. first + n - 1`` of
 ``mobile_reach`` and ``mobile_picking`` with the manual parameters (or ``--params``); an episode counts when the
-goal is reached (within 5 cm at the end) with no MuJoCo contact and no planner failure. Target (issue 11): at
+goal is reached (within 5 cm at the end) with no MuJoCo contact and no planner failure. Target: at
 least 8 of 10 seeds of ``mobile_reach``. Reported per row, over the first 10 seeds and over all: the count, the
 episodes with a contact, the mean final distance, the largest lateral slip of the differential drive's axle
 (episodes with and without contact apart), the mean time to the goal and the episode wall time (mean, max), beside

@@ -3,7 +3,7 @@
 The compiled Panda planner (the shipped spec: 10 sphere, 1 plane and 4 box slots) with the manual parameters
 (or ``--params``) runs seeds ``first .. first + n - 1`` of ``dynamic``, ``shelf``, ``table`` and ``tracking``;
 an episode counts when the goal is reached (within 5 cm at the end) with no MuJoCo contact and no planner
-failure. Targets (issue 9): at least 8 of 10 seeds of ``dynamic``, ``shelf`` and ``table``; tracking lag (the
+failure. Targets: at least 8 of 10 seeds of ``dynamic``, ``shelf`` and ``table``; tracking lag (the
 mean goal distance over the last half of the episode, :func:`fabgen.sim.metrics.tracking_lag`) below 1 cm on
 ``tracking`` (peak goal speed 0.1 m/s), as the mean over the seeds (the worst seed is reported alongside).
 

@@ -24,9 +24,8 @@ Behaviour worth knowing when tuning: ``-h_f - alpha_ex0 qdot`` lets the attracto
 energy freely, ``-h_f - alpha_expsi qdot`` holds it constant. With ``ex_factor >= 1`` (Table 1's range)
 ``s_eta`` grows with ``L_ex`` from 0.27 at rest towards 1, so the regulation is strongest when the robot is
 slow: near a goal the attractor's push along the motion is mostly cancelled and the final approach can
-creep (measured on ring seed 0 with the manual parameters and the tool-axis sub-goal: within 5 cm after
-2.7 s, then |qdot| decays slowly, 0.03 rad/s at 5 s, 0.017 at 10 s, 0.006 at 29 s, final distance 5 mm).
-Larger ``ex_factor`` makes ``s_eta`` rise sooner and the approach faster, which is what tuning finds.
+creep (docs/tuning.md, "The final approach"). Larger ``ex_factor`` makes ``s_eta`` rise sooner and the approach
+faster, which is what tuning finds.
 """
 
 from __future__ import annotations

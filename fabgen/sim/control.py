@@ -16,14 +16,14 @@ With the ``implicitfast`` integrator the servo's damping ``-kv`` enters the impl
 ``M + h kv``, so a stiff gain stays stable at a coarse physics step ``h``; each physics step removes the
 fraction ``h kv / (M_ii + h kv)`` of the velocity error (at the defaults ``h kv = 5``: 64 % for the Panda's
 shoulder, ``M_ii = 2.9 kg m^2``, 53 % for the UR5's, > 99 % for the wrists), so the joint velocity follows
-``v_cmd`` within a few milliseconds (measured: at most 0.005 rad/s off at the end of a period) and the
+``v_cmd`` within a few milliseconds (docs/tuning.md has the error at the end of a period) and the
 motion over one period is the semi-implicit Euler step of the planner's acceleration
 (``q_{k+1} ~= q_k + dt * v_cmd``), as in the reference harness. Gravity is compensated exactly on every
 robot body (MuJoCo ``gravcomp = 1``, a passive force outside the effort limits), like the gravity-compensated
 torque control of a real arm, so the servo only has to produce the planned accelerations and contact forces.
 The servo torque is not clipped to the URDF effort limits: the implicit integrator linearizes the servo as
 the damper ``-kv``, and a clipped torque breaks that linearization (the velocity then overshoots every
-physics step and oscillates, as measured on the Panda's wrist at its 12 N m limit).
+physics step and oscillates: docs/tuning.md, "Low-level controllers").
 
 ``hardware``: a proxy of a real arm's joint velocity interface (:class:`HardwareModel`), each effect a
 field of the model:

@@ -48,9 +48,8 @@ kinematics walks (``Robot.full_model``), so simulated and planned kinematics agr
   bits: robot geoms ``contype`` 1, obstacles ``conaffinity`` 1), and a world without them turns it off (robot
   geoms ``contype`` 0). An explicit pair has the contact parameters of two default geoms (MuJoCo's defaults
   for both), so the contacts, and the episodes, are bit for bit those of the broadphase
-  (``tests/test_fast_trials.py``); measured on Panda ring, the 600-step episode takes about 20 % less time
-  (``benchmarks/bench_tune.py``), on table with its box about the same. Off: every pair through the
-  broadphase.
+  (``tests/test_fast_trials.py``); what it saves is measured in ``benchmarks/bench_tune.py``
+  (docs/tuning.md, "Faster trials"). Off: every pair through the broadphase.
 
 A robot on a mobile base (``Robot.base``) has its base joints ``base_x``, ``base_y`` (slides along the world x
 and y axes) and ``base_yaw`` (a hinge about z) first, unlimited, each with the stiff velocity servo of
