@@ -65,7 +65,7 @@ from fabgen.codegen.render import render_template
 from fabgen.fabric import build_tree
 from fabgen.layout import WorldInputs, planner_layout
 from fabgen.runtime import Planner
-from fabgen.sim.scenarios import ROBOT_SETUPS, TABLE_OBSTACLE_HIGH, TABLE_OBSTACLE_LOW, TABLE_RADIUS_RANGE
+from fabgen.scenarios.scenario import ROBOT_SETUPS, TABLE_OBSTACLE_HIGH, TABLE_OBSTACLE_LOW, TABLE_RADIUS_RANGE
 from fabgen.spec import PlannerSpec, load_spec
 
 #: (row name, sphere slots, plane slots, box slots, dynamic values[, sphere slots in use]); "dynamic inputs"

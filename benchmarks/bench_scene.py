@@ -28,8 +28,9 @@ from fabgen.codegen import build_planner
 from fabgen.sim.control import ControlConfig
 from fabgen.sim.episode import Simulator
 from fabgen.sim.policy import PlannerPolicy
-from fabgen.sim.scenarios import make_scenario
-from fabgen.sim.scene import Table, build_scene
+from fabgen.scenarios.scenario import make_scenario
+from fabgen.scenarios import Table
+from fabgen.sim.scene import build_scene
 from fabgen.spec import load_robot_for, load_spec
 
 REPEATS = 10

@@ -29,7 +29,7 @@ from fabgen.codegen import build_planner
 from fabgen.sim.control import ControlConfig, velocity_command
 from fabgen.sim.episode import Simulator
 from fabgen.sim.policy import PlannerPolicy
-from fabgen.sim.scenarios import make_scenario
+from fabgen.scenarios.scenario import make_scenario
 from fabgen.spec import load_robot_for
 
 REPEATS = 20

@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 
 from fabgen.fabric import build_tree
-from fabgen.sim.setups import ROBOT_SETUPS
+from fabgen.scenarios.setups import ROBOT_SETUPS
 
 RESULTS = Path(__file__).parent / "results" / "bench_tree.json"
 Q0 = np.array(ROBOT_SETUPS["panda"].start)

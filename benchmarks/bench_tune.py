@@ -12,10 +12,10 @@ and the scene compilation are included.
 
 Studies (``jobs`` 1 and 2 each):
 
-* ``baseline``: fabgen before these levers (commit :data:`BASELINE_COMMIT` or ``--baseline``, extracted with ``git archive`` and
-  run in a subprocess on the same planner): SQLite, spawned workers, every contact through MuJoCo's broadphase,
-  one transaction per sampled parameter, every SQLite transaction with the write lock, a look for dead workers
-  before every trial;
+* ``baseline``: fabgen before these levers (commit :data:`BASELINE_COMMIT` or ``--baseline``, extracted with
+  ``git archive`` and run in a subprocess on the same planner): SQLite, spawned workers, every contact through
+  MuJoCo's broadphase, one transaction per sampled parameter, every SQLite transaction with the write lock, a look
+  for dead workers before every trial;
 * ``fabgen``: the defaults (a journal file, forked workers, explicit contact pairs, parameters in one
   transaction, deferred SQLite reads, dead workers looked for once per heartbeat interval), and the same with
   one lever undone each: ``sqlite`` (the SQLite storage), ``spawn`` (spawned workers), ``broadphase`` (no
@@ -155,7 +155,7 @@ def episode_levers(planner: str, seeds: int = 20) -> dict:
     from fabgen.sim.control import ControlConfig
     from fabgen.sim.episode import Simulator
     from fabgen.sim.policy import PlannerPolicy
-    from fabgen.sim.scenarios import make_scenario
+    from fabgen.scenarios.scenario import make_scenario
     from fabgen.spec import load_robot_for
     from fabgen.tune.search_space import random_vector
 

@@ -30,7 +30,7 @@ from fabgen.params import MOBILE_TABLE
 from fabgen.params_file import load_params_file
 from fabgen.sim.episode import Simulator
 from fabgen.sim.policy import PlannerPolicy
-from fabgen.sim.scenarios import make_scenario
+from fabgen.scenarios.scenario import make_scenario
 from fabgen.spec import load_robot_for, load_spec
 
 TARGET_SUCCESS = 8      # of 10 seeds of mobile_reach

@@ -48,7 +48,7 @@ from fabgen.layout import planner_layout
 from fabgen.runtime import Planner
 from fabgen.sim.episode import Simulator
 from fabgen.sim.policy import PlannerPolicy
-from fabgen.sim.scenarios import ScenarioError, make_scenario
+from fabgen.scenarios.scenario import ScenarioError, make_scenario
 from fabgen.spec import load_robot_for, load_spec
 from fabgen.spheres import fit_robot, spec_yaml
 

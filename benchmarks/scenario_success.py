@@ -39,9 +39,9 @@ import numpy as np
 from fabgen.codegen import build_planner
 from fabgen.params_file import load_params_file
 from fabgen.sim.episode import Simulator
-from fabgen.sim.motions import Circular, Linear
+from fabgen.scenarios.motions import Circular, Linear
 from fabgen.sim.policy import PlannerPolicy
-from fabgen.sim.scenarios import make_scenario
+from fabgen.scenarios.scenario import make_scenario
 from fabgen.spec import load_robot_for
 
 TARGET_SUCCESS = 8      # of 10 seeds

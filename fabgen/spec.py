@@ -45,7 +45,7 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
       footprint_spheres: true    # the model's spheres covering the base body join collision_spheres [true]
     setup:                       # the built-in scenarios' start pose and goal regions for this robot (each key
                                  # optional) [fabgen's table for the shipped robots, else derived from the
-                                 # robot: fabgen.sim.setups]
+                                 # robot: fabgen.scenarios.setups]
       start: [0, -1, 0, -1.501, 0, 1.8675, 0]          # joint positions, planner order
       ring_goal: {low: [0.5, -0.2, 0.6], high: [0.7, 0.2, 0.7]}   # goal box of ring, dynamic, tracking [m]
       table_goal: {low: [0.4, -0.5], high: [0.8, 0.5]}            # goal x, y box of table [m]
@@ -140,7 +140,7 @@ class GoalSpec:
 @dataclass(frozen=True)
 class SetupSpec:
     """The spec's ``setup`` section: the scenarios' start pose and goal boxes ``(low, high)``; ``None``: not
-    given (:func:`fabgen.sim.setups.robot_setup` uses the robot's own)."""
+    given (:func:`fabgen.scenarios.setups.robot_setup` uses the robot's own)."""
 
     start: tuple[float, ...] | None = None
     ring_goal: tuple[tuple[float, ...], tuple[float, ...]] | None = None

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fabgen.fabric import build_tree
-from fabgen.sim.scenarios import ROBOT_SETUPS
+from fabgen.scenarios.scenario import ROBOT_SETUPS
 from fabgen.spec import load_spec
 
 #: the paper's Panda start pose, as the scenarios define it

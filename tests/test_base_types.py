@@ -19,7 +19,7 @@ from fabgen.codegen import build_planner
 from fabgen.fabric import build_tree
 from fabgen.runtime import Planner
 from fabgen.sim import PlannerPolicy, Simulator
-from fabgen.sim.scenarios import scenario_from_dict
+from fabgen.scenarios.scenario import scenario_from_dict
 from fabgen.spec import SPECS_DIR, SpecError, parse_spec
 
 

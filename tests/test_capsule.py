@@ -121,7 +121,7 @@ def test_a_capsule_scenario_file_simulates_and_is_avoided():
     labels), the clearance metric and the goal-pose check; the planner keeps the arm off a bar across its way
     that the capsule-blind planner hits, and the file round-trips."""
     from fabgen.sim import PlannerPolicy, Simulator
-    from fabgen.sim.scenarios import ScenarioError, make_scenario, scenario_from_dict
+    from fabgen.scenarios.scenario import ScenarioError, make_scenario, scenario_from_dict
 
     res, tree = _built()
     spec, robot = tree.spec, tree.robot

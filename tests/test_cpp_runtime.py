@@ -205,3 +205,44 @@ def test_wrapper_example_and_consumer_on_a_differential_drive_planner(tmp_path):
                                                    f"-DFABGEN_RUNTIME_SOURCE_DIR={CPP_RUNTIME}"))
     assert status == 0 and qddot.shape == (9,)
     np.testing.assert_allclose(qddot, _python_step(diff), rtol=1e-12, atol=1e-12)
+
+
+def test_world_header_is_generated_from_the_registry():
+    """cpp_runtime's fabgen/world.hpp is what scripts/generate_cpp_world.py renders from the world kinds now."""
+    from fabgen.codegen.render import render_cpp_world
+
+    assert (CPP_RUNTIME / "include" / "fabgen" / "world.hpp").read_text() == render_cpp_world(), \
+        "cpp_runtime/include/fabgen/world.hpp is stale: run python scripts/generate_cpp_world.py"
+
+
+@needs_toolchain
+def test_capsules_reach_the_cpp_wrapper(panda, tmp_path):
+    """fabgen::Capsule rows through fabgen::World give the Python planner's qddot (1e-12) on a planner with
+    capsule slots; on one without them a World with capsules is Status::bad_argument."""
+    caps = _build.build(_build.spec_file("panda", "panda_capsules", max_capsules=2))
+    q = np.array([0.0, -1.0, 0.0, -1.501, 0.0, 1.8675, 0.0])
+    capsule = [0.3, -0.3, 0.6, 0.3, 0.3, 0.6, 0.05, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0]
+    for build, traits in ((caps, "panda_capsules"), (panda, "panda")):
+        tu = tmp_path / f"{traits}.cpp"
+        tu.write_text(f'#include <cstdio>\n#include <vector>\n#include <fabgen/planner.hpp>\n#include "{traits}_traits.hpp"\n'
+                      f"int main() {{\n  const fabgen::Planner<fabgen_planners::{traits}> p;\n"
+                      f"  fabgen::Planner<fabgen_planners::{traits}>::Joints q{{{', '.join(map(str, q))}}}, qd{{}};\n"
+                      f"  const std::vector<fabgen::Capsule> c{{{{{', '.join(map(str, capsule))}}}}};\n"
+                      "  fabgen::World w;\n  w.set_capsules(c);\n"
+                      "  auto goal = p.forward_kinematics(q);\n  goal[0] += 0.2;\n"
+                      "  const auto r = p.step(q, qd, goal, w);\n  std::printf(\"%d\", static_cast<int>(r.status));\n"
+                      "  for (double a : r.qddot) std::printf(\" %.17g\", a);\n  std::printf(\"\\n\");\n}\n")
+        exe = tmp_path / traits
+        _run([CXX, "-std=c++17", "-Wall", "-Wextra", "-Werror", "-pedantic", f"-I{CPP_RUNTIME / 'include'}",
+              f"-I{build.dir}", "-o", str(exe), str(tu), f"-L{build.dir}", f"-l{build.name}",
+              f"-Wl,-rpath,{build.dir}"])
+        status, *qddot = _run([str(exe)]).split()
+        planner = Planner(build.dir)
+        goal = planner.forward_kinematics(q)
+        goal[0] += 0.2
+        if traits == "panda":
+            assert int(status) == -1   # Status::bad_argument: the planner has no capsule slots
+            continue
+        want = planner.compute_ex(q, np.zeros(7), goal, capsules=np.array([capsule]))
+        assert int(status) == want.status
+        np.testing.assert_allclose(np.array(qddot, dtype=float), want.qddot, rtol=1e-12, atol=1e-12)

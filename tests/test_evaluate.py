@@ -182,7 +182,7 @@ def test_experiments_compare_the_paper_and_the_robust_protocol(tmp_path):
 
     from fabgen.sim.episode import Simulator
     from fabgen.sim.policy import PlannerPolicy
-    from fabgen.sim.scenarios import make_scenario
+    from fabgen.scenarios.scenario import make_scenario
     from fabgen.spec import load_robot_for
     from fabgen.tune.objective import Weights, episode_cost
 

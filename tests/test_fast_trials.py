@@ -20,8 +20,9 @@ from fabgen.sim.control import ControlConfig
 from fabgen.sim.episode import Simulator
 from fabgen.sim.metrics import episode_metrics
 from fabgen.sim.policy import PlannerPolicy
-from fabgen.sim.scenarios import ROBOT_SETUPS, make_scenario
-from fabgen.sim.scene import Table, build_scene
+from fabgen.scenarios.scenario import ROBOT_SETUPS, make_scenario
+from fabgen.scenarios import Table
+from fabgen.sim.scene import build_scene
 from fabgen.spec import load_robot_for, load_spec
 from fabgen.tune.objective import EpisodeRecipe, REPORT_EVERY_S
 from fabgen.tune.report import trial_vector

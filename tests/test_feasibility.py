@@ -1,4 +1,4 @@
-"""The goal pose search (fabgen.sim.feasibility) and the feasible built-in scenarios: poses it accepts are
+"""The goal pose search (fabgen.scenarios.feasibility) and the feasible built-in scenarios: poses it accepts are
 collision-free with the goal link on the goal by fabgen's CasADi FK too (the search's own check uses
 Pinocchio's), impossible goals are refused, and the generators redraw until a world is feasible."""
 
@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import fabgen.sim.scenarios as S
-from fabgen.sim.feasibility import (AXIS_TOLERANCE, MARGIN, POSITION_TOLERANCE, World,
-                                    goal_pose_problem, pose_violation)
+import fabgen.scenarios.scenario as S
+from fabgen.scenarios.feasibility import (AXIS_TOLERANCE, MARGIN, POSITION_TOLERANCE, World,
+                                          goal_pose_problem, pose_violation)
 from fabgen.spec import load_robot_for, load_spec
 
 

@@ -15,7 +15,7 @@ from fabgen.cli import main as fabgen_main
 from fabgen.sim.control import PANDA_HARDWARE, ControlConfig, ControlError, HardwareModel, JointHardware
 from fabgen.sim.episode import Simulator
 from fabgen.sim.policy import PlannerPolicy
-from fabgen.sim.scenarios import ROBOT_SETUPS, make_scenario
+from fabgen.scenarios.scenario import ROBOT_SETUPS, make_scenario
 from fabgen.sim.scene import SceneError, build_scene
 from fabgen.spec import load_robot_for, load_spec
 from fabgen.tune.cli import default_study_name

@@ -16,7 +16,7 @@ from fabgen.codegen import build_planner
 from fabgen.fabric import build_tree
 from fabgen.sim.episode import Simulator
 from fabgen.sim.policy import PlannerPolicy, TreePolicy
-from fabgen.sim.scenarios import make_scenario
+from fabgen.scenarios.scenario import make_scenario
 from fabgen.spec import load_robot_for, load_spec
 
 SEEDS = range(10)

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fabgen.sim.motions import (MAX_HARMONICS, PEAK_SAMPLES, BackAndForth, Circular, Linear, MotionError, Smooth,
-                                motion_from_dict)
+from fabgen.scenarios.motions import (MAX_HARMONICS, PEAK_SAMPLES, BackAndForth, Circular, Linear, MotionError, Smooth,
+                                      motion_from_dict)
 
 P0 = np.array([0.5, -0.1, 0.6])
 MOTIONS = [Linear((0.1, -0.3, 0.05)), Circular((0.4, 0.0, 0.7), (0.2, 0.1, 1.0), -0.8),

@@ -38,7 +38,7 @@ with the -O2 build and times each step.
 
 The UR3's table row, 3 of 10 when its derived start pose had the shoulder lift at 4.6 rad (1.7 rad from its
 limit, where three seeds stalled) and the Panda's obstacle radii, is 8 of 10 with the start pose nearest the
-middle of the joint ranges and the clutter scaled to the arm (``fabgen/sim/setups.py``).
+middle of the joint ranges and the clutter scaled to the arm (``fabgen/scenarios/setups.py``).
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ from fabgen.cli import main
 from fabgen.robot import available_robots, describe_robot, load_robot, resolve_urdf, shipped_robots
 from fabgen.sim.episode import Simulator
 from fabgen.sim.policy import PlannerPolicy
-from fabgen.sim.scenarios import ScenarioError, make_scenario
+from fabgen.scenarios.scenario import ScenarioError, make_scenario
 from fabgen.spec import load_robot_for, load_spec
 
 #: the matrix: one entry per kinematic model

@@ -24,8 +24,9 @@ from fabgen.sim.episode import Simulator
 from fabgen.sim.plot import episode_figure, sphere_states
 from fabgen.sim.policy import PlannerPolicy
 from fabgen.sim.render import scene_options
-from fabgen.sim.scenarios import ROBOT_SETUPS, make_scenario
-from fabgen.sim.scene import ROBOT_GROUP, SPHERE_GROUP, SceneWarning, Table, build_scene
+from fabgen.scenarios.scenario import ROBOT_SETUPS, make_scenario
+from fabgen.scenarios import Table
+from fabgen.sim.scene import ROBOT_GROUP, SPHERE_GROUP, SceneWarning, build_scene
 from fabgen.spec import SPECS_DIR, load_robot_for, load_spec
 
 PANDA = load_spec("panda")

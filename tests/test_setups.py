@@ -1,4 +1,4 @@
-"""Scenario setups (fabgen.sim.setups): the spec's setup section, its precedence over fabgen's table, and the
+"""Scenario setups (fabgen.scenarios.setups): the spec's setup section, its precedence over fabgen's table, and the
 setup derived for an arm fabgen has none for (a collision-free start pose, goal boxes the arm reaches)."""
 
 from __future__ import annotations
@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import yaml
 
-import fabgen.sim.scenarios as S
+import fabgen.scenarios.scenario as S
 from fabgen.codegen.build import spec_document
-from fabgen.sim import setups as U
-from fabgen.sim.feasibility import World, goal_pose_problem, pose_violation
+from fabgen.scenarios import setups as U
+from fabgen.scenarios.feasibility import World, goal_pose_problem, pose_violation
 from fabgen.spec import SetupSpec, SpecError, load_robot_for, load_spec, parse_spec
 
 # a small hand-made UR3 spec: the arm's links, the tool0 flange as goal with its approach axis z

@@ -24,7 +24,7 @@ from fabgen.fabric import build_tree
 from fabgen.sim.episode import Simulator
 from fabgen.sim.metrics import FAILURE_COST
 from fabgen.sim.policy import PlannerPolicy, TreePolicy
-from fabgen.sim.scenarios import make_scenario
+from fabgen.scenarios.scenario import make_scenario
 from fabgen.spec import load_robot_for
 
 SEEDS = range(10)

@@ -14,9 +14,9 @@ from fabgen.layout import WorldInputs
 from fabgen.sim.control import ControlConfig
 from fabgen.sim.episode import Simulator, position_estimates, run_episode, simulator_for
 from fabgen.sim.metrics import FAILURE_COST
-from fabgen.sim.motions import BackAndForth, Circular, Linear, Smooth
+from fabgen.scenarios.motions import BackAndForth, Circular, Linear, Smooth
 from fabgen.sim.policy import Policy
-from fabgen.sim.scenarios import ScenarioError, make_scenario
+from fabgen.scenarios.scenario import ScenarioError, make_scenario
 from fabgen.spec import load_robot_for, load_spec
 
 SPEC = load_spec("panda")

@@ -4,17 +4,21 @@ deterministic by seed; YAML files."""
 
 from __future__ import annotations
 
+import ast
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from fabgen.world import by_port
+import fabgen
 from fabgen.layout import OBSTACLE_STRIDE, UNUSED_OBSTACLE
-from fabgen.sim import scenarios as S
-from fabgen.sim.motions import Circular, Linear, Smooth
-from fabgen.sim.scenarios import (BUILTIN, MOBILE_SCENARIOS, ROBOT_SETUPS, TABLE_GOAL_Z, TABLE_TOP, UNUSED_SLOT,
-                                  ScenarioError, load_scenario_file, make_scenario, ring_scenario,
-                                  save_scenario_file, table_scenario, wrist_position)
+from fabgen.scenarios import scenario as S
+from fabgen.scenarios.motions import Circular, Linear, Smooth
+from fabgen.scenarios.scenario import (BUILTIN, MOBILE_SCENARIOS, ROBOT_SETUPS, TABLE_GOAL_Z, TABLE_TOP, UNUSED_SLOT,
+                                       ScenarioError, load_scenario_file, make_scenario, ring_scenario,
+                                       save_scenario_file, table_scenario, wrist_position)
 from fabgen.spec import load_robot_for, load_spec
+from fabgen.world import by_port
 
 SEEDS = range(20)
 #: the built-in scenarios of a fixed-base arm
@@ -480,3 +484,19 @@ def test_mobile_yaml_round_trip(boxer_panda, tmp_path):
     path = tmp_path / "default_start.yaml"
     path.write_text("goal: {position: [3, 0, 0.8], direction: [1, 0, 0]}\nplanes: [{normal: [0, 0, 1], offset: 0}]\n")
     assert load_scenario_file(path, boxer_panda).start == MOBILE_START   # the base at the origin, arm travelling
+
+
+def test_scenario_generation_does_not_import_the_simulator():
+    """fabgen.scenarios sits below fabgen.sim: none of its modules imports the simulator (or MuJoCo)."""
+    folder = Path(fabgen.__file__).parent / "scenarios"
+    for path in folder.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                names = [f"{'.' * node.level}{node.module or ''}"]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            else:
+                continue
+            for name in names:
+                assert not (name.startswith("..sim") or name.startswith("fabgen.sim") or name == "mujoco"), \
+                    f"{path.name} imports {name}"

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from fabgen.sim.control import ControlConfig
-from fabgen.sim.scenarios import ROBOT_SETUPS
-from fabgen.sim.scene import Table, build_scene
+from fabgen.scenarios.scenario import ROBOT_SETUPS
+from fabgen.scenarios import Table
+from fabgen.sim.scene import build_scene
 from fabgen.spec import load_robot_for, load_spec
 
 ROBOTS = ("panda", "ur5", "xarm7")
@@ -285,7 +286,7 @@ def test_the_base_rests_on_a_table_at_its_height_without_contact():
 
 
 def test_panda_fingertip_reach_and_the_table_goal_height():
-    from fabgen.sim.scenarios import PANDA_FINGERTIP_REACH, TABLE_GOAL_Z
+    from fabgen.scenarios.scenario import PANDA_FINGERTIP_REACH, TABLE_GOAL_Z
 
     spec = load_spec("panda")
     scene = build_scene(load_robot_for(spec), spec)

@@ -25,7 +25,7 @@ from fabgen.runtime import Planner
 from fabgen.sim.episode import Simulator
 from fabgen.sim.metrics import W_CLEAR, W_DIST, W_PATH
 from fabgen.sim.policy import PlannerPolicy
-from fabgen.sim.scenarios import make_scenario
+from fabgen.scenarios.scenario import make_scenario
 from fabgen.spec import load_robot_for
 from fabgen.tune import cli
 from fabgen.tune.evaluate import RANDOM_SETS_SEED, parse_param_sets

@@ -138,6 +138,12 @@ def render_template(template: str, context: dict[str, Any], env: jinja2.Environm
     return env.get_template(template).render(**context)
 
 
+def render_cpp_world(env: jinja2.Environment | None = None) -> str:
+    """The C++ world types of ``cpp_runtime/include/fabgen/world.hpp``: one struct per world kind and the
+    ``fabgen::World`` of views (``templates/world.hpp.j2``, from :data:`fabgen.world.KINDS`)."""
+    return render_template("world.hpp.j2", {"kinds": KINDS}, env)
+
+
 def render_all(manifest: dict[str, Any], out_dir: Path) -> dict[str, Path]:
     """Render every template of :data:`OUTPUTS` into ``out_dir``; returns {template: written path}."""
     env = environment()

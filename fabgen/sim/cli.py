@@ -20,7 +20,7 @@ from typing import Any, Iterator
 
 from .control import COLLISION_MODELS, CONTROLLERS
 from .episode import OBSERVE_MODES
-from .scenarios import BUILTIN, MOBILE_SCENARIOS
+from ..scenarios.scenario import BUILTIN, MOBILE_SCENARIOS
 from .scene import SceneWarning
 
 EXIT_USAGE = 2
@@ -147,8 +147,8 @@ def run(args: argparse.Namespace) -> int:
     from .plot import plot_episode, sphere_states
     from .policy import PlannerPolicy
     from .render import RenderUnavailable, render_episode
-    from .scenarios import ScenarioError, make_scenario
-    from .setups import robot_setup
+    from ..scenarios.scenario import ScenarioError, make_scenario
+    from ..scenarios.setups import robot_setup
     from ..validation import output_folder
 
     try:

@@ -47,7 +47,7 @@ the clearance of each state is computed once, when first needed.
 plane and box rows at ``t_k`` as the policy observes them (``observe``):
 
 * ``"state"`` (default): the true position, velocity and acceleration of every obstacle and of the goal, from
-  their motions (:mod:`fabgen.sim.motions`);
+  their motions (:mod:`fabgen.scenarios.motions`);
 * ``"position"``: positions only, as a camera gives them; velocity and acceleration are the backward
   differences of the observed positions (:func:`position_estimates`), zero until there are two (three)
   positions;
@@ -89,7 +89,7 @@ from ..spec import PlannerSpec, load_robot_for
 from .control import ControlConfig, velocity_command
 from .metrics import DEFAULT_TOLERANCE, EpisodeMetrics, clearance, episode_metrics
 from .policy import STATUS_OK, Policy
-from .scenarios import Scenario, ScenarioError, make_scenario
+from ..scenarios.scenario import Scenario, ScenarioError, make_scenario
 from .mobile import MobileBase
 from .scene import Scene, build_scene
 

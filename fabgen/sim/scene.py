@@ -75,6 +75,7 @@ import pinocchio as pin
 from ..bases import BASE_JOINTS
 from ..robot import Robot, package_dirs_for
 from ..spec import PlannerSpec
+from ..scenarios.scenario import Table
 from ..world import by_port
 from .control import (ControlConfig, ControlError, add_hardware_integrators, add_hardware_joint, add_velocity_servo,
                       configure_physics)
@@ -122,27 +123,6 @@ class UnusableMesh:
     link: str
     file: str
     reason: str
-
-
-@dataclass(frozen=True)
-class Table:
-    """A table: a static box whose top face lies at height ``top``.
-
-    Attributes:
-        top: height of the table's top face [m] in the robot base frame.
-        center: (x, y) of the top face's centre [m].
-        size: (length x, width y, thickness) [m].
-        plane: whether the planner sees the top face, as the plane ``z >= top`` (the scenario gives it as
-            the first plane row); false: the table exists only in the simulation.
-    """
-
-    top: float = 0.0
-    center: tuple[float, float] = (0.4, 0.0)
-    size: tuple[float, float, float] = (1.6, 1.6, 0.05)
-    plane: bool = True
-
-    def to_dict(self) -> dict:
-        return {"top": self.top, "center": list(self.center), "size": list(self.size), "plane": self.plane}
 
 
 @dataclass

@@ -19,7 +19,7 @@ from typing import Any
 from fabgen.sim.cli import add_collision_argument, scene_warnings
 from fabgen.sim.control import CONTROLLERS
 from fabgen.sim.episode import OBSERVE_MODES
-from fabgen.sim.scenarios import BUILTIN
+from fabgen.scenarios.scenario import BUILTIN
 from fabgen.tune.objective import (DEFAULT_TEST_SEEDS, OBJECTIVES, PRUNERS, REPORT_EVERY_S, TEST_SEED_OFFSET,
                                    ObjectiveError, Weights)
 

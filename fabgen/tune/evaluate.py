@@ -19,7 +19,7 @@ import numpy as np
 
 from fabgen.params import ARM_TABLE, ParameterTable
 from fabgen.params_file import read_params_file
-from fabgen.sim.scenarios import BUILTIN
+from fabgen.scenarios.scenario import BUILTIN
 from fabgen.tune.objective import (DEFAULT_TEST_SEEDS, EPISODE_METRICS, TEST_SEED_OFFSET, EpisodeObjective,
                                    ObjectiveError, Weights, compiled_policy, control_config, episode_cost,
                                    is_fixed_scenario)

@@ -218,7 +218,7 @@ def planner_table(planner_dir: str | Path) -> ParameterTable:
 def is_fixed_scenario(scenario: str) -> bool:
     """Whether ``scenario`` is a scenario file: one fixed instance (the YAML format describes no
     randomization, so every seed gives the same episode), unlike the seeded built-in scenarios."""
-    from fabgen.sim.scenarios import BUILTIN
+    from fabgen.scenarios.scenario import BUILTIN
 
     return scenario not in BUILTIN
 
@@ -323,7 +323,7 @@ class EpisodeObjective:
                  duration: float | None = None, observe: str = "state", control: Any = None) -> None:
         from fabgen.sim.control import ControlConfig
         from fabgen.sim.episode import OBSERVE_MODES, Simulator
-        from fabgen.sim.scenarios import ScenarioError, make_scenario
+        from fabgen.scenarios.scenario import ScenarioError, make_scenario
         from fabgen.sim.scene import SceneError
         from fabgen.spec import load_robot_for
 

@@ -70,6 +70,9 @@ class Box(WorldKind):
     unused = (0.0, 0.0, -1000.0, 0.0, 0.0, 0.0, 0.0)
     always_compiled = True
     symbol = "box"
+    cpp_type = "Box"
+    cpp_doc = ("A box: centre [m], half extents [m] along its own axes (one <= 0 disables the slot), and the yaw [rad] "
+               "of those axes about the base z axis.")
     doc = ("boxes, per slot the centre x, y, z [m], half extents hx, hy, hz [m] and yaw [rad] about the base z "
            "axis; a half extent <= 0 disables a slot")
     rgba = (0.55, 0.4, 0.25, 1.0)

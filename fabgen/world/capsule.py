@@ -34,6 +34,10 @@ class Capsule(WorldKind):
     fields = ("ax", "ay", "az", "bx", "by", "bz", "radius", "vx", "vy", "vz", "wx", "wy", "wz")
     unused = (0.0, 0.0, -1000.0, 0.0, 0.0, -1000.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     symbol = "capsule"
+    cpp_type = "Capsule"
+    cpp_doc = ("A capsule: the end points a and b of its axis [m], its radius [m] (radius <= 0 disables the slot), "
+               "and the velocity [m/s] and acceleration [m/s^2] of the whole capsule: {ax, .., bz, radius} is one "
+               "at rest.")
     doc = ("capsules, per slot the axis end points ax, ay, az and bx, by, bz [m], the radius [m], the velocity vx, vy, "
            "vz [m/s] and acceleration wx, wy, wz [m/s^2] of the whole capsule; radius <= 0 disables a slot")
     rgba = (0.3, 0.5, 0.8, 1.0)

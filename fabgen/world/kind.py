@@ -77,6 +77,9 @@ class WorldKind(ABC):
     static_stride: int | None = None
     #: part of every layout (with zero slots: compiled out); else only where the spec asks for slots
     always_compiled: bool = False
+    #: the C++ struct of one slot (cpp_runtime's fabgen/world.hpp, generated from the kinds) and its doc line
+    cpp_type: str
+    cpp_doc: str
     #: the name of the slot's symbol in the leaf Function (CasADi input name)
     symbol: str = "slot"
     #: the port's documentation (manifest, header, wrapper)

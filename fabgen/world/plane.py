@@ -26,6 +26,8 @@ class Plane(WorldKind):
     unused = (0.0, 0.0, 0.0, 0.0)
     always_compiled = True
     symbol = "plane"
+    cpp_type = "Plane"
+    cpp_doc = "A half-space: the free side is n . p >= d (any non-zero length of n; a zero normal disables the slot)."
     support = True
     doc = ("half-spaces, per slot the normal nx, ny, nz (any length) and the offset d [m times |n|] (free side "
            "n . p >= d); a zero normal disables a slot")

@@ -61,6 +61,9 @@ class Sphere(WorldKind):
     unused = (0.0, 0.0, -1000.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     always_compiled = True
     symbol = "other"
+    cpp_type = "Obstacle"
+    cpp_doc = ("A sphere obstacle: centre [m], radius [m] (radius <= 0 disables the slot), and the centre's velocity "
+               "[m/s] and acceleration [m/s^2]: {x, y, z, radius} is an obstacle at rest.")
     doc = ("sphere obstacles, per slot x, y, z [m], radius [m], vx, vy, vz [m/s], ax, ay, az [m/s^2]; "
            "radius <= 0 disables a slot")
     rgba = (0.9, 0.3, 0.2, 1.0)

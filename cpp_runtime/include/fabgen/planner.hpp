@@ -24,9 +24,9 @@
 // dof - 1 entries) is u = (v, omega, the arm's joint velocities) and qddot its rate; coordinate_velocity(q, qdot)
 // is dq/dt (J_nh(q) u), base_world_velocity(q, qdot) its base part. Elsewhere Velocities is Joints.
 //
-// Fixed-size std::array types for every vector; the world's families as any contiguous containers of
-// fabgen::Obstacle, fabgen::Plane and fabgen::Box (std::array, std::vector, a C array via pointer + count),
-// viewed, not copied, by fabgen::World. No allocation, no global state: a const Planner can be used from many
+// Fixed-size std::array types for every vector; the world kinds as any contiguous containers of their structs
+// (fabgen/world.hpp, generated from fabgen's world kinds: fabgen::Obstacle, Plane, Box, Capsule; std::array,
+// std::vector, a C array via pointer + count), viewed, not copied, by fabgen::World. No allocation, no global state: a const Planner can be used from many
 // threads at once.
 #ifndef FABGEN_PLANNER_HPP
 #define FABGEN_PLANNER_HPP
@@ -38,6 +38,8 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+
+#include "fabgen/world.hpp"
 
 namespace fabgen {
 
@@ -52,67 +54,6 @@ enum class Status : int {
 };
 
 /// A point in or a vector of the robot base frame.
-using Vec3 = std::array<double, 3>;
-
-/// A sphere obstacle: centre [m], radius [m] (radius <= 0 disables the slot), and the centre's velocity
-/// [m/s] and acceleration [m/s^2]: {x, y, z, radius} is an obstacle at rest.
-struct Obstacle {
-    double x = 0, y = 0, z = 0, radius = 0;
-    double vx = 0, vy = 0, vz = 0;
-    double ax = 0, ay = 0, az = 0;
-};
-static_assert(sizeof(Obstacle) == 10 * sizeof(double) && std::is_standard_layout<Obstacle>::value,
-              "fabgen::Obstacle must be layout-compatible with an obstacle slot of 10 doubles");
-
-/// A half-space: the free side is n . p >= d (any non-zero length of n; a zero normal disables the slot).
-struct Plane {
-    double nx = 0, ny = 0, nz = 0, d = 0;
-};
-static_assert(sizeof(Plane) == 4 * sizeof(double) && std::is_standard_layout<Plane>::value,
-              "fabgen::Plane must be layout-compatible with a plane slot of 4 doubles");
-
-/// A box: centre [m], half extents [m] along its own axes (one <= 0 disables the slot), and the yaw [rad] of
-/// those axes about the base z axis.
-struct Box {
-    double x = 0, y = 0, z = 0, hx = 0, hy = 0, hz = 0, yaw = 0;
-};
-static_assert(sizeof(Box) == 7 * sizeof(double) && std::is_standard_layout<Box>::value,
-              "fabgen::Box must be layout-compatible with a box slot of 7 doubles");
-
-/// What the planner sees besides the robot and the goal: the goal's motion and views of contiguous arrays of
-/// obstacles, planes and boxes (not copied: they must outlive the calls that use the World). A default World
-/// is the goal at rest in an empty world.
-struct World {
-    Vec3 goal_velocity{};      ///< velocity of the goal position [m/s] (zero: at rest)
-    Vec3 goal_acceleration{};  ///< acceleration of the goal position [m/s^2]
-    const Obstacle* obstacles = nullptr;
-    std::size_t n_obstacles = 0;
-    const Plane* planes = nullptr;
-    std::size_t n_planes = 0;
-    const Box* boxes = nullptr;
-    std::size_t n_boxes = 0;
-
-    /// View a contiguous container (std::array, std::vector, ...) of each family.
-    template <class Container>
-    World& set_obstacles(const Container& c) noexcept {
-        obstacles = c.data();
-        n_obstacles = c.size();
-        return *this;
-    }
-    template <class Container>
-    World& set_planes(const Container& c) noexcept {
-        planes = c.data();
-        n_planes = c.size();
-        return *this;
-    }
-    template <class Container>
-    World& set_boxes(const Container& c) noexcept {
-        boxes = c.data();
-        n_boxes = c.size();
-        return *this;
-    }
-};
-
 /// Thrown by the throwing calls on a negative status.
 class PlannerError : public std::runtime_error {
 public:
@@ -242,18 +183,15 @@ public:
         return dq;
     }
 
-    /// One step in a world, never throws (more obstacles, planes or boxes than slots: Status::bad_argument).
+    /// One step in a world, never throws (more rows of a kind than slots, or rows of a kind the planner was not
+    /// built with: Status::bad_argument).
     Result step(const Joints& q, const Velocities& qdot, const Goal& goal, const World& world) const noexcept {
         Result r;
         typename Traits::world_type w{};
-        w.goal_velocity = world.goal_velocity.data();
-        w.goal_acceleration = world.goal_acceleration.data();
-        w.obstacles = reinterpret_cast<const double*>(world.obstacles);
-        w.n_obstacles = count(world.n_obstacles);
-        w.planes = reinterpret_cast<const double*>(world.planes);
-        w.n_planes = count(world.n_planes);
-        w.boxes = reinterpret_cast<const double*>(world.boxes);
-        w.n_boxes = count(world.n_boxes);
+        if (!Traits::c_world(world, w, count)) {   // rows of a kind the planner was not built with
+            r.status = Status::bad_argument;
+            return r;
+        }
         typename Traits::diagnostics_type d{};
         const int s = Traits::compute_ex(q.data(), qdot.data(), goal.data(), &w, params_.data(), r.qddot.data(), &d);
         r.status = static_cast<Status>(s);

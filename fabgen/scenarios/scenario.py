@@ -39,7 +39,7 @@ Scenarios of the dynamic world (the planner sees each object's true position, ve
   9 cm from the top and bottom boards. (With a 0.32 m high opening the uncovered fingers touched the top
   board's front edge on the way in, in 4 of 10 seeds.)
 * ``tracking`` (a visual-servoing stand-in): the goal moves along a seeded smooth closed path
-  (:class:`~fabgen.sim.motions.Smooth`, the scenario's seed) of peak speed :data:`TRACKING_SPEED` (0.1 m/s),
+  (:class:`~fabgen.scenarios.motions.Smooth`, the scenario's seed) of peak speed :data:`TRACKING_SPEED` (0.1 m/s),
   spanning ``+-`` :data:`TRACKING_EXTENT` about a centre drawn so that the whole path stays in the ring goal
   box (where every goal is reachable with the tool along +x); tool axis +x, no obstacles. Near the box's far
   corners (the Panda's x = 0.72 m, z = 0.74 m) the wrist joint nears its limit and the lag grows threefold.
@@ -82,7 +82,7 @@ arm's reach (:attr:`MobileGoal.reach`, the Panda's 0.855 m) of the arm's first j
 before the shelf, facing it, its footprint's front :data:`MOBILE_PARK_GAP` from the shelf's face (a robot whose
 arm is too short for the goal region is refused with a :class:`ScenarioError`).
 
-Start poses and goal boxes are per robot (:mod:`fabgen.sim.setups`): the spec's ``setup`` section, fabgen's
+Start poses and goal boxes are per robot (:mod:`fabgen.scenarios.setups`): the spec's ``setup`` section, fabgen's
 table :data:`ROBOT_SETUPS` (the Panda's are the paper's; the UR5, xArm7 and iiwa7 get boxes that keep every goal
 reachable with the tool axis along the approach direction, and a start pose that, like the Panda's, holds the
 tool above and behind the goal region, pointing forward), else a setup derived from the arm and the spec's
@@ -91,7 +91,7 @@ others only (a :class:`ScenarioError` names the scenarios offered).
 
 Every built-in scenario of a fixed-base arm is feasible for the planner's spec (:func:`check_scenario`): the
 generator draws its world again, continuing the seed's generator, until the start pose is collision-free and a
-collision-free goal pose exists for the spec's collision spheres (:mod:`fabgen.sim.feasibility`), at most
+collision-free goal pose exists for the spec's collision spheres (:mod:`fabgen.scenarios.feasibility`), at most
 :data:`MAX_DRAWS` times; :attr:`Scenario.draws` records how many it took. Without a spec (and no shipped spec of
 the robot's name) the first draw is taken unchecked. A scenario file is checked once (:func:`make_scenario`).
 
@@ -114,9 +114,9 @@ Users' scenarios are YAML files (:func:`load_scenario_file`), parsed as plain da
       - {center: [0.6, 0.0, 0.3], half_extents: [0.15, 0.2, 0.01], yaw: 0.0}
     capsules:                           # capsules at rest (planner and MuJoCo capsule geom) [none]; every
       - {from: [0.3, -0.3, 0.9], to: [0.3, 0.3, 0.9], radius: 0.04}   # world kind has its list (fabgen.world)
-    table: {top: 0.0, center: [0.4, 0.0], size: [1.6, 1.6, 0.05], plane: true}   # optional, see scene.Table
+    table: {top: 0.0, center: [0.4, 0.0], size: [1.6, 1.6, 0.05], plane: true}   # optional, see Table
 
-Motions (``motion:`` of an obstacle, ``path:`` of the goal; formulas in :mod:`fabgen.sim.motions`)::
+Motions (``motion:`` of an obstacle, ``path:`` of the goal; formulas in :mod:`fabgen.scenarios.motions`)::
 
     {type: linear, velocity: [vx, vy, vz]}
     {type: circular, center: [x, y, z], axis: [0, 0, 1], angular_velocity: 0.5}    # axis [0, 0, 1]
@@ -146,7 +146,6 @@ from ..spec import SPECS_DIR, PlannerSpec, load_spec
 from ..world import KINDS, by_port
 from .feasibility import World, goal_pose_problem, pose_violation
 from .motions import Linear, Motion, Smooth, motion_from_dict
-from .scene import Table
 from .setups import (PANDA_REACH, ROBOT_SETUPS, TABLE_GOAL_Z, TABLE_OBSTACLE_HIGH, TABLE_OBSTACLE_LOW,
                      TABLE_RADIUS_RANGE, TABLE_TOP, MobileGoal, RobotSetup, ScenarioError, robot_setup)
 
@@ -232,6 +231,27 @@ def check_duration(value: Any) -> float:
         raise ScenarioError(f"duration: must be > 0 and at most {MAX_DURATION:g} (the episode length in seconds), "
                             f"got {value!r}")
     return float(value)
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table: a static box whose top face lies at height ``top``.
+
+    Attributes:
+        top: height of the table's top face [m] in the robot base frame.
+        center: (x, y) of the top face's centre [m].
+        size: (length x, width y, thickness) [m].
+        plane: whether the planner sees the top face, as the plane ``z >= top`` (the scenario gives it as
+            the first plane row); false: the table exists only in the simulation.
+    """
+
+    top: float = 0.0
+    center: tuple[float, float] = (0.4, 0.0)
+    size: tuple[float, float, float] = (1.6, 1.6, 0.05)
+    plane: bool = True
+
+    def to_dict(self) -> dict:
+        return {"top": self.top, "center": list(self.center), "size": list(self.size), "plane": self.plane}
 
 
 @dataclass(frozen=True)
@@ -433,7 +453,7 @@ def check_scenario(sc: Scenario, robot: Robot, spec: PlannerSpec,
                    rng: np.random.Generator | None = None) -> str | None:
     """Why ``sc`` is infeasible for ``spec``'s collision spheres, or ``None`` when it is feasible: the start pose
     is collision-free (every obstacle, plane and box at ``t = 0``, and the self-collision pairs) and a
-    collision-free goal pose exists (:mod:`fabgen.sim.feasibility`, the obstacles at rest; a moving goal at
+    collision-free goal pose exists (:mod:`fabgen.scenarios.feasibility`, the obstacles at rest; a moving goal at
     :data:`GOAL_PATH_CHECKS` times of the episode; moving obstacles pass, so they are left out)."""
     start = np.array(sc.start, dtype=float)
     others = {port: rows[:, :by_port(port).static_stride or by_port(port).stride]

@@ -17,7 +17,7 @@ A robot's setup comes from, in this order (later sources fill what earlier ones 
      centred on the base axis as the Panda's;
    * the goal boxes are checked at their centre and corners (:func:`_box_points`): a collision-free pose with the
      goal link there and the scenario's tool axis (ring, shelf: +x; table: -z above the table top) must exist
-     (:mod:`fabgen.sim.feasibility`); while one is missing, the box shrinks by :data:`SHRINK` about its centre
+     (:mod:`fabgen.scenarios.feasibility`); while one is missing, the box shrinks by :data:`SHRINK` about its centre
      and its centre moves :data:`PULL` of the way towards the shoulder (at most :data:`SHRINK_STEPS` times);
    * the start pose holds the tool above and behind the goal region, pointing forward, as the Panda's does: a
      collision-free pose (self-collision pairs, the table top) :data:`START_LIMIT_MARGIN` inside the joint
@@ -57,14 +57,14 @@ class ScenarioError(ValueError):
 @dataclass(frozen=True)
 class MobileGoal:
     """Where the mobile scenarios put the shelf's goal, for a robot on a mobile base (see
-    :mod:`fabgen.sim.scenarios`).
+    :mod:`fabgen.scenarios.scenario`).
 
     Attributes:
         distance: (low, high) horizontal distance [m] of the goal line's middle from the start (the origin).
         bearing: the largest angle [rad] of that point's direction from the start heading (+x), either side.
         height: (low, high) of the goal's height above the floor [m].
         reach: the arm's reach [m]: the largest distance of the goal link from the arm's first joint frame (the
-            feasibility check, :func:`fabgen.sim.scenarios.mobile_feasible`).
+            feasibility check, :func:`fabgen.scenarios.scenario.mobile_feasible`).
     """
 
     distance: tuple[float, float]
