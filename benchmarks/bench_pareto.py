@@ -5,7 +5,7 @@ Run: ``.venv/bin/python benchmarks/bench_pareto.py [--trials 40] [--seeds 5] [--
 prints a table and writes ``benchmarks/results/bench_pareto_<trials>.json``.
 
 Every run is a fresh study of ``--trials`` trials on a fresh SQLite file opened as ``fabgen tune`` opens it
-(:func:`fabgen.tune.study.open_storage`), the manual parameters first (as ``fabgen tune`` enqueues them), over the
+(:func:`fabgen.tune.storage.open_storage`), the manual parameters first (as ``fabgen tune`` enqueues them), over the
 Table 1 search space, on the 600-step ring episode of scenario seed 0; samplers are seeded ``0 .. seeds-1``,
 TPE with the constant liar as for parallel workers. TPE is run in both of its modes: multivariate (one joint
 density over all parameters, Optuna's default for a single objective, and what every fabgen study uses) and
@@ -44,7 +44,7 @@ from fabgen.params import manual_vector
 from fabgen.sim.metrics import W_CLEAR, W_DIST, W_PATH
 from fabgen.tune.objective import EpisodeRecipe, parse_objectives
 from fabgen.tune.search_space import suggest, tuned_values
-from fabgen.tune.study import open_storage, storage_url
+from fabgen.tune.storage import open_storage, storage_url
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

@@ -5,7 +5,7 @@ Run: ``.venv/bin/python benchmarks/bench_storage.py [--trials 60] [--repeats 3] 
 table and writes ``benchmarks/results/bench_storage.json``. Storages: in memory (the sampler alone),
 Optuna's journal file (``JournalStorage(JournalFileBackend)``, file locks, safe for several local processes),
 SQLite with Optuna's defaults (rollback journal, full sync), SQLite as fabgen opens it
-(:func:`fabgen.tune.study.open_storage`: WAL, ``synchronous=NORMAL``, ``BEGIN IMMEDIATE``, heartbeats), and,
+(:func:`fabgen.tune.storage.open_storage`: WAL, ``synchronous=NORMAL``, ``BEGIN IMMEDIATE``, heartbeats), and,
 with ``--postgres``, a PostgreSQL database as fabgen opens it. Each run is a fresh study in a fresh file (or
 a new study name on the server); the overhead of a storage is its time per trial minus the in-memory one.
 """
@@ -27,7 +27,8 @@ from optuna.storages import BaseStorage, JournalStorage, RDBStorage
 from optuna.storages.journal import JournalFileBackend
 
 from fabgen.tune.search_space import search_space, suggest
-from fabgen.tune.study import make_sampler, open_storage, storage_url
+from fabgen.tune.samplers import make_sampler
+from fabgen.tune.storage import open_storage, storage_url
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_storage.json"
 

@@ -89,7 +89,7 @@ def machine() -> dict[str, Any]:
 def lever_undone(name: str) -> Iterator[None]:
     """The fabgen defaults with lever ``name`` undone in this process (forked workers inherit it)."""
     from fabgen.sim.control import ControlConfig
-    from fabgen.tune import objective, study
+    from fabgen.tune import objective, storage, workers
 
     saved: list[tuple[Any, str, Any]] = []
 
@@ -98,13 +98,13 @@ def lever_undone(name: str) -> Iterator[None]:
         setattr(owner, attr, value)
 
     if name == "spawn":
-        patch(study, "START_METHOD", "spawn")
+        patch(workers, "START_METHOD", "spawn")
     elif name == "broadphase":
         patch(objective, "control_config", lambda controller: ControlConfig(controller=controller, contact_pairs=False))
     elif name == "per-parameter writes":
-        patch(study.FabgenStorage, "_batchable", False)
+        patch(storage.FabgenStorage, "_batchable", False)
     elif name == "locked reads":
-        patch(study, "READ_METHODS", ())
+        patch(storage, "READ_METHODS", ())
     try:
         yield
     finally:

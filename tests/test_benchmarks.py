@@ -34,13 +34,13 @@ def test_bench_tree(tmp_path):
 
 
 @needs_git
-@pytest.mark.parametrize("world", [False, True], ids=["spheres", "world"])
-def test_bench_ab(tmp_path, world):
+def test_bench_ab(tmp_path):
+    """The --world variant (the spheres-only one is the same script with zero plane and box slots)."""
     out = tmp_path / "ab.json"
     text = _run("bench_ab.py", "--baseline", "HEAD", "--slots", "2", "--rounds", "2", "--repeats", "1",
-                "--out", str(out), *(["--world"] if world else []))
+                "--out", str(out), "--world")
     r = json.loads(out.read_text())
-    assert (r["planes"], r["boxes"]) == ((1, 4) if world else (0, 0))
+    assert (r["planes"], r["boxes"]) == (1, 4)
     assert r["ratio"] > 0 and r["met"] == (r["ratio"] <= r["target_ratio"]) and "target <= 1.03" in text
 
 

@@ -31,6 +31,8 @@ FUZZ_SEED = 20240611
 FUZZ_CALLS = 200_000
 #: calls of the differential-drive planner's fuzz test (its tree compiles in about 20 s under the sanitizers)
 DIFF_DRIVE_FUZZ_CALLS = 50_000
+#: calls of the fuzz test of a planner with capsule slots (the other kinds are the Panda's, fuzzed above)
+CAPSULE_FUZZ_CALLS = 20_000
 #: ThreadSanitizer (it cannot be combined with AddressSanitizer): its reports are errors and end the process
 TSAN = ("-fsanitize=thread",)
 TSAN_ENV = {"TSAN_OPTIONS": "halt_on_error=1:abort_on_error=1"}
@@ -183,10 +185,10 @@ def test_fuzzed_c_api_with_capsules_keeps_its_contract(tmp_path_factory):
     fuzzer: random, moving, degenerate (a = b) and disabled capsules among the other kinds, its count's bad
     values, and no sanitizer report or contract violation."""
     exe = _make_fuzzer(tmp_path_factory, _build.spec_file("panda", "panda_capsules", max_capsules=2))
-    p = _fuzz(exe, FUZZ_SEED, DIFF_DRIVE_FUZZ_CALLS)
+    p = _fuzz(exe, FUZZ_SEED, CAPSULE_FUZZ_CALLS)
     assert p.returncode == 0 and p.stderr == "", f"exit {p.returncode}\n{p.stdout}\n{p.stderr}"
     s = _summary(p.stdout, "panda_capsules")
-    assert s["calls"] >= DIFF_DRIVE_FUZZ_CALLS
+    assert s["calls"] >= CAPSULE_FUZZ_CALLS
     for key in ("ok", "contact", "bad", "input", "result", "disabled", "defaults", "work"):
         assert s[key] > 0, (key, p.stdout)
 

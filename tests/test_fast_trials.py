@@ -27,8 +27,8 @@ from fabgen.spec import load_robot_for, load_spec
 from fabgen.tune.objective import EpisodeRecipe, REPORT_EVERY_S
 from fabgen.tune.report import trial_vector
 from fabgen.tune.search_space import random_vector, suggest
-from fabgen.tune.study import (HEARTBEAT_ATTR, FabgenJournalStorage, StudyConfig, StudyError, open_storage, run_study,
-                               storage_url)
+from fabgen.tune.storage import HEARTBEAT_ATTR, FabgenJournalStorage, StudyError, open_storage, storage_url
+from fabgen.tune.study import StudyConfig, run_study
 
 from tune_fakes import QuadraticRecipe
 
@@ -123,9 +123,9 @@ def _params(storage: str, n: int = 8) -> list[dict]:
 def test_batched_parameters_and_the_journal_give_the_same_study(tmp_path, monkeypatch):
     batched = _params(str(tmp_path / "b.db"))
     journal = _params(str(tmp_path / "j.journal"))
-    from fabgen.tune import study
+    from fabgen.tune import storage
 
-    monkeypatch.setattr(study.FabgenStorage, "_batchable", False)   # one transaction per parameter
+    monkeypatch.setattr(storage.FabgenStorage, "_batchable", False)   # one transaction per parameter
     single = _params(str(tmp_path / "s.db"))
     assert len(batched) == 8 and all(len(p) == 18 for p in batched)
     assert batched == single == journal

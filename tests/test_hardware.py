@@ -20,7 +20,8 @@ from fabgen.sim.scene import SceneError, build_scene
 from fabgen.spec import load_robot_for, load_spec
 from fabgen.tune.cli import default_study_name
 from fabgen.tune.objective import EpisodeRecipe, Weights
-from fabgen.tune.study import StudyConfig, StudyError, run_study
+from fabgen.tune.storage import StudyError
+from fabgen.tune.study import StudyConfig, run_study
 
 QUIET = HardwareModel(latency=0, q_noise=0.0, qdot_noise=0.0)   # the PI controller and the joints alone
 

@@ -24,7 +24,9 @@ from fabgen.codegen.manifest import load_manifest
 from fabgen.params_file import load_params_file, read_params_file
 from fabgen.tune.report import study_summary
 from fabgen.tune.search_space import search_space, tuned_values, vector_from_trial_params
-from fabgen.tune.study import FailureStreakError, StudyConfig, StudyError, run_study
+from fabgen.tune.accounting import FailureStreakError
+from fabgen.tune.storage import StudyError
+from fabgen.tune.study import StudyConfig, run_study
 
 from tune_fakes import InterruptRecipe, NanPlannerRecipe, QuadraticRecipe
 
@@ -291,7 +293,7 @@ def test_a_queued_retry_runs_before_new_samples():
     then has it. Without that, the study completes on new samples and the retry stays WAITING."""
     from optuna.trial import create_trial
 
-    from fabgen.tune.study import has_slot, queued
+    from fabgen.tune.accounting import has_slot, queued
 
     study = optuna.create_study()
     for v in (1.0, 2.0):
@@ -313,7 +315,8 @@ def test_a_study_config_whose_table_is_not_the_planners_is_refused(tmp_path):
     import _build
 
     from fabgen.tune.objective import planner_table
-    from fabgen.tune.study import StudyConfig, StudyError, run_study
+    from fabgen.tune.storage import StudyError
+    from fabgen.tune.study import StudyConfig, run_study
 
     planner = str(_build.build("boxer_panda").dir)
     recipe = EpisodeRecipe(planner, "mobile_reach", seed=0, duration=0.5)

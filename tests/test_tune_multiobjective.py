@@ -32,7 +32,10 @@ from fabgen.tune.evaluate import RANDOM_SETS_SEED, parse_param_sets
 from fabgen.tune.objective import OBJECTIVES, EpisodeRecipe, Evaluation, ObjectiveError, parse_objectives, planner_table
 from fabgen.tune.pareto import parse_pick, pick_weighted
 from fabgen.tune.search_space import random_vector, search_space, suggest, tuned_values
-from fabgen.tune.study import StudyConfig, StudyError, FailureStreakError, run_study, worker_seed
+from fabgen.tune.accounting import FailureStreakError
+from fabgen.tune.samplers import worker_seed
+from fabgen.tune.storage import StudyError
+from fabgen.tune.study import StudyConfig, run_study
 from fabgen.tune.workflow import write_outputs, write_pick
 
 from tune_fakes import QuadraticRecipe

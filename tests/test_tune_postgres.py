@@ -21,7 +21,7 @@ from optuna.storages import RetryHeartbeatStaleTrialCallback
 from optuna.trial import TrialState
 
 import _build
-from fabgen.tune.study import storage_url
+from fabgen.tune.storage import storage_url
 from test_tune_processes import (STUDY, _assert_numbers_unique, _assert_retried, _finish, _kill_in_a_trial, _start,
                                  _states, _trials)
 

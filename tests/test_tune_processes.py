@@ -22,7 +22,7 @@ from optuna.trial import FrozenTrial, TrialState
 
 import _build
 from fabgen.cli import main as fabgen_main
-from fabgen.tune.study import is_journal, storage_url
+from fabgen.tune.storage import is_journal, storage_url
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = "s"

@@ -217,7 +217,8 @@ def run_tune(args: argparse.Namespace) -> int:
     from fabgen.tune.objective import (EpisodeRecipe, check_planner_dir, is_fixed_scenario, parse_objectives,
                                        planner_table)
     from fabgen.tune.report import finite_complete
-    from fabgen.tune.study import StudyConfig, StudyError, dashboard_argument, run_study
+    from fabgen.tune.storage import StudyError, dashboard_argument
+    from fabgen.tune.study import StudyConfig, run_study
     from fabgen.tune.workflow import OutputError, prepare_folder, write_outputs
 
     try:
@@ -299,7 +300,8 @@ def _pick(args: argparse.Namespace, config: Any, recipe: Any, out: Path, planner
     study; no trial runs."""
     from fabgen.tune.pareto import front_table, multi_objectives, parse_pick, pick_trial, pick_weighted, values_of
     from fabgen.tune.pareto import weighted_score
-    from fabgen.tune.study import StudyError, load_existing_study
+    from fabgen.tune.storage import StudyError
+    from fabgen.tune.study import load_existing_study
     from fabgen.tune.workflow import OutputError, write_pick
 
     try:

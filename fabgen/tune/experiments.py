@@ -61,7 +61,8 @@ from fabgen.tune.pareto import front, parse_pick, pick_weighted, values_of, weig
 from fabgen.tune.plots import plot_boxes, plot_history, plot_importances, plot_pareto
 from fabgen.tune.report import best_trial, trial_vector
 from fabgen.tune.search_space import random_vector
-from fabgen.tune.study import StudyConfig, run_study, study_table
+from fabgen.tune.accounting import study_table
+from fabgen.tune.study import StudyConfig, run_study
 
 #: robots of the transfer experiment (the paper's UR5 and iiwa, and the xArm7 as a fourth)
 TRANSFER_ROBOTS = ("ur5", "iiwa7", "xarm7")

@@ -59,7 +59,7 @@ class Evaluation:
 Report = Callable[[int, float], bool]
 #: Simulated seconds between two intermediate costs of an episode objective (module docstring).
 REPORT_EVERY_S = 5.0
-#: The pruners of a study (``fabgen tune --pruner``, :func:`fabgen.tune.study.make_pruner`).
+#: The pruners of a study (``fabgen tune --pruner``, :func:`fabgen.tune.samplers.make_pruner`).
 PRUNERS = ("median", "hyperband")
 
 

@@ -31,7 +31,8 @@ from optuna.trial import FrozenTrial, TrialState
 from fabgen.params import ParameterTable
 from fabgen.tune.objective import OBJECTIVES
 from fabgen.tune.report import trial_counts, trial_vector
-from fabgen.tune.study import StudyError, study_objectives, study_table
+from fabgen.tune.accounting import study_objectives, study_table
+from fabgen.tune.storage import StudyError
 
 
 def multi_objectives(study: optuna.Study) -> tuple[str, ...]:

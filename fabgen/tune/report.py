@@ -16,8 +16,8 @@ from optuna.trial import FrozenTrial, TrialState
 from fabgen.codegen.render import c_double
 from fabgen.params import ARM_TABLE, ParameterTable
 from fabgen.tune.search_space import vector_from_trial_params
-from fabgen.tune.study import (StudyError, counted, interrupted, objective_failed, study_objectives, study_table,
-                               surplus)
+from fabgen.tune.accounting import counted, interrupted, objective_failed, study_objectives, study_table, surplus
+from fabgen.tune.storage import StudyError
 
 #: metrics shown in the best-vs-manual table, in this order (when the objective reports them)
 TABLE_METRICS = ("c_dist", "c_path", "c_clear", "success", "contact_steps", "final_distance")

@@ -28,7 +28,7 @@ from fabgen.params_file import save_params_file
 from fabgen.tune.pareto import front_summary, values_of, write_front_csv
 from fabgen.tune.plots import plot_boxes, plot_history, plot_importances, plot_pareto
 from fabgen.tune.report import best_trial, header_snippet, study_summary, trial_vector
-from fabgen.tune.study import pruned, study_objectives, study_table
+from fabgen.tune.accounting import pruned, study_objectives, study_table
 from fabgen.validation import output_folder
 
 

@@ -1,0 +1,404 @@
+"""The study storages: SQLite files, Optuna journal files with fabgen's heartbeats, and Optuna RDB URLs
+(PostgreSQL), opened with the settings workers on one study need; every use of Optuna's private APIs is here.
+
+Storage: a path ending in ``.journal`` or ``.log`` is Optuna's journal file with fabgen's heartbeats
+(:class:`FabgenJournalStorage`), any other path an SQLite file (both created on first use, so rerunning the
+same command resumes the study); anything with ``://`` is an Optuna RDB URL (e.g. PostgreSQL, for workers on
+many machines). SQLite runs in WAL mode with a 30 s lock timeout, and once a storage is open every
+transaction that may write begins with ``BEGIN IMMEDIATE``: a read followed by a write (claiming a waiting
+trial) is atomic between processes, as ``SELECT ... FOR UPDATE`` makes it on a server database; a read-only
+transaction begins deferred (:data:`READ_METHODS`), and a trial's sampled parameters are written in one
+transaction (:meth:`FabgenStorage.batched_parameters`). Several processes may open a new storage and a new
+study at once: setting up the file, the schema or the study retries on the errors of a concurrent
+creation, only the process that created the study enqueues the manual trial, and the others wait until
+that is done.
+
+Optuna's private APIs this module uses, behind :func:`check_optuna`: the heartbeat base class of storages
+(``optuna.storages._heartbeat.BaseHeartbeat``, for the journal's heartbeats), the RDB storage's session helper
+and parameter writer without commit (``optuna.storages._rdb.storage._create_scoped_session``,
+``RDBStorage._set_trial_param_without_commit``, for batched parameters; without them parameters are written one
+at a time), and the storage methods :data:`READ_METHODS` names. An Optuna outside :data:`OPTUNA_VERSIONS` is
+refused with the versions to install.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib.util
+import math
+import sqlite3
+import threading
+import time
+import warnings
+import weakref
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Callable, Iterator, TypeVar
+
+import optuna
+import sqlalchemy
+from optuna.storages import JournalStorage, RDBStorage, RetryHeartbeatStaleTrialCallback
+from optuna.storages.journal import JournalFileBackend
+from optuna.trial import FrozenTrial, TrialState
+
+#: The Optuna major versions fabgen's storages support (their private APIs above), [first, last]; the
+#: project's dependency (pyproject.toml) allows the same
+OPTUNA_VERSIONS = (3, 5)
+
+
+class StudyError(RuntimeError):
+    """A study that cannot be opened, resumed or run as asked (the message names the fix)."""
+
+
+def check_optuna(version: str | None = None) -> None:
+    """Raise :class:`StudyError` unless ``version`` [the installed Optuna's] is an Optuna of
+    :data:`OPTUNA_VERSIONS` that has the private heartbeat class the journal's heartbeats subclass; the message
+    names the versions to install."""
+    version = optuna.__version__ if version is None else version
+    first, last = OPTUNA_VERSIONS
+    try:
+        major = int(version.split(".")[0])
+    except ValueError:
+        major = -1
+    if not first <= major <= last or _BaseHeartbeat is None:
+        raise StudyError(f"fabgen's study storages use Optuna internals of Optuna {first}.x to {last}.x; this is "
+                         f"Optuna {version}: install one of those (pip install 'optuna>={first},<{last + 1}')")
+
+
+try:   # Optuna's heartbeat base class: the journal storage's heartbeats implement it
+    from optuna.storages._heartbeat import BaseHeartbeat as _BaseHeartbeat
+except ImportError:   # pragma: no cover - other Optuna versions (check_optuna refuses them)
+    _BaseHeartbeat = None
+
+#: Default seconds between two heartbeats of a running trial (``fabgen tune --heartbeat``).
+HEARTBEAT_INTERVAL_S = 10
+#: Default grace period: a trial silent for this many heartbeat intervals belongs to a dead worker.
+GRACE_INTERVALS = 3
+#: A trial whose worker died is retried at most this many times.
+MAX_RETRY = 2
+#: SQLite lock timeout [s] for concurrent workers.
+SQLITE_TIMEOUT_S = 30
+#: Attempts at opening a storage or a study that another process is creating at the same time.
+OPEN_ATTEMPTS = 8
+
+_T = TypeVar("_T")
+
+
+#: PostgreSQL drivers for a ``postgresql://`` URL that names none, in order of preference: (module, dialect).
+POSTGRES_DRIVERS = (("psycopg2", "psycopg2"), ("psycopg", "psycopg"))
+
+
+#: A storage path with one of these suffixes is a journal file (:class:`FabgenJournalStorage`), any other path an
+#: SQLite file.
+JOURNAL_SUFFIXES = (".journal", ".log")
+#: The scheme of :func:`storage_url` for a journal file (fabgen's own; Optuna knows no URL for one).
+JOURNAL_SCHEME = "journal"
+
+
+def is_journal(storage: str | Path) -> bool:
+    """Whether ``storage`` (a path or a URL) names an Optuna journal file."""
+    s = str(storage)
+    return s.startswith(f"{JOURNAL_SCHEME}://") or ("://" not in s and s.endswith(JOURNAL_SUFFIXES))
+
+
+def dashboard_argument(storage: str | Path) -> str:
+    """What ``optuna-dashboard`` takes to open ``storage``: the URL, or a journal file's path."""
+    url = storage_url(storage)
+    return url.split("://", 1)[1] if url.startswith(f"{JOURNAL_SCHEME}://") else url
+
+
+def storage_url(storage: str | Path) -> str:
+    """An RDB URL from a URL or an SQLite file path (made absolute), ``journal:///ABSOLUTE/PATH`` for a journal
+    file (:data:`JOURNAL_SUFFIXES`). A ``postgresql://`` URL without a driver gets the first installed one of
+    :data:`POSTGRES_DRIVERS` (SQLAlchemy 2.1 would take psycopg 3 only, 2.0 psycopg2 only), so the same URL
+    works with either driver."""
+    s = str(storage)
+    if "://" not in s:
+        path = Path(s).expanduser().resolve()
+        return f"{JOURNAL_SCHEME}://{path}" if is_journal(s) else f"sqlite:///{path}"
+    scheme, rest = s.split("://", 1)
+    if scheme != "postgresql":
+        return s
+    for module, dialect in POSTGRES_DRIVERS:
+        if importlib.util.find_spec(module) is not None:
+            return f"postgresql+{dialect}://{rest}"
+    raise StudyError(f"the study storage {s!r} needs a PostgreSQL driver and none is installed; install one "
+                     f"(pip install psycopg2-binary, or 'psycopg[binary]')")
+
+
+#: Engines of SQLite storages whose transactions begin with BEGIN IMMEDIATE (added once the storage is open).
+_IMMEDIATE_ENGINES: "weakref.WeakSet[sqlalchemy.engine.Engine]" = weakref.WeakSet()
+#: The methods of Optuna's RDBStorage that only read (those :class:`_CachedStorage` and fabgen call); nothing
+#: they call writes.
+READ_METHODS = ("get_study_id_from_name", "get_study_name_from_id", "get_study_directions", "get_study_user_attrs",
+                "get_study_system_attrs", "get_trial_user_attrs", "get_trial_system_attrs", "get_all_studies",
+                "get_trial_param", "get_trial_id_from_study_id_trial_number", "get_trial", "get_all_trials",
+                "_get_trials", "get_best_trial", "_get_best_trial_id", "_get_stale_trial_ids")
+#: per thread: how many read methods of a storage are running (their transactions begin deferred)
+_reading = threading.local()
+
+
+@sqlalchemy.event.listens_for(sqlalchemy.engine.Engine, "begin")
+def _begin_immediate(conn: sqlalchemy.engine.Connection) -> None:
+    """Begin every transaction of an opened SQLite study storage that may write with the write lock (other
+    engines are left alone): sqlite3 would otherwise begin a transaction only at its first write, after the
+    reads it depends on. A transaction of a read method (:data:`READ_METHODS`) begins deferred: in WAL mode it
+    reads a consistent snapshot without the lock, so workers that read do not wait for each other (measured
+    with two workers on one study, ``benchmarks/bench_tune.py``). Optuna's storage set-up nests connections,
+    so it runs before the switch, in sqlite3's own mode."""
+    if conn.engine in _IMMEDIATE_ENGINES:
+        conn.connection.dbapi_connection.isolation_level = None  # sqlite3 emits no BEGIN of its own
+        conn.exec_driver_sql("BEGIN" if getattr(_reading, "depth", 0) else "BEGIN IMMEDIATE")
+
+
+def _read_only(method: Callable[..., _T]) -> Callable[..., _T]:
+    """``method`` (a read method of a storage) marked as reading while it runs (:func:`_begin_immediate`)."""
+    @functools.wraps(method)
+    def read(*args: Any, **kwargs: Any) -> _T:
+        _reading.depth = getattr(_reading, "depth", 0) + 1
+        try:
+            return method(*args, **kwargs)
+        finally:
+            _reading.depth -= 1
+
+    return read
+
+
+def _sqlite_connection(path: str) -> sqlite3.Connection:
+    """A connection with the lock timeout and ``synchronous=NORMAL``: in WAL mode a commit then skips its
+    fsync (checkpoints still sync), which halves the storage's cost per trial; a committed trial survives a
+    crash or Ctrl-C of the process, only not a power loss of the machine."""
+    con = sqlite3.connect(path, timeout=SQLITE_TIMEOUT_S, check_same_thread=False)
+    con.execute("PRAGMA synchronous=NORMAL")
+    return con
+
+
+def _use_wal(path: str) -> None:
+    """Switch an SQLite file to write-ahead logging (persistent in the file): concurrent readers do not block
+    the writer and a trial's many small commits cost about half as much. Needs a local file system."""
+    con = sqlite3.connect(path, timeout=SQLITE_TIMEOUT_S)
+    try:
+        con.execute("PRAGMA journal_mode=WAL")
+    finally:
+        con.close()
+
+
+def _sqlite_error(path: Path, e: BaseException) -> StudyError:
+    """A clear error for an SQLite file that cannot be opened or written."""
+    text = str(e)
+    if "not a database" in text:
+        fix = "it is not an SQLite file; pass another --storage: a study file, or a path where one is created"
+    else:
+        fix = "the file and its folder must be writable; fix their permissions or pass another --storage"
+    return StudyError(f"cannot use the study storage {path}: {text}; {fix}")
+
+
+def _check_storage_file(path: Path, example: str) -> None:
+    """A clear error for a storage file path that is a folder or whose folder does not exist (``example``: a
+    file name to suggest in the folder)."""
+    if path.is_dir():
+        raise StudyError(f"the study storage {path} is a folder; pass another --storage, a file path "
+                         f"(e.g. {path / example})")
+    if not path.parent.is_dir():
+        raise StudyError(f"the folder {path.parent} of the study storage does not exist or is not a folder; "
+                         f"create it or pass another --storage")
+
+
+def _check_sqlite_file(path: Path) -> None:
+    """Fail with a clear error unless ``path`` is (or can become) a writable SQLite file; switch it to WAL."""
+    _check_storage_file(path, "studies.db")
+    try:
+        retry_concurrent(lambda: _use_wal(str(path)))
+    except (sqlite3.Error, OSError) as e:
+        raise _sqlite_error(path, e) from None
+
+
+def _concurrent_creation(e: BaseException) -> bool:
+    """Whether ``e`` (or its cause) is what a process gets when another one creates the same file, schema or
+    study at the same time."""
+    for err in (e, e.__cause__):
+        text = str(err).lower()
+        if isinstance(err, sqlalchemy.exc.IntegrityError) or any(
+                s in text for s in ("already exists", "unique constraint", "duplicate", "database is locked")):
+            return True
+    return False
+
+
+def retry_concurrent(fn: Callable[[], _T]) -> _T:
+    """``fn()``, tried up to OPEN_ATTEMPTS times with a doubling pause while it fails as a concurrent creation
+    would (sqlite3 reports some lock conflicts at once instead of waiting for the lock timeout)."""
+    for attempt in range(OPEN_ATTEMPTS - 1):
+        try:
+            return fn()
+        except Exception as e:
+            if not _concurrent_creation(e):
+                raise
+        time.sleep(0.05 * 2 ** attempt)
+    return fn()
+
+
+class _Retry(RetryHeartbeatStaleTrialCallback):
+    """Optuna's retry of a trial whose worker died, minus that worker's ``user_attrs["worker"]``: the copy
+    has no worker until one takes it (see :func:`_fail_orphans`)."""
+
+    def __call__(self, study: optuna.Study, trial: FrozenTrial) -> None:
+        trial.user_attrs = {k: v for k, v in trial.user_attrs.items() if k != "worker"}
+        trial.system_attrs = {k: v for k, v in trial.system_attrs.items() if k != HEARTBEAT_ATTR}
+        super().__call__(study, trial)
+
+
+#: per thread: the trial parameters a :meth:`FabgenStorage.batched_parameters` block has not written yet
+_pending = threading.local()
+
+try:   # Optuna's internal transaction helper; without it parameters are written one at a time
+    from optuna.storages._rdb.storage import _create_scoped_session as _scoped_session
+except ImportError:   # pragma: no cover - other Optuna versions
+    _scoped_session = None
+
+
+class FabgenStorage(RDBStorage):
+    """Optuna's RDB storage, whose trial parameters can be written in one transaction.
+
+    A sampled parameter is one ``set_trial_param`` call, one transaction each (18 for Table 1, about 0.7 ms
+    apiece on SQLite); inside :meth:`batched_parameters` the calls of this thread are collected and written
+    together when the block ends, with the same checks (the trial is still running, each distribution is
+    compatible with the study's). Other workers see the parameters when the block ends instead of one by one,
+    a few milliseconds later; a sampler sees a running trial's parameters only to assume it its constant
+    liar's value anyway. Storages of Optuna versions without the internal calls this needs
+    (``_set_trial_param_without_commit``) write each parameter at once, as before.
+    """
+
+    _batchable = (hasattr(RDBStorage, "_set_trial_param_without_commit") and hasattr(RDBStorage, "_set_trial_param")
+                  and _scoped_session is not None)
+
+    def _set_trial_param(self, trial_id: int, param_name: str, param_value_internal: float,
+                         distribution: Any, previous_distribution: Any) -> None:
+        batch = getattr(_pending, "batch", None)
+        if batch is None or batch[0] is not self:
+            super()._set_trial_param(trial_id, param_name, param_value_internal, distribution, previous_distribution)
+            return
+        batch[1].append((trial_id, param_name, param_value_internal, distribution, previous_distribution))
+
+    @contextmanager
+    def batched_parameters(self) -> Iterator[None]:
+        """A block whose ``set_trial_param`` calls (in this thread) are written in one transaction at its end,
+        also when it ends by an exception."""
+        if not self._batchable or getattr(_pending, "batch", None) is not None:
+            yield
+            return
+        _pending.batch = (self, [])
+        try:
+            yield
+        finally:
+            calls = _pending.batch[1]
+            _pending.batch = None
+            if calls:
+                with _scoped_session(self.scoped_session, True) as session:
+                    for call in calls:
+                        self._set_trial_param_without_commit(session, *call)
+
+
+#: The system attribute of a journal study's running trial that holds its last heartbeat (Unix time [s]).
+HEARTBEAT_ATTR = "fabgen:heartbeat"
+
+
+class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
+    """Optuna's journal storage on a file, with the heartbeats Optuna implements for RDB storages only.
+
+    The journal is one append-only log of operations, read back into memory by every process; a file lock
+    orders the appends, so several processes on one machine (a local file system) share a study safely, and a
+    waiting trial goes to the first process whose claim is in the log. A heartbeat is the system attribute
+    :data:`HEARTBEAT_ATTR` of the running trial, set to the machine's clock (``time.time()``) every
+    ``heartbeat`` seconds; a RUNNING trial whose last heartbeat is older than ``grace_period`` seconds is stale
+    and is failed and retried as on an RDB storage (:func:`optuna.storages.fail_stale_trials`, the retry
+    callback). A heartbeat is a log entry, so the file grows by one line per trial every interval.
+    """
+
+    def __init__(self, path: str, heartbeat: int, grace_period: int,
+                 callback: Callable[[optuna.Study, FrozenTrial], None]) -> None:
+        super().__init__(JournalFileBackend(path))
+        self.heartbeat_interval, self.grace_period, self.callback = heartbeat, grace_period, callback
+
+    def record_heartbeat(self, trial_id: int) -> None:
+        self.set_trial_system_attr(trial_id, HEARTBEAT_ATTR, time.time())
+
+    def _get_stale_trial_ids(self, study_id: int) -> list[int]:
+        limit = time.time() - self.grace_period
+        return [t._trial_id for t in self.get_all_trials(study_id, deepcopy=False, states=(TrialState.RUNNING,))
+                if t.system_attrs.get(HEARTBEAT_ATTR, math.inf) < limit]
+
+    def get_heartbeat_interval(self) -> int | None:
+        return self.heartbeat_interval
+
+    def get_heartbeat_stale_trial_callback(self) -> Callable[[optuna.Study, FrozenTrial], None] | None:
+        return self.callback
+
+    @contextmanager
+    def batched_parameters(self) -> Iterator[None]:
+        """As :meth:`FabgenStorage.batched_parameters`; a journal appends each parameter without a transaction."""
+        yield
+
+
+#: The storages fabgen opens (:func:`open_storage`).
+Storage = FabgenStorage | FabgenJournalStorage
+
+
+def _open_journal(path: Path, heartbeat: int, grace: int) -> FabgenJournalStorage:
+    """The journal file ``path`` (created on first use); a clear error for a folder, a missing folder or a file
+    that cannot be written."""
+    _check_storage_file(path, "studies.journal")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            return FabgenJournalStorage(str(path), heartbeat, grace, _Retry(max_retry=MAX_RETRY))
+    except OSError as e:
+        raise StudyError(f"cannot use the study storage {path}: {e.strerror or e}; the file and its folder must "
+                         f"be writable; fix their permissions or pass another --storage") from None
+    except Exception as e:   # a file that is not a journal
+        raise StudyError(f"cannot use the study storage {path}: {e}; it is not an Optuna journal file: pass "
+                         f"another --storage") from None
+
+
+def open_storage(url: str, heartbeat: int = HEARTBEAT_INTERVAL_S, grace_period: int | None = None) -> Storage:
+    """The storage at ``url``: an RDB storage (:class:`FabgenStorage`, with the SQLite settings above) or a
+    journal file (``journal://PATH``, :class:`FabgenJournalStorage`), with heartbeats every ``heartbeat``
+    seconds and retries of trials silent for ``grace_period`` seconds (default ``GRACE_INTERVALS *
+    heartbeat``); :func:`check_optuna` first."""
+    check_optuna()
+    if url.startswith(f"{JOURNAL_SCHEME}://"):
+        return _open_journal(Path(url.split("://", 1)[1]), heartbeat,
+                             GRACE_INTERVALS * heartbeat if grace_period is None else grace_period)
+    engine_kwargs: dict[str, Any] = {}
+    sqlite_path: Path | None = None
+    if url.startswith("sqlite"):
+        path = url.split(":///", 1)[-1]
+        if path and path != ":memory:":
+            sqlite_path = Path(path)
+            _check_sqlite_file(sqlite_path)
+            engine_kwargs["creator"] = functools.partial(_sqlite_connection, path)
+        else:
+            engine_kwargs["connect_args"] = {"timeout": SQLITE_TIMEOUT_S}
+    elif url.startswith("postgresql"):
+        # whatever the server's default_transaction_isolation: claiming a trial relies on SELECT ... FOR UPDATE
+        # re-reading the row another worker just changed, where REPEATABLE READ or SERIALIZABLE would abort
+        engine_kwargs["isolation_level"] = "READ COMMITTED"
+    grace = GRACE_INTERVALS * heartbeat if grace_period is None else grace_period
+
+    def create() -> RDBStorage:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            return FabgenStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat, grace_period=grace,
+                              heartbeat_stale_trial_callback=_Retry(max_retry=MAX_RETRY))
+
+    try:
+        storage = retry_concurrent(create)
+    except Exception as e:  # sqlalchemy / driver errors: bad URL, missing driver, unreachable server, ...
+        if sqlite_path is not None:
+            raise _sqlite_error(sqlite_path, e) from None
+        raise StudyError(f"cannot open the study storage {url!r}: {e}; pass an SQLite file path or a valid "
+                         f"Optuna RDB URL (e.g. postgresql://user:pass@host/db)") from None
+    if sqlite_path is not None:
+        _IMMEDIATE_ENGINES.add(storage.engine)
+        for name in READ_METHODS:
+            setattr(storage, name, _read_only(getattr(storage, name)))
+    return storage
