@@ -74,8 +74,8 @@ import pinocchio as pin
 
 from ..bases import BASE_JOINTS
 from ..robot import Robot, package_dirs_for
-from ..spec import PlannerSpec
 from ..scenarios.scenario import Table
+from ..spec import PlannerSpec
 from ..world import by_port
 from .control import (ControlConfig, ControlError, add_hardware_integrators, add_hardware_joint, add_velocity_servo,
                       configure_physics)
