@@ -190,10 +190,6 @@ class WorldInputs:
         for k in KINDS:
             self._rows[k.port] = k.rows(self._rows[k.port])
 
-    def rows(self, port: str) -> np.ndarray:
-        """The ``(k, stride)`` rows of a kind's port."""
-        return self._rows[by_port(port).port]
-
     def packed(self, layout: Layout) -> dict[str, np.ndarray]:
         """The flat world inputs of ``layout`` by port name (unused slots disabled); ValueError when a
         kind has more rows than the layout has slots (or rows of a kind the layout has no port for). The rows

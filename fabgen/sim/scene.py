@@ -576,11 +576,11 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
     moves = np.zeros(len(obst), dtype=bool) if moving is None else np.asarray(moving, dtype=bool).reshape(-1)
     if len(moves) != len(obst):
         raise SceneError(f"moving has {len(moves)} entries for {len(obst)} obstacles")
-    keep = obst[:, 3] > 0
+    keep = by_port("obstacles").in_use(obst)   # a disabled slot (radius <= 0) has no geom
     obst, moves = obst[keep], moves[keep]
     for i, (row, m) in enumerate(zip(obst, moves)):
         if m:   # a mocap body at the start position; the geom at its origin
-            body = mj.worldbody.add_body(name=f"obstacle{i}", mocap=True, pos=list(row[:3]))
+            body = mj.worldbody.add_body(name=f"obstacle{i}", mocap=True, pos=list(by_port("obstacles").position(row)))
             _world_geom(body, "obstacles", i, row, at_origin=True)
         else:
             _world_geom(mj.worldbody, "obstacles", i, row)

@@ -116,8 +116,9 @@ class WorldKind(ABC):
         return a
 
     def in_use(self, rows: np.ndarray) -> np.ndarray:
-        """(k,) booleans: the rows that are not disabled slots."""
-        return np.asarray(self.active_mask(np.asarray(rows, dtype=float).reshape(-1, self.stride)), dtype=bool)
+        """(k,) booleans: the rows (any form :meth:`rows` takes, rows at rest included) that are not disabled
+        slots."""
+        return np.asarray(self.active_mask(self.rows(rows)), dtype=bool)
 
     @abstractmethod
     def active_mask(self, rows: np.ndarray) -> np.ndarray:
