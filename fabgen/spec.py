@@ -12,6 +12,11 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
         offset: [0, 0, 0]        # centre in the link frame [origin]
         obstacles: true          # takes part in obstacle avoidance [true]; false: self-collision only
                                  # (no two spheres with the same link, radius and offset)
+    collision_capsules:          # capsules for long links (obstacle avoidance against every world kind)
+      - link: panda_link3        # a link of the robot
+        radius: 0.06             # metres, > 0
+        from: [0, 0, -0.1]       # the axis's end points in the link frame
+        to: [0, 0, 0.1]          # (no two capsules alike; at most MAX_CAPSULES, 100) [none]
     self_collision_pairs:        # every sphere of the first link against every sphere of the second
       - [panda_hand, panda_link2]  # two different links; a pair counts both ways, so list it once
     max_obstacles: 10            # sphere obstacle slots of the runtime input, 0 .. MAX_OBSTACLES (1000) [10];
@@ -57,6 +62,11 @@ lists the arm's joints only, and collision spheres and self-collision pairs may 
 
 Every error is a :class:`SpecError` whose message starts with the field that is wrong.
 
+A collision capsule is the segment between two points of its link swept by a ball of the radius: it meets every
+world kind as one leaf per slot at the point of its axis nearest the slot (:mod:`fabgen.fabric.leaves.distance`),
+where a row of spheres would need several leaves and still leave dents. Capsules take part in obstacle
+avoidance; self-collision pairs are checked between the links' spheres.
+
 Planes and boxes are obstacle leaves too: they use the ``obstacles`` family's formulas and parameters
 (``leaves.obstacles: false`` turns every kind off). ``max_obstacles`` is bounded by :data:`MAX_OBSTACLES`, the
 range that is built and measured (``benchmarks/bench_planner.py``): the generated C and its work memory do not
@@ -85,6 +95,8 @@ MAX_OBSTACLES = by_port("obstacles").limit
 #: the most plane and box slots a planner may have (every kind's limit: fabgen.world)
 MAX_PLANES = by_port("planes").limit
 MAX_BOXES = by_port("boxes").limit
+#: the most collision capsules a spec may have
+MAX_CAPSULES = 100
 #: the world kinds whose slot count is not a field of its own of PlannerSpec (PlannerSpec.world_slots)
 _OTHER_KINDS = tuple(k for k in KINDS if not k.always_compiled)
 #: default cap of the planner's joint accelerations [rad/s^2 or m/s^2], far above what the fabric asks for away
@@ -118,6 +130,21 @@ class CollisionSphere:
     @property
     def label(self) -> str:
         return self.link if self.offset == (0.0, 0.0, 0.0) else f"{self.link}@{','.join(map(str, self.offset))}"
+
+
+@dataclass(frozen=True)
+class CollisionCapsule:
+    """A robot capsule: the segment from ``start`` to ``end`` (points in the link frame) swept by a ball of
+    ``radius``; it checks obstacles (the ``from`` and ``to`` of the spec file)."""
+
+    link: str
+    radius: float
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+
+    @property
+    def label(self) -> str:
+        return f"{self.link}~capsule"
 
 
 @dataclass(frozen=True)
@@ -190,6 +217,7 @@ class PlannerSpec:
     #: slots of the world kinds without a field of their own, by the kind's spec field (``max_capsules``);
     #: only kinds with slots
     world_slots: dict[str, int] = field(default_factory=dict)
+    collision_capsules: list[CollisionCapsule] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         # also checks the copies that override the number of slots (dataclasses.replace)
@@ -225,6 +253,11 @@ class PlannerSpec:
         else:
             d["setup"] = self.setup.to_dict()
         d.update(d.pop("world_slots"))   # as in the file; none: the dict (and hash) of a spec before them
+        if not self.collision_capsules:  # likewise without capsules
+            d.pop("collision_capsules")
+        else:                            # as in the file
+            d["collision_capsules"] = [{"link": c.link, "radius": c.radius, "from": list(c.start), "to": list(c.end)}
+                                       for c in self.collision_capsules]
         d["self_collision_pairs"] = [list(p) for p in self.self_collision_pairs]
         return d
 
@@ -366,9 +399,30 @@ def _link(name: Any, path: str, links: list[str]) -> str:
     return name
 
 
+def _capsules(raw: Any, links: list[str]) -> list[CollisionCapsule]:
+    """The ``collision_capsules`` list."""
+    if not isinstance(raw, list):
+        raise _fail("collision_capsules", "expected a list of {link, radius, from, to}")
+    if len(raw) > MAX_CAPSULES:
+        raise _fail("collision_capsules", f"at most {MAX_CAPSULES} capsules, got {len(raw)}")
+    out: list[CollisionCapsule] = []
+    for i, c in enumerate(raw):
+        p = f"collision_capsules[{i}]"
+        c = _keys(c, p, {"link", "radius", "from", "to"}, {"link", "radius", "from", "to"})
+        capsule = CollisionCapsule(_link(c["link"], f"{p}.link", links),
+                                   _number(c["radius"], f"{p}.radius", positive=True),
+                                   _vec3(c["from"], f"{p}.from"), _vec3(c["to"], f"{p}.to"))
+        if capsule in out:
+            raise _fail(p, f"duplicate of collision_capsules[{out.index(capsule)}] (same link, radius and ends); "
+                        "remove one")
+        out.append(capsule)
+    return out
+
+
 def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "planner") -> PlannerSpec:
     """Validate a spec given as plain data (as loaded from YAML)."""
-    top = {"name", "robot", "joints", "locked", "collision_spheres", "self_collision_pairs", "max_obstacles",
+    top = {"name", "robot", "joints", "locked", "collision_spheres", "collision_capsules", "self_collision_pairs",
+           "max_obstacles",
            "goal", "leaves", "formulas", "max_acceleration", "max_planes", "max_boxes", "base", "setup",
            *(k.spec_field for k in _OTHER_KINDS)}
     d = _keys(data, "spec", top, {"robot", "goal"})
@@ -423,6 +477,8 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
                             "base.footprint_spheres: false")
             spheres.append(CollisionSphere(desc.link, radius, offset))
 
+    capsules = _capsules(d.get("collision_capsules", []), links)
+
     pairs = []
     seen_pairs: dict[frozenset, int] = {}
     raw_pairs = d.get("self_collision_pairs", [])
@@ -474,8 +530,9 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
             raise _fail(f"leaves.{k}", f"expected true or false, got {v!r}")
         leaves[k] = v
     if leaves["obstacles"] and max_obst + max_planes + max_boxes + sum(world_slots.values()) > 0 and \
-            not any(s.obstacles for s in spheres):
-        raise _fail("collision_spheres", "obstacle avoidance is on but no sphere has obstacles: true")
+            not any(s.obstacles for s in spheres) and not capsules:
+        raise _fail("collision_spheres", "obstacle avoidance is on but no sphere has obstacles: true and there "
+                    "is no collision capsule")
 
     formulas = {}
     raw_f = _keys(d.get("formulas", {}) or {}, "formulas", set(LEAF_FAMILIES))
@@ -492,6 +549,7 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
                        self_collision_pairs=pairs, max_obstacles=max_obst, goal=GoalSpec(g["link"], orient),
                        leaves=leaves, formulas=formulas, max_acceleration=max_acc, max_planes=max_planes,
                        max_boxes=max_boxes, base=base, source=source, world_slots=world_slots,
+                       collision_capsules=capsules,
                        setup=None if d.get("setup") is None else parse_setup(
                            d["setup"], None if joints is None else len(joints) + (3 if base is not None else 0)))
     return spec

@@ -181,13 +181,14 @@ def test_fuzzed_c_api_keeps_its_contract_under_sanitizers(fuzzer):
 
 
 def test_fuzzed_c_api_with_capsules_keeps_its_contract(tmp_path_factory):
-    """A planner with an optional world kind (two capsule slots, fabgen/world/capsule.py) under the same
-    fuzzer: random, moving, degenerate (a = b) and disabled capsules among the other kinds, its count's bad
-    values, and no sanitizer report or contract violation."""
-    exe = _make_fuzzer(tmp_path_factory, _build.spec_file("panda", "panda_capsules", max_capsules=2))
+    """A planner with an optional world kind (two capsule slots, fabgen/world/capsule.py) and two collision
+    capsules on the robot (their leaves against every kind) under the same fuzzer: random, moving, degenerate
+    (a = b) and disabled capsules among the other kinds, its count's bad values, and no sanitizer report or
+    contract violation."""
+    exe = _make_fuzzer(tmp_path_factory, _build.robot_capsules_spec())
     p = _fuzz(exe, FUZZ_SEED, CAPSULE_FUZZ_CALLS)
     assert p.returncode == 0 and p.stderr == "", f"exit {p.returncode}\n{p.stdout}\n{p.stderr}"
-    s = _summary(p.stdout, "panda_capsules")
+    s = _summary(p.stdout, "panda_robot_capsules")
     assert s["calls"] >= CAPSULE_FUZZ_CALLS
     for key in ("ok", "contact", "bad", "input", "result", "disabled", "defaults", "work"):
         assert s[key] > 0, (key, p.stdout)

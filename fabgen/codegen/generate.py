@@ -39,8 +39,8 @@ from typing import Any
 import casadi as ca
 
 from ..fabric.leaves.distance import NO_DISTANCE
-from ..fabric.leaves.obstacles import SUM_FIELDS, SUM_SIZE, sum_offsets
-from ..fabric.tree import POINT_ROWS, ROOT_INPUTS, jacobian_rows
+from ..fabric.leaves.obstacles import CAPSULE_SUM_FIELDS, CAPSULE_SUM_SIZE, SUM_FIELDS, SUM_SIZE, sum_offsets
+from ..fabric.tree import POINT_ROWS, jacobian_rows, root_inputs
 
 #: CodeGenerator options. ``with_export`` off: the library exports only the wrapper API (see the header's
 #: ``*_API`` macro); ``verbose`` off: the per-instruction comments would triple the file for no reader.
@@ -166,16 +166,23 @@ def check_reentrant(c_text: str) -> None:
             raise CodegenError(f"the generated C calls {fn}(); the planner must not allocate")
 
 
+def _fields(fields: tuple[tuple[str, int, str], ...]) -> list[dict[str, Any]]:
+    at = sum_offsets(fields)
+    return [{"name": n, "offset": at[n], "size": size, "reduction": red} for n, size, red in fields]
+
+
 def stage_description(tree) -> dict[str, Any]:
-    """What the wrapper needs to know about the data between the stages (manifest ``codegen.stages``)."""
+    """What the wrapper needs to know about the data between the stages (manifest ``codegen.stages``): the task
+    points, the obstacle spheres and capsules with their sum layouts, the base velocity's reads."""
     st = tree.stages
-    at = sum_offsets()
-    return {"n_points": st.n_points, "point_rows": POINT_ROWS, "jacobian_rows": jacobian_rows(tree.robot.dof),
-            "obstacle_spheres": [{"point": k, "radius": r} for k, r in st.obstacle_spheres],
-            "sum_size": SUM_SIZE, "no_distance": NO_DISTANCE,
-            "sum_fields": [{"name": n, "offset": at[n], "size": size, "reduction": red}
-                           for n, size, red in SUM_FIELDS],
-            "base_velocity_reads": None if st.base_velocity is None else reads(st.base_velocity)}
+    d = {"n_points": st.n_points, "point_rows": POINT_ROWS, "jacobian_rows": jacobian_rows(tree.robot.dof),
+         "obstacle_spheres": [{"point": k, "radius": r} for k, r in st.obstacle_spheres],
+         "sum_size": SUM_SIZE, "no_distance": NO_DISTANCE, "sum_fields": _fields(SUM_FIELDS),
+         "base_velocity_reads": None if st.base_velocity is None else reads(st.base_velocity)}
+    if tree.spec.collision_capsules:
+        d.update(obstacle_capsules=[{"points": [a, b], "radius": r} for a, b, r in st.obstacle_capsules],
+                 capsule_sum_size=CAPSULE_SUM_SIZE, capsule_sum_fields=_fields(CAPSULE_SUM_FIELDS))
+    return d
 
 
 def reads(fn: ca.Function) -> dict[str, list[int]]:
@@ -191,13 +198,14 @@ def reads(fn: ca.Function) -> dict[str, list[int]]:
 
 
 def check_root_signature(root: ca.Function, tree) -> None:
-    """Raise :class:`CodegenError` unless the root stage has :data:`fabgen.fabric.tree.ROOT_INPUTS` and the
-    layout's outputs."""
+    """Raise :class:`CodegenError` unless the root stage has the inputs of
+    :func:`fabgen.fabric.tree.root_inputs` and the layout's outputs."""
     got_in = tuple(root.name_in())
     got_out = [root.name_out(i) for i in range(root.n_out())]
-    if got_in != ROOT_INPUTS or got_out != [p.name for p in tree.layout.outputs]:
+    want_in = root_inputs(tree.spec)
+    if got_in != want_in or got_out != [p.name for p in tree.layout.outputs]:
         raise CodegenError(f"root stage {root.name()} has inputs {list(got_in)} and outputs {got_out}; "
-                           f"expected {list(ROOT_INPUTS)} and {[p.name for p in tree.layout.outputs]}")
+                           f"expected {list(want_in)} and {[p.name for p in tree.layout.outputs]}")
 
 
 def check_dense(fn: ca.Function) -> None:
@@ -219,12 +227,15 @@ def generate_c(tree, out_dir: Path, name: str) -> GeneratedCode:
     root = _rename(st.root, f"{name}_root")
     leaves = [(port, _rename(leaf, f"{name}_{port}_leaf"), gate and _rename(gate, f"{name}_{port}_gate"))
               for port, leaf, gate in st.leaves]
+    capsule_leaves = [(port, _rename(leaf, f"{name}_{port}_capsule_leaf"),
+                       gate and _rename(gate, f"{name}_{port}_capsule_gate")) for port, leaf, gate in st.capsule_leaves]
     fk_fn = tree.goal_function(f"{name}_fk")
     base_velocity = None if st.base_velocity is None else _rename(st.base_velocity, f"{name}_base_velocity")
     out_dir.mkdir(parents=True, exist_ok=True)
     basename = f"{name}_tree"
     cg = ca.CodeGenerator(f"{basename}.c", dict(CODEGEN_OPTIONS))
-    functions = [kinematics, *(fn for _, leaf, gate in leaves for fn in (leaf, gate) if fn is not None), root,
+    functions = [kinematics, *(fn for _, leaf, gate in leaves + capsule_leaves for fn in (leaf, gate) if fn is not None),
+                 root,
                  fk_fn, *([base_velocity] if base_velocity is not None else [])]
     for fn in functions:
         check_dense(fn)
@@ -242,7 +253,11 @@ def generate_c(tree, out_dir: Path, name: str) -> GeneratedCode:
     roles = {"kinematics": kinematics.name(), "root": root.name(), "fk": fk_fn.name()}
     if base_velocity is not None:
         roles["base_velocity"] = base_velocity.name()
+    stages = stage_description(tree)
+    if capsule_leaves:
+        stages["capsule_leaves"] = [{"port": port, "function": leaf.name(), "gate": gate.name() if gate else None}
+                                    for port, leaf, gate in capsule_leaves]
     return GeneratedCode(roles,
                          [{"port": port, "function": leaf.name(), "gate": gate.name() if gate else None}
-                          for port, leaf, gate in leaves], stage_description(tree),
+                          for port, leaf, gate in leaves], stages,
                          source, header, work, n_instr, source.stat().st_size, time.perf_counter() - t0)

@@ -6,7 +6,7 @@ imports neither, so the import graph stays one-way (tree -> leaves -> context).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 
@@ -56,6 +56,11 @@ class TreeContext:
     #: its 3-D space (:data:`fabgen.fabric.leaves.obstacles.SUM_FIELDS` rows, one column per sphere); None
     #: before the sums exist
     obstacle_sums: ca.SX | None = None
+    #: per collision capsule (spec order), its two ends
+    capsule_ends: list[tuple[TaskPoint, TaskPoint]] = field(default_factory=list)
+    #: per collision capsule, its obstacle leaves summed over every slot in the 6-D space of its ends
+    #: (:data:`fabgen.fabric.leaves.obstacles.CAPSULE_SUM_FIELDS` rows, one column per capsule); None before
+    capsule_sums: ca.SX | None = None
 
     def zero_spec(self) -> WeightedSpec:
         return WeightedSpec.zeros(self.robot.dof)

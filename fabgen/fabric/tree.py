@@ -55,7 +55,7 @@ from .context import TaskPoint, TreeContext, World
 from .leaves.attractor import attractor
 from .leaves.base import X_FLOOR, LeafFamily
 from .leaves.limits import JointLimitLeaves
-from .leaves.obstacles import SUM_SIZE, ObstacleLeaves
+from .leaves.obstacles import CAPSULE_SUM_SIZE, SUM_SIZE, ObstacleLeaves
 from .leaves.self_collision import SelfCollisionLeaves
 from .linalg import cholesky_solve
 from .nonholonomic import solve_in_u
@@ -116,8 +116,29 @@ class PlannerTree:
         return self.function.n_instructions() + sum(f.n_instructions() for f in self.sub_functions)
 
 
-def _task_points(robot: Robot, spec: PlannerSpec, q: ca.SX, qdot: ca.SX) -> tuple[list[TaskPoint], TaskPoint,
-                                                                                   TaskPoint | None]:
+@dataclass
+class TaskPoints:
+    """The task points of a spec, in the order of the ``points`` port: the collision spheres (spec order), the end
+    effector, the tool-axis tip (with an orientation goal), then each collision capsule's two ends."""
+
+    spheres: list[TaskPoint]
+    ee: TaskPoint
+    tip: TaskPoint | None
+    ends: list[tuple[TaskPoint, TaskPoint]]
+
+    def all(self) -> list[TaskPoint]:
+        return [*self.spheres, self.ee, *([self.tip] if self.tip is not None else []),
+                *(pt for pair in self.ends for pt in pair)]
+
+    @staticmethod
+    def split(pts: list[TaskPoint], n_spheres: int, has_tip: bool) -> "TaskPoints":
+        """``pts`` (:meth:`all`'s order) as spheres, end effector, tip and capsule ends."""
+        k = n_spheres + 1 + has_tip
+        return TaskPoints(pts[:n_spheres], pts[n_spheres], pts[n_spheres + 1] if has_tip else None,
+                          [(pts[i], pts[i + 1]) for i in range(k, len(pts), 2)])
+
+
+def _task_points(robot: Robot, spec: PlannerSpec, q: ca.SX, qdot: ca.SX) -> TaskPoints:
     poses = robot.joint_poses(q)
     frame_cache: dict[str, tuple[ca.SX, ca.SX]] = {}
 
@@ -126,23 +147,25 @@ def _task_points(robot: Robot, spec: PlannerSpec, q: ca.SX, qdot: ca.SX) -> tupl
             frame_cache[link] = robot.frame_pose(q, link, poses)
         return frame_cache[link]
 
-    positions = []
-    for s in spec.collision_spheres:
-        R, p = frame(s.link)
-        positions.append(p + R @ ca.DM(s.offset) if any(s.offset) else p)
+    def at(link: str, offset) -> ca.SX:
+        R, p = frame(link)
+        return p + R @ ca.DM(offset) if any(offset) else p
+
+    positions = [at(s.link, s.offset) for s in spec.collision_spheres]
     R_ee, p_ee = frame(spec.goal.link)
     positions.append(p_ee)
     if spec.goal.orientation:
         o = spec.goal.orientation
         positions.append(R_ee @ ca.DM(np.asarray(o.axis) * o.length))
+    for c in spec.collision_capsules:
+        positions += [at(c.link, c.start), at(c.link, c.end)]
     P = ca.vertcat(*positions)
     J = ca.jacobian(P, q)
     Pdot = J @ qdot
     Jdq = ca.jtimes(Pdot, q, qdot)
     pts = [TaskPoint(P[3 * k:3 * k + 3], Pdot[3 * k:3 * k + 3], J[3 * k:3 * k + 3, :], Jdq[3 * k:3 * k + 3])
            for k in range(len(positions))]
-    n_s = len(spec.collision_spheres)
-    return pts[:n_s], pts[n_s], (pts[n_s + 1] if spec.goal.orientation else None)
+    return TaskPoints.split(pts, len(spec.collision_spheres), spec.goal.orientation is not None)
 
 
 #: damping of the least-squares reference velocity [m/s per m/s]: (J J^T + REFERENCE_DAMPING^2 I) is solved
@@ -201,11 +224,17 @@ def base_metric(params: ca.SX, n: int, mobile: bool) -> ca.SX:
 
 
 #: the inputs of the root stage, in order (the layout's inputs with the world replaced by the task points and
-#: the obstacle sums)
+#: the obstacle sums); a spec with collision capsules adds :data:`CAPSULE_ROOT_INPUT` last
 ROOT_INPUTS = ("q", "qdot", "goal", "goal_velocity", "goal_acceleration", "points", "jacobians", "obstacle_sums",
                "params")
+CAPSULE_ROOT_INPUT = "capsule_sums"
 #: rows of one task point in the ``points`` port (position, velocity)
 POINT_ROWS = 6
+
+
+def root_inputs(spec: PlannerSpec) -> tuple[str, ...]:
+    """The root stage's inputs for ``spec``: :data:`ROOT_INPUTS`, and the capsules' sums where it has capsules."""
+    return ROOT_INPUTS + ((CAPSULE_ROOT_INPUT,) if spec.collision_capsules else ())
 
 
 def jacobian_rows(dof: int) -> int:
@@ -217,17 +246,19 @@ def jacobian_rows(dof: int) -> int:
 class Stages:
     """The planner as the generated C library runs it, in three stages (module docstring):
 
-    * ``kinematics``: ``(q, qdot) -> (points, jacobians)``, every task point (the collision spheres in spec order,
-      the end effector, the tool-axis tip) with ``[p; pdot]`` (:data:`POINT_ROWS` rows) and ``[vec J; Jdot qdot]``
-      (:func:`jacobian_rows`) per column;
+    * ``kinematics``: ``(q, qdot) -> (points, jacobians)``, every task point (:class:`TaskPoints`: the collision
+      spheres in spec order, the end effector, the tool-axis tip, the ends of each collision capsule) with
+      ``[p; pdot]`` (:data:`POINT_ROWS` rows) and ``[vec J; Jdot qdot]`` (:func:`jacobian_rows`) per column;
     * ``leaves``: per world kind with slots, ``(port, leaf, gate)``: the leaf function
       ``(p, pdot, slot, r, params) -> LEAF_OUTPUTS``, which the C library evaluates for every obstacle sphere
       against every slot in use and reduces into the sphere's column of ``obstacle_sums``
       (:data:`fabgen.fabric.leaves.obstacles.SUM_FIELDS`), and its gate ``(p, pdot, slot, r) -> (approach,
       contact, x)`` or None (:meth:`~fabgen.fabric.leaves.obstacles.ObstacleLeaves.slot_functions`): where the
       gate says a leaf is receding, the C library adds its contact and distance and skips the leaf, whose other
-      outputs are exact zeros;
-    * ``root``: :data:`ROOT_INPUTS` ``->`` the layout's outputs.
+      outputs are exact zeros; ``capsule_leaves`` likewise for the collision capsules
+      (``(a, adot, b, bdot, slot, r, params)``, reduced into ``capsule_sums``,
+      :data:`~fabgen.fabric.leaves.obstacles.CAPSULE_SUM_FIELDS`);
+    * ``root``: :func:`root_inputs` ``->`` the layout's outputs.
 
     :attr:`PlannerTree.function` is the composition with the sums over every slot; the C library's result
     equals it (tested to 1e-9, the loop adds kind by kind in the same order).
@@ -242,6 +273,10 @@ class Stages:
     #: for a base with a velocity map, ``(q, qdot) -> velocity``: the first three rows of ``J(q) u``, the base's
     #: world velocity (the C library's ``<name>_base_world_velocity``); None otherwise
     base_velocity: ca.Function | None = None
+    capsule_leaves: list[tuple[str, ca.Function, ca.Function | None]] = field(default_factory=list)
+    #: (task point of the first end, of the second, radius) of each collision capsule: the columns of
+    #: capsule_sums
+    obstacle_capsules: list[tuple[int, int, float]] = field(default_factory=list)
 
 
 def _point_columns(points: list[TaskPoint]) -> tuple[ca.SX, ca.SX]:
@@ -250,21 +285,136 @@ def _point_columns(points: list[TaskPoint]) -> tuple[ca.SX, ca.SX]:
             ca.horzcat(*(ca.vertcat(ca.reshape(pt.J, -1, 1), pt.Jdq) for pt in points)))
 
 
-def _task_points_of(points: ca.SX, jacobians: ca.SX, dof: int, n_spheres: int,
-                    has_tip: bool) -> tuple[list[TaskPoint], TaskPoint, TaskPoint | None]:
-    """The task points held by ``points`` and ``jacobians`` columns (:class:`Stages`), split as
-    :func:`_task_points` returns them."""
-    pts = [TaskPoint(points[0:3, k], points[3:6, k], ca.reshape(jacobians[0:3 * dof, k], 3, dof),
-                     jacobians[3 * dof:, k]) for k in range(points.shape[1])]
-    return pts[:n_spheres], pts[n_spheres], (pts[n_spheres + 1] if has_tip else None)
+def _task_points_of(points: ca.SX, jacobians: ca.SX, dof: int) -> list[TaskPoint]:
+    """The task points held by ``points`` and ``jacobians`` columns (:class:`Stages`)."""
+    return [TaskPoint(points[0:3, k], points[3:6, k], ca.reshape(jacobians[0:3 * dof, k], 3, dof),
+                      jacobians[3 * dof:, k]) for k in range(points.shape[1])]
 
 
-def _symbolic_points(n_points: int, dof: int) -> tuple[ca.SX, ca.SX, list[TaskPoint]]:
-    """Symbols of the ``points`` and ``jacobians`` ports and the task points they hold."""
-    P = ca.SX.sym("points", POINT_ROWS, n_points)
-    JJ = ca.SX.sym("jacobians", jacobian_rows(dof), n_points)
-    spheres, last, tip = _task_points_of(P, JJ, dof, n_points - 1, False)
-    return P, JJ, spheres + [last]
+@dataclass
+class _Inputs:
+    """The planner's symbolic inputs (the layout's ports) and what the stages derive from them directly."""
+
+    q: ca.SX
+    #: the velocity port: the joint velocities, or a base's actuated velocities u
+    u: ca.SX
+    #: the joint velocities (``J_u u`` for a base with a velocity map)
+    qdot: ca.SX
+    #: the base's velocity map ``qdot = J_u(q) u``, or None
+    J_u: ca.SX | None
+    goal: ca.SX
+    goal_velocity: ca.SX
+    goal_acceleration: ca.SX
+    world_inputs: list[ca.SX]
+    params: ca.SX
+    world: World
+
+    def ports(self) -> list[ca.SX]:
+        return [self.q, self.u, self.goal, self.goal_velocity, self.goal_acceleration, *self.world_inputs,
+                self.params]
+
+
+def _inputs(spec: PlannerSpec, layout: Layout, n: int, n_params: int) -> _Inputs:
+    """The symbols of the layout's input ports."""
+    drive = spec.base.type if spec.base is not None else base_type("fixed")
+    q = ca.SX.sym("q", n)
+    # the velocity input: the joint velocities, or for a base with a velocity map (a differential drive's
+    # u = (v, omega, qdot_arm)) the actuated u, from which the joint velocities are qdot = J(q) u
+    u = ca.SX.sym("qdot", layout.n_velocity)
+    J_u = drive.velocity_map(q, spec.base.reference_offset if spec.base is not None else 0.0)
+    goal = ca.SX.sym("goal", spec.goal.size)
+    goal_vel, goal_acc = ca.SX.sym("goal_velocity", GOAL_MOTION_SIZE), ca.SX.sym("goal_acceleration", GOAL_MOTION_SIZE)
+    # one flat input per world kind of the layout, seen by the leaves as one column per slot
+    world_inputs = [ca.SX.sym(k.port, k.stride * layout.slots(k.port)) for k in layout.kinds]
+    params = ca.SX.sym("params", n_params)
+    world = World([(k, ca.reshape(x, k.stride, layout.slots(k.port))) for k, x in zip(layout.kinds, world_inputs)])
+    return _Inputs(q, u, u if J_u is None else J_u @ u, J_u, goal, goal_vel, goal_acc, world_inputs, params, world)
+
+
+def _kinematics_stage(robot: Robot, spec: PlannerSpec, inp: _Inputs) -> tuple[ca.Function, TaskPoints, ca.SX,
+                                                                                ca.SX]:
+    """Stage 1: the kinematics of every task point, in q with qdot given (Jdq = Jdot qdot at that qdot; for a
+    differential drive the base's curvature term Jdot_nh u enters at the root, where the fabric is solved in u).
+    Returns the stage's Function, the task points and the ``points`` and ``jacobians`` columns."""
+    n = robot.dof
+    qdot_q = inp.qdot if inp.J_u is None else ca.SX.sym("qdot_q", n)
+    pts = _task_points(robot, spec, inp.q, qdot_q)
+    points, jacobians = _point_columns(pts.all())
+    # dense: the C wrapper reads every entry (a Jacobian column of a joint after the link is a structural zero)
+    kin_out = [ca.densify(points), ca.densify(jacobians)]
+    if inp.J_u is not None:
+        kin_out = ca.Function("kinematics_q", [inp.q, qdot_q], kin_out).call([inp.q, inp.qdot], True, False)
+        points, jacobians = kin_out
+        pts = TaskPoints.split(_task_points_of(points, jacobians, n), len(pts.spheres), pts.tip is not None)
+    kinematics = ca.Function(f"{spec.name}_kinematics", [inp.q, inp.u], kin_out, ["q", "qdot"],
+                             ["points", "jacobians"])
+    return kinematics, pts, points, jacobians
+
+
+def _root_outputs(spec: PlannerSpec, layout: Layout, families: dict[str, LeafFamily], ctx: TreeContext,
+                  inp: _Inputs, pts: TaskPoints, subs: list[ca.Function]) -> tuple[dict[str, ca.SX], dict]:
+    """Stage 3: everything above the sums, on the task points and sums of ``ctx`` (module docstring); returns the
+    terms by name (the layout's outputs among them) and the bounds of each leaf family at its floor. ``subs``
+    gains the leaf Functions the families call."""
+    q, qdot, u, params, J_u, n = inp.q, inp.qdot, inp.u, inp.params, inp.J_u, ctx.robot.dof
+    mobile = spec.base is not None
+    M_base = base_metric(params, n, mobile)
+    if mobile:
+        base_energy = ca.dot(qdot, M_base @ qdot)
+    else:   # m_base qdot^T qdot, as the expression always was (bit for bit)
+        base_energy = M_base[0, 0] * ca.dot(qdot, qdot)
+    root = WeightedSpec(M_base, ca.SX.zeros(n, 1), ca.SX.zeros(n, 1), 0.5 * base_energy)
+    contact, distances, bounds = ca.SX(0), [], {}
+    # the root's energy terms [qdot^T M qdot, qdot^T (f - f_le)], base first (its f = f_le = 0)
+    energy = ca.vertcat(base_energy, 0)
+    for family, fam in families.items():
+        c = fam.contribute(ctx)
+        root = root + c.spec
+        energy = energy + c.energy_terms(qdot)
+        contact = contact + c.contact
+        distances += c.distances
+        subs += c.functions
+        bounds[family] = fam.bounds_at_floor()
+    # alpha of the root geometry with its own Lagrangian (algebra.energization_alpha with M h = f, f_e = f_le)
+    alpha_le = -energy[1] / (energy[0] + ALPHA_EPS)
+
+    h = cholesky_solve(root.M, root.f, M_BASE_FLOOR)
+    # the dynamic attractor: x = p - g(t), xdot = pdot - gdot, pulled with Jdot qdot - gddot
+    ee, tip, goal = pts.ee, pts.tip, inp.goal
+    att = attractor(ee.p - goal[:3], ee.pdot - inp.goal_velocity, ee.J, ee.Jdq - inp.goal_acceleration,
+                    params[index("w_goal_position")])
+    forced = root + att.spec
+    goal_terms = {"goal_error": att.error_norm, "potential": att.potential, "goal_at_q": ee.p}
+    if tip is not None:
+        o = spec.goal.orientation
+        direction = goal[3:6] / ca.fmax(ca.norm_2(goal[3:6]), 1e-9)   # any length; normalized here
+        att_o = attractor(tip.p - direction * o.length, tip.pdot, tip.J, tip.Jdq,
+                          params[index("w_goal_orientation")])
+        forced = forced + att_o.spec
+        goal_terms["orientation_error"] = att_o.error_norm
+        goal_terms["goal_at_q"] = ca.vertcat(ee.p, tip.p / o.length)
+        goal_terms["potential"] = goal_terms["potential"] + att_o.potential
+    h_f = cholesky_solve(forced.M, forced.f, M_BASE_FLOOR)
+    ref_jacobians = [ee.J] if tip is None else [ee.J, tip.J / spec.goal.orientation.length]
+    actuated = None
+    if J_u is not None:
+        # the forced fabric solved in u (least squares in M_f's norm), the reference velocity in u
+        drive = spec.base.type
+        ref_jacobians = [Jk @ J_u for Jk in ref_jacobians]
+        actuated = (u, solve_in_u(forced.M, forced.f, J_u, drive.jdot_u(q, u, spec.base.reference_offset),
+                                  M_BASE_FLOOR))
+    qdot_ref = reference_velocity(ref_jacobians, [inp.goal_velocity] + ([ca.SX.zeros(3)] if tip is not None else []))
+    sc = speed_control(qdot, h, h_f, alpha_le, att.error_norm, params, qdot_ref, actuated)
+    qddot = capped(sc.qddot, acceleration_limits(spec, layout.n_velocity))
+
+    contact_flag = ca.if_else(contact > 0, 1, 0)
+    min_dist = ca.mmin(ca.vertcat(*distances)) if distances else ca.SX(1e6)
+    outputs = {"qddot": qddot, "contact": contact_flag, "min_distance": min_dist, "alpha_ex": sc.alpha_ex,
+               "alpha_le": sc.alpha_le, "beta": sc.beta}
+    terms = {"M": root.M, "f": root.f, "f_le": root.f_le, "L": root.L, "h": h, "M_f": forced.M, "f_f": forced.f,
+             "h_f": h_f, "qdot_ref": qdot_ref, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi,
+             "qddot_fabric": sc.qddot, **goal_terms, **outputs}
+    return terms, bounds
 
 
 def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> PlannerTree:
@@ -281,128 +431,62 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
         spec = dataclasses.replace(spec, max_obstacles=int(max_obstacles))
     robot = load_robot_for(spec)
     slots = spec.slot_counts()   # every kind 0 when the obstacle leaves are off
-    mobile = spec.base is not None
-    drive = spec.base.type if mobile else base_type("fixed")
-    offset = spec.base.reference_offset if mobile else 0.0
-    table = parameter_table(mobile)
+    drive = spec.base.type if spec.base is not None else base_type("fixed")
+    table = parameter_table(spec.base is not None)
     layout = planner_layout(robot.dof, slots["obstacles"], spec.goal.size, slots["planes"], slots["boxes"],
                             table=table, base=drive.name, slots={k.port: slots[k.port] for k in KINDS
                                                             if not k.always_compiled and slots[k.port]})
     n = robot.dof
-    q = ca.SX.sym("q", n)
-    # the velocity input: the joint velocities, or for a base with a velocity map (a differential drive's
-    # u = (v, omega, qdot_arm)) the actuated u, from which the joint velocities are qdot = J(q) u
-    u = ca.SX.sym("qdot", layout.n_velocity)
-    J_u = drive.velocity_map(q, offset)
-    qdot = u if J_u is None else J_u @ u
-    goal = ca.SX.sym("goal", spec.goal.size)
-    goal_vel, goal_acc = ca.SX.sym("goal_velocity", GOAL_MOTION_SIZE), ca.SX.sym("goal_acceleration", GOAL_MOTION_SIZE)
-    # one flat input per world kind of the layout, seen by the leaves as one column per slot
-    world_inputs = [ca.SX.sym(k.port, k.stride * layout.slots(k.port)) for k in layout.kinds]
-    params = ca.SX.sym("params", table.n)
-    leaf_params = params[:N_PARAMS]   # the leaves use Table 1 (the prefix every table shares)
-    world = World([(k, ca.reshape(x, k.stride, layout.slots(k.port))) for k, x in zip(layout.kinds, world_inputs)])
+    inp = _inputs(spec, layout, n, table.n)
+    leaf_params = inp.params[:N_PARAMS]   # the leaves use Table 1 (the prefix every table shares)
 
-    # stage 1: the kinematics of every task point, in q with qdot given (Jdq = Jdot qdot at that qdot; for a
-    # differential drive the base's curvature term Jdot_nh u enters at the root, where the fabric is solved in u)
-    qdot_q = qdot if J_u is None else ca.SX.sym("qdot_q", n)
-    spheres, ee, tip = _task_points(robot, spec, q, qdot_q)
-    task_points = spheres + [ee] + ([tip] if tip is not None else [])
-    points, jacobians = _point_columns(task_points)
-    # dense: the C wrapper reads every entry (a Jacobian column of a joint after the link is a structural zero)
-    kin_out = [ca.densify(points), ca.densify(jacobians)]
-    if J_u is not None:
-        kin_out = ca.Function("kinematics_q", [q, qdot_q], kin_out).call([q, qdot], True, False)
-        points, jacobians = kin_out
-        spheres, ee, tip = _task_points_of(points, jacobians, n, len(spheres), tip is not None)
-    kinematics = ca.Function(f"{spec.name}_kinematics", [q, u], kin_out, ["q", "qdot"], ["points", "jacobians"])
+    kinematics, pts, points, jacobians = _kinematics_stage(robot, spec, inp)
 
-    # stage 2: the obstacle leaves of each sphere, summed over the slots
+    # stage 2: the obstacle leaves of each sphere and capsule, summed over the slots
     families = {cls.family: cls(spec.formulas.get(cls.family)) for cls in LEAF_CLASSES if spec.leaves[cls.family]}
     obstacle_family = families.get(ObstacleLeaves.family)
-    leaves = obstacle_family.slot_functions(world) if obstacle_family is not None else []
+    leaves = obstacle_family.slot_functions(inp.world) if obstacle_family is not None else []
+    capsule_leaves = obstacle_family.capsule_functions(inp.world) if leaves and spec.collision_capsules else []
     obstacle_spheres = [(k, s.radius) for k, s in enumerate(spec.collision_spheres) if s.obstacles] if leaves else []
-    full_ctx = TreeContext(robot, spec, q, qdot, leaf_params, world, spheres)
-    sums = obstacle_family.sphere_sums(spheres, full_ctx, leaves) if leaves else ca.SX(SUM_SIZE, 0)
+    n_before_ends = len(pts.all()) - 2 * len(pts.ends)
+    obstacle_capsules = [(n_before_ends + 2 * i, n_before_ends + 2 * i + 1, c.radius)
+                         for i, c in enumerate(spec.collision_capsules)] if capsule_leaves else []
+    full_ctx = TreeContext(robot, spec, inp.q, inp.qdot, leaf_params, inp.world, pts.spheres)
+    sums = obstacle_family.sphere_sums(pts.spheres, full_ctx, leaves) if leaves else ca.SX(SUM_SIZE, 0)
+    capsule_sums = obstacle_family.capsule_sums(pts.ends, full_ctx, capsule_leaves) if capsule_leaves else None
 
     # stage 3: the root, on symbols of the task points and of the sums
-    P, JJ, sym_points = _symbolic_points(len(task_points), n)
+    n_points = len(pts.all())
+    P = ca.SX.sym("points", POINT_ROWS, n_points)
+    JJ = ca.SX.sym("jacobians", jacobian_rows(n), n_points)
+    sym = TaskPoints.split(_task_points_of(P, JJ, n), len(pts.spheres), pts.tip is not None)
     S = ca.SX.sym("obstacle_sums", SUM_SIZE, len(obstacle_spheres))
-    n_s = len(spheres)
-    ctx = TreeContext(robot, spec, q, qdot, leaf_params, world, sym_points[:n_s], S)
-    ee_s = sym_points[n_s]
-    tip_s = sym_points[n_s + 1] if tip is not None else None
-
-    M_base = base_metric(params, n, mobile)
-    if mobile:
-        base_energy = ca.dot(qdot, M_base @ qdot)
-    else:   # m_base qdot^T qdot, as the expression always was (bit for bit)
-        base_energy = M_base[0, 0] * ca.dot(qdot, qdot)
-    root = WeightedSpec(M_base, ca.SX.zeros(n, 1), ca.SX.zeros(n, 1), 0.5 * base_energy)
-    contact, distances, subs, bounds = ca.SX(0), [], [fn for _, fn, _ in leaves], {}
-    # the root's energy terms [qdot^T M qdot, qdot^T (f - f_le)], base first (its f = f_le = 0)
-    energy = ca.vertcat(base_energy, 0)
-    for family, fam in families.items():
-        c = fam.contribute(ctx)
-        root = root + c.spec
-        energy = energy + c.energy_terms(qdot)
-        contact = contact + c.contact
-        distances += c.distances
-        subs += c.functions
-        bounds[family] = fam.bounds_at_floor()
-    # alpha of the root geometry with its own Lagrangian (algebra.energization_alpha with M h = f, f_e = f_le)
-    alpha_le = -energy[1] / (energy[0] + ALPHA_EPS)
-
-    h = cholesky_solve(root.M, root.f, M_BASE_FLOOR)
-    # the dynamic attractor: x = p - g(t), xdot = pdot - gdot, pulled with Jdot qdot - gddot
-    att = attractor(ee_s.p - goal[:3], ee_s.pdot - goal_vel, ee_s.J, ee_s.Jdq - goal_acc,
-                    params[index("w_goal_position")])
-    forced = root + att.spec
-    goal_terms = {"goal_error": att.error_norm, "potential": att.potential, "goal_at_q": ee_s.p}
-    if tip_s is not None:
-        o = spec.goal.orientation
-        direction = goal[3:6] / ca.fmax(ca.norm_2(goal[3:6]), 1e-9)   # any length; normalized here
-        att_o = attractor(tip_s.p - direction * o.length, tip_s.pdot, tip_s.J, tip_s.Jdq,
-                          params[index("w_goal_orientation")])
-        forced = forced + att_o.spec
-        goal_terms["orientation_error"] = att_o.error_norm
-        goal_terms["goal_at_q"] = ca.vertcat(ee_s.p, tip_s.p / o.length)
-        goal_terms["potential"] = goal_terms["potential"] + att_o.potential
-    h_f = cholesky_solve(forced.M, forced.f, M_BASE_FLOOR)
-    ref_jacobians = [ee_s.J] if tip_s is None else [ee_s.J, tip_s.J / spec.goal.orientation.length]
-    actuated = None
-    if J_u is not None:
-        # the forced fabric solved in u (least squares in M_f's norm), the reference velocity in u
-        ref_jacobians = [Jk @ J_u for Jk in ref_jacobians]
-        actuated = (u, solve_in_u(forced.M, forced.f, J_u, drive.jdot_u(q, u, offset), M_BASE_FLOOR))
-    qdot_ref = reference_velocity(ref_jacobians, [goal_vel] + ([ca.SX.zeros(3)] if tip_s is not None else []))
-    sc = speed_control(qdot, h, h_f, alpha_le, att.error_norm, params, qdot_ref, actuated)
-    qddot = capped(sc.qddot, acceleration_limits(spec, layout.n_velocity))
-
-    contact_flag = ca.if_else(contact > 0, 1, 0)
-    min_dist = ca.mmin(ca.vertcat(*distances)) if distances else ca.SX(1e6)
-    outputs = {"qddot": qddot, "contact": contact_flag, "min_distance": min_dist, "alpha_ex": sc.alpha_ex,
-               "alpha_le": sc.alpha_le, "beta": sc.beta}
-    terms = {"M": root.M, "f": root.f, "f_le": root.f_le, "L": root.L, "h": h, "M_f": forced.M, "f_f": forced.f,
-             "h_f": h_f, "qdot_ref": qdot_ref, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi,
-             "qddot_fabric": sc.qddot, **goal_terms, **outputs}
-    root_inputs = [q, u, goal, goal_vel, goal_acc, P, JJ, S, params]
+    S_cap = ca.SX.sym(CAPSULE_ROOT_INPUT, CAPSULE_SUM_SIZE, len(obstacle_capsules))
+    ctx = TreeContext(robot, spec, inp.q, inp.qdot, leaf_params, inp.world, sym.spheres, S,
+                      sym.ends if capsule_leaves else [], S_cap)
+    subs = [fn for _, fn, _ in leaves + capsule_leaves]
+    terms, bounds = _root_outputs(spec, layout, families, ctx, inp, sym, subs)
+    base = [inp.q, inp.u, inp.goal, inp.goal_velocity, inp.goal_acceleration]
+    capsule_in = [S_cap] if spec.collision_capsules else []
+    root_in = [*base, P, JJ, S, inp.params, *capsule_in]
     out_names = [p.name for p in layout.outputs]
     t1 = time.perf_counter()
-    root_fn = ca.Function(f"{spec.name}_root", root_inputs, [ca.densify(outputs[k]) for k in out_names],
-                          list(ROOT_INPUTS), out_names)
+    root_fn = ca.Function(f"{spec.name}_root", root_in, [ca.densify(terms[k]) for k in out_names],
+                          list(root_inputs(spec)), out_names)
     # the whole planner: the root evaluated on the kinematics and the sums over every slot (inlined)
     term_names = list(terms)
-    with_terms = ca.Function("root_terms", root_inputs, [terms[k] for k in term_names])
-    full_terms = dict(zip(term_names, with_terms.call([q, u, goal, goal_vel, goal_acc, points, jacobians, sums,
-                                                       params])))
-    inputs = [q, u, goal, goal_vel, goal_acc, *world_inputs, params]
+    with_terms = ca.Function("root_terms", root_in, [terms[k] for k in term_names])
+    cap_values = [capsule_sums if capsule_sums is not None else ca.SX(CAPSULE_SUM_SIZE, 0)] if capsule_in else []
+    full_terms = dict(zip(term_names, with_terms.call([*base, points, jacobians, sums, inp.params, *cap_values])))
+    inputs = inp.ports()
     fn = ca.Function(f"{spec.name}_tree", inputs, [full_terms[k] for k in out_names],
                      [p.name for p in layout.inputs], out_names)
     t2 = time.perf_counter()
-    base_velocity = None if J_u is None else ca.Function(f"{spec.name}_base_velocity", [q, u],
-                                                          [ca.densify((J_u @ u)[:3])], ["q", "qdot"], ["velocity"])
-    stages = Stages(kinematics, leaves, root_fn, obstacle_spheres, len(task_points), base_velocity)
+    base_velocity = None if inp.J_u is None else ca.Function(
+        f"{spec.name}_base_velocity", [inp.q, inp.u], [ca.densify((inp.J_u @ inp.u)[:3])], ["q", "qdot"],
+        ["velocity"])
+    stages = Stages(kinematics, leaves, root_fn, obstacle_spheres, n_points, base_velocity, capsule_leaves,
+                    obstacle_capsules)
     return PlannerTree(spec, robot, layout, fn, inputs, full_terms,
                        {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs,
                        {"max_acceleration": acceleration_limits(spec, layout.n_velocity), "x_floor": X_FLOOR,

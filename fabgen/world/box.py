@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .kind import LeafMap, WorldKind, fields_of, num, vec, yaw_matrix
+from .segment import segment_parameters
 
 
 def box_frame(box):
@@ -60,6 +61,49 @@ def box_signed_distance(p, box):
     grad = ca.if_else(outside, u, face)
     D = ca.fabs(b) > h
     return s, grad, D, b
+
+
+def _local_signed_distance(b, h):
+    """CasADi: the signed distance of ``b`` (in the box frame) to the box ``|b_i| <= h_i``."""
+    import casadi as ca
+
+    v = b - ca.fmin(ca.fmax(b, -h), h)
+    vv = ca.dot(v, v)
+    return ca.if_else(vv > 0, ca.sqrt(ca.if_else(vv > 0, vv, 1.0)), -ca.mmin(h - ca.fabs(b)))
+
+
+def box_edges(h) -> list[tuple[Any, Any]]:
+    """The 12 edges ``(start, end)`` of the box ``|b_i| <= h_i`` in its frame: along each axis, at the four sign
+    combinations of the other two."""
+    import casadi as ca
+
+    edges = []
+    for axis in range(3):
+        u, w = [i for i in range(3) if i != axis]
+        for su in (-1.0, 1.0):
+            for sw in (-1.0, 1.0):
+                start, end = [None] * 3, [None] * 3
+                start[axis], end[axis] = -h[axis], h[axis]
+                start[u] = end[u] = su * h[u]
+                start[w] = end[w] = sw * h[w]
+                edges.append((ca.vertcat(*start), ca.vertcat(*end)))
+    return edges
+
+
+def _face_crossings(a, e, h) -> list[Any]:
+    """``t in [0, 1]`` where two of the six face distances ``f_k(t) = s_k (a_i + t e_i) - h_i`` (``s_k = +-1``) of
+    the segment ``a + t e`` (box frame) are equal, one per pair of faces (0 where they are parallel)."""
+    import casadi as ca
+
+    faces = [(i, sgn) for i in range(3) for sgn in (1.0, -1.0)]
+    out = []
+    for k, (i, si) in enumerate(faces):
+        for j, sj in faces[k + 1:]:
+            slope = si * e[i] - sj * e[j]
+            ok = ca.fabs(slope) > 1e-12
+            t = ((sj * a[j] - h[j]) - (si * a[i] - h[i])) / ca.if_else(ok, slope, 1.0)
+            out.append(ca.if_else(ok, ca.fmin(ca.fmax(t, 0.0), 1.0), 0.0))
+    return out
 
 
 class Box(WorldKind):
@@ -104,6 +148,30 @@ if (chance(0.3)) slot[3 + below(3)] = k_disabled_size[below(N_DISABLED)];"""
         curv = ca.if_else(s > 0, curv, 0)                      # inside: the nearest face's plane, affine
         g = R @ grad / r
         return LeafMap(active, x_raw, ca.fmax(x_raw, x_floor), g, ca.dot(g, pdot), curv)
+
+    def segment_parameter(self, a, b, slot):
+        """The candidate of least signed distance among the ends, the points nearest each of the 12 edges
+        (:func:`.segment.segment_parameters`) and the points where two face planes are equally far
+        (:func:`_face_crossings`). Outside the box the nearest pair is an end against the box or an inner point
+        against an edge (an inner point nearest a face interior makes the segment parallel to that face, and an
+        end is as near); through the box the signed distance is ``max_k f_k`` of the six affine face distances
+        ``f_k = +-b_i - h_i``, least at an end or where two of them cross. Either way the candidates hold the
+        nearest point: the distance is exact."""
+        import casadi as ca
+
+        R = box_frame(slot)
+        h = slot[3:6]
+        la, lb = R.T @ (a - slot[:3]), R.T @ (b - slot[:3])
+        candidates = [ca.SX(0.0), ca.SX(1.0)]
+        candidates += [segment_parameters(la, lb, e0, e1)[0] for e0, e1 in box_edges(h)]
+        candidates += _face_crossings(la, lb - la, h)
+        best_t = candidates[0]
+        best = _local_signed_distance(la, h)
+        for t in candidates[1:]:
+            d = _local_signed_distance(la + t * (lb - la), h)
+            nearer = d < best
+            best_t, best = ca.if_else(nearer, t, best_t), ca.if_else(nearer, d, best)
+        return best_t
 
     def smooth_distance(self, p, row):
         """``|max(d, 0)| + min(max_i d_i, 0)`` with ``d = |R^T (p - c)| - h``; the norm is

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from .kind import LeafMap, WorldKind, fields_of, num, vec
+from .segment import segment_parameters
 from .sphere import EPS_DISTANCE, MOVING_SPEED_SCALE
 
 
@@ -77,6 +78,10 @@ for (i = 10; i < 13; ++i) slot[i] = chance(0.5) ? 0.0 : uniform(-2.0, 2.0);"""
         curv = (ca.dot(v, v) - along - ca.dot(u, v) ** 2) / (denom * dist_leaf)
         curv = MOVING_SPEED_SCALE ** 2 / (MOVING_SPEED_SCALE ** 2 + ca.dot(vel, vel)) * curv
         return LeafMap(active, x_raw, x, g, ca.dot(g, v), curv, slot[10:13])
+
+    def segment_parameter(self, a, b, slot):
+        """The robot segment's end of the closest pair of the two axes (:func:`.segment.segment_parameters`)."""
+        return segment_parameters(a, b, slot[0:3], slot[3:6])[0]
 
     def smooth_distance(self, p, row):
         import casadi as ca

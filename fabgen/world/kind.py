@@ -8,8 +8,9 @@ port, flat and slot-major, ``stride`` doubles per slot. Its module (one per kind
 * the spec: the field giving its slot count and the most slots a spec may ask for;
 * the math: its leaf map in CasADi (:meth:`WorldKind.leaf_map`: the distance ``x`` of a collision sphere in
   units of the leaf's length scale, its gradient, its curvature term, and the motion of the frame it lives in),
-  a smooth signed distance for the goal-pose search (:meth:`WorldKind.smooth_distance`), and the exact signed
-  distance in numpy (:meth:`WorldKind.distance`, for metrics and feasibility);
+  where a robot capsule's axis is nearest to a slot (:meth:`WorldKind.segment_parameter`), a smooth signed
+  distance for the goal-pose search (:meth:`WorldKind.smooth_distance`), and the exact signed distance in numpy
+  (:meth:`WorldKind.distance`, :meth:`WorldKind.segment_distance`, for metrics and feasibility);
 * the simulator: its MuJoCo geom (:meth:`WorldKind.add_geom`);
 * the scenario file: the schema of one entry (:meth:`WorldKind.parse_entry`, :meth:`WorldKind.entry`).
 
@@ -131,6 +132,30 @@ class WorldKind(ABC):
         ``slot`` (``stride`` symbols), evaluated at ``x_floor`` near and inside contact."""
 
     @abstractmethod
+    def segment_parameter(self, a, b, slot):
+        """CasADi: ``t in [0, 1]`` of the point ``a + t (b - a)`` of the segment ``a b`` (a robot capsule's axis)
+        nearest to the slot's surface, exact for a segment clear of the obstacle (helpers in :mod:`.segment`);
+        a robot capsule's leaf is the point map :meth:`leaf_map` at that point."""
+
+    def segment_distance(self, a: np.ndarray, b: np.ndarray, row) -> np.ndarray:
+        """numpy: the signed distance of the segments ``a b`` (``(..., 3)`` each) from the surface of the slot
+        ``row``: :meth:`distance` at the point :meth:`segment_parameter` names (evaluated with CasADi)."""
+        a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+        row = self.rows(row)[0]
+        fn = _segment_functions.get(self.port)
+        if fn is None:
+            import casadi as ca
+
+            sa, sb, slot = ca.SX.sym("a", 3), ca.SX.sym("b", 3), ca.SX.sym("slot", self.stride)
+            fn = _segment_functions[self.port] = ca.Function(f"{self.name}_segment_parameter", [sa, sb, slot],
+                                                             [self.segment_parameter(sa, sb, slot)])
+        flat_a, flat_b = a.reshape(-1, 3), b.reshape(-1, 3)
+        if flat_a.shape[0] == 0:
+            return np.zeros(a.shape[:-1])
+        t = np.asarray(fn.map(flat_a.shape[0])(flat_a.T, flat_b.T, row)).reshape(-1)
+        return self.distance(flat_a + t[:, None] * (flat_b - flat_a), row).reshape(a.shape[:-1])
+
+    @abstractmethod
     def smooth_distance(self, p, row):
         """CasADi: a smooth signed distance of ``p`` from the slot ``row`` (at rest), within 1e-6 m of
         :meth:`distance`, with derivatives everywhere (IPOPT's constraints)."""
@@ -162,6 +187,10 @@ class WorldKind(ABC):
 
     def __repr__(self) -> str:
         return f"<world kind {self.name}: {self.port}, {self.stride} per slot>"
+
+
+#: the CasADi Function of each kind's segment parameter, by port (built on first use)
+_segment_functions: dict[str, Any] = {}
 
 
 # ---- helpers of the kinds' schemas -------------------------------------------------------------------------

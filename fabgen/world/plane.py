@@ -67,6 +67,14 @@ class Plane(WorldKind):
         g = n_hat / r
         return LeafMap(active, x_raw, ca.fmax(x_raw, x_floor), g, ca.dot(g, pdot), ca.SX(0))
 
+    def segment_parameter(self, a, b, slot):
+        """The end with the smaller ``n . p`` (an affine distance is least at an end); ``1/2`` when the segment
+        is parallel to the plane (every point is nearest: the leaf's pull is shared by both ends)."""
+        import casadi as ca
+
+        da, db = ca.dot(slot[:3], a), ca.dot(slot[:3], b)
+        return ca.if_else(da < db, 0.0, ca.if_else(db < da, 1.0, 0.5))
+
     def smooth_distance(self, p, row):
         import casadi as ca
 

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .kind import LeafMap, WorldKind, fields_of, num, vec
+from .segment import point_parameter
 
 #: speed scale v0 [m/s] of a moving obstacle's static share ``v0^2 / (v0^2 + |odot|^2)`` (module docstring)
 MOVING_SPEED_SCALE = 0.02
@@ -81,6 +82,10 @@ for (i = 7; i < 10; ++i) slot[i] = chance(0.5) ? 0.0 : uniform(-2.0, 2.0);"""
 
     def leaf_map(self, p, pdot, slot, r, x_floor: float) -> LeafMap:
         return sphere_map(p, pdot, slot, r, x_floor)
+
+    def segment_parameter(self, a, b, slot):
+        """The axis point nearest to the centre (the nearest point to the surface too)."""
+        return point_parameter(slot[:3], a, b)
 
     def smooth_distance(self, p, row):
         import casadi as ca

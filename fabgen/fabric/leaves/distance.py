@@ -23,6 +23,18 @@ approached (the denominator ``m (g . pdot)^2`` -> 0 while ``xdot`` did not), giv
 cancelled the repulsion and command reversals at the control period (docs/world.md). At rest the two
 evaluations coincide.
 
+**Capsules.** A robot capsule (the segment ``a b`` of two task points swept by a ball of radius ``r``) meets a
+slot at the point ``c = (1 - t) a + t b`` of its axis that the kind names
+(:meth:`~fabgen.world.WorldKind.segment_parameter`); its leaf is the kind's point map at ``c`` with velocity
+``cdot = (1 - t) adot + t bdot``, pulled into the 6-D space of ``(a, b)`` with ``w = (1 - t, t)``::
+
+    M6 = (w w^T) kron M3,   f6 = w kron f3,   f_le6 = w kron f_le3
+
+(:func:`capsule_leaf_function`). At the nearest point the distance's derivative is that of the point map with
+``t`` held fixed (the envelope theorem: ``d x / d a = (1 - t) g``, ``d x / d b = t g``), so ``x``, its gradient
+and ``xdot`` are exact; the curvature is the point map's at fixed ``t``, which leaves out the (negative
+semi-definite) share of the nearest point sliding along the axis.
+
 Self-collision uses the same map in the space of ``d = p_i - p_j`` against a sphere of radius ``r_j`` at rest at
 the origin (:func:`sphere_distance_function` with ``moving=False``).
 """
@@ -32,13 +44,15 @@ from __future__ import annotations
 import casadi as ca
 
 from ...params import N_PARAMS
-from ...world import WorldKind
+from ...world import LeafMap, WorldKind
 from ...world.sphere import sphere_map
 from .base import X_FLOOR, LeafFamily
 
 #: value of the distance output for an inactive slot
 NO_DISTANCE = 1e6
 LEAF_OUTPUTS = ["M3", "f3", "f_le3", "L", "contact", "x", "E"]
+#: outputs of a capsule's leaf (:func:`capsule_leaf_function`): the first three in the 6-D space of its ends
+CAPSULE_LEAF_OUTPUTS = ["M6", "f6", "f_le6", "L", "contact", "x", "E"]
 #: leaf Functions merge common subexpressions (the powers x^beta of a moving leaf's two evaluations, among
 #: others): cheap on these small graphs, and they run once per slot
 LEAF_OPTIONS = {"cse": True}
@@ -97,6 +111,37 @@ def kind_leaf_function(family: LeafFamily, kind: WorldKind, gate: bool = False) 
     outs = point_leaf_terms(family, m.active, m.x_raw, m.x, m.g, m.xdot, m.curvature, th, pdot, m.a_ref, gate)
     return leaf_function(f"{family.family}_{kind.name}", [p, pdot, slot, r, th],
                          ["p", "pdot", kind.symbol, "r", "params"], outs, gate)
+
+
+def capsule_map(kind: WorldKind, a: ca.SX, adot: ca.SX, b: ca.SX, bdot: ca.SX, slot: ca.SX,
+                r: ca.SX) -> tuple[ca.SX, ca.SX, LeafMap]:
+    """``(t, cdot, map)``: where the capsule ``a b`` (radius ``r``) is nearest the slot, the velocity of that
+    point with ``t`` held fixed, and the kind's point map there (module docstring)."""
+    t = kind.segment_parameter(a, b, slot)
+    c, cdot = (1 - t) * a + t * b, (1 - t) * adot + t * bdot
+    return t, cdot, kind.leaf_map(c, cdot, slot, r, X_FLOOR)
+
+
+def capsule_leaf_function(family: LeafFamily, kind: WorldKind, gate: bool = False) -> ca.Function:
+    """``(a, adot, b, bdot, slot, r, params) -> (M6, f6, f_le6, L, contact, x, E)``: the leaf of ``family`` for one
+    robot capsule (ends ``a``, ``b``, radius ``r``) and one slot of ``kind`` (module docstring); ``gate``: its gate
+    ``(a, adot, b, bdot, slot, r) -> (approach, contact, x)``. The Function is ``<family>_<kind>_capsule_leaf``
+    (or ``_gate``)."""
+    a, adot, b, bdot = (ca.SX.sym(n, 3) for n in ("a", "adot", "b", "bdot"))
+    slot, r = ca.SX.sym(kind.symbol, kind.stride), ca.SX.sym("r")
+    th = ca.SX.sym("params", N_PARAMS)
+    t, cdot, m = capsule_map(kind, a, adot, b, bdot, slot, r)
+    outs = point_leaf_terms(family, m.active, m.x_raw, m.x, m.g, m.xdot, m.curvature, th, cdot, m.a_ref, gate)
+    if not gate:
+        w = ca.vertcat(1 - t, t)
+        outs = [ca.kron(w @ w.T, outs[0]), ca.kron(w, outs[1]), ca.kron(w, outs[2]), *outs[3:]]
+    name = f"{family.family}_{kind.name}_capsule"
+    names = ["a", "adot", "b", "bdot", kind.symbol, "r", "params"]
+    if gate:
+        return ca.Function(f"{name}_gate", [a, adot, b, bdot, slot, r], outs, names[:-1], GATE_OUTPUTS,
+                           LEAF_OPTIONS)
+    return ca.Function(f"{name}_leaf", [a, adot, b, bdot, slot, r, th], outs, names, CAPSULE_LEAF_OUTPUTS,
+                       LEAF_OPTIONS)
 
 
 def sphere_distance_function(family: LeafFamily, moving: bool = True, gate: bool = False) -> ca.Function:

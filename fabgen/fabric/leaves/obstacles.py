@@ -16,15 +16,20 @@ Each leaf lives in the 3-D space of its collision sphere's centre, so the family
   with the compiled ones;
 * **pull** (:meth:`ObstacleLeaves.contribute`): each sphere's column is pulled into q-space once, with its
   Jacobian (computed once for all its leaves).
+
+A collision capsule's leaves live in the 6-D space of its two ends (:func:`~.distance.capsule_leaf_function`):
+its sums are columns of :data:`CAPSULE_SUM_FIELDS` (:meth:`ObstacleLeaves.capsule_sums`), pulled with the
+stacked Jacobians of the ends.
 """
 
 from __future__ import annotations
 
 import casadi as ca
 
+from ..algebra import WeightedSpec
 from ..context import TaskPoint, TreeContext, World
 from .base import Contribution, LeafFamily
-from .distance import LEAF_OUTPUTS, NO_DISTANCE, kind_leaf_function
+from .distance import CAPSULE_LEAF_OUTPUTS, LEAF_OUTPUTS, NO_DISTANCE, capsule_leaf_function, kind_leaf_function
 
 #: one collision sphere's leaves reduced over all world slots, the obstacle input of the tree's root stage:
 #: (leaf output, size, reduction) in :data:`~.distance.LEAF_OUTPUTS` order; ``sum`` adds (an inactive slot adds
@@ -36,10 +41,18 @@ SUM_SIZE = sum(size for _, size, _ in SUM_FIELDS)
 assert tuple(name for name, _, _ in SUM_FIELDS) == tuple(LEAF_OUTPUTS)
 
 
-def sum_offsets() -> dict[str, int]:
-    """Offset of each :data:`SUM_FIELDS` entry in a sphere's column."""
+#: one collision capsule's leaves reduced over all world slots: as :data:`SUM_FIELDS`, the metric and forcings in
+#: the 6-D space of its ends
+CAPSULE_SUM_FIELDS: tuple[tuple[str, int, str], ...] = (("M6", 36, "sum"), ("f6", 6, "sum"), ("f_le6", 6, "sum"),
+                                                        *SUM_FIELDS[3:])
+CAPSULE_SUM_SIZE = sum(size for _, size, _ in CAPSULE_SUM_FIELDS)
+assert tuple(name for name, _, _ in CAPSULE_SUM_FIELDS) == tuple(CAPSULE_LEAF_OUTPUTS)
+
+
+def sum_offsets(fields: tuple[tuple[str, int, str], ...] = SUM_FIELDS) -> dict[str, int]:
+    """Offset of each entry of ``fields`` (:data:`SUM_FIELDS`, :data:`CAPSULE_SUM_FIELDS`) in a column."""
     out, k = {}, 0
-    for name, size, _ in SUM_FIELDS:
+    for name, size, _ in fields:
         out[name] = k
         k += size
     return out
@@ -67,41 +80,74 @@ class ObstacleLeaves(LeafFamily):
                  kind_leaf_function(self, kind, gate=True) if self.vanishes_receding else None)
                 for kind, slots in world.kinds if slots.shape[1] > 0]
 
+    def capsule_functions(self, world: World) -> list[tuple[str, ca.Function, ca.Function | None]]:
+        """As :meth:`slot_functions`, for a collision capsule: ``(port, leaf, gate)`` with the leaf
+        ``(a, adot, b, bdot, slot, r, params) -> CAPSULE_LEAF_OUTPUTS`` and its gate
+        ``(a, adot, b, bdot, slot, r) -> (approach, contact, x)``."""
+        return [(kind.port, _dense(capsule_leaf_function(self, kind)),
+                 capsule_leaf_function(self, kind, gate=True) if self.vanishes_receding else None)
+                for kind, slots in world.kinds if slots.shape[1] > 0]
+
     def sphere_sums(self, points: list[TaskPoint], ctx: TreeContext,
                     leaves: list[tuple[str, ca.Function, ca.Function | None]]) -> ca.SX:
         """``SUM_SIZE x n`` (one column per collision sphere that checks obstacles, in spec order): the sums of
         the module docstring over every slot, each kind's leaf of ``leaves`` (:meth:`slot_functions` of
         ``ctx.world``) mapped serially over its slots."""
-        mapped = [(ctx.world.slots(port), leaf.map(f"{self.family}_{port}_slots", "serial",
-                                                   ctx.world.slots(port).shape[1], [0, 1, 3, 4], [0, 1, 2, 3, 4, 6]))
-                  for port, leaf, _ in leaves]
-        columns = []
-        for k, sphere in enumerate(ctx.spec.collision_spheres):
-            if not sphere.obstacles or not mapped:
-                continue
-            pt = points[k]
-            acc = [ca.SX(0)] * len(SUM_FIELDS)
-            x_min = ca.SX(NO_DISTANCE)
-            for slots, fn in mapped:
-                # never_inline: one call node per sphere and kind; the C loops over the slots
-                outs = fn.call([pt.p, pt.pdot, slots, sphere.radius, ctx.params], False, True)
-                x_min = ca.fmin(x_min, ca.mmin(outs[5]))   # x is per slot (not reduced by the map)
-                acc = [a + o if i != 5 else a for i, (a, o) in enumerate(zip(acc, outs))]
-            acc[5] = x_min
-            columns.append(ca.vertcat(*(ca.reshape(a, -1, 1) for a in acc)))
-        return ca.horzcat(*columns) if columns else ca.SX(SUM_SIZE, 0)
+        args = [([pt.p, pt.pdot], sphere.radius)
+                for pt, sphere in zip(points, ctx.spec.collision_spheres) if sphere.obstacles]
+        return _sums(args, ctx, leaves, self.family, len(SUM_FIELDS), SUM_SIZE)
+
+    def capsule_sums(self, ends: list[tuple[TaskPoint, TaskPoint]], ctx: TreeContext,
+                     leaves: list[tuple[str, ca.Function, ca.Function | None]]) -> ca.SX:
+        """``CAPSULE_SUM_SIZE x n`` (one column per collision capsule, in spec order), as :meth:`sphere_sums`
+        with the leaves of :meth:`capsule_functions`."""
+        args = [([a.p, a.pdot, b.p, b.pdot], capsule.radius)
+                for (a, b), capsule in zip(ends, ctx.spec.collision_capsules)]
+        return _sums(args, ctx, leaves, f"{self.family}_capsule", len(CAPSULE_SUM_FIELDS), CAPSULE_SUM_SIZE)
 
     def contribute(self, ctx: TreeContext) -> Contribution:
-        """Pull each sphere's column of ``ctx.obstacle_sums`` into q-space."""
+        """Pull each sphere's column of ``ctx.obstacle_sums`` into q-space, and each capsule's column of
+        ``ctx.capsule_sums`` with the stacked Jacobians ``[J_a; J_b]`` of its ends."""
         out = Contribution(ctx.zero_spec())
         sums = ctx.obstacle_sums
-        if sums is None or sums.shape[1] == 0:
-            return out
         at = sum_offsets()
         spheres = [k for k, s in enumerate(ctx.spec.collision_spheres) if s.obstacles]
-        for col, k in enumerate(spheres):
+        for col, k in enumerate(spheres if sums is not None and sums.shape[1] > 0 else []):
             s = sums[:, col]
             M3 = ca.reshape(s[at["M3"]:at["M3"] + 9], 3, 3)
             out.add(ctx.pull_point(ctx.points[k], M3, s[at["f3"]:at["f3"] + 3], s[at["f_le3"]:at["f_le3"] + 3],
                                    s[at["L"]]), s[at["contact"]], s[at["x"]], s[at["E"]:at["E"] + 2])
+        at = sum_offsets(CAPSULE_SUM_FIELDS)
+        for col, (a, b) in enumerate(ctx.capsule_ends):
+            s = ctx.capsule_sums[:, col]
+            M6 = ca.reshape(s[at["M6"]:at["M6"] + 36], 6, 6)
+            out.add(WeightedSpec(M6, s[at["f6"]:at["f6"] + 6], s[at["f_le6"]:at["f_le6"] + 6], s[at["L"]]).pull(
+                        ca.vertcat(a.J, b.J), ca.vertcat(a.Jdq, b.Jdq)),
+                    s[at["contact"]], s[at["x"]], s[at["E"]:at["E"] + 2])
         return out
+
+
+def _sums(args: list[tuple[list[ca.SX], float]], ctx: TreeContext,
+          leaves: list[tuple[str, ca.Function, ca.Function | None]], name: str, n_fields: int, size: int) -> ca.SX:
+    """``size x len(args)``: per primitive (its point inputs and radius) its leaves over every slot, each kind's
+    leaf mapped serially over its slots, the outputs added kind by kind and the distance ``x`` (output 5) the
+    smallest."""
+    if not args or not leaves:
+        return ca.SX(size, 0)
+    n_points = len(args[0][0])
+    mapped = [(ctx.world.slots(port), leaf.map(f"{name}_{port}_slots", "serial", ctx.world.slots(port).shape[1],
+                                               [*range(n_points), n_points + 1, n_points + 2],
+                                               [0, 1, 2, 3, 4, 6]))
+              for port, leaf, _ in leaves]
+    columns = []
+    for points, radius in args:
+        acc = [ca.SX(0)] * n_fields
+        x_min = ca.SX(NO_DISTANCE)
+        for slots, fn in mapped:
+            # never_inline: one call node per primitive and kind; the C loops over the slots
+            outs = fn.call([*points, slots, radius, ctx.params], False, True)
+            x_min = ca.fmin(x_min, ca.mmin(outs[5]))   # x is per slot (not reduced by the map)
+            acc = [a + o if i != 5 else a for i, (a, o) in enumerate(zip(acc, outs))]
+        acc[5] = x_min
+        columns.append(ca.vertcat(*(ca.reshape(a, -1, 1) for a in acc)))
+    return ca.horzcat(*columns)
