@@ -47,16 +47,17 @@ def spec_file(shipped: str, name: str, **changes) -> str:
     """A shipped spec with the top-level ``changes`` (``max_capsules=2``) and another name, written once into the
     session's folder: its path (for :func:`build` and :func:`tree`)."""
     data = yaml.safe_load((SPECS_DIR / f"{shipped}.yaml").read_text())
-    # hashable changes: a tuple of (key, value) tuples stands for a list of mappings
-    data.update(name=name, **{k: [dict(x) for x in v] if isinstance(v, tuple) else v for k, v in changes.items()})
+    # hashable changes: a tuple of (key, value) tuples stands for a list of mappings, a tuple value for a list
+    data.update(name=name, **{k: [{f: list(x) if isinstance(x, tuple) else x for f, x in m} for m in v]
+                              if isinstance(v, tuple) else v for k, v in changes.items()})
     path = root() / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return str(path)
 
 
 #: the collision capsules of :func:`robot_capsules_spec` (two Panda links)
-ROBOT_CAPSULES = ({"link": "panda_link3", "radius": 0.06, "from": [0, 0, -0.12], "to": [0, 0, 0.08]},
-                  {"link": "panda_link5", "radius": 0.05, "from": [0, 0.02, -0.22], "to": [0, 0.07, 0.0]})
+ROBOT_CAPSULES = ({"link": "panda_link3", "radius": 0.06, "from": (0, 0, -0.12), "to": (0, 0, 0.08)},
+                  {"link": "panda_link5", "radius": 0.05, "from": (0, 0.02, -0.22), "to": (0, 0.07, 0.0)})
 
 
 def robot_capsules_spec() -> str:

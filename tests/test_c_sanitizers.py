@@ -13,6 +13,7 @@ import re
 import shutil
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -142,18 +143,30 @@ def _fuzz(exe: Path, seed: int, calls: int) -> subprocess.CompletedProcess:
                           env={**os.environ, **SANITIZER_ENV})
 
 
-def _summary(line: str, robot: str = "panda") -> dict[str, int]:
+def _summary(line: str, robot: str = "panda") -> dict[str, Any]:
+    """The fuzzer's summary line as numbers; ``cases`` maps each world kind's port to (contacts, penetration
+    cases) of its contact slot (WorldKind.c_contact_slot)."""
     m = re.fullmatch(
         rf"fuzz_{robot}: seed (?P<seed>\d+), (?P<calls>\d+) calls; ok (?P<ok>\d+), contact (?P<contact>\d+), "
         r"bad_argument (?P<bad>\d+), nonfinite_input (?P<input>\d+), nonfinite_result (?P<result>\d+); "
-        r"obstacle at a sphere centre (?P<centre_contact>\d+)/(?P<centre>\d+) contact, around the base "
-        r"(?P<base_contact>\d+)/(?P<base>\d+) contact, plane above the robot (?P<plane_contact>\d+)/(?P<plane>\d+) "
-        r"contact, box around the robot (?P<box_contact>\d+)/(?P<box>\d+) contact; disabled-slot checks "
+        r"contact cases(?P<cases>( \w+ \d+/\d+)+); disabled-slot checks "
         r"(?P<disabled>\d+), NULL-default checks (?P<defaults>\d+); compute_work checks (?P<work>\d+), bad work area "
         r"checks (?P<bad_work>\d+); velocity_command checks (?P<command>\d+) \((?P<clipped>\d+) clipped\), "
         r"base_world_velocity checks (?P<base_velocity>\d+); checksum (?P<checksum>[0-9a-f]{16})", line.strip())
     assert m, line
-    return {k: (int(v, 16) if k == "checksum" else int(v)) for k, v in m.groupdict().items()}
+    out: dict[str, Any] = {k: (int(v, 16) if k == "checksum" else int(v)) for k, v in m.groupdict().items()
+                           if k != "cases"}
+    out["cases"] = {port: (int(a), int(b)) for port, a, b in re.findall(r"(\w+) (\d+)/(\d+)", m["cases"])}
+    return out
+
+
+def _every_contact_case_is_contact(s: dict[str, Any], ports: list[str]) -> None:
+    """Every kind's penetration case ran and gave contact each time (the fuzzer itself fails a certain contact
+    that is not reported; for these robots the uncertain ones, a sphere or pole of radius 1 at the base,
+    swallow a collision sphere in every configuration too)."""
+    assert sorted(s["cases"]) == sorted(ports)
+    for port, (contacts, cases) in s["cases"].items():
+        assert cases > 0 and contacts == cases, (port, s["cases"])
 
 
 def test_fuzzed_c_api_keeps_its_contract_under_sanitizers(fuzzer):
@@ -166,18 +179,13 @@ def test_fuzzed_c_api_keeps_its_contract_under_sanitizers(fuzzer):
     s = _summary(p.stdout)
     assert s["seed"] == FUZZ_SEED and s["calls"] >= FUZZ_CALLS
     # every status the header documents was produced, and every kind of case ran
-    for key in ("ok", "contact", "bad", "input", "result", "centre", "base", "plane", "box", "disabled", "defaults",
-                "work", "command", "clipped"):
+    for key in ("ok", "contact", "bad", "input", "result", "disabled", "defaults", "work", "command", "clipped"):
         assert s[key] > 0, (key, p.stdout)
     # compute_work ran next to every compute_ex (bit for bit), each time also with a NULL and a misaligned work area
     assert s["bad_work"] == 2 * s["work"], p.stdout
     # velocity commands inside the limits (exactly qdot + dt qddot) and clipped ones; a fixed base has no base velocity
     assert s["clipped"] < s["command"] and s["base_velocity"] == 0, p.stdout
-    # a sphere of radius 1 around the Panda's base swallows its elbow sphere in every configuration (the
-    # fuzzer itself requires contact of an obstacle centred on the hand sphere, of a plane above the robot and
-    # of a box around it)
-    assert s["base_contact"] == s["base"] and s["centre_contact"] == s["centre"]
-    assert s["plane_contact"] == s["plane"] and s["box_contact"] == s["box"]
+    _every_contact_case_is_contact(s, ["obstacles", "planes", "boxes"])
 
 
 def test_fuzzed_c_api_with_capsules_keeps_its_contract(tmp_path_factory):
@@ -192,6 +200,7 @@ def test_fuzzed_c_api_with_capsules_keeps_its_contract(tmp_path_factory):
     assert s["calls"] >= CAPSULE_FUZZ_CALLS
     for key in ("ok", "contact", "bad", "input", "result", "disabled", "defaults", "work"):
         assert s[key] > 0, (key, p.stdout)
+    _every_contact_case_is_contact(s, ["obstacles", "planes", "boxes", "capsules"])
 
 
 @pytest.fixture(scope="module")
@@ -208,13 +217,12 @@ def test_fuzzed_c_api_of_a_differential_drive_keeps_its_contract(diff_drive_fuzz
     assert p.returncode == 0 and p.stderr == "", f"exit {p.returncode}\n{p.stdout}\n{p.stderr}"
     s = _summary(p.stdout, "boxer_panda")
     assert s["seed"] == FUZZ_SEED and s["calls"] >= DIFF_DRIVE_FUZZ_CALLS
-    for key in ("ok", "contact", "bad", "input", "result", "centre", "base", "plane", "box", "disabled", "defaults",
-                "work", "command", "clipped", "base_velocity"):
+    for key in ("ok", "contact", "bad", "input", "result", "disabled", "defaults", "work", "command", "clipped",
+                "base_velocity"):
         assert s[key] > 0, (key, p.stdout)
     assert s["bad_work"] == 2 * s["work"] and s["clipped"] < s["command"], p.stdout
     # a sphere of radius 1 at the base's pose swallows the footprint spheres in every configuration
-    assert s["base_contact"] == s["base"] and s["centre_contact"] == s["centre"]
-    assert s["plane_contact"] == s["plane"] and s["box_contact"] == s["box"]
+    _every_contact_case_is_contact(s, ["obstacles", "planes", "boxes"])
 
 
 def test_fuzzer_is_deterministic_per_seed(fuzzer):

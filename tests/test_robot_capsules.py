@@ -19,7 +19,7 @@ from fabgen.runtime import Planner, Status
 from fabgen.spec import MAX_CAPSULES, SPECS_DIR, SpecError, parse_spec
 from fabgen.world import KINDS
 
-CAPSULES = [dict(c) for c in _build.ROBOT_CAPSULES]
+CAPSULES = [{k: list(v) if isinstance(v, tuple) else v for k, v in c.items()} for c in _build.ROBOT_CAPSULES]
 
 
 def _data(**extra) -> dict:

@@ -130,6 +130,12 @@ slot[6] = uniform(-3.5, 3.5);"""
     c_disabled_slot = """\
 slot[3 + below(3)] = k_disabled_size[below(N_DISABLED)];
 if (chance(0.3)) slot[3 + below(3)] = k_disabled_size[below(N_DISABLED)];"""
+    contact_case = "of half extents 3 m around the base, any yaw"
+    c_contact_slot = """\
+for (i = 0; i < 3; ++i) slot[i] = (i < 2 ? base[i] : 0.0) + uniform(-0.1, 0.1);
+for (i = 3; i < 6; ++i) slot[i] = 3.0;
+slot[6] = uniform(-3.5, 3.5);
+must = 1;"""
 
     def active_mask(self, rows: np.ndarray) -> np.ndarray:
         return np.all(rows[:, 3:6] > 0, axis=1)

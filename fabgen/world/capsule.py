@@ -49,6 +49,22 @@ slot[6] = chance(0.1) ? k_disabled_size[below(N_DISABLED)] : uniform(0.02, 0.2);
 for (i = 7; i < 10; ++i) slot[i] = chance(0.5) ? 0.0 : uniform(-0.5, 0.5);   /* half of them at rest */
 for (i = 10; i < 13; ++i) slot[i] = chance(0.5) ? 0.0 : uniform(-2.0, 2.0);"""
     c_disabled_slot = "slot[6] = k_disabled_size[below(N_DISABLED)];"
+    contact_case = "through the goal link's sphere, or a pole of radius 1 at the base"
+    c_contact_slot = """\
+if (GOAL_LINK_SPHERE && chance(0.5)) {
+    for (i = 0; i < 3; ++i) {
+        const double half = uniform(-0.3, 0.3);
+        slot[i] = at_q[i] - half;
+        slot[3 + i] = at_q[i] + half;
+    }
+    slot[6] = uniform(1e-3, 0.3);
+    must = 1;
+} else {
+    slot[0] = slot[3] = base[0];
+    slot[1] = slot[4] = base[1];
+    slot[5] = 1.0;
+    slot[6] = 1.0;
+}"""
 
     def active_mask(self, rows: np.ndarray) -> np.ndarray:
         return rows[:, 6] > 0

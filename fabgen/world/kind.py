@@ -95,6 +95,12 @@ class WorldKind(ABC):
     #: ``any_finite()`` and the disabling sizes ``k_disabled_size[below(N_DISABLED)]`` (zeros, negatives)
     c_random_slot: str
     c_disabled_slot: str
+    #: the fuzzer's penetration case: C statements writing a slot in contact with the robot into ``slot`` (zeroed
+    #: before), which may use ``at_q`` (the goal link's origin), ``base`` (the base's x, y), ``GOAL_LINK_SPHERE``
+    #: (1 when a collision sphere sits at the goal link's origin), the helpers above, and set ``must = 1`` where the
+    #: contact is certain for any robot; ``contact_case`` says what it is
+    c_contact_slot: str
+    contact_case: str
 
     # ---- layout -----------------------------------------------------------------------------------------
     def rows(self, x: Any) -> np.ndarray:

@@ -51,6 +51,14 @@ class Plane(WorldKind):
     }
 }"""
     c_disabled_slot = "for (i = 0; i < 3; ++i) slot[i] = chance(0.5) ? 0.0 : -0.0;"
+    contact_case = "above the robot: every point below it is inside"
+    c_contact_slot = """\
+{
+    const double len = uniform(0.5, 2.0);   /* free side z >= 10 */
+    slot[2] = len;
+    slot[3] = 10.0 * len;
+    must = 1;
+}"""
 
     def active_mask(self, rows: np.ndarray) -> np.ndarray:
         return np.any(rows[:, :3] != 0, axis=1)

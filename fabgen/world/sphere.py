@@ -76,6 +76,17 @@ slot[3] = chance(0.1) ? k_disabled_size[below(N_DISABLED)] : uniform(0.03, 0.2);
 for (i = 4; i < 7; ++i) slot[i] = chance(0.5) ? 0.0 : uniform(-0.5, 0.5);   /* half of them at rest */
 for (i = 7; i < 10; ++i) slot[i] = chance(0.5) ? 0.0 : uniform(-2.0, 2.0);"""
     c_disabled_slot = "slot[3] = k_disabled_size[below(N_DISABLED)];"
+    contact_case = "centred on the goal link's sphere, or of radius 1 at the base"
+    c_contact_slot = """\
+if (GOAL_LINK_SPHERE && chance(0.5)) {
+    for (i = 0; i < 3; ++i) slot[i] = at_q[i];
+    slot[3] = uniform(1e-3, 0.3);
+    must = 1;
+} else {
+    slot[0] = base[0];
+    slot[1] = base[1];
+    slot[3] = 1.0;
+}"""
 
     def active_mask(self, rows: np.ndarray) -> np.ndarray:
         return rows[:, 3] > 0
