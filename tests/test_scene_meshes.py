@@ -1,13 +1,12 @@
 """The robot's collision geometry in the MuJoCo scene: meshes in formats MuJoCo cannot read (an ASCII STL) reach it
-through coal with their scale applied once, missing and unreadable meshes give way to the spec's spheres with one
-warning, the spheres alone (``collision="spheres"``), contacts named by link and obstacle, and the spheres drawn
-in the GIF's scene and in the plot."""
+through coal with their scale applied once, mesh files found by the sphere fitter's rule, missing and unreadable
+meshes give way to the spec's spheres with one warning, the spheres alone (``collision="spheres"``), contacts
+named by link and obstacle, and the spheres drawn in the GIF's scene and in the plot."""
 
 from __future__ import annotations
 
 import json
 import re
-import shutil
 import struct
 import warnings
 from dataclasses import replace
@@ -19,6 +18,8 @@ import numpy as np
 import pytest
 
 from fabgen.cli import main
+from fabgen.mesh_files import MeshFileError, resolve_mesh
+from fabgen.robot import package_dirs_for
 from fabgen.sim.control import ControlConfig, ControlError
 from fabgen.sim.episode import Simulator
 from fabgen.sim.plot import episode_figure, sphere_states
@@ -26,8 +27,9 @@ from fabgen.sim.policy import PlannerPolicy
 from fabgen.sim.render import scene_options
 from fabgen.scenarios.scenario import ROBOT_SETUPS, make_scenario
 from fabgen.scenarios import Table
-from fabgen.sim.scene import ROBOT_GROUP, SPHERE_GROUP, SceneWarning, build_scene
+from fabgen.sim.scene import ROBOT_GROUP, SPHERE_GROUP, SceneWarning, UnusableMesh, build_scene
 from fabgen.spec import SPECS_DIR, load_robot_for, load_spec
+from fabgen.spheres import read_link_geometry
 
 PANDA = load_spec("panda")
 PANDA_ROBOT = load_robot_for(PANDA)
@@ -110,6 +112,118 @@ def test_a_mesh_mujoco_cannot_read_reaches_it_through_coal_scaled_once(tmp_path)
             assert len(got) == len(expected)
             gap = np.linalg.norm(expected[:, None, :] - got[None, :, :], axis=2)
             assert gap.min(axis=1).max() < 1e-6 and gap.min(axis=0).max() < 1e-6, link
+
+
+# --- one rule for mesh files: the sphere fitter and the scene ------------------------------------------------------
+
+_THREE_MESHES = """<robot name="three_meshes">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>
+    </inertial><collision><origin xyz="0.01 0 0.02" rpy="0 0.2 0"/>
+    <geometry><mesh filename="package://pkg/meshes/a.stl"/></geometry></collision></link>
+  <link name="l2"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>
+    </inertial><collision><geometry><mesh filename="meshes/b.stl" scale="2 1 1"/></geometry></collision></link>
+  <link name="l3"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>
+    </inertial><collision><geometry><mesh filename="file://C_STL"/></geometry></collision></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.1"/>
+    <axis xyz="0 0 1"/><limit lower="-2" upper="2" effort="10" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.2"/>
+    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="10" velocity="1"/></joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0.2 0 0"/>
+    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="10" velocity="1"/></joint>
+</robot>"""
+
+
+def _binary_stl(path: Path, vertices: np.ndarray) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = bytearray(80) + struct.pack("<I", len(_FACES))
+    for face in _FACES:
+        data += struct.pack("<3f", 0, 0, 0) + b"".join(struct.pack("<3f", *vertices[i]) for i in face) + bytes(2)
+    path.write_bytes(bytes(data))
+
+
+def _three_meshes(tmp_path) -> tuple[Path, dict[str, tuple[Path, np.ndarray]]]:
+    """A URDF (``pkg/robots/r.urdf``) with a mesh by ``package://``, one relative to its folder (scaled) and one by
+    ``file://``, each a tetrahedron of its own size (and another ``meshes/b.stl`` a folder up); returns the URDF and
+    link -> (the file the rule finds, its vertices in the link frame)."""
+    urdf = tmp_path / "pkg" / "robots" / "r.urdf"
+    files = {"l1": (tmp_path / "pkg" / "meshes" / "a.stl", 1.0), "l2": (urdf.parent / "meshes" / "b.stl", 1.5),
+             "l3": (tmp_path / "elsewhere" / "c.stl", 0.7)}
+    for path, size in files.values():
+        _binary_stl(path, size * _TETRAHEDRON)
+    _binary_stl(tmp_path / "pkg" / "meshes" / "b.stl", 3.0 * _TETRAHEDRON)   # another meshes/b.stl, a folder up
+    urdf.write_text(_THREE_MESHES.replace("C_STL", str(files["l3"][0])))
+    placed = {"l1": (_rpy(0, 0.2, 0), np.array([0.01, 0, 0.02])), "l2": (np.eye(3), np.zeros(3)),
+              "l3": (np.eye(3), np.zeros(3))}
+    scale = {"l1": np.ones(3), "l2": np.array([2.0, 1.0, 1.0]), "l3": np.ones(3)}
+    return urdf, {link: (path, placed[link][1] + (size * _TETRAHEDRON * scale[link]) @ placed[link][0].T)
+                  for link, (path, size) in files.items()}
+
+
+def _same_points(a: np.ndarray, b: np.ndarray) -> bool:
+    gap = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+    return bool(gap.min(axis=1).max() < 1e-6 and gap.min(axis=0).max() < 1e-6)
+
+
+def test_the_sphere_fitter_and_the_scene_read_the_same_mesh_files(tmp_path):
+    urdf, expected = _three_meshes(tmp_path)
+    filenames = {"l1": "package://pkg/meshes/a.stl", "l2": "meshes/b.stl", "l3": f"file://{expected['l3'][0]}"}
+    assert {link: resolve_mesh(name, urdf) for link, name in filenames.items()} == {k: v[0] for k, v in
+                                                                                  expected.items()}
+    warned: list[str] = []
+    geometry = read_link_geometry(urdf, ["l1", "l2", "l3"], warn=warned.append)
+    assert not warned and list(geometry) == ["l1", "l2", "l3"]
+    (tmp_path / "spec.yaml").write_text(f"name: three\nrobot: {urdf}\ncollision_spheres: [{{link: l3, radius: "
+                                        "0.05}]\ngoal: {link: l3}\n")
+    spec = load_spec(tmp_path / "spec.yaml")
+    robot = load_robot_for(spec)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        scene = build_scene(robot, spec)
+    m, d = scene.model, mujoco.MjData(scene.model)
+    mujoco.mj_kinematics(m, d)
+    frames = _fk(robot, ["l1", "l2", "l3"], np.zeros(3))
+    meshes = [g for g in np.flatnonzero(scene.robot_geoms) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH]
+    assert [scene.geom_labels[g] for g in meshes] == ["l1", "l2", "l3"]
+    for g, link in zip(meshes, ("l1", "l2", "l3")):
+        (shape,) = geometry[link].shapes
+        R, p = frames[link]
+        in_scene = (_world_vertices(m, d, g) - p) @ R   # the scene's mesh in the link frame
+        assert _same_points(shape.corners(), expected[link][1]), link
+        assert _same_points(in_scene, expected[link][1]), link
+
+
+def test_a_missing_mesh_file_is_named_with_the_fix_by_both(tmp_path):
+    urdf, expected = _three_meshes(tmp_path)
+    expected["l2"][0].unlink()
+    (tmp_path / "pkg" / "meshes" / "a.stl").unlink()
+    with pytest.raises(MeshFileError) as relative:
+        resolve_mesh("meshes/b.stl", urdf)
+    assert str(relative.value) == (f"mesh file {expected['l2'][0]} (filename \"meshes/b.stl\" of URDF {urdf}) does "
+                                   "not exist; put the file there, or fix the filename (a relative path resolves "
+                                   "against the URDF's folder)")
+    with pytest.raises(MeshFileError) as package:
+        resolve_mesh("package://pkg/meshes/a.stl", urdf)
+    dirs = package_dirs_for(urdf)
+    assert str(tmp_path) in dirs and str(package.value) == (
+        f"mesh file package://pkg/meshes/a.stl of URDF {urdf} is under none of the package folders {', '.join(dirs)}; "
+        "put it at pkg/meshes/a.stl under one of them, or give its path relative to the URDF's folder")
+    with pytest.raises(MeshFileError, match="has no filename; give the mesh file's path"):
+        resolve_mesh("", urdf)
+    warned: list[str] = []
+    geometry = read_link_geometry(urdf, ["l1", "l2", "l3"], warn=warned.append)
+    assert [g.source for g in geometry.values()] == ["inertia box", "inertia box", "collision"]
+    assert warned[0].startswith(f"link l1: neither its collision nor its visual geometry can be used "
+                                f"({package.value})") and warned[1].startswith(f"link l2: neither its collision nor "
+                                                                              f"its visual geometry can be used "
+                                                                              f"({relative.value})")
+    (tmp_path / "spec.yaml").write_text(f"name: three\nrobot: {urdf}\ncollision_spheres: [{{link: l2, radius: "
+                                        "0.05}]\ngoal: {link: l3}\n")
+    spec = load_spec(tmp_path / "spec.yaml")
+    with pytest.warns(SceneWarning, match="the spec's collision spheres stand in for l2"):
+        scene = build_scene(load_robot_for(spec), spec)
+    assert scene.unusable_meshes == (UnusableMesh("l1", "package://pkg/meshes/a.stl", "not found"),
+                                     UnusableMesh("l2", "meshes/b.stl", "not found"))
 
 
 # --- meshes that are missing or unreadable ------------------------------------------------------------------------

@@ -16,16 +16,13 @@ kinematics walks (``Robot.full_model``), so simulated and planned kinematics agr
   body whose mass or inertia is below ``mjMINVAL`` = 1e-15; the planner never sees inertias);
 * collision geometry (:attr:`fabgen.sim.control.ControlConfig.collision`): ``"urdf"`` (the default) is the URDF's
   ``<collision>`` elements as Pinocchio's geometry model loads them (boxes, spheres, cylinders, capsules, and meshes
-  in any format coal reads through assimp: STL, OBJ, COLLADA .dae, ...). A binary STL, OBJ or MSH file goes to
-  MuJoCo's own loader (with the URDF's mesh scale); any other mesh (kinova's .dae, an ASCII STL) is converted at
-  build time: the vertices and triangles of coal's mesh, which already has the scale applied, become a MuJoCo user
-  mesh (``uservert``, ``userface``). Meshes are read once per process (coal's cached loader). A mesh whose file is
-  missing, or that coal cannot read (or that has no triangles), leaves its link to the spec's collision spheres
-  (every ``collision_spheres`` entry of the link, ``obstacles: false`` ones included) as sphere geoms, with one
-  :class:`SceneWarning` that names the links and the files and the links left without any collision geometry
-  (no sphere on them). ``"spheres"``: the spec's collision spheres are the robot's only collision geometry (no URDF
-  geometry, no mobile base box), the planner's own model of the robot. Visual meshes are not loaded; the
-  collision geometry is drawn;
+  in any format coal reads; how the meshes are found, read and handed to MuJoCo: :mod:`fabgen.sim.collision_meshes`).
+  A mesh whose file is missing, or that coal cannot read (or that has no triangles), leaves its link to the spec's
+  collision spheres (every ``collision_spheres`` entry of the link, ``obstacles: false`` ones included) as sphere
+  geoms, with one :class:`SceneWarning` that names the links and the files and the links left without any
+  collision geometry (no sphere on them). ``"spheres"``: the spec's collision spheres are the robot's only
+  collision geometry (no URDF geometry, no mobile base box), the planner's own model of the robot. Visual meshes
+  are not loaded; the collision geometry is drawn;
 * the planner's collision spheres are sites (``sphere_sites``, the spheres that avoid obstacles), used by the
   clearance metrics, and every collision sphere is also a translucent drawn geom (``drawn_spheres``, geom group
   :data:`SPHERE_GROUP`, which MuJoCo's viewer hides by default and :func:`fabgen.sim.render.render_episode`
@@ -48,8 +45,8 @@ kinematics walks (``Robot.full_model``), so simulated and planned kinematics agr
   bits: robot geoms ``contype`` 1, obstacles ``conaffinity`` 1), and a world without them turns it off (robot
   geoms ``contype`` 0). An explicit pair has the contact parameters of two default geoms (MuJoCo's defaults
   for both), so the contacts, and the episodes, are bit for bit those of the broadphase
-  (``tests/test_fast_trials.py``); what it saves is measured in ``benchmarks/bench_tune.py``
-  (docs/tuning.md, "Faster trials"). Off: every pair through the broadphase.
+  (``tests/test_fast_trials.py``); docs/tuning.md ("Faster trials") says what it saves. Off: every pair through
+  the broadphase.
 
 A robot on a mobile base (``Robot.base``) has its base joints ``base_x``, ``base_y`` (slides along the world x
 and y axes) and ``base_yaw`` (a hinge about z) first, unlimited, each with the stiff velocity servo of
@@ -63,11 +60,8 @@ planner and to the contacts as a plane).
 from __future__ import annotations
 
 import warnings
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
-from pathlib import Path
 
-import coal
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -77,6 +71,7 @@ from ..robot import Robot, package_dirs_for
 from ..scenarios.scenario import Table
 from ..spec import PlannerSpec
 from ..world import by_port
+from .collision_meshes import MESH_LOADER, UnusableMesh, add_mesh, usable_collision_urdf
 from .control import (ControlConfig, ControlError, add_hardware_integrators, add_hardware_joint, add_velocity_servo,
                       configure_physics)
 from .mobile import MobileBase, add_base_servo, base_servo_gains
@@ -86,14 +81,6 @@ ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0
 OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 0, 1
 #: geom groups (MuJoCo's viewer shows groups 0-2 by default): the drawn collision spheres are in SPHERE_GROUP
 ROBOT_GROUP, OBSTACLE_GROUP, SPHERE_GROUP = 1, 2, 4
-#: the mesh files MuJoCo's own loader reads (an STL only when binary: :func:`_mujoco_reads`)
-_MUJOCO_MESH_SUFFIXES = (".stl", ".obj", ".msh")
-#: coal's mesh loader that keeps what it read (keyed by file and scale, read again when the file changes), so the
-#: scenes of one robot (one per scenario seed in a tuning objective) read its meshes once
-_MESH_LOADER = coal.CachedMeshLoader()
-#: (file, scale, modification time, size) -> (vertices, triangles) of the meshes converted for MuJoCo, so that
-#: each is converted once per process (the triangles are read one call per triangle)
-_USER_MESHES: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 #: mass [kg] and principal moments of inertia [kg m^2] (at the joint origin) of a massless moving body: far
 #: above MuJoCo's floor ``mjMINVAL`` (1e-15), so the joint-space inertia stays well conditioned, and well below
 #: a robot's bodies (the lightest body of the shipped Panda, UR5 and xArm7 scenes is a Panda finger, 0.015 kg;
@@ -108,21 +95,6 @@ class SceneError(ValueError):
 
 class SceneWarning(UserWarning):
     """Collision geometry of the URDF that the scene replaced by the spec's spheres (module docstring)."""
-
-
-@dataclass(frozen=True)
-class UnusableMesh:
-    """A collision mesh of the URDF that the scene cannot use.
-
-    Attributes:
-        link: the URDF link it belongs to.
-        file: the mesh's file name as the URDF gives it, or the file it resolved to.
-        reason: why (``not found``, ``cannot be read (...)``, ``has no triangles``).
-    """
-
-    link: str
-    file: str
-    reason: str
 
 
 @dataclass
@@ -219,28 +191,25 @@ def _collision_model(robot: Robot) -> tuple[pin.GeometryModel, list[UnusableMesh
     """The URDF's collision geometry, placed relative to the joints of ``robot.full_model``, and the collision
     meshes left out of it (missing, unreadable or without triangles).
 
-    Pinocchio reads the URDF as it is; when it cannot (a mesh it cannot find or read), the URDF's collision meshes
-    are looked at one by one (:func:`_usable_collision_urdf`) and the geometry is read from a copy without the
-    unusable ones.
+    Pinocchio reads the URDF's text with every mesh at the file :func:`fabgen.mesh_files.resolve_mesh` finds and the
+    missing ones left out (:func:`fabgen.sim.collision_meshes.usable_collision_urdf`); when it cannot (a mesh it
+    cannot read), the meshes are read one by one and the geometry is read without the unusable ones.
 
     Raises:
-        SceneError: geometry that cannot be loaded even so, naming the URDF, the search folders and the fix.
+        SceneError: geometry that cannot be loaded even so, naming the URDF and the fix.
     """
     dirs = package_dirs_for(robot.urdf)
-    unusable: list[UnusableMesh] = []
+    text, unusable = usable_collision_urdf(robot.urdf, dirs)
     try:
-        geometry = pin.buildGeomFromUrdf(robot.full_model, str(robot.urdf), pin.COLLISION, package_dirs=dirs,
-                                         mesh_loader=_MESH_LOADER)
+        geometry = pin.buildGeomFromUrdfString(robot.full_model, text, pin.COLLISION, mesh_loader=MESH_LOADER)
     except (ValueError, RuntimeError):
-        text, unusable = _usable_collision_urdf(robot.urdf, dirs)
+        text, unusable = usable_collision_urdf(robot.urdf, dirs, read=True)
         try:
-            geometry = pin.buildGeomFromUrdfString(robot.full_model, text, pin.COLLISION, package_dirs=dirs,
-                                                   mesh_loader=_MESH_LOADER)
+            geometry = pin.buildGeomFromUrdfString(robot.full_model, text, pin.COLLISION, mesh_loader=MESH_LOADER)
         except (ValueError, RuntimeError) as e:
-            raise SceneError(f"URDF {robot.urdf}: its collision geometry cannot be loaded ({str(e).strip()}); "
-                             f"relative mesh paths resolve against the URDF's folder, package:// paths against "
-                             f"{', '.join(dirs)}: put the mesh files there, or replace the <collision> meshes with "
-                             "primitive shapes") from None
+            raise SceneError(f"URDF {robot.urdf}: its collision geometry cannot be loaded ({str(e).strip()}); fix "
+                             "its <collision> elements (or replace them with primitive shapes), or simulate the "
+                             "spec's spheres for every link (--collision spheres)") from None
     frames = robot.full_model.frames
     for i in reversed(range(len(geometry.geometryObjects))):   # a mesh coal read without a triangle
         obj = geometry.geometryObjects[i]
@@ -248,68 +217,6 @@ def _collision_model(robot: Robot) -> tuple[pin.GeometryModel, list[UnusableMesh
             unusable.append(UnusableMesh(frames[obj.parentFrame].name, obj.meshPath, "has no triangles"))
             geometry.removeGeometryObject(obj.name)
     return geometry, unusable
-
-
-def _mesh_file(filename: str, urdf: Path, dirs: list[str]) -> Path | None:
-    """The file of a URDF mesh ``filename`` as Pinocchio resolves it (``package://`` paths under ``dirs``,
-    ``file://`` and absolute paths as they are, others relative to the URDF's folder); ``None`` when missing."""
-    if filename.startswith("package://"):
-        rest = filename[len("package://"):]
-        return next((Path(d) / rest for d in dirs if (Path(d) / rest).is_file()), None)
-    path = Path(filename[len("file://"):] if filename.startswith("file://") else filename)
-    path = path if path.is_absolute() else urdf.parent / path
-    return path if path.is_file() else None
-
-
-def _usable_collision_urdf(urdf: Path, dirs: list[str]) -> tuple[str, list[UnusableMesh]]:
-    """The URDF's text without the ``<collision>`` elements whose mesh is missing or that coal cannot read (or
-    has no triangles), every other mesh path made absolute; and the meshes left out."""
-    root = ET.parse(urdf).getroot()
-    unusable: list[UnusableMesh] = []
-    for link in root.iter("link"):
-        for collision in link.findall("collision"):
-            mesh = collision.find("geometry/mesh")
-            if mesh is None:
-                continue
-            filename = mesh.get("filename", "")
-            path = _mesh_file(filename, urdf, dirs)
-            reason = "not found" if path is None else None
-            if path is not None:
-                try:
-                    scale = [float(v) for v in mesh.get("scale", "1 1 1").split()]
-                    bvh = _MESH_LOADER.load(str(path), np.array(scale * 3 if len(scale) == 1 else scale))
-                    reason = None if bvh.num_tris > 0 else "has no triangles"
-                except Exception as e:   # a bad scale, or one of the errors coal's loader raises for a bad file
-                    reason = f"cannot be read ({str(e).strip().splitlines()[-1] or type(e).__name__})"
-            if reason is None:
-                mesh.set("filename", str(path))
-            else:
-                unusable.append(UnusableMesh(link.get("name", ""), filename if path is None else str(path), reason))
-                link.remove(collision)
-    return ET.tostring(root, encoding="unicode"), unusable
-
-
-def _mujoco_reads(path: Path) -> bool:
-    """Whether MuJoCo's own loader reads the mesh file: an OBJ, an MSH, or a binary STL (whose size is
-    ``84 + 50 n`` bytes for the ``n`` triangles its header counts; MuJoCo reads no ASCII STL)."""
-    suffix = path.suffix.lower()
-    if suffix != ".stl":
-        return suffix in _MUJOCO_MESH_SUFFIXES
-    with open(path, "rb") as f:
-        header = f.read(84)
-    return len(header) == 84 and path.stat().st_size == 84 + 50 * int.from_bytes(header[80:], "little")
-
-
-def _mesh_arrays(bvh, path: Path, scale: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (n, 3) float, triangles (m, 3) int32) of coal's mesh ``bvh`` of ``path`` at ``scale``."""
-    stat = path.stat()
-    key = (str(path), scale, stat.st_mtime_ns, stat.st_size)
-    if key not in _USER_MESHES:
-        index = bvh.tri_indices
-        faces = np.fromiter((v for i in range(bvh.num_tris) for t in (index(i),) for v in (t[0], t[1], t[2])),
-                            dtype=np.int32, count=3 * bvh.num_tris)
-        _USER_MESHES[key] = np.array(bvh.vertices(), dtype=float), faces.reshape(-1, 3)
-    return _USER_MESHES[key]
 
 
 def _add_geometry(mj: mujoco.MjSpec, body, obj, meshes: dict[str, str]) -> None:
@@ -329,18 +236,8 @@ def _add_geometry(mj: mujoco.MjSpec, body, obj, meshes: dict[str, str]) -> None:
         geom.type = mujoco.mjtGeom.mjGEOM_CYLINDER if kind == "Cylinder" else mujoco.mjtGeom.mjGEOM_CAPSULE
         geom.size = [g.radius, g.halfLength, 0]
     elif obj.meshPath:
-        path = Path(obj.meshPath)
-        scale = tuple(float(s) for s in obj.meshScale)
-        key = f"{path}|{scale}"
-        if key not in meshes:
-            meshes[key] = f"mesh{len(meshes)}"
-            if _mujoco_reads(path):
-                mj.add_mesh(name=meshes[key], file=str(path), scale=list(scale))
-            else:   # coal's mesh, its vertices already scaled
-                vertices, faces = _mesh_arrays(g, path, scale)
-                mj.add_mesh(name=meshes[key], uservert=vertices.ravel(), userface=faces.ravel())
         geom.type = mujoco.mjtGeom.mjGEOM_MESH
-        geom.meshname = meshes[key]
+        geom.meshname = add_mesh(mj, obj, meshes)
     else:
         raise SceneError(f"collision geometry {obj.name} of type {kind} is not supported "
                          "(meshes, boxes, spheres, cylinders and capsules are)")

@@ -3,6 +3,7 @@ link frame.
 
 Geometry that cannot be read (a mesh file that is missing, or in a format coal cannot read) falls back to the
 link's ``<visual>`` shapes, then to the box with the link's mass and inertia, each with a warning naming the link.
+Mesh files are found by :func:`fabgen.mesh_files.resolve_mesh`, the rule the simulator's scene reads them by too.
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from ..robot import _read_urdf_xml, package_dirs_for
+from ..mesh_files import MeshFileError, resolve_mesh
+from ..robot import _read_urdf_xml
 from .shapes import Shape, mesh_shape
 
 
@@ -50,24 +52,6 @@ def _floats(raw: str | None, n: int, what: str, default: Sequence[float], *, uni
     return values
 
 
-def mesh_file(filename: str, urdf: Path) -> Path:
-    """The file of a URDF mesh ``filename``: ``package://`` paths under the folders of
-    :func:`fabgen.robot.package_dirs_for`, ``file://`` and absolute paths as they are, others relative to the
-    URDF's folder."""
-    if filename.startswith("package://"):
-        rest = filename[len("package://"):]
-        dirs = package_dirs_for(urdf)
-        for d in dirs:
-            if (Path(d) / rest).is_file():
-                return Path(d) / rest
-        raise _Unreadable(f"mesh {filename} is in none of {', '.join(dirs)}")
-    p = Path(filename[len("file://"):] if filename.startswith("file://") else filename)
-    p = p if p.is_absolute() else urdf.parent / p
-    if not p.is_file():
-        raise _Unreadable(f"mesh file {p} does not exist")
-    return p
-
-
 def _shape(element: ET.Element, urdf: Path) -> Shape:
     """The :class:`Shape` of a ``<collision>`` or ``<visual>`` element."""
     origin = element.find("origin")
@@ -95,7 +79,10 @@ def _shape(element: ET.Element, urdf: Path) -> Shape:
     if g.tag in ("cylinder", "capsule"):
         return Shape(g.tag, R, t, (positive("radius"), 0.5 * positive("length")))
     if g.tag == "mesh":
-        path = mesh_file(g.get("filename") or "", urdf)
+        try:
+            path = resolve_mesh(g.get("filename") or "", urdf)
+        except MeshFileError as e:
+            raise _Unreadable(str(e)) from None
         scale = _floats(g.get("scale"), 3, "scale", (1, 1, 1), uniform=True)
         try:
             bvh = coal.MeshLoader().load(str(path), np.array(scale, dtype=float))
