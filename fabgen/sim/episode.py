@@ -353,6 +353,11 @@ class Simulator:
             progress_every: int = 0) -> EpisodeResult:
         """Run one episode from the start state (see the module docstring).
 
+        The episode is a sequence of stages (:class:`_Episode`): prepare its state; from the reset start state,
+        every control period ``k`` records state ``k``, reports progress at a checkpoint, observes, plans,
+        commands and steps the physics to ``t_{k+1}``; a failed plan ends the loop, otherwise the last state is
+        recorded; the metrics and the trajectory are then finished into the result.
+
         Args:
             policy: the planner (see :mod:`fabgen.sim.policy`).
             params: parameter vector or ``{name: value}`` of the planner's table (:attr:`table`,
@@ -378,131 +383,25 @@ class Simulator:
                                      or progress_every < 1):
             raise ScenarioError(f"progress_every: control steps between two progress calls, an integer >= 1, got "
                                 f"{progress_every!r}")
-        worlds = self.worlds(observe, self._check(policy))
-        params = self.table.vector_from(params)
-        goals = self.goal_inputs(policy.goal_size)
-        m, d, sc = self.model, self.data, self.scene
-        dof, dt, nsub = sc.dof, self.control.dt, self.control.substeps
-        sites, gb = sc.sphere_sites, sc.goal_body
-        Q, QD, QDD, EE, SP, PEN, TIMES = (self._q, self._qdot, self._qddot, self._ee, self._spheres, self._pen,
-                                          self._times)
-        mocap = self.mocap_trajectory
-        step, kinematics, clock, isfinite = mujoco.mj_step, mujoco.mj_kinematics, time.perf_counter, np.isfinite
-        base = self.base
-        if base is not None:   # the planner's velocity u and the command u_cmd = u + dt udot (module docstring)
-            U, SLIP, arm_ctrl = self._u, self._slip, self._arm_ctrl
-            n_base = self.n_velocity - len(arm_ctrl)   # 2: (v, omega); 3: (xdot, ydot, yawdot)
-            u, u_cmd = np.zeros(self.n_velocity), np.zeros(self.n_velocity)
-            u_base, yaw_adr = u_cmd[:n_base], base.qpos[2]   # the command's base entries; the yaw in qpos
-            if SLIP is not None:
-                SLIP[:] = 0.0
-        hardware = self.control.hardware if self.control.is_hardware else None
-        if hardware is not None:   # measured state, and the commands of the last L + 1 periods (latency L)
-            noise = hardware.noise(self.scenario.seed)
-            e_q = hardware.q_noise * noise.standard_normal((self.steps, dof))
-            e_qdot = hardware.qdot_noise * noise.standard_normal((self.steps, dof))
-            latency = hardware.latency
-            commands = np.zeros((latency + 1, dof))   # row k % (L + 1): the command computed at step k
-            q_meas, qdot_meas = np.zeros(dof), np.zeros(dof)
+        episode = _Episode(self, policy, self.worlds(observe, self._check(policy)), self.table.vector_from(params),
+                           tolerance, observe)
         checkpoint = progress_every if progress is not None else self.steps
-        start = clock()
+        start = time.perf_counter()
         self.reset()
-        q, qdot, ctrl, mocap_pos, qpos = d.qpos[:dof], d.qvel[:dof], d.ctrl, d.mocap_pos, d.qpos
-        velocity = qdot
-        failure, status, contact_steps, k = None, STATUS_OK, 0, 0
-        touching: dict[tuple[str, str], int] = {}   # physics steps in contact per (robot link, what it touched)
-        contact_sets, contact_set = self._contact_sets, self._contact_set
-        PEN[:] = 0.0
         for k in range(self.steps):
-            Q[k] = q
-            QD[k] = qdot
-            EE[k] = d.xpos[gb]
-            SP[k] = d.site_xpos[sites]
+            episode.record(k)
             if k == checkpoint:
                 checkpoint += progress_every
-                progress(k, self._metrics(k, None, contact_steps, None, TIMES[:k], tolerance, touching=touching))
-            if base is not None:
-                base.velocity(d, u)
-                u[n_base:] = qdot[len(BASE_JOINTS):]
-                U[k] = velocity = u
-            t0 = clock()
-            if hardware is None:
-                status, qddot = policy.step(q, velocity, goals[k], worlds[k], params)
-            else:
-                np.add(q, e_q[k], out=q_meas)
-                np.add(qdot, e_qdot[k], out=qdot_meas)
-                status, qddot = policy.step(q_meas, qdot_meas, goals[k], worlds[k], params)
-            TIMES[k] = clock() - t0
-            if status != STATUS_OK:
-                failure = f"planner status {status} at step {k}"
+                progress(k, episode.metrics_so_far(k))
+            qddot = episode.plan(k, *episode.observe(k))
+            if qddot is None:
                 break
-            if not isfinite(qddot).all():
-                failure = f"non-finite planner output at step {k}"
-                break
-            QDD[k] = qddot
-            if hardware is not None:   # computed from the measured state; applied L periods later
-                velocity_command(qdot_meas, qddot, dt, commands[k % (latency + 1)])
-                applied = commands[(k - latency) % (latency + 1)] if k >= latency else commands[latency]
-                ctrl[:dof] = applied
-                ctrl[dof:] = applied
-            elif base is None:
-                velocity_command(qdot, qddot, dt, ctrl)
-            else:
-                velocity_command(u, qddot, dt, u_cmd)
-                ctrl[arm_ctrl] = u_cmd[n_base:]
-            for j in range(nsub):
-                if mocap is not None:
-                    mocap_pos[:] = mocap[k * nsub + j]
-                if base is None:
-                    step(m, d)
-                else:   # the base's command of the physics step, and its slip over it
-                    base.command(d, u_base)
-                    yaw_before = float(qpos[yaw_adr])
-                    step(m, d)
-                    if SLIP is not None:
-                        SLIP[k] = max(SLIP[k], abs(base.slip(yaw_before, d)))
-                if d.ncon:
-                    contact = d.contact
-                    contact_steps += 1
-                    PEN[k] = max(PEN[k], -float(contact.dist.min()))
-                    geoms = contact.geom
-                    pairs = contact_sets.get(geoms.tobytes()) or contact_set(geoms)
-                    for pair in pairs:
-                        touching[pair] = touching.get(pair, 0) + 1
-            if mocap is not None:
-                mocap_pos[:] = mocap[(k + 1) * nsub]
-            kinematics(m, d)  # xpos, site_xpos of the new qpos (mj_step leaves those of the previous one)
+            episode.command(k, qddot)
+            episode.physics(k)
         else:
             k = self.steps
-            Q[k] = q
-            QD[k] = qdot
-            EE[k] = d.xpos[gb]
-            SP[k] = d.site_xpos[sites]
-            if base is not None:
-                base.velocity(d, u)
-                u[n_base:] = qdot[len(BASE_JOINTS):]
-                U[k] = u
-        wall = clock() - start
-        n_steps = k  # control steps completed; states 0..k are recorded
-        axis_error = None
-        if sc.tool_axis is not None and self.scenario.direction is not None and failure is None:
-            axis = d.xmat[gb].reshape(3, 3) @ sc.tool_axis
-            axis_error = float(np.arccos(np.clip(axis @ np.array(self.scenario.direction), -1.0, 1.0)))
-        # a failed call still took time: include it in the step-time statistics
-        times = TIMES[:n_steps + (failure is not None)].copy()
-        slip = None if base is None or SLIP is None else SLIP[:n_steps].copy()
-        metrics = self._metrics(n_steps, failure, contact_steps, axis_error, times, tolerance,
-                                None if slip is None else float(slip.max(initial=0.0)), touching)
-        goal = self._goal_p[:n_steps + 1].copy()
-        ee = EE[:n_steps + 1].copy()
-        return EpisodeResult(
-            metrics=metrics, scenario=self.scenario, params=params, dt=dt, t=dt * np.arange(n_steps + 1),
-            q=Q[:n_steps + 1].copy(), qdot=QD[:n_steps + 1].copy(), qddot=QDD[:n_steps].copy(), ee=ee,
-            spheres=SP[:n_steps + 1].copy(), goal=goal, obstacles=self._obstacle_rows[:n_steps + 1, :, :4].copy(),
-            distance=np.linalg.norm(ee - goal, axis=1), clearance=self._clear[:n_steps + 1].copy(),
-            penetration=PEN[:n_steps].copy(), planner_time=times, wall_time=wall, status=int(status),
-            observe=observe, param_names=self.table.names, u=None if base is None else U[:n_steps + 1].copy(),
-            slip=slip)
+            episode.record(k)
+        return episode.finish(k, time.perf_counter() - start)
 
     def _metrics(self, n_steps: int, failure: str | None, contact_steps: int, axis_error: float | None,
                  times: np.ndarray, tolerance: float, max_slip: float | None = None,
@@ -521,6 +420,179 @@ class Simulator:
                                failure=failure, contact_steps=contact_steps,
                                max_penetration=float(self._pen[:n_steps].max(initial=0.0)), axis_error=axis_error,
                                planner_times=times, tolerance=tolerance, max_slip=max_slip, contact_pairs=touching)
+
+
+class _Episode:
+    """One episode of a :class:`Simulator`: its state, and the stages :meth:`Simulator.run` calls in order.
+
+    Construction prepares the episode (the policy's inputs, the base's velocity buffers, the hardware
+    controller's noise and command queue; the contact counts and penetrations zeroed); the MuJoCo state is the
+    simulator's (:meth:`Simulator.reset`). Control period ``k`` is then :meth:`record` (state ``k``),
+    :meth:`observe` (what the policy is given), :meth:`plan` (the policy's output, or the failure that ends the
+    episode), :meth:`command` (the actuators' ``ctrl``) and :meth:`physics` (the sub-steps to ``t_{k+1}``);
+    :meth:`finish` makes the result. The trajectory is written into the simulator's buffers, reused by its next
+    episode; only :meth:`finish` copies it out.
+    """
+
+    def __init__(self, sim: Simulator, policy: Policy, worlds: list[WorldInputs], params: np.ndarray,
+                 tolerance: float, observe: str) -> None:
+        self.sim, self.policy, self.worlds, self.params = sim, policy, worlds, params
+        self.tolerance, self.observe_mode = tolerance, observe
+        self.goals = sim.goal_inputs(policy.goal_size)
+        d, dof = sim.data, sim.scene.dof
+        #: views of the simulated joint state and of the actuator commands (MjData's buffers are fixed)
+        self.q, self.qdot, self.ctrl = d.qpos[:dof], d.qvel[:dof], d.ctrl
+        #: the planner's velocity input: ``qdot``, or the buffer ``u`` on a mobile base (module docstring)
+        self.velocity = self.qdot
+        self.failure: str | None = None
+        self.status = STATUS_OK
+        self.contact_steps = 0
+        self.touching: dict[tuple[str, str], int] = {}   # physics steps in contact per (robot link, what it touched)
+        sim._pen[:] = 0.0
+        self.base = sim.base
+        if self.base is not None:   # the planner's velocity u and the command u_cmd = u + dt udot
+            self.n_base = sim.n_velocity - len(sim._arm_ctrl)   # 2: (v, omega); 3: (xdot, ydot, yawdot)
+            self.u, self.u_cmd = np.zeros(sim.n_velocity), np.zeros(sim.n_velocity)
+            self.velocity = self.u
+            self.u_base, self.yaw_adr = self.u_cmd[:self.n_base], self.base.qpos[2]   # the command's base entries
+            if sim._slip is not None:
+                sim._slip[:] = 0.0
+        self.hardware = sim.control.hardware if sim.control.is_hardware else None
+        if self.hardware is not None:   # measured state, and the commands of the last L + 1 periods (latency L)
+            noise = self.hardware.noise(sim.scenario.seed)
+            self.e_q = self.hardware.q_noise * noise.standard_normal((sim.steps, dof))
+            self.e_qdot = self.hardware.qdot_noise * noise.standard_normal((sim.steps, dof))
+            self.latency = self.hardware.latency
+            self.commands = np.zeros((self.latency + 1, dof))   # row k % (L + 1): the command computed at step k
+            self.q_meas, self.qdot_meas = np.zeros(dof), np.zeros(dof)
+
+    def record(self, k: int) -> None:
+        """Record the true state ``k`` (``q``, ``qdot``, the goal link's position, the sphere centres, whose
+        kinematics are up to date) into the trajectory; on a mobile base also the planner's velocity ``u_k``,
+        recovered from the simulated joint velocities (:meth:`MobileBase.velocity`), into the buffer the policy
+        is given."""
+        sim, d = self.sim, self.sim.data
+        sim._q[k] = self.q
+        sim._qdot[k] = self.qdot
+        sim._ee[k] = d.xpos[sim.scene.goal_body]
+        sim._spheres[k] = d.site_xpos[sim.scene.sphere_sites]
+        if self.base is not None:
+            u = self.u
+            self.base.velocity(d, u)
+            u[self.n_base:] = self.qdot[len(BASE_JOINTS):]
+            sim._u[k] = u
+
+    def metrics_so_far(self, k: int) -> EpisodeMetrics:
+        """The metrics of the recorded states ``0..k``, the episode cut at ``t_k`` (no failure, no axis error)."""
+        return self.sim._metrics(k, None, self.contact_steps, None, self.sim._times[:k], self.tolerance,
+                                 touching=self.touching)
+
+    def observe(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The joint positions and velocity input the policy is given at step ``k`` (after :meth:`record`): the
+        true ones, or with the hardware controller the measured ones, ``q_k + e_q[k]`` and ``qdot_k + e_qdot[k]``
+        (module docstring). The arrays are buffers, overwritten at the next step."""
+        if self.hardware is None:
+            return self.q, self.velocity
+        np.add(self.q, self.e_q[k], out=self.q_meas)
+        np.add(self.qdot, self.e_qdot[k], out=self.qdot_meas)
+        return self.q_meas, self.qdot_meas
+
+    def plan(self, k: int, q: np.ndarray, velocity: np.ndarray) -> np.ndarray | None:
+        """The policy's output ``qddot_k`` (``udot_k`` on a differential drive) for the observed state, recorded
+        with the call's wall time; ``None`` when the policy failed (a non-zero status or a non-finite output),
+        which is then this episode's ``failure`` and ends it."""
+        sim = self.sim
+        t0 = time.perf_counter()
+        self.status, qddot = self.policy.step(q, velocity, self.goals[k], self.worlds[k], self.params)
+        sim._times[k] = time.perf_counter() - t0
+        if self.status != STATUS_OK:
+            self.failure = f"planner status {self.status} at step {k}"
+            return None
+        if not np.isfinite(qddot).all():
+            self.failure = f"non-finite planner output at step {k}"
+            return None
+        sim._qddot[k] = qddot
+        return qddot
+
+    def command(self, k: int, qddot: np.ndarray) -> None:
+        """The actuators' commands of control period ``k`` from the plan: ``ctrl = qdot_k + dt qddot_k`` to the
+        velocity servos; with the hardware controller the command computed from the measured state ``L`` periods
+        ago (0 for ``k < L``) to both actuators of each joint; on a mobile base ``u_cmd = u_k + dt udot_k``, whose
+        arm entries go to the arm's servos and whose base entries :meth:`physics` gives the base every sub-step."""
+        dt, ctrl = self.sim.control.dt, self.ctrl
+        if self.hardware is not None:   # computed from the measured state; applied L periods later
+            latency, commands = self.latency, self.commands
+            velocity_command(self.qdot_meas, qddot, dt, commands[k % (latency + 1)])
+            applied = commands[(k - latency) % (latency + 1)] if k >= latency else commands[latency]
+            dof = len(self.q)
+            ctrl[:dof] = applied
+            ctrl[dof:] = applied
+        elif self.base is None:
+            velocity_command(self.qdot, qddot, dt, ctrl)
+        else:
+            velocity_command(self.u, qddot, dt, self.u_cmd)
+            ctrl[self.sim._arm_ctrl] = self.u_cmd[self.n_base:]
+
+    def physics(self, k: int) -> None:
+        """The physics sub-steps of control period ``k``, from ``t_k`` to ``t_{k+1}``: before each, the moving
+        obstacles to their scripted position (and a mobile base's command, :meth:`MobileBase.command`); after
+        each, a differential drive's slip into the period's maximum, and MuJoCo's contacts counted (contact
+        steps, per touching pair, the deepest penetration). Ends with the obstacles at ``t_{k+1}`` and the
+        kinematics of the new state up to date, ready for :meth:`record`."""
+        sim = self.sim
+        m, d, nsub, mocap = sim.model, sim.data, sim.control.substeps, sim.mocap_trajectory
+        step, base, mocap_pos, qpos = mujoco.mj_step, self.base, d.mocap_pos, d.qpos
+        slips, pen, touching = sim._slip if base is not None else None, sim._pen, self.touching
+        contact_sets, contact_set = sim._contact_sets, sim._contact_set
+        for j in range(nsub):
+            if mocap is not None:
+                mocap_pos[:] = mocap[k * nsub + j]
+            if base is None:
+                step(m, d)
+            else:   # the base's command of the physics step, and its slip over it
+                base.command(d, self.u_base)
+                yaw_before = float(qpos[self.yaw_adr])
+                step(m, d)
+                if slips is not None:
+                    slips[k] = max(slips[k], abs(base.slip(yaw_before, d)))
+            if d.ncon:
+                contact = d.contact
+                self.contact_steps += 1
+                pen[k] = max(pen[k], -float(contact.dist.min()))
+                geoms = contact.geom
+                pairs = contact_sets.get(geoms.tobytes()) or contact_set(geoms)
+                for pair in pairs:
+                    touching[pair] = touching.get(pair, 0) + 1
+        if mocap is not None:
+            mocap_pos[:] = mocap[(k + 1) * nsub]
+        mujoco.mj_kinematics(m, d)  # xpos, site_xpos of the new qpos (mj_step leaves those of the previous one)
+
+    def finish(self, n_steps: int, wall: float) -> EpisodeResult:
+        """The result of the ``n_steps`` control steps completed (states ``0..n_steps`` recorded; a failed plan's
+        step counts in the planner times, not in the steps): the final tool-axis error (not after a failure),
+        the metrics and copies of the trajectory; ``wall`` the episode's wall time [s]."""
+        sim, failure = self.sim, self.failure
+        sc, dt = sim.scene, sim.control.dt
+        axis_error = None
+        if sc.tool_axis is not None and sim.scenario.direction is not None and failure is None:
+            axis = sim.data.xmat[sc.goal_body].reshape(3, 3) @ sc.tool_axis
+            axis_error = float(np.arccos(np.clip(axis @ np.array(sim.scenario.direction), -1.0, 1.0)))
+        # a failed call still took time: include it in the step-time statistics
+        times = sim._times[:n_steps + (failure is not None)].copy()
+        slip = None if self.base is None or sim._slip is None else sim._slip[:n_steps].copy()
+        metrics = sim._metrics(n_steps, failure, self.contact_steps, axis_error, times, self.tolerance,
+                               None if slip is None else float(slip.max(initial=0.0)), self.touching)
+        goal = sim._goal_p[:n_steps + 1].copy()
+        ee = sim._ee[:n_steps + 1].copy()
+        return EpisodeResult(
+            metrics=metrics, scenario=sim.scenario, params=self.params, dt=dt, t=dt * np.arange(n_steps + 1),
+            q=sim._q[:n_steps + 1].copy(), qdot=sim._qdot[:n_steps + 1].copy(), qddot=sim._qddot[:n_steps].copy(),
+            ee=ee, spheres=sim._spheres[:n_steps + 1].copy(), goal=goal,
+            obstacles=sim._obstacle_rows[:n_steps + 1, :, :4].copy(), distance=np.linalg.norm(ee - goal, axis=1),
+            clearance=sim._clear[:n_steps + 1].copy(), penetration=sim._pen[:n_steps].copy(), planner_time=times,
+            wall_time=wall, status=int(self.status), observe=self.observe_mode, param_names=sim.table.names,
+            u=None if self.base is None else sim._u[:n_steps + 1].copy(), slip=slip)
+
 
 _SIMULATORS: OrderedDict[tuple, Simulator] = OrderedDict()
 _ROBOTS: dict[str, Robot] = {}
