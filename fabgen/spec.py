@@ -59,7 +59,7 @@ Every error is a :class:`SpecError` whose message starts with the field that is 
 
 Planes and boxes are obstacle leaves too: they use the ``obstacles`` family's formulas and parameters
 (``leaves.obstacles: false`` turns every kind off). ``max_obstacles`` is bounded by :data:`MAX_OBSTACLES`, the
-range that is built and measured (``benchmarks/bench_planner.py``): the generated C and its work memory do not
+range ``benchmarks/bench_planner.py`` builds and times: the generated C and its work memory do not
 grow with the slots, the step's cost grows linearly with the slots in use.
 """
 
@@ -88,8 +88,8 @@ MAX_BOXES = by_port("boxes").limit
 #: the world kinds whose slot count is not a field of its own of PlannerSpec (PlannerSpec.world_slots)
 _OTHER_KINDS = tuple(k for k in KINDS if not k.always_compiled)
 #: default cap of the planner's joint accelerations [rad/s^2 or m/s^2], far above what the fabric asks for away
-#: from contact (on random Panda states: median 15 with the manual parameters, 170 with random Table 1 sets);
-#: reached by the barriers near their distance floor
+#: from contact (docs/tuning.md has what it asks for on random Panda states); reached by the barriers near their
+#: distance floor
 DEFAULT_MAX_ACCELERATION = 1e4
 
 

@@ -128,7 +128,8 @@ def jdot_nh_u(q: Any, u: Any, offset: float):
 
 
 def _sinc(phi: float) -> float:
-    """``sin(phi) / phi`` (1 at 0), of a scalar: the physics step's hot path (``numpy.sinc`` costs 5 us a call)."""
+    """``sin(phi) / phi`` (1 at 0), of a scalar with :mod:`math`: the physics step's hot path, where ``numpy.sinc``
+    of a scalar costs many times as much (docs/mobile.md)."""
     return math.sin(phi) / phi if phi != 0.0 else 1.0
 
 

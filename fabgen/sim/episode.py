@@ -38,7 +38,7 @@ the recorded trajectory and the metrics being the true state's. Every physics st
 counts once for each (robot link, what it touched) among them (``metrics.contact_pairs``). The names
 (``Scene.geom_labels``) of a step's geom pairs are looked up once per simulator for each distinct list of contact
 geoms (the bytes of ``MjData.contact.geom``, the same over many consecutive steps), so a step in contact costs a
-dictionary look-up and one count per touching pair (measured in ``benchmarks/bench_scene.py``).
+dictionary look-up and one count per touching pair (``benchmarks/bench_scene.py`` times it).
 ``Simulator.run``'s ``progress`` callback gets
 the metrics of the episode cut at every ``progress_every``-th step (the intermediate costs of a pruned study);
 the clearance of each state is computed once, when first needed.

@@ -9,17 +9,19 @@ the arm's reaction. The servos are far stiffer than the arm's: ``h kv = BASE_SER
 (:func:`base_servo_gains`, ``M_ii`` the joint's diagonal of the joint-space inertia at the scene's reference
 configuration, the whole robot's mass for ``x`` and ``y``), so with the ``implicitfast`` integrator the
 velocity at the end of a step is the target up to about ``1 / BASE_SERVO_STIFFNESS`` of what the arm's reaction
-alone would do to it: measured per physics step, the pose is off its target by at most 3e-11 (m, rad) with the
-arm moving (``tests/test_mobile_scene.py``), a base whose wheels never slip, as the planner assumes.
+alone would do to it: per physics step the pose stays within 1e-9 (m, rad) of its target with the arm moving
+(the bound ``tests/test_mobile_scene.py::test_diff_drive_follows_the_integral_of_j_nh_u`` checks; docs/mobile.md
+has the measured residuals), a base whose wheels never slip, as the planner assumes.
 
 Why the velocity is set and not only tracked: MuJoCo's constraint solver (joint limits, contacts) works with the
 explicit accelerations, in which a stiff servo's force ``kv (ctrl - qvel)`` on any tracking error is huge, while
 the implicit integrator absorbs it; a stiff servo that had to track a turning base's changing target made the
-solver misjudge the arm's joint limits (a Panda joint driven into its limit on a base turning at 0.5 rad/s
-passed it by 3 rad; by 0.07 rad with the velocity set, as on a fixed base). With the velocity set, the servo's
-explicit force is zero at the start of every step. The base's velocity change is thereby an impulse on the base
-alone: the arm is carried along and does not feel the base's acceleration as an inertial load. Contacts do not
-stop the base either: one that drives into an obstacle penetrates it, which the episode counts as a collision.
+solver misjudge the arm's joint limits (docs/mobile.md has by how much). With the velocity set, the servo's
+explicit force is zero at the start of every step, and an arm joint driven into its limit passes it by as much
+on a turning base as on a fixed base (``tests/test_mobile_scene.py::test_arm_joint_limits_hold_on_a_turning_base``
+checks it). The base's velocity change is thereby an impulse on the base alone: the arm is carried along and
+does not feel the base's acceleration as an inertial load. Contacts do not stop the base either: one that drives
+into an obstacle penetrates it, which the episode counts as a collision.
 
 How a base type moves its planar joints for a command, and how its velocity is read back, is the type's
 (:mod:`fabgen.bases`: a differential drive's exact arc, its slip and the velocity recovery are in

@@ -54,7 +54,9 @@ class Policy(Protocol):
 
 
 class TreePolicy:
-    """The symbolic planner (``fabgen.fabric.build_tree``) evaluated through CasADi (about 50 us a call)."""
+    """The symbolic planner (``fabgen.fabric.build_tree``) evaluated through CasADi, slower than the compiled
+    planner (docs/tuning.md, *Measurements behind the planner's constants and the policies*, has both calls'
+    times)."""
 
     def __init__(self, tree) -> None:
         self.spec: PlannerSpec = tree.spec
@@ -77,7 +79,7 @@ class TreePolicy:
 
 
 class PlannerPolicy:
-    """The compiled planner (:class:`fabgen.runtime.Planner`, about 10 us a call) as a policy.
+    """The compiled planner (:class:`fabgen.runtime.Planner`) as a policy.
 
     The build folder's ``spec.yaml`` is the spec the simulator builds its scene from. The library's
     ``ERR_CONTACT`` status (a collision sphere penetrates an obstacle in the planner's model) is passed on as

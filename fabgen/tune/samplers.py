@@ -15,10 +15,9 @@ def make_sampler(seed: int, objectives: int = 1) -> optuna.samplers.BaseSampler:
 
     Several objectives use TPE's multi-objective mode (MOTPE: the good trials are the best ranks of
     non-domination, ties broken by hypervolume contribution) with the multivariate density that a
-    single-objective TPE study uses by default. ``benchmarks/bench_pareto.py`` chose it on Panda ring (docs/tuning.md):
-    both TPE modes give a larger front hypervolume than NSGA-II and random search at 40 and 100 trials; the
-    independent mode (Optuna's default for several objectives) is ahead by less than the spread across sampler
-    seeds, and its sampling costs about 1.5 times as much per trial on an SQLite study."""
+    single-objective TPE study uses by default, chosen with ``benchmarks/bench_pareto.py`` on Panda ring
+    (docs/tuning.md, *Multi-objective tuning*, compares it with TPE's independent mode, Optuna's default for
+    several objectives, with NSGA-II and with random search)."""
     if objectives > 1:
         return optuna.samplers.TPESampler(seed=seed, constant_liar=True, multivariate=True)
     return optuna.samplers.TPESampler(seed=seed, constant_liar=True)

@@ -143,8 +143,8 @@ def _begin_immediate(conn: sqlalchemy.engine.Connection) -> None:
     """Begin every transaction of an opened SQLite study storage that may write with the write lock (other
     engines are left alone): sqlite3 would otherwise begin a transaction only at its first write, after the
     reads it depends on. A transaction of a read method (:data:`READ_METHODS`) begins deferred: in WAL mode it
-    reads a consistent snapshot without the lock, so workers that read do not wait for each other (measured
-    with two workers on one study, ``benchmarks/bench_tune.py``). Optuna's storage set-up nests connections,
+    reads a consistent snapshot without the lock, so workers that read do not wait for each other (docs/tuning.md,
+    *Faster trials*, has what that saves two workers on one study). Optuna's storage set-up nests connections,
     so it runs before the switch, in sqlite3's own mode."""
     if conn.engine in _IMMEDIATE_ENGINES:
         conn.connection.dbapi_connection.isolation_level = None  # sqlite3 emits no BEGIN of its own
@@ -259,13 +259,13 @@ except ImportError:   # pragma: no cover - other Optuna versions
 class FabgenStorage(RDBStorage):
     """Optuna's RDB storage, whose trial parameters can be written in one transaction.
 
-    A sampled parameter is one ``set_trial_param`` call, one transaction each (18 for Table 1, about 0.7 ms
-    apiece on SQLite); inside :meth:`batched_parameters` the calls of this thread are collected and written
-    together when the block ends, with the same checks (the trial is still running, each distribution is
-    compatible with the study's). Other workers see the parameters when the block ends instead of one by one,
-    a few milliseconds later; a sampler sees a running trial's parameters only to assume it its constant
-    liar's value anyway. Storages of Optuna versions without the internal calls this needs
-    (``_set_trial_param_without_commit``) write each parameter at once, as before.
+    A sampled parameter is one ``set_trial_param`` call, one transaction each (18 for Table 1; docs/tuning.md
+    has their cost on SQLite); inside :meth:`batched_parameters` the calls of this thread are collected and
+    written together when the block ends, with the same checks (the trial is still running, each distribution is
+    compatible with the study's). Other workers see the parameters when the block ends instead of one by one;
+    a sampler sees a running trial's parameters only to assume it its constant liar's value anyway. Storages of
+    Optuna versions without the internal calls this needs (``_set_trial_param_without_commit``) write each
+    parameter at once, as before.
     """
 
     _batchable = (hasattr(RDBStorage, "_set_trial_param_without_commit") and hasattr(RDBStorage, "_set_trial_param")

@@ -20,7 +20,7 @@ RUNNING and every finished trial stays in the storage; rerunning the command res
 
 Local workers (``jobs > 1``) are forked on Linux (spawned elsewhere): a forked worker starts with the
 modules the main process has already imported, where a spawned one imports fabgen, MuJoCo and Optuna again
-(about 1 s each on a 2-core machine, ``benchmarks/bench_tune.py``). The main process closes its storage
+(docs/tuning.md, *Faster trials*, has what that costs). The main process closes its storage
 connections before forking (SQLite's and a database driver's connections must not cross a fork) and
 reopens them on next use.
 """

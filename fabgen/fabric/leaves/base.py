@@ -34,8 +34,9 @@ if TYPE_CHECKING:
 #: ``x <= 0``) is evaluated at ``x = X_FLOOR``. It bounds the barrier terms: for parameters inside Table 1 the
 #: default leaf's metric is at most ``2 k_fin X_FLOOR^-beta_fin <= 2e10`` and its geometry at most
 #: ``k_geo X_FLOOR^-beta_geo xdot^2 <= 1e10 xdot^2``, which keeps the root metric's condition number below
-#: ~1e13 (with ``m_b >= 1e-3``), so the Cholesky root solve stays accurate (measured relative error <= 1e-5 on
-#: near-contact and penetration states); at ``1e-3`` it reached 1e18 and the solve returned garbage up to 1e200.
+#: ~1e13 (with ``m_b >= 1e-3``), so the Cholesky root solve stays accurate: within 1e-4 of a 40-digit solve on the
+#: worst near-contact and penetration states (``tests/test_output_bound.py``); docs/tuning.md has the errors
+#: measured at this floor and what a floor of ``1e-3`` did.
 #: For the Panda's spheres (``r + r_o ~ 0.16 m``) the floor sits 1.6 mm before contact.
 X_FLOOR = 1e-2
 
