@@ -95,7 +95,7 @@ def test_a_goal_region_out_of_reach_stops_the_generator(panda, monkeypatch):
 
     from fabgen.spec import SetupSpec
     far = replace(spec, setup=SetupSpec(ring_goal=((1.6, -0.1, 0.6), (1.7, 0.1, 0.7))))
-    monkeypatch.setattr(S, "MAX_DRAWS", 2)
+    monkeypatch.setattr("fabgen.scenarios.arm.MAX_DRAWS", 2)
     with pytest.raises(S.ScenarioError, match=r"scenario ring, seed 0: none of 2 draws is feasible for spec panda's "
                                               r"collision spheres .*goal position.*give the spec a setup section"):
         S.make_scenario("ring", robot, 0, spec=far)

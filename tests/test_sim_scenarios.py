@@ -12,13 +12,16 @@ import pytest
 
 import fabgen
 from fabgen.layout import OBSTACLE_STRIDE, UNUSED_OBSTACLE
-from fabgen.scenarios import scenario as S
+from fabgen.scenarios import arm as A
+from fabgen.scenarios import mobile as M
+from fabgen.scenarios.arm import ring_scenario, table_scenario, wrist_position
+from fabgen.scenarios.model import UNUSED_SLOT
 from fabgen.scenarios.motions import Circular, Linear, Smooth
-from fabgen.scenarios.scenario import (BUILTIN, MOBILE_SCENARIOS, ROBOT_SETUPS, TABLE_GOAL_Z, TABLE_TOP, UNUSED_SLOT,
-                                       ScenarioError, load_scenario_file, make_scenario, ring_scenario,
-                                       save_scenario_file, table_scenario, wrist_position)
+from fabgen.scenarios.scenario import (BUILTIN, MOBILE_SCENARIOS, PANDA_REACH, ROBOT_SETUPS, TABLE_GOAL_Z, TABLE_TOP,
+                                       ScenarioError, load_scenario_file, make_scenario, save_scenario_file)
 from fabgen.spec import load_robot_for, load_spec
 from fabgen.world import by_port
+from fabgen.world.kind import yaw_matrix
 
 SEEDS = range(20)
 #: the built-in scenarios of a fixed-base arm
@@ -86,10 +89,10 @@ def test_dynamic_spheres_cross_the_path_at_their_speed(panda):
         sc = make_scenario("dynamic", panda, seed)
         g = np.array(sc.goal)
         assert np.all(g >= low) and np.all(g <= high) and sc.direction == (1.0, 0.0, 0.0)
-        assert len(sc.obstacles) == len(sc.motions) == S.DYNAMIC_SPHERES and sc.moving
+        assert len(sc.obstacles) == len(sc.motions) == A.DYNAMIC_SPHERES and sc.moving
         line = (g - wrist) / np.linalg.norm(g - wrist)
         for (x, y, z, r), m in zip(sc.obstacles, sc.motions):
-            assert isinstance(m, Linear) and S.DYNAMIC_RADIUS_RANGE[0] <= r <= S.DYNAMIC_RADIUS_RANGE[1]
+            assert isinstance(m, Linear) and A.DYNAMIC_RADIUS_RANGE[0] <= r <= A.DYNAMIC_RADIUS_RANGE[1]
             p0, v = np.array([x, y, z]), np.array(m.velocity)
             speed = np.linalg.norm(v)
             speeds.append(speed)
@@ -99,21 +102,21 @@ def test_dynamic_spheres_cross_the_path_at_their_speed(panda):
             crossing = p0 + t * v
             s = (crossing - wrist) @ line / np.linalg.norm(g - wrist)
             np.testing.assert_allclose(crossing, wrist + s * (g - wrist), atol=1e-12)
-            assert S.DYNAMIC_CROSSING_RANGE[0] <= s <= S.DYNAMIC_CROSSING_RANGE[1]
-            assert S.DYNAMIC_TIME_RANGE[0] <= t <= S.DYNAMIC_TIME_RANGE[1]
-            assert speed * t >= r + S.DYNAMIC_START_CLEARANCE                  # starts away from the path
-            assert abs(v[2]) <= speed * np.sin(S.DYNAMIC_ELEVATION) + 1e-12
+            assert A.DYNAMIC_CROSSING_RANGE[0] <= s <= A.DYNAMIC_CROSSING_RANGE[1]
+            assert A.DYNAMIC_TIME_RANGE[0] <= t <= A.DYNAMIC_TIME_RANGE[1]
+            assert speed * t >= r + A.DYNAMIC_START_CLEARANCE                  # starts away from the path
+            assert abs(v[2]) <= speed * np.sin(A.DYNAMIC_ELEVATION) + 1e-12
     assert min(speeds) < 0.2 and max(speeds) > 0.4                            # the range is used
 
 
 def test_shelf_goal_is_inside_the_opening_of_four_boxes(panda):
-    depth, width, height = S.SHELF_INNER
+    depth, width, height = A.SHELF_INNER
     for seed in SEEDS:
         sc = make_scenario("shelf", panda, seed)
         assert sc.obstacles == () and sc.table is None and len(sc.boxes) == 4
         boxes = sc.box_rows()
         yaw = boxes[0, 6]
-        assert np.all(boxes[:, 6] == yaw) and abs(yaw) <= S.SHELF_YAW
+        assert np.all(boxes[:, 6] == yaw) and abs(yaw) <= A.SHELF_YAW
         axis = np.array([np.cos(yaw), np.sin(yaw), 0.0])
         np.testing.assert_allclose(sc.direction, axis, atol=1e-12)   # the tool points into the shelf
         g = np.array(sc.goal)
@@ -125,7 +128,7 @@ def test_shelf_goal_is_inside_the_opening_of_four_boxes(panda):
         np.testing.assert_allclose(gaps, [height / 2, height / 2, width / 2, width / 2], atol=1e-12)
         # the goal lies SHELF_GOAL_DEPTH behind the front edge, which faces the robot
         front = bottom[:3] - depth / 2 * axis
-        assert (g - front) @ axis == pytest.approx(S.SHELF_GOAL_DEPTH)
+        assert (g - front) @ axis == pytest.approx(A.SHELF_GOAL_DEPTH)
         assert front[:2] @ axis[:2] > 0.3
         low, high = ROBOT_SETUPS["panda"].shelf
         assert low[0] <= front[0] <= high[0] and low[1] <= front[1] <= high[1]
@@ -142,8 +145,8 @@ def test_tracking_goal_path_stays_in_the_ring_box_at_its_peak_speed(panda):
         p, v, _ = sc.goal_states(t)
         np.testing.assert_allclose(p[0], sc.goal)
         assert np.all(p >= np.array(low) - 1e-5) and np.all(p <= np.array(high) + 1e-5)   # extent sampled
-        assert np.linalg.norm(v, axis=1).max() == pytest.approx(S.TRACKING_SPEED, rel=1e-3)
-        np.testing.assert_allclose(p.max(axis=0) - p.min(axis=0), 2 * np.array(S.TRACKING_EXTENT), rtol=1e-3)
+        assert np.linalg.norm(v, axis=1).max() == pytest.approx(A.TRACKING_SPEED, rel=1e-3)
+        np.testing.assert_allclose(p.max(axis=0) - p.min(axis=0), 2 * np.array(A.TRACKING_EXTENT), rtol=1e-3)
 
 
 @pytest.mark.parametrize("name", ["ur5", "xarm7"])
@@ -354,7 +357,7 @@ def test_mobile_scenarios_are_deterministic_and_share_one_world(boxer_panda):
     for kind in MOBILE_SCENARIOS:
         a, b, c = (make_scenario(kind, boxer_panda, s) for s in (3, 3, 4))
         assert a == b and hash(a) == hash(b) and a != c and a.goal != c.goal
-        assert a.name == kind and a.seed == 3 and a.duration == S.MOBILE_DURATION == 20.0 and a.start == MOBILE_START
+        assert a.name == kind and a.seed == 3 and a.duration == M.MOBILE_DURATION == 20.0 and a.start == MOBILE_START
     for seed in range(5):
         reach, pick = (make_scenario(kind, boxer_panda, seed) for kind in MOBILE_SCENARIOS)
         assert reach.boxes == pick.boxes and reach.obstacles == pick.obstacles and reach.direction == pick.direction
@@ -371,13 +374,13 @@ def test_mobile_goal_is_on_the_front_edge_of_a_shelf_3_to_4_m_away(boxer_panda):
         assert 3.0 - 0.05 <= np.hypot(goal[0], goal[1]) <= 3.95                # 3-3.9 m and the offset on the line
         assert 0.6 <= goal[2] <= 1.0 and abs(np.arctan2(goal[1], goal[0])) < 0.2 + 0.3 / 3.0
         assert shelf[2] - shelf[5] == pytest.approx(0.0, abs=1e-12)            # standing on the floor
-        assert goal[2] - (shelf[2] + shelf[5]) == pytest.approx(S.MOBILE_GOAL_ABOVE)
-        local = (goal - shelf[:3]) @ S._yaw(shelf[6])
-        assert local[0] == pytest.approx(-shelf[3] + S.MOBILE_GOAL_DEPTH)       # above the front edge
-        assert abs(local[1]) <= S.MOBILE_REACH_SPAN + 1e-12 and shelf[4] == 0.8
-        np.testing.assert_allclose(sc.direction, S._yaw(shelf[6])[:, 0], atol=1e-12)   # reach into the shelf
+        assert goal[2] - (shelf[2] + shelf[5]) == pytest.approx(M.MOBILE_GOAL_ABOVE)
+        local = (goal - shelf[:3]) @ yaw_matrix(shelf[6])
+        assert local[0] == pytest.approx(-shelf[3] + M.MOBILE_GOAL_DEPTH)       # above the front edge
+        assert abs(local[1]) <= M.MOBILE_REACH_SPAN + 1e-12 and shelf[4] == 0.8
+        np.testing.assert_allclose(sc.direction, yaw_matrix(shelf[6])[:, 0], atol=1e-12)   # reach into the shelf
         start_to_shelf = shelf[:2] / np.linalg.norm(shelf[:2])
-        assert S._yaw(shelf[6])[:2, 0] @ start_to_shelf > np.cos(0.3 + 0.2 + 0.1)   # its opening faces the start
+        assert yaw_matrix(shelf[6])[:2, 0] @ start_to_shelf > np.cos(0.3 + 0.2 + 0.1)   # its opening faces the start
 
 
 def test_mobile_obstacles_stand_beside_the_way_clear_of_the_start_and_the_goal(boxer_panda):
@@ -426,24 +429,24 @@ def test_every_mobile_goal_is_within_the_arms_reach_of_a_base_parked_at_the_shel
         sc = make_scenario("mobile_reach", boxer_panda, seed)
         shelf = np.array(sc.boxes[0])
         yaw = shelf[6]
-        h = S._yaw(yaw)[:, 0]
+        h = yaw_matrix(yaw)[:, 0]
         q = start.copy()
         q[2] = yaw
         centres, radii, box = _footprint(boxer_panda, q)   # the reference point at the origin
-        corners = np.array(box[:3]) + (np.array([[1, 1, 0], [1, -1, 0]]) * np.array(box[3:6])) @ S._yaw(yaw).T
+        corners = np.array(box[:3]) + (np.array([[1, 1, 0], [1, -1, 0]]) * np.array(box[3:6])) @ yaw_matrix(yaw).T
         front = max(np.max(centres @ h + radii), np.max(corners @ h))
         face = shelf[:3] - shelf[3] * h                     # the middle of the shelf's front face
         goal = np.array(sc.goal)
         along = goal - face
         along -= (along @ h) * h
-        q[:2] = (face + along - (front + S.MOBILE_PARK_GAP) * h)[:2]
+        q[:2] = (face + along - (front + M.MOBILE_PARK_GAP) * h)[:2]
         _, shoulder = boxer_panda.fk_function(["panda_joint1"])(q)
         distance = np.linalg.norm(goal - np.array(shoulder).ravel())
         worst = max(worst, distance)
-        assert distance == pytest.approx(S.mobile_feasible(boxer_panda, goal), abs=1e-9)
+        assert distance == pytest.approx(M.mobile_feasible(boxer_panda, goal), abs=1e-9)
         centres, radii, _ = _footprint(boxer_panda, q)
-        assert np.min(by_port("boxes").distance(centres, shelf) - radii) >= S.MOBILE_PARK_GAP - 1e-9
-    assert worst <= S.MOBILE_REACH_FRACTION * S.PANDA_REACH
+        assert np.min(by_port("boxes").distance(centres, shelf) - radii) >= M.MOBILE_PARK_GAP - 1e-9
+    assert worst <= M.MOBILE_REACH_FRACTION * PANDA_REACH
 
 
 def test_the_picking_product_moves_along_the_shelf_at_a_few_cm_per_second(boxer_panda):
@@ -454,12 +457,12 @@ def test_the_picking_product_moves_along_the_shelf_at_a_few_cm_per_second(boxer_
         speed = np.linalg.norm(v, axis=1)
         assert np.all((0.02 <= speed) & (speed <= 0.05)) and np.ptp(speed) == 0.0 and not a.any()
         shelf = np.array(sc.boxes[0])
-        R = S._yaw(shelf[6])
+        R = yaw_matrix(shelf[6])
         local = (p - shelf[:3]) @ R
-        np.testing.assert_allclose(local[:, 0], -shelf[3] + S.MOBILE_GOAL_DEPTH, atol=1e-12)   # on the front edge
+        np.testing.assert_allclose(local[:, 0], -shelf[3] + M.MOBILE_GOAL_DEPTH, atol=1e-12)   # on the front edge
         np.testing.assert_allclose(p[:, 2], p[0, 2])
         middle = _middle(boxer_panda, seed)
-        assert np.max(np.linalg.norm(p - middle, axis=1)) <= S.MOBILE_GOAL_HALF_SPAN + 1e-12
+        assert np.max(np.linalg.norm(p - middle, axis=1)) <= M.MOBILE_GOAL_HALF_SPAN + 1e-12
         np.testing.assert_allclose(sc.world(5.0).goal_velocity, v[0])   # given to the planner
 
 

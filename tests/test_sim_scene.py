@@ -286,7 +286,8 @@ def test_the_base_rests_on_a_table_at_its_height_without_contact():
 
 
 def test_panda_fingertip_reach_and_the_table_goal_height():
-    from fabgen.scenarios.scenario import PANDA_FINGERTIP_REACH, TABLE_GOAL_Z
+    from fabgen.scenarios.arm import PANDA_FINGERTIP_REACH
+    from fabgen.scenarios.setups import TABLE_GOAL_Z
 
     spec = load_spec("panda")
     scene = build_scene(load_robot_for(spec), spec)

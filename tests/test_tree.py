@@ -8,7 +8,7 @@ import yaml
 from conftest import PANDA_Q0
 from fabgen.fabric import build_tree
 from fabgen.params import index, manual_vector
-from fabgen.scenarios.scenario import ring_scenario
+from fabgen.scenarios.arm import ring_scenario
 from fabgen.spec import SPECS_DIR, parse_spec
 
 P = manual_vector()

@@ -1,4 +1,4 @@
-# A user scenario for the Panda (format: fabgen/scenarios/scenario.py) with moving obstacles, one of each motion:
+# A user scenario for the Panda (format: fabgen/scenarios/files.py) with moving obstacles, one of each motion:
 # a sphere sweeping past the hand at the goal at constant velocity (at t = 4 s), one circling above the goal,
 # one moving back and forth below it. The planner sees their true position, velocity and acceleration each control period
 # (`--observe position`: finite-difference estimates of the positions only).

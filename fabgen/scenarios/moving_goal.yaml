@@ -1,4 +1,4 @@
-# A user scenario for the Panda (format: fabgen/scenarios/scenario.py): the goal moves on a seeded smooth closed path
+# A user scenario for the Panda (format: fabgen/scenarios/files.py): the goal moves on a seeded smooth closed path
 # (peak speed 0.1 m/s, spanning +-extent about its middle) past a static sphere; the planner gets the goal's
 # velocity and acceleration, and the episode reports the tracking lag (mean goal distance over its last half).
 #   fabgen sim generated/panda --scenario fabgen/scenarios/moving_goal.yaml

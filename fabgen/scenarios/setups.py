@@ -57,14 +57,14 @@ class ScenarioError(ValueError):
 @dataclass(frozen=True)
 class MobileGoal:
     """Where the mobile scenarios put the shelf's goal, for a robot on a mobile base (see
-    :mod:`fabgen.scenarios.scenario`).
+    :mod:`fabgen.scenarios.mobile`).
 
     Attributes:
         distance: (low, high) horizontal distance [m] of the goal line's middle from the start (the origin).
         bearing: the largest angle [rad] of that point's direction from the start heading (+x), either side.
         height: (low, high) of the goal's height above the floor [m].
         reach: the arm's reach [m]: the largest distance of the goal link from the arm's first joint frame (the
-            feasibility check, :func:`fabgen.scenarios.scenario.mobile_feasible`).
+            feasibility check, :func:`fabgen.scenarios.mobile.mobile_feasible`).
     """
 
     distance: tuple[float, float]

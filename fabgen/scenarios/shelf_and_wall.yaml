@@ -1,4 +1,4 @@
-# A user scenario for the Panda (format: fabgen/scenarios/scenario.py) with boxes and a plane: reach between the two
+# A user scenario for the Panda (format: fabgen/scenarios/files.py) with boxes and a plane: reach between the two
 # boards of a shelf (boxes: centre, half extents, yaw) next to a wall (the half-space y >= -0.4:
 # normal . p >= offset). The shipped specs have one plane slot: a table the planner sees would be a second plane.
 #   fabgen sim generated/panda --scenario fabgen/scenarios/shelf_and_wall.yaml

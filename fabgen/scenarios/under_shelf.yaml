@@ -1,4 +1,4 @@
-# A user scenario for the Panda (format: fabgen/scenarios/scenario.py): reach under a "shelf" of spheres to a goal
+# A user scenario for the Panda (format: fabgen/scenarios/files.py): reach under a "shelf" of spheres to a goal
 # beside a post, the tool pointing forward, above a table.
 #   fabgen sim generated/panda --scenario fabgen/scenarios/under_shelf.yaml
 name: under_shelf

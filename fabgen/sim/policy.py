@@ -19,7 +19,7 @@ references to them nor change them.
 
 A policy also says how many slots of each world kind it has (``slots(port)``, and ``max_obstacles``,
 ``max_planes``, ``max_boxes``); the runner refuses a scenario with more objects of a kind than that
-(:meth:`fabgen.scenarios.scenario.Scenario.check_slots`).
+(:meth:`fabgen.scenarios.model.Scenario.check_slots`).
 """
 
 from __future__ import annotations

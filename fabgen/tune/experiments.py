@@ -53,7 +53,10 @@ import numpy as np
 from fabgen.codegen.build import build_planner
 from fabgen.params import MOBILE_TABLE, manual_vector, tuned_parameters
 from fabgen.sim.control import CONTROLLERS, ControlConfig
-from fabgen.scenarios.scenario import DEFAULT_DURATION, MOBILE_DURATION, MOBILE_SCENARIOS, ScenarioError, check_duration
+from fabgen.scenarios.mobile import MOBILE_DURATION
+from fabgen.scenarios.model import DEFAULT_DURATION, check_duration
+from fabgen.scenarios.scenario import MOBILE_SCENARIOS
+from fabgen.scenarios.setups import ScenarioError
 from fabgen.tune.evaluate import RANDOM_SETS_SEED, SetResult, evaluate_sets, test_seeds
 from fabgen.tune.objective import (TEST_SEED_OFFSET, EpisodeRecipe, ObjectiveError, Weights, asdict_weights,
                                    planner_table)

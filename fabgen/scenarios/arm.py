@@ -1,0 +1,260 @@
+"""The built-in scenarios of a fixed-base arm: ``ring``, ``table``, ``dynamic``, ``shelf`` and ``tracking``.
+
+Each is randomized by a seed (``numpy.random.default_rng(seed)``; the same seed gives the same scenario). The
+paper's two experiments, as the public tuning harness (optuna_fabrics) builds them:
+
+* ``ring`` (reaching-in-ring): goal position uniform in the robot's ring box (the Panda's:
+  [0.5, 0.7] x [-0.2, 0.2] x [0.6, 0.7] in the base frame); ring normal ``n = Rz(yaw) Ry(pitch) e_x`` with
+  yaw and pitch uniform in [-0.1, 0.1] rad; 10 spheres of radius 0.08 at ``goal + 0.27 (cos t_i u + sin t_i v)``,
+  ``t_i = 2 pi i / 10``, with ``u = n x e_z / |n x e_z|`` and ``v = n x u`` spanning the ring plane. The
+  desired tool axis is ``n``: the end effector points along the approach direction, through the ring.
+* ``table`` (reaching-on-table): goal ``(x, y, TABLE_GOAL_Z)`` with x, y uniform in the robot's table box (the
+  Panda's: [0.4, 0.8] x [-0.5, 0.5]); 10 spheres with centres uniform in [0.2, 1.0] x [-0.7, 0.7] x [0, 0.2]
+  and radii uniform in [0.05, 0.15], a centre within 0.15 m (in xy) of the goal is drawn again. The desired
+  tool axis points down (-z). The table is a box whose top lies at the robot base height ``TABLE_TOP = 0``
+  (the base rests on it), and the planner sees that top as a plane (``Table.plane``). The goal height is the
+  hand's: the Panda's closed fingertips reach :data:`PANDA_FINGERTIP_REACH` = 0.113 m beyond the hand origin
+  along the tool axis (their collision boxes, measured in the scene), so a goal at ``TABLE_GOAL_Z = 0.14`` m
+  puts them 2.7 cm above the table when the goal is reached with the tool pointing down (the paper's "goal
+  just above the surface"); its hand spheres (0.1 m, 0.08 m) then keep 4 cm and 6 cm from the plane.
+
+Scenarios of the dynamic world (the planner sees each object's true position, velocity and acceleration):
+
+* ``dynamic``: the ring's goal box, tool axis +x, no ring; :data:`DYNAMIC_SPHERES` spheres (radius uniform in
+  :data:`DYNAMIC_RADIUS_RANGE`) cross the path at constant velocity. The path is the segment from the wrist
+  at the start pose (the frame of the last actuated joint, ``w``) to the goal ``g``; sphere ``i`` crosses it at
+  ``c_i = w + s_i (g - w)``, ``s_i`` uniform in :data:`DYNAMIC_CROSSING_RANGE`, at the time ``t_i`` uniform in
+  :data:`DYNAMIC_TIME_RANGE` s, moving at a speed uniform in :data:`DYNAMIC_SPEED_RANGE` (0.1 .. 0.5 m/s) along
+  ``u_i = cos(e_i) h + sin(e_i) (l x h)``, perpendicular to the path: ``l = (g - w) / |g - w|``,
+  ``h = +-(l x e_z) / |l x e_z|`` (horizontal, a random side) and the elevation ``e_i`` uniform in
+  ``[-DYNAMIC_ELEVATION, DYNAMIC_ELEVATION]``. It starts at ``c_i - speed t_i u_i``; a draw whose start lies
+  within :data:`DYNAMIC_START_CLEARANCE` + its radius of the path is drawn again (no sphere starts on the robot).
+* ``shelf``: a shelf of four boxes (bottom and top boards, two side walls; no back) whose opening faces the
+  robot; the goal is inside, :data:`SHELF_GOAL_DEPTH` past the front edge at mid-height, the tool axis along
+  the shelf's depth axis. The shelf's front-edge centre is uniform in the robot's shelf box (the Panda's:
+  [0.45, 0.55] x [-0.2, 0.2], bottom board's top at [0.3, 0.45]) and its yaw uniform in
+  ``[-SHELF_YAW, SHELF_YAW]``. The inner opening is :data:`SHELF_INNER` (depth, width, height), boards
+  :data:`SHELF_BOARD` thick: at mid-height the Panda's largest hand sphere (0.1 m, at the hand origin) keeps
+  9 cm from the top and bottom boards. (With a 0.32 m high opening the uncovered fingers touched the top
+  board's front edge on the way in, in 4 of 10 seeds.)
+* ``tracking`` (a visual-servoing stand-in): the goal moves along a seeded smooth closed path
+  (:class:`~fabgen.scenarios.motions.Smooth`, the scenario's seed) of peak speed :data:`TRACKING_SPEED` (0.1 m/s),
+  spanning ``+-`` :data:`TRACKING_EXTENT` about a centre drawn so that the whole path stays in the ring goal
+  box (where every goal is reachable with the tool along +x); tool axis +x, no obstacles. Near the box's far
+  corners (the Panda's x = 0.72 m, z = 0.74 m) the wrist joint nears its limit and the lag grows threefold.
+
+Start poses and goal boxes are per robot (:mod:`fabgen.scenarios.setups`): the spec's ``setup`` section, fabgen's
+table :data:`~fabgen.scenarios.setups.ROBOT_SETUPS` (the Panda's are the paper's; the UR5, xArm7 and iiwa7 get
+boxes that keep every goal reachable with the tool axis along the approach direction, and a start pose that, like
+the Panda's, holds the tool above and behind the goal region, pointing forward), else a setup derived from the arm
+and the spec's spheres. A robot on a mobile base is offered the mobile scenarios only
+(:mod:`fabgen.scenarios.mobile`; a :class:`ScenarioError` names the scenarios offered).
+
+Every scenario here is feasible for the planner's spec (:func:`~fabgen.scenarios.model.check_scenario`): the
+generator draws its world again, continuing the seed's generator, until the start pose is collision-free and a
+collision-free goal pose exists for the spec's collision spheres (:mod:`fabgen.scenarios.feasibility`), at most
+:data:`MAX_DRAWS` times; :attr:`Scenario.draws` records how many it took. Without a spec (and no shipped spec of
+the robot's name) the first draw is taken unchecked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ..robot import Robot
+from ..spec import PlannerSpec
+from ..world.kind import yaw_matrix
+from .model import DEFAULT_DURATION, Scenario, Table, check_scenario, floats, spec_to_check
+from .motions import Linear, Smooth
+from .setups import TABLE_TOP, ScenarioError, robot_setup
+
+#: ring of the reaching-in-ring scenario
+RING_RADIUS = 0.27
+RING_SPHERES = 10
+RING_SPHERE_RADIUS = 0.08
+RING_TILT = 0.1
+#: how far the Panda's closed fingertips reach beyond the hand origin along the tool axis [m]
+PANDA_FINGERTIP_REACH = 0.113
+TABLE_SPHERES = 10
+TABLE_GOAL_EXCLUSION = 0.15
+#: dynamic scenario: spheres crossing the path from the start to the goal
+DYNAMIC_SPHERES = 2
+DYNAMIC_RADIUS_RANGE = (0.05, 0.08)
+DYNAMIC_SPEED_RANGE = (0.1, 0.5)
+DYNAMIC_CROSSING_RANGE = (0.3, 0.8)
+DYNAMIC_TIME_RANGE = (1.0, 4.0)
+DYNAMIC_ELEVATION = 0.3
+DYNAMIC_START_CLEARANCE = 0.2
+#: shelf scenario: inner opening (depth x, width y, height z) [m], board thickness [m], goal depth past the front
+SHELF_INNER = (0.3, 0.4, 0.38)
+SHELF_BOARD = 0.02
+SHELF_GOAL_DEPTH = 0.12
+SHELF_YAW = 0.3
+#: tracking scenario: peak goal speed [m/s] and the path's half span per axis [m]
+TRACKING_SPEED = 0.1
+TRACKING_EXTENT = (0.05, 0.15, 0.05)
+#: the most draws of a built-in scenario's world until one is feasible (:func:`check_scenario`)
+MAX_DRAWS = 20
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def wrist_position(robot: Robot, q) -> np.ndarray:
+    """Position of the frame of the robot's last actuated joint at ``q`` (the wrist: where the path of the
+    dynamic scenario starts)."""
+    _, p = robot.fk_function([robot.joint_names[-1]])(np.asarray(q, dtype=float))
+    return np.array(p, dtype=float).ravel()
+
+
+def _feasible_draw(name: str, robot: Robot, spec: PlannerSpec | None, seed: int, draw) -> Scenario:
+    """The first of ``draw()``'s worlds (each draw continues the seeded generator, so a seed's first draw is the
+    scenario it always was) that :func:`check_scenario` passes, with its number of draws; without a spec, the
+    first draw unchecked.
+
+    Raises:
+        ScenarioError: none of :data:`MAX_DRAWS` draws is feasible: the robot's goal region is out of reach.
+    """
+    spec = spec_to_check(robot, spec)
+    if spec is None:
+        return draw()
+    rng = np.random.default_rng([seed, 3])
+    for n in range(1, MAX_DRAWS + 1):
+        sc = draw()
+        reason = check_scenario(sc, robot, spec, rng)
+        if reason is None:
+            return replace(sc, draws=n)
+    raise ScenarioError(f"scenario {name}, seed {seed}: none of {MAX_DRAWS} draws is feasible for spec {spec.name}'s "
+                        f"collision spheres (the last: {reason}); the robot's goal region is out of its reach: give "
+                        "the spec a setup section (docs/scenarios.md) with goal boxes that it reaches")
+
+
+def ring_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                  spec: PlannerSpec | None = None) -> Scenario:
+    """reaching-in-ring (see the module docstring), deterministic for ``seed``."""
+    rng = np.random.default_rng(seed)
+    setup = robot_setup(robot, "ring", spec)
+
+    def draw() -> Scenario:
+        goal = rng.uniform(setup.ring_goal[0], setup.ring_goal[1])
+        yaw, pitch = rng.uniform(-RING_TILT, RING_TILT, size=2)
+        cy, sy, cp, sp = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch)
+        normal = np.array([cy * cp, sy * cp, -sp])  # Rz(yaw) Ry(pitch) e_x
+        u = _unit(np.cross(normal, [0.0, 0.0, 1.0]))
+        v = np.cross(normal, u)
+        angles = 2 * np.pi * np.arange(RING_SPHERES) / RING_SPHERES
+        centres = goal + RING_RADIUS * (np.cos(angles)[:, None] * u + np.sin(angles)[:, None] * v)
+        obstacles = tuple(floats(c) + (RING_SPHERE_RADIUS,) for c in centres)
+        return Scenario("ring", setup.start, floats(goal), floats(normal), obstacles, None, duration, seed)
+
+    return _feasible_draw("ring", robot, spec, seed, draw)
+
+
+def table_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                   spec: PlannerSpec | None = None) -> Scenario:
+    """reaching-on-table (see the module docstring), deterministic for ``seed``."""
+    rng = np.random.default_rng(seed)
+    setup = robot_setup(robot, "table", spec)
+
+    def draw() -> Scenario:
+        xy = rng.uniform(setup.table_goal[0], setup.table_goal[1])
+        goal = (float(xy[0]), float(xy[1]), setup.table_goal_z)
+        obstacles = []
+        while len(obstacles) < TABLE_SPHERES:
+            c = rng.uniform(*setup.table_obstacles)
+            r = rng.uniform(*setup.table_radii)
+            if np.hypot(c[0] - goal[0], c[1] - goal[1]) >= TABLE_GOAL_EXCLUSION:
+                obstacles.append(floats(c) + (float(r),))
+        return Scenario("table", setup.start, goal, (0.0, 0.0, -1.0), tuple(obstacles), Table(top=TABLE_TOP),
+                        duration, seed)
+
+    return _feasible_draw("table", robot, spec, seed, draw)
+
+
+def dynamic_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                     spec: PlannerSpec | None = None) -> Scenario:
+    """Spheres crossing the path from the start to the goal at constant velocity (see the module docstring),
+    deterministic for ``seed``."""
+    rng = np.random.default_rng(seed)
+    setup = robot_setup(robot, "dynamic", spec)
+    wrist = wrist_position(robot, setup.start)
+
+    def draw() -> Scenario:
+        goal = rng.uniform(setup.ring_goal[0], setup.ring_goal[1])
+        line = _unit(goal - wrist)
+        across = np.cross(line, [0.0, 0.0, 1.0])
+        h0 = _unit(across) if np.linalg.norm(across) > 1e-6 else np.array([0.0, 1.0, 0.0])
+        obstacles, motions = [], []
+        while len(obstacles) < DYNAMIC_SPHERES:
+            r = rng.uniform(*DYNAMIC_RADIUS_RANGE)
+            crossing = wrist + rng.uniform(*DYNAMIC_CROSSING_RANGE) * (goal - wrist)
+            h = h0 * rng.choice([-1.0, 1.0])
+            e = rng.uniform(-DYNAMIC_ELEVATION, DYNAMIC_ELEVATION)
+            u = np.cos(e) * h + np.sin(e) * np.cross(line, h)
+            speed, t_cross = rng.uniform(*DYNAMIC_SPEED_RANGE), rng.uniform(*DYNAMIC_TIME_RANGE)
+            if speed * t_cross < r + DYNAMIC_START_CLEARANCE:
+                continue
+            obstacles.append(floats(crossing - speed * t_cross * u) + (float(r),))
+            motions.append(Linear(floats(speed * u)))
+        return Scenario("dynamic", setup.start, floats(goal), (1.0, 0.0, 0.0), tuple(obstacles), None, duration,
+                        seed, motions=tuple(motions))
+
+    return _feasible_draw("dynamic", robot, spec, seed, draw)
+
+
+def shelf_boxes(front: np.ndarray, bottom: float, yaw: float) -> tuple[tuple[float, ...], ...]:
+    """The four boxes of a shelf: front-edge centre ``front`` (x, y), top of the bottom board at ``bottom``,
+    depth axis ``Rz(yaw) e_x`` (the opening faces ``-Rz(yaw) e_x``); inner opening :data:`SHELF_INNER`."""
+    depth, width, height = SHELF_INNER
+    t = SHELF_BOARD
+    R = yaw_matrix(yaw)
+    mid = np.array([front[0], front[1], 0.0]) + R @ np.array([depth / 2, 0.0, 0.0])
+
+    def box(dy: float, z: float, half: tuple[float, float, float]) -> tuple[float, ...]:
+        c = mid + R @ np.array([0.0, dy, 0.0]) + np.array([0.0, 0.0, z])
+        return floats(c) + floats(half) + (float(yaw),)
+
+    board = (depth / 2, width / 2 + t, t / 2)
+    wall = (depth / 2, t / 2, height / 2)
+    return (box(0.0, bottom - t / 2, board), box(0.0, bottom + height + t / 2, board),
+            box(width / 2 + t / 2, bottom + height / 2, wall), box(-width / 2 - t / 2, bottom + height / 2, wall))
+
+
+def shelf_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                   spec: PlannerSpec | None = None) -> Scenario:
+    """Reaching into a shelf of four boxes (see the module docstring), deterministic for ``seed``."""
+    rng = np.random.default_rng(seed)
+    setup = robot_setup(robot, "shelf", spec)
+
+    def draw() -> Scenario:
+        x, y, bottom = rng.uniform(setup.shelf[0], setup.shelf[1])
+        yaw = rng.uniform(-SHELF_YAW, SHELF_YAW)
+        axis = yaw_matrix(yaw)[:, 0]
+        goal = np.array([x, y, bottom + SHELF_INNER[2] / 2]) + SHELF_GOAL_DEPTH * axis
+        return Scenario("shelf", setup.start, floats(goal), floats(axis), (), None, duration, seed,
+                        boxes=shelf_boxes(np.array([x, y]), bottom, yaw))
+
+    return _feasible_draw("shelf", robot, spec, seed, draw)
+
+
+def tracking_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                      spec: PlannerSpec | None = None) -> Scenario:
+    """A goal on a seeded smooth path (see the module docstring), deterministic for ``seed``."""
+    rng = np.random.default_rng(seed)
+    setup = robot_setup(robot, "tracking", spec)
+    extent = np.array(TRACKING_EXTENT)
+    low, high = np.array(setup.ring_goal[0]) + extent, np.array(setup.ring_goal[1]) - extent
+    low = np.minimum(low, high)   # an axis the path spans fully (rounding) has one centre
+    path = Smooth(int(seed), TRACKING_EXTENT, TRACKING_SPEED)
+
+    def draw() -> Scenario:
+        centre = rng.uniform(low, high)
+        start = centre - path.midrange   # the path spans centre +- TRACKING_EXTENT
+        return Scenario("tracking", setup.start, floats(start), (1.0, 0.0, 0.0), (), None, duration, seed,
+                        goal_path=path)
+
+    return _feasible_draw("tracking", robot, spec, seed, draw)
+
