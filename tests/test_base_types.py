@@ -101,7 +101,7 @@ def test_no_module_outside_the_base_family_names_a_base_type():
     names = {"fixed", "holonomic", "diff_drive"}
     found = []
     for path in (root / "fabgen").rglob("*.py"):
-        if "bases" in path.parts or path.name == "robot.py":   # robot.py: URDF joint types named "fixed"
+        if path.relative_to(root / "fabgen").parts[0] in ("bases", "robot"):   # robot/: URDF joint type "fixed"
             continue
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Compare):

@@ -76,7 +76,7 @@ def test_robot_errors():
 def test_shipped_robots_resolve_before_example_robot_data(tmp_path, monkeypatch):
     """fabgen's own models (fabgen/robots/<name>/<name>.urdf) are names like example-robot-data's, found first;
     the example-robot-data listing stays example-robot-data's."""
-    import fabgen.robot as robot_module
+    import fabgen.robot.sources as robot_module
 
     assert robot_module.shipped_robots() == {"iiwa7": robot_module.ROBOTS_DIR / "iiwa7" / "iiwa7.urdf"}
     assert "iiwa7" not in available_robots()
