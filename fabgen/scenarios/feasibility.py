@@ -23,8 +23,8 @@ that the scenario is feasible for the planner's own model of the robot (its sphe
 links are collision-free too); a failure after every guess is taken as infeasible (IPOPT is a local method:
 this can refuse a feasible scenario, never accept an infeasible one).
 
-The scenario generators of a fixed-base arm (:mod:`fabgen.scenarios.arm`) redraw a world until its goal pose is feasible and its
-start pose collision-free, and record how many draws it took.
+The scenario generators of a fixed-base arm (:mod:`fabgen.scenarios.arm`) redraw a world until its goal pose is
+feasible and its start pose collision-free, and record how many draws it took.
 """
 
 from __future__ import annotations
