@@ -18,6 +18,7 @@ import pytest
 from fabgen.codegen.manifest import load_manifest
 from fabgen.params import index, manual_vector
 from fabgen.params_file import save_params_file
+from fabgen.tune.results_page import held_out_worlds
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = """name: small
@@ -147,6 +148,7 @@ def test_experiments_report_progress_and_write_into_the_build_folder(tmp_path):
     for i in range(1, 18):
         assert sum(line.startswith(f"fabgen experiments: evaluation {i}/17 ") for line in lines) == 2, proc.stderr
     page = (tmp_path / "b" / "results.md").read_text()
+    assert held_out_worlds() in page.split("## Studies")[0]   # in the setup paragraph
     observed = _table_rows(page, "## 5. The dynamic world")
     assert len(observed) == 3   # rows keyed by the first cell: one per observation mode (2 sets each)
     assert page.count("| static leaves: positions only, at rest | ") == 2
@@ -160,6 +162,13 @@ def test_experiments_report_progress_and_write_into_the_build_folder(tmp_path):
                     "--build-dir", "b", "--out", "elsewhere", "--quiet", cwd=tmp_path)
     assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
     assert (tmp_path / "elsewhere" / "results.md").is_file()
+
+
+def test_the_repository_results_page_says_how_the_worlds_are_drawn():
+    """docs/results.md is regenerated on purpose only (a full run takes long): its setup paragraph carries the
+    generator's sentence on how the held-out worlds are drawn, as the generator words it now."""
+    page = (REPO / "docs" / "results.md").read_text()
+    assert held_out_worlds() in page.split("## Studies")[0]
 
 
 def _table_rows(page: str, heading: str) -> dict[str, list[str]]:

@@ -133,7 +133,7 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def add_experiments_parser(subparsers: Any) -> argparse.ArgumentParser:
     """The ``experiments`` subcommand (the paper's experiments, see :mod:`fabgen.tune.experiments`)."""
-    from fabgen.tune.experiments import DEFAULTS
+    from fabgen.tune.experiment_plan import DEFAULTS
 
     p = subparsers.add_parser(
         "experiments", help="run the paper's tuning experiments and write results.md with its figures",
@@ -384,7 +384,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
 def run_experiments(args: argparse.Namespace) -> int:
     """``fabgen experiments``: one line on stderr per study and evaluation (not with --quiet)."""
-    from fabgen.tune.experiments import ExperimentConfig, run_all
+    from fabgen.tune.experiment_plan import ExperimentConfig
+    from fabgen.tune.experiments import run_all
 
     def progress(line: str) -> None:
         print(f"fabgen experiments: {line}", file=sys.stderr, flush=True)

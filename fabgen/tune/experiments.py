@@ -24,12 +24,8 @@
    manual and every tuned set evaluated on the same held-out episodes with each controller (the paper: tuned
    on the robot vs tuned in simulation).
 
-A *protocol* is the objective of a study. ``paper``: the weighted cost of the one fixed scenario of the tuning
-seed ``S`` (``fabgen tune --seed S``). ``robust``: the mean weighted cost over the K scenarios of seeds
-``S .. S+K-1`` (``fabgen tune --seed S --episodes K``). The sampler is seeded with ``S`` in both. Experiments
-1-3 use :attr:`ExperimentConfig.protocol` with ``S = seed``; experiment 4 always runs both protocols, the
-i-th tuning seed being ``seed + i`` for ``paper`` and ``seed + i K`` for ``robust`` (disjoint scenario sets),
-so that its spread across tuning seeds is the spread of what one ``fabgen tune`` run gives.
+The sizes, protocols, robots and scenarios are :mod:`.experiment_plan`'s; the page is rendered by
+:mod:`.results_page`.
 
 Every study has the manual parameters as trial 0; every comparison runs on the same held-out test episodes
 (seeds ``TEST_SEED_OFFSET + i``). Studies live in one SQLite file under the build folder, so a rerun with the
@@ -41,150 +37,30 @@ before and after each study and evaluation (``study i/N``, ``evaluation i/M``).
 
 from __future__ import annotations
 
-import os
-import platform
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
 from fabgen.codegen.build import build_planner
-from fabgen.params import MOBILE_TABLE, manual_vector, tuned_parameters
-from fabgen.sim.control import CONTROLLERS, ControlConfig
-from fabgen.scenarios.mobile import MOBILE_DURATION
-from fabgen.scenarios.model import DEFAULT_DURATION, check_duration
+from fabgen.params import MOBILE_TABLE, manual_vector
 from fabgen.scenarios.scenario import MOBILE_SCENARIOS
-from fabgen.scenarios.setups import ScenarioError
+from fabgen.sim.control import CONTROLLERS
+from fabgen.tune.accounting import study_table
 from fabgen.tune.evaluate import RANDOM_SETS_SEED, SetResult, evaluate_sets, test_seeds
-from fabgen.tune.objective import (TEST_SEED_OFFSET, EpisodeRecipe, ObjectiveError, Weights, asdict_weights,
-                                   planner_table)
-from fabgen.tune.pareto import front, parse_pick, pick_weighted, values_of, weighted_score
+from fabgen.tune.experiment_plan import (MAX_OBSTACLES, MOBILE_ROBOT, MOBILE_TUNE_SCENARIO, OBSERVATIONS,
+                                         PARETO_OBJECTIVES, PROTOCOL_SCENARIOS, PROTOCOLS, TRANSFER_ROBOTS,
+                                         WORLD_SCENARIOS, ExperimentConfig, Protocol, mobile_duration, mobile_trials,
+                                         planned_studies, protocol, study_name)
+from fabgen.tune.objective import EpisodeRecipe, Weights, asdict_weights, planner_table
+from fabgen.tune.pareto import front, parse_pick, pick_weighted
 from fabgen.tune.plots import plot_boxes, plot_history, plot_importances, plot_pareto
 from fabgen.tune.report import best_trial, trial_vector
+from fabgen.tune.results_page import (ParetoOutcome, ProtocolComparison, hardware_section, mobile_section, page,
+                                      pareto_section, protocol_section, world_section)
 from fabgen.tune.search_space import random_vector
-from fabgen.tune.accounting import study_table
 from fabgen.tune.study import StudyConfig, run_study
-
-#: robots of the transfer experiment (the paper's UR5 and iiwa, and the xArm7 as a fourth)
-TRANSFER_ROBOTS = ("ur5", "iiwa7", "xarm7")
-#: the mobile manipulator of experiment 8, the scenario it is tuned on, and its trials as a share of the arms'
-#: (the paper: N = 30 on the mobile manipulator, 60 on the arms)
-MOBILE_ROBOT = "boxer_panda"
-MOBILE_TUNE_SCENARIO = "mobile_reach"
-MOBILE_TRIAL_SHARE = 0.5
-#: obstacle slots of the experiment planners (ring and table both have 10 spheres)
-MAX_OBSTACLES = 10
-#: scenarios of the protocol comparison (experiment 4)
-PROTOCOL_SCENARIOS = ("ring", "table")
-#: tuning protocols: the paper's fixed scenario, or the mean over K seeded scenarios
-PROTOCOLS = ("paper", "robust")
-#: scenarios of the dynamic world's tuned-vs-manual comparison (experiment 6)
-WORLD_SCENARIOS = ("dynamic", "shelf")
-#: objectives of the Pareto study (experiment 7): the terms of the paper's weighted cost
-PARETO_OBJECTIVES = ("dist", "path", "clear")
-#: what the planner observes in experiment 5 (fabgen.sim.episode.OBSERVE_MODES), with the rows' labels
-OBSERVATIONS = (("state", "dynamic leaves, true velocity and acceleration"),
-                ("position", "dynamic leaves, finite-difference estimates of the positions"),
-                ("static", "static leaves: positions only, at rest"))
-
-
-@dataclass(frozen=True)
-class ExperimentConfig:
-    """Sizes of the experiments (defaults: the paper's 60 trials, 7 random sets).
-
-    Attributes:
-        protocol: ``paper`` or ``robust``, the objective of the studies of experiments 1-3.
-        episodes: K, the scenarios of one robust objective (>= 2; K = 1 is the paper's protocol).
-        tuning_seeds: tuning seeds per protocol and scenario in experiment 4.
-    """
-
-    trials: int = 60
-    test_seeds: int = 20
-    random_sets: int = 7
-    duration: float = 30.0
-    jobs: int = 1
-    seed: int = 0
-    protocol: str = "paper"
-    episodes: int = 5
-    tuning_seeds: int = 3
-
-    def __post_init__(self) -> None:
-        """Refuse bad sizes before any planner is built."""
-        if self.protocol not in PROTOCOLS:
-            raise ObjectiveError(f"--protocol must be one of {', '.join(PROTOCOLS)}, got {self.protocol!r}")
-        _check_size("episodes", self.episodes, 2, " (the scenarios of one robust objective; one fixed scenario "
-                                                  "is --protocol paper)")
-        for name in ("trials", "test_seeds", "jobs", "tuning_seeds"):
-            _check_size(name, getattr(self, name), 1)
-        _check_size("random_sets", self.random_sets, 0)
-        try:
-            check_duration(self.duration)
-        except ScenarioError as e:
-            raise ObjectiveError(f"--{e}") from None
-
-
-def _check_size(name: str, value: Any, minimum: int, why: str = "") -> None:
-    """``value`` of the option ``--name`` must be an integer ``>= minimum`` (bools are not integers here)."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ObjectiveError(f"--{name.replace('_', '-')} must be an integer >= {minimum}{why}, got {value!r}")
-
-DEFAULTS = ExperimentConfig()
-
-
-@dataclass(frozen=True)
-class Protocol:
-    """One study's objective: ``episodes`` scenarios from tuning seed ``seed`` (the sampler's seed too)."""
-
-    name: str
-    seed: int
-    episodes: int
-
-    @property
-    def label(self) -> str:
-        """``paper-s0`` or ``robust-k5-s0``."""
-        return f"paper-s{self.seed}" if self.name == "paper" else f"robust-k{self.episodes}-s{self.seed}"
-
-
-def protocol(config: ExperimentConfig, name: str, i: int = 0) -> Protocol:
-    """The ``i``-th tuning seed of protocol ``name``: ``seed + i`` (paper) or ``seed + i K`` (robust)."""
-    if name == "paper":
-        return Protocol("paper", config.seed + i, 1)
-    return Protocol("robust", config.seed + i * config.episodes, config.episodes)
-
-
-def planned_studies(config: ExperimentConfig) -> list[tuple[str, str, Protocol]]:
-    """Every distinct study of one run, in run order: ``(robot, scenario, protocol)``."""
-    main = protocol(config, config.protocol)
-    plan = [("panda", "ring", main)] + [(r, "ring", main) for r in TRANSFER_ROBOTS] + [("panda", "table", main)]
-    for scenario in PROTOCOL_SCENARIOS:
-        for name in PROTOCOLS:
-            plan += [("panda", scenario, protocol(config, name, i)) for i in range(config.tuning_seeds)]
-    plan += [("panda", scenario, main) for scenario in WORLD_SCENARIOS]
-    plan += [(MOBILE_ROBOT, MOBILE_TUNE_SCENARIO, main)]
-    return list(dict.fromkeys(plan))
-
-
-def mobile_trials(config: ExperimentConfig) -> int:
-    """Trials of the mobile manipulator's study: :data:`MOBILE_TRIAL_SHARE` of the arms' (30 of 60), at least 1."""
-    return max(1, round(MOBILE_TRIAL_SHARE * config.trials))
-
-
-def mobile_duration(config: ExperimentConfig) -> float:
-    """Episode length of experiment 8 [s]: the mobile scenarios' (20 s) scaled as ``--duration`` scales the
-    arms' 30 s (a reduced run shortens both alike)."""
-    return MOBILE_DURATION * config.duration / DEFAULT_DURATION
-
-
-def study_name(robot: str, scenario: str, proto: Protocol, config: ExperimentConfig, trials: int | None = None,
-               duration: float | None = None) -> str:
-    """``ROBOT-SCENARIO-sSEED-nTRIALS-dDURATION``, with ``-kK`` for a robust study (trials and duration: the
-    config's unless given)."""
-    k = "" if proto.name == "paper" else f"-k{proto.episodes}"
-    n = config.trials if trials is None else trials
-    d = config.duration if duration is None else duration
-    return f"{robot}-{scenario}-s{proto.seed}{k}-n{n}-d{d:g}"
 
 
 class _Runner:
@@ -268,47 +144,6 @@ class _Runner:
         return results
 
 
-def _md_table(results: list[SetResult], prefix: str = "") -> list[str]:
-    lines = ["| parameter set | cost (mean ± sd) | median | c_dist | c_path | c_clear | success | contact | failed |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for r in results:
-        s = r.stats()
-
-        def pm(k: str) -> str:
-            return "-" if s[k]["mean"] is None else f"{s[k]['mean']:.3f} ± {s[k]['std']:.3f}"
-
-        lines.append(f"| {prefix}{r.label} | {pm('cost')} | {s['cost']['median']:.3f} | {pm('c_dist')} | "
-                     f"{pm('c_path')} | {pm('c_clear')} | {s['success_rate']:.0%} | {s['contact_rate']:.0%} | "
-                     f"{s['failure_rate']:.0%} |")
-    return lines
-
-
-@dataclass(frozen=True)
-class ProtocolComparison:
-    """Experiment 4 on one scenario: the held-out results of the manual set and of every tuned set.
-
-    Attributes:
-        scenario: ``ring`` or ``table``.
-        results: the manual set, then each protocol's tuning seeds, labelled by :attr:`Protocol.label`.
-        protocols: ``{protocol name: its tuning seeds}`` in :data:`PROTOCOLS` order.
-        wall_s: ``{protocol name: tuning wall time of its studies [s]}`` (0 for a study resumed complete).
-    """
-
-    scenario: str
-    results: list[SetResult]
-    protocols: dict[str, list[Protocol]]
-    wall_s: dict[str, float]
-
-    def costs(self, proto: Protocol) -> np.ndarray:
-        """Held-out costs of the set tuned under ``proto``, one per test seed."""
-        return np.array(next(r.costs for r in self.results if r.label == proto.label), dtype=float)
-
-
-def spread(values: np.ndarray | list[float]) -> tuple[float, float | None]:
-    """Mean and sample standard deviation ``sqrt(sum (v - mean)^2 / (n - 1))`` (``None`` for one value)."""
-    v = np.asarray(values, dtype=float)
-    return float(v.mean()), (float(v.std(ddof=1)) if v.size > 1 else None)
-
 
 def _compare_protocols(run: _Runner, scenario: str) -> ProtocolComparison:
     c = run.config
@@ -325,7 +160,7 @@ def _compare_protocols(run: _Runner, scenario: str) -> ProtocolComparison:
 
 def run_all(config: ExperimentConfig, out: Path, build_dir: Path,
             progress: Callable[[str], None] | None = None) -> Path:
-    """Run the four experiments and write ``out/results.md`` with figures under ``out/figures``;
+    """Run the experiments and write ``out/results.md`` with figures under ``out/figures``;
     ``progress`` gets a line before and after each study and evaluation."""
     t0 = time.perf_counter()
     run = _Runner(config, out, build_dir, progress)
@@ -371,116 +206,20 @@ def run_all(config: ExperimentConfig, out: Path, build_dir: Path,
     plot_boxes({f"{scenario}: {r.label}": r.costs for scenario, rs in world.items() for r in rs},
                run.figures / "dynamic_world.png", f"Panda: dynamic and shelf, {len(run.seeds)} test episodes")
 
-    pareto = _pareto_section(run, ring_study, ring_best)
-    mobile = _mobile_section(run, main)
-    hardware = _hardware_section(run)
+    sections = (protocol_section(config, comparisons) + world_section(config, observed, world)
+                + pareto_section(config, _pareto(run, ring_study, ring_best))
+                + mobile_section(config, main, _mobile(run, main)) + hardware_section(config, _hardware(run)))
     wall = time.perf_counter() - t0
     path = out / "results.md"
-    path.write_text(_markdown(run, exp1, cross, comparisons, wall,
-                              _world_section(run, observed, world) + pareto + mobile + hardware))
+    path.write_text(page(config, run.studies, run.figure_names, Path(run.storage).name, wall, exp1, cross, sections))
     return path
 
 
-def _hardware_section(run: _Runner) -> list[str]:
-    """Experiment 9, as markdown: the Panda on ring tuned by the paper's protocol on the ideal servo and on the
-    hardware proxy from each tuning seed of experiment 4 (the ideal studies are experiment 4's), every set and
-    the manual one on the held-out episodes with each controller, and the paired difference of the two tuned
-    sets of each seed on the hardware proxy."""
-    c = run.config
-    protos = [protocol(c, "paper", i) for i in range(c.tuning_seeds)]
-    sets = {"manual": manual_vector()}
-    for p in protos:
-        sets[f"ideal-s{p.seed}"] = run.tune("panda", "ring", p)[0]
-        sets[f"hardware-s{p.seed}"] = run.tune("panda", "ring", p, controller="hardware")[0]
-    results = {controller: run.evaluate("panda", "ring", sets, controller=controller) for controller in CONTROLLERS}
-    plot_boxes({f"{controller}: {r.label}": r.costs for controller, rs in results.items() for r in rs},
-               run.figures / "hardware.png", f"Panda, ring: tuned on ideal / hardware, evaluated on each, "
-                                             f"{len(run.seeds)} test episodes")
-    n = len(run.seeds)
-    model = ", ".join(f"{k} {v}" for k, v in ControlConfig(controller="hardware").describe().items()
-                      if k not in ("controller", "joints"))
-    stats = {controller: {r.label: r.stats() for r in rs} for controller, rs in results.items()}
-    costs = {r.label: np.array(r.costs) for r in results["hardware"]}
-    lines = [
-        "## 9. Sim-to-real on a hardware proxy (Panda, ring)", "",
-        "The paper tuned on the real robot and found that the low-level controller matters (accumulated distance "
-        "0.14 m tuned on the robot vs 0.16 m tuned in simulation). Here the robot is a hardware proxy, "
-        "`--controller hardware` (`fabgen/sim/control.py`, docs/tuning.md): the URDF's torque limits with gravity "
-        "compensation inside them, a joint velocity PI controller with Franka's joint impedance gains, the joints' "
-        f"friction, damping and reflected rotor inertia, and {model}. From each tuning seed S of experiment 4 "
-        f"(the paper's protocol, {c.trials} trials, S = {', '.join(str(p.seed) for p in protos)}), `ideal-sS` is "
-        f"tuned on the ideal servo (experiment 4's study) and `hardware-sS` on the proxy; every set runs on the "
-        f"same {n} held-out test episodes with each controller (mean ± sd over the episodes).", "",
-        "| parameter set | on ideal: cost | on hardware: cost | on hardware: c_dist | on hardware: c_path | "
-        "on hardware: success | on hardware: contact |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for label in sets:
-        on_ideal, on_hw = stats["ideal"][label], stats["hardware"][label]
-        lines.append(f"| {label} | {on_ideal['cost']['mean']:.4f} ± {on_ideal['cost']['std']:.4f} | "
-                     f"{on_hw['cost']['mean']:.4f} ± {on_hw['cost']['std']:.4f} | {on_hw['c_dist']['mean']:.4f} | "
-                     f"{on_hw['c_path']['mean']:.3f} | {on_hw['success_rate']:.0%} | {on_hw['contact_rate']:.0%} |")
-    lines.append("")
-    diffs = []
-    for p in protos:
-        d = costs[f"hardware-s{p.seed}"] - costs[f"ideal-s{p.seed}"]
-        diffs.append(d)
-        mean, sd = spread(d)
-        lines.append(f"- tuning seed {p.seed}: on the hardware proxy, hardware - ideal = {mean:+.4f}"
-                     + ("" if sd is None else f" ± {sd:.4f}") + f" (paired, {d.size} episodes; hardware-tuned "
-                     f"lower on {int(np.sum(d < 0))}).")
-    for name in ("ideal", "hardware"):
-        means = [float(np.mean(costs[f"{name}-s{p.seed}"])) for p in protos]
-        mean, sd = spread(means)
-        lines.append(f"- tuned on {name}, across tuning seeds: {mean:.4f}" + ("" if sd is None else f" ± {sd:.4f}")
-                     + f" on the hardware proxy (worst tuning seed {max(means):.4f}).")
-    all_d = np.concatenate(diffs)
-    mean, sd = spread(all_d)
-    lines += [f"- all pairs: hardware - ideal = {mean:+.4f}" + ("" if sd is None else f" ± {sd:.4f}")
-              + f" over {all_d.size} pairs; hardware-tuned lower on {int(np.sum(all_d < 0))}.", ""]
-    for controller, rs in results.items():
-        lines += [f"### panda, ring, evaluated on the {controller} controller", ""] + _md_table(rs) + [""]
-    lines += ["![hardware](figures/hardware.png)", ""]
-    return lines
 
-
-def _mobile_section(run: _Runner, main: Protocol) -> list[str]:
-    """Experiment 8, as markdown: the mobile manipulator tuned on :data:`MOBILE_TUNE_SCENARIO` with
-    :func:`mobile_trials` trials and episodes of the mobile scenarios' length, manual vs tuned on the held-out
-    episodes of every mobile scenario."""
-    c = run.config
-    n_trials, duration = mobile_trials(c), mobile_duration(c)
-    best, study = run.tune(MOBILE_ROBOT, MOBILE_TUNE_SCENARIO, main, n_trials, duration)
-    plot_history(study, run.figures / f"history_{MOBILE_ROBOT}_{MOBILE_TUNE_SCENARIO}.png")
-    results = {scenario: run.evaluate(MOBILE_ROBOT, scenario, {"manual": MOBILE_TABLE.manual_vector(),
-                                                               f"{MOBILE_TUNE_SCENARIO}-tuned": best},
-                                      duration=duration)
-               for scenario in MOBILE_SCENARIOS}
-    plot_boxes({f"{scenario}: {r.label}": r.costs for scenario, rs in results.items() for r in rs},
-               run.figures / "mobile.png", f"{MOBILE_ROBOT}: {len(run.seeds)} test episodes per scenario")
-    n = len(run.seeds)
-    lines = [
-        "## 8. Mobile manipulation (Panda on a differential-drive Boxer)", "",
-        f"`{MOBILE_ROBOT}` (10 coordinates, the planner in u = (v, omega, qdot_arm), the base's weights m_base_x, "
-        f"m_base_y, m_rot tuned with Table 1: {len(MOBILE_TABLE.tuned())} parameters) tuned on "
-        f"`{MOBILE_TUNE_SCENARIO}` (a shelf 3-3.9 m away, obstacles beside the way, the floor) with {n_trials} "
-        f"trials ({MOBILE_TRIAL_SHARE:g} of the arms', as the paper's N = 30 against 60), protocol `{main.label}`, "
-        f"{duration:g} s episodes; manual vs tuned on {n} held-out test episodes of `mobile_reach` and of "
-        "`mobile_picking` (the product moving along the shelf at 2-5 cm/s, its velocity given to the planner). "
-        "Success: the goal reached within 5 cm at the end; contact: any MuJoCo contact of the robot, base "
-        "included.", "",
-    ]
-    for scenario, rs in results.items():
-        lines += [f"### {MOBILE_ROBOT}, {scenario}", ""] + _md_table(rs) + [""]
-    lines += [f"![mobile](figures/mobile.png) ![history](figures/history_{MOBILE_ROBOT}_{MOBILE_TUNE_SCENARIO}.png)",
-              ""]
-    return lines
-
-
-def _pareto_section(run: _Runner, ring_study: Any, ring_best: np.ndarray) -> list[str]:
-    """Experiment 7, as markdown: the multi-objective study of Panda ring (the protocol, trials and seed of
-    experiment 1), the pick of the paper's weights from its front, experiment 1's best marked on the figure,
-    and both sets (with the manual one) on the held-out test episodes."""
+def _pareto(run: _Runner, ring_study: Any, ring_best: np.ndarray) -> ParetoOutcome:
+    """Experiment 7: the multi-objective study of Panda ring (the protocol, trials and seed of experiment 1), the
+    pick of the paper's weights from its front, experiment 1's best marked on the figure, and both sets (with
+    the manual one) on the held-out test episodes."""
     c = run.config
     main = protocol(c, c.protocol)
     name = study_name("panda", "ring", main, c) + "-m" + "_".join(PARETO_OBJECTIVES)
@@ -497,176 +236,46 @@ def _pareto_section(run: _Runner, ring_study: Any, ring_best: np.ndarray) -> lis
                  f"{len(trials)} on the front")
     weights = parse_pick(",".join(f"{k}={v}" for k, v in asdict_weights(run.weights).items()), PARETO_OBJECTIVES)
     pick = pick_weighted(study, weights)
-    score = weighted_score(values_of(pick, PARETO_OBJECTIVES), weights)
     best = best_trial(ring_study)
-    terms = {name: best.user_attrs["metrics"][f"c_{name}"] for name in PARETO_OBJECTIVES}
-    weighted = f"weighted study's best (trial {best.number}, {best.value:.4f})"
-    plot_pareto(study, PARETO_OBJECTIVES, run.figures / "pareto_panda_ring.png", pick,
-                f"paper weights' pick (trial {pick.number}, {score:.4f})", marks={weighted: terms})
     held_out = run.evaluate("panda", "ring", {"manual": manual_vector(), "front-pick": trial_vector(pick),
                                               "weighted-study-best": ring_best})
-    w = ", ".join(f"{k}={v:g}" for k, v in weights.items())
-    rows = [("manual (trial 0)", next(t for t in study.get_trials() if t.user_attrs.get("source") == "manual")),
-            (f"picked by the paper's weights (trial {pick.number})", pick)]
-    rows += [(f"least {name} on the front (trial {t.number})", t)
-             for i, name in enumerate(PARETO_OBJECTIVES) for t in [min(trials, key=lambda t: t.values[i])]]
-    lines = [
-        "## 7. The Pareto front (Panda, ring)", "",
-        f"A multi-objective study (`fabgen tune --objectives {','.join(PARETO_OBJECTIVES)}`: TPE's multi-objective "
-        f"mode, the protocol, {c.trials} trials and seed of experiment 1, the manual parameters as trial 0) "
-        f"minimizes the three terms of the weighted cost apart. {len(trials)} of its {outcome.complete} trials are "
-        f"on its front. The paper's weights ({w}; `--pick {','.join(f'{k}={v:g}' for k, v in weights.items())}`) "
-        f"pick trial {pick.number}, weighted cost {score:.4f}; the weighted study of experiment 1, with the same "
-        f"budget, reached {best.value:.4f} (trial {best.number}; the diamond in the figure).", "",
-        "| trial | c_dist | c_path | c_clear | weighted cost |", "|---|---|---|---|---|",
-    ]
-    for label, t in rows:
-        v = values_of(t, PARETO_OBJECTIVES)
-        lines.append(f"| {label} | {v['dist']:.4f} | {v['path']:.4f} | {v['clear']:.4f} | "
-                     f"{weighted_score(v, weights):.4f} |")
-    lines.append(f"| weighted study's best (experiment 1, trial {best.number}) | {terms['dist']:.4f} | "
-                 f"{terms['path']:.4f} | {terms['clear']:.4f} | {best.value:.4f} |")
-    lines += ["", "![Pareto front](figures/pareto_panda_ring.png)", "",
-              f"On the {len(run.seeds)} held-out test episodes:", ""] + _md_table(held_out) + [""]
-    return lines
+    result = ParetoOutcome(study, outcome.complete, trials, weights, pick, best, held_out)
+    weighted = f"weighted study's best (trial {best.number}, {best.value:.4f})"
+    plot_pareto(study, PARETO_OBJECTIVES, run.figures / "pareto_panda_ring.png", pick,
+                f"paper weights' pick (trial {pick.number}, {result.score:.4f})",
+                marks={weighted: result.weighted_terms})
+    return result
 
 
-def _world_section(run: _Runner, observed: dict[str, list[SetResult]],
-                   world: dict[str, list[SetResult]]) -> list[str]:
-    """Experiments 5 and 6 (the dynamic world), as markdown."""
-    n = len(run.seeds)
-    lines = [
-        "## 5. The dynamic world: dynamic vs static-only leaves (Panda, dynamic)", "",
-        f"`dynamic`: spheres crossing the path to the goal at 0.1-0.5 m/s ({n} held-out test episodes, the same for "
-        "every row). The same compiled planner observes the obstacles three ways (`fabgen sim --observe`): their "
-        "true position, velocity and acceleration; finite-difference estimates from the positions (a camera); or "
-        "their positions only, at rest, which is exactly the static-world planner re-planning on each period's "
-        "positions. Success: the goal reached (within 5 cm at the end); contact: any MuJoCo contact of the "
-        "robot with an obstacle; min clearance: the smallest signed distance of the collision spheres to the "
-        "obstacles over the episode (negative: penetration of the planner's model).", "",
-        "| planner observes | parameter set | success | contact | success without contact | min clearance "
-        "(mean, worst) [m] | cost (mean ± sd) |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    labels = dict(OBSERVATIONS)
-    for mode, results in observed.items():
-        for r in results:
-            s = r.stats()
-            clean = np.mean([bool(e["success"]) and e["contact_steps"] == 0 for e in r.episodes])
-            worst = min(float(e["min_clearance"]) for e in r.episodes)
-            lines.append(f"| {labels[mode]} | {r.label} | {s['success_rate']:.0%} | {s['contact_rate']:.0%} | "
-                         f"{clean:.0%} | {s['min_clearance']['mean']:.3f}, {worst:.3f} | "
-                         f"{s['cost']['mean']:.3f} ± {s['cost']['std']:.3f} |")
-    lines += ["", "## 6. Tuned vs manual in the dynamic world (Panda, dynamic and shelf)", "",
-              "Each scenario's own tuned set (protocol and trials as in experiments 1-3), the manual set and the "
-              f"ring-tuned set, on {n} held-out test episodes.", ""]
-    for scenario, results in world.items():
-        lines += [f"### panda, {scenario}", ""] + _md_table(results) + [""]
-    lines += ["![dynamic world](figures/dynamic_world.png)", ""]
-    return lines
-
-
-def _protocol_section(run: _Runner, comparisons: list[ProtocolComparison]) -> list[str]:
+def _mobile(run: _Runner, main: Protocol) -> dict[str, list[SetResult]]:
+    """Experiment 8: the mobile manipulator tuned on :data:`MOBILE_TUNE_SCENARIO` with :func:`mobile_trials`
+    trials and episodes of the mobile scenarios' length, manual vs tuned on the held-out episodes of every mobile
+    scenario (by scenario)."""
     c = run.config
-    n = len(run.seeds)
-    paper, robust = (protocol(c, name) for name in PROTOCOLS)
-    lines = [
-        f"## 4. Tuning protocols: one fixed scenario vs the mean over K = {c.episodes} (Panda, ring and table)", "",
-        f"Paper protocol: a study tunes on the fixed scenario of its tuning seed S (`fabgen tune --seed S`), "
-        f"S = {', '.join(str(p.seed) for p in comparisons[0].protocols['paper'])}. Robust protocol: on the mean "
-        f"cost of the {c.episodes} scenarios of seeds S..S+{c.episodes - 1} (`fabgen tune --seed S --episodes "
-        f"{c.episodes}`), S = {', '.join(str(p.seed) for p in comparisons[0].protocols['robust'])} (no scenario "
-        f"in two robust studies). Same sampler, {c.trials} trials per study, manual parameters as trial 0; every tuned "
-        f"set and the manual one run on the same {n} held-out test episodes as above. "
-        f"`{paper.label}` / `{robust.label}`: the set tuned under that protocol from tuning seed S. Held-out "
-        f"cost: mean ± sd over the {n} test episodes (population sd, as in the tables above); across tuning "
-        f"seeds: mean ± sample sd (n - 1) of those means; paired: robust - paper on the same test episode, "
-        f"the i-th tuning seed of each protocol paired, over all {n} x {c.tuning_seeds} pairs.", "",
-        "| scenario | protocol | held-out cost per tuning seed | across tuning seeds | worst tuning seed | "
-        "tuning wall [s] |",
-        "|---|---|---|---|---|---|",
-    ]
-    for cmp in comparisons:
-        for name, protos in cmp.protocols.items():
-            per = [spread(cmp.costs(p)) for p in protos]
-            means = [m for m, _ in per]
-            mean, sd = spread(means)
-            per_text = ", ".join(f"{p.seed}: {np.mean(cmp.costs(p)):.3f} ± {np.std(cmp.costs(p)):.3f}"
-                                 for p in protos)
-            across = f"{mean:.3f}" + ("" if sd is None else f" ± {sd:.3f}")
-            k = "1 fixed scenario" if name == "paper" else f"K = {c.episodes}"
-            lines.append(f"| {cmp.scenario} | {name} ({k}) | {per_text} | {across} | {max(means):.3f} | "
-                         f"{cmp.wall_s[name]:.1f} |")
-    lines.append("")
-    for cmp in comparisons:
-        d = np.concatenate([cmp.costs(r) - cmp.costs(p)
-                            for p, r in zip(cmp.protocols["paper"], cmp.protocols["robust"])])
-        mean, sd = spread(d)
-        lines.append(f"- {cmp.scenario}: robust - paper = {mean:+.4f}" + ("" if sd is None else f" ± {sd:.4f}")
-                     + f" (paired, {d.size} pairs); robust lower on {int(np.sum(d < 0))}, equal on "
-                     f"{int(np.sum(d == 0))}, higher on {int(np.sum(d > 0))}.")
-    lines.append("")
-    for cmp in comparisons:
-        lines += [f"### panda, {cmp.scenario}: every tuned set", ""] + _md_table(cmp.results) + [""]
-    lines += ["![protocols](figures/protocols.png)", ""]
-    return lines
+    n_trials, duration = mobile_trials(c), mobile_duration(c)
+    best, study = run.tune(MOBILE_ROBOT, MOBILE_TUNE_SCENARIO, main, n_trials, duration)
+    plot_history(study, run.figures / f"history_{MOBILE_ROBOT}_{MOBILE_TUNE_SCENARIO}.png")
+    results = {scenario: run.evaluate(MOBILE_ROBOT, scenario, {"manual": MOBILE_TABLE.manual_vector(),
+                                                               f"{MOBILE_TUNE_SCENARIO}-tuned": best},
+                                      duration=duration)
+               for scenario in MOBILE_SCENARIOS}
+    plot_boxes({f"{scenario}: {r.label}": r.costs for scenario, rs in results.items() for r in rs},
+               run.figures / "mobile.png", f"{MOBILE_ROBOT}: {len(run.seeds)} test episodes per scenario")
+    return results
 
 
-def _markdown(run: _Runner, exp1: list[SetResult], cross: dict[str, list[SetResult]],
-              comparisons: list[ProtocolComparison], wall: float, world: list[str]) -> str:
+def _hardware(run: _Runner) -> dict[str, list[SetResult]]:
+    """Experiment 9: the Panda on ring tuned by the paper's protocol on the ideal servo and on the hardware proxy
+    from each tuning seed of experiment 4 (the ideal studies are experiment 4's), every set and the manual one on
+    the held-out episodes with each controller (by controller)."""
     c = run.config
-    dt = ControlConfig().dt
-    steps = round(c.duration / dt)
-    w = Weights.paper()
-    main = protocol(c, c.protocol)
-    if main.episodes == 1:
-        objective = (f"one {c.duration:g} s episode ({steps} control steps at {dt:g} s) of the fixed tuning "
-                     f"scenario of seed {main.seed}")
-    else:
-        objective = (f"{main.episodes} {c.duration:g} s episodes ({steps} control steps at {dt:g} s) averaged, "
-                     f"the scenarios of seeds {main.seed}..{main.seed + main.episodes - 1}")
-    label = "the paper's sizes" if (c.trials, c.random_sets) == (60, 7) else \
-        f"REDUCED run: {c.trials} trials per study, {c.random_sets} random sets, {c.test_seeds} test episodes"
-    lines = [
-        "# Results: autotuning the compiled fabric planners",
-        "",
-        f"Generated by `fabgen experiments --trials {c.trials} --test-seeds {c.test_seeds} --random-sets "
-        f"{c.random_sets} --duration {c.duration:g} --jobs {c.jobs} --seed {c.seed} --protocol {c.protocol} "
-        f"--episodes {c.episodes} --tuning-seeds {c.tuning_seeds}` ({label}); total run time "
-        f"{wall:.0f} s on {os.cpu_count()} CPUs ({platform.machine()}, Python {platform.python_version()}).",
-        "",
-        f"Setup: Optuna TPE (seeded, manual parameters enqueued as trial 0) over the {len(tuned_parameters())} "
-        f"parameters of Table 1; objective: the weighted cost {w.dist:g} c_dist + {w.path:g} c_path + {w.clear:g} "
-        f"c_clear (see `fabgen/sim/metrics.py` for the terms) of {objective}, in experiments 1-3 (protocol "
-        f"`{c.protocol}`; experiment 4 compares both). "
-        f"Evaluation: {c.test_seeds} randomized test episodes, scenario seeds "
-        f"{TEST_SEED_OFFSET}..{TEST_SEED_OFFSET + c.test_seeds - 1} (never used for tuning). Random parameter "
-        f"sets: `numpy.random.default_rng([{RANDOM_SETS_SEED}, i])`, uniform / log-uniform as in Table 1. "
-        "The paper's iiwa is fabgen's KUKA LBR iiwa 7 R800 model (`fabgen/robots/iiwa7`, written from published "
-        "data; example-robot-data has no iiwa); the xArm7 is a fourth robot.",
-        "",
-        "## Studies",
-        "",
-        "| study | robot | scenario | trials | manual cost (trial 0) | best cost | best trial | wall [s] |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for s in run.studies:
-        man = "-" if s["manual_cost"] is None else f"{s['manual_cost']:.4f}"
-        lines.append(f"| {s['study']} | {s['robot']} | {s['scenario']} | {s['trials']} | {man} | {s['best_cost']:.4f} | "
-                     f"{s['best_trial']} | {s['wall_s']} |")
-    lines += ["", " ".join(f"![{f}](figures/{f}_panda_ring.png)" for f in run.figure_names), "",
-              "## 1. Importance of tuning (Panda, ring)", ""]
-    lines += _md_table(exp1)
-    lines += ["", "![importance of tuning](figures/importance_of_tuning.png)", "",
-              "## 2-3. Transfer across robots and scenarios", "",
-              "Parameters tuned on the Panda in `ring`, used without retuning, against parameters tuned on the target.",
-              ""]
-    for case, results in cross.items():
-        lines += [f"### {case}", ""] + _md_table(results) + [""]
-    lines += ["![cross evaluation](figures/cross_evaluation.png)", ""]
-    lines += _protocol_section(run, comparisons)
-    lines += world
-    lines += ["Reproduce: `fabgen experiments` (options above); the studies are in "
-              f"`{Path(run.storage).name}` under the build folder (`optuna-dashboard sqlite:///...`).", ""]
-    return "\n".join(lines)
-
+    protos = [protocol(c, "paper", i) for i in range(c.tuning_seeds)]
+    sets = {"manual": manual_vector()}
+    for p in protos:
+        sets[f"ideal-s{p.seed}"] = run.tune("panda", "ring", p)[0]
+        sets[f"hardware-s{p.seed}"] = run.tune("panda", "ring", p, controller="hardware")[0]
+    results = {controller: run.evaluate("panda", "ring", sets, controller=controller) for controller in CONTROLLERS}
+    plot_boxes({f"{controller}: {r.label}": r.costs for controller, rs in results.items() for r in rs},
+               run.figures / "hardware.png", f"Panda, ring: tuned on ideal / hardware, evaluated on each, "
+                                             f"{len(run.seeds)} test episodes")
+    return results
