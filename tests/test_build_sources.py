@@ -1,0 +1,81 @@
+"""The build id digests every fabgen module a build runs (fabgen/codegen/build.py, _BUILD_SOURCES): a module the
+tree, the code generation or the spec import, and that the digest missed, would let a cached build outlive a
+change of it."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+from fabgen.codegen import build
+
+PKG = Path(build.__file__).resolve().parents[1]
+
+
+def _module_file(name: str) -> Path | None:
+    """The file of the fabgen module ``name`` (``fabgen.world.box``), or None outside fabgen."""
+    if name != "fabgen" and not name.startswith("fabgen."):
+        return None
+    p = PKG.parent / Path(*name.split("."))
+    if p.is_dir():
+        return p / "__init__.py"
+    return p.with_suffix(".py") if p.with_suffix(".py").is_file() else None
+
+
+def _imports(path: Path) -> set[Path]:
+    """The fabgen modules that ``path`` imports (absolute and relative imports, ``from . import x`` of a
+    submodule included)."""
+    package = ".".join(path.relative_to(PKG.parent).with_suffix("").parts)
+    if path.name != "__init__.py":
+        package = package.rsplit(".", 1)[0]
+    out: set[Path] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")
+                parts = parts[:len(parts) - node.level + 1]
+                base = ".".join(parts + ([node.module] if node.module else []))
+            names = [base] + [f"{base}.{a.name}" for a in node.names]
+        else:
+            continue
+        out |= {f for f in map(_module_file, names) if f is not None}
+    return out
+
+
+def _digested() -> set[Path]:
+    files: set[Path] = set()
+    for entry in build._BUILD_SOURCES:
+        p = PKG / entry
+        files |= set(p.rglob("*.py")) if p.is_dir() else {p}
+    return files
+
+
+def test_every_module_a_build_imports_is_in_the_build_id():
+    digested = _digested()
+    assert all(f.is_file() for f in digested)
+    # what a build runs: the tree, the code generation and the spec, and all they import
+    todo = [PKG / "fabric" / "tree.py", PKG / "codegen" / "build.py", PKG / "spec.py"]
+    seen: set[Path] = set()
+    while todo:
+        f = todo.pop()
+        if f in seen:
+            continue
+        seen.add(f)
+        todo += _imports(f)
+    # the package's __init__ re-exports the public API (the runtime among it), which builds do not run
+    missed = sorted(str(f.relative_to(PKG)) for f in seen - digested if f != PKG / "__init__.py")
+    assert not missed, f"modules a build imports but the build id does not digest: {missed}"
+
+
+def test_the_closure_reaches_the_world_kinds_and_base_types():
+    """The import walk above is not vacuous: it finds the world kinds' and base types' modules."""
+    seen, todo = set(), [PKG / "fabric" / "tree.py"]
+    while todo:
+        f = todo.pop()
+        if f not in seen:
+            seen.add(f)
+            todo += _imports(f)
+    assert PKG / "world" / "__init__.py" in seen and PKG / "bases" / "__init__.py" in seen
