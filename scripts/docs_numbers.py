@@ -1,0 +1,699 @@
+"""The measured figures of the README and docs/, rendered from ``benchmarks/results/*.json``.
+
+Every table of measurements and every sentence that quotes one sits between the markers
+
+    <!-- numbers: NAME -->...<!-- end numbers -->
+
+and this script rewrites what lies between them from the results files: ``NAME`` is one of :data:`BLOCKS`. A
+block whose content starts with a line break is a block of lines (a table, a paragraph); otherwise it is inline,
+part of a sentence. ``docs/results.md`` is not among the files: ``fabgen experiments --out docs`` writes it.
+
+    python scripts/docs_numbers.py            # rewrite the blocks of README.md and docs/*.md
+    python scripts/docs_numbers.py --check    # exit 1, naming each stale block, where a block differs
+
+After a benchmark writes its results file, run the first command and commit both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+import textwrap
+from pathlib import Path
+from typing import Callable
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+#: the page ``fabgen experiments --out docs`` generates, left to it
+EXPERIMENTS_PAGE = "results.md"
+BLOCK = re.compile(r"<!-- numbers: ([a-z][a-z0-9-]*) -->(.*?)<!-- end numbers -->", re.S)
+WIDTH = 115
+
+
+def documents(root: Path = ROOT) -> list[Path]:
+    """README.md and docs/*.md, without the experiments page."""
+    return [root / "README.md"] + sorted(p for p in (root / "docs").glob("*.md") if p.name != EXPERIMENTS_PAGE)
+
+
+class Results:
+    """The results files of one folder, each read once: ``results["bench_sim"]`` is bench_sim.json."""
+
+    def __init__(self, folder: Path = RESULTS) -> None:
+        self.folder = Path(folder)
+        self._cache: dict[str, dict] = {}
+
+    def __getitem__(self, name: str) -> dict:
+        if name not in self._cache:
+            path = self.folder / f"{name}.json"
+            if not path.exists():
+                raise FileNotFoundError(f"{path}: no such results file; run the benchmark that writes it")
+            self._cache[name] = json.loads(path.read_text())
+        return self._cache[name]
+
+
+# --------------------------------------------------------------------------------------------------------------
+# formatting
+# --------------------------------------------------------------------------------------------------------------
+def g3(v: float) -> str:
+    """Three significant digits, no exponent (``3.01``, ``20.1``, ``366``)."""
+    if v == 0:
+        return "0"
+    digits = max(0, 2 - int(math.floor(math.log10(abs(v)))))
+    return f"{v:.{digits}f}"
+
+
+def g2(v: float) -> str:
+    """Two significant digits, no exponent."""
+    if v == 0:
+        return "0"
+    digits = max(0, 1 - int(math.floor(math.log10(abs(v)))))
+    return f"{v:.{digits}f}"
+
+
+def thousands(n: int) -> str:
+    """``7 141``: thousands apart by a space."""
+    return f"{n:,}".replace(",", " ")
+
+
+def sci(v: float) -> str:
+    """One significant digit in exponent form: ``3e-8``."""
+    return re.sub(r"e([+-])0*(\d)", r"e\1\2", f"{v:.0e}").replace("e+", "e")
+
+
+def e1(v: float) -> str:
+    """Two significant digits in exponent form: ``2.5e-8``."""
+    return re.sub(r"e([+-])0*(\d)", r"e\1\2", f"{v:.1e}").replace("e+", "e")
+
+
+def ratio(v: float) -> str:
+    return f"{v:.2f}x"
+
+
+def span(values: list[float], fmt: Callable[[float], str] = g2) -> str:
+    """``a-b`` (or ``a`` where both ends print the same)."""
+    lo, hi = fmt(min(values)), fmt(max(values))
+    return lo if lo == hi else f"{lo}-{hi}"
+
+
+def verdict(ok: bool) -> str:
+    return "pass" if ok else "**miss**"
+
+
+def table(head: list[str], rows: list[list[str]]) -> str:
+    return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+                     + ["| " + " | ".join(r) + " |" for r in rows])
+
+
+def paragraph(text: str) -> str:
+    return textwrap.fill(text, WIDTH, break_on_hyphens=False, break_long_words=False)
+
+
+def seeds_text(seeds: list[int]) -> str:
+    return ("seed " if len(seeds) == 1 else "seeds ") + ", ".join(map(str, seeds))
+
+
+# --------------------------------------------------------------------------------------------------------------
+# bench_planner.json
+# --------------------------------------------------------------------------------------------------------------
+def _planner_rows(r: Results) -> dict:
+    rows = r["bench_planner"]["rows"]
+    static = {x["obstacles"]: x for x in rows if x["row"] == "static"}
+    one = {x["row"]: x for x in rows if x["row"] != "static"}
+    native = {x["obstacles"]: x for x in rows if x["row"] == "native"}
+    baseline = {x["obstacles"]: x for x in r["bench_planner"]["baseline"]}
+    return {"static": static, "row": one, "native": native, "baseline": baseline}
+
+
+def planner_table(r: Results) -> str:
+    p = _planner_rows(r)
+    labels = [(p["static"][n], str(n)) for n in sorted(p["static"]) if n != 15]
+    labels += [(p["row"]["large"], "1000"), (p["row"]["used 10/1000"], "1000 compiled, 10 in use"),
+               (p["row"]["world"], "world: 10 moving spheres, 1 plane, 4 boxes, moving goal")]
+    if "boxer_panda" in p["row"]:
+        labels.append((p["row"]["boxer_panda"], "boxer_panda: 10 moving spheres, floor, 2 boxes, moving goal"))
+    rows = []
+    for x, label in labels:
+        c = x["c_step_us"]
+        py = x["ctypes_step_world_us"] or x["ctypes_compute_us"]
+        rows.append([label, thousands(x["sx_instructions"]), f"{x['c_bytes'] / 1024:.0f} KiB", f"{x['build_s']:.1f} s",
+                     f"{g3(c)} us", "" if py is None else f"{g3(py)} us ({ratio(py / c)})",
+                     "" if x["casadi_python_us"] is None else f"{x['casadi_python_us']:.0f} us"])
+    return table(["obstacle slots", "SX instructions", "C size", "build (symbolic + codegen + gcc)", "step in C",
+                  "via ctypes `compute()`", "via CasADi from Python"], rows)
+
+
+def targets_table(targets: list[tuple[str, str, bool]], source: str) -> str:
+    """``| target | measured | result |`` and a line counting the misses."""
+    missed = [t for t in targets if not t[2]]
+    head = (f"Targets ({source}): {len(targets) - len(missed)} of {len(targets)} met"
+            + (f", {len(missed)} missed." if missed else "."))
+    return head + "\n\n" + table(["target", "measured", "result"], [[f"`{n}`", v, verdict(ok)] for n, v, ok in targets])
+
+
+def planner_targets(r: Results) -> str:
+    return targets_table([(name, g3(t["value"]), t["pass"]) for name, t in r["bench_planner"]["targets"].items()],
+                         "`bench_planner.json`")
+
+
+def planner_prose(r: Results) -> str:
+    p, ratios = _planner_rows(r), r["bench_planner"]["ratios"]
+    base, ten, large = p["baseline"], p["static"][10], p["row"]["large"]
+    per_slot = (large["c_step_us"] - ten["c_step_us"]) / (large["obstacles"] - ten["obstacles"])
+    rev = base[10]["revision"]
+    return paragraph(
+        f"In the same run the planner before the staged step (`{rev}`, built and timed by the script beside the rows "
+        f"above) took {g3(base[10]['c_step_us'])} us at 10 slots and {g3(base[50]['c_step_us'])} us at 50: the "
+        f"staged step is **{ratio(ratios['c_step_10 / baseline_10'])}** and "
+        f"**{ratio(ratios['c_step_50 / baseline_50'])}** of it. The step grows linearly (per slot "
+        f"{g2(per_slot)} us from 10 to 1000 slots, {ratio(ratios['per_slot_10_1000 / per_slot_10_50'])} the "
+        f"per-slot cost from 10 to 50), 10 slots in use of 1000 compiled cost "
+        f"{ratio(ratios['used_10_of_1000 / static_10'])} a 10-slot build, the work area is "
+        f"{thousands(ten['work_bytes'])} bytes at 10 and {thousands(large['work_bytes'])} at 1000 slots, and a "
+        f"1000-slot build takes {large['build_s']:.1f} s. `--native` (`-march=native`) gives "
+        f"{ratio(ratios['native_10 / c_step_10'])} at 10 slots and {ratio(ratios['native_50 / c_step_50'])} at 50. "
+        f"Moving obstacles cost {ratio(ratios['dynamic_inputs_10 / static_10 (C step)'])} the static step at 10 "
+        f"slots (same build, moving vs resting values), the whole world "
+        f"{ratio(ratios['world_10+1+4 / static_15 (C step)'])} a build with the same number (15) of static sphere "
+        "slots.")
+
+
+def python_overhead(r: Results) -> str:
+    p = _planner_rows(r)
+    ten, world = p["static"][10], p["row"]["world"]
+    return (f"{g2(ten['ctypes_compute_us'] - ten['c_step_us'])} us with spheres at rest at 10 slots and about "
+            f"{g2(world['ctypes_step_world_us'] - world['c_step_us'])} us for `step_world` with every family and a "
+            "moving goal (`bench_planner.json`: the ctypes call less the C step)")
+
+
+def work_area(r: Results) -> str:
+    p = _planner_rows(r)
+    return (f"{thousands(p['static'][10]['work_bytes'])} bytes for the Panda at 10 slots and "
+            f"{thousands(p['row']['large']['work_bytes'])} at 1000")
+
+
+def build_1000(r: Results) -> str:
+    return f"1000 slots build in {_planner_rows(r)['row']['large']['build_s']:.1f} s"
+
+
+# --------------------------------------------------------------------------------------------------------------
+# compare_reference.json
+# --------------------------------------------------------------------------------------------------------------
+def reference_agreement(r: Results) -> str:
+    stages = r["compare_reference"]["stages"]
+    exact = [s["errors"]["Jdot flipped, inv(M)"] for s in stages]
+    installed = [s["errors"]["as installed"] for s in stages]
+    return (f"its `qddot` equals fabgen's to a median relative difference of at most "
+            f"{sci(max(e['median_rel'] for e in exact))} on limits, attractors, obstacles and self-collision "
+            f"({r['compare_reference']['options']['states']} seeded states per stage; at most "
+            f"{sci(max(e['max_rel'] for e in exact))} on the worst state); as installed it differs by a median "
+            f"{span([100 * e['median_rel'] for e in installed])} % of `|qddot|` (up to "
+            f"{ratio(max(e['max_rel'] for e in installed))})")
+
+
+def reference_summary(r: Results) -> str:
+    d = r["compare_reference"]
+    last = d["stages"][-1]
+    f, ref = last["fabgen"], last["reference"]
+    return paragraph(
+        f"Against the reference implementation (`fabrics` {d['reference']['fabrics']}, same machine, same run; "
+        f"`benchmarks/results/compare_reference.md`), on the whole Panda planner with "
+        f"{d['options']['obstacles']} obstacles: the reference's `compute_action` from Python takes "
+        f"{ref['compute_action_us']:.0f} us a step, fabgen's C step {g3(f['c_step_us'])} us and its ctypes "
+        f"`compute()` {g3(f['ctypes_compute_us'])} us; fabgen builds the planner, gcc included, in "
+        f"{f['build_s']:.1f} s (the reference's symbolic build: {ref['build_s']:.1f} s).")
+
+
+# --------------------------------------------------------------------------------------------------------------
+# bench_sim.json, bench_tune.json, bench_storage.json, bench_pareto_*.json
+# --------------------------------------------------------------------------------------------------------------
+def _sim(r: Results, scenario: str, contacts: str = "pairs") -> dict:
+    return next(x for x in r["bench_sim"]["rows"] if x["scenario"] == scenario and x["contacts"] == contacts)
+
+
+def sim_summary(r: Results) -> str:
+    ring, dyn, t = _sim(r, "ring"), _sim(r, "dynamic"), r["bench_sim"]["targets"]
+    return paragraph(
+        f"One 600-step Panda ring episode in MuJoCo takes {ring['episode_s']:.3f} s (`bench_sim.json`; planner "
+        f"{1e3 * ring['planner_s']:.1f} ms with the shipped spec's 10 sphere, 1 plane and 4 box slots, physics "
+        f"{1e3 * ring['physics_s']:.0f} ms; target {t['target_s']:g} s: {verdict(t['pass'])}), a `dynamic` episode "
+        f"(mocap obstacles moved every physics step) {dyn['episode_s']:.3f} s, {ratio(dyn['ratio_to_ring'])} the "
+        "ring episode in the same run.")
+
+
+def sim_dynamic(r: Results) -> str:
+    ring, dyn = _sim(r, "ring"), _sim(r, "dynamic")
+    return paragraph(
+        f"`python benchmarks/bench_sim.py` (`bench_sim.json`): one 600-step `dynamic` episode takes "
+        f"{dyn['episode_s']:.3f} s against {ring['episode_s']:.3f} s for the static ring episode of the same run "
+        f"(ratio {dyn['ratio_to_ring']:.2f}: two moving spheres against ten static ones); planner step "
+        f"{g2(dyn['planner_step_us'])} us against {g2(ring['planner_step_us'])} us.")
+
+
+def contact_pairs(r: Results) -> str:
+    ms = {(s, c): 1e3 * _sim(r, s, c)["episode_s"] for s in ("ring", "table", "dynamic")
+          for c in ("pairs", "broadphase")}
+    return (f"a ring episode takes {ms['ring', 'pairs']:.0f} ms instead of {ms['ring', 'broadphase']:.0f} ms "
+            f"(`bench_sim.json`: table {ms['table', 'pairs']:.0f} against {ms['table', 'broadphase']:.0f} ms, "
+            f"dynamic {ms['dynamic', 'pairs']:.0f} against {ms['dynamic', 'broadphase']:.0f} ms)")
+
+
+def _tune(r: Results, study: str, jobs: int) -> dict:
+    return next(x for x in r["bench_tune"]["rows"] if x["study"] == study and x["jobs"] == jobs)
+
+
+def tune_headline(r: Results) -> str:
+    t = r["bench_tune"]["targets"]
+    one, two = _tune(r, "fabgen", 1), _tune(r, "fabgen", 2)
+    return (f"60 Panda ring trials take {one['wall_s']:.2f} s with one worker and {two['wall_s']:.2f} s with two on "
+            f"this 2-core machine (`bench_tune.json`: {ratio(one['ratio_to_baseline'])} and "
+            f"{ratio(two['ratio_to_baseline'])} the tuner before the faster-trial levers in the same run; targets "
+            f"{t['jobs 1']['target_s']:g} s: {verdict(t['jobs 1']['met'])}, {t['jobs 2']['target_s']:g} s: "
+            f"{verdict(t['jobs 2']['met'])})")
+
+
+#: bench_tune.json's study names as the table of docs/tuning.md words them
+TUNE_STUDIES = (("baseline", "baseline (SQLite, spawned workers, broadphase, ...)"),
+                ("fabgen", "fabgen (journal, forked workers, contact pairs, ...)"),
+                ("fabgen, sqlite", "on SQLite instead of the journal"),
+                ("broadphase", "with every contact through the broadphase"),
+                ("spawn", "with spawned workers"),
+                ("locked reads (sqlite)", "SQLite reads with the write lock"),
+                ("per-parameter writes (sqlite)", "SQLite, one transaction per parameter"),
+                ("pruner median", "`--pruner median`"),
+                ("pruner hyperband", "`--pruner hyperband`"))
+
+
+def tune_table(r: Results) -> str:
+    d = r["bench_tune"]
+    walls = {(x["study"], x["jobs"]): x["wall_s"] for x in d["rows"]}
+    targets = {1: d["targets"]["jobs 1"], 2: d["targets"]["jobs 2"]}
+    rows = []
+    for study, label in TUNE_STUDIES:
+        cells = []
+        for jobs in (1, 2):
+            w = walls.get((study, jobs))
+            if w is None:
+                cells.append("-")
+            elif study == "fabgen":
+                t = targets[jobs]
+                cells.append(f"**{w:.2f}** (target {t['target_s']:g}: {verdict(t['met'])})")
+            else:
+                cells.append(f"{w:.2f}")
+        rows.append([label, *cells])
+    m = d["machine"]
+    return (f"One run (`bench_tune.json`: {m['cpus']} CPUs, {m['cpu_model']}, load average "
+            f"{m['load_average'][0]:.2f}; baseline `{d['baseline_commit']}`):\n\n"
+            + table(["study", "1 worker [s]", "2 workers [s]"], rows))
+
+
+def startup(r: Results) -> str:
+    s = r["bench_tune"]["startup"]
+    return f"{s['import_s']:.2f} s, then {s['build_objective_s']:.2f} s to build the objective"
+
+
+def physics_step(r: Results) -> str:
+    lev = r["bench_tune"]["episode_levers"]
+    five, ten, quarter = lev["pairs, 5 ms"], lev["pairs, 10 ms"], lev["pairs, 25 ms"]
+    return (f"10 ms instead of 5 ms makes an episode {ten['episode_ms']:.0f} ms instead of {five['episode_ms']:.0f} ms "
+            f"with costs within {e1(ten['max_abs_cost_change'])} and the same servo tracking error "
+            f"({ten['max_tracking_error']:.4f} rad/s at the end of a period against {five['max_tracking_error']:.4f}); "
+            f"25 ms: {quarter['episode_ms']:.0f} ms, costs within {e1(quarter['max_abs_cost_change'])}, tracking error "
+            f"{quarter['max_tracking_error']:.4f} rad/s (`bench_tune.json`, {five['episodes']} episodes)")
+
+
+def rest_stop(r: Results) -> str:
+    rest = r["bench_tune"]["episode_levers"]["rest stop"]
+    return (f"of the {rest['episodes']} episodes (manual and random sets, 20 seeds) "
+            f"{rest['episodes_at_rest_before_the_end'] or 'none'} is at rest before the end, the robots still creep "
+            f"towards the goal at a median {rest['final_speed_median']:.3f} rad/s at the end of the episode")
+
+
+def pruning(r: Results) -> str:
+    d = r["bench_tune"]
+    q = d["pruner_quality"]
+    seeds = sorted({x["seed"] for x in q})
+    by = {(x["seed"], x["pruner"]): x for x in q}
+    out = []
+    for pruner in ("median", "hyperband"):
+        pruned = [by[s, pruner]["pruned"] for s in seeds]
+        saved = [100 * (1 - by[s, pruner]["wall_s"] / by[s, None]["wall_s"]) for s in seeds]
+        same = sum(by[s, pruner]["best_cost"] == by[s, None]["best_cost"] for s in seeds)
+        worse = max(by[s, pruner]["best_cost"] - by[s, None]["best_cost"] for s in seeds)
+        out.append(f"{pruner} pruned {span(pruned, str)} of the {d['trials']} trials and saved "
+                   f"{span(saved, lambda v: f'{v:.0f}')} % of the wall time, with the same best cost on {same} of "
+                   f"{len(seeds)} seeds" + ("" if same == len(seeds) else f" (at most {worse:.5f} higher)"))
+    hb, ref = _tune(r, "pruner hyperband", 2), _tune(r, "fabgen", 2)
+    return (f"With one worker on {len(seeds)} tuning seeds (`bench_tune.json`), " + "; ".join(out)
+            + f". With two workers in one run hyperband pruned {hb['pruned']} and its best cost was "
+            f"{hb['best_cost']:.4f} against {ref['best_cost']:.4f} without a pruner")
+
+
+def storage_summary(r: Results) -> str:
+    d = r["bench_storage"]
+    rows = {x["storage"]: x for x in d["rows"]}
+    pg = rows.get("postgresql (fabgen)")
+    tune = {(s, j): _tune(r, s, j)["wall_s"] for s in ("fabgen", "fabgen, sqlite") for j in (1, 2)}
+    return paragraph(
+        f"**The storage on one machine.** `benchmarks/bench_storage.py` measures Optuna's cost per trial "
+        f"({d['parameters']}-parameter TPE, trivial objective, {d['trials']} trials, median of {d['repeats']} runs, "
+        f"this 2-core machine; `bench_storage.json`): {rows['memory']['ms_per_trial']:.1f} ms in memory; overhead "
+        f"above that {rows['journal file']['overhead_ms']:.0f} ms for Optuna's journal file "
+        f"(`JournalStorage(JournalFileBackend)`), {rows['sqlite (fabgen)']['overhead_ms']:.0f} ms for SQLite as "
+        f"fabgen opens it (WAL, `synchronous=NORMAL`), {rows['sqlite (Optuna defaults)']['overhead_ms']:.0f} ms "
+        "for SQLite with Optuna's defaults"
+        + (f" and {pg['overhead_ms']:.0f} ms for a local PostgreSQL" if pg else "")
+        + f". With real trials and two workers the difference grows (`bench_tune.json`: 60 Panda ring trials take "
+        f"{tune['fabgen', 2]:.2f} s on a journal against {tune['fabgen, sqlite', 2]:.2f} s on SQLite with "
+        f"`--jobs 2`, {tune['fabgen', 1]:.2f} s against {tune['fabgen, sqlite', 1]:.2f} s with one worker), "
+        "because SQLite serializes the workers' writes with a lock that a waiting writer polls in steps of 1 ms "
+        "and more.")
+
+
+def pareto_table(r: Results) -> str:
+    small, large = r["bench_pareto_40"], r["bench_pareto_100"]
+    names = {"TPE multivariate": "TPE, multivariate (fabgen)",
+             "TPE independent": "TPE, independent (Optuna's default for several objectives)",
+             "NSGA-II (population 50)": "NSGA-II, population 50 (Optuna's default)",
+             "NSGA-II (population 10)": "NSGA-II, population 10", "random": "random search"}
+    big = {x["sampler"]: x for x in large["rows"]}
+    rows = [[names.get(x["sampler"], x["sampler"]), f"{x['hypervolume_mean']:.3f} ± {x['hypervolume_sd']:.3f}",
+             f"{big[x['sampler']]['hypervolume_mean']:.3f} ± {big[x['sampler']]['hypervolume_sd']:.3f}"]
+            for x in small["rows"]]
+    return table(["sampler", f"{small['trials']} trials ({small['seeds']} seeds)",
+                  f"{large['trials']} trials ({large['seeds']} seeds)"], rows)
+
+
+def pareto_cost(r: Results) -> str:
+    d = r["bench_pareto_100"]
+    rows = {x["sampler"]: x for x in d["rows"]}
+    return (f"a {d['trials']}-trial study takes {rows['TPE independent']['wall_s_mean']:.1f} s with it against "
+            f"{rows['TPE multivariate']['wall_s_mean']:.1f} s with the multivariate mode, episodes included "
+            f"(`bench_pareto_{d['trials']}.json`, mean over {d['seeds']} seeds)")
+
+
+def pareto_front(r: Results) -> str:
+    d = r["bench_pareto_40"]
+    mv = next(x for x in d["rows"] if x["sampler"] == "TPE multivariate")
+    return (f"over the {d['seeds']} sampler seeds of `bench_pareto.py` the front holds "
+            f"{span(mv['front_size'], str)} of the {d['trials']} trials, and the paper's weights pick a front trial "
+            f"of weighted cost {span(mv['best_weighted'], lambda v: f'{v:.4f}')}")
+
+
+# --------------------------------------------------------------------------------------------------------------
+# scenario_success.json
+# --------------------------------------------------------------------------------------------------------------
+SCENARIO_LABELS = {"tracking": "tracking (peak 0.1 m/s)",
+                   "dynamic, static world": "dynamic, static world (`--observe static`: positions at rest)",
+                   "circle 0.1 m/s": "circle 0.1 m/s (r = 0.1 m)", "circle 0.3 m/s": "circle 0.3 m/s (r = 0.15 m)",
+                   "line 0.1 m/s": "line 0.1 m/s (6 s, lag over the last 3 s)"}
+
+
+def scenario_table(r: Results) -> str:
+    rows = []
+    for x in r["scenario_success"]["rows"]:
+        clear = "" if not math.isfinite(x["min_clearance"]) else f"{x['min_clearance']:.3f}"
+        lag = "" if x["lag_mean"] is None else f"{1e3 * x['lag_mean']:.1f} / {1e3 * x['lag_max']:.1f}"
+        rows.append([SCENARIO_LABELS.get(x["row"], x["row"]), f"{x['ok']}/{x['n']}", str(x["contacts"]), clear, lag])
+    return table(["row", "ok", "episodes with contact", "min clearance [m]", "lag mean / max [mm]"], rows)
+
+
+def scenario_targets(r: Results) -> str:
+    d = r["scenario_success"]
+    t = d["targets"]
+    rows = {x["row"]: x for x in d["rows"]}
+    targets = [(f"{name}: ok >= {t[name]['need']} of {rows[name]['n']}", f"{t[name]['ok']}/{rows[name]['n']}",
+                t[name]["pass"]) for name in ("dynamic", "shelf", "table")]
+    tr = t["tracking"]
+    targets.append((f"tracking: mean lag < {1e3 * tr['target']:g} mm", f"{1e3 * tr['lag_mean']:.1f} mm", tr["pass"]))
+    return targets_table(targets, "`scenario_success.json`")
+
+
+def scenario_misses(r: Results) -> str:
+    d = r["scenario_success"]
+    rows = {x["row"]: x for x in d["rows"]}
+    parts = []
+    for name in ("dynamic", "shelf", "table", "tracking"):
+        missed = [e for e in rows[name]["episodes"] if not e["ok"]]
+        for e in missed:
+            why = (f"contact in {e['contact_steps']} physics step{'s' * (e['contact_steps'] != 1)}, "
+                   f"{1e3 * e['max_penetration']:.1f} mm deep"
+                   if e["contact_steps"] else f"{1e2 * e['final_distance']:.1f} cm from the goal at the end")
+            parts.append(f"{name} seed {e['seed']} ({why})")
+    lag = rows["tracking"]
+    worst = max(lag["episodes"], key=lambda e: e["tracking_lag"])
+    static, state = rows["dynamic, static world"], rows["dynamic"]
+    return paragraph(
+        "Misses: " + ("; ".join(parts) or "none") + f". Tracking lag at 0.1 m/s: "
+        f"{1e3 * lag['lag_mean']:.1f} mm as the mean over the seeds, the worst seed {worst['seed']} at "
+        f"{1e3 * worst['tracking_lag']:.1f} mm. The static-world row shows what the obstacles' velocity buys: "
+        f"{static['ok']}/{static['n']} against {state['ok']}/{state['n']}.")
+
+
+# --------------------------------------------------------------------------------------------------------------
+# mobile_success.json
+# --------------------------------------------------------------------------------------------------------------
+def _mobile(r: Results) -> dict:
+    return {x["row"]: x for x in r["mobile_success"]["rows"]}
+
+
+def mobile_headline(r: Results) -> str:
+    rows = _mobile(r)
+    reach, pick = rows["mobile_reach, diff drive"]["all"], rows["mobile_picking, diff drive"]["all"]
+    return (f"manual parameters, differential drive: {reach['ok']} of {reach['n']} seeds of `mobile_reach` and "
+            f"{pick['ok']} of {pick['n']} of `mobile_picking` reach the goal without contact")
+
+
+def _cm(v: float) -> str:
+    return f"{1e2 * v:.1f} cm"
+
+
+def mobile_table(r: Results) -> str:
+    d = r["mobile_success"]
+    out = []
+    for x in d["rows"]:
+        ten, every, eps = x["first_10"], x["all"], x["episodes"]
+        contacts = [e for e in eps if e["contact_steps"] > 0]
+        contact = str(len(contacts)) + (f" ({seeds_text([e['seed'] for e in contacts])}; "
+                                        f"{', '.join(_cm(e['max_penetration']) for e in contacts)})" if contacts else "")
+        slip = ("" if every["slip_max_without_contact"] is None else
+                f"{e1(every['slip_max_without_contact'])} / "
+                + ("-" if every["slip_max_with_contact"] is None else e1(every["slip_max_with_contact"])) + " m/s")
+        label = f"`{x['scenario']}`, " + ("Panda (fixed base)" if x["planner"] == "panda" else x["row"].split(", ")[1])
+        out.append([label, f"{ten['ok']}/{ten['n']}", f"{every['ok']}/{every['n']}", contact,
+                    f"{1e3 * every['final_distance_mean']:.1f} mm", slip,
+                    "-" if every["time_to_goal_mean"] is None else f"{every['time_to_goal_mean']:.1f} s",
+                    f"{every['wall_time_mean']:.3f} s"])
+    t = d["target"]
+    return (table(["scenario, base", "seeds 0-9", f"seeds {d['seeds'][0]}-{d['seeds'][-1]}", "contact",
+                   "mean final distance", "slip max (no contact / contact)", "time to goal", "episode wall time"], out)
+            + f"\n\nTarget: at least {t['need']} of 10 seeds of `mobile_reach` with the differential drive: "
+            f"{t['ok']}, {verdict(t['pass'])}.")
+
+
+def mobile_steps(r: Results) -> str:
+    rows = _mobile(r)
+    per_step = {k: x["all"]["wall_time_mean"] / x["episodes"][0]["steps"] for k, x in rows.items()}
+    planner = {k: 1e6 * sum(e["planner_time_mean"] for e in x["episodes"]) / len(x["episodes"])
+               for k, x in rows.items()}
+    dd, hol, ring = "mobile_reach, diff drive", "mobile_reach, holonomic", "ring, Panda (fixed base)"
+    steps = rows[dd]["episodes"][0]["steps"], rows[ring]["episodes"][0]["steps"]
+    return paragraph(
+        f"The mobile episodes are {steps[0]} control steps, the ring's {steps[1]}: a differential drive's step costs "
+        f"{per_step[dd] / per_step[ring]:.1f} times a fixed arm's ({1e3 * per_step[dd]:.2f} ms against "
+        f"{1e3 * per_step[ring]:.2f} ms: the base's command and slip in Python every physics step), a holonomic "
+        f"base's {per_step[hol] / per_step[ring]:.1f} times. The planner's step: {planner[dd]:.0f} us "
+        f"(differential drive), {planner[hol]:.0f} us (holonomic), {planner[ring]:.0f} us (Panda, 10 sphere slots).")
+
+
+def mobile_misses(r: Results) -> str:
+    parts = []
+    for x in r["mobile_success"]["rows"]:
+        for e in x["episodes"]:
+            if e["ok"]:
+                continue
+            why = f"contact, {_cm(e['max_penetration'])} deep" if e["contact_steps"] else "no contact"
+            end = "at the goal" if e["success"] else f"{e['final_distance']:.2f} m from the goal"
+            parts.append(f"{x['row']} seed {e['seed']} ({why}, {end} at the end)")
+    pick = _mobile(r)["mobile_picking, diff drive"]
+    lags = [e for e in pick["episodes"] if e["ok"] and e["tracking_lag"] is not None]
+    close = [e for e in lags if e["tracking_lag"] <= 0.005]
+    return paragraph(
+        "The misses: " + ("; ".join(parts) or "none") + f". In `mobile_picking` (differential drive) the product "
+        f"is followed within 5 mm (the mean distance over the episode's last half) in {len(close)} of the "
+        f"{len(lags)} successes" + (f", at most {1e3 * max(e['tracking_lag'] for e in lags):.1f} mm behind."
+                                    if lags else "."))
+
+
+# --------------------------------------------------------------------------------------------------------------
+# bench_spheres.json, robot_matrix.json, bench_scene.json
+# --------------------------------------------------------------------------------------------------------------
+def _fit_label(fit: dict) -> str:
+    return f"{fit['tolerance']:g} m" if "tolerance" in fit else f"{fit['per_link']} per link"
+
+
+def spheres_table(r: Results) -> str:
+    d = r["bench_spheres"]
+    rows = [[x["robot"], _fit_label(x["fit"]), f"{x['spheres']} ({x['obstacle_spheres']})", str(x["most_on_a_link"]),
+             f"{x['pairs']} ({x['pair_leaves']})", f"{x['excess_max']:.3f}", f"{x['uncovered_max']:.3f}",
+             f"{x['fit_s']:.1f}", thousands(x["sx_instructions"])] for x in d["rows"]]
+    return (table(["robot", "fit", "spheres (obstacle)", "max/link", "pairs (leaves)", "excess [m]", "uncovered [m]",
+                   "fit [s]", "SX instructions"], rows)
+            + f"\n\nTarget: the excess within the tolerance on every link: {verdict(d['targets']['pass'])}.")
+
+
+def _matrix(r: Results) -> dict:
+    return {x["robot"]: x for x in r["robot_matrix"]["rows"]}
+
+
+def spheres_builds(r: Results) -> str:
+    rows = [x for x in r["robot_matrix"]["rows"] if x["fit"]["tolerance"] == 0.04]
+    panda = _matrix(r)["panda"]["build_O2"]
+    return (f"the 0.04 m specs of the matrix below take {span([x['build_O2']['build_s'] for x in rows])} s at "
+            f"`-O2` (Panda {panda['build_s']:.0f} s, {panda['c_bytes'] / 2 ** 20:.1f} MiB of C; "
+            "`robot_matrix.json`)")
+
+
+def matrix_panda(r: Results) -> str:
+    p = r["robot_matrix"]["panda_handmade"]
+    return (f"{p['spheres']} spheres, {p['pairs']} pairs, {thousands(p['build_O2']['sx_instructions'])} SX "
+            f"instructions, {g3(p['step']['c_step_us'])} us")
+
+
+def matrix_table(r: Results) -> str:
+    d = r["robot_matrix"]
+    rows = []
+    for x in d["rows"]:
+        f, o2, o1, s = x["fit"], x["build_O2"], x["build_O1"], x["step"]
+        cells = [x["robot"], f"{f['tolerance']:g} m", f"{f['spheres']} ({f['obstacle_spheres']})", str(f["pairs"]),
+                 thousands(o2["sx_instructions"]), f"{o2['build_s']:.1f} / {o1['build_s']:.1f}",
+                 f"{g3(s['c_step_us'])} ({s['ratio_to_panda_handmade']:.1f})"]
+        for sc in ("ring", "table"):
+            cells.append(f"{x[sc]['ok']} / {x[sc]['n']} ({verdict(x[sc]['ok'] >= d['need'])})")
+        slow = [x[sc]["time_to_goal_max"] for sc in ("ring", "table") if x[sc]["time_to_goal_max"] is not None]
+        cells.append(f"{max(slow):.1f}" if slow else "-")
+        rows.append(cells)
+    return (table(["robot", "tolerance", "spheres (obstacle)", "pairs", "SX instructions", "build -O2 / -O1 [s]",
+                   "C step [us] (x Panda's)", "ring", "table", "slowest [s]"], rows)
+            + f"\n\nTarget: at least {d['need']} of {len(d['seeds'])} seeds of each scenario reach the goal without "
+            "contact (pass or **miss** beside each count).")
+
+
+def matrix_ur(r: Results) -> str:
+    m = _matrix(r)
+    ur5, ur10 = m["ur5"], m["ur10"]
+    return (f"{ur5['table']['ok']} and {ur10['table']['ok']} of {ur5['table']['n']}, at the price of the step "
+            f"({g3(ur5['step']['c_step_us'])} and {g3(ur10['step']['c_step_us'])} us)")
+
+
+def matrix_ur3(r: Results) -> str:
+    t = _matrix(r)["ur3"]["table"]
+    missed = [e["seed"] for e in t["episodes"] if not e["ok"]]
+    return f"{t['ok']} of {t['n']}: the misses ({seeds_text(missed)})"
+
+
+def matrix_slowest(r: Results) -> str:
+    reached = [e["time_to_goal"] for x in r["robot_matrix"]["rows"] for sc in ("ring", "table")
+               for e in x[sc]["episodes"] if e["ok"]]
+    quick = sum(t <= 5 for t in reached)
+    slow = sorted(((x[sc]["time_to_goal_max"], x["robot"], sc) for x in r["robot_matrix"]["rows"]
+                   for sc in ("ring", "table") if (x[sc]["time_to_goal_max"] or 0) > 10), reverse=True)
+    return (f"{quick} of the {len(reached)} episodes that count reach the goal within 5 s; the slowest take "
+            + ", ".join(f"{t:.1f} s ({robot}, {sc})" for t, robot, sc in slow))
+
+
+def scene_builds(r: Results) -> str:
+    d = r["bench_scene"]
+    rows = [[b["robot"], "URDF geometry" if b["collision"] == "urdf" else "`--collision spheres`",
+             f"{b['meshes']} ({thousands(b['mesh_vertices'])} vertices)" if b["meshes"] else "-",
+             f"{b['first_s']:.3f} s", f"{b['again_s']:.3f} s"] for b in d["builds"]]
+    return table(["scene build (ring world)", "collision", "meshes", "first in a process", f"again (median of "
+                  f"{d['repeats']})"], rows)
+
+
+def scene_contact(r: Results) -> str:
+    ep = {e["scenario"]: e for e in r["bench_scene"]["episodes"]}
+    ring, through = ep["ring"], ep["table through the arm"]
+    return (f"a Panda episode in contact at every one of its {through['physics_steps']} physics steps takes "
+            f"{through['episode_s']:.3f} s against {ring['episode_s']:.3f} s for a ring episode without contact "
+            "(`bench_scene.json`, medians)")
+
+
+#: block name -> its renderer
+BLOCKS: dict[str, Callable[[Results], str]] = {
+    "planner-table": planner_table, "planner-targets": planner_targets, "planner-prose": planner_prose,
+    "python-overhead": python_overhead, "work-area": work_area, "build-1000": build_1000,
+    "reference-agreement": reference_agreement, "reference-summary": reference_summary,
+    "sim-summary": sim_summary, "sim-dynamic": sim_dynamic, "contact-pairs": contact_pairs,
+    "tune-headline": tune_headline, "tune-table": tune_table, "startup": startup, "physics-step": physics_step,
+    "rest-stop": rest_stop, "pruning": pruning, "storage-summary": storage_summary,
+    "pareto-table": pareto_table, "pareto-cost": pareto_cost, "pareto-front": pareto_front,
+    "scenario-table": scenario_table, "scenario-targets": scenario_targets, "scenario-misses": scenario_misses,
+    "mobile-headline": mobile_headline, "mobile-table": mobile_table, "mobile-steps": mobile_steps,
+    "mobile-misses": mobile_misses, "spheres-table": spheres_table, "spheres-builds": spheres_builds,
+    "matrix-panda": matrix_panda, "matrix-table": matrix_table, "matrix-ur": matrix_ur, "matrix-ur3": matrix_ur3,
+    "matrix-slowest": matrix_slowest, "scene-builds": scene_builds, "scene-contact": scene_contact,
+}
+
+
+def render(text: str, results: Results, where: str = "text") -> str:
+    """``text`` with every block rewritten from ``results``; an unknown block name is a ValueError naming it."""
+    def one(m: re.Match) -> str:
+        name, body = m.group(1), m.group(2)
+        if name not in BLOCKS:
+            raise ValueError(f"{where}: unknown numbers block {name!r}; known: {', '.join(sorted(BLOCKS))}")
+        new = BLOCKS[name](results)
+        new = f"\n{new}\n" if body.startswith("\n") else new
+        return f"<!-- numbers: {name} -->{new}<!-- end numbers -->"
+    return BLOCK.sub(one, text)
+
+
+def stale_blocks(path: Path, results: Results) -> list[str]:
+    """The blocks of ``path`` whose text differs from what ``results`` renders: ``path: block NAME``."""
+    text = path.read_text()
+    fresh = BLOCK.findall(render(text, results, str(path)))
+    return [f"{path}: block {name} differs from what benchmarks/results renders"
+            for (name, old), (_, new) in zip(BLOCK.findall(text), fresh) if old != new]
+
+
+def check(paths: list[Path], results: Results) -> list[str]:
+    """Every stale block of ``paths`` (empty: each generated number matches its results file)."""
+    return [problem for p in paths for problem in stale_blocks(p, results)]
+
+
+def write(paths: list[Path], results: Results) -> list[Path]:
+    """Rewrite the blocks of ``paths``; the files that changed."""
+    changed = []
+    for p in paths:
+        text = p.read_text()
+        new = render(text, results, str(p))
+        if new != text:
+            p.write_text(new)
+            changed.append(p)
+    return changed
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true", help="only check; exit 1 naming each stale block")
+    ap.add_argument("--results", default=str(RESULTS), help="folder of the results files [benchmarks/results]")
+    ap.add_argument("files", nargs="*", help="markdown files [README.md and docs/*.md but docs/results.md]")
+    args = ap.parse_args()
+    paths = [Path(f) for f in args.files] or documents()
+    results = Results(Path(args.results))
+    if args.check:
+        problems = check(paths, results)
+        for p in problems:
+            print(p, file=sys.stderr)
+        if problems:
+            print("run python scripts/docs_numbers.py to regenerate them", file=sys.stderr)
+        return 1 if problems else 0
+    for p in write(paths, results):
+        print(f"rewrote {p}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
