@@ -1,8 +1,8 @@
 """Which multi-objective sampler `fabgen tune --objectives` uses: TPE's multi-objective mode against NSGA-II
 (and random search as the floor) on the Panda ring scenario, at the trial budget of the paper.
 
-Run: ``.venv/bin/python benchmarks/bench_pareto.py [--trials 40] [--seeds 5] [--objectives dist,path,clear]``;
-prints a table and writes ``benchmarks/results/bench_pareto_<trials>.json``.
+Run: ``.venv/bin/python benchmarks/bench_pareto.py [--trials 40] [--seeds 5] [--objectives dist,path,clear]
+[--out FILE]``; prints a table and writes ``benchmarks/results/bench_pareto_<trials>.json``.
 
 Every run is a fresh study of ``--trials`` trials on a fresh SQLite file opened as ``fabgen tune`` opens it
 (:func:`fabgen.tune.storage.open_storage`), the manual parameters first (as ``fabgen tune`` enqueues them), over the
@@ -99,7 +99,10 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=40)
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--objectives", default="dist,path,clear")
+    ap.add_argument("--out", default=None, help="the JSON file to write [benchmarks/results/bench_pareto_<trials>.json]")
     args = ap.parse_args()
+    if args.trials < 2 or args.seeds < 2:
+        ap.error("--trials and --seeds must be >= 2 (a front, and a spread across seeds)")
     objectives = parse_objectives(args.objectives)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     with tempfile.TemporaryDirectory() as tmp:
@@ -137,7 +140,7 @@ def main() -> None:
               "seeds": args.seeds, "reference_point": ref.tolist(), "ideal_point": ideal.tolist(),
               "weights": dict(zip(objectives, w.tolist())), "rows": rows, "cpus": os.cpu_count(),
               "platform": platform.platform(), "python": platform.python_version(), "optuna": optuna.__version__}
-    path = RESULTS / f"bench_pareto_{args.trials}.json"
+    path = Path(args.out) if args.out else RESULTS / f"bench_pareto_{args.trials}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=2) + "\n")
     print(f"wrote {path}")

@@ -39,7 +39,12 @@ same slot count (the 10-slot build on moving values; and the world's 15 slots, 1
 against 15 static sphere slots), and the SX instruction count at 50 sphere slots within 1.5x of 10. Prints a
 table and writes benchmarks/results/bench_planner.json.
 
-    python benchmarks/bench_planner.py [--rounds 200] [--baseline 0f3453d]
+    python benchmarks/bench_planner.py [--rounds 200] [--baseline 0f3453d | none] [--sizes 1 10 15 50 1000]
+        [--opt FLAGS] [--out FILE]
+
+``--sizes`` replaces the slot counts 1, 10, 15, 50 and 1000 of the rows (a smoke test runs tiny ones; the targets
+keep their names and bounds), ``--baseline none`` leaves out the baseline rows and their targets, ``--opt`` sets
+the rows' compiler flags (a smoke test builds at ``-O0``).
 """
 
 from __future__ import annotations
@@ -68,12 +73,20 @@ from fabgen.runtime import Planner
 from fabgen.scenarios.scenario import ROBOT_SETUPS, TABLE_OBSTACLE_HIGH, TABLE_OBSTACLE_LOW, TABLE_RADIUS_RANGE
 from fabgen.spec import PlannerSpec, load_spec
 
-#: (row name, sphere slots, plane slots, box slots, dynamic values[, sphere slots in use]); "dynamic inputs"
-#: reuses the static 10-slot build and "used 10/1000" the large one
-ROWS = (("static", 1, 0, 0, False), ("static", 10, 0, 0, False), ("static", 15, 0, 0, False),
-        ("static", 50, 0, 0, False), ("dynamic inputs", 10, 0, 0, True), ("world", 10, 1, 4, True),
-        ("large", 1000, 0, 0, False), ("used 10/1000", 1000, 0, 0, False, 10), ("native", 10, 0, 0, False),
-        ("native", 50, 0, 0, False), ("boxer_panda", 10, 1, 2, True))
+#: the sphere slot counts of the rows: one, ten, fifteen (the world's 10 + 1 + 4), fifty, large
+SIZES = (1, 10, 15, 50, 1000)
+
+
+def rows_for(one: int, ten: int, fifteen: int, fifty: int, large: int) -> tuple:
+    """(row name, sphere slots, plane slots, box slots, dynamic values[, sphere slots in use]); "dynamic inputs"
+    reuses the static ``ten``-slot build and "used 10/1000" the large one."""
+    return (("static", one, 0, 0, False), ("static", ten, 0, 0, False), ("static", fifteen, 0, 0, False),
+            ("static", fifty, 0, 0, False), ("dynamic inputs", ten, 0, 0, True), ("world", ten, 1, 4, True),
+            ("large", large, 0, 0, False), ("used 10/1000", large, 0, 0, False, ten), ("native", ten, 0, 0, False),
+            ("native", fifty, 0, 0, False), ("boxer_panda", ten, 1, 2, True))
+
+
+ROWS = rows_for(*SIZES)
 #: the revision before the staged step (the baseline of its targets)
 BASELINE = "0f3453d"
 #: the slot counts the baseline is built with
@@ -238,7 +251,7 @@ def time_casadi(slots: tuple[int, int, int, str], packed: np.ndarray, rounds: in
     return _median_per_call(run, rounds, N_STATES)
 
 
-def measure(row: tuple, rounds: int, workdir: Path, cc: str, builds: dict) -> dict:
+def measure(row: tuple, rounds: int, workdir: Path, cc: str, builds: dict, base_opt: str = DEFAULT_OPT) -> dict:
     """One row of :data:`ROWS`; ``builds`` caches the build of each slot count and flags (``dynamic inputs``
     reuses the static build, ``used 10/1000`` the large one)."""
     name, n, n_planes, n_boxes, dynamic, *used = row
@@ -247,7 +260,7 @@ def measure(row: tuple, rounds: int, workdir: Path, cc: str, builds: dict) -> di
     spec_name = "boxer_panda" if name == "boxer_panda" else "panda"
     key = (spec_name, n, n_planes, n_boxes, native)
     if key not in builds:
-        opt = DEFAULT_OPT + (" " + " ".join(NATIVE_FLAGS) if native else "")
+        opt = base_opt + (" " + " ".join(NATIVE_FLAGS) if native else "")
         build = build_planner(panda_spec(n, n_planes, n_boxes, spec_name), force=True, cc=cc, opt=opt,
                               out_dir=workdir / f"{spec_name}_{n}_{n_planes}_{n_boxes}{'_native' if native else ''}")
         builds[key] = (build, Planner(build.dir))
@@ -280,8 +293,9 @@ def work_size(planner: Planner) -> int:
     return int(fn())
 
 
-def measure_baseline(rev: str, rounds: int, workdir: Path, cc: str) -> list[dict]:
-    """The C step of the Panda at :data:`BASELINE_SLOTS` built from revision ``rev`` (bench_ab's build in a
+def measure_baseline(rev: str, rounds: int, workdir: Path, cc: str,
+                     slots: tuple[int, ...] = BASELINE_SLOTS) -> list[dict]:
+    """The C step of the Panda at ``slots`` (:data:`BASELINE_SLOTS`) built from revision ``rev`` (bench_ab's build in a
     fresh interpreter on a git worktree), timed like the rows (smallest of REPEATS medians)."""
     import bench_ab
 
@@ -289,7 +303,7 @@ def measure_baseline(rev: str, rounds: int, workdir: Path, cc: str) -> list[dict
     subprocess.run(["git", "worktree", "add", "--detach", str(worktree), rev], cwd=bench_ab.ROOT, check=True,
                    capture_output=True)
     try:
-        builds = {n: bench_ab._prepare(worktree, workdir / f"baseline_{n}", n, (0, 0), cc) for n in BASELINE_SLOTS}
+        builds = {n: bench_ab._prepare(worktree, workdir / f"baseline_{n}", n, (0, 0), cc) for n in slots}
         return [{"row": "baseline", "revision": rev, "obstacles": n, "used": n, "planes": 0, "boxes": 0,
                  "sx_instructions": b["sx_instructions"],
                  "c_step_us": min(bench_ab._time(b, n, (0, 0), rounds) for _ in range(REPEATS))}
@@ -302,16 +316,29 @@ def measure_baseline(rev: str, rounds: int, workdir: Path, cc: str) -> list[dict
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=200, help="timing rounds of 64 calls in C [200]")
-    ap.add_argument("--baseline", default=BASELINE, help=f"git revision of the baseline rows [{BASELINE}]")
+    ap.add_argument("--baseline", default=BASELINE,
+                    help=f"git revision of the baseline rows, or none [{BASELINE}]")
+    ap.add_argument("--sizes", type=int, nargs=5, default=list(SIZES), metavar=("ONE", "TEN", "FIFTEEN", "FIFTY", "LARGE"),
+                    help="sphere slot counts of the rows [1 10 15 50 1000]")
+    ap.add_argument("--opt", default=DEFAULT_OPT, help=f"compiler flags of the rows' builds [{DEFAULT_OPT}]")
+    ap.add_argument("--out", default=str(RESULTS), help="the JSON file to write [benchmarks/results/bench_planner.json]")
     args = ap.parse_args()
+    one, ten_, fifteen, fifty_, large_ = args.sizes
+    if not (0 < one < ten_ < fifteen < fifty_ < large_):
+        ap.error(f"--sizes must increase from 1 up: got {' '.join(map(str, args.sizes))}")
     compiler = find_compiler()
     builds: dict = {}
+    base_slots = (ten_, fifty_)
+    with_baseline = args.baseline.lower() != "none"
     with tempfile.TemporaryDirectory(prefix="fabgen-bench-") as tmp:
-        base = measure_baseline(args.baseline, args.rounds, Path(tmp), compiler.path)
-        rows = [measure(row, args.rounds, Path(tmp), compiler.path, builds) for row in ROWS]
+        base = (measure_baseline(args.baseline, args.rounds, Path(tmp), compiler.path, base_slots) if with_baseline
+                else [])
+        rows = [measure(row, args.rounds, Path(tmp), compiler.path, builds, args.opt) for row in rows_for(*args.sizes)]
         # the baseline once more after the rows, so that it is interleaved with them; the faster figure counts
-        for r, again in zip(base, measure_baseline(args.baseline, args.rounds, Path(tmp) / "again", compiler.path)):
-            r["c_step_us"] = min(r["c_step_us"], again["c_step_us"])
+        if with_baseline:
+            again = measure_baseline(args.baseline, args.rounds, Path(tmp) / "again", compiler.path, base_slots)
+            for r, a in zip(base, again):
+                r["c_step_us"] = min(r["c_step_us"], a["c_step_us"])
     static = {r["obstacles"]: r for r in rows if r["row"] == "static"}
     baseline = {r["obstacles"]: r for r in base}
     native = {r["obstacles"]: r for r in rows if r["row"] == "native"}
@@ -341,22 +368,23 @@ def main() -> None:
     for r in base:
         print(f"{'baseline':<14} {r['obstacles']:>4} {0:>2} {0:>3} {r['sx_instructions']:>8} {'':>6} {'':>6} {'':>6} "
               f"{'':>5} {'':>7} {r['c_step_us']:>6.2f}   (revision {r['revision']})")
-    print(f"  work area: {static[10]['work_bytes']} bytes at 10 slots, {large['work_bytes']} at 1000")
-    ten, fifty = static[10], static[50]
+    print(f"  work area: {static[ten_]['work_bytes']} bytes at {ten_} slots, {large['work_bytes']} at {large_}")
+    ten, fifty = static[ten_], static[fifty_]
+    with_base = ten_ in baseline and fifty_ in baseline
     ratios = {
         "dynamic_inputs_10 / static_10 (C step)": dyn["c_step_us"] / ten["c_step_us"],
-        "world_10+1+4 / static_15 (C step)": world["c_step_us"] / static[15]["c_step_us"],
+        "world_10+1+4 / static_15 (C step)": world["c_step_us"] / static[fifteen]["c_step_us"],
         "world_10+1+4 / static_10 (C step)": world["c_step_us"] / ten["c_step_us"],
         "sx_instructions_50 / 10": fifty["sx_instructions"] / ten["sx_instructions"],
         # the staged step
-        "c_step_10 / baseline_10": ten["c_step_us"] / baseline[10]["c_step_us"],
-        "c_step_50 / baseline_50": fifty["c_step_us"] / baseline[50]["c_step_us"],
-        "native_10 / c_step_10": native[10]["c_step_us"] / ten["c_step_us"],
-        "native_50 / c_step_50": native[50]["c_step_us"] / fifty["c_step_us"],
-        "per_slot_10_1000 / per_slot_10_50": ((large["c_step_us"] - ten["c_step_us"]) / 990)
-                                            / ((fifty["c_step_us"] - ten["c_step_us"]) / 40),
+        **({"c_step_10 / baseline_10": ten["c_step_us"] / baseline[ten_]["c_step_us"],
+            "c_step_50 / baseline_50": fifty["c_step_us"] / baseline[fifty_]["c_step_us"]} if with_base else {}),
+        "native_10 / c_step_10": native[ten_]["c_step_us"] / ten["c_step_us"],
+        "native_50 / c_step_50": native[fifty_]["c_step_us"] / fifty["c_step_us"],
+        "per_slot_10_1000 / per_slot_10_50": ((large["c_step_us"] - ten["c_step_us"]) / (large_ - ten_))
+                                            / ((fifty["c_step_us"] - ten["c_step_us"]) / (fifty_ - ten_)),
         "used_10_of_1000 / static_10": used10["c_step_us"] / ten["c_step_us"],
-        "work_bytes_1000 / 10": large["work_bytes"] / static[10]["work_bytes"],
+        "work_bytes_1000 / 10": large["work_bytes"] / static[ten_]["work_bytes"],
         # the mobile manipulator
         "boxer_panda_10+1+2 / world_10+1+4 (C step)": boxer["c_step_us"] / world["c_step_us"],
         "boxer_panda build / world build": boxer["build_s"] / world["build_s"],
@@ -381,9 +409,11 @@ def main() -> None:
                                                  world["ctypes_step_world_us"] / world["c_step_us"] <= 1.3),
         # the staged step
         "c_step_10_us <= 6": (ten["c_step_us"], ten["c_step_us"] <= 6),
-        "c_step_10 / baseline_10 <= 0.7": (ratios["c_step_10 / baseline_10"], ratios["c_step_10 / baseline_10"] <= 0.7),
+        **({"c_step_10 / baseline_10 <= 0.7": (ratios["c_step_10 / baseline_10"],
+                                               ratios["c_step_10 / baseline_10"] <= 0.7)} if with_base else {}),
         "c_step_50_us <= 20": (fifty["c_step_us"], fifty["c_step_us"] <= 20),
-        "c_step_50 / baseline_50 <= 0.7": (ratios["c_step_50 / baseline_50"], ratios["c_step_50 / baseline_50"] <= 0.7),
+        **({"c_step_50 / baseline_50 <= 0.7": (ratios["c_step_50 / baseline_50"],
+                                               ratios["c_step_50 / baseline_50"] <= 0.7)} if with_base else {}),
         "build_1000_s <= 10": (large["build_s"], large["build_s"] <= 10),
         "c_step_1000_us <= 150": (large["c_step_us"], large["c_step_us"] <= 150),
         "per-slot cost 10-1000 / 10-50 <= 1.5 (linear)": (ratios["per_slot_10_1000 / per_slot_10_50"],
@@ -399,13 +429,14 @@ def main() -> None:
           f"build {boxer['build_s']:.2f} s")
     for name, (value, ok) in checks.items():
         print(f"  {'PASS' if ok else 'MISS'}  {name}: {value:.3f}")
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps({
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "compiler": compiler.identity(),
                     "casadi": ca.__version__},
-        "states_per_round": N_STATES, "rows": rows, "baseline": base, "ratios": ratios,
+        "sizes": args.sizes, "states_per_round": N_STATES, "rows": rows, "baseline": base, "ratios": ratios,
         "targets": {k: {"value": v, "pass": ok} for k, (v, ok) in checks.items()}}, indent=2) + "\n")
-    print(f"wrote {RESULTS}")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

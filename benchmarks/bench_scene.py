@@ -10,11 +10,12 @@ The contact report (``metrics.contact_pairs``): Panda episodes (compiled planner
 seed 0 (no contact) and of the same world with a table the planner does not see at z = 0.3 m through the arm
 (contact in every one of the 6000 physics steps, the worst case of the per-step cost), median wall time.
 
-    python benchmarks/bench_scene.py
+    python benchmarks/bench_scene.py [--repeats 10] [--out FILE]
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import platform
 import tempfile
@@ -43,7 +44,7 @@ goal: {link: j2s6s200_end_effector}
 """
 
 
-def build_times(spec_path: str | Path) -> list[dict]:
+def build_times(spec_path: str | Path, repeats: int = REPEATS) -> list[dict]:
     """First and repeated scene builds of a spec, with the URDF's geometry and with its spheres."""
     spec = load_spec(spec_path)
     robot = load_robot_for(spec)
@@ -52,7 +53,7 @@ def build_times(spec_path: str | Path) -> list[dict]:
     for collision in ("urdf", "spheres"):
         control = ControlConfig(collision=collision)
         times = []
-        for _ in range(REPEATS + 1):
+        for _ in range(repeats + 1):
             t0 = time.perf_counter()
             scene = build_scene(robot, spec, obstacles=world.obstacle_array(), control=control)
             times.append(time.perf_counter() - t0)
@@ -64,7 +65,7 @@ def build_times(spec_path: str | Path) -> list[dict]:
     return rows
 
 
-def episode_times(policy: PlannerPolicy) -> list[dict]:
+def episode_times(policy: PlannerPolicy, repeats: int = REPEATS) -> list[dict]:
     """Median wall time of a Panda episode without contact and of one in contact at every physics step."""
     robot = load_robot_for(policy.spec)
     ring = make_scenario("ring", robot, 0)
@@ -74,7 +75,7 @@ def episode_times(policy: PlannerPolicy) -> list[dict]:
     for scenario in (ring, through):
         sim = Simulator(policy.spec, scenario, ControlConfig(), robot=robot)
         r = sim.run(policy)   # warm-up
-        walls = [sim.run(policy).wall_time for _ in range(REPEATS)]
+        walls = [sim.run(policy).wall_time for _ in range(repeats)]
         m = r.metrics
         rows.append({"scenario": scenario.name, "episode_s": float(np.median(walls)), "episode_min_s": min(walls),
                      "physics_steps": m.steps * sim.control.substeps, "contact_steps": m.contact_steps,
@@ -83,11 +84,18 @@ def episode_times(policy: PlannerPolicy) -> list[dict]:
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=REPEATS, help=f"timed scene builds and episodes of each row [{REPEATS}]")
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_scene.json"),
+                    help="the JSON file to write [benchmarks/results/bench_scene.json]")
+    args = ap.parse_args()
+    if args.repeats < 1:
+        ap.error("--repeats must be >= 1")
     with tempfile.TemporaryDirectory() as tmp:
         kinova = Path(tmp) / "kinova.yaml"
         kinova.write_text(KINOVA_SPEC)
-        builds = build_times("panda") + build_times(kinova)
-        episodes = episode_times(PlannerPolicy(build_planner("panda", Path(tmp) / "panda").dir))
+        builds = build_times("panda", args.repeats) + build_times(kinova, args.repeats)
+        episodes = episode_times(PlannerPolicy(build_planner("panda", Path(tmp) / "panda").dir), args.repeats)
     print(f"{'robot':>8} {'collision':>9} {'first [s]':>9} {'again [s]':>9} {'meshes':>6} {'vertices':>8} "
           f"{'robot geoms':>11}")
     for r in builds:
@@ -99,8 +107,9 @@ def main() -> None:
         pairs = ", ".join(f"{a}/{b} {n}" for a, b, n in r["pairs"][:3]) or "-"
         print(f"{r['scenario']:>22} {r['episode_s']:>11.4f} {r['episode_min_s']:>8.4f} {r['contact_steps']:>13} of "
               f"{r['physics_steps']:<13} {pairs}")
-    out = Path(__file__).parent / "results" / "bench_scene.json"
-    out.write_text(json.dumps({"machine": platform.platform(), "repeats": REPEATS, "builds": builds,
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"machine": platform.platform(), "repeats": args.repeats, "builds": builds,
                                "episodes": episodes}, indent=2))
     print(f"wrote {out}")
 

@@ -11,11 +11,12 @@ runs twice: with fabgen's explicit contact pairs for sphere obstacles and planes
 :attr:`fabgen.sim.control.ControlConfig.contact_pairs`) and with every contact through MuJoCo's broadphase
 (``contacts`` column), which find the same contacts. Target: at most 0.15 s per ring episode.
 
-    python benchmarks/bench_sim.py
+    python benchmarks/bench_sim.py [--repeats 20] [--scenarios ring table dynamic] [--out FILE]
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import platform
 import tempfile
@@ -55,12 +56,12 @@ def physics_time(sim: Simulator, result) -> float:
     return time.perf_counter() - t0
 
 
-def measure(policy: PlannerPolicy, scenario: str, pairs: bool = True) -> dict:
+def measure(policy: PlannerPolicy, scenario: str, pairs: bool = True, repeats: int = REPEATS) -> dict:
     robot = load_robot_for(policy.spec)
     sim = Simulator(policy.spec, make_scenario(scenario, robot, 0), ControlConfig(contact_pairs=pairs), robot=robot)
     sim.run(policy)  # warm-up
     walls, planners, physics = [], [], []
-    for _ in range(REPEATS):
+    for _ in range(repeats):
         r = sim.run(policy)
         walls.append(r.wall_time)
         planners.append(float(r.planner_time.sum()))
@@ -77,9 +78,19 @@ def measure(policy: PlannerPolicy, scenario: str, pairs: bool = True) -> dict:
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=REPEATS, help=f"timed episodes of each row [{REPEATS}]")
+    ap.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS,
+                    help="scenarios, ring among them [ring table dynamic]")
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_sim.json"),
+                    help="the JSON file to write [benchmarks/results/bench_sim.json]")
+    args = ap.parse_args()
+    if "ring" not in args.scenarios or args.repeats < 1:
+        ap.error("--scenarios must include ring (the rows' reference) and --repeats must be >= 1")
+    scenarios = ["ring"] + [s for s in args.scenarios if s != "ring"]
     with tempfile.TemporaryDirectory() as tmp:
         policy = PlannerPolicy(build_planner("panda", Path(tmp) / "panda").dir)
-        rows = [measure(policy, s, pairs) for s in SCENARIOS for pairs in (True, False)]
+        rows = [measure(policy, s, pairs, args.repeats) for s in scenarios for pairs in (True, False)]
     ring = rows[0]
     for r in rows:
         r["ratio_to_ring"] = r["episode_s"] / ring["episode_s"]
@@ -90,10 +101,12 @@ def main() -> None:
               f"{r['planner_s']:>11.4f} {r['physics_s']:>11.4f} {r['loop_s']:>8.4f} {r['planner_step_us']:>17.1f} "
               f"{r['mj_step_us']:>12.2f} {r['ratio_to_ring']:>6.2f}")
     targets = {"ring_episode_s": ring["episode_s"], "target_s": TARGET_S, "pass": ring["episode_s"] <= TARGET_S}
-    print(f"ring episode {ring['episode_s']:.4f} s (median of {REPEATS}; target <= {TARGET_S} s); physics step "
-          f"{ring['timestep_s'] * 1e3:g} ms, {ring['substeps']} per control step")
-    out = Path(__file__).parent / "results" / "bench_sim.json"
-    out.write_text(json.dumps({"machine": platform.platform(), "repeats": REPEATS, "rows": rows,
+    print(f"ring episode {ring['episode_s']:.4f} s (median of {args.repeats}; target <= {TARGET_S} s: "
+          f"{'pass' if targets['pass'] else 'MISS'}); physics step {ring['timestep_s'] * 1e3:g} ms, {ring['substeps']} "
+          "per control step")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"machine": platform.platform(), "repeats": args.repeats, "rows": rows,
                                "targets": targets}, indent=2))
     print(f"wrote {out}")
 

@@ -10,11 +10,12 @@ sphere reaches beyond its link's geometry, measured on the spheres' points) and 
 build time and SX instructions. Target: the excess within the tolerance on every link (the fit's guarantee).
 Prints a table and writes benchmarks/results/bench_spheres.json.
 
-    python benchmarks/bench_spheres.py
+    python benchmarks/bench_spheres.py [--robots panda ur5 ...] [--out FILE]
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import platform
 import tempfile
@@ -51,8 +52,13 @@ def measure(robot: str, options: dict, folder: Path) -> dict:
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robots", nargs="+", default=list(ROBOTS), help=f"robots to fit [{' '.join(ROBOTS)}]")
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_spheres.json"),
+                    help="the JSON file to write [benchmarks/results/bench_spheres.json]")
+    args = ap.parse_args()
     with tempfile.TemporaryDirectory() as folder:
-        rows = [measure(robot, options, Path(folder)) for robot in ROBOTS for options in FITS]
+        rows = [measure(robot, options, Path(folder)) for robot in args.robots for options in FITS]
     print(f"{'robot':7s} {'fit':16s} {'spheres':>7s} {'obst.':>5s} {'max/link':>8s} {'pairs':>5s} {'leaves':>6s} "
           f"{'tol. [m]':>8s} {'excess':>7s} {'uncov.':>7s} {'fit [s]':>7s} {'tree [s]':>8s} {'SX instr':>9s}")
     for r in rows:
@@ -62,7 +68,8 @@ def main() -> None:
               f"{r['uncovered_max']:7.3f} {r['fit_s']:7.1f} {r['tree_s']:8.2f} {r['sx_instructions']:9d}")
     passed = all(r["within_tolerance"] for r in rows)
     print(f"excess within the tolerance on every link: {passed}")
-    out = Path(__file__).parent / "results" / "bench_spheres.json"
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"machine": platform.platform(), "rows": rows,
                                "targets": {"excess_within_tolerance": passed, "pass": passed}}, indent=2))
     print(f"wrote {out}")

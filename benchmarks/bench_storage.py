@@ -1,8 +1,8 @@
 """Optuna's cost per trial on each study storage: a seeded TPE study over the 18 Table 1 parameters with a
 trivial objective, so the wall time per trial is the sampler plus the storage.
 
-Run: ``.venv/bin/python benchmarks/bench_storage.py [--trials 60] [--repeats 3] [--postgres URL]``; prints a
-table and writes ``benchmarks/results/bench_storage.json``. Storages: in memory (the sampler alone),
+Run: ``.venv/bin/python benchmarks/bench_storage.py [--trials 60] [--repeats 3] [--postgres URL] [--out FILE]``;
+prints a table and writes ``benchmarks/results/bench_storage.json``. Storages: in memory (the sampler alone),
 Optuna's journal file (``JournalStorage(JournalFileBackend)``, file locks, safe for several local processes),
 SQLite with Optuna's defaults (rollback journal, full sync), SQLite as fabgen opens it
 (:func:`fabgen.tune.storage.open_storage`: WAL, ``synchronous=NORMAL``, ``BEGIN IMMEDIATE``, heartbeats), and,
@@ -57,7 +57,10 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=60)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--postgres", default=None, metavar="URL", help="also a PostgreSQL database (postgresql://...)")
+    ap.add_argument("--out", default=str(RESULTS), help="the JSON file to write [benchmarks/results/bench_storage.json]")
     args = ap.parse_args()
+    if args.trials < 1 or args.repeats < 1:
+        ap.error("--trials and --repeats must be >= 1")
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
     with tempfile.TemporaryDirectory() as tmp:
@@ -79,12 +82,13 @@ def main() -> None:
     print(f"{'storage':28s} {'ms/trial':>9s} {'overhead':>9s}")
     for r in table:
         print(f"{r['storage']:28s} {r['ms_per_trial']:9.1f} {r['overhead_ms']:9.1f}")
-    RESULTS.parent.mkdir(exist_ok=True)
-    RESULTS.write_text(json.dumps({
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({
         "trials": args.trials, "repeats": args.repeats, "parameters": len(search_space()),
         "optuna": optuna.__version__, "machine": platform.machine(), "python": platform.python_version(),
         "rows": table}, indent=2) + "\n")
-    print(f"wrote {RESULTS}")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

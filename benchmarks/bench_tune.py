@@ -42,7 +42,6 @@ import subprocess
 import sys
 import tarfile
 import tempfile
-import time
 from contextlib import contextmanager
 from io import BytesIO
 from pathlib import Path

@@ -22,11 +22,13 @@ others; fabgen's environment stays free of them)::
 
     python3 -m venv .venv-reference && .venv-reference/bin/pip install fabrics==0.10.0
     .venv/bin/python benchmarks/compare_reference.py [--reference-python .venv-reference/bin/python]
-        [--states 500] [--obstacles 3] [--reference-c]
+        [--states 500] [--obstacles 3] [--reference-c] [--out DIR]
+    .venv/bin/python benchmarks/compare_reference.py --render-only   # the .md again from the JSON, no venv needed
 
 Two processes: this script draws the states and runs fabgen, then runs itself with ``--worker`` under the
 reference's interpreter (which imports only ``fabrics``, ``casadi`` and ``numpy``); they exchange a JSON
-description and ``.npz`` arrays. Results: ``benchmarks/results/compare_reference.json`` and ``.md``.
+description and ``.npz`` arrays. Results: ``benchmarks/results/compare_reference.json`` and ``.md`` (``--out``
+another folder); the ``.md`` is rendered from the JSON alone (:func:`render_markdown`).
 
 Alignments made on the reference's side (its public building blocks, no change to its code):
 
@@ -424,6 +426,34 @@ def _errors(a: np.ndarray, ref: np.ndarray) -> dict:
     return {"max_abs": float(diff.max()), "max_rel": float(rel.max()), "median_rel": float(np.median(rel))}
 
 
+def render_markdown(result: dict) -> str:
+    """The ``compare_reference.md`` page of a results dict (the JSON this script writes)."""
+    o = result["options"]
+    lines = [f"fabgen vs fabrics {result['reference']['fabrics']} on the Panda: {o['states']} seeded states per stage, "
+             f"{o['obstacles']} obstacles, seed {o['seed']}; reference FK vs Pinocchio: "
+             f"{result['fk_max_abs_m']:.1e} m", "",
+             "qddot difference, max abs / max rel (median rel); rel = max_i |dqddot_i| / max_i |qddot_i| of a "
+             "state; cond: largest condition number of fabgen's forced metric M_f over the states:", "",
+             "| stage | " + " | ".join(v[0] for v in VARIANTS) + " | cond(M_f) |", "|---|" + "---|" * (len(VARIANTS) + 1)]
+    for row in result["stages"]:
+        lines.append(f"| {row['stage']} | " + " | ".join(
+            f"{e['max_abs']:.1e} / {e['max_rel']:.1e} ({e['median_rel']:.0e})"
+            for e in (row['errors'][v[0]] for v in VARIANTS)) + f" | {row['fabgen']['max_cond_M_f']:.0e} |")
+    lines += ["", "time per step (us) and build (s), same machine, same run:", "",
+              "| stage | fabgen C | fabgen ctypes | reference compute_action | reference C | fabgen build | "
+              "reference build |", "|---|---|---|---|---|---|---|"]
+    for row in result["stages"]:
+        f, r = row["fabgen"], row["reference"]
+        c = f"{r['c']['median_us']:.1f} (gcc {r['c']['compile_s']:.0f} s, {r['c']['c_bytes'] / 2**20:.1f} MiB)" \
+            if "c" in r else "-"
+        lines.append(f"| {row['stage']} | {f['c_step_us']:.2f} | {f['ctypes_compute_us']:.2f} | "
+                     f"{r['compute_action_us']:.0f} | {c} | {f['build_s']:.1f} | {r['build_s']:.1f} |")
+    options = (f"`--states {o['states']} --obstacles {o['obstacles']} --seed {o['seed']}"
+               + (" --reference-c" if o["reference_c"] else "") + "`")
+    return ("# fabgen vs the reference implementation\n\nWritten by `benchmarks/compare_reference.py` "
+            f"({options}); its docstring lists the alignments.\n\n" + "\n".join(lines) + "\n")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reference-python", default=str(HERE.parent / ".venv-reference" / "bin" / "python"),
@@ -435,10 +465,22 @@ def main() -> int:
     ap.add_argument("--python-rounds", type=int, default=5, help="timing rounds of compute_action [5]")
     ap.add_argument("--reference-c", action="store_true",
                     help="also export, compile (gcc -O1) and time the reference's C of the last stage")
+    ap.add_argument("--out", default=str(RESULTS), help="folder of compare_reference.json and .md [benchmarks/results]")
+    ap.add_argument("--render-only", action="store_true",
+                    help="only rewrite compare_reference.md from the folder's compare_reference.json")
     ap.add_argument("--worker", nargs=3, metavar=("DESC", "STATES", "OUT"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
         worker(*map(Path, args.worker))
+        return 0
+    out = Path(args.out)
+    if args.render_only:
+        source = out / "compare_reference.json"
+        if not source.exists():
+            print(f"compare_reference: --render-only: no {source}; run the comparison first", file=sys.stderr)
+            return 2
+        (out / "compare_reference.md").write_text(render_markdown(json.loads(source.read_text())))
+        print(f"wrote {out / 'compare_reference.md'}")
         return 0
     if not (args.states >= 1 and args.obstacles >= 1):
         ap.error("--states and --obstacles must be >= 1")
@@ -496,38 +538,18 @@ def main() -> int:
         rows.append({"stage": stage[0], "errors": errs, "fabgen": {k: v for k, v in f.items() if k != "qddot"},
                      "reference": {"build_s": base["build_s"], "compute_action_us": base["compute_action_us"],
                                    **({"c": base["c"]} if "c" in base else {})}})
-    lines = [f"fabgen vs fabrics {ref_info['fabrics']} on the Panda: {args.states} seeded states per stage, "
-             f"{args.obstacles} obstacles, seed {args.seed}; reference FK vs Pinocchio: "
-             f"{ref_info['fk_max_abs_m']:.1e} m", "",
-             "qddot difference, max abs / max rel (median rel); rel = max_i |dqddot_i| / max_i |qddot_i| of a "
-             "state; cond: largest condition number of fabgen's forced metric M_f over the states:", "",
-             "| stage | " + " | ".join(v[0] for v in VARIANTS) + " | cond(M_f) |", "|---|" + "---|" * (len(VARIANTS) + 1)]
-    for row in rows:
-        lines.append(f"| {row['stage']} | " + " | ".join(
-            f"{e['max_abs']:.1e} / {e['max_rel']:.1e} ({e['median_rel']:.0e})"
-            for e in (row['errors'][v[0]] for v in VARIANTS)) + f" | {row['fabgen']['max_cond_M_f']:.0e} |")
-    lines += ["", "time per step (us) and build (s), same machine, same run:", "",
-              "| stage | fabgen C | fabgen ctypes | reference compute_action | reference C | fabgen build | "
-              "reference build |", "|---|---|---|---|---|---|---|"]
-    for row in rows:
-        f, r = row["fabgen"], row["reference"]
-        c = f"{r['c']['median_us']:.1f} (gcc {r['c']['compile_s']:.0f} s, {r['c']['c_bytes'] / 2**20:.1f} MiB)" \
-            if "c" in r else "-"
-        lines.append(f"| {row['stage']} | {f['c_step_us']:.2f} | {f['ctypes_compute_us']:.2f} | "
-                     f"{r['compute_action_us']:.0f} | {c} | {f['build_s']:.1f} | {r['build_s']:.1f} |")
-    table = "\n".join(lines)
-    print(table)
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "compare_reference.md").write_text(
-        "# fabgen vs the reference implementation\n\nWritten by `benchmarks/compare_reference.py` "
-        f"(`{' '.join(sys.argv[1:]) or 'no options'}`); its docstring lists the alignments.\n\n" + table + "\n")
-    (RESULTS / "compare_reference.json").write_text(json.dumps({
+    result = {
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "casadi": ca.__version__},
         "reference": {"fabrics": ref_info["fabrics"], "casadi": ref_info["casadi"], "worker_s": ref_s},
         "options": {"states": args.states, "obstacles": args.obstacles, "seed": args.seed,
                     "reference_c": args.reference_c},
-        "fk_max_abs_m": ref_info["fk_max_abs_m"], "stages": rows}, indent=2) + "\n")
-    print(f"wrote {RESULTS / 'compare_reference.json'} and .md")
+        "fk_max_abs_m": ref_info["fk_max_abs_m"], "stages": rows}
+    page = render_markdown(result)
+    print(page)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "compare_reference.json").write_text(json.dumps(result, indent=2) + "\n")
+    (out / "compare_reference.md").write_text(page)
+    print(f"wrote {out / 'compare_reference.json'} and .md")
     return 0
 
 

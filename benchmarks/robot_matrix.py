@@ -21,7 +21,11 @@ Per robot:
   whether the start pose was already in contact or inside the planner's spheres' margin. Each seed's time to the
   goal is recorded (how long episodes need to be).
 
-    python benchmarks/robot_matrix.py [--robots panda ur5 ...] [--rounds 200] [--duration S]
+    python benchmarks/robot_matrix.py [--robots panda ur5 ...] [--rounds 200] [--duration S] [--states 64]
+        [--seeds 10] [--out FILE]
+
+(``--states`` and ``--seeds`` shrink the timed states and the episodes' seeds for a smoke test: every state and
+scenario is made feasible for the spec, a goal-pose search each.)
 
 Prints a table and writes ``benchmarks/results/robot_matrix.json`` (or ``--out``) with the machine. Build one planner
 at a time: the machine's cores are shared.
@@ -85,8 +89,8 @@ def build_row(spec, out: Path, opt: str) -> tuple[dict, object]:
             "codegen_s": t["codegen"], "compile_s": t["compile"], "build_s": t["total"]}, build
 
 
-def timed_states(planner: Planner, spec, seed0: int = 0) -> tuple[np.ndarray, str]:
-    """(N_STATES, inputs) packed inputs on the robot's ring scenarios (module docstring), and where they come
+def timed_states(planner: Planner, spec, seed0: int = 0, n_states: int = N_STATES) -> tuple[np.ndarray, str]:
+    """(n_states, inputs) packed inputs on the robot's ring scenarios (module docstring), and where they come
     from: the spec's ring scenarios, or, where the spec's setup cannot be made, the robot's without the spec (the
     Panda's goal boxes from the mid-range pose)."""
     robot = load_robot_for(spec)
@@ -99,9 +103,9 @@ def timed_states(planner: Planner, spec, seed0: int = 0) -> tuple[np.ndarray, st
     offsets = {p["name"]: (p["offset"], p["size"]) for p in planner.manifest["layout"]["inputs"]}
     layout = planner_layout(planner.dof, planner.max_obstacles, planner.goal_size, planner.max_planes,
                             planner.max_boxes, table=planner.table, base=planner.base)
-    out = np.zeros((N_STATES, sum(s for _, s in offsets.values())))
+    out = np.zeros((n_states, sum(s for _, s in offsets.values())))
     low, high = robot.sampling_box()
-    for i in range(N_STATES):
+    for i in range(n_states):
         sc = make_scenario("ring", robot, seed0 + i, spec=spec)
         q = np.clip(np.array(sc.start) + rng.normal(0, 0.2, robot.dof), low, high)
         row = {"q": q, "qdot": rng.normal(0, 0.3, planner.n_velocity), "goal": sc.goal_vector(planner.goal_size),
@@ -111,9 +115,9 @@ def timed_states(planner: Planner, spec, seed0: int = 0) -> tuple[np.ndarray, st
     return out, source
 
 
-def step_row(build, spec, rounds: int, cc: str) -> dict:
+def step_row(build, spec, rounds: int, cc: str, n_states: int = N_STATES) -> dict:
     planner = Planner(build.dir)
-    packed, source = timed_states(planner, spec)
+    packed, source = timed_states(planner, spec, n_states=n_states)
     runs = [time_in_c(build, planner, packed, TIMED_OBSTACLES, rounds, cc) for _ in range(REPEATS)]
     best = min(runs, key=lambda r: r["median_us"])
     return {"c_step_us": best["median_us"], "c_step_min_us": best["min_us"], "c_failures": best["failures"],
@@ -200,10 +204,10 @@ def why_failed(result, sim: Simulator) -> str:
     return "; ".join(parts)
 
 
-def episodes_row(spec, policy: PlannerPolicy, scenario: str, duration: float | None) -> dict:
+def episodes_row(spec, policy: PlannerPolicy, scenario: str, duration: float | None, seeds=SEEDS) -> dict:
     robot = load_robot_for(spec)
     episodes = []
-    for seed in SEEDS:
+    for seed in seeds:
         try:
             sc = make_scenario(scenario, robot, seed, duration, spec=spec)
             sim = Simulator(spec, sc, robot=robot)
@@ -224,17 +228,18 @@ def episodes_row(spec, policy: PlannerPolicy, scenario: str, duration: float | N
             "time_to_goal_max": max(reached) if reached else None}
 
 
-def measure(name: str, folder: Path, rounds: int, cc: str, duration: float | None) -> dict:
+def measure(name: str, folder: Path, rounds: int, cc: str, duration: float | None, n_states: int = N_STATES,
+            seeds=SEEDS) -> dict:
     row: dict = {"robot": name}
     fit, spec_file = fit_row(name, folder)
     row["fit"] = fit
     spec = load_spec(spec_file)
     row["build_O2"], build = build_row(spec, folder / "O2", DEFAULT_OPT)
     row["build_O1"], _ = build_row(spec, folder / "O1", "-O1")
-    row["step"] = step_row(build, spec, rounds, cc)
+    row["step"] = step_row(build, spec, rounds, cc, n_states)
     policy = PlannerPolicy(build.dir)
     for scenario in SCENARIOS:
-        row[scenario] = episodes_row(spec, policy, scenario, duration)
+        row[scenario] = episodes_row(spec, policy, scenario, duration, seeds)
     return row
 
 
@@ -263,8 +268,13 @@ def main() -> None:
     ap.add_argument("--robots", nargs="+", default=list(MATRIX), help="robots to measure [the matrix]")
     ap.add_argument("--rounds", type=int, default=200, help="timing rounds of 64 calls in C [200]")
     ap.add_argument("--duration", type=float, default=None, help="episode length [s] [the scenarios' own, 30]")
+    ap.add_argument("--states", type=int, default=N_STATES, help=f"timed states of the C step [{N_STATES}]")
+    ap.add_argument("--seeds", type=int, default=len(SEEDS), help=f"seeds 0..N-1 of each scenario [{len(SEEDS)}]")
     ap.add_argument("--out", default=str(RESULTS), help="the JSON file to write")
     args = ap.parse_args()
+    if not 1 <= args.states <= N_STATES or args.seeds < 1:
+        ap.error(f"--states must be in 1..{N_STATES} and --seeds >= 1")
+    seeds = range(args.seeds)
     compiler = find_compiler()
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="fabgen-matrix-") as tmp:
@@ -273,7 +283,7 @@ def main() -> None:
         panda_build_row, panda_build = build_row(panda_spec, folder / "panda_handmade", DEFAULT_OPT)
         panda = {"robot": "panda (fabgen/specs/panda.yaml)", "spheres": len(panda_spec.collision_spheres),
                  "pairs": len(panda_spec.self_collision_pairs), "build_O2": panda_build_row,
-                 "step": step_row(panda_build, panda_spec, args.rounds, compiler.path)}
+                 "step": step_row(panda_build, panda_spec, args.rounds, compiler.path, args.states)}
         panda_us = panda["step"]["c_step_us"]
         print(f"{'robot':<15} {'spheres (obst)':>9} {'pairs':>5} {'tol':>5} {'fit s':>5} {'SX instr':>8} "
               f"{'-O2 s':>7} {'-O1 s':>7} {'C us':>7} {'ratio':>5} "
@@ -284,19 +294,19 @@ def main() -> None:
         rows = []
         for name in args.robots:
             (folder / name).mkdir()
-            rows.append(measure(name, folder / name, args.rounds, compiler.path, args.duration))
+            rows.append(measure(name, folder / name, args.rounds, compiler.path, args.duration, args.states, seeds))
             print_row(rows[-1], panda_us)
     for r in rows:
         r["step"]["ratio_to_panda_handmade"] = r["step"]["c_step_us"] / panda_us
     passed = {r["robot"]: {s: r[s]["ok"] >= NEED for s in SCENARIOS} for r in rows}
-    print(f"target: at least {NEED} of {len(SEEDS)} seeds of each scenario; passed: "
+    print(f"target: at least {NEED} of {len(seeds)} seeds of each scenario; passed: "
           + ", ".join(f"{k} ({', '.join(s for s, ok in v.items() if ok) or 'none'})" for k, v in passed.items()))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "compiler": compiler.identity(),
                     "casadi": ca.__version__, "python": platform.python_version()},
-        "duration_s": args.duration, "seeds": list(SEEDS), "need": NEED, "panda_handmade": panda, "rows": rows,
+        "duration_s": args.duration, "seeds": list(seeds), "need": NEED, "panda_handmade": panda, "rows": rows,
         "passed": passed, "wall_s": time.perf_counter() - start}, indent=2, default=float) + "\n")
     print(f"wrote {out}")
 

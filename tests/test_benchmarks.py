@@ -4,6 +4,7 @@ writing the JSON it documents (the figures themselves are the benchmarks' busine
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -51,3 +52,118 @@ def test_bench_tune_ab(tmp_path):
     r = json.loads(out.read_text())
     assert set(r["jobs"]) == {"1", "2"} and all(j["ratio"] > 0 for j in r["jobs"].values())
     assert "target <= 1.05" in text
+
+
+def _finite(*values) -> bool:
+    return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
+
+
+def test_bench_planner(tmp_path):
+    out = tmp_path / "planner.json"
+    text = _run("bench_planner.py", "--sizes", "1", "2", "3", "4", "5", "--rounds", "2", "--baseline", "none",
+                "--opt=-O0", "--out", str(out))
+    r = json.loads(out.read_text())
+    assert [(x["row"], x["obstacles"]) for x in r["rows"]][:4] == [("static", n) for n in (1, 2, 3, 4)]
+    assert {x["row"] for x in r["rows"]} >= {"dynamic inputs", "world", "large", "used 10/1000", "native", "boxer_panda"}
+    assert all(_finite(x["c_step_us"], x["build_s"]) and x["c_step_us"] > 0 and x["c_failures"] == 0
+               for x in r["rows"])
+    assert r["baseline"] == [] and not any("baseline" in name for name in r["targets"])
+    assert all(_finite(t["value"]) and isinstance(t["pass"], bool) for t in r["targets"].values())
+    assert text.count("PASS") + text.count("MISS") == len(r["targets"])
+
+
+def test_bench_sim(tmp_path):
+    out = tmp_path / "sim.json"
+    text = _run("bench_sim.py", "--repeats", "1", "--scenarios", "ring", "dynamic", "--out", str(out))
+    r = json.loads(out.read_text())
+    assert [(x["scenario"], x["contacts"]) for x in r["rows"]] == [
+        ("ring", "pairs"), ("ring", "broadphase"), ("dynamic", "pairs"), ("dynamic", "broadphase")]
+    assert all(_finite(x["episode_s"], x["planner_s"], x["physics_s"]) and x["steps"] == 600 for x in r["rows"])
+    t = r["targets"]
+    assert t["pass"] == (t["ring_episode_s"] <= t["target_s"]) and ("pass" in text or "MISS" in text)
+
+
+def test_bench_scene(tmp_path):
+    out = tmp_path / "scene.json"
+    _run("bench_scene.py", "--repeats", "1", "--out", str(out))
+    r = json.loads(out.read_text())
+    assert [(b["robot"], b["collision"]) for b in r["builds"]] == [
+        ("panda", "urdf"), ("panda", "spheres"), ("kinova", "urdf"), ("kinova", "spheres")]
+    assert all(_finite(b["first_s"], b["again_s"]) for b in r["builds"]) and r["builds"][2]["meshes"] > 0
+    ring, through = r["episodes"]
+    assert ring["contact_steps"] == 0 and through["contact_steps"] == through["physics_steps"] > 0
+
+
+def test_bench_spheres(tmp_path):
+    out = tmp_path / "spheres.json"
+    _run("bench_spheres.py", "--robots", "iiwa7", "--out", str(out))
+    r = json.loads(out.read_text())
+    assert [x["fit"] for x in r["rows"]] == [{"tolerance": 0.04}, {"tolerance": 0.03}, {"per_link": 2}]
+    assert all(x["robot"] == "iiwa7" and x["spheres"] > 0 and _finite(x["excess_max"], x["fit_s"]) for x in r["rows"])
+    assert r["targets"]["pass"] == all(x["within_tolerance"] for x in r["rows"])
+
+
+def test_bench_storage(tmp_path):
+    """Memory, journal file and SQLite (PostgreSQL only with --postgres)."""
+    out = tmp_path / "storage.json"
+    _run("bench_storage.py", "--trials", "3", "--repeats", "1", "--out", str(out))
+    r = json.loads(out.read_text())
+    assert [x["storage"] for x in r["rows"]] == ["memory", "journal file", "sqlite (Optuna defaults)",
+                                                 "sqlite (fabgen)"]
+    assert all(_finite(x["ms_per_trial"], x["overhead_ms"]) and x["ms_per_trial"] > 0 for x in r["rows"])
+
+
+def test_bench_pareto(tmp_path):
+    out = tmp_path / "pareto.json"
+    _run("bench_pareto.py", "--trials", "3", "--seeds", "2", "--out", str(out))
+    r = json.loads(out.read_text())
+    assert r["trials"] == 3 and len(r["rows"]) == 5
+    assert all(len(x["hypervolume"]) == 2 and 0 <= x["hypervolume_mean"] <= 1 and _finite(x["best_weighted_mean"])
+               and all(1 <= n <= 3 for n in x["front_size"]) for x in r["rows"])
+
+
+def test_compare_reference_without_its_venv_and_render_only(tmp_path):
+    p = subprocess.run([sys.executable, str(BENCH / "compare_reference.py"), "--reference-python",
+                        str(tmp_path / "missing" / "python"), "--out", str(tmp_path)], cwd=ROOT, capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 2 and "pip install fabrics==0.10.0" in p.stderr and "--reference-python" in p.stderr
+    assert not any(tmp_path.iterdir())
+    shutil.copy(BENCH / "results" / "compare_reference.json", tmp_path)
+    _run("compare_reference.py", "--render-only", "--out", str(tmp_path))
+    page = (tmp_path / "compare_reference.md").read_text()
+    assert page == (BENCH / "results" / "compare_reference.md").read_text()   # the committed page is its JSON's
+    assert "/work" not in page and str(ROOT) not in page and page.count("| + orientation |") == 2
+
+
+def test_mobile_success(tmp_path):
+    out = tmp_path / "mobile.json"
+    _run("mobile_success.py", "--seeds", "1", "--out", str(out))
+    r = json.loads(out.read_text())
+    assert [x["row"] for x in r["rows"]] == ["mobile_reach, diff drive", "mobile_picking, diff drive",
+                                             "mobile_reach, holonomic", "mobile_picking, holonomic",
+                                             "ring, Panda (fixed base)"]
+    assert all(x["all"]["n"] == 1 and _finite(x["all"]["final_distance_mean"], x["all"]["wall_time_mean"])
+               for x in r["rows"])
+    t = r["target"]
+    assert t["pass"] == (t["ok"] >= t["need"])
+
+
+def test_robot_matrix(tmp_path):
+    out = tmp_path / "matrix.json"
+    _run("robot_matrix.py", "--robots", "iiwa7", "--rounds", "2", "--duration", "2", "--states", "2", "--seeds", "1",
+         "--out", str(out))
+    r = json.loads(out.read_text())
+    (row,) = r["rows"]
+    assert row["robot"] == "iiwa7" and row["ring"]["n"] == row["table"]["n"] == len(r["seeds"])
+    assert _finite(row["step"]["c_step_us"], row["step"]["ratio_to_panda_handmade"], row["build_O2"]["build_s"])
+    assert r["passed"]["iiwa7"] == {s: row[s]["ok"] >= r["need"] for s in ("ring", "table")}
+
+
+def test_scenario_success(tmp_path):
+    out = tmp_path / "scenarios.json"
+    _run("scenario_success.py", "--seeds", "1", "--out", str(out))
+    r = json.loads(out.read_text())
+    assert [x["row"] for x in r["rows"]][:4] == ["dynamic", "shelf", "table", "tracking"] and len(r["rows"]) == 10
+    assert all(x["n"] == 1 for x in r["rows"]) and _finite(r["targets"]["tracking"]["lag_mean"])
+    assert set(r["targets"]) == {"dynamic", "shelf", "table", "tracking"}
+    assert all(t["pass"] == (t["ok"] >= t["need"]) for k, t in r["targets"].items() if k != "tracking")
