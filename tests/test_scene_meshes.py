@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from fabgen.cli import main
-from fabgen.mesh_files import MeshFileError, resolve_mesh
+from fabgen.robot import MeshFileError, resolve_mesh
 from fabgen.robot import package_dirs_for
 from fabgen.sim.control import ControlConfig, ControlError
 from fabgen.sim.episode import Simulator

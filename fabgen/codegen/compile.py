@@ -18,8 +18,8 @@ from pathlib import Path
 from typing import Sequence
 
 #: optimization flags of a build: -O2 inlines CasADi's small helpers (casadi_sq, casadi_sign, fmax) that -O1
-#: leaves as calls; -fno-math-errno lets sqrt() be one instruction (the library never reads errno). Measured
-#: against -O1 in benchmarks/bench_planner.py; both compile in about a second.
+#: leaves as calls; -fno-math-errno lets sqrt() be one instruction (the library never reads errno);
+#: benchmarks/bench_planner.py times the step with --opt.
 DEFAULT_OPT = "-O2 -fno-math-errno"
 #: added by ``fabgen build --native``: code for the build machine's CPU (its vector units and FMA); the library
 #: then runs only on CPUs with the same instruction set extensions

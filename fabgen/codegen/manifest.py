@@ -184,7 +184,7 @@ def write_manifest(manifest: dict[str, Any], out_dir: Path) -> Path:
 
 
 def file_sha256(path: Path) -> str:
-    """The SHA-256 (hex) of a file's bytes, read in 1 MiB chunks (under 1 ms for a 200 KiB library)."""
+    """The SHA-256 (hex) of a file's bytes, read in 1 MiB chunks."""
     h = hashlib.sha256()
     with open(path, "rb") as f:
         for chunk in iter(lambda: f.read(1 << 20), b""):

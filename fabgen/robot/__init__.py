@@ -2,13 +2,15 @@
 and what ``fabgen robots`` says of it.
 
 Modules, each importing only those before it: :mod:`.errors` (:class:`RobotError`), :mod:`.sources` (robot
-names and URDF paths: fabgen's own models, example-robot-data's, ``package://`` folders), :mod:`.urdf_check`
+names and URDF paths: fabgen's own models, example-robot-data's, ``package://`` folders), :mod:`.mesh_files`
+(where a URDF mesh's file lies, the rule the sphere fitter and the scene share), :mod:`.urdf_check`
 (a URDF file checked before Pinocchio reads it), :mod:`.model` (:class:`Robot`, :func:`load_robot`: the
 Pinocchio model reduced to the actuated joints, optionally on a planar base, and its CasADi forward kinematics)
 and :mod:`.summary` (:func:`describe_robot`: a URDF's group, an arm's chain and tool frames, a gripper's joints).
 """
 
 from .errors import RobotError
+from .mesh_files import MeshFileError, resolve_mesh
 from .model import UNBOUNDED_SAMPLING, Robot, load_robot
 from .sources import (ROBOTS_DIR, available_robots, example_robot_data_dir, package_dirs_for, resolve_urdf,
                       shipped_robots)
@@ -16,10 +18,7 @@ from .summary import (MIN_ARM_JOINTS, ROBOT_GROUPS, TOOL_NAMES, RobotSummary, de
                       gripper_links, tool_rank)
 from .urdf_check import MAX_URDF_BYTES, check_urdf, read_urdf_xml
 
-#: :func:`read_urdf_xml` under the name :mod:`fabgen.spheres` imports it by
-_read_urdf_xml = read_urdf_xml
-
 __all__ = ["MAX_URDF_BYTES", "MIN_ARM_JOINTS", "ROBOTS_DIR", "ROBOT_GROUPS", "TOOL_NAMES", "UNBOUNDED_SAMPLING",
-           "Robot", "RobotError", "RobotSummary", "available_robots", "check_urdf", "describe_robot",
+           "MeshFileError", "Robot", "RobotError", "RobotSummary", "available_robots", "check_urdf", "describe_robot",
            "example_robot_data_dir", "gripper_joints", "gripper_links", "load_robot", "package_dirs_for",
-           "read_urdf_xml", "resolve_urdf", "shipped_robots", "tool_rank"]
+           "read_urdf_xml", "resolve_mesh", "resolve_urdf", "shipped_robots", "tool_rank"]

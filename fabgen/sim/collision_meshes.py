@@ -1,7 +1,7 @@
 """The URDF's collision meshes for the MuJoCo scene (:mod:`fabgen.sim.scene`): which of them can be used, and each
 one as a MuJoCo mesh.
 
-* Every collision mesh's file is found by :func:`fabgen.mesh_files.resolve_mesh` (the rule the sphere fitter reads
+* Every collision mesh's file is found by :func:`fabgen.robot.resolve_mesh` (the rule the sphere fitter reads
   meshes by) and read by coal (any format it reads through assimp: STL, OBJ, COLLADA .dae, ...). A mesh whose file
   is missing, that coal cannot read, or that has no triangles is left out of the geometry, as an
   :class:`UnusableMesh` (its link gets the spec's collision spheres instead, :mod:`fabgen.sim.scene`); every other
@@ -24,7 +24,7 @@ import coal
 import mujoco
 import numpy as np
 
-from ..mesh_files import MeshFileError, resolve_mesh
+from ..robot import MeshFileError, resolve_mesh
 
 #: the mesh files MuJoCo's own loader reads (an STL only when binary: :func:`mujoco_reads`)
 _MUJOCO_MESH_SUFFIXES = (".stl", ".obj", ".msh")
@@ -53,7 +53,7 @@ class UnusableMesh:
 
 def usable_collision_urdf(urdf: Path, package_dirs: Sequence[str], *,
                           read: bool = False) -> tuple[str, list[UnusableMesh]]:
-    """The URDF's text with every collision mesh's path made absolute (:func:`fabgen.mesh_files.resolve_mesh`
+    """The URDF's text with every collision mesh's path made absolute (:func:`fabgen.robot.resolve_mesh`
     against ``package_dirs``) and without the ``<collision>`` elements whose mesh is missing (``read``: or that coal
     cannot read, or that has no triangles, each mesh read to find out); and the meshes left out, in URDF order."""
     root = ET.parse(urdf).getroot()

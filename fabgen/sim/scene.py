@@ -191,7 +191,7 @@ def _collision_model(robot: Robot) -> tuple[pin.GeometryModel, list[UnusableMesh
     """The URDF's collision geometry, placed relative to the joints of ``robot.full_model``, and the collision
     meshes left out of it (missing, unreadable or without triangles).
 
-    Pinocchio reads the URDF's text with every mesh at the file :func:`fabgen.mesh_files.resolve_mesh` finds and the
+    Pinocchio reads the URDF's text with every mesh at the file :func:`fabgen.robot.resolve_mesh` finds and the
     missing ones left out (:func:`fabgen.sim.collision_meshes.usable_collision_urdf`); when it cannot (a mesh it
     cannot read), the meshes are read one by one and the geometry is read without the unusable ones.
 

@@ -3,7 +3,7 @@ link frame.
 
 Geometry that cannot be read (a mesh file that is missing, or in a format coal cannot read) falls back to the
 link's ``<visual>`` shapes, then to the box with the link's mass and inertia, each with a warning naming the link.
-Mesh files are found by :func:`fabgen.mesh_files.resolve_mesh`, the rule the simulator's scene reads them by too.
+Mesh files are found by :func:`fabgen.robot.resolve_mesh`, the rule the simulator's scene reads them by too.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from ..mesh_files import MeshFileError, resolve_mesh
-from ..robot import _read_urdf_xml
+from ..robot import MeshFileError, resolve_mesh
+from ..robot import read_urdf_xml
 from .shapes import Shape, mesh_shape
 
 
@@ -131,7 +131,7 @@ def read_link_geometry(urdf: Path, links: Sequence[str], required: Sequence[str]
     A link without ``<collision>`` elements is left out, unless it is ``required`` (then its visual shapes or its
     inertia box are used, with a warning). Each fallback is reported through ``warn`` with the link's name.
     """
-    root = _read_urdf_xml(urdf)
+    root = read_urdf_xml(urdf)
     elements = {el.get("name"): el for el in root.findall("link")}
     out: dict[str, LinkGeometry] = {}
     for link in links:

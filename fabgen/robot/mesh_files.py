@@ -13,7 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-from .robot import package_dirs_for
+from .sources import package_dirs_for
 
 _PACKAGE, _FILE = "package://", "file://"
 
