@@ -199,3 +199,65 @@ def test_spec_schema_round_trip_and_errors():
         _spec(collision_capsules=[CAPSULES[0]] * (MAX_CAPSULES + 1))
     with pytest.raises(SpecError, match="collision_capsules: expected a list"):
         _spec(collision_capsules={"link": "panda_link3"})
+
+
+def test_an_episode_records_the_capsules_and_measures_their_clearance():
+    """A `shelf` episode of the capsule planner in MuJoCo: the recorded ends are the planner's forward kinematics
+    of the recorded states, the episode's clearance is the smaller of the spheres' and the capsules' (each
+    capsule measured here from its ends against every box and plane), and the scene draws each capsule."""
+    from fabgen.sim import PlannerPolicy, run_episode
+
+    res, tree = _built()
+    planner = Planner(res.dir)
+    spec = tree.spec
+    r = run_episode(PlannerPolicy(planner), "shelf", seed=1)
+    assert r.capsules.shape == (len(r.t), 2, 2, 3)
+    for k in (0, len(r.t) // 2, len(r.t) - 1):
+        points = np.asarray(tree.stages.kinematics(r.q[k], r.qdot[k])[0])
+        for c, (a, b, _) in enumerate(tree.stages.obstacle_capsules):
+            np.testing.assert_allclose(r.capsules[k, c], points[:3, [a, b]].T, atol=1e-9)
+    kinds = {k.port: k for k in KINDS}
+    rows = [(kinds["boxes"], row) for row in r.scenario.box_rows()] + \
+        [(kinds["planes"], row) for row in r.scenario.plane_rows()]
+    assert rows
+    capsule_clear = np.array([min(float(kind.segment_distance(r.capsules[k, c, 0], r.capsules[k, c, 1], row))
+                                  - spec.collision_capsules[c].radius for kind, row in rows for c in range(2))
+                              for k in range(len(r.t))])
+    assert np.all(r.clearance <= capsule_clear + 1e-12)
+    assert np.any(np.abs(r.clearance - capsule_clear) < 1e-12) or r.clearance.min() < capsule_clear.min()
+    assert r.metrics.min_clearance == pytest.approx(r.clearance.min())
+
+
+def test_feasibility_checks_the_capsules():
+    """The goal-pose problem and its independent check see the capsules: a box around a capsule's axis (clear
+    of every sphere of the spec) makes the pose violate, labelled with the capsule."""
+    from fabgen.scenarios.feasibility import World, pose_violation
+
+    _, tree = _built()
+    spec, robot = tree.spec, tree.robot
+    q = np.array([0.0, -0.6, 0.0, -2.2, 0.0, 1.6, 0.8])
+    points = np.asarray(tree.stages.kinematics(q, np.zeros(7))[0])
+    a, b, _ = tree.stages.obstacle_capsules[0]
+    mid = 0.5 * (points[:3, a] + points[:3, b])
+    clear = pose_violation(robot, spec, q, world=World())
+    assert clear == (0.0, "clear")
+    box = np.r_[mid, 0.005, 0.005, 0.005, 0.0]   # inside the capsule, between its ends
+    v, what = pose_violation(robot, spec, q, world=World(boxes=box[None]))
+    assert v > 0.0 and what.startswith("capsule panda_link3")
+
+
+def test_the_plot_draws_the_robot_capsules_and_every_world_kind():
+    from fabgen.sim import PlannerPolicy, run_episode
+    from fabgen.sim.plot import episode_figure
+
+    res, tree = _built()
+    r = run_episode(PlannerPolicy(Planner(res.dir)), "shelf", seed=1)
+    fig = episode_figure(r)
+    side = fig.axes[0]
+    labels = [line.get_label() for line in side.lines]
+    assert "collision capsules (start)" in labels and "collision capsules (end)" in labels
+    # each capsule: two end circles and two sides, at the start and at the end, in the robot's colour
+    drawn = [line for line in side.lines if line.get_color() == "tab:cyan"]
+    assert len(drawn) == 2 * 2 * 4
+    # every box of the shelf by its 12 projected edges
+    assert sum(line.get_color() == "tab:brown" for line in side.lines) >= 12 * len(r.scenario.box_rows())

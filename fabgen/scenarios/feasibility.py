@@ -16,6 +16,10 @@ scenario a tool direction, the desired axis ``a*``, the goal pose problem is::
                                                                    rest on a table top)
             |c_a - c_b| - r_a - r_b         >= 0                   the spec's self-collision sphere pairs
 
+and for each collision capsule ``(a(q), b(q), r)`` the constraint of a sphere of radius ``r`` at the point of its
+axis nearest each slot (:meth:`fabgen.world.WorldKind.segment_parameter`), checked with the exact segment distance
+(:meth:`fabgen.world.WorldKind.segment_distance`).
+
 It is solved by IPOPT (CasADi's ``nlpsol``, the forward kinematics of :mod:`fabgen.robot`) from a few seeded
 initial guesses, and a solution counts only when an independent check passes: Pinocchio's forward kinematics
 of the same model, every constraint evaluated in numpy (:func:`pose_violation`). A pose that this finds proves
@@ -154,6 +158,16 @@ class GoalPoseProblem:
                 for j in range(sym.shape[1]):
                     g.append(s.radius + margin + SOLVER_SLACK - kind.smooth_distance(centres[i], sym[:, j]))
                     self.labels.append(f"sphere {s.label} - {kind.slot} {j}")
+        for c in spec.collision_capsules:
+            R, p_link = pose(c.link)
+            a, b = p_link + R @ ca.DM(c.start), p_link + R @ ca.DM(c.end)
+            for kind, sym in slots:
+                margin = MARGIN if not kind.support else 0.0
+                for j in range(sym.shape[1]):
+                    row = _full_row(kind, sym[:, j])
+                    t = kind.segment_parameter(a, b, row)
+                    g.append(c.radius + margin + SOLVER_SLACK - kind.smooth_distance((1 - t) * a + t * b, sym[:, j]))
+                    self.labels.append(f"capsule {c.label} - {kind.slot} {j}")
         for a_i, b_i in spec.sphere_pairs():
             sa, sb = spheres[a_i], spheres[b_i]
             g.append(sa.radius + sb.radius + SOLVER_SLACK - _pnorm(centres[a_i] - centres[b_i]))
@@ -222,22 +236,39 @@ def goal_pose_problem(robot: Robot, spec: PlannerSpec, world: World, orientation
     return _PROBLEMS[key]
 
 
+def _full_row(kind: WorldKind, row: ca.SX) -> ca.SX:
+    """A slot at rest of ``kind`` (its static width) padded with zero motion to its stride."""
+    return row if row.shape[0] == kind.stride else ca.vertcat(row, ca.SX.zeros(kind.stride - row.shape[0]))
+
+
 def _sphere_centres(robot: Robot, spec: PlannerSpec, q: np.ndarray) -> tuple[np.ndarray, dict[str, pin.SE3]]:
     """Sphere centres ``(n, 3)`` and the link placements by Pinocchio's forward kinematics (independent of
     fabgen's CasADi walker)."""
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, robot.pinocchio_q(q))
-    links = {s.link for s in spec.collision_spheres} | {spec.goal.link}
+    links = {s.link for s in spec.collision_spheres} | {c.link for c in spec.collision_capsules} | {spec.goal.link}
     placements = {link: data.oMf[robot.frame_id(link)] for link in links}
     centres = np.array([placements[s.link].act(np.array(s.offset, dtype=float)) for s in spec.collision_spheres])
     return centres.reshape(-1, 3), placements
 
 
-def _world_distances(spec: PlannerSpec, centres: np.ndarray, world: World) -> list[tuple[float, str, bool]]:
+def _capsule_ends(spec: PlannerSpec, placements: dict[str, pin.SE3]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The ends of each collision capsule in the world, from the link placements of :func:`_sphere_centres`."""
+    return [(placements[c.link].act(np.array(c.start, dtype=float)), placements[c.link].act(np.array(c.end, dtype=float)))
+            for c in spec.collision_capsules]
+
+
+def _world_distances(spec: PlannerSpec, centres: np.ndarray, world: World,
+                     placements: dict[str, pin.SE3] | None = None) -> list[tuple[float, str, bool]]:
     """Every obstacle sphere's clearance (its centre in ``centres``, :func:`_sphere_centres`) from every obstacle,
-    plane and box, with a label and whether the clearance must keep :data:`MARGIN` (planes need not: module
-    docstring)."""
+    plane and box, and every collision capsule's (its ends from ``placements``), with a label and whether the
+    clearance must keep :data:`MARGIN` (planes need not: module docstring)."""
     out = []
+    for c, (a, b) in zip(spec.collision_capsules, _capsule_ends(spec, placements or {})):
+        for kind in KINDS:
+            for j, row in enumerate(world.rows[kind.port]):
+                out.append((float(kind.segment_distance(a, b, row)) - c.radius, f"capsule {c.label} - {kind.slot} {j}",
+                            not kind.support))
     for i, s in enumerate(spec.collision_spheres):
         if not s.obstacles:
             continue
@@ -251,7 +282,8 @@ def _world_distances(spec: PlannerSpec, centres: np.ndarray, world: World) -> li
 
 def clearance(robot: Robot, spec: PlannerSpec, q: np.ndarray, world: World) -> float:
     """The smallest clearance [m] of the spec's obstacle spheres at ``q`` from the world (inf if it is empty)."""
-    d = _world_distances(spec, _sphere_centres(robot, spec, q)[0], world)
+    centres, placements = _sphere_centres(robot, spec, q)
+    d = _world_distances(spec, centres, world, placements)
     return min(v for v, _, _ in d) if d else float("inf")
 
 
@@ -280,7 +312,7 @@ def pose_violation(robot: Robot, spec: PlannerSpec, q: np.ndarray, goal=None, di
         if direction is not None and spec.goal.orientation is not None:
             a = M.rotation @ np.array(spec.goal.orientation.axis)
             take(np.cos(AXIS_TOLERANCE) - float(a @ np.asarray(direction, dtype=float)), "tool axis")
-    for v, what, keeps_margin in _world_distances(spec, centres, world or World()):
+    for v, what, keeps_margin in _world_distances(spec, centres, world or World(), placements):
         take((margin if keeps_margin else 0.0) - v, what)
     spheres = spec.collision_spheres
     for a_i, b_i in spec.sphere_pairs():

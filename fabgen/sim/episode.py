@@ -124,7 +124,9 @@ class EpisodeResult:
         scenario: the scenario run; ``params`` the parameter vector; ``dt`` the control period [s].
         t: (K + 1,) times [s]; ``q``, ``qdot``: (K + 1, dof) measured joint states.
         qddot: (K, n_velocity) planner outputs (joint accelerations; ``udot`` for a differential drive).
-        ee: (K + 1, 3) goal-link positions; ``spheres``: (K + 1, S, 3) collision-sphere centres.
+        ee: (K + 1, 3) goal-link positions; ``spheres``: (K + 1, S, 3) collision-sphere centres; ``capsules``:
+            (K + 1, C, 2, 3) the ends of the collision capsules, ``capsule_radii`` (C,) their radii (both ``None``
+            without capsules).
         goal: (K + 1, 3) goal positions; ``obstacles``: (K + 1, n, 4) obstacle centres and radii, at each step.
         distance: (K + 1,) goal distance [m]; ``clearance``: (K + 1,) clearance to every obstacle kind [m].
         penetration: (K,) deepest MuJoCo contact during each control period [m] (0 without contact).
@@ -161,6 +163,8 @@ class EpisodeResult:
     param_names: tuple[str, ...] = parameter_table(False).names
     u: np.ndarray | None = None
     slip: np.ndarray | None = None
+    capsules: np.ndarray | None = None
+    capsule_radii: np.ndarray | None = None
 
     @property
     def base_pose(self) -> np.ndarray | None:
@@ -176,6 +180,7 @@ class EpisodeResult:
             planner_time=self.planner_time, params=self.params, param_names=np.array(self.param_names),
             goal=self.goal, obstacles=self.obstacles, observe=self.observe,
             **({} if self.u is None else {"u": self.u}), **({} if self.slip is None else {"slip": self.slip}),
+            **({} if self.capsules is None else {"capsules": self.capsules, "capsule_radii": self.capsule_radii}),
             metrics=json.dumps(self.metrics.to_dict()), scenario=json.dumps(self.scenario.to_dict()))
 
 
@@ -234,6 +239,7 @@ class Simulator:
             self._arm_ctrl = np.array([self.model.actuator(f"servo_{name}").id for name in arm], dtype=int)
         self._ee = np.zeros((n + 1, 3))
         self._spheres = np.zeros((n + 1, s, 3))
+        self._capsules = np.zeros((n + 1, len(self.scene.capsule_sites), 2, 3))
         self._pen = np.zeros(n)
         self._times = np.zeros(n)
         self._clear = np.zeros(n + 1)
@@ -413,7 +419,9 @@ class Simulator:
         if n_steps + 1 > done:   # the clearance of the states not measured yet
             self._clear[done:n_steps + 1] = clearance(self._spheres[done:n_steps + 1], self.scene.sphere_radii,
                                                       self._obstacle_rows[done:n_steps + 1, :, :4],
-                                                      *self._clearance_world)
+                                                      *self._clearance_world,
+                                                      capsules=self._capsules[done:n_steps + 1],
+                                                      capsule_radii=self.scene.capsule_radii)
         self._cleared = n_steps + 1
         goal = self._goal_p[:n_steps + 1] if self.scenario.goal_path is not None else self._goal_p[0]
         return episode_metrics(self._ee[:n_steps + 1], goal, self._clear[:n_steps + 1], dt=self.control.dt,
@@ -476,6 +484,7 @@ class _Episode:
         sim._qdot[k] = self.qdot
         sim._ee[k] = d.xpos[sim.scene.goal_body]
         sim._spheres[k] = d.site_xpos[sim.scene.sphere_sites]
+        sim._capsules[k] = d.site_xpos[sim.scene.capsule_sites]
         if self.base is not None:
             u = self.u
             self.base.velocity(d, u)
@@ -591,7 +600,9 @@ class _Episode:
             obstacles=sim._obstacle_rows[:n_steps + 1, :, :4].copy(), distance=np.linalg.norm(ee - goal, axis=1),
             clearance=sim._clear[:n_steps + 1].copy(), penetration=sim._pen[:n_steps].copy(), planner_time=times,
             wall_time=wall, status=int(self.status), observe=self.observe_mode, param_names=sim.table.names,
-            u=None if self.base is None else sim._u[:n_steps + 1].copy(), slip=slip)
+            u=None if self.base is None else sim._u[:n_steps + 1].copy(), slip=slip,
+            capsules=sim._capsules[:n_steps + 1].copy() if len(sim.scene.capsule_sites) else None,
+            capsule_radii=sim.scene.capsule_radii.copy() if len(sim.scene.capsule_sites) else None)
 
 
 _SIMULATORS: OrderedDict[tuple, Simulator] = OrderedDict()

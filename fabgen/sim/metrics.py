@@ -11,7 +11,7 @@ each world kind's, :mod:`fabgen.world`, negative inside)::
 
 over the sphere obstacles (at their positions of step ``i``: moving obstacles count where they are), the planes
 (the table's top among them when the planner sees it) and the boxes (a table the planner does not see counts as
-its box).
+its box); the spec's collision capsules count with the distance of their segments minus their radii.
 
 * Distance (paper: ``sum_i d_i / d_0``): ``c_dist = (1 / (T + 1)) sum_{i=0}^{T} d_i / d_0``. The paper's
   sum grows with the number of steps (a 600-step episode that never moves scores 601), so its weight 0.7
@@ -131,7 +131,8 @@ class EpisodeMetrics:
 
 def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, planes: np.ndarray | None = None,
               boxes: np.ndarray | None = None, plane_spheres: np.ndarray | None = None,
-              world: dict[str, np.ndarray] | None = None) -> np.ndarray:
+              world: dict[str, np.ndarray] | None = None, capsules: np.ndarray | None = None,
+              capsule_radii: np.ndarray | None = None) -> np.ndarray:
     """``D_i`` for every step, (T,); +inf without obstacles.
 
     Args:
@@ -143,6 +144,8 @@ def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, pla
         plane_spheres: (k, S) booleans, the spheres measured against each plane [all]; the simulator leaves out
             a mobile base's spheres against a horizontal plane (the floor), from which they keep a constant
             height.
+        capsules: (T, C, 2, 3) the ends of the collision capsules, ``capsule_radii`` (C,) their radii, measured
+            with each kind's segment distance (:meth:`fabgen.world.WorldKind.segment_distance`) [none].
     """
     spheres = np.asarray(spheres, dtype=float)
     obstacles = np.asarray(obstacles, dtype=float)
@@ -163,8 +166,30 @@ def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, pla
         kind = by_port(port)
         if spheres.shape[1]:
             gaps += [kind.distance(spheres, row) for row in kind.rows(rows)]
+    out = np.full(spheres.shape[0], np.inf) if not gaps else (np.min(gaps, axis=0) - radii[None, :]).min(axis=1)
+    if capsules is not None and np.size(capsules):
+        out = np.minimum(out, _capsule_clearance(np.asarray(capsules, dtype=float), np.asarray(capsule_radii),
+                                                 obstacles, planes, others))
+    return out
+
+
+def _capsule_clearance(ends: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, planes: np.ndarray | None,
+                       others: dict[str, np.ndarray]) -> np.ndarray:
+    """(T,) the smallest clearance of the capsules ``ends`` (T, C, 2, 3) from the world of :func:`clearance`."""
+    a, b = ends[:, :, 0], ends[:, :, 1]
+    gaps = []
+    sphere, plane = by_port("obstacles"), by_port("planes")
+    if obstacles.size:
+        per_step = obstacles if obstacles.ndim == 3 else np.broadcast_to(obstacles, (len(ends),) + obstacles.shape)
+        for j in range(per_step.shape[1]):   # in obstacle j's frame at each step
+            o = per_step[:, j, None, :3]
+            gaps.append(sphere.segment_distance(a - o, b - o, (0.0, 0.0, 0.0, per_step[0, j, 3])))
+    rows = [(plane, row) for row in np.asarray(planes, dtype=float).reshape(-1, plane.stride)] if planes is not None \
+        else []
+    rows += [(by_port(port), row) for port, kind_rows in others.items() for row in by_port(port).rows(kind_rows)]
+    gaps += [kind.segment_distance(a, b, row) for kind, row in rows]
     if not gaps:
-        return np.full(spheres.shape[0], np.inf)
+        return np.full(len(ends), np.inf)
     return (np.min(gaps, axis=0) - radii[None, :]).min(axis=1)
 
 

@@ -1,17 +1,18 @@
 """Plot of one episode: end-effector path (side and top view, with the world; a mobile base's path in the top
 view) and distances over time.
 
-Static obstacles are discs at their position; a moving obstacle is drawn at its start (light) and end (dark)
-with its path; a moving goal's path is a green line. Boxes are their projected edges; planes are their trace
-in the view's coordinate plane through the goal (the table's top among them when the planner sees it). The
-planner's model of the robot, the spec's collision spheres, is drawn as circles (the spheres' outlines in the
-view) at the start (dashed) and final (filled) configurations, placed by fabgen's own forward kinematics
-(:func:`sphere_states`), so the plot shows the robot as the planner sees it against the obstacles.
+Every world kind is drawn by its own outline (:meth:`fabgen.world.WorldKind.outline`: a sphere's disc, a box's
+projected edges, a plane's trace in the view's coordinate plane through the goal (the table's top among them
+when the planner sees it), a capsule's projected outline), at its position at the start; a moving obstacle is
+also drawn at its end (dark) with its path; a moving goal's path is a green line. The planner's model of the
+robot, the spec's collision spheres, is drawn as circles (the spheres' outlines in the view) at the start
+(dashed) and final (filled) configurations, placed by fabgen's own forward kinematics (:func:`sphere_states`),
+and its collision capsules likewise from the episode's recorded ends, so the plot shows the robot as the planner
+sees it against the obstacles.
 """
 
 from __future__ import annotations
 
-from itertools import product
 from pathlib import Path
 from typing import Sequence
 
@@ -19,12 +20,14 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from ..world.kind import yaw_matrix
 from ..robot import Robot
 from ..spec import CollisionSphere
+from ..world import KINDS
+from ..world.capsule import capsule_outline
 from .episode import EpisodeResult
 
-_BOX_EDGES = [(a, b) for a, b in product(range(8), repeat=2) if a < b and bin(a ^ b).count("1") == 1]
+#: the colour of a world kind's outline by port, and whether it is filled (a sphere's disc) [brown, drawn]
+_STYLES = {"obstacles": ("tab:red", True)}
 
 
 def sphere_states(robot: Robot, spheres: Sequence[CollisionSphere], qs: np.ndarray) -> np.ndarray:
@@ -53,30 +56,36 @@ def _spheres(ax, spheres: np.ndarray, i: int, j: int) -> None:
             ax.add_patch(Circle((x[i], x[j]), r, color="tab:cyan", label=label, **style))
 
 
+def _capsules(ax, ends: np.ndarray, radii: np.ndarray, i: int, j: int) -> None:
+    """The robot's collision capsules (``ends`` (K + 1, C, 2, 3), ``radii`` (C,)) at the start (dashed) and at
+    the end."""
+    for n, (state, style) in enumerate(zip((ends[0], ends[-1]), ("--", "-"))):
+        for m, ((a, b), r) in enumerate(zip(state, radii)):
+            label = None if m else f"collision capsules ({'start' if n == 0 else 'end'})"
+            for k, line in enumerate(capsule_outline(a[[i, j]], b[[i, j]], float(r))):
+                ax.plot(line[:, 0], line[:, 1], color="tab:cyan", lw=0.8, ls=style, label=label if k == 0 else None)
+
+
 def _view(ax, result: EpisodeResult, i: int, j: int, labels: tuple[str, str], spheres: np.ndarray | None) -> None:
     sc = result.scenario
     motions = sc.motions or (None,) * len(sc.obstacles)
-    for n, m in enumerate(motions):
-        path = result.obstacles[:, n]
-        r = path[0, 3]
-        if m is None:
-            ax.add_patch(Circle((path[0, i], path[0, j]), r, color="tab:red", alpha=0.35, lw=0))
-            continue
-        ax.add_patch(Circle((path[0, i], path[0, j]), r, color="tab:red", alpha=0.12, lw=0))
-        ax.add_patch(Circle((path[-1, i], path[-1, j]), r, color="tab:red", alpha=0.35, lw=0))
-        ax.plot(path[:, i], path[:, j], color="tab:red", lw=0.8, ls="--")
-    for row in sc.box_rows():
-        c, h, R = row[:3], row[3:6], yaw_matrix(row[6])
-        corners = c + (np.array(list(product((-1, 1), repeat=3))) * h) @ R.T
-        for a, b in _BOX_EDGES:
-            ax.plot(corners[[a, b], i], corners[[a, b], j], color="tab:brown", lw=1)
-    g0 = result.goal[0]
-    k = 3 - i - j
-    for row in sc.plane_rows():
-        n, d = row[:3], row[3] - row[k] * g0[k]   # n_i x + n_j y = d - n_k g_k in the view plane through the goal
-        if abs(n[i]) + abs(n[j]) > 1e-12:
-            point = d * np.array([n[i], n[j]]) / (n[i] ** 2 + n[j] ** 2)
-            ax.axline(point, point + np.array([-n[j], n[i]]), color="tab:brown", lw=2)
+    for n, m in enumerate(motions):   # a moving sphere's end and path (its start is drawn with the world below)
+        if m is not None:
+            path = result.obstacles[:, n]
+            ax.add_patch(Circle((path[-1, i], path[-1, j]), path[0, 3], color="tab:red", alpha=0.35, lw=0))
+            ax.plot(path[:, i], path[:, j], color="tab:red", lw=0.8, ls="--")
+    # each kind's rows at the start by port, and which of them move (drawn light at their start)
+    rows = {"obstacles": result.obstacles[0], "planes": sc.plane_rows(), "boxes": sc.box_rows(), **sc.other_rows()}
+    moves = {"obstacles": [m is not None for m in motions]}
+    for kind in KINDS:
+        colour, filled = _STYLES.get(kind.port, ("tab:brown", False))
+        for n, row in enumerate(rows[kind.port]):
+            moving = n < len(moves.get(kind.port, ())) and moves[kind.port][n]
+            for line in kind.outline(row, i, j, result.goal[0]):
+                if filled:
+                    ax.fill(line[:, 0], line[:, 1], color=colour, alpha=0.12 if moving else 0.35, lw=0)
+                else:
+                    ax.plot(line[:, 0], line[:, 1], color=colour, lw=1)
     if sc.table is not None and not sc.table.plane and j == 2:   # else its top is the first plane row
         ax.axhline(sc.table.top, color="tab:brown", lw=2, label="table top")
     base = result.base_pose
@@ -84,6 +93,8 @@ def _view(ax, result: EpisodeResult, i: int, j: int, labels: tuple[str, str], sp
         ax.plot(base[:, 0], base[:, 1], color="tab:purple", lw=1.5, label="base (reference point)")
     if spheres is not None:
         _spheres(ax, spheres, i, j)
+    if result.capsules is not None:
+        _capsules(ax, result.capsules, result.capsule_radii, i, j)
     ax.plot(result.ee[:, i], result.ee[:, j], color="tab:blue", lw=1.5, label="end effector")
     ax.plot(*result.ee[0, [i, j]], "o", color="tab:blue", label="start")
     if sc.goal_path is not None:

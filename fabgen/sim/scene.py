@@ -121,6 +121,7 @@ class Scene:
         unusable_meshes: the URDF's collision meshes that the scene could not use (their links have the spec's
             spheres instead).
         base: the mobile base's joints, servos and commands (``None`` for a fixed base).
+        capsule_sites: (C, 2) site ids of the ends of the spec's collision capsules; ``capsule_radii`` (C,).
     """
 
     model: mujoco.MjModel
@@ -141,6 +142,8 @@ class Scene:
     unusable_meshes: tuple[UnusableMesh, ...]
     base: MobileBase | None = None
     other_geoms: dict[str, np.ndarray] = field(default_factory=dict)
+    capsule_sites: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))
+    capsule_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def dof(self) -> int:
@@ -252,6 +255,15 @@ def _sphere_geom(body, name: str, sphere, *, collides: bool) -> None:
                   rgba=[0.85, 0.85, 0.9, 1.0] if collides else [0.2, 0.6, 1.0, 0.3])
 
 
+def _capsule_geom(body, name: str, capsule, *, collides: bool) -> None:
+    """A spec collision capsule on its link's body, as :func:`_sphere_geom` makes a sphere."""
+    body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[capsule.radius, 0, 0],
+                  fromto=[*capsule.start, *capsule.end],
+                  contype=ROBOT_CONTYPE if collides else 0, conaffinity=ROBOT_CONAFFINITY if collides else 0,
+                  group=ROBOT_GROUP if collides else SPHERE_GROUP, density=0.0,
+                  rgba=[0.85, 0.85, 0.9, 1.0] if collides else [0.2, 0.6, 1.0, 0.3])
+
+
 def _unusable_warning(robot: Robot, unusable: list[UnusableMesh], covered: set[str]) -> str:
     """The one warning about the meshes a scene could not use (:class:`SceneWarning`)."""
     links = list(dict.fromkeys(u.link for u in unusable))
@@ -273,7 +285,7 @@ def _add_collision_geometry(mj: mujoco.MjSpec, robot: Robot, spec: PlannerSpec, 
     """The robot's collision geoms (module docstring); returns geom name -> link, and the meshes not used."""
     labels: dict[str, str] = {}
     unusable: list[UnusableMesh] = []
-    stand_in: set[str] = {s.link for s in spec.collision_spheres}
+    stand_in: set[str] = {s.link for s in spec.collision_spheres} | {c.link for c in spec.collision_capsules}
     if config.collision == "urdf":
         geometry, unusable = _collision_model(robot)
         frames = robot.full_model.frames
@@ -291,6 +303,11 @@ def _add_collision_geometry(mj: mujoco.MjSpec, robot: Robot, spec: PlannerSpec, 
             name = f"collision_sphere{i}_{s.link}"
             _sphere_geom(links[s.link], name, s, collides=True)
             labels[name] = s.link
+    for i, c in enumerate(spec.collision_capsules):
+        if c.link in stand_in:
+            name = f"collision_capsule{i}_{c.link}"
+            _capsule_geom(links[c.link], name, c, collides=True)
+            labels[name] = c.link
     return labels, unusable
 
 
@@ -468,6 +485,10 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
                                group=SPHERE_GROUP, rgba=[0.2, 0.6, 1.0, 0.3])
     for i, s in enumerate(spec.collision_spheres):
         _sphere_geom(links[s.link], f"drawn_sphere{i}_{s.link}", s, collides=False)
+    for i, c in enumerate(spec.collision_capsules):
+        for end, at in (("a", c.start), ("b", c.end)):
+            links[c.link].add_site(name=f"capsule{i}{end}_{c.link}", pos=list(at), group=SPHERE_GROUP)
+        _capsule_geom(links[c.link], f"drawn_capsule{i}_{c.link}", c, collides=False)
     mj.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     obst = np.zeros((0, 4)) if obstacles is None else np.asarray(obstacles, dtype=float).reshape(-1, 4)
     moves = np.zeros(len(obst), dtype=bool) if moving is None else np.asarray(moving, dtype=bool).reshape(-1)
@@ -536,4 +557,7 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
         base=None if robot.base is None else MobileBase.of(model, robot.base),
         other_geoms={port: np.array([model.geom(n).id for n in names], dtype=int) for port, names in named.items()
                      if port not in ("planes", "boxes")},
+        capsule_sites=np.array([[model.site(f"capsule{i}{end}_{c.link}").id for end in "ab"]
+                                for i, c in enumerate(spec.collision_capsules)], dtype=int).reshape(-1, 2),
+        capsule_radii=np.array([c.radius for c in spec.collision_capsules], dtype=float),
     )

@@ -25,10 +25,16 @@ from __future__ import annotations
 
 from typing import Any
 
+from itertools import product
+
 import numpy as np
 
 from .kind import LeafMap, WorldKind, fields_of, num, vec, yaw_matrix
 from .segment import segment_parameters
+
+
+#: the box's edges as pairs of corners (corners indexed by their sign bits)
+_BOX_EDGES = [(a, b) for a, b in product(range(8), repeat=2) if a < b and bin(a ^ b).count("1") == 1]
 
 
 def box_frame(box):
@@ -200,6 +206,12 @@ must = 1;"""
         outside = np.linalg.norm(b - np.clip(b, -h, h), axis=-1)
         inside = -np.min(h - np.abs(b), axis=-1)
         return np.where(np.all(np.abs(b) <= h, axis=-1), inside, outside)
+
+    def outline(self, row, i: int, j: int, through: np.ndarray) -> list[np.ndarray]:
+        """Its 12 edges, projected."""
+        c, h, R = np.asarray(row[:3], dtype=float), np.asarray(row[3:6], dtype=float), yaw_matrix(float(row[6]))
+        corners = c + (np.array(list(product((-1, 1), repeat=3))) * h) @ R.T
+        return [corners[[a, b]][:, [i, j]] for a, b in _BOX_EDGES]
 
     def add_geom(self, parent, name: str, row, *, at_origin: bool = False, **attrs):
         import mujoco

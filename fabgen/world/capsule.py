@@ -23,9 +23,20 @@ from typing import Any
 
 import numpy as np
 
-from .kind import LeafMap, WorldKind, fields_of, num, vec
+from .kind import LeafMap, WorldKind, circle, fields_of, num, vec
 from .segment import segment_parameters
 from .sphere import EPS_DISTANCE, MOVING_SPEED_SCALE
+
+
+def capsule_outline(a: np.ndarray, b: np.ndarray, r: float) -> list[np.ndarray]:
+    """The outline of a capsule projected into a view (``a``, ``b`` its projected ends): the circles at its ends
+    and the two sides between them."""
+    out = [circle(a, r), circle(b, r)]
+    e = b - a
+    if np.linalg.norm(e) > 0:
+        side = np.array([-e[1], e[0]]) / np.linalg.norm(e) * r
+        out += [np.array([a + side, b + side]), np.array([a - side, b - side])]
+    return out
 
 
 class Capsule(WorldKind):
@@ -118,6 +129,10 @@ if (GOAL_LINK_SPHERE && chance(0.5)) {
 
     def position(self, row) -> np.ndarray:
         return 0.5 * (np.asarray(row[0:3], dtype=float) + np.asarray(row[3:6], dtype=float))
+
+    def outline(self, row, i: int, j: int, through: np.ndarray) -> list[np.ndarray]:
+        return capsule_outline(np.asarray(row[0:3], dtype=float)[[i, j]], np.asarray(row[3:6], dtype=float)[[i, j]],
+                               float(row[6]))
 
     def add_geom(self, parent, name: str, row, *, at_origin: bool = False, **attrs):
         """A capsule geom from ``a`` to ``b`` (a sphere where they coincide)."""

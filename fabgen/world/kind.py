@@ -177,6 +177,12 @@ class WorldKind(ABC):
         """Add the MuJoCo geom of ``row`` (its position at the start) to ``parent`` (an MjSpec body) with the
         collision attributes ``attrs``; ``at_origin``: the body carries the slot's position (a mocap body)."""
 
+    @abstractmethod
+    def outline(self, row, i: int, j: int, through: np.ndarray) -> list[np.ndarray]:
+        """The slot drawn in the view of the coordinates ``i`` and ``j`` (a plot's side or top view): polylines
+        ``(n, 2)``, its projected outline; ``through`` is a point of the view plane (a plane's trace passes
+        there)."""
+
     def position(self, row) -> np.ndarray:
         """The slot's reference point (a moving slot's mocap body sits there)."""
         return np.asarray(row[:3], dtype=float)
@@ -210,6 +216,12 @@ def vec(v: Any, path: str, error: type[Exception], n: int = 3) -> tuple[float, .
 
 def num(v: Any, path: str, error: type[Exception], positive: bool = False) -> float:
     return validation.number(v, path, positive=positive, error=error)
+
+
+def circle(centre: np.ndarray, radius: float, n: int = 48) -> np.ndarray:
+    """``(n + 1, 2)``: a closed polyline of the circle."""
+    t = np.linspace(0.0, 2.0 * np.pi, n + 1)
+    return np.asarray(centre, dtype=float) + radius * np.c_[np.cos(t), np.sin(t)]
 
 
 def yaw_matrix(yaw: float) -> np.ndarray:

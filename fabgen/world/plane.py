@@ -109,6 +109,18 @@ class Plane(WorldKind):
         mujoco.mju_quatZ2Vec(quat, n / norm)
         return n * d / norm ** 2, quat
 
+    def outline(self, row, i: int, j: int, through: np.ndarray) -> list[np.ndarray]:
+        """Its trace ``n_i x + n_j y = d - n_k p_k`` in the view plane through ``through``, 20 m long (none where
+        the plane is parallel to the view)."""
+        k = 3 - i - j
+        n = np.asarray(row[:3], dtype=float)
+        d = float(row[3]) - n[k] * float(through[k])
+        if abs(n[i]) + abs(n[j]) <= 1e-12:
+            return []
+        point = d * np.array([n[i], n[j]]) / (n[i] ** 2 + n[j] ** 2)
+        along = np.array([-n[j], n[i]]) / np.hypot(n[i], n[j])
+        return [np.array([point - 10.0 * along, point + 10.0 * along])]
+
     def position(self, row) -> np.ndarray:
         return self.placement(row)[0]
 

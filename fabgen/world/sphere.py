@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .kind import LeafMap, WorldKind, fields_of, num, vec
+from .kind import LeafMap, WorldKind, circle, fields_of, num, vec
 from .segment import point_parameter
 
 #: speed scale v0 [m/s] of a moving obstacle's static share ``v0^2 / (v0^2 + |odot|^2)`` (module docstring)
@@ -106,6 +106,9 @@ if (GOAL_LINK_SPHERE && chance(0.5)) {
     def distance(self, p: np.ndarray, row) -> np.ndarray:
         o, r = np.asarray(row[:3], dtype=float), float(row[3])
         return np.linalg.norm(np.asarray(p, dtype=float) - o, axis=-1) - r
+
+    def outline(self, row, i: int, j: int, through: np.ndarray) -> list[np.ndarray]:
+        return [circle(np.asarray(row, dtype=float)[[i, j]], float(row[3]))]
 
     def add_geom(self, parent, name: str, row, *, at_origin: bool = False, **attrs):
         import mujoco
