@@ -113,14 +113,15 @@ class Layout:
 
 def planner_layout(dof: int, max_obstacles: int, goal_size: int, max_planes: int = 0,
                    max_boxes: int = 0, *, table: ParameterTable = ARM_TABLE, base: str = "fixed",
-                   slots: Mapping[str, int] | None = None) -> Layout:
+                   slots: Mapping[str, int] | None = None, capsules: bool = False) -> Layout:
     """Inputs and outputs of the planner function, in argument order.
 
     ``slots`` gives the slots of the other world kinds by port (``{"capsules": 2}``); a kind that is not
     ``always_compiled`` is an input port only with at least one slot. ``base`` names the spec's base type
     (:mod:`fabgen.bases`): for a type with a velocity map (a differential drive) the velocity input ``qdot`` and
     the output ``qddot`` hold the actuated velocities ``u`` (``u = (v, omega, qdot_arm)``) and their rates;
-    otherwise the joint velocities and accelerations (``dof``). The type words the ports' documentation.
+    otherwise the joint velocities and accelerations (``dof``). The type words the ports' documentation, and
+    ``capsules`` (the spec has collision capsules) the diagnostics'.
     """
     bt = base_type(base)
     extra = dict(slots or {})
@@ -145,13 +146,20 @@ def planner_layout(dof: int, max_obstacles: int, goal_size: int, max_planes: int
         Port("params", table.n, "runtime parameter vector, order of the parameter table"),
     )
     words = ", ".join(f"{'an' if k.slot[0] in 'aeiou' else 'a'} {k.slot}" for k in kinds)
+    leaves = ", ".join(k.name for k in kinds)
+    at_capsules = "; a collision capsule's: the map at the point of its axis nearest the slot" if capsules else ""
     outputs = (
         Port("qddot", n_u, bt.acceleration_doc),
-        Port("contact", 1, f"1 if a collision sphere penetrates {words} or another sphere, "
-                           "else 0"),
+        Port("contact", 1, f"1 if a collision sphere or capsule penetrates {words}, or two spheres of a "
+                           "self-collision pair overlap, else 0" if capsules else
+                           f"1 if a collision sphere penetrates {words} or another sphere, else 0"),
         Port("min_distance", 1, "smallest leaf distance x over obstacle, plane, box and self-collision leaves "
                                 "(spheres: x = |p - o| / (r_o + r_i) - 1, planes and boxes: x = d / r_i - 1 with "
-                                "d the distance of the sphere centre; 1e6 with none)"),
+                                "d the distance of the sphere centre; 1e6 with none)"
+             if leaves == "sphere, plane, box" and not capsules else
+             f"smallest leaf distance x over the {leaves} and self-collision leaves (spheres: "
+             "x = |p - o| / (r_o + r_i) - 1, planes and boxes: x = d / r_i - 1 with d the distance of the sphere "
+             f"centre, each kind's in its module of fabgen/world{at_capsules}; 1e6 with none)"),
         Port("alpha_ex", 1, "speed-control energization coefficient (reference sign convention)"),
         Port("alpha_le", 1, "energization coefficient of the system Lagrangian"),
         Port("beta", 1, "damping coefficient"),

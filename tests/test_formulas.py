@@ -9,7 +9,7 @@ import yaml
 
 from fabgen.fabric import build_tree
 from fabgen.fabric.formulas import FormulaError, parse, to_casadi
-from fabgen.fabric.leaves.base import default_energy, default_geometry
+from fabgen.fabric.leaves.family import default_energy, default_geometry
 from fabgen.fabric.leaves.obstacles import ObstacleLeaves
 from fabgen.params import PARAM_NAMES
 from fabgen.spec import SPECS_DIR, LeafFormulas, parse_spec

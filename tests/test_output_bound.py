@@ -22,7 +22,7 @@ import pytest
 
 import _build
 from fabgen.fabric.algebra import ALPHA_EPS
-from fabgen.fabric.leaves.base import X_FLOOR
+from fabgen.fabric.leaves.family import X_FLOOR
 from fabgen.fabric.leaves.distance import sphere_distance_function
 from fabgen.fabric.leaves.obstacles import ObstacleLeaves
 from fabgen.fabric.tree import REFERENCE_DAMPING

@@ -150,6 +150,7 @@ def test_c_equals_casadi_with_robot_capsules_in_every_world_kind():
     assert [x["port"] for x in stages["capsule_leaves"]] == [k.port for k in planner.kinds]
     header = res.header.read_text()
     assert "Each collision capsule (2 here" in header
+    assert "1 if a collision sphere or capsule penetrates" in header   # the contact output's documentation
 
 
 def test_capsule_leaves_see_the_nearest_point_of_the_axis():

@@ -9,7 +9,7 @@ Every exact pivot ``L_jj^2`` of such a matrix is a Schur complement of ``M``, he
 The pivots are therefore floored at a caller-given ``floor <= m_b``: in exact arithmetic the floor never acts,
 in floating point it keeps a pivot that rounding pushed below the bound from dividing by (nearly) zero. The
 result is accurate to about ``cond(M) * 1e-16``; the tree keeps ``cond(M)`` below ~1e13 by evaluating its leaves
-at a distance floor (see :mod:`fabgen.fabric.leaves.base`), and the exact solution obeys
+at a distance floor (see :mod:`fabgen.fabric.leaves.family`), and the exact solution obeys
 ``|x| <= |b| / m_b``.
 """
 

@@ -53,7 +53,7 @@ from ..world import KINDS
 from .algebra import ALPHA_EPS, WeightedSpec
 from .context import TaskPoint, TreeContext, World
 from .leaves.attractor import attractor
-from .leaves.base import X_FLOOR, LeafFamily
+from .leaves.family import X_FLOOR, LeafFamily
 from .leaves.limits import JointLimitLeaves
 from .leaves.obstacles import CAPSULE_SUM_SIZE, SUM_SIZE, ObstacleLeaves
 from .leaves.self_collision import SelfCollisionLeaves
@@ -435,7 +435,8 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     table = parameter_table(spec.base is not None)
     layout = planner_layout(robot.dof, slots["obstacles"], spec.goal.size, slots["planes"], slots["boxes"],
                             table=table, base=drive.name, slots={k.port: slots[k.port] for k in KINDS
-                                                            if not k.always_compiled and slots[k.port]})
+                                                            if not k.always_compiled and slots[k.port]},
+                            capsules=bool(spec.collision_capsules))
     n = robot.dof
     inp = _inputs(spec, layout, n, table.n)
     leaf_params = inp.params[:N_PARAMS]   # the leaves use Table 1 (the prefix every table shares)

@@ -46,7 +46,7 @@ import casadi as ca
 from ...params import N_PARAMS
 from ...world import LeafMap, WorldKind
 from ...world.sphere import sphere_map
-from .base import X_FLOOR, LeafFamily
+from .family import X_FLOOR, LeafFamily
 
 #: value of the distance output for an inactive slot
 NO_DISTANCE = 1e6

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..algebra import WeightedSpec
 from ..context import TreeContext
-from .base import X_FLOOR, Contribution, LeafFamily
+from .family import X_FLOOR, Contribution, LeafFamily
 
 
 class JointLimitLeaves(LeafFamily):

@@ -28,7 +28,7 @@ import casadi as ca
 
 from ..algebra import WeightedSpec
 from ..context import TaskPoint, TreeContext, World
-from .base import Contribution, LeafFamily
+from .family import Contribution, LeafFamily
 from .distance import CAPSULE_LEAF_OUTPUTS, LEAF_OUTPUTS, NO_DISTANCE, capsule_leaf_function, kind_leaf_function
 
 #: one collision sphere's leaves reduced over all world slots, the obstacle input of the tree's root stage:

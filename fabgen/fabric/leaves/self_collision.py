@@ -10,7 +10,7 @@ from __future__ import annotations
 import casadi as ca
 
 from ..context import TreeContext
-from .base import Contribution, LeafFamily
+from .family import Contribution, LeafFamily
 from .distance import sphere_distance_function
 
 

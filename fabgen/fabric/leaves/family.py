@@ -1,4 +1,4 @@
-"""Abstract base of the leaf families of the tree of fabrics.
+"""The leaf family: the abstract base that every family of leaves of the tree of fabrics implements.
 
 A leaf family (joint limits, sphere obstacles, self-collision) shares one scalar geometry
 ``xddot + h(x, xdot) = 0`` and one Finsler energy ``L(x, xdot)`` over all its leaves; only the maps
