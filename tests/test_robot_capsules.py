@@ -262,3 +262,29 @@ def test_the_plot_draws_the_robot_capsules_and_every_world_kind():
     assert len(drawn) == 2 * 2 * 4
     # every box of the shelf by its 12 projected edges
     assert sum(line.get_color() == "tab:brown" for line in side.lines) >= 12 * len(r.scenario.box_rows())
+
+
+def test_capsules_alone_check_the_obstacles():
+    """A spec whose spheres are self-collision only and whose capsules check obstacles: the capsules' leaves
+    are the obstacle leaves (C equals CasADi, and a slot on a capsule's axis is a contact)."""
+    spheres = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())["collision_spheres"]
+    path = _build.spec_file("panda", "panda_capsules_only", max_capsules=1,
+                            collision_capsules=tuple(tuple(c.items()) for c in _build.ROBOT_CAPSULES),
+                            collision_spheres=tuple(tuple((k, tuple(v) if isinstance(v, list) else v)
+                                                          for k, v in {**s, "obstacles": False}.items())
+                                                    for s in spheres))
+    res, tree = _build.build(path), _build.tree(path)
+    planner = Planner(res.dir)
+    assert tree.stages.obstacle_spheres == [] and len(tree.stages.obstacle_capsules) == 2
+    st = _build.random_states(planner.manifest, 100, seed=11)
+    ref = _build.evaluate_tree(tree, st)
+    b = planner.compute_batch(st["q"], st["qdot"], st["goal"], st["obstacles"], st["params"],
+                              goal_velocity=st["goal_velocity"], goal_acceleration=st["goal_acceleration"],
+                              planes=st["planes"], boxes=st["boxes"], capsules=st["capsules"])
+    assert np.max(np.abs(b.qddot - ref["qddot"]) / np.maximum(1.0, np.abs(ref["qddot"]))) <= 1e-9
+    q = np.array([0.0, -0.6, 0.0, -2.2, 0.0, 1.6, 0.8])
+    points = np.asarray(tree.stages.kinematics(q, np.zeros(7))[0])
+    a, b_end, _ = tree.stages.obstacle_capsules[0]
+    mid = 0.5 * (points[:3, a] + points[:3, b_end])
+    r = planner.compute_ex(q, np.zeros(7), np.r_[0.5, 0.0, 0.5, 0.0, 0.0, -1.0], obstacles=np.r_[mid, 0.01][None])
+    assert r.status == Status.CONTACT
