@@ -24,7 +24,7 @@ from ..robot import Robot
 from ..spec import CollisionSphere
 from ..world import KINDS
 from ..world.capsule import capsule_outline
-from .episode import EpisodeResult
+from .result import EpisodeResult
 
 #: the colour of a world kind's outline by port, and whether it is filled (a sphere's disc) [brown, drawn]
 _STYLES = {"obstacles": ("tab:red", True)}

@@ -18,7 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .episode import EpisodeResult
+from .result import EpisodeResult
 from .scene import SPHERE_GROUP, Scene
 
 

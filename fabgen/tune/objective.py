@@ -174,7 +174,7 @@ def parse_objectives(text: str) -> tuple[str, ...]:
 
 
 def episode_values(result: Any) -> dict[str, float]:
-    """The :data:`OBJECTIVES` of one :class:`~fabgen.sim.episode.EpisodeResult`: the terms of its metrics,
+    """The :data:`OBJECTIVES` of one :class:`~fabgen.sim.result.EpisodeResult`: the terms of its metrics,
     and ``c_time = time_to_goal / (steps * dt)`` (1 when the goal is not reached and kept). After a planner
     failure every value is the failure cost, as the weighted cost is, so a failed episode is dominated by any
     completed one."""
@@ -347,7 +347,7 @@ class EpisodeObjective:
 
     def episodes(self, params: np.ndarray, on_episode: Callable[[], None] | None = None,
                  report: Report | None = None) -> list[Any]:
-        """The :class:`~fabgen.sim.episode.EpisodeResult` of every episode (``on_episode`` is called after
+        """The :class:`~fabgen.sim.result.EpisodeResult` of every episode (``on_episode`` is called after
         each one, e.g. to move a progress bar; ``report`` gets the intermediate costs, module docstring)."""
         results: list[Any] = []
         reports = 0
