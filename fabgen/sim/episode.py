@@ -34,8 +34,8 @@ sees the measured state and its command arrives ``L`` periods late::
     qddot_k = policy(q~_k, qdot~_k, ...)
     c_k = qdot~_k + dt qddot_k;  ctrl = c_{k-L} (0 for k < L) to the PI controller's two actuators per joint
 
-the recorded trajectory and the metrics being the true state's. Every physics step with contacts (``MjData.ncon`` > 0, MuJoCo's own list)
-counts once for each (robot link, what it touched) among them (``metrics.contact_pairs``). The names
+the recorded trajectory and the metrics being the true state's. Every physics step with contacts
+(``MjData.ncon`` > 0, MuJoCo's own list) counts once for each (robot link, what it touched) among them (``metrics.contact_pairs``). The names
 (``Scene.geom_labels``) of a step's geom pairs are looked up once per simulator for each distinct list of contact
 geoms (the bytes of ``MjData.contact.geom``, the same over many consecutive steps), so a step in contact costs a
 dictionary look-up and one count per touching pair (``benchmarks/bench_scene.py`` times it).

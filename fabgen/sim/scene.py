@@ -551,8 +551,8 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
         plane_geoms=np.array([model.geom(f"plane{i}").id for i in range(len(plane_rows))], dtype=int),
         box_geoms=np.array([model.geom(f"box{i}").id for i in range(len(box_rows))], dtype=int),
         geom_labels=tuple(labels.get(model.geom(i).name, "") for i in range(model.ngeom)),
-        drawn_spheres=np.array([model.geom(f"drawn_sphere{i}_{s.link}").id for i, s in enumerate(spec.collision_spheres)],
-                               dtype=int),
+        drawn_spheres=np.array([model.geom(f"drawn_sphere{i}_{s.link}").id
+                                for i, s in enumerate(spec.collision_spheres)], dtype=int),
         unusable_meshes=tuple(unusable),
         base=None if robot.base is None else MobileBase.of(model, robot.base),
         other_geoms={port: np.array([model.geom(n).id for n in names], dtype=int) for port, names in named.items()
