@@ -414,7 +414,8 @@ class _Episode:
         sim._qdot[k] = self.qdot
         sim._ee[k] = d.xpos[sim.scene.goal_body]
         sim._spheres[k] = d.site_xpos[sim.scene.sphere_sites]
-        sim._capsules[k] = d.site_xpos[sim.scene.capsule_sites]
+        if sim._capsules.shape[1]:
+            sim._capsules[k] = d.site_xpos[sim.scene.capsule_sites]
         if self.base is not None:
             u = self.u
             self.base.velocity(d, u)
