@@ -32,6 +32,7 @@ import functools
 import logging
 import math
 import multiprocessing as mp
+import multiprocessing.connection as mp_connection
 import os
 import signal
 import socket
@@ -405,7 +406,8 @@ def run_processes(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since:
                     _retry_dead(study, storage, t._trial_id)
         if bar is not None:
             update_bar(bar, study)
-        time.sleep(POLL_S)
+        # back as soon as a worker ends (the study's end is seen at once), else after POLL_S
+        mp_connection.wait([p.sentinel for p in procs if p.is_alive()], timeout=POLL_S)
     if signals.signum is not None:
         _stop_workers(procs, signals.signum)
         for t in _running_of(study, set(ids.values())):
