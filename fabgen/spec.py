@@ -301,12 +301,24 @@ def _keys(d: Any, path: str, allowed: set[str], required: set[str] = frozenset()
     return validation.mapping(d, path, allowed, required, error=SpecError)
 
 
-def _robot_links(robot: str, joints: list[str] | None, locked: dict[str, float], base: BaseSpec | None) -> list[str]:
-    """The link names of the spec's robot (reduced to its actuated joints, on its base)."""
+def _load(robot: str, joints: list[str] | None, locked: dict[str, float], base: BaseSpec | None) -> Robot:
+    """The spec's robot (reduced to its actuated joints, on its base)."""
     try:
-        return load_robot(robot, joints, locked, base).link_names
+        return load_robot(robot, joints, locked, base)
     except RobotError as e:
         raise SpecError(f"robot: {e}") from None
+
+
+def _check_start(start: tuple[float, ...], robot: Robot) -> None:
+    """``setup.start``: one position per coordinate of the planner, each within its joint's limits (what the
+    scenarios require, :func:`fabgen.scenarios.setups.robot_setup`)."""
+    if len(start) != robot.dof:
+        raise _fail("setup.start", f"expected {robot.dof} positions (one per coordinate, planner order: "
+                    f"{', '.join(robot.joint_names)}), got {len(start)}")
+    for name, q, low, high in zip(robot.joint_names, start, robot.q_min, robot.q_max):
+        if not low - 1e-9 <= q <= high + 1e-9:
+            raise _fail("setup.start", f"{name} = {q:g} is outside its limits [{low:g}, {high:g}]; give a "
+                        "position within them")
 
 
 _BASE_KEYS = {"type", "model", "mount", "reference_offset", "max_velocity", "max_acceleration", "footprint_spheres"}
@@ -445,7 +457,8 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
         raise _fail("locked", "expected a mapping joint -> value")
     locked = {str(k): _number(v, f"locked.{k}") for k, v in locked.items()}
     base = parse_base(d["base"]) if d.get("base") is not None else None
-    links = _robot_links(robot, joints, locked, base)
+    loaded = _load(robot, joints, locked, base)
+    links = loaded.link_names
 
     spheres = []
     seen_spheres: dict[tuple, int] = {}
@@ -552,6 +565,8 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
                        collision_capsules=capsules,
                        setup=None if d.get("setup") is None else parse_setup(
                            d["setup"], None if joints is None else len(joints) + (3 if base is not None else 0)))
+    if spec.setup is not None and spec.setup.start is not None:
+        _check_start(spec.setup.start, loaded)
     return spec
 
 

@@ -84,7 +84,15 @@ def mapping(d: Any, path: str, allowed: set[str], required: set[str] = frozenset
 
 
 def number(v: Any, path: str, *, positive: bool = False, error: type[Exception] = ValueError) -> float:
-    """A finite number (``> 0`` with ``positive``); bools are not numbers here."""
+    """A finite number (``> 0`` with ``positive``); bools are not numbers here. A string that reads as a number
+    (YAML 1.1, which PyYAML follows, takes ``1e30`` and ``1.0e30`` for text: a float needs a dot and a signed
+    exponent) is refused with the spelling YAML reads as a number."""
+    x = _as_float(v) if isinstance(v, str) else None
+    if x is not None and math.isfinite(x):
+        if "e" in v.lower():
+            raise error(f"{path}: expected a number, got the text {v!r}; YAML reads a number with an exponent only "
+                        f"with a dot and a signed exponent: write {_yaml_float(x)}")
+        raise error(f"{path}: expected a number, got the text {v!r}; write the number without quotes")
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise error(f"{path}: expected a number, got {v!r}")
     v = float(v)
@@ -93,6 +101,25 @@ def number(v: Any, path: str, *, positive: bool = False, error: type[Exception] 
     if positive and v <= 0:
         raise error(f"{path}: must be > 0, got {v}")
     return v
+
+
+def _as_float(text: str) -> float | None:
+    """``text`` as a float where Python reads it as one, else None."""
+    try:
+        return float(text.strip())
+    except ValueError:
+        return None
+
+
+def _yaml_float(x: float) -> str:
+    """``x`` spelt as YAML 1.1 reads a float: ``1.0e+30``, ``2.5e-07``, ``0.5``."""
+    text = repr(x)
+    mantissa, e, exponent = text.partition("e")
+    if "." not in mantissa and mantissa.lstrip("-").isdigit():
+        mantissa += ".0"
+    if e and exponent[0] not in "+-":
+        exponent = "+" + exponent
+    return mantissa + (f"e{exponent}" if e else "")
 
 
 def integer(v: Any, path: str, *, minimum: int = 0, error: type[Exception] = ValueError) -> int:

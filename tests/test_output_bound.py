@@ -105,14 +105,14 @@ def test_outputs_finite_and_below_the_documented_bound(robot):
             far = _batch(planner, big)
             assert set(np.unique(far.status)) <= {Status.OK, Status.CONTACT}, (mode, key)
             assert np.all(np.isfinite(far.qddot)) and np.all(np.isfinite(far.diagnostics)), (mode, key)
-            assert np.all(np.abs(far.qddot) <= cap * (1 + 1e-12)), (mode, key)
+            assert np.all(np.abs(far.qddot) <= cap), (mode, key)   # exactly: no rounding above the cap
 
         f, f_f, M_f, h_f, alpha_le, fabric, qdot_ref = (np.array(o) for o in terms(
             *[np.asarray(st[k]).reshape(N_STATES, -1).T for k in _build.INPUTS]))
         # the cap: every component within it, and the output is the fabric's acceleration scaled by
         # min(1, cap / max_i |a_i|), direction kept
         peak = np.max(np.abs(fabric), axis=0)
-        assert np.all(np.max(np.abs(batch.qddot), axis=1) <= cap * (1 + 1e-12)), mode
+        assert np.all(np.max(np.abs(batch.qddot), axis=1) <= cap), mode
         expected = (fabric * np.minimum(1.0, cap / peak)).T
         np.testing.assert_allclose(batch.qddot, expected, rtol=0, atol=1e-9 * cap, err_msg=mode)
         if mode != "free":
@@ -205,5 +205,7 @@ def test_a_lower_cap_scales_the_fabric_keeping_its_direction():
     low, high = peak <= cap, peak > cap
     assert low.sum() > 50 and high.sum() > 50
     np.testing.assert_array_equal(qddot[:, low], fabric[:, low])
-    np.testing.assert_allclose(np.max(np.abs(qddot[:, high]), axis=0), cap, rtol=1e-15)
+    # the largest entry is the cap exactly (the scaled product rounds; the cap does not), none above it
+    np.testing.assert_array_equal(np.max(np.abs(qddot[:, high]), axis=0), cap)
+    assert np.all(np.abs(qddot) <= cap)
     np.testing.assert_allclose(qddot[:, high] * peak[high] / cap, fabric[:, high], rtol=1e-14)

@@ -13,7 +13,7 @@ import fabgen.scenarios.scenario as S
 from fabgen.codegen.build import spec_document
 from fabgen.scenarios import setups as U
 from fabgen.scenarios.feasibility import World, goal_pose_problem, pose_violation
-from fabgen.spec import SetupSpec, SpecError, load_robot_for, load_spec, parse_spec
+from fabgen.spec import SPECS_DIR, SetupSpec, SpecError, load_robot_for, load_spec, parse_spec
 
 # a small hand-made UR3 spec: the arm's links, the tool0 flange as goal with its approach axis z
 UR3 = """name: ur3_test
@@ -125,3 +125,23 @@ def test_a_long_tool_raises_the_derived_table_goal():
     sc = S.make_scenario("table", robot, 0, spec=spec)
     assert sc.goal[2] == pytest.approx(setup.table_goal_z)
     assert U.robot_setup(load_robot_for(load_spec("panda")), "table").table_goal_z == U.TABLE_GOAL_Z
+
+
+def test_a_start_outside_the_joint_limits_is_refused_by_the_spec(tmp_path):
+    """``setup.start`` outside a joint's limits is a spec error (``fabgen check`` and ``build`` refuse it as
+    ``sim`` does), naming the joint, its value and its limits; one at a limit is accepted."""
+    import subprocess
+    import sys
+
+    data = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())
+    data["setup"] = {"start": [3.0, 0, 0, -1.5, 0, 1.8, 0]}
+    with pytest.raises(SpecError, match=r"setup.start: panda_joint1 = 3 is outside its limits \[-2.8973, 2.8973\]"):
+        parse_spec(data, source=SPECS_DIR / "panda.yaml")
+    data["setup"] = {"start": [2.8973, 0, 0, -1.5, 0, 1.8, 0]}
+    assert parse_spec(data, source=SPECS_DIR / "panda.yaml").setup.start[0] == 2.8973
+    data["setup"] = {"start": [0.0, 0, 0, -1.5, 0, 4.0, 0]}
+    path = tmp_path / "outside.yaml"
+    path.write_text(yaml.safe_dump({**data, "robot": "panda"}))
+    proc = subprocess.run([sys.executable, "-m", "fabgen.cli", "check", str(path)], capture_output=True, text=True)
+    assert proc.returncode != 0 and "panda_joint6 = 4 is outside its limits" in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr

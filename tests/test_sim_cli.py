@@ -117,3 +117,27 @@ def test_an_infeasible_scenario_file_is_run_with_one_warning(planner_dir, tmp_pa
                                                        "collision spheres: no collision-free pose of the goal link")
     info = json.loads(captured.out)
     assert info["draws"] is None and info["unreachable"].startswith("no collision-free pose")
+
+
+@pytest.mark.parametrize("backend", [None, "egl", "osmesa", "nonsense"])
+def test_any_mujoco_gl_leaves_the_commands_usable(backend, planner_dir, tmp_path):
+    """Real processes with MUJOCO_GL unset, a backend (present or not) and a value MuJoCo does not know: the
+    help of every command and a simulated episode work; only rendering says, in one line, what is wrong."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    if backend is not None:
+        env["MUJOCO_GL"] = backend
+    run = [sys.executable, "-m", "fabgen.cli"]
+    for argv in (["--help"], ["build", "--help"], ["sim", "--help"], ["tune", "--help"]):
+        p = subprocess.run(run + argv, capture_output=True, text=True, env=env)
+        assert p.returncode == 0 and "Traceback" not in p.stderr, (argv, p.stderr)
+    p = subprocess.run(run + ["sim", planner_dir, "--duration", "0.5", "--out", str(tmp_path), "--render"],
+                       capture_output=True, text=True, env=env)
+    assert "Traceback" not in p.stderr and "c_dist" in p.stdout, p.stderr
+    if backend == "nonsense":
+        assert p.returncode == cli.EXIT_USAGE
+        errors = [line for line in p.stderr.splitlines() if "error" in line]
+        assert len(errors) == 1 and "MUJOCO_GL='nonsense' is not an OpenGL backend MuJoCo knows" in errors[0]

@@ -2,6 +2,7 @@
 
 import copy
 import dataclasses
+import re
 
 import pytest
 import yaml
@@ -216,3 +217,17 @@ def test_a_joint_listed_twice_is_named():
     joints = base["joints"] + [base["joints"][2]]
     with pytest.raises(SpecError, match=r"joint\(s\) 'panda_joint3' listed more than once in joints"):
         parse_spec({**base, "joints": joints})
+
+
+def test_a_number_yaml_reads_as_text_is_refused_with_the_spelling_it_reads(tmp_path):
+    """PyYAML (YAML 1.1) reads ``1.0e30`` and ``1e30`` as text (a float needs a dot and a signed exponent): the
+    error names the field and the spelling that is a number, which then loads; a quoted number is told to lose
+    its quotes."""
+    text = (SPECS_DIR / "panda.yaml").read_text()
+    for written, hint in (("1.0e30", "write 1.0e+30"), ("1e4", "write 10000.0"), ("'500'", "without quotes")):
+        path = tmp_path / "spec.yaml"
+        path.write_text(f"{text}\nmax_acceleration: {written}\n")
+        with pytest.raises(SpecError, match=rf"max_acceleration: expected a number, got the text .*; .*{re.escape(hint)}"):
+            load_spec(path)
+    path.write_text(f"{text}\nmax_acceleration: 1.0e+30\n")
+    assert load_spec(path).max_acceleration == 1e30

@@ -194,12 +194,24 @@ def capped(qddot: ca.SX, limit: float | list[float]) -> ca.SX:
     """``qddot`` scaled down, direction kept, so that every ``|qddot_i| <= limit`` (one number) or
     ``|qddot_i| <= limit_i`` (one per entry, e.g. a base's linear and angular bounds beside the arm's):
     ``qddot * min(1, limit / max_i |qddot_i|)``, resp. ``qddot / max(1, max_i |qddot_i| / limit_i)``. Below
-    the limits it is ``qddot`` exactly; a non-finite ``qddot`` stays non-finite (the C wrapper reports it)."""
+    the limits it is ``qddot`` exactly; a non-finite ``qddot`` stays non-finite (the C wrapper reports it).
+
+    The product rounds: a scaled entry is clamped to its limit, and an entry at the peak is its limit exactly
+    (with the sign of ``qddot_i``), so the bound holds exactly and the largest entry equals it."""
+    limits = ca.DM(np.broadcast_to(np.asarray(limit, dtype=float), qddot.shape[:1]))
     if np.ndim(limit) == 0:
-        peak = ca.mmax(ca.fabs(qddot))
-        return qddot * ca.if_else(peak > limit, limit / peak, 1.0)
-    ratio = ca.mmax(ca.fabs(qddot) / ca.DM(np.asarray(limit, dtype=float)))
-    return qddot * ca.if_else(ratio > 1, 1 / ratio, 1.0)
+        share = ca.fabs(qddot)
+        peak = ca.mmax(share)
+        over, factor = peak > limit, limit / peak
+    else:
+        share = ca.fabs(qddot) / limits
+        peak = ca.mmax(share)
+        over, factor = peak > 1, 1 / peak
+    scaled = qddot * factor
+    # comparisons, not fmin/fmax: a NaN entry stays NaN (fmax(NaN, x) is x); an infinite peak is no peak
+    scaled = ca.if_else(scaled > limits, limits, ca.if_else(scaled < -limits, -limits, scaled))
+    at_peak = ca.logic_and(share == peak, peak < ca.inf)
+    return ca.if_else(over, ca.if_else(at_peak, ca.if_else(qddot >= 0, limits, -limits), scaled), qddot)
 
 
 def acceleration_limits(spec: PlannerSpec, n_u: int) -> float | list[float]:

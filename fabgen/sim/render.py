@@ -27,6 +27,10 @@ class RenderUnavailable(RuntimeError):
 
 
 def _renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    from . import GL_ERROR
+
+    if GL_ERROR is not None:
+        raise RenderUnavailable(GL_ERROR)
     try:
         return mujoco.Renderer(model, height=height, width=width)
     except Exception as e:  # MuJoCo raises FatalError, RuntimeError, AttributeError, ... per backend
