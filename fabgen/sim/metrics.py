@@ -149,47 +149,49 @@ def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, pla
     """
     spheres = np.asarray(spheres, dtype=float)
     obstacles = np.asarray(obstacles, dtype=float)
-    gaps = []
-    sphere, plane = by_port("obstacles"), by_port("planes")
-    if obstacles.size and spheres.shape[1]:
-        per_step = obstacles if obstacles.ndim == 3 else np.broadcast_to(obstacles, (len(spheres),) + obstacles.shape)
-        for j in range(per_step.shape[1]):   # in obstacle j's frame at each step: a sphere at the origin
-            gaps.append(sphere.distance(spheres - per_step[:, j, None, :3], (0.0, 0.0, 0.0, per_step[0, j, 3])))
-    if planes is not None and spheres.shape[1]:
-        planes = np.asarray(planes, dtype=float).reshape(-1, plane.stride)
-        mask = np.ones((len(planes), spheres.shape[1]), dtype=bool) if plane_spheres is None else plane_spheres
-        gaps += [np.where(m, plane.distance(spheres, row), np.inf) for row, m in zip(planes, mask)]
     others = dict(world or {})
     if boxes is not None:
         others["boxes"] = boxes
-    for port, rows in others.items():
-        kind = by_port(port)
-        if spheres.shape[1]:
-            gaps += [kind.distance(spheres, row) for row in kind.rows(rows)]
-    out = np.full(spheres.shape[0], np.inf) if not gaps else (np.min(gaps, axis=0) - radii[None, :]).min(axis=1)
+
+    def at_spheres(kind, row, shift):
+        return kind.distance(spheres if shift is None else spheres - shift, row)
+
+    out = _primitive_clearance(at_spheres, len(spheres), radii, obstacles, planes, plane_spheres, others)
     if capsules is not None and np.size(capsules):
-        out = np.minimum(out, _capsule_clearance(np.asarray(capsules, dtype=float), np.asarray(capsule_radii),
-                                                 obstacles, planes, others))
+        ends = np.asarray(capsules, dtype=float)
+        a, b = ends[:, :, 0], ends[:, :, 1]
+
+        def at_capsules(kind, row, shift):
+            o = 0.0 if shift is None else shift
+            return kind.segment_distance(a - o, b - o, row)
+
+        out = np.minimum(out, _primitive_clearance(at_capsules, len(ends), np.asarray(capsule_radii), obstacles,
+                                                   planes, None, others))
     return out
 
 
-def _capsule_clearance(ends: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, planes: np.ndarray | None,
-                       others: dict[str, np.ndarray]) -> np.ndarray:
-    """(T,) the smallest clearance of the capsules ``ends`` (T, C, 2, 3) from the world of :func:`clearance`."""
-    a, b = ends[:, :, 0], ends[:, :, 1]
+def _primitive_clearance(measure, n_steps: int, radii: np.ndarray, obstacles: np.ndarray, planes: np.ndarray | None,
+                         plane_mask: np.ndarray | None, others: dict[str, np.ndarray]) -> np.ndarray:
+    """(T,) the smallest clearance of one kind of the robot's primitives (spheres or capsules, ``radii`` (P,))
+    from the world of :func:`clearance`. ``measure(kind, row, shift)`` gives the (T, P) signed distances of the
+    primitives, moved by ``-shift`` (``None``: not moved), from the slot ``row``; ``plane_mask`` (k, P) the
+    primitives measured against each plane [all]."""
     gaps = []
     sphere, plane = by_port("obstacles"), by_port("planes")
-    if obstacles.size:
-        per_step = obstacles if obstacles.ndim == 3 else np.broadcast_to(obstacles, (len(ends),) + obstacles.shape)
-        for j in range(per_step.shape[1]):   # in obstacle j's frame at each step
-            o = per_step[:, j, None, :3]
-            gaps.append(sphere.segment_distance(a - o, b - o, (0.0, 0.0, 0.0, per_step[0, j, 3])))
-    rows = [(plane, row) for row in np.asarray(planes, dtype=float).reshape(-1, plane.stride)] if planes is not None \
-        else []
-    rows += [(by_port(port), row) for port, kind_rows in others.items() for row in by_port(port).rows(kind_rows)]
-    gaps += [kind.segment_distance(a, b, row) for kind, row in rows]
+    if obstacles.size and len(radii):
+        per_step = obstacles if obstacles.ndim == 3 else np.broadcast_to(obstacles, (n_steps,) + obstacles.shape)
+        for j in range(per_step.shape[1]):   # in obstacle j's frame at each step: a sphere at the origin
+            gaps.append(measure(sphere, (0.0, 0.0, 0.0, per_step[0, j, 3]), per_step[:, j, None, :3]))
+    if planes is not None and len(radii):
+        planes = np.asarray(planes, dtype=float).reshape(-1, plane.stride)
+        mask = np.ones((len(planes), len(radii)), dtype=bool) if plane_mask is None else plane_mask
+        gaps += [np.where(m, measure(plane, row, None), np.inf) for row, m in zip(planes, mask)]
+    for port, rows in others.items():
+        kind = by_port(port)
+        if len(radii):
+            gaps += [measure(kind, row, None) for row in kind.rows(rows)]
     if not gaps:
-        return np.full(len(ends), np.inf)
+        return np.full(n_steps, np.inf)
     return (np.min(gaps, axis=0) - radii[None, :]).min(axis=1)
 
 
