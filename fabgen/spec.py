@@ -80,7 +80,7 @@ import json
 import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from . import validation
 from .bases import (BASE_KINDS, BaseError, BaseSpec, PlanarLimits, available_bases, base_type, load_base,
@@ -309,16 +309,17 @@ def _load(robot: str, joints: list[str] | None, locked: dict[str, float], base: 
         raise SpecError(f"robot: {e}") from None
 
 
-def _check_start(start: tuple[float, ...], robot: Robot) -> None:
-    """``setup.start``: one position per coordinate of the planner, each within its joint's limits (what the
-    scenarios require, :func:`fabgen.scenarios.setups.robot_setup`)."""
+def start_problem(start: Sequence[float], robot: Robot) -> str | None:
+    """What is wrong with ``setup.start`` for ``robot`` (one position per coordinate of the planner, each within
+    its joint's limits), or None; the spec and the scenarios (:func:`fabgen.scenarios.setups.robot_setup`)
+    refuse the same starts."""
     if len(start) != robot.dof:
-        raise _fail("setup.start", f"expected {robot.dof} positions (one per coordinate, planner order: "
-                    f"{', '.join(robot.joint_names)}), got {len(start)}")
+        return (f"expected {robot.dof} positions (one per coordinate, planner order: {', '.join(robot.joint_names)}), "
+                f"got {len(start)}")
     for name, q, low, high in zip(robot.joint_names, start, robot.q_min, robot.q_max):
         if not low - 1e-9 <= q <= high + 1e-9:
-            raise _fail("setup.start", f"{name} = {q:g} is outside its limits [{low:g}, {high:g}]; give a "
-                        "position within them")
+            return f"{name} = {q:g} is outside its limits [{low:g}, {high:g}]; give a position within them"
+    return None
 
 
 _BASE_KEYS = {"type", "model", "mount", "reference_offset", "max_velocity", "max_acceleration", "footprint_spheres"}
@@ -566,7 +567,9 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
                        setup=None if d.get("setup") is None else parse_setup(
                            d["setup"], None if joints is None else len(joints) + (3 if base is not None else 0)))
     if spec.setup is not None and spec.setup.start is not None:
-        _check_start(spec.setup.start, loaded)
+        problem = start_problem(spec.setup.start, loaded)
+        if problem is not None:
+            raise _fail("setup.start", problem)
     return spec
 
 

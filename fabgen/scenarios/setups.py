@@ -44,7 +44,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..robot import Robot
-from ..spec import PlannerSpec
+from ..spec import PlannerSpec, start_problem
 from .feasibility import World, goal_pose_problem
 
 Vec3 = tuple[float, float, float]
@@ -320,8 +320,7 @@ def robot_setup(robot: Robot, scenario: str | None = None, spec: PlannerSpec | N
         if fields:
             setup = replace(setup, **fields, source=f"spec + {setup.source}")
     if given is not None and given.start is not None:
-        q = np.asarray(given.start, dtype=float)
-        if len(q) != robot.dof or np.any(q < robot.q_min - 1e-9) or np.any(q > robot.q_max + 1e-9):
+        if start_problem(given.start, robot) is not None:
             raise ScenarioError(f"spec {spec.name}: setup.start {list(given.start)} is not {robot.dof} joint "
                                 f"positions within the joint limits [{robot.q_min.tolist()}, {robot.q_max.tolist()}]")
     field = SETUP_FIELDS.get(scenario)
