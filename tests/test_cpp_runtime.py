@@ -59,6 +59,24 @@ def test_wrapper_and_traits_compile_with_werror(panda, tmp_path):
 
 
 @needs_toolchain
+def test_world_refuses_a_temporary_container(tmp_path):
+    """A World views its containers: a temporary's storage ends with the statement, so set_<kind> on one would
+    leave a dangling view. The header deletes those overloads: such code does not compile, a named one does."""
+    kinds = {"obstacles": "Obstacle", "planes": "Plane", "boxes": "Box", "capsules": "Capsule"}
+    for port, cpp_type in kinds.items():
+        for arg, compiles in ((f"std::vector<fabgen::{cpp_type}>{{}}", False), ("named", True)):
+            tu = tmp_path / f"{port}.cpp"
+            tu.write_text("#include <fabgen/world.hpp>\n#include <vector>\n"
+                          f"int main() {{\n  const std::vector<fabgen::{cpp_type}> named(1);\n  fabgen::World w;\n"
+                          f"  w.set_{port}({arg});\n  return static_cast<int>(w.n_{port});\n}}\n")
+            p = subprocess.run([CXX, "-std=c++17", "-Wall", "-Werror", f"-I{CPP_RUNTIME / 'include'}",
+                                "-fsyntax-only", str(tu)], capture_output=True, text=True)
+            assert (p.returncode == 0) == compiles, (port, arg, p.stderr)
+            if not compiles:
+                assert "delete" in p.stderr, p.stderr
+
+
+@needs_toolchain
 def test_cmake_project_builds_and_ctest_passes(panda, tmp_path):
     """add_subdirectory of the planner folder, -Werror on the wrapper and examples, then ctest (which also
     builds and runs the outside consumer project with add_subdirectory and with find_package of fabgen::runtime)."""

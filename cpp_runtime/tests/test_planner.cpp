@@ -116,7 +116,7 @@ int main() {
         fabgen::World world;
         world.goal_velocity = {0.05, -0.02, 0.0};
         world.goal_acceleration = {0.0, 0.1, 0.0};
-        world.set_obstacles(PlannerT::max_obstacles > 0 ? moving : std::vector<fabgen::Obstacle>{});
+        if (PlannerT::max_obstacles > 0) world.set_obstacles(moving);
         if (PlannerT::max_planes > 0) world.set_planes(floor);
         if (PlannerT::max_boxes > 0) world.set_boxes(shelf);
         Velocities qd{};

@@ -64,7 +64,8 @@ struct World {
     const Capsule* capsules = nullptr;
     std::size_t n_capsules = 0;
 
-    /// View a contiguous container (std::array, std::vector, ...) of each kind.
+    /// View a contiguous container (std::array, std::vector, ...) of each kind. The container must outlive the
+    /// World's use: a temporary (whose storage ends with the statement) is refused at compile time.
     template <class Container>
     World& set_obstacles(const Container& c) noexcept {
         obstacles = c.data();
@@ -72,11 +73,15 @@ struct World {
         return *this;
     }
     template <class Container>
+    World& set_obstacles(const Container&& c) = delete;
+    template <class Container>
     World& set_planes(const Container& c) noexcept {
         planes = c.data();
         n_planes = c.size();
         return *this;
     }
+    template <class Container>
+    World& set_planes(const Container&& c) = delete;
     template <class Container>
     World& set_boxes(const Container& c) noexcept {
         boxes = c.data();
@@ -84,11 +89,15 @@ struct World {
         return *this;
     }
     template <class Container>
+    World& set_boxes(const Container&& c) = delete;
+    template <class Container>
     World& set_capsules(const Container& c) noexcept {
         capsules = c.data();
         n_capsules = c.size();
         return *this;
     }
+    template <class Container>
+    World& set_capsules(const Container&& c) = delete;
 };
 
 }  // namespace fabgen
