@@ -13,7 +13,7 @@ import pytest
 from fabgen.layout import WorldInputs
 from fabgen.sim.control import ControlConfig
 from fabgen.sim.episode import Simulator, position_estimates, run_episode, simulator_for
-from fabgen.sim.metrics import FAILURE_COST
+from fabgen.sim.metrics import CONTACT_FAILURE_FRACTION, FAILURE_COST
 from fabgen.scenarios.motions import BackAndForth, Circular, Linear, Smooth
 from fabgen.sim.policy import Policy
 from fabgen.scenarios.scenario import ScenarioError, make_scenario
@@ -132,6 +132,26 @@ def test_contacts_with_an_obstacle_are_measured(sim, free):
     assert m.contact_steps > 0 and m.max_penetration > 0 and np.any(r.penetration > 0)
     assert m.min_clearance < 0 and m.c_clear > 1  # the hand's sphere went through it
     assert clear.metrics.contact_steps == 0 and clear.metrics.max_penetration == 0 and clear.metrics.c_clear == 0
+
+
+def test_an_episode_in_contact_for_too_long_fails_by_its_time_in_contact(sim, free):
+    """A start inside a 2 m sphere is in contact every physics step: the episode fails with the failure cost at
+    the control period whose physics steps pass CONTACT_FAILURE_FRACTION of the episode's, whatever the robot's
+    velocities (here the stand-in holds its pose); a brief contact (the sweep below) does not fail."""
+    engulfed = replace(free, name="engulfed", duration=2.0, obstacles=((*sim.run(JointPD()).ee[0], 2.0),))
+    s = Simulator(SPEC, engulfed, robot=ROBOT)
+    hold = JointPD(target=engulfed.start, kp=25.0, kd=10.0)
+    r = s.run(hold)
+    m = r.metrics
+    total = s.steps * s.control.substeps
+    limit = int(CONTACT_FAILURE_FRACTION * total)
+    k = limit // s.control.substeps + 1   # the first period whose physics steps pass the limit (all in contact)
+    assert m.failed and not m.success and m.cost == FAILURE_COST
+    assert m.failure == (f"in contact for {k * s.control.substeps} of the episode's {total} physics steps by step "
+                         f"{k} (more than {CONTACT_FAILURE_FRACTION:.0%})")
+    assert m.steps == k < s.steps and m.contact_steps == k * s.control.substeps
+    assert r.q.shape == (k + 1, 7) and r.qddot.shape == (k, 7) and r.planner_time.shape == (k,)
+    assert np.all(np.isfinite(r.planner_time)) and np.all(r.planner_time > 0)
 
 
 def test_mismatched_policy_is_rejected(sim):
@@ -271,6 +291,7 @@ def test_a_moving_obstacle_sweeping_through_the_resting_hand_is_a_contact(free):
     r = swept.run(Spy(swept))
     hit = np.flatnonzero(r.penetration > 0) * r.dt
     assert r.metrics.contact_steps > 0 and 0.5 < hit.min() < 1.0 < hit.max() < 1.6
+    assert not r.metrics.failed and r.metrics.steps == swept.steps   # a brief contact is no failure
     assert r.metrics.min_clearance < 0 and r.clearance[0] > 0.2 and r.clearance[-1] > 0.5
 
 

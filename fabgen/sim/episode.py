@@ -61,7 +61,9 @@ the scripted world do not depend on the robot, so they are computed once per sim
 times, and reused by every episode.
 
 A failing policy (non-zero status, non-finite ``qddot``) ends the episode early with ``metrics.failed``
-and the failure cost; nothing is raised. :class:`Simulator` compiles the scene once and reuses its
+and the failure cost; nothing is raised. So does a robot in contact with the world for more than
+``CONTACT_FAILURE_FRACTION`` of the episode's physics steps (:mod:`fabgen.sim.metrics`): the episode ends at the
+control period whose physics steps pass that count. :class:`Simulator` compiles the scene once and reuses its
 ``MjData`` and buffers for every episode (the tuner runs hundreds of episodes of one scenario);
 :func:`run_episode` keeps a small cache of simulators, so repeated calls with the same spec, scenario
 and control settings build nothing.
@@ -85,7 +87,7 @@ from ..params import parameter_table
 from ..robot import Robot
 from ..spec import PlannerSpec, load_robot_for
 from .control import ControlConfig, velocity_command
-from .metrics import DEFAULT_TOLERANCE, EpisodeMetrics, clearance, episode_metrics
+from .metrics import CONTACT_FAILURE_FRACTION, DEFAULT_TOLERANCE, EpisodeMetrics, clearance, episode_metrics
 from .policy import STATUS_OK, Policy
 from .result import EpisodeResult
 from ..scenarios.scenario import Scenario, ScenarioError, make_scenario
@@ -334,6 +336,10 @@ class Simulator:
                 break
             episode.command(k, qddot)
             episode.physics(k)
+            if episode.contact_failure(k):
+                k += 1
+                episode.record(k)
+                break
         else:
             k = self.steps
             episode.record(k)
@@ -383,8 +389,12 @@ class _Episode:
         #: the planner's velocity input: ``qdot``, or the buffer ``u`` on a mobile base (module docstring)
         self.velocity = self.qdot
         self.failure: str | None = None
+        self.failed_plan = False   # the failure is a plan's (its call's time counts in the planner times)
         self.status = STATUS_OK
         self.contact_steps = 0
+        #: contact steps past which the episode fails (CONTACT_FAILURE_FRACTION of its physics steps)
+        self.total_physics_steps = sim.steps * sim.control.substeps
+        self.contact_limit = int(CONTACT_FAILURE_FRACTION * self.total_physics_steps)
         self.touching: dict[tuple[str, str], int] = {}   # physics steps in contact per (robot link, what it touched)
         sim._pen[:] = 0.0
         self.base = sim.base
@@ -446,10 +456,10 @@ class _Episode:
         self.status, qddot = self.policy.step(q, velocity, self.goals[k], self.worlds[k], self.params)
         sim._times[k] = time.perf_counter() - t0
         if self.status != STATUS_OK:
-            self.failure = f"planner status {self.status} at step {k}"
+            self.failure, self.failed_plan = f"planner status {self.status} at step {k}", True
             return None
         if not np.isfinite(qddot).all():
-            self.failure = f"non-finite planner output at step {k}"
+            self.failure, self.failed_plan = f"non-finite planner output at step {k}", True
             return None
         sim._qddot[k] = qddot
         return qddot
@@ -507,6 +517,16 @@ class _Episode:
             mocap_pos[:] = mocap[(k + 1) * nsub]
         mujoco.mj_kinematics(m, d)  # xpos, site_xpos of the new qpos (mj_step leaves those of the previous one)
 
+    def contact_failure(self, k: int) -> bool:
+        """After :meth:`physics` of period ``k``: whether the robot has now been in contact for more than
+        ``CONTACT_FAILURE_FRACTION`` of the episode's physics steps, which is then this episode's ``failure``
+        (state ``k + 1`` is the last one recorded)."""
+        if self.contact_steps <= self.contact_limit:
+            return False
+        self.failure = (f"in contact for {self.contact_steps} of the episode's {self.total_physics_steps} physics "
+                        f"steps by step {k + 1} (more than {CONTACT_FAILURE_FRACTION:.0%})")
+        return True
+
     def finish(self, n_steps: int, wall: float) -> EpisodeResult:
         """The result of the ``n_steps`` control steps completed (states ``0..n_steps`` recorded; a failed plan's
         step counts in the planner times, not in the steps): the final tool-axis error (not after a failure),
@@ -518,7 +538,7 @@ class _Episode:
             axis = sim.data.xmat[sc.goal_body].reshape(3, 3) @ sc.tool_axis
             axis_error = float(np.arccos(np.clip(axis @ np.array(sim.scenario.direction), -1.0, 1.0)))
         # a failed call still took time: include it in the step-time statistics
-        times = sim._times[:n_steps + (failure is not None)].copy()
+        times = sim._times[:n_steps + self.failed_plan].copy()
         slip = None if self.base is None or sim._slip is None else sim._slip[:n_steps].copy()
         metrics = sim._metrics(n_steps, failure, self.contact_steps, axis_error, times, self.tolerance,
                                None if slip is None else float(slip.max(initial=0.0)), self.touching)

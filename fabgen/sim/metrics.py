@@ -28,9 +28,12 @@ its box); the spec's collision capsules count with the distance of their segment
   an obstacle and exceeds 1 when a sphere penetrates one. We measure the distance from every collision sphere
   of the robot (not only the end effector) to the obstacle surfaces, since an elbow that hits the ring is as
   bad as a hand that does. ``D_0`` is floored at 1 cm so that a start next to an obstacle stays finite.
-* ``cost = 0.7 c_dist + 0.1 c_path + 0.2 c_clear`` (the paper's weights). A planner failure (non-zero
-  status, non-finite acceleration) ends the episode and sets ``cost = FAILURE_COST``, far above the cost
-  of any completed episode; the terms are then those of the partial trajectory.
+* ``cost = 0.7 c_dist + 0.1 c_path + 0.2 c_clear`` (the paper's weights). A failure ends the episode and sets
+  ``cost = FAILURE_COST``, far above the cost of any completed episode; the terms are then those of the partial
+  trajectory. A failure is a planner failure (non-zero status, non-finite acceleration) or a robot in contact
+  for more than ``CONTACT_FAILURE_FRACTION`` of the episode's physics steps (a planner pressing into the world,
+  whatever its velocities: the episode ends as soon as its contact steps pass that share of the whole
+  episode's, so it fails the same wherever the contacts fall).
 
 Reported alongside: ``success`` (no failure and final ``d_T <= tolerance``), ``time_to_goal`` (the first
 time after which ``d_i`` stays within the tolerance), ``min_clearance = min_i D_i``, MuJoCo's contacts
@@ -56,6 +59,8 @@ from ..world import by_port
 W_DIST, W_PATH, W_CLEAR = 0.7, 0.1, 0.2
 #: cost of an episode whose planner failed
 FAILURE_COST = 10.0
+#: share of an episode's physics steps in contact past which the episode fails (module docstring)
+CONTACT_FAILURE_FRACTION = 0.25
 #: goal tolerance of ``success`` and ``time_to_goal`` [m]: the ``epsilon`` of the reference's goal definitions
 #: (mpscenes sub-goals in the fabrics Panda examples)
 DEFAULT_TOLERANCE = 0.05
@@ -83,10 +88,11 @@ class EpisodeMetrics:
     """The metrics of one episode (see the module docstring for the definitions).
 
     Attributes:
-        cost: weighted objective, or ``FAILURE_COST`` after a planner failure.
+        cost: weighted objective, or ``FAILURE_COST`` after a failure.
         c_dist, c_path, c_clear: the objective terms.
         success: the planner did not fail and the final goal distance is within ``tolerance``.
-        failed: the planner failed (``failure`` says how, ``steps`` when).
+        failed: the episode failed: the planner, or by its time in contact (``failure`` says how, ``steps``
+            when).
         final_distance: ``d_T`` [m].
         time_to_goal: [s], ``None`` when the goal was not reached and kept.
         min_clearance: ``min_i D_i`` [m], ``inf`` without obstacles.
@@ -204,7 +210,7 @@ def tracking_lag(distance: np.ndarray) -> float:
 def weighted_cost(c_dist: float, c_path: float, c_clear: float, *, failed: bool = False,
                   weights: tuple[float, float, float] = (W_DIST, W_PATH, W_CLEAR)) -> float:
     """``w_dist c_dist + w_path c_path + w_clear c_clear`` (the paper's weights by default), or
-    ``FAILURE_COST`` after a planner failure."""
+    ``FAILURE_COST`` after a failure."""
     if failed:
         return FAILURE_COST
     w_dist, w_path, w_clear = weights

@@ -39,7 +39,7 @@ class Evaluation:
     Attributes:
         cost: the weighted cost (mean over episodes); NaN marks a trial Optuna records as failed.
         metrics: mean of each episode metric by name (c_dist, c_path, c_clear, success, contacts, ...).
-        failed: whether any episode ended in a planner failure (its cost is the worst case).
+        failed: whether any episode failed (a planner failure or too long in contact; its cost is the worst case).
         values: the objective terms of :data:`OBJECTIVES` by name (mean over episodes), what a multi-objective
             study minimizes; empty for an objective that computes only the weighted cost.
     """
