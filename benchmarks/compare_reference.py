@@ -3,8 +3,13 @@
 Both planners are built with matched components, in four cumulative stages (joint limits + position
 attractor; + sphere obstacles; + self-collision; + tool-axis orientation attractor), and evaluated on the
 same seeded states (configuration within the limits, velocity, goal, obstacles near the collision spheres,
-every leaf clear of contact). Per stage the script reports the largest absolute and relative difference of
-``qddot`` (relative: ``max_i |dq_i| / max_i |q_fabgen_i|`` per state) between fabgen and
+every leaf clear of contact), each state with two parameter sets (:data:`PARAMETER_SETS`): Table 1's manual
+values, and a random Table 1 vector drawn within the table's bounds (``fabgen.tune.search_space.random_vector``,
+seeded), one per state. The parameters are runtime inputs on both sides: fabgen's ``params`` vector (the C
+library's), and the reference's symbolic parameters (its formula strings name them with ``sym('k_geo_col')``,
+each leaf gets its own copy, all fed the same value). Per stage and parameter set the script reports the
+median and the largest relative difference of ``qddot`` (relative: ``max_i |dq_i| / max_i |q_fabgen_i|`` per
+state) and the largest absolute one, between fabgen and
 
 * the reference as installed,
 * the reference with the sign of its curvature term flipped (its ``DifferentialMap`` defaults to
@@ -13,7 +18,11 @@ every leaf clear of contact). Per stage the script reports the largest absolute 
 * the reference with the flipped sign and ``Spec.Minv = inv(M)`` (installed: ``pinv(M + 1e-6 I)``, which
   is regularized and squares the condition number of ``M``; fabgen solves ``M x = b`` by Cholesky of ``M``),
 
-and times both side by side: fabgen's compiled C step (``templates/bench_planner.c.j2``, as
+twice: fabgen's fabric acceleration before its output cap (the tree's ``qddot_fabric``), and fabgen's output
+(the C library's, capped at the spec's ``max_acceleration``, which the reference does not have). Per stage and
+set it counts the states the cap changes and by how much (``max_i |capped - uncapped| / max_i |uncapped|``).
+
+It also times both side by side: fabgen's compiled C step (``templates/bench_planner.c.j2``, as
 ``bench_planner.py`` does) and its ctypes ``Planner.compute``, the reference's ``compute_action`` from
 Python and, with ``--reference-c``, the reference's exported C in a C timing loop.
 
@@ -25,31 +34,31 @@ others; fabgen's environment stays free of them)::
         [--states 500] [--obstacles 3] [--reference-c] [--out DIR]
     .venv/bin/python benchmarks/compare_reference.py --render-only   # the .md again from the JSON, no venv needed
 
-Two processes: this script draws the states and runs fabgen, then runs itself with ``--worker`` under the
-reference's interpreter (which imports only ``fabrics``, ``casadi`` and ``numpy``); they exchange a JSON
-description and ``.npz`` arrays. Results: ``benchmarks/results/compare_reference.json`` and ``.md`` (``--out``
-another folder); the ``.md`` is rendered from the JSON alone (:func:`render_markdown`).
+Two processes: this script draws the states and parameter sets and runs fabgen, then runs itself with
+``--worker`` under the reference's interpreter (which imports only ``fabrics``, ``casadi`` and ``numpy``);
+they exchange a JSON description and ``.npz`` arrays. The reference is evaluated through its CasADi function
+(``planner._funs``, mapped over the states), not ``compute_action``, which zeroes an action whose norm is below
+1e-6 or above 1e6 (random parameters reach above). Results: ``benchmarks/results/compare_reference.json`` and
+``.md`` (``--out`` another folder); the ``.md`` is rendered from the JSON alone (:func:`render_markdown`).
 
 Alignments made on the reference's side (its public building blocks, no change to its code):
 
-* leaf formulas: fabgen's defaults with Table 1's manual values (``fabgen/params.py``) as the reference's
-  formula strings. The reference's own defaults differ in values and put the switch ``s(xdot)`` in the
-  geometry of obstacle and self-collision leaves; fabgen puts it in the Finsler energy of every family;
-* damper: the reference's ``damper_beta``/``damper_eta`` strings with the manual ``alpha_b, r_shift,
+* leaf formulas: fabgen's defaults as the reference's formula strings, with Table 1's parameters as symbolic
+  parameters. The reference's own defaults differ in values and put the switch ``s(xdot)`` in the geometry
+  of obstacle and self-collision leaves; fabgen puts it in the Finsler energy of every family;
+* damper: the reference's ``damper_beta``/``damper_eta`` strings with the parameters ``alpha_b, r_shift,
   B_max, B_min, ex_factor`` and fabgen's ``0.5 L_ex`` in ``s_eta`` (the reference's default has 0.9/2);
-  base energy ``0.5 m_base |qdot|^2`` with the manual ``m_base``;
+  base energy ``0.5 m_base |qdot|^2``, fed ``max(m_base, 1e-3)`` (fabgen's clamp, applied inside its planner);
 * collision spheres: one reference leaf per fabgen sphere, on an expression of the reference's own
   forward kinematics (``forwardkinematics``, from the same URDF) with the sphere's offset, each sphere
   with its own radius parameter (the reference's helpers key radii by link name, and fabgen's Panda has
-  three spheres on ``panda_link5``);
+  three spheres on ``panda_link5``); each self-collision leaf named by both spheres (the reference's
+  ``SelfCollisionLeaf`` names a leaf by its first link only, which would give two leaves one parameter name);
 * orientation: the reference's ``GenericAttractor`` on the tool-axis tip ``R_ee a l`` with the goal
   ``l d_goal`` (its sub-goal helper only takes differences of link origins);
 * attractor weight: none needed. Both use the Lagrangian ``xdot^T G xdot`` (metric ``2 G``) with the
   weight on the potential only (``f = 2 w G grad psi``), so ``w_goal_position``/``w_goal_orientation``
   go to the reference's ``weight_goal_0``/``weight_goal_1`` unchanged.
-
-The reference's ``compute_action`` zeroes an action whose norm is below 1e-6 or above 1e6; the states
-here stay far from both.
 """
 
 from __future__ import annotations
@@ -73,6 +82,8 @@ STAGES = (("limits + attractor", False, False, False), ("+ obstacles", True, Fal
           ("+ self-collision", True, True, False), ("+ orientation", True, True, True))
 #: reference variants: (name, Jdot_sign, exact inverse: Spec.Minv = inv(M) instead of pinv(M + 1e-6 I))
 VARIANTS = (("as installed", -1, False), ("Jdot flipped", 1, False), ("Jdot flipped, inv(M)", 1, True))
+#: the parameter sets every state is evaluated with: Table 1's manual values, and a random Table 1 vector per state
+PARAMETER_SETS = ("manual", "random")
 TIMING_STATES = 64
 #: every leaf's task variable at least this far from contact in the drawn states (fabgen evaluates nearer leaves at its floor x = 0.01)
 MIN_CLEARANCE = 0.05
@@ -81,21 +92,34 @@ MIN_CLEARANCE = 0.05
 # ---------------------------------------------------------------------------------------------------------
 # reference side (runs under the reference's interpreter: no fabgen import here)
 # ---------------------------------------------------------------------------------------------------------
-def _formulas(p: dict) -> dict:
-    """The reference's configuration strings carrying fabgen's formulas with the given parameter values."""
+def _formulas() -> dict:
+    """The reference's configuration strings carrying fabgen's formulas, each Table 1 parameter a symbolic
+    parameter (``sym('k_geo_col')``: the reference names it ``k_geo_col_<leaf>`` in a leaf, ``..._damper`` in
+    the damper, ``m_base`` in the base energy; :func:`_parameter_inputs` feeds them)."""
     s = "(-0.5 * (ca.sign(xdot) - 1))"
-    geo = lambda k: f"-{p[f'k_geo_{k}']!r} / (x ** {p[f'beta_geo_{k}']!r}) * xdot ** 2"
-    fin = lambda k: f"{p[f'k_fin_{k}']!r} / (x ** {p[f'beta_fin_{k}']!r}) * {s} * xdot ** 2"
+    geo = lambda k: f"-sym('k_geo_{k}') / (x ** sym('beta_geo_{k}')) * xdot ** 2"
+    fin = lambda k: f"sym('k_fin_{k}') / (x ** sym('beta_fin_{k}')) * {s} * xdot ** 2"
     return {
         "forcing_type": "speed-controlled",
-        "base_energy": f"0.5 * {p['m_base']!r} * ca.dot(xdot, xdot)",
+        "base_energy": "0.5 * sym('m_base') * ca.dot(xdot, xdot)",
         "collision_geometry": geo("col"), "collision_finsler": fin("col"),
         "self_collision_geometry": geo("self"), "self_collision_finsler": fin("self"),
         "limit_geometry": geo("limit"), "limit_finsler": fin("limit"),
-        "damper_beta": (f"0.5 * (ca.tanh(-{p['alpha_b']!r} * (ca.norm_2(x) - {p['r_shift']!r})) + 1) * "
-                        f"{p['B_max']!r} + {p['B_min']!r} + ca.fmax(0, sym('a_ex') - sym('a_le'))"),
-        "damper_eta": f"0.5 * (ca.tanh(-0.5 * ca.dot(xdot, xdot) * (1 - {p['ex_factor']!r}) - 0.5) + 1)",
+        "damper_beta": ("0.5 * (ca.tanh(-sym('alpha_b') * (ca.norm_2(x) - sym('r_shift'))) + 1) * sym('B_max') "
+                        "+ sym('B_min') + ca.fmax(0, sym('a_ex') - sym('a_le'))"),
+        "damper_eta": "0.5 * (ca.tanh(-0.5 * ca.dot(xdot, xdot) * (1 - sym('ex_factor')) - 0.5) + 1)",
     }
+
+
+def _parameter_inputs(names: list[str], values: dict) -> dict:
+    """The reference function's inputs that carry a Table 1 parameter, with its value: an input named as the
+    parameter, or as it with a leaf's or the damper's suffix (the longest matching name wins)."""
+    out = {}
+    for n in names:
+        match = [p for p in values if n == p or n.startswith(p + "_")]
+        if match:
+            out[n] = values[max(match, key=len)]
+    return out
 
 
 def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: bool):
@@ -126,7 +150,7 @@ def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: 
 
     _, obstacles, self_collision, orientation = stage
     fk = GenericURDFFk(Path(desc["urdf"]).read_text(), root_link=desc["root_link"], end_links=[desc["goal_link"]])
-    planner = ParameterizedFabricPlanner(len(desc["q_min"]), fk, **_formulas(desc["params"]))
+    planner = ParameterizedFabricPlanner(len(desc["q_min"]), fk, **_formulas())
     q = planner.variables.position_variable()
     frames = {}
 
@@ -144,6 +168,7 @@ def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: 
     if self_collision:
         for i, j in desc["pairs"]:
             leaf = SelfCollisionLeaf(planner.variables, centres[i] - centres[j], f"sphere_{i}", f"sphere_{j}")
+            leaf._leaf_name = f"self_collision_sphere_{i}_sphere_{j}"   # its own name: its own parameters
             leaf.set_geometry(planner.config.self_collision_geometry)
             leaf.set_finsler_structure(planner.config.self_collision_finsler)
             planner.add_leaf(leaf)
@@ -166,20 +191,42 @@ def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: 
     return planner, fk
 
 
-def _reference_inputs(desc: dict, stage: tuple, states: dict, i: int) -> dict:
-    """The keyword arguments of the reference's ``compute_action`` for state ``i``."""
-    p, o = desc["params"], desc["orientation"]
+def _reference_inputs(desc: dict, stage: tuple, states: dict, i: int, values: dict, names: list[str]) -> dict:
+    """The inputs ``names`` of the reference's function for state ``i`` with the Table 1 values ``values``."""
+    o = desc["orientation"]
     kw = {"q": states["q"][i], "qdot": states["qdot"][i], "x_goal_0": states["goal"][i, :3],
-          "weight_goal_0": p["w_goal_position"]}
+          "weight_goal_0": values["w_goal_position"]}
     if stage[3]:
         d = states["goal"][i, 3:6]
-        kw.update(x_goal_1=d / np.linalg.norm(d) * o["length"], weight_goal_1=p["w_goal_orientation"])
+        kw.update(x_goal_1=d / np.linalg.norm(d) * o["length"], weight_goal_1=values["w_goal_orientation"])
     if stage[1]:
         for j, (x, y, z, r) in enumerate(states["obstacles"][i]):
             kw[f"x_obst_{j}"], kw[f"radius_obst_{j}"] = np.array([x, y, z]), r
     for k, s in enumerate(desc["spheres"]):
         kw[f"radius_body_sphere_{k}"] = s["radius"]
-    return kw
+    kw.update(_parameter_inputs(names, values))
+    missing = [n for n in names if n not in kw]
+    if missing:
+        raise KeyError(f"no value for the reference's inputs {missing}")
+    return {n: kw[n] for n in names}
+
+
+def _set_values(desc: dict, states: dict, parameter_set: str, i: int) -> dict:
+    """Table 1 by name for state ``i`` in a parameter set, ``m_base`` clamped as fabgen's planner does."""
+    vec = np.asarray(desc["manual"]) if parameter_set == "manual" else states["params_random"][i]
+    values = dict(zip(desc["param_names"], map(float, vec)))
+    values["m_base"] = max(values["m_base"], desc["m_base_floor"])
+    return values
+
+
+def _evaluate(fn, desc: dict, stage: tuple, states: dict, parameter_set: str) -> np.ndarray:
+    """The reference's action on every state (its function mapped over them; no zeroing of large actions)."""
+    names = fn.name_in()
+    rows = [_reference_inputs(desc, stage, states, i, _set_values(desc, states, parameter_set, i), names)
+            for i in range(len(states["q"]))]
+    args = {n: np.column_stack([np.ravel(r[n]) for r in rows]) for n in names}
+    out = fn.map(len(rows))(**args)
+    return np.array(out["action"]).T
 
 
 def _median_us(fn, n: int, rounds: int) -> float:
@@ -245,7 +292,7 @@ def _reference_c(planner, desc: dict, stage: tuple, states: dict, rounds: int, w
     n = min(TIMING_STATES, len(states["q"]))
     packed = np.zeros((n, offsets[-1]))
     for i in range(n):
-        kw = _reference_inputs(desc, stage, states, i)
+        kw = _reference_inputs(desc, stage, states, i, _set_values(desc, states, "manual", i), names)
         for k, name in enumerate(names):
             packed[i, offsets[k]:offsets[k + 1]] = np.ravel(kw[name])
     t0 = time.perf_counter()
@@ -261,15 +308,17 @@ def _reference_c(planner, desc: dict, stage: tuple, states: dict, rounds: int, w
     run = subprocess.run([str(exe), str(workdir / "states.bin"), str(n), str(rounds), str(workdir / "out.bin")],
                          check=True, capture_output=True, text=True)
     out = np.fromfile(workdir / "out.bin").reshape(n, -1)
-    python = np.array([planner.compute_action(**{k: v for k, v in _reference_inputs(desc, stage, states, i).items()
-                                                 if k in names}) for i in range(n)])
+    python = np.array([planner.compute_action(**_reference_inputs(desc, stage, states, i,
+                                                                  _set_values(desc, states, "manual", i), names))
+                       for i in range(n)])
     return {**json.loads(run.stdout), "export_s": t1 - t0, "compile_s": t2 - t1,
             "c_bytes": (workdir / "funs.c").stat().st_size,
             "max_abs_c_vs_python": float(np.abs(out - python).max())}
 
 
 def worker(desc_path: Path, states_path: Path, out_path: Path) -> None:
-    """Build the reference planners of every stage and variant, evaluate them and time them."""
+    """Build the reference planners of every stage and variant, evaluate them on every parameter set and time
+    them."""
     import casadi as ca
     import fabrics
 
@@ -285,15 +334,16 @@ def worker(desc_path: Path, states_path: Path, out_path: Path) -> None:
             t0 = time.perf_counter()
             planner, fk = _reference_planner(desc, stage, sign, exact)
             build_s = time.perf_counter() - t0
-            names = planner._funs.function().name_in()
-            inputs = [{k: kw[k] for k in names} for kw in (_reference_inputs(desc, stage, states, i)
-                                                           for i in range(n))]
-            arrays[f"qddot_{s}_{v}"] = np.array([planner.compute_action(**kw) for kw in inputs])
+            fn = planner._funs.function()
+            for parameter_set in PARAMETER_SETS:
+                arrays[f"qddot_{s}_{v}_{parameter_set}"] = _evaluate(fn, desc, stage, states, parameter_set)
             entry = {"variant": vname, "jdot_sign": sign, "exact_inverse": exact, "build_s": build_s}
             if v == 0:
                 m = min(TIMING_STATES, n)
+                inputs = [_reference_inputs(desc, stage, states, i, _set_values(desc, states, "manual", i),
+                                            fn.name_in()) for i in range(m)]
                 entry["compute_action_us"] = _median_us(
-                    lambda: [planner.compute_action(**kw) for kw in inputs[:m]], m, desc["python_rounds"])
+                    lambda: [planner.compute_action(**kw) for kw in inputs], m, desc["python_rounds"])
                 if desc["reference_c"] and s == len(desc["stages"]) - 1:
                     with tempfile.TemporaryDirectory(prefix="fabrics-c-") as tmp:
                         entry["c"] = _reference_c(planner, desc, stage, states, desc["c_rounds"], Path(tmp))
@@ -390,56 +440,95 @@ def _pack(planner, q, qd, goal, obst) -> np.ndarray:
 
 
 def run_fabgen(stage: tuple, states: dict, n_obstacles: int, workdir: Path, rounds: int, cc: str) -> dict:
-    """Build fabgen's planner of a stage, evaluate it on the states, time it in C and through ctypes."""
+    """Build fabgen's planner of a stage, evaluate it on the states with every parameter set (the C library's
+    capped output and the tree's uncapped ``qddot_fabric``), time it in C and through ctypes."""
     sys.path.insert(0, str(HERE))
     from bench_planner import time_in_c  # noqa: E402  (the C timing program of bench_planner.py)
 
     from fabgen.codegen import build_planner
     from fabgen.fabric import build_tree
+    from fabgen.params import manual_vector
     from fabgen.runtime import Planner
 
     spec = _stage_spec(stage, n_obstacles)
     build = build_planner(spec, out_dir=workdir / f"stage_{spec.leaves['obstacles']}_{spec.leaves['self_collision']}"
                                                   f"_{spec.goal.orientation is not None}", force=True, cc=cc)
     planner = Planner(build.dir)
+    tree = build_tree(spec)
+    terms = tree.terms_function("qddot_fabric", "M_f")
     gs = spec.goal.size
     n_obst = n_obstacles if stage[1] else 0
     obst = states["obstacles"][:, :n_obst]
-    qddot = np.array([planner.compute(states["q"][i], states["qdot"][i], states["goal"][i, :gs], obst[i])
-                      for i in range(len(states["q"]))])
-    tree = build_tree(spec)
-    M_f = tree.terms_function("M_f")
-    cond = [np.linalg.cond(np.array(M_f(*tree.args(states["q"][i], states["qdot"][i], states["goal"][i, :gs], obst[i]))))
-            for i in range(len(states["q"]))]
-    m = min(TIMING_STATES, len(states["q"]))
+    n = len(states["q"])
+    out = {}
+    for parameter_set in PARAMETER_SETS:
+        params = [manual_vector() if parameter_set == "manual" else states["params_random"][i] for i in range(n)]
+        args = [(states["q"][i], states["qdot"][i], states["goal"][i, :gs], obst[i]) for i in range(n)]
+        capped = np.array([planner.compute(*a, params=params[i]) for i, a in enumerate(args)])
+        evaluated = [terms(*tree.args(*a, params=params[i])) for i, a in enumerate(args)]
+        out[parameter_set] = {"capped": capped, "uncapped": np.array([np.ravel(e[0]) for e in evaluated]),
+                              "max_cond_M_f": float(max(np.linalg.cond(np.array(e[1])) for e in evaluated))}
+    m = min(TIMING_STATES, n)
     packed = _pack(planner, states["q"][:m], states["qdot"][:m], states["goal"][:m, :gs], obst[:m])
     c = time_in_c(build, planner, packed, n_obst, rounds, cc)
     args = [(states["q"][i], states["qdot"][i], states["goal"][i, :gs], obst[i]) for i in range(m)]
     ctypes_us = _median_us(lambda: [planner.compute(*a) for a in args], m, max(rounds // 2, 20))
-    return {"qddot": qddot, "max_cond_M_f": float(max(cond)), "build_s": build.timings["total"], "c_bytes": build.c_bytes,
-            "c_step_us": c["median_us"], "ctypes_compute_us": ctypes_us}
+    return {"sets": out, "build_s": build.timings["total"], "c_bytes": build.c_bytes,
+            "c_step_us": c["median_us"], "ctypes_compute_us": ctypes_us, "cap": spec.max_acceleration}
 
 
 def _errors(a: np.ndarray, ref: np.ndarray) -> dict:
+    """Largest absolute difference, and the median and largest relative one over the states."""
     diff = np.abs(a - ref)
     rel = diff.max(axis=1) / np.maximum(np.abs(a).max(axis=1), 1e-12)
     return {"max_abs": float(diff.max()), "max_rel": float(rel.max()), "median_rel": float(np.median(rel))}
+
+
+def _cap_effect(capped: np.ndarray, uncapped: np.ndarray) -> dict:
+    """How many states the output cap changes, and by how much: ``max_i |capped - uncapped| / max_i |uncapped|``
+    (median and largest over the changed states; 0 where none is)."""
+    peak = np.abs(uncapped).max(axis=1)
+    change = np.abs(capped - uncapped).max(axis=1) / np.maximum(peak, 1e-300)
+    changed = change > 1e-9
+    return {"changed": int(changed.sum()), "states": len(peak), "largest_uncapped": float(peak.max()),
+            "change_median": float(np.median(change[changed])) if changed.any() else 0.0,
+            "change_max": float(change.max()) if changed.any() else 0.0}
+
+
+EXACT = VARIANTS[-1][0]
 
 
 def render_markdown(result: dict) -> str:
     """The ``compare_reference.md`` page of a results dict (the JSON this script writes)."""
     o = result["options"]
     lines = [f"fabgen vs fabrics {result['reference']['fabrics']} on the Panda: {o['states']} seeded states per stage, "
-             f"{o['obstacles']} obstacles, seed {o['seed']}; reference FK vs Pinocchio: "
+             f"{o['obstacles']} obstacles, seed {o['seed']}, each state with Table 1's manual values and with a random "
+             f"Table 1 vector (parameters seed {o['seed'] + 1}); reference FK vs Pinocchio: "
              f"{result['fk_max_abs_m']:.1e} m", "",
-             "qddot difference, max abs / max rel (median rel); rel = max_i |dqddot_i| / max_i |qddot_i| of a "
-             "state; cond: largest condition number of fabgen's forced metric M_f over the states:", "",
-             "| stage | " + " | ".join(v[0] for v in VARIANTS) + " | cond(M_f) |", "|---|" + "---|" * (len(VARIANTS) + 1)]
+             "qddot difference before fabgen's output cap, median rel / max rel (max abs); rel = max_i |dqddot_i| / "
+             "max_i |qddot_i| of a state; cond: largest condition number of fabgen's forced metric M_f over the "
+             "states:", "",
+             "| stage | parameters | " + " | ".join(v[0] for v in VARIANTS) + " | cond(M_f) |",
+             "|---|---|" + "---|" * (len(VARIANTS) + 1)]
     for row in result["stages"]:
-        lines.append(f"| {row['stage']} | " + " | ".join(
-            f"{e['max_abs']:.1e} / {e['max_rel']:.1e} ({e['median_rel']:.0e})"
-            for e in (row['errors'][v[0]] for v in VARIANTS)) + f" | {row['fabgen']['max_cond_M_f']:.0e} |")
-    lines += ["", "time per step (us) and build (s), same machine, same run:", "",
+        for name in PARAMETER_SETS:
+            x = row["sets"][name]
+            lines.append(f"| {row['stage']} | {name} | " + " | ".join(
+                f"{e['median_rel']:.0e} / {e['max_rel']:.1e} ({e['max_abs']:.1e})"
+                for e in (x["errors"][v[0]] for v in VARIANTS)) + f" | {x['max_cond_M_f']:.0e} |")
+    lines += ["", f"fabgen's output cap (every |qddot_i| <= {result['cap']:g}, scaled with the direction kept; the "
+              f"reference has none): states it changes, the change max_i |capped - uncapped| / max_i |uncapped| "
+              f"(median, largest), and fabgen's capped output against the reference ({EXACT}), median rel / max rel:",
+              "", "| stage | parameters | changed | change | capped vs reference | largest max_i |qddot_i| |",
+              "|---|---|---|---|---|---|"]
+    for row in result["stages"]:
+        for name in PARAMETER_SETS:
+            x = row["sets"][name]
+            c, e = x["cap"], x["errors_capped"][EXACT]
+            change = f"{c['change_median']:.2f}, {c['change_max']:.2f}" if c["changed"] else "-"
+            lines.append(f"| {row['stage']} | {name} | {c['changed']} of {c['states']} | {change} | "
+                         f"{e['median_rel']:.0e} / {e['max_rel']:.1e} | {c['largest_uncapped']:.1e} |")
+    lines += ["", "time per step (us) and build (s), same machine, same run (manual parameters):", "",
               "| stage | fabgen C | fabgen ctypes | reference compute_action | reference C | fabgen build | "
               "reference build |", "|---|---|---|---|---|---|---|"]
     for row in result["stages"]:
@@ -494,21 +583,23 @@ def main() -> int:
     import casadi as ca
 
     from fabgen.codegen.compile import find_compiler
-    from fabgen.params import M_BASE_FLOOR, as_dict, manual_vector
+    from fabgen.params import M_BASE_FLOOR, PARAM_NAMES, manual_vector
     from fabgen.spec import load_robot_for
+    from fabgen.tune.search_space import random_vector
 
     full = _stage_spec(STAGES[-1], args.obstacles)
     robot = load_robot_for(full)
     states = draw_states(robot, full, args.states, args.obstacles, args.seed)
-    values = as_dict(manual_vector())
-    values["m_base"] = max(values["m_base"], M_BASE_FLOOR)   # fabgen's clamp, applied inside its planner
+    rng = np.random.default_rng(args.seed + 1)
+    states["params_random"] = np.array([random_vector(rng) for _ in range(args.states)])
     o = full.goal.orientation
     desc = {"urdf": str(robot.urdf), "root_link": robot.model.frames[1].name, "goal_link": full.goal.link,
             "q_min": robot.q_min.tolist(), "q_max": robot.q_max.tolist(), "limited": robot.limited.tolist(),
             "spheres": [{"link": s.link, "offset": list(s.offset), "radius": s.radius, "obstacles": s.obstacles}
                         for s in full.collision_spheres],
             "pairs": full.sphere_pairs(), "orientation": {"axis": list(o.axis), "length": o.length},
-            "params": values, "n_obstacles": args.obstacles, "stages": STAGES, "reference_c": args.reference_c,
+            "manual": manual_vector().tolist(), "param_names": list(PARAM_NAMES), "m_base_floor": M_BASE_FLOOR,
+            "n_obstacles": args.obstacles, "stages": STAGES, "reference_c": args.reference_c,
             "python_rounds": args.python_rounds, "c_rounds": max(args.rounds // 10, 5)}
     cc = find_compiler().path
     with tempfile.TemporaryDirectory(prefix="fabgen-compare-") as tmp:
@@ -533,9 +624,16 @@ def main() -> int:
 
     rows = []
     for s, (stage, f, r) in enumerate(zip(STAGES, fab, ref_info["stages"])):
-        errs = {v["variant"]: _errors(f["qddot"], ref_q[f"qddot_{s}_{k}"]) for k, v in enumerate(r["variants"])}
+        sets = {}
+        for name in PARAMETER_SETS:
+            x = f["sets"][name]
+            refs = {v["variant"]: ref_q[f"qddot_{s}_{k}_{name}"] for k, v in enumerate(r["variants"])}
+            sets[name] = {"errors": {v: _errors(x["uncapped"], q) for v, q in refs.items()},
+                          "errors_capped": {v: _errors(x["capped"], q) for v, q in refs.items()},
+                          "cap": _cap_effect(x["capped"], x["uncapped"]), "max_cond_M_f": x["max_cond_M_f"]}
         base = r["variants"][0]
-        rows.append({"stage": stage[0], "errors": errs, "fabgen": {k: v for k, v in f.items() if k != "qddot"},
+        rows.append({"stage": stage[0], "sets": sets,
+                     "fabgen": {k: f[k] for k in ("build_s", "c_bytes", "c_step_us", "ctypes_compute_us")},
                      "reference": {"build_s": base["build_s"], "compute_action_us": base["compute_action_us"],
                                    **({"c": base["c"]} if "c" in base else {})}})
     result = {
@@ -543,7 +641,7 @@ def main() -> int:
         "reference": {"fabrics": ref_info["fabrics"], "casadi": ref_info["casadi"], "worker_s": ref_s},
         "options": {"states": args.states, "obstacles": args.obstacles, "seed": args.seed,
                     "reference_c": args.reference_c},
-        "fk_max_abs_m": ref_info["fk_max_abs_m"], "stages": rows}
+        "fk_max_abs_m": ref_info["fk_max_abs_m"], "cap": fab[0]["cap"], "stages": rows}
     page = render_markdown(result)
     print(page)
     out.mkdir(parents=True, exist_ok=True)

@@ -201,16 +201,36 @@ def build_1000(r: Results) -> str:
 # --------------------------------------------------------------------------------------------------------------
 # compare_reference.json
 # --------------------------------------------------------------------------------------------------------------
+def _reference_sets(r: Results, name: str, errors: str = "errors") -> list[dict]:
+    """Per stage, the errors of parameter set ``name`` against the aligned reference (Jdot flipped, inv(M))."""
+    return [st["sets"][name][errors]["Jdot flipped, inv(M)"] for st in r["compare_reference"]["stages"]]
+
+
 def reference_agreement(r: Results) -> str:
-    stages = r["compare_reference"]["stages"]
-    exact = [s["errors"]["Jdot flipped, inv(M)"] for s in stages]
-    installed = [s["errors"]["as installed"] for s in stages]
-    return (f"its `qddot` equals fabgen's to a median relative difference of at most "
-            f"{sci(max(e['median_rel'] for e in exact))} on limits, attractors, obstacles and self-collision "
-            f"({r['compare_reference']['options']['states']} seeded states per stage; at most "
-            f"{sci(max(e['max_rel'] for e in exact))} on the worst state); as installed it differs by a median "
-            f"{span([100 * e['median_rel'] for e in installed])} % of `|qddot|` (up to "
-            f"{ratio(max(e['max_rel'] for e in installed))})")
+    d = r["compare_reference"]
+    manual, random = _reference_sets(r, "manual"), _reference_sets(r, "random")
+    installed = [st["sets"]["manual"]["errors"]["as installed"] for st in d["stages"]]
+    cond = max(st["sets"]["random"]["max_cond_M_f"] for st in d["stages"])
+    return (f"its `qddot` equals fabgen's fabric acceleration (before the output cap, below) to a median relative "
+            f"difference of at most {sci(max(e['median_rel'] for e in manual))} with Table 1's manual values and "
+            f"{sci(max(e['median_rel'] for e in random))} with random Table 1 vectors, both passed as runtime "
+            f"parameters, on limits, attractors, obstacles and self-collision ({d['options']['states']} seeded "
+            f"states per stage, each with both sets); on the worst state at most "
+            f"{sci(max(e['max_rel'] for e in manual))} with the manual values and "
+            f"{sci(max(e['max_rel'] for e in random))} with random ones (forced metrics with condition numbers up "
+            f"to {sci(cond)}); as installed it differs by a median {span([100 * e['median_rel'] for e in installed])} "
+            f"% of `|qddot|` with the manual values (up to {ratio(max(e['max_rel'] for e in installed))})")
+
+
+def reference_cap(r: Results) -> str:
+    d = r["compare_reference"]
+    last = d["stages"][-1]["sets"]
+    rand, man = last["random"]["cap"], last["manual"]["cap"]
+    return (f"against the reference, which has no cap, it changes {rand['changed']} of {rand['states']} random-"
+            f"parameter states of the whole Panda planner (`benchmarks/results/compare_reference.md`; their largest "
+            f"`|a_i|` up to {sci(rand['largest_uncapped'])}) by a median {100 * rand['change_median']:.0f} % of "
+            f"`|qddot|` (up to {100 * rand['change_max']:.0f} %), and none of the manual-value states (largest "
+            f"`|a_i|` {sci(man['largest_uncapped'])})")
 
 
 def reference_summary(r: Results) -> str:
@@ -220,7 +240,8 @@ def reference_summary(r: Results) -> str:
     return paragraph(
         f"Against the reference implementation (`fabrics` {d['reference']['fabrics']}, same machine, same run; "
         f"`benchmarks/results/compare_reference.md`), on the whole Panda planner with "
-        f"{d['options']['obstacles']} obstacles: the reference's `compute_action` from Python takes "
+        f"{d['options']['obstacles']} obstacles: the reference's `compute_action` from Python, its parameters "
+        f"passed as runtime inputs, takes "
         f"{ref['compute_action_us']:.0f} us a step, fabgen's C step {g3(f['c_step_us'])} us and its ctypes "
         f"`compute()` {g3(f['ctypes_compute_us'])} us; fabgen builds the planner, gcc included, in "
         f"{f['build_s']:.1f} s (the reference's symbolic build: {ref['build_s']:.1f} s).")
@@ -626,6 +647,7 @@ BLOCKS: dict[str, Callable[[Results], str]] = {
     "planner-table": planner_table, "planner-targets": planner_targets, "planner-prose": planner_prose,
     "python-overhead": python_overhead, "work-area": work_area, "build-1000": build_1000,
     "reference-agreement": reference_agreement, "reference-summary": reference_summary,
+    "reference-cap": reference_cap,
     "sim-summary": sim_summary, "sim-dynamic": sim_dynamic, "contact-pairs": contact_pairs,
     "tune-headline": tune_headline, "tune-table": tune_table, "startup": startup, "physics-step": physics_step,
     "rest-stop": rest_stop, "pruning": pruning, "storage-summary": storage_summary,

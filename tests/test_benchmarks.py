@@ -132,7 +132,7 @@ def test_compare_reference_without_its_venv_and_render_only(tmp_path):
     _run("compare_reference.py", "--render-only", "--out", str(tmp_path))
     page = (tmp_path / "compare_reference.md").read_text()
     assert page == (BENCH / "results" / "compare_reference.md").read_text()   # the committed page is its JSON's
-    assert "/work" not in page and str(ROOT) not in page and page.count("| + orientation |") == 2
+    assert "/work" not in page and str(ROOT) not in page and page.count("| + orientation | random |") == 2 and page.count("| + orientation |") == 5
 
 
 def test_mobile_success(tmp_path):
