@@ -1,9 +1,14 @@
-"""The conventions fabgen shares with the reference implementation, and the one it does not.
+"""The conventions fabgen shares with the reference implementation, and each one it does not (the README's
+conventions; ``benchmarks/compare_reference.py`` measures them against the reference itself).
 
 * attractor: Lagrangian ``xdot^T G xdot`` (metric ``2 G``), the weight scales the forcing only;
 * pullback: the curvature term is ``+ Jdot qdot`` (the reference computes it with the opposite sign);
 * moving goal: the damping acts on ``qdot - J^+ gdot`` (the reference's ``qdot - M_f^-1 J^T gdot`` does not move
-  the hand with the goal).
+  the hand with the goal), with ``beta`` at the goal error ``|fk - g|`` (the reference's dynamic attractor reads
+  it at ``|fk|``);
+* moving obstacle: its part of ``alpha_le`` is that of the obstacle at rest where it is (the reference's dynamic
+  leaf carries the obstacle's motion);
+* output: capped at ``max_acceleration`` (the reference returns the fabric's acceleration uncapped).
 """
 
 import casadi as ca
@@ -11,8 +16,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import PANDA_Q0
+from conftest import PANDA_Q0, sphere_centres
 from fabgen.fabric.leaves.attractor import attractor_leaf
+from fabgen.fabric.leaves.distance import sphere_distance_function
+from fabgen.fabric.leaves.obstacles import ObstacleLeaves
+from fabgen.layout import WorldInputs
 from fabgen.params import index, manual_vector
 
 
@@ -123,8 +131,6 @@ def test_moving_goal_reference_velocity_moves_the_hand_with_the_goal_unlike_the_
     """fabgen's ``qdot_ref`` moves the hand at the goal velocity (``J qdot_ref = gdot`` within 1 %); the
     reference's target velocity ``M_f^-1 J^T gdot`` (its ``_target_velocity`` through ``Minv`` of the forced
     geometry) moves it at a fraction of it, off by more than 30 %."""
-    from fabgen.layout import WorldInputs
-
     tree = panda_tree
     fk = tree.robot.fk_function([tree.spec.goal.link])
     s = ca.SX.sym("q", 7)
@@ -141,3 +147,105 @@ def test_moving_goal_reference_velocity_moves_the_hand_with_the_goal_unlike_the_
         np.testing.assert_allclose(J @ ref.ravel(), gdot, atol=1e-2 * np.linalg.norm(gdot))
         reference = np.linalg.solve(M_f, J.T @ gdot)
         assert np.linalg.norm(J @ reference - gdot) > 0.3 * np.linalg.norm(gdot)
+
+
+def _at_rest_energy_terms(x, gp, p):
+    """A default obstacle leaf's part ``[m (g . pdot)^2, (g . pdot)(f - f_le)]`` of ``alpha_le`` at rest, written
+    independently: approaching (``g . pdot < 0``), ``L = k_fin x^-b_fin xdot^2`` gives ``m = 2 k_fin x^-b_fin`` and
+    ``f_le = -k_fin b_fin x^(-b_fin - 1) xdot^2``; ``f = m h`` with ``h = -k_geo x^-b_geo xdot^2``."""
+    k_fin, b_fin = p[index("k_fin_col")], p[index("beta_fin_col")]
+    k_geo, b_geo = p[index("k_geo_col")], p[index("beta_geo_col")]
+    m = 2 * k_fin * x ** -b_fin
+    f = m * -k_geo * x ** -b_geo * gp ** 2
+    f_le = -k_fin * b_fin * x ** (-b_fin - 1) * gp ** 2
+    return np.array([m * gp ** 2, gp * (f - f_le)])
+
+
+def test_moving_obstacle_alpha_le_terms_are_those_of_the_obstacle_at_rest():
+    """A moving obstacle's leaf enters ``alpha_le`` (its ``E`` output) with the terms of the same obstacle at rest
+    where it is: equal, bit for bit, whatever its velocity and acceleration, and equal to the at-rest formula
+    (numpy); its pull into the sphere's space (``f3``) does carry the motion. The reference's dynamic leaf
+    carries the motion in its energy too (``benchmarks/results/compare_reference.md``, dynamic stage)."""
+    leaf = sphere_distance_function(ObstacleLeaves())
+    rng = np.random.default_rng(31)
+    p_vec = manual_vector()
+    for _ in range(20):
+        r, r_o = rng.uniform(0.05, 0.12), rng.uniform(0.05, 0.15)
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        o = rng.normal(size=3)
+        p = o + u * (r + r_o) * rng.uniform(1.05, 1.6)
+        pdot = -u * rng.uniform(0.1, 1.0) + rng.normal(scale=0.2, size=3)
+        pdot -= max(0.0, pdot @ u + 0.05) * u            # approaching: g . pdot < 0
+        odot, oddot = rng.normal(scale=0.5, size=3), rng.normal(scale=2.0, size=3)
+        rest = leaf(p, pdot, np.r_[o, r_o, np.zeros(6)], r, p_vec)
+        moving = leaf(p, pdot, np.r_[o, r_o, odot, oddot], r, p_vec)
+        E_rest, E_moving = np.array(rest[6]).ravel(), np.array(moving[6]).ravel()
+        assert np.array_equal(E_moving, E_rest)
+        x = np.linalg.norm(p - o) / (r + r_o) - 1
+        gp = u @ pdot / (r + r_o)
+        np.testing.assert_allclose(E_rest, _at_rest_energy_terms(x, gp, p_vec), rtol=1e-12)
+        assert np.abs(np.array(moving[1]) - np.array(rest[1])).max() > 1e-6 * np.abs(np.array(rest[1])).max()
+
+
+def test_the_output_cap_scales_a_state_above_it_and_leaves_others_exact(panda_tree):
+    """Near contact, approaching fast, the fabric's acceleration (``qddot_fabric``, what the reference returns)
+    exceeds the spec's cap; the output is it scaled by ``cap / max_i |a_i|`` (direction kept, largest entry the
+    cap). Away from contact the output is the fabric's acceleration exactly."""
+    tree = panda_tree
+    cap = tree.spec.max_acceleration
+    terms = tree.terms_function("qddot", "qddot_fabric")
+    goal = np.array([0.5, 0.0, 0.6, 0.0, 0.0, -1.0])
+    spheres = tree.spec.obstacle_spheres()
+    centres = sphere_centres(tree)(PANDA_Q0)
+    qd = np.random.default_rng(32).normal(scale=0.5, size=7)
+    above = 0
+    for c, s in zip(centres, spheres):
+        # an obstacle 0.5 % of the radii's sum from contact, on the side the sphere moves towards
+        qs = ca.SX.sym("q", 7)
+        R, pos = tree.robot.frame_pose(qs, s.link)
+        centre = pos + R @ ca.DM(s.offset)
+        v = np.array(ca.Function("v", [qs], [ca.jacobian(centre, qs) @ ca.DM(qd)])(PANDA_Q0)).ravel()
+        if np.linalg.norm(v) < 0.05:
+            continue
+        r_o = 0.1
+        o = c + v / np.linalg.norm(v) * (r_o + s.radius) * 1.005
+        q_out, a = (np.array(t).ravel() for t in terms(*tree.args(PANDA_Q0, qd, goal, np.array([[*o, r_o]]))))
+        if np.abs(a).max() <= cap:
+            continue
+        above += 1
+        np.testing.assert_allclose(q_out, a * cap / np.abs(a).max(), rtol=1e-14, atol=1e-14 * cap)
+        assert np.abs(q_out).max() == cap
+    assert above >= 3
+    q_out, a = (np.array(t).ravel() for t in terms(*tree.args(PANDA_Q0, qd, goal, None)))
+    assert np.abs(a).max() < cap and np.array_equal(q_out, a)
+
+
+def _s_beta(r, p):
+    return 0.5 * (np.tanh(-p[index("alpha_b")] * (r - p[index("r_shift")])) + 1)
+
+
+def test_damping_reads_the_goal_error_where_the_reference_s_dynamic_attractor_reads_the_hand_position(panda_tree):
+    """fabgen's ``beta = s_beta(|fk - g|) B_max + B_min + max(0, alpha_le - alpha_ex)`` (numpy, with Pinocchio's
+    hand position); the reference's dynamic attractor substitutes its forward map ``fk`` (not ``fk - g``) into
+    ``s_beta``, so at the goal it damps by ``(s_beta(0) - s_beta(|fk|)) B_max`` less (about 1.5 with the manual
+    values and the hand 1 m from the base's origin, as near the start pose); asserted above 10 % of beta."""
+    import pinocchio as pin
+
+    tree = panda_tree
+    model, data = tree.robot.model, tree.robot.model.createData()
+    frame = model.getFrameId(tree.spec.goal.link)
+    terms = tree.terms_function("beta", "alpha_ex", "alpha_le")
+    p = manual_vector()
+    rng = np.random.default_rng(33)
+    for _ in range(10):
+        q = PANDA_Q0 + rng.normal(scale=0.2, size=7)
+        pin.framesForwardKinematics(model, data, tree.robot.pinocchio_q(q))
+        hand = data.oMf[frame].translation.copy()
+        goal = np.r_[hand + rng.normal(scale=0.02, size=3), 0.0, 0.0, -1.0]
+        beta, a_ex, a_le = (float(t) for t in terms(*tree.args(q, rng.normal(size=7), goal, None)))
+        rest = p[index("B_min")] + max(0.0, a_le - a_ex)
+        assert beta == pytest.approx(_s_beta(np.linalg.norm(hand - goal[:3]), p) * p[index("B_max")] + rest,
+                                     rel=1e-12)
+        reference = _s_beta(np.linalg.norm(hand), p) * p[index("B_max")] + rest
+        assert beta - reference > 0.1 * beta
