@@ -22,6 +22,12 @@ twice: fabgen's fabric acceleration before its output cap (the tree's ``qddot_fa
 (the C library's, capped at the spec's ``max_acceleration``, which the reference does not have). Per stage and
 set it counts the states the cap changes and by how much (``max_i |capped - uncapped| / max_i |uncapped|``).
 
+A dynamic world (:data:`DYNAMIC`, the whole planner, manual values) compares fabgen's fabric acceleration with its
+own conventions against the reference's dynamic obstacle leaves (``add_dynamic_spherical_obstacle_geometry``) on
+moving obstacles and its dynamic attractor (``GenericDynamicAttractor``) on a moving goal, each also at rest
+(where the reference's dynamic components are also compared with its static ones): the sizes of the README's
+departures for moving obstacles and a moving goal.
+
 It also times both side by side: fabgen's compiled C step (``templates/bench_planner.c.j2``, as
 ``bench_planner.py`` does) and its ctypes ``Planner.compute``, the reference's ``compute_action`` from
 Python and, with ``--reference-c``, the reference's exported C in a C timing loop.
@@ -82,6 +88,12 @@ STAGES = (("limits + attractor", False, False, False), ("+ obstacles", True, Fal
           ("+ self-collision", True, True, False), ("+ orientation", True, True, True))
 #: reference variants: (name, Jdot_sign, exact inverse: Spec.Minv = inv(M) instead of pinv(M + 1e-6 I))
 VARIANTS = (("as installed", -1, False), ("Jdot flipped", 1, False), ("Jdot flipped, inv(M)", 1, True))
+#: the dynamic cases, on the whole planner (the last stage) with Table 1's manual values: (name, reference
+#: components, the obstacles' motion, the goal's motion): moving obstacles (velocity ~ N(0, 0.3^2) m/s,
+#: acceleration ~ N(0, 1) m/s^2 per axis) against the reference's dynamic obstacle leaves; a moving goal
+#: (velocity ~ N(0, 0.1^2), acceleration ~ N(0, 0.3^2)) and a goal at rest against its dynamic attractor
+DYNAMIC = (("moving obstacles", "obstacles", True, False), ("obstacles at rest, dynamic leaves", "obstacles", False, False),
+           ("moving goal", "goal", False, True), ("goal at rest, dynamic attractor", "goal", False, False))
 #: the parameter sets every state is evaluated with: Table 1's manual values, and a random Table 1 vector per state
 PARAMETER_SETS = ("manual", "random")
 TIMING_STATES = 64
@@ -122,13 +134,16 @@ def _parameter_inputs(names: list[str], values: dict) -> dict:
     return out
 
 
-def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: bool):
-    """The reference planner of one stage, built from its public components."""
+def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: bool, motion: str | None = None):
+    """The reference planner of one stage, built from its public components; ``motion`` ``"obstacles"``: its
+    dynamic obstacle leaves (``x_obst_dynamic_j`` with velocity and acceleration), ``"goal"``: its dynamic
+    attractor on the position goal (``x_ref_goal_0_leaf`` ...)."""
     import casadi as ca
     import fabrics.diffGeometry.diffMap as diff_map
     import fabrics.diffGeometry.spec as spec_module
     from fabrics.components.energies.execution_energies import ExecutionLagrangian
     from fabrics.components.leaves.attractor import GenericAttractor
+    from fabrics.components.leaves.dynamic_attractor import GenericDynamicAttractor
     from fabrics.components.leaves.geometry import SelfCollisionLeaf
     from fabrics.planner.parameterized_planner import ParameterizedFabricPlanner
     from forwardkinematics.urdfFks.generic_urdf_fk import GenericURDFFk
@@ -160,11 +175,17 @@ def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: 
         return frames[link]
 
     centres = [frame(s["link"])[:3, 3] + frame(s["link"])[:3, :3] @ ca.DM(s["offset"]) for s in desc["spheres"]]
+    moving = [{f"{k}_obst_dynamic_{j}": ca.SX.sym(f"{k}_obst_dynamic_{j}", 3) for k in ("x", "xdot", "xddot")}
+              for j in range(desc["n_obstacles"])]
     if obstacles:
         for k, s in enumerate(desc["spheres"]):
             if s["obstacles"]:
                 for j in range(desc["n_obstacles"]):
-                    planner.add_spherical_obstacle_geometry(f"obst_{j}", f"sphere_{k}", centres[k])
+                    if motion == "obstacles":
+                        planner.add_dynamic_spherical_obstacle_geometry(f"obst_dynamic_{j}", f"sphere_{k}",
+                                                                        centres[k], moving[j])
+                    else:
+                        planner.add_spherical_obstacle_geometry(f"obst_{j}", f"sphere_{k}", centres[k])
     if self_collision:
         for i, j in desc["pairs"]:
             leaf = SelfCollisionLeaf(planner.variables, centres[i] - centres[j], f"sphere_{i}", f"sphere_{j}")
@@ -181,7 +202,8 @@ def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: 
         o = desc["orientation"]
         maps.append(("goal_1", T_ee[:3, :3] @ ca.DM(np.asarray(o["axis"]) * o["length"])))
     for k, (name, expr) in enumerate(maps):
-        attractor = GenericAttractor(planner.variables, expr, name)
+        kind = GenericDynamicAttractor if motion == "goal" and k == 0 else GenericAttractor
+        attractor = kind(planner.variables, expr, name)
         attractor.set_potential(planner.config.attractor_potential)
         attractor.set_metric(planner.config.attractor_metric)
         planner.add_leaf(attractor, prime_leaf=(k == 0))
@@ -202,6 +224,13 @@ def _reference_inputs(desc: dict, stage: tuple, states: dict, i: int, values: di
     if stage[1]:
         for j, (x, y, z, r) in enumerate(states["obstacles"][i]):
             kw[f"x_obst_{j}"], kw[f"radius_obst_{j}"] = np.array([x, y, z]), r
+            kw[f"x_obst_dynamic_{j}"], kw[f"radius_obst_dynamic_{j}"] = np.array([x, y, z]), r
+            if "obstacle_motion" in states:
+                kw[f"xdot_obst_dynamic_{j}"] = states["obstacle_motion"][i, j, :3]
+                kw[f"xddot_obst_dynamic_{j}"] = states["obstacle_motion"][i, j, 3:]
+    if "goal_motion" in states:
+        kw.update(x_ref_goal_0_leaf=states["goal"][i, :3], xdot_ref_goal_0_leaf=states["goal_motion"][i, :3],
+                  xddot_ref_goal_0_leaf=states["goal_motion"][i, 3:])
     for k, s in enumerate(desc["spheres"]):
         kw[f"radius_body_sphere_{k}"] = s["radius"]
     kw.update(_parameter_inputs(names, values))
@@ -350,6 +379,15 @@ def worker(desc_path: Path, states_path: Path, out_path: Path) -> None:
             row["variants"].append(entry)
             print(f"reference: {stage[0]}, {vname}: built in {build_s:.1f} s", flush=True)
         result["stages"].append(row)
+    full = tuple(desc["stages"][-1])
+    for c, (name, motion, obstacles_move, goal_moves) in enumerate(DYNAMIC):
+        planner, _ = _reference_planner(desc, full, *VARIANTS[-1][1:], motion=motion)
+        moved = {**states, "obstacle_motion": states["obstacle_motion"] * obstacles_move,
+                 "goal_motion": states["goal_motion"] * goal_moves}
+        if motion != "goal":
+            moved.pop("goal_motion")
+        arrays[f"dynamic_{c}"] = _evaluate(planner._funs.function(), desc, full, moved, "manual")
+        print(f"reference: {name} evaluated", flush=True)
     # forward kinematics agreement: the reference's sphere centres against fabgen's (from Pinocchio)
     q = planner.variables.position_variable()
     link_fk = {s["link"]: ca.Function("fk", [q], [fk.casadi(q, s["link"], position_only=False)])
@@ -477,6 +515,26 @@ def run_fabgen(stage: tuple, states: dict, n_obstacles: int, workdir: Path, roun
             "c_step_us": c["median_us"], "ctypes_compute_us": ctypes_us, "cap": spec.max_acceleration}
 
 
+def run_fabgen_dynamic(states: dict, n_obstacles: int) -> list[np.ndarray]:
+    """fabgen's fabric acceleration (``qddot_fabric``, uncapped) of the whole planner with Table 1's manual values
+    on every case of :data:`DYNAMIC`."""
+    from fabgen.fabric import build_tree
+    from fabgen.layout import WorldInputs
+
+    tree = build_tree(_stage_spec(STAGES[-1], n_obstacles))
+    terms = tree.terms_function("qddot_fabric")
+    out = []
+    for _, _, obstacles_move, goal_moves in DYNAMIC:
+        rows = []
+        for i in range(len(states["q"])):
+            obst = np.concatenate([states["obstacles"][i], states["obstacle_motion"][i] * obstacles_move], axis=1)
+            world = WorldInputs(goal_velocity=states["goal_motion"][i, :3] * goal_moves,
+                                goal_acceleration=states["goal_motion"][i, 3:] * goal_moves, obstacles=obst)
+            rows.append(np.ravel(terms(*tree.args(states["q"][i], states["qdot"][i], states["goal"][i], world=world))))
+        out.append(np.array(rows))
+    return out
+
+
 def _errors(a: np.ndarray, ref: np.ndarray) -> dict:
     """Largest absolute difference, and the median and largest relative one over the states."""
     diff = np.abs(a - ref)
@@ -528,6 +586,14 @@ def render_markdown(result: dict) -> str:
             change = f"{c['change_median']:.2f}, {c['change_max']:.2f}" if c["changed"] else "-"
             lines.append(f"| {row['stage']} | {name} | {c['changed']} of {c['states']} | {change} | "
                          f"{e['median_rel']:.0e} / {e['max_rel']:.1e} | {c['largest_uncapped']:.1e} |")
+    lines += ["", f"Dynamic world, whole planner, manual values: fabgen's fabric acceleration (its default conventions) "
+              f"against the reference's dynamic components ({EXACT}), median rel / max rel (max abs); for the cases at "
+              "rest also the reference's dynamic components against its static ones:", "",
+              "| case | fabgen vs reference | reference dynamic vs static |", "|---|---|---|"]
+    for d in result["dynamic"]:
+        e, r = d["errors"], d.get("reference_vs_static")
+        lines.append(f"| {d['case']} | {e['median_rel']:.0e} / {e['max_rel']:.1e} ({e['max_abs']:.1e}) | "
+                     + (f"{r['median_rel']:.0e} / {r['max_rel']:.1e} ({r['max_abs']:.1e})" if r else "-") + " |")
     lines += ["", "time per step (us) and build (s), same machine, same run (manual parameters):", "",
               "| stage | fabgen C | fabgen ctypes | reference compute_action | reference C | fabgen build | "
               "reference build |", "|---|---|---|---|---|---|---|"]
@@ -592,6 +658,10 @@ def main() -> int:
     states = draw_states(robot, full, args.states, args.obstacles, args.seed)
     rng = np.random.default_rng(args.seed + 1)
     states["params_random"] = np.array([random_vector(rng) for _ in range(args.states)])
+    rng = np.random.default_rng(args.seed + 2)
+    states["obstacle_motion"] = np.concatenate([rng.normal(scale=0.3, size=(args.states, args.obstacles, 3)),
+                                                rng.normal(scale=1.0, size=(args.states, args.obstacles, 3))], axis=2)
+    states["goal_motion"] = np.c_[rng.normal(scale=0.1, size=(args.states, 3)), rng.normal(scale=0.3, size=(args.states, 3))]
     o = full.goal.orientation
     desc = {"urdf": str(robot.urdf), "root_link": robot.model.frames[1].name, "goal_link": full.goal.link,
             "q_min": robot.q_min.tolist(), "q_max": robot.q_max.tolist(), "limited": robot.limited.tolist(),
@@ -621,6 +691,7 @@ def main() -> int:
         ref_info = json.loads((tmp / "reference.json").read_text())
         ref_q = dict(np.load(tmp / "reference.npz"))
         fab = [run_fabgen(stage, states, args.obstacles, tmp, args.rounds, cc) for stage in STAGES]
+        fab_dynamic = run_fabgen_dynamic(states, args.obstacles)
 
     rows = []
     for s, (stage, f, r) in enumerate(zip(STAGES, fab, ref_info["stages"])):
@@ -636,12 +707,20 @@ def main() -> int:
                      "fabgen": {k: f[k] for k in ("build_s", "c_bytes", "c_step_us", "ctypes_compute_us")},
                      "reference": {"build_s": base["build_s"], "compute_action_us": base["compute_action_us"],
                                    **({"c": base["c"]} if "c" in base else {})}})
+    static_reference = ref_q[f"qddot_{len(STAGES) - 1}_{len(VARIANTS) - 1}_manual"]
+    dynamic = []
+    for c, ((name, _, obstacles_move, goal_moves), f) in enumerate(zip(DYNAMIC, fab_dynamic)):
+        entry = {"case": name, "errors": _errors(f, ref_q[f"dynamic_{c}"])}
+        if not (obstacles_move or goal_moves):   # the reference's dynamic components at rest against its static ones
+            entry["reference_vs_static"] = _errors(static_reference, ref_q[f"dynamic_{c}"])
+        dynamic.append(entry)
     result = {
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "casadi": ca.__version__},
         "reference": {"fabrics": ref_info["fabrics"], "casadi": ref_info["casadi"], "worker_s": ref_s},
         "options": {"states": args.states, "obstacles": args.obstacles, "seed": args.seed,
                     "reference_c": args.reference_c},
-        "fk_max_abs_m": ref_info["fk_max_abs_m"], "cap": fab[0]["cap"], "stages": rows}
+        "fk_max_abs_m": ref_info["fk_max_abs_m"], "cap": fab[0]["cap"], "stages": rows,
+        "dynamic": dynamic}
     page = render_markdown(result)
     print(page)
     out.mkdir(parents=True, exist_ok=True)

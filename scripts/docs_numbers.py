@@ -222,6 +222,31 @@ def reference_agreement(r: Results) -> str:
             f"% of `|qddot|` with the manual values (up to {ratio(max(e['max_rel'] for e in installed))})")
 
 
+def _dynamic(r: Results) -> dict:
+    return {d["case"]: d for d in r["compare_reference"]["dynamic"]}
+
+
+def reference_moving_obstacles(r: Results) -> str:
+    d = _dynamic(r)
+    moving, rest = d["moving obstacles"]["errors"], d["obstacles at rest, dynamic leaves"]["errors"]
+    return (f"with both, fabgen's fabric acceleration differs from the reference's with dynamic obstacle leaves by "
+            f"a median {100 * moving['median_rel']:.0f} % of `|qddot|` (up to {ratio(moving['max_rel'])}) on the "
+            f"comparison's states with every obstacle moving, and by a median {sci(rest['median_rel'])} with the "
+            f"same leaves at rest (`benchmarks/results/compare_reference.md`, dynamic world)")
+
+
+def reference_moving_goal(r: Results) -> str:
+    d = _dynamic(r)
+    moving, rest = d["moving goal"]["errors"], d["goal at rest, dynamic attractor"]
+    return (f"The two departures together make fabgen's fabric acceleration differ from the reference's with its "
+            f"dynamic attractor by a median "
+            f"{100 * moving['median_rel']:.0f} % of `|qddot|` (up to {ratio(moving['max_rel'])}) on the "
+            f"comparison's states with a moving goal; with the goal at rest the reference's dynamic attractor "
+            f"differs from its own static one by a median {100 * rest['reference_vs_static']['median_rel']:.0f} % "
+            f"(up to {100 * rest['reference_vs_static']['max_rel']:.0f} %), where fabgen's damping is the static "
+            f"planner's exactly (`benchmarks/results/compare_reference.md`, dynamic world)")
+
+
 def reference_cap(r: Results) -> str:
     d = r["compare_reference"]
     last = d["stages"][-1]["sets"]
@@ -647,7 +672,8 @@ BLOCKS: dict[str, Callable[[Results], str]] = {
     "planner-table": planner_table, "planner-targets": planner_targets, "planner-prose": planner_prose,
     "python-overhead": python_overhead, "work-area": work_area, "build-1000": build_1000,
     "reference-agreement": reference_agreement, "reference-summary": reference_summary,
-    "reference-cap": reference_cap,
+    "reference-cap": reference_cap, "reference-moving-obstacles": reference_moving_obstacles,
+    "reference-moving-goal": reference_moving_goal,
     "sim-summary": sim_summary, "sim-dynamic": sim_dynamic, "contact-pairs": contact_pairs,
     "tune-headline": tune_headline, "tune-table": tune_table, "startup": startup, "physics-step": physics_step,
     "rest-stop": rest_stop, "pruning": pruning, "storage-summary": storage_summary,
