@@ -2,23 +2,42 @@
 
 Pipeline: planner spec (YAML) -> robot (Pinocchio, symbolic FK) -> tree of fabrics (CasADi) ->
 generated C library -> ctypes :class:`Planner` -> MuJoCo episodes -> Optuna tuning.
+
+The public names are imported when first used (:mod:`fabgen._lazy`): ``import fabgen`` imports nothing heavy,
+``fabgen.Planner`` the runtime only (numpy and ctypes), and the code generator (sympy, CasADi) comes with
+``build_planner`` or ``build_tree``. The simulation and tuning stages (:mod:`fabgen.sim`, :mod:`fabgen.tune`:
+MuJoCo, Optuna) are not re-exported.
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+from ._lazy import lazy_exports
+
 __version__ = "0.1.0"
 
-from .codegen import BuildResult, build_planner
-from .fabric import PlannerTree, build_tree
-from .layout import WorldInputs
-from .params import PARAMETERS, manual_vector, vector_from
-from .params_file import load_params_file, save_params_file
-from .robot import Robot, available_robots, load_robot
-from .runtime import Planner, PlannerError, PlannerLoadError, Status
-from .spec import PlannerSpec, SpecError, load_spec
+__getattr__, __dir__ = lazy_exports(__name__, globals(), {
+    "BuildResult": "codegen", "build_planner": "codegen",
+    "PlannerTree": "fabric", "build_tree": "fabric",
+    "WorldInputs": "layout",
+    "PARAMETERS": "params", "manual_vector": "params", "vector_from": "params",
+    "load_params_file": "params_file", "save_params_file": "params_file",
+    "Robot": "robot", "available_robots": "robot", "load_robot": "robot",
+    "Planner": "runtime", "PlannerError": "runtime", "PlannerLoadError": "runtime", "Status": "runtime",
+    "PlannerSpec": "spec", "SpecError": "spec", "load_spec": "spec",
+})
 
-# The simulation and tuning stages (fabgen.sim, fabgen.tune) import MuJoCo and Optuna; they are not
-# re-exported here so that `import fabgen` stays light for users who only build and run planners.
 __all__ = ["PARAMETERS", "BuildResult", "Planner", "PlannerError", "PlannerLoadError", "PlannerSpec", "PlannerTree",
            "Robot", "SpecError", "Status", "WorldInputs", "__version__", "available_robots", "build_planner", "build_tree",
            "load_params_file", "load_robot", "load_spec", "manual_vector", "save_params_file", "vector_from"]
+
+if TYPE_CHECKING:   # the names for type checkers and IDEs
+    from .codegen import BuildResult, build_planner
+    from .fabric import PlannerTree, build_tree
+    from .layout import WorldInputs
+    from .params import PARAMETERS, manual_vector, vector_from
+    from .params_file import load_params_file, save_params_file
+    from .robot import Robot, available_robots, load_robot
+    from .runtime import Planner, PlannerError, PlannerLoadError, Status
+    from .spec import PlannerSpec, SpecError, load_spec

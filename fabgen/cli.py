@@ -11,10 +11,10 @@ import json
 import sys
 
 from .codegen.compile import DEFAULT_OPT, NATIVE_FLAGS, BuildError
-from .fabric.formulas import FormulaError
+from .fabric.errors import FormulaError
 from .robot import RobotError
 from .spec import MAX_BOXES, MAX_OBSTACLES, MAX_PLANES, SPECS_DIR, SpecError
-from .spheres import SpheresError
+from .spheres.options import SpheresError
 
 
 def _robots(args: argparse.Namespace) -> int:
@@ -183,7 +183,7 @@ def _parser() -> argparse.ArgumentParser:
 def _add_spheres_parser(sub) -> None:
     """``fabgen spheres``: collision spheres and a spec for a robot."""
     from .robot import shipped_robots
-    from .spheres import DEFAULT_TOLERANCE, MAX_PER_LINK, TOLERANCE_MAX, TOLERANCE_MIN
+    from .spheres.options import DEFAULT_TOLERANCE, MAX_PER_LINK, TOLERANCE_MAX, TOLERANCE_MIN
 
     s = sub.add_parser("spheres", help="fit collision spheres to a robot's links and write a spec",
                        description="Fits spheres to the collision geometry of each link of a robot (every sampled "

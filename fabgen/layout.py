@@ -17,7 +17,7 @@ the policies and the runtime; :func:`pack_slots` writes rows into the fixed slot
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np

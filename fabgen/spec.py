@@ -80,13 +80,16 @@ import json
 import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from . import validation
 from .bases import (BASE_KINDS, BaseError, BaseSpec, PlanarLimits, available_bases, base_type, load_base,
                     parse_limits, parse_mount, parse_reference_offset)
-from .robot import Robot, RobotError, load_robot, resolve_urdf
+from .robot import RobotError, resolve_urdf
 from .world import KINDS, by_port
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 LEAF_FAMILIES = ("joint_limits", "obstacles", "self_collision")
 SPECS_DIR = Path(__file__).parent / "specs"
@@ -303,6 +306,8 @@ def _keys(d: Any, path: str, allowed: set[str], required: set[str] = frozenset()
 
 def _load(robot: str, joints: list[str] | None, locked: dict[str, float], base: BaseSpec | None) -> Robot:
     """The spec's robot (reduced to its actuated joints, on its base)."""
+    from .robot import load_robot   # the model (Pinocchio), when a spec is loaded
+
     try:
         return load_robot(robot, joints, locked, base)
     except RobotError as e:
@@ -575,6 +580,8 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
 
 def load_robot_for(spec: PlannerSpec) -> Robot:
     """The robot of a spec, reduced to its actuated joints, on the spec's base."""
+    from .robot import load_robot
+
     try:
         return load_robot(spec.robot, spec.joints, spec.locked, spec.base)
     except RobotError as e:

@@ -25,11 +25,14 @@ def _module_file(name: str) -> Path | None:
 def _imports(path: Path) -> set[Path]:
     """The fabgen modules that ``path`` imports (absolute and relative imports, ``from . import x`` of a
     submodule included)."""
-    package = ".".join(path.relative_to(PKG.parent).with_suffix("").parts)
-    if path.name != "__init__.py":
-        package = package.rsplit(".", 1)[0]
+    # the package a relative import starts from: a module's own package, and for __init__.py the package itself
+    package = ".".join(path.relative_to(PKG.parent).parts[:-1])
     out: set[Path] = set()
-    for node in ast.walk(ast.parse(path.read_text())):
+    tree = ast.parse(path.read_text())
+    for node in ast.walk(tree):   # imports for type checkers only are not run
+        if isinstance(node, ast.If) and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING":
+            node.body = []
+    for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -65,8 +68,7 @@ def test_every_module_a_build_imports_is_in_the_build_id():
             continue
         seen.add(f)
         todo += _imports(f)
-    # the package's __init__ re-exports the public API (the runtime among it), which builds do not run
-    missed = sorted(str(f.relative_to(PKG)) for f in seen - digested if f != PKG / "__init__.py")
+    missed = sorted(str(f.relative_to(PKG)) for f in seen - digested)
     assert not missed, f"modules a build imports but the build id does not digest: {missed}"
 
 

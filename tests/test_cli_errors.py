@@ -18,7 +18,7 @@ import pytest
 import yaml
 
 from fabgen.robot import available_robots
-from fabgen.scenarios.model import MAX_DURATION
+from fabgen.scenarios.durations import MAX_DURATION
 from fabgen.scenarios.scenario import ScenarioError, make_scenario, scenario_from_dict
 from fabgen.spec import MAX_OBSTACLES, SPECS_DIR, load_robot_for, load_spec
 

@@ -17,7 +17,7 @@ import yaml
 from fabgen.fabric import build_tree
 from fabgen.bases.diff_drive import j_nh, jdot_nh_u
 from fabgen.layout import WorldInputs
-from fabgen.params import ARM_TABLE, BASE_PARAMETERS, MOBILE_TABLE, N_PARAMS, index
+from fabgen.params import ARM_TABLE, BASE_PARAMETERS, MOBILE_TABLE, N_PARAMS
 from fabgen.spec import SPECS_DIR, load_spec
 
 OFFSET = 0.2   # boxer_panda's base.reference_offset

@@ -33,6 +33,15 @@ def panda():
     return load_robot_for(load_spec("panda"))
 
 
+def test_the_builtin_names_are_the_generators():
+    """The command line's names (fabgen.scenarios.names, light to import) are the generators' names, in order."""
+    from fabgen.scenarios import names, scenario
+
+    assert tuple(scenario.BUILTIN) == names.BUILTIN_NAMES and set(scenario._GENERATORS) == set(names.BUILTIN_NAMES)
+    assert set(names.MOBILE_SCENARIOS) <= set(names.BUILTIN_NAMES) and not set(names.MOBILE_SCENARIOS) & set(
+        names.ARM_SCENARIOS)
+
+
 @pytest.mark.parametrize("kind", ARM_SCENARIOS)
 def test_deterministic_by_seed(panda, kind):
     a, b, c = (make_scenario(kind, panda, s) for s in (3, 3, 4))

@@ -2,7 +2,6 @@
 
 import casadi as ca
 import numpy as np
-import pytest
 import yaml
 
 from conftest import PANDA_Q0

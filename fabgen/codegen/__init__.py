@@ -10,10 +10,23 @@ Modules, in the order data flows through them:
 * :mod:`.build`: :func:`build_planner`, the whole pipeline with the build-id cache.
 """
 
-from .build import BuildResult, build_planner
-from .compile import BuildError, CompileError, CompilerNotFound
-from .generate import CodegenError
-from .manifest import STATUS_CODES, ManifestError, load_manifest
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+# imported when first used (fabgen._lazy): the runtime reads manifests without importing the generator
+__getattr__, __dir__ = lazy_exports(__name__, globals(), {
+    "BuildResult": "build", "build_planner": "build",
+    "BuildError": "compile", "CompileError": "compile", "CompilerNotFound": "compile",
+    "CodegenError": "generate",
+    "STATUS_CODES": "manifest", "ManifestError": "manifest", "load_manifest": "manifest",
+})
 
 __all__ = ["BuildResult", "build_planner", "BuildError", "CompileError", "CompilerNotFound", "CodegenError",
            "STATUS_CODES", "ManifestError", "load_manifest"]
+
+if TYPE_CHECKING:
+    from .build import BuildResult, build_planner
+    from .compile import BuildError, CompileError, CompilerNotFound
+    from .generate import CodegenError
+    from .manifest import STATUS_CODES, ManifestError, load_manifest

@@ -38,7 +38,8 @@ from .render import render_all, templates_dir
 
 _PKG = Path(__file__).resolve().parents[1]
 #: sources whose change changes what a build produces (part of the build id)
-_BUILD_SOURCES = ("params.py", "layout.py", "robot", "spec.py", "fabric", "codegen", "world", "bases", "validation.py")
+_BUILD_SOURCES = ("__init__.py", "_lazy.py", "params.py", "layout.py", "robot", "spec.py", "fabric", "codegen", "world",
+                  "bases", "validation.py")
 
 _C_KEYWORDS = {"auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
                "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict", "return",

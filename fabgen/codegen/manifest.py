@@ -31,8 +31,6 @@ import re
 from pathlib import Path
 from typing import Any, NoReturn
 
-import casadi as ca
-
 from ..bases import BASE_JOINTS, BASE_KINDS, base_type
 from ..layout import GOAL_MOTION_SIZE, planner_layout
 from ..params import table_for_names
@@ -87,7 +85,9 @@ def fabgen_version() -> str:
 
 
 def versions() -> dict[str, str]:
-    return {"fabgen": fabgen_version(), "casadi": ca.__version__}
+    import casadi   # the generator's version (imported here: reading a manifest does not need CasADi)
+
+    return {"fabgen": fabgen_version(), "casadi": casadi.__version__}
 
 
 def _finite_or_none(v: float) -> float | None:

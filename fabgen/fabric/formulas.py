@@ -35,6 +35,7 @@ import numpy as np
 import sympy as sp
 
 from ..params import PARAMETERS, PARAM_NAMES
+from .errors import FormulaError
 
 X = sp.Symbol("x")
 XDOT = sp.Symbol("xdot")
@@ -56,10 +57,6 @@ MAX_FUNCTION_ARGS = 8
 #: most bits of an exact rational's numerator or denominator, in the formula, in a power's base (times
 #: the exponent) and in a function's arguments
 MAX_BITS = 4096
-
-
-class FormulaError(ValueError):
-    """A leaf formula that does not parse or breaks a rule of optimization fabrics."""
 
 
 def _sgn(v: float) -> float:

@@ -9,9 +9,11 @@ Pinocchio model reduced to the actuated joints, optionally on a planar base, and
 and :mod:`.summary` (:func:`describe_robot`: a URDF's group, an arm's chain and tool frames, a gripper's joints).
 """
 
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
 from .errors import RobotError
 from .mesh_files import MeshFileError, resolve_mesh
-from .model import UNBOUNDED_SAMPLING, Robot, load_robot
 from .sources import (ROBOTS_DIR, available_robots, example_robot_data_dir, package_dirs_for, resolve_urdf,
                       shipped_robots)
 from .summary import (MIN_ARM_JOINTS, ROBOT_GROUPS, TOOL_NAMES, RobotSummary, describe_robot, gripper_joints,
@@ -22,3 +24,11 @@ __all__ = ["MAX_URDF_BYTES", "MIN_ARM_JOINTS", "ROBOTS_DIR", "ROBOT_GROUPS", "TO
            "MeshFileError", "Robot", "RobotError", "RobotSummary", "available_robots", "check_urdf", "describe_robot",
            "example_robot_data_dir", "gripper_joints", "gripper_links", "load_robot", "package_dirs_for",
            "read_urdf_xml", "resolve_mesh", "resolve_urdf", "shipped_robots", "tool_rank"]
+
+# the model (Pinocchio, CasADi) is imported when first used (fabgen._lazy): naming a robot's URDF, checking it or
+# describing it does not need it
+__getattr__, __dir__ = lazy_exports(__name__, globals(),
+                                    {"UNBOUNDED_SAMPLING": "model", "Robot": "model", "load_robot": "model"})
+
+if TYPE_CHECKING:
+    from .model import UNBOUNDED_SAMPLING, Robot, load_robot

@@ -49,6 +49,7 @@ import numpy as np
 from ..bases import BASE_JOINTS
 from ..robot import Robot
 from ..spec import PlannerSpec
+from .durations import MOBILE_DURATION
 from .model import Scenario, floats
 from .motions import Linear, Motion
 from .setups import ScenarioError, robot_setup
@@ -81,8 +82,6 @@ MOBILE_REACH_FRACTION = 0.9
 MOBILE_PICKING_SPEED = (0.02, 0.05)
 #: the floor, z >= 0
 MOBILE_FLOOR = (0.0, 0.0, 1.0, 0.0)
-#: episode length of the mobile scenarios [s]
-MOBILE_DURATION = 20.0
 
 
 @dataclass(frozen=True)

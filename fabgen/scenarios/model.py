@@ -22,29 +22,16 @@ from ..spec import SPECS_DIR, PlannerSpec, load_spec
 from ..world import KINDS, by_port
 from .feasibility import World, goal_pose_problem, pose_violation
 from .motions import Motion
-from .setups import ScenarioError
+from .durations import DEFAULT_DURATION, ScenarioError, check_duration
 
 Vec3 = tuple[float, float, float]
 
-#: episode length of the paper's experiments [s]
-DEFAULT_DURATION = 30.0
 #: points of a moving goal's path whose goal pose is checked, evenly in time over the episode
 GOAL_PATH_CHECKS = 8
-#: the longest episode [s]: one hour, 72 000 control steps (the trajectory buffers are allocated up front)
-MAX_DURATION = 3600.0
 #: centre and radius of an unused obstacle slot (the static part of :data:`fabgen.layout.UNUSED_OBSTACLE`)
 UNUSED_SLOT = UNUSED_OBSTACLE[:OBSTACLE_STATIC_STRIDE]
 #: the world kinds without a field of their own in :class:`Scenario` (rows at rest in ``Scenario.others``)
 OTHER_KINDS = tuple(k for k in KINDS if not k.always_compiled)
-
-
-def check_duration(value: Any) -> float:
-    """``value`` as an episode length [s]: a finite number in ``(0, MAX_DURATION]``."""
-    is_number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
-    if not (is_number and 0.0 < float(value) <= MAX_DURATION):   # NaN fails the comparison too
-        raise ScenarioError(f"duration: must be > 0 and at most {MAX_DURATION:g} (the episode length in seconds), "
-                            f"got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)

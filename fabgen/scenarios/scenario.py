@@ -19,6 +19,7 @@ from .arm import dynamic_scenario, ring_scenario, shelf_scenario, table_scenario
 from .files import load_scenario_file, save_scenario_file, scenario_from_dict
 from .mobile import mobile_picking_scenario, mobile_reach_scenario
 from .model import Scenario, Table, check_duration, check_scenario, spec_to_check
+from .names import BUILTIN_NAMES, MOBILE_SCENARIOS
 from .setups import (PANDA_REACH, ROBOT_SETUPS, TABLE_GOAL_Z, TABLE_OBSTACLE_HIGH, TABLE_OBSTACLE_LOW,
                      TABLE_RADIUS_RANGE, TABLE_TOP, MobileGoal, RobotSetup, ScenarioError, robot_setup)
 
@@ -27,12 +28,12 @@ __all__ = ["BUILTIN", "MOBILE_SCENARIOS", "PANDA_REACH", "ROBOT_SETUPS", "TABLE_
            "ScenarioError", "Table", "check_scenario", "load_scenario_file", "make_scenario", "robot_setup",
            "save_scenario_file", "scenario_from_dict"]
 
-#: the built-in scenarios by name, each ``(robot, seed, duration=..., spec=None) -> Scenario``
-BUILTIN = {"ring": ring_scenario, "table": table_scenario, "dynamic": dynamic_scenario, "shelf": shelf_scenario,
-           "tracking": tracking_scenario, "mobile_reach": mobile_reach_scenario,
-           "mobile_picking": mobile_picking_scenario}
-#: the built-in scenarios of a robot on a mobile base (the others are a fixed-base arm's)
-MOBILE_SCENARIOS = ("mobile_reach", "mobile_picking")
+_GENERATORS = {"ring": ring_scenario, "table": table_scenario, "dynamic": dynamic_scenario, "shelf": shelf_scenario,
+               "tracking": tracking_scenario, "mobile_reach": mobile_reach_scenario,
+               "mobile_picking": mobile_picking_scenario}
+#: the built-in scenarios by name (:data:`fabgen.scenarios.names.BUILTIN_NAMES`, in that order), each
+#: ``(robot, seed, duration=..., spec=None) -> Scenario``
+BUILTIN = {name: _GENERATORS[name] for name in BUILTIN_NAMES}
 
 
 def make_scenario(name_or_file: str | Path, robot: Robot, seed: int = 0, duration: float | None = None, *,

@@ -45,13 +45,10 @@ import numpy as np
 
 from ..robot import Robot
 from ..spec import PlannerSpec, start_problem
+from .durations import ScenarioError
 from .feasibility import World, goal_pose_problem
 
 Vec3 = tuple[float, float, float]
-
-
-class ScenarioError(ValueError):
-    """A scenario that cannot be made or read."""
 
 
 @dataclass(frozen=True)

@@ -28,14 +28,30 @@ if _requested is not None and _requested.lower().strip() not in _GL_OFF + _GL_ON
     os.environ["MUJOCO_GL"] = "disabled"
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from .control import ControlConfig  # noqa: E402
-from .episode import Simulator, run_episode, simulator_for  # noqa: E402
-from .metrics import FAILURE_COST, EpisodeMetrics  # noqa: E402
-from ..params_file import ParamsFileError, load_params_file, save_params_file  # noqa: E402
-from .policy import PlannerPolicy, Policy, TreePolicy  # noqa: E402
-from .result import EpisodeResult  # noqa: E402
-from ..scenarios import Scenario, ScenarioError, Table, load_scenario_file, make_scenario  # noqa: E402
-from .scene import Scene, build_scene  # noqa: E402
+from typing import TYPE_CHECKING  # noqa: E402
+
+from .._lazy import lazy_exports  # noqa: E402
+
+# imported when first used (fabgen._lazy): the command line's parser needs the options, not MuJoCo's scene
+__getattr__, __dir__ = lazy_exports(__name__, globals(), {
+    "ControlConfig": "control", "Simulator": "episode", "run_episode": "episode", "simulator_for": "episode",
+    "FAILURE_COST": "metrics", "EpisodeMetrics": "metrics",
+    "PlannerPolicy": "policy", "Policy": "policy", "TreePolicy": "policy", "EpisodeResult": "result",
+    "Scene": "scene", "build_scene": "scene",
+    "ParamsFileError": ".params_file", "load_params_file": ".params_file", "save_params_file": ".params_file",
+    "Scenario": ".scenarios", "ScenarioError": ".scenarios", "Table": ".scenarios",
+    "load_scenario_file": ".scenarios", "make_scenario": ".scenarios",
+})
+
+if TYPE_CHECKING:
+    from ..params_file import ParamsFileError, load_params_file, save_params_file
+    from ..scenarios import Scenario, ScenarioError, Table, load_scenario_file, make_scenario
+    from .control import ControlConfig
+    from .episode import Simulator, run_episode, simulator_for
+    from .metrics import FAILURE_COST, EpisodeMetrics
+    from .policy import PlannerPolicy, Policy, TreePolicy
+    from .result import EpisodeResult
+    from .scene import Scene, build_scene
 
 __all__ = ["FAILURE_COST", "ControlConfig", "EpisodeMetrics", "EpisodeResult", "ParamsFileError", "PlannerPolicy",
            "Policy", "Scenario", "ScenarioError", "Scene", "Simulator", "Table", "TreePolicy", "build_scene",

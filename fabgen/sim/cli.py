@@ -19,9 +19,8 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from .control import COLLISION_MODELS, CONTROLLERS
-from .episode import OBSERVE_MODES
-from ..scenarios.scenario import BUILTIN, MOBILE_SCENARIOS
-from .scene import SceneWarning
+from .observation import OBSERVE_MODES
+from ..scenarios.names import BUILTIN_NAMES, MOBILE_SCENARIOS
 
 EXIT_USAGE = 2
 #: contact pairs listed by the table output (the JSON has all)
@@ -34,6 +33,8 @@ def scene_warnings(command: str) -> Iterator[None]:
     COMMAND: warning: ...`` on stderr (a scene is built once per scenario seed, and again in each tuning worker,
     forked ones included); other warnings as Python shows them. A context manager, or a decorator of a
     subcommand's function."""
+    from .scene import SceneWarning
+
     seen: set[str] = set()
 
     def show(message, category, filename, lineno, file=None, line=None) -> None:
@@ -71,7 +72,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "(PNG) to --out.")
     p.add_argument("planner_dir", help="planner folder written by `fabgen build`")
     p.add_argument("--scenario", default=None,
-                   help=f"{', '.join(BUILTIN)} or a scenario YAML file [ring; {MOBILE_SCENARIOS[0]} for a robot on a "
+                   help=f"{', '.join(BUILTIN_NAMES)} or a scenario YAML file [ring; {MOBILE_SCENARIOS[0]} for a robot on a "
                         "mobile base]")
     p.add_argument("--seed", type=int, default=0, help="seed of a generated scenario [0]")
     p.add_argument("--params", default=None, metavar="FILE",

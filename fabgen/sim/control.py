@@ -74,9 +74,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
+
+if TYPE_CHECKING:   # MuJoCo is imported by the functions that build a scene: the options need none of it
+    import mujoco
 
 #: the low-level controllers (module docstring)
 CONTROLLERS = ("ideal", "hardware")
@@ -234,12 +237,16 @@ class ControlConfig:
 
 def configure_physics(mj: mujoco.MjSpec, config: ControlConfig) -> None:
     """Physics options of the scheme: time step and the implicit integrator that makes the servo stable."""
+    import mujoco
+
     mj.option.timestep = config.timestep
     mj.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
 
 
 def add_velocity_servo(mj: mujoco.MjSpec, joint: str, config: ControlConfig, v_max: float) -> None:
     """One velocity actuator on ``joint``: ``tau = kv (ctrl - qdot)``, ``ctrl`` clipped to ``+-v_max``."""
+    import mujoco
+
     act = mj.add_actuator(name=f"servo_{joint}", target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
     act.set_to_velocity(kv=config.kv)
     if config.limit_velocity and np.isfinite(v_max) and v_max > 0:
@@ -253,6 +260,8 @@ def add_hardware_joint(mj: mujoco.MjSpec, joint, joints: JointHardware, i: int, 
     friction, damping, armature and torque limit (gravity compensation inside it), and the PI controller's
     damping actuator ``servo_NAME`` (``D (ctrl - qdot)``); :func:`add_hardware_integrators` adds the
     integrators after every servo, so that ``ctrl[:dof]`` are the servos as for the ideal controller."""
+    import mujoco
+
     joint.frictionloss = joints.friction[i]
     joint.damping = [joints.damping[i], 0.0, 0.0]   # the linear (viscous) coefficient
     joint.armature = joints.armature[i]
@@ -271,6 +280,8 @@ def add_hardware_integrators(mj: mujoco.MjSpec, names: list[str], joints: JointH
                              v_max: list[float]) -> None:
     """The PI controller's integral part of every joint: an ``intvelocity`` actuator ``integral_NAME``, force
     ``K (act - q)`` with ``act' = ctrl`` (``act`` is ``q_ref``, kept within the joint's range when it has one)."""
+    import mujoco
+
     for i, name in enumerate(names):
         act = mj.add_actuator(name=f"integral_{name}", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_intvelocity(kp=joints.stiffness[i], kv=0.0)

@@ -87,6 +87,7 @@ from ..params import parameter_table
 from ..robot import Robot
 from ..spec import PlannerSpec, load_robot_for
 from .control import ControlConfig, velocity_command
+from .observation import OBSERVE_MODES, position_estimates
 from .metrics import CONTACT_FAILURE_FRACTION, DEFAULT_TOLERANCE, EpisodeMetrics, clearance, episode_metrics
 from .policy import STATUS_OK, Policy
 from .result import EpisodeResult
@@ -97,23 +98,6 @@ from .scene import Scene, build_scene
 _CACHE_SIZE = 8
 #: distinct lists of contact geoms a simulator remembers the names of (Simulator._contact_set)
 _CONTACT_SETS = 4096
-#: what the policy observes of the moving world (module docstring)
-OBSERVE_MODES = ("state", "position", "static")
-
-
-def position_estimates(positions: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Velocity and acceleration estimates from positions sampled every ``dt`` (axis 0 is time), as from a
-    camera: ``v_k = (p_k - p_{k-1}) / dt`` and ``a_k = (p_k - 2 p_{k-1} + p_{k-2}) / dt^2``, zero where the
-    history is too short (``v_0 = 0``, ``a_0 = a_1 = 0``).
-
-    Both are backward differences: exact for a constant velocity from the second (third) sample on; otherwise
-    they estimate the value half a period (a period) earlier, an error of ``O(dt)``.
-    """
-    p = np.asarray(positions, dtype=float)
-    v, a = np.zeros_like(p), np.zeros_like(p)
-    v[1:] = (p[1:] - p[:-1]) / dt
-    a[2:] = (p[2:] - 2.0 * p[1:-1] + p[:-2]) / dt ** 2
-    return v, a
 
 
 def _policy_slots(policy: Policy, port: str) -> int:

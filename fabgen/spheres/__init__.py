@@ -16,15 +16,34 @@ The modules, each importing only those above it:
 * :mod:`~fabgen.spheres.output`: the spec text and the table ``fabgen spheres`` prints.
 """
 
-from .fit import MOUNTING_CLEARANCE, LinkFit, fit_link
-from .link_geometry import LinkGeometry, read_link_geometry
-from .meshes import boundary_triangles, winding_number
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
 from .options import DEFAULT_SEED, DEFAULT_TOLERANCE, MAX_PER_LINK, TOLERANCE_MAX, TOLERANCE_MIN, SpheresError
-from .output import spec_yaml, table
-from .proposals import (PAIR_SAMPLES, TOOL_AXIS_MIN_OFFSET, PairProposal, chain_joints, mounting_plane, propose_goal,
-                        propose_pairs, propose_tool_axis)
-from .robot_fit import SphereFit, fit_robot
-from .shapes import Shape, mesh_shape
+
+# the fitting modules (Pinocchio, meshes) are imported when first used (fabgen._lazy): the options are enough for
+# the command line
+__getattr__, __dir__ = lazy_exports(__name__, globals(), {
+    "MOUNTING_CLEARANCE": "fit", "LinkFit": "fit", "fit_link": "fit",
+    "LinkGeometry": "link_geometry", "read_link_geometry": "link_geometry",
+    "boundary_triangles": "meshes", "winding_number": "meshes",
+    "spec_yaml": "output", "table": "output",
+    "PAIR_SAMPLES": "proposals", "TOOL_AXIS_MIN_OFFSET": "proposals", "PairProposal": "proposals",
+    "chain_joints": "proposals", "mounting_plane": "proposals", "propose_goal": "proposals",
+    "propose_pairs": "proposals", "propose_tool_axis": "proposals",
+    "SphereFit": "robot_fit", "fit_robot": "robot_fit",
+    "Shape": "shapes", "mesh_shape": "shapes",
+})
+
+if TYPE_CHECKING:
+    from .fit import MOUNTING_CLEARANCE, LinkFit, fit_link
+    from .link_geometry import LinkGeometry, read_link_geometry
+    from .meshes import boundary_triangles, winding_number
+    from .output import spec_yaml, table
+    from .proposals import (PAIR_SAMPLES, TOOL_AXIS_MIN_OFFSET, PairProposal, chain_joints, mounting_plane,
+                            propose_goal, propose_pairs, propose_tool_axis)
+    from .robot_fit import SphereFit, fit_robot
+    from .shapes import Shape, mesh_shape
 
 __all__ = [
     "DEFAULT_SEED", "DEFAULT_TOLERANCE", "MAX_PER_LINK", "MOUNTING_CLEARANCE", "PAIR_SAMPLES", "TOLERANCE_MAX",

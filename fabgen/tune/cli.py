@@ -18,8 +18,8 @@ from typing import Any
 
 from fabgen.sim.cli import add_collision_argument, scene_warnings
 from fabgen.sim.control import CONTROLLERS
-from fabgen.sim.episode import OBSERVE_MODES
-from fabgen.scenarios.scenario import BUILTIN
+from fabgen.sim.observation import OBSERVE_MODES
+from fabgen.scenarios.names import BUILTIN_NAMES
 from fabgen.tune.objective import (DEFAULT_TEST_SEEDS, OBJECTIVES, PRUNERS, REPORT_EVERY_S, TEST_SEED_OFFSET,
                                    ObjectiveError, Weights)
 
@@ -31,7 +31,7 @@ EXIT_INTERRUPTED = 130
 
 def _add_objective_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("planner_dir", help="planner folder written by `fabgen build`")
-    p.add_argument("--scenario", default="ring", help=f"{', '.join(BUILTIN)} or a scenario YAML file [ring]")
+    p.add_argument("--scenario", default="ring", help=f"{', '.join(BUILTIN_NAMES)} or a scenario YAML file [ring]")
     p.add_argument("--weights", default=None, metavar="dist=W,path=W,clear=W",
                    help="weights of the cost terms [the paper's dist=0.7,path=0.1,clear=0.2]")
     p.add_argument("--duration", type=float, default=None, metavar="S",
@@ -235,7 +235,7 @@ def run_tune(args: argparse.Namespace) -> int:
             raise ObjectiveError(f"--episodes {args.episodes}: scenario file {args.scenario} is one fixed scenario "
                                  f"(a scenario file describes no randomization), so its {args.episodes} episodes "
                                  f"would be identical; leave out --episodes, or tune on a built-in scenario "
-                                 f"({', '.join(BUILTIN)})")
+                                 f"({', '.join(BUILTIN_NAMES)})")
         recipe = EpisodeRecipe(str(planner_dir), args.scenario, args.seed, args.episodes, weights, args.duration,
                                args.observe, objectives, args.controller, args.collision)
         picking = args.pick is not None or args.pick_trial is not None

@@ -15,9 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from fabgen.scenarios.mobile import MOBILE_DURATION
-from fabgen.scenarios.model import DEFAULT_DURATION, check_duration
-from fabgen.scenarios.setups import ScenarioError
+from fabgen.scenarios.durations import DEFAULT_DURATION, MOBILE_DURATION, ScenarioError, check_duration
 from fabgen.tune.objective import ObjectiveError
 
 #: robots of the transfer experiment (the paper's UR5 and iiwa, and the xArm7 as a fourth)
