@@ -158,10 +158,7 @@ def test_experiments_report_progress_and_write_into_the_build_folder(tmp_path):
     for scenario in ("mobile_reach", "mobile_picking"):
         assert list(_table_rows(page, f"### boxer_panda, {scenario}\n")) == ["manual", "mobile_reach-tuned"]
     assert "### iiwa7, ring" in page and (tmp_path / "b" / "figures" / "mobile.png").is_file()
-    quiet = _fabgen("experiments", "--trials", "1", "--test-seeds", "1", "--random-sets", "0", "--duration", "0.5",
-                    "--build-dir", "b", "--out", "elsewhere", "--quiet", cwd=tmp_path)
-    assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
-    assert (tmp_path / "elsewhere" / "results.md").is_file()
+    # --quiet and --out apart from --build-dir: test_experiments_compare_the_paper_and_the_robust_protocol
 
 
 def test_the_repository_results_page_says_how_the_worlds_are_drawn():
@@ -198,7 +195,8 @@ def test_experiments_compare_the_paper_and_the_robust_protocol(tmp_path):
     proc = _fabgen("experiments", "--protocol", "robust", "--episodes", "2", "--trials", "2", "--test-seeds", "1",
                    "--random-sets", "0", "--duration", "0.5", "--out", "tmp", "--build-dir", "tmp2", "--quiet",
                    cwd=tmp_path)
-    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr   # --quiet: nothing on stderr
+    assert not (tmp_path / "tmp2" / "results.md").exists()   # the page goes to --out, the builds to --build-dir
     page = (tmp_path / "tmp" / "results.md").read_text()
     assert "--protocol robust --episodes 2 --tuning-seeds 3" in page
     assert "## 4. Tuning protocols" in page and (tmp_path / "tmp" / "figures" / "protocols.png").is_file()

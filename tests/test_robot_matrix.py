@@ -148,11 +148,13 @@ def test_the_spheres_spec_is_the_arms_chain_and_builds(arms, name):
 def test_reached_without_contact(arms, name, scenario):
     spec, policy = arms(name)
     robot = load_robot_for(spec)
-    rows = []
-    for seed in SEEDS:
+    rows, ok = [], 0
+    for seed in SEEDS:   # until NEED of the seeds reached (the claim holds whatever the rest do) or cannot
         m = Simulator(spec, make_scenario(scenario, robot, seed, DURATION, spec=spec), robot=robot).run(policy).metrics
         rows.append((seed, m.success, round(m.final_distance, 3), m.contact_steps, m.failure))
-    ok = sum(success and contacts == 0 and failure is None for _, success, _, contacts, failure in rows)
+        ok += m.success and m.contact_steps == 0 and m.failure is None
+        if ok >= NEED or len(rows) - ok > len(SEEDS) - NEED:
+            break
     assert ok >= NEED, (name, scenario, rows)
 
 
