@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,6 +39,29 @@ class QuadraticObjective:
         ks = [params[index(n)] for n in ("k_geo_col", "k_fin_col")]
         cost = float(sum((np.log(k) - np.log(0.1)) ** 2 for k in ks) + (params[index("ex_factor")] - 10) ** 2 / 100)
         return Evaluation(cost, {"c_dist": cost, "success": 1.0})
+
+
+@dataclass(frozen=True)
+class SleepRecipe:
+    """The quadratic cost after ``seconds`` of sleep: trials long enough to be in flight when a heartbeat, a
+    signal or a busy lock comes."""
+
+    seconds: float = 0.3
+
+    def build(self) -> "SleepObjective":
+        return SleepObjective(self.seconds)
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "sleep", "seconds": self.seconds}
+
+
+class SleepObjective:
+    def __init__(self, seconds: float) -> None:
+        self.seconds, self.cost = seconds, QuadraticObjective(QuadraticRecipe())
+
+    def __call__(self, params: np.ndarray) -> Evaluation:
+        time.sleep(self.seconds)
+        return self.cost(params)
 
 
 @dataclass(frozen=True)

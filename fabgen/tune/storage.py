@@ -1,8 +1,8 @@
 """The study storages: SQLite files, Optuna journal files with fabgen's heartbeats, and Optuna RDB URLs
 (PostgreSQL), opened with the settings workers on one study need; every use of Optuna's private APIs is here.
 
-Storage: a path ending in ``.journal`` or ``.log`` is Optuna's journal file with fabgen's heartbeats
-(:class:`FabgenJournalStorage`), any other path an SQLite file (both created on first use, so rerunning the
+Storage: a path ending in ``.journal`` or ``.log`` is Optuna's journal file with fabgen's heartbeats, lock and
+check (:class:`FabgenJournalStorage`, :mod:`fabgen.tune.journal`), any other path an SQLite file (both created on first use, so rerunning the
 same command resumes the study); anything with ``://`` is an Optuna RDB URL (e.g. PostgreSQL, for workers on
 many machines). SQLite runs in WAL mode with a 30 s lock timeout, and once a storage is open every
 transaction that may write begins with ``BEGIN IMMEDIATE``: a read followed by a write (claiming a waiting
@@ -13,7 +13,8 @@ study at once: setting up the file, the schema or the study retries on the error
 creation, only the process that created the study enqueues the manual trial, and the others wait until
 that is done.
 
-Optuna's private APIs this module uses, behind :func:`check_optuna`: the heartbeat base class of storages
+Optuna's private APIs this module uses (:mod:`fabgen.tune.journal` names those of the journal's check and lock),
+behind :func:`check_optuna`: the heartbeat base class of storages
 (``optuna.storages._heartbeat.BaseHeartbeat``, for the journal's heartbeats), the RDB storage's session helper
 and parameter writer without commit (``optuna.storages._rdb.storage._create_scoped_session``,
 ``RDBStorage._set_trial_param_without_commit``, for batched parameters; without them parameters are written one
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import importlib.util
+import logging
 import math
 import sqlite3
 import threading
@@ -40,6 +42,9 @@ import sqlalchemy
 from optuna.storages import JournalStorage, RDBStorage, RetryHeartbeatStaleTrialCallback
 from optuna.storages.journal import JournalFileBackend
 from optuna.trial import FrozenTrial, TrialState
+
+from fabgen.tune.journal import FlockLock, JournalError, check_journal
+from fabgen.tune.processes import known_dead, process_identity
 
 #: The Optuna major versions fabgen's storages support (their private APIs above), [first, last]; the
 #: project's dependency (pyproject.toml) allows the same
@@ -243,7 +248,7 @@ class _Retry(RetryHeartbeatStaleTrialCallback):
 
     def __call__(self, study: optuna.Study, trial: FrozenTrial) -> None:
         trial.user_attrs = {k: v for k, v in trial.user_attrs.items() if k != "worker"}
-        trial.system_attrs = {k: v for k, v in trial.system_attrs.items() if k != HEARTBEAT_ATTR}
+        trial.system_attrs = {k: v for k, v in trial.system_attrs.items() if k not in WORKER_ATTRS}
         super().__call__(study, trial)
 
 
@@ -297,35 +302,86 @@ class FabgenStorage(RDBStorage):
                     for call in calls:
                         self._set_trial_param_without_commit(session, *call)
 
+    @contextmanager
+    def exclusive(self) -> Iterator[None]:
+        """A plain block: an RDB storage has no lock across transactions (:meth:`FabgenJournalStorage.exclusive`
+        has one); where that matters, only the process that created the study writes."""
+        yield
+
 
 #: The system attribute of a journal study's running trial that holds its last heartbeat (Unix time [s]).
 HEARTBEAT_ATTR = "fabgen:heartbeat"
+#: The system attribute of a journal study's running trial that holds its worker's process identity
+#: (:func:`fabgen.tune.processes.process_identity`), recorded with its first heartbeat.
+PROCESS_ATTR = "fabgen:process"
+#: The system attributes of a running trial's worker, which a retry of the trial does not inherit.
+WORKER_ATTRS = (HEARTBEAT_ATTR, PROCESS_ATTR)
+
+_log = logging.getLogger("fabgen.tune")
+#: Journal files whose left-behind lock file of Optuna's own lock this process has warned about.
+_noted_lock_files: set[Path] = set()
 
 
 class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
-    """Optuna's journal storage on a file, with the heartbeats Optuna implements for RDB storages only.
+    """Optuna's journal storage on a file, with the heartbeats Optuna implements for RDB storages only, and
+    the journal's check and lock (:mod:`fabgen.tune.journal`).
 
     The journal is one append-only log of operations, read back into memory by every process; a file lock
-    orders the appends, so several processes on one machine (a local file system) share a study safely, and a
-    waiting trial goes to the first process whose claim is in the log. A heartbeat is the system attribute
-    :data:`HEARTBEAT_ATTR` of the running trial, set to the machine's clock (``time.time()``) every
-    ``heartbeat`` seconds; a RUNNING trial whose last heartbeat is older than ``grace_period`` seconds is stale
-    and is failed and retried as on an RDB storage (:func:`optuna.storages.fail_stale_trials`, the retry
-    callback). A heartbeat is a log entry, so the file grows by one line per trial every interval.
+    (``flock``, released by the kernel when its holder dies) orders the appends, so several processes on one
+    machine (a local file system) share a study safely, and a waiting trial goes to the first process whose
+    claim is in the log. The file is checked (and a record cut off by a crash dropped) before this storage
+    reads it.
+
+    A heartbeat is the system attribute :data:`HEARTBEAT_ATTR` of the running trial, set to the machine's
+    clock (``time.time()``) every ``heartbeat`` seconds; the first one also records the worker's process
+    (:data:`PROCESS_ATTR`). A RUNNING trial is stale, and is failed and retried as on an RDB storage
+    (:func:`optuna.storages.fail_stale_trials`, the retry callback), when its worker is known to be dead
+    (:func:`fabgen.tune.processes.known_dead`: exact on the machine it ran on), whatever its heartbeat; a trial
+    of a live worker never is, however late its heartbeat (a busy lock delays heartbeats, it kills no one).
+    Only where the worker cannot be told (another machine, no ``/proc``, none recorded) does a last heartbeat
+    older than ``grace_period`` seconds make the trial stale; lock waits are the milliseconds of others'
+    appends, far below the grace period of at least two heartbeat intervals. A heartbeat is a log entry, so the
+    file grows by one line per trial every interval.
     """
 
     def __init__(self, path: str, heartbeat: int, grace_period: int,
                  callback: Callable[[optuna.Study, FrozenTrial], None]) -> None:
-        super().__init__(JournalFileBackend(path))
+        self._lock = FlockLock(path)
+        if not Path(path).exists():
+            open(path, "ab").close()
+        check_journal(Path(path), self._lock)
+        super().__init__(JournalFileBackend(path, lock_obj=self._lock))
+        self._thread_lock = threading.RLock()   # reentrant: exclusive() holds it around storage calls
         self.heartbeat_interval, self.grace_period, self.callback = heartbeat, grace_period, callback
 
+    @contextmanager
+    def exclusive(self) -> Iterator[None]:
+        """A block in which no other thread or process writes to the journal, so a read and the writes it
+        decides are one step (the manual trial is enqueued only into a study without trials)."""
+        with self._thread_lock, self._lock:
+            yield
+
     def record_heartbeat(self, trial_id: int) -> None:
-        self.set_trial_system_attr(trial_id, HEARTBEAT_ATTR, time.time())
+        """The trial's heartbeat (its first one with this process's identity); none for a trial that has
+        finished meanwhile."""
+        with self.exclusive():
+            trial = self.get_trial(trial_id)
+            if trial.state.is_finished():
+                return
+            identity = process_identity()
+            if PROCESS_ATTR not in trial.system_attrs and identity is not None:
+                self.set_trial_system_attr(trial_id, PROCESS_ATTR, identity)
+            self.set_trial_system_attr(trial_id, HEARTBEAT_ATTR, time.time())
 
     def _get_stale_trial_ids(self, study_id: int) -> list[int]:
         limit = time.time() - self.grace_period
-        return [t._trial_id for t in self.get_all_trials(study_id, deepcopy=False, states=(TrialState.RUNNING,))
-                if t.system_attrs.get(HEARTBEAT_ATTR, math.inf) < limit]
+        stale = []
+        for t in self.get_all_trials(study_id, deepcopy=False, states=(TrialState.RUNNING,)):
+            identity = t.system_attrs.get(PROCESS_ATTR)
+            dead = known_dead(identity) if isinstance(identity, str) else None
+            if dead or (dead is None and t.system_attrs.get(HEARTBEAT_ATTR, math.inf) < limit):
+                stale.append(t._trial_id)
+        return stale
 
     def get_heartbeat_interval(self) -> int | None:
         return self.heartbeat_interval
@@ -344,19 +400,25 @@ Storage = FabgenStorage | FabgenJournalStorage
 
 
 def _open_journal(path: Path, heartbeat: int, grace: int) -> FabgenJournalStorage:
-    """The journal file ``path`` (created on first use); a clear error for a folder, a missing folder or a file
-    that cannot be written."""
+    """The journal file ``path`` (created on first use, checked, a cut-off last record dropped); a clear error
+    for a folder, a missing folder, a file that cannot be written, a damaged journal or a file that is not
+    one. A lock file that Optuna's own journal lock left next to it is ignored (fabgen does not use one), with
+    a warning once per process."""
     _check_storage_file(path, "studies.journal")
+    left = Path(f"{path}.lock")
+    if (left.exists() or left.is_symlink()) and path not in _noted_lock_files:
+        _noted_lock_files.add(path)
+        _log.warning("%s is a lock file of Optuna's own journal lock, left behind; fabgen locks the journal "
+                     "itself and ignores it (delete it once no other program writes to %s)", left, path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
             return FabgenJournalStorage(str(path), heartbeat, grace, _Retry(max_retry=MAX_RETRY))
+    except JournalError as e:
+        raise StudyError(str(e)) from None
     except OSError as e:
         raise StudyError(f"cannot use the study storage {path}: {e.strerror or e}; the file and its folder must "
                          f"be writable; fix their permissions or pass another --storage") from None
-    except Exception as e:   # a file that is not a journal
-        raise StudyError(f"cannot use the study storage {path}: {e}; it is not an Optuna journal file: pass "
-                         f"another --storage") from None
 
 
 def open_storage(url: str, heartbeat: int = HEARTBEAT_INTERVAL_S, grace_period: int | None = None) -> Storage:

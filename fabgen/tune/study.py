@@ -134,7 +134,7 @@ def open_study(config: StudyConfig, recipe: ObjectiveRecipe, storage: Storage) -
     try:
         study, created = _create_or_load(storage, config)
         if created:
-            _initialize(study, config, described, config.enqueue_manual)
+            _initialize(study, storage, config, described)
             return study
         stored = study.user_attrs.get("objective")
         deadline = time.monotonic() + INIT_WAIT_S
@@ -142,7 +142,7 @@ def open_study(config: StudyConfig, recipe: ObjectiveRecipe, storage: Storage) -
             time.sleep(POLL_S)
             stored = study.user_attrs.get("objective")
         if stored is None:  # its creator stopped before initializing it
-            _initialize(study, config, described, config.enqueue_manual and not study.get_trials(deepcopy=False))
+            _initialize(study, storage, config, described)
             return study
     except (sqlalchemy.exc.SQLAlchemyError, StorageInternalError) as e:
         raise StudyError(f"cannot open study {config.study_name!r} in {url}: {e}; check that the storage is "
@@ -184,11 +184,16 @@ def load_existing_study(config: StudyConfig, recipe: ObjectiveRecipe) -> optuna.
     return study
 
 
-def _initialize(study: optuna.Study, config: StudyConfig, described: dict[str, Any], manual: bool) -> None:
-    """Set up a new study: the manual trial (when ``manual``), the parameter table, the objective names and,
-    last (other processes wait for it), the stored objective."""
-    if manual:
-        study.enqueue_trial(tuned_values(config.table.manual_vector(), config.table), user_attrs={"source": "manual"})
+def _initialize(study: optuna.Study, storage: Storage, config: StudyConfig, described: dict[str, Any]) -> None:
+    """Set up a new study: the manual trial (with ``config.enqueue_manual``, into a study that has no trial
+    yet: checked and enqueued in one step on a journal, so processes that initialize a study together enqueue
+    it once), the parameter table, the objective names and, last (other processes wait for it), the stored
+    objective."""
+    if config.enqueue_manual:
+        with storage.exclusive():
+            if not study.get_trials(deepcopy=False):
+                study.enqueue_trial(tuned_values(config.table.manual_vector(), config.table),
+                                    user_attrs={"source": "manual"})
     study.set_user_attr("parameters", list(config.table.names))
     if config.objectives:
         study.set_user_attr("objectives", list(config.objectives))

@@ -52,7 +52,8 @@ from fabgen.tune.accounting import FailureStreakError, check_streak, counted, ha
 from fabgen.tune.objective import Evaluation, Objective, ObjectiveRecipe, Pruned
 from fabgen.tune.samplers import make_pruner, make_sampler, worker_seed
 from fabgen.tune.search_space import suggest
-from fabgen.tune.storage import HEARTBEAT_ATTR, Storage, StudyError, open_storage
+from fabgen.tune.processes import die_with_parent
+from fabgen.tune.storage import PROCESS_ATTR, WORKER_ATTRS, Storage, StudyError, open_storage
 
 if TYPE_CHECKING:
     from fabgen.tune.study import StudyConfig
@@ -171,6 +172,8 @@ class _Heartbeat:
         while not self._stop.wait(self.interval):
             try:
                 self.storage.record_heartbeat(self.trial_id)
+            except UpdateFinishedTrialError:   # it finished as the beat was due (or another worker failed it)
+                return
             except Exception as e:  # a busy storage: the next beat may succeed
                 _log.warning("heartbeat of trial id %d not recorded: %s", self.trial_id, e)
 
@@ -191,7 +194,7 @@ def _enqueued(trial: FrozenTrial) -> bool:
 
 def _requeue(study: optuna.Study, trial: FrozenTrial) -> None:
     """Enqueue a copy of ``trial`` with its parameters (bookkept as Optuna's retries are)."""
-    system_attrs = {**{k: v for k, v in trial.system_attrs.items() if k != HEARTBEAT_ATTR},
+    system_attrs = {**{k: v for k, v in trial.system_attrs.items() if k not in WORKER_ATTRS},
                     "failed_trial": trial.system_attrs.get("failed_trial", trial.number),
                     "retry_history": [*trial.system_attrs.get("retry_history", []), trial.number]}
     study.add_trial(optuna.trial.create_trial(
@@ -233,16 +236,17 @@ def _running_of(study: optuna.Study, workers: set[str]) -> list[FrozenTrial]:
 
 
 def _fail_stale(study: optuna.Study, storage: Storage, grace_s: float) -> None:
-    """Fail (and retry) the RUNNING trials of dead workers: those whose heartbeat is older than the grace
-    period, and those started more than the grace period ago that never recorded a worker (a worker sets
-    ``user_attrs["worker"]`` right after its first heartbeat, so such a trial lost its process in between and
+    """Fail (and retry) the RUNNING trials of dead workers: those the storage finds stale (a heartbeat older
+    than the grace period; on a journal, a worker known to be dead), and those started more than the grace
+    period ago that never recorded a worker (a worker sets ``user_attrs["worker"]`` right after its first
+    heartbeat, which on a journal also records its process, so such a trial lost its process in between and
     has no heartbeat that could go stale)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         optuna.storages.fail_stale_trials(study)
     now = datetime.datetime.now()
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-        if "worker" not in t.user_attrs and t.datetime_start is not None \
+        if "worker" not in t.user_attrs and PROCESS_ATTR not in t.system_attrs and t.datetime_start is not None \
                 and (now - t.datetime_start).total_seconds() > grace_s:
             _retry_dead(study, storage, t._trial_id)
 
@@ -358,9 +362,12 @@ def work(study: optuna.Study, storage: Storage, objective: Objective, config: St
             on_trial(study)
 
 
-def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: int, seed: int) -> None:
-    """Entry point of a worker process; exits with 128 + signal after a signal, EXIT_FAILURE_STREAK after a
-    failure streak, 1 after another error (one line on stderr)."""
+def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: int, seed: int,
+                 parent: int) -> None:
+    """Entry point of a worker process of process ``parent``; it stops as on SIGTERM when its parent dies
+    (:func:`fabgen.tune.processes.die_with_parent`). Exits with 128 + signal after a signal,
+    EXIT_FAILURE_STREAK after a failure streak, 1 after another error (one line on stderr)."""
+    die_with_parent(parent)   # a SIGTERM for a parent already dead stays pending until the handler is in
     signals = Signals().install()
     try:
         optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -388,7 +395,7 @@ def run_processes(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since:
     StudyError when they end short of the total."""
     ctx = mp.get_context(START_METHOD)
     procs = [ctx.Process(target=_worker_main, name=f"fabgen-tune-{i}",
-                         args=(url, config, recipe, since, worker_seed(config.seed, since, i)))
+                         args=(url, config, recipe, since, worker_seed(config.seed, since, i), os.getpid()))
              for i in range(config.jobs)]
     if START_METHOD == "fork" and isinstance(storage, RDBStorage):   # no database connection may cross the fork
         storage.engine.dispose()   # (reopened on next use)
