@@ -4,6 +4,7 @@ outputs that cannot be written. Every study is checked afterwards by opening its
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import signal
@@ -22,7 +23,7 @@ from optuna.trial import FrozenTrial, TrialState
 
 import _build
 from fabgen.cli import main as fabgen_main
-from fabgen.tune.storage import is_journal, storage_url
+from fabgen.tune.storage import HEARTBEAT_ATTR, is_journal, open_storage, storage_url
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = "s"
@@ -196,8 +197,13 @@ def _assert_numbers_unique(trials: list[FrozenTrial]) -> None:
     assert sorted(t.number for t in trials) == list(range(len(trials)))
 
 
-def test_sigint_stops_every_worker_and_a_resume_completes_exactly(planner, tmp_path):
-    db = tmp_path / "i.db"
+#: The storages of the process tests: SQLite, and the journal file with fabgen's heartbeats and lock.
+SUFFIXES = [".db", ".journal"]
+
+
+@pytest.mark.parametrize("suffix", SUFFIXES)
+def test_sigint_stops_every_worker_and_a_resume_completes_exactly(planner, tmp_path, suffix):
+    db = tmp_path / f"i{suffix}"
     proc = _start(_argv(planner, db, 16, "--jobs", "2"))
     workers = _workers(proc)
     _wait_for(lambda: _complete_count(db) >= 2, what="two complete trials")
@@ -222,8 +228,9 @@ def test_sigint_stops_every_worker_and_a_resume_completes_exactly(planner, tmp_p
     assert all(kept[t.number] == (t.value, t.params) for t in first if t.state == TrialState.COMPLETE)
 
 
-def test_sigterm_exits_143_and_leaves_no_running_trial(planner, tmp_path):
-    db = tmp_path / "t.db"
+@pytest.mark.parametrize("suffix", SUFFIXES)
+def test_sigterm_exits_143_and_leaves_no_running_trial(planner, tmp_path, suffix):
+    db = tmp_path / f"t{suffix}"
     proc = _start(_argv(planner, db, 200))
     _wait_for(lambda: _complete_count(db) >= 2, what="two complete trials")
     os.kill(proc.pid, signal.SIGTERM)
@@ -246,7 +253,7 @@ def _assert_retried(trials: list[FrozenTrial], lost: FrozenTrial, summary: Path)
     assert copy.user_attrs.get("source") == lost.user_attrs.get("source")
 
 
-@pytest.mark.parametrize("suffix", [".db", ".journal"])   # SQLite, and the journal file's own heartbeats
+@pytest.mark.parametrize("suffix", SUFFIXES)
 def test_a_killed_worker_trial_is_retried_and_the_total_is_exact(planner, tmp_path, suffix):
     db = tmp_path / f"k{suffix}"
     proc = _start(_argv(planner, db, 16, "--jobs", "2"))
@@ -259,8 +266,9 @@ def test_a_killed_worker_trial_is_retried_and_the_total_is_exact(planner, tmp_pa
     _assert_retried(trials, lost, db.parent / "out" / "summary.json")
 
 
-def test_a_run_killed_mid_trial_resumes_with_the_trial_retried(planner, tmp_path):
-    db = tmp_path / "r.db"
+@pytest.mark.parametrize("suffix", SUFFIXES)
+def test_a_run_killed_mid_trial_resumes_with_the_trial_retried(planner, tmp_path, suffix):
+    db = tmp_path / f"r{suffix}"
     proc = _start(_argv(planner, db, 12))
     _wait_for(lambda: _complete_count(db) >= 2, what="two complete trials")
     lost = _kill_in_a_trial(db, {proc.pid})
@@ -301,8 +309,16 @@ def test_a_multi_objective_study_is_interrupted_resumed_and_survives_a_killed_wo
     _assert_retried(trials, lost, db.parent / "out" / "summary.json")
 
 
-def test_processes_started_together_on_a_new_storage_all_succeed(planner, tmp_path):
-    db = tmp_path / "c.db"
+def _assert_none_lost(trials: list[FrozenTrial]) -> None:
+    """No trial was taken for a dead worker's: every FAIL trial is a surplus one (given up by a worker that
+    found the study full) and none is a retry."""
+    assert all(t.user_attrs.get("surplus") for t in trials if t.state == TrialState.FAIL)
+    assert not [t.number for t in trials if RetryHeartbeatStaleTrialCallback.retried_trial_number(t) is not None]
+
+
+@pytest.mark.parametrize("suffix", SUFFIXES)
+def test_processes_started_together_on_a_new_storage_all_succeed(planner, tmp_path, suffix):
+    db = tmp_path / f"c{suffix}"
     procs = [_start(_argv(planner, db, 9, out=f"out-{i}", duration=0.5)) for i in range(3)]
     results = [_finish(p) for p in procs]
     assert [rc for rc, _ in results] == [0, 0, 0], [err for _, err in results]
@@ -310,6 +326,7 @@ def test_processes_started_together_on_a_new_storage_all_succeed(planner, tmp_pa
     _assert_numbers_unique(trials)
     assert _states(trials)[TrialState.COMPLETE] == 9 and _states(trials)[TrialState.RUNNING] == 0
     assert [t.number for t in trials if t.user_attrs.get("source") == "manual"] == [0]
+    _assert_none_lost(trials)
 
 
 _RACE = """
@@ -323,11 +340,14 @@ print(outcome.new_trials)
 """.format(study=STUDY)
 
 
-def test_processes_started_at_the_same_instant_create_one_study_and_an_exact_total(tmp_path):
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")])}
+
+
+@pytest.mark.parametrize("suffix", SUFFIXES)
+def test_processes_started_at_the_same_instant_create_one_study_and_an_exact_total(tmp_path, suffix):
     # fast trials from four processes released at once: the schema, the study and the last slots are contended
-    db, start = tmp_path / "x.db", time.time() + 4
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")])}
-    procs = [subprocess.Popen([sys.executable, "-c", _RACE, str(db), "25", str(start)], env=env, text=True,
+    db, start = tmp_path / f"x{suffix}", time.time() + 4
+    procs = [subprocess.Popen([sys.executable, "-c", _RACE, str(db), "25", str(start)], env=ENV, text=True,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(4)]
     outs = [p.communicate(timeout=120) for p in procs]
     assert [p.returncode for p in procs] == [0] * 4, [err for _, err in outs]
@@ -336,6 +356,119 @@ def test_processes_started_at_the_same_instant_create_one_study_and_an_exact_tot
     assert _states(trials)[TrialState.COMPLETE] == 25 == sum(int(out) for out, _ in outs)
     assert _states(trials)[TrialState.RUNNING] == 0
     assert [t.number for t in trials if t.user_attrs.get("source") == "manual"] == [0]
+
+
+_SLEEPY = """
+import sys, time
+from fabgen.tune.study import StudyConfig, run_study
+from tune_fakes import SleepRecipe
+config = StudyConfig(storage=sys.argv[1], study_name="{study}", n_trials=int(sys.argv[2]), heartbeat=1,
+                     jobs=int(sys.argv[3]), progress=False)
+print(run_study(config, SleepRecipe(0.3)).new_trials, flush=True)
+""".format(study=STUDY)
+
+
+def _sleepy(db: Path, trials: int, jobs: int = 1, **popen) -> subprocess.Popen:
+    """A process that runs ``trials`` trials of 0.3 s each on ``db`` with heartbeats every second."""
+    return subprocess.Popen([sys.executable, "-c", _SLEEPY, str(db), str(trials), str(jobs)], env=ENV, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, **popen)
+
+
+#: Times the three processes of the busy-lock test start together on a new journal (about 6 s each).
+BUSY_LOCK_REPEATS = 5
+#: Seconds the busy-lock test holds the journal's lock: longer than the grace period of heartbeats every second.
+BUSY_LOCK_S = 3.5
+
+_TOGETHER = """
+import sys, time
+from pathlib import Path
+from fabgen.tune.study import StudyConfig, run_study
+from tune_fakes import SleepRecipe
+folder = Path(sys.argv[1])
+for repeat in range(int(sys.argv[2])):   # each study from the time in its go file on
+    go = folder / f"go-{{repeat}}"
+    while not go.exists():
+        time.sleep(0.02)
+    time.sleep(max(0.0, float(go.read_text()) - time.time()))
+    config = StudyConfig(storage=str(folder / f"{{repeat}}.journal"), study_name="{study}", n_trials=6, heartbeat=1,
+                         progress=False)
+    print(run_study(config, SleepRecipe(0.3)).new_trials, flush=True)
+""".format(study=STUDY)
+
+
+def test_three_processes_on_one_journal_lose_no_live_trial_while_its_lock_is_busy(tmp_path):
+    """Three processes start a study together on a new journal with heartbeats every second, and the lock is
+    held past the grace period while their trials run, BUSY_LOCK_REPEATS times: heartbeats a busy lock holds
+    back are not deaths (no trial is stale while the lock is held, none is failed or retried after, nothing is
+    printed) and the manual set runs once."""
+    procs = [subprocess.Popen([sys.executable, "-c", _TOGETHER, str(tmp_path), str(BUSY_LOCK_REPEATS)], env=ENV,
+                              text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(3)]
+    try:
+        for repeat in range(BUSY_LOCK_REPEATS):
+            db = tmp_path / f"{repeat}.journal"
+            go = tmp_path / f"go-{repeat}"
+            go.with_suffix(".tmp").write_text(str(time.time() + (2.5 if repeat == 0 else 0.2)))  # imports first
+            go.with_suffix(".tmp").rename(go)
+            _wait_for(lambda: _complete_count(db) >= 1, what="a complete trial")
+            storage = open_storage(storage_url(db), heartbeat=1)
+            study_id = storage.get_all_studies()[0]._study_id
+            with storage.exclusive():   # every append waits, every heartbeat is late
+                time.sleep(BUSY_LOCK_S)
+                running = storage.get_all_trials(study_id, states=(TrialState.RUNNING,))
+                late = [t for t in running if time.time() - t.system_attrs.get(HEARTBEAT_ATTR, math.inf)
+                        > storage.grace_period]
+                assert late and storage._get_stale_trial_ids(study_id) == []
+            new = [int(p.stdout.readline()) for p in procs]   # each process ended this study
+            trials = _trials(db)
+            assert _states(trials)[TrialState.COMPLETE] == 6 == sum(new)
+            assert [t.number for t in trials if t.user_attrs.get("source") == "manual"] == [0]
+            _assert_none_lost(trials)
+        outs = [p.communicate(timeout=60) for p in procs]
+        assert [p.returncode for p in procs] == [0] * 3 and not any(err for _, err in outs), outs
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
+
+
+def test_workers_stop_when_their_main_process_is_killed(tmp_path):
+    db = tmp_path / "o.journal"
+    main = _sleepy(db, 200, jobs=2)
+    workers = _workers(main)
+    _wait_for(lambda: _complete_count(db) >= 2 and _running_of(db, workers), what="trials of the workers")
+    main.kill()
+    main.wait(10)
+    _wait_for(lambda: not any(_alive(p) for p in workers), 5, "the orphaned workers to exit")
+    trials = _trials(db)
+    assert _states(trials)[TrialState.RUNNING] == 0 and _states(trials)[TrialState.COMPLETE] < 200
+    assert all(t.user_attrs.get("interrupted") for t in trials if t.state == TrialState.FAIL)
+
+
+def test_a_resume_after_the_whole_group_was_killed_completes_at_once(tmp_path):
+    db = tmp_path / "g.journal"
+    group = _sleepy(db, 8, jobs=2, start_new_session=True)
+    workers = _workers(group)
+    _wait_for(lambda: _complete_count(db) >= 2 and _running_of(db, workers), what="trials of the workers")
+    while True:   # frozen at a moment when every running trial has recorded its worker, then killed
+        os.killpg(group.pid, signal.SIGSTOP)
+        if all("worker" in t.user_attrs for t in _journal_trials(db) if t.state == TrialState.RUNNING):
+            break
+        os.killpg(group.pid, signal.SIGCONT)
+        time.sleep(0.05)
+    os.killpg(group.pid, signal.SIGKILL)
+    group.wait(10)
+    _wait_for(lambda: not any(_alive(p) for p in workers), 5, "the killed workers to go")
+    lost = [t for t in _trials(db) if t.state == TrialState.RUNNING]
+    assert lost   # left as they died
+    t0 = time.monotonic()
+    resume = _sleepy(db, 8)
+    out, err = resume.communicate(timeout=60)
+    assert resume.returncode == 0, err
+    assert time.monotonic() - t0 < 20   # no lock to wait for, no grace period for the dead workers' trials
+    trials = _trials(db)
+    assert _states(trials)[TrialState.COMPLETE] == 8 and _states(trials)[TrialState.RUNNING] == 0
+    retried = {RetryHeartbeatStaleTrialCallback.retried_trial_number(t) for t in trials}
+    assert all(t.number in retried for t in lost)
 
 
 # ------------------------------------------------------------------------- outputs that cannot be written
@@ -348,7 +481,8 @@ def a_file(tmp_path) -> Path:
 
 
 @pytest.mark.parametrize("case", ["storage under a file", "storage is a folder", "storage not sqlite",
-                                  "out is a file", "out under a file", "evaluate out is a file"])
+                                  "storage not a journal", "out is a file", "out under a file",
+                                  "evaluate out is a file"])
 def test_unwritable_outputs_name_the_path(planner, tmp_path, a_file, case, capsys):
     storage, out, named = tmp_path / "ok.db", tmp_path / "out", None
     if case == "storage under a file":
@@ -357,6 +491,8 @@ def test_unwritable_outputs_name_the_path(planner, tmp_path, a_file, case, capsy
         storage = named = tmp_path
     elif case == "storage not sqlite":
         storage = named = a_file
+    elif case == "storage not a journal":
+        storage = named = a_file.rename(tmp_path / "notes.journal")
     elif case in ("out is a file", "evaluate out is a file"):
         out = named = a_file
     else:
