@@ -106,13 +106,13 @@ def _record(**fields) -> bytes:
 
 #: kind -> (what happens, the damaged file and a part of the message from the journal and its path)
 DAMAGE: dict[str, tuple[str, Callable[[bytes, Path], tuple[bytes, str]]]] = {
-    "cut inside the last record": ("recovered", lambda d, p: (d[:-7], "bytes of a record cut off")),
+    "cut inside the last record": ("recovered", lambda d, p: (d[:-7], "bytes after its last complete record (a record cut off)")),
     "cut inside an earlier record": ("refused", lambda d, p: _cut_inside(d)),
     "cut to zero bytes": ("new study", lambda d, p: (b"", "")),
     "garbage text appended": ("refused", lambda d, p: (d + b"some notes about the study\n",
                                                        f"line {len(_lines(d)) + 1} is not JSON")),
     "binary appended": ("refused", lambda d, p: (d + bytes(range(256)), f"line {len(_lines(d)) + 1} is not JSON")),
-    "NUL bytes appended": ("recovered", lambda d, p: (d + b"\x00" * 512, "512 bytes of NUL bytes")),
+    "NUL bytes appended": ("recovered", lambda d, p: (d + b"\x00" * 512, "512 bytes after its last complete record (NUL bytes)")),
     "bad op code": ("refused", lambda d, p: (d + _record(op_code=42), "has the unknown op code 42")),
     "unknown study": ("refused", lambda d, p: (d + _record(op_code=2, study_id=7, user_attr={"a": 1}),
                                                "study id 7, which no earlier line creates")),
@@ -208,7 +208,7 @@ def test_a_writer_killed_mid_record_holding_the_lock_leaves_every_complete_trial
     assert {k: v for k, v in outcome.study.user_attrs.items() if k.startswith("note")} == {"note0": 0, "note1": 1}
     [backup] = tmp_path.glob("studies.journal.cut-*")
     assert backup.read_bytes() == damaged
-    assert [w for w in _warnings(caplog) if "a record cut off" in w and str(backup) in w]
+    assert [w for w in _warnings(caplog) if "(a record cut off)" in w and str(backup) in w]
 
 
 def test_a_trial_is_stale_when_its_worker_is_dead_not_when_its_heartbeat_is_late(tmp_path):

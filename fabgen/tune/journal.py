@@ -167,9 +167,9 @@ def _drop_cut_end(path: Path, fd: int) -> None:
         f.truncate(cut)
         f.flush()
         os.fsync(f.fileno())
-    what = ("NUL bytes" if not text else "a record cut off" + (" and NUL bytes" if len(text) < len(tail) else ""))
-    _log.warning("the journal %s ended in %d bytes of %s after its last complete record, as a crash or a full "
-                 "disk leaves it; they are dropped, the original is kept as %s", path, len(tail), what, backup)
+    what = "NUL bytes" if not text else "a record cut off" + (" and NUL bytes" if len(text) < len(tail) else "")
+    _log.warning("the journal %s ended in %d bytes after its last complete record (%s), as a crash or a full disk "
+                 "leaves them; they are dropped, the original is kept as %s", path, len(tail), what, backup)
 
 
 class _Checker:

@@ -339,8 +339,9 @@ class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
     (:func:`fabgen.tune.processes.known_dead`: exact on the machine it ran on), whatever its heartbeat; a trial
     of a live worker never is, however late its heartbeat (a busy lock delays heartbeats, it kills no one).
     Only where the worker cannot be told (another machine, no ``/proc``, none recorded) does a last heartbeat
-    older than ``grace_period`` seconds make the trial stale; lock waits are the milliseconds of others'
-    appends, far below the grace period of at least two heartbeat intervals. A heartbeat is a log entry, so the
+    older than ``grace_period`` seconds make the trial stale; a wait for the lock lasts as long as the others'
+    appends in the queue (each a write and an fsync), far below a grace period of several heartbeat intervals.
+    A heartbeat is a log entry, so the
     file grows by one line per trial every interval.
     """
 

@@ -8,8 +8,11 @@ heartbeat is older than ``grace_period`` belongs to a dead worker, and the next 
 (``system_attrs["failed_trial"]``, up to :data:`MAX_RETRY` times, so a parameter set that kills its worker
 each time cannot stall the study). A worker records itself (``user_attrs["worker"]``) right after the
 first heartbeat of its trial; a RUNNING trial without one for the grace period lost its process in between
-and is retried the same way. A local worker that dies is noticed at once by the main process, which does
-the same without waiting for the grace period.
+and is retried the same way. On a journal file the storage knows each running trial's worker process and
+decides by its death instead of its heartbeat (:class:`fabgen.tune.storage.FabgenJournalStorage`). A local
+worker that dies is noticed at once by the main process, which does the same without waiting for the grace
+period; a worker whose main process dies stops as on SIGTERM
+(:func:`fabgen.tune.processes.die_with_parent`).
 
 Interruption: SIGINT and SIGTERM of the main process reach every worker (the main process forwards them).
 A worker stops at the next safe point (inside the objective, or between two storage operations, never in
