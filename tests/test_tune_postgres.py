@@ -13,17 +13,27 @@ import signal
 import socket
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 from typing import Iterator
 
 import pytest
 from optuna.storages import RetryHeartbeatStaleTrialCallback
+import optuna
 from optuna.trial import TrialState
 
 import _build
 from fabgen.tune.storage import storage_url
-from test_tune_processes import (STUDY, _assert_numbers_unique, _assert_retried, _finish, _kill_in_a_trial, _start,
-                                 _states, _trials)
+from test_tune_processes import (STUDY, _assert_numbers_unique, _assert_retried, _descendants, _finish, _kill_in_a_trial,
+                                 _start, _states, _trials)
+
+
+def _has_study(url: str) -> bool:
+    """Whether the storage at ``url`` holds the study yet (its creator may still be starting)."""
+    try:
+        return STUDY in optuna.get_all_study_names(storage_url(url))
+    except Exception:   # no tables yet
+        return False
 
 pytestmark = pytest.mark.filterwarnings("ignore::optuna.exceptions.ExperimentalWarning")  # retried_trial_number
 
@@ -44,36 +54,71 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="module")
-def postgres_url() -> Iterator[str]:
-    """The URL of a database on a PostgreSQL server started for this module (stopped and removed afterwards)."""
+class _Server:
+    """A PostgreSQL server of its own (a data folder in a temporary folder, a free port, the database ``fabgen``),
+    which a test may stop and start again."""
+
+    def __init__(self, bin_dir: Path) -> None:
+        self.bin_dir, self.port = bin_dir, _free_port()
+        self.as_user: list[str] = []
+        if os.geteuid() == 0:
+            assert shutil.which("runuser"), "runuser(1) is needed to start PostgreSQL as a non-root user"
+            self.as_user = ["runuser", "-u", SERVER_USER, "--"]
+        self.folder = Path(tempfile.mkdtemp(prefix="fabgen-pg-"))  # not under pytest's tmp_path: root-only folders
+        self.data = self.folder / "data"
+        if self.as_user:
+            shutil.chown(self.folder, user=SERVER_USER)
+        self.pg_ctl = [*self.as_user, str(bin_dir / "pg_ctl"), "-D", str(self.data)]
+        self.url = f"postgresql://fab@127.0.0.1:{self.port}/fabgen"
+
+    def create(self) -> None:
+        subprocess.run([*self.as_user, str(self.bin_dir / "initdb"), "-D", str(self.data), "-A", "trust", "-U", "fab"],
+                       check=True, capture_output=True)
+        self.start()
+        subprocess.run([str(self.bin_dir / "createdb"), "-h", "127.0.0.1", "-p", str(self.port), "-U", "fab", "fabgen"],
+                       check=True, capture_output=True, timeout=30)
+
+    def start(self) -> None:
+        # the strictest default isolation a server may have: fabgen's connections ask for READ COMMITTED
+        options = (f"-p {self.port} -k {self.folder} -c listen_addresses=127.0.0.1 "
+                   f"-c default_transaction_isolation=serializable")
+        subprocess.run([*self.pg_ctl, "-l", str(self.folder / "server.log"), "-w", "-o", options, "start"],
+                       check=True, capture_output=True, timeout=60)
+
+    def stop(self) -> None:
+        """Stop at once, as a crash or a lost network would: open connections are cut."""
+        subprocess.run([*self.pg_ctl, "-m", "immediate", "-w", "stop"], capture_output=True, timeout=60)
+
+    def remove(self) -> None:
+        if (self.data / "postmaster.pid").exists():
+            self.stop()
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def _server() -> Iterator[_Server]:
     bin_dir = _server_bin()
     if bin_dir is None:
         pytest.skip("needs the PostgreSQL server binaries (/usr/lib/postgresql/*/bin/initdb); .ci/run installs "
                     "Debian's postgresql package, so in CI this test runs")
-    as_user: list[str] = []
-    if os.geteuid() == 0:
-        assert shutil.which("runuser"), "runuser(1) is needed to start PostgreSQL as a non-root user"
-        as_user = ["runuser", "-u", SERVER_USER, "--"]
-    folder = Path(tempfile.mkdtemp(prefix="fabgen-pg-"))  # not under pytest's tmp_path: root-only folders
-    data, port = folder / "data", _free_port()
-    if as_user:
-        shutil.chown(folder, user=SERVER_USER)
-    pg_ctl = [*as_user, str(bin_dir / "pg_ctl"), "-D", str(data)]
+    server = _Server(bin_dir)
     try:
-        subprocess.run([*as_user, str(bin_dir / "initdb"), "-D", str(data), "-A", "trust", "-U", "fab"],
-                       check=True, capture_output=True)
-        # the strictest default isolation a server may have: fabgen's connections ask for READ COMMITTED
-        options = f"-p {port} -k {folder} -c listen_addresses=127.0.0.1 -c default_transaction_isolation=serializable"
-        subprocess.run([*pg_ctl, "-l", str(folder / "server.log"), "-w", "-o", options, "start"], check=True,
-                       capture_output=True, timeout=60)
-        subprocess.run([str(bin_dir / "createdb"), "-h", "127.0.0.1", "-p", str(port), "-U", "fab", "fabgen"],
-                       check=True, capture_output=True, timeout=30)
-        yield f"postgresql://fab@127.0.0.1:{port}/fabgen"
+        server.create()
+        yield server
     finally:
-        if (data / "postmaster.pid").exists():
-            subprocess.run([*pg_ctl, "-m", "immediate", "-w", "stop"], capture_output=True, timeout=60)
-        shutil.rmtree(folder, ignore_errors=True)
+        server.remove()
+
+
+@pytest.fixture(scope="module")
+def postgres_url() -> Iterator[str]:
+    """The URL of a database on a PostgreSQL server started for this module (stopped and removed afterwards)."""
+    for server in _server():
+        yield server.url
+
+
+@pytest.fixture
+def own_server() -> Iterator[_Server]:
+    """A PostgreSQL server for one test, which it may stop and start."""
+    yield from _server()
 
 
 def test_a_postgresql_url_without_a_driver_gets_an_installed_one():
@@ -104,3 +149,52 @@ def test_three_workers_on_postgresql_with_one_killed_complete_exactly(postgres_u
     workers = {t.user_attrs["worker"].rsplit(":", 1)[1] for t in trials if t.state == TrialState.COMPLETE}
     assert {str(procs[i].pid) for i in survivors} <= workers  # both survivors ran trials of the one study
     assert lost.user_attrs["worker"].endswith(f":{procs[killed].pid}")
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_server_gone_mid_run_is_said_in_one_line_and_the_resume_retries_the_trial(own_server, tmp_path, jobs):
+    """The server stops (immediately, as a crash would) while a trial runs: ``fabgen tune`` exits 2 with one line
+    naming the server's host and port and the rerun, no traceback and none of Optuna's misleading commit message;
+    with the server back, the same command resumes: the trial that was running is failed and retried, none is
+    left RUNNING, and the total is exact."""
+    planner, url = str(_build.build("panda", 10).dir), own_server.url
+    argv = ["tune", planner, "--duration", "2", "--storage", url, "--study", STUDY, "--heartbeat", "1", "--quiet",
+            "--no-plots", "--jobs", str(jobs), "--out", str(tmp_path / "out")]
+    proc = _start([*argv, "--trials", "100000"])
+    deadline = time.monotonic() + 60
+    while True:   # a few trials done, and the processes frozen while one runs (so that it is running at the stop)
+        assert time.monotonic() < deadline, "no trial caught running"
+        trials = _trials(url) if _has_study(url) else []
+        if _states(trials)[TrialState.COMPLETE] < 3:
+            time.sleep(0.1)
+            continue
+        pids = [proc.pid, *_descendants(proc.pid)]
+        for pid in pids:
+            os.kill(pid, signal.SIGSTOP)
+        if _states(_trials(url))[TrialState.RUNNING]:
+            break
+        for pid in pids:
+            os.kill(pid, signal.SIGCONT)
+    own_server.stop()
+    for pid in pids:
+        os.kill(pid, signal.SIGCONT)
+    rc, err = _finish(proc, timeout=60)
+    lines = [line for line in err.splitlines() if not line.startswith("fabgen tune worker ")]
+    assert rc == 2 and lines == [lines[0]], err
+    assert lines[0].startswith(f"fabgen tune: error: the database server at 127.0.0.1:{own_server.port} went away ("), err
+    assert lines[0].endswith("rerun the same command once the server is back") and "max length" not in err, err
+    assert all("went away" in line for line in err.splitlines()), err   # each worker's line says the same
+
+    own_server.start()
+    trials = _trials(url)
+    running = [t for t in trials if t.state == TrialState.RUNNING]
+    assert running, "the trial in flight stays RUNNING in the stopped server"
+    total = _states(trials)[TrialState.COMPLETE] + 2
+    rc, err = _finish(_start([*argv, "--trials", str(total)]))
+    assert rc == 0, err
+    trials = _trials(url)
+    assert _states(trials)[TrialState.RUNNING] == 0 and _states(trials)[TrialState.COMPLETE] == total
+    by_number = {t.number: t for t in trials}
+    for lost in running:
+        assert by_number[lost.number].state == TrialState.FAIL
+        assert any(RetryHeartbeatStaleTrialCallback.retried_trial_number(t) == lost.number for t in trials)

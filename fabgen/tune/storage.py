@@ -218,6 +218,48 @@ def _check_sqlite_file(path: Path) -> None:
         raise _sqlite_error(path, e) from None
 
 
+def _chain(e: BaseException) -> Iterator[BaseException]:
+    """``e`` and the exceptions it was raised from or while handling (each once)."""
+    seen: set[int] = set()
+    while e is not None and id(e) not in seen:
+        seen.add(id(e))
+        yield e
+        e = e.__cause__ or e.__context__
+
+
+def server_lost(storage: Storage | None, e: BaseException) -> bool:
+    """Whether ``e`` says that the database server of ``storage`` (PostgreSQL, MySQL: not an SQLite file, not a
+    journal) went away or cannot be reached: a connection the driver found closed, refused or reset (SQLAlchemy's
+    ``OperationalError`` or ``InterfaceError``, or an error it marks ``connection_invalidated``), wherever it
+    appears in ``e``'s chain (Optuna wraps a failed commit in ``StorageInternalError``)."""
+    if not isinstance(storage, RDBStorage) or storage.url.startswith("sqlite"):
+        return False
+    return any(isinstance(err, (sqlalchemy.exc.OperationalError, sqlalchemy.exc.InterfaceError))
+               or getattr(err, "connection_invalidated", False) for err in _chain(e))
+
+
+class _NoFallbackNotes(logging.Filter):
+    """Drops Optuna's multi-line note that a failed query falls back to a slower one: when the server went away
+    the fallback fails too, and :func:`server_lost_error` says what happened in one line."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not str(record.msg).startswith("Caught an error from sqlalchemy")
+
+
+logging.getLogger("optuna.storages._rdb.storage").addFilter(_NoFallbackNotes())
+
+
+def server_lost_error(url: str, e: BaseException) -> StudyError:
+    """The one-line error of a database server that went away mid-run (:func:`server_lost`): where it was, what
+    the driver said, and that a rerun resumes (the trial that was running is retried: its heartbeat stops)."""
+    where = sqlalchemy.engine.make_url(url)
+    driver = next((err for err in _chain(e) if isinstance(err, sqlalchemy.exc.DBAPIError)), e)
+    said = str(getattr(driver, "orig", driver)).strip().splitlines()
+    return StudyError(f"the database server at {where.host or 'localhost'}:{where.port or 'its default port'} went "
+                      f"away ({said[0] if said else type(driver).__name__}); the finished trials are kept and the "
+                      f"trial that was running is retried: rerun the same command once the server is back")
+
+
 def _concurrent_creation(e: BaseException) -> bool:
     """Whether ``e`` (or its cause) is what a process gets when another one creates the same file, schema or
     study at the same time."""

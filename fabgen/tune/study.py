@@ -40,7 +40,7 @@ from fabgen.tune.objective import DIRECTION, ObjectiveRecipe
 from fabgen.tune.samplers import make_pruner, make_sampler, worker_seed
 from fabgen.tune.search_space import tuned_values
 from fabgen.tune.storage import (GRACE_INTERVALS, HEARTBEAT_INTERVAL_S, Storage, StudyError, open_storage,
-                                 retry_concurrent, storage_url)
+                                 retry_concurrent, server_lost, server_lost_error, storage_url)
 from fabgen.tune.workers import POLL_S, Signals, progress_bar, run_processes, update_bar, work, worker_id
 
 #: Objective failures in a row that stop a run.
@@ -287,6 +287,8 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe) -> StudyOutcome:
         except KeyboardInterrupt:
             signals.signum = signals.signum or signal.SIGINT
         except (sqlalchemy.exc.SQLAlchemyError, StorageInternalError) as e:
+            if server_lost(storage, e):
+                raise server_lost_error(url, e) from None
             raise StudyError(f"the study storage {url} failed: {e}; the finished trials are kept, rerun the "
                              f"command to resume") from None
         finally:

@@ -56,7 +56,8 @@ from fabgen.tune.objective import Evaluation, Objective, ObjectiveRecipe, Pruned
 from fabgen.tune.samplers import make_pruner, make_sampler, worker_seed
 from fabgen.tune.search_space import suggest
 from fabgen.tune.processes import die_with_parent
-from fabgen.tune.storage import PROCESS_ATTR, WORKER_ATTRS, Storage, StudyError, open_storage
+from fabgen.tune.storage import (PROCESS_ATTR, WORKER_ATTRS, Storage, StudyError, open_storage, server_lost,
+                                 server_lost_error)
 
 if TYPE_CHECKING:
     from fabgen.tune.study import StudyConfig
@@ -306,6 +307,8 @@ def _run_trial(study: optuna.Study, storage: Storage, trial: optuna.Trial, objec
                          "period); a copy of it is retried", trial.number)
             return
         except Exception as e:
+            if server_lost(storage, e):   # nothing can be recorded: the run ends, the resume retries the trial
+                raise
             _fail(study, storage, trial, f"{type(e).__name__}: {e}")
             return
         if isinstance(told, float) and not math.isfinite(told):
@@ -372,6 +375,7 @@ def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: 
     EXIT_FAILURE_STREAK after a failure streak, 1 after another error (one line on stderr)."""
     die_with_parent(parent)   # a SIGTERM for a parent already dead stays pending until the handler is in
     signals = Signals().install()
+    storage: Storage | None = None
     try:
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         storage = open_storage(url, config.heartbeat, config.grace_period)
@@ -386,7 +390,10 @@ def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: 
     except FailureStreakError:
         sys.exit(EXIT_FAILURE_STREAK)
     except Exception as e:
-        _log.error("fabgen tune worker %s: %s: %s", worker_id(), type(e).__name__, e)
+        if server_lost(storage, e):
+            _log.error("fabgen tune worker %s: %s", worker_id(), server_lost_error(url, e))
+        else:
+            _log.error("fabgen tune worker %s: %s: %s", worker_id(), type(e).__name__, e)
         sys.exit(1)
 
 
