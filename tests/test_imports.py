@@ -13,7 +13,7 @@ import sys
 import pytest
 
 HEAVY = ("sympy", "casadi", "pinocchio", "mujoco", "optuna", "fabgen.codegen.build", "fabgen.codegen.generate",
-         "fabgen.fabric.tree", "fabgen.fabric.formulas")
+         "fabgen.fabric.tree", "fabgen.fabric.formulas", "matplotlib")
 
 
 def _loaded_after(code: str) -> set[str]:
@@ -29,7 +29,8 @@ def _loaded_after(code: str) -> set[str]:
     ("import fabgen\nfabgen.Planner, fabgen.PlannerError, fabgen.load_params_file, fabgen.PARAMETERS", set()),
     ("import fabgen.runtime, fabgen.spec, fabgen.layout", set()),
     ("from fabgen.cli import _parser\n_parser()", set()),
-    # the stages that run episodes and studies of a built planner: the robot model and MuJoCo, no generator
+    # the stages that run episodes and studies of a built planner: the robot model and MuJoCo, no generator, and
+    # matplotlib only when a plot is drawn
     ("import fabgen.sim.episode, fabgen.sim.policy, fabgen.sim.cli, fabgen.tune.cli, fabgen.tune.study, "
      "fabgen.tune.workflow, fabgen.tune.evaluate", {"casadi", "pinocchio", "mujoco", "optuna"}),
 ], ids=["fabgen", "runtime-names", "runtime-spec", "parser", "sim-tune"])

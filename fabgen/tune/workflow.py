@@ -26,7 +26,6 @@ from fabgen.tune.evaluate import ParamSets, evaluate_sets, finite_or_none
 from fabgen.tune.objective import Weights, asdict_weights, scenario_sha256
 from fabgen.params_file import save_params_file
 from fabgen.tune.pareto import front_summary, values_of, write_front_csv
-from fabgen.tune.plots import plot_boxes, plot_history, plot_importances, plot_pareto
 from fabgen.tune.report import best_trial, header_snippet, study_summary, trial_vector
 from fabgen.tune.accounting import pruned, study_objectives, study_table
 from fabgen.validation import output_folder
@@ -92,6 +91,8 @@ def _write_outputs(study: optuna.Study, out: Path, planner_name: str, spec_hash:
                + (f" (manual parameters: {summary['manual']['cost']:.6g})." if summary["manual"] else "."))
     files = _write_params(out, planner_name, study, vec, meta, comment)
     if plots:
+        from fabgen.tune.plots import plot_history, plot_importances   # matplotlib, only for the plots
+
         files["history"] = str(plot_history(study, out / "history.png"))
         try:
             files["importances"] = str(plot_importances(study, out / "importances.png"))
@@ -114,6 +115,8 @@ def _write_front(study: optuna.Study, out: Path, plots: bool, pick: dict[str, An
     files["front"] = str(out / "pareto.json")
     files["front_csv"] = str(write_front_csv(summary, out / "pareto.csv"))
     if plots and summary["trials"]:
+        from fabgen.tune.plots import plot_pareto
+
         label = None if pick is None else pick["label"]
         files["pareto"] = str(plot_pareto(study, tuple(summary["objectives"]), out / "pareto.png", picked, label))
     if pick is not None:
@@ -197,6 +200,8 @@ def evaluate_and_plot(planner_dir: Path, scenario: str, sets: ParamSets, seeds: 
 def _write_evaluation(planner_dir: Path, scenario: str, sets: ParamSets, seeds: list[int] | None, weights: Weights,
                       duration: float | None, results: list[Any], out: Path, title: str | None,
                       controller: str, collision: str) -> dict[str, Any]:
+    from fabgen.tune.plots import plot_boxes
+
     what = "the fixed scenario (1 episode)" if seeds is None else f"{len(seeds)} test episodes"
     box = plot_boxes({r.label: r.costs for r in results}, out / "boxplot.png",
                      title or f"{Path(planner_dir).name} on {Path(scenario).name} ({controller} controller): {what}")
