@@ -22,6 +22,7 @@ from fabgen.sim.observation import OBSERVE_MODES
 from fabgen.scenarios.names import BUILTIN_NAMES
 from fabgen.tune.objective import (DEFAULT_TEST_SEEDS, OBJECTIVES, PRUNERS, REPORT_EVERY_S, TEST_SEED_OFFSET,
                                    ObjectiveError, Weights)
+from fabgen.tune.selection import VALIDATION_CANDIDATES, VALIDATION_EPISODES, VALIDATION_SEED_OFFSET
 
 #: exit code of a usage or input error (as the rest of fabgen)
 EXIT_USAGE = 2
@@ -94,6 +95,14 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
                            "best_params.h")
     pick.add_argument("--pick-trial", type=int, default=None, metavar="N",
                       help="as --pick, for trial N of the front")
+    p.add_argument("--validation-episodes", type=int, default=VALIDATION_EPISODES, metavar="N",
+                   help=f"before writing best.yaml, re-run the best trials and the starting set on N fresh "
+                        f"episodes (seeds from {VALIDATION_SEED_OFFSET}, never a tuning or a test seed) and write the "
+                        f"set of lowest validation cost, the starting set unless a tuned one is lower; 0: the "
+                        f"trial of lowest tuning cost, unvalidated (the paper's protocol); a scenario file and a "
+                        f"multi-objective study are not validated [{VALIDATION_EPISODES}]")
+    p.add_argument("--validation-candidates", type=int, default=VALIDATION_CANDIDATES, metavar="K",
+                   help=f"the trials of lowest tuning cost that the validation re-runs [{VALIDATION_CANDIDATES}]")
     p.add_argument("--out", default=None, help="folder of the outputs [PLANNER_DIR/tune/STUDY]")
     p.add_argument("--no-manual", action="store_true", help="do not enqueue the manual parameters as trial 0")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -231,6 +240,11 @@ def run_tune(args: argparse.Namespace) -> int:
         weights = Weights.parse(args.weights)
         if args.episodes < 1:
             raise ObjectiveError(f"--episodes must be at least 1, got {args.episodes}")
+        if args.validation_episodes < 0:
+            raise ObjectiveError(f"--validation-episodes must be at least 0 (0: no validation), got "
+                                 f"{args.validation_episodes}")
+        if args.validation_candidates < 1:
+            raise ObjectiveError(f"--validation-candidates must be at least 1, got {args.validation_candidates}")
         if args.episodes > 1 and is_fixed_scenario(args.scenario):
             raise ObjectiveError(f"--episodes {args.episodes}: scenario file {args.scenario} is one fixed scenario "
                                  f"(a scenario file describes no randomization), so its {args.episodes} episodes "
@@ -266,7 +280,16 @@ def run_tune(args: argparse.Namespace) -> int:
                   f"the same command to resume", file=sys.stderr)
             if not finite_complete(outcome.study):
                 return 128 + outcome.signal
-        summary = write_outputs(outcome.study, out, name, manifest["spec_hash"], plots=not args.no_plots)
+        selection, why_not = None, _why_not_validated(args, objectives, outcome)
+        if why_not is None:
+            from fabgen.tune.selection import select_best
+
+            if not (args.quiet or args.json):
+                print(f"fabgen tune: validating the {args.validation_candidates} best trials and the starting set "
+                      f"on {args.validation_episodes} episodes", file=sys.stderr, flush=True)
+            selection = select_best(outcome.study, recipe, args.validation_episodes, args.validation_candidates)
+        summary = write_outputs(outcome.study, out, name, manifest["spec_hash"], plots=not args.no_plots,
+                                selection=selection, not_validated=why_not)
     except (ObjectiveError, StudyError, PlannerLoadError, OutputError) as e:
         return _error("tune", str(e))
     summary.update({"storage": storage, "new_trials": outcome.new_trials, "wall_s": round(outcome.wall_s, 3),
@@ -284,6 +307,7 @@ def run_tune(args: argparse.Namespace) -> int:
             print(front_table(summary))
         else:
             print(summary_table(summary, config.table))
+            print("\n".join(selection.lines()) if selection is not None else f"not validated: {why_not}")
             if args.pruner is not None:
                 print(f"pruner {args.pruner}: {summary['pruned']} of the {summary['trials']} trials pruned (stopped "
                       f"early; they count towards --trials)")
@@ -293,6 +317,22 @@ def run_tune(args: argparse.Namespace) -> int:
             print(f"{k:12s} {v}")
         print(f"dashboard    optuna-dashboard {dashboard_argument(storage)}")
     return 128 + outcome.signal if outcome.interrupted else 0
+
+
+def _why_not_validated(args: argparse.Namespace, objectives: tuple[str, ...], outcome: Any) -> str | None:
+    """Why ``fabgen tune`` writes the trial of lowest tuning cost without validating it (None: it validates)."""
+    from fabgen.tune.objective import is_fixed_scenario
+
+    if objectives:
+        return "a multi-objective study has a front, not one best trial"
+    if args.validation_episodes == 0:
+        return "--validation-episodes 0: the trial of lowest tuning cost (the paper's protocol)"
+    if is_fixed_scenario(args.scenario):
+        return (f"scenario file {args.scenario} is one fixed scenario: a trial's tuning cost is its exact cost "
+                f"there, and the file allows no other episode to validate on")
+    if outcome.interrupted:
+        return "interrupted: rerun the command to finish the study, which then validates"
+    return None
 
 
 def _pick(args: argparse.Namespace, config: Any, recipe: Any, out: Path, planner: str, spec_hash: str) -> int:

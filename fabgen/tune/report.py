@@ -79,10 +79,11 @@ def trial_counts(study: optuna.Study) -> dict[str, Any]:
     }
 
 
-def study_summary(study: optuna.Study) -> dict[str, Any]:
-    """Counts, the best trial and the manual trial of a single-objective study, as plain data."""
+def study_summary(study: optuna.Study, best: FrozenTrial | None = None) -> dict[str, Any]:
+    """Counts, the best trial (``best``, the one chosen by validation; default the lowest tuning cost) and the
+    manual trial of a single-objective study, as plain data."""
     table = study_table(study)
-    best = best_trial(study)
+    best = best_trial(study) if best is None else best
     manual = manual_trial(study)
     out = trial_counts(study)
     out.update({"best": _entry(best, table), "manual": None if manual is None else _entry(manual, table)})
@@ -117,7 +118,8 @@ def summary_table(summary: dict[str, Any], table: ParameterTable = ARM_TABLE) ->
     man_m = manual["metrics"] if manual else {}
     rows = [("cost", manual["cost"] if manual else None, best["cost"])]
     rows += [(k, man_m.get(k), best["metrics"].get(k)) for k in TABLE_METRICS if k in best["metrics"]]
-    lines = [counts_line(summary), f"{'':22s} {'manual':>12s} {'best (trial ' + str(best['trial']) + ')':>18s}"]
+    label = "best (manual)" if best["trial"] is None else f"best (trial {best['trial']})"
+    lines = [counts_line(summary), f"{'':22s} {'manual':>12s} {label:>18s}"]
     lines += [f"{name:22s} {_fmt(m):>12s} {_fmt(b):>18s}" for name, m, b in rows]
     lines.append("parameters:")
     man_p = table.as_dict(table.manual_vector())

@@ -28,6 +28,7 @@ from fabgen.params_file import save_params_file
 from fabgen.tune.pareto import front_summary, values_of, write_front_csv
 from fabgen.tune.report import best_trial, header_snippet, study_summary, trial_vector
 from fabgen.tune.accounting import pruned, study_objectives, study_table
+from fabgen.tune.selection import START, Selection
 from fabgen.validation import output_folder
 
 
@@ -57,15 +58,17 @@ def _writing(out: Path) -> Iterator[None]:
 
 
 def write_outputs(study: optuna.Study, out: Path, planner_name: str, spec_hash: str, *,
-                  plots: bool = True) -> dict[str, Any]:
+                  plots: bool = True, selection: Selection | None = None,
+                  not_validated: str | None = None) -> dict[str, Any]:
     """Write the tune outputs of ``study`` into ``out`` (those of its front for a multi-objective study);
     returns the summary with ``files``. ``best.yaml`` records the planner's name and spec hash, so that using
-    it on another planner can be told."""
+    it on another planner can be told; it is ``selection``'s chosen set (:mod:`fabgen.tune.selection`), or
+    without one the trial of lowest tuning cost (``not_validated`` says why, in the summary)."""
     with _writing(out):
         folder = prepare_folder(out, "--out")
         if study_objectives(study):
             return _write_front(study, folder, plots)
-        return _write_outputs(study, folder, planner_name, spec_hash, plots)
+        return _write_outputs(study, folder, planner_name, spec_hash, plots, selection, not_validated)
 
 
 def _write_params(out: Path, planner_name: str, study: optuna.Study, vec: Any, meta: dict[str, Any],
@@ -79,15 +82,32 @@ def _write_params(out: Path, planner_name: str, study: optuna.Study, vec: Any, m
     return files
 
 
-def _write_outputs(study: optuna.Study, out: Path, planner_name: str, spec_hash: str, plots: bool) -> dict[str, Any]:
-    summary = study_summary(study)
+def _write_outputs(study: optuna.Study, out: Path, planner_name: str, spec_hash: str, plots: bool,
+                   selection: Selection | None, not_validated: str | None) -> dict[str, Any]:
+    best = best_trial(study) if selection is None or selection.trial is None else selection.trial
+    summary = study_summary(study, best)
     summary["pruned"] = sum(pruned(t) for t in study.get_trials(deepcopy=False))   # among the counted trials
-    best = best_trial(study)
-    vec = trial_vector(best, study_table(study))
-    meta = {"planner": planner_name, "spec_hash": spec_hash, "study": study.study_name, "trial": best.number, "cost": float(best.value),
-            "objective": summary["objective"], "manual_cost": summary["manual"]["cost"] if summary["manual"] else None}
-    comment = (f"Parameters tuned by `fabgen tune` for planner {planner_name}: study {study.study_name}, trial "
-               f"{best.number}, cost {best.value:.6g}"
+    vec = trial_vector(best, study_table(study)) if selection is None else selection.vector
+    meta = {"planner": planner_name, "spec_hash": spec_hash, "study": study.study_name, "trial": best.number,
+            "cost": float(best.value), "objective": summary["objective"],
+            "manual_cost": summary["manual"]["cost"] if summary["manual"] else None}
+    what = f"trial {best.number}, cost {best.value:.6g}"
+    if not_validated is not None:
+        summary["validation"] = {"skipped": not_validated}
+    if selection is not None:
+        summary["validation"] = selection.as_dict()
+        meta["validation"] = {"seeds": selection.seeds, "chosen": selection.chosen,
+                              "cost": selection.mean(selection.chosen), "start_cost": selection.mean(START)}
+        if selection.trial is None:   # the manual parameters, which the study has no trial of
+            meta["trial"], meta["cost"] = None, None
+            what = "the manual parameters"
+            summary["best"] = {"trial": None, "cost": None, "metrics": {}, "planner_failed": False,
+                               "params": study_table(study).as_dict(selection.vector)}
+            summary.pop("improvement", None)
+        what += (f", validation cost {selection.mean(selection.chosen):.6g} on {len(selection.seeds)} episodes"
+                 + (" (no tuned set beat the starting set there: this is the starting set)" if selection.is_start
+                    else f" (starting set: {selection.mean(START):.6g})"))
+    comment = (f"Parameters tuned by `fabgen tune` for planner {planner_name}: study {study.study_name}, {what}"
                + (f" (manual parameters: {summary['manual']['cost']:.6g})." if summary["manual"] else "."))
     files = _write_params(out, planner_name, study, vec, meta, comment)
     if plots:

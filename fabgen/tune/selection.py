@@ -1,0 +1,162 @@
+"""Which parameter set ``best.yaml`` is: the best few trials and the starting set, re-run on validation episodes.
+
+A trial's tuning cost is measured on the tuning seeds (``seed .. seed + K - 1``); the trial with the lowest one
+fits those K scenes best, which on a randomized scenario is partly luck: tuned on one fixed scene, it may be
+worse than the parameters the study started from on scenes it has not seen. So after the search, before
+anything is written, the :data:`VALIDATION_CANDIDATES` trials of lowest tuning cost and the starting set (the
+study's manual trial; the manual parameters where the study has none) are re-run on :data:`VALIDATION_EPISODES`
+fresh scenario seeds (:func:`validation_seeds`: from :data:`VALIDATION_SEED_OFFSET`, never a tuning seed and
+never a test seed of ``fabgen evaluate`` or ``fabgen experiments``, which start at ``TEST_SEED_OFFSET``), all
+on the same episodes, and the set of lowest mean validation cost is ``best.yaml``. A tie goes to the starting set:
+a tuned set must be lower to be taken, so ``best.yaml`` is never a set that validated worse than the start.
+
+The comparison with the starting set is paired (the same seeds): ``d_i = c_best,i - c_start,i``, reported as its
+mean ± its standard error ``sd(d) / sqrt(N)`` and the number of seeds on which the chosen set is lower.
+
+Not validated: a multi-objective study (a front, no single best), a scenario file (one fixed scenario: a trial's
+tuning cost is its exact cost there, and there is nothing else to validate on), a run with
+``--validation-episodes 0`` (the paper's protocol: the lowest tuning cost).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from itertools import count
+from typing import TYPE_CHECKING, Any, Callable
+
+import numpy as np
+
+from fabgen.tune.objective import TEST_SEED_OFFSET, EpisodeRecipe, ObjectiveError
+
+if TYPE_CHECKING:   # the command line's parser reads the constants below without Optuna
+    import optuna
+    from optuna.trial import FrozenTrial
+
+#: validation episodes per set, the default of ``fabgen tune --validation-episodes``
+VALIDATION_EPISODES = 10
+#: trials of lowest tuning cost re-run on the validation episodes (``--validation-candidates``)
+VALIDATION_CANDIDATES = 3
+#: the first validation seed: above every test seed (``TEST_SEED_OFFSET + i``, i < 1e6)
+VALIDATION_SEED_OFFSET = 2 * TEST_SEED_OFFSET
+#: the label of the starting set in the validation's tables
+START = "start"
+
+
+def validation_seeds(n: int, tuning_seeds: list[int]) -> list[int]:
+    """``n`` seeds from :data:`VALIDATION_SEED_OFFSET` on, skipping any tuning seed."""
+    if n < 1:
+        raise ObjectiveError(f"--validation-episodes must be at least 1 to validate, got {n}")
+    taken = set(tuning_seeds)
+    return [s for s, _ in zip((s for s in count(VALIDATION_SEED_OFFSET) if s not in taken), range(n))]
+
+
+@dataclass(frozen=True)
+class Selection:
+    """The validation's outcome.
+
+    Attributes:
+        seeds: the validation episodes' scenario seeds.
+        costs: per set label (``start``, ``trial N``) its cost on each validation seed, in ``seeds`` order.
+        tuning_costs: per set label its tuning cost (the trial's value; ``None`` for a starting set that is no
+            trial of the study).
+        chosen: the label of the set ``best.yaml`` is.
+        trial: the chosen study trial (``None`` when the chosen set is the manual parameters and the study has no
+            manual trial).
+        vector: the chosen set's full parameter vector.
+        start_trial: the study's trial of the starting set, or ``None``.
+    """
+
+    seeds: list[int]
+    costs: dict[str, list[float]]
+    tuning_costs: dict[str, float | None]
+    chosen: str
+    trial: FrozenTrial | None
+    vector: np.ndarray
+    start_trial: FrozenTrial | None
+
+    @property
+    def is_start(self) -> bool:
+        """Whether no tuned set beat the starting set on the validation episodes."""
+        return self.chosen == START
+
+    def mean(self, label: str) -> float:
+        return float(np.mean(self.costs[label]))
+
+    def paired(self, label: str | None = None) -> dict[str, float | int]:
+        """``label`` [the chosen set] against the starting set on the same seeds: the mean and the standard
+        error of ``d_i = c_label,i - c_start,i``, and on how many seeds ``label`` is lower."""
+        d = np.array(self.costs[label or self.chosen]) - np.array(self.costs[START])
+        se = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else math.nan
+        return {"mean": float(d.mean()), "se": se, "lower_on": int((d < 0).sum()), "n": int(d.size)}
+
+    def best_tuned(self) -> str:
+        """The tuned candidate of lowest mean validation cost, the first of them (lowest tuning cost) on a tie:
+        the chosen one unless the start won."""
+        return min((label for label in self.costs if label != START), key=self.mean)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"seeds": self.seeds, "chosen": self.chosen, "trial": None if self.trial is None else self.trial.number,
+                "start_trial": None if self.start_trial is None else self.start_trial.number,
+                "is_start": self.is_start,
+                "sets": {label: {"validation_mean": self.mean(label), "validation_costs": costs,
+                                 "tuning_cost": self.tuning_costs[label]} for label, costs in self.costs.items()},
+                "paired": self.paired(self.best_tuned())}
+
+    def lines(self) -> list[str]:
+        """What ``fabgen tune`` prints: each set's validation cost, the paired comparison, the choice."""
+        n = len(self.seeds)
+        rows = [f"validation on {n} episodes (seeds {self.seeds[0]}..{self.seeds[-1]}, none of them a tuning or a "
+                f"test seed):"]
+        for label in self.costs:
+            tuned = self.tuning_costs[label]
+            rows.append(f"  {label:12s} validation {self.mean(label):.4g}   tuning "
+                        f"{'-' if tuned is None else f'{tuned:.4g}'}")
+        best = self.best_tuned()
+        p = self.paired(best)
+        rows.append(f"  {best} - start = {p['mean']:+.4g} ± {p['se']:.2g} over {n} validation episodes, lower on "
+                    f"{p['lower_on']}")
+        if self.is_start:
+            rows.append("  no tuned set beat the starting set on the validation episodes: best.yaml is the "
+                        "starting set" + ("" if self.start_trial is None else f" (trial {self.start_trial.number})"))
+        else:
+            rows.append(f"  best.yaml: {self.chosen} (lowest validation cost)")
+        return rows
+
+
+def select_best(study: optuna.Study, recipe: EpisodeRecipe, episodes: int = VALIDATION_EPISODES,
+                candidates: int = VALIDATION_CANDIDATES,
+                on_episode: Callable[[], None] | None = None) -> Selection:
+    """Re-run the ``candidates`` trials of lowest tuning cost and the starting set on ``episodes`` validation
+    episodes of ``recipe``'s scenario and choose the set ``best.yaml`` is (module docstring).
+
+    Raises:
+        ObjectiveError: ``episodes`` or ``candidates`` below 1, or no completed trial to choose from.
+    """
+    from fabgen.tune.accounting import study_table
+    from fabgen.tune.evaluate import evaluate_sets
+    from fabgen.tune.report import finite_complete, manual_trial, trial_vector
+
+    if candidates < 1:
+        raise ObjectiveError(f"--validation-candidates must be at least 1, got {candidates}")
+    seeds = validation_seeds(episodes, recipe.seeds())
+    table = study_table(study)
+    start = manual_trial(study)
+    tuned = sorted((t for t in finite_complete(study) if start is None or t.number != start.number),
+                   key=lambda t: (t.value, t.number))[:candidates]
+    if not tuned:
+        raise ObjectiveError(f"study {study.study_name!r} has no completed tuned trial to validate")
+    sets = {START: table.manual_vector() if start is None else trial_vector(start, table)}
+    sets.update({f"trial {t.number}": trial_vector(t, table) for t in tuned})
+    results = evaluate_sets(recipe.planner_dir, recipe.scenario, sets, seeds, recipe.weights, recipe.duration,
+                            on_episode, recipe.observe, recipe.controller, recipe.collision)
+    costs = {r.label: [float(c) for c in r.costs] for r in results}
+    tuning_costs: dict[str, float | None] = {START: None if start is None else float(start.value)}
+    tuning_costs.update({f"trial {t.number}": float(t.value) for t in tuned})
+    by_label = {f"trial {t.number}": t for t in tuned}
+    selection = Selection(seeds=seeds, costs=costs, tuning_costs=tuning_costs, chosen=START, trial=start,
+                          vector=sets[START], start_trial=start)
+    best = selection.best_tuned()
+    if selection.mean(best) < selection.mean(START):
+        selection = replace(selection, chosen=best, trial=by_label[best], vector=sets[best])
+    return selection
