@@ -64,9 +64,12 @@ def test_observe_position_and_the_tracking_lag_in_the_json(planner_dir, tmp_path
 @pytest.mark.parametrize("scenario", NEW_SCENARIOS)
 def test_tuning_runs_on_every_new_scenario(planner_dir, tmp_path, capsys, scenario):
     rc = main(["tune", planner_dir, "--scenario", scenario, "--trials", "2", "--duration", "1", "--storage",
-               str(tmp_path / "s.db"), "--out", str(tmp_path / "o"), "--json", "--no-plots", "--quiet"])
+               str(tmp_path / "s.db"), "--out", str(tmp_path / "o"), "--json", "--no-plots", "--quiet",
+               "--validation-episodes", "1"])
     assert rc == 0
     info = json.loads(capsys.readouterr().out)
     assert info["trials"] == 2 and info["manual"]["trial"] == 0
     assert info["study"].startswith(f"panda-{scenario}-s0")
-    assert info["best"]["cost"] <= info["manual"]["cost"]
+    v = info["validation"]   # best.yaml validated on a seed of the scenario: never above the start there
+    assert v["sets"][v["chosen"]]["validation_mean"] <= v["sets"]["start"]["validation_mean"]
+    assert info["best"]["trial"] == v["trial"]

@@ -332,6 +332,10 @@ def _why_not_validated(args: argparse.Namespace, objectives: tuple[str, ...], ou
                 f"there, and the file allows no other episode to validate on")
     if outcome.interrupted:
         return "interrupted: rerun the command to finish the study, which then validates"
+    from fabgen.tune.report import finite_complete
+
+    if all(t.user_attrs.get("source") == "manual" for t in finite_complete(outcome.study)):
+        return "the study has no completed trial besides the starting set"
     return None
 
 
