@@ -22,11 +22,17 @@ twice: fabgen's fabric acceleration before its output cap (the tree's ``qddot_fa
 (the C library's, capped at the spec's ``max_acceleration``, which the reference does not have). Per stage and
 set it counts the states the cap changes and by how much (``max_i |capped - uncapped| / max_i |uncapped|``).
 
-A dynamic world (:data:`DYNAMIC`, the whole planner, manual values) compares fabgen's fabric acceleration with its
-own conventions against the reference's dynamic obstacle leaves (``add_dynamic_spherical_obstacle_geometry``) on
-moving obstacles and its dynamic attractor (``GenericDynamicAttractor``) on a moving goal, each also at rest
-(where the reference's dynamic components are also compared with its static ones): the sizes of the README's
-departures for moving obstacles and a moving goal.
+A dynamic world (:data:`DYNAMIC`, the whole planner, manual values) compares fabgen's fabric acceleration, built
+with each of its spec's conventions (``conventions: fabgen``, the default, and ``reference``, whose output is
+uncapped), against the reference's dynamic obstacle leaves (``add_dynamic_spherical_obstacle_geometry``) on
+moving obstacles (all, or the first only) and its dynamic attractor (``GenericDynamicAttractor``) on a moving
+goal, each also at rest (where the reference's dynamic components are also compared with its static ones): the
+sizes of the README's departures for moving obstacles and a moving goal. Since the reference sums its dynamic
+leaves into one Lagrangian whose energy term is taken against one obstacle's motion for the whole root, its
+planner cannot check a moving leaf's own energy terms; those are compared leaf by leaf instead (``leaf
+energy``): per collision sphere, the sum over the obstacles of ``[v^T M v, v^T (f - f_le)]`` of each of the
+reference's dynamic leaves after its dynamic pull (in the sphere's space, ``v`` its relative velocity ``pdot -
+odot``) against the energy terms ``E`` of fabgen's leaves with ``conventions: reference``.
 
 It also times both side by side: fabgen's compiled C step (``templates/bench_planner.c.j2``, as
 ``bench_planner.py`` does) and its ctypes ``Planner.compute``, the reference's ``compute_action`` from
@@ -89,11 +95,15 @@ STAGES = (("limits + attractor", False, False, False), ("+ obstacles", True, Fal
 #: reference variants: (name, Jdot_sign, exact inverse: Spec.Minv = inv(M) instead of pinv(M + 1e-6 I))
 VARIANTS = (("as installed", -1, False), ("Jdot flipped", 1, False), ("Jdot flipped, inv(M)", 1, True))
 #: the dynamic cases, on the whole planner (the last stage) with Table 1's manual values: (name, reference
-#: components, the obstacles' motion, the goal's motion): moving obstacles (velocity ~ N(0, 0.3^2) m/s,
-#: acceleration ~ N(0, 1) m/s^2 per axis) against the reference's dynamic obstacle leaves; a moving goal
-#: (velocity ~ N(0, 0.1^2), acceleration ~ N(0, 0.3^2)) and a goal at rest against its dynamic attractor
-DYNAMIC = (("moving obstacles", "obstacles", True, False), ("obstacles at rest, dynamic leaves", "obstacles", False, False),
-           ("moving goal", "goal", False, True), ("goal at rest, dynamic attractor", "goal", False, False))
+#: components, how many obstacles move (the first ones; None: all), whether the goal moves): moving obstacles
+#: (velocity ~ N(0, 0.3^2) m/s, acceleration ~ N(0, 1) m/s^2 per axis) against the reference's dynamic obstacle
+#: leaves; a moving goal (velocity ~ N(0, 0.1^2), acceleration ~ N(0, 0.3^2)) and a goal at rest against its
+#: dynamic attractor
+DYNAMIC = (("moving obstacles", "obstacles", None, False), ("one moving obstacle", "obstacles", 1, False),
+           ("obstacles at rest, dynamic leaves", "obstacles", 0, False),
+           ("moving goal", "goal", 0, True), ("goal at rest, dynamic attractor", "goal", 0, False))
+#: fabgen's spec conventions compared in the dynamic world (``conventions:``)
+CONVENTIONS = ("fabgen", "reference")
 #: the parameter sets every state is evaluated with: Table 1's manual values, and a random Table 1 vector per state
 PARAMETER_SETS = ("manual", "random")
 TIMING_STATES = 64
@@ -134,10 +144,10 @@ def _parameter_inputs(names: list[str], values: dict) -> dict:
     return out
 
 
-def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: bool, motion: str | None = None):
-    """The reference planner of one stage, built from its public components; ``motion`` ``"obstacles"``: its
-    dynamic obstacle leaves (``x_obst_dynamic_j`` with velocity and acceleration), ``"goal"``: its dynamic
-    attractor on the position goal (``x_ref_goal_0_leaf`` ...)."""
+def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: bool, motion: tuple[str, ...] = ()):
+    """The reference planner of one stage, built from its public components; with ``"obstacles"`` in ``motion``
+    its dynamic obstacle leaves (``x_obst_dynamic_j`` with velocity and acceleration), with ``"goal"`` its
+    dynamic attractor on the position goal (``x_ref_goal_0_leaf`` ...)."""
     import casadi as ca
     import fabrics.diffGeometry.diffMap as diff_map
     import fabrics.diffGeometry.spec as spec_module
@@ -181,7 +191,7 @@ def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: 
         for k, s in enumerate(desc["spheres"]):
             if s["obstacles"]:
                 for j in range(desc["n_obstacles"]):
-                    if motion == "obstacles":
+                    if "obstacles" in motion:
                         planner.add_dynamic_spherical_obstacle_geometry(f"obst_dynamic_{j}", f"sphere_{k}",
                                                                         centres[k], moving[j])
                     else:
@@ -202,7 +212,7 @@ def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: 
         o = desc["orientation"]
         maps.append(("goal_1", T_ee[:3, :3] @ ca.DM(np.asarray(o["axis"]) * o["length"])))
     for k, (name, expr) in enumerate(maps):
-        kind = GenericDynamicAttractor if motion == "goal" and k == 0 else GenericAttractor
+        kind = GenericDynamicAttractor if "goal" in motion and k == 0 else GenericAttractor
         attractor = kind(planner.variables, expr, name)
         attractor.set_potential(planner.config.attractor_potential)
         attractor.set_metric(planner.config.attractor_metric)
@@ -210,6 +220,7 @@ def _reference_planner(desc: dict, stage: tuple, jdot_sign: int, exact_inverse: 
     planner.set_execution_energy(ExecutionLagrangian(planner.variables))
     planner.set_speed_control()
     planner.concretize()
+    planner.sphere_centres = centres
     return planner, fk
 
 
@@ -248,14 +259,42 @@ def _set_values(desc: dict, states: dict, parameter_set: str, i: int) -> dict:
     return values
 
 
-def _evaluate(fn, desc: dict, stage: tuple, states: dict, parameter_set: str) -> np.ndarray:
-    """The reference's action on every state (its function mapped over them; no zeroing of large actions)."""
+def _evaluate(fn, desc: dict, stage: tuple, states: dict, parameter_set: str, output: str = "action") -> np.ndarray:
+    """The reference's action (or another output of ``fn``) on every state (its function mapped over them; no
+    zeroing of large actions)."""
     names = fn.name_in()
     rows = [_reference_inputs(desc, stage, states, i, _set_values(desc, states, parameter_set, i), names)
             for i in range(len(states["q"]))]
     args = {n: np.column_stack([np.ravel(r[n]) for r in rows]) for n in names}
     out = fn.map(len(rows))(**args)
-    return np.array(out["action"]).T
+    return np.array(out[output]).T
+
+
+def _leaf_energy_function(planner, desc: dict, centres: list):
+    """``E``: per collision sphere that checks obstacles, the sum over the obstacles of ``[v^T M v, v^T (f -
+    f_le)]`` of each of the reference's dynamic obstacle leaves pulled through its sphere map and its dynamic
+    map (``v = pdot - odot``, the Lagrangian's relative velocity there), as a Function of the planner's inputs."""
+    import casadi as ca
+    from fabrics.diffGeometry.energized_geometry import WeightedGeometry
+
+    q, qdot = planner.variables.position_variable(), planner.variables.velocity_variable()
+    rows = []
+    for k, s in enumerate(desc["spheres"]):
+        if not s["obstacles"]:
+            continue
+        total = ca.SX.zeros(2)
+        for j in range(desc["n_obstacles"]):
+            leaf = planner.leaves[f"obst_dynamic_{j}_sphere_{k}_leaf"]
+            wg = WeightedGeometry(g=leaf.geometry(), le=leaf.lagrangian(), ref_names=leaf.dynamic_map().ref_names())
+            pwg = wg.pull(leaf.geometry_map()).dynamic_pull(leaf.dynamic_map())
+            v = pwg._le.xdot_rel()
+            e = ca.vertcat(ca.dot(v, ca.mtimes(pwg._le._S.M(), v)), ca.dot(v, pwg.f() - pwg._le._S.f()))
+            total += ca.substitute(e, ca.vertcat(leaf._fk_x, leaf._fk_xdot),
+                                   ca.vertcat(centres[k], ca.jtimes(centres[k], q, qdot)))
+        rows.append(total)
+    params = planner.variables.parameters()
+    return ca.Function("leaf_energy", [q, qdot, *params.values()], [ca.vertcat(*rows)],
+                       ["q", "qdot", *params], ["E"])
 
 
 def _median_us(fn, n: int, rounds: int) -> float:
@@ -380,13 +419,17 @@ def worker(desc_path: Path, states_path: Path, out_path: Path) -> None:
             print(f"reference: {stage[0]}, {vname}: built in {build_s:.1f} s", flush=True)
         result["stages"].append(row)
     full = tuple(desc["stages"][-1])
-    for c, (name, motion, obstacles_move, goal_moves) in enumerate(DYNAMIC):
-        planner, _ = _reference_planner(desc, full, *VARIANTS[-1][1:], motion=motion)
-        moved = {**states, "obstacle_motion": states["obstacle_motion"] * obstacles_move,
+    for c, (name, motion, n_moving, goal_moves) in enumerate(DYNAMIC):
+        moved = {**states, "obstacle_motion": moving_obstacles(states["obstacle_motion"], n_moving),
                  "goal_motion": states["goal_motion"] * goal_moves}
-        if motion != "goal":
-            moved.pop("goal_motion")
-        arrays[f"dynamic_{c}"] = _evaluate(planner._funs.function(), desc, full, moved, "manual")
+        # the case's dynamic components, and (against fabgen's reference conventions) the dynamic attractor too
+        for key, components in ((f"dynamic_{c}", (motion,)), (f"dynamic_{c}_goal", (motion, "goal"))):
+            planner, _ = _reference_planner(desc, full, *VARIANTS[-1][1:], motion=components)
+            inputs = moved if "goal" in components else {k: v for k, v in moved.items() if k != "goal_motion"}
+            arrays[key] = _evaluate(planner._funs.function(), desc, full, inputs, "manual")
+        if c == 0:   # every obstacle moving: the leaves' own energy terms
+            arrays["leaf_energy"] = _evaluate(_leaf_energy_function(planner, desc, planner.sphere_centres), desc,
+                                              full, moved, "manual", "E")
         print(f"reference: {name} evaluated", flush=True)
     # forward kinematics agreement: the reference's sphere centres against fabgen's (from Pinocchio)
     q = planner.variables.position_variable()
@@ -515,24 +558,51 @@ def run_fabgen(stage: tuple, states: dict, n_obstacles: int, workdir: Path, roun
             "c_step_us": c["median_us"], "ctypes_compute_us": ctypes_us, "cap": spec.max_acceleration}
 
 
-def run_fabgen_dynamic(states: dict, n_obstacles: int) -> list[np.ndarray]:
-    """fabgen's fabric acceleration (``qddot_fabric``, uncapped) of the whole planner with Table 1's manual values
-    on every case of :data:`DYNAMIC`."""
+def moving_obstacles(motion: np.ndarray, n_moving: int | None) -> np.ndarray:
+    """The obstacles' motion ``(states, obstacles, 6)`` with only the first ``n_moving`` moving (None: all)."""
+    out = motion.copy()
+    if n_moving is not None:
+        out[:, n_moving:] = 0.0
+    return out
+
+
+def run_fabgen_dynamic(states: dict, n_obstacles: int, conventions: str) -> tuple[list[np.ndarray], np.ndarray]:
+    """fabgen's fabric acceleration of the whole planner built with ``conventions`` (``qddot_fabric`` before the
+    cap for ``fabgen``, the output ``qddot`` for ``reference``, which has none) with Table 1's manual values on
+    every case of :data:`DYNAMIC`, and the energy terms ``E`` of each obstacle sphere's leaves summed over the
+    obstacles (``(states, 2 * spheres)``) with every obstacle moving."""
+    import dataclasses
+
     from fabgen.fabric import build_tree
     from fabgen.layout import WorldInputs
+    from fabgen.params import manual_vector
 
-    tree = build_tree(_stage_spec(STAGES[-1], n_obstacles))
-    terms = tree.terms_function("qddot_fabric")
+    spec = _stage_spec(STAGES[-1], n_obstacles)
+    if conventions != spec.conventions:
+        spec = dataclasses.replace(spec, conventions=conventions, max_acceleration=None)
+    tree = build_tree(spec)
+    terms = tree.terms_function("qddot_fabric" if conventions == "fabgen" else "qddot")
     out = []
-    for _, _, obstacles_move, goal_moves in DYNAMIC:
+    for _, _, n_moving, goal_moves in DYNAMIC:
         rows = []
+        motion = moving_obstacles(states["obstacle_motion"], n_moving)
         for i in range(len(states["q"])):
-            obst = np.concatenate([states["obstacles"][i], states["obstacle_motion"][i] * obstacles_move], axis=1)
+            obst = np.concatenate([states["obstacles"][i], motion[i]], axis=1)
             world = WorldInputs(goal_velocity=states["goal_motion"][i, :3] * goal_moves,
                                 goal_acceleration=states["goal_motion"][i, 3:] * goal_moves, obstacles=obst)
             rows.append(np.ravel(terms(*tree.args(states["q"][i], states["qdot"][i], states["goal"][i], world=world))))
         out.append(np.array(rows))
-    return out
+    st = tree.stages
+    (_, leaf, _), = st.leaves
+    params = manual_vector()
+    energy = []
+    for i in range(len(states["q"])):
+        points = np.array(st.kinematics(states["q"][i], states["qdot"][i])[0])
+        obst = np.concatenate([states["obstacles"][i], states["obstacle_motion"][i]], axis=1)
+        energy.append(np.concatenate([sum(np.array(leaf(points[:3, k], points[3:, k], o, r, params)[-1]).ravel()
+                                          for o in obst)
+                                      for k, r in st.obstacle_spheres]))
+    return out, np.array(energy)
 
 
 def _errors(a: np.ndarray, ref: np.ndarray) -> dict:
@@ -586,14 +656,22 @@ def render_markdown(result: dict) -> str:
             change = f"{c['change_median']:.2f}, {c['change_max']:.2f}" if c["changed"] else "-"
             lines.append(f"| {row['stage']} | {name} | {c['changed']} of {c['states']} | {change} | "
                          f"{e['median_rel']:.0e} / {e['max_rel']:.1e} | {c['largest_uncapped']:.1e} |")
-    lines += ["", f"Dynamic world, whole planner, manual values: fabgen's fabric acceleration (its default conventions) "
-              f"against the reference's dynamic components ({EXACT}), median rel / max rel (max abs); for the cases at "
-              "rest also the reference's dynamic components against its static ones:", "",
-              "| case | fabgen vs reference | reference dynamic vs static |", "|---|---|---|"]
+    lines += ["", f"Dynamic world, whole planner, manual values: fabgen's fabric acceleration, built with its default "
+              f"conventions and with `conventions: reference` (its output, uncapped), against the reference's dynamic "
+              f"components ({EXACT}): the case's, and for `conventions: reference` its dynamic attractor in every case "
+              "(the goal at rest where it does not move); median rel / max rel (max abs); for the cases at rest also "
+              "the reference's dynamic components against its static ones:", "",
+              "| case | fabgen vs reference | reference conventions vs reference | reference dynamic vs static |",
+              "|---|---|---|---|"]
+    cell = lambda e: f"{e['median_rel']:.0e} / {e['max_rel']:.1e} ({e['max_abs']:.1e})"   # noqa: E731
     for d in result["dynamic"]:
-        e, r = d["errors"], d.get("reference_vs_static")
-        lines.append(f"| {d['case']} | {e['median_rel']:.0e} / {e['max_rel']:.1e} ({e['max_abs']:.1e}) | "
-                     + (f"{r['median_rel']:.0e} / {r['max_rel']:.1e} ({r['max_abs']:.1e})" if r else "-") + " |")
+        r = d.get("reference_vs_static")
+        lines.append(f"| {d['case']} | {cell(d['errors'])} | {cell(d['errors_reference_conventions'])} | "
+                     + (cell(r) if r else "-") + " |")
+    e = result["leaf_energy"]
+    lines += ["", "Leaf energy, every obstacle moving: per obstacle sphere, the energy terms `[v^T M v, v^T (f - f_le)]` "
+              "of its leaves summed over the obstacles, fabgen with `conventions: reference` against the reference's "
+              f"dynamic leaves one by one (`v = pdot - odot`), median rel / max rel (max abs): {cell(e)}"]
     lines += ["", "time per step (us) and build (s), same machine, same run (manual parameters):", "",
               "| stage | fabgen C | fabgen ctypes | reference compute_action | reference C | fabgen build | "
               "reference build |", "|---|---|---|---|---|---|---|"]
@@ -691,7 +769,7 @@ def main() -> int:
         ref_info = json.loads((tmp / "reference.json").read_text())
         ref_q = dict(np.load(tmp / "reference.npz"))
         fab = [run_fabgen(stage, states, args.obstacles, tmp, args.rounds, cc) for stage in STAGES]
-        fab_dynamic = run_fabgen_dynamic(states, args.obstacles)
+        fab_dynamic = {c: run_fabgen_dynamic(states, args.obstacles, c) for c in CONVENTIONS}
 
     rows = []
     for s, (stage, f, r) in enumerate(zip(STAGES, fab, ref_info["stages"])):
@@ -709,18 +787,20 @@ def main() -> int:
                                    **({"c": base["c"]} if "c" in base else {})}})
     static_reference = ref_q[f"qddot_{len(STAGES) - 1}_{len(VARIANTS) - 1}_manual"]
     dynamic = []
-    for c, ((name, _, obstacles_move, goal_moves), f) in enumerate(zip(DYNAMIC, fab_dynamic)):
-        entry = {"case": name, "errors": _errors(f, ref_q[f"dynamic_{c}"])}
-        if not (obstacles_move or goal_moves):   # the reference's dynamic components at rest against its static ones
+    for c, (name, _, n_moving, goal_moves) in enumerate(DYNAMIC):
+        entry = {"case": name, "errors": _errors(fab_dynamic["fabgen"][0][c], ref_q[f"dynamic_{c}"]),
+                 "errors_reference_conventions": _errors(fab_dynamic["reference"][0][c], ref_q[f"dynamic_{c}_goal"])}
+        if n_moving == 0 and not goal_moves:   # the reference's dynamic components at rest against its static ones
             entry["reference_vs_static"] = _errors(static_reference, ref_q[f"dynamic_{c}"])
         dynamic.append(entry)
+    leaf_energy = _errors(fab_dynamic["reference"][1], ref_q["leaf_energy"])
     result = {
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "casadi": ca.__version__},
         "reference": {"fabrics": ref_info["fabrics"], "casadi": ref_info["casadi"], "worker_s": ref_s},
         "options": {"states": args.states, "obstacles": args.obstacles, "seed": args.seed,
                     "reference_c": args.reference_c},
         "fk_max_abs_m": ref_info["fk_max_abs_m"], "cap": fab[0]["cap"], "stages": rows,
-        "dynamic": dynamic}
+        "dynamic": dynamic, "leaf_energy": leaf_energy}
     page = render_markdown(result)
     print(page)
     out.mkdir(parents=True, exist_ok=True)

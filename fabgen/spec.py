@@ -26,6 +26,8 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
     max_capsules: 2              # slots of any other world kind (fabgen.world: capsules, ...) by its field [0]
     max_acceleration: 10000      # cap of every |qddot_i| [rad/s^2 or m/s^2]; larger outputs are scaled down,
                                  # direction kept (see the header's output bound) [1e4]
+    conventions: fabgen          # fabgen | reference [fabgen]: reference takes the reference implementation's
+                                 # conventions where fabgen departs from them (below)
     goal:
       link: panda_hand           # end-effector link whose origin reaches the goal position
       orientation:               # optional second sub-goal: align a tool axis of the end effector
@@ -61,6 +63,14 @@ lists the arm's joints only, and collision spheres and self-collision pairs may 
 (``boxer_base_link``). The base's coordinates are unbounded: no joint-limit leaf acts on them.
 
 Every error is a :class:`SpecError` whose message starts with the field that is wrong.
+
+``conventions: reference`` builds the planner with the reference implementation's (the ``fabrics`` package's)
+conventions where fabgen's default departs from them (the README's conventions section): a moving obstacle's
+leaf pulls with its full curvature term (no static share) and enters the system energy's coefficient ``alpha_le``
+with the obstacle's motion (the leaf in the obstacle's relative coordinates, each leaf with its own obstacle's
+motion); the goal attractor's damping switch reads ``|p_ee|`` and the damping acts on
+``qdot - M_f^-1 J_ee^T gdot``; the output is not capped (``max_acceleration`` is then refused). It is for
+fixed-base planners (a ``base`` section is refused).
 
 A collision capsule is the segment between two points of its link swept by a ball of the radius: it meets every
 world kind as one leaf per slot at the point of its axis nearest the slot (:mod:`fabgen.fabric.leaves.distance`),
@@ -106,6 +116,8 @@ _OTHER_KINDS = tuple(k for k in KINDS if not k.always_compiled)
 #: from contact (docs/tuning.md has what it asks for on random Panda states); reached by the barriers near their
 #: distance floor
 DEFAULT_MAX_ACCELERATION = 1e4
+#: the values of the spec's ``conventions`` field, the default first (the module docstring)
+CONVENTIONS = ("fabgen", "reference")
 
 
 class SpecError(ValueError):
@@ -211,7 +223,8 @@ class PlannerSpec:
     goal: GoalSpec
     leaves: dict[str, bool]
     formulas: dict[str, LeafFormulas] = field(default_factory=dict)
-    max_acceleration: float = DEFAULT_MAX_ACCELERATION
+    #: the output cap; None: no cap (``conventions: reference``, and only then)
+    max_acceleration: float | None = DEFAULT_MAX_ACCELERATION
     max_planes: int = 0
     max_boxes: int = 0
     base: BaseSpec | None = None
@@ -221,6 +234,8 @@ class PlannerSpec:
     #: only kinds with slots
     world_slots: dict[str, int] = field(default_factory=dict)
     collision_capsules: list[CollisionCapsule] = field(default_factory=list)
+    #: one of :data:`CONVENTIONS`
+    conventions: str = CONVENTIONS[0]
 
     def __post_init__(self) -> None:
         # also checks the copies that override the number of slots (dataclasses.replace)
@@ -233,6 +248,11 @@ class PlannerSpec:
                 raise SpecError(f"{key}: no world kind has this field; the other kinds' are "
                                 f"{', '.join(fields) or 'none'}")
             check_max_obstacles(n, key, fields[key].limit)
+        if self.conventions not in CONVENTIONS:
+            raise SpecError(f"conventions: expected one of {', '.join(CONVENTIONS)}, got {self.conventions!r}")
+        if (self.max_acceleration is None) != (self.conventions == "reference"):
+            raise SpecError("max_acceleration: None (no output cap) with conventions: reference, and only with it; "
+                            f"got {self.max_acceleration!r} with conventions: {self.conventions}")
 
     def slots(self, port: str) -> int:
         """Slots of a world kind by its port (``obstacles``, ``planes``, ``capsules``, ...)."""
@@ -262,6 +282,10 @@ class PlannerSpec:
             d["collision_capsules"] = [{"link": c.link, "radius": c.radius, "from": list(c.start), "to": list(c.end)}
                                        for c in self.collision_capsules]
         d["self_collision_pairs"] = [list(p) for p in self.self_collision_pairs]
+        if self.conventions == CONVENTIONS[0]:   # the default: the dict (and hash) of a spec without the field
+            d.pop("conventions")
+        if self.max_acceleration is None:        # no cap (conventions: reference), as in the file
+            d.pop("max_acceleration")
         return d
 
     def hash(self) -> str:
@@ -442,7 +466,7 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
     top = {"name", "robot", "joints", "locked", "collision_spheres", "collision_capsules", "self_collision_pairs",
            "max_obstacles",
            "goal", "leaves", "formulas", "max_acceleration", "max_planes", "max_boxes", "base", "setup",
-           *(k.spec_field for k in _OTHER_KINDS)}
+           "conventions", *(k.spec_field for k in _OTHER_KINDS)}
     d = _keys(data, "spec", top, {"robot", "goal"})
     name = d.get("name", default_name)
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
@@ -562,13 +586,23 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
                 raise _fail(f"formulas.{fam}.{k}", f"expected a formula string, got {v!r}")
         formulas[fam] = LeafFormulas(fd.get("geometry"), fd.get("energy"))
 
-    max_acc = _number(d.get("max_acceleration", DEFAULT_MAX_ACCELERATION), "max_acceleration", positive=True)
+    conventions = d.get("conventions", CONVENTIONS[0])
+    if conventions not in CONVENTIONS:
+        raise _fail("conventions", f"expected one of {', '.join(CONVENTIONS)}, got {conventions!r}")
+    if conventions == "reference" and "max_acceleration" in d:
+        raise _fail("max_acceleration", "conventions: reference has no output cap (as the reference "
+                    "implementation); remove max_acceleration, or use conventions: fabgen")
+    max_acc = None if conventions == "reference" else _number(d.get("max_acceleration", DEFAULT_MAX_ACCELERATION),
+                                                              "max_acceleration", positive=True)
+    if conventions == "reference" and base is not None:
+        raise _fail("conventions", "reference is for fixed-base planners; remove the base section, or use "
+                    "conventions: fabgen")
 
     spec = PlannerSpec(name=name, robot=robot, joints=joints, locked=locked, collision_spheres=spheres,
                        self_collision_pairs=pairs, max_obstacles=max_obst, goal=GoalSpec(g["link"], orient),
                        leaves=leaves, formulas=formulas, max_acceleration=max_acc, max_planes=max_planes,
                        max_boxes=max_boxes, base=base, source=source, world_slots=world_slots,
-                       collision_capsules=capsules,
+                       collision_capsules=capsules, conventions=conventions,
                        setup=None if d.get("setup") is None else parse_setup(
                            d["setup"], None if joints is None else len(joints) + (3 if base is not None else 0)))
     if spec.setup is not None and spec.setup.start is not None:

@@ -13,6 +13,11 @@ Data flow (all symbolic, CasADi SX)::
     qdot_ref = J^+ gdot               (damped least squares, zero for a goal at rest)
     speed control on qdot - qdot_ref -> qddot, capped at the spec's max_acceleration (scaled, direction kept)
 
+With ``conventions: reference`` (the spec's; the reference implementation's conventions) the speed control's
+switch ``s_beta`` reads ``|p_ee|`` instead of the goal error, ``qdot_ref = M_f^-1 J_ee^T gdot``, the output is
+the speed-controlled acceleration uncapped, and the moving obstacles' leaves enter ``alpha_le`` with their
+obstacle's motion (:mod:`fabgen.fabric.leaves.distance`).
+
 The resulting Function has the inputs and outputs of :func:`fabgen.layout.planner_layout`, in order.
 
 On a mobile base (the spec's ``base`` section) the root's base inertia is ``diag(m_base_x, m_base_y, m_rot,
@@ -77,9 +82,9 @@ class PlannerTree:
     timings: dict[str, float] = field(default_factory=dict)
     #: leaf Functions the tree calls (not inlined), for instruction counts
     sub_functions: list[ca.Function] = field(default_factory=list)
-    #: what bounds the outputs (documented in the header): the cap of |qddot_i|, the distance floor, the floor
-    #: of m_base and, per leaf family, its largest metric and geometry at the floor
-    #: (:meth:`LeafFamily.bounds_at_floor`)
+    #: what bounds the outputs (documented in the header): the cap of |qddot_i| (None: no cap), the distance
+    #: floor, the floor of m_base and, per leaf family, its largest metric and geometry at the floor
+    #: (:meth:`LeafFamily.bounds_at_floor`); ``conventions`` where the spec's is not the default
     output_bound: dict[str, Any] = field(default_factory=dict)
     #: the stages the generated C library runs (:class:`Stages`)
     stages: "Stages | None" = None
@@ -214,10 +219,11 @@ def capped(qddot: ca.SX, limit: float | list[float]) -> ca.SX:
     return ca.if_else(over, ca.if_else(at_peak, ca.if_else(qddot >= 0, limits, -limits), scaled), qddot)
 
 
-def acceleration_limits(spec: PlannerSpec, n_u: int) -> float | list[float]:
-    """The cap of each entry of the planner's output: the spec's ``max_acceleration`` for a fixed base; with
-    a base its ``max_acceleration.linear`` on ``vdot`` (differential drive) or ``xddot, yddot`` (holonomic)
-    and ``.angular`` on the yaw's, then the spec's number on the arm's joints."""
+def acceleration_limits(spec: PlannerSpec, n_u: int) -> float | list[float] | None:
+    """The cap of each entry of the planner's output: the spec's ``max_acceleration`` for a fixed base (None:
+    no cap, ``conventions: reference``); with a base its ``max_acceleration.linear`` on ``vdot`` (differential
+    drive) or ``xddot, yddot`` (holonomic) and ``.angular`` on the yaw's, then the spec's number on the arm's
+    joints."""
     if spec.base is None:
         return spec.max_acceleration
     base = spec.base.type.acceleration_bounds(spec.base)
@@ -415,9 +421,18 @@ def _root_outputs(spec: PlannerSpec, layout: Layout, families: dict[str, LeafFam
         ref_jacobians = [Jk @ J_u for Jk in ref_jacobians]
         actuated = (u, solve_in_u(forced.M, forced.f, J_u, drive.jdot_u(q, u, spec.base.reference_offset),
                                   M_BASE_FLOOR))
-    qdot_ref = reference_velocity(ref_jacobians, [inp.goal_velocity] + ([ca.SX.zeros(3)] if tip is not None else []))
-    sc = speed_control(qdot, h, h_f, alpha_le, att.error_norm, params, qdot_ref, actuated)
-    qddot = capped(sc.qddot, acceleration_limits(spec, layout.n_velocity))
+    if spec.conventions == "reference":
+        # the reference's dynamic attractor: its damping switch reads the forward map |p_ee| and it damps
+        # qdot - M_f^-1 J_ee^T gdot (zero for a goal at rest)
+        qdot_ref = cholesky_solve(forced.M, ee.J.T @ inp.goal_velocity, M_BASE_FLOOR)
+        damping_error = ca.norm_2(ee.p)
+    else:
+        qdot_ref = reference_velocity(ref_jacobians,
+                                      [inp.goal_velocity] + ([ca.SX.zeros(3)] if tip is not None else []))
+        damping_error = att.error_norm
+    sc = speed_control(qdot, h, h_f, alpha_le, damping_error, params, qdot_ref, actuated)
+    limits = acceleration_limits(spec, layout.n_velocity)
+    qddot = sc.qddot if limits is None else capped(sc.qddot, limits)
 
     contact_flag = ca.if_else(contact > 0, 1, 0)
     min_dist = ca.mmin(ca.vertcat(*distances)) if distances else ca.SX(1e6)
@@ -456,7 +471,8 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     kinematics, pts, points, jacobians = _kinematics_stage(robot, spec, inp)
 
     # stage 2: the obstacle leaves of each sphere and capsule, summed over the slots
-    families = {cls.family: cls(spec.formulas.get(cls.family)) for cls in LEAF_CLASSES if spec.leaves[cls.family]}
+    families = {cls.family: cls(spec.formulas.get(cls.family), spec.conventions) for cls in LEAF_CLASSES
+                if spec.leaves[cls.family]}
     obstacle_family = families.get(ObstacleLeaves.family)
     leaves = obstacle_family.slot_functions(inp.world) if obstacle_family is not None else []
     capsule_leaves = obstacle_family.capsule_functions(inp.world) if leaves and spec.collision_capsules else []
@@ -500,8 +516,9 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
         ["velocity"])
     stages = Stages(kinematics, leaves, root_fn, obstacle_spheres, n_points, base_velocity, capsule_leaves,
                     obstacle_capsules)
+    bound = {"max_acceleration": acceleration_limits(spec, layout.n_velocity), "x_floor": X_FLOOR,
+             "m_base_floor": M_BASE_FLOOR, "reference_damping": REFERENCE_DAMPING, "leaf_terms": bounds}
+    if spec.conventions != "fabgen":   # only then: the manifest of a default spec is unchanged
+        bound["conventions"] = spec.conventions
     return PlannerTree(spec, robot, layout, fn, inputs, full_terms,
-                       {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs,
-                       {"max_acceleration": acceleration_limits(spec, layout.n_velocity), "x_floor": X_FLOOR,
-                        "m_base_floor": M_BASE_FLOOR,
-                        "reference_damping": REFERENCE_DAMPING, "leaf_terms": bounds}, stages)
+                       {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs, bound, stages)

@@ -12,7 +12,8 @@ to the capsule and ``r_c`` its radius::
 
 where ``k = 1`` when the nearest point lies inside the segment (``0 < t < 1``: the Hessian of the distance to a
 line, ``(I - e_hat e_hat^T - u u^T) / |d|``) and ``k = 0`` at an end (the distance to a point), and ``s`` the
-static share of a moving sphere obstacle (:data:`~.sphere.MOVING_SPEED_SCALE`). The gradient is ``u`` in both
+static share of a moving sphere obstacle (:func:`~.sphere.static_share`, returned apart as the map's
+``curvature_share``). The gradient is ``u`` in both
 cases (``d`` is orthogonal to the axis inside), so the distance is C^1 where the nearest feature changes; near
 contact ``|d|`` in the curvature is its floor value ``(1 + x_floor)(r_c + r)``.
 """
@@ -25,7 +26,7 @@ import numpy as np
 
 from .kind import LeafMap, WorldKind, circle, fields_of, num, vec
 from .segment import segment_parameters
-from .sphere import EPS_DISTANCE, MOVING_SPEED_SCALE
+from .sphere import EPS_DISTANCE, static_share
 
 
 def capsule_outline(a: np.ndarray, b: np.ndarray, r: float) -> list[np.ndarray]:
@@ -103,8 +104,7 @@ if (GOAL_LINK_SPHERE && chance(0.5)) {
         e_hat = e / ca.sqrt(ca.if_else(has_axis, ee, 1.0))
         along = ca.if_else(inside, ca.dot(e_hat, v) ** 2, 0.0)
         curv = (ca.dot(v, v) - along - ca.dot(u, v) ** 2) / (denom * dist_leaf)
-        curv = MOVING_SPEED_SCALE ** 2 / (MOVING_SPEED_SCALE ** 2 + ca.dot(vel, vel)) * curv
-        return LeafMap(active, x_raw, x, g, ca.dot(g, v), curv, slot[10:13])
+        return LeafMap(active, x_raw, x, g, ca.dot(g, v), curv, slot[10:13], static_share(vel))
 
     def segment_parameter(self, a, b, slot):
         """The robot segment's end of the closest pair of the two axes (:func:`.segment.segment_parameters`)."""

@@ -43,6 +43,9 @@ class LeafMap(NamedTuple):
         xdot: ``g . (pdot - v_frame)``: the rate of ``x`` (the frame's velocity is the slot's motion).
         curvature: ``v^T (d^2 x / dp^2) v`` with ``v`` the relative velocity (0 for an affine map).
         a_ref: (3,) acceleration of the frame the map lives in, or None for geometry at rest by construction.
+        curvature_share: the factor a moving kind's leaf takes its curvature term with by fabgen's convention
+            (the static share of :mod:`fabgen.world.sphere`, 1 at rest), or None for geometry at rest by
+            construction; the reference's conventions take the curvature in full.
     """
 
     active: Any
@@ -52,6 +55,7 @@ class LeafMap(NamedTuple):
     xdot: Any
     curvature: Any
     a_ref: Any = None
+    curvature_share: Any = None
 
 
 class WorldKind(ABC):

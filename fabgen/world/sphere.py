@@ -10,7 +10,9 @@ and acceleration ``oddot``, the leaf lives in the obstacle's frame, on ``d = p -
 
 with the obstacle's *static share* ``s = v0^2 / (v0^2 + |odot|^2)`` (``v0`` = :data:`MOVING_SPEED_SCALE`;
 ``s = 1`` exactly at rest): the relative map's curvature carries the obstacle's own tangential speed, and
-with it the leaf asks a robot to follow a passing obstacle around (the README's conventions). Near contact
+with it the leaf asks a robot to follow a passing obstacle around (the README's conventions). The map returns
+the curvature and ``s`` apart (``LeafMap.curvature_share``); the leaf takes their product, or with
+``conventions: reference`` the curvature in full, as the reference does. Near contact
 ``|d|`` in the curvature is the centre distance at the floor, ``(1 + x_floor)(r_o + r)``. Self-collision uses
 the same map against a sphere at rest (``moving=False``: a 4-value slot).
 """
@@ -47,10 +49,17 @@ def sphere_map(p, pdot, other, r, x_floor: float, moving: bool = True) -> LeafMa
     dist_leaf = ca.fmax(dist, (1 + x_floor) * denom)
     x = dist_leaf / denom - 1
     curv = (ca.dot(v_rel, v_rel) - ca.dot(u, v_rel) ** 2) / (denom * dist_leaf)
-    if moving:
-        # the curvature's static share: 1 at rest (exactly), -> 0 for |odot| >> v0
-        curv = MOVING_SPEED_SCALE ** 2 / (MOVING_SPEED_SCALE ** 2 + ca.dot(other[4:7], other[4:7])) * curv
-    return LeafMap(active, x_raw, x, g, ca.dot(g, v_rel), curv, other[7:10] if moving else None)
+    if not moving:
+        return LeafMap(active, x_raw, x, g, ca.dot(g, v_rel), curv)
+    return LeafMap(active, x_raw, x, g, ca.dot(g, v_rel), curv, other[7:10], static_share(other[4:7]))
+
+
+def static_share(velocity):
+    """The curvature's static share ``v0^2 / (v0^2 + |odot|^2)`` of a frame moving with ``velocity``: 1 at rest
+    (exactly), -> 0 for ``|odot| >> v0`` (module docstring)."""
+    import casadi as ca
+
+    return MOVING_SPEED_SCALE ** 2 / (MOVING_SPEED_SCALE ** 2 + ca.dot(velocity, velocity))
 
 
 class Sphere(WorldKind):

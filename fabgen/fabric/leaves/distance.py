@@ -21,7 +21,9 @@ obstacle's motion and has no conserved energy in joint space (the attractor's is
 of reason). With the full moving leaf, ``alpha_le`` diverged when the robot was slow and the obstacle
 approached (the denominator ``m (g . pdot)^2`` -> 0 while ``xdot`` did not), giving a damping ``beta`` that
 cancelled the repulsion and command reversals at the control period (docs/world.md). At rest the two
-evaluations coincide.
+evaluations coincide. With the reference's conventions (the family's ``conventions``, the spec's) the moving
+leaf enters ``alpha_le`` as itself, in its obstacle's relative coordinates (``xdot_s = xdot``), each leaf with
+its own obstacle's motion, and its curvature term in full (no static share).
 
 **Capsules.** A robot capsule (the segment ``a b`` of two task points swept by a ball of radius ``r``) meets a
 slot at the point ``c = (1 - t) a + t b`` of its axis that the kind names
@@ -61,18 +63,20 @@ LEAF_OPTIONS = {"cse": True}
 GATE_OUTPUTS = ["approach", "contact", "x"]
 
 
-def point_leaf_terms(family: LeafFamily, active: ca.SX, x_raw: ca.SX, x: ca.SX, g: ca.SX, xdot: ca.SX,
-                     curvature: ca.SX, params: ca.SX, pdot: ca.SX, a_ref: ca.SX | None = None,
-                     gate: bool = False) -> list[ca.SX]:
-    """``[M3, f3, f_le3, L, contact, x_raw, E]`` of one leaf pulled into a sphere's 3-D space (module docstring).
+def point_leaf_terms(family: LeafFamily, m: LeafMap, params: ca.SX, pdot: ca.SX, gate: bool = False) -> list[ca.SX]:
+    """``[M3, f3, f_le3, L, contact, x_raw, E]`` of one leaf on the map ``m`` pulled into a sphere's 3-D space
+    (module docstring), ``pdot`` the sphere's own velocity.
 
-    ``x`` is the (floored) task variable the leaf is evaluated at and ``x_raw`` the true one (reported, and
-    ``<= 0`` is a contact); every output is zero, and the distance :data:`NO_DISTANCE`, where ``active`` is 0.
-    ``E = [m_s (g . pdot)^2, (g . pdot)(f_s - f_le_s)]`` is the leaf's part of the system energy's coefficient
-    ``alpha_le`` (the pulled ``qdot^T M_q qdot`` and ``qdot^T (f_q - f_le_q)`` of the leaf at rest,
-    ``pdot = J qdot`` the sphere's own velocity): ``m_s, f_s, f_le_s`` are the leaf's terms at ``xdot_s = g . pdot``,
-    which is ``xdot`` for static geometry and for a moving obstacle the leaf of that obstacle at rest where it is
-    (:func:`sphere_distance_function`).
+    The leaf is evaluated at ``m.x`` (floored) and reports ``m.x_raw`` (``<= 0`` is a contact); every output is
+    zero, and the distance :data:`NO_DISTANCE`, where ``m.active`` is 0. A moving kind's curvature term enters
+    times its ``m.curvature_share`` (fabgen's conventions) or in full (the family's ``conventions`` is
+    ``reference``). ``E = [m_s xdot_s^2, xdot_s (f_s - f_le_s)]`` is the leaf's part of the system energy's
+    coefficient ``alpha_le``, ``m_s, f_s, f_le_s`` the leaf's terms at ``xdot_s``: by fabgen's conventions
+    ``xdot_s = g . pdot`` (the pulled ``qdot^T M_q qdot`` and ``qdot^T (f_q - f_le_q)`` of the leaf at rest,
+    which is ``xdot`` for static geometry and for a moving obstacle the leaf of that obstacle at rest where it
+    is); by the reference's ``xdot_s = xdot``, the leaf in its obstacle's relative coordinates (the same pulled
+    terms with ``qdot`` relative to the obstacle: the frame's acceleration ``a_ref`` enters ``f3`` and ``f_le3``
+    alike and cancels, as do the curvature terms).
 
     With ``gate=True``: ``[approach, contact, x_raw]`` instead, where ``approach`` is 0 when the leaf's outputs
     other than ``contact`` and ``x`` are exactly zero for a family whose energy vanishes on receding leaves
@@ -80,20 +84,24 @@ def point_leaf_terms(family: LeafFamily, active: ca.SX, x_raw: ca.SX, x: ca.SX, 
     for a moving obstacle, its at-rest energy terms both receding). The C library evaluates the gate first and
     the leaf only where ``approach`` is 1; the gate needs no parameter.
     """
+    active, x_raw, g, xdot = m.active, m.x_raw, m.g, m.xdot
     if gate:
         receding = ca.logic_and(xdot > 0, ca.dot(g, pdot) > 0)
         return [ca.logic_and(active, ca.logic_not(receding)), ca.if_else(active, x_raw <= 0, 0),
                 ca.if_else(active, x_raw, NO_DISTANCE)]
-    leaf = family.scalar(x, xdot, params)
-    m = leaf.M
-    M3 = m * (g @ g.T)
-    f3, fle3 = g * (leaf.f + m * curvature), g * (leaf.f_le + m * curvature)
-    gp = ca.dot(g, pdot)
+    reference = family.conventions == "reference"
+    curvature = m.curvature if m.curvature_share is None or reference else m.curvature_share * m.curvature
+    leaf = family.scalar(m.x, xdot, params)
+    M = leaf.M
+    M3 = M * (g @ g.T)
+    f3, fle3 = g * (leaf.f + M * curvature), g * (leaf.f_le + M * curvature)
+    gp = xdot if reference else ca.dot(g, pdot)
     at_rest = leaf
-    if a_ref is not None:
-        Ma = M3 @ a_ref
+    if m.a_ref is not None:
+        Ma = M3 @ m.a_ref
         f3, fle3 = f3 - Ma, fle3 - Ma
-        at_rest = family.scalar(x, gp, params)
+        if not reference:
+            at_rest = family.scalar(m.x, gp, params)
     energy = ca.vertcat(at_rest.M * gp ** 2, gp * (at_rest.f - at_rest.f_le))
     outs = [ca.if_else(active, e, ca.SX.zeros(e.shape)) for e in (M3, f3, fle3, leaf.L)]
     return outs + [ca.if_else(active, x_raw <= 0, 0), ca.if_else(active, x_raw, NO_DISTANCE),
@@ -108,7 +116,7 @@ def kind_leaf_function(family: LeafFamily, kind: WorldKind, gate: bool = False) 
     slot, r = ca.SX.sym(kind.symbol, kind.stride), ca.SX.sym("r")
     th = ca.SX.sym("params", N_PARAMS)
     m = kind.leaf_map(p, pdot, slot, r, X_FLOOR)
-    outs = point_leaf_terms(family, m.active, m.x_raw, m.x, m.g, m.xdot, m.curvature, th, pdot, m.a_ref, gate)
+    outs = point_leaf_terms(family, m, th, pdot, gate)
     return leaf_function(f"{family.family}_{kind.name}", [p, pdot, slot, r, th],
                          ["p", "pdot", kind.symbol, "r", "params"], outs, gate)
 
@@ -131,7 +139,7 @@ def capsule_leaf_function(family: LeafFamily, kind: WorldKind, gate: bool = Fals
     slot, r = ca.SX.sym(kind.symbol, kind.stride), ca.SX.sym("r")
     th = ca.SX.sym("params", N_PARAMS)
     t, cdot, m = capsule_map(kind, a, adot, b, bdot, slot, r)
-    outs = point_leaf_terms(family, m.active, m.x_raw, m.x, m.g, m.xdot, m.curvature, th, cdot, m.a_ref, gate)
+    outs = point_leaf_terms(family, m, th, cdot, gate)
     if not gate:
         w = ca.vertcat(1 - t, t)
         outs = [ca.kron(w @ w.T, outs[0]), ca.kron(w, outs[1]), ca.kron(w, outs[2]), *outs[3:]]
@@ -151,7 +159,7 @@ def sphere_distance_function(family: LeafFamily, moving: bool = True, gate: bool
     other, r = ca.SX.sym("other", 10 if moving else 4), ca.SX.sym("r")
     th = ca.SX.sym("params", N_PARAMS)
     m = sphere_map(p, pdot, other, r, X_FLOOR, moving)
-    outs = point_leaf_terms(family, m.active, m.x_raw, m.x, m.g, m.xdot, m.curvature, th, pdot, m.a_ref, gate)
+    outs = point_leaf_terms(family, m, th, pdot, gate)
     return leaf_function(f"{family.family}_sphere", [p, pdot, other, r, th], ["p", "pdot", "other", "r", "params"],
                          outs, gate)
 

@@ -86,7 +86,10 @@ class LeafFamily(ABC):
     #: suffix of the family's parameters (``k_geo_<suffix>`` ...)
     suffix: str
 
-    def __init__(self, formulas: "LeafFormulas | None" = None):
+    def __init__(self, formulas: "LeafFormulas | None" = None, conventions: str = "fabgen"):
+        #: the spec's ``conventions``: ``reference`` evaluates a moving leaf's energy terms as the reference does
+        #: (:func:`fabgen.fabric.leaves.distance.point_leaf_terms`)
+        self.conventions = conventions
         geo = (formulas.geometry if formulas and formulas.geometry else default_geometry(self.suffix))
         ene = (formulas.energy if formulas and formulas.energy else default_energy(self.suffix))
         self.terms = LeafTerms(self.family, parse(geo, leaf=self.family, what="geometry"),
