@@ -9,6 +9,9 @@ conventions; ``benchmarks/compare_reference.py`` measures them against the refer
 * moving obstacle: its part of ``alpha_le`` is that of the obstacle at rest where it is (the reference's dynamic
   leaf carries the obstacle's motion);
 * output: capped at ``max_acceleration`` (the reference returns the fabric's acceleration uncapped).
+
+``conventions: reference`` (the spec's) takes the reference's side of the last three: tested below without the
+reference (numpy formulas), measured against it in ``benchmarks/results/compare_reference.md``.
 """
 
 import casadi as ca
@@ -249,3 +252,159 @@ def test_damping_reads_the_goal_error_where_the_reference_s_dynamic_attractor_re
                                      rel=1e-12)
         reference = _s_beta(np.linalg.norm(hand), p) * p[index("B_max")] + rest
         assert beta - reference > 0.1 * beta
+
+
+# ---------------------------------------------------------------------------------------------------------
+# conventions: reference
+# ---------------------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def reference_tree():
+    """The Panda tree of ``panda_tree`` (3 obstacle slots) with ``conventions: reference``."""
+    from dataclasses import replace
+
+    from fabgen.fabric import build_tree
+    from fabgen.spec import load_spec
+
+    return build_tree(replace(load_spec("panda"), conventions="reference", max_acceleration=None), max_obstacles=3)
+
+
+def test_the_conventions_field_refuses_other_values_and_its_default_leaves_the_hash():
+    import yaml
+
+    from fabgen.spec import SPECS_DIR, SpecError, parse_spec
+
+    d = yaml.safe_load((SPECS_DIR / "panda.yaml").read_text())
+    assert "conventions" not in d and "max_acceleration" not in d
+    plain = parse_spec(d)
+    assert plain.conventions == "fabgen" and "conventions" not in plain.to_dict()
+    assert parse_spec({**d, "conventions": "fabgen"}).hash() == plain.hash()
+    with pytest.raises(SpecError, match=r"^conventions: expected one of fabgen, reference, got 'nonsense'"):
+        parse_spec({**d, "conventions": "nonsense"})
+    with pytest.raises(SpecError, match=r"^max_acceleration: conventions: reference has no output cap"):
+        parse_spec({**d, "conventions": "reference", "max_acceleration": 100})
+    reference = parse_spec({**d, "conventions": "reference"})
+    assert reference.max_acceleration is None and reference.hash() != plain.hash()
+    assert parse_spec(reference.to_dict()) == reference   # the dict reads back (no cap written)
+
+
+def test_reference_conventions_take_a_moving_leaf_s_energy_in_the_obstacle_s_frame():
+    """With ``conventions: reference`` a moving obstacle's leaf enters ``alpha_le`` as itself: its terms at the
+    relative rate ``xdot = g . (pdot - odot)`` (numpy, the at-rest formula there), where fabgen's take the robot's
+    own ``g . pdot``; the two differ by that motion term. Its pull carries the curvature term in full:
+    ``f3 = g (f + m c) - M3 oddot`` with ``c = (|v|^2 - (u . v)^2) / ((r + r_o) |d|)``, ``v = pdot - odot``."""
+    fabgen, reference = (sphere_distance_function(ObstacleLeaves(None, c)) for c in ("fabgen", "reference"))
+    rng = np.random.default_rng(34)
+    p_vec = manual_vector()
+    k_geo, b_geo = p_vec[index("k_geo_col")], p_vec[index("beta_geo_col")]
+    checked = 0
+    while checked < 20:
+        r, r_o = rng.uniform(0.05, 0.12), rng.uniform(0.05, 0.15)
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        o = rng.normal(size=3)
+        dist = (r + r_o) * rng.uniform(1.05, 1.6)
+        p = o + u * dist
+        pdot, odot, oddot = rng.normal(scale=0.5, size=3), rng.normal(scale=0.5, size=3), rng.normal(size=3)
+        g = u / (r + r_o)
+        xdot, gp = g @ (pdot - odot), g @ pdot
+        if not (xdot < -0.05 and gp < -0.05):
+            continue   # both approaching: the formula's branch
+        slot = np.r_[o, r_o, odot, oddot]
+        E_fab = np.array(fabgen(p, pdot, slot, r, p_vec)[6]).ravel()
+        out = reference(p, pdot, slot, r, p_vec)
+        E_ref = np.array(out[6]).ravel()
+        x = dist / (r + r_o) - 1
+        np.testing.assert_allclose(E_ref, _at_rest_energy_terms(x, xdot, p_vec), rtol=1e-12)
+        np.testing.assert_allclose(E_fab, _at_rest_energy_terms(x, gp, p_vec), rtol=1e-12)
+        assert np.abs(E_ref - E_fab).max() > 1e-3 * np.abs(E_fab).max()
+        v = pdot - odot
+        m = 2 * p_vec[index("k_fin_col")] * x ** -p_vec[index("beta_fin_col")]
+        c = (v @ v - (u @ v) ** 2) / ((r + r_o) * dist)
+        f3 = g * (m * -k_geo * x ** -b_geo * xdot ** 2 + m * c) - m * np.outer(g, g) @ oddot
+        np.testing.assert_allclose(np.array(out[1]).ravel(), f3, rtol=1e-10)
+        checked += 1
+
+
+def test_reference_conventions_do_not_cap_the_output(reference_tree):
+    """On a state where the fabric's acceleration is above fabgen's default cap (1e4) the reference-conventions
+    planner returns it exactly; its output bound says none."""
+    tree = reference_tree
+    assert tree.output_bound["max_acceleration"] is None and tree.output_bound["conventions"] == "reference"
+    terms = tree.terms_function("qddot", "qddot_fabric")
+    spheres = tree.spec.obstacle_spheres()
+    qd = np.random.default_rng(32).normal(scale=0.5, size=7)
+    goal = np.array([0.5, 0.0, 0.6, 0.0, 0.0, -1.0])
+    above = 0
+    for c, s in zip(sphere_centres(tree)(PANDA_Q0), spheres):
+        qs = ca.SX.sym("q", 7)
+        R, pos = tree.robot.frame_pose(qs, s.link)
+        v = np.array(ca.Function("v", [qs], [ca.jacobian(pos + R @ ca.DM(s.offset), qs) @ ca.DM(qd)])(PANDA_Q0))
+        v = v.ravel()
+        if np.linalg.norm(v) < 0.05:
+            continue
+        o = c + v / np.linalg.norm(v) * (0.1 + s.radius) * 1.005
+        q_out, a = (np.array(t).ravel() for t in terms(*tree.args(PANDA_Q0, qd, goal, np.array([[*o, 0.1]]))))
+        above += np.abs(a).max() > 1e4
+        assert np.array_equal(q_out, a)
+    assert above >= 3
+
+
+def test_reference_conventions_damp_as_the_reference_s_dynamic_attractor(reference_tree):
+    """``beta = s_beta(|fk|) B_max + B_min + max(0, alpha_le - alpha_ex)`` and ``qddot = -h_f - (alpha_ex + beta)
+    (qdot - M_f^-1 J_ee^T gdot)`` (numpy, with Pinocchio's hand position and Jacobian), for a moving goal."""
+    tree = reference_tree
+    model, data = tree.robot.model, tree.robot.model.createData()
+    frame = model.getFrameId(tree.spec.goal.link)
+    terms = tree.terms_function("beta", "alpha_ex", "alpha_le", "M_f", "h_f", "qddot")
+    p = manual_vector()
+    rng = np.random.default_rng(35)
+    for _ in range(10):
+        q, qd = PANDA_Q0 + rng.normal(scale=0.2, size=7), rng.normal(size=7)
+        pq = tree.robot.pinocchio_q(q)
+        pin.computeJointJacobians(model, data, pq)
+        pin.framesForwardKinematics(model, data, pq)
+        hand = data.oMf[frame].translation.copy()
+        J = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[:3, :7]
+        goal = np.r_[hand + rng.normal(scale=0.05, size=3), 0.0, 0.0, -1.0]
+        gdot = rng.normal(scale=0.2, size=3)
+        world = WorldInputs(goal_velocity=gdot, goal_acceleration=rng.normal(scale=0.3, size=3))
+        beta, a_ex, a_le, M_f, h_f, qddot = (np.array(t) for t in terms(*tree.args(q, qd, goal, world=world)))
+        beta, a_ex, a_le = beta.item(), a_ex.item(), a_le.item()
+        expected = _s_beta(np.linalg.norm(hand), p) * p[index("B_max")] + p[index("B_min")] + max(0.0, a_le - a_ex)
+        assert beta == pytest.approx(expected, rel=1e-12)
+        qdot_ref = np.linalg.solve(M_f, J.T @ gdot)
+        np.testing.assert_allclose(qddot.ravel(), -h_f.ravel() - (a_ex + beta) * (qd - qdot_ref),
+                                   rtol=1e-9, atol=1e-9 * np.abs(qddot).max())
+
+
+def test_a_reference_conventions_planner_builds_loads_runs_and_documents_no_cap():
+    """The C library of a ``conventions: reference`` spec loads; its manifest's bound is null, its header says
+    there is none, and its output on a state above fabgen's default cap is the fabric's acceleration."""
+    import _build
+    from fabgen.runtime import Planner
+
+    res = _build.build(_build.spec_file("panda", "panda_reference", conventions="reference"), 1)
+    planner = Planner(res.dir)
+    assert planner.manifest["output_bound"]["max_acceleration"] is None
+    header = (res.dir / planner.manifest["files"]["header"]).read_text()
+    assert "Output bound: none." in header and "qddot = a, uncapped." in header
+    assert "M_f^-1 J_ee^T goal_velocity" in header and "min(1, max_acceleration" not in header
+    tree = _build.tree(_build.spec_file("panda", "panda_reference", conventions="reference"), 1)
+    fabric = tree.terms_function("qddot_fabric")
+    qd = np.random.default_rng(32).normal(scale=0.5, size=7)
+    goal = np.array([0.5, 0.0, 0.6, 0.0, 0.0, -1.0])
+    above = 0
+    for c, s in zip(sphere_centres(tree)(PANDA_Q0), tree.spec.obstacle_spheres()):
+        qs = ca.SX.sym("q", 7)
+        R, pos = tree.robot.frame_pose(qs, s.link)
+        v = np.array(ca.Function("v", [qs], [ca.jacobian(pos + R @ ca.DM(s.offset), qs) @ ca.DM(qd)])(PANDA_Q0))
+        v = v.ravel()
+        if np.linalg.norm(v) < 0.05:
+            continue
+        obst = np.array([[*(c + v / np.linalg.norm(v) * (0.1 + s.radius) * 1.005), 0.1]])
+        a = np.array(fabric(*tree.args(PANDA_Q0, qd, goal, obst))).ravel()
+        status, out = planner.try_compute(PANDA_Q0, qd, goal, obst)
+        if status == 0 and np.abs(a).max() > 1e4:   # no other sphere in contact with the obstacle
+            above += 1
+            np.testing.assert_allclose(out, a, rtol=1e-9)
+    assert above >= 1
