@@ -247,6 +247,19 @@ def reference_moving_goal(r: Results) -> str:
             f"planner's exactly (`benchmarks/results/compare_reference.md`, dynamic world)")
 
 
+def reference_conventions(r: Results) -> str:
+    d, leaf = _dynamic(r), r["compare_reference"]["leaf_energy"]
+    goal = d["moving goal"]["errors_reference_conventions"]
+    one, every = (d[c]["errors_reference_conventions"] for c in ("one moving obstacle", "moving obstacles"))
+    return (f"a moving leaf's energy terms agree with the reference's dynamic leaves, leaf by leaf, to a median "
+            f"{sci(leaf['median_rel'])} (at most {sci(leaf['max_rel'])}); the whole planner with a moving goal to a "
+            f"median {sci(goal['median_rel'])} (at most {sci(goal['max_rel'])} on the worst state, the static "
+            f"comparison's); with moving obstacles it differs from the reference by a median "
+            f"{100 * one['median_rel']:.0f} % of `|qddot|` (up to {ratio(one['max_rel'])}) with one obstacle "
+            f"moving and {100 * every['median_rel']:.0f} % (up to {ratio(every['max_rel'])}) with every obstacle "
+            f"moving (`benchmarks/results/compare_reference.md`, dynamic world)")
+
+
 def reference_cap(r: Results) -> str:
     d = r["compare_reference"]
     last = d["stages"][-1]["sets"]
@@ -673,7 +686,7 @@ BLOCKS: dict[str, Callable[[Results], str]] = {
     "python-overhead": python_overhead, "work-area": work_area, "build-1000": build_1000,
     "reference-agreement": reference_agreement, "reference-summary": reference_summary,
     "reference-cap": reference_cap, "reference-moving-obstacles": reference_moving_obstacles,
-    "reference-moving-goal": reference_moving_goal,
+    "reference-moving-goal": reference_moving_goal, "reference-conventions": reference_conventions,
     "sim-summary": sim_summary, "sim-dynamic": sim_dynamic, "contact-pairs": contact_pairs,
     "tune-headline": tune_headline, "tune-table": tune_table, "startup": startup, "physics-step": physics_step,
     "rest-stop": rest_stop, "pruning": pruning, "storage-summary": storage_summary,
