@@ -343,13 +343,14 @@ def _on_link4() -> tuple[float, float, float, float]:
     return (*_fk(PANDA_ROBOT, ["panda_link4"], START)["panda_link4"][1], 0.03)
 
 
-def _replayed_contacts(sim: Simulator, policy) -> dict[str, int]:
-    """The physics steps in contact with the one obstacle per robot body, from a loop of its own over the
-    simulator's model (the episode's loop, without the planner's world: the stand-in ignores it)."""
+def _replayed_contacts(sim: Simulator, policy, steps: int) -> dict[str, int]:
+    """The physics steps in contact with the one obstacle per robot body over ``steps`` control periods, from a
+    loop of its own over the simulator's model (the episode's loop, without the planner's world: the stand-in
+    ignores it)."""
     m, d = sim.model, sim.data
     sim.reset()
     counts: dict[str, int] = {}
-    for _ in range(sim.steps):
+    for _ in range(steps):
         _, qddot = policy.step(d.qpos.copy(), d.qvel.copy(), None, None, None)
         d.ctrl[:] = d.qvel + sim.control.dt * qddot
         for _ in range(sim.control.substeps):
@@ -371,8 +372,10 @@ def test_every_contact_step_counts_for_the_link_and_the_obstacle_it_touches():
     m = sim.run(Hold()).metrics
     pairs = {(p.link, p.other): p.steps for p in m.contact_pairs}
     assert pairs[("panda_link4", "obstacle 0")] > 0.9 * m.contact_steps > 0   # held in place against it
-    # the same counts from a loop of its own (the links touching it have meshes on their own bodies)
-    assert pairs == {(body, "obstacle 0"): n for body, n in _replayed_contacts(sim, Hold()).items()}
+    assert m.failed and m.failure.startswith("in contact for ")   # held there, the episode fails by its contact
+    # the same counts from a loop of its own over the periods it ran (the links touching it have meshes on their
+    # own bodies)
+    assert pairs == {(body, "obstacle 0"): n for body, n in _replayed_contacts(sim, Hold(), m.steps).items()}
     assert all(0 < n <= m.contact_steps for n in pairs.values()) and sum(pairs.values()) >= m.contact_steps
     assert [p.steps for p in m.contact_pairs] == sorted(pairs.values(), reverse=True)
     again = sim.run(Hold()).metrics   # the names looked up once: the same report
