@@ -325,25 +325,30 @@ def test_reference_conventions_take_a_moving_leaf_s_energy_in_the_obstacle_s_fra
         checked += 1
 
 
+def _fast_approaches(tree):
+    """``(qdot, goal, obstacle row)`` at ``PANDA_Q0``: for each obstacle sphere moving at least 5 cm/s under one
+    seeded ``qdot``, an obstacle of radius 0.1 just ahead of it (0.5 % of the radii's sum beyond contact): states
+    whose fabric acceleration is far above fabgen's default cap."""
+    qd = np.random.default_rng(32).normal(scale=0.5, size=7)
+    goal = np.array([0.5, 0.0, 0.6, 0.0, 0.0, -1.0])
+    for c, s in zip(sphere_centres(tree)(PANDA_Q0), tree.spec.obstacle_spheres()):
+        qs = ca.SX.sym("q", 7)
+        R, pos = tree.robot.frame_pose(qs, s.link)
+        v = np.array(ca.Function("v", [qs], [ca.jacobian(pos + R @ ca.DM(s.offset), qs) @ ca.DM(qd)])(PANDA_Q0))
+        v = v.ravel()
+        if np.linalg.norm(v) >= 0.05:
+            yield qd, goal, np.array([[*(c + v / np.linalg.norm(v) * (0.1 + s.radius) * 1.005), 0.1]])
+
+
 def test_reference_conventions_do_not_cap_the_output(reference_tree):
     """On a state where the fabric's acceleration is above fabgen's default cap (1e4) the reference-conventions
     planner returns it exactly; its output bound says none."""
     tree = reference_tree
     assert tree.output_bound["max_acceleration"] is None and tree.output_bound["conventions"] == "reference"
     terms = tree.terms_function("qddot", "qddot_fabric")
-    spheres = tree.spec.obstacle_spheres()
-    qd = np.random.default_rng(32).normal(scale=0.5, size=7)
-    goal = np.array([0.5, 0.0, 0.6, 0.0, 0.0, -1.0])
     above = 0
-    for c, s in zip(sphere_centres(tree)(PANDA_Q0), spheres):
-        qs = ca.SX.sym("q", 7)
-        R, pos = tree.robot.frame_pose(qs, s.link)
-        v = np.array(ca.Function("v", [qs], [ca.jacobian(pos + R @ ca.DM(s.offset), qs) @ ca.DM(qd)])(PANDA_Q0))
-        v = v.ravel()
-        if np.linalg.norm(v) < 0.05:
-            continue
-        o = c + v / np.linalg.norm(v) * (0.1 + s.radius) * 1.005
-        q_out, a = (np.array(t).ravel() for t in terms(*tree.args(PANDA_Q0, qd, goal, np.array([[*o, 0.1]]))))
+    for qd, goal, obst in _fast_approaches(tree):
+        q_out, a = (np.array(t).ravel() for t in terms(*tree.args(PANDA_Q0, qd, goal, obst)))
         above += np.abs(a).max() > 1e4
         assert np.array_equal(q_out, a)
     assert above >= 3
@@ -391,17 +396,8 @@ def test_a_reference_conventions_planner_builds_loads_runs_and_documents_no_cap(
     assert "M_f^-1 J_ee^T goal_velocity" in header and "min(1, max_acceleration" not in header
     tree = _build.tree(_build.spec_file("panda", "panda_reference", conventions="reference"), 1)
     fabric = tree.terms_function("qddot_fabric")
-    qd = np.random.default_rng(32).normal(scale=0.5, size=7)
-    goal = np.array([0.5, 0.0, 0.6, 0.0, 0.0, -1.0])
     above = 0
-    for c, s in zip(sphere_centres(tree)(PANDA_Q0), tree.spec.obstacle_spheres()):
-        qs = ca.SX.sym("q", 7)
-        R, pos = tree.robot.frame_pose(qs, s.link)
-        v = np.array(ca.Function("v", [qs], [ca.jacobian(pos + R @ ca.DM(s.offset), qs) @ ca.DM(qd)])(PANDA_Q0))
-        v = v.ravel()
-        if np.linalg.norm(v) < 0.05:
-            continue
-        obst = np.array([[*(c + v / np.linalg.norm(v) * (0.1 + s.radius) * 1.005), 0.1]])
+    for qd, goal, obst in _fast_approaches(tree):
         a = np.array(fabric(*tree.args(PANDA_Q0, qd, goal, obst))).ravel()
         status, out = planner.try_compute(PANDA_Q0, qd, goal, obst)
         if status == 0 and np.abs(a).max() > 1e4:   # no other sphere in contact with the obstacle
