@@ -83,11 +83,12 @@ class Selection:
     def mean(self, label: str) -> float:
         return float(np.mean(self.costs[label]))
 
-    def paired(self, label: str | None = None) -> dict[str, float | int]:
+    def paired(self, label: str | None = None) -> dict[str, float | int | None]:
         """``label`` [the chosen set] against the starting set on the same seeds: the mean and the standard
-        error of ``d_i = c_label,i - c_start,i``, and on how many seeds ``label`` is lower."""
+        error of ``d_i = c_label,i - c_start,i`` (``None`` from one seed), and on how many seeds ``label`` is
+        lower."""
         d = np.array(self.costs[label or self.chosen]) - np.array(self.costs[START])
-        se = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else math.nan
+        se = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else None
         return {"mean": float(d.mean()), "se": se, "lower_on": int((d < 0).sum()), "n": int(d.size)}
 
     def best_tuned(self) -> str:
@@ -114,7 +115,8 @@ class Selection:
                         f"{'-' if tuned is None else f'{tuned:.4g}'}")
         best = self.best_tuned()
         p = self.paired(best)
-        rows.append(f"  {best} - start = {p['mean']:+.4g} ± {p['se']:.2g} over {n} validation episodes, lower on "
+        spread = "" if p["se"] is None else f" ± {p['se']:.2g}"
+        rows.append(f"  {best} - start = {p['mean']:+.4g}{spread} over {n} validation episodes, lower on "
                     f"{p['lower_on']}")
         if self.is_start:
             rows.append("  no tuned set beat the starting set on the validation episodes: best.yaml is the "
