@@ -586,9 +586,7 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
                 raise _fail(f"formulas.{fam}.{k}", f"expected a formula string, got {v!r}")
         formulas[fam] = LeafFormulas(fd.get("geometry"), fd.get("energy"))
 
-    conventions = d.get("conventions", CONVENTIONS[0])
-    if conventions not in CONVENTIONS:
-        raise _fail("conventions", f"expected one of {', '.join(CONVENTIONS)}, got {conventions!r}")
+    conventions = d.get("conventions", CONVENTIONS[0])   # its value is checked by PlannerSpec
     if conventions == "reference" and "max_acceleration" in d:
         raise _fail("max_acceleration", "conventions: reference has no output cap (as the reference "
                     "implementation); remove max_acceleration, or use conventions: fabgen")

@@ -70,7 +70,7 @@ def test_tuning_runs_on_every_new_scenario(planner_dir, tmp_path, capsys, scenar
     info = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
     assert info["trials"] == 2 and info["manual"]["trial"] == 0
     assert info["study"].startswith(f"panda-{scenario}-s0")
-    v = info["validation"]
-    assert v["paired"]["n"] == 1 and v["paired"]["se"] is None   # no spread from one seed   # best.yaml validated on a seed of the scenario: never above the start there
+    v = info["validation"]   # best.yaml validated on a seed of the scenario: never above the start there
+    assert v["paired"]["n"] == 1 and v["paired"]["se"] is None   # no spread from one seed
     assert v["sets"][v["chosen"]]["validation_mean"] <= v["sets"]["start"]["validation_mean"]
     assert info["best"]["trial"] == v["trial"]

@@ -72,8 +72,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "(PNG) to --out.")
     p.add_argument("planner_dir", help="planner folder written by `fabgen build`")
     p.add_argument("--scenario", default=None,
-                   help=f"{', '.join(BUILTIN_NAMES)} or a scenario YAML file [ring; {MOBILE_SCENARIOS[0]} for a robot on a "
-                        "mobile base]")
+                   help=f"{', '.join(BUILTIN_NAMES)} or a scenario YAML file [ring; {MOBILE_SCENARIOS[0]} for a "
+                        "robot on a mobile base]")
     p.add_argument("--seed", type=int, default=0, help="seed of a generated scenario [0]")
     p.add_argument("--params", default=None, metavar="FILE",
                    help="YAML/JSON file of parameters by name (fabgen tune's best.yaml) [the manual values]")

@@ -332,9 +332,9 @@ def _why_not_validated(args: argparse.Namespace, objectives: tuple[str, ...], ou
                 f"there, and the file allows no other episode to validate on")
     if outcome.interrupted:
         return "interrupted: rerun the command to finish the study, which then validates"
-    from fabgen.tune.report import finite_complete
+    from fabgen.tune.selection import ranked_trials
 
-    if all(t.user_attrs.get("source") == "manual" for t in finite_complete(outcome.study)):
+    if not ranked_trials(outcome.study, 1)[1]:
         return "the study has no completed trial besides the starting set"
     return None
 

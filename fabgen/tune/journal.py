@@ -20,8 +20,9 @@ its newline in one write under the lock, and every process replays the file into
   code, a writer id and the fields of its operation) of a study and a trial that earlier lines create; a
   record that is written once appears once: a trial's creation (a copy would be another trial, and every
   later record would apply to the trial after the one it names) and a change of a trial's state that carries
-  its time (other records, e.g. a trial put back in the queue, may repeat and replay the same). A damaged line is a :class:`JournalError` naming the line and the fix, nothing is changed, and no trial is
-  lost: only a cut-off end is repaired.
+  its time (other records, e.g. a trial put back in the queue, may repeat and replay the same). A damaged line
+  is a :class:`JournalError` naming the line and the fix, nothing is changed, and no trial is lost: only a
+  cut-off end is repaired.
 
 Optuna internals used here: ``JournalOperation`` and ``JournalStorageReplayResult`` (the replay of records,
 ``optuna.storages.journal._storage``) and ``BaseJournalFileLock`` (``optuna.storages.journal._file``).

@@ -126,26 +126,36 @@ class Selection:
         return rows
 
 
+def ranked_trials(study: optuna.Study, n: int) -> tuple[FrozenTrial | None, list[FrozenTrial]]:
+    """The study's starting trial (its completed manual trial, or None) and its ``n`` other completed trials of
+    lowest tuning cost, lowest first (the lower number on a tie)."""
+    from fabgen.tune.report import finite_complete, manual_trial
+
+    start = manual_trial(study)
+    tuned = sorted((t for t in finite_complete(study) if start is None or t.number != start.number),
+                   key=lambda t: (t.value, t.number))
+    return start, tuned[:n]
+
+
 def select_best(study: optuna.Study, recipe: EpisodeRecipe, episodes: int = VALIDATION_EPISODES,
                 candidates: int = VALIDATION_CANDIDATES,
                 on_episode: Callable[[], None] | None = None) -> Selection:
-    """Re-run the ``candidates`` trials of lowest tuning cost and the starting set on ``episodes`` validation
-    episodes of ``recipe``'s scenario and choose the set ``best.yaml`` is (module docstring).
+    """Re-run the ``candidates`` trials of lowest tuning cost and the starting set (:func:`ranked_trials`) on
+    ``episodes`` validation episodes of ``recipe``'s scenario and choose the set ``best.yaml`` is (module
+    docstring).
 
     Raises:
         ObjectiveError: ``episodes`` or ``candidates`` below 1, or no completed trial to choose from.
     """
     from fabgen.tune.accounting import study_table
     from fabgen.tune.evaluate import evaluate_sets
-    from fabgen.tune.report import finite_complete, manual_trial, trial_vector
+    from fabgen.tune.report import trial_vector
 
     if candidates < 1:
         raise ObjectiveError(f"--validation-candidates must be at least 1, got {candidates}")
     seeds = validation_seeds(episodes, recipe.seeds())
     table = study_table(study)
-    start = manual_trial(study)
-    tuned = sorted((t for t in finite_complete(study) if start is None or t.number != start.number),
-                   key=lambda t: (t.value, t.number))[:candidates]
+    start, tuned = ranked_trials(study, candidates)
     if not tuned:
         raise ObjectiveError(f"study {study.study_name!r} has no completed tuned trial to validate")
     sets = {START: table.manual_vector() if start is None else trial_vector(start, table)}

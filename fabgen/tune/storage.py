@@ -2,9 +2,9 @@
 (PostgreSQL), opened with the settings workers on one study need; every use of Optuna's private APIs is here.
 
 Storage: a path ending in ``.journal`` or ``.log`` is Optuna's journal file with fabgen's heartbeats, lock and
-check (:class:`FabgenJournalStorage`, :mod:`fabgen.tune.journal`), any other path an SQLite file (both created on first use, so rerunning the
-same command resumes the study); anything with ``://`` is an Optuna RDB URL (e.g. PostgreSQL, for workers on
-many machines). SQLite runs in WAL mode with a 30 s lock timeout, and once a storage is open every
+check (:class:`FabgenJournalStorage`, :mod:`fabgen.tune.journal`), any other path an SQLite file (both created
+on first use, so rerunning the same command resumes the study); anything with ``://`` is an Optuna RDB URL
+(e.g. PostgreSQL, for workers on many machines). SQLite runs in WAL mode with a 30 s lock timeout, and once a storage is open every
 transaction that may write begins with ``BEGIN IMMEDIATE``: a read followed by a write (claiming a waiting
 trial) is atomic between processes, as ``SELECT ... FOR UPDATE`` makes it on a server database; a read-only
 transaction begins deferred (:data:`READ_METHODS`), and a trial's sampled parameters are written in one
