@@ -212,6 +212,7 @@ def _add_spheres_parser(sub) -> None:
 
 def _add_stage_parsers(sub) -> None:
     """Subcommands of the simulation and tuning stages."""
+    from .ros.cli import add_parsers as add_ros_parsers
     from .sim.cli import add_parser as add_sim_parser
     from .tune.cli import add_evaluate_parser, add_experiments_parser, add_tune_parser
 
@@ -219,10 +220,15 @@ def _add_stage_parsers(sub) -> None:
     add_tune_parser(sub)
     add_evaluate_parser(sub)
     add_experiments_parser(sub)
+    add_ros_parsers(sub)
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .ros.cli import split_ros_args
+
+    argv, ros_args = split_ros_args(sys.argv[1:] if argv is None else list(argv))
     args = _parser().parse_args(argv)
+    args.ros_args = ros_args
     try:
         return int(args.func(args) or 0)
     except (SpecError, RobotError, FormulaError, BuildError, SpheresError) as e:

@@ -22,7 +22,7 @@ from fabgen.robot import MeshFileError, resolve_mesh
 from fabgen.robot import package_dirs_for
 from fabgen.sim.control import ControlConfig, ControlError
 from fabgen.sim.episode import Simulator
-from fabgen.sim.plot import episode_figure, sphere_states
+from fabgen.sim.plot import episode_figure
 from fabgen.sim.policy import PlannerPolicy
 from fabgen.sim.render import scene_options
 from fabgen.scenarios.scenario import ROBOT_SETUPS, make_scenario
@@ -450,7 +450,7 @@ def test_the_gif_scene_draws_the_spheres_in_their_group():
 def test_the_plot_draws_the_spheres_at_the_start_and_the_end(planner_dir):
     policy = PlannerPolicy(planner_dir)
     result = Simulator(PANDA, make_scenario("ring", PANDA_ROBOT, 0, 1.0), robot=PANDA_ROBOT).run(policy)
-    states = sphere_states(PANDA_ROBOT, PANDA.collision_spheres, result.q[[0, -1]])
+    states = PANDA_ROBOT.sphere_states(PANDA.collision_spheres, result.q[[0, -1]])
     obstacle = [i for i, s in enumerate(PANDA.collision_spheres) if s.obstacles]
     # fabgen's FK puts them where MuJoCo's sites are (the spheres that avoid obstacles)
     np.testing.assert_allclose(states[:, obstacle, :3], result.spheres[[0, -1]], atol=1e-9)

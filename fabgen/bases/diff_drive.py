@@ -192,6 +192,21 @@ class DiffDrive(BaseType):
     def slip(self, yaw_before: float, qvel: np.ndarray, offset: float, dt: float) -> float | None:
         return lateral_slip(yaw_before, qvel, offset, dt)
 
+    def from_odometry(self, pose: np.ndarray, twist: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
+        """The odometry is the axle's: the planned point is ``offset`` ahead of it, ``u = (vx, wz)`` (a lateral
+        ``vy`` is slip, which the planner does not model)."""
+        x, y, yaw = (float(v) for v in pose)
+        return (np.array([x + offset * np.cos(yaw), y + offset * np.sin(yaw), yaw]),
+                np.array([float(twist[0]), float(twist[2])]))
+
+    def odometry(self, q_base: np.ndarray, u_base: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
+        x, y, yaw = (float(v) for v in q_base)
+        return (np.array([x - offset * np.cos(yaw), y - offset * np.sin(yaw), yaw]),
+                self.twist(q_base, u_base, offset))
+
+    def twist(self, q_base: np.ndarray, u_base: np.ndarray, offset: float) -> np.ndarray:
+        return np.array([float(u_base[0]), 0.0, float(u_base[1])])
+
     #: the header's text of this base type (jinja, rendered with the build's manifest; :attr:`BaseType.doc`)
     doc = {
         **BaseType.doc,

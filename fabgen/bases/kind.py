@@ -105,5 +105,27 @@ class BaseType(ABC):
         """A measure of how far the simulated base left the type's constraint over a step (None: it has none)."""
         return None
 
+    # ---- a robot's odometry (fabgen ros) --------------------------------------------------------------------
+    def from_odometry(self, pose: np.ndarray, twist: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
+        """The base's coordinates ``q[:3]`` and ``u``'s base entries from a robot's odometry: ``pose`` (x, y, yaw)
+        of the base frame in the world, ``twist`` (vx, vy, wz) its velocity in its own frame (``nav_msgs/Odometry``
+        conventions). Here: the pose itself and the world velocity ``(R(yaw) (vx, vy), wz)``."""
+        x, y, yaw = (float(v) for v in pose)
+        c, s = np.cos(yaw), np.sin(yaw)
+        vx, vy, wz = (float(v) for v in twist)
+        return np.array([x, y, yaw]), np.array([c * vx - s * vy, s * vx + c * vy, wz])
+
+    def odometry(self, q_base: np.ndarray, u_base: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
+        """The odometry ``(pose, twist)`` a robot at ``q_base`` moving with ``u_base`` reports: :meth:`from_odometry`'s
+        inverse (a simulated robot's)."""
+        return np.asarray(q_base, dtype=float).copy(), self.twist(q_base, u_base, offset)
+
+    def twist(self, q_base: np.ndarray, u_base: np.ndarray, offset: float) -> np.ndarray:
+        """The command ``u_base`` as the base frame's velocity (vx, vy, wz) in its own frame (a
+        ``geometry_msgs/Twist``): :meth:`from_odometry`'s inverse."""
+        yaw = float(q_base[2])
+        c, s = np.cos(yaw), np.sin(yaw)
+        return np.array([c * u_base[0] + s * u_base[1], -s * u_base[0] + c * u_base[1], u_base[2]])
+
     def __repr__(self) -> str:
         return f"<base type {self.name}>"

@@ -192,6 +192,25 @@ class Robot:
         Rj, pj = (poses or self.joint_poses(q))[f.parentJoint]
         return Rj @ ca.DM(f.placement.rotation), pj + Rj @ ca.DM(f.placement.translation)
 
+    def sphere_states(self, spheres: Sequence, qs: np.ndarray) -> np.ndarray:
+        """``(len(qs), S, 4)``: centre ``p_l(q) + R_l(q) offset`` [m] and radius of each collision sphere (a spec's
+        :class:`~fabgen.spec.CollisionSphere`: ``link``, ``offset``, ``radius``) at each configuration, from the
+        planner's forward kinematics (:meth:`fk_function` of the spheres' links, made once per set of links)."""
+        links = list(dict.fromkeys(s.link for s in spheres))
+        cache = self.__dict__.setdefault("_sphere_fk", {})
+        fk = cache.get(tuple(links))
+        if fk is None:
+            fk = cache[tuple(links)] = self.fk_function(links)
+        out = np.zeros((len(qs), len(spheres), 4))
+        out[:, :, 3] = [s.radius for s in spheres]
+        for n, q in enumerate(np.asarray(qs, dtype=float)):
+            poses = fk(q)
+            frame = {link: (np.array(poses[2 * k]), np.array(poses[2 * k + 1]).ravel()) for k, link in enumerate(links)}
+            for m, s in enumerate(spheres):
+                R, p = frame[s.link]
+                out[n, m, :3] = p + R @ np.array(s.offset, dtype=float)
+        return out
+
     def fk_function(self, frames: Sequence[str] | None = None) -> ca.Function:
         """CasADi Function q -> (R_f, p_f) for each distinct frame (all frames by default), outputs
         interleaved in first-occurrence order."""

@@ -145,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     from .episode import simulator_for
     from .metrics import DEFAULT_TOLERANCE
     from ..params_file import ParamsFileError, load_params_file
-    from .plot import plot_episode, sphere_states
+    from .plot import plot_episode
     from .policy import PlannerPolicy
     from .render import RenderUnavailable, render_episode
     from ..scenarios.scenario import ScenarioError, make_scenario
@@ -178,7 +178,8 @@ def run(args: argparse.Namespace) -> int:
         stem = f"{policy.planner.name}_{name}" + ("" if scenario.seed is None else f"_s{scenario.seed}")
         files = {"trajectory": out / f"{stem}.npz", "plot": out / f"{stem}.png"}
         result.save_npz(files["trajectory"])
-        spheres = None if args.no_spheres else sphere_states(robot, policy.spec.collision_spheres, result.q[[0, -1]])
+        spheres = (None if args.no_spheres else
+                   robot.sphere_states(policy.spec.collision_spheres, result.q[[0, -1]]))
         plot_episode(result, files["plot"], spheres=spheres)
         render_error = None
         if args.render:

@@ -6,7 +6,8 @@ projected edges, a plane's trace in the view's coordinate plane through the goal
 when the planner sees it), a capsule's projected outline), at its position at the start; a moving obstacle is
 also drawn at its end (dark) with its path; a moving goal's path is a green line. The planner's model of the
 robot, the spec's collision spheres, is drawn as circles (the spheres' outlines in the view) at the start
-(dashed) and final (filled) configurations, placed by fabgen's own forward kinematics (:func:`sphere_states`),
+(dashed) and final (filled) configurations, placed by fabgen's own forward kinematics (:meth:`Robot.sphere_states
+<fabgen.robot.Robot.sphere_states>`),
 and its collision capsules likewise from the episode's recorded ends, so the plot shows the robot as the planner
 sees it against the obstacles.
 """
@@ -14,36 +15,17 @@ sees it against the obstacles.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from ..robot import Robot
-from ..spec import CollisionSphere
 from ..world import KINDS
 from ..world.capsule import capsule_outline
 from .result import EpisodeResult
 
 #: the colour of a world kind's outline by port, and whether it is filled (a sphere's disc) [brown, drawn]
 _STYLES = {"obstacles": ("tab:red", True)}
-
-
-def sphere_states(robot: Robot, spheres: Sequence[CollisionSphere], qs: np.ndarray) -> np.ndarray:
-    """``(len(qs), S, 4)``: centre ``p_l(q) + R_l(q) offset`` [m] and radius of each sphere at each configuration,
-    from the planner's forward kinematics (``Robot.fk_function`` of the spheres' links)."""
-    links = list(dict.fromkeys(s.link for s in spheres))
-    fk = robot.fk_function(links)
-    out = np.zeros((len(qs), len(spheres), 4))
-    out[:, :, 3] = [s.radius for s in spheres]
-    for n, q in enumerate(np.asarray(qs, dtype=float)):
-        poses = fk(q)
-        frame = {link: (np.array(poses[2 * k]), np.array(poses[2 * k + 1]).ravel()) for k, link in enumerate(links)}
-        for m, s in enumerate(spheres):
-            R, p = frame[s.link]
-            out[n, m, :3] = p + R @ np.array(s.offset, dtype=float)
-    return out
 
 
 def _spheres(ax, spheres: np.ndarray, i: int, j: int) -> None:
@@ -117,7 +99,8 @@ def _view(ax, result: EpisodeResult, i: int, j: int, labels: tuple[str, str], sp
 def episode_figure(result: EpisodeResult, title: str | None = None, spheres: np.ndarray | None = None) -> Figure:
     """The figure of :func:`plot_episode`: side view (x-z) and top view (x-y) of the path (and of the base's), with
     the robot's collision spheres at the start and the end when ``spheres`` (``(2, S, 4)`` or more states, the
-    first and last drawn: :func:`sphere_states` of ``result.q[[0, -1]]``), goal distance and clearance over
+    first and last drawn: :meth:`Robot.sphere_states
+    <fabgen.robot.Robot.sphere_states>` of ``result.q[[0, -1]]``), goal distance and clearance over
     time."""
     m = result.metrics
     fig = Figure(figsize=(16, 5))  # no pyplot: no global backend, nothing left open

@@ -29,7 +29,8 @@ from itertools import product
 
 import numpy as np
 
-from .kind import LeafMap, WorldKind, fields_of, num, vec, yaw_matrix
+from .kind import (MARKER_CUBE, LeafMap, WorldKind, fields_of, finite_scale, num, rotation_about_z, vec,
+                   yaw_matrix)
 from .segment import segment_parameters
 
 
@@ -232,6 +233,23 @@ must = 1;"""
     def entry(self, row) -> dict[str, Any]:
         return {"center": [float(v) for v in row[:3]], "half_extents": [float(v) for v in row[3:6]],
                 "yaw": float(row[6])}
+
+    marker_type = MARKER_CUBE
+    #: a CUBE marker whose z axis is within this angle [rad] of the vertical is read as turned about z only
+    UPRIGHT_TOLERANCE = 1e-6
+
+    def from_marker(self, position, rotation, scale) -> tuple[float, ...]:
+        """A CUBE marker: the same box where its pose turns about the vertical only (a box slot has a yaw);
+        a tilted one is covered by its bounding box in the world's axes, ``h_i = sum_j |R_ij| s_j / 2``."""
+        R, h = np.asarray(rotation, dtype=float), 0.5 * finite_scale(scale)
+        c = tuple(float(v) for v in position)
+        if np.arccos(np.clip(R[2, 2], -1.0, 1.0)) <= self.UPRIGHT_TOLERANCE:
+            return c + tuple(float(v) for v in h) + (float(np.arctan2(R[1, 0], R[0, 0])),)
+        return c + tuple(float(v) for v in np.abs(R) @ h) + (0.0,)
+
+    def marker(self, row) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        r = np.asarray(row, dtype=float)
+        return MARKER_CUBE, r[:3], rotation_about_z(float(r[6])), 2.0 * r[3:6]
 
 
 KIND = Box()

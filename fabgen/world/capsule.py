@@ -24,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from .kind import LeafMap, WorldKind, circle, fields_of, num, vec
+from .kind import (MARKER_CYLINDER, LeafMap, WorldKind, circle, fields_of, finite_scale, num,
+                   rotation_to, vec)
 from .segment import segment_parameters
 from .sphere import EPS_DISTANCE, static_share
 
@@ -156,6 +157,24 @@ if (GOAL_LINK_SPHERE && chance(0.5)) {
 
     def entry(self, row) -> dict[str, Any]:
         return {"from": [float(v) for v in row[0:3]], "to": [float(v) for v in row[3:6]], "radius": float(row[6])}
+
+    marker_type = MARKER_CYLINDER
+
+    def from_marker(self, position, rotation, scale) -> tuple[float, ...]:
+        """A CYLINDER marker: the capsule along its z axis between the centres of its end faces, of the largest
+        radius of its cross-section (it covers the cylinder, with a cap at each end)."""
+        s, R = finite_scale(scale), np.asarray(rotation, dtype=float)
+        half = 0.5 * s[2] * R[:, 2]
+        c = np.asarray(position, dtype=float)
+        return tuple(float(v) for v in c - half) + tuple(float(v) for v in c + half) + (0.5 * float(s[:2].max()),)
+
+    def marker(self, row) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """The cylinder between the ends (the caps are not drawn); a capsule with ``a = b`` has none."""
+        a, b, r = np.asarray(row[0:3], dtype=float), np.asarray(row[3:6], dtype=float), float(row[6])
+        length = float(np.linalg.norm(b - a))
+        if length == 0:
+            raise ValueError("a capsule of zero length has no CYLINDER marker (a SPHERE marker is its sphere)")
+        return MARKER_CYLINDER, 0.5 * (a + b), rotation_to(b - a), np.array([2.0 * r, 2.0 * r, length])
 
 
 KIND = Capsule()

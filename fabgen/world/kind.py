@@ -12,7 +12,10 @@ port, flat and slot-major, ``stride`` doubles per slot. Its module (one per kind
   distance for the goal-pose search (:meth:`WorldKind.smooth_distance`), and the exact signed distance in numpy
   (:meth:`WorldKind.distance`, :meth:`WorldKind.segment_distance`, for metrics and feasibility);
 * the simulator: its MuJoCo geom (:meth:`WorldKind.add_geom`);
-* the scenario file: the schema of one entry (:meth:`WorldKind.parse_entry`, :meth:`WorldKind.entry`).
+* the scenario file: the schema of one entry (:meth:`WorldKind.parse_entry`, :meth:`WorldKind.entry`);
+* ROS markers (``fabgen ros``): the ``visualization_msgs/Marker`` shape a slot is read from, covering the marker's
+  shape (:meth:`WorldKind.from_marker`), and the marker of a slot (:meth:`WorldKind.marker`, read back as the same
+  slot).
 
 Kinds with ``always_compiled`` (spheres, planes, boxes) are part of every planner's layout, compiled out with
 zero slots, so that the C API of a planner stays what it was before a kind was added; any other kind is part of
@@ -201,8 +204,52 @@ class WorldKind(ABC):
     def entry(self, row) -> dict[str, Any]:
         """The scenario file's entry of ``row`` (:meth:`parse_entry`'s inverse)."""
 
+    # ---- ROS markers --------------------------------------------------------------------------------------
+    #: the ``visualization_msgs/Marker`` type a slot is read from (:data:`MARKER_CUBE`, ...); None: none
+    marker_type: int | None = None
+    #: read from a marker of ``marker_type`` only where the marker's ``ns`` is the kind's name (a plane's marker
+    #: is a CUBE, as a box's is)
+    marker_by_namespace: bool = False
+
+    def from_marker(self, position: np.ndarray, rotation: np.ndarray, scale: np.ndarray) -> tuple[float, ...]:
+        """The slot at rest that covers a marker's shape: its pose's ``position`` (3,) and ``rotation`` (3, 3)
+        and its ``scale`` (3,), the shape's extents [m] (a SPHERE's diameters, a CUBE's sides, a CYLINDER's
+        diameters and height). ValueError says what does not fit."""
+        raise ValueError(f"{self.name} slots have no marker")
+
+    def marker(self, row) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """The marker of the slot ``row`` at rest, ``(type, position, rotation (3, 3), scale)``, which
+        :meth:`from_marker` reads back as the same slot."""
+        raise ValueError(f"{self.name} slots have no marker")
+
     def __repr__(self) -> str:
         return f"<world kind {self.name}: {self.port}, {self.stride} per slot>"
+
+
+#: ``visualization_msgs/Marker`` shape types (the message's constants)
+MARKER_CUBE, MARKER_SPHERE, MARKER_CYLINDER = 1, 2, 3
+
+
+def finite_scale(scale: np.ndarray) -> np.ndarray:
+    """A marker's scale as (3,) finite numbers > 0, else ValueError."""
+    s = np.asarray(scale, dtype=float).reshape(3)
+    if not np.all(np.isfinite(s)) or np.any(s <= 0):
+        raise ValueError(f"scale {s.tolist()}: every entry must be a finite number > 0")
+    return s
+
+
+def rotation_about_z(yaw: float) -> np.ndarray:
+    """The rotation (3, 3) by ``yaw`` about the z axis."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotation_to(axis: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) whose z column is the unit vector along ``axis`` (non-zero)."""
+    z = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    x = np.cross([0.0, 1.0, 0.0] if abs(z[0]) > 0.9 else [1.0, 0.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    return np.c_[x, np.cross(z, x), z]
 
 
 #: the CasADi Function of each kind's segment parameter, by port (built on first use)

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .kind import LeafMap, WorldKind, fields_of, num, vec
+from .kind import MARKER_CUBE, LeafMap, WorldKind, fields_of, num, rotation_to, vec
 
 
 class Plane(WorldKind):
@@ -143,6 +143,23 @@ class Plane(WorldKind):
 
     def entry(self, row) -> dict[str, Any]:
         return {"normal": [float(v) for v in row[:3]], "offset": float(row[3])}
+
+    marker_type, marker_by_namespace = MARKER_CUBE, True
+    #: the side [m] and thickness of the slab that draws a plane
+    MARKER_SIDE, MARKER_THICKNESS = 4.0, 0.002
+
+    def from_marker(self, position, rotation, scale) -> tuple[float, ...]:
+        """A CUBE marker in the namespace ``plane``: the plane through its centre with its z axis as the normal
+        (the free side is the side the z axis points to); the marker's size is only how it is drawn."""
+        n = np.asarray(rotation, dtype=float)[:, 2]
+        return tuple(float(v) for v in n) + (float(n @ np.asarray(position, dtype=float)),)
+
+    def marker(self, row) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """A slab through the plane's point nearest the origin, its z axis the unit normal."""
+        n = np.asarray(row[:3], dtype=float)
+        size = float(np.linalg.norm(n))
+        return (MARKER_CUBE, n * float(row[3]) / size ** 2, rotation_to(n),
+                np.array([self.MARKER_SIDE, self.MARKER_SIDE, self.MARKER_THICKNESS]))
 
 
 KIND = Plane()

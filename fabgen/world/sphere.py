@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .kind import LeafMap, WorldKind, circle, fields_of, num, vec
+from .kind import MARKER_SPHERE, LeafMap, WorldKind, circle, fields_of, finite_scale, num, vec
 from .segment import point_parameter
 
 #: speed scale v0 [m/s] of a moving obstacle's static share ``v0^2 / (v0^2 + |odot|^2)`` (module docstring)
@@ -136,6 +136,15 @@ if (GOAL_LINK_SPHERE && chance(0.5)) {
 
     def entry(self, row) -> dict[str, Any]:
         return {"position": [float(v) for v in row[:3]], "radius": float(row[3])}
+
+    marker_type = MARKER_SPHERE
+
+    def from_marker(self, position, rotation, scale) -> tuple[float, ...]:
+        """A SPHERE marker: the sphere of its largest diameter about its centre (it covers an ellipsoid)."""
+        return tuple(float(v) for v in position) + (0.5 * float(finite_scale(scale).max()),)
+
+    def marker(self, row) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        return MARKER_SPHERE, np.asarray(row[:3], dtype=float), np.eye(3), np.full(3, 2.0 * float(row[3]))
 
 
 KIND = Sphere()
