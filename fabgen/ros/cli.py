@@ -9,6 +9,7 @@ Exit codes: 0 after Ctrl-C or SIGTERM (the bridge) or a finished episode (ros-si
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -39,10 +40,8 @@ def _planner_dir(value: str) -> str:
 
 
 def _import_ros() -> None:
-    try:
-        import rclpy  # noqa: F401 - its absence is the error
-    except ImportError:
-        raise ValueError(ROS_HINT) from None
+    if importlib.util.find_spec("rclpy") is None:
+        raise ValueError(ROS_HINT)
 
 
 def _ros(args: argparse.Namespace) -> int:

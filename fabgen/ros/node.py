@@ -3,7 +3,7 @@
 The node reads the robot's state, the goal and the world from their topics, asks :class:`~fabgen.ros.core.
 BridgeCore` for the command (every rule of safety is there) and publishes it; the topics, rates and modes are
 the ROS parameters of :data:`fabgen.ros.parameters.BRIDGE_PARAMETERS`, the planner's tuning parameters the ROS
-parameters ``fabric.<name>``, changeable at run time (``ros2 param set /fabgen_bridge fabric.k_goal 3.0``; a
+parameters ``fabric.<name>``, changeable at run time (``ros2 param set /fabgen_bridge fabric.w_goal_position 3.0``; a
 value that is not a finite number is refused with the reason, and the next command uses the new one).
 
 Inputs that cannot be used (a joint state that lacks a planner joint or holds NaN, a marker of an unknown type

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-#: prefix of the planner's tuning parameters among the node's ROS parameters (``fabric.k_goal``)
+#: prefix of the planner's tuning parameters among the node's ROS parameters (``fabric.w_goal_position``)
 FABRIC_PREFIX = "fabric."
 
 #: what the node publishes as the robot's command (the ``command`` parameter)

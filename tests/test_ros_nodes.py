@@ -1,0 +1,248 @@
+"""The ROS 2 nodes as separate processes over real DDS on loopback (a ROS_DOMAIN_ID per test): the Panda reaches
+the ring goal through the bridge (the same episode as in process), a parameter set at run time changes the next
+command, a stale joint state stops the robot within its timeout, malformed messages are logged once and never
+reach the command topic."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import _build
+from conftest import PANDA_Q0
+
+rclpy = pytest.importorskip("rclpy", reason="the ROS 2 wheels (pip install 'fabgen[ros]') run these tests")
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray, String  # noqa: E402
+from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
+
+from fabgen.ros.core import matrix_quaternion, rotation_between  # noqa: E402
+from fabgen.runtime import Planner  # noqa: E402
+
+#: ROS domains of this file's tests: distinct per test and per process (the suite's workers run files apart)
+_DOMAINS = itertools.count(1 + (os.getpid() * 7) % 80)
+
+
+def _env(domain: int) -> dict[str, str]:
+    return {**os.environ, "ROS_LOCALHOST_ONLY": "1", "ROS_DOMAIN_ID": str(domain), "PYTHONUNBUFFERED": "1"}
+
+
+def _fabgen(*args: str, domain: int, log: Path) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "fabgen.cli", *args], env=_env(domain), stdout=log.open("w"),
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def _stop(p: subprocess.Popen) -> None:
+    if p.poll() is None:
+        p.send_signal(signal.SIGINT)
+        try:
+            p.wait(10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+class Robot:
+    """The test's own node on the bridge's topics: publishes states and goals, collects the commands."""
+
+    def __init__(self, domain: int) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node("test_robot", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.commands: list[tuple[float, np.ndarray]] = []
+        self.status: list[str] = []
+        self.node.create_subscription(Float64MultiArray, "/forward_velocity_controller/commands",
+                                      lambda m: self.commands.append((time.monotonic(), np.array(m.data))), 10)
+        self.node.create_subscription(String, "/fabgen/status", lambda m: self.status.append(m.data), 10)
+        self.joints = self.node.create_publisher(JointState, "/joint_states", 10)
+        self.goals = self.node.create_publisher(PoseStamped, "/fabgen/goal_pose", 10)
+        self.world = self.node.create_publisher(MarkerArray, "/fabgen/obstacles", 10)
+
+    def spin(self, seconds: float, until=None) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not (until and until()):
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def wait_for_bridge(self) -> None:
+        self.spin(30.0, lambda: self.joints.get_subscription_count() > 0 and
+                  self.node.count_publishers("/forward_velocity_controller/commands") > 0)
+        assert self.joints.get_subscription_count() > 0, "the bridge never subscribed to /joint_states"
+
+    def state(self, names, q, qdot) -> None:
+        msg = JointState(name=list(names), position=[float(v) for v in q], velocity=[float(v) for v in qdot])
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.joints.publish(msg)
+
+    def goal(self, goal: np.ndarray, axis: np.ndarray) -> None:
+        msg = PoseStamped()
+        msg.header.frame_id = "world"
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in goal[:3])
+        o = msg.pose.orientation
+        o.x, o.y, o.z, o.w = matrix_quaternion(rotation_between(axis, goal[3:]))
+        self.goals.publish(msg)
+
+    def answer(self, send, timeout: float = 5.0) -> np.ndarray:
+        """The first command that arrives after ``send()``."""
+        n = len(self.commands)
+        send()
+        self.spin(timeout, lambda: len(self.commands) > n)
+        assert len(self.commands) > n, "no command came back"
+        return self.commands[n][1]
+
+    def set_parameters(self, **values) -> list:
+        client = self.node.create_client(SetParameters, "/fabgen_bridge/set_parameters")
+        assert client.wait_for_service(timeout_sec=10.0)
+        params = []
+        for name, v in values.items():
+            params.append(Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                                    double_value=float(v))))
+        future = client.call_async(SetParameters.Request(parameters=params))
+        self.spin(10.0, future.done)
+        return future.result().results
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def panda10():
+    return _build.build("panda", 10)
+
+
+@pytest.fixture
+def bridge(panda_build, tmp_path):
+    """The bridge on the Panda planner (3 slots) and the test's robot node in a fresh domain."""
+    domain = next(_DOMAINS)
+    log = tmp_path / "bridge.log"
+    p = _fabgen("ros", str(panda_build.dir), "--ros-args", "-p", "command_horizon:=0.05", "-p",
+                "state_timeout:=0.2", "-p", "marker_rate:=0.0", domain=domain, log=log)
+    robot = Robot(domain)
+    try:
+        robot.wait_for_bridge()
+        yield p, robot, log
+    finally:
+        robot.close()
+        _stop(p)
+
+
+def test_the_panda_reaches_the_ring_goal_through_the_bridge(panda10, tmp_path):
+    """Bridge and simulated robot in two processes, lockstep: the episode is the in-process one (the same planner,
+    state, goal and world each period), so its cost equals fabgen sim's."""
+    from fabgen.scenarios.scenario import make_scenario
+    from fabgen.sim.episode import simulator_for
+    from fabgen.sim.policy import PlannerPolicy
+    from fabgen.spec import load_robot_for
+
+    domain = next(_DOMAINS)
+    bridge = _fabgen("ros", str(panda10.dir), "--ros-args", "-p", "command_horizon:=0.05", "-p",
+                     "state_timeout:=5.0", domain=domain, log=tmp_path / "bridge.log")
+    out = tmp_path / "episode.json"
+    try:
+        sim = subprocess.run([sys.executable, "-m", "fabgen.cli", "ros-sim", str(panda10.dir), "--scenario", "ring",
+                              "--duration", "8", "--out", str(out)], env=_env(domain), capture_output=True,
+                             text=True, timeout=300)
+    finally:
+        _stop(bridge)
+    assert sim.returncode == 0, sim.stderr + (tmp_path / "bridge.log").read_text()
+    m = json.loads(out.read_text())
+    assert m["success"] and m["contact_steps"] == 0 and m["refused_commands"] == 0
+    policy = PlannerPolicy(panda10.dir)
+    scenario = make_scenario("ring", load_robot_for(policy.spec), 0, 8.0, spec=policy.spec)
+    local = simulator_for(policy.spec, scenario).run(policy).metrics
+    assert m["cost"] == pytest.approx(local.cost, rel=1e-9, abs=1e-12)
+    assert m["final_distance"] == pytest.approx(local.final_distance, rel=1e-6, abs=1e-9)
+
+
+def test_a_parameter_set_at_run_time_changes_the_next_command(bridge, panda_build, goal):
+    p, robot, log = bridge
+    planner = Planner(panda_build.dir)
+    axis = np.array(planner.manifest["goal"]["orientation"]["axis"])
+    names, qdot = planner.manifest["joints"], np.full(7, 0.1)
+    names = [j["name"] for j in names]
+    robot.goal(goal, axis)
+    robot.spin(0.3)
+    before = robot.answer(lambda: robot.state(names, PANDA_Q0, qdot))
+    results = robot.set_parameters(**{"fabric.w_goal_position": 7.5})
+    assert results[0].successful, results[0].reason
+    after = robot.answer(lambda: robot.state(names, PANDA_Q0, qdot))
+    want = {}
+    for label, params in (("before", None), ("after", {"w_goal_position": 7.5})):
+        qddot = planner.compute(PANDA_Q0, qdot, goal, params=params)
+        want[label] = planner.velocity_command(qdot, qddot, 0.05).command
+    assert np.allclose(before, want["before"], atol=1e-12) and np.allclose(after, want["after"], atol=1e-12)
+    assert not np.allclose(before, after)
+    refused = robot.set_parameters(**{"fabric.w_goal_position": float("nan")})
+    assert not refused[0].successful and "finite number" in refused[0].reason
+    again = robot.answer(lambda: robot.state(names, PANDA_Q0, qdot))
+    assert np.allclose(again, after, atol=1e-12)   # the refused value never reached the planner
+
+
+def test_a_stale_joint_state_stops_the_robot_within_its_timeout(bridge, panda_build, goal):
+    p, robot, log = bridge
+    planner = Planner(panda_build.dir)
+    names = [j["name"] for j in planner.manifest["joints"]]
+    robot.goal(goal, np.array(planner.manifest["goal"]["orientation"]["axis"]))
+    robot.spin(0.3)
+    for _ in range(10):   # a robot that moves: 50 Hz joint states
+        robot.state(names, PANDA_Q0, np.full(7, 0.2))
+        robot.spin(0.02)
+    moving = robot.commands[-1][1]
+    assert np.any(moving != 0)
+    last_state = time.monotonic()
+    n = len(robot.commands)
+    robot.spin(2.0, lambda: any(np.all(c == 0) for _, c in robot.commands[n:]))
+    stops = [t for t, c in robot.commands[n:] if np.all(c == 0)]
+    assert stops, "no stop after the joint states stopped"
+    # the timeout (0.2 s) and the watchdog's period (a quarter of it), with DDS and scheduling slack
+    assert stops[0] - last_state <= 0.2 + 0.05 + 0.15
+    robot.spin(1.0, lambda: len(robot.status) > 2)   # the status follows its command
+    assert any(s.startswith("stopped: the joint state is older than state_timeout") for s in robot.status), \
+        robot.status
+
+
+def test_malformed_messages_are_logged_once_and_never_reach_the_command(bridge, panda_build, goal):
+    p, robot, log = bridge
+    planner = Planner(panda_build.dir)
+    names = [j["name"] for j in planner.manifest["joints"]]
+    robot.goal(goal, np.array(planner.manifest["goal"]["orientation"]["axis"]))
+    bad_marker = Marker(ns="arrows", id=4, type=Marker.ARROW, action=Marker.ADD)
+    bad_marker.header.frame_id = "world"
+    bad_marker.pose.orientation.w = 1.0
+    nan_marker = Marker(ns="blob", id=1, type=Marker.SPHERE, action=Marker.ADD)
+    nan_marker.header.frame_id = "world"
+    nan_marker.pose.position.x = float("nan")
+    nan_marker.pose.orientation.w = 1.0
+    nan_marker.scale.x = nan_marker.scale.y = nan_marker.scale.z = 0.1
+    n = len(robot.commands)
+    for _ in range(3):   # each malformed message three times: said once
+        robot.world.publish(MarkerArray(markers=[bad_marker, nan_marker]))
+        robot.state(["joint_a", "joint_b"], [0.0, 0.0], [0.0, 0.0])
+        robot.state(names, np.r_[np.nan, PANDA_Q0[1:]], np.zeros(7))
+        robot.spin(0.1)
+    good = robot.answer(lambda: robot.state(names, PANDA_Q0, np.zeros(7)))
+    assert np.all(np.isfinite(good)) and np.any(good != 0), "the node stopped answering good states"
+    assert all(np.all(np.isfinite(c)) for _, c in robot.commands[n:])
+    assert p.poll() is None, "the bridge died"
+    _stop(p)
+    text = log.read_text()
+    for said in ("joint state lacks the planner's joints", "joint state has non-finite values for panda_joint1",
+                 "marker arrows/4: type 0 is none of the world kinds", "marker blob/1: non-finite pose"):
+        assert text.count(said) == 1, f"{said!r} said {text.count(said)} times:\n{text}"
+    assert "Traceback" not in text
