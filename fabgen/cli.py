@@ -1,4 +1,4 @@
-"""Command line: ``fabgen robots | check | build | spheres | sim | tune | evaluate | experiments``.
+"""Command line: ``fabgen robots | check | build | spheres | sim | tune | evaluate | experiments | ros | ros-sim``.
 
 Exit codes: 0 on success, 2 for a usage or input error (an invalid spec, robot, formula, a failed build, an
 output path that cannot be written), 130 after Ctrl-C. Errors are one line on stderr, never a traceback.

@@ -259,3 +259,13 @@ def test_odometry_and_the_planners_coordinates_are_one_map(kind):
         if kind.reference_point:
             v_frame = v_frame + twist[2] * 0.2 * np.array([-s, c])
         assert np.allclose(world[:2], v_frame) and np.isclose(world[2], twist[2])
+
+
+def test_the_readme_lists_the_bridge_parameters_as_the_code_defines_them():
+    from pathlib import Path
+
+    from fabgen.ros.parameters import markdown_table
+
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    block = readme.split("<!-- ros-parameters -->\n", 1)[1].split("\n<!-- /ros-parameters -->", 1)[0]
+    assert block == markdown_table()

@@ -126,3 +126,13 @@ def check_settings(values: dict[str, Any]) -> dict[str, Any]:
             raise BridgeSettingsError(f"parameter {name}: longer than 4096 characters")
         out[name] = value
     return out
+
+
+def markdown_table() -> str:
+    """The parameters as the README's markdown table (a test keeps the README's copy equal to it)."""
+    rows = ["| parameter | default | meaning |", "|---|---|---|"]
+    for p in BRIDGE_PARAMETERS:
+        default = (p.default or '""') if isinstance(p.default, str) else f"{p.default:g}"
+        choices = f" (one of {', '.join(p.choices)})" if p.choices else ""
+        rows.append(f"| `{p.name}` | `{default}` | {p.doc}{choices} |")
+    return "\n".join(rows)
