@@ -13,7 +13,7 @@ import sys
 import pytest
 
 HEAVY = ("sympy", "casadi", "pinocchio", "mujoco", "optuna", "fabgen.codegen.build", "fabgen.codegen.generate",
-         "fabgen.fabric.tree", "fabgen.fabric.formulas", "matplotlib")
+         "fabgen.fabric.tree", "fabgen.fabric.formulas", "matplotlib", "rclpy")
 
 
 def _loaded_after(code: str) -> set[str]:
@@ -29,11 +29,13 @@ def _loaded_after(code: str) -> set[str]:
     ("import fabgen\nfabgen.Planner, fabgen.PlannerError, fabgen.load_params_file, fabgen.PARAMETERS", set()),
     ("import fabgen.runtime, fabgen.spec, fabgen.layout", set()),
     ("from fabgen.cli import _parser\n_parser()", set()),
+    # the bridge's logic and parameters without ROS (only fabgen.ros.node and fabgen.ros.sim import rclpy)
+    ("import fabgen.ros.core, fabgen.ros.parameters, fabgen.ros.cli", set()),
     # the stages that run episodes and studies of a built planner: the robot model and MuJoCo, no generator, and
     # matplotlib only when a plot is drawn
     ("import fabgen.sim.episode, fabgen.sim.policy, fabgen.sim.cli, fabgen.tune.cli, fabgen.tune.study, "
      "fabgen.tune.workflow, fabgen.tune.evaluate", {"casadi", "pinocchio", "mujoco", "optuna"}),
-], ids=["fabgen", "runtime-names", "runtime-spec", "parser", "sim-tune"])
+], ids=["fabgen", "runtime-names", "runtime-spec", "parser", "ros-core", "sim-tune"])
 def test_imports_by_need(code, allowed):
     loaded = _loaded_after(code)
     assert loaded <= allowed, f"{code!r} loads {sorted(loaded - allowed)}"
@@ -42,7 +44,7 @@ def test_imports_by_need(code, allowed):
 def test_the_help_names_every_command_without_a_heavy_import():
     p = subprocess.run([sys.executable, "-m", "fabgen.cli", "--help"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
-    for command in ("robots", "check", "build", "spheres", "sim", "tune", "evaluate", "experiments"):
+    for command in ("robots", "check", "build", "spheres", "sim", "tune", "evaluate", "experiments", "ros", "ros-sim"):
         assert command in p.stdout
 
 
