@@ -269,3 +269,20 @@ def test_the_readme_lists_the_bridge_parameters_as_the_code_defines_them():
     readme = (Path(__file__).parents[1] / "README.md").read_text()
     block = readme.split("<!-- ros-parameters -->\n", 1)[1].split("\n<!-- /ros-parameters -->", 1)[0]
     assert block == markdown_table()
+
+
+def test_only_a_stream_of_positions_moves(core):
+    """Two goals sent seconds apart are two goals at rest; a stream has a velocity while it comes; one that stops
+    is at rest."""
+    core.set_goal([0.4, 0.0, 0.5], None, 0.0)
+    core.set_goal([0.5, 0.0, 0.5], None, 5.0)
+    assert np.array_equal(core.goal_track.motion(5.0)[0], np.zeros(3))
+    for k in range(3):
+        core.set_goal([0.5 + 0.01 * k, 0.0, 0.5], None, 6.0 + 0.1 * k)
+    assert np.allclose(core.goal_track.motion(6.2)[0], [0.1, 0.0, 0.0])
+    assert np.array_equal(core.goal_track.motion(6.5)[0], np.zeros(3))   # no goal for more than two intervals
+    core.set_goal([0.8, 0.0, 0.5], None, 6.25)   # a new goal right after: a jump, not 6 m/s
+    assert np.array_equal(core.goal_track.motion(6.25)[0], np.zeros(3))
+    core.markers([marker("m", 0, position=(0.5, 0.0, 0.5), stamp=0.0)], 0.0)
+    core.markers([marker("m", 0, position=(0.9, 0.0, 0.5), stamp=3.0)], 3.0)   # moved, not moving
+    assert np.array_equal(core.world_rows(3.0)["obstacles"][0, 4:], np.zeros(6))

@@ -71,7 +71,7 @@ def _ros_sim(args: argparse.Namespace) -> int:
         try:
             out = run(planner_dir, args.scenario, args.seed, timing=args.timing, command=args.command,
                       controller=args.controller, duration=args.duration, command_timeout=args.command_timeout,
-                      wait_for_bridge=args.wait, args=_rclpy_args(args))
+                      wait_for_bridge=args.wait, args=_rclpy_args(args), serve=args.serve)
         except ScenarioError as e:
             raise ValueError(str(e)) from None
     except SystemExit as e:
@@ -82,6 +82,8 @@ def _ros_sim(args: argparse.Namespace) -> int:
     except ValueError as e:
         print(f"fabgen ros-sim: error: {e}", file=sys.stderr)
         return EXIT_USAGE
+    if not out:   # served, and interrupted before an episode finished
+        return 0
     line = json.dumps(out)
     print(line, flush=True)
     if args.out:
@@ -120,6 +122,9 @@ def add_parsers(sub: Any) -> None:
     s.add_argument("--command-timeout", type=float, default=5.0,
                    help="lockstep: wall seconds a period waits for its command before the episode fails [5]")
     s.add_argument("--wait", type=float, default=30.0, help="seconds to wait for the bridge to appear [30]")
+    s.add_argument("--serve", action="store_true",
+                   help="a robot that is always there (for fabgen tune --backend ros): no goal of its own, held "
+                        "still without commands, episodes one after another until Ctrl-C")
     s.add_argument("--out", default=None, help="also write the metrics JSON to this file")
     s.add_argument("--ros-args", dest="ros_marker", action="store_true",
                    help="the rest of the line: ROS 2 arguments (-p name:=value, -r from:=to, ...)")

@@ -10,7 +10,7 @@ that every rule below is testable in one process and holds the same on a robot:
 * **Goal.** A goal pose gives the goal link's position and, for a planner with an orientation goal, the tool axis
   ``R axis`` (the spec's axis turned by the pose); a goal point gives the position only (the axis stays, the
   current one at start). The goal's velocity and acceleration are backward differences of its last stamped
-  positions (``world_velocity: difference``), or zero.
+  positions while they come as a stream (:class:`_Track`; ``world_velocity: difference``), or zero.
 * **World.** Markers are kept by ``(ns, id)`` as RViz keeps them (ADD/MODIFY replaces, DELETE removes, DELETEALL
   clears, a non-zero ``lifetime`` expires) and read into the planner's world kinds by :func:`marker_kind`; a
   moving slot's velocity and acceleration are differences of its stamped positions as for the goal. When a kind
@@ -109,27 +109,46 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.eye(3) + vx + vx @ vx / (1.0 + c)
 
 
+#: stamps further apart than this [s] are no stream of one moving thing: a goal or an obstacle moved at once
+TRACK_GAP_S = 0.5
+#: a difference faster than this [m/s] is a jump (a new goal, an obstacle put elsewhere), not a motion
+TRACK_MAX_SPEED = 2.0
+
+
 class _Track:
     """The last three stamped positions of a moving thing: its velocity and acceleration by backward differences
-    (:func:`fabgen.sim.observation.position_estimates` with the stamps' own intervals)."""
+    (:func:`fabgen.sim.observation.position_estimates` with the stamps' own intervals).
+
+    A thing is at rest (zero velocity and acceleration) unless its positions come as a stream: two samples whose
+    stamps are at most :data:`TRACK_GAP_S` apart, the last one not older (by its arrival) than twice the interval
+    between the last two arrivals, and a difference no faster than :data:`TRACK_MAX_SPEED`. A goal sent once,
+    then another one, is two goals at rest, not a goal moving from one to the other; a stream that stops is a
+    thing that stopped.
+    """
 
     def __init__(self) -> None:
-        self.samples: list[tuple[float, np.ndarray]] = []
+        self.samples: list[tuple[float, np.ndarray, float]] = []   # (stamp, position, arrival)
 
-    def add(self, t: float, p: np.ndarray) -> None:
+    def add(self, t: float, p: np.ndarray, arrival: float) -> None:
         if self.samples and t <= self.samples[-1][0]:   # a repeat (or an older stamp): the position only
-            self.samples[-1] = (self.samples[-1][0], p)
+            self.samples[-1] = (self.samples[-1][0], p, arrival)
             return
-        self.samples = (self.samples + [(t, p)])[-3:]
+        self.samples = (self.samples + [(t, p, arrival)])[-3:]
 
-    def motion(self) -> tuple[np.ndarray, np.ndarray]:
+    def motion(self, now: float) -> tuple[np.ndarray, np.ndarray]:
         s = self.samples
         v, a = np.zeros(3), np.zeros(3)
-        if len(s) >= 2:
-            v = (s[-1][1] - s[-2][1]) / (s[-1][0] - s[-2][0])
-        if len(s) >= 3:
+        if len(s) < 2 or s[-1][0] - s[-2][0] > TRACK_GAP_S:
+            return v, a
+        if now - s[-1][2] > max(2.0 * (s[-1][2] - s[-2][2]), 1e-3):
+            return v, a
+        v = (s[-1][1] - s[-2][1]) / (s[-1][0] - s[-2][0])
+        if np.linalg.norm(v) > TRACK_MAX_SPEED:
+            return np.zeros(3), a
+        if len(s) >= 3 and s[-2][0] - s[-3][0] <= TRACK_GAP_S:
             v_before = (s[-2][1] - s[-3][1]) / (s[-2][0] - s[-3][0])
-            a = (v - v_before) / (0.5 * (s[-1][0] - s[-3][0]))
+            if np.linalg.norm(v_before) <= TRACK_MAX_SPEED:
+                a = (v - v_before) / (0.5 * (s[-1][0] - s[-3][0]))
         return v, a
 
 
@@ -148,6 +167,8 @@ class Plan:
         horizon: h [s] of the command.
         goal_distance: the goal link's distance to the goal [m] (None without a goal or a state).
         clipped: velocity entries clipped to their limit.
+        new_goal: the first command toward a goal that differs from the last one planned to.
+        stamp: the stamp of the joint state planned from.
     """
 
     stop: str | None
@@ -159,6 +180,8 @@ class Plan:
     horizon: float
     goal_distance: float | None = None
     clipped: int = 0
+    new_goal: bool = False
+    stamp: float | None = None
 
     @property
     def text(self) -> str:
@@ -201,6 +224,8 @@ class BridgeCore:
         self.base_time: float | None = None
         self.state_interval: float | None = None   # the time between the last two joint states
         self.goal: np.ndarray | None = None
+        self.goal_serial = 0       # goals taken that differ from the one before
+        self.planned_serial = 0    # the goal of the last command that was not a stop
         self.goal_track = _Track()
         self.world = _World()
         self._order: dict[tuple[str, ...], np.ndarray] = {}
@@ -252,9 +277,9 @@ class BridgeCore:
         self.u[:len(u_base)] = u_base
         self.base_time = t
 
-    def set_goal(self, position, rotation: np.ndarray | None, t: float) -> None:
-        """Take a goal: the goal link's position, and the pose's rotation (None for a point). ValueError for
-        non-finite values."""
+    def set_goal(self, position, rotation: np.ndarray | None, t: float, arrival: float | None = None) -> None:
+        """Take a goal stamped ``t`` that arrived at ``arrival`` (None: ``t``): the goal link's position, and the
+        pose's rotation (None for a point). ValueError for non-finite values."""
         p = np.asarray(position, dtype=float).reshape(3)
         if not np.all(np.isfinite(p)):
             raise ValueError(f"goal position {p.tolist()} is not finite")
@@ -268,8 +293,10 @@ class BridgeCore:
                 goal[3:] = self.goal[3:]
             else:   # the tool axis as it is now
                 goal[3:] = self.planner.forward_kinematics(self.q)[3:]
+        if self.goal is None or not np.array_equal(goal, self.goal):
+            self.goal_serial += 1
         self.goal = goal
-        self.goal_track.add(t, p)
+        self.goal_track.add(t, p, t if arrival is None else arrival)
 
     def markers(self, markers: list[MarkerIn], now: float) -> list[str]:
         """Take an obstacle array; returns a problem per marker not taken (its ``ns``/``id`` and why)."""
@@ -310,7 +337,7 @@ class BridgeCore:
                 continue
             w.markers[key] = mk._replace(position=row)   # the kind's row at rest stands in the position's place
             if kind.static_stride is not None:
-                w.tracks.setdefault(key, _Track()).add(mk.stamp, kind.position(row))
+                w.tracks.setdefault(key, _Track()).add(mk.stamp, kind.position(row), now)
         w.last = now
         return problems
 
@@ -327,7 +354,7 @@ class BridgeCore:
             kind = marker_kind(mk.type, mk.ns)
             row = mk.position
             if kind.static_stride is not None:
-                v, a = w.tracks[key].motion() if difference else (np.zeros(3), np.zeros(3))
+                v, a = w.tracks[key].motion(now) if difference else (np.zeros(3), np.zeros(3))
                 row = np.r_[row, v, a]
             rows.setdefault(kind.port, []).append(row)
         out = {}
@@ -382,7 +409,7 @@ class BridgeCore:
         if s["world_timeout"] > 0 and (self.world.last is None or now - self.world.last > s["world_timeout"]):
             age = "no obstacle array yet" if self.world.last is None else "the obstacle array is older than"
             return self._stopped(f"{age} world_timeout ({s['world_timeout']:g} s)", h)
-        v, a = self.goal_track.motion() if s["world_velocity"] == "difference" else (np.zeros(3), np.zeros(3))
+        v, a = self.goal_track.motion(now) if s["world_velocity"] == "difference" else (np.zeros(3), np.zeros(3))
         status, qddot = self.planner.try_compute(self.q, self.u, self.goal, params=params, goal_velocity=v,
                                                  goal_acceleration=a, **self.world_rows(now))
         if status not in (0, Status.CONTACT):
@@ -397,8 +424,10 @@ class BridgeCore:
         if not (np.all(np.isfinite(velocity)) and (twist is None or np.all(np.isfinite(twist)))):
             return self._stopped("the velocity command is not finite", h, status)
         ee = self.planner.forward_kinematics(self.q)[:3]
+        new_goal = self.planned_serial != self.goal_serial
+        self.planned_serial = self.goal_serial
         return Plan(None, int(status), qddot, velocity, twist, self.q.copy(), h,
-                    float(np.linalg.norm(ee - self.goal[:3])), int(clipped))
+                    float(np.linalg.norm(ee - self.goal[:3])), int(clipped), new_goal, self.arm_stamp)
 
     def arm_command(self, plan: Plan) -> np.ndarray:
         """The arm's entries of a plan's velocity (the base's go out as its twist)."""

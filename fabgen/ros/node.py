@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from builtin_interfaces.msg import Duration
+from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, PointStamped, PoseStamped, Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
@@ -43,6 +43,12 @@ MAX_PROBLEMS = 1000
 
 def stamp_seconds(stamp: Any) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def time_msg(t: float) -> Time:
+    """A stamp of ``t`` seconds."""
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=min(999_999_999, int(round((t - sec) * 1e9))))
 
 
 def yaw_of(q: Any) -> float:
@@ -104,6 +110,7 @@ class BridgeNode(Node):
             self.pub_twist = self.create_publisher(Twist, s["base_command_topic"], 10)
         self.pub_markers = self.create_publisher(MarkerArray, s["markers_topic"], 10)
         self.pub_reached = self.create_publisher(Bool, s["goal_reached_topic"], 10)
+        self.pub_active = self.create_publisher(PointStamped, s["active_goal_topic"], 10)
         self.pub_status = self.create_publisher(String, s["status_topic"], 10)
         if s["trigger"] == "timer":
             self.timer = self.create_timer(1.0 / s["rate"], self._tick)
@@ -162,8 +169,9 @@ class BridgeNode(Node):
             return
         p, o = msg.pose.position, msg.pose.orientation
         try:
-            self.core.set_goal((p.x, p.y, p.z), quaternion_matrix(o.x, o.y, o.z, o.w),
-                               self._stamp(msg.header, self.now()))
+            now = self.now()
+            self.core.set_goal((p.x, p.y, p.z), quaternion_matrix(o.x, o.y, o.z, o.w), self._stamp(msg.header, now),
+                               now)
         except ValueError as e:
             self.say_once(f"goal pose refused: {e}")
 
@@ -172,7 +180,8 @@ class BridgeNode(Node):
             return
         p = msg.point
         try:
-            self.core.set_goal((p.x, p.y, p.z), None, self._stamp(msg.header, self.now()))
+            now = self.now()
+            self.core.set_goal((p.x, p.y, p.z), None, self._stamp(msg.header, now), now)
         except ValueError as e:
             self.say_once(f"goal point refused: {e}")
 
@@ -266,6 +275,12 @@ class BridgeNode(Node):
             tw = Twist()
             tw.linear.x, tw.linear.y, tw.angular.z = (float(v) for v in plan.twist)
             self.pub_twist.publish(tw)
+        if plan.new_goal:
+            active = PointStamped()
+            active.header.frame_id = s["world_frame"]
+            active.header.stamp = time_msg(plan.stamp)
+            active.point.x, active.point.y, active.point.z = (float(v) for v in core.goal[:3])
+            self.pub_active.publish(active)
         reached = plan.goal_distance is not None and plan.goal_distance <= s["goal_tolerance"]
         self.pub_reached.publish(Bool(data=bool(reached)))
         if plan.text != self._status:

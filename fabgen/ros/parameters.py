@@ -64,6 +64,9 @@ BRIDGE_PARAMETERS: tuple[BridgeParameter, ...] = (
                     "geometry_msgs/Twist out (a planner on a mobile base): the base's velocity in its own frame"),
     BridgeParameter("markers_topic", "/fabgen/markers",
                     "visualization_msgs/MarkerArray out: the collision spheres and the world the planner sees"),
+    BridgeParameter("active_goal_topic", "/fabgen/active_goal",
+                    "geometry_msgs/PointStamped out: a new goal's position, once, when the first command toward it "
+                    "goes out, stamped with the joint state it was planned from (where an episode toward it starts)"),
     BridgeParameter("goal_reached_topic", "/fabgen/goal_reached",
                     "std_msgs/Bool out: the goal link within goal_tolerance of the goal"),
     BridgeParameter("status_topic", "/fabgen/status",

@@ -25,6 +25,11 @@ command to rounding). Two ways of keeping time:
   (zero before the first); the bridge's latency is then the robot's.
 
 At the end the episode's metrics (``fabgen sim``'s) are printed as one JSON line and written to ``--out``.
+
+``--serve`` makes it a robot that is always there, for ``fabgen tune --backend ros``: it publishes no goal (the
+goal is whoever commands the bridge's), a lockstep period without a command in time holds the robot still
+(zero velocity) instead of failing, and episodes of ``--duration`` (:data:`SERVE_DURATION` by default) follow one
+another, each from the scenario's start (the robot is put back there), until Ctrl-C or SIGTERM.
 """
 
 from __future__ import annotations
@@ -49,18 +54,16 @@ from ..runtime import Planner
 from ..spec import load_spec
 from ..world import KINDS
 from .core import matrix_quaternion, rotation_between
+from .node import time_msg
 from .parameters import BRIDGE_PARAMETERS
 #: the topics' defaults are the bridge's
 TOPIC_DEFAULTS = {p.name: p.default for p in BRIDGE_PARAMETERS if p.name.endswith("_topic")}
 
 STATUS_NO_COMMAND = 2
+#: seconds of one episode of ``--serve`` [s]: the robot is put back at the scenario's start after each
+SERVE_DURATION = 600.0
 
 
-def _time_msg(t: float):
-    from builtin_interfaces.msg import Time
-
-    sec = int(np.floor(t))
-    return Time(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
 
 
 class TopicRobot(Node):
@@ -87,7 +90,7 @@ class TopicRobot(Node):
 
     def __init__(self, planner_dir: str, dt: float, timing: str = "lockstep", command: str = "velocity",
                  command_timeout: float = 5.0, topics: dict[str, str] | None = None, frame: str = "world",
-                 node_name: str = "fabgen_sim") -> None:
+                 node_name: str = "fabgen_sim", serve: bool = False) -> None:
         super().__init__(node_name)
         planner = Planner(planner_dir)
         self.spec = load_spec(planner.path / "spec.yaml")
@@ -103,6 +106,7 @@ class TopicRobot(Node):
         self.axis = (np.array(planner.manifest["goal"]["orientation"]["axis"], dtype=float)
                      if self.goal_size == 6 else None)
         self.dt, self.timing, self.command, self.timeout, self.frame = dt, timing, command, command_timeout, frame
+        self.serve = serve
         t = {**TOPIC_DEFAULTS, **(topics or {})}
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
         self.pub_goal = (self.create_publisher(PoseStamped, t["goal_pose_topic"], 10) if self.axis is not None else
@@ -156,9 +160,10 @@ class TopicRobot(Node):
              params: np.ndarray) -> tuple[int, np.ndarray]:
         t = self.k * self.dt
         self.k += 1
-        stamp = _time_msg(t)
+        stamp = time_msg(t)
         self.pub_clock.publish(Clock(clock=stamp))
-        self._publish_goal(goal, stamp)
+        if not self.serve:
+            self._publish_goal(goal, stamp)
         self._publish_world(world, stamp)
         if self.base.mobile:
             pose, twist = self.base.odometry(q[:3], qdot[:self.n_velocity - len(self.arm_joints)], self.offset)
@@ -172,7 +177,7 @@ class TopicRobot(Node):
         js = JointState(name=list(self.arm_joints), position=[float(v) for v in q[self.n_base:]],
                         velocity=[float(v) for v in qdot[self.n_velocity - len(self.arm_joints):]])
         js.header.stamp = stamp
-        if self.k == 1:   # the first period: the goal and the world reach the bridge before the state does
+        if self.k == 1 and not self.serve:   # the first period: the goal and the world reach the bridge first
             settle = time.monotonic() + self.SETTLE
             while time.monotonic() < settle:
                 rclpy.spin_once(self, timeout_sec=0.01)
@@ -182,6 +187,8 @@ class TopicRobot(Node):
             deadline = time.monotonic() + self.timeout
             while self.arm_count == arm0 or (self.base.mobile and self.base_count == base0):
                 if time.monotonic() > deadline:
+                    if self.serve:   # nobody commands the robot: it holds still
+                        return 0, -qdot / self.dt
                     return STATUS_NO_COMMAND, np.full(self.n_velocity, np.nan)
                 rclpy.spin_once(self, timeout_sec=0.01)
         else:
@@ -234,8 +241,9 @@ class TopicRobot(Node):
 
 def run(planner_dir: str, scenario: str | None, seed: int, *, timing: str = "lockstep", command: str = "velocity",
         controller: str = "ideal", duration: float | None = None, command_timeout: float = 5.0,
-        wait_for_bridge: float = 30.0, args: list[str] | None = None) -> dict[str, Any]:
-    """One episode on the topics (module docstring); returns its ``fabgen sim`` metrics."""
+        wait_for_bridge: float = 30.0, args: list[str] | None = None, serve: bool = False) -> dict[str, Any]:
+    """One episode on the topics (module docstring); returns its ``fabgen sim`` metrics. ``serve``: episodes
+    until interrupted; returns the last finished one's metrics (empty when none finished)."""
     from ..scenarios.names import MOBILE_SCENARIOS
     from ..scenarios.scenario import make_scenario
     from ..sim.control import ControlConfig
@@ -245,21 +253,34 @@ def run(planner_dir: str, scenario: str | None, seed: int, *, timing: str = "loc
     spec = load_spec(f"{planner_dir}/spec.yaml")
     robot = load_robot_for(spec)
     default = "ring" if robot.base is None else MOBILE_SCENARIOS[0]
+    if serve and duration is None:
+        duration = SERVE_DURATION
     sc = make_scenario(scenario or default, robot, seed, duration, spec=spec, strict=False)
     control = ControlConfig(controller=controller)
     sim = simulator_for(spec, sc, control)
     rclpy.init(args=args)
+    out: dict[str, Any] = {}
     try:
-        node = TopicRobot(planner_dir, control.dt, timing, command, command_timeout)
+        node = TopicRobot(planner_dir, control.dt, timing, command, command_timeout, serve=serve)
         # wait for the bridge: a subscriber on the joint states and a publisher of the command
         deadline = time.monotonic() + wait_for_bridge
-        while time.monotonic() < deadline and (node.pub_joints.get_subscription_count() == 0 or
-                                               node.count_publishers(node.command_topic) == 0):
+        while not serve and time.monotonic() < deadline and (node.pub_joints.get_subscription_count() == 0 or
+                                                             node.count_publishers(node.command_topic) == 0):
             rclpy.spin_once(node, timeout_sec=0.05)
-        result = sim.run(node, observe="state")
-        m = result.metrics
-        out = {"scenario": sc.name, "seed": sc.seed, "timing": timing, "controller": controller,
-               "refused_commands": len(node.refused), **m.to_dict()}
+        try:
+            while True:
+                node.k = 0
+                result = sim.run(node, observe="state")
+                out = {"scenario": sc.name, "seed": sc.seed, "timing": timing, "controller": controller,
+                       "refused_commands": len(node.refused), **result.metrics.to_dict()}
+                if not serve:
+                    break
+        except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+            if not serve:
+                raise
+        except Exception:   # noqa: BLE001 - a call cut short by the shutdown of a signal (its context is gone)
+            if rclpy.ok():
+                raise
         node.destroy_node()
     finally:
         rclpy.try_shutdown()

@@ -28,6 +28,8 @@ from fabgen.tune.selection import VALIDATION_CANDIDATES, VALIDATION_EPISODES, VA
 EXIT_USAGE = 2
 #: exit code after Ctrl-C (SIGINT); a signal N gives 128 + N (SIGTERM: 143)
 EXIT_INTERRUPTED = 130
+#: where a trial's episode runs (``fabgen tune --backend``): fabgen's simulation, or a robot through ROS 2
+BACKENDS = ("mujoco", "ros")
 
 
 def _add_objective_args(p: argparse.ArgumentParser) -> None:
@@ -103,6 +105,11 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
                         f"multi-objective study are not validated [{VALIDATION_EPISODES}]")
     p.add_argument("--validation-candidates", type=int, default=VALIDATION_CANDIDATES, metavar="K",
                    help=f"the trials of lowest tuning cost that the validation re-runs [{VALIDATION_CANDIDATES}]")
+    p.add_argument("--backend", default="mujoco", choices=BACKENDS,
+                   help="where a trial's episode runs: fabgen's MuJoCo simulation, or the robot behind a running "
+                        "bridge (`fabgen ros`; its robot a real one or `fabgen ros-sim --serve`; fabgen[ros]) "
+                        "[mujoco]")
+    p.add_argument("--bridge", default="fabgen_bridge", help="--backend ros: the bridge node's name [fabgen_bridge]")
     p.add_argument("--out", default=None, help="folder of the outputs [PLANNER_DIR/tune/STUDY]")
     p.add_argument("--no-manual", action="store_true", help="do not enqueue the manual parameters as trial 0")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -250,16 +257,19 @@ def run_tune(args: argparse.Namespace) -> int:
                                  f"(a scenario file describes no randomization), so its {args.episodes} episodes "
                                  f"would be identical; leave out --episodes, or tune on a built-in scenario "
                                  f"({', '.join(BUILTIN_NAMES)})")
-        recipe = EpisodeRecipe(str(planner_dir), args.scenario, args.seed, args.episodes, weights, args.duration,
-                               args.observe, objectives, args.controller, args.collision)
         picking = args.pick is not None or args.pick_trial is not None
-        if not picking:
-            recipe.build()  # fail fast on a bad scenario or planner, before any worker starts
+        if args.backend == "ros":
+            recipe = _ros_recipe(args, planner_dir, weights, objectives)
+        else:
+            recipe = EpisodeRecipe(str(planner_dir), args.scenario, args.seed, args.episodes, weights, args.duration,
+                                   args.observe, objectives, args.controller, args.collision)
+            if not picking:
+                recipe.build()  # fail fast on a bad scenario or planner, before any worker starts
         manifest = load_manifest(planner_dir)
         name = manifest["name"]
         study_name = args.study or default_study_name(name, args.scenario, args.seed, args.episodes, weights,
                                                         args.observe, objectives, args.controller,
-                                                        args.collision)
+                                                        args.collision) + ("-ros" if args.backend == "ros" else "")
         storage = args.storage or default_storage(planner_dir)
         if "://" not in storage:
             prepare_folder(Path(storage).expanduser().resolve().parent, "--storage")
@@ -327,6 +337,9 @@ def _why_not_validated(args: argparse.Namespace, objectives: tuple[str, ...], ou
         return "a multi-objective study has a front, not one best trial"
     if args.validation_episodes == 0:
         return "--validation-episodes 0: the trial of lowest tuning cost (the paper's protocol)"
+    if args.backend == "ros":
+        return ("--backend ros: the episodes run in the robot's own world, which fresh scenario seeds do not "
+                "change; validate on the robot with more trials of the best sets")
     if is_fixed_scenario(args.scenario):
         return (f"scenario file {args.scenario} is one fixed scenario: a trial's tuning cost is its exact cost "
                 f"there, and the file allows no other episode to validate on")
@@ -337,6 +350,28 @@ def _why_not_validated(args: argparse.Namespace, objectives: tuple[str, ...], ou
     if not ranked_trials(outcome.study, 1)[1]:
         return "the study has no completed trial besides the starting set"
     return None
+
+
+def _ros_recipe(args: argparse.Namespace, planner_dir: Path, weights: Weights, objectives: tuple[str, ...]) -> Any:
+    """The objective of ``--backend ros`` (:class:`fabgen.ros.tuning.RosRecipe`); options that only the simulation
+    has are refused, naming why."""
+    import importlib.util
+
+    for flag, given in (("--episodes", args.episodes != 1), ("--observe", args.observe != "state"),
+                        ("--controller", args.controller != "ideal"), ("--collision", args.collision != "urdf"),
+                        ("--pruner", args.pruner is not None)):
+        if given:
+            raise ObjectiveError(f"{flag} is an option of the simulation; with --backend ros the robot's world, "
+                                 "controller and geometry are the robot's own: leave it out")
+    if args.jobs != 1:
+        raise ObjectiveError(f"--jobs {args.jobs}: --backend ros runs one episode at a time on one robot; use "
+                             "--jobs 1")
+    if importlib.util.find_spec("rclpy") is None:
+        raise ObjectiveError("--backend ros: the ROS 2 wheels are not installed: pip install 'fabgen[ros]'")
+    from fabgen.ros.tuning import RosRecipe
+
+    return RosRecipe(str(planner_dir), args.scenario, args.seed, weights, args.duration, args.bridge,
+                     objectives=objectives)
 
 
 def _pick(args: argparse.Namespace, config: Any, recipe: Any, out: Path, planner: str, spec_hash: str) -> int:

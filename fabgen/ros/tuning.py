@@ -1,0 +1,322 @@
+"""Tuning through ROS 2 (``fabgen tune --backend ros``): each trial is an episode of whatever robot answers on the
+topics, the simulated one of ``fabgen ros-sim --serve`` in tests, a real arm in deployment.
+
+The tuner talks to a running bridge (``fabgen ros``) and its robot; it never commands the robot itself. One
+trial, :meth:`RosObjective.__call__`:
+
+1. **Back to the start, by the planner.** The bridge gets the manual parameters and the goal pose of the start
+   configuration (its forward kinematics: position and tool axis); the trial waits until the goal link is within
+   ``goal_tolerance`` of it and every joint slower than :data:`SETTLED_SPEED`, at most ``return_timeout``
+   seconds. A planner in task space brings the goal link back, not every joint: the joints' distance to the
+   start configuration is recorded (``start_error``).
+2. **The episode.** The bridge gets the trial's parameters (its ROS parameters ``fabric.<name>``, through the
+   parameter service) and the scenario's goal; the trial records the joint states the robot reports and the
+   obstacle markers it publishes for ``duration`` seconds of the robot's time (the joint states' stamps).
+3. **The cost** is computed from what the robot reported: the goal link's path by the planner's forward
+   kinematics, the clearance of the planner's collision spheres from the world of the markers (each kind's
+   distance), and the paper's terms (:func:`fabgen.sim.metrics.episode_metrics`); steps where a collision
+   sphere penetrates the world count as contact steps (a robot reports no contacts of its own).
+
+An episode that cannot run is a :class:`RobotError` (no joint state for ``state_timeout``, no bridge, a return
+or an episode that does not finish in time): the trial fails and is never counted, as a local trial whose
+objective raises (``fabgen.tune.workers``); heartbeats are the study's.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..tune.objective import EPISODE_METRICS, OBJECTIVES, Evaluation, ObjectiveError, Weights, asdict_weights
+
+#: the joints' speed [rad/s or m/s] below which the robot counts as at rest at its start
+SETTLED_SPEED = 0.02
+#: wall seconds an episode may take beyond its duration in robot time before it is failed
+EPISODE_SLACK_S = 30.0
+#: wall seconds the bridge may take to subscribe to the goal topic, and to plan toward a new goal
+BRIDGE_TIMEOUT_S = 10.0
+#: joint states kept between episodes (an episode starts at the state the bridge planned its first command from)
+KEPT_STATES = 400
+
+
+class RobotError(RuntimeError):
+    """The robot or the bridge did not answer as a trial needs (the message says what and how long)."""
+
+
+@dataclass(frozen=True)
+class RosRecipe:
+    """The objective of ``fabgen tune --backend ros`` (module docstring); picklable, built where it runs.
+
+    Attributes:
+        planner_dir: the planner the bridge runs (its build folder: parameters, kinematics, spheres).
+        scenario, seed: the scenario whose start and goal the episodes use (the world is the robot's).
+        weights: weights of the cost terms.
+        duration: episode length [s of robot time] (None: the scenario's).
+        bridge: the bridge node's name.
+        return_timeout: wall seconds the return to the start may take.
+        state_timeout: wall seconds without a joint state after which the robot is lost.
+        objectives: the terms of a multi-objective study (empty: the weighted cost).
+    """
+
+    planner_dir: str
+    scenario: str = "ring"
+    seed: int = 0
+    weights: Weights = field(default_factory=Weights.paper)
+    duration: float | None = None
+    bridge: str = "fabgen_bridge"
+    return_timeout: float = 60.0
+    state_timeout: float = 5.0
+    objectives: tuple[str, ...] = ()
+    domain: str = field(default_factory=lambda: os.environ.get("ROS_DOMAIN_ID", "0"))
+
+    def describe(self) -> dict[str, Any]:
+        from ..codegen.manifest import load_manifest
+        from ..tune.objective import check_planner_dir
+
+        m = load_manifest(check_planner_dir(self.planner_dir))
+        out = {"kind": "ros", "planner": m["name"], "spec_hash": m["spec_hash"], "scenario": self.scenario,
+               "seeds": [self.seed], "weights": asdict_weights(self.weights), "duration": self.duration,
+               "bridge": self.bridge}
+        if self.objectives:
+            del out["weights"]
+            out["objectives"] = list(self.objectives)
+        return out
+
+    def build(self) -> "RosObjective":
+        return RosObjective(self)
+
+
+class RosObjective:
+    """Episodes on the robot behind the topics (module docstring). Owns a ROS context of its own."""
+
+    def __init__(self, recipe: RosRecipe) -> None:
+        import rclpy
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.executors import SingleThreadedExecutor
+        from sensor_msgs.msg import JointState
+        from visualization_msgs.msg import MarkerArray
+
+        from ..runtime import Planner
+        from ..scenarios.scenario import ScenarioError, make_scenario
+        from ..spec import load_robot_for, load_spec
+        from .core import BridgeCore
+        from .parameters import check_settings
+
+        self.recipe = recipe
+        self.planner = Planner(recipe.planner_dir)
+        self.spec = load_spec(self.planner.path / "spec.yaml")
+        self.robot = load_robot_for(self.spec)
+        if self.robot.base is not None:
+            raise ObjectiveError("--backend ros tunes fixed-base arms (a mobile base's return to its start is not "
+                                 "planned by the bridge yet)")
+        try:
+            self.scenario = make_scenario(recipe.scenario, self.robot, recipe.seed, recipe.duration, spec=self.spec)
+        except ScenarioError as e:
+            raise ObjectiveError(str(e)) from None
+        self.duration = float(self.scenario.duration)
+        self.spheres = self.spec.obstacle_spheres()
+        self.radii = np.array([s.radius for s in self.spheres])
+        # the world as the bridge reads it: the same markers, the same kinds (velocities by their stamps)
+        self.world = BridgeCore(self.planner, check_settings({}))
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=int(recipe.domain))
+        self.node = rclpy.create_node("fabgen_tuner", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        #: the recent joint states (arrival, stamp, q, qdot) and the world at each; all of an episode's
+        self.states: list[tuple[float, float, np.ndarray, np.ndarray]] = []
+        self.rows: list[dict[str, np.ndarray]] = []
+        self.recording = False
+        self.active: list[tuple[float, np.ndarray]] = []   # the bridge's new goals: (stamp, position)
+        from geometry_msgs.msg import PointStamped, PoseStamped
+
+        self.node.create_subscription(JointState, "/joint_states", self._on_state, 100)
+        self.node.create_subscription(MarkerArray, "/fabgen/obstacles", self._on_markers, 10)
+        self.node.create_subscription(PointStamped, "/fabgen/active_goal", self._on_active, 10)
+        self.pub_goal = self.node.create_publisher(PoseStamped, "/fabgen/goal_pose", 10)
+        self.params_client = self.node.create_client(SetParameters, f"/{recipe.bridge}/set_parameters")
+        self.names = [j["name"] for j in self.planner.manifest["joints"]]
+        self._index: np.ndarray | None = None
+
+    # ---- topics -----------------------------------------------------------------------------------------
+    def _now(self) -> float:
+        return time.monotonic()
+
+    def _on_state(self, msg) -> None:
+        if self._index is None:
+            where = {n: i for i, n in enumerate(msg.name)}
+            if not all(n in where for n in self.names):
+                return
+            self._index = np.array([where[n] for n in self.names])
+        q = np.asarray(msg.position, dtype=float)[self._index]
+        qdot = np.asarray(msg.velocity, dtype=float)[self._index]
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
+            return
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        self.states.append((self._now(), stamp, q, qdot))
+        self.rows.append(self.world.world_rows(self._now()))
+        if not self.recording and len(self.states) > KEPT_STATES:
+            del self.states[:-KEPT_STATES], self.rows[:-KEPT_STATES]
+
+    def _on_active(self, msg) -> None:
+        p = msg.point
+        self.active.append((msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, np.array([p.x, p.y, p.z])))
+
+    def _on_markers(self, msg) -> None:
+        from .core import MarkerIn, quaternion_matrix
+
+        markers = []
+        for m in msg.markers:
+            o, p = m.pose.orientation, m.pose.position
+            try:
+                rotation = quaternion_matrix(o.x, o.y, o.z, o.w)
+            except ValueError:
+                continue
+            markers.append(MarkerIn(m.ns, int(m.id), int(m.action), int(m.type), np.array([p.x, p.y, p.z]),
+                                    rotation, np.array([m.scale.x, m.scale.y, m.scale.z]), m.header.frame_id,
+                                    m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, 0.0))
+        self.world.markers(markers, self._now())
+
+    def _spin_until(self, done, timeout: float, what: str) -> None:
+        end = time.monotonic() + timeout
+        while not done():
+            if time.monotonic() > end:
+                raise RobotError(f"{what} within {timeout:g} s")
+            if self.states and time.monotonic() - self.states[-1][0] > self.recipe.state_timeout:
+                raise RobotError(f"no joint state for {self.recipe.state_timeout:g} s (the robot is lost) while "
+                                 f"waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def set_params(self, params: np.ndarray) -> None:
+        """The bridge's ``fabric.<name>`` parameters to ``params`` (the table's order)."""
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+
+        if not self.params_client.wait_for_service(timeout_sec=10.0):
+            raise RobotError(f"no bridge: the parameter service /{self.recipe.bridge}/set_parameters did not "
+                             "appear within 10 s (start `fabgen ros PLANNER_DIR`)")
+        request = SetParameters.Request(parameters=[
+            Parameter(name=f"fabric.{name}", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                                  double_value=float(v)))
+            for name, v in zip(self.planner.table.names, params)])
+        future = self.params_client.call_async(request)
+        self._spin_until(future.done, 10.0, "the bridge's answer to its new parameters")
+        refused = [r.reason for r in future.result().results if not r.successful]
+        if refused:
+            raise RobotError(f"the bridge refused the parameters: {refused[0]}")
+
+    def send_goal(self, goal: np.ndarray) -> float:
+        """Send a goal and wait until the bridge plans toward it; returns the stamp of the joint state its first
+        command toward it was planned from (``/fabgen/active_goal``)."""
+        from geometry_msgs.msg import PoseStamped
+
+        from .core import matrix_quaternion, rotation_between
+
+        self._spin_until(lambda: self.pub_goal.get_subscription_count() > 0, BRIDGE_TIMEOUT_S,
+                         "a bridge subscribed to /fabgen/goal_pose")
+        self.active.clear()
+        msg = PoseStamped()
+        msg.header.frame_id = "world"
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in goal[:3])
+        if len(goal) == 6:
+            axis = np.array(self.planner.manifest["goal"]["orientation"]["axis"], dtype=float)
+            o = msg.pose.orientation
+            o.x, o.y, o.z, o.w = matrix_quaternion(rotation_between(axis, goal[3:]))
+        else:
+            msg.pose.orientation.w = 1.0
+        self.pub_goal.publish(msg)
+
+        def taken() -> bool:
+            return any(np.allclose(p, goal[:3], rtol=0, atol=1e-9) for _, p in self.active)
+
+        self._spin_until(taken, BRIDGE_TIMEOUT_S, "the bridge's first command toward the goal (/fabgen/active_goal)")
+        return next(t for t, p in self.active if np.allclose(p, goal[:3], rtol=0, atol=1e-9))
+
+    # ---- one trial --------------------------------------------------------------------------------------
+    def go_to_start(self) -> float:
+        """Bring the robot back to the start pose with the manual parameters; returns the joints' distance to the
+        start configuration [rad]."""
+        start = np.asarray(self.scenario.start, dtype=float)
+        target = self.planner.forward_kinematics(start)
+        self.set_params(self.planner.table.manual_vector())
+        self.send_goal(target)
+
+        def settled() -> bool:
+            if not self.states:
+                return False
+            q, qdot = self.states[-1][2], self.states[-1][3]
+            return (np.linalg.norm(self.planner.forward_kinematics(q)[:3] - target[:3]) <= 0.01
+                    and float(np.abs(qdot).max()) <= SETTLED_SPEED)
+
+        t0 = time.monotonic()
+        self._spin_until(lambda: bool(self.states), self.recipe.state_timeout, "a first joint state")
+        self._spin_until(settled, self.recipe.return_timeout, "the return to the start pose")
+        self.return_s = time.monotonic() - t0
+        return float(np.linalg.norm(self.states[-1][2] - start))
+
+    def __call__(self, params: np.ndarray) -> Evaluation:
+        from ..sim.metrics import clearance, episode_metrics, weighted_cost
+
+        start_error = self.go_to_start()
+        self.set_params(np.asarray(params, dtype=float))
+        if self.scenario.goal_path is not None:
+            raise ObjectiveError(f"scenario {self.scenario.name} has a moving goal; --backend ros tunes reaching a "
+                                 "goal at rest")
+        goal_input = self._goal_input()
+        self.recording = True
+        try:
+            t0 = self.send_goal(goal_input)
+            self._spin_until(lambda: self.states[-1][1] - t0 >= self.duration - 1e-9,
+                             self.duration + EPISODE_SLACK_S, f"the episode's {self.duration:g} s of robot time")
+        finally:
+            self.recording = False
+        first = next((i for i, s in enumerate(self.states) if s[1] >= t0 - 1e-9), None)
+        if first is None:
+            raise RobotError("the joint state the bridge planned from was not received")
+        end = next(i for i, s in enumerate(self.states) if s[1] - t0 >= self.duration - 1e-9) + 1
+        states, world = self.states[first:end], self.rows[first:end]
+        stamps = np.array([s[1] for s in states])
+        qs = np.array([s[2] for s in states])
+        ee = np.array([self.planner.forward_kinematics(q)[:3] for q in qs])
+        centres = self.robot.sphere_states(self.spheres, qs)[:, :, :3]
+        clear = np.array([clearance(centres[i:i + 1], self.radii, rows.get("obstacles", np.zeros((0, 4)))[:, :4],
+                                    rows.get("planes"), None, world={p: r for p, r in rows.items()
+                                                                      if p not in ("obstacles", "planes")})[0]
+                          for i, rows in enumerate(world)])
+        dt = float(np.median(np.diff(stamps))) if len(stamps) > 1 else self.duration
+        contact = int(np.sum(clear < 0))
+        m = episode_metrics(ee, goal_input[:3], clear, dt=dt, contact_steps=contact,
+                            max_penetration=float(max(0.0, -clear.min())) if len(clear) else 0.0)
+        w = self.recipe.weights
+        cost = weighted_cost(m.c_dist, m.c_path, m.c_clear, weights=(w.dist, w.path, w.clear))
+        metrics = {k: float(getattr(m, k)) for k in EPISODE_METRICS if getattr(m, k, None) is not None}
+        metrics["start_error"] = start_error
+        metrics["return_s"] = self.return_s
+        duration = len(states) * dt
+        values = {"dist": m.c_dist, "path": m.c_path, "clear": m.c_clear,
+                  "time": 1.0 if m.time_to_goal is None else float(m.time_to_goal) / duration}
+        return Evaluation(cost=float(cost), metrics=metrics, failed=False,
+                          values={k: float(values[k]) for k in OBJECTIVES})
+
+    def _goal_input(self) -> np.ndarray:
+        """The scenario's goal input at its start (a goal at rest: the episodes tune reaching)."""
+        return np.asarray(self.scenario.goal_vector(self.planner.goal_size), dtype=float)
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+    def __del__(self) -> None:
+        try:
+            if self.context.ok():
+                self.close()
+        except Exception:   # noqa: BLE001 - at interpreter exit the ROS libraries may be gone
+            pass
