@@ -110,6 +110,9 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "bridge (`fabgen ros`; its robot a real one or `fabgen ros-sim --serve`; fabgen[ros]) "
                         "[mujoco]")
     p.add_argument("--bridge", default="fabgen_bridge", help="--backend ros: the bridge node's name [fabgen_bridge]")
+    p.add_argument("--robot-timeout", type=float, default=5.0, metavar="S",
+                   help="--backend ros: seconds without a joint state after which the robot is lost and the trial "
+                        "fails [5]")
     p.add_argument("--out", default=None, help="folder of the outputs [PLANNER_DIR/tune/STUDY]")
     p.add_argument("--no-manual", action="store_true", help="do not enqueue the manual parameters as trial 0")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -370,8 +373,10 @@ def _ros_recipe(args: argparse.Namespace, planner_dir: Path, weights: Weights, o
         raise ObjectiveError("--backend ros: the ROS 2 wheels are not installed: pip install 'fabgen[ros]'")
     from fabgen.ros.tuning import RosRecipe
 
+    if not (args.robot_timeout > 0 and args.robot_timeout < float("inf")):
+        raise ObjectiveError(f"--robot-timeout must be a number of seconds > 0, got {args.robot_timeout}")
     return RosRecipe(str(planner_dir), args.scenario, args.seed, weights, args.duration, args.bridge,
-                     objectives=objectives)
+                     state_timeout=args.robot_timeout, objectives=objectives)
 
 
 def _pick(args: argparse.Namespace, config: Any, recipe: Any, out: Path, planner: str, spec_hash: str) -> int:
