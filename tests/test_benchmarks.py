@@ -167,3 +167,21 @@ def test_scenario_success(tmp_path):
     assert all(x["n"] == 1 for x in r["rows"]) and _finite(r["targets"]["tracking"]["lag_mean"])
     assert set(r["targets"]) == {"dynamic", "shelf", "table", "tracking"}
     assert all(t["pass"] == (t["ok"] >= t["need"]) for k, t in r["targets"].items() if k != "tracking")
+
+
+def test_bench_ros(tmp_path):
+    """The bridge as its own process, the echo node, both rates; every state counted as answered or missed."""
+    out = tmp_path / "ros.json"
+    text = _run("bench_ros.py", "--seconds", "0.2", "--repeats", "20", "--out", str(out), timeout=180)
+    r = json.loads(out.read_text())
+    rows = r["rows"]
+    assert [(x["rate_hz"], x["states"]) for x in rows] == [(100.0, 20), (500.0, 100)]
+    assert all(x["answered"] > 0 and x["answered"] + x["missed"] == x["states"] for x in rows)
+    assert all(x["echo"]["states"] == x["states"] and x["echo"]["answered"] > 0 for x in rows)
+    assert all(_finite(x["round_trip"]["median_ms"], x["publication"]["median_ms"], x["estimate"]["median_ms"],
+                       x["echo"]["delivery"]["median_ms"], x["ratio_to_step"]) for x in rows)
+    # a command is published after its state and received after its publication
+    assert all(0 < x["publication"]["median_ms"] < x["round_trip"]["median_ms"] for x in rows)
+    assert _finite(r["baseline"]["step_us"], r["baseline"]["core_plan_us"]) and r["machine"]["cpus"] >= 1
+    assert len(r["targets"]) == 4 and all(t["met"] == (t["value"] <= t["target"]) for t in r["targets"].values())
+    assert text.count("(met)") + text.count("(MISSED)") == len(r["targets"])
