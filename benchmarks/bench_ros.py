@@ -64,7 +64,7 @@ import numpy as np
 import fabgen
 from fabgen.codegen.build import build_planner
 from fabgen.ros.core import ADD, BridgeCore, MarkerIn, matrix_quaternion, quaternion_matrix, rotation_between
-from fabgen.ros.parameters import check_settings
+from fabgen.ros.parameters import BRIDGE_PARAMETERS, check_settings
 from fabgen.runtime import Planner
 from fabgen.scenarios.scenario import make_scenario
 from fabgen.spec import load_robot_for, load_spec
@@ -83,8 +83,9 @@ START_TIMEOUT_S = 60.0
 BRIDGE_PARAMS = {"marker_rate": 0.0, "command_horizon": 0.01}
 #: the goal: the hand's position at the start pose, moved by this [m]
 GOAL_OFFSET = (0.05, 0.0, 0.0)
-#: the bridge's command topic (its default)
-COMMAND_TOPIC = "/forward_velocity_controller/commands"
+#: the bridge's topics (their defaults)
+TOPICS = {p.name: p.default for p in BRIDGE_PARAMETERS if p.name.endswith("_topic")}
+COMMAND_TOPIC = TOPICS["command_topic"]
 #: the echo node's topics
 PING, PONG = "/fabgen_bench/ping", "/fabgen_bench/pong"
 #: states of the warm-up, published in turn until the bridge answers one
@@ -96,7 +97,7 @@ RESULTS = Path(__file__).parent / "results" / "bench_ros.json"
 #: bound
 TARGETS = (("100 Hz median round trip <= 2 ms", 100.0, "median_ms", 2.0),
            ("100 Hz p99 round trip <= 5 ms", 100.0, "p99_ms", 5.0),
-           ("500 Hz missed states <= 0", 500.0, "missed", 0),
+           ("500 Hz missed states == 0", 500.0, "missed", 0),
            ("500 Hz median round trip <= 2 ms", 500.0, "median_ms", 2.0))
 
 
@@ -300,9 +301,9 @@ class Robot:
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.scene = scene
-        self.pub_goal = self.node.create_publisher(PoseStamped, "/fabgen/goal_pose", 10)
-        self.pub_world = self.node.create_publisher(MarkerArray, "/fabgen/obstacles", 10)
-        self.pub_joints = self.node.create_publisher(JointState, "/joint_states", 10)
+        self.pub_goal = self.node.create_publisher(PoseStamped, TOPICS["goal_pose_topic"], 10)
+        self.pub_world = self.node.create_publisher(MarkerArray, TOPICS["obstacles_topic"], 10)
+        self.pub_joints = self.node.create_publisher(JointState, TOPICS["joint_state_topic"], 10)
         self.pub_ping = self.node.create_publisher(JointState, PING, 100)
         self.commands: list[Arrival] = []
         self.pongs: list[Arrival] = []
@@ -502,6 +503,7 @@ def main() -> None:
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_LOCALHOST_ONLY", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
     import rclpy
 
+    info = machine()   # its load before the run
     settings = check_settings(BRIDGE_PARAMS)
     ros_args = [a for k, v in BRIDGE_PARAMS.items() for a in ("-p", f"{k}:={v!r}")]
     with tempfile.TemporaryDirectory() as tmp:
@@ -535,7 +537,8 @@ def main() -> None:
         row["ratio_to_step"] = row["round_trip"]["median_ms"] * 1e3 / step_us
     print(f"{'':>25} {'round trip [ms]':^26} {'to publication':^17} {'echo [ms]':^17} {'estimate [ms]':^26}")
     print(f"{'rate [Hz]':>9} {'states':>6} {'missed':>6} {'median':>8} {'p99':>8} {'worst':>8} {'median':>8} "
-          f"{'p99':>8} {'delivery':>8} {'round':>8} {'median':>8} {'p99':>8} {'worst':>8} {'ratio':>6} {'sent [Hz]':>9}")
+          f"{'p99':>8} {'delivery':>8} {'round':>8} {'median':>8} {'p99':>8} {'worst':>8} {'ratio':>6} "
+          f"{'sent [Hz]':>9}")
     for r in rows:
         e, t, p, x = r["echo"], r["round_trip"], r["publication"], r["estimate"]
         print(f"{r['rate_hz']:>9g} {r['states']:>6} {r['missed']:>6} {t['median_ms']:>8.3f} {t['p99_ms']:>8.3f} "
@@ -553,12 +556,13 @@ def main() -> None:
         value = by_rate[rate][key] if key == "missed" else by_rate[rate]["round_trip"][key]
         met = bool(value <= bound)
         targets[name] = {"rate_hz": rate, "figure": key, "value": value, "target": bound, "met": met}
-        print(f"target {name}: {value:.3f}{'' if key == 'missed' else ' ms'} ({'met' if met else 'MISSED'})")
+        print(f"target {name}: {value if key == 'missed' else f'{value:.3f} ms'} ({'met' if met else 'MISSED'})")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({
-        "benchmark": "ros", "machine": machine(),
-        "settings": {"planner": "given" if args.planner else "panda, 10 sphere slots", "seconds": args.seconds,
+        "benchmark": "ros", "machine": info,
+        "settings": {"planner": {"dir": args.planner, "name": planner.name, "dof": planner.dof,
+                                 "sphere_slots": planner.slots("obstacles")}, "seconds": args.seconds,
                      "rates_hz": list(RATES), "warmup_s": WARMUP_S, "repeats": args.repeats,
                      "domain_id": args.domain_id, "bridge_parameters": BRIDGE_PARAMS, "obstacles": len(scene.markers),
                      "goal_offset_m": list(GOAL_OFFSET), "max_state_velocity": MAX_STATE_VELOCITY},
