@@ -34,7 +34,7 @@ import numpy as np
 
 from ..bases import base_type
 from ..runtime import Planner, Status
-from ..world import KINDS, WorldKind
+from ..world import KINDS, WorldKind, by_port
 
 #: marker actions of visualization_msgs/Marker
 ADD, DELETE, DELETEALL = 0, 2, 3
@@ -191,11 +191,19 @@ class Plan:
         return "contact" if self.status == Status.CONTACT else "ok"
 
 
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
+
+
 @dataclass
 class _World:
     markers: dict[tuple[str, int], MarkerIn] = field(default_factory=dict)
+    kinds: dict[tuple[str, int], WorldKind] = field(default_factory=dict)
     tracks: dict[tuple[str, int], _Track] = field(default_factory=dict)
-    last: float | None = None     # the stamp of the last obstacle array (the node's clock)
+    last: float | None = None     # the arrival of the last obstacle array (the node's clock)
+    version: int = 0              # changes with every change of the markers
+    expiring: bool = False        # a marker has a lifetime
+    cache: tuple[int, dict[str, np.ndarray]] | None = None   # the rows of a version
 
 
 class BridgeCore:
@@ -306,10 +314,12 @@ class BridgeCore:
             key = (mk.ns, int(mk.id))
             if mk.action == DELETEALL:
                 w.markers.clear()
+                w.kinds.clear()
                 w.tracks.clear()
                 continue
             if mk.action == DELETE:
                 w.markers.pop(key, None)
+                w.kinds.pop(key, None)
                 w.tracks.pop(key, None)
                 continue
             if mk.action != ADD:
@@ -336,37 +346,52 @@ class BridgeCore:
                 problems.append(f"marker {mk.ns}/{mk.id}: {e}")
                 continue
             w.markers[key] = mk._replace(position=row)   # the kind's row at rest stands in the position's place
+            w.kinds[key] = kind
+            w.expiring = w.expiring or mk.lifetime > 0
             if kind.static_stride is not None:
                 w.tracks.setdefault(key, _Track()).add(mk.stamp, kind.position(row), now)
         w.last = now
+        w.version += 1
         return problems
 
     # ---- the world as the planner's rows ----------------------------------------------------------------
     def world_rows(self, now: float) -> dict[str, np.ndarray]:
-        """The rows of each world kind the planner has slots for (expired markers dropped)."""
+        """The rows of each world kind the planner has slots for (expired markers dropped). The rows are made
+        again only when markers came, expire or move (a world at rest costs a look-up per plan)."""
         w = self.world
-        for key in [k for k, mk in w.markers.items() if mk.lifetime > 0 and now > mk.stamp + mk.lifetime]:
-            del w.markers[key]
-            w.tracks.pop(key, None)
+        if w.expiring:
+            gone = [k for k, mk in w.markers.items() if mk.lifetime > 0 and now > mk.stamp + mk.lifetime]
+            for key in gone:
+                del w.markers[key]
+                w.tracks.pop(key, None)
+            if gone:
+                w.version += 1
+            w.expiring = any(mk.lifetime > 0 for mk in w.markers.values())
+        if w.cache is not None and w.cache[0] == w.version:
+            return w.cache[1]
         rows: dict[str, list[np.ndarray]] = {}
         difference = self.settings["world_velocity"] == "difference"
+        moving = False
         for key, mk in w.markers.items():
-            kind = marker_kind(mk.type, mk.ns)
+            kind = w.kinds[key]
             row = mk.position
             if kind.static_stride is not None:
-                v, a = w.tracks[key].motion(now) if difference else (np.zeros(3), np.zeros(3))
-                row = np.r_[row, v, a]
+                v, a = w.tracks[key].motion(now) if difference else (_ZERO3, _ZERO3)
+                moving = moving or bool(v.any() or a.any())
+                row = np.concatenate((row, v, a))
             rows.setdefault(kind.port, []).append(row)
         out = {}
-        near = self._near_point()
         for port, rs in rows.items():
             a = np.array(rs)
             n = self.planner.slots(port)
             if len(a) > n:   # the slots go to the nearest
-                kind = next(k for k in KINDS if k.port == port)
+                kind, near = by_port(port), self._near_point()
                 d = np.array([float(kind.distance(near, r)) if kind.in_use(r[None])[0] else np.inf for r in a])
                 a = a[np.argsort(d, kind="stable")[:n]]
             out[port] = a
+        # a moving world's rows change with time (its estimates go stale), and the nearest with the robot
+        w.cache = None if moving or any(len(rs) > self.planner.slots(p) for p, rs in rows.items()) else \
+            (w.version, out)
         return out
 
     def _near_point(self) -> np.ndarray:
