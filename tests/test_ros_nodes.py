@@ -122,11 +122,6 @@ class Robot:
 
 
 @pytest.fixture
-def panda10():
-    return _build.build("panda", 10)
-
-
-@pytest.fixture
 def bridge(panda_build, tmp_path):
     """The bridge on the Panda planner (3 slots) and the test's robot node in a fresh domain."""
     domain = next(_DOMAINS)
@@ -142,20 +137,25 @@ def bridge(panda_build, tmp_path):
         _stop(p)
 
 
-def test_the_panda_reaches_the_ring_goal_through_the_bridge(panda10, tmp_path):
+@pytest.mark.parametrize("robot, slots, scenario, trigger", [("panda", 10, "ring", "joint_state"),
+                                                            ("boxer_panda", 3, "mobile_reach", "synchronized")],
+                         ids=["panda-ring", "boxer_panda-mobile_reach"])
+def test_the_robot_reaches_the_goal_through_the_bridge(robot, slots, scenario, trigger, tmp_path):
     """Bridge and simulated robot in two processes, lockstep: the episode is the in-process one (the same planner,
-    state, goal and world each period), so its cost equals fabgen sim's."""
+    state, goal and world each period; a mobile base's odometry and its arm's joint state planned from together),
+    so its cost equals fabgen sim's."""
     from fabgen.scenarios.scenario import make_scenario
     from fabgen.sim.episode import simulator_for
     from fabgen.sim.policy import PlannerPolicy
     from fabgen.spec import load_robot_for
 
+    build = _build.build(robot, slots)
     domain = next(_DOMAINS)
-    bridge = _fabgen("ros", str(panda10.dir), "--ros-args", "-p", "command_horizon:=0.05", "-p",
-                     "state_timeout:=5.0", domain=domain, log=tmp_path / "bridge.log")
+    bridge = _fabgen("ros", str(build.dir), "--ros-args", "-p", "command_horizon:=0.05", "-p",
+                     "state_timeout:=5.0", "-p", f"trigger:={trigger}", domain=domain, log=tmp_path / "bridge.log")
     out = tmp_path / "episode.json"
     try:
-        sim = subprocess.run([sys.executable, "-m", "fabgen.cli", "ros-sim", str(panda10.dir), "--scenario", "ring",
+        sim = subprocess.run([sys.executable, "-m", "fabgen.cli", "ros-sim", str(build.dir), "--scenario", scenario,
                               "--duration", "8", "--out", str(out)], env=_env(domain), capture_output=True,
                              text=True, timeout=300)
     finally:
@@ -163,9 +163,9 @@ def test_the_panda_reaches_the_ring_goal_through_the_bridge(panda10, tmp_path):
     assert sim.returncode == 0, sim.stderr + (tmp_path / "bridge.log").read_text()
     m = json.loads(out.read_text())
     assert m["success"] and m["contact_steps"] == 0 and m["refused_commands"] == 0
-    policy = PlannerPolicy(panda10.dir)
-    scenario = make_scenario("ring", load_robot_for(policy.spec), 0, 8.0, spec=policy.spec)
-    local = simulator_for(policy.spec, scenario).run(policy).metrics
+    policy = PlannerPolicy(build.dir)
+    sc = make_scenario(scenario, load_robot_for(policy.spec), 0, 8.0, spec=policy.spec)
+    local = simulator_for(policy.spec, sc).run(policy).metrics
     assert m["cost"] == pytest.approx(local.cost, rel=1e-9, abs=1e-12)
     assert m["final_distance"] == pytest.approx(local.final_distance, rel=1e-6, abs=1e-9)
 

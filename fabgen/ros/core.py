@@ -237,7 +237,8 @@ class BridgeCore:
         self.goal_track = _Track()
         self.world = _World()
         self._order: dict[tuple[str, ...], np.ndarray] = {}
-        self.max_acceleration = float(m["output_bound"]["max_acceleration"])
+        #: the bound of the planner's output (a number, or one per entry of qddot on a mobile base)
+        self.max_acceleration = np.asarray(m["output_bound"]["max_acceleration"], dtype=float)
         self._fk_axis = planner.goal_size == 6
 
     # ---- inputs -----------------------------------------------------------------------------------------

@@ -87,6 +87,9 @@ class BridgeNode(Node):
         self._status = ""
         self._last_stop: str | None = "not started"
         self._last_markers = -math.inf
+        self._odometry_stamp: float | None = None   # trigger synchronized: the last odometry's stamp, the last
+        self._joint_stamp: float | None = None      # joint state's (as sent: zero included)
+        self._planned_stamp: float | None = None    # and the stamp last planned from
         self._spheres = None   # the robot and its collision spheres, for the markers output
         if self.settings["marker_rate"] > 0:   # their kinematics made now, not in the first control period
             from ..spec import load_robot_for, load_spec
@@ -146,16 +149,34 @@ class BridgeNode(Node):
         except ValueError as e:
             self.say_once(f"joint state refused: {e}")
             return
-        if self.settings["trigger"] == "joint_state":
+        self._joint_stamp = stamp_seconds(msg.header.stamp)
+        trigger = self.settings["trigger"]
+        if trigger == "joint_state" or (trigger == "synchronized" and self._synchronized()):
             self._tick()
 
     def _on_odometry(self, msg: Odometry) -> None:
         p, t = msg.pose.pose, msg.twist.twist
+        now = self.now()
         try:
             self.core.odometry((p.position.x, p.position.y, yaw_of(p.orientation)),
-                               (t.linear.x, t.linear.y, t.angular.z), self.now())
+                               (t.linear.x, t.linear.y, t.angular.z), now)
         except ValueError as e:
             self.say_once(f"odometry refused: {e}")
+            return
+        self._odometry_stamp = stamp_seconds(msg.header.stamp)
+        if self.settings["trigger"] == "synchronized" and self._synchronized():
+            self._tick()
+
+    def _synchronized(self) -> bool:
+        """Whether the joint state and the odometry of one stamp are in, and not yet planned from (a fixed base:
+        every joint state)."""
+        if not self.core.base.mobile:
+            return True
+        stamp = self._joint_stamp
+        if stamp is None or stamp != self._odometry_stamp or stamp == self._planned_stamp:
+            return False
+        self._planned_stamp = stamp
+        return True
 
     def _frame_ok(self, frame: str, what: str) -> bool:
         if frame in ("", self.settings["world_frame"]):

@@ -19,7 +19,7 @@ FABRIC_PREFIX = "fabric."
 #: what the node publishes as the robot's command (the ``command`` parameter)
 COMMAND_MODES = ("velocity", "acceleration", "trajectory")
 #: when the node plans: on each joint state's arrival, or on a timer at ``rate``
-TRIGGERS = ("joint_state", "timer")
+TRIGGERS = ("joint_state", "timer", "synchronized")
 #: how ``fabgen ros-sim``'s simulated robot keeps time (:mod:`fabgen.ros.sim`)
 SIM_TIMINGS = ("lockstep", "realtime")
 #: how the velocity of a moving obstacle or goal is estimated from its poses (messages carry none)
@@ -76,12 +76,13 @@ BRIDGE_PARAMETERS: tuple[BridgeParameter, ...] = (
     BridgeParameter("command", "velocity", "what the node publishes: the next period's joint velocity "
                     "(qdot + h qddot, clipped to the limits), the planner's acceleration, or a trajectory point",
                     choices=COMMAND_MODES),
-    BridgeParameter("trigger", "joint_state", "plan on each joint state's arrival, or on a timer at rate",
-                    choices=TRIGGERS),
+    BridgeParameter("trigger", "joint_state", "plan on each joint state's arrival, on a timer at rate, or (a "
+                    "mobile base) once the joint state and the odometry of one stamp have both arrived, as a "
+                    "simulator stamps them (fabgen ros-sim)", choices=TRIGGERS),
     BridgeParameter("rate", 100.0, "the timer's rate [Hz] (trigger timer), and the marker output's upper bound",
                     minimum=0.0, positive=True),
     BridgeParameter("command_horizon", 0.0, "h [s] of the velocity command qdot + h qddot; 0: the time between "
-                    "two joint states (trigger joint_state, measured) or 1 / rate (trigger timer)", minimum=0.0),
+                    "two joint states' stamps (measured) or 1 / rate (trigger timer)", minimum=0.0),
     BridgeParameter("state_timeout", 0.1, "a joint state (or odometry) older than this [s] stops the robot",
                     minimum=0.0, positive=True),
     BridgeParameter("world_timeout", 0.0, "an obstacle array older than this [s] stops the robot; 0: the world "
