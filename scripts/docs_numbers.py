@@ -680,8 +680,50 @@ def scene_contact(r: Results) -> str:
             "(`bench_scene.json`, medians)")
 
 
+# --------------------------------------------------------------------------------------------------------------
+# bench_ros.json, ros_transfer.json
+# --------------------------------------------------------------------------------------------------------------
+def ros_latency(r: Results) -> str:
+    b = r["bench_ros"]
+    rows = []
+    for x in b["rows"]:
+        rt, est = x["round_trip"], x["estimate"]
+        rows.append([f"{x['rate_hz']:g} Hz", f"{x['states']} ({x['missed']} missed)",
+                     f"{g3(rt['median_ms'])} / {g3(rt['p99_ms'])} / {g3(rt['worst_ms'])} ms",
+                     f"{g3(x['echo']['delivery']['median_ms'])} ms", f"{g3(est['median_ms'])} ms"])
+    m = b["machine"]
+    lines = [table(["joint states", "sent", "round trip: median / p99 / worst", "DDS one-way (echo)",
+                    "arrival to publication, median (estimate)"], rows), "",
+             paragraph(f"Baseline of the same run: the planner step {g3(b['baseline']['step_us'])} us, the bridge's "
+                       f"core (the joint state and the plan) {g3(b['baseline']['core_plan_us'])} us; "
+                       f"{m['cpus']} cores, load average {m['load_average'][0]:g} before the run, "
+                       f"{m.get('rmw', 'the default RMW')}."), "",
+             targets_table([(n, g3(t["value"]), t["met"]) for n, t in b["targets"].items()], "`bench_ros.json`")]
+    return "\n".join(lines)
+
+
+def ros_transfer(r: Results) -> str:
+    t = r["ros_transfer"]
+    s, st = t["settings"], t["studies"]
+    rows = [[name, f"{x['cost_mean']:.4f} ± {x['cost_std']:.4f}", f"{x['success_rate']:.0%}",
+             f"{x['contact_rate']:.0%}", "" if name == "manual" else f"{st[name]['wall_s']:.0f} s"]
+            for name, x in t["sets"].items()]
+    p = t["paired_ros_minus_sim"]
+    text = (f"Panda, ring of seed {s['seed']}, {s['trials']} trials of {s['duration_s']:g} s episodes on the hardware "
+            f"proxy each (`benchmarks/ros_transfer.py`); held out: {len(s['held_out_seeds'])} ring episodes on the "
+            f"proxy, in process. ros - sim = {p['mean']:+.4f} ± {p['se']:.4f} (paired, standard error), ros lower "
+            f"on {p['ros_lower']} of {p['episodes']}. Between the ROS trials the planner brought the robot back to "
+            f"the start pose; the joints' distance to the start configuration was {t['ros_start_error']['median']:.2f}"
+            f" rad at the median, {t['ros_start_error']['max']:.2f} rad at most.")
+    return table(["tuned", "held-out cost", "success", "contact", "study wall time"], rows) + "\n\n" + \
+        paragraph(text)
+
+
+
+
 #: block name -> its renderer
 BLOCKS: dict[str, Callable[[Results], str]] = {
+    "ros-latency": ros_latency, "ros-transfer": ros_transfer,
     "planner-table": planner_table, "planner-targets": planner_targets, "planner-prose": planner_prose,
     "python-overhead": python_overhead, "work-area": work_area, "build-1000": build_1000,
     "reference-agreement": reference_agreement, "reference-summary": reference_summary,

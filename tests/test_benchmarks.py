@@ -171,8 +171,12 @@ def test_scenario_success(tmp_path):
 
 def test_bench_ros(tmp_path):
     """The bridge as its own process, the echo node, both rates; every state counted as answered or missed."""
+    from _ros import claim_domain
+
     out = tmp_path / "ros.json"
-    text = _run("bench_ros.py", "--seconds", "0.2", "--repeats", "20", "--out", str(out), timeout=180)
+    with claim_domain() as domain:
+        text = _run("bench_ros.py", "--seconds", "0.2", "--repeats", "20", "--domain-id", str(domain), "--out",
+                    str(out), timeout=180)
     r = json.loads(out.read_text())
     rows = r["rows"]
     assert [(x["rate_hz"], x["states"]) for x in rows] == [(100.0, 20), (500.0, 100)]

@@ -5,9 +5,7 @@ reach the command topic."""
 
 from __future__ import annotations
 
-import itertools
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -18,6 +16,7 @@ import numpy as np
 import pytest
 
 import _build
+from _ros import claim_domain, ros_env
 from conftest import PANDA_Q0
 
 rclpy = pytest.importorskip("rclpy", reason="the ROS 2 wheels (pip install 'fabgen[ros]') run these tests")
@@ -32,17 +31,16 @@ from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 from fabgen.ros.core import matrix_quaternion, rotation_between  # noqa: E402
 from fabgen.runtime import Planner  # noqa: E402
 
-#: ROS domains of this file's tests: distinct per test and per process (the suite's workers run files apart)
-_DOMAINS = itertools.count(1 + (os.getpid() * 7) % 80)
-
-
-def _env(domain: int) -> dict[str, str]:
-    return {**os.environ, "ROS_LOCALHOST_ONLY": "1", "ROS_DOMAIN_ID": str(domain), "PYTHONUNBUFFERED": "1"}
+@pytest.fixture
+def domain():
+    """A ROS domain of this test alone."""
+    with claim_domain() as d:
+        yield d
 
 
 def _fabgen(*args: str, domain: int, log: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "fabgen.cli", *args], env=_env(domain), stdout=log.open("w"),
-                            stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen([sys.executable, "-m", "fabgen.cli", *args], env=ros_env(domain),
+                            stdout=log.open("w"), stderr=subprocess.STDOUT, text=True)
 
 
 def _stop(p: subprocess.Popen) -> None:
@@ -122,9 +120,8 @@ class Robot:
 
 
 @pytest.fixture
-def bridge(panda_build, tmp_path):
-    """The bridge on the Panda planner (3 slots) and the test's robot node in a fresh domain."""
-    domain = next(_DOMAINS)
+def bridge(panda_build, tmp_path, domain):
+    """The bridge on the Panda planner (3 slots) and the test's robot node in the test's domain."""
     log = tmp_path / "bridge.log"
     p = _fabgen("ros", str(panda_build.dir), "--ros-args", "-p", "command_horizon:=0.05", "-p",
                 "state_timeout:=0.2", "-p", "marker_rate:=0.0", domain=domain, log=log)
@@ -140,7 +137,7 @@ def bridge(panda_build, tmp_path):
 @pytest.mark.parametrize("robot, slots, scenario, trigger", [("panda", 10, "ring", "joint_state"),
                                                             ("boxer_panda", 3, "mobile_reach", "synchronized")],
                          ids=["panda-ring", "boxer_panda-mobile_reach"])
-def test_the_robot_reaches_the_goal_through_the_bridge(robot, slots, scenario, trigger, tmp_path):
+def test_the_robot_reaches_the_goal_through_the_bridge(robot, slots, scenario, trigger, tmp_path, domain):
     """Bridge and simulated robot in two processes, lockstep: the episode is the in-process one (the same planner,
     state, goal and world each period; a mobile base's odometry and its arm's joint state planned from together),
     so its cost equals fabgen sim's."""
@@ -150,13 +147,12 @@ def test_the_robot_reaches_the_goal_through_the_bridge(robot, slots, scenario, t
     from fabgen.spec import load_robot_for
 
     build = _build.build(robot, slots)
-    domain = next(_DOMAINS)
     bridge = _fabgen("ros", str(build.dir), "--ros-args", "-p", "command_horizon:=0.05", "-p",
                      "state_timeout:=5.0", "-p", f"trigger:={trigger}", domain=domain, log=tmp_path / "bridge.log")
     out = tmp_path / "episode.json"
     try:
         sim = subprocess.run([sys.executable, "-m", "fabgen.cli", "ros-sim", str(build.dir), "--scenario", scenario,
-                              "--duration", "8", "--out", str(out)], env=_env(domain), capture_output=True,
+                              "--duration", "8", "--out", str(out)], env=ros_env(domain), capture_output=True,
                              text=True, timeout=300)
     finally:
         _stop(bridge)

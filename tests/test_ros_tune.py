@@ -5,9 +5,7 @@ never counted; the simulation's options are refused."""
 
 from __future__ import annotations
 
-import itertools
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -17,20 +15,16 @@ import optuna
 import pytest
 
 import _build
+from _ros import claim_domain, ros_env
 
 pytest.importorskip("rclpy", reason="the ROS 2 wheels (pip install 'fabgen[ros]') run these tests")
 
-_DOMAINS = itertools.count(101 + (os.getpid() * 7) % 60)
 DURATION = "6"
 
 
-def _env(domain: int) -> dict[str, str]:
-    return {**os.environ, "ROS_LOCALHOST_ONLY": "1", "ROS_DOMAIN_ID": str(domain), "PYTHONUNBUFFERED": "1"}
-
-
 def _start(args: list[str], domain: int, log) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "fabgen.cli", *args], env=_env(domain), stdout=log.open("w"),
-                            stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen([sys.executable, "-m", "fabgen.cli", *args], env=ros_env(domain),
+                            stdout=log.open("w"), stderr=subprocess.STDOUT, text=True)
 
 
 def _stop(p: subprocess.Popen) -> None:
@@ -47,7 +41,11 @@ def _stop(p: subprocess.Popen) -> None:
 def robot(tmp_path):
     """The bridge and the served simulated Panda on the ring's world; yields (domain, planner folder, processes)."""
     build = _build.build("panda", 10)
-    domain = next(_DOMAINS)
+    with claim_domain() as domain:
+        yield from _robot(build, domain, tmp_path)
+
+
+def _robot(build, domain: int, tmp_path):
     bridge = _start(["ros", str(build.dir), "--ros-args", "-p", "command_horizon:=0.05", "-p", "state_timeout:=2.0",
                      "-p", "marker_rate:=0.0"], domain, tmp_path / "bridge.log")
     sim = _start(["ros-sim", str(build.dir), "--scenario", "ring", "--serve"], domain, tmp_path / "sim.log")
@@ -61,7 +59,7 @@ def robot(tmp_path):
 def _tune(domain: int, planner_dir, tmp_path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "fabgen.cli", "tune", str(planner_dir), "--backend", "ros",
                            "--scenario", "ring", "--duration", DURATION, "--storage", str(tmp_path / "s.journal"),
-                           "--out", str(tmp_path / "out"), "--no-plots", "--json", *args], env=_env(domain),
+                           "--out", str(tmp_path / "out"), "--no-plots", "--json", *args], env=ros_env(domain),
                           capture_output=True, text=True, timeout=timeout)
 
 
@@ -103,7 +101,7 @@ def test_a_robot_that_dies_fails_its_trials_and_none_is_counted(robot, tmp_path)
     tuner = subprocess.Popen([sys.executable, "-m", "fabgen.cli", "tune", str(planner_dir), "--backend", "ros",
                               "--scenario", "ring", "--duration", DURATION, "--storage", str(tmp_path / "s.journal"),
                               "--out", str(tmp_path / "out"), "--no-plots", "--json", "--trials", "40",
-                              "--robot-timeout", "1"], env=_env(domain), stdout=subprocess.PIPE,
+                              "--robot-timeout", "1"], env=ros_env(domain), stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120

@@ -269,7 +269,7 @@ def run(planner_dir: str, scenario: str | None, seed: int, *, timing: str = "loc
             rclpy.spin_once(node, timeout_sec=0.05)
         try:
             while True:
-                node.k = 0
+                node.k, node._start = 0, None   # a new episode: its periods from now
                 result = sim.run(node, observe="state")
                 out = {"scenario": sc.name, "seed": sc.seed, "timing": timing, "controller": controller,
                        "refused_commands": len(node.refused), **result.metrics.to_dict()}
