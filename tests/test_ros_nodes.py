@@ -76,10 +76,15 @@ class Robot:
         while time.monotonic() < end and not (until and until()):
             self.executor.spin_once(timeout_sec=0.01)
 
-    def wait_for_bridge(self) -> None:
-        self.spin(30.0, lambda: self.joints.get_subscription_count() > 0 and
-                  self.node.count_publishers("/forward_velocity_controller/commands") > 0)
-        assert self.joints.get_subscription_count() > 0, "the bridge never subscribed to /joint_states"
+    def wait_for_bridge(self, command: str = "/forward_velocity_controller/commands") -> None:
+        """Until the bridge subscribes to every topic this node publishes and publishes the command (DDS drops
+        what is sent before the two ends matched)."""
+        def matched() -> bool:
+            return (all(p.get_subscription_count() > 0 for p in (self.joints, self.goals, self.world))
+                    and self.node.count_publishers(command) > 0)
+
+        self.spin(30.0, matched)
+        assert matched(), "the bridge never matched the robot's topics"
 
     def state(self, names, q, qdot) -> None:
         msg = JointState(name=list(names), position=[float(v) for v in q], velocity=[float(v) for v in qdot])
@@ -242,3 +247,68 @@ def test_malformed_messages_are_logged_once_and_never_reach_the_command(bridge, 
                  "marker arrows/4: type 0 is none of the world kinds", "marker blob/1: non-finite pose"):
         assert text.count(said) == 1, f"{said!r} said {text.count(said)} times:\n{text}"
     assert "Traceback" not in text
+
+
+def test_a_trajectory_command_from_a_parameter_file_and_the_markers_of_what_the_planner_sees(panda_build, goal,
+                                                                                           tmp_path, domain):
+    """command trajectory: one point at q + h v with the velocities of the parameter file's planner; the markers
+    output: the collision spheres where Pinocchio puts them, and the obstacle the planner was given."""
+    import pinocchio as pin
+    from trajectory_msgs.msg import JointTrajectory
+
+    from fabgen.params_file import save_params_file
+    from fabgen.spec import load_robot_for, load_spec
+
+    planner = Planner(panda_build.dir)
+    params = planner.params
+    params[planner.table.index("w_goal_position")] = 4.0
+    save_params_file(tmp_path / "best.yaml", params)
+    log = tmp_path / "bridge.log"
+    p = _fabgen("ros", str(panda_build.dir), "--ros-args", "-p", "command:=trajectory", "-p", "command_horizon:=0.05",
+                "-p", f"params_file:={tmp_path / 'best.yaml'}", "-p", "marker_rate:=1000.0", "-p",
+                "state_timeout:=5.0", domain=domain, log=log)
+    robot = Robot(domain)
+    trajectories, markers = [], []
+    robot.node.create_subscription(JointTrajectory, "/joint_trajectory_controller/joint_trajectory",
+                                   trajectories.append, 10)
+    robot.node.create_subscription(MarkerArray, "/fabgen/markers", markers.append, 10)
+    try:
+        robot.wait_for_bridge("/joint_trajectory_controller/joint_trajectory")
+        names = [j["name"] for j in planner.manifest["joints"]]
+        robot.goal(goal, np.array(planner.manifest["goal"]["orientation"]["axis"]))
+        sphere = Marker(ns="ball", id=0, type=Marker.SPHERE, action=Marker.ADD)
+        sphere.header.frame_id = "world"
+        sphere.pose.position.x, sphere.pose.position.y, sphere.pose.position.z = 0.3, 0.4, 0.9
+        sphere.pose.orientation.w = 1.0
+        sphere.scale.x = sphere.scale.y = sphere.scale.z = 0.2
+        robot.world.publish(MarkerArray(markers=[sphere]))
+        robot.spin(0.5)
+        qdot = np.full(7, 0.1)
+        robot.state(names, PANDA_Q0, qdot)
+        robot.spin(10.0, lambda: trajectories and markers)
+    finally:
+        robot.close()
+        _stop(p)
+    assert trajectories and markers, log.read_text()
+    t = trajectories[0]
+    assert list(t.joint_names) == names and len(t.points) == 1
+    qddot = planner.compute(PANDA_Q0, qdot, goal, np.array([[0.3, 0.4, 0.9, 0.1]]), params=params)
+    velocity = planner.velocity_command(qdot, qddot, 0.05).command
+    point = t.points[0]
+    assert np.allclose(point.velocities, velocity, atol=1e-12) and np.allclose(point.accelerations, qddot)
+    assert np.allclose(point.positions, PANDA_Q0 + 0.05 * velocity, atol=1e-12)
+    assert point.time_from_start.sec == 0 and point.time_from_start.nanosec == 50_000_000
+    shown = {(m.ns, m.id): m for m in markers[-1].markers if m.action == Marker.ADD}
+    spec = load_spec(panda_build.dir / "spec.yaml")
+    robot_model = load_robot_for(spec)
+    data = robot_model.model.createData()
+    pin.framesForwardKinematics(robot_model.model, data, robot_model.pinocchio_q(PANDA_Q0))
+    for i, s in enumerate(spec.collision_spheres):
+        M = data.oMf[robot_model.model.getFrameId(s.link)]
+        m = shown[("collision_spheres", i)]
+        centre = np.array([m.pose.position.x, m.pose.position.y, m.pose.position.z])
+        assert np.allclose(centre, M.translation + M.rotation @ np.array(s.offset), atol=1e-9)
+        assert m.scale.x == pytest.approx(2 * s.radius)
+    ball = shown[("planner_sphere", 0)]
+    assert (ball.pose.position.x, ball.pose.position.y, ball.pose.position.z, ball.scale.x) == \
+        pytest.approx((0.3, 0.4, 0.9, 0.2))

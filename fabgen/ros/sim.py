@@ -262,10 +262,12 @@ def run(planner_dir: str, scenario: str | None, seed: int, *, timing: str = "loc
     out: dict[str, Any] = {}
     try:
         node = TopicRobot(planner_dir, control.dt, timing, command, command_timeout, serve=serve)
-        # wait for the bridge: a subscriber on the joint states and a publisher of the command
+        # wait for the bridge: a subscriber on every topic the robot publishes (DDS drops what is sent before the
+        # two ends matched) and a publisher of the command
+        outputs = [node.pub_joints, node.pub_goal, node.pub_world] + ([node.pub_odom] if node.base.mobile else [])
         deadline = time.monotonic() + wait_for_bridge
-        while not serve and time.monotonic() < deadline and (node.pub_joints.get_subscription_count() == 0 or
-                                                             node.count_publishers(node.command_topic) == 0):
+        while not serve and time.monotonic() < deadline and not (
+                all(p.get_subscription_count() > 0 for p in outputs) and node.count_publishers(node.command_topic)):
             rclpy.spin_once(node, timeout_sec=0.05)
         try:
             while True:
