@@ -1,18 +1,18 @@
 """Sim-to-real through the ROS 2 bridge: the Panda on the ring tuned in fabgen's own simulation against tuned
-through ROS on the simulated robot, both on the hardware proxy, compared on held-out episodes.
+through ROS on the simulated robot, both with the same joint controller (``--controller``: the hardware proxy by
+default, or the ideal servo), compared on held-out episodes.
 
 Two studies of the same budget (``--trials``, ``--duration`` seconds per episode, the ring of ``--seed``, the
 paper's protocol: no validation, the trial of lowest tuning cost):
 
-* ``sim``: ``fabgen tune --controller hardware``, the episodes in process (the proxy's latency, noise and PI
-  controller inside MuJoCo, the planner called directly);
+* ``sim``: ``fabgen tune --controller C``, the episodes in process (the planner called directly);
 * ``ros``: ``fabgen tune --backend ros`` through a bridge (``fabgen ros``, its own process) to a served simulated
-  robot (``fabgen ros-sim --serve --controller hardware --timing realtime``, a third process): every period lasts
+  robot (``fabgen ros-sim --serve --controller C --timing realtime``, a third process): every period lasts
   its control period of wall time and takes the latest command the bridge sent, so the bridge's real latency
   (DDS both ways, its executor, its Python) is part of each episode, and so is the return to the start pose by
   the planner between trials (the joints drift in the planner's null space: each trial's ``start_error``).
 
-Then ``fabgen evaluate --controller hardware`` runs the manual set and both tuned sets on ``--seeds`` held-out
+Then ``fabgen evaluate --controller C`` runs the manual set and both tuned sets on ``--seeds`` held-out
 ring episodes (the test seeds of ``fabgen evaluate``, never a tuning seed), in process, and the script reports
 each set's cost (mean and standard deviation over the episodes), success and contact rates, the paired
 difference ``ros - sim`` (mean, its standard error, the episodes where ros is lower) and each study's wall time.
@@ -80,6 +80,8 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=15.0)
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--controller", default="hardware", choices=("ideal", "hardware"),
+                    help="the joints' controller of both studies and of the held-out episodes [hardware]")
     ap.add_argument("--planner", default=None, help="a built Panda planner with 10 sphere slots [built here]")
     ap.add_argument("--domain-id", type=int, default=1 + os.getpid() % 100)
     ap.add_argument("--out", default=str(OUT))
@@ -95,14 +97,14 @@ def main() -> int:
               str(a.trials), "--validation-episodes", "0", "--no-plots", "--json", "--quiet"]
     before = machine()
     t = time.perf_counter()
-    sim = fabgen("tune", planner, *common, "--controller", "hardware", "--storage", str(work / "sim.journal"),
+    sim = fabgen("tune", planner, *common, "--controller", a.controller, "--storage", str(work / "sim.journal"),
                  "--out", str(work / "sim"))
     sim_wall = time.perf_counter() - t
 
     env = {**os.environ, "ROS_LOCALHOST_ONLY": "1", "ROS_DOMAIN_ID": str(a.domain_id), "PYTHONUNBUFFERED": "1"}
     bridge = start(["ros", planner, "--ros-args", "-p", "marker_rate:=0.0"], env, work / "bridge.log")
     robot = start(["ros-sim", planner, "--scenario", "ring", "--seed", str(a.seed), "--serve", "--controller",
-                   "hardware", "--timing", "realtime", "--duration", "3600"], env, work / "robot.log")
+                   a.controller, "--timing", "realtime", "--duration", "3600"], env, work / "robot.log")
     try:
         t = time.perf_counter()
         ros = fabgen("tune", planner, *common, "--backend", "ros", "--storage", str(work / "ros.journal"),
@@ -118,7 +120,7 @@ def main() -> int:
     start_errors = [t.user_attrs["metrics"]["start_error"] for t in trials if "metrics" in t.user_attrs]
 
     ev = fabgen("evaluate", planner, "--scenario", "ring", "--duration", f"{a.duration:g}", "--controller",
-                "hardware", "--params", "manual", str(work / "sim" / "best.yaml"), str(work / "ros" / "best.yaml"),
+                a.controller, "--params", "manual", str(work / "sim" / "best.yaml"), str(work / "ros" / "best.yaml"),
                 "--seeds", str(a.seeds), "--json", "--quiet", "--out", str(work / "evaluate"))
     labels = [s["label"] for s in ev["sets"]]
     sets = {}
@@ -130,7 +132,7 @@ def main() -> int:
     d = np.array(sets["ros"]["costs"]) - np.array(sets["sim"]["costs"])
     out = {"benchmark": "ros_transfer", "machine": before,
            "settings": {"scenario": "ring", "seed": a.seed, "trials": a.trials, "duration_s": a.duration,
-                        "held_out_seeds": ev["seeds"], "controller": "hardware", "ros_timing": "realtime"},
+                        "held_out_seeds": ev["seeds"], "controller": a.controller, "ros_timing": "realtime"},
            "studies": {"sim": study(sim, sim_wall), "ros": study(ros, ros_wall)},
            "ros_start_error": {"median": float(np.median(start_errors)), "max": float(np.max(start_errors))},
            "sets": sets,

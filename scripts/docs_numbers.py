@@ -709,10 +709,11 @@ def ros_transfer(r: Results) -> str:
              f"{x['contact_rate']:.0%}", "" if name == "manual" else f"{st[name]['wall_s']:.0f} s"]
             for name, x in t["sets"].items()]
     p = t["paired_ros_minus_sim"]
-    text = (f"Panda, ring of seed {s['seed']}, {s['trials']} trials of {s['duration_s']:g} s episodes on the hardware "
-            f"proxy each (`benchmarks/ros_transfer.py`); held out: {len(s['held_out_seeds'])} ring episodes on the "
-            f"proxy, in process. ros - sim = {p['mean']:+.4f} ± {p['se']:.4f} (paired, standard error), ros lower "
-            f"on {p['ros_lower']} of {p['episodes']}. Between the ROS trials the planner brought the robot back to "
+    servo = "the hardware proxy" if s["controller"] == "hardware" else "the ideal servo"
+    text = (f"Panda, ring of seed {s['seed']}, {s['trials']} trials of {s['duration_s']:g} s episodes on {servo} each "
+            f"(`benchmarks/ros_transfer.py`; the ROS study in real time); held out: {len(s['held_out_seeds'])} ring "
+            f"episodes on {servo}, in process. ros - sim = {p['mean']:+.4f} ± {p['se']:.4f} (paired, standard "
+            f"error), ros lower on {p['ros_lower']} of {p['episodes']}. Between the ROS trials the planner brought the robot back to "
             f"the start pose; the joints' distance to the start configuration was {t['ros_start_error']['median']:.2f}"
             f" rad at the median, {t['ros_start_error']['max']:.2f} rad at most.")
     return table(["tuned", "held-out cost", "success", "contact", "study wall time"], rows) + "\n\n" + \

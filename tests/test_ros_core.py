@@ -205,7 +205,7 @@ def test_markers_are_kept_deleted_and_expire_as_rviz_keeps_them(core):
     assert any("d/1: the planner has no capsules slots (max_capsules = 0)" in p for p in problems)
     core.markers([marker("a", 1, action=DELETE)], 0.1)
     assert np.allclose(core.world_rows(0.1)["obstacles"][:, :3], [[0.5, 0.5, 0.5]])
-    core.markers([marker("a", 3, stamp=0.2, lifetime=0.5)], 0.2)
+    core.markers([marker("a", 3, stamp=-50.0, lifetime=0.5)], 0.2)   # a lifetime counts from the arrival
     assert len(core.world_rows(0.6)["obstacles"]) == 2 and len(core.world_rows(0.8)["obstacles"]) == 1
     core.markers([marker("", 0, action=DELETEALL)], 0.9)
     assert core.world_rows(0.9) == {}
@@ -238,7 +238,7 @@ def test_the_velocity_command_holds_the_limits(core, goal):
     core.joint_state(list(core.arm_joints), PANDA_Q0, 0.999 * limits, 0.0)
     core.settings["command_horizon"] = 10.0
     plan = core.plan(0.0)
-    assert np.all(np.abs(plan.velocity) <= limits) and plan.clipped > 0
+    assert np.all(np.abs(plan.velocity) <= limits) and np.any(np.isclose(np.abs(plan.velocity), limits))
 
 
 # ---- the base types' odometry -------------------------------------------------------------------------------
@@ -286,3 +286,31 @@ def test_only_a_stream_of_positions_moves(core):
     core.markers([marker("m", 0, position=(0.5, 0.0, 0.5), stamp=0.0)], 0.0)
     core.markers([marker("m", 0, position=(0.9, 0.0, 0.5), stamp=3.0)], 3.0)   # moved, not moving
     assert np.array_equal(core.world_rows(3.0)["obstacles"][0, 4:], np.zeros(6))
+
+
+def test_a_world_of_refused_markers_is_not_fresh_and_a_point_needs_a_state(planner, goal):
+    c = BridgeCore(Planner(planner.path), check_settings({"world_timeout": 0.5, "state_timeout": 5.0}))
+    with pytest.raises(ValueError, match="no joint state yet"):   # its tool axis would be the zero pose's
+        c.set_goal(goal[:3], None, 0.0)
+    c.joint_state(list(c.arm_joints), PANDA_Q0, np.zeros(7), 0.0)
+    c.set_goal(goal[:3], None, 0.0)
+    assert np.allclose(c.goal[3:], c.planner.forward_kinematics(PANDA_Q0)[3:])
+    c.markers([marker(frame="camera")], 0.0)   # refused: the world is still missing
+    assert c.plan(0.01).stop.startswith("no obstacle array yet")
+    c.markers([], 0.1)
+    assert c.plan(0.11).stop is None
+    c.markers([marker(frame="camera")], 0.7)
+    assert c.plan(0.71).stop.startswith("the obstacle array is older than world_timeout")
+
+
+def test_a_goal_sent_again_is_a_new_goal_and_the_horizon_is_robust(core, goal):
+    core.set_goal(goal[:3], None, 0.0)
+    first = core.goal_serial
+    core.set_goal(goal[:3], None, 0.01)   # a stream of the same goal: the same goal
+    assert core.goal_serial == first
+    core.set_goal(goal[:3], None, 3.0)    # sent again later: new (its first command is echoed)
+    assert core.goal_serial == first + 1
+    for k, t in enumerate([0.05, 0.1, 0.15, 0.3, 0.35, 0.4]):   # one state dropped at 0.25
+        core.joint_state(list(core.arm_joints), PANDA_Q0, np.zeros(7), t, t)
+    core.settings["command_horizon"] = 0.0
+    assert core.horizon() == pytest.approx(0.05)

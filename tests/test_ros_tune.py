@@ -82,18 +82,19 @@ def test_tuning_through_ros_costs_what_the_episode_costs(robot, tmp_path):
     assert summary["objective"]["kind"] == "ros" and summary["study"].endswith("-ros")
     assert summary["validation"]["skipped"].startswith("--backend ros")
     trials = _trials(tmp_path)
-    assert [t.state for t in trials] == [optuna.trial.TrialState.COMPLETE] * 3
+    assert [t.state for t in trials] == [optuna.trial.TrialState.COMPLETE] * 3, \
+        [t.user_attrs.get("error") for t in trials]
     policy = PlannerPolicy(planner_dir)
     scenario = make_scenario("ring", load_robot_for(policy.spec), 0, float(DURATION), spec=policy.spec)
     local = simulator_for(policy.spec, scenario).run(policy).metrics
     manual = trials[0]
-    # the robot starts the manual trial at the start configuration; the episode is the in-process one, up to the
-    # period in which the bridge took the goal
+    # the manual trial starts at the start configuration, moving as the return's last commands left it (at the
+    # start pose: nearly at rest, not exactly), so the episode is the in-process one to a small difference
     assert manual.user_attrs["metrics"]["start_error"] < 1e-9
     assert manual.value == pytest.approx(local.cost, rel=0.02)
     assert manual.user_attrs["metrics"]["success"] == float(local.success)
-    for t in trials[1:]:   # back at the start pose by the planner: the goal link is, the joints need not be
-        assert t.user_attrs["metrics"]["start_error"] >= 0 and t.user_attrs["metrics"]["contact_steps"] >= 0
+    for t in trials[1:]:   # back at the start pose by the planner: the goal link is, the joints drift a little
+        assert 0 < t.user_attrs["metrics"]["start_error"] < 1.0
 
 
 def test_a_robot_that_dies_fails_its_trials_and_none_is_counted(robot, tmp_path):

@@ -38,6 +38,8 @@ from ..world import KINDS, WorldKind, by_port
 
 #: marker actions of visualization_msgs/Marker
 ADD, DELETE, DELETEALL = 0, 2, 3
+#: the joint states' intervals whose median is the measured command horizon
+INTERVALS = 9
 
 
 class MarkerIn(NamedTuple):
@@ -166,7 +168,6 @@ class Plan:
         q: (dof,) the state planned from (None before the first joint state).
         horizon: h [s] of the command.
         goal_distance: the goal link's distance to the goal [m] (None without a goal or a state).
-        clipped: velocity entries clipped to their limit.
         new_goal: the first command toward a goal that differs from the last one planned to.
         stamp: the stamp of the joint state planned from.
     """
@@ -179,7 +180,6 @@ class Plan:
     q: np.ndarray | None
     horizon: float
     goal_distance: float | None = None
-    clipped: int = 0
     new_goal: bool = False
     stamp: float | None = None
 
@@ -230,7 +230,10 @@ class BridgeCore:
         self.arm_time: float | None = None    # the last joint state's arrival
         self.arm_stamp: float | None = None   # and its stamp
         self.base_time: float | None = None
-        self.state_interval: float | None = None   # the time between the last two joint states
+        #: the median of the last INTERVALS intervals between joint states' stamps (a dropped state or a late one
+        #: does not make the horizon jump)
+        self.state_interval: float | None = None
+        self.intervals: list[float] = []
         self.goal: np.ndarray | None = None
         self.goal_serial = 0       # goals taken that differ from the one before
         self.planned_serial = 0    # the goal of the last command that was not a stop
@@ -268,7 +271,8 @@ class BridgeCore:
             raise ValueError(f"joint state has non-finite values for {', '.join(bad)}")
         stamp = t if stamp is None else stamp
         if self.arm_stamp is not None and stamp > self.arm_stamp:
-            self.state_interval = stamp - self.arm_stamp
+            self.intervals = (self.intervals + [stamp - self.arm_stamp])[-INTERVALS:]
+            self.state_interval = float(np.median(self.intervals))
         self.q[self.n_base:] = q
         self.u[self.n_velocity - len(self.arm_joints):] = qd
         self.arm_time, self.arm_stamp = t, stamp
@@ -300,28 +304,37 @@ class BridgeCore:
                                                                           ["orientation"]["axis"], dtype=float)
             elif self.goal is not None:
                 goal[3:] = self.goal[3:]
+            elif self.arm_time is None or (self.base.mobile and self.base_time is None):
+                raise ValueError("a goal point keeps the tool axis of the robot's pose, and there is no joint state "
+                                 "yet; send a goal pose, or the point once the robot's state comes in")
             else:   # the tool axis as it is now
                 goal[3:] = self.planner.forward_kinematics(self.q)[3:]
-        if self.goal is None or not np.array_equal(goal, self.goal):
-            self.goal_serial += 1
+        last = self.goal_track.samples[-1][0] if self.goal_track.samples else None
+        if self.goal is None or not np.array_equal(goal, self.goal) or t - last > TRACK_GAP_S:
+            self.goal_serial += 1   # another goal, or the same one sent again (not a stream)
         self.goal = goal
         self.goal_track.add(t, p, t if arrival is None else arrival)
 
     def markers(self, markers: list[MarkerIn], now: float) -> list[str]:
-        """Take an obstacle array; returns a problem per marker not taken (its ``ns``/``id`` and why)."""
+        """Take an obstacle array that arrived at ``now``; returns a problem per marker not taken (its ``ns``/``id``
+        and why). The world is fresh again (``world_timeout``) when the array was empty, deleted markers or had a
+        marker taken."""
         problems, w = [], self.world
         frame = self.settings["world_frame"]
+        usable = not markers   # an empty array is a world without obstacles
         for mk in markers:
             key = (mk.ns, int(mk.id))
             if mk.action == DELETEALL:
                 w.markers.clear()
                 w.kinds.clear()
                 w.tracks.clear()
+                usable = True
                 continue
             if mk.action == DELETE:
                 w.markers.pop(key, None)
                 w.kinds.pop(key, None)
                 w.tracks.pop(key, None)
+                usable = True
                 continue
             if mk.action != ADD:
                 problems.append(f"marker {mk.ns}/{mk.id}: action {mk.action} is not ADD, DELETE or DELETEALL")
@@ -346,19 +359,23 @@ class BridgeCore:
             except ValueError as e:
                 problems.append(f"marker {mk.ns}/{mk.id}: {e}")
                 continue
-            w.markers[key] = mk._replace(position=row)   # the kind's row at rest stands in the position's place
+            # the kind's row at rest stands in the position's place, a lifetime counts from the arrival (as RViz)
+            w.markers[key] = mk._replace(position=row, stamp=now)
             w.kinds[key] = kind
             w.expiring = w.expiring or mk.lifetime > 0
+            usable = True
             if kind.static_stride is not None:
                 w.tracks.setdefault(key, _Track()).add(mk.stamp, kind.position(row), now)
-        w.last = now
+        if usable:   # an array of refused markers alone does not make the world fresh
+            w.last = now
         w.version += 1
         return problems
 
     # ---- the world as the planner's rows ----------------------------------------------------------------
-    def world_rows(self, now: float) -> dict[str, np.ndarray]:
-        """The rows of each world kind the planner has slots for (expired markers dropped). The rows are made
-        again only when markers came, expire or move (a world at rest costs a look-up per plan)."""
+    def world_rows(self, now: float, every: bool = False) -> dict[str, np.ndarray]:
+        """The rows of each world kind the planner has slots for (expired markers dropped), at most its slots of
+        each, the nearest (``every``: all of them, for measuring the world). The rows are made again only when
+        markers came, expire or move (a world at rest costs a look-up per plan)."""
         w = self.world
         if w.expiring:
             gone = [k for k, mk in w.markers.items() if mk.lifetime > 0 and now > mk.stamp + mk.lifetime]
@@ -368,7 +385,7 @@ class BridgeCore:
             if gone:
                 w.version += 1
             w.expiring = any(mk.lifetime > 0 for mk in w.markers.values())
-        if w.cache is not None and w.cache[0] == w.version:
+        if w.cache is not None and w.cache[0] == w.version and not every:
             return w.cache[1]
         rows: dict[str, list[np.ndarray]] = {}
         difference = self.settings["world_velocity"] == "difference"
@@ -385,21 +402,20 @@ class BridgeCore:
         for port, rs in rows.items():
             a = np.array(rs)
             n = self.planner.slots(port)
-            if len(a) > n:   # the slots go to the nearest
+            if len(a) > n and not every:   # the slots go to the nearest
                 kind, near = by_port(port), self._near_point()
                 d = np.array([float(kind.distance(near, r)) if kind.in_use(r[None])[0] else np.inf for r in a])
                 a = a[np.argsort(d, kind="stable")[:n]]
             out[port] = a
         # a moving world's rows change with time (its estimates go stale), and the nearest with the robot
-        w.cache = None if moving or any(len(rs) > self.planner.slots(p) for p, rs in rows.items()) else \
-            (w.version, out)
+        if not every:
+            w.cache = None if moving or any(len(rs) > self.planner.slots(p) for p, rs in rows.items()) else \
+                (w.version, out)
         return out
 
     def _near_point(self) -> np.ndarray:
-        try:
-            return self.planner.forward_kinematics(self.q)[:3]
-        except Exception:   # noqa: BLE001 - a state the kinematics refuse: the base's position
-            return np.r_[self.q[:2], 0.0] if self.base.mobile else np.zeros(3)
+        """The goal link's position in the last state (the slots go to the markers nearest it)."""
+        return self.planner.forward_kinematics(self.q)[:3]
 
     # ---- the command ------------------------------------------------------------------------------------
     def horizon(self) -> float:
@@ -409,6 +425,10 @@ class BridgeCore:
         if self.settings["trigger"] == "timer" or self.state_interval is None:
             return 1.0 / self.settings["rate"]
         return self.state_interval
+
+    def stop(self, why: str) -> Plan:
+        """A stop for ``why`` (the module docstring's stop), whatever the state."""
+        return self._stopped(why, self.horizon())
 
     def _stopped(self, why: str, h: float, status: int | None = None) -> Plan:
         u = self.u if self.arm_time is not None else np.zeros(self.n_velocity)
@@ -442,7 +462,7 @@ class BridgeCore:
             return self._stopped(f"planner status {status} ({self.planner.status_string(status)})", h, status)
         if not np.all(np.isfinite(qddot)):
             return self._stopped("the planner's output is not finite", h, status)
-        velocity, clipped = self.planner.velocity_command(self.u, qddot, h)
+        velocity = self.planner.velocity_command(self.u, qddot, h).command
         twist = None
         if self.base.mobile:
             nb = self.n_velocity - len(self.arm_joints)
@@ -453,7 +473,7 @@ class BridgeCore:
         new_goal = self.planned_serial != self.goal_serial
         self.planned_serial = self.goal_serial
         return Plan(None, int(status), qddot, velocity, twist, self.q.copy(), h,
-                    float(np.linalg.norm(ee - self.goal[:3])), int(clipped), new_goal, self.arm_stamp)
+                    float(np.linalg.norm(ee - self.goal[:3])), new_goal, self.arm_stamp)
 
     def arm_command(self, plan: Plan) -> np.ndarray:
         """The arm's entries of a plan's velocity (the base's go out as its twist)."""

@@ -23,7 +23,7 @@ import rclpy
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, PointStamped, PoseStamped, Twist
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, MultiArrayDimension, String
@@ -70,8 +70,11 @@ class BridgeNode(Node):
     def __init__(self, planner_dir: str, node_name: str = "fabgen_bridge", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         self.planner = Planner(planner_dir)
+        # any type is declared (the checks are check_settings', which names the parameter): `-p rate:=500` is an
+        # integer to ROS, and a typed declaration would raise on it
+        anything = ParameterDescriptor(dynamic_typing=True)
         for p in BRIDGE_PARAMETERS:
-            self.declare_parameter(p.name, p.default)
+            self.declare_parameter(p.name, p.default, anything)
         settings = check_settings({p.name: self.get_parameter(p.name).value for p in BRIDGE_PARAMETERS})
         if settings["params_file"]:
             self.planner.set_params(settings["params_file"])
@@ -80,12 +83,17 @@ class BridgeNode(Node):
         table = self.planner.table
         self._fabric = {FABRIC_PREFIX + p.name: i for i, p in enumerate(table.parameters)}
         for name, i in self._fabric.items():
-            self.declare_parameter(name, float(self.planner.params[i]))
-        self.planner.set_params({n[len(FABRIC_PREFIX):]: float(self.get_parameter(n).value) for n in self._fabric})
+            self.declare_parameter(name, float(self.planner.params[i]), anything)
+        given = {n: self.get_parameter(n).value for n in self._fabric}
+        bad = [n for n, v in given.items() if isinstance(v, bool) or not isinstance(v, (int, float))
+               or not math.isfinite(v)]
+        if bad:
+            raise BridgeSettingsError(f"parameter {bad[0]}: must be a finite number, got {given[bad[0]]!r}")
+        self.planner.set_params({n[len(FABRIC_PREFIX):]: float(v) for n, v in given.items()})
         self.add_on_set_parameters_callback(self._on_parameters)
         self._said: set[str] = set()
         self._status = ""
-        self._last_stop: str | None = "not started"
+        self._last_publish = -math.inf   # when the last command went out (the node's clock)
         self._last_markers = -math.inf
         self._odometry_stamp: float | None = None   # trigger synchronized: the last odometry's stamp, the last
         self._joint_stamp: float | None = None      # joint state's (as sent: zero included)
@@ -117,7 +125,7 @@ class BridgeNode(Node):
         self.pub_status = self.create_publisher(String, s["status_topic"], 10)
         if s["trigger"] == "timer":
             self.timer = self.create_timer(1.0 / s["rate"], self._tick)
-        # the watchdog: a stop within a quarter of the timeout when the joint states stop coming
+        # the watchdog: a stop within a quarter of the timeout when the inputs or the commands stop
         self.watchdog = self.create_timer(s["state_timeout"] / 4.0, self._watch)
         self.get_logger().info(f"planner {self.planner.name}: joints {', '.join(self.core.arm_joints)}; command "
                                f"{s['command']} on {self.pub_topic()}, trigger {s['trigger']}")
@@ -173,6 +181,10 @@ class BridgeNode(Node):
         if not self.core.base.mobile:
             return True
         stamp = self._joint_stamp
+        if stamp == 0.0 or self._odometry_stamp == 0.0:
+            self.say_once("trigger synchronized pairs the joint state and the odometry by their stamps, and one of "
+                          "them is not stamped; the robot is stopped (use trigger joint_state)")
+            return False
         if stamp is None or stamp != self._odometry_stamp or stamp == self._planned_stamp:
             return False
         self._planned_stamp = stamp
@@ -248,6 +260,9 @@ class BridgeNode(Node):
             except BridgeSettingsError as e:
                 return SetParametersResult(successful=False, reason=str(e))
             self.settings.update({k: checked[k] for k in live})
+            if "state_timeout" in live:   # the watchdog keeps a quarter of the timeout
+                self.destroy_timer(self.watchdog)
+                self.watchdog = self.create_timer(self.settings["state_timeout"] / 4.0, self._watch)
         if fabric:
             self.planner.set_params({**self.planner.table.as_dict(self.planner.params), **fabric})
         return SetParametersResult(successful=True)
@@ -255,10 +270,16 @@ class BridgeNode(Node):
     # ---- outputs ----------------------------------------------------------------------------------------
     def _watch(self) -> None:
         """Publish a stop, again at the watchdog's rate, while there is no joint state or it is stale (the joint
-        states stopped coming: no callback would publish it)."""
-        t = self.core.arm_time
-        if t is None or self.now() - t > self.settings["state_timeout"]:
+        states stopped coming: no callback would publish it), while a mobile base's odometry is, and while no
+        command went out for ``state_timeout`` (``trigger: synchronized`` with stamps that do not pair)."""
+        now, timeout = self.now(), self.settings["state_timeout"]
+        stale = [t is None or now - t > timeout for t in
+                 ((self.core.arm_time, self.core.base_time) if self.core.base.mobile else (self.core.arm_time,))]
+        if any(stale):
             self._tick()
+        elif now - self._last_publish > timeout:
+            self.publish(self.core.stop(f"no command planned for state_timeout ({timeout:g} s): with trigger "
+                                        "synchronized, the joint state's and the odometry's stamps do not pair"))
 
     def _tick(self) -> None:
         now = self.now()
@@ -311,7 +332,7 @@ class BridgeNode(Node):
                 self.get_logger().info(f"status: {plan.text}")
             else:
                 self.get_logger().warning(f"status: {plan.text}")
-        self._last_stop = plan.stop
+        self._last_publish = self.now()
 
     def markers(self, q: np.ndarray, now: float) -> MarkerArray:
         """The collision spheres at ``q`` (ns ``collision_spheres``) and the world the planner sees (ns

@@ -79,10 +79,9 @@ BRIDGE_PARAMETERS: tuple[BridgeParameter, ...] = (
     BridgeParameter("trigger", "joint_state", "plan on each joint state's arrival, on a timer at rate, or (a "
                     "mobile base) once the joint state and the odometry of one stamp have both arrived, as a "
                     "simulator stamps them (fabgen ros-sim)", choices=TRIGGERS),
-    BridgeParameter("rate", 100.0, "the timer's rate [Hz] (trigger timer), and the marker output's upper bound",
-                    minimum=0.0, positive=True),
+    BridgeParameter("rate", 100.0, "the timer's rate [Hz] (trigger timer)", minimum=0.0, positive=True),
     BridgeParameter("command_horizon", 0.0, "h [s] of the velocity command qdot + h qddot; 0: the time between "
-                    "two joint states' stamps (measured) or 1 / rate (trigger timer)", minimum=0.0),
+                    "joint states' stamps (the median of the last nine) or 1 / rate (trigger timer)", minimum=0.0),
     BridgeParameter("state_timeout", 0.1, "a joint state (or odometry) older than this [s] stops the robot",
                     minimum=0.0, positive=True),
     BridgeParameter("world_timeout", 0.0, "an obstacle array older than this [s] stops the robot; 0: the world "

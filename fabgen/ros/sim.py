@@ -2,7 +2,7 @@
 
 The MuJoCo episode of ``fabgen sim`` runs unchanged (:class:`fabgen.sim.episode.Simulator`: scene, controller,
 moving world, contacts, metrics); only its policy is :class:`TopicRobot`, the robot's side of the topics. At
-each control period ``k`` (sim time ``t_k = k dt``) it publishes::
+each control period ``k`` (sim time ``t_k = SIM_EPOCH + k dt``: a stamp of zero means "not stamped") it publishes::
 
     /clock                      rosgraph_msgs/Clock, t_k (a bridge with use_sim_time follows it)
     goal                        PoseStamped (a planner with an orientation goal: a pose whose rotation turns the
@@ -60,6 +60,8 @@ from .parameters import BRIDGE_PARAMETERS
 TOPIC_DEFAULTS = {p.name: p.default for p in BRIDGE_PARAMETERS if p.name.endswith("_topic")}
 
 STATUS_NO_COMMAND = 2
+#: the sim time [s] of an episode's first period: a stamp of zero means "not stamped" to ROS
+SIM_EPOCH = 1.0
 #: seconds of one episode of ``--serve`` [s]: the robot is put back at the scenario's start after each
 SERVE_DURATION = 600.0
 
@@ -126,7 +128,8 @@ class TopicRobot(Node):
         self._twist = np.zeros(3)
         self.command_topic = t["trajectory_topic"] if command == "trajectory" else t["command_topic"]
         self.refused: list[str] = []
-        self.k = 0
+        self.k = 0            # periods of this episode
+        self.periods = 0      # periods since the robot started
         self._start = None
 
     # ---- the commands -----------------------------------------------------------------------------------
@@ -155,11 +158,21 @@ class TopicRobot(Node):
         self._twist = twist
         self.base_count += 1
 
+    def _drain(self, most: int = 1000) -> None:
+        """Take every message already received (commands sent before this state, a bridge's stops among them), so
+        that the next one to arrive answers the state published next."""
+        for _ in range(most):
+            before = (self.arm_count, self.base_count, len(self.refused))
+            rclpy.spin_once(self, timeout_sec=0.0)
+            if (self.arm_count, self.base_count, len(self.refused)) == before:
+                return
+
     # ---- the policy -------------------------------------------------------------------------------------
     def step(self, q: np.ndarray, qdot: np.ndarray, goal: np.ndarray, world: WorldInputs,
              params: np.ndarray) -> tuple[int, np.ndarray]:
-        t = self.k * self.dt
+        t = SIM_EPOCH + self.periods * self.dt   # sim time runs on over the served episodes
         self.k += 1
+        self.periods += 1
         stamp = time_msg(t)
         self.pub_clock.publish(Clock(clock=stamp))
         if not self.serve:
@@ -181,6 +194,7 @@ class TopicRobot(Node):
             settle = time.monotonic() + self.SETTLE
             while time.monotonic() < settle:
                 rclpy.spin_once(self, timeout_sec=0.01)
+        self._drain()
         arm0, base0 = self.arm_count, self.base_count   # a command after this answers this state
         self.pub_joints.publish(js)
         if self.timing == "lockstep":
@@ -195,8 +209,10 @@ class TopicRobot(Node):
             if self._start is None:
                 self._start = time.monotonic()
             end = self._start + self.k * self.dt
-            while (left := end - time.monotonic()) > 0:
-                rclpy.spin_once(self, timeout_sec=left)
+            while True:   # at least once: a robot behind its time still reads its commands
+                rclpy.spin_once(self, timeout_sec=max(0.0, end - time.monotonic()))
+                if time.monotonic() >= end:
+                    break
         nb = self.n_velocity - len(self.arm_joints)
         command = np.empty(self.n_velocity)
         command[nb:] = self.arm
@@ -266,9 +282,14 @@ def run(planner_dir: str, scenario: str | None, seed: int, *, timing: str = "loc
         # two ends matched) and a publisher of the command
         outputs = [node.pub_joints, node.pub_goal, node.pub_world] + ([node.pub_odom] if node.base.mobile else [])
         deadline = time.monotonic() + wait_for_bridge
-        while not serve and time.monotonic() < deadline and not (
-                all(p.get_subscription_count() > 0 for p in outputs) and node.count_publishers(node.command_topic)):
+        def matched() -> bool:
+            return all(p.get_subscription_count() > 0 for p in outputs) and node.count_publishers(node.command_topic)
+
+        while not serve and time.monotonic() < deadline and not matched():
             rclpy.spin_once(node, timeout_sec=0.05)
+        if not serve and not matched():
+            raise ValueError(f"no bridge answered on the robot's topics within --wait {wait_for_bridge:g} s (start "
+                             f"`fabgen ros {planner_dir}` in the same ROS_DOMAIN_ID)")
         try:
             while True:
                 node.k, node._start = 0, None   # a new episode: its periods from now

@@ -86,8 +86,40 @@ class RosRecipe:
             out["objectives"] = list(self.objectives)
         return out
 
+    def check(self) -> None:
+        """The checks that need no robot: the planner, a fixed base, the scenario and a goal at rest (an
+        :class:`ObjectiveError` names the problem), before any trial starts."""
+        scenario_for(self)
+
     def build(self) -> "RosObjective":
         return RosObjective(self)
+
+
+def scenario_for(recipe: RosRecipe):
+    """``(planner, spec, robot, scenario)`` of a recipe, or an :class:`ObjectiveError` that names what cannot be
+    tuned through ROS."""
+    from ..runtime import Planner, PlannerLoadError
+    from ..scenarios.scenario import ScenarioError, make_scenario
+    from ..spec import load_robot_for, load_spec
+    from ..tune.objective import check_planner_dir
+
+    try:
+        planner = Planner(check_planner_dir(recipe.planner_dir))
+    except PlannerLoadError as e:
+        raise ObjectiveError(str(e)) from None
+    spec = load_spec(planner.path / "spec.yaml")
+    robot = load_robot_for(spec)
+    if robot.base is not None:
+        raise ObjectiveError("--backend ros tunes fixed-base arms: a mobile base's return to its start is not "
+                             "planned by the bridge")
+    try:
+        scenario = make_scenario(recipe.scenario, robot, recipe.seed, recipe.duration, spec=spec)
+    except ScenarioError as e:
+        raise ObjectiveError(str(e)) from None
+    if scenario.goal_path is not None:
+        raise ObjectiveError(f"scenario {scenario.name} has a moving goal; --backend ros tunes reaching a goal at "
+                             "rest (ring, table, dynamic, shelf or a scenario file)")
+    return planner, spec, robot, scenario
 
 
 class RosObjective:
@@ -100,23 +132,11 @@ class RosObjective:
         from sensor_msgs.msg import JointState
         from visualization_msgs.msg import MarkerArray
 
-        from ..runtime import Planner
-        from ..scenarios.scenario import ScenarioError, make_scenario
-        from ..spec import load_robot_for, load_spec
         from .core import BridgeCore
         from .parameters import check_settings
 
         self.recipe = recipe
-        self.planner = Planner(recipe.planner_dir)
-        self.spec = load_spec(self.planner.path / "spec.yaml")
-        self.robot = load_robot_for(self.spec)
-        if self.robot.base is not None:
-            raise ObjectiveError("--backend ros tunes fixed-base arms (a mobile base's return to its start is not "
-                                 "planned by the bridge yet)")
-        try:
-            self.scenario = make_scenario(recipe.scenario, self.robot, recipe.seed, recipe.duration, spec=self.spec)
-        except ScenarioError as e:
-            raise ObjectiveError(str(e)) from None
+        self.planner, self.spec, self.robot, self.scenario = scenario_for(recipe)
         self.duration = float(self.scenario.duration)
         self.spheres = self.spec.obstacle_spheres()
         self.radii = np.array([s.radius for s in self.spheres])
@@ -140,25 +160,31 @@ class RosObjective:
         self.pub_goal = self.node.create_publisher(PoseStamped, "/fabgen/goal_pose", 10)
         self.params_client = self.node.create_client(SetParameters, f"/{recipe.bridge}/set_parameters")
         self.names = [j["name"] for j in self.planner.manifest["joints"]]
-        self._index: np.ndarray | None = None
+        self._index: dict[tuple[str, ...], np.ndarray] = {}
 
     # ---- topics -----------------------------------------------------------------------------------------
     def _now(self) -> float:
         return time.monotonic()
 
     def _on_state(self, msg) -> None:
-        if self._index is None:
+        key = tuple(msg.name)
+        index = self._index.get(key)
+        if index is None:   # by name, as the bridge reads it; a state without the planner's joints is not the robot's
             where = {n: i for i, n in enumerate(msg.name)}
             if not all(n in where for n in self.names):
                 return
-            self._index = np.array([where[n] for n in self.names])
-        q = np.asarray(msg.position, dtype=float)[self._index]
-        qdot = np.asarray(msg.velocity, dtype=float)[self._index]
+            index = np.array([where[n] for n in self.names])
+            if len(self._index) < 64:
+                self._index[key] = index
+        if len(msg.position) != len(msg.name) or len(msg.velocity) != len(msg.name):
+            return
+        q = np.asarray(msg.position, dtype=float)[index]
+        qdot = np.asarray(msg.velocity, dtype=float)[index]
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
             return
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         self.states.append((self._now(), stamp, q, qdot))
-        self.rows.append(self.world.world_rows(self._now()))
+        self.rows.append(self.world.world_rows(self._now(), every=True))   # the cost measures every marker
         if not self.recording and len(self.states) > KEPT_STATES:
             del self.states[:-KEPT_STATES], self.rows[:-KEPT_STATES]
 
@@ -216,8 +242,9 @@ class RosObjective:
 
         from .core import matrix_quaternion, rotation_between
 
-        self._spin_until(lambda: self.pub_goal.get_subscription_count() > 0, BRIDGE_TIMEOUT_S,
-                         "a bridge subscribed to /fabgen/goal_pose")
+        self._spin_until(lambda: self.pub_goal.get_subscription_count() > 0
+                         and self.node.count_publishers("/fabgen/active_goal") > 0, BRIDGE_TIMEOUT_S,
+                         "a bridge subscribed to /fabgen/goal_pose and publishing /fabgen/active_goal")
         self.active.clear()
         msg = PoseStamped()
         msg.header.frame_id = "world"
@@ -255,7 +282,13 @@ class RosObjective:
 
         t0 = time.monotonic()
         self._spin_until(lambda: bool(self.states), self.recipe.state_timeout, "a first joint state")
-        self._spin_until(settled, self.recipe.return_timeout, "the return to the start pose")
+        try:
+            self._spin_until(settled, self.recipe.return_timeout, "the return to the start pose")
+        except RobotError as e:
+            q, qdot = self.states[-1][2], self.states[-1][3]
+            gap = np.linalg.norm(self.planner.forward_kinematics(q)[:3] - target[:3])
+            raise RobotError(f"{e} (the goal link {gap:.3f} m from it, the joints at up to "
+                             f"{np.abs(qdot).max():.3f} rad/s)") from None
         self.return_s = time.monotonic() - t0
         return float(np.linalg.norm(self.states[-1][2] - start))
 
@@ -264,9 +297,6 @@ class RosObjective:
 
         start_error = self.go_to_start()
         self.set_params(np.asarray(params, dtype=float))
-        if self.scenario.goal_path is not None:
-            raise ObjectiveError(f"scenario {self.scenario.name} has a moving goal; --backend ros tunes reaching a "
-                                 "goal at rest")
         goal_input = self._goal_input()
         self.recording = True
         try:

@@ -375,8 +375,10 @@ def _ros_recipe(args: argparse.Namespace, planner_dir: Path, weights: Weights, o
 
     if not (args.robot_timeout > 0 and args.robot_timeout < float("inf")):
         raise ObjectiveError(f"--robot-timeout must be a number of seconds > 0, got {args.robot_timeout}")
-    return RosRecipe(str(planner_dir), args.scenario, args.seed, weights, args.duration, args.bridge,
-                     state_timeout=args.robot_timeout, objectives=objectives)
+    recipe = RosRecipe(str(planner_dir), args.scenario, args.seed, weights, args.duration, args.bridge,
+                       state_timeout=args.robot_timeout, objectives=objectives)
+    recipe.check()   # before any trial: the planner, a fixed base, the scenario
+    return recipe
 
 
 def _pick(args: argparse.Namespace, config: Any, recipe: Any, out: Path, planner: str, spec_hash: str) -> int:
