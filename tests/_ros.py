@@ -7,6 +7,9 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import signal
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 from typing import Iterator
@@ -41,3 +44,20 @@ def claim_domain() -> Iterator[int]:
 def ros_env(domain: int) -> dict[str, str]:
     """The environment of a node in ``domain``, on loopback only."""
     return {**os.environ, "ROS_LOCALHOST_ONLY": "1", "ROS_DOMAIN_ID": str(domain), "PYTHONUNBUFFERED": "1"}
+
+
+def start_fabgen(args: list[str], domain: int, log: Path) -> subprocess.Popen:
+    """``fabgen ARGS`` as a process in ``domain``, its output into ``log``."""
+    return subprocess.Popen([sys.executable, "-m", "fabgen.cli", *args], env=ros_env(domain),
+                            stdout=log.open("w"), stderr=subprocess.STDOUT, text=True)
+
+
+def stop(p: subprocess.Popen) -> None:
+    """Ctrl-C to a node, killed when it does not end within 10 s."""
+    if p.poll() is None:
+        p.send_signal(signal.SIGINT)
+        try:
+            p.wait(10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()

@@ -6,7 +6,6 @@ reach the command topic."""
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
 import sys
 import time
@@ -16,7 +15,7 @@ import numpy as np
 import pytest
 
 import _build
-from _ros import claim_domain, ros_env
+from _ros import claim_domain, ros_env, start_fabgen, stop as _stop
 from conftest import PANDA_Q0
 
 rclpy = pytest.importorskip("rclpy", reason="the ROS 2 wheels (pip install 'fabgen[ros]') run these tests")
@@ -39,18 +38,7 @@ def domain():
 
 
 def _fabgen(*args: str, domain: int, log: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "fabgen.cli", *args], env=ros_env(domain),
-                            stdout=log.open("w"), stderr=subprocess.STDOUT, text=True)
-
-
-def _stop(p: subprocess.Popen) -> None:
-    if p.poll() is None:
-        p.send_signal(signal.SIGINT)
-        try:
-            p.wait(10)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
+    return start_fabgen(list(args), domain, log)
 
 
 class Robot:
