@@ -42,8 +42,10 @@ def claim_domain() -> Iterator[int]:
 
 
 def ros_env(domain: int) -> dict[str, str]:
-    """The environment of a node in ``domain``, on loopback only."""
-    return {**os.environ, "ROS_LOCALHOST_ONLY": "1", "ROS_DOMAIN_ID": str(domain), "PYTHONUNBUFFERED": "1"}
+    """The environment of a node in ``domain``, on loopback only (both the older and the newer variable), its log
+    files under the temporary folder."""
+    return {**os.environ, "ROS_LOCALHOST_ONLY": "1", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+            "ROS_DOMAIN_ID": str(domain), "ROS_LOG_DIR": str(_DIR / "logs"), "PYTHONUNBUFFERED": "1"}
 
 
 def start_fabgen(args: list[str], domain: int, log: Path) -> subprocess.Popen:
