@@ -17,6 +17,9 @@ from typing import Iterator
 #: the domains the tests take (ROS 2 allows 0-101 on Linux; 0 is the default of everyone else)
 DOMAINS = range(1, 102)
 _DIR = Path(tempfile.gettempdir()) / "fabgen-ros-domains"
+#: what keeps a node on loopback (the older and the newer variable); the tests' own nodes too
+LOCAL_ONLY = {"ROS_LOCALHOST_ONLY": "1", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+os.environ.update(LOCAL_ONLY)
 
 
 @contextlib.contextmanager
@@ -44,8 +47,8 @@ def claim_domain() -> Iterator[int]:
 def ros_env(domain: int) -> dict[str, str]:
     """The environment of a node in ``domain``, on loopback only (both the older and the newer variable), its log
     files under the temporary folder."""
-    return {**os.environ, "ROS_LOCALHOST_ONLY": "1", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-            "ROS_DOMAIN_ID": str(domain), "ROS_LOG_DIR": str(_DIR / "logs"), "PYTHONUNBUFFERED": "1"}
+    return {**os.environ, **LOCAL_ONLY, "ROS_DOMAIN_ID": str(domain), "ROS_LOG_DIR": str(_DIR / "logs"),
+            "PYTHONUNBUFFERED": "1"}
 
 
 def start_fabgen(args: list[str], domain: int, log: Path) -> subprocess.Popen:
