@@ -109,8 +109,18 @@ def test_a_robot_that_dies_fails_its_trials_and_none_is_counted(robot, tmp_path)
     assert tuner.returncode != 0   # the run stops on the failure streak: nothing failed is counted as done
 
 
+def test_a_simulated_robot_the_planner_cannot_bring_back_in_time_is_reset(robot, tmp_path):
+    domain, planner_dir, bridge, sim = robot
+    p = _tune(domain, planner_dir, tmp_path, "--trials", "2", "--return-timeout", "0.01")
+    assert p.returncode == 0, p.stderr
+    manual, second = _trials(tmp_path)
+    assert manual.user_attrs["metrics"]["reset"] == 0.0   # already at the start: nothing to bring back
+    assert second.user_attrs["metrics"]["reset"] == 1.0   # 10 ms are too few: put back at the start, at rest
+    assert second.user_attrs["metrics"]["start_error"] <= 1e-3
+
+
 @pytest.mark.parametrize("option", [["--jobs", "2"], ["--episodes", "3"], ["--controller", "hardware"],
-                                    ["--pruner", "median"], ["--robot-timeout", "0"]])
+                                    ["--pruner", "median"], ["--robot-timeout", "0"], ["--return-timeout", "-1"]])
 def test_the_simulations_options_are_refused_with_the_reason(option, tmp_path):
     build = _build.build("panda", 10)
     p = subprocess.run([sys.executable, "-m", "fabgen.cli", "tune", str(build.dir), "--backend", "ros",

@@ -29,7 +29,9 @@ At the end the episode's metrics (``fabgen sim``'s) are printed as one JSON line
 ``--serve`` makes it a robot that is always there, for ``fabgen tune --backend ros``: it publishes no goal (the
 goal is whoever commands the bridge's), a lockstep period without a command in time holds the robot still
 (zero velocity) instead of failing, and episodes of ``--duration`` (:data:`SERVE_DURATION` by default) follow one
-another, each from the scenario's start (the robot is put back there), until Ctrl-C or SIGTERM.
+another, each from the scenario's start (the robot is put back there), until Ctrl-C or SIGTERM. A served robot
+also takes a reset (``std_msgs/Empty`` on :data:`RESET_TOPIC`): its episode ends at the next period, and the next
+one starts at the scenario's start, at rest, as a simulator (not a robot) can.
 """
 
 from __future__ import annotations
@@ -60,6 +62,10 @@ from .parameters import BRIDGE_PARAMETERS
 TOPIC_DEFAULTS = {p.name: p.default for p in BRIDGE_PARAMETERS if p.name.endswith("_topic")}
 
 STATUS_NO_COMMAND = 2
+#: the status that ends a served episode on a reset request (the next one starts at the scenario's start)
+STATUS_RESET = 3
+#: ``std_msgs/Empty`` on this topic puts a served robot back at its scenario's start, at rest
+RESET_TOPIC = "/fabgen_sim/reset"
 #: the sim time [s] of an episode's first period: a stamp of zero means "not stamped" to ROS
 SIM_EPOCH = 1.0
 #: seconds of one episode of ``--serve`` [s]: the robot is put back at the scenario's start after each
@@ -128,11 +134,19 @@ class TopicRobot(Node):
         self._twist = np.zeros(3)
         self.command_topic = t["trajectory_topic"] if command == "trajectory" else t["command_topic"]
         self.refused: list[str] = []
+        self.reset_asked = False
+        if serve:
+            from std_msgs.msg import Empty
+
+            self.create_subscription(Empty, RESET_TOPIC, self._on_reset, 10)
         self.k = 0            # periods of this episode
         self.periods = 0      # periods since the robot started
         self._start = None
 
     # ---- the commands -----------------------------------------------------------------------------------
+    def _on_reset(self, msg) -> None:
+        self.reset_asked = True
+
     def _take(self, values) -> None:
         v = np.asarray(values, dtype=float)
         if v.shape != self.arm.shape or not np.all(np.isfinite(v)):
@@ -170,6 +184,9 @@ class TopicRobot(Node):
     # ---- the policy -------------------------------------------------------------------------------------
     def step(self, q: np.ndarray, qdot: np.ndarray, goal: np.ndarray, world: WorldInputs,
              params: np.ndarray) -> tuple[int, np.ndarray]:
+        if self.reset_asked:   # the episode ends here; the next starts at the scenario's start
+            self.reset_asked = False
+            return STATUS_RESET, np.full(self.n_velocity, np.nan)
         t = SIM_EPOCH + self.periods * self.dt   # sim time runs on over the served episodes
         self.k += 1
         self.periods += 1

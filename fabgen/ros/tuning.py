@@ -6,9 +6,11 @@ trial, :meth:`RosObjective.__call__`:
 
 1. **Back to the start, by the planner.** The bridge gets the manual parameters and the goal pose of the start
    configuration (its forward kinematics: position and tool axis); the trial waits until the goal link is within
-   ``goal_tolerance`` of it and every joint slower than :data:`SETTLED_SPEED`, at most ``return_timeout``
-   seconds. A planner in task space brings the goal link back, not every joint: the joints' distance to the
-   start configuration is recorded (``start_error``).
+   1 cm of it and every joint slower than :data:`SETTLED_SPEED`, at most ``return_timeout`` seconds. A planner in
+   task space brings the goal link back, not every joint: the joints' distance to the start configuration is
+   recorded (``start_error``). Where the planner does not get there in time (it stalls, or circles the pose), a
+   simulated robot that takes resets (``fabgen ros-sim --serve``) is put back at its start (``reset`` in the
+   trial's metrics); a robot without one fails the trial.
 2. **The episode.** The bridge gets the trial's parameters (its ROS parameters ``fabric.<name>``, through the
    parameter service) and the scenario's goal; the trial records the joint states the robot reports and the
    obstacle markers it publishes for ``duration`` seconds of the robot's time (the joint states' stamps).
@@ -35,6 +37,8 @@ from ..tune.objective import EPISODE_METRICS, OBJECTIVES, Evaluation, ObjectiveE
 
 #: the joints' speed [rad/s or m/s] below which the robot counts as at rest at its start
 SETTLED_SPEED = 0.02
+#: how close [rad or m] a reset robot's reported joints are to the start (a measured state is noisy)
+RESET_TOLERANCE = 1e-3
 #: wall seconds an episode may take beyond its duration in robot time before it is failed
 EPISODE_SLACK_S = 30.0
 #: wall seconds the bridge may take to subscribe to the goal topic, and to plan toward a new goal
@@ -158,6 +162,11 @@ class RosObjective:
         self.node.create_subscription(MarkerArray, "/fabgen/obstacles", self._on_markers, 10)
         self.node.create_subscription(PointStamped, "/fabgen/active_goal", self._on_active, 10)
         self.pub_goal = self.node.create_publisher(PoseStamped, "/fabgen/goal_pose", 10)
+        from std_msgs.msg import Empty
+
+        from .sim import RESET_TOPIC
+
+        self.pub_reset = self.node.create_publisher(Empty, RESET_TOPIC, 10)
         self.params_client = self.node.create_client(SetParameters, f"/{recipe.bridge}/set_parameters")
         self.names = [j["name"] for j in self.planner.manifest["joints"]]
         self._index: dict[tuple[str, ...], np.ndarray] = {}
@@ -282,15 +291,29 @@ class RosObjective:
 
         t0 = time.monotonic()
         self._spin_until(lambda: bool(self.states), self.recipe.state_timeout, "a first joint state")
+        self.reset = False
         try:
             self._spin_until(settled, self.recipe.return_timeout, "the return to the start pose")
         except RobotError as e:
             q, qdot = self.states[-1][2], self.states[-1][3]
             gap = np.linalg.norm(self.planner.forward_kinematics(q)[:3] - target[:3])
-            raise RobotError(f"{e} (the goal link {gap:.3f} m from it, the joints at up to "
-                             f"{np.abs(qdot).max():.3f} rad/s)") from None
+            why = f"{e} (the goal link {gap:.3f} m from it, the joints at up to {np.abs(qdot).max():.3f} rad/s)"
+            if self.pub_reset.get_subscription_count() == 0:   # a robot: nobody can put it back but the planner
+                raise RobotError(why) from None
+            self._reset(start, why)
         self.return_s = time.monotonic() - t0
         return float(np.linalg.norm(self.states[-1][2] - start))
+
+    def _reset(self, start: np.ndarray, why: str) -> None:
+        """A simulated robot put back at its start (``fabgen ros-sim --serve``), where the planner did not bring it
+        back; the trial records it (``reset``)."""
+        from std_msgs.msg import Empty
+
+        self.pub_reset.publish(Empty())
+        self._spin_until(lambda: np.abs(self.states[-1][2] - start).max() <= RESET_TOLERANCE
+                         and np.abs(self.states[-1][3]).max() <= SETTLED_SPEED, BRIDGE_TIMEOUT_S,
+                         f"the simulated robot's reset, asked for after: {why}")
+        self.reset = True
 
     def __call__(self, params: np.ndarray) -> Evaluation:
         from ..sim.metrics import clearance, episode_metrics, weighted_cost
@@ -327,6 +350,7 @@ class RosObjective:
         metrics = {k: float(getattr(m, k)) for k in EPISODE_METRICS if getattr(m, k, None) is not None}
         metrics["start_error"] = start_error
         metrics["return_s"] = self.return_s
+        metrics["reset"] = float(self.reset)
         duration = len(states) * dt
         values = {"dist": m.c_dist, "path": m.c_path, "clear": m.c_clear,
                   "time": 1.0 if m.time_to_goal is None else float(m.time_to_goal) / duration}
