@@ -10,7 +10,8 @@ paper's protocol: no validation, the trial of lowest tuning cost):
   robot (``fabgen ros-sim --serve --controller C --timing realtime``, a third process): every period lasts
   its control period of wall time and takes the latest command the bridge sent, so the bridge's real latency
   (DDS both ways, its executor, its Python) is part of each episode, and so is the return to the start pose by
-  the planner between trials (the joints drift in the planner's null space: each trial's ``start_error``).
+  the planner between trials (the joints drift in the planner's null space: each trial's ``start_error``; a
+  return that does not settle in time is a reset of the simulated robot, counted in ``ros_resets``).
 
 Then ``fabgen evaluate --controller C`` runs the manual set and both tuned sets on ``--seeds`` held-out
 ring episodes (the test seeds of ``fabgen evaluate``, never a tuning seed), in process, and the script reports
@@ -18,7 +19,8 @@ each set's cost (mean and standard deviation over the episodes), success and con
 difference ``ros - sim`` (mean, its standard error, the episodes where ros is lower) and each study's wall time.
 Writes ``benchmarks/results/ros_transfer.json`` (or ``--out``) with the machine and the settings.
 
-    python benchmarks/ros_transfer.py [--trials 30] [--duration 15] [--seeds 20] [--seed 0] [--out FILE]
+    python benchmarks/ros_transfer.py [--trials 60] [--duration 15] [--seeds 20] [--seed 0] [--controller hardware]
+                                      [--return-timeout 10] [--out FILE]
 """
 
 from __future__ import annotations
@@ -76,12 +78,14 @@ def study(summary: dict, wall: float) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--trials", type=int, default=30)
+    ap.add_argument("--trials", type=int, default=60)
     ap.add_argument("--duration", type=float, default=15.0)
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--controller", default="hardware", choices=("ideal", "hardware"),
                     help="the joints' controller of both studies and of the held-out episodes [hardware]")
+    ap.add_argument("--return-timeout", type=float, default=10.0,
+                    help="seconds the planner has to bring the robot back before it is reset [10]")
     ap.add_argument("--planner", default=None, help="a built Panda planner with 10 sphere slots [built here]")
     ap.add_argument("--domain-id", type=int, default=1 + os.getpid() % 100)
     ap.add_argument("--out", default=str(OUT))
@@ -107,7 +111,8 @@ def main() -> int:
                    a.controller, "--timing", "realtime", "--duration", "3600"], env, work / "robot.log")
     try:
         t = time.perf_counter()
-        ros = fabgen("tune", planner, *common, "--backend", "ros", "--storage", str(work / "ros.journal"),
+        ros = fabgen("tune", planner, *common, "--backend", "ros", "--return-timeout", f"{a.return_timeout:g}",
+                     "--storage", str(work / "ros.journal"),
                      "--out", str(work / "ros"), env=env)
         ros_wall = time.perf_counter() - t
     finally:
@@ -117,7 +122,9 @@ def main() -> int:
 
     storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(work / "ros.journal")))
     trials = optuna.load_study(study_name=ros["study"], storage=storage).trials
-    start_errors = [t.user_attrs["metrics"]["start_error"] for t in trials if "metrics" in t.user_attrs]
+    done = [t.user_attrs["metrics"] for t in trials if "metrics" in t.user_attrs]
+    start_errors = [m["start_error"] for m in done]
+    resets = int(sum(m.get("reset", 0.0) for m in done))
 
     ev = fabgen("evaluate", planner, "--scenario", "ring", "--duration", f"{a.duration:g}", "--controller",
                 a.controller, "--params", "manual", str(work / "sim" / "best.yaml"), str(work / "ros" / "best.yaml"),
@@ -132,9 +139,11 @@ def main() -> int:
     d = np.array(sets["ros"]["costs"]) - np.array(sets["sim"]["costs"])
     out = {"benchmark": "ros_transfer", "machine": before,
            "settings": {"scenario": "ring", "seed": a.seed, "trials": a.trials, "duration_s": a.duration,
-                        "held_out_seeds": ev["seeds"], "controller": a.controller, "ros_timing": "realtime"},
+                        "held_out_seeds": ev["seeds"], "controller": a.controller, "ros_timing": "realtime",
+                        "return_timeout_s": a.return_timeout},
            "studies": {"sim": study(sim, sim_wall), "ros": study(ros, ros_wall)},
            "ros_start_error": {"median": float(np.median(start_errors)), "max": float(np.max(start_errors))},
+           "ros_resets": resets,
            "sets": sets,
            "paired_ros_minus_sim": {"mean": float(d.mean()), "se": float(d.std(ddof=1) / np.sqrt(len(d))),
                                     "ros_lower": int(np.sum(d < 0)), "episodes": len(d)}}

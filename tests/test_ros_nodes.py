@@ -307,3 +307,19 @@ def test_a_trajectory_command_from_a_parameter_file_and_the_markers_of_what_the_
     ball = shown[("planner_sphere", 0)]
     assert (ball.pose.position.x, ball.pose.position.y, ball.pose.position.z, ball.scale.x) == \
         pytest.approx((0.3, 0.4, 0.9, 0.2))
+
+
+@pytest.mark.parametrize("args, said", [
+    (["ros", "{planner}", "--ros-args", "-p", "command:=torque"],
+     "fabgen ros: error: parameter command: expected one of velocity, acceleration, trajectory, got 'torque'"),
+    (["ros", "{planner}", "--ros-args", "-p", "fabric.m_base:=abc"],
+     "fabgen ros: error: parameter fabric.m_base: must be a finite number, got 'abc'"),
+    (["ros", "{tmp}"], "is not a planner folder"),
+    (["ros-sim", "{planner}", "--wait", "1", "--duration", "1"],
+     "fabgen ros-sim: error: no bridge answered on the robot's topics within --wait 1 s"),
+], ids=["choice", "fabric-value", "folder", "no-bridge"])
+def test_bad_input_is_one_line_naming_the_problem(args, said, panda_build, tmp_path, domain):
+    args = [a.format(planner=panda_build.dir, tmp=tmp_path) for a in args]
+    p = subprocess.run([sys.executable, "-m", "fabgen.cli", *args], env=ros_env(domain), capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 2 and said in p.stderr and "Traceback" not in p.stderr, p.stderr
