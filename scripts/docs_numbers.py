@@ -713,9 +713,12 @@ def ros_transfer(r: Results) -> str:
     text = (f"Panda, ring of seed {s['seed']}, {s['trials']} trials of {s['duration_s']:g} s episodes on {servo} each "
             f"(`benchmarks/ros_transfer.py`; the ROS study in real time); held out: {len(s['held_out_seeds'])} ring "
             f"episodes on {servo}, in process. ros - sim = {p['mean']:+.4f} ± {p['se']:.4f} (paired, standard "
-            f"error), ros lower on {p['ros_lower']} of {p['episodes']}. Between the ROS trials the planner brought the robot back to "
-            f"the start pose; the joints' distance to the start configuration was {t['ros_start_error']['median']:.2f}"
-            f" rad at the median, {t['ros_start_error']['max']:.2f} rad at most.")
+            f"error), ros lower on {p['ros_lower']} of {p['episodes']}. Between the ROS trials, the planner brought "
+            f"the robot back to the start pose within {s['return_timeout_s']:g} s "
+            f"{st['ros']['trials'] - t['ros_resets']} times; the other {t['ros_resets']} returns did not settle and "
+            f"reset the simulated robot. The joints' distance to the start configuration was "
+            f"{t['ros_start_error']['median']:.2g} rad at the median, "
+            f"{t['ros_start_error']['max']:.2f} rad at most.")
     return table(["tuned", "held-out cost", "success", "contact", "study wall time"], rows) + "\n\n" + \
         paragraph(text)
 
