@@ -131,13 +131,16 @@ class RosObjective:
 
     def __init__(self, recipe: RosRecipe) -> None:
         import rclpy
+        from geometry_msgs.msg import PointStamped, PoseStamped
         from rcl_interfaces.srv import SetParameters
         from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import JointState
+        from std_msgs.msg import Empty
         from visualization_msgs.msg import MarkerArray
 
         from .core import BridgeCore
         from .parameters import check_settings
+        from .sim import RESET_TOPIC
 
         self.recipe = recipe
         self.planner, self.spec, self.robot, self.scenario = scenario_for(recipe)
@@ -156,16 +159,10 @@ class RosObjective:
         self.rows: list[dict[str, np.ndarray]] = []
         self.recording = False
         self.active: list[tuple[float, np.ndarray]] = []   # the bridge's new goals: (stamp, position)
-        from geometry_msgs.msg import PointStamped, PoseStamped
-
         self.node.create_subscription(JointState, "/joint_states", self._on_state, 100)
         self.node.create_subscription(MarkerArray, "/fabgen/obstacles", self._on_markers, 10)
         self.node.create_subscription(PointStamped, "/fabgen/active_goal", self._on_active, 10)
         self.pub_goal = self.node.create_publisher(PoseStamped, "/fabgen/goal_pose", 10)
-        from std_msgs.msg import Empty
-
-        from .sim import RESET_TOPIC
-
         self.pub_reset = self.node.create_publisher(Empty, RESET_TOPIC, 10)
         self.params_client = self.node.create_client(SetParameters, f"/{recipe.bridge}/set_parameters")
         self.names = [j["name"] for j in self.planner.manifest["joints"]]
