@@ -32,7 +32,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..runtime import Planner
 from ..world import KINDS
-from .core import BridgeCore, MarkerIn, Plan, matrix_quaternion, quaternion_matrix
+from .core import BridgeCore, MarkerIn, Plan, matrix_quaternion, quaternion_matrix, rotation_between
 from .parameters import BRIDGE_PARAMETERS, FABRIC_PREFIX, BridgeSettingsError, check_settings
 
 #: bridge parameters a running node takes at once (the others are read at start-up: topics, trigger, rates)
@@ -49,6 +49,35 @@ def time_msg(t: float) -> Time:
     """A stamp of ``t`` seconds."""
     sec = math.floor(t)
     return Time(sec=int(sec), nanosec=min(999_999_999, int(round((t - sec) * 1e9))))
+
+
+def marker_in(m: Marker, stamp: float) -> MarkerIn:
+    """A marker message as the bridge reads it, stamped ``stamp`` [s]; ValueError for a pose whose orientation is
+    no rotation (a DELETE or DELETEALL needs none)."""
+    o, p = m.pose.orientation, m.pose.position
+    try:
+        rotation = quaternion_matrix(o.x, o.y, o.z, o.w)
+    except ValueError:
+        if m.action not in (Marker.DELETE, Marker.DELETEALL):
+            raise
+        rotation = np.eye(3)
+    return MarkerIn(m.ns, int(m.id), int(m.action), int(m.type), np.array([p.x, p.y, p.z]), rotation,
+                    np.array([m.scale.x, m.scale.y, m.scale.z]), m.header.frame_id, stamp, stamp_seconds(m.lifetime))
+
+
+def goal_message(goal: np.ndarray, axis: np.ndarray | None, frame: str, stamp: Time) -> PoseStamped | PointStamped:
+    """The message of a goal input: a pose whose rotation turns the tool ``axis`` onto the goal's axis (a planner
+    with an orientation goal), else a point."""
+    if axis is None:
+        msg = PointStamped()
+        msg.point.x, msg.point.y, msg.point.z = (float(v) for v in goal[:3])
+    else:
+        msg = PoseStamped()
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in goal[:3])
+        o = msg.pose.orientation
+        o.x, o.y, o.z, o.w = matrix_quaternion(rotation_between(axis, goal[3:]))
+    msg.header.stamp, msg.header.frame_id = stamp, frame
+    return msg
 
 
 def yaw_of(q: Any) -> float:
@@ -222,19 +251,10 @@ class BridgeNode(Node):
         now = self.now()
         markers = []
         for m in msg.markers:
-            o = m.pose.orientation
             try:
-                rotation = quaternion_matrix(o.x, o.y, o.z, o.w)
+                markers.append(marker_in(m, self._stamp(m.header, now)))
             except ValueError as e:
-                if m.action in (Marker.DELETE, Marker.DELETEALL):
-                    rotation = np.eye(3)
-                else:
-                    self.say_once(f"marker {m.ns}/{m.id} refused: {e}")
-                    continue
-            p = m.pose.position
-            markers.append(MarkerIn(m.ns, int(m.id), int(m.action), int(m.type), np.array([p.x, p.y, p.z]), rotation,
-                                    np.array([m.scale.x, m.scale.y, m.scale.z]), m.header.frame_id,
-                                    self._stamp(m.header, now), stamp_seconds(m.lifetime)))
+                self.say_once(f"marker {m.ns}/{m.id} refused: {e}")
         for problem in self.core.markers(markers, now):
             self.say_once(f"{problem}; ignored")
 

@@ -55,8 +55,8 @@ from ..layout import WorldInputs
 from ..runtime import Planner
 from ..spec import load_spec
 from ..world import KINDS
-from .core import matrix_quaternion, rotation_between
-from .node import time_msg
+from .core import matrix_quaternion
+from .node import goal_message, time_msg
 from .parameters import BRIDGE_PARAMETERS
 #: the topics' defaults are the bridge's
 TOPIC_DEFAULTS = {p.name: p.default for p in BRIDGE_PARAMETERS if p.name.endswith("_topic")}
@@ -242,16 +242,7 @@ class TopicRobot(Node):
         return 0, (command - qdot) / self.dt
 
     def _publish_goal(self, goal: np.ndarray, stamp) -> None:
-        if self.axis is None:
-            msg = PointStamped()
-            msg.point.x, msg.point.y, msg.point.z = (float(v) for v in goal[:3])
-        else:
-            msg = PoseStamped()
-            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in goal[:3])
-            o = msg.pose.orientation
-            o.x, o.y, o.z, o.w = matrix_quaternion(rotation_between(self.axis, goal[3:]))
-        msg.header.stamp, msg.header.frame_id = stamp, self.frame
-        self.pub_goal.publish(msg)
+        self.pub_goal.publish(goal_message(goal, self.axis, self.frame, stamp))
 
     def _publish_world(self, world: WorldInputs, stamp) -> None:
         out = MarkerArray()

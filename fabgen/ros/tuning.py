@@ -162,55 +162,48 @@ class RosObjective:
         self.node.create_subscription(JointState, "/joint_states", self._on_state, 100)
         self.node.create_subscription(MarkerArray, "/fabgen/obstacles", self._on_markers, 10)
         self.node.create_subscription(PointStamped, "/fabgen/active_goal", self._on_active, 10)
-        self.pub_goal = self.node.create_publisher(PoseStamped, "/fabgen/goal_pose", 10)
+        # the goal as the simulated robot sends it (fabgen.ros.sim): a pose with an orientation goal, else a point
+        self.axis = (np.array(self.planner.manifest["goal"]["orientation"]["axis"], dtype=float)
+                     if self.planner.goal_size == 6 else None)
+        self.goal_topic = "/fabgen/goal_pose" if self.axis is not None else "/fabgen/goal_point"
+        self.pub_goal = self.node.create_publisher(PoseStamped if self.axis is not None else PointStamped,
+                                                   self.goal_topic, 10)
         self.pub_reset = self.node.create_publisher(Empty, RESET_TOPIC, 10)
         self.params_client = self.node.create_client(SetParameters, f"/{recipe.bridge}/set_parameters")
-        self.names = [j["name"] for j in self.planner.manifest["joints"]]
-        self._index: dict[tuple[str, ...], np.ndarray] = {}
 
     # ---- topics -----------------------------------------------------------------------------------------
     def _now(self) -> float:
         return time.monotonic()
 
     def _on_state(self, msg) -> None:
-        key = tuple(msg.name)
-        index = self._index.get(key)
-        if index is None:   # by name, as the bridge reads it; a state without the planner's joints is not the robot's
-            where = {n: i for i, n in enumerate(msg.name)}
-            if not all(n in where for n in self.names):
-                return
-            index = np.array([where[n] for n in self.names])
-            if len(self._index) < 64:
-                self._index[key] = index
-        if len(msg.position) != len(msg.name) or len(msg.velocity) != len(msg.name):
+        from .node import stamp_seconds
+
+        stamp = stamp_seconds(msg.header.stamp)
+        try:   # by name, as the bridge reads it: a state it refuses is not taken here either
+            self.world.joint_state(list(msg.name), msg.position, msg.velocity, self._now(), stamp)
+        except ValueError:
             return
-        q = np.asarray(msg.position, dtype=float)[index]
-        qdot = np.asarray(msg.velocity, dtype=float)[index]
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
-            return
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        q, qdot = self.world.q.copy(), self.world.u.copy()   # a fixed base: q and u are the arm's
         self.states.append((self._now(), stamp, q, qdot))
         self.rows.append(self.world.world_rows(self._now(), every=True))   # the cost measures every marker
         if not self.recording and len(self.states) > KEPT_STATES:
             del self.states[:-KEPT_STATES], self.rows[:-KEPT_STATES]
 
     def _on_active(self, msg) -> None:
+        from .node import stamp_seconds
+
         p = msg.point
-        self.active.append((msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, np.array([p.x, p.y, p.z])))
+        self.active.append((stamp_seconds(msg.header.stamp), np.array([p.x, p.y, p.z])))
 
     def _on_markers(self, msg) -> None:
-        from .core import MarkerIn, quaternion_matrix
+        from .node import marker_in, stamp_seconds
 
         markers = []
         for m in msg.markers:
-            o, p = m.pose.orientation, m.pose.position
             try:
-                rotation = quaternion_matrix(o.x, o.y, o.z, o.w)
-            except ValueError:
+                markers.append(marker_in(m, stamp_seconds(m.header.stamp)))
+            except ValueError:   # refused by the bridge as well
                 continue
-            markers.append(MarkerIn(m.ns, int(m.id), int(m.action), int(m.type), np.array([p.x, p.y, p.z]),
-                                    rotation, np.array([m.scale.x, m.scale.y, m.scale.z]), m.header.frame_id,
-                                    m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, 0.0))
         self.world.markers(markers, self._now())
 
     def _spin_until(self, done, timeout: float, what: str) -> None:
@@ -244,25 +237,13 @@ class RosObjective:
     def send_goal(self, goal: np.ndarray) -> float:
         """Send a goal and wait until the bridge plans toward it; returns the stamp of the joint state its first
         command toward it was planned from (``/fabgen/active_goal``)."""
-        from geometry_msgs.msg import PoseStamped
-
-        from .core import matrix_quaternion, rotation_between
+        from .node import goal_message
 
         self._spin_until(lambda: self.pub_goal.get_subscription_count() > 0
                          and self.node.count_publishers("/fabgen/active_goal") > 0, BRIDGE_TIMEOUT_S,
-                         "a bridge subscribed to /fabgen/goal_pose and publishing /fabgen/active_goal")
+                         f"a bridge subscribed to {self.goal_topic} and publishing /fabgen/active_goal")
         self.active.clear()
-        msg = PoseStamped()
-        msg.header.frame_id = "world"
-        msg.header.stamp = self.node.get_clock().now().to_msg()
-        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in goal[:3])
-        if len(goal) == 6:
-            axis = np.array(self.planner.manifest["goal"]["orientation"]["axis"], dtype=float)
-            o = msg.pose.orientation
-            o.x, o.y, o.z, o.w = matrix_quaternion(rotation_between(axis, goal[3:]))
-        else:
-            msg.pose.orientation.w = 1.0
-        self.pub_goal.publish(msg)
+        self.pub_goal.publish(goal_message(goal, self.axis, "world", self.node.get_clock().now().to_msg()))
 
         def taken() -> bool:
             return any(np.allclose(p, goal[:3], rtol=0, atol=1e-9) for _, p in self.active)
