@@ -131,19 +131,29 @@ def test_batched_parameters_and_the_journal_give_the_same_study(tmp_path, monkey
     assert batched == single == journal
 
 
-def test_a_reader_is_not_blocked_by_a_writer(tmp_path):
+def test_a_reader_is_not_blocked_by_a_writer(tmp_path, monkeypatch):
     db = tmp_path / "r.db"
     _params(str(db), 2)
+    from fabgen.tune import storage as storage_module
+
+    # no lock timeout: a read that waited for the writer's lock would raise "database is locked" at once,
+    # which tells a blocked reader from a slow machine without timing anything
+    monkeypatch.setattr(storage_module, "SQLITE_TIMEOUT_S", 0)
     storage = open_storage(storage_url(db))
     study = optuna.load_study(study_name="p", storage=storage)
     writer = sqlite3.connect(db, timeout=1)
     writer.isolation_level = None
     writer.execute("BEGIN IMMEDIATE")   # another process holds the write lock
     try:
-        t0 = time.perf_counter()
         assert len(storage.get_all_trials(study._study_id)) == 2
         assert storage.get_trial_system_attrs(study.trials[0]._trial_id) is not None
-        assert time.perf_counter() - t0 < 0.5
+        with pytest.raises(Exception) as raised:   # the lock timeout of zero does bite a writer
+            storage.set_trial_system_attr(study.trials[0]._trial_id, "probe", 1)
+        causes, error = [], raised.value
+        while error is not None:
+            causes.append(str(error))
+            error = error.__cause__ or error.__context__
+        assert any("database is locked" in c for c in causes), causes
     finally:
         writer.execute("ROLLBACK")
         writer.close()
