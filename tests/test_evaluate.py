@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -39,6 +40,20 @@ def _fabgen(*args: object, cwd: Path = REPO) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def panda() -> Path:
     return _build.build("panda").dir
+
+
+@pytest.fixture(scope="module")
+def experiment_planners() -> dict[str, Path]:
+    """The planners ``fabgen experiments`` builds (each robot's shipped spec with the experiments' slots), built
+    once for this file's runs of it, which find them in their build folder as up-to-date builds."""
+    from fabgen.tune.experiment_plan import MAX_OBSTACLES, MOBILE_ROBOT, TRANSFER_ROBOTS
+
+    return {robot: _build.build(robot, MAX_OBSTACLES).dir for robot in ("panda", *TRANSFER_ROBOTS, MOBILE_ROBOT)}
+
+
+def _with_planners(build_dir: Path, planners: dict[str, Path]) -> None:
+    for robot, built in planners.items():
+        shutil.copytree(built, build_dir / robot)
 
 
 @pytest.fixture()
@@ -131,7 +146,8 @@ def test_box_plot_labels_do_not_overlap():
             assert not a.overlaps(b)
 
 
-def test_experiments_report_progress_and_write_into_the_build_folder(tmp_path):
+def test_experiments_report_progress_and_write_into_the_build_folder(tmp_path, experiment_planners):
+    _with_planners(tmp_path / "b", experiment_planners)
     proc = _fabgen("experiments", "--trials", "1", "--test-seeds", "1", "--random-sets", "0", "--duration", "0.5",
                    "--tuning-seeds", "1", "--build-dir", "b", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -181,7 +197,7 @@ def _table_rows(page: str, heading: str) -> dict[str, list[str]]:
     return rows
 
 
-def test_experiments_compare_the_paper_and_the_robust_protocol(tmp_path):
+def test_experiments_compare_the_paper_and_the_robust_protocol(tmp_path, experiment_planners):
     """Both protocols' rows on ring and table; the robust studies optimise the mean over K seeded scenarios
     (checked against episodes simulated here); the summary's numbers follow from the per-set table."""
     import optuna
@@ -192,6 +208,7 @@ def test_experiments_compare_the_paper_and_the_robust_protocol(tmp_path):
     from fabgen.spec import load_robot_for
     from fabgen.tune.objective import Weights, episode_cost
 
+    _with_planners(tmp_path / "tmp2", experiment_planners)
     proc = _fabgen("experiments", "--protocol", "robust", "--episodes", "2", "--trials", "2", "--test-seeds", "1",
                    "--random-sets", "0", "--duration", "0.5", "--out", "tmp", "--build-dir", "tmp2", "--quiet",
                    cwd=tmp_path)

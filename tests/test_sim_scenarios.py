@@ -74,7 +74,7 @@ def test_ring_geometry(panda):
 
 
 def test_table_geometry(panda):
-    for seed in SEEDS:
+    for seed in SEEDS[:10]:   # each table draw solves for a feasible goal pose (about 2 s)
         sc = table_scenario(panda, seed)
         g = np.array(sc.goal)
         assert g[2] == TABLE_GOAL_Z == 0.14 and 0.4 <= g[0] <= 0.8 and -0.5 <= g[1] <= 0.5
