@@ -19,11 +19,16 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
         to: [0, 0, 0.1]          # (no two capsules alike; at most MAX_CAPSULES, 100) [none]
     self_collision_pairs:        # every sphere of the first link against every sphere of the second
       - [panda_hand, panda_link2]  # two different links; a pair counts both ways, so list it once
-    max_obstacles: 10            # sphere obstacle slots of the runtime input, 0 .. MAX_OBSTACLES (1000) [10];
+    max_obstacles: 10            # sphere obstacle slots of the runtime input, 0 .. MAX_OBSTACLES (10000) [10];
                                  # every slot has position, radius, velocity and acceleration (layout.py)
     max_planes: 1                # half-space slots (a table top, a wall), 0 .. MAX_PLANES (100) [0]
     max_boxes: 4                 # box slots (centre, half extents, yaw; shelves), 0 .. MAX_BOXES (100) [0]
     max_capsules: 2              # slots of any other world kind (fabgen.world: capsules, ...) by its field [0]
+    influence: 1.0               # broad phase: a slot of a bounded kind (sphere, box, capsule) acts on a collision
+                                 # sphere or capsule only where the ball holding it is within this clearance [m]
+                                 # of it; farther slots are skipped before their leaves run, so a step's cost
+                                 # follows the slots near the robot. Unbounded kinds (planes) always act.
+                                 # 0 < influence <= MAX_INFLUENCE (100) [none: every slot acts, the paper's]
     max_acceleration: 10000      # cap of every |qddot_i| [rad/s^2 or m/s^2]; larger outputs are scaled down,
                                  # direction kept (see the header's output bound) [1e4]
     conventions: fabgen          # fabgen | reference [fabgen]: reference takes the reference implementation's
@@ -108,6 +113,8 @@ MAX_OBSTACLES = by_port("obstacles").limit
 #: the most plane and box slots a planner may have (every kind's limit: fabgen.world)
 MAX_PLANES = by_port("planes").limit
 MAX_BOXES = by_port("boxes").limit
+#: the largest influence distance [m] a spec may give (beyond it, leave the field out: every slot acts)
+MAX_INFLUENCE = 100.0
 #: the most collision capsules a spec may have
 MAX_CAPSULES = 100
 #: the world kinds whose slot count is not a field of its own of PlannerSpec (PlannerSpec.world_slots)
@@ -236,6 +243,8 @@ class PlannerSpec:
     collision_capsules: list[CollisionCapsule] = field(default_factory=list)
     #: one of :data:`CONVENTIONS`
     conventions: str = CONVENTIONS[0]
+    #: the broad phase's influence distance [m] (module docstring); None: every slot acts
+    influence: float | None = None
 
     def __post_init__(self) -> None:
         # also checks the copies that override the number of slots (dataclasses.replace)
@@ -248,6 +257,9 @@ class PlannerSpec:
                 raise SpecError(f"{key}: no world kind has this field; the other kinds' are "
                                 f"{', '.join(fields) or 'none'}")
             check_max_obstacles(n, key, fields[key].limit)
+        if self.influence is not None and not 0 < self.influence <= MAX_INFLUENCE:
+            raise SpecError(f"influence: must be > 0 and at most {MAX_INFLUENCE:g} m, got {self.influence:g}; leave "
+                            "it out for every slot to act")
         if self.conventions not in CONVENTIONS:
             raise SpecError(f"conventions: expected one of {', '.join(CONVENTIONS)}, got {self.conventions!r}")
         if (self.max_acceleration is None) != (self.conventions == "reference"):
@@ -284,6 +296,8 @@ class PlannerSpec:
         d["self_collision_pairs"] = [list(p) for p in self.self_collision_pairs]
         if self.conventions == CONVENTIONS[0]:   # the default: the dict (and hash) of a spec without the field
             d.pop("conventions")
+        if self.influence is None:               # likewise
+            d.pop("influence")
         if self.max_acceleration is None:        # no cap (conventions: reference), as in the file
             d.pop("max_acceleration")
         return d
@@ -466,7 +480,7 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
     top = {"name", "robot", "joints", "locked", "collision_spheres", "collision_capsules", "self_collision_pairs",
            "max_obstacles",
            "goal", "leaves", "formulas", "max_acceleration", "max_planes", "max_boxes", "base", "setup",
-           "conventions", *(k.spec_field for k in _OTHER_KINDS)}
+           "conventions", "influence", *(k.spec_field for k in _OTHER_KINDS)}
     d = _keys(data, "spec", top, {"robot", "goal"})
     name = d.get("name", default_name)
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
@@ -596,11 +610,13 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
         raise _fail("conventions", "reference is for fixed-base planners; remove the base section, or use "
                     "conventions: fabgen")
 
+    influence = None if d.get("influence") is None else _number(d["influence"], "influence")
+
     spec = PlannerSpec(name=name, robot=robot, joints=joints, locked=locked, collision_spheres=spheres,
                        self_collision_pairs=pairs, max_obstacles=max_obst, goal=GoalSpec(g["link"], orient),
                        leaves=leaves, formulas=formulas, max_acceleration=max_acc, max_planes=max_planes,
                        max_boxes=max_boxes, base=base, source=source, world_slots=world_slots,
-                       collision_capsules=capsules, conventions=conventions,
+                       collision_capsules=capsules, conventions=conventions, influence=influence,
                        setup=None if d.get("setup") is None else parse_setup(
                            d["setup"], None if joints is None else len(joints) + (3 if base is not None else 0)))
     if spec.setup is not None and spec.setup.start is not None:

@@ -190,13 +190,15 @@ def test_fuzzed_c_api_keeps_its_contract_under_sanitizers(fuzzer):
 
 def test_fuzzed_c_api_with_capsules_keeps_its_contract(tmp_path_factory):
     """A planner with an optional world kind (two capsule slots, fabgen/world/capsule.py) and two collision
-    capsules on the robot (their leaves against every kind) under the same fuzzer: random, moving, degenerate
-    (a = b) and disabled capsules among the other kinds, its count's bad values, and no sanitizer report or
-    contract violation."""
-    exe = _make_fuzzer(tmp_path_factory, _build.robot_capsules_spec())
+    capsules on the robot (their leaves against every kind), with the broad phase on (``influence``: the slots
+    the fuzzer draws are near and far), under the same fuzzer: random, moving, degenerate (a = b) and disabled
+    capsules among the other kinds, its count's bad values, and no sanitizer report or contract violation."""
+    spec = _build.spec_file("panda", "panda_broad_capsules", max_capsules=2, influence=0.3,
+                            collision_capsules=tuple(tuple(c.items()) for c in _build.ROBOT_CAPSULES))
+    exe = _make_fuzzer(tmp_path_factory, spec)
     p = _fuzz(exe, FUZZ_SEED, CAPSULE_FUZZ_CALLS)
     assert p.returncode == 0 and p.stderr == "", f"exit {p.returncode}\n{p.stdout}\n{p.stderr}"
-    s = _summary(p.stdout, "panda_robot_capsules")
+    s = _summary(p.stdout, "panda_broad_capsules")
     assert s["calls"] >= CAPSULE_FUZZ_CALLS
     for key in ("ok", "contact", "bad", "input", "result", "disabled", "defaults", "work"):
         assert s[key] > 0, (key, p.stdout)

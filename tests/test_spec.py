@@ -158,7 +158,7 @@ def test_max_obstacles_bound_holds_for_overrides():
     with pytest.raises(SpecError, match="max_obstacles: must be at most"):
         build_tree(spec, max_obstacles=10**12)
     with pytest.raises(SpecError, match="max_obstacles: must be at most"):
-        build_planner(spec, out_dir="unused", max_obstacles=10_000)
+        build_planner(spec, out_dir="unused", max_obstacles=MAX_OBSTACLES + 1)
     for bad in (1.5, True, "3"):
         _bad(lambda d: d.update(max_obstacles=bad), r"^max_obstacles: expected an integer >= 0")
 

@@ -179,6 +179,8 @@ def stage_description(tree) -> dict[str, Any]:
          "obstacle_spheres": [{"point": k, "radius": r} for k, r in st.obstacle_spheres],
          "sum_size": SUM_SIZE, "no_distance": NO_DISTANCE, "sum_fields": _fields(SUM_FIELDS),
          "base_velocity_reads": None if st.base_velocity is None else reads(st.base_velocity)}
+    if tree.spec.influence is not None and (st.leaves or st.capsule_leaves):
+        d["influence"] = tree.spec.influence
     if tree.spec.collision_capsules:
         d.update(obstacle_capsules=[{"points": [a, b], "radius": r} for a, b, r in st.obstacle_capsules],
                  capsule_sum_size=CAPSULE_SUM_SIZE, capsule_sum_fields=_fields(CAPSULE_SUM_FIELDS))

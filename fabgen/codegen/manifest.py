@@ -318,12 +318,23 @@ def check_manifest(m: Any, path: Path) -> dict[str, Any]:
     if len(joints) != dof:
         _fail(path, "joints", f"lists {len(joints)} joints, layout.dof is {dof}")
     _check_base(path, m, lay, dof)
+    influence(m, path)
     diagnostics = _ports(path, m, "diagnostics", "", OUTPUT_NAMES[1:])
     for i, (d, o) in enumerate(zip(diagnostics, outputs[1:])):
         if (d["offset"], d["size"]) != (o["offset"], o["size"]):
             _fail(path, f"diagnostics[{i}]", f"(offset {d['offset']}, size {d['size']}) differs from "
                                              f"layout.outputs[{i + 1}] (offset {o['offset']}, size {o['size']})")
     return m
+
+
+def influence(m: dict[str, Any], path: Path = Path("manifest.json")) -> float | None:
+    """The broad phase's influence distance [m] of a planner (``codegen.stages.influence``, the spec's
+    ``influence``), or None where every slot acts; ManifestError for anything but a finite number > 0."""
+    codegen = m.get("codegen")
+    stages = codegen.get("stages") if isinstance(codegen, dict) else None
+    if not isinstance(stages, dict) or "influence" not in stages:
+        return None
+    return _number(path, stages, "influence", "codegen.stages", 0.0, open_low=True)
 
 
 def _number(path: Path, obj: dict[str, Any], key: str, where: str, low: float, *, open_low: bool = False) -> float:

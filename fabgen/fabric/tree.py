@@ -471,8 +471,7 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     kinematics, pts, points, jacobians = _kinematics_stage(robot, spec, inp)
 
     # stage 2: the obstacle leaves of each sphere and capsule, summed over the slots
-    families = {cls.family: cls(spec.formulas.get(cls.family), spec.conventions) for cls in LEAF_CLASSES
-                if spec.leaves[cls.family]}
+    families = {cls.family: cls.from_spec(spec) for cls in LEAF_CLASSES if spec.leaves[cls.family]}
     obstacle_family = families.get(ObstacleLeaves.family)
     leaves = obstacle_family.slot_functions(inp.world) if obstacle_family is not None else []
     capsule_leaves = obstacle_family.capsule_functions(inp.world) if leaves and spec.collision_capsules else []

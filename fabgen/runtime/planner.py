@@ -23,6 +23,7 @@ import numpy as np
 
 from ..bases import base_type
 from ..codegen.manifest import ManifestError, load_manifest
+from ..codegen.manifest import influence as manifest_influence
 from ..layout import OBSTACLE_STATIC_STRIDE, WorldInputs
 from ..params import ParameterTable, table_for_names
 from ..world import KINDS, WorldKind, by_port
@@ -85,6 +86,8 @@ class Planner:
         #: slots by port of every compiled kind (:meth:`slots` for any kind)
         self.world_slots: dict[str, int] = {k.port: lay[k.spec_field] for k in self.kinds}
         self.max_obstacles: int = lay["max_obstacles"]
+        #: the broad phase's influence distance [m] (the spec's ``influence``), or None: every slot acts
+        self.influence: float | None = manifest_influence(m, self.path)
         self.max_planes: int = lay["max_planes"]
         self.max_boxes: int = lay["max_boxes"]
         self.goal_size: int = lay["goal_size"]

@@ -144,8 +144,18 @@ for (i = 3; i < 6; ++i) slot[i] = 3.0;
 slot[6] = uniform(-3.5, 3.5);
 must = 1;"""
 
+    c_bound = """\
+centre[0] = slot[0];
+centre[1] = slot[1];
+centre[2] = slot[2];
+reach = sqrt(slot[3] * slot[3] + slot[4] * slot[4] + slot[5] * slot[5]);"""
+
     def active_mask(self, rows: np.ndarray) -> np.ndarray:
         return np.all(rows[:, 3:6] > 0, axis=1)
+
+    def bound(self, slot):
+        """The ball about the centre through the corners (any yaw): reach ``|(hx, hy, hz)|``."""
+        return slot[0:3], (slot[3] * slot[3] + slot[4] * slot[4] + slot[5] * slot[5]) ** 0.5
 
     def leaf_map(self, p, pdot, slot, r, x_floor: float) -> LeafMap:
         import casadi as ca

@@ -79,8 +79,21 @@ if (GOAL_LINK_SPHERE && chance(0.5)) {
     slot[6] = 1.0;
 }"""
 
+    c_bound = """\
+centre[0] = 0.5 * (slot[0] + slot[3]);
+centre[1] = 0.5 * (slot[1] + slot[4]);
+centre[2] = 0.5 * (slot[2] + slot[5]);
+reach = 0.5 * sqrt((slot[3] - slot[0]) * (slot[3] - slot[0]) + (slot[4] - slot[1]) * (slot[4] - slot[1]) +
+                   (slot[5] - slot[2]) * (slot[5] - slot[2])) + slot[6];"""
+
     def active_mask(self, rows: np.ndarray) -> np.ndarray:
         return rows[:, 6] > 0
+
+    def bound(self, slot):
+        """The ball about the axis's midpoint: reach half the axis's length plus the radius."""
+        e = [slot[3 + i] - slot[i] for i in range(3)]
+        centre = [0.5 * (slot[i] + slot[3 + i]) for i in range(3)]
+        return centre, 0.5 * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) ** 0.5 + slot[6]
 
     def leaf_map(self, p, pdot, slot, r, x_floor: float) -> LeafMap:
         import casadi as ca

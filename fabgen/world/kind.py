@@ -178,6 +178,18 @@ class WorldKind(ABC):
         """numpy: the signed distance of points ``p`` (..., 3) from the surface of the slot ``row`` (at its
         current position); ValueError for a disabled slot."""
 
+    # ---- broad phase ------------------------------------------------------------------------------------
+    #: C statements writing a ball that holds a slot's obstacle (where it is now) from ``const double *slot``:
+    #: its ``centre[3]`` and ``reach`` [m], the same ball as :meth:`bound`; None for an unbounded kind (a
+    #: half-space), whose slots the broad phase never skips (the generated C's ``sum_obstacle_leaves``)
+    c_bound: str | None = None
+
+    def bound(self, slot) -> tuple[Any, Any] | None:
+        """CasADi (or numpy): ``(centre (3,), reach)`` of the ball of :attr:`c_bound`, or None for an unbounded
+        kind. A collision sphere of radius ``r`` at ``p`` clears the slot by at least ``|p - centre| - reach - r``:
+        the broad phase skips the slot where that bound exceeds the spec's ``influence``."""
+        return None
+
     # ---- simulator --------------------------------------------------------------------------------------
     @abstractmethod
     def add_geom(self, parent, name: str, row, *, at_origin: bool = False, **attrs):

@@ -64,7 +64,7 @@ def static_share(velocity):
 
 class Sphere(WorldKind):
     name, port, count, slot, order = "sphere", "obstacles", "n_obstacles", "obstacle", 0
-    spec_field, limit = "max_obstacles", 1000
+    spec_field, limit = "max_obstacles", 10000
     stride, static_stride = 10, 4
     fields = ("x", "y", "z", "radius", "vx", "vy", "vz", "ax", "ay", "az")
     #: radius 0 disables a slot; the centre is far away so that no formula meets a zero distance
@@ -97,8 +97,18 @@ if (GOAL_LINK_SPHERE && chance(0.5)) {
     slot[3] = 1.0;
 }"""
 
+    c_bound = """\
+centre[0] = slot[0];
+centre[1] = slot[1];
+centre[2] = slot[2];
+reach = slot[3];"""
+
     def active_mask(self, rows: np.ndarray) -> np.ndarray:
         return rows[:, 3] > 0
+
+    def bound(self, slot):
+        """The sphere itself."""
+        return slot[0:3], slot[3]
 
     def leaf_map(self, p, pdot, slot, r, x_floor: float) -> LeafMap:
         return sphere_map(p, pdot, slot, r, x_floor)

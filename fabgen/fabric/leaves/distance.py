@@ -37,6 +37,11 @@ slot at the point ``c = (1 - t) a + t b`` of its axis that the kind names
 and ``xdot`` are exact; the curvature is the point map's at fixed ``t``, which leaves out the (negative
 semi-definite) share of the nearest point sliding along the axis.
 
+**Broad phase.** With the spec's ``influence`` a slot of a bounded kind acts on a collision sphere or capsule
+only where the ball holding it is within that clearance (:func:`within_influence`); farther, the leaf is
+inactive (exact zeros, as a disabled slot), and the generated C does not evaluate it at all. The leaves'
+long-range tail beyond the influence is the error this trades for cost (docs/world.md measures it).
+
 Self-collision uses the same map in the space of ``d = p_i - p_j`` against a sphere of radius ``r_j`` at rest at
 the origin (:func:`sphere_distance_function` with ``moving=False``).
 """
@@ -47,6 +52,7 @@ import casadi as ca
 
 from ...params import N_PARAMS
 from ...world import LeafMap, WorldKind
+from ...world.segment import point_parameter
 from ...world.sphere import sphere_map
 from .family import X_FLOOR, LeafFamily
 
@@ -108,14 +114,38 @@ def point_leaf_terms(family: LeafFamily, m: LeafMap, params: ca.SX, pdot: ca.SX,
                    ca.if_else(active, energy, ca.SX.zeros(2))]
 
 
-def kind_leaf_function(family: LeafFamily, kind: WorldKind, gate: bool = False) -> ca.Function:
+def within_influence(kind: WorldKind, slot: ca.SX, a: ca.SX, b: ca.SX | None, r: ca.SX | float,
+                     influence: float | None) -> ca.SX | None:
+    """The broad phase's test of one slot against a collision sphere (centre ``a``, ``b`` None) or capsule (axis
+    ``a b``) of radius ``r``: 1 where the ball holding the slot (:meth:`~fabgen.world.WorldKind.bound`, centre
+    ``c``, reach ``R``) is within ``influence`` of it, ``|c - a| <= R + r + influence`` (for a capsule the distance
+    of ``c`` from its axis); None where every slot acts (no influence, or an unbounded kind). The leaf is
+    inactive where it is 0, which the generated C reproduces by not evaluating it (its own test, with a margin,
+    is conservative: the leaf's test decides)."""
+    ball = kind.bound(slot) if influence is not None else None
+    if ball is None:
+        return None
+    centre, reach = ca.vertcat(*[ball[0][i] for i in range(3)]), ball[1]
+    nearest = a if b is None else a + point_parameter(centre, a, b) * (b - a)
+    within = ca.fmax(reach, 0.0) + r + influence
+    return ca.sumsqr(centre - nearest) <= within * within
+
+
+def _within(m: LeafMap, near: ca.SX | None) -> LeafMap:
+    """``m`` inactive where the broad phase's test ``near`` (:func:`within_influence`) is 0."""
+    return m if near is None else m._replace(active=ca.logic_and(m.active, near))
+
+
+def kind_leaf_function(family: LeafFamily, kind: WorldKind, gate: bool = False,
+                       influence: float | None = None) -> ca.Function:
     """``(p, pdot, slot, r, params) -> (M3, f3, f_le3, L, contact, x, E)``: the leaf of ``family`` on the map of
     ``kind`` for one collision sphere and one slot (``gate``: its gate ``(p, pdot, slot, r) -> (approach,
-    contact, x)``, :func:`point_leaf_terms`). The Function is ``<family>_<kind>_leaf`` (or ``_gate``)."""
+    contact, x)``, :func:`point_leaf_terms`), inactive beyond the ``influence`` distance
+    (:func:`within_influence`). The Function is ``<family>_<kind>_leaf`` (or ``_gate``)."""
     p, pdot = ca.SX.sym("p", 3), ca.SX.sym("pdot", 3)
     slot, r = ca.SX.sym(kind.symbol, kind.stride), ca.SX.sym("r")
     th = ca.SX.sym("params", N_PARAMS)
-    m = kind.leaf_map(p, pdot, slot, r, X_FLOOR)
+    m = _within(kind.leaf_map(p, pdot, slot, r, X_FLOOR), within_influence(kind, slot, p, None, r, influence))
     outs = point_leaf_terms(family, m, th, pdot, gate)
     return leaf_function(f"{family.family}_{kind.name}", [p, pdot, slot, r, th],
                          ["p", "pdot", kind.symbol, "r", "params"], outs, gate)
@@ -130,7 +160,8 @@ def capsule_map(kind: WorldKind, a: ca.SX, adot: ca.SX, b: ca.SX, bdot: ca.SX, s
     return t, cdot, kind.leaf_map(c, cdot, slot, r, X_FLOOR)
 
 
-def capsule_leaf_function(family: LeafFamily, kind: WorldKind, gate: bool = False) -> ca.Function:
+def capsule_leaf_function(family: LeafFamily, kind: WorldKind, gate: bool = False,
+                          influence: float | None = None) -> ca.Function:
     """``(a, adot, b, bdot, slot, r, params) -> (M6, f6, f_le6, L, contact, x, E)``: the leaf of ``family`` for one
     robot capsule (ends ``a``, ``b``, radius ``r``) and one slot of ``kind`` (module docstring); ``gate``: its gate
     ``(a, adot, b, bdot, slot, r) -> (approach, contact, x)``. The Function is ``<family>_<kind>_capsule_leaf``
@@ -139,6 +170,7 @@ def capsule_leaf_function(family: LeafFamily, kind: WorldKind, gate: bool = Fals
     slot, r = ca.SX.sym(kind.symbol, kind.stride), ca.SX.sym("r")
     th = ca.SX.sym("params", N_PARAMS)
     t, cdot, m = capsule_map(kind, a, adot, b, bdot, slot, r)
+    m = _within(m, within_influence(kind, slot, a, b, r, influence))
     outs = point_leaf_terms(family, m, th, cdot, gate)
     if not gate:
         w = ca.vertcat(1 - t, t)

@@ -28,7 +28,7 @@ from ..context import TreeContext
 from ..formulas import XDOT, LeafTerms, check_rules, euler_lagrange, parse, to_casadi
 
 if TYPE_CHECKING:
-    from ...spec import LeafFormulas
+    from ...spec import LeafFormulas, PlannerSpec
 
 #: distance floor of every leaf: a leaf with task variable ``x < X_FLOOR`` (near contact, or penetration at
 #: ``x <= 0``) is evaluated at ``x = X_FLOOR``. It bounds the barrier terms: for parameters inside Table 1 the
@@ -97,6 +97,11 @@ class LeafFamily(ABC):
         check_rules(self.terms)
         self._scalar = self._scalar_function()
         self.vanishes_receding = self._vanishes_receding()
+
+    @classmethod
+    def from_spec(cls, spec: "PlannerSpec") -> "LeafFamily":
+        """The family as the spec ``spec`` configures it (its formulas and conventions)."""
+        return cls(spec.formulas.get(cls.family), spec.conventions)
 
     def _vanishes_receding(self) -> bool:
         """Whether the energy is identically zero for ``xdot > 0`` (sympy proves ``L(x, xdot) = 0`` for a positive

@@ -24,12 +24,17 @@ stacked Jacobians of the ends.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import casadi as ca
 
 from ..algebra import WeightedSpec
 from ..context import TaskPoint, TreeContext, World
 from .family import Contribution, LeafFamily
 from .distance import CAPSULE_LEAF_OUTPUTS, LEAF_OUTPUTS, NO_DISTANCE, capsule_leaf_function, kind_leaf_function
+
+if TYPE_CHECKING:
+    from ...spec import LeafFormulas, PlannerSpec
 
 #: one collision sphere's leaves reduced over all world slots, the obstacle input of the tree's root stage:
 #: (leaf output, size, reduction) in :data:`~.distance.LEAF_OUTPUTS` order; ``sum`` adds (an inactive slot adds
@@ -70,22 +75,34 @@ class ObstacleLeaves(LeafFamily):
     family = "obstacles"
     suffix = "col"
 
+    def __init__(self, formulas: "LeafFormulas | None" = None, conventions: str = "fabgen",
+                 influence: float | None = None):
+        super().__init__(formulas, conventions)
+        #: the broad phase's influence distance [m] (the spec's; :func:`~.distance.within_influence`), or None
+        self.influence = influence
+
+    @classmethod
+    def from_spec(cls, spec: "PlannerSpec") -> "ObstacleLeaves":
+        return cls(spec.formulas.get(cls.family), spec.conventions, spec.influence)
+
     def slot_functions(self, world: World) -> list[tuple[str, ca.Function, ca.Function | None]]:
         """``(port, leaf, gate)`` of every world kind with at least one slot, in layout order: the leaf
         ``(p, pdot, slot, r, params) -> LEAF_OUTPUTS`` for one sphere and one slot, and its gate
         ``(p, pdot, slot, r) -> (approach, contact, x)`` where the family's energy vanishes on receding leaves
         (:attr:`~.base.LeafFamily.vanishes_receding`; else None): the C library evaluates the leaf only where
         the gate's ``approach`` is 1, the other leaves' outputs being exact zeros."""
-        return [(kind.port, _dense(kind_leaf_function(self, kind)),
-                 kind_leaf_function(self, kind, gate=True) if self.vanishes_receding else None)
+        return [(kind.port, _dense(kind_leaf_function(self, kind, influence=self.influence)),
+                 kind_leaf_function(self, kind, gate=True, influence=self.influence) if self.vanishes_receding
+                 else None)
                 for kind, slots in world.kinds if slots.shape[1] > 0]
 
     def capsule_functions(self, world: World) -> list[tuple[str, ca.Function, ca.Function | None]]:
         """As :meth:`slot_functions`, for a collision capsule: ``(port, leaf, gate)`` with the leaf
         ``(a, adot, b, bdot, slot, r, params) -> CAPSULE_LEAF_OUTPUTS`` and its gate
         ``(a, adot, b, bdot, slot, r) -> (approach, contact, x)``."""
-        return [(kind.port, _dense(capsule_leaf_function(self, kind)),
-                 capsule_leaf_function(self, kind, gate=True) if self.vanishes_receding else None)
+        return [(kind.port, _dense(capsule_leaf_function(self, kind, influence=self.influence)),
+                 capsule_leaf_function(self, kind, gate=True, influence=self.influence) if self.vanishes_receding
+                 else None)
                 for kind, slots in world.kinds if slots.shape[1] > 0]
 
     def sphere_sums(self, points: list[TaskPoint], ctx: TreeContext,
