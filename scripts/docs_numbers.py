@@ -725,9 +725,48 @@ def ros_transfer(r: Results) -> str:
 
 
 
+# --------------------------------------------------------------------------------------------------------------
+# bench_broad_phase.json
+# --------------------------------------------------------------------------------------------------------------
+def broad_phase_steps(r: Results) -> str:
+    b = r["bench_broad_phase"]
+    rows = [[x["world"], thousands(x["obstacles"]), x["planner"], f"{g3(x['c_step_us'])} us",
+             ratio(x["ratio_to_10_slots"])] for x in b["rows"]]
+    m = b["machine"]
+    return "\n".join([
+        table(["world", "sphere slots in use", "planner", "step in C", "/ 10-slot step"], rows), "",
+        paragraph(f"`every`: no influence (every slot acts); `broad`: influence {b['influence']:g} m. Both have "
+                  f"{thousands(max(x['obstacles'] for x in b['rows']))} sphere slots and a work area of "
+                  f"{thousands(b['work_bytes']['broad'])} bytes ({thousands(b['work_bytes']['every'])} without the "
+                  f"broad phase); {b['states']} states, {m['cpus']} cores, `{' '.join(m['opt'])}`."), "",
+        targets_table([(n, ratio(t["value"]), t["pass"]) for n, t in b["targets"].items()],
+                      "`bench_broad_phase.json`")])
+
+
+def broad_phase_errors(r: Results) -> str:
+    b = r["bench_broad_phase"]
+    rows = [[f"{e['influence']:g} m", e["params"], e["states"], "C library" if e["source"] == "C" else "tree",
+             sci(e["max"]) if e["max"] > 0 else "0", sci(e["median"]) if e["median"] > 0 else "0"]
+            for e in b["errors"]]
+    return table(["influence", "parameters", "states", "from", "largest error", "median error"], rows)
+
+
+def broad_phase_episodes(r: Results) -> str:
+    b = r["bench_broad_phase"]
+    rows = []
+    for e in b["episodes"]:
+        d = e["cost_minus_every"]
+        rows.append(["every slot" if e["influence"] is None else f"{e['influence']:g} m", e["scenario"],
+                     f"{e['reached']}/{e['episodes']}", str(e["contacts"]), f"{1e3 * e['min_clearance']:.1f} mm",
+                     f"{e['cost_mean']:.4f}", "" if e["influence"] is None else f"{d['mean']:+.4f} ({d['max_abs']:.4f})"])
+    return table(["influence", "scenario", "reached without contact", "episodes in contact", "least clearance",
+                  "mean cost", "cost - every slot: mean (largest)"], rows)
+
+
 #: block name -> its renderer
 BLOCKS: dict[str, Callable[[Results], str]] = {
-    "ros-latency": ros_latency, "ros-transfer": ros_transfer,
+    "ros-latency": ros_latency, "ros-transfer": ros_transfer, "broad-phase-steps": broad_phase_steps,
+    "broad-phase-errors": broad_phase_errors, "broad-phase-episodes": broad_phase_episodes,
     "planner-table": planner_table, "planner-targets": planner_targets, "planner-prose": planner_prose,
     "python-overhead": python_overhead, "work-area": work_area, "build-1000": build_1000,
     "reference-agreement": reference_agreement, "reference-summary": reference_summary,

@@ -72,6 +72,21 @@ def test_bench_planner(tmp_path):
     assert text.count("PASS") + text.count("MISS") == len(r["targets"])
 
 
+def test_bench_broad_phase(tmp_path):
+    out = tmp_path / "broad.json"
+    text = _run("bench_broad_phase.py", "--rounds", "2", "--states", "2", "--influences", "0.25", "--episode-seeds",
+                "1", "--episode-influences", "0.5", "--opt=-O0", "--out", str(out))
+    r = json.loads(out.read_text())
+    assert {(x["planner"], x["obstacles"]) for x in r["rows"]} == {(p, n) for p in ("every", "broad")
+                                                                 for n in (10, 1000, 10_000)}
+    assert all(_finite(x["c_step_us"]) and x["c_step_us"] > 0 for x in r["rows"])
+    assert r["work_bytes"]["every"] > 0 and all(_finite(e["max"], e["median"]) for e in r["errors"])
+    assert {(e["influence"], e["scenario"]) for e in r["episodes"]} == {(i, s) for i in (None, 0.5)
+                                                                      for s in ("ring", "table", "dynamic")}
+    assert all(e["cost_minus_every"]["max_abs"] == 0 for e in r["episodes"] if e["influence"] is None)
+    assert text.count("PASS") + text.count("MISS") == len(r["targets"]) == 2
+
+
 def test_bench_sim(tmp_path):
     out = tmp_path / "sim.json"
     text = _run("bench_sim.py", "--repeats", "1", "--scenarios", "ring", "dynamic", "--out", str(out))
