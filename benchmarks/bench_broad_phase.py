@@ -16,7 +16,7 @@ States near the paper's start pose (``q ~ N(start, 0.2)``, ``qdot ~ N(0, 0.3)``,
   the broad phase helps least).
 
 Timing: ``templates/bench_planner.c.j2`` (``clock_gettime`` around consecutive ``panda_compute`` calls, median
-over rounds, the smallest of 3 such medians measured interleaved). Targets (issue 23): 1000 sphere obstacles of
+over rounds, the smallest of 3 such medians measured interleaved). Targets: 1000 sphere obstacles of
 which 20 are near at <= 2x the 10-slot step of the same run, 10 000 at <= 4x; the baseline is the ``every``
 planner's step on ``10 near`` (the shipped planner's 10-slot step).
 
