@@ -1,15 +1,17 @@
-"""The build id digests every fabgen module a build runs (fabgen/codegen/build.py, _BUILD_SOURCES): a module the
-tree, the code generation or the spec import, and that the digest missed, would let a cached build outlive a
-change of it."""
+"""The build id digests every fabgen module a build runs (fabgen/sources.py, BUILD_SOURCES): a module the tree,
+the code generation or the spec import, and that the digest missed, would let a cached build outlive a change of
+it; a study's code identity likewise digests every module its trials run (STUDY_SOURCES)."""
 
 from __future__ import annotations
 
 import ast
 from pathlib import Path
 
-from fabgen.codegen import build
+import pytest
 
-PKG = Path(build.__file__).resolve().parents[1]
+from fabgen.sources import BUILD_SOURCES, PACKAGE, STUDY_SOURCES
+
+PKG = PACKAGE
 
 
 def _module_file(name: str) -> Path | None:
@@ -48,28 +50,35 @@ def _imports(path: Path) -> set[Path]:
     return out
 
 
-def _digested() -> set[Path]:
+def _digested(entries: tuple[str, ...]) -> set[Path]:
     files: set[Path] = set()
-    for entry in build._BUILD_SOURCES:
+    for entry in entries:
         p = PKG / entry
         files |= set(p.rglob("*.py")) if p.is_dir() else {p}
     return files
 
 
-def test_every_module_a_build_imports_is_in_the_build_id():
-    digested = _digested()
-    assert all(f.is_file() for f in digested)
-    # what a build runs: the tree, the code generation and the spec, and all they import
-    todo = [PKG / "fabric" / "tree.py", PKG / "codegen" / "build.py", PKG / "spec.py"]
+def _closure(roots: list[Path]) -> set[Path]:
     seen: set[Path] = set()
+    todo = list(roots)
     while todo:
         f = todo.pop()
         if f in seen:
             continue
         seen.add(f)
         todo += _imports(f)
-    missed = sorted(str(f.relative_to(PKG)) for f in seen - digested)
-    assert not missed, f"modules a build imports but the build id does not digest: {missed}"
+    return seen
+
+
+@pytest.mark.parametrize("entries, roots", [
+    (BUILD_SOURCES, ["fabric/tree.py", "codegen/build.py", "spec.py"]),   # what a build runs
+    (STUDY_SOURCES, ["tune/objective.py", "sim/episode.py", "scenarios/__init__.py"]),   # what a trial runs
+], ids=["build", "study"])
+def test_every_module_it_runs_is_digested(entries, roots):
+    digested = _digested(entries)
+    assert all(f.is_file() for f in digested)
+    missed = sorted(str(f.relative_to(PKG)) for f in _closure([PKG / r for r in roots]) - digested)
+    assert not missed, f"modules it imports but the digest does not cover: {missed}"
 
 
 def test_the_closure_reaches_the_world_kinds_and_base_types():

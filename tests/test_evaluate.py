@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -19,6 +20,7 @@ import pytest
 from fabgen.codegen.manifest import load_manifest
 from fabgen.params import index, manual_vector
 from fabgen.params_file import save_params_file
+from fabgen.sources import code_identity
 from fabgen.tune.results_page import held_out_worlds
 
 REPO = Path(__file__).resolve().parents[1]
@@ -165,6 +167,10 @@ def test_experiments_report_progress_and_write_into_the_build_folder(tmp_path, e
         assert sum(line.startswith(f"fabgen experiments: evaluation {i}/17 ") for line in lines) == 2, proc.stderr
     page = (tmp_path / "b" / "results.md").read_text()
     assert held_out_worlds() in page.split("## Studies")[0]   # in the setup paragraph
+    code = code_identity()
+    assert f"Code: fabgen {code['fabgen']}, commit `" in page and f"sources digest `{code['sources'][:12]}`" in page
+    studies = _table_rows(page, "## Studies")
+    assert studies and all(re.fullmatch(r"(\d+) \(\1, 0\)", row[3]) for row in studies.values())   # all new
     observed = _table_rows(page, "## 5. The dynamic world")
     assert len(observed) == 3   # rows keyed by the first cell: one per observation mode (2 sets each)
     assert page.count("| static leaves: positions only, at rest | ") == 2

@@ -93,6 +93,23 @@ def test_short_run_resumes_on_its_sqlite_file(planner_dir, tmp_path, capsys):
     assert second["best"]["cost"] == min(t.value for t in study.trials)
 
 
+def test_a_study_of_other_code_is_refused_in_one_line_and_resumed_with_resume_anyway(planner_dir, tmp_path, capsys):
+    db = tmp_path / "s.db"
+    base = ["tune", planner_dir, "--duration", str(SHORT), "--storage", str(db), "--out", str(tmp_path / "o"),
+            "--json", "--no-plots"]
+    assert _run(base + ["--trials", "2"]) == 0
+    name = json.loads(capsys.readouterr().out)["study"]
+    study = optuna.load_study(study_name=name, storage=f"sqlite:///{db}")
+    study.set_user_attr("code", [{"fabgen": "0.0.9", "sources": "0" * 64, "from_trial": 0}])
+    assert _run(base + ["--trials", "3"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "measured by other code (fabgen 0.0.9" in err and "--resume-anyway" in err
+    assert _run(base + ["--trials", "3", "--resume-anyway"]) == 0
+    assert json.loads(capsys.readouterr().out)["new_trials"] == 1
+    assert [c["from_trial"] for c in optuna.load_study(study_name=name, storage=f"sqlite:///{db}")
+            .user_attrs["code"]] == [0, 2]
+
+
 def test_two_workers_lose_no_trial(planner_dir, tmp_path):
     recipe = EpisodeRecipe(planner_dir, duration=SHORT)
     config = StudyConfig(storage=str(tmp_path / "p.db"), study_name="p", n_trials=10, seed=3, jobs=2, progress=False)

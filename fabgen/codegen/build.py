@@ -29,6 +29,7 @@ from typing import Any, Callable, Sequence
 
 import yaml
 
+from ..sources import BUILD_SOURCES, digest, sources_digest
 from ..spec import PlannerSpec, SpecError, load_spec
 from . import compile as _compile
 from .generate import generate_c
@@ -36,11 +37,7 @@ from .manifest import (MANIFEST_NAME, ManifestError, file_sha256, load_manifest,
                        write_manifest)
 from .render import render_all, templates_dir
 
-_PKG = Path(__file__).resolve().parents[1]
 #: sources whose change changes what a build produces (part of the build id)
-_BUILD_SOURCES = ("__init__.py", "_lazy.py", "params.py", "layout.py", "robot", "spec.py", "fabric", "codegen", "world",
-                  "bases", "validation.py")
-
 _C_KEYWORDS = {"auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
                "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict", "return",
                "short", "signed", "sizeof", "static", "struct", "switch", "typedef", "union", "unsigned", "void",
@@ -99,28 +96,10 @@ def _check_name(name: str) -> str:
     return name
 
 
-def _digest(files: Sequence[Path], root: Path) -> str:
-    """SHA-256 over the names (relative to ``root``) and contents of ``files``."""
-    h = hashlib.sha256()
-    for f in files:
-        h.update(str(f.relative_to(root)).encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()
-
-
-def _sources_digest() -> str:
-    """The code of the stages whose change changes what a build produces."""
-    files = []
-    for entry in _BUILD_SOURCES:
-        p = _PKG / entry
-        files += sorted(p.rglob("*.py")) if p.is_dir() else [p]
-    return _digest(files, _PKG)
-
-
 def _templates_digest() -> str:
     """Every template file: a template change invalidates the cache."""
     d = templates_dir()
-    return _digest(sorted(d.glob("*.j2")), d)
+    return digest(sorted(d.glob("*.j2")), d)
 
 
 def _tree_builder_id(builder: Callable | None) -> str:
@@ -132,7 +111,7 @@ def _tree_builder_id(builder: Callable | None) -> str:
 def build_id(spec_hash: str, *, name: str, opt: Sequence[str], compiler: _compile.Compiler,
              tree_builder: Callable | None = None) -> str:
     """The cache key of a build."""
-    key = {"spec_hash": spec_hash, "name": name, "versions": versions(), "sources": _sources_digest(),
+    key = {"spec_hash": spec_hash, "name": name, "versions": versions(), "sources": sources_digest(BUILD_SOURCES),
            "templates": _templates_digest(), "opt": list(opt), "cc": compiler.identity(),
            "tree_builder": _tree_builder_id(tree_builder)}
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()

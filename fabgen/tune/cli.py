@@ -78,6 +78,7 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="study name [PLANNER-SCENARIO-sSEED-kK; a scenario file adds 8 hex digits of its content's "
                         "SHA-256, so an edited file starts a new study]")
     p.add_argument("--jobs", type=int, default=1, help="worker processes on this machine [1]")
+    p.add_argument("--resume-anyway", action="store_true", help=RESUME_ANYWAY_HELP)
     p.add_argument("--pruner", default=None, choices=PRUNERS,
                    help=f"stop trials whose intermediate cost (every {REPORT_EVERY_S:g} simulated seconds) is worse "
                         "than the other trials' (Optuna's MedianPruner or HyperbandPruner); a pruned trial counts "
@@ -185,8 +186,15 @@ def add_experiments_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="studies per protocol and scenario in the protocol comparison, for the spread across "
                         f"tuning seeds [{DEFAULTS.tuning_seeds}]")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--resume-anyway", action="store_true", help=RESUME_ANYWAY_HELP)
     p.set_defaults(func=run_experiments)
     return p
+
+
+#: the help of --resume-anyway (fabgen tune and fabgen experiments)
+RESUME_ANYWAY_HELP = ("resume a study whose trials were measured by other fabgen code (another version, or changed "
+                      "planner, scenario, episode or objective sources), recording where the code changed; without "
+                      "it such a study is refused")
 
 
 def _error(command: str, message: str) -> int:
@@ -286,7 +294,8 @@ def run_tune(args: argparse.Namespace) -> int:
                              jobs=args.jobs, enqueue_manual=not args.no_manual,
                              progress=not (args.quiet or args.json),
                              heartbeat=StudyConfig.heartbeat if args.heartbeat is None else args.heartbeat,
-                             table=planner_table(planner_dir), objectives=objectives, pruner=args.pruner)
+                             table=planner_table(planner_dir), objectives=objectives, pruner=args.pruner,
+                             resume_anyway=args.resume_anyway)
         if picking:
             return _pick(args, config, recipe, out, name, manifest["spec_hash"])
         outcome = run_study(config, recipe)
@@ -483,7 +492,8 @@ def run_experiments(args: argparse.Namespace) -> int:
     try:
         config = ExperimentConfig(trials=args.trials, test_seeds=args.test_seeds, random_sets=args.random_sets,
                                   duration=args.duration, jobs=args.jobs, seed=args.seed, protocol=args.protocol,
-                                  episodes=args.episodes, tuning_seeds=args.tuning_seeds)
+                                  episodes=args.episodes, tuning_seeds=args.tuning_seeds,
+                                  resume_anyway=args.resume_anyway)
         build_dir = Path(args.build_dir)
         path = run_all(config, Path(args.out) if args.out else build_dir, build_dir,
                        progress=None if args.quiet else progress)

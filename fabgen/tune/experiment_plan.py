@@ -49,6 +49,7 @@ class ExperimentConfig:
         protocol: ``paper`` or ``robust``, the objective of the studies of experiments 1-3.
         episodes: K, the scenarios of one robust objective (>= 2; K = 1 is the paper's protocol).
         tuning_seeds: tuning seeds per protocol and scenario in experiment 4.
+        resume_anyway: resume studies measured by other code (:attr:`fabgen.tune.study.StudyConfig.resume_anyway`).
     """
 
     trials: int = 60
@@ -60,6 +61,7 @@ class ExperimentConfig:
     protocol: str = "paper"
     episodes: int = 5
     tuning_seeds: int = 3
+    resume_anyway: bool = False
 
     def __post_init__(self) -> None:
         """Refuse bad sizes before any planner is built."""

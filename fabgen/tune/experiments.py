@@ -113,7 +113,8 @@ class _Runner:
         what = f"study {self.n_started}/{self.n_studies} {name}"
         self.progress(f"{what}: tuning {trials} trials ...")
         outcome = run_study(StudyConfig(self.storage, name, trials, proto.seed, c.jobs, progress=False,
-                                        table=planner_table(recipe.planner_dir)), recipe)
+                                        table=planner_table(recipe.planner_dir), resume_anyway=c.resume_anyway),
+                            recipe)
         best = best_trial(outcome.study)
         self.progress(f"{what}: {outcome.complete} trials ({outcome.new_trials} new) in {outcome.wall_s:.1f} s, "
                       f"best cost {best.value:.4f}")
@@ -121,7 +122,8 @@ class _Runner:
         self.studies.append({"study": name, "robot": robot, "scenario": scenario, "protocol": proto,
                              "trials": outcome.complete, "best_trial": best.number, "best_cost": float(best.value),
                              "manual_cost": float(manual[0].value) if manual and manual[0].value is not None else None,
-                             "wall_s": round(outcome.wall_s, 1)})
+                             "wall_s": round(outcome.wall_s, 1), "new_trials": outcome.new_trials,
+                             "code": outcome.study.user_attrs.get("code")})
         self.done[name] = (trial_vector(best, study_table(outcome.study)), outcome.study)
         return self.done[name]
 
@@ -229,7 +231,7 @@ def _pareto(run: _Runner, ring_study: Any, ring_best: np.ndarray) -> ParetoOutco
     what = f"study {run.n_started}/{run.n_studies} {name}"
     run.progress(f"{what}: tuning {c.trials} trials ...")
     outcome = run_study(StudyConfig(run.storage, name, c.trials, main.seed, c.jobs, progress=False,
-                                    objectives=PARETO_OBJECTIVES), recipe)
+                                    objectives=PARETO_OBJECTIVES, resume_anyway=c.resume_anyway), recipe)
     study = outcome.study
     trials = front(study)
     run.progress(f"{what}: {outcome.complete} trials ({outcome.new_trials} new) in {outcome.wall_s:.1f} s, "

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import platform
+import subprocess
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,6 +18,7 @@ import numpy as np
 from fabgen.params import MOBILE_TABLE, tuned_parameters
 from fabgen.scenarios.arm import MAX_DRAWS
 from fabgen.sim.control import ControlConfig
+from fabgen.sources import PACKAGE, code_identity
 from fabgen.tune.evaluate import RANDOM_SETS_SEED, SetResult
 from fabgen.tune.experiment_plan import (MOBILE_ROBOT, MOBILE_TRIAL_SHARE, MOBILE_TUNE_SCENARIO, OBSERVATIONS,
                                          PARETO_OBJECTIVES, PROTOCOLS, ExperimentConfig, Protocol, mobile_duration,
@@ -299,6 +301,24 @@ def hardware_section(config: ExperimentConfig, results: dict[str, list[SetResult
     return lines
 
 
+def code_line() -> str:
+    """The code the page was made from: fabgen's version, the studies' sources digest
+    (:func:`fabgen.sources.code_identity`) and the git commit of the checkout (with ``+ changes`` where its
+    tracked files differ from it), or that it is not a git checkout."""
+    now = code_identity()
+    root = PACKAGE.parent
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                                timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+        where = f"commit `{commit[:12]}`" + (" + changes" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        where = "not a git checkout"
+    return (f"Code: fabgen {now['fabgen']}, {where}; the studies' code (planner, scenarios, episode, objective: "
+            f"`fabgen/sources.py`) has the sources digest `{now['sources'][:12]}`.")
+
+
 def page(config: ExperimentConfig, studies: list[dict[str, Any]], figure_names: list[str], storage: str,
          wall: float, exp1: list[SetResult], cross: dict[str, list[SetResult]], sections: list[str]) -> str:
     """The whole page: the run's options and setup, its ``studies`` (with the study figures ``figure_names`` of
@@ -325,6 +345,8 @@ def page(config: ExperimentConfig, studies: list[dict[str, Any]], figure_names: 
         f"--episodes {c.episodes} --tuning-seeds {c.tuning_seeds}` ({label}); total run time "
         f"{wall:.0f} s on {os.cpu_count()} CPUs ({platform.machine()}, Python {platform.python_version()}).",
         "",
+        code_line(),
+        "",
         f"Setup: Optuna TPE (seeded, manual parameters enqueued as trial 0) over the {len(tuned_parameters())} "
         f"parameters of Table 1; objective: the weighted cost {w.dist:g} c_dist + {w.path:g} c_path + {w.clear:g} "
         f"c_clear (see `fabgen/sim/metrics.py` for the terms) of {objective}, in experiments 1-3 (protocol "
@@ -338,13 +360,19 @@ def page(config: ExperimentConfig, studies: list[dict[str, Any]], figure_names: 
         "",
         "## Studies",
         "",
-        "| study | robot | scenario | trials | manual cost (trial 0) | best cost | best trial | wall [s] |",
+        "| study | robot | scenario | trials (new, resumed) | manual cost (trial 0) | best cost | best trial | wall [s] |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for s in studies:
         man = "-" if s["manual_cost"] is None else f"{s['manual_cost']:.4f}"
-        lines.append(f"| {s['study']} | {s['robot']} | {s['scenario']} | {s['trials']} | {man} | {s['best_cost']:.4f} | "
-                     f"{s['best_trial']} | {s['wall_s']} |")
+        new = s["new_trials"]
+        lines.append(f"| {s['study']} | {s['robot']} | {s['scenario']} | {s['trials']} ({new}, {s['trials'] - new}) | "
+                     f"{man} | {s['best_cost']:.4f} | {s['best_trial']} | {s['wall_s']} |")
+    mixed = [s for s in studies if len(s["code"] or []) > 1]
+    if mixed:
+        lines += [""] + [f"- {s['study']}: resumed across a code change (`--resume-anyway`): "
+                         + "; ".join(f"from trial {c['from_trial']} fabgen {c['fabgen']}, sources "
+                                     f"{str(c['sources'])[:12]}" for c in s["code"]) + "." for s in mixed]
     lines += ["", " ".join(f"![{f}](figures/{f}_panda_ring.png)" for f in figure_names), "",
               "## 1. Importance of tuning (Panda, ring)", ""]
     lines += md_table(exp1)

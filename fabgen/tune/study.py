@@ -8,6 +8,11 @@
   :func:`make_sampler`'s multi-objective sampler. Everything below holds for both kinds.
 * Trial 0 of a new study is the manual parameter set (``user_attrs["source"] == "manual"``), so "best vs
   manual" is always measured on the same objective.
+* The code (``user_attrs["code"]``): the study records the code that measures its trials
+  (:func:`fabgen.sources.code_identity`: fabgen's version and the digest of the planner's stages, the scenarios,
+  the episode and the objective), one entry per stretch of trials with the trial it starts from. Resuming a
+  study with other code is refused (its trials measured another planner, scenario or episode), unless
+  :attr:`StudyConfig.resume_anyway`, which adds the new code's entry.
 * Pruning (``pruner``: ``"median"``, Optuna's :class:`~optuna.pruners.MedianPruner`, or ``"hyperband"``,
   :class:`~optuna.pruners.HyperbandPruner`): the objective reports intermediate costs as it runs (an episode
   objective every few simulated seconds, :data:`fabgen.tune.objective.REPORT_EVERY_S`) and stops a trial the
@@ -35,6 +40,7 @@ import sqlalchemy
 from optuna.exceptions import DuplicatedStudyError, StorageInternalError
 
 from fabgen.params import ARM_TABLE, ParameterTable
+from fabgen.sources import code_identity
 from fabgen.tune.accounting import counted, study_objectives, study_table
 from fabgen.tune.objective import DIRECTION, ObjectiveRecipe
 from fabgen.tune.samplers import make_pruner, make_sampler, worker_seed
@@ -71,6 +77,8 @@ class StudyConfig:
             multi-objective study minimizes, in the order of its values; empty: the weighted cost alone.
         pruner: ``"median"`` or ``"hyperband"`` (:data:`PRUNERS`) to stop trials whose intermediate costs
             are worse than the other trials'; ``None``: every trial runs to the end.
+        resume_anyway: resume a study whose trials were measured by other code (module docstring), recording
+            where the code changed; else such a study is refused.
     """
 
     storage: str
@@ -86,6 +94,7 @@ class StudyConfig:
     table: ParameterTable = ARM_TABLE
     objectives: tuple[str, ...] = ()
     pruner: str | None = None
+    resume_anyway: bool = False
 
     @property
     def grace_s(self) -> int:
@@ -149,7 +158,35 @@ def open_study(config: StudyConfig, recipe: ObjectiveRecipe, storage: Storage) -
                          f"writable or pass another --storage") from None
     check_study_kind(study, config, url)
     _check_objective(config, stored, described, url)
+    _check_code(study, config, url)
     return study
+
+
+def _code_history(study: optuna.Study) -> list[dict[str, Any]]:
+    """The study's ``code`` entries (module docstring); none for a study made before fabgen recorded them."""
+    history = study.user_attrs.get("code")
+    return history if isinstance(history, list) else []
+
+
+def _check_code(study: optuna.Study, config: StudyConfig, url: str) -> None:
+    """Refuse to resume a study whose last trials were measured by other code than this (or by unrecorded code),
+    naming both and the fix; with ``config.resume_anyway`` record this code from the next trial on."""
+    now = code_identity()
+    history = _code_history(study)
+    last = {k: v for k, v in history[-1].items() if k != "from_trial"} if history else None
+    if last == now:
+        return
+    if not config.resume_anyway:
+        was = (f"fabgen {last.get('fabgen')}, sources {str(last.get('sources'))[:12]}" if last else
+               "code this fabgen did not record")
+        raise StudyError(f"study {config.study_name!r} in {url} was measured by other code ({was}; this is fabgen "
+                         f"{now['fabgen']}, sources {now['sources'][:12]}): its trials ran another planner, scenario "
+                         f"or episode code. Tune in a new --study or --storage, or pass --resume-anyway to add "
+                         f"trials measured by this code (the study records where it changed)")
+    if not history and study.trials:   # the trials so far were measured by code nobody recorded
+        history = [{"fabgen": None, "sources": None, "from_trial": 0}]
+    entries = [*history, {**now, "from_trial": len(study.trials)}]
+    retry_concurrent(lambda: study.set_user_attr("code", entries))
 
 
 def _check_objective(config: StudyConfig, stored: dict[str, Any], described: dict[str, Any], url: str) -> None:
@@ -197,6 +234,7 @@ def _initialize(study: optuna.Study, storage: Storage, config: StudyConfig, desc
     study.set_user_attr("parameters", list(config.table.names))
     if config.objectives:
         study.set_user_attr("objectives", list(config.objectives))
+    study.set_user_attr("code", [{**code_identity(), "from_trial": 0}])
     study.set_user_attr("objective", described)
 
 

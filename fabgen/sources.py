@@ -1,0 +1,48 @@
+"""Digests of fabgen's own code: what a build and a study are made from.
+
+A build is cached under an id that includes the digest of :data:`BUILD_SOURCES` (the stages whose change changes
+the generated planner, :mod:`fabgen.codegen.build`); a study records the code that measured its trials
+(:func:`code_identity`: fabgen's version and the digest of :data:`STUDY_SOURCES`, the planner's stages and the
+scenario generator, the episode and the objective), so that a study is not resumed across a change of them
+unnoticed (:mod:`fabgen.tune.study`). This module imports nothing of fabgen's but its version.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Sequence
+
+#: the package folder
+PACKAGE = Path(__file__).resolve().parent
+#: the code whose change changes what a build produces (files and folders of the package)
+BUILD_SOURCES = ("__init__.py", "_lazy.py", "params.py", "layout.py", "robot", "spec.py", "fabric", "codegen", "world",
+                 "bases", "validation.py", "sources.py")
+#: the code whose change changes what a study's trials measure: the planner's, the scenarios, the episode
+#: (simulator, runtime) and the objective
+STUDY_SOURCES = (*BUILD_SOURCES, "scenarios", "sim", "runtime", "params_file.py", "tune/objective.py")
+
+
+def digest(files: Sequence[Path], root: Path) -> str:
+    """SHA-256 over the names (relative to ``root``) and contents of ``files``."""
+    h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(root)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def sources_digest(entries: Sequence[str] = BUILD_SOURCES, root: Path = PACKAGE) -> str:
+    """The digest of the Python files of ``entries`` (files, and folders searched recursively) under ``root``."""
+    files: list[Path] = []
+    for entry in entries:
+        p = root / entry
+        files += sorted(p.rglob("*.py")) if p.is_dir() else [p]
+    return digest(files, root)
+
+
+def code_identity() -> dict[str, str]:
+    """The code a study's trials are measured with: ``{"fabgen": version, "sources": digest of STUDY_SOURCES}``."""
+    from . import __version__
+
+    return {"fabgen": __version__, "sources": sources_digest(STUDY_SOURCES)}
