@@ -115,8 +115,7 @@ def test_a_variant_has_its_base_models_chain(variant):
 @pytest.fixture(scope="module")
 def arms(tmp_path_factory):
     """``arms(name) -> (spec, policy)`` of a matrix robot, made on first use for the module: ``fabgen
-    spheres NAME`` and ``fabgen build --opt=-O0`` (a tenth of -O1's compile time; the episodes are dominated by
-    the physics, and the C step computes the same numbers)."""
+    spheres NAME`` and ``fabgen build --opt=-O1``."""
     made: dict[str, tuple] = {}
 
     def arm(name: str) -> tuple:
@@ -125,7 +124,7 @@ def arms(tmp_path_factory):
             spec_file = folder / f"{name}.yaml"
             tolerance = ["--tolerance", str(TOLERANCES[name])] if name in TOLERANCES else []
             assert main(["spheres", name, *tolerance, "--out", str(spec_file)]) == 0
-            assert main(["build", str(spec_file), "--opt=-O0", "--out", str(folder / "build")]) == 0
+            assert main(["build", str(spec_file), "--opt=-O1", "--out", str(folder / "build")]) == 0
             made[name] = load_spec(spec_file), PlannerPolicy(folder / "build")
         return made[name]
 
