@@ -120,3 +120,29 @@ class NanPlannerRecipe:
 
     def describe(self) -> dict[str, Any]:
         return {"kind": "nan-planner", "band": list(self.band)}
+
+
+@dataclass(frozen=True)
+class ContactRecipe:
+    """The quadratic cost, lowered by 10 where ``m_base < below``, whose trials there are in contact (one contact
+    step per trial): the lowest costs are infeasible (all of them with ``below > 1``)."""
+
+    below: float = 0.5
+
+    def build(self) -> "ContactObjective":
+        return ContactObjective(self.below)
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "contact", "below": self.below}
+
+
+class ContactObjective:
+    def __init__(self, below: float) -> None:
+        self.below, self.cost = below, QuadraticObjective(QuadraticRecipe())
+
+    def __call__(self, params: np.ndarray) -> Evaluation:
+        ev = self.cost(params)
+        touching = params[index("m_base")] < self.below
+        cost = ev.cost - 10.0 * touching
+        return Evaluation(cost, ev.metrics, values={"dist": cost, "path": float(params[index("ex_factor")])},
+                          constraints={"contact_steps": float(touching), "penetration": 0.0})

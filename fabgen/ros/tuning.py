@@ -33,7 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from ..tune.objective import EPISODE_METRICS, OBJECTIVES, Evaluation, ObjectiveError, Weights, asdict_weights
+from ..tune.objective import (EPISODE_METRICS, OBJECTIVES, Evaluation, ObjectiveError, Weights, asdict_weights,
+                              episode_constraints)
 
 #: the joints' speed [rad/s or m/s] below which the robot counts as at rest at its start
 SETTLED_SPEED = 0.02
@@ -333,7 +334,7 @@ class RosObjective:
         values = {"dist": m.c_dist, "path": m.c_path, "clear": m.c_clear,
                   "time": 1.0 if m.time_to_goal is None else float(m.time_to_goal) / duration}
         return Evaluation(cost=float(cost), metrics=metrics, failed=False,
-                          values={k: float(values[k]) for k in OBJECTIVES})
+                          values={k: float(values[k]) for k in OBJECTIVES}, constraints=episode_constraints([m]))
 
     def _goal_input(self) -> np.ndarray:
         """The scenario's goal input at its start (a goal at rest: the episodes tune reaching)."""

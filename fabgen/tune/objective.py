@@ -25,7 +25,7 @@ import hashlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Protocol
+from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
@@ -42,17 +42,25 @@ class Evaluation:
         failed: whether any episode failed (a planner failure or too long in contact; its cost is the worst case).
         values: the objective terms of :data:`OBJECTIVES` by name (mean over episodes), what a multi-objective
             study minimizes; empty for an objective that computes only the weighted cost.
+        constraints: the :data:`CONSTRAINTS` by name, each feasible at 0 or less (Optuna's constraints of the
+            trial: TPE ranks infeasible trials below every feasible one); empty for an unconstrained objective.
     """
 
     cost: float
     metrics: dict[str, float] = field(default_factory=dict)
     failed: bool = False
     values: dict[str, float] = field(default_factory=dict)
+    constraints: dict[str, float] = field(default_factory=dict)
 
     @property
     def finite(self) -> bool:
         """Whether the cost is a usable number."""
         return math.isfinite(self.cost)
+
+    @property
+    def feasible(self) -> bool:
+        """Whether every constraint holds (is 0 or less): no contact, no penetration (:data:`CONSTRAINTS`)."""
+        return all(v <= 0 for v in self.constraints.values())
 
 
 #: ``report(step, intermediate cost) -> stop now?``: what a study gives an objective that it may prune.
@@ -140,6 +148,23 @@ def asdict_weights(w: Weights) -> dict[str, float]:
 #: Episode metrics averaged into :attr:`Evaluation.metrics` (booleans as 0/1).
 EPISODE_METRICS = ("c_dist", "c_path", "c_clear", "success", "failed", "final_distance", "min_clearance",
                    "contact_steps", "max_penetration")
+
+
+#: The constraints of a trial (:attr:`Evaluation.constraints`), each feasible at 0: a trial with contact or with a
+#: collision sphere of the planner inside an obstacle is infeasible, however low its cost.
+CONSTRAINTS: dict[str, str] = {
+    "contact_steps": "physics steps in which the robot touched the world (MuJoCo contacts), summed over the episodes",
+    "penetration": "the deepest the planner's own collision spheres went into an obstacle over the episodes [m]",
+}
+
+
+def episode_constraints(metrics: Sequence[Any]) -> dict[str, float]:
+    """The :data:`CONSTRAINTS` of a trial's episodes (their :class:`~fabgen.sim.metrics.EpisodeMetrics`): the
+    contact steps added, and the penetration ``max(0, -min_clearance)`` of the worst episode (0 without
+    obstacles)."""
+    clearances = [float(m.min_clearance) for m in metrics if math.isfinite(float(m.min_clearance))]
+    return {"contact_steps": float(sum(int(m.contact_steps) for m in metrics)),
+            "penetration": max([0.0] + [-c for c in clearances])}
 
 
 #: The objectives of a multi-objective study (``fabgen tune --objectives``), each minimized: name -> meaning.
@@ -373,4 +398,5 @@ class EpisodeObjective:
         metrics = {k: float(np.mean([float(getattr(r.metrics, k)) for r in results])) for k in EPISODE_METRICS}
         values = [episode_values(r) for r in results]
         return Evaluation(cost=float(np.mean(costs)), metrics=metrics, failed=any(r.metrics.failed for r in results),
-                          values={name: float(np.mean([v[name] for v in values])) for name in OBJECTIVES})
+                          values={name: float(np.mean([v[name] for v in values])) for name in OBJECTIVES},
+                          constraints=episode_constraints([r.metrics for r in results]))

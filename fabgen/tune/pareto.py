@@ -47,9 +47,14 @@ def multi_objectives(study: optuna.Study) -> tuple[str, ...]:
 
 
 def front(study: optuna.Study) -> list[FrozenTrial]:
-    """The Pareto front: the COMPLETE trials no other one dominates, by trial number."""
+    """The Pareto front, by trial number: the feasible COMPLETE trials no other feasible one dominates (Optuna's
+    front of a constrained study, :data:`fabgen.tune.objective.CONSTRAINTS`), or where no trial is feasible the
+    front of all COMPLETE trials."""
+    from optuna.study._multi_objective import _get_pareto_front_trials_by_trials
+
     multi_objectives(study)
-    return sorted(study.best_trials, key=lambda t: t.number)
+    trials = study.best_trials or _get_pareto_front_trials_by_trials(study.get_trials(deepcopy=False), study.directions)
+    return sorted(trials, key=lambda t: t.number)
 
 
 def values_of(trial: FrozenTrial, objectives: tuple[str, ...]) -> dict[str, float]:

@@ -18,18 +18,33 @@ import optuna  # noqa: E402
 
 from optuna.trial import FrozenTrial  # noqa: E402
 
-from fabgen.tune.report import finite_complete  # noqa: E402
+from fabgen.tune.report import feasible, finite_complete  # noqa: E402
 
 
 def plot_history(study: optuna.Study, path: str | Path) -> Path:
-    """Cost of every completed trial and the best so far, against the trial number."""
+    """:func:`history_figure` written to ``path``."""
+    fig = history_figure(study)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def history_figure(study: optuna.Study) -> Any:
+    """Cost of every completed trial against the trial number, the infeasible ones (contact or penetration,
+    :func:`fabgen.tune.report.feasible`) as red crosses, and the best feasible cost so far."""
     trials = sorted(finite_complete(study), key=lambda t: t.number)
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     if trials:
-        n = [t.number for t in trials]
+        n = np.array([t.number for t in trials])
         v = np.array([t.value for t in trials])
-        ax.scatter(n, v, s=14, color="tab:blue", label="trial cost")
-        ax.step(n, np.minimum.accumulate(v), where="post", color="tab:red", label="best so far")
+        ok = np.array([feasible(t) for t in trials])
+        ax.scatter(n[ok], v[ok], s=14, color="tab:blue", label="trial cost")
+        if not ok.all():
+            ax.scatter(n[~ok], v[~ok], s=22, marker="x", color="tab:red", label="infeasible: contact or penetration")
+        if ok.any():
+            best = np.minimum.accumulate(np.where(ok, v, np.inf))
+            shown = np.isfinite(best)
+            ax.step(n[shown], best[shown], where="post", color="tab:green", label="best feasible so far")
         manual = [t for t in trials if t.user_attrs.get("source") == "manual"]
         if manual:
             ax.axhline(manual[0].value, color="tab:gray", ls="--", lw=1, label="manual parameters")
@@ -41,9 +56,7 @@ def plot_history(study: optuna.Study, path: str | Path) -> Path:
     ax.set_title(f"optimization history: {study.study_name}")
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return fig
 
 
 def param_importances(study: optuna.Study) -> tuple[dict[str, float], str]:

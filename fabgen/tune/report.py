@@ -29,9 +29,15 @@ def finite_complete(study: optuna.Study) -> list[FrozenTrial]:
             if t.values is not None and all(math.isfinite(v) for v in t.values)]
 
 
+def feasible(trial: FrozenTrial) -> bool:
+    """Whether every constraint of ``trial`` holds (:data:`fabgen.tune.objective.CONSTRAINTS`: no contact, no
+    penetration); a trial of an unconstrained objective is feasible."""
+    return all(v <= 0 for v in trial.constraints.values())
+
+
 def best_trial(study: optuna.Study) -> FrozenTrial:
-    """The trial of lowest cost (a clear error when no trial completed, or for a multi-objective study, which
-    has a front instead)."""
+    """The feasible trial of lowest cost, or where no trial is feasible the trial of lowest cost (a clear error
+    when no trial completed, or for a multi-objective study, which has a front instead)."""
     objectives = study_objectives(study)
     if objectives:
         raise StudyError(f"study {study.study_name!r} is multi-objective ({','.join(objectives)}): it has a Pareto "
@@ -40,7 +46,7 @@ def best_trial(study: optuna.Study) -> FrozenTrial:
     if not trials:
         raise StudyError(f"study {study.study_name!r} has no completed trial with a finite cost yet; run more "
                            f"trials (failed trials: see `optuna-dashboard` or the summary's 'not_counted')")
-    return min(trials, key=lambda t: (t.value, t.number))
+    return min(trials, key=lambda t: (not feasible(t), t.value, t.number))
 
 
 def manual_trial(study: optuna.Study) -> FrozenTrial | None:
@@ -59,6 +65,7 @@ def trial_vector(trial: FrozenTrial, table: ParameterTable = ARM_TABLE) -> np.nd
 def _entry(trial: FrozenTrial, table: ParameterTable) -> dict[str, Any]:
     return {"trial": trial.number, "cost": float(trial.value), "metrics": dict(trial.user_attrs.get("metrics", {})),
             "planner_failed": bool(trial.user_attrs.get("planner_failed", False)),
+            "constraints": dict(trial.constraints), "feasible": feasible(trial),
             "params": table.as_dict(trial_vector(trial, table))}
 
 
@@ -76,6 +83,7 @@ def trial_counts(study: optuna.Study) -> dict[str, Any]:
                         "lost_worker": sum(t.state == TrialState.FAIL and not objective_failed(t)
                                            and not interrupted(t) and not surplus(t) for t in trials)},
         "planner_failures": sum(bool(t.user_attrs.get("planner_failed")) for t in trials),
+        "infeasible": sum(t.state == TrialState.COMPLETE and not feasible(t) for t in trials),
     }
 
 
@@ -106,7 +114,7 @@ def counts_line(summary: dict[str, Any]) -> str:
     """One line: the complete trials and those that do not count."""
     skipped = summary["not_counted"]
     return (f"study {summary['study']}: {summary['trials']} complete trials ({summary['planner_failures']} with "
-            f"planner failures); not counted: {skipped['failed']} failed, {skipped['interrupted']} interrupted, "
+            f"planner failures, {summary['infeasible']} infeasible: contact or penetration); not counted: {skipped['failed']} failed, {skipped['interrupted']} interrupted, "
             f"{skipped['lost_worker']} lost with their worker (and retried), {skipped['surplus']} given up as "
             "surplus (the total was in flight)")
 

@@ -9,6 +9,9 @@ fresh scenario seeds (:func:`validation_seeds`: from :data:`VALIDATION_SEED_OFFS
 never a test seed of ``fabgen evaluate`` or ``fabgen experiments``, which start at ``TEST_SEED_OFFSET``), all
 on the same episodes, and the set of lowest mean validation cost is ``best.yaml``. A tie goes to the starting set:
 a tuned set must be lower to be taken, so ``best.yaml`` is never a set that validated worse than the start.
+Contact is a constraint, not a cost: the candidates are the feasible trials first (no contact, no collision
+sphere inside an obstacle on the tuning episodes, :data:`fabgen.tune.objective.CONSTRAINTS`), and a tuned set
+with more validation episodes of contact or penetration than the starting set is never taken.
 
 The comparison with the starting set is paired (the same seeds): ``d_i = c_best,i - c_start,i``, reported as its
 mean ± its standard error ``sd(d) / sqrt(N)`` and the number of seeds on which the chosen set is lower.
@@ -21,7 +24,7 @@ tuning cost is its exact cost there, and there is nothing else to validate on), 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from itertools import count
 from typing import TYPE_CHECKING, Any, Callable
 
@@ -65,6 +68,9 @@ class Selection:
             manual trial).
         vector: the chosen set's full parameter vector.
         start_trial: the study's trial of the starting set, or ``None``.
+        infeasible: per set label its validation episodes with contact or a collision sphere inside an obstacle
+            (:data:`fabgen.tune.objective.CONSTRAINTS`); a tuned set with more of them than the starting set is
+            never chosen.
     """
 
     seeds: list[int]
@@ -74,6 +80,7 @@ class Selection:
     trial: FrozenTrial | None
     vector: np.ndarray
     start_trial: FrozenTrial | None
+    infeasible: dict[str, int] = field(default_factory=dict)
 
     @property
     def is_start(self) -> bool:
@@ -92,17 +99,30 @@ class Selection:
         return {"mean": float(d.mean()), "se": se, "lower_on": int((d < 0).sum()), "n": int(d.size)}
 
     def best_tuned(self) -> str:
-        """The tuned candidate of lowest mean validation cost, the first of them (lowest tuning cost) on a tie:
-        the chosen one unless the start won."""
-        return min((label for label in self.costs if label != START), key=self.mean)
+        """The tuned candidate with the fewest infeasible validation episodes and of them the lowest mean
+        validation cost, the first of them (lowest tuning cost) on a tie: the chosen one unless the start won."""
+        return min((label for label in self.costs if label != START),
+                   key=lambda label: (self.infeasible.get(label, 0), self.mean(label)))
+
+    def compared(self) -> str:
+        """The tuned set the paired comparison reports: the chosen one, or where the start won the best tuned."""
+        return self.best_tuned() if self.is_start else self.chosen
+
+    def eligible(self, label: str) -> bool:
+        """Whether tuned set ``label`` may replace the starting set: no more infeasible validation episodes and
+        a lower mean validation cost."""
+        return (self.infeasible.get(label, 0) <= self.infeasible.get(START, 0)
+                and self.mean(label) < self.mean(START))
 
     def as_dict(self) -> dict[str, Any]:
         return {"seeds": self.seeds, "chosen": self.chosen, "trial": None if self.trial is None else self.trial.number,
                 "start_trial": None if self.start_trial is None else self.start_trial.number,
                 "is_start": self.is_start,
                 "sets": {label: {"validation_mean": self.mean(label), "validation_costs": costs,
-                                 "tuning_cost": self.tuning_costs[label]} for label, costs in self.costs.items()},
-                "paired": self.paired(self.best_tuned())}
+                                 "tuning_cost": self.tuning_costs[label],
+                                 "infeasible_episodes": self.infeasible.get(label, 0)}
+                         for label, costs in self.costs.items()},
+                "paired": self.paired(self.compared())}
 
     def lines(self) -> list[str]:
         """What ``fabgen tune`` prints: each set's validation cost, the paired comparison, the choice."""
@@ -111,16 +131,19 @@ class Selection:
                 f"test seed):"]
         for label in self.costs:
             tuned = self.tuning_costs[label]
+            bad = self.infeasible.get(label, 0)
             rows.append(f"  {label:12s} validation {self.mean(label):.4g}   tuning "
-                        f"{'-' if tuned is None else f'{tuned:.4g}'}")
-        best = self.best_tuned()
+                        f"{'-' if tuned is None else f'{tuned:.4g}'}"
+                        + (f"   {bad} episode{'s' if bad > 1 else ''} with contact or penetration" if bad else ""))
+        best = self.compared()
         p = self.paired(best)
         spread = "" if p["se"] is None else f" ± {p['se']:.2g}"
         rows.append(f"  {best} - start = {p['mean']:+.4g}{spread} over {n} validation episodes, lower on "
                     f"{p['lower_on']}")
         if self.is_start:
-            rows.append("  no tuned set beat the starting set on the validation episodes: best.yaml is the "
-                        "starting set" + ("" if self.start_trial is None else f" (trial {self.start_trial.number})"))
+            rows.append("  no tuned set beat the starting set on the validation episodes (lower cost, no more "
+                        "episodes with contact): best.yaml is the starting set"
+                        + ("" if self.start_trial is None else f" (trial {self.start_trial.number})"))
         else:
             rows.append(f"  best.yaml: {self.chosen} (lowest validation cost)")
         return rows
@@ -128,12 +151,13 @@ class Selection:
 
 def ranked_trials(study: optuna.Study, n: int) -> tuple[FrozenTrial | None, list[FrozenTrial]]:
     """The study's starting trial (its completed manual trial, or None) and its ``n`` other completed trials of
-    lowest tuning cost, lowest first (the lower number on a tie)."""
-    from fabgen.tune.report import finite_complete, manual_trial
+    lowest tuning cost, feasible ones first (:func:`fabgen.tune.report.feasible`), lowest first (the lower number
+    on a tie)."""
+    from fabgen.tune.report import feasible, finite_complete, manual_trial
 
     start = manual_trial(study)
     tuned = sorted((t for t in finite_complete(study) if start is None or t.number != start.number),
-                   key=lambda t: (t.value, t.number))
+                   key=lambda t: (not feasible(t), t.value, t.number))
     return start, tuned[:n]
 
 
@@ -163,12 +187,14 @@ def select_best(study: optuna.Study, recipe: EpisodeRecipe, episodes: int = VALI
     results = evaluate_sets(recipe.planner_dir, recipe.scenario, sets, seeds, recipe.weights, recipe.duration,
                             on_episode, recipe.observe, recipe.controller, recipe.collision)
     costs = {r.label: [float(c) for c in r.costs] for r in results}
+    infeasible = {r.label: sum(e["contact_steps"] > 0 or e["min_clearance"] < 0 for e in r.episodes) for r in results}
     tuning_costs: dict[str, float | None] = {START: None if start is None else float(start.value)}
     tuning_costs.update({f"trial {t.number}": float(t.value) for t in tuned})
     by_label = {f"trial {t.number}": t for t in tuned}
     selection = Selection(seeds=seeds, costs=costs, tuning_costs=tuning_costs, chosen=START, trial=start,
-                          vector=sets[START], start_trial=start)
-    best = selection.best_tuned()
-    if selection.mean(best) < selection.mean(START):
+                          vector=sets[START], start_trial=start, infeasible=infeasible)
+    eligible = [label for label in by_label if selection.eligible(label)]
+    if eligible:
+        best = min(eligible, key=lambda label: (infeasible[label], selection.mean(label)))
         selection = replace(selection, chosen=best, trial=by_label[best], vector=sets[best])
     return selection

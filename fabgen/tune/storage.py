@@ -46,9 +46,9 @@ from optuna.trial import FrozenTrial, TrialState
 from fabgen.tune.journal import FlockLock, JournalError, check_journal
 from fabgen.tune.processes import known_dead, process_identity
 
-#: The Optuna major versions fabgen's storages support (their private APIs above), [first, last]; the
-#: project's dependency (pyproject.toml) allows the same
-OPTUNA_VERSIONS = (3, 5)
+#: The Optuna major versions fabgen's storages support (their private APIs above; 5 for the trials' constraints,
+#: ``Trial.set_constraint``), [first, last]; the project's dependency (pyproject.toml) allows the same
+OPTUNA_VERSIONS = (5, 5)
 
 
 class StudyError(RuntimeError):

@@ -295,6 +295,8 @@ def _run_trial(study: optuna.Study, storage: Storage, trial: optuna.Trial, objec
             storage.set_trial_user_attr(trial._trial_id, "metrics", {
                 k: float(v) if math.isfinite(float(v)) else None for k, v in ev.metrics.items()})
             storage.set_trial_user_attr(trial._trial_id, "planner_failed", bool(ev.failed))
+            for name, value in ev.constraints.items():   # Optuna's constraints: TPE ranks infeasible trials last
+                trial.set_constraint(name, value)
             told = trial_values(ev, config.objectives)
         except Pruned:   # its intermediate costs are stored; Optuna records the last one as its value
             study.tell(trial, state=TrialState.PRUNED, skip_if_finished=True)
