@@ -2,9 +2,10 @@
 
 A build is cached under an id that includes the digest of :data:`BUILD_SOURCES` (the stages whose change changes
 the generated planner, :mod:`fabgen.codegen.build`); a study records the code that measured its trials
-(:func:`code_identity`: fabgen's version and the digest of :data:`STUDY_SOURCES`, the planner's stages and the
-scenario generator, the episode and the objective), so that a study is not resumed across a change of them
-unnoticed (:mod:`fabgen.tune.study`). This module imports nothing of fabgen's but its version.
+(:func:`code_identity`: fabgen's version, the digest of :data:`STUDY_SOURCES`, the planner's stages and the
+scenario generator, the episode and the objective, and the build id of the planner it tunes, which covers its C
+templates and compiler flags), so that a study is not resumed across a change of them unnoticed
+(:mod:`fabgen.tune.study`). This module imports nothing of fabgen's but its version.
 """
 
 from __future__ import annotations
@@ -41,8 +42,19 @@ def sources_digest(entries: Sequence[str] = BUILD_SOURCES, root: Path = PACKAGE)
     return digest(files, root)
 
 
-def code_identity() -> dict[str, str]:
-    """The code a study's trials are measured with: ``{"fabgen": version, "sources": digest of STUDY_SOURCES}``."""
+def code_identity(planner_dir: str | Path | None = None) -> dict[str, str]:
+    """The code a study's trials are measured with: ``{"fabgen": version, "sources": digest of STUDY_SOURCES}``
+    and, for a study of a built planner in ``planner_dir``, ``"planner_build"``: its build id (the manifest's
+    ``build_id``: the spec, the sources and templates it was generated from, the compiler and its flags)."""
+    import json
+
     from . import __version__
 
-    return {"fabgen": __version__, "sources": sources_digest(STUDY_SOURCES)}
+    out = {"fabgen": __version__, "sources": sources_digest(STUDY_SOURCES)}
+    if planner_dir is not None:
+        manifest = Path(planner_dir) / "manifest.json"
+        try:
+            out["planner_build"] = str(json.loads(manifest.read_text())["build_id"])
+        except (OSError, ValueError, KeyError, TypeError):
+            out["planner_build"] = "unknown"   # the objective refuses a folder without a valid build
+    return out

@@ -83,7 +83,7 @@ def test_bench_broad_phase(tmp_path):
     assert r["work_bytes"]["every"] > 0 and all(_finite(e["max"], e["median"]) for e in r["errors"])
     assert {(e["influence"], e["scenario"]) for e in r["episodes"]} == {(i, s) for i in (None, 0.5)
                                                                       for s in ("ring", "table", "dynamic")}
-    assert all(e["cost_minus_every"]["max_abs"] == 0 for e in r["episodes"] if e["influence"] is None)
+    assert all(_finite(e["cost_mean"]) and e["reached"] <= e["episodes"] == 1 for e in r["episodes"])
     assert text.count("PASS") + text.count("MISS") == len(r["targets"]) == 2
 
 

@@ -5,8 +5,10 @@ still the tree's; every kind's C ball is its CasADi ball; the spec and the manif
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import json
+import re
 import subprocess
 
 import _build
@@ -58,6 +60,15 @@ def test_c_equals_the_tree_whose_far_slots_are_inactive_in_every_world_kind():
     differs = np.max(np.abs(every["qddot"] - ref["qddot"]) / (1.0 + np.abs(ref["qddot"])), axis=1) > 1e-9
     empty = sum(st[f"n_{k.port}"] for k in KINDS if k.c_bound is not None) == 0
     assert differs.mean() > 0.5 and not differs[empty].any()
+
+
+def test_the_header_states_the_work_area_the_library_has():
+    built = _build.build(_spec_path(influence=INFLUENCE)).dir
+    planner = Planner(built)
+    stated = int(re.search(r"about (\d+) here", (built / f"{planner.name}.h").read_text()).group(1))
+    size = getattr(planner._lib, f"{planner.name}_work_size")
+    size.restype = ctypes.c_size_t
+    assert stated <= size() <= stated + 64   # up to the struct's padding
 
 
 def test_a_world_beyond_the_influence_is_the_empty_world():

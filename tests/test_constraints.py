@@ -104,3 +104,30 @@ def test_a_tuned_set_with_more_contact_than_the_start_is_never_eligible():
     assert s.best_tuned() == "trial 5"
     s = _selection({START: [1.0], "trial 3": [0.5]}, {START: 2, "trial 3": 1})
     assert s.eligible("trial 3")   # fewer contacts than the start, and lower
+
+
+def test_select_best_counts_validation_contact_and_never_takes_a_set_with_more(contact_study, monkeypatch):
+    """Through select_best, with the validation episodes' results given: the tuned set of lowest validation cost
+    touched the world once, the next one did not and is lower than the start: that one is best.yaml."""
+    from fabgen.tune import evaluate
+    from fabgen.tune.selection import select_best
+
+    start, ranked = ranked_trials(contact_study, 3)
+    first, second = (f"trial {t.number}" for t in ranked[:2])
+    plan = {START: (1.0, 0, 0.02), first: (0.5, 3, 0.02), second: (0.8, 0, 0.01)}
+
+    def fake_evaluate_sets(planner_dir, scenario, sets, seeds, *args, **kwargs):
+        out = []
+        for label, params in sets.items():
+            cost, contact, clearance = plan.get(label, (2.0, 0, 0.02))
+            episodes = [{"contact_steps": contact if i == 0 else 0, "min_clearance": clearance}
+                        for i in range(len(seeds))]   # the contact in the first validation episode
+            out.append(evaluate.SetResult(label, params, [cost] * len(seeds), episodes))
+        return out
+
+    monkeypatch.setattr(evaluate, "evaluate_sets", fake_evaluate_sets)
+    recipe = SimpleNamespace(seeds=lambda: [0], planner_dir="unused", scenario="ring", weights=None, duration=1.0,
+                             observe="state", controller="ideal", collision="urdf")
+    s = select_best(contact_study, recipe, episodes=4, candidates=3)
+    assert s.infeasible[first] == 1 and s.infeasible[START] == 0 and s.chosen == second
+    assert s.as_dict()["sets"][first]["infeasible_episodes"] == 1

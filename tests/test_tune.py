@@ -100,6 +100,8 @@ def test_a_study_of_other_code_is_refused_in_one_line_and_resumed_with_resume_an
     assert _run(base + ["--trials", "2"]) == 0
     name = json.loads(capsys.readouterr().out)["study"]
     study = optuna.load_study(study_name=name, storage=f"sqlite:///{db}")
+    (code,) = study.user_attrs["code"]   # with the tuned planner's build: its templates and flags count too
+    assert code["planner_build"] == load_manifest(planner_dir)["build_id"]
     study.set_user_attr("code", [{"fabgen": "0.0.9", "sources": "0" * 64, "from_trial": 0}])
     assert _run(base + ["--trials", "3"]) == 2
     err = capsys.readouterr().err.strip()

@@ -9,8 +9,8 @@
 * Trial 0 of a new study is the manual parameter set (``user_attrs["source"] == "manual"``), so "best vs
   manual" is always measured on the same objective.
 * The code (``user_attrs["code"]``): the study records the code that measures its trials
-  (:func:`fabgen.sources.code_identity`: fabgen's version and the digest of the planner's stages, the scenarios,
-  the episode and the objective), one entry per stretch of trials with the trial it starts from. Resuming a
+  (:func:`fabgen.sources.code_identity`: fabgen's version, the digest of the planner's stages, the scenarios,
+  the episode and the objective, and the tuned planner's build id), one entry per stretch of trials with the trial it starts from. Resuming a
   study with other code is refused (its trials measured another planner, scenario or episode), unless
   :attr:`StudyConfig.resume_anyway`, which adds the new code's entry.
 * Pruning (``pruner``: ``"median"``, Optuna's :class:`~optuna.pruners.MedianPruner`, or ``"hyperband"``,
@@ -140,10 +140,11 @@ def open_study(config: StudyConfig, recipe: ObjectiveRecipe, storage: Storage) -
     :data:`INIT_WAIT_S` for that to happen."""
     url = storage_url(config.storage)
     described = json.loads(json.dumps(recipe.describe()))  # as stored: tuples become lists
+    code = code_identity(getattr(recipe, "planner_dir", None))
     try:
         study, created = _create_or_load(storage, config)
         if created:
-            _initialize(study, storage, config, described)
+            _initialize(study, storage, config, described, code)
             return study
         stored = study.user_attrs.get("objective")
         deadline = time.monotonic() + INIT_WAIT_S
@@ -151,14 +152,14 @@ def open_study(config: StudyConfig, recipe: ObjectiveRecipe, storage: Storage) -
             time.sleep(POLL_S)
             stored = study.user_attrs.get("objective")
         if stored is None:  # its creator stopped before initializing it
-            _initialize(study, storage, config, described)
+            _initialize(study, storage, config, described, code)
             return study
     except (sqlalchemy.exc.SQLAlchemyError, StorageInternalError) as e:
         raise StudyError(f"cannot open study {config.study_name!r} in {url}: {e}; check that the storage is "
                          f"writable or pass another --storage") from None
     check_study_kind(study, config, url)
     _check_objective(config, stored, described, url)
-    _check_code(study, config, url)
+    _check_code(study, storage, config, url, code)
     return study
 
 
@@ -168,10 +169,10 @@ def _code_history(study: optuna.Study) -> list[dict[str, Any]]:
     return history if isinstance(history, list) else []
 
 
-def _check_code(study: optuna.Study, config: StudyConfig, url: str) -> None:
-    """Refuse to resume a study whose last trials were measured by other code than this (or by unrecorded code),
-    naming both and the fix; with ``config.resume_anyway`` record this code from the next trial on."""
-    now = code_identity()
+def _check_code(study: optuna.Study, storage: Storage, config: StudyConfig, url: str, now: dict[str, str]) -> None:
+    """Refuse to resume a study whose last trials were measured by other code than ``now`` (or by unrecorded
+    code), naming both and the fix; with ``config.resume_anyway`` record ``now`` from the next trial on (read and
+    written under the storage's lock: processes resuming together record it once)."""
     history = _code_history(study)
     last = {k: v for k, v in history[-1].items() if k != "from_trial"} if history else None
     if last == now:
@@ -183,10 +184,15 @@ def _check_code(study: optuna.Study, config: StudyConfig, url: str) -> None:
                          f"{now['fabgen']}, sources {now['sources'][:12]}): its trials ran another planner, scenario "
                          f"or episode code. Tune in a new --study or --storage, or pass --resume-anyway to add "
                          f"trials measured by this code (the study records where it changed)")
-    if not history and study.trials:   # the trials so far were measured by code nobody recorded
-        history = [{"fabgen": None, "sources": None, "from_trial": 0}]
-    entries = [*history, {**now, "from_trial": len(study.trials)}]
-    retry_concurrent(lambda: study.set_user_attr("code", entries))
+    with storage.exclusive():
+        history = _code_history(study)   # again, under the lock: another process may have recorded it
+        last = {k: v for k, v in history[-1].items() if k != "from_trial"} if history else None
+        if last == now:
+            return
+        if not history and study.trials:   # the trials so far were measured by code nobody recorded
+            history = [{"fabgen": None, "sources": None, "from_trial": 0}]
+        entries = [*history, {**now, "from_trial": len(study.get_trials(deepcopy=False))}]
+        retry_concurrent(lambda: study.set_user_attr("code", entries))
 
 
 def _check_objective(config: StudyConfig, stored: dict[str, Any], described: dict[str, Any], url: str) -> None:
@@ -221,7 +227,8 @@ def load_existing_study(config: StudyConfig, recipe: ObjectiveRecipe) -> optuna.
     return study
 
 
-def _initialize(study: optuna.Study, storage: Storage, config: StudyConfig, described: dict[str, Any]) -> None:
+def _initialize(study: optuna.Study, storage: Storage, config: StudyConfig, described: dict[str, Any],
+                code: dict[str, str]) -> None:
     """Set up a new study: the manual trial (with ``config.enqueue_manual``, into a study that has no trial
     yet: checked and enqueued in one step on a journal, so processes that initialize a study together enqueue
     it once), the parameter table, the objective names and, last (other processes wait for it), the stored
@@ -234,7 +241,7 @@ def _initialize(study: optuna.Study, storage: Storage, config: StudyConfig, desc
     study.set_user_attr("parameters", list(config.table.names))
     if config.objectives:
         study.set_user_attr("objectives", list(config.objectives))
-    study.set_user_attr("code", [{**code_identity(), "from_trial": 0}])
+    study.set_user_attr("code", [{**code, "from_trial": 0}])
     study.set_user_attr("objective", described)
 
 
