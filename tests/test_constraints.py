@@ -14,7 +14,7 @@ import pytest
 from optuna.study._constrained_optimization import _get_feasible_trials
 
 from fabgen.tune.objective import CONSTRAINTS, episode_constraints
-from fabgen.tune.pareto import front
+from fabgen.tune.pareto import front, front_summary
 from fabgen.tune.plots import history_figure
 from fabgen.tune.report import best_trial, feasible, study_summary
 from fabgen.tune.selection import START, Selection, ranked_trials
@@ -90,6 +90,7 @@ def test_the_pareto_front_is_of_the_feasible_trials_where_there_are_any(tmp_path
 
     assert [t.number for t in front(study)] == sorted(t.number for t in pool if not dominated(t))
     assert any(feasible(t) for t in study.trials) == (below < 1)
+    assert all(e["feasible"] == (below < 1) for e in front_summary(study)["front"])   # a fallback front is marked
 
 
 def _selection(costs: dict[str, list[float]], infeasible: dict[str, int]) -> Selection:

@@ -30,7 +30,7 @@ from optuna.trial import FrozenTrial, TrialState
 
 from fabgen.params import ParameterTable
 from fabgen.tune.objective import OBJECTIVES
-from fabgen.tune.report import trial_counts, trial_vector
+from fabgen.tune.report import feasible, trial_counts, trial_vector
 from fabgen.tune.accounting import study_objectives, study_table
 from fabgen.tune.storage import StudyError
 
@@ -133,7 +133,7 @@ def front_entry(trial: FrozenTrial, objectives: tuple[str, ...], table: Paramete
     return {"trial": trial.number, "values": values_of(trial, objectives),
             "metrics": dict(trial.user_attrs.get("metrics", {})),
             "planner_failed": bool(trial.user_attrs.get("planner_failed", False)),
-            "source": trial.user_attrs.get("source"),
+            "feasible": feasible(trial), "source": trial.user_attrs.get("source"),
             "params": table.as_dict(trial_vector(trial, table))}
 
 
