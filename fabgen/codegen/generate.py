@@ -41,6 +41,7 @@ import casadi as ca
 from ..fabric.leaves.distance import NO_DISTANCE
 from ..fabric.leaves.obstacles import CAPSULE_SUM_FIELDS, CAPSULE_SUM_SIZE, SUM_FIELDS, SUM_SIZE, sum_offsets
 from ..fabric.tree import POINT_ROWS, jacobian_rows, root_inputs
+from ..world import by_port
 
 #: CodeGenerator options. ``with_export`` off: the library exports only the wrapper API (see the header's
 #: ``*_API`` macro); ``verbose`` off: the per-instruction comments would triple the file for no reader.
@@ -181,6 +182,8 @@ def stage_description(tree) -> dict[str, Any]:
          "base_velocity_reads": None if st.base_velocity is None else reads(st.base_velocity)}
     if tree.spec.influence is not None and (st.leaves or st.capsule_leaves):
         d["influence"] = tree.spec.influence
+        # the C broad phase: only where a kind with leaves is bounded (planes alone skip nothing)
+        d["broad_phase"] = any(by_port(port).c_bound is not None for port, _, _ in (*st.leaves, *st.capsule_leaves))
     if tree.spec.collision_capsules:
         d.update(obstacle_capsules=[{"points": [a, b], "radius": r} for a, b, r in st.obstacle_capsules],
                  capsule_sum_size=CAPSULE_SUM_SIZE, capsule_sum_fields=_fields(CAPSULE_SUM_FIELDS))
