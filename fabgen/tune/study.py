@@ -169,25 +169,33 @@ def _code_history(study: optuna.Study) -> list[dict[str, Any]]:
     return history if isinstance(history, list) else []
 
 
+def _last_code(history: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The code of a study's last stretch of trials (its ``code`` entry without ``from_trial``), or None."""
+    return {k: v for k, v in history[-1].items() if k != "from_trial"} if history else None
+
+
+def _code_words(code: dict[str, Any]) -> str:
+    """``fabgen V, sources DIGEST`` (and the planner's build where it is recorded), digests shortened."""
+    build = f", planner build {str(code['planner_build'])[:12]}" if code.get("planner_build") else ""
+    return f"fabgen {code.get('fabgen')}, sources {str(code.get('sources'))[:12]}{build}"
+
+
 def _check_code(study: optuna.Study, storage: Storage, config: StudyConfig, url: str, now: dict[str, str]) -> None:
     """Refuse to resume a study whose last trials were measured by other code than ``now`` (or by unrecorded
     code), naming both and the fix; with ``config.resume_anyway`` record ``now`` from the next trial on (read and
     written under the storage's lock: processes resuming together record it once)."""
-    history = _code_history(study)
-    last = {k: v for k, v in history[-1].items() if k != "from_trial"} if history else None
+    last = _last_code(_code_history(study))
     if last == now:
         return
     if not config.resume_anyway:
-        was = (f"fabgen {last.get('fabgen')}, sources {str(last.get('sources'))[:12]}" if last else
-               "code this fabgen did not record")
-        raise StudyError(f"study {config.study_name!r} in {url} was measured by other code ({was}; this is fabgen "
-                         f"{now['fabgen']}, sources {now['sources'][:12]}): its trials ran another planner, scenario "
-                         f"or episode code. Tune in a new --study or --storage, or pass --resume-anyway to add "
-                         f"trials measured by this code (the study records where it changed)")
+        was = _code_words(last) if last else "code this fabgen did not record"
+        raise StudyError(f"study {config.study_name!r} in {url} was measured by other code ({was}; this is "
+                         f"{_code_words(now)}): its trials ran another planner, scenario or episode code. Tune in a "
+                         f"new --study or --storage, or pass --resume-anyway to add trials measured by this code "
+                         f"(the study records where it changed)")
     with storage.exclusive():
         history = _code_history(study)   # again, under the lock: another process may have recorded it
-        last = {k: v for k, v in history[-1].items() if k != "from_trial"} if history else None
-        if last == now:
+        if _last_code(history) == now:
             return
         if not history and study.trials:   # the trials so far were measured by code nobody recorded
             history = [{"fabgen": None, "sources": None, "from_trial": 0}]
