@@ -29,7 +29,6 @@ import argparse
 import json
 import os
 import platform
-import signal
 import subprocess
 import sys
 import tempfile
@@ -39,6 +38,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+from _ros import ros_env, start_fabgen, stop  # noqa: E402   the tests' ROS processes: environment, start, stop
 OUT = ROOT / "benchmarks" / "results" / "ros_transfer.json"
 
 
@@ -53,21 +54,6 @@ def fabgen(*args: str, env: dict | None = None, timeout: float = 7200) -> dict:
     if p.returncode != 0:
         raise SystemExit(f"fabgen {' '.join(args[:2])} failed ({p.returncode}):\n{p.stderr[-3000:]}")
     return json.loads(p.stdout)
-
-
-def start(args: list[str], env: dict, log: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "fabgen.cli", *args], env=env, stdout=log.open("w"),
-                            stderr=subprocess.STDOUT, text=True)
-
-
-def stop(p: subprocess.Popen) -> None:
-    if p.poll() is None:
-        p.send_signal(signal.SIGINT)
-        try:
-            p.wait(10)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
 
 
 def study(summary: dict, wall: float) -> dict:
@@ -105,10 +91,10 @@ def main() -> int:
                  "--out", str(work / "sim"))
     sim_wall = time.perf_counter() - t
 
-    env = {**os.environ, "ROS_LOCALHOST_ONLY": "1", "ROS_DOMAIN_ID": str(a.domain_id), "PYTHONUNBUFFERED": "1"}
-    bridge = start(["ros", planner, "--ros-args", "-p", "marker_rate:=0.0"], env, work / "bridge.log")
-    robot = start(["ros-sim", planner, "--scenario", "ring", "--seed", str(a.seed), "--serve", "--controller",
-                   a.controller, "--timing", "realtime", "--duration", "3600"], env, work / "robot.log")
+    env = ros_env(a.domain_id)
+    bridge = start_fabgen(["ros", planner, "--ros-args", "-p", "marker_rate:=0.0"], a.domain_id, work / "bridge.log")
+    robot = start_fabgen(["ros-sim", planner, "--scenario", "ring", "--seed", str(a.seed), "--serve", "--controller",
+                          a.controller, "--timing", "realtime", "--duration", "3600"], a.domain_id, work / "robot.log")
     try:
         t = time.perf_counter()
         ros = fabgen("tune", planner, *common, "--backend", "ros", "--return-timeout", f"{a.return_timeout:g}",
