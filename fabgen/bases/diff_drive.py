@@ -138,16 +138,19 @@ def base_velocity_command(yaw: float, v: float, omega: float, offset: float, dt:
     ahead of the axle) along its exact arc for ``(v, omega)`` held over ``dt`` [s], when integrated as
     ``q += dt * command`` (module docstring); ``J_nh u`` in the limit ``dt -> 0``."""
     phi = 0.5 * omega * dt
-    planar = _sinc(phi) * (j_nh(np.array([0.0, 0.0, yaw + phi]), offset)[:2] @ np.array([v, omega]))
-    return np.array([planar[0], planar[1], omega])
+    heading = yaw + phi
+    c, s, k = math.cos(heading), math.sin(heading), _sinc(phi)
+    # the first two rows of J_nh(yaw + phi) (v, omega), in scalars: the arithmetic of the episode in C
+    return np.array([k * (c * v - offset * s * omega), k * (s * v + offset * c * omega), omega])
 
 
 def lateral_slip(yaw: float, qvel: np.ndarray, offset: float, dt: float) -> float:
     """Sideways velocity [m/s] of the axle over a physics step of ``dt`` [s] that started at heading ``yaw``, from
     the base joints' velocity ``qvel`` (``xdot, ydot, yawdot``) after it (module docstring); 0 without slip."""
     phi = 0.5 * qvel[2] * dt
-    normal = np.array([-np.sin(yaw + phi), np.cos(yaw + phi)])
-    return float(qvel[:2] @ normal - offset * qvel[2] * _sinc(phi))
+    heading = yaw + phi
+    # qvel[:2] . (-sin, cos)(heading) - offset omega sinc(phi), in scalars: the arithmetic of the episode in C
+    return float(qvel[1] * math.cos(heading) - qvel[0] * math.sin(heading) - offset * qvel[2] * _sinc(phi))
 
 
 class DiffDrive(BaseType):
@@ -187,7 +190,24 @@ class DiffDrive(BaseType):
         omega = float(qvel[2])
         phi = 0.5 * omega * dt
         heading = yaw_after - phi
-        return np.array([(qvel[0] * np.cos(heading) + qvel[1] * np.sin(heading)) / _sinc(phi), omega])
+        return np.array([(float(qvel[0]) * math.cos(heading) + float(qvel[1]) * math.sin(heading)) / _sinc(phi),
+                         omega])
+
+    c_episode = {
+        "joint_velocity": """\
+const double phi = 0.5 * u[1] * h, heading = yaw + phi;
+const double c = cos(heading), s = sin(heading), k = sinc(phi);
+out[0] = k * (c * u[0] - offset * s * u[1]);
+out[1] = k * (s * u[0] + offset * c * u[1]);
+out[2] = u[1];""",
+        "measured_velocity": """\
+const double phi = 0.5 * qvel[2] * h, heading = yaw - phi;
+out[0] = (qvel[0] * cos(heading) + qvel[1] * sin(heading)) / sinc(phi);
+out[1] = qvel[2];""",
+        "slip": """\
+const double phi = 0.5 * qvel[2] * h, heading = yaw + phi;
+return qvel[1] * cos(heading) - qvel[0] * sin(heading) - offset * qvel[2] * sinc(phi);""",
+    }
 
     def slip(self, yaw_before: float, qvel: np.ndarray, offset: float, dt: float) -> float | None:
         return lateral_slip(yaw_before, qvel, offset, dt)

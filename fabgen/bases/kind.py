@@ -65,6 +65,19 @@ class BaseType(ABC):
     #: from ``q`` and ``u`` by the type's own formula (independent of the CasADi map the library runs)
     c_world_velocity: str = ""
 
+    #: C bodies of the simulator's episode in C (:mod:`fabgen.sim.c_runner`) for a mobile type, the arithmetic of
+    #: :meth:`joint_velocity`, :meth:`measured_velocity` and :meth:`slip` operation for operation (the episodes of
+    #: the two agree to the bit): ``joint_velocity`` writes ``out[0..2]``, the planar joints' velocity, from the
+    #: clipped base command ``u``, the heading ``yaw``, ``offset`` and the physics step ``h``;
+    #: ``measured_velocity`` writes ``u``'s base entries ``out`` from the planar joints' velocity ``qvel[0..2]``
+    #: after a step that ended at heading ``yaw``; ``slip`` returns the slip over a step that started at heading
+    #: ``yaw`` (empty: the type measures none, as :meth:`slip` returns None)
+    c_episode: dict[str, str] = {
+        "joint_velocity": "out[0] = u[0];\nout[1] = u[1];\nout[2] = u[2];",
+        "measured_velocity": "out[0] = qvel[0];\nout[1] = qvel[1];\nout[2] = qvel[2];",
+        "slip": "",
+    }
+
     def n_velocity(self, dof: int) -> int:
         """Entries of ``u`` (and of the planner's output) for ``dof`` coordinates."""
         return dof if self.actuated is None else dof - 3 + len(self.actuated)

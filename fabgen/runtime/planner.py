@@ -17,7 +17,7 @@ import ctypes
 import os
 import threading
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -223,13 +223,19 @@ class Planner:
 
     def _call(self, q, qdot, goal, obstacles, params, goal_velocity=None, goal_acceleration=None,
               world: Mapping[str, Any] | None = None) -> tuple[int, PlannerBuffers]:
-        """Copy one step's arguments into this thread's buffers (shapes and dtypes checked) and run the C
-        planner on them: ``(status, buffers)``. ``world``: the rows of the other world kinds by port (already
-        checked, :meth:`_world_arguments`). The hot path of every single-step call."""
+        """Copy one step's arguments into this thread's buffers (:meth:`_pack`) and run the C planner on them:
+        ``(status, buffers)``. The hot path of every single-step call."""
         try:
             buf = self._local.buffers
         except AttributeError:
             buf = self._thread_buffers()
+        self._pack(buf, q, qdot, goal, obstacles, params, goal_velocity, goal_acceleration, world)
+        return self._c_compute_packed(buf._inp_ptr, buf._counts_ptr, buf._out_ptr), buf
+
+    def _pack(self, buf: PlannerBuffers, q, qdot, goal, obstacles, params, goal_velocity=None,
+              goal_acceleration=None, world: Mapping[str, Any] | None = None) -> None:
+        """Copy one step's arguments into ``buf`` (shapes and dtypes checked). ``world``: the rows of the other
+        world kinds by port (already checked, :meth:`_world_arguments`)."""
         # fast path: float64 ndarrays of the right shape; anything else goes through arguments.vector
         shape_q = self._shape_q
         if q.__class__ is not _ND or q.shape != shape_q or q.dtype is not _F64:
@@ -271,7 +277,6 @@ class Planner:
             else:
                 buf.params[...] = param_vector(params, base=self._params, table=self.table)
             buf._params_version = -1
-        return self._c_compute_packed(buf._inp_ptr, buf._counts_ptr, buf._out_ptr), buf
 
     def _out(self, out: Any) -> np.ndarray:
         """``out`` checked to receive qddot: a contiguous float64 array of shape (n_velocity,)."""
@@ -385,6 +390,37 @@ class Planner:
             return status, buf._qddot.copy()
         out[...] = buf._qddot
         return status, out
+
+    def pack_steps(self, goals: np.ndarray, worlds: Sequence[WorldInputs]) -> tuple[np.ndarray, np.ndarray]:
+        """The packed inputs of a sequence of steps whose state and parameters a caller fills in itself (the
+        simulator's episode in C, :mod:`fabgen.sim.c_runner`): ``(rows, counts)``, ``rows`` (n, inputs) the
+        vectors :meth:`step_world` would pass to ``<name>_compute_packed`` for ``goals[i]`` and ``worlds[i]``,
+        packed in order as a loop of those calls packs them, with ``q``, ``qdot`` zero and the manual
+        parameters; ``counts`` the world kinds' row counts, the same for every step (ValueError when they
+        differ, and as :meth:`step_world` for rows it refuses)."""
+        buf = PlannerBuffers(self)
+        rows = np.empty((len(worlds), self._n_in))
+        counts = None
+        q, qdot, params = np.zeros(self.dof), np.zeros(self.n_velocity), self.default_params()
+        for i, (goal, world) in enumerate(zip(goals, worlds, strict=True)):
+            world_rows = world._rows
+            for port in self._absent_ports:
+                if len(world_rows[port]):
+                    self._world_arguments({port: world_rows[port]})
+            self._pack(buf, q, qdot, np.ascontiguousarray(goal, dtype=float), world_rows["obstacles"], params,
+                       world.goal_velocity, world.goal_acceleration, world_rows)
+            rows[i] = buf._inp
+            if counts is None:
+                counts = buf._counts.copy()
+            elif not np.array_equal(counts, buf._counts):
+                raise ValueError(f"step {i} has {buf._counts.tolist()} rows of the world kinds, step 0 "
+                                 f"{counts.tolist()}: a packed episode keeps its counts")
+        return rows, np.zeros(len(self.kinds), dtype=np.intc) if counts is None else counts
+
+    def input_offset(self, port: str) -> int:
+        """Where input ``port`` (``q``, ``qdot``, ``params``, a world kind's port, ...) starts in the packed
+        input vector."""
+        return self._offsets[port][0]
 
     def compute_batch(self, q, qdot, goal, obstacles=None, params=None, *, goal_velocity=None,
                       goal_acceleration=None, **world: Any) -> BatchResult:

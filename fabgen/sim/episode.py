@@ -89,13 +89,17 @@ from ..spec import PlannerSpec, load_robot_for
 from .control import ControlConfig, velocity_command
 from .observation import OBSERVE_MODES, position_estimates
 from .metrics import CONTACT_FAILURE_FRACTION, DEFAULT_TOLERANCE, EpisodeMetrics, clearance, episode_metrics
-from .policy import STATUS_OK, Policy
+from . import c_episode, c_runner
+from .c_episode import ContactLabels, PackedWorld
+from .policy import STATUS_OK, PlannerPolicy, Policy
 from .result import EpisodeResult
 from ..scenarios.scenario import Scenario, ScenarioError, make_scenario
 from .mobile import MobileBase
 from .scene import Scene, build_scene
 
 _CACHE_SIZE = 8
+#: the loops that run an episode (Simulator.run's engine)
+ENGINES = ("auto", "c", "python")
 #: distinct lists of contact geoms a simulator remembers the names of (Simulator._contact_set)
 _CONTACT_SETS = 4096
 
@@ -166,8 +170,9 @@ class Simulator:
         self._goal_p, self._goal_v, self._goal_a = scenario.goal_states(times)
         mocap = self.scene.obstacle_mocap
         order = np.argsort(mocap[mocap >= 0])
-        self.mocap_trajectory = (scenario.obstacle_states(control.timestep * np.arange(n * control.substeps + 1))
-                       [:, np.flatnonzero(mocap >= 0)[order], :3] if np.any(mocap >= 0) else None)
+        self.mocap_trajectory = (np.ascontiguousarray(
+            scenario.obstacle_states(control.timestep * np.arange(n * control.substeps + 1))
+            [:, np.flatnonzero(mocap >= 0)[order], :3]) if np.any(mocap >= 0) else None)
         #: the hardware controller's integrator states (MjData.act entries, in joint order), None for the ideal one
         self._integrators = (np.array([self.model.actuator_actadr[self.model.actuator(f"integral_{name}").id]
                                        for name in self.scene.joint_names], dtype=int)
@@ -176,6 +181,11 @@ class Simulator:
         #: the bytes of a step's MjData.contact.geom -> its distinct (robot link, what it touched), as they occur
         self._contact_sets: dict[bytes, tuple[tuple[str, str], ...]] = {}
         self._goals: dict[int, np.ndarray] = {}
+        #: the episode in C's: packed planner worlds by (observe, planner world, planner layout), contact labels,
+        #: sites
+        self._packed: dict[tuple, PackedWorld] = {}
+        self._labels: ContactLabels | None = None
+        self._sites: tuple[np.ndarray, np.ndarray] | None = None
         clear_boxes = scenario.box_rows()
         table = scenario.table
         if table is not None and not table.plane:   # the table the planner does not see counts as its box
@@ -252,6 +262,39 @@ class Simulator:
         self._contact_sets[geoms.tobytes()] = out = tuple(sorted(pairs))
         return out
 
+    def contact_labels(self) -> ContactLabels:
+        """The scene's contact labels as the episode in C counts them (built once)."""
+        if self._labels is None:
+            self._labels = ContactLabels.of(self.scene.geom_labels, self.scene.robot_geoms)
+        return self._labels
+
+    def c_sites(self) -> tuple[np.ndarray, np.ndarray]:
+        """The sphere sites and the capsules' end sites as C ints (built once)."""
+        if self._sites is None:
+            self._sites = (np.ascontiguousarray(self.scene.sphere_sites, dtype=np.intc),
+                           np.ascontiguousarray(self.scene.capsule_sites.reshape(-1), dtype=np.intc))
+        return self._sites
+
+    def _c_path(self, policy: Policy, engine: str, observe: str, planner_world: bool,
+                worlds: list[WorldInputs]) -> tuple[c_runner.Runner, PackedWorld] | None:
+        """The runner and the planner's packed world for an episode of ``policy`` in C, or None for the Python
+        episode: ``engine`` ``"python"``, a policy that is not a compiled planner, or (``"auto"``) a runner that
+        cannot be built here (a RunnerError for ``"c"``)."""
+        planner = getattr(policy, "planner", None) if isinstance(policy, PlannerPolicy) else None
+        if engine == "python" or planner is None:
+            if engine == "c":
+                raise ScenarioError(f"episode engine 'c' runs compiled planners; {type(policy).__name__} runs in "
+                                    "Python (engine 'python' or 'auto')")
+            return None
+        fast = c_runner.runner() if engine == "c" else c_runner.runner_or_none()
+        if fast is None:
+            return None
+        key = (observe, planner_world, planner.name, planner.spec_hash, planner._n_in)
+        packed = self._packed.get(key)
+        if packed is None:
+            packed = self._packed[key] = PackedWorld.of(planner, self.goal_inputs(policy.goal_size), worlds)
+        return fast, packed
+
     def _check(self, policy: Policy) -> bool:
         """Check that ``policy`` fits the scene; whether it models the world (has obstacle leaves)."""
         if policy.dof != self.scene.dof:
@@ -272,7 +315,7 @@ class Simulator:
 
     def run(self, policy: Policy, params=None, *, tolerance: float = DEFAULT_TOLERANCE,
             observe: str = "state", progress: Callable[[int, EpisodeMetrics], None] | None = None,
-            progress_every: int = 0) -> EpisodeResult:
+            progress_every: int = 0, engine: str = "auto") -> EpisodeResult:
         """Run one episode from the start state (see the module docstring).
 
         The episode is a sequence of stages (:class:`_Episode`): prepare its state; from the reset start state,
@@ -291,12 +334,18 @@ class Simulator:
                 cut at ``t_k``: its weighted cost, terms, contacts so far; no axis error); an exception it raises
                 ends the episode and propagates (a pruner's stop).
             progress_every: control steps between two ``progress`` calls (>= 1 with ``progress``).
+            engine: which loop runs the episode (:data:`ENGINES`): ``"c"`` the runner library
+                (:mod:`fabgen.sim.c_episode`; compiled planners only), ``"python"`` the stages of :class:`_Episode`
+                one by one, ``"auto"`` C for a compiled planner where the runner can be built, else Python. Both
+                give the same trajectory and metrics to the bit, except the planner call times (the C runner's
+                time the C call alone).
 
         Raises:
             ScenarioError: a tolerance that is not a finite positive number, an unknown ``observe``, a scenario
                 with more objects of a kind than the policy has slots, ``progress`` without a ``progress_every``
                 >= 1.
             ValueError: a policy of another robot or spec.
+            fabgen.sim.c_runner.RunnerError: engine ``"c"`` where the runner cannot be built or loaded.
         """
         tolerance = validation.number(tolerance, "tolerance", positive=True, error=ScenarioError)
         if observe not in OBSERVE_MODES:
@@ -305,11 +354,18 @@ class Simulator:
                                      or progress_every < 1):
             raise ScenarioError(f"progress_every: control steps between two progress calls, an integer >= 1, got "
                                 f"{progress_every!r}")
-        episode = _Episode(self, policy, self.worlds(observe, self._check(policy)), self.table.vector_from(params),
-                           tolerance, observe)
-        checkpoint = progress_every if progress is not None else self.steps
+        if engine not in ENGINES:
+            raise ScenarioError(f"engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
+        planner_world = self._check(policy)
+        worlds = self.worlds(observe, planner_world)
+        episode = _Episode(self, policy, worlds, self.table.vector_from(params), tolerance, observe)
+        fast = self._c_path(policy, engine, observe, planner_world, worlds)
         start = time.perf_counter()
         self.reset()
+        if fast is not None:
+            k = c_episode.run(*fast, self, episode, progress, progress_every)
+            return episode.finish(k, time.perf_counter() - start)
+        checkpoint = progress_every if progress is not None else self.steps
         for k in range(self.steps):
             episode.record(k)
             if k == checkpoint:
@@ -573,7 +629,7 @@ def simulator_for(spec: PlannerSpec, scenario: Scenario, control: ControlConfig 
 
 def run_episode(policy: Policy, scenario: Scenario | str, params=None, *, seed: int = 0,
                 control: ControlConfig = ControlConfig(), tolerance: float = DEFAULT_TOLERANCE,
-                observe: str = "state") -> EpisodeResult:
+                observe: str = "state", engine: str = "auto") -> EpisodeResult:
     """Run one episode of ``policy`` in ``scenario`` with ``params``.
 
     The scene of (policy.spec, scenario, control) is compiled on the first call and reused afterwards
@@ -588,7 +644,9 @@ def run_episode(policy: Policy, scenario: Scenario | str, params=None, *, seed: 
         tolerance: goal tolerance of ``success`` [m].
         observe: what the policy sees of the moving world, ``"state"``, ``"position"`` or ``"static"`` (module
             docstring).
+        engine: ``"auto"``, ``"c"`` or ``"python"`` (:meth:`Simulator.run`).
     """
     if not isinstance(scenario, Scenario):
         scenario = make_scenario(scenario, _robot(policy.spec, _spec_key(policy.spec)), seed, spec=policy.spec)
-    return simulator_for(policy.spec, scenario, control).run(policy, params, tolerance=tolerance, observe=observe)
+    return simulator_for(policy.spec, scenario, control).run(policy, params, tolerance=tolerance, observe=observe,
+                                                             engine=engine)
