@@ -161,11 +161,12 @@ def mobile_bases() -> list:
     return [base_type(name) for name in BASE_KINDS if base_type(name).mobile]
 
 
-def source() -> str:
-    """The runner's C source."""
+def source(fields: tuple[Field, ...] = FIELDS) -> str:
+    """The runner's C source (with the struct of ``fields``: :data:`FIELDS`, or another one a test compiles to
+    see it refused)."""
     from ..codegen.render import render_template
 
-    return render_template(TEMPLATE, {"fields": FIELDS, "bases": mobile_bases(), "failures": FAILURES,
+    return render_template(TEMPLATE, {"fields": fields, "bases": mobile_bases(), "failures": FAILURES,
                                       "mujoco_version": mujoco.__version__})
 
 
@@ -188,8 +189,9 @@ def _mujoco_paths() -> tuple[Path, Path]:
     return include, libs[0]
 
 
-def build(directory: Path | None = None) -> Path:
-    """The runner's library, compiled if its build is not in the cache (module docstring); returns its path."""
+def build(directory: Path | None = None, fields: tuple[Field, ...] = FIELDS) -> Path:
+    """The runner's library, compiled if its build is not in the cache (``directory``, else :func:`cache_dir`;
+    module docstring); returns its path. ``fields``: as for :func:`source`."""
     from ..codegen.compile import BuildError, find_compiler
 
     try:
@@ -197,7 +199,7 @@ def build(directory: Path | None = None) -> Path:
     except BuildError as e:
         raise RunnerError(f"the episode in C needs a C compiler: {e}") from None
     include, lib = _mujoco_paths()
-    text = source()
+    text = source(fields)
     key = hashlib.sha256("\0".join([text, compiler.identity(), " ".join(FLAGS), mujoco.__version__,
                                     str(lib)]).encode()).hexdigest()[:20]
     out = (directory or cache_dir()) / "episode" / key

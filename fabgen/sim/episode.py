@@ -364,7 +364,7 @@ class Simulator:
         self.reset()
         if fast is not None:
             k = c_episode.run(*fast, self, episode, progress, progress_every)
-            return episode.finish(k, time.perf_counter() - start)
+            return episode.finish(k, time.perf_counter() - start, "c")
         checkpoint = progress_every if progress is not None else self.steps
         for k in range(self.steps):
             episode.record(k)
@@ -567,7 +567,7 @@ class _Episode:
                         f"steps by step {k + 1} (more than {CONTACT_FAILURE_FRACTION:.0%})")
         return True
 
-    def finish(self, n_steps: int, wall: float) -> EpisodeResult:
+    def finish(self, n_steps: int, wall: float, engine: str = "python") -> EpisodeResult:
         """The result of the ``n_steps`` control steps completed (states ``0..n_steps`` recorded; a failed plan's
         step counts in the planner times, not in the steps): the final tool-axis error (not after a failure),
         the metrics and copies of the trajectory; ``wall`` the episode's wall time [s]."""
@@ -593,7 +593,7 @@ class _Episode:
             wall_time=wall, status=int(self.status), observe=self.observe_mode, param_names=sim.table.names,
             u=None if self.base is None else sim._u[:n_steps + 1].copy(), slip=slip,
             capsules=sim._capsules[:n_steps + 1].copy() if len(sim.scene.capsule_sites) else None,
-            capsule_radii=sim.scene.capsule_radii.copy() if len(sim.scene.capsule_sites) else None)
+            capsule_radii=sim.scene.capsule_radii.copy() if len(sim.scene.capsule_sites) else None, engine=engine)
 
 
 _SIMULATORS: OrderedDict[tuple, Simulator] = OrderedDict()

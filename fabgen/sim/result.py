@@ -42,6 +42,7 @@ class EpisodeResult:
             holds ``udot``); ``None`` for a fixed base (its input is ``qdot``).
         slip: (K,) the largest lateral slip [m/s] of a differential drive's axle over each control period
             (:func:`fabgen.bases.diff_drive.lateral_slip`, absolute value), ``None`` for other bases.
+        engine: the loop that ran the episode, ``"c"`` or ``"python"`` (:meth:`fabgen.sim.episode.Simulator.run`).
     """
 
     metrics: EpisodeMetrics
@@ -68,6 +69,7 @@ class EpisodeResult:
     slip: np.ndarray | None = None
     capsules: np.ndarray | None = None
     capsule_radii: np.ndarray | None = None
+    engine: str = "python"
 
     @property
     def base_pose(self) -> np.ndarray | None:
