@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 
 from ..runtime.errors import Status
-from .c_runner import FAILURES, EpisodeStruct, Runner, mobile_bases
+from .c_runner import FAILURES, EpisodeStruct, Runner
 
 if TYPE_CHECKING:
     from .episode import Simulator, _Episode
@@ -140,7 +140,7 @@ def run(runner: Runner, packed: PackedWorld, sim: Simulator, episode: _Episode,
         e.q_meas, e.qdot_meas = arr(episode.q_meas), arr(episode.qdot_meas)
     base = sim.base
     if base is not None:
-        e.base_type = [b.name for b in mobile_bases()].index(base.type.name) + 1
+        e.base_type = runner.bases.index(base.type.name) + 1
         e.n_base = episode.n_base
         e.base_qpos, e.base_dofs, e.base_actuators = arr(_ints(base.qpos)), arr(_ints(base.dofs)), \
             arr(_ints(base.actuators))

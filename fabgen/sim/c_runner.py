@@ -226,11 +226,18 @@ def build(directory: Path | None = None, fields: tuple[Field, ...] = FIELDS) -> 
 
 
 class Runner:
-    """The loaded runner library: :meth:`run` and :meth:`record` of an :class:`EpisodeStruct`."""
+    """The loaded runner library: :meth:`run` and :meth:`record` of an :class:`EpisodeStruct`.
+
+    Attributes:
+        bases: the names of the mobile base types it has C for, in its order (``base_type`` is the position + 1):
+            those registered when it was built (:func:`mobile_bases`); a type registered later runs in Python.
+    """
 
     def __init__(self, path: Path) -> None:
         self.path = path
         lib = ctypes.CDLL(str(path))
+        lib.fabgen_episode_bases.restype = ctypes.c_char_p
+        self.bases: tuple[str, ...] = tuple(n for n in lib.fabgen_episode_bases().decode().split(",") if n)
         for name in ("fabgen_episode_header_version", "fabgen_episode_library_version", "fabgen_episode_struct_size"):
             getattr(lib, name).restype = ctypes.c_int
         header, linked, wheel = (lib.fabgen_episode_header_version(), lib.fabgen_episode_library_version(),

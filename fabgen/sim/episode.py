@@ -289,6 +289,11 @@ class Simulator:
         fast = c_runner.runner() if engine == "c" else c_runner.runner_or_none()
         if fast is None:
             return None
+        if self.base is not None and self.base.type.name not in fast.bases:
+            if engine == "c":
+                raise c_runner.RunnerError(f"the episode runner has no C for base type {self.base.type.name!r} "
+                                           "(registered after it was built); run it with engine 'python' or 'auto'")
+            return None
         key = (observe, planner_world, planner.name, planner.spec_hash, planner._n_in)
         packed = self._packed.get(key)
         if packed is None:
