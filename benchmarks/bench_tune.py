@@ -1,5 +1,15 @@
 """Wall time of ``fabgen tune``: 60 Panda ring trials (600-step episodes) with 1 and 2 workers, and each lever.
 
+``--command`` is the benchmark a user would run: the whole ``fabgen tune PLANNER --trials 60`` command with its
+defaults (validation, plots) timed from process start to exit, and its trial loop (the first trial's start to
+the last one's end, from the study), for ``--jobs`` 1 and 2, beside the same run's bare episodes: as many as the
+command ran (its trials' and its validation's, on the same scenario seeds at the manual parameters) in a plain
+loop, in Python (``engine="python"``, the reference) and in C, and their physics alone (the episodes' recorded
+commands replayed through ``mj_step``, :func:`bench_sim.physics_time`), and ``fabgen --help``. It prints the
+ratios with pass or miss against the targets (whole command <= 1.2x the bare Python episodes with one worker
+and <= 0.7x with two, the trial loop <= 1.5x the physics of the trials' episodes, ``fabgen --help`` <= 0.5 s)
+and writes ``benchmarks/results/bench_tune_command.json``.
+
 Run: ``.venv/bin/python benchmarks/bench_tune.py [--trials 60] [--skip-baseline] [--quality-seeds 3]``; prints the
 tables and writes ``benchmarks/results/bench_tune.json`` (with the machine: CPUs, model, load average).
 ``--baseline REV --ab ROUNDS`` instead compares the defaults of the working tree and of revision ``REV`` (the
@@ -42,6 +52,7 @@ import subprocess
 import sys
 import tarfile
 import tempfile
+import time
 from contextlib import contextmanager
 from io import BytesIO
 from pathlib import Path
@@ -237,6 +248,112 @@ def ab(commit: str, trials: int, rounds: int, path: Path) -> None:
     print(f"wrote {path}")
 
 
+#: the whole command's targets (module docstring)
+COMMAND_TARGETS = {"command_1_over_bare_python": 1.2, "command_2_over_bare_python": 0.7,
+                   "loop_over_physics": 1.5, "help_s": 0.5}
+
+
+def _fabgen() -> list[str]:
+    """The ``fabgen`` command of this interpreter's environment (its console script), else ``python -m``."""
+    script = Path(sys.executable).with_name("fabgen")
+    return [str(script)] if script.is_file() else [sys.executable, "-m", "fabgen.cli"]
+
+
+def _timed(cmd: list[str]) -> tuple[float, str]:
+    """Wall time of a command from its start to its exit, and its stdout (it must succeed)."""
+    t0 = time.perf_counter()
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if p.returncode:
+        raise SystemExit(f"{' '.join(cmd)} failed:\n{p.stderr[-2000:]}")
+    return wall, p.stdout
+
+
+def _trial_loop(storage: str, study: str) -> float:
+    """Seconds from the first trial's start to the last trial's end in a study."""
+    import optuna
+
+    trials = optuna.load_study(study_name=study, storage=optuna.storages.JournalStorage(
+        optuna.storages.journal.JournalFileBackend(storage))).get_trials()
+    return (max(t.datetime_complete for t in trials) - min(t.datetime_start for t in trials)).total_seconds()
+
+
+def command(trials: int, path: Path) -> None:
+    """The whole command against the same run's bare episodes and physics (module docstring), to ``path``."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bench_sim import physics_time
+
+    from fabgen.codegen.build import build_planner
+    from fabgen.sim.episode import Simulator
+    from fabgen.sim.policy import PlannerPolicy
+    from fabgen.scenarios.scenario import make_scenario
+    from fabgen.spec import load_robot_for
+
+    out: dict[str, Any] = {"benchmark": "tune_command", "scenario": "ring", "trials": trials,
+                           "targets": COMMAND_TARGETS, "machine": machine()}
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        planner = str(build_planner("panda", out_dir=tmp / "panda", max_obstacles=10).dir)
+        helps = [_timed([*_fabgen(), "--help"])[0] for _ in range(5)]
+        out["help_s"] = round(statistics.median(helps), 3)
+        runs = {}
+        for jobs in (1, 2):
+            storage = str(tmp / f"jobs{jobs}.journal")
+            wall, text = _timed([*_fabgen(), "tune", planner, "--trials", str(trials), "--jobs", str(jobs), "--json",
+                                 "--quiet", "--storage", storage, "--out", str(tmp / f"out{jobs}")])
+            result = json.loads(text)
+            validation = result.get("validation") or {}
+            n_validation = sum(len(v["validation_costs"]) for v in validation.get("sets", {}).values())
+            runs[jobs] = {"command_s": round(wall, 3), "trial_loop_s": round(_trial_loop(storage, result["study"]), 3),
+                          "trials": result["new_trials"], "validation_episodes": n_validation,
+                          "validation_seeds": validation.get("seeds", [])}
+            print(f"fabgen tune --jobs {jobs}: {wall:.2f} s, trial loop {runs[jobs]['trial_loop_s']:.2f} s, "
+                  f"{runs[jobs]['trials']} trials + {n_validation} validation episodes", flush=True)
+        # the bare episodes of the one-worker command: its trials' scene (seed 0) and its validation seeds
+        policy = PlannerPolicy(planner)
+        robot = load_robot_for(policy.spec)
+        one = runs[1]
+        sets = max(1, one["validation_episodes"] // max(1, len(one["validation_seeds"])))
+        seeds = [0] * one["trials"] + [s for s in one["validation_seeds"] for _ in range(sets)]
+        sims = {s: Simulator(policy.spec, make_scenario("ring", robot, s, spec=policy.spec), robot=robot)
+                for s in set(seeds)}
+        bare = {}
+        for engine in ("python", "c"):
+            t0 = time.perf_counter()
+            results = [sims[s].run(policy, engine=engine) for s in seeds]
+            bare[engine] = time.perf_counter() - t0
+        physics = [physics_time(sims[s], r) for s, r in zip(seeds, results)]
+        trial_physics = sum(physics[:one["trials"]])
+    out["bare"] = {"episodes": len(seeds), "python_s": round(bare["python"], 3), "c_s": round(bare["c"], 3),
+                   "physics_s": round(sum(physics), 3), "trial_physics_s": round(trial_physics, 3)}
+    out["runs"] = {str(j): r for j, r in runs.items()}
+    ratios = {"command_1_over_bare_python": runs[1]["command_s"] / bare["python"],
+              "command_2_over_bare_python": runs[2]["command_s"] / bare["python"],
+              "loop_over_physics": runs[1]["trial_loop_s"] / trial_physics,
+              "help_s": out["help_s"]}
+    out["ratios"] = {k: round(v, 3) for k, v in ratios.items()}
+    out["met"] = {k: ratios[k] <= t for k, t in COMMAND_TARGETS.items()}
+    out["also"] = {"command_1_over_bare_c": round(runs[1]["command_s"] / bare["c"], 3),
+                   "command_2_over_bare_c": round(runs[2]["command_s"] / bare["c"], 3),
+                   "loop_2_over_physics": round(runs[2]["trial_loop_s"] / trial_physics, 3),
+                   "bare_c_over_physics": round(bare["c"] / sum(physics), 3),
+                   "bare_python_over_physics": round(bare["python"] / sum(physics), 3)}
+    b = out["bare"]
+    print(f"\n{b['episodes']} bare episodes of the same run: Python {b['python_s']:.2f} s, C {b['c_s']:.2f} s, physics "
+          f"alone {b['physics_s']:.2f} s (of the {one['trials']} trials' episodes {b['trial_physics_s']:.2f} s)")
+    words = {"command_1_over_bare_python": "whole command, 1 worker / bare Python episodes",
+             "command_2_over_bare_python": "whole command, 2 workers / bare Python episodes",
+             "loop_over_physics": "trial loop, 1 worker / the trials' physics",
+             "help_s": "fabgen --help [s]"}
+    for key, target in COMMAND_TARGETS.items():
+        print(f"  {words[key]:50s} {ratios[key]:6.2f}  target <= {target}: {'pass' if out['met'][key] else 'MISS'}")
+    for key, value in out["also"].items():
+        print(f"  {key:50s} {value:6.2f}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out, indent=2) + "\n")
+    print(f"wrote {path}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--trials", type=int, default=60)
@@ -245,10 +362,16 @@ def main() -> None:
     ap.add_argument("--baseline", default=BASELINE_COMMIT, help="the baseline revision [%(default)s]")
     ap.add_argument("--ab", type=int, default=0, metavar="ROUNDS",
                     help="only compare the defaults with the baseline's (a journal study on both), ROUNDS times")
-    ap.add_argument("--out", default=None, help="the JSON file of --ab [benchmarks/results/bench_tune_ab.json]")
+    ap.add_argument("--command", action="store_true",
+                    help="only time the whole command against the same run's bare episodes and physics")
+    ap.add_argument("--out", default=None, help="the JSON file of --ab or --command "
+                                                "[benchmarks/results/bench_tune_ab.json, bench_tune_command.json]")
     args = ap.parse_args()
     from fabgen.codegen.build import build_planner
 
+    if args.command:
+        command(args.trials, Path(args.out) if args.out else RESULTS.with_name("bench_tune_command.json"))
+        return
     if args.ab:
         ab(args.baseline, args.trials, args.ab, Path(args.out) if args.out else RESULTS.with_name("bench_tune_ab.json"))
         return
