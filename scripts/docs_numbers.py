@@ -763,8 +763,71 @@ def broad_phase_episodes(r: Results) -> str:
                   "mean cost", "cost - every slot: mean (largest)"], rows)
 
 
+# --------------------------------------------------------------------------------------------------------------
+# bench_episode.json, bench_tune_command.json, bench_sampling.json
+# --------------------------------------------------------------------------------------------------------------
+def episode_engines(r: Results) -> str:
+    b = r["bench_episode"]
+    rows = [[name, f"{x['identical']}/{x['episodes']}", f"{x['contact_free']}",
+             "0" if x["max_cost_difference"] == 0 else sci(x["max_cost_difference"]),
+             f"{x['flags_agree']}/{x['episodes']}", f"{x['python_ms']:.1f} ms", f"{x['c_ms']:.1f} ms",
+             f"{x['speedup']:.2f}x", verdict(x["pass"])] for name, x in b["rows"].items()]
+    m = b["machine"]
+    return "\n".join([
+        table(["row", "identical to the bit", "contact-free", "largest cost difference", "success and contact agree",
+               "Python episode", "C episode", "speed-up", "target"], rows), "",
+        paragraph(f"`bench_episode.json`: {b['seeds']} scenario seeds per row, the manual parameters, medians of the "
+                  f"episodes' wall times; {m['cpus']} CPUs, load average {m['load_average'][0]:.2f}. Target: costs "
+                  f"within {b['cost_tolerance']:g} on contact-free episodes and the same success and contact flags "
+                  f"on all: {verdict(b['pass'])}.")])
+
+
+def tune_command(r: Results) -> str:
+    b = r["bench_tune_command"]
+    bare, one, two, ratios, met = b["bare"], b["runs"]["1"], b["runs"]["2"], b["ratios"], b["met"]
+    t = b["targets"]
+    rows = [["`fabgen tune`, 1 worker: start to exit", f"{one['command_s']:.2f} s",
+             f"{ratios['command_1_over_bare_python']:.2f}x the bare Python episodes", f"<= {t['command_1_over_bare_python']}x",
+             verdict(met["command_1_over_bare_python"])],
+            ["`fabgen tune --jobs 2`: start to exit", f"{two['command_s']:.2f} s",
+             f"{ratios['command_2_over_bare_python']:.2f}x the bare Python episodes",
+             f"<= {t['command_2_over_bare_python']}x", verdict(met["command_2_over_bare_python"])],
+            ["trial loop, 1 worker", f"{one['trial_loop_s']:.2f} s",
+             f"{ratios['loop_over_physics']:.2f}x the trials' physics", f"<= {t['loop_over_physics']}x",
+             verdict(met["loop_over_physics"])],
+            ["`fabgen --help`", f"{b['help_s']:.2f} s", "", f"<= {t['help_s']} s", verdict(met["help_s"])]]
+    m = b["machine"]
+    return "\n".join([
+        table(["measured", "wall", "ratio", "target", "result"], rows), "",
+        paragraph(f"`bench_tune_command.json`: {b['trials']} ring trials and {one['validation_episodes']} validation "
+                  f"episodes, the command's defaults (plots included). The same run's {bare['episodes']} bare episodes "
+                  f"took {bare['python_s']:.2f} s in Python and {bare['c_s']:.2f} s in C, their physics alone "
+                  f"{bare['physics_s']:.2f} s (the trials' {bare['trial_physics_s']:.2f} s); the whole command is "
+                  f"{b['also']['command_1_over_bare_c']:.2f}x the bare C episodes with one worker, the trial loop with "
+                  f"two workers {b['also']['loop_2_over_physics']:.2f}x the trials' physics. {m['cpus']} CPUs, "
+                  f"{m['cpu_model']}, load average {m['load_average'][0]:.2f}.")])
+
+
+def sampling_cost(r: Results) -> str:
+    b = r["bench_sampling"]
+    windows = list(next(iter(b["sampling_ms"].values())))
+    rows = [[name] + [f"{c[w]:.1f} ms" for w in windows] for name, c in b["sampling_ms"].items()]
+    out = [table(["sampler"] + [f"trials {w}" for w in windows], rows), "",
+           paragraph(f"`bench_sampling.json`: `study.ask` and the trial's suggestions, in memory, on a cheap "
+                     f"objective; a ring episode of the same run takes {b['episode_ms']['c']:.1f} ms in C and "
+                     f"{b['episode_ms']['python']:.1f} ms in Python.")]
+    if b.get("quality_summary"):
+        q = b["quality_summary"]
+        out += ["", table(["sampler", "held-out cost", "- fabgen's (paired)", "60-trial study"],
+                          [[name, f"{x['held_out_mean']:.4f}",
+                            "" if name == "fabgen" else f"{x['paired_difference']:+.4f} +- {x['paired_se']:.4f}",
+                            f"{x['study_s']:.1f} s"] for name, x in q.items()])]
+    return "\n".join(out)
+
+
 #: block name -> its renderer
 BLOCKS: dict[str, Callable[[Results], str]] = {
+    "episode-engines": episode_engines, "tune-command": tune_command, "sampling-cost": sampling_cost,
     "ros-latency": ros_latency, "ros-transfer": ros_transfer, "broad-phase-steps": broad_phase_steps,
     "broad-phase-errors": broad_phase_errors, "broad-phase-episodes": broad_phase_episodes,
     "planner-table": planner_table, "planner-targets": planner_targets, "planner-prose": planner_prose,

@@ -126,9 +126,36 @@ def test_batched_parameters_and_the_journal_give_the_same_study(tmp_path, monkey
     from fabgen.tune import storage
 
     monkeypatch.setattr(storage.FabgenStorage, "_batchable", False)   # one transaction per parameter
+    monkeypatch.setattr(storage.FabgenJournalStorage, "_batchable", False)   # one append per parameter
     single = _params(str(tmp_path / "s.db"))
+    journal_single = _params(str(tmp_path / "s.journal"))
     assert len(batched) == 8 and all(len(p) == 18 for p in batched)
-    assert batched == single == journal
+    assert batched == single == journal == journal_single
+
+
+def test_a_journals_batched_parameters_are_one_append_and_refused_as_one_by_one(tmp_path):
+    """A trial's parameters reach the journal in one write; a parameter the journal refuses (its trial has
+    finished meanwhile) raises at the batch's end as it would alone."""
+    from fabgen.tune.search_space import suggest
+
+    path = tmp_path / "b.journal"
+    store = open_storage(storage_url(path))
+    study = optuna.create_study(storage=store, study_name="b")
+    trial = study.ask()
+    appends = []
+    backend = store._backend
+    original = backend.append_logs
+    backend.append_logs = lambda logs: (appends.append(len(logs)), original(logs))[1]
+    with store.batched_parameters():
+        params = suggest(trial)
+    assert appends == [18] and len(trial.params) == 18 and len(params) == 20   # the tuned ones, and two fixed
+    assert optuna.load_study(study_name="b", storage=open_storage(storage_url(path))).trials[0].params == \
+        trial.params
+    other = study.ask()
+    study.tell(other, 1.0)
+    with pytest.raises(Exception, match="finished"):
+        with store.batched_parameters():
+            store.set_trial_param(other._trial_id, "x", 0.5, optuna.distributions.FloatDistribution(0, 1))
 
 
 def test_a_reader_is_not_blocked_by_a_writer(tmp_path, monkeypatch):

@@ -41,6 +41,7 @@ import optuna
 import sqlalchemy
 from optuna.storages import JournalStorage, RDBStorage, RetryHeartbeatStaleTrialCallback
 from optuna.storages.journal import JournalFileBackend
+from optuna.storages.journal._storage import JournalOperation
 from optuna.trial import FrozenTrial, TrialState
 
 from fabgen.tune.journal import FlockLock, JournalError, check_journal
@@ -387,6 +388,9 @@ class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
     file grows by one line per trial every interval.
     """
 
+    #: whether :meth:`batched_parameters` batches (a test compares with one append per parameter)
+    _batchable = True
+
     def __init__(self, path: str, heartbeat: int, grace_period: int,
                  callback: Callable[[optuna.Study, FrozenTrial], None]) -> None:
         self._lock = FlockLock(path)
@@ -434,8 +438,35 @@ class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
 
     @contextmanager
     def batched_parameters(self) -> Iterator[None]:
-        """As :meth:`FabgenStorage.batched_parameters`; a journal appends each parameter without a transaction."""
-        yield
+        """A block whose ``set_trial_param`` calls (in this thread) are appended to the journal as one write (one
+        ``fsync`` instead of one per parameter) at its end, also when it ends by an exception. The trial knows its
+        parameters meanwhile (Optuna's ``Trial`` caches them); the journal's replay checks them as it would one
+        by one, and refuses them for this worker the same way."""
+        if not self._batchable or getattr(_pending, "batch", None) is not None:
+            yield
+            return
+        _pending.batch = (self, [])
+        try:
+            yield
+        finally:
+            logs = _pending.batch[1]
+            _pending.batch = None
+            if logs:
+                with self._thread_lock:
+                    self._backend.append_logs(logs)
+                    self._sync_with_backend()
+
+    def set_trial_param(self, trial_id: int, param_name: str, param_value_internal: float,
+                        distribution: optuna.distributions.BaseDistribution) -> None:
+        batch = getattr(_pending, "batch", None)
+        if batch is None or batch[0] is not self:
+            super().set_trial_param(trial_id, param_name, param_value_internal, distribution)
+            return
+        # the log record JournalStorage.set_trial_param writes, kept for the block's one write
+        batch[1].append({"op_code": JournalOperation.SET_TRIAL_PARAM, "worker_id": self._replay_result.worker_id,
+                         "trial_id": trial_id, "param_name": param_name,
+                         "param_value_internal": param_value_internal,
+                         "distribution": optuna.distributions.distribution_to_json(distribution)})
 
 
 #: The storages fabgen opens (:func:`open_storage`).
