@@ -93,6 +93,41 @@ def test_the_choice_is_the_lowest_validation_mean_and_never_worse_than_the_start
     assert p["lower_on"] == int((d < 0).sum()) and p["n"] == EPISODES
 
 
+def test_the_validation_in_forked_processes_is_the_validation_in_one(planner):
+    """``jobs=2`` runs the validation episodes in two forked processes: every cost, the infeasible counts and the
+    choice are those of one process, to the bit, and the episodes ran in the children."""
+    import os
+
+    rng = np.random.default_rng(5)
+    vectors = {"manual": ARM_TABLE.manual_vector(), **{f"r{i}": random_vector(rng, ARM_TABLE) for i in range(2)}}
+    study = _study(vectors, {"manual": 1.0, "r0": 0.3, "r1": 0.2})
+    recipe = EpisodeRecipe(str(planner), "dynamic", seed=0, episodes=1, duration=DURATION)
+    pids = []
+    one = select_best(study, recipe, episodes=EPISODES, candidates=2)
+    two = select_best(study, recipe, episodes=EPISODES, candidates=2, jobs=2, on_episode=lambda: pids.append(1))
+    assert one.costs == two.costs and one.infeasible == two.infeasible and one.chosen == two.chosen
+    assert len(pids) == 3 * EPISODES   # every episode reported to the caller once
+
+    from fabgen.tune import evaluate
+
+    original = evaluate._episode
+
+    def where(*a):   # runs in the children: their pids come back with the episodes
+        e = original(*a)
+        e["pid"] = os.getpid()
+        return e
+
+    evaluate._episode = where
+    try:
+        results = evaluate.evaluate_sets(planner, "ring", {"a": vectors["manual"], "b": vectors["r0"]}, [1, 2],
+                                         Weights.paper(), DURATION, jobs=2)
+    finally:
+        evaluate._episode = original
+    seen = {e["pid"] for r in results for e in r.episodes}
+    assert seen and os.getpid() not in seen
+    assert [e["seed"] for r in results for e in r.episodes] == [1, 2, 1, 2]
+
+
 def test_the_start_is_kept_when_no_tuned_set_is_lower(planner):
     """A tuned set no better than the start on the validation episodes (the start itself, under another
     trial number: a tie) is not taken."""

@@ -312,7 +312,8 @@ def run_tune(args: argparse.Namespace) -> int:
             if not (args.quiet or args.json):
                 print(f"fabgen tune: validating the {args.validation_candidates} best trials and the starting set "
                       f"on {args.validation_episodes} episodes", file=sys.stderr, flush=True)
-            selection = select_best(outcome.study, recipe, args.validation_episodes, args.validation_candidates)
+            selection = select_best(outcome.study, recipe, args.validation_episodes, args.validation_candidates,
+                                    jobs=args.jobs)
         summary = write_outputs(outcome.study, out, name, manifest["spec_hash"], plots=not args.no_plots,
                                 selection=selection, not_validated=why_not)
     except (ObjectiveError, StudyError, PlannerLoadError, OutputError) as e:

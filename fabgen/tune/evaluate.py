@@ -11,6 +11,7 @@ file is one fixed scenario (the format describes no randomization): it is evalua
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -146,28 +147,61 @@ class SetResult:
         return out
 
 
+#: what the forked processes of :func:`evaluate_sets` run on: (objective, sets, weights), set before they fork
+_SHARED: tuple[EpisodeObjective, dict[str, np.ndarray], Weights] | None = None
+
+
+def _episode(objective: EpisodeObjective, vec: np.ndarray, index: int, weights: Weights) -> dict[str, Any]:
+    """The metrics, cost and seed of the episode of scenario ``index`` with ``vec``."""
+    r = objective.simulators[index].run(objective.policy, vec, observe=objective.observe)
+    e = {k: getattr(r.metrics, k) for k in EPISODE_METRICS}
+    e["cost"] = episode_cost(r.metrics, weights)
+    e["seed"] = r.scenario.seed
+    return e
+
+
+def _shared_episode(item: tuple[str, int]) -> dict[str, Any]:
+    objective, sets, weights = _SHARED
+    return _episode(objective, sets[item[0]], item[1], weights)
+
+
 def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.ndarray], seeds: list[int] | None,
                   weights: Weights, duration: float | None = None,
                   on_episode: Callable[[], None] | None = None, observe: str = "state",
-                  controller: str = "ideal", collision: str = "urdf") -> list[SetResult]:
+                  controller: str = "ideal", collision: str = "urdf", jobs: int = 1) -> list[SetResult]:
     """Run every parameter set on the same test episodes (scenes compiled once); ``seeds`` ``None``: the one
     episode of a fixed scenario file. ``on_episode`` is called after every episode; ``observe``: what the planner
     observes of the moving world (``fabgen.sim.episode.OBSERVE_MODES``); ``controller``: the low-level controller
     of the episodes (``ideal`` or ``hardware``, :mod:`fabgen.sim.control`); ``collision``: the robot's collision
-    geometry (``urdf`` or ``spheres``)."""
+    geometry (``urdf`` or ``spheres``). ``jobs`` > 1: the episodes run in that many processes forked from this
+    one (where the platform forks), each with the scenes compiled here; the results are the same as in one
+    process (an episode depends on its scene and set alone), in the same order."""
+    global _SHARED
     # a scenario file ignores the seed: one instance, whatever its value
     objective = EpisodeObjective(compiled_policy(planner_dir), scenario, [0] if seeds is None else seeds, weights,
                                  duration, observe, control_config(controller, collision))
-    results = []
-    for label, vec in sets.items():
-        episodes = []
-        for r in objective.episodes(vec, on_episode):
-            e = {k: getattr(r.metrics, k) for k in EPISODE_METRICS}
-            e["cost"] = episode_cost(r.metrics, weights)
-            e["seed"] = r.scenario.seed
-            episodes.append(e)
-        results.append(SetResult(label, vec, [e["cost"] for e in episodes], episodes))
-    return results
+    items = [(label, i) for label in sets for i in range(len(objective.simulators))]
+    processes = min(jobs, len(items))
+    if processes > 1 and "fork" in mp.get_all_start_methods():
+        _SHARED = (objective, sets, weights)
+        try:
+            with mp.get_context("fork").Pool(processes) as pool:
+                done = []
+                for e in pool.imap(_shared_episode, items):
+                    done.append(e)
+                    if on_episode is not None:
+                        on_episode()
+        finally:
+            _SHARED = None
+    else:
+        done = []
+        for label, i in items:
+            done.append(_episode(objective, sets[label], i, weights))
+            if on_episode is not None:
+                on_episode()
+    n = len(objective.simulators)
+    return [SetResult(label, vec, [e["cost"] for e in done[k * n:(k + 1) * n]], done[k * n:(k + 1) * n])
+            for k, (label, vec) in enumerate(sets.items())]
 
 
 def _pm(s: dict[str, Any], episodes: int) -> str:

@@ -163,10 +163,10 @@ def ranked_trials(study: optuna.Study, n: int) -> tuple[FrozenTrial | None, list
 
 def select_best(study: optuna.Study, recipe: EpisodeRecipe, episodes: int = VALIDATION_EPISODES,
                 candidates: int = VALIDATION_CANDIDATES,
-                on_episode: Callable[[], None] | None = None) -> Selection:
+                on_episode: Callable[[], None] | None = None, jobs: int = 1) -> Selection:
     """Re-run the ``candidates`` trials of lowest tuning cost and the starting set (:func:`ranked_trials`) on
     ``episodes`` validation episodes of ``recipe``'s scenario and choose the set ``best.yaml`` is (module
-    docstring).
+    docstring); the episodes run in ``jobs`` processes (:func:`fabgen.tune.evaluate.evaluate_sets`).
 
     Raises:
         ObjectiveError: ``episodes`` or ``candidates`` below 1, or no completed trial to choose from.
@@ -185,7 +185,7 @@ def select_best(study: optuna.Study, recipe: EpisodeRecipe, episodes: int = VALI
     sets = {START: table.manual_vector() if start is None else trial_vector(start, table)}
     sets.update({f"trial {t.number}": trial_vector(t, table) for t in tuned})
     results = evaluate_sets(recipe.planner_dir, recipe.scenario, sets, seeds, recipe.weights, recipe.duration,
-                            on_episode, recipe.observe, recipe.controller, recipe.collision)
+                            on_episode, recipe.observe, recipe.controller, recipe.collision, jobs)
     costs = {r.label: [float(c) for c in r.costs] for r in results}
     infeasible = {r.label: sum(e["contact_steps"] > 0 or e["min_clearance"] < 0 for e in r.episodes) for r in results}
     tuning_costs: dict[str, float | None] = {START: None if start is None else float(start.value)}
