@@ -345,3 +345,22 @@ def test_a_study_config_whose_table_is_not_the_planners_is_refused(tmp_path):
                                     table=planner_table(planner)), recipe)
     assert outcome.complete == 2
     assert {"m_base_x", "m_base_y", "m_rot"} <= set(outcome.study.trials[1].params)
+
+
+def test_plots_drawn_in_a_forked_process_are_those_drawn_here(tmp_path):
+    """``fabgen tune --jobs N`` draws the plots in a forked process while it validates: the same files, byte for
+    byte, as drawn in this process; and drawn here where the child cannot give them."""
+    from fabgen.tune import workflow
+
+    config = StudyConfig(storage=str(tmp_path / "p.journal"), study_name="p", n_trials=12, seed=2, progress=False)
+    study = run_study(config, QuadraticRecipe()).study
+    (tmp_path / "here").mkdir()
+    (tmp_path / "there").mkdir()
+    here, notes = workflow._render_plots(study, tmp_path / "here")
+    there, there_notes = workflow.BackgroundPlots(study, tmp_path / "there").result()
+    assert set(here) == set(there) == {"history", "importances"} and notes == there_notes == []
+    for name in here:
+        assert open(here[name], "rb").read() == open(there[name], "rb").read()
+    broken = workflow.BackgroundPlots(study, tmp_path / "missing")   # the child cannot write there: it says so
+    with pytest.raises(FileNotFoundError):
+        broken.result()   # ... and this process, drawing them itself, raises what it met

@@ -249,7 +249,7 @@ def run_tune(args: argparse.Namespace) -> int:
     from fabgen.tune.report import finite_complete
     from fabgen.tune.storage import StudyError, dashboard_argument
     from fabgen.tune.study import StudyConfig, run_study
-    from fabgen.tune.workflow import OutputError, prepare_folder, write_outputs
+    from fabgen.tune.workflow import BackgroundPlots, OutputError, prepare_folder, write_outputs
 
     try:
         planner_dir = check_planner_dir(args.planner_dir)
@@ -306,6 +306,9 @@ def run_tune(args: argparse.Namespace) -> int:
             if not finite_complete(outcome.study):
                 return 128 + outcome.signal
         selection, why_not = None, _why_not_validated(args, objectives, outcome)
+        plots: bool | BackgroundPlots = not args.no_plots
+        if plots and why_not is None and args.jobs > 1 and not objectives:
+            plots = BackgroundPlots(outcome.study, out)   # drawn by another process while the validation runs
         if why_not is None:
             from fabgen.tune.selection import select_best
 
@@ -314,7 +317,7 @@ def run_tune(args: argparse.Namespace) -> int:
                       f"on {args.validation_episodes} episodes", file=sys.stderr, flush=True)
             selection = select_best(outcome.study, recipe, args.validation_episodes, args.validation_candidates,
                                     jobs=args.jobs)
-        summary = write_outputs(outcome.study, out, name, manifest["spec_hash"], plots=not args.no_plots,
+        summary = write_outputs(outcome.study, out, name, manifest["spec_hash"], plots=plots,
                                 selection=selection, not_validated=why_not)
     except (ObjectiveError, StudyError, PlannerLoadError, OutputError) as e:
         return _error("tune", str(e))

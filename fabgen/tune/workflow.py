@@ -57,13 +57,68 @@ def _writing(out: Path) -> Iterator[None]:
         raise OutputError(f"cannot write {e.filename or out}: {e.strerror or e}; pass another --out") from None
 
 
+def _render_plots(study: optuna.Study, out: Path) -> tuple[dict[str, str], list[str]]:
+    """``history.png`` and ``importances.png`` of a single-objective study in ``out``: the files, and the
+    warnings of a plot that could not be drawn."""
+    from fabgen.tune.plots import plot_history, plot_importances   # matplotlib, only for the plots
+
+    files, notes = {"history": str(plot_history(study, out / "history.png"))}, []
+    try:
+        files["importances"] = str(plot_importances(study, out / "importances.png"))
+    except ValueError as e:
+        notes.append(f"no importance plot: {e}")
+    return files, notes
+
+
+def _plots_child(study: optuna.Study, out: Path, conn: Any) -> None:
+    try:
+        conn.send(_render_plots(study, out))
+    except BaseException as e:   # the parent draws them itself
+        conn.send(f"{type(e).__name__}: {e}")
+    finally:
+        conn.close()
+
+
+class BackgroundPlots:
+    """The plots of a finished single-objective study (:func:`_render_plots`) drawn in a process forked now, while
+    this one does other work (``fabgen tune --jobs N`` validates meanwhile); :func:`write_outputs` takes the
+    result. Where the platform does not fork, or the child fails, the plots are drawn in this process then."""
+
+    def __init__(self, study: optuna.Study, out: Path) -> None:
+        import multiprocessing as mp
+
+        self.study, self.out = study, out
+        self._process = self._conn = None
+        if "fork" in mp.get_all_start_methods():
+            ctx = mp.get_context("fork")
+            self._conn, child = ctx.Pipe(duplex=False)
+            self._process = ctx.Process(target=_plots_child, args=(self.study, out, child), daemon=True)
+            self._process.start()
+            child.close()
+
+    def result(self) -> tuple[dict[str, str], list[str]]:
+        """The plots' files and warnings, once drawn."""
+        got: Any = None
+        if self._process is not None:
+            try:
+                got = self._conn.recv()
+            except EOFError:   # the child died without a word
+                got = None
+            self._process.join()
+            self._conn.close()
+        if not isinstance(got, tuple):
+            return _render_plots(self.study, self.out)
+        return got
+
+
 def write_outputs(study: optuna.Study, out: Path, planner_name: str, spec_hash: str, *,
-                  plots: bool = True, selection: Selection | None = None,
+                  plots: bool | BackgroundPlots = True, selection: Selection | None = None,
                   not_validated: str | None = None) -> dict[str, Any]:
     """Write the tune outputs of ``study`` into ``out`` (those of its front for a multi-objective study);
     returns the summary with ``files``. ``best.yaml`` records the planner's name and spec hash, so that using
     it on another planner can be told; it is ``selection``'s chosen set (:mod:`fabgen.tune.selection`), or
-    without one the trial of lowest tuning cost (``not_validated`` says why, in the summary)."""
+    without one the trial of lowest tuning cost (``not_validated`` says why, in the summary). ``plots``: draw
+    the plots, or the :class:`BackgroundPlots` drawing them."""
     with _writing(out):
         folder = prepare_folder(out, "--out")
         if study_objectives(study):
@@ -82,8 +137,9 @@ def _write_params(out: Path, planner_name: str, study: optuna.Study, vec: Any, m
     return files
 
 
-def _write_outputs(study: optuna.Study, out: Path, planner_name: str, spec_hash: str, plots: bool,
-                   selection: Selection | None, not_validated: str | None) -> dict[str, Any]:
+def _write_outputs(study: optuna.Study, out: Path, planner_name: str, spec_hash: str,
+                   plots: bool | BackgroundPlots, selection: Selection | None,
+                   not_validated: str | None) -> dict[str, Any]:
     best = best_trial(study) if selection is None or selection.trial is None else selection.trial
     summary = study_summary(study, best)
     summary["pruned"] = sum(pruned(t) for t in study.get_trials(deepcopy=False))   # among the counted trials
@@ -111,13 +167,10 @@ def _write_outputs(study: optuna.Study, out: Path, planner_name: str, spec_hash:
                + (f" (manual parameters: {summary['manual']['cost']:.6g})." if summary["manual"] else "."))
     files = _write_params(out, planner_name, study, vec, meta, comment)
     if plots:
-        from fabgen.tune.plots import plot_history, plot_importances   # matplotlib, only for the plots
-
-        files["history"] = str(plot_history(study, out / "history.png"))
-        try:
-            files["importances"] = str(plot_importances(study, out / "importances.png"))
-        except ValueError as e:
-            warnings.warn(f"no importance plot: {e}", stacklevel=2)
+        drawn, notes = plots.result() if isinstance(plots, BackgroundPlots) else _render_plots(study, out)
+        files.update(drawn)
+        for note in notes:
+            warnings.warn(note, stacklevel=2)
     summary["files"] = files
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     files["summary"] = str(out / "summary.json")
