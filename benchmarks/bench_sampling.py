@@ -13,7 +13,10 @@ ring episode of the same run (in C and in Python; what a trial costs besides the
 
 Quality: 60-trial studies of the Panda ring objective (the default protocol: the fixed scene of seed 0, the manual
 set as trial 0) for ``--quality-seeds`` sampler seeds, the tuned set's held-out cost on ``--held-out`` ring seeds
-(1000 ...), paired against the default sampler's on the same seeds.
+(1000 ...), paired against the default sampler's on the same seeds; also fabgen's sampler with each next trial
+sampled before the current one's cost is known (``sampled ahead``: what ``fabgen tune``'s one worker does to
+sample while the episodes run, :class:`fabgen.tune.workers._Ahead`; a batch of two suggestions, as two workers
+see each other's running trials).
 
     python benchmarks/bench_sampling.py [--trials 1000] [--quality-seeds 3] [--held-out 20] [--out FILE]
 
@@ -86,18 +89,29 @@ def sampling_cost(name: str, trials: int) -> dict:
             for a, b in WINDOWS if len(times) >= b or (len(times) >= a and b == WINDOWS[-1][1])}
 
 
-def quality(name: str, planner: str, seeds: int, held_out: list[Simulator], policy: PlannerPolicy) -> list[dict]:
-    """The tuned set of 60-trial ring studies and its held-out cost, per sampler seed."""
+def quality(name: str, planner: str, seeds: int, held_out: list[Simulator], policy: PlannerPolicy,
+            ahead: bool = False) -> list[dict]:
+    """The tuned set of 60-trial ring studies and its held-out cost, per sampler seed; ``ahead``: each next trial
+    is asked and sampled before the current one is told, as ``fabgen tune``'s one worker does
+    (:class:`fabgen.tune.workers._Ahead`: there in a thread while the episodes run)."""
     objective = EpisodeRecipe(planner, "ring").build()
     out = []
     for seed in range(seeds):
         study = optuna.create_study(sampler=sampler(name, seed))
         study.enqueue_trial(dict(zip(search_space(), manual_vector())), skip_if_exists=True)
         t0 = time.perf_counter()
-        for _ in range(60):
-            trial = study.ask()
-            ev = objective(suggest(trial))
+        trial = study.ask()
+        params = suggest(trial)
+        for i in range(60):
+            if ahead and i < 59:   # the next one sampled with this one running
+                following = study.ask()
+                following_params = suggest(following)
+            ev = objective(params)
             study.tell(trial, ev.cost)
+            if i < 59:
+                trial, params = (following, following_params) if ahead else (study.ask(), None)
+                if params is None:
+                    params = suggest(trial)
         wall = time.perf_counter() - t0
         best = vector_from_trial_params(study.best_trial.params)
         costs = [sim.run(policy, best).metrics.cost for sim in held_out]
@@ -134,6 +148,9 @@ def main() -> None:
                     for i in range(args.held_out)]
         out["quality"] = {name: quality(name, planner, args.quality_seeds, held_out, policy) for name in OPTIONS} \
             if args.quality_seeds else {}
+        if args.quality_seeds:
+            out["quality"]["fabgen, sampled ahead"] = quality("fabgen", planner, args.quality_seeds, held_out,
+                                                              policy, ahead=True)
     print(f"\nring episode: C {out['episode_ms']['c']} ms, Python {out['episode_ms']['python']} ms")
     windows = list(next(iter(cost.values())))
     print(f"{'sampler':22s} " + " ".join(f"{'trials ' + w + ' [ms]':>20s}" for w in windows)

@@ -166,11 +166,13 @@ def test_ctrl_c_keeps_finished_trials_and_resumes(tmp_path):
     first = run_study(config, InterruptRecipe(at=3))
     assert first.interrupted and first.signal == signal.SIGINT and first.new_trials == 2 == first.complete
     trials = first.study.get_trials()
-    assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE, TrialState.FAIL]
-    assert trials[2].user_attrs["interrupted"] and not trials[0].user_attrs.get("interrupted")
+    # the interrupted trial, and the next one, sampled while it ran (one worker samples ahead)
+    assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE, TrialState.FAIL, TrialState.FAIL]
+    assert trials[2].user_attrs["interrupted"] and trials[3].user_attrs["interrupted"]
+    assert not trials[0].user_attrs.get("interrupted")
     second = run_study(config, InterruptRecipe(at=99))
     assert not second.interrupted and second.new_trials == 4 and second.complete == 6
-    assert study_summary(second.study)["not_counted"] == {"failed": 0, "interrupted": 1, "lost_worker": 0,
+    assert study_summary(second.study)["not_counted"] == {"failed": 0, "interrupted": 2, "lost_worker": 0,
                                                           "surplus": 0}
     assert sum(t.state == TrialState.COMPLETE for t in second.study.get_trials()) == 6
 
@@ -180,9 +182,11 @@ def test_an_interrupted_manual_trial_is_queued_again(tmp_path):
     first = run_study(config, InterruptRecipe(at=1))
     assert first.interrupted and first.new_trials == 0
     manual = tuned_values(manual_vector())
-    [stopped, queued] = first.study.get_trials()
+    [stopped, ahead, queued] = first.study.get_trials()   # ahead: sampled while the manual trial ran
     assert stopped.state == TrialState.FAIL and stopped.user_attrs == {"source": "manual", "interrupted": True,
                                                                        "worker": stopped.user_attrs["worker"]}
+    assert ahead.state == TrialState.FAIL and ahead.user_attrs["interrupted"] and "fixed_params" not in \
+        ahead.system_attrs
     assert queued.state == TrialState.WAITING and queued.system_attrs["fixed_params"] == manual
     assert queued.system_attrs["failed_trial"] == stopped.number
     second = run_study(config, InterruptRecipe(at=99))
@@ -364,3 +368,20 @@ def test_plots_drawn_in_a_forked_process_are_those_drawn_here(tmp_path):
     broken = workflow.BackgroundPlots(study, tmp_path / "missing")   # the child cannot write there: it says so
     with pytest.raises(FileNotFoundError):
         broken.result()   # ... and this process, drawing them itself, raises what it met
+
+
+def test_one_worker_samples_each_next_trial_while_the_current_one_runs(tmp_path):
+    """With ``ahead`` (the default of one worker) each trial is asked while the one before runs and the study is
+    the same from run to run; it has its total and nothing left over. Without it each trial starts after the
+    one before ended."""
+    config = StudyConfig(storage=str(tmp_path / "a.journal"), study_name="a", n_trials=15, seed=3, progress=False)
+    trials = sorted(run_study(config, QuadraticRecipe()).study.get_trials(), key=lambda t: t.number)
+    assert [t.state for t in trials] == [TrialState.COMPLETE] * 15
+    assert all(b.datetime_start <= a.datetime_complete for a, b in zip(trials, trials[1:]))
+    again = run_study(dataclasses.replace(config, storage=str(tmp_path / "b.journal")), QuadraticRecipe()).study
+    assert [t.params for t in sorted(again.get_trials(), key=lambda t: t.number)] == [t.params for t in trials]
+    plain = run_study(dataclasses.replace(config, storage=str(tmp_path / "c.journal"), ahead=False),
+                      QuadraticRecipe()).study
+    plain_trials = sorted(plain.get_trials(), key=lambda t: t.number)
+    assert [t.state for t in plain_trials] == [TrialState.COMPLETE] * 15
+    assert all(b.datetime_start >= a.datetime_complete for a, b in zip(plain_trials, plain_trials[1:]))

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import math
 import re
@@ -135,15 +136,35 @@ def test_a_study_on_a_mobile_planner_tunes_21_parameters_and_writes_them(boxer, 
 
 def test_a_fixed_base_study_samples_what_plain_optuna_samples(tmp_path):
     """The table plumbing adds nothing to a fixed-base study: the same seed gives the trials a plain seeded
-    Optuna TPE study over the Table 1 distributions gives."""
+    Optuna TPE study over the Table 1 distributions gives, trial after trial; and with the next trial sampled
+    ahead (one worker's default), the trials of a plain study that asks each next trial before it tells the
+    current one."""
     config = StudyConfig(storage=str(tmp_path / "f.db"), study_name="f", n_trials=14, seed=5, progress=False,
-                         enqueue_manual=False)
+                         enqueue_manual=False, ahead=False)
     ours = run_study(config, QuadraticRecipe()).study.get_trials()
-    plain = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=worker_seed(5, 0, 0), constant_liar=True))
     objective = QuadraticRecipe().build()
+
+    def plain_study():
+        return optuna.create_study(sampler=optuna.samplers.TPESampler(seed=worker_seed(5, 0, 0), constant_liar=True))
+
+    plain = plain_study()
     plain.optimize(lambda trial: objective(suggest(trial)).cost, n_trials=14)
     assert [t.params for t in ours] == [t.params for t in plain.trials]
     assert list(ours[0].params) == list(search_space())
+    ahead = run_study(dataclasses.replace(config, storage=str(tmp_path / "a.db"), study_name="a", ahead=True),
+                      QuadraticRecipe()).study.get_trials()
+    plain = plain_study()
+    trial = plain.ask()
+    params = suggest(trial)
+    for i in range(14):
+        if i < 13:
+            following = plain.ask()
+            following_params = suggest(following)
+        plain.tell(trial, objective(params).cost)
+        if i < 13:
+            trial, params = following, following_params
+    assert [t.params for t in ahead] == [t.params for t in plain.trials]
+    assert [t.params for t in ahead] != [t.params for t in ours]   # each next trial saw one trial less
 
 
 def test_evaluate_sets_are_in_the_planners_table(boxer, tmp_path):

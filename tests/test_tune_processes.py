@@ -241,10 +241,10 @@ def test_sigterm_exits_143_and_leaves_no_running_trial(planner, tmp_path, suffix
     assert all(t.user_attrs.get("interrupted") for t in trials if t.state == TrialState.FAIL)
 
 
-def _assert_retried(trials: list[FrozenTrial], lost: FrozenTrial, summary: Path) -> None:
+def _assert_retried(trials: list[FrozenTrial], lost: FrozenTrial, summary: Path, lost_trials: int = 1) -> None:
     """The lost trial is FAIL and a COMPLETE copy with its parameters records it as the retried trial; the
-    command's summary counts it as lost with its worker."""
-    assert json.loads(summary.read_text())["not_counted"]["lost_worker"] == 1
+    command's summary counts the ``lost_trials`` trials the worker was running as lost with it."""
+    assert json.loads(summary.read_text())["not_counted"]["lost_worker"] == lost_trials
     by_number = {t.number: t for t in trials}
     assert by_number[lost.number].state == TrialState.FAIL
     [copy] = [t for t in trials if RetryHeartbeatStaleTrialCallback.retried_trial_number(t) == lost.number]
@@ -274,13 +274,17 @@ def test_a_run_killed_mid_trial_resumes_with_the_trial_retried(planner, tmp_path
     lost = _kill_in_a_trial(db, {proc.pid})
     assert proc.wait(10) == -signal.SIGKILL
     assert next(t for t in _trials(db) if t.number == lost.number).state == TrialState.RUNNING  # as it died
+    # the trial it ran, and the next one where it had sampled it ahead (one worker samples while it runs)
+    running = [t for t in _trials(db) if t.state == TrialState.RUNNING]
+    assert 1 <= len(running) <= 2   # (a trial claimed an instant before the kill may not name its worker yet)
+    assert all(t.user_attrs.get("worker", f":{proc.pid}").endswith(f":{proc.pid}") for t in running)
 
     rc, err = _finish(_start(_argv(planner, db, 12)))
     assert rc == 0, err
     trials = _trials(db)
     _assert_numbers_unique(trials)
     assert _states(trials)[TrialState.COMPLETE] == 12 and _states(trials)[TrialState.RUNNING] == 0
-    _assert_retried(trials, lost, db.parent / "out" / "summary.json")
+    _assert_retried(trials, lost, db.parent / "out" / "summary.json", len(running))
 
 
 def test_a_multi_objective_study_is_interrupted_resumed_and_survives_a_killed_worker(planner, tmp_path):

@@ -295,7 +295,7 @@ def run_tune(args: argparse.Namespace) -> int:
                              progress=not (args.quiet or args.json),
                              heartbeat=StudyConfig.heartbeat if args.heartbeat is None else args.heartbeat,
                              table=planner_table(planner_dir), objectives=objectives, pruner=args.pruner,
-                             resume_anyway=args.resume_anyway)
+                             resume_anyway=args.resume_anyway, ahead=args.backend != "ros")
         if picking:
             return _pick(args, config, recipe, out, name, manifest["spec_hash"])
         outcome = run_study(config, recipe)

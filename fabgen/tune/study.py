@@ -79,6 +79,11 @@ class StudyConfig:
             are worse than the other trials'; ``None``: every trial runs to the end.
         resume_anyway: resume a study whose trials were measured by other code (module docstring), recording
             where the code changed; else such a study is refused.
+        ahead: with one worker (``jobs`` 1), sample each next trial in a thread while the current trial's
+            episodes run (:class:`fabgen.tune.workers._Ahead`: the episodes in C leave the interpreter free, so
+            the sampling costs no time); the next trial is then sampled with the current one running, as with
+            two workers, the same from run to run. Off for episodes that run in Python in real time (the ROS
+            backend), which a sampling thread would delay.
     """
 
     storage: str
@@ -95,6 +100,7 @@ class StudyConfig:
     objectives: tuple[str, ...] = ()
     pruner: str | None = None
     resume_anyway: bool = False
+    ahead: bool = True
 
     @property
     def grace_s(self) -> int:
@@ -334,7 +340,7 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe) -> StudyOutcome:
                 with signals.interruptible():
                     objective = recipe.build()
                 work(study, storage, objective, config, since, signals,
-                      on_trial=None if bar is None else functools.partial(update_bar, bar))
+                      on_trial=None if bar is None else functools.partial(update_bar, bar), ahead=config.ahead)
             else:
                 run_processes(url, config, recipe, since, study, storage, signals, bar, workers)
         except KeyboardInterrupt:

@@ -51,7 +51,7 @@ from optuna.exceptions import UpdateFinishedTrialError
 from optuna.storages import RDBStorage
 from optuna.trial import FrozenTrial, TrialState
 
-from fabgen.tune.accounting import FailureStreakError, check_streak, counted, has_slot
+from fabgen.tune.accounting import FailureStreakError, check_streak, counted, failure_streak, has_slot
 from fabgen.tune.objective import Evaluation, Objective, ObjectiveRecipe, Pruned
 from fabgen.tune.samplers import make_pruner, make_sampler, worker_seed
 from fabgen.tune.search_space import suggest
@@ -278,20 +278,30 @@ def trial_values(ev: Evaluation, objectives: tuple[str, ...]) -> float | list[fl
 
 
 def _run_trial(study: optuna.Study, storage: Storage, trial: optuna.Trial, objective: Objective,
-               config: StudyConfig, signals: Signals) -> None:
-    """Sample, evaluate and record one trial: COMPLETE with its cost (or objective values), PRUNED when the
-    pruner stops it, FAIL on an objective error or a non-finite value, FAIL ``interrupted`` on a signal (then
-    KeyboardInterrupt is raised again)."""
+               config: StudyConfig, signals: Signals, params: Any = None,
+               ahead: "_Ahead | None" = None) -> None:
+    """Sample (unless ``params`` were sampled already), evaluate and record one trial: COMPLETE with its cost
+    (or objective values), PRUNED when the pruner stops it, FAIL on an objective error or a non-finite value,
+    FAIL ``interrupted`` on a signal (then KeyboardInterrupt is raised again). ``ahead`` (:class:`_Ahead`)
+    starts once this trial's parameters are in the storage and is joined before its result is: the next
+    trial is sampled while this one runs, always with this one running."""
     with _Heartbeat(storage, trial._trial_id, config.heartbeat):
         try:
-            storage.set_trial_user_attr(trial._trial_id, "worker", worker_id())
-            with storage.batched_parameters():
-                params = suggest(trial, config.table)
+            if params is None:
+                storage.set_trial_user_attr(trial._trial_id, "worker", worker_id())
+                with storage.batched_parameters():
+                    params = suggest(trial, config.table)
+            if ahead is not None:
+                ahead.start()
             with signals.interruptible():
-                if config.pruner is None:
-                    ev = objective(params)
-                else:
-                    ev = objective(params, report=functools.partial(_report, trial))
+                try:
+                    if config.pruner is None:
+                        ev = objective(params)
+                    else:
+                        ev = objective(params, report=functools.partial(_report, trial))
+                finally:
+                    if ahead is not None:
+                        ahead.join()
             storage.set_trial_user_attr(trial._trial_id, "metrics", {
                 k: float(v) if math.isfinite(float(v)) else None for k, v in ev.metrics.items()})
             storage.set_trial_user_attr(trial._trial_id, "planner_failed", bool(ev.failed))
@@ -328,46 +338,130 @@ def _report(trial: optuna.Trial, step: int, value: float) -> bool:
     return trial.should_prune()
 
 
+def _claim(study: optuna.Study, storage: Storage, config: StudyConfig) -> optuna.Trial | None:
+    """Ask the study for a trial that may run (:func:`has_slot`); None when another worker was first: a queued
+    trial then goes back to the queue with its parameters, a new one is given up (FAIL, ``user_attrs["surplus"]``,
+    not counted; an empty WAITING trial would be popped before a later retry and run new samples in its
+    place)."""
+    trial = study.ask()
+    fixed = "fixed_params" in storage.get_trial_system_attrs(trial._trial_id)
+    if has_slot(study.get_trials(deepcopy=False), trial.number, config.n_trials, fixed=fixed):
+        return trial
+    if fixed:
+        storage.set_trial_state_values(trial._trial_id, TrialState.WAITING)
+    else:
+        storage.set_trial_user_attr(trial._trial_id, "surplus", True)
+        storage.set_trial_state_values(trial._trial_id, TrialState.FAIL)
+    return None
+
+
+class _Ahead:
+    """The next trial of a worker, claimed (:func:`_claim`) and sampled in a thread while the current trial's
+    episodes run: they run in C without the interpreter's lock (:mod:`fabgen.sim.c_episode`), so the
+    sampling's cost is hidden behind them. The thread starts once the current trial's parameters are stored
+    and is joined before its result is (:func:`_run_trial`), so the next trial is always sampled with the
+    current one running, as the constant liar sees a second worker's trial: the study is the same from run
+    to run. Nothing is claimed when no slot would be left for it."""
+
+    def __init__(self, study: optuna.Study, storage: Storage, config: StudyConfig) -> None:
+        self.study, self.storage, self.config = study, storage, config
+        self.claimed: tuple[optuna.Trial, Any] | None = None
+        self.error: BaseException | None = None
+        #: the claimed trial's heartbeat until its own run takes over (:meth:`release`): a worker that dies
+        #: before running it leaves a trial that is retried like any of a dead worker
+        self._beat: _Heartbeat | None = None
+        self._thread = threading.Thread(target=self._run, name="next-trial", daemon=True)
+
+    def _run(self) -> None:
+        try:
+            trials = self.study.get_trials(deepcopy=False)
+            waiting = [t.number for t in trials if t.state == TrialState.WAITING]
+            if not has_slot(trials, min(waiting, default=math.inf), self.config.n_trials):
+                return
+            trial = _claim(self.study, self.storage, self.config)
+            if trial is None:
+                return
+            self.claimed = (trial, None)
+            self._beat = _Heartbeat(self.storage, trial._trial_id, self.config.heartbeat).__enter__()
+            self.storage.set_trial_user_attr(trial._trial_id, "worker", worker_id())
+            with self.storage.batched_parameters():
+                self.claimed = (trial, suggest(trial, self.config.table))
+        except BaseException as e:   # raised again by the worker, after the current trial is recorded
+            self.error = e
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def join(self) -> None:
+        if self._thread.ident is not None:
+            self._thread.join()
+
+    def release(self) -> None:
+        """Stop the claimed trial's heartbeat (its run records its own, or it is abandoned)."""
+        if self._beat is not None:
+            self._beat.__exit__(None, None, None)
+            self._beat = None
+
+
 def work(study: optuna.Study, storage: Storage, objective: Objective, config: StudyConfig, since: int,
-          signals: Signals, on_trial: Callable[[optuna.Study], None] | None = None) -> None:
-    """One worker: run trials until the study has ``config.n_trials`` finished trials (:func:`counted`).
+          signals: Signals, on_trial: Callable[[optuna.Study], None] | None = None, ahead: bool = False) -> None:
+    """One worker: run trials until the study has ``config.n_trials`` finished trials (:func:`counted`);
+    ``ahead``: sample each next trial while the current one runs (:class:`_Ahead`).
 
     Trials of dead workers are looked for at most once per heartbeat interval: a trial counts as dead only
     after the grace period of several intervals, so looking more often finds nothing sooner.
 
-    Raises KeyboardInterrupt on a signal (its trial recorded as interrupted) and FailureStreakError."""
+    Raises KeyboardInterrupt on a signal (its trial, and a next one claimed ahead, recorded as interrupted) and
+    FailureStreakError. Nothing is claimed ahead during a streak of failures, so a streak that ends the run
+    leaves only the failed trials (but with ``max_failure_streak`` 1, the trial claimed while the failing one
+    ran, recorded as interrupted)."""
     looked = -math.inf
-    while True:
-        signals.check()
-        if time.monotonic() - looked >= config.heartbeat:
-            _fail_stale(study, storage, config.grace_s)
-            looked = time.monotonic()
-        trials = study.get_trials(deepcopy=False)
-        if sum(counted(t) for t in trials) >= config.n_trials:
-            return
-        check_streak(trials, since, config.max_failure_streak)
-        waiting = [t.number for t in trials if t.state == TrialState.WAITING]
-        if not has_slot(trials, min(waiting, default=math.inf), config.n_trials):
-            signals.sleep(POLL_S)  # the trials in flight may complete the study
-            continue
-        with warnings.catch_warnings():  # heartbeats are recorded by _run_trial, not by Study.optimize
-            warnings.filterwarnings("ignore", message="Heartbeat of storage", category=UserWarning)
-            trial = study.ask()
-        fixed = "fixed_params" in storage.get_trial_system_attrs(trial._trial_id)
-        if not has_slot(study.get_trials(deepcopy=False), trial.number, config.n_trials, fixed=fixed):
-            # another worker was first: a queued trial goes back to the queue with its parameters; a new one is
-            # given up (FAIL, user_attrs["surplus"], not counted): an empty WAITING trial would be popped before
-            # a later retry and run new samples in its place
-            if fixed:
-                storage.set_trial_state_values(trial._trial_id, TrialState.WAITING)
-            else:
-                storage.set_trial_user_attr(trial._trial_id, "surplus", True)
-                storage.set_trial_state_values(trial._trial_id, TrialState.FAIL)
-            signals.sleep(POLL_S)
-            continue
-        _run_trial(study, storage, trial, objective, config, signals)
-        if on_trial is not None:
-            on_trial(study)
+    previous: _Ahead | None = None   # what claimed the next trial ahead (its params None: unsampled)
+    with warnings.catch_warnings():  # heartbeats are recorded by _run_trial, not by Study.optimize
+        warnings.filterwarnings("ignore", message="Heartbeat of storage", category=UserWarning)
+        try:
+            while True:
+                signals.check()
+                if time.monotonic() - looked >= config.heartbeat:
+                    _fail_stale(study, storage, config.grace_s)
+                    looked = time.monotonic()
+                trials = study.get_trials(deepcopy=False)
+                if previous is None or previous.claimed is None:
+                    if sum(counted(t) for t in trials) >= config.n_trials:
+                        return
+                    check_streak(trials, since, config.max_failure_streak)
+                    waiting = [t.number for t in trials if t.state == TrialState.WAITING]
+                    if not has_slot(trials, min(waiting, default=math.inf), config.n_trials):
+                        signals.sleep(POLL_S)  # the trials in flight may complete the study
+                        continue
+                    trial = _claim(study, storage, config)
+                    if trial is None:
+                        signals.sleep(POLL_S)
+                        continue
+                    params = None
+                else:
+                    check_streak(trials, since, config.max_failure_streak)
+                    trial, params = previous.claimed
+                    previous.release()   # the trial's run beats for it from here on
+                    previous = None
+                # in a streak of failures the next trial waits for this one: the streak may end the run
+                next_trial = _Ahead(study, storage, config) if ahead and not failure_streak(trials, since) else None
+                try:
+                    _run_trial(study, storage, trial, objective, config, signals, params, next_trial)
+                finally:
+                    if next_trial is not None:   # what it claimed is this worker's, whatever happened
+                        next_trial.join()
+                        previous = next_trial
+                if next_trial is not None and next_trial.error is not None:
+                    raise next_trial.error
+                if on_trial is not None:
+                    on_trial(study)
+        except BaseException:
+            if previous is not None:   # a trial claimed ahead never ran: recorded as interrupted (requeued)
+                previous.release()
+                if previous.claimed is not None:
+                    _abandon(study, storage, previous.claimed[0]._trial_id)
+            raise
 
 
 def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: int, seed: int,
