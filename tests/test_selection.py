@@ -94,38 +94,40 @@ def test_the_choice_is_the_lowest_validation_mean_and_never_worse_than_the_start
 
 
 def test_the_validation_in_forked_processes_is_the_validation_in_one(planner):
-    """``jobs=2`` runs the validation episodes in two forked processes: every cost, the infeasible counts and the
-    choice are those of one process, to the bit, and the episodes ran in the children."""
-    import os
-
+    """``jobs=2`` runs the validation episodes in two forked processes, each on its part of the seeds: every cost,
+    the infeasible counts and the choice are those of one process, to the bit, the episodes in the seeds'
+    order, and each reported to the caller."""
     rng = np.random.default_rng(5)
     vectors = {"manual": ARM_TABLE.manual_vector(), **{f"r{i}": random_vector(rng, ARM_TABLE) for i in range(2)}}
     study = _study(vectors, {"manual": 1.0, "r0": 0.3, "r1": 0.2})
     recipe = EpisodeRecipe(str(planner), "dynamic", seed=0, episodes=1, duration=DURATION)
-    pids = []
+    reported = []
     one = select_best(study, recipe, episodes=EPISODES, candidates=2)
-    two = select_best(study, recipe, episodes=EPISODES, candidates=2, jobs=2, on_episode=lambda: pids.append(1))
+    two = select_best(study, recipe, episodes=EPISODES, candidates=2, jobs=2, on_episode=lambda: reported.append(1))
     assert one.costs == two.costs and one.infeasible == two.infeasible and one.chosen == two.chosen
-    assert len(pids) == 3 * EPISODES   # every episode reported to the caller once
+    assert len(reported) == 3 * EPISODES
+
+    import os
 
     from fabgen.tune import evaluate
 
+    seeds = [4, 5, 6, 7, 8]
+    sets = {"a": vectors["manual"], "b": vectors["r0"]}
+    alone = evaluate.evaluate_sets(planner, "ring", sets, seeds, Weights.paper(), DURATION)
     original = evaluate._episode
 
-    def where(*a):   # runs in the children: their pids come back with the episodes
-        e = original(*a)
-        e["pid"] = os.getpid()
-        return e
+    def where(*a):   # the process that ran each episode comes back with it
+        return {**original(*a), "pid": os.getpid()}
 
     evaluate._episode = where
     try:
-        results = evaluate.evaluate_sets(planner, "ring", {"a": vectors["manual"], "b": vectors["r0"]}, [1, 2],
-                                         Weights.paper(), DURATION, jobs=2)
+        split = evaluate.evaluate_sets(planner, "ring", sets, seeds, Weights.paper(), DURATION, jobs=2)
     finally:
         evaluate._episode = original
-    seen = {e["pid"] for r in results for e in r.episodes}
-    assert seen and os.getpid() not in seen
-    assert [e["seed"] for r in results for e in r.episodes] == [1, 2, 1, 2]
+    pids = {e.pop("pid") for r in split for e in r.episodes}
+    assert len(pids) == 2 and os.getpid() not in pids   # two parts, each in a child
+    assert [r.episodes for r in alone] == [r.episodes for r in split]
+    assert [e["seed"] for r in split for e in r.episodes] == seeds * 2
 
 
 def test_the_start_is_kept_when_no_tuned_set_is_lower(planner):

@@ -27,7 +27,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
-import casadi as ca
 import numpy as np
 
 from ..layout import WorldInputs
@@ -68,9 +67,11 @@ class TreePolicy:
         self.max_boxes = tree.layout.max_boxes
         self.slots = tree.layout.slots
         self.goal_size = tree.layout.goal_size
-        self._function: ca.Function = tree.function
+        self._function = tree.function   # a casadi.Function (CasADi is imported by the tree, not here)
 
     def step(self, q, qdot, goal, world: WorldInputs, params) -> tuple[int, np.ndarray]:
+        import casadi as ca
+
         try:
             out = self._function.call([ca.DM(x) for x in self.tree.args(q, qdot, goal, params=params, world=world)])
         except RuntimeError:

@@ -272,13 +272,14 @@ def run_tune(args: argparse.Namespace) -> int:
                                  f"would be identical; leave out --episodes, or tune on a built-in scenario "
                                  f"({', '.join(BUILTIN_NAMES)})")
         picking = args.pick is not None or args.pick_trial is not None
+        built = None
         if args.backend == "ros":
             recipe = _ros_recipe(args, planner_dir, weights, objectives)
         else:
             recipe = EpisodeRecipe(str(planner_dir), args.scenario, args.seed, args.episodes, weights, args.duration,
                                    args.observe, objectives, args.controller, args.collision)
-            if not picking:
-                recipe.build()  # fail fast on a bad scenario or planner, before any worker starts
+            if not picking:   # fail fast on a bad scenario or planner, before any worker starts
+                built = recipe.build()
         manifest = load_manifest(planner_dir)
         name = manifest["name"]
         study_name = args.study or default_study_name(name, args.scenario, args.seed, args.episodes, weights,
@@ -298,7 +299,7 @@ def run_tune(args: argparse.Namespace) -> int:
                              resume_anyway=args.resume_anyway, ahead=args.backend != "ros")
         if picking:
             return _pick(args, config, recipe, out, name, manifest["spec_hash"])
-        outcome = run_study(config, recipe)
+        outcome = run_study(config, recipe, built)
         if outcome.interrupted:
             print(f"fabgen tune: interrupted by {signal.Signals(outcome.signal).name}: "
                   f"{outcome.complete} of {args.trials} trials complete ({outcome.new_trials} new); rerun "
@@ -307,7 +308,7 @@ def run_tune(args: argparse.Namespace) -> int:
                 return 128 + outcome.signal
         selection, why_not = None, _why_not_validated(args, objectives, outcome)
         plots: bool | BackgroundPlots = not args.no_plots
-        if plots and why_not is None and args.jobs > 1 and not objectives:
+        if plots and why_not is None and not objectives:
             plots = BackgroundPlots(outcome.study, out)   # drawn by another process while the validation runs
         if why_not is None:
             from fabgen.tune.selection import select_best

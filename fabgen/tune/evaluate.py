@@ -147,8 +147,9 @@ class SetResult:
         return out
 
 
-#: what the forked processes of :func:`evaluate_sets` run on: (objective, sets, weights), set before they fork
-_SHARED: tuple[EpisodeObjective, dict[str, np.ndarray], Weights] | None = None
+#: what the forked processes of :func:`evaluate_sets` run on (set before they fork): the objective's arguments
+#: but its seeds, the sets and the weights
+_SHARED: tuple[Any, ...] | None = None
 
 
 def _episode(objective: EpisodeObjective, vec: np.ndarray, index: int, weights: Weights) -> dict[str, Any]:
@@ -160,9 +161,47 @@ def _episode(objective: EpisodeObjective, vec: np.ndarray, index: int, weights: 
     return e
 
 
-def _shared_episode(item: tuple[str, int]) -> dict[str, Any]:
-    objective, sets, weights = _SHARED
-    return _episode(objective, sets[item[0]], item[1], weights)
+def _seeds_part(seeds: list[int], conn: Any) -> None:
+    """In a forked process: the episodes of every set (in order) on ``seeds``, the scenes built here, sent to
+    ``conn`` (or the error that stopped them, as text)."""
+    try:
+        policy, scenario, sets, weights, duration, observe, control = _SHARED
+        objective = EpisodeObjective(policy, scenario, seeds, weights, duration, observe, control)
+        conn.send([[_episode(objective, vec, i, weights) for i in range(len(seeds))] for vec in sets.values()])
+    except BaseException as e:
+        conn.send(f"{type(e).__name__}: {e}")
+    finally:
+        conn.close()
+
+
+def _run_parts(parts: list[list[int]]) -> list[list[list[dict[str, Any]]]]:
+    """:func:`_seeds_part` of each part in its own forked process; a part that failed raises here."""
+    ctx = mp.get_context("fork")
+    running = []
+    try:
+        for part in parts:
+            here, there = ctx.Pipe(duplex=False)
+            proc = ctx.Process(target=_seeds_part, args=(part, there), daemon=True)
+            proc.start()
+            there.close()
+            running.append((proc, here))
+        done = []
+        for proc, here in running:
+            try:
+                got = here.recv()
+            except EOFError:   # it died without a word
+                proc.join()
+                got = f"it ended with exit code {proc.exitcode}"
+            if isinstance(got, str):
+                raise ObjectiveError(f"a validation process failed: {got}")
+            done.append(got)
+        return done
+    finally:
+        for proc, here in running:
+            if proc.is_alive():
+                proc.terminate()
+            proc.join()
+            here.close()
 
 
 def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.ndarray], seeds: list[int] | None,
@@ -173,35 +212,42 @@ def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.nda
     episode of a fixed scenario file. ``on_episode`` is called after every episode; ``observe``: what the planner
     observes of the moving world (``fabgen.sim.episode.OBSERVE_MODES``); ``controller``: the low-level controller
     of the episodes (``ideal`` or ``hardware``, :mod:`fabgen.sim.control`); ``collision``: the robot's collision
-    geometry (``urdf`` or ``spheres``). ``jobs`` > 1: the episodes run in that many processes forked from this
-    one (where the platform forks), each with the scenes compiled here; the results are the same as in one
+    geometry (``urdf`` or ``spheres``). ``jobs`` > 1: the seeds are split into that many parts, each run (its
+    scenes built too) in a process forked from this one, where the platform forks; the results are those of one
     process (an episode depends on its scene and set alone), in the same order."""
     global _SHARED
+    policy, control = compiled_policy(planner_dir), control_config(controller, collision)
     # a scenario file ignores the seed: one instance, whatever its value
-    objective = EpisodeObjective(compiled_policy(planner_dir), scenario, [0] if seeds is None else seeds, weights,
-                                 duration, observe, control_config(controller, collision))
-    items = [(label, i) for label in sets for i in range(len(objective.simulators))]
-    processes = min(jobs, len(items))
-    if processes > 1 and "fork" in mp.get_all_start_methods():
-        _SHARED = (objective, sets, weights)
+    seeds = [0] if seeds is None else list(seeds)
+    parts = [seeds[i::jobs] for i in range(min(jobs, len(seeds)))]
+    if len(parts) > 1 and "fork" in mp.get_all_start_methods():
+        EpisodeObjective(policy, scenario, seeds[:1], weights, duration, observe, control)   # bad input fails here
+        _SHARED = (policy, scenario, sets, weights, duration, observe, control)
         try:
-            with mp.get_context("fork").Pool(processes) as pool:
-                done = []
-                for e in pool.imap(_shared_episode, items):
-                    done.append(e)
-                    if on_episode is not None:
-                        on_episode()
+            done = _run_parts(parts)
         finally:
             _SHARED = None
-    else:
-        done = []
-        for label, i in items:
-            done.append(_episode(objective, sets[label], i, weights))
-            if on_episode is not None:
+        # back to the order of the seeds: part p holds seeds p, p + jobs, ...
+        per_set = [[None] * len(seeds) for _ in sets]
+        for p, part in enumerate(done):
+            for k, episodes in enumerate(part):
+                for j, e in enumerate(episodes):
+                    per_set[k][p + j * len(parts)] = e
+        if on_episode is not None:
+            for _ in range(len(sets) * len(seeds)):
                 on_episode()
-    n = len(objective.simulators)
-    return [SetResult(label, vec, [e["cost"] for e in done[k * n:(k + 1) * n]], done[k * n:(k + 1) * n])
-            for k, (label, vec) in enumerate(sets.items())]
+    else:
+        objective = EpisodeObjective(policy, scenario, seeds, weights, duration, observe, control)
+        per_set = []
+        for vec in sets.values():
+            episodes = []
+            for i in range(len(seeds)):
+                episodes.append(_episode(objective, vec, i, weights))
+                if on_episode is not None:
+                    on_episode()
+            per_set.append(episodes)
+    return [SetResult(label, vec, [e["cost"] for e in episodes], episodes)
+            for (label, vec), episodes in zip(sets.items(), per_set)]
 
 
 def _pm(s: dict[str, Any], episodes: int) -> str:

@@ -29,16 +29,17 @@ import importlib.util
 import logging
 import math
 import sqlite3
+import sys
 import threading
 import time
 import warnings
 import weakref
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable, Iterator, TypeVar
+from typing import TYPE_CHECKING, Any, Callable, Iterator, TypeVar
 
 import optuna
-import sqlalchemy
+from optuna.exceptions import StorageInternalError
 from optuna.storages import JournalStorage, RDBStorage, RetryHeartbeatStaleTrialCallback
 from optuna.storages.journal import JournalFileBackend
 from optuna.storages.journal._storage import JournalOperation
@@ -46,6 +47,9 @@ from optuna.trial import FrozenTrial, TrialState
 
 from fabgen.tune.journal import FlockLock, JournalError, check_journal
 from fabgen.tune.processes import known_dead, process_identity
+
+if TYPE_CHECKING:
+    import sqlalchemy
 
 #: The Optuna major versions fabgen's storages support (their private APIs above; 5 for the trials' constraints,
 #: ``Trial.set_constraint``), [first, last]; the project's dependency (pyproject.toml) allows the same
@@ -144,8 +148,7 @@ READ_METHODS = ("get_study_id_from_name", "get_study_name_from_id", "get_study_d
 _reading = threading.local()
 
 
-@sqlalchemy.event.listens_for(sqlalchemy.engine.Engine, "begin")
-def _begin_immediate(conn: sqlalchemy.engine.Connection) -> None:
+def _begin_immediate(conn: "sqlalchemy.engine.Connection") -> None:
     """Begin every transaction of an opened SQLite study storage that may write with the write lock (other
     engines are left alone): sqlite3 would otherwise begin a transaction only at its first write, after the
     reads it depends on. A transaction of a read method (:data:`READ_METHODS`) begins deferred: in WAL mode it
@@ -155,6 +158,25 @@ def _begin_immediate(conn: sqlalchemy.engine.Connection) -> None:
     if conn.engine in _IMMEDIATE_ENGINES:
         conn.connection.dbapi_connection.isolation_level = None  # sqlite3 emits no BEGIN of its own
         conn.exec_driver_sql("BEGIN" if getattr(_reading, "depth", 0) else "BEGIN IMMEDIATE")
+
+
+def _listen_for_sqlite() -> None:
+    """Register :func:`_begin_immediate` with SQLAlchemy's engines, once, when the first RDB storage opens (a
+    journal study never imports SQLAlchemy: docs/tuning.md, *The whole command*)."""
+    import sqlalchemy
+
+    if not sqlalchemy.event.contains(sqlalchemy.engine.Engine, "begin", _begin_immediate):
+        sqlalchemy.event.listen(sqlalchemy.engine.Engine, "begin", _begin_immediate)
+
+
+def database_errors() -> tuple[type[BaseException], ...]:
+    """The exceptions of a failed storage operation: Optuna's, and SQLAlchemy's once an RDB storage has loaded
+    it (none of its errors can arise before)."""
+    if "sqlalchemy" not in sys.modules:
+        return (StorageInternalError,)
+    import sqlalchemy.exc
+
+    return (sqlalchemy.exc.SQLAlchemyError, StorageInternalError)
 
 
 def _read_only(method: Callable[..., _T]) -> Callable[..., _T]:
@@ -235,6 +257,8 @@ def server_lost(storage: Storage | None, e: BaseException) -> bool:
     appears in ``e``'s chain (Optuna wraps a failed commit in ``StorageInternalError``)."""
     if not isinstance(storage, RDBStorage) or storage.url.startswith("sqlite"):
         return False
+    import sqlalchemy.exc
+
     return any(isinstance(err, (sqlalchemy.exc.OperationalError, sqlalchemy.exc.InterfaceError))
                or getattr(err, "connection_invalidated", False) for err in _chain(e))
 
@@ -253,6 +277,9 @@ logging.getLogger("optuna.storages._rdb.storage").addFilter(_NoFallbackNotes())
 def server_lost_error(url: str, e: BaseException) -> StudyError:
     """The one-line error of a database server that went away mid-run (:func:`server_lost`): where it was, what
     the driver said, and that a rerun resumes (the trial that was running is retried: its heartbeat stops)."""
+    import sqlalchemy.engine
+    import sqlalchemy.exc
+
     where = sqlalchemy.engine.make_url(url)
     driver = next((err for err in _chain(e) if isinstance(err, sqlalchemy.exc.DBAPIError)), e)
     said = str(getattr(driver, "orig", driver)).strip().splitlines()
@@ -264,9 +291,10 @@ def server_lost_error(url: str, e: BaseException) -> StudyError:
 def _concurrent_creation(e: BaseException) -> bool:
     """Whether ``e`` (or its cause) is what a process gets when another one creates the same file, schema or
     study at the same time."""
+    integrity = sys.modules["sqlalchemy.exc"].IntegrityError if "sqlalchemy.exc" in sys.modules else ()
     for err in (e, e.__cause__):
         text = str(err).lower()
-        if isinstance(err, sqlalchemy.exc.IntegrityError) or any(
+        if isinstance(err, integrity) or any(
                 s in text for s in ("already exists", "unique constraint", "duplicate", "database is locked")):
             return True
     return False
@@ -519,6 +547,7 @@ def open_storage(url: str, heartbeat: int = HEARTBEAT_INTERVAL_S, grace_period: 
         # re-reading the row another worker just changed, where REPEATABLE READ or SERIALIZABLE would abort
         engine_kwargs["isolation_level"] = "READ COMMITTED"
     grace = GRACE_INTERVALS * heartbeat if grace_period is None else grace_period
+    _listen_for_sqlite()
 
     def create() -> RDBStorage:
         with warnings.catch_warnings():

@@ -36,17 +36,16 @@ from pathlib import Path
 from typing import Any
 
 import optuna
-import sqlalchemy
-from optuna.exceptions import DuplicatedStudyError, StorageInternalError
+from optuna.exceptions import DuplicatedStudyError
 
 from fabgen.params import ARM_TABLE, ParameterTable
 from fabgen.sources import code_identity
 from fabgen.tune.accounting import counted, study_objectives, study_table
-from fabgen.tune.objective import DIRECTION, ObjectiveRecipe
+from fabgen.tune.objective import DIRECTION, Objective, ObjectiveRecipe
 from fabgen.tune.samplers import make_pruner, make_sampler, worker_seed
 from fabgen.tune.search_space import tuned_values
-from fabgen.tune.storage import (GRACE_INTERVALS, HEARTBEAT_INTERVAL_S, Storage, StudyError, open_storage,
-                                 retry_concurrent, server_lost, server_lost_error, storage_url)
+from fabgen.tune.storage import (GRACE_INTERVALS, HEARTBEAT_INTERVAL_S, Storage, StudyError, database_errors,
+                                 open_storage, retry_concurrent, server_lost, server_lost_error, storage_url)
 from fabgen.tune.workers import POLL_S, Signals, progress_bar, run_processes, update_bar, work, worker_id
 
 #: Objective failures in a row that stop a run.
@@ -83,7 +82,8 @@ class StudyConfig:
             episodes run (:class:`fabgen.tune.workers._Ahead`: the episodes in C leave the interpreter free, so
             the sampling costs no time); the next trial is then sampled with the current one running, as with
             two workers, the same from run to run. Off for episodes that run in Python in real time (the ROS
-            backend), which a sampling thread would delay.
+            backend), which a sampling thread would delay. Several workers (``jobs`` > 1) keep every core busy
+            with episodes already and sample in turn (measured: no gain).
     """
 
     storage: str
@@ -160,7 +160,7 @@ def open_study(config: StudyConfig, recipe: ObjectiveRecipe, storage: Storage) -
         if stored is None:  # its creator stopped before initializing it
             _initialize(study, storage, config, described, code)
             return study
-    except (sqlalchemy.exc.SQLAlchemyError, StorageInternalError) as e:
+    except database_errors() as e:
         raise StudyError(f"cannot open study {config.study_name!r} in {url}: {e}; check that the storage is "
                          f"writable or pass another --storage") from None
     check_study_kind(study, config, url)
@@ -294,8 +294,9 @@ def _create_or_load(storage: Storage, config: StudyConfig) -> tuple[optuna.Study
 
 # --------------------------------------------------------------------------------------------- the run
 
-def run_study(config: StudyConfig, recipe: ObjectiveRecipe) -> StudyOutcome:
-    """Open (or resume) the study and run it up to ``config.n_trials`` COMPLETE trials.
+def run_study(config: StudyConfig, recipe: ObjectiveRecipe, objective: Objective | None = None) -> StudyOutcome:
+    """Open (or resume) the study and run it up to ``config.n_trials`` COMPLETE trials; ``objective``: the
+    recipe's objective where the caller has built it already (one worker runs it instead of building another).
 
     SIGINT and SIGTERM (in the main thread) stop the run cleanly: the outcome names the signal."""
     for name, value in (("--trials", config.n_trials), ("--jobs", config.jobs), ("--heartbeat", config.heartbeat),
@@ -337,15 +338,16 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe) -> StudyOutcome:
                                           sampler=make_sampler(worker_seed(config.seed, since, 0),
                                                                max(1, len(config.objectives))),
                                           pruner=make_pruner(config.pruner))
-                with signals.interruptible():
-                    objective = recipe.build()
+                if objective is None:
+                    with signals.interruptible():
+                        objective = recipe.build()
                 work(study, storage, objective, config, since, signals,
                       on_trial=None if bar is None else functools.partial(update_bar, bar), ahead=config.ahead)
             else:
                 run_processes(url, config, recipe, since, study, storage, signals, bar, workers)
         except KeyboardInterrupt:
             signals.signum = signals.signum or signal.SIGINT
-        except (sqlalchemy.exc.SQLAlchemyError, StorageInternalError) as e:
+        except database_errors() as e:
             if server_lost(storage, e):
                 raise server_lost_error(url, e) from None
             raise StudyError(f"the study storage {url} failed: {e}; the finished trials are kept, rerun the "

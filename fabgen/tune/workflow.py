@@ -81,8 +81,9 @@ def _plots_child(study: optuna.Study, out: Path, conn: Any) -> None:
 
 class BackgroundPlots:
     """The plots of a finished single-objective study (:func:`_render_plots`) drawn in a process forked now, while
-    this one does other work (``fabgen tune --jobs N`` validates meanwhile); :func:`write_outputs` takes the
-    result. Where the platform does not fork, or the child fails, the plots are drawn in this process then."""
+    this one does other work (``fabgen tune`` validates meanwhile: the plots cost no wait where a core is free);
+    :func:`write_outputs` takes the result. Where the platform does not fork, or the child fails, the plots are
+    drawn in this process then."""
 
     def __init__(self, study: optuna.Study, out: Path) -> None:
         import multiprocessing as mp
