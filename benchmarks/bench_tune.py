@@ -5,10 +5,11 @@ defaults (validation, plots) timed from process start to exit, and its trial loo
 the last one's end, from the study), for ``--jobs`` 1 and 2, beside the same run's bare episodes: as many as the
 command ran (its trials' and its validation's, on the same scenario seeds at the manual parameters) in a plain
 loop, in Python (``engine="python"``, the reference) and in C, and their physics alone (the episodes' recorded
-commands replayed through ``mj_step``, :func:`bench_sim.physics_time`), and ``fabgen --help``. It prints the
-ratios with pass or miss against the targets (whole command <= 1.2x the bare Python episodes with one worker
-and <= 0.7x with two, the trial loop <= 1.5x the physics of the trials' episodes, ``fabgen --help`` <= 0.5 s)
-and writes ``benchmarks/results/bench_tune_command.json``.
+commands replayed through ``mj_step`` right after each C episode, :func:`bench_sim.physics_time`), and
+``fabgen --help``; ``--rounds`` times (3), with the medians of each ratio. It prints the ratios with pass or
+miss against the targets (whole command <= 1.2x the bare Python episodes with one worker and <= 0.7x with two,
+the trial loop <= 1.5x the physics of the trials' episodes, the command's start to its first trial <= 1 s,
+``fabgen --help`` <= 0.5 s) and writes ``benchmarks/results/bench_tune_command.json``.
 
 Run: ``.venv/bin/python benchmarks/bench_tune.py [--trials 60] [--skip-baseline] [--quality-seeds 3]``; prints the
 tables and writes ``benchmarks/results/bench_tune.json`` (with the machine: CPUs, model, load average).
@@ -250,7 +251,9 @@ def ab(commit: str, trials: int, rounds: int, path: Path) -> None:
 
 #: the whole command's targets (module docstring)
 COMMAND_TARGETS = {"command_1_over_bare_python": 1.2, "command_2_over_bare_python": 0.7,
-                   "loop_over_physics": 1.5, "help_s": 0.5}
+                   "loop_over_physics": 1.5, "first_trial_s": 1.0, "help_s": 0.5}
+#: rounds of the whole-command measurement (medians over them: the machine's speed drifts)
+COMMAND_ROUNDS = 3
 
 
 def _fabgen() -> list[str]:
@@ -259,26 +262,28 @@ def _fabgen() -> list[str]:
     return [str(script)] if script.is_file() else [sys.executable, "-m", "fabgen.cli"]
 
 
-def _timed(cmd: list[str]) -> tuple[float, str]:
-    """Wall time of a command from its start to its exit, and its stdout (it must succeed)."""
+def _timed(cmd: list[str]) -> tuple[float, float, str]:
+    """Wall time of a command from its start to its exit, its start (Unix time) and its stdout (it must
+    succeed)."""
+    began = time.time()
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if p.returncode:
         raise SystemExit(f"{' '.join(cmd)} failed:\n{p.stderr[-2000:]}")
-    return wall, p.stdout
+    return wall, began, p.stdout
 
 
-def _trial_loop(storage: str, study: str) -> float:
-    """Seconds from the first trial's start to the last trial's end in a study."""
+def _trial_times(storage: str, study: str) -> tuple[float, float]:
+    """The first trial's start and the last one's end in a study (Unix time)."""
     import optuna
 
     trials = optuna.load_study(study_name=study, storage=optuna.storages.JournalStorage(
         optuna.storages.journal.JournalFileBackend(storage))).get_trials()
-    return (max(t.datetime_complete for t in trials) - min(t.datetime_start for t in trials)).total_seconds()
+    return (min(t.datetime_start for t in trials).timestamp(), max(t.datetime_complete for t in trials).timestamp())
 
 
-def command(trials: int, path: Path) -> None:
+def command(trials: int, rounds: int, path: Path) -> None:
     """The whole command against the same run's bare episodes and physics (module docstring), to ``path``."""
     sys.path.insert(0, str(Path(__file__).parent))
     from bench_sim import physics_time
@@ -289,66 +294,90 @@ def command(trials: int, path: Path) -> None:
     from fabgen.scenarios.scenario import make_scenario
     from fabgen.spec import load_robot_for
 
-    out: dict[str, Any] = {"benchmark": "tune_command", "scenario": "ring", "trials": trials,
+    out: dict[str, Any] = {"benchmark": "tune_command", "scenario": "ring", "trials": trials, "rounds": rounds,
                            "targets": COMMAND_TARGETS, "machine": machine()}
+    per_round: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         planner = str(build_planner("panda", out_dir=tmp / "panda", max_obstacles=10).dir)
-        helps = [_timed([*_fabgen(), "--help"])[0] for _ in range(5)]
-        out["help_s"] = round(statistics.median(helps), 3)
-        runs = {}
-        for jobs in (1, 2):
-            storage = str(tmp / f"jobs{jobs}.journal")
-            wall, text = _timed([*_fabgen(), "tune", planner, "--trials", str(trials), "--jobs", str(jobs), "--json",
-                                 "--quiet", "--storage", storage, "--out", str(tmp / f"out{jobs}")])
-            result = json.loads(text)
-            validation = result.get("validation") or {}
-            n_validation = sum(len(v["validation_costs"]) for v in validation.get("sets", {}).values())
-            runs[jobs] = {"command_s": round(wall, 3), "trial_loop_s": round(_trial_loop(storage, result["study"]), 3),
-                          "trials": result["new_trials"], "validation_episodes": n_validation,
-                          "validation_seeds": validation.get("seeds", [])}
-            print(f"fabgen tune --jobs {jobs}: {wall:.2f} s, trial loop {runs[jobs]['trial_loop_s']:.2f} s, "
-                  f"{runs[jobs]['trials']} trials + {n_validation} validation episodes", flush=True)
-        # the bare episodes of the one-worker command: its trials' scene (seed 0) and its validation seeds
         policy = PlannerPolicy(planner)
         robot = load_robot_for(policy.spec)
-        one = runs[1]
-        sets = max(1, one["validation_episodes"] // max(1, len(one["validation_seeds"])))
-        seeds = [0] * one["trials"] + [s for s in one["validation_seeds"] for _ in range(sets)]
-        sims = {s: Simulator(policy.spec, make_scenario("ring", robot, s, spec=policy.spec), robot=robot)
-                for s in set(seeds)}
-        bare = {}
-        for engine in ("python", "c"):
+        sims: dict[int, Simulator] = {}
+        for r in range(rounds):
+            row: dict[str, Any] = {"help_s": statistics.median(_timed([*_fabgen(), "--help"])[0] for _ in range(3))}
+            for jobs in (1, 2):
+                storage = str(tmp / f"round{r}-jobs{jobs}.journal")
+                wall, began, text = _timed([*_fabgen(), "tune", planner, "--trials", str(trials), "--jobs",
+                                            str(jobs), "--json", "--quiet", "--storage", storage, "--out",
+                                            str(tmp / f"out{r}-{jobs}")])
+                result = json.loads(text)
+                first, last = _trial_times(storage, result["study"])
+                validation = result.get("validation") or {}
+                row[f"jobs {jobs}"] = {
+                    "command_s": wall, "first_trial_s": first - began, "trial_loop_s": last - first,
+                    "after_trials_s": wall - (last - began), "trials": result["new_trials"],
+                    "validation_episodes": sum(len(v["validation_costs"]) for v in validation.get("sets", {}).values()),
+                    "validation_seeds": validation.get("seeds", [])}
+            # the bare episodes of the one-worker command: its trials' scene (seed 0) and its validation's seeds
+            one = row["jobs 1"]
+            sets = max(1, one["validation_episodes"] // max(1, len(one["validation_seeds"])))
+            seeds = [0] * one["trials"] + [s for s in one["validation_seeds"] for _ in range(sets)]
+            for s in seeds:
+                if s not in sims:
+                    sims[s] = Simulator(policy.spec, make_scenario("ring", robot, s, spec=policy.spec), robot=robot)
             t0 = time.perf_counter()
-            results = [sims[s].run(policy, engine=engine) for s in seeds]
-            bare[engine] = time.perf_counter() - t0
-        physics = [physics_time(sims[s], r) for s, r in zip(seeds, results)]
-        trial_physics = sum(physics[:one["trials"]])
-    out["bare"] = {"episodes": len(seeds), "python_s": round(bare["python"], 3), "c_s": round(bare["c"], 3),
-                   "physics_s": round(sum(physics), 3), "trial_physics_s": round(trial_physics, 3)}
-    out["runs"] = {str(j): r for j, r in runs.items()}
-    ratios = {"command_1_over_bare_python": runs[1]["command_s"] / bare["python"],
-              "command_2_over_bare_python": runs[2]["command_s"] / bare["python"],
-              "loop_over_physics": runs[1]["trial_loop_s"] / trial_physics,
-              "help_s": out["help_s"]}
-    out["ratios"] = {k: round(v, 3) for k, v in ratios.items()}
-    out["met"] = {k: ratios[k] <= t for k, t in COMMAND_TARGETS.items()}
-    out["also"] = {"command_1_over_bare_c": round(runs[1]["command_s"] / bare["c"], 3),
-                   "command_2_over_bare_c": round(runs[2]["command_s"] / bare["c"], 3),
-                   "loop_2_over_physics": round(runs[2]["trial_loop_s"] / trial_physics, 3),
-                   "bare_c_over_physics": round(bare["c"] / sum(physics), 3),
-                   "bare_python_over_physics": round(bare["python"] / sum(physics), 3)}
-    b = out["bare"]
-    print(f"\n{b['episodes']} bare episodes of the same run: Python {b['python_s']:.2f} s, C {b['c_s']:.2f} s, physics "
-          f"alone {b['physics_s']:.2f} s (of the {one['trials']} trials' episodes {b['trial_physics_s']:.2f} s)")
+            for s in seeds:
+                sims[s].run(policy, engine="python")
+            row["bare_python_s"] = time.perf_counter() - t0
+            walls, physics = [], []
+            for s in seeds:   # each C episode, then its physics alone: the same caches as in an episode
+                res = sims[s].run(policy, engine="c")
+                walls.append(res.wall_time)
+                physics.append(physics_time(sims[s], res))
+            row.update(bare_c_s=sum(walls), physics_s=sum(physics), trial_physics_s=sum(physics[:one["trials"]]),
+                       episodes=len(seeds))
+            row["ratios"] = {"command_1_over_bare_python": one["command_s"] / row["bare_python_s"],
+                             "command_2_over_bare_python": row["jobs 2"]["command_s"] / row["bare_python_s"],
+                             "loop_over_physics": one["trial_loop_s"] / row["trial_physics_s"],
+                             "first_trial_s": one["first_trial_s"], "help_s": row["help_s"],
+                             "command_1_over_bare_c": one["command_s"] / row["bare_c_s"],
+                             "command_2_over_bare_c": row["jobs 2"]["command_s"] / row["bare_c_s"],
+                             "loop_2_over_physics": row["jobs 2"]["trial_loop_s"] / row["trial_physics_s"],
+                             "bare_c_over_physics": row["bare_c_s"] / row["physics_s"],
+                             "bare_python_over_physics": row["bare_python_s"] / row["physics_s"]}
+            per_round.append(row)
+            print(f"round {r + 1}: " + ", ".join(f"{k} {v:.2f}" for k, v in row["ratios"].items()), flush=True)
+
+    def median(get) -> float:
+        return round(statistics.median(get(row) for row in per_round), 3)
+
+    out["rounds_measured"] = per_round
+    out["ratios"] = {k: median(lambda row, k=k: row["ratios"][k]) for k in per_round[0]["ratios"]}
+    out["met"] = {k: out["ratios"][k] <= t for k, t in COMMAND_TARGETS.items()}
+    out["median"] = {"bare_python_s": median(lambda row: row["bare_python_s"]),
+                     "bare_c_s": median(lambda row: row["bare_c_s"]), "physics_s": median(lambda row: row["physics_s"]),
+                     "trial_physics_s": median(lambda row: row["trial_physics_s"]), "episodes": per_round[0]["episodes"],
+                     **{f"jobs {j}": {k: median(lambda row, j=j, k=k: row[f"jobs {j}"][k])
+                                      for k in ("command_s", "first_trial_s", "trial_loop_s", "after_trials_s")}
+                        for j in (1, 2)},
+                     "trials": per_round[0]["jobs 1"]["trials"],
+                     "validation_episodes": per_round[0]["jobs 1"]["validation_episodes"]}
+    m = out["median"]
+    print(f"\nmedians of {rounds} rounds; {m['episodes']} bare episodes of the same run: Python {m['bare_python_s']:.2f} s, "
+          f"C {m['bare_c_s']:.2f} s, physics alone {m['physics_s']:.2f} s (the trials' {m['trial_physics_s']:.2f} s)")
+    for j in (1, 2):
+        r = m[f"jobs {j}"]
+        print(f"fabgen tune --jobs {j}: {r['command_s']:.2f} s: {r['first_trial_s']:.2f} s to the first trial, trial loop "
+              f"{r['trial_loop_s']:.2f} s, after the trials {r['after_trials_s']:.2f} s")
     words = {"command_1_over_bare_python": "whole command, 1 worker / bare Python episodes",
              "command_2_over_bare_python": "whole command, 2 workers / bare Python episodes",
              "loop_over_physics": "trial loop, 1 worker / the trials' physics",
-             "help_s": "fabgen --help [s]"}
+             "first_trial_s": "start to the first trial, 1 worker [s]", "help_s": "fabgen --help [s]"}
     for key, target in COMMAND_TARGETS.items():
-        print(f"  {words[key]:50s} {ratios[key]:6.2f}  target <= {target}: {'pass' if out['met'][key] else 'MISS'}")
-    for key, value in out["also"].items():
-        print(f"  {key:50s} {value:6.2f}")
+        print(f"  {words[key]:50s} {out['ratios'][key]:6.2f}  target <= {target}: {'pass' if out['met'][key] else 'MISS'}")
+    for key in ("command_1_over_bare_c", "command_2_over_bare_c", "loop_2_over_physics", "bare_c_over_physics",
+                "bare_python_over_physics"):
+        print(f"  {key:50s} {out['ratios'][key]:6.2f}")
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")
     print(f"wrote {path}")
@@ -364,13 +393,15 @@ def main() -> None:
                     help="only compare the defaults with the baseline's (a journal study on both), ROUNDS times")
     ap.add_argument("--command", action="store_true",
                     help="only time the whole command against the same run's bare episodes and physics")
+    ap.add_argument("--rounds", type=int, default=COMMAND_ROUNDS,
+                    help=f"rounds of --command, medians over them [{COMMAND_ROUNDS}]")
     ap.add_argument("--out", default=None, help="the JSON file of --ab or --command "
                                                 "[benchmarks/results/bench_tune_ab.json, bench_tune_command.json]")
     args = ap.parse_args()
     from fabgen.codegen.build import build_planner
 
     if args.command:
-        command(args.trials, Path(args.out) if args.out else RESULTS.with_name("bench_tune_command.json"))
+        command(args.trials, args.rounds, Path(args.out) if args.out else RESULTS.with_name("bench_tune_command.json"))
         return
     if args.ab:
         ab(args.baseline, args.trials, args.ab, Path(args.out) if args.out else RESULTS.with_name("bench_tune_ab.json"))

@@ -778,34 +778,39 @@ def episode_engines(r: Results) -> str:
                "Python episode", "C episode", "speed-up", "target"], rows), "",
         paragraph(f"`bench_episode.json`: {b['seeds']} scenario seeds per row, the manual parameters, medians of the "
                   f"episodes' wall times; {m['cpus']} CPUs, load average {m['load_average'][0]:.2f}. Target: costs "
-                  f"within {b['cost_tolerance']:g} on contact-free episodes and the same success and contact flags "
+                  f"within {sci(b['cost_tolerance'])} on contact-free episodes and the same success and contact flags "
                   f"on all: {verdict(b['pass'])}.")])
 
 
 def tune_command(r: Results) -> str:
     b = r["bench_tune_command"]
-    bare, one, two, ratios, met = b["bare"], b["runs"]["1"], b["runs"]["2"], b["ratios"], b["met"]
-    t = b["targets"]
+    m, ratios, met, t = b["median"], b["ratios"], b["met"], b["targets"]
+    one, two = m["jobs 1"], m["jobs 2"]
     rows = [["`fabgen tune`, 1 worker: start to exit", f"{one['command_s']:.2f} s",
-             f"{ratios['command_1_over_bare_python']:.2f}x the bare Python episodes", f"<= {t['command_1_over_bare_python']}x",
-             verdict(met["command_1_over_bare_python"])],
+             f"{ratios['command_1_over_bare_python']:.2f}x the bare Python episodes",
+             f"<= {t['command_1_over_bare_python']}x", verdict(met["command_1_over_bare_python"])],
             ["`fabgen tune --jobs 2`: start to exit", f"{two['command_s']:.2f} s",
              f"{ratios['command_2_over_bare_python']:.2f}x the bare Python episodes",
              f"<= {t['command_2_over_bare_python']}x", verdict(met["command_2_over_bare_python"])],
             ["trial loop, 1 worker", f"{one['trial_loop_s']:.2f} s",
              f"{ratios['loop_over_physics']:.2f}x the trials' physics", f"<= {t['loop_over_physics']}x",
              verdict(met["loop_over_physics"])],
-            ["`fabgen --help`", f"{b['help_s']:.2f} s", "", f"<= {t['help_s']} s", verdict(met["help_s"])]]
-    m = b["machine"]
+            ["start to the first trial, 1 worker", f"{one['first_trial_s']:.2f} s", "", f"<= {t['first_trial_s']} s",
+             verdict(met["first_trial_s"])],
+            ["`fabgen --help`", f"{ratios['help_s']:.2f} s", "", f"<= {t['help_s']} s", verdict(met["help_s"])]]
+    mach = b["machine"]
     return "\n".join([
         table(["measured", "wall", "ratio", "target", "result"], rows), "",
-        paragraph(f"`bench_tune_command.json`: {b['trials']} ring trials and {one['validation_episodes']} validation "
-                  f"episodes, the command's defaults (plots included). The same run's {bare['episodes']} bare episodes "
-                  f"took {bare['python_s']:.2f} s in Python and {bare['c_s']:.2f} s in C, their physics alone "
-                  f"{bare['physics_s']:.2f} s (the trials' {bare['trial_physics_s']:.2f} s); the whole command is "
-                  f"{b['also']['command_1_over_bare_c']:.2f}x the bare C episodes with one worker, the trial loop with "
-                  f"two workers {b['also']['loop_2_over_physics']:.2f}x the trials' physics. {m['cpus']} CPUs, "
-                  f"{m['cpu_model']}, load average {m['load_average'][0]:.2f}.")])
+        paragraph(f"`bench_tune_command.json`: medians of {b['rounds']} rounds; {m['trials']} ring trials and "
+                  f"{m['validation_episodes']} validation episodes, the command's defaults (plots included). The same "
+                  f"rounds' {m['episodes']} bare episodes took {m['bare_python_s']:.2f} s in Python and "
+                  f"{m['bare_c_s']:.2f} s in C, their physics alone {m['physics_s']:.2f} s (the trials' "
+                  f"{m['trial_physics_s']:.2f} s). After the trials, one worker's command took {one['after_trials_s']:.2f} s "
+                  f"(the validation, the plots meanwhile, the files), two workers' {two['after_trials_s']:.2f} s; the "
+                  f"whole command is {ratios['command_1_over_bare_c']:.2f}x the bare C episodes with one worker and "
+                  f"{ratios['command_2_over_bare_c']:.2f}x with two, whose trial loop is "
+                  f"{ratios['loop_2_over_physics']:.2f}x the trials' physics. {mach['cpus']} CPUs, {mach['cpu_model']}, "
+                  f"load average {mach['load_average'][0]:.2f}.")])
 
 
 def sampling_cost(r: Results) -> str:

@@ -167,3 +167,42 @@ def test_the_runner_is_built_once_per_source_and_refused_with_another_struct(tmp
     assert other != first
     with pytest.raises(c_runner.RunnerError, match=r"has a struct of \d+ bytes, fabgen's of \d+; delete"):
         c_runner.Runner(other)
+
+
+def test_without_a_compiler_auto_runs_python_and_says_so_and_c_is_refused(panda, tmp_path):
+    """A machine where the runner cannot be built (no C compiler, an empty cache): ``auto`` runs the Python
+    episode with one warning naming why, ``c`` raises the reason. In a fresh interpreter."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = f"""
+import json, warnings
+from fabgen.sim.episode import run_episode
+from fabgen.sim.policy import PlannerPolicy
+from fabgen.sim.c_runner import RunnerError
+from fabgen.scenarios.scenario import make_scenario
+from fabgen.spec import load_robot_for
+policy = PlannerPolicy({str(panda.planner.path)!r})
+ring = make_scenario("ring", load_robot_for(policy.spec), 0, 1.0, spec=policy.spec)
+with warnings.catch_warnings(record=True) as seen:
+    warnings.simplefilter("always")
+    first = run_episode(policy, ring)
+    second = run_episode(policy, ring)
+try:
+    run_episode(policy, ring, engine="c")
+    refused = None
+except RunnerError as e:
+    refused = str(e)
+print(json.dumps({{"engines": [first.engine, second.engine], "warnings": [str(w.message) for w in seen],
+                  "refused": refused}}))
+"""
+    env = {**os.environ, "CC": str(tmp_path / "no-such-cc"), "FABGEN_CACHE_DIR": str(tmp_path / "cache")}
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0, p.stderr
+    got = json.loads(p.stdout.splitlines()[-1])
+    assert got["engines"] == ["python", "python"]
+    [warning] = [w for w in got["warnings"] if "episodes of compiled planners run in Python" in w]
+    assert "needs a C compiler" in warning and "no-such-cc" in warning
+    assert got["refused"] is not None and "needs a C compiler" in got["refused"]

@@ -211,16 +211,21 @@ def build(directory: Path | None = None, fields: tuple[Field, ...] = FIELDS) -> 
     except OSError as e:
         raise RunnerError(f"cannot create the episode runner's cache folder {out}: {e}; set FABGEN_CACHE_DIR to a "
                           "writable folder") from None
-    (out / "fabgen_episode.c").write_text(text)
+    # this build's own source and library, renamed into place when done: processes that build at once never
+    # read each other's partial files
+    with tempfile.NamedTemporaryFile("w", dir=out, prefix=".source-", suffix=".c", delete=False) as src:
+        src.write(text)
     with tempfile.NamedTemporaryFile(dir=out, prefix=".build-", suffix=".so", delete=False) as tmp:
         partial = Path(tmp.name)
-    cmd = [*compiler.command, *FLAGS, f"-I{include}", "-o", str(partial), str(out / "fabgen_episode.c"), str(lib),
+    cmd = [*compiler.command, *FLAGS, f"-I{include}", "-o", str(partial), src.name, str(lib),
            f"-Wl,-rpath,{lib.parent}", "-lm"]
     p = subprocess.run(cmd, capture_output=True, text=True)
     if p.returncode:
         partial.unlink(missing_ok=True)
+        Path(src.name).unlink(missing_ok=True)
         (out / "build.log").write_text(" ".join(cmd) + "\n" + p.stdout + p.stderr)
         raise RunnerError(f"compiling the episode runner failed; the compiler's output is in {out / 'build.log'}")
+    Path(src.name).replace(out / "fabgen_episode.c")   # the source beside its library, for a reader
     partial.replace(target)
     return target
 

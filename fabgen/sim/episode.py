@@ -73,6 +73,7 @@ from __future__ import annotations
 
 import json
 import time
+import warnings
 from collections import OrderedDict
 from typing import Callable
 
@@ -100,6 +101,7 @@ from .scene import Scene, build_scene
 _CACHE_SIZE = 8
 #: the loops that run an episode (Simulator.run's engine)
 ENGINES = ("auto", "c", "python")
+_WARNED_NO_RUNNER = False
 #: distinct lists of contact geoms a simulator remembers the names of (Simulator._contact_set)
 _CONTACT_SETS = 4096
 
@@ -288,6 +290,11 @@ class Simulator:
             return None
         fast = c_runner.runner() if engine == "c" else c_runner.runner_or_none()
         if fast is None:
+            global _WARNED_NO_RUNNER
+            if not _WARNED_NO_RUNNER:   # the same episodes, slower: said once per process
+                _WARNED_NO_RUNNER = True
+                warnings.warn(f"{c_runner.unavailable_reason()}; episodes of compiled planners run in Python "
+                              "(the same results, slower)", RuntimeWarning, stacklevel=3)
             return None
         if self.base is not None and self.base.type.name not in fast.bases:
             if engine == "c":
