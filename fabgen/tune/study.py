@@ -296,7 +296,8 @@ def _create_or_load(storage: Storage, config: StudyConfig) -> tuple[optuna.Study
 
 def run_study(config: StudyConfig, recipe: ObjectiveRecipe, objective: Objective | None = None) -> StudyOutcome:
     """Open (or resume) the study and run it up to ``config.n_trials`` COMPLETE trials; ``objective``: the
-    recipe's objective where the caller has built it already (one worker runs it instead of building another).
+    recipe's objective where the caller has built it already (one worker runs it, forked workers inherit it,
+    instead of building their own).
 
     SIGINT and SIGTERM (in the main thread) stop the run cleanly: the outcome names the signal."""
     for name, value in (("--trials", config.n_trials), ("--jobs", config.jobs), ("--heartbeat", config.heartbeat),
@@ -344,7 +345,7 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe, objective: Objective
                 work(study, storage, objective, config, since, signals,
                       on_trial=None if bar is None else functools.partial(update_bar, bar), ahead=config.ahead)
             else:
-                run_processes(url, config, recipe, since, study, storage, signals, bar, workers)
+                run_processes(url, config, recipe, since, study, storage, signals, bar, workers, objective)
         except KeyboardInterrupt:
             signals.signum = signals.signum or signal.SIGINT
         except database_errors() as e:

@@ -465,10 +465,12 @@ def work(study: optuna.Study, storage: Storage, objective: Objective, config: St
 
 
 def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: int, seed: int,
-                 parent: int) -> None:
+                 parent: int, objective: Objective | None = None) -> None:
     """Entry point of a worker process of process ``parent``; it stops as on SIGTERM when its parent dies
-    (:func:`fabgen.tune.processes.die_with_parent`). Exits with 128 + signal after a signal,
-    EXIT_FAILURE_STREAK after a failure streak, 1 after another error (one line on stderr)."""
+    (:func:`fabgen.tune.processes.die_with_parent`). ``objective``: the recipe's objective, built by the parent
+    before it forked this worker (its scenes compiled once for every worker), else built here. Exits with
+    128 + signal after a signal, EXIT_FAILURE_STREAK after a failure streak, 1 after another error (one line on
+    stderr)."""
     die_with_parent(parent)   # a SIGTERM for a parent already dead stays pending until the handler is in
     signals = Signals().install()
     storage: Storage | None = None
@@ -478,8 +480,9 @@ def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: 
         study = optuna.load_study(study_name=config.study_name, storage=storage,
                                   sampler=make_sampler(seed, max(1, len(config.objectives))),
                                   pruner=make_pruner(config.pruner))
-        with signals.interruptible():
-            objective = recipe.build()
+        if objective is None:
+            with signals.interruptible():
+                objective = recipe.build()
         work(study, storage, objective, config, since, signals)
     except KeyboardInterrupt:
         sys.exit(signals.exit_status())
@@ -495,13 +498,16 @@ def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: 
 
 
 def run_processes(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: int, study: optuna.Study,
-                   storage: Storage, signals: Signals, bar: Any, workers: set[str]) -> None:
+                   storage: Storage, signals: Signals, bar: Any, workers: set[str],
+                   objective: Objective | None = None) -> None:
     """Run ``config.jobs`` worker processes (:data:`START_METHOD`; their ids go into ``workers``) until they end;
     raises KeyboardInterrupt after a signal (once every worker is gone and no trial of theirs is RUNNING) and
-    StudyError when they end short of the total."""
+    StudyError when they end short of the total. ``objective``: the recipe's objective built here, which forked
+    workers inherit (spawned ones build their own)."""
     ctx = mp.get_context(START_METHOD)
+    inherited = objective if START_METHOD == "fork" else None
     procs = [ctx.Process(target=_worker_main, name=f"fabgen-tune-{i}",
-                         args=(url, config, recipe, since, worker_seed(config.seed, since, i), os.getpid()))
+                         args=(url, config, recipe, since, worker_seed(config.seed, since, i), os.getpid(), inherited))
              for i in range(config.jobs)]
     if START_METHOD == "fork" and isinstance(storage, RDBStorage):   # no database connection may cross the fork
         storage.engine.dispose()   # (reopened on next use)
