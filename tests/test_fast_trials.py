@@ -120,7 +120,7 @@ def _params(storage: str, n: int = 8) -> list[dict]:
     return [t.params for t in run_study(config, QuadraticRecipe()).study.get_trials()]
 
 
-def test_batched_parameters_and_the_journal_give_the_same_study(tmp_path, monkeypatch):
+def test_batched_writes_and_the_journal_give_the_same_study(tmp_path, monkeypatch):
     batched = _params(str(tmp_path / "b.db"))
     journal = _params(str(tmp_path / "j.journal"))
     from fabgen.tune import storage
@@ -133,7 +133,7 @@ def test_batched_parameters_and_the_journal_give_the_same_study(tmp_path, monkey
     assert batched == single == journal == journal_single
 
 
-def test_a_journals_batched_parameters_are_one_append_and_refused_as_one_by_one(tmp_path):
+def test_a_journals_batched_writes_are_one_append_and_refused_as_one_by_one(tmp_path):
     """A trial's parameters reach the journal in one write; a parameter the journal refuses (its trial has
     finished meanwhile) raises at the batch's end as it would alone."""
     from fabgen.tune.search_space import suggest
@@ -146,15 +146,19 @@ def test_a_journals_batched_parameters_are_one_append_and_refused_as_one_by_one(
     backend = store._backend
     original = backend.append_logs
     backend.append_logs = lambda logs: (appends.append(len(logs)), original(logs))[1]
-    with store.batched_parameters():
+    with store.batched_writes():
+        store.set_trial_user_attr(trial._trial_id, "worker", "here")
         params = suggest(trial)
-    assert appends == [18] and len(trial.params) == 18 and len(params) == 20   # the tuned ones, and two fixed
+        trial.set_constraint("contact", 0.0)
+    assert appends == [20] and len(trial.params) == 18 and len(params) == 20   # the tuned ones, and two fixed
+    stored = optuna.load_study(study_name="b", storage=open_storage(storage_url(path))).trials[0]
+    assert stored.user_attrs == {"worker": "here"} and stored.system_attrs["constraints:contact"] == 0.0
     assert optuna.load_study(study_name="b", storage=open_storage(storage_url(path))).trials[0].params == \
         trial.params
     other = study.ask()
     study.tell(other, 1.0)
     with pytest.raises(Exception, match="finished"):
-        with store.batched_parameters():
+        with store.batched_writes():
             store.set_trial_param(other._trial_id, "x", 0.5, optuna.distributions.FloatDistribution(0, 1))
 
 

@@ -8,7 +8,7 @@ on first use, so rerunning the same command resumes the study); anything with ``
 transaction that may write begins with ``BEGIN IMMEDIATE``: a read followed by a write (claiming a waiting
 trial) is atomic between processes, as ``SELECT ... FOR UPDATE`` makes it on a server database; a read-only
 transaction begins deferred (:data:`READ_METHODS`), and a trial's sampled parameters are written in one
-transaction (:meth:`FabgenStorage.batched_parameters`). Several processes may open a new storage and a new
+transaction (:meth:`FabgenStorage.batched_writes`). Several processes may open a new storage and a new
 study at once: setting up the file, the schema or the study retries on the errors of a concurrent
 creation, only the process that created the study enqueues the manual trial, and the others wait until
 that is done.
@@ -323,7 +323,7 @@ class _Retry(RetryHeartbeatStaleTrialCallback):
         super().__call__(study, trial)
 
 
-#: per thread: the trial parameters a :meth:`FabgenStorage.batched_parameters` block has not written yet
+#: per thread: the trial parameters a :meth:`FabgenStorage.batched_writes` block has not written yet
 _pending = threading.local()
 
 try:   # Optuna's internal transaction helper; without it parameters are written one at a time
@@ -336,7 +336,7 @@ class FabgenStorage(RDBStorage):
     """Optuna's RDB storage, whose trial parameters can be written in one transaction.
 
     A sampled parameter is one ``set_trial_param`` call, one transaction each (18 for Table 1; docs/tuning.md
-    has their cost on SQLite); inside :meth:`batched_parameters` the calls of this thread are collected and
+    has their cost on SQLite); inside :meth:`batched_writes` the calls of this thread are collected and
     written together when the block ends, with the same checks (the trial is still running, each distribution is
     compatible with the study's). Other workers see the parameters when the block ends instead of one by one;
     a sampler sees a running trial's parameters only to assume it its constant liar's value anyway. Storages of
@@ -356,7 +356,7 @@ class FabgenStorage(RDBStorage):
         batch[1].append((trial_id, param_name, param_value_internal, distribution, previous_distribution))
 
     @contextmanager
-    def batched_parameters(self) -> Iterator[None]:
+    def batched_writes(self) -> Iterator[None]:
         """A block whose ``set_trial_param`` calls (in this thread) are written in one transaction at its end,
         also when it ends by an exception."""
         if not self._batchable or getattr(_pending, "batch", None) is not None:
@@ -416,7 +416,7 @@ class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
     file grows by one line per trial every interval.
     """
 
-    #: whether :meth:`batched_parameters` batches (a test compares with one append per parameter)
+    #: whether :meth:`batched_writes` batches (a test compares with one append per write)
     _batchable = True
 
     def __init__(self, path: str, heartbeat: int, grace_period: int,
@@ -465,11 +465,13 @@ class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
         return self.callback
 
     @contextmanager
-    def batched_parameters(self) -> Iterator[None]:
-        """A block whose ``set_trial_param`` calls (in this thread) are appended to the journal as one write (one
-        ``fsync`` instead of one per parameter) at its end, also when it ends by an exception. The trial knows its
-        parameters meanwhile (Optuna's ``Trial`` caches them); the journal's replay checks them as it would one
-        by one, and refuses them for this worker the same way."""
+    def batched_writes(self) -> Iterator[None]:
+        """A block whose ``set_trial_param``, ``set_trial_user_attr`` and ``set_trial_system_attr`` calls (in this
+        thread) are appended to the journal as one write (one ``fsync`` instead of one each) at its end, also when
+        it ends by an exception. The trial knows its parameters meanwhile (Optuna's ``Trial`` caches them, and
+        its constraints); a read of the storage inside the block does not see them yet (fabgen's blocks read
+        nothing they write). The journal's replay checks them as it would one by one, and refuses them for this
+        worker the same way."""
         if not self._batchable or getattr(_pending, "batch", None) is not None:
             yield
             return
@@ -484,17 +486,29 @@ class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
                     self._backend.append_logs(logs)
                     self._sync_with_backend()
 
-    def set_trial_param(self, trial_id: int, param_name: str, param_value_internal: float,
-                        distribution: optuna.distributions.BaseDistribution) -> None:
+    def _batched(self, op: JournalOperation, fields: dict[str, Any]) -> bool:
+        """Keep the log record JournalStorage writes for ``op`` for the block's one write; False outside one."""
         batch = getattr(_pending, "batch", None)
         if batch is None or batch[0] is not self:
+            return False
+        batch[1].append({"op_code": op, "worker_id": self._replay_result.worker_id, **fields})
+        return True
+
+    def set_trial_param(self, trial_id: int, param_name: str, param_value_internal: float,
+                        distribution: optuna.distributions.BaseDistribution) -> None:
+        if not self._batched(JournalOperation.SET_TRIAL_PARAM, {
+                "trial_id": trial_id, "param_name": param_name, "param_value_internal": param_value_internal,
+                "distribution": optuna.distributions.distribution_to_json(distribution)}):
             super().set_trial_param(trial_id, param_name, param_value_internal, distribution)
-            return
-        # the log record JournalStorage.set_trial_param writes, kept for the block's one write
-        batch[1].append({"op_code": JournalOperation.SET_TRIAL_PARAM, "worker_id": self._replay_result.worker_id,
-                         "trial_id": trial_id, "param_name": param_name,
-                         "param_value_internal": param_value_internal,
-                         "distribution": optuna.distributions.distribution_to_json(distribution)})
+
+    def set_trial_user_attr(self, trial_id: int, key: str, value: Any) -> None:
+        if not self._batched(JournalOperation.SET_TRIAL_USER_ATTR, {"trial_id": trial_id, "user_attr": {key: value}}):
+            super().set_trial_user_attr(trial_id, key, value)
+
+    def set_trial_system_attr(self, trial_id: int, key: str, value: Any) -> None:
+        if not self._batched(JournalOperation.SET_TRIAL_SYSTEM_ATTR,
+                             {"trial_id": trial_id, "system_attr": {key: value}}):
+            super().set_trial_system_attr(trial_id, key, value)
 
 
 #: The storages fabgen opens (:func:`open_storage`).

@@ -190,6 +190,14 @@ class _Heartbeat:
         self._stop.set()
         self._thread.join()
 
+    @contextmanager
+    def owned(self) -> Iterator["_Heartbeat"]:
+        """A block that ends this (running) heartbeat with it."""
+        try:
+            yield self
+        finally:
+            self.__exit__(None, None, None)
+
 
 def _enqueued(trial: FrozenTrial) -> bool:
     """Whether a trial came from the queue with its parameters (the manual trial, a retry)."""
@@ -279,17 +287,18 @@ def trial_values(ev: Evaluation, objectives: tuple[str, ...]) -> float | list[fl
 
 def _run_trial(study: optuna.Study, storage: Storage, trial: optuna.Trial, objective: Objective,
                config: StudyConfig, signals: Signals, params: Any = None,
-               ahead: "_Ahead | None" = None) -> None:
+               ahead: "_Ahead | None" = None, beat: "_Heartbeat | None" = None) -> None:
     """Sample (unless ``params`` were sampled already), evaluate and record one trial: COMPLETE with its cost
     (or objective values), PRUNED when the pruner stops it, FAIL on an objective error or a non-finite value,
     FAIL ``interrupted`` on a signal (then KeyboardInterrupt is raised again). ``ahead`` (:class:`_Ahead`)
     starts once this trial's parameters are in the storage and is joined before its result is: the next
-    trial is sampled while this one runs, always with this one running."""
-    with _Heartbeat(storage, trial._trial_id, config.heartbeat):
+    trial is sampled while this one runs, always with this one running. ``beat``: the trial's heartbeat, already
+    running (a trial claimed ahead), stopped here when it ends; else one starts here."""
+    with _Heartbeat(storage, trial._trial_id, config.heartbeat) if beat is None else beat.owned():
         try:
             if params is None:
-                storage.set_trial_user_attr(trial._trial_id, "worker", worker_id())
-                with storage.batched_parameters():
+                with storage.batched_writes():
+                    storage.set_trial_user_attr(trial._trial_id, "worker", worker_id())
                     params = suggest(trial, config.table)
             if ahead is not None:
                 ahead.start()
@@ -302,11 +311,12 @@ def _run_trial(study: optuna.Study, storage: Storage, trial: optuna.Trial, objec
                 finally:
                     if ahead is not None:
                         ahead.join()
-            storage.set_trial_user_attr(trial._trial_id, "metrics", {
-                k: float(v) if math.isfinite(float(v)) else None for k, v in ev.metrics.items()})
-            storage.set_trial_user_attr(trial._trial_id, "planner_failed", bool(ev.failed))
-            for name, value in ev.constraints.items():   # Optuna's constraints: TPE ranks infeasible trials last
-                trial.set_constraint(name, value)
+            with storage.batched_writes():   # one journal append
+                storage.set_trial_user_attr(trial._trial_id, "metrics", {
+                    k: float(v) if math.isfinite(float(v)) else None for k, v in ev.metrics.items()})
+                storage.set_trial_user_attr(trial._trial_id, "planner_failed", bool(ev.failed))
+                for name, value in ev.constraints.items():   # Optuna's constraints: TPE ranks infeasible trials last
+                    trial.set_constraint(name, value)
             told = trial_values(ev, config.objectives)
         except Pruned:   # its intermediate costs are stored; Optuna records the last one as its value
             study.tell(trial, state=TrialState.PRUNED, skip_if_finished=True)
@@ -383,8 +393,8 @@ class _Ahead:
                 return
             self.claimed = (trial, None)
             self._beat = _Heartbeat(self.storage, trial._trial_id, self.config.heartbeat).__enter__()
-            self.storage.set_trial_user_attr(trial._trial_id, "worker", worker_id())
-            with self.storage.batched_parameters():
+            with self.storage.batched_writes():
+                self.storage.set_trial_user_attr(trial._trial_id, "worker", worker_id())
                 self.claimed = (trial, suggest(trial, self.config.table))
         except BaseException as e:   # raised again by the worker, after the current trial is recorded
             self.error = e
@@ -396,11 +406,16 @@ class _Ahead:
         if self._thread.ident is not None:
             self._thread.join()
 
+    def handover(self) -> "_Heartbeat | None":
+        """The claimed trial's running heartbeat, for its run to stop when it ends (none is left here)."""
+        beat, self._beat = self._beat, None
+        return beat
+
     def release(self) -> None:
-        """Stop the claimed trial's heartbeat (its run records its own, or it is abandoned)."""
-        if self._beat is not None:
-            self._beat.__exit__(None, None, None)
-            self._beat = None
+        """Stop the claimed trial's heartbeat (it is abandoned)."""
+        beat = self.handover()
+        if beat is not None:
+            beat.__exit__(None, None, None)
 
 
 def work(study: optuna.Study, storage: Storage, objective: Objective, config: StudyConfig, since: int,
@@ -438,16 +453,16 @@ def work(study: optuna.Study, storage: Storage, objective: Objective, config: St
                     if trial is None:
                         signals.sleep(POLL_S)
                         continue
-                    params = None
+                    params, beat = None, None
                 else:
                     check_streak(trials, since, config.max_failure_streak)
                     trial, params = previous.claimed
-                    previous.release()   # the trial's run beats for it from here on
+                    beat = previous.handover()   # the trial's run ends its heartbeat
                     previous = None
                 # in a streak of failures the next trial waits for this one: the streak may end the run
                 next_trial = _Ahead(study, storage, config) if ahead and not failure_streak(trials, since) else None
                 try:
-                    _run_trial(study, storage, trial, objective, config, signals, params, next_trial)
+                    _run_trial(study, storage, trial, objective, config, signals, params, next_trial, beat)
                 finally:
                     if next_trial is not None:   # what it claimed is this worker's, whatever happened
                         next_trial.join()
