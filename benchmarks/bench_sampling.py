@@ -129,7 +129,7 @@ def main() -> None:
     args = ap.parse_args()
     if args.trials < 1 or args.quality_seeds < 0 or args.held_out < 1:
         ap.error("--trials and --held-out must be >= 1, --quality-seeds >= 0")
-    out: dict = {"benchmark": "sampling", "trials": args.trials, "options": OPTIONS,
+    out: dict = {"benchmark": "sampling", "trials": args.trials, "options": OPTIONS, "held_out": args.held_out,
                  "machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
                              "load_average": [round(x, 2) for x in os.getloadavg()]}}
     cost = {}

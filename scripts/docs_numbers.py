@@ -826,7 +826,12 @@ def sampling_cost(r: Results) -> str:
         out += ["", table(["sampler", "held-out cost", "- fabgen's (paired)", "60-trial study"],
                           [[name, f"{x['held_out_mean']:.4f}",
                             "" if name == "fabgen" else f"{x['paired_difference']:+.4f} +- {x['paired_se']:.4f}",
-                            f"{x['study_s']:.1f} s"] for name, x in q.items()])]
+                            "-" if "ahead" in name else f"{x['study_s']:.1f} s"] for name, x in q.items()]), "",
+                paragraph(f"Held out: {b['held_out']} ring seeds from 1000, "
+                          f"{len(next(iter(b['quality'].values())))} sampler seeds per row, paired over every (sampler "
+                          "seed, held-out seed). Sampling ahead is emulated in one thread here (each next trial asked "
+                          "before the current one is told), so its study time is not the tuner's; the whole command's "
+                          "table below has that.")]
     return "\n".join(out)
 
 
