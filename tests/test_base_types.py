@@ -18,7 +18,7 @@ from fabgen.bases.diff_drive import j_nh, jdot_nh_u
 from fabgen.codegen import build_planner
 from fabgen.fabric import build_tree
 from fabgen.runtime import Planner
-from fabgen.sim import PlannerPolicy, Simulator
+from fabgen.sim import PlannerPolicy, Simulator, c_runner
 from fabgen.scenarios.scenario import scenario_from_dict
 from fabgen.spec import SPECS_DIR, SpecError, parse_spec
 
@@ -191,3 +191,5 @@ def test_a_rail_base_drives_to_a_goal_along_the_rail_in_mujoco(rail):
     assert np.max(np.abs(r.q[:, 1:3])) < 1e-6
     assert r.metrics.final_distance < 0.05 and r.distance[-1] < 0.1 * r.distance[0]
     assert r.slip is None and list(BASE_JOINTS) == sim.scene.joint_names[:3]
+    # the type has Python formulas only (no BaseType.c_episode): its episodes run in Python, never C guessed at it
+    assert r.engine == "python" and RAIL not in c_runner.mobile_bases()

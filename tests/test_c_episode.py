@@ -158,6 +158,14 @@ def test_auto_runs_a_compiled_planner_in_c_and_other_policies_in_python(panda, r
         run_episode(panda, ring, engine="fast")
 
 
+def test_the_runner_has_c_for_the_shipped_mobile_bases_only_where_they_give_it():
+    from fabgen.bases import base_type
+
+    assert [b.name for b in c_runner.mobile_bases()] == ["holonomic", "diff_drive"]
+    assert all(base_type(name).c_episode for name in c_runner.runner().bases)
+    assert not base_type("fixed").c_episode   # not mobile: the runner's plain servo loop
+
+
 def test_the_runner_is_built_once_per_source_and_refused_with_another_struct(tmp_path):
     first = c_runner.build(tmp_path)
     stamp = first.stat().st_mtime_ns

@@ -160,6 +160,10 @@ def test_a_journals_batched_writes_are_one_append_and_refused_as_one_by_one(tmp_
     with pytest.raises(Exception, match="finished"):
         with store.batched_writes():
             store.set_trial_param(other._trial_id, "x", 0.5, optuna.distributions.FloatDistribution(0, 1))
+            store.set_trial_user_attr(other._trial_id, "late", 1)
+            store.set_trial_system_attr(other._trial_id, "later", 2)
+    # the whole batch was replayed there: nothing of it is left to raise at a later read
+    assert len(study.get_trials()) == 2 and store.get_trial(other._trial_id).user_attrs == {}
 
 
 def test_a_reader_is_not_blocked_by_a_writer(tmp_path, monkeypatch):

@@ -24,6 +24,14 @@ class Holonomic(BaseType):
         a = base.max_acceleration
         return [a.linear, a.linear, a.angular]
 
+    #: the episode in C: the planar joints take the world velocity as it is, and give it back (BaseType's
+    #: joint_velocity and measured_velocity); no constraint, no slip
+    c_episode = {
+        "joint_velocity": "out[0] = u[0];\nout[1] = u[1];\nout[2] = u[2];",
+        "measured_velocity": "out[0] = qvel[0];\nout[1] = qvel[1];\nout[2] = qvel[2];",
+        "slip": "",
+    }
+
     #: the header's text of this base type (jinja, rendered with the build's manifest; :attr:`BaseType.doc`)
     doc = {
         **BaseType.doc,

@@ -71,12 +71,9 @@ class BaseType(ABC):
     #: clipped base command ``u``, the heading ``yaw``, ``offset`` and the physics step ``h``;
     #: ``measured_velocity`` writes ``u``'s base entries ``out`` from the planar joints' velocity ``qvel[0..2]``
     #: after a step that ended at heading ``yaw``; ``slip`` returns the slip over a step that started at heading
-    #: ``yaw`` (empty: the type measures none, as :meth:`slip` returns None)
-    c_episode: dict[str, str] = {
-        "joint_velocity": "out[0] = u[0];\nout[1] = u[1];\nout[2] = u[2];",
-        "measured_velocity": "out[0] = qvel[0];\nout[1] = qvel[1];\nout[2] = qvel[2];",
-        "slip": "",
-    }
+    #: ``yaw`` (empty: the type measures none, as :meth:`slip` returns None). A type without them (``{}``, the
+    #: default: C cannot be assumed to match a type's Python) runs its episodes in Python.
+    c_episode: dict[str, str] = {}
 
     def n_velocity(self, dof: int) -> int:
         """Entries of ``u`` (and of the planner's output) for ``dof`` coordinates."""

@@ -157,8 +157,9 @@ class EpisodeStruct(ctypes.Structure):
 
 
 def mobile_bases() -> list:
-    """The mobile base types the runner has C for, in order (``fabgen_episode.base_type`` is the position + 1)."""
-    return [base_type(name) for name in BASE_KINDS if base_type(name).mobile]
+    """The mobile base types the runner has C for (their :attr:`~fabgen.bases.BaseType.c_episode`), in order
+    (``fabgen_episode.base_type`` is the position + 1); a type without runs its episodes in Python."""
+    return [base_type(name) for name in BASE_KINDS if base_type(name).mobile and base_type(name).c_episode]
 
 
 def source(fields: tuple[Field, ...] = FIELDS) -> str:
@@ -185,7 +186,7 @@ def _mujoco_paths() -> tuple[Path, Path]:
     include = root / "include"
     if not (include / "mujoco" / "mujoco.h").is_file() or not libs:
         raise RunnerError(f"the MuJoCo wheel in {root} has no headers (include/mujoco) or no libmujoco; the episode "
-                          "in C needs both: reinstall mujoco from PyPI, or run episodes in Python (episode='python')")
+                          "in C needs both: reinstall mujoco from PyPI, or run episodes in Python (engine='python')")
     return include, libs[0]
 
 
@@ -211,22 +212,26 @@ def build(directory: Path | None = None, fields: tuple[Field, ...] = FIELDS) -> 
     except OSError as e:
         raise RunnerError(f"cannot create the episode runner's cache folder {out}: {e}; set FABGEN_CACHE_DIR to a "
                           "writable folder") from None
-    # this build's own source and library, renamed into place when done: processes that build at once never
-    # read each other's partial files
-    with tempfile.NamedTemporaryFile("w", dir=out, prefix=".source-", suffix=".c", delete=False) as src:
-        src.write(text)
-    with tempfile.NamedTemporaryFile(dir=out, prefix=".build-", suffix=".so", delete=False) as tmp:
-        partial = Path(tmp.name)
-    cmd = [*compiler.command, *FLAGS, f"-I{include}", "-o", str(partial), src.name, str(lib),
-           f"-Wl,-rpath,{lib.parent}", "-lm"]
-    p = subprocess.run(cmd, capture_output=True, text=True)
-    if p.returncode:
-        partial.unlink(missing_ok=True)
-        Path(src.name).unlink(missing_ok=True)
-        (out / "build.log").write_text(" ".join(cmd) + "\n" + p.stdout + p.stderr)
-        raise RunnerError(f"compiling the episode runner failed; the compiler's output is in {out / 'build.log'}")
-    Path(src.name).replace(out / "fabgen_episode.c")   # the source beside its library, for a reader
-    partial.replace(target)
+    try:
+        # this build's own source and library, renamed into place when done: processes that build at once never
+        # read each other's partial files
+        with tempfile.NamedTemporaryFile("w", dir=out, prefix=".source-", suffix=".c", delete=False) as src:
+            src.write(text)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".build-", suffix=".so", delete=False) as tmp:
+            partial = Path(tmp.name)
+        cmd = [*compiler.command, *FLAGS, f"-I{include}", "-o", str(partial), src.name, str(lib),
+               f"-Wl,-rpath,{lib.parent}", "-lm"]
+        p = subprocess.run(cmd, capture_output=True, text=True)
+        if p.returncode:
+            partial.unlink(missing_ok=True)
+            Path(src.name).unlink(missing_ok=True)
+            (out / "build.log").write_text(" ".join(cmd) + "\n" + p.stdout + p.stderr)
+            raise RunnerError(f"compiling the episode runner failed; the compiler's output is in {out / 'build.log'}")
+        Path(src.name).replace(out / "fabgen_episode.c")   # the source beside its library, for a reader
+        partial.replace(target)
+    except OSError as e:
+        raise RunnerError(f"cannot build the episode runner in {out}: {e}; set FABGEN_CACHE_DIR to a writable "
+                          "folder") from None
     return target
 
 

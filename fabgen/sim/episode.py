@@ -304,7 +304,13 @@ class Simulator:
         key = (observe, planner_world, planner.name, planner.spec_hash, planner._n_in)
         packed = self._packed.get(key)
         if packed is None:
-            packed = self._packed[key] = PackedWorld.of(planner, self.goal_inputs(policy.goal_size), worlds)
+            try:
+                packed = PackedWorld.of(planner, self.goal_inputs(policy.goal_size), worlds)
+            except ValueError:   # a world the packing cannot take ahead: the Python loop packs each step itself
+                if engine == "c":
+                    raise
+                return None
+            self._packed[key] = packed
         return fast, packed
 
     def _check(self, policy: Policy) -> bool:

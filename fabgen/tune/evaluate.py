@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing as mp
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -24,6 +25,7 @@ from fabgen.scenarios.scenario import BUILTIN
 from fabgen.tune.objective import (DEFAULT_TEST_SEEDS, EPISODE_METRICS, TEST_SEED_OFFSET, EpisodeObjective,
                                    ObjectiveError, Weights, compiled_policy, control_config, episode_cost,
                                    is_fixed_scenario)
+from fabgen.tune.processes import FORKS, forked_helper
 from fabgen.tune.search_space import random_vector
 
 #: Root seed of the ``random:N`` parameter sets.
@@ -161,9 +163,10 @@ def _episode(objective: EpisodeObjective, vec: np.ndarray, index: int, weights: 
     return e
 
 
-def _seeds_part(seeds: list[int], conn: Any) -> None:
-    """In a forked process: the episodes of every set (in order) on ``seeds``, the scenes built here, sent to
-    ``conn`` (or the error that stopped them, as text)."""
+def _seeds_part(seeds: list[int], conn: Any, parent: int) -> None:
+    """In a process forked by ``parent``: the episodes of every set (in order) on ``seeds``, the scenes built
+    here, sent to ``conn`` (or the error that stopped them, as text); it ends with its parent."""
+    forked_helper(parent)
     try:
         policy, scenario, sets, weights, duration, observe, control = _SHARED
         objective = EpisodeObjective(policy, scenario, seeds, weights, duration, observe, control)
@@ -181,7 +184,7 @@ def _run_parts(parts: list[list[int]]) -> list[list[list[dict[str, Any]]]]:
     try:
         for part in parts:
             here, there = ctx.Pipe(duplex=False)
-            proc = ctx.Process(target=_seeds_part, args=(part, there), daemon=True)
+            proc = ctx.Process(target=_seeds_part, args=(part, there, os.getpid()), daemon=True)
             proc.start()
             there.close()
             running.append((proc, here))
@@ -213,14 +216,15 @@ def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.nda
     observes of the moving world (``fabgen.sim.episode.OBSERVE_MODES``); ``controller``: the low-level controller
     of the episodes (``ideal`` or ``hardware``, :mod:`fabgen.sim.control`); ``collision``: the robot's collision
     geometry (``urdf`` or ``spheres``). ``jobs`` > 1: the seeds are split into that many parts, each run (its
-    scenes built too) in a process forked from this one, where the platform forks; the results are those of one
-    process (an episode depends on its scene and set alone), in the same order."""
+    scenes built too) in a process forked from this one, where fabgen forks
+    (:data:`fabgen.tune.processes.FORKS`); the results are those of one process (an episode depends on its scene
+    and set alone), in the same order."""
     global _SHARED
     policy, control = compiled_policy(planner_dir), control_config(controller, collision)
     # a scenario file ignores the seed: one instance, whatever its value
     seeds = [0] if seeds is None else list(seeds)
     parts = [seeds[i::jobs] for i in range(min(jobs, len(seeds)))]
-    if len(parts) > 1 and "fork" in mp.get_all_start_methods():
+    if len(parts) > 1 and FORKS:
         EpisodeObjective(policy, scenario, seeds[:1], weights, duration, observe, control)   # bad input fails here
         _SHARED = (policy, scenario, sets, weights, duration, observe, control)
         try:

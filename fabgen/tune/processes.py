@@ -19,6 +19,9 @@ import threading
 import time
 from pathlib import Path
 
+#: Whether fabgen forks helper and worker processes: on Linux; elsewhere fork is unsafe (macOS: system
+#: libraries that do not survive a fork) and workers are spawned, helpers not used.
+FORKS = sys.platform.startswith("linux")
 #: ``prctl`` option: the signal a process gets when its parent dies (Linux, ``<linux/prctl.h>``).
 PR_SET_PDEATHSIG = 1
 #: Seconds between two looks at the parent where the kernel cannot signal its death (not Linux).
@@ -84,6 +87,15 @@ def die_with_parent(parent: int) -> None:
                 os.kill(os.getpid(), signal.SIGTERM)
             return
     threading.Thread(target=_watch_parent, args=(parent,), name="parent-watch", daemon=True).start()
+
+
+def forked_helper(parent: int) -> None:
+    """Set up a process forked to help process ``parent`` with one task (a part of the validation, the plots):
+    SIGINT and SIGTERM end it at once (their default actions, not the tuner's handlers it inherited), and so
+    does its parent's death (:func:`die_with_parent`)."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_DFL)
+    die_with_parent(parent)
 
 
 def _watch_parent(parent: int) -> None:

@@ -470,8 +470,8 @@ class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
         thread) are appended to the journal as one write (one ``fsync`` instead of one each) at its end, also when
         it ends by an exception. The trial knows its parameters meanwhile (Optuna's ``Trial`` caches them, and
         its constraints); a read of the storage inside the block does not see them yet (fabgen's blocks read
-        nothing they write). The journal's replay checks them as it would one by one, and refuses them for this
-        worker the same way."""
+        nothing they write). The journal's replay checks them as it would one by one; the first it refuses
+        raises at the block's end, after the rest was replayed (:meth:`_drain`)."""
         if not self._batchable or getattr(_pending, "batch", None) is not None:
             yield
             return
@@ -484,7 +484,24 @@ class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
             if logs:
                 with self._thread_lock:
                     self._backend.append_logs(logs)
-                    self._sync_with_backend()
+                    self._drain()
+
+    def _drain(self) -> None:
+        """Replay the journal to its end. The replay stops at the first record of this worker it refuses (one
+        past it is read); the rest of a batch is replayed on here, so that only the first refusal raises, now,
+        as one write of its own would, and none is left for a later read."""
+        refused: Exception | None = None
+        while True:
+            read = self._replay_result.log_number_read
+            try:
+                self._sync_with_backend()
+                break
+            except Exception as e:
+                if self._replay_result.log_number_read == read:   # not a refusal (nothing was read): as it is
+                    raise
+                refused = refused or e   # each refusal consumes its record: this ends
+        if refused is not None:
+            raise refused
 
     def _batched(self, op: JournalOperation, fields: dict[str, Any]) -> bool:
         """Keep the log record JournalStorage writes for ``op`` for the block's one write; False outside one."""

@@ -55,7 +55,7 @@ from fabgen.tune.accounting import FailureStreakError, check_streak, counted, fa
 from fabgen.tune.objective import Evaluation, Objective, ObjectiveRecipe, Pruned
 from fabgen.tune.samplers import make_pruner, make_sampler, worker_seed
 from fabgen.tune.search_space import suggest
-from fabgen.tune.processes import die_with_parent
+from fabgen.tune.processes import FORKS, die_with_parent
 from fabgen.tune.storage import (PROCESS_ATTR, WORKER_ATTRS, Storage, StudyError, open_storage, server_lost,
                                  server_lost_error)
 
@@ -69,7 +69,7 @@ STOP_TIMEOUT_S = 10
 #: Exit status of a worker process stopped by :class:`~fabgen.tune.accounting.FailureStreakError`.
 EXIT_FAILURE_STREAK = 3
 #: How local workers start (module docstring): fork on Linux, spawn elsewhere (fork is unsafe on macOS).
-START_METHOD = "fork" if sys.platform.startswith("linux") else "spawn"
+START_METHOD = "fork" if FORKS else "spawn"
 
 _log = logging.getLogger("fabgen.tune")
 
@@ -468,7 +468,14 @@ def work(study: optuna.Study, storage: Storage, objective: Objective, config: St
                         next_trial.join()
                         previous = next_trial
                 if next_trial is not None and next_trial.error is not None:
-                    raise next_trial.error
+                    error = next_trial.error
+                    if not isinstance(error, Exception) or server_lost(storage, error):
+                        raise error
+                    # as a sampling error inside the trial's own run: that trial fails, the run goes on
+                    if previous is not None and previous.claimed is not None:
+                        previous.release()
+                        _fail(study, storage, previous.claimed[0], f"{type(error).__name__}: {error}")
+                    previous = None
                 if on_trial is not None:
                     on_trial(study)
         except BaseException:
