@@ -323,8 +323,27 @@ class _Retry(RetryHeartbeatStaleTrialCallback):
         super().__call__(study, trial)
 
 
-#: per thread: the trial parameters a :meth:`FabgenStorage.batched_writes` block has not written yet
+#: per thread: the writes a ``batched_writes`` block (of either storage) has not made yet
 _pending = threading.local()
+
+
+@contextmanager
+def _thread_batch(storage: Any, batchable: bool, flush: Callable[[list], None]) -> Iterator[None]:
+    """A block in which ``storage``'s writes of this thread are kept in ``_pending.batch`` (the storage's write
+    methods look there) and given to ``flush`` at its end, also when it ends by an exception; a nested block, or
+    a storage that cannot batch, writes as it goes."""
+    if not batchable or getattr(_pending, "batch", None) is not None:
+        yield
+        return
+    _pending.batch = (storage, [])
+    try:
+        yield
+    finally:
+        items = _pending.batch[1]
+        _pending.batch = None
+        if items:
+            flush(items)
+
 
 try:   # Optuna's internal transaction helper; without it parameters are written one at a time
     from optuna.storages._rdb.storage import _create_scoped_session as _scoped_session
@@ -355,23 +374,15 @@ class FabgenStorage(RDBStorage):
             return
         batch[1].append((trial_id, param_name, param_value_internal, distribution, previous_distribution))
 
-    @contextmanager
-    def batched_writes(self) -> Iterator[None]:
+    def batched_writes(self) -> Any:
         """A block whose ``set_trial_param`` calls (in this thread) are written in one transaction at its end,
         also when it ends by an exception."""
-        if not self._batchable or getattr(_pending, "batch", None) is not None:
-            yield
-            return
-        _pending.batch = (self, [])
-        try:
-            yield
-        finally:
-            calls = _pending.batch[1]
-            _pending.batch = None
-            if calls:
-                with _scoped_session(self.scoped_session, True) as session:
-                    for call in calls:
-                        self._set_trial_param_without_commit(session, *call)
+        def flush(calls: list[tuple]) -> None:
+            with _scoped_session(self.scoped_session, True) as session:
+                for call in calls:
+                    self._set_trial_param_without_commit(session, *call)
+
+        return _thread_batch(self, self._batchable, flush)
 
     @contextmanager
     def exclusive(self) -> Iterator[None]:
@@ -464,27 +475,19 @@ class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
     def get_heartbeat_stale_trial_callback(self) -> Callable[[optuna.Study, FrozenTrial], None] | None:
         return self.callback
 
-    @contextmanager
-    def batched_writes(self) -> Iterator[None]:
+    def batched_writes(self) -> Any:
         """A block whose ``set_trial_param``, ``set_trial_user_attr`` and ``set_trial_system_attr`` calls (in this
         thread) are appended to the journal as one write (one ``fsync`` instead of one each) at its end, also when
         it ends by an exception. The trial knows its parameters meanwhile (Optuna's ``Trial`` caches them, and
         its constraints); a read of the storage inside the block does not see them yet (fabgen's blocks read
         nothing they write). The journal's replay checks them as it would one by one; the first it refuses
         raises at the block's end, after the rest was replayed (:meth:`_drain`)."""
-        if not self._batchable or getattr(_pending, "batch", None) is not None:
-            yield
-            return
-        _pending.batch = (self, [])
-        try:
-            yield
-        finally:
-            logs = _pending.batch[1]
-            _pending.batch = None
-            if logs:
-                with self._thread_lock:
-                    self._backend.append_logs(logs)
-                    self._drain()
+        def flush(logs: list[dict[str, Any]]) -> None:
+            with self._thread_lock:
+                self._backend.append_logs(logs)
+                self._drain()
+
+        return _thread_batch(self, self._batchable, flush)
 
     def _drain(self) -> None:
         """Replay the journal to its end. The replay stops at the first record of this worker it refuses (one
