@@ -41,9 +41,11 @@ from ..bases import BASE_KINDS, base_type
 
 #: the template of the runner's C
 TEMPLATE = "episode_runner.c.j2"
-#: compiler flags of the runner: the planner's optimization, C11 (thread-local), no contraction into FMA
-FLAGS = ("-std=c11", "-O2", "-fno-math-errno", "-ffp-contract=off", "-fPIC", "-shared", "-fvisibility=hidden",
-         "-Wall", "-Wextra")
+#: compiler flags of the runner: the planner's optimization, C11 (thread-local), no contraction into FMA, and
+#: unwind tables (an error handler installed before the runner's, such as the Python bindings', may throw a C++
+#: exception through the runner's handler)
+FLAGS = ("-std=c11", "-O2", "-fno-math-errno", "-ffp-contract=off", "-fexceptions", "-fPIC", "-shared",
+         "-fvisibility=hidden", "-Wall", "-Wextra")
 #: why an episode in C ended early (``fabgen_episode.failure``)
 FAILURES = {"PLANNER_STATUS": 1, "NONFINITE_OUTPUT": 2, "CONTACT": 3, "UNKNOWN_CONTACT": 4, "MUJOCO_ERROR": 5}
 ERROR_SIZE = 256
