@@ -14,11 +14,15 @@ import optuna
 import pytest
 
 import _build
+from fabgen.ros.tuning import RESET_TOLERANCE
 from _ros import claim_domain, ros_env, start_fabgen as _start, stop as _stop
 
 pytest.importorskip("rclpy", reason="the ROS 2 wheels (pip install 'fabgen[ros]') run these tests")
 
 DURATION = "6"
+#: seconds the planner has to bring the robot back before a trial (then the served robot is reset): a trial's
+#: random parameters may leave the arm where the manual planner does not settle in any time (it circles the pose)
+RETURN_TIMEOUT = 10.0
 
 
 @pytest.fixture
@@ -60,7 +64,7 @@ def test_tuning_through_ros_costs_what_the_episode_costs(robot, tmp_path):
     from fabgen.spec import load_robot_for
 
     domain, planner_dir, bridge, sim = robot
-    p = _tune(domain, planner_dir, tmp_path, "--trials", "3")
+    p = _tune(domain, planner_dir, tmp_path, "--trials", "3", "--return-timeout", str(RETURN_TIMEOUT))
     assert p.returncode == 0, p.stderr + (tmp_path / "bridge.log").read_text()
     summary = json.loads(p.stdout)
     assert summary["objective"]["kind"] == "ros" and summary["study"].endswith("-ros")
@@ -77,8 +81,12 @@ def test_tuning_through_ros_costs_what_the_episode_costs(robot, tmp_path):
     assert manual.user_attrs["metrics"]["start_error"] < 1e-9
     assert manual.value == pytest.approx(local.cost, rel=0.02)
     assert manual.user_attrs["metrics"]["success"] == float(local.success)
-    for t in trials[1:]:   # back at the start pose by the planner: the goal link is, the joints drift a little
-        assert 0 < t.user_attrs["metrics"]["start_error"] < 1.0
+    for t in trials[1:]:
+        m = t.user_attrs["metrics"]
+        if m["reset"]:   # the planner did not settle at the start pose in time: the simulated robot was put back
+            assert m["start_error"] <= RESET_TOLERANCE and m["return_s"] >= RETURN_TIMEOUT
+        else:   # back at the start pose by the planner: the goal link is; the joints may drift (the arm's null space)
+            assert m["start_error"] > 0 and m["return_s"] < RETURN_TIMEOUT
 
 
 def test_a_robot_that_dies_fails_its_trials_and_none_is_counted(robot, tmp_path):
