@@ -13,7 +13,7 @@ import sys
 import pytest
 
 HEAVY = ("sympy", "casadi", "pinocchio", "mujoco", "optuna", "fabgen.codegen.build", "fabgen.codegen.generate",
-         "fabgen.fabric.tree", "fabgen.fabric.formulas", "matplotlib", "rclpy")
+         "fabgen.fabric.tree", "fabgen.fabric.formulas", "matplotlib", "rclpy", "sqlalchemy")
 
 
 def _loaded_after(code: str) -> set[str]:
@@ -31,8 +31,8 @@ def _loaded_after(code: str) -> set[str]:
     ("from fabgen.cli import _parser\n_parser()", set()),
     # the bridge's logic and parameters without ROS (only fabgen.ros.node and fabgen.ros.sim import rclpy)
     ("import fabgen.ros.core, fabgen.ros.parameters, fabgen.ros.cli", set()),
-    # the stages that run episodes and studies of a built planner: the robot model and MuJoCo, no generator, and
-    # matplotlib only when a plot is drawn
+    # the stages that run episodes and studies of a built planner: the robot model and MuJoCo, no generator,
+    # matplotlib only when a plot is drawn and SQLAlchemy only for a database storage (a journal needs none)
     ("import fabgen.sim.episode, fabgen.sim.policy, fabgen.sim.cli, fabgen.tune.cli, fabgen.tune.study, "
      "fabgen.tune.workflow, fabgen.tune.evaluate", {"casadi", "pinocchio", "mujoco", "optuna"}),
 ], ids=["fabgen", "runtime-names", "runtime-spec", "parser", "ros-core", "sim-tune"])
