@@ -545,3 +545,19 @@ def test_read_only_storage_and_outputs_name_the_path(planner, tmp_path, case):
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
     assert res.stderr.startswith("fabgen tune: error: ") and res.stderr.count("\n") == 1, res.stderr
     assert str(target) in res.stderr and "pass another --" in res.stderr, res.stderr
+
+
+def _exit_at_once() -> None:
+    os._exit(7)
+
+
+def test_a_forked_call_gives_its_result_raises_its_error_and_names_a_silent_death():
+    """ForkedCall (the validation's parts, the plots): a forked helper's return value and exception come back as
+    they are; one that dies without a word is a HelperError naming its exit code."""
+    from fabgen.tune.processes import ForkedCall, HelperError
+
+    assert ForkedCall(divmod, 17, 5).result() == (3, 2)
+    with pytest.raises(ZeroDivisionError):
+        ForkedCall(divmod, 1, 0).result()
+    with pytest.raises(HelperError, match="exit code 7"):
+        ForkedCall(_exit_at_once).result()

@@ -171,9 +171,9 @@ def run(runner: Runner, packed: PackedWorld, sim: Simulator, episode: _Episode,
     episode.touching = labels.touching(pair_steps)
     n_steps, failure = e.n_steps, e.failure
     if failure == FAILURES["PLANNER_STATUS"]:
-        episode.failure, episode.failed_plan = f"planner status {e.status} at step {n_steps}", True
+        episode.plan_failed(n_steps, e.status)
     elif failure == FAILURES["NONFINITE_OUTPUT"]:
-        episode.failure, episode.failed_plan = f"non-finite planner output at step {n_steps}", True
+        episode.plan_failed(n_steps)
     elif failure == FAILURES["CONTACT"]:
         episode.contact_failure(n_steps - 1)
     elif failure == FAILURES["MUJOCO_ERROR"]:

@@ -282,7 +282,7 @@ class Simulator:
         """The runner and the planner's packed world for an episode of ``policy`` in C, or None for the Python
         episode: ``engine`` ``"python"``, a policy that is not a compiled planner, or (``"auto"``) a runner that
         cannot be built here (a RunnerError for ``"c"``)."""
-        planner = getattr(policy, "planner", None) if isinstance(policy, PlannerPolicy) else None
+        planner = policy.planner if isinstance(policy, PlannerPolicy) else None
         if engine == "python" or planner is None:
             if engine == "c":
                 raise ScenarioError(f"episode engine 'c' runs compiled planners; {type(policy).__name__} runs in "
@@ -514,13 +514,20 @@ class _Episode:
         self.status, qddot = self.policy.step(q, velocity, self.goals[k], self.worlds[k], self.params)
         sim._times[k] = time.perf_counter() - t0
         if self.status != STATUS_OK:
-            self.failure, self.failed_plan = f"planner status {self.status} at step {k}", True
+            self.plan_failed(k, self.status)
             return None
         if not np.isfinite(qddot).all():
-            self.failure, self.failed_plan = f"non-finite planner output at step {k}", True
+            self.plan_failed(k)
             return None
         sim._qddot[k] = qddot
         return qddot
+
+    def plan_failed(self, k: int, status: int | None = None) -> None:
+        """The plan of step ``k`` failed: a non-zero ``status``, else a non-finite output; the episode's failure
+        (its call's time counts in the planner times)."""
+        self.failure = (f"planner status {status} at step {k}" if status is not None
+                        else f"non-finite planner output at step {k}")
+        self.failed_plan = True
 
     def command(self, k: int, qddot: np.ndarray) -> None:
         """The actuators' commands of control period ``k`` from the plan: ``ctrl = qdot_k + dt qddot_k`` to the

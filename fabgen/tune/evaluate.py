@@ -11,8 +11,6 @@ file is one fixed scenario (the format describes no randomization): it is evalua
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -25,7 +23,7 @@ from fabgen.scenarios.scenario import BUILTIN
 from fabgen.tune.objective import (DEFAULT_TEST_SEEDS, EPISODE_METRICS, TEST_SEED_OFFSET, EpisodeObjective,
                                    ObjectiveError, Weights, compiled_policy, control_config, episode_cost,
                                    is_fixed_scenario)
-from fabgen.tune.processes import FORKS, forked_helper
+from fabgen.tune.processes import FORKS, ForkedCall, HelperError
 from fabgen.tune.search_space import random_vector
 
 #: Root seed of the ``random:N`` parameter sets.
@@ -149,11 +147,6 @@ class SetResult:
         return out
 
 
-#: what the forked processes of :func:`evaluate_sets` run on (set before they fork): the objective's arguments
-#: but its seeds, the sets and the weights
-_SHARED: tuple[Any, ...] | None = None
-
-
 def _episode(objective: EpisodeObjective, vec: np.ndarray, index: int, weights: Weights) -> dict[str, Any]:
     """The metrics, cost and seed of the episode of scenario ``index`` with ``vec``."""
     r = objective.simulators[index].run(objective.policy, vec, observe=objective.observe)
@@ -163,48 +156,26 @@ def _episode(objective: EpisodeObjective, vec: np.ndarray, index: int, weights: 
     return e
 
 
-def _seeds_part(seeds: list[int], conn: Any, parent: int) -> None:
-    """In a process forked by ``parent``: the episodes of every set (in order) on ``seeds``, the scenes built
-    here, sent to ``conn`` (or the error that stopped them, as text); it ends with its parent."""
-    forked_helper(parent)
-    try:
-        policy, scenario, sets, weights, duration, observe, control = _SHARED
-        objective = EpisodeObjective(policy, scenario, seeds, weights, duration, observe, control)
-        conn.send([[_episode(objective, vec, i, weights) for i in range(len(seeds))] for vec in sets.values()])
-    except BaseException as e:
-        conn.send(f"{type(e).__name__}: {e}")
-    finally:
-        conn.close()
+def _seeds_part(shared: tuple[Any, ...], seeds: list[int]) -> list[list[dict[str, Any]]]:
+    """In a forked helper (:class:`~fabgen.tune.processes.ForkedCall`): the episodes of every set (in order) on
+    ``seeds``, the scenes built here; ``shared``: the objective's arguments but its seeds, and the sets."""
+    policy, scenario, sets, weights, duration, observe, control = shared
+    objective = EpisodeObjective(policy, scenario, seeds, weights, duration, observe, control)
+    return [[_episode(objective, vec, i, weights) for i in range(len(seeds))] for vec in sets.values()]
 
 
-def _run_parts(parts: list[list[int]]) -> list[list[list[dict[str, Any]]]]:
-    """:func:`_seeds_part` of each part in its own forked process; a part that failed raises here."""
-    ctx = mp.get_context("fork")
-    running = []
+def _run_parts(shared: tuple[Any, ...], parts: list[list[int]]) -> list[list[list[dict[str, Any]]]]:
+    """:func:`_seeds_part` of each part in its own forked helper; a part's error is raised here (one that ended
+    its process without a word as an :class:`ObjectiveError`)."""
+    calls: list[ForkedCall] = []
     try:
-        for part in parts:
-            here, there = ctx.Pipe(duplex=False)
-            proc = ctx.Process(target=_seeds_part, args=(part, there, os.getpid()), daemon=True)
-            proc.start()
-            there.close()
-            running.append((proc, here))
-        done = []
-        for proc, here in running:
-            try:
-                got = here.recv()
-            except EOFError:   # it died without a word
-                proc.join()
-                got = f"it ended with exit code {proc.exitcode}"
-            if isinstance(got, str):
-                raise ObjectiveError(f"a validation process failed: {got}")
-            done.append(got)
-        return done
+        calls = [ForkedCall(_seeds_part, shared, part) for part in parts]
+        return [call.result() for call in calls]
+    except HelperError as e:
+        raise ObjectiveError(f"a validation process failed: {e}") from None
     finally:
-        for proc, here in running:
-            if proc.is_alive():
-                proc.terminate()
-            proc.join()
-            here.close()
+        for call in calls:
+            call.stop()
 
 
 def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.ndarray], seeds: list[int] | None,
@@ -219,18 +190,12 @@ def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.nda
     scenes built too) in a process forked from this one, where fabgen forks
     (:data:`fabgen.tune.processes.FORKS`); the results are those of one process (an episode depends on its scene
     and set alone), in the same order."""
-    global _SHARED
     policy, control = compiled_policy(planner_dir), control_config(controller, collision)
     # a scenario file ignores the seed: one instance, whatever its value
     seeds = [0] if seeds is None else list(seeds)
     parts = [seeds[i::jobs] for i in range(min(jobs, len(seeds)))]
     if len(parts) > 1 and FORKS:
-        EpisodeObjective(policy, scenario, seeds[:1], weights, duration, observe, control)   # bad input fails here
-        _SHARED = (policy, scenario, sets, weights, duration, observe, control)
-        try:
-            done = _run_parts(parts)
-        finally:
-            _SHARED = None
+        done = _run_parts((policy, scenario, sets, weights, duration, observe, control), parts)
         # back to the order of the seeds: part p holds seeds p, p + jobs, ...
         per_set = [[None] * len(seeds) for _ in sets]
         for p, part in enumerate(done):

@@ -18,6 +18,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any, Callable
 
 #: Whether fabgen forks helper and worker processes: on Linux; elsewhere fork is unsafe (macOS: system
 #: libraries that do not survive a fork) and workers are spawned, helpers not used.
@@ -90,12 +91,64 @@ def die_with_parent(parent: int) -> None:
 
 
 def forked_helper(parent: int) -> None:
-    """Set up a process forked to help process ``parent`` with one task (a part of the validation, the plots):
-    SIGINT and SIGTERM end it at once (their default actions, not the tuner's handlers it inherited), and so
-    does its parent's death (:func:`die_with_parent`)."""
+    """Set up a process forked to help process ``parent`` with one task (:class:`ForkedCall`): SIGINT and SIGTERM
+    end it at once (their default actions, not the tuner's handlers it inherited), and so does its parent's death
+    (:func:`die_with_parent`)."""
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, signal.SIG_DFL)
     die_with_parent(parent)
+
+
+class HelperError(RuntimeError):
+    """A helper process (:class:`ForkedCall`) ended without giving its result back."""
+
+
+def _forked_call(fn: Callable[..., Any], args: tuple, conn: Any, parent: int) -> None:
+    forked_helper(parent)
+    try:
+        out: tuple[bool, Any] = (True, fn(*args))
+    except BaseException as e:
+        out = (False, e)
+    try:
+        conn.send(out)
+    except Exception:   # a result or an exception that cannot be pickled: its words
+        conn.send((False, HelperError(f"{type(out[1]).__name__}: {out[1]}")))
+    finally:
+        conn.close()
+
+
+class ForkedCall:
+    """``fn(*args)`` run in a process forked now (fork only: where :data:`FORKS`), a helper of this one with one task
+    (the validation's parts, the plots: ``fabgen.tune``): it sees this process's memory as it was at the fork, ends
+    with this process and on SIGINT or SIGTERM (:func:`forked_helper`). :meth:`result` waits for it and gives
+    what ``fn`` returned or raises what it raised (:class:`HelperError` where it died without a word);
+    :meth:`stop` ends it where it still runs."""
+
+    def __init__(self, fn: Callable[..., Any], *args: Any) -> None:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork")
+        self._conn, child = ctx.Pipe(duplex=False)
+        self._process = ctx.Process(target=_forked_call, args=(fn, args, child, os.getpid()), daemon=True)
+        self._process.start()
+        child.close()
+
+    def result(self) -> Any:
+        try:
+            ok, value = self._conn.recv()
+        except EOFError:
+            self._process.join()
+            ok, value = False, HelperError(f"a helper process ended with exit code {self._process.exitcode}")
+        self.stop()
+        if not ok:
+            raise value
+        return value
+
+    def stop(self) -> None:
+        if self._process.is_alive():
+            self._process.terminate()
+        self._process.join()
+        self._conn.close()
 
 
 def _watch_parent(parent: int) -> None:

@@ -348,6 +348,12 @@ def _report(trial: optuna.Trial, step: int, value: float) -> bool:
     return trial.should_prune()
 
 
+def _slot_left(trials: list[FrozenTrial], config: StudyConfig) -> bool:
+    """Whether the study has room for one more trial of this worker, after the queued ones (:func:`has_slot`)."""
+    waiting = [t.number for t in trials if t.state == TrialState.WAITING]
+    return has_slot(trials, min(waiting, default=math.inf), config.n_trials)
+
+
 def _claim(study: optuna.Study, storage: Storage, config: StudyConfig) -> optuna.Trial | None:
     """Ask the study for a trial that may run (:func:`has_slot`); None when another worker was first: a queued
     trial then goes back to the queue with its parameters, a new one is given up (FAIL, ``user_attrs["surplus"]``,
@@ -377,16 +383,14 @@ class _Ahead:
         self.study, self.storage, self.config = study, storage, config
         self.claimed: tuple[optuna.Trial, Any] | None = None
         self.error: BaseException | None = None
-        #: the claimed trial's heartbeat until its own run takes over (:meth:`release`): a worker that dies
+        #: the claimed trial's heartbeat until its own run takes it (:meth:`handover`): a worker that dies
         #: before running it leaves a trial that is retried like any of a dead worker
         self._beat: _Heartbeat | None = None
         self._thread = threading.Thread(target=self._run, name="next-trial", daemon=True)
 
     def _run(self) -> None:
         try:
-            trials = self.study.get_trials(deepcopy=False)
-            waiting = [t.number for t in trials if t.state == TrialState.WAITING]
-            if not has_slot(trials, min(waiting, default=math.inf), self.config.n_trials):
+            if not _slot_left(self.study.get_trials(deepcopy=False), self.config):
                 return
             trial = _claim(self.study, self.storage, self.config)
             if trial is None:
@@ -445,8 +449,7 @@ def work(study: optuna.Study, storage: Storage, objective: Objective, config: St
                     if sum(counted(t) for t in trials) >= config.n_trials:
                         return
                     check_streak(trials, since, config.max_failure_streak)
-                    waiting = [t.number for t in trials if t.state == TrialState.WAITING]
-                    if not has_slot(trials, min(waiting, default=math.inf), config.n_trials):
+                    if not _slot_left(trials, config):
                         signals.sleep(POLL_S)  # the trials in flight may complete the study
                         continue
                     trial = _claim(study, storage, config)

@@ -26,7 +26,7 @@ from fabgen.tune.evaluate import ParamSets, evaluate_sets, finite_or_none
 from fabgen.tune.objective import Weights, asdict_weights, scenario_sha256
 from fabgen.params_file import save_params_file
 from fabgen.tune.pareto import front_summary, values_of, write_front_csv
-from fabgen.tune.processes import FORKS, forked_helper
+from fabgen.tune.processes import FORKS, ForkedCall
 from fabgen.tune.report import best_trial, header_snippet, study_summary, trial_vector
 from fabgen.tune.accounting import pruned, study_objectives, study_table
 from fabgen.tune.selection import START, Selection
@@ -71,52 +71,34 @@ def _render_plots(study: optuna.Study, out: Path) -> tuple[dict[str, str], list[
     return files, notes
 
 
-def _plots_child(study: optuna.Study, out: Path, conn: Any, parent: int) -> None:
-    forked_helper(parent)
+def _plots_here(study: optuna.Study, out: Path) -> tuple[dict[str, str], list[str]]:
+    """:func:`_render_plots` in a forked helper: with database connections of its own (an RDB storage's pool is
+    not shared across the fork)."""
     engine = getattr(getattr(study, "_storage", None), "engine", None)
-    if engine is not None:   # a database storage: this process opens its own connections, never the parent's
+    if engine is not None:
         engine.dispose(close=False)
-    try:
-        conn.send(_render_plots(study, out))
-    except BaseException as e:   # the parent draws them itself
-        conn.send(f"{type(e).__name__}: {e}")
-    finally:
-        conn.close()
+    return _render_plots(study, out)
 
 
 class BackgroundPlots:
-    """The plots of a finished single-objective study (:func:`_render_plots`) drawn in a process forked now, while
-    this one does other work (``fabgen tune`` validates meanwhile: the plots cost no wait where a core is free);
-    :func:`write_outputs` takes the result. The child opens its own database connections (an RDB storage's
-    pool is not shared across the fork) and ends with this process. Where fabgen does not fork
-    (:data:`fabgen.tune.processes.FORKS`), or the child fails, the plots are drawn in this process then."""
+    """The plots of a finished single-objective study (:func:`_render_plots`) drawn in a helper forked now
+    (:class:`~fabgen.tune.processes.ForkedCall`), while this process does other work (``fabgen tune`` validates
+    meanwhile: the plots cost no wait where a core is free); :func:`write_outputs` takes the result. Where fabgen
+    does not fork (:data:`fabgen.tune.processes.FORKS`), or the helper fails, the plots are drawn in this process
+    then."""
 
     def __init__(self, study: optuna.Study, out: Path) -> None:
-        import multiprocessing as mp
-        import os
-
         self.study, self.out = study, out
-        self._process = self._conn = None
-        if FORKS:
-            ctx = mp.get_context("fork")
-            self._conn, child = ctx.Pipe(duplex=False)
-            self._process = ctx.Process(target=_plots_child, args=(self.study, out, child, os.getpid()), daemon=True)
-            self._process.start()
-            child.close()
+        self._call = ForkedCall(_plots_here, study, out) if FORKS else None
 
     def result(self) -> tuple[dict[str, str], list[str]]:
         """The plots' files and warnings, once drawn."""
-        got: Any = None
-        if self._process is not None:
+        if self._call is not None:
             try:
-                got = self._conn.recv()
-            except EOFError:   # the child died without a word
-                got = None
-            self._process.join()
-            self._conn.close()
-        if not isinstance(got, tuple):
-            return _render_plots(self.study, self.out)
-        return got
+                return self._call.result()
+            except Exception:   # drawn here instead, raising what that meets
+                pass
+        return _render_plots(self.study, self.out)
 
 
 def write_outputs(study: optuna.Study, out: Path, planner_name: str, spec_hash: str, *,
