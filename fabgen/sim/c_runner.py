@@ -145,7 +145,6 @@ FIELDS: tuple[Field, ...] = (
     Field("physics_step", "int", "contact steps stamped so far"),
     Field("status", "int", "the planner's last status (ERR_CONTACT as 0)"),
     Field("failure", "int", "0, or why the episode ended early"),
-    Field("failed_plan", "int", "1: the failure is a planner call's"),
     Field("n_steps", "int", "once done: the last state recorded"),
     Field("done", "int", "1: the episode has ended"),
     Field("error", f"char[{ERROR_SIZE}]", "a MuJoCo error's message"),
