@@ -9,7 +9,11 @@ commands replayed through ``mj_step`` right after each C episode, :func:`bench_s
 ``fabgen --help``; ``--rounds`` times (3), with the medians of each ratio. It prints the ratios with pass or
 miss against the targets (whole command <= 1.2x the bare Python episodes with one worker and <= 0.7x with two,
 the trial loop <= 1.5x the physics of the trials' episodes, the command's start to its first trial <= 1 s,
-``fabgen --help`` <= 0.5 s) and writes ``benchmarks/results/bench_tune_command.json``.
+``fabgen --help`` <= 0.5 s) and writes ``benchmarks/results/bench_tune_command.json``. The commands run as a
+user's rerun does: fabgen's bytecode compiled (Python writes it on a first import unless
+``PYTHONDONTWRITEBYTECODE`` is set) and the scenarios kept by the first run (:mod:`fabgen.scenarios.cache`, in
+this run's own cache folder); each round also times a one-worker command with nothing kept
+(``FABGEN_SCENARIO_CACHE=0``: every draw solved again, as on a first run), reported beside the targets.
 
 Run: ``.venv/bin/python benchmarks/bench_tune.py [--trials 60] [--skip-baseline] [--quality-seeds 3]``; prints the
 tables and writes ``benchmarks/results/bench_tune.json`` (with the machine: CPUs, model, load average).
@@ -45,6 +49,7 @@ building the objective.
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
 import os
 import platform
@@ -262,12 +267,12 @@ def _fabgen() -> list[str]:
     return [str(script)] if script.is_file() else [sys.executable, "-m", "fabgen.cli"]
 
 
-def _timed(cmd: list[str]) -> tuple[float, float, str]:
+def _timed(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float, str]:
     """Wall time of a command from its start to its exit, its start (Unix time) and its stdout (it must
-    succeed)."""
+    succeed); ``env``: variables set for it."""
     began = time.time()
     t0 = time.perf_counter()
-    p = subprocess.run(cmd, capture_output=True, text=True)
+    p = subprocess.run(cmd, capture_output=True, text=True, env=None if env is None else {**os.environ, **env})
     wall = time.perf_counter() - t0
     if p.returncode:
         raise SystemExit(f"{' '.join(cmd)} failed:\n{p.stderr[-2000:]}")
@@ -288,6 +293,7 @@ def command(trials: int, rounds: int, path: Path) -> None:
     sys.path.insert(0, str(Path(__file__).parent))
     from bench_sim import physics_time
 
+    import fabgen
     from fabgen.codegen.build import build_planner
     from fabgen.sim.episode import Simulator
     from fabgen.sim.policy import PlannerPolicy
@@ -297,23 +303,30 @@ def command(trials: int, rounds: int, path: Path) -> None:
     out: dict[str, Any] = {"benchmark": "tune_command", "scenario": "ring", "trials": trials, "rounds": rounds,
                            "targets": COMMAND_TARGETS, "machine": machine()}
     per_round: list[dict[str, Any]] = []
+    # the bytecode a user's installed (or second) run reads: an editable install under PYTHONDONTWRITEBYTECODE
+    # would compile fabgen's sources anew in every command
+    compileall.compile_dir(str(Path(fabgen.__file__).parent), quiet=1)
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
+        os.environ["FABGEN_CACHE_DIR"] = str(tmp / "cache")   # this run's cache: its commands' and episodes'
         planner = str(build_planner("panda", out_dir=tmp / "panda", max_obstacles=10).dir)
         policy = PlannerPolicy(planner)
         robot = load_robot_for(policy.spec)
         sims: dict[int, Simulator] = {}
         for r in range(rounds):
             row: dict[str, Any] = {"help_s": statistics.median(_timed([*_fabgen(), "--help"])[0] for _ in range(3))}
-            for jobs in (1, 2):
-                storage = str(tmp / f"round{r}-jobs{jobs}.journal")
+            # "cold": no scenario kept from an earlier run (every draw solved again, as in a first run); then
+            # one and two workers as a rerun finds them (the first run kept its draws)
+            for label, jobs, env in (("cold", 1, {"FABGEN_SCENARIO_CACHE": "0"}), ("jobs 1", 1, None),
+                                     ("jobs 2", 2, None)):
+                storage = str(tmp / f"round{r}-{label}.journal")
                 wall, began, text = _timed([*_fabgen(), "tune", planner, "--trials", str(trials), "--jobs",
                                             str(jobs), "--json", "--quiet", "--storage", storage, "--out",
-                                            str(tmp / f"out{r}-{jobs}")])
+                                            str(tmp / f"out{r}-{label}")], env)
                 result = json.loads(text)
                 first, last = _trial_times(storage, result["study"])
                 validation = result.get("validation") or {}
-                row[f"jobs {jobs}"] = {
+                row[label] = {
                     "command_s": wall, "first_trial_s": first - began, "trial_loop_s": last - first,
                     "after_trials_s": wall - (last - began), "trials": result["new_trials"],
                     "validation_episodes": sum(len(v["validation_costs"]) for v in validation.get("sets", {}).values()),
@@ -343,6 +356,8 @@ def command(trials: int, rounds: int, path: Path) -> None:
                              "command_1_over_bare_c": one["command_s"] / row["bare_c_s"],
                              "command_2_over_bare_c": row["jobs 2"]["command_s"] / row["bare_c_s"],
                              "loop_2_over_physics": row["jobs 2"]["trial_loop_s"] / row["trial_physics_s"],
+                             "cold_command_1_over_bare_python": row["cold"]["command_s"] / row["bare_python_s"],
+                             "cold_first_trial_s": row["cold"]["first_trial_s"],
                              "bare_c_over_physics": row["bare_c_s"] / row["physics_s"],
                              "bare_python_over_physics": row["bare_python_s"] / row["physics_s"]}
             per_round.append(row)
@@ -357,17 +372,17 @@ def command(trials: int, rounds: int, path: Path) -> None:
     out["median"] = {"bare_python_s": median(lambda row: row["bare_python_s"]),
                      "bare_c_s": median(lambda row: row["bare_c_s"]), "physics_s": median(lambda row: row["physics_s"]),
                      "trial_physics_s": median(lambda row: row["trial_physics_s"]), "episodes": per_round[0]["episodes"],
-                     **{f"jobs {j}": {k: median(lambda row, j=j, k=k: row[f"jobs {j}"][k])
-                                      for k in ("command_s", "first_trial_s", "trial_loop_s", "after_trials_s")}
-                        for j in (1, 2)},
+                     **{label: {k: median(lambda row, label=label, k=k: row[label][k])
+                                for k in ("command_s", "first_trial_s", "trial_loop_s", "after_trials_s")}
+                        for label in ("cold", "jobs 1", "jobs 2")},
                      "trials": per_round[0]["jobs 1"]["trials"],
                      "validation_episodes": per_round[0]["jobs 1"]["validation_episodes"]}
     m = out["median"]
     print(f"\nmedians of {rounds} rounds; {m['episodes']} bare episodes of the same run: Python {m['bare_python_s']:.2f} s, "
           f"C {m['bare_c_s']:.2f} s, physics alone {m['physics_s']:.2f} s (the trials' {m['trial_physics_s']:.2f} s)")
-    for j in (1, 2):
-        r = m[f"jobs {j}"]
-        print(f"fabgen tune --jobs {j}: {r['command_s']:.2f} s: {r['first_trial_s']:.2f} s to the first trial, trial loop "
+    for label, what in (("cold", "--jobs 1, no kept scenarios"), ("jobs 1", "--jobs 1"), ("jobs 2", "--jobs 2")):
+        r = m[label]
+        print(f"fabgen tune {what}: {r['command_s']:.2f} s: {r['first_trial_s']:.2f} s to the first trial, trial loop "
               f"{r['trial_loop_s']:.2f} s, after the trials {r['after_trials_s']:.2f} s")
     words = {"command_1_over_bare_python": "whole command, 1 worker / bare Python episodes",
              "command_2_over_bare_python": "whole command, 2 workers / bare Python episodes",
@@ -375,8 +390,8 @@ def command(trials: int, rounds: int, path: Path) -> None:
              "first_trial_s": "start to the first trial, 1 worker [s]", "help_s": "fabgen --help [s]"}
     for key, target in COMMAND_TARGETS.items():
         print(f"  {words[key]:50s} {out['ratios'][key]:6.2f}  target <= {target}: {'pass' if out['met'][key] else 'MISS'}")
-    for key in ("command_1_over_bare_c", "command_2_over_bare_c", "loop_2_over_physics", "bare_c_over_physics",
-                "bare_python_over_physics"):
+    for key in ("cold_command_1_over_bare_python", "cold_first_trial_s", "command_1_over_bare_c",
+                "command_2_over_bare_c", "loop_2_over_physics", "bare_c_over_physics", "bare_python_over_physics"):
         print(f"  {key:50s} {out['ratios'][key]:6.2f}")
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")

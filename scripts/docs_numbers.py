@@ -798,11 +798,18 @@ def tune_command(r: Results) -> str:
             ["start to the first trial, 1 worker", f"{one['first_trial_s']:.2f} s", "", f"<= {t['first_trial_s']} s",
              verdict(met["first_trial_s"])],
             ["`fabgen --help`", f"{ratios['help_s']:.2f} s", "", f"<= {t['help_s']} s", verdict(met["help_s"])]]
+    cold = m["cold"]
+    rows += [["`fabgen tune`, 1 worker, no kept scenarios: start to exit", f"{cold['command_s']:.2f} s",
+              f"{ratios['cold_command_1_over_bare_python']:.2f}x the bare Python episodes", "", ""],
+             ["start to the first trial, no kept scenarios", f"{cold['first_trial_s']:.2f} s", "", "", ""]]
     mach = b["machine"]
     return "\n".join([
         table(["measured", "wall", "ratio", "target", "result"], rows), "",
         paragraph(f"`bench_tune_command.json`: medians of {b['rounds']} rounds; {m['trials']} ring trials and "
-                  f"{m['validation_episodes']} validation episodes, the command's defaults (plots included). The same "
+                  f"{m['validation_episodes']} validation episodes, the command's defaults (plots included), as a "
+                  f"rerun finds them (fabgen's bytecode compiled, the scenarios kept by the round's first command); "
+                  f"the last two rows: the same one-worker command with nothing kept (`FABGEN_SCENARIO_CACHE=0`, "
+                  f"every draw solved as on a first run). The same "
                   f"rounds' {m['episodes']} bare episodes took {m['bare_python_s']:.2f} s in Python and "
                   f"{m['bare_c_s']:.2f} s in C, their physics alone {m['physics_s']:.2f} s (the trials' "
                   f"{m['trial_physics_s']:.2f} s). After the trials, one worker's command took {one['after_trials_s']:.2f} s "

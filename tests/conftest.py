@@ -1,6 +1,12 @@
-"""Shared fixtures: the Panda tree, build, planner and a goal, each made once per test session."""
+"""Shared fixtures: the Panda tree, build, planner and a goal, each made once per test session; and the run's own
+cache folder (``FABGEN_CACHE_DIR``, shared by the run's worker processes and the commands they start, removed at
+its end), so that what a test draws or builds does not depend on a cache an earlier run or the user left."""
 
 from __future__ import annotations
+
+import os
+import shutil
+import tempfile
 
 import numpy as np
 import pytest
@@ -8,6 +14,20 @@ import pytest
 from fabgen.fabric import build_tree
 from fabgen.scenarios.scenario import ROBOT_SETUPS
 from fabgen.spec import load_spec
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # the controller (or a run without workers) makes the folder before any worker starts; workers inherit it
+    if "FABGEN_CACHE_DIR" not in os.environ:
+        os.environ["FABGEN_CACHE_DIR"] = config._fabgen_cache = tempfile.mkdtemp(prefix="fabgen-test-cache-")
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    made = getattr(config, "_fabgen_cache", None)
+    if made is not None:
+        shutil.rmtree(made, ignore_errors=True)
+        del os.environ["FABGEN_CACHE_DIR"]
+
 
 #: the paper's Panda start pose, as the scenarios define it
 PANDA_Q0 = np.array(ROBOT_SETUPS["panda"].start)

@@ -1,6 +1,6 @@
 """The import graph by need: ``import fabgen`` and the runtime pull in neither the code generator (sympy, CasADi)
 nor the simulator or the tuner; the command line's parser (``fabgen --help``) none of those and no robot model;
-the simulation and tuning stages no code generator. Each case runs in a fresh interpreter. The lazy
+the simulation and tuning stages no code generator and no CasADi. Each case runs in a fresh interpreter. The lazy
 re-exports (:mod:`fabgen._lazy`) give the objects of the modules that define them."""
 
 from __future__ import annotations
@@ -31,10 +31,11 @@ def _loaded_after(code: str) -> set[str]:
     ("from fabgen.cli import _parser\n_parser()", set()),
     # the bridge's logic and parameters without ROS (only fabgen.ros.node and fabgen.ros.sim import rclpy)
     ("import fabgen.ros.core, fabgen.ros.parameters, fabgen.ros.cli", set()),
-    # the stages that run episodes and studies of a built planner: the robot model and MuJoCo, no generator,
-    # matplotlib only when a plot is drawn and SQLAlchemy only for a database storage (a journal needs none)
+    # the stages that run episodes and studies of a built planner: the robot model and MuJoCo, no generator and
+    # no CasADi (only a scenario draw's goal pose search imports it), matplotlib only when a plot is drawn and
+    # SQLAlchemy only for a database storage (a journal needs none)
     ("import fabgen.sim.episode, fabgen.sim.policy, fabgen.sim.cli, fabgen.tune.cli, fabgen.tune.study, "
-     "fabgen.tune.workflow, fabgen.tune.evaluate", {"casadi", "pinocchio", "mujoco", "optuna"}),
+     "fabgen.tune.workflow, fabgen.tune.evaluate, fabgen.scenarios.scenario", {"pinocchio", "mujoco", "optuna"}),
 ], ids=["fabgen", "runtime-names", "runtime-spec", "parser", "ros-core", "sim-tune"])
 def test_imports_by_need(code, allowed):
     loaded = _loaded_after(code)

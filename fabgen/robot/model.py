@@ -31,9 +31,8 @@ import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
-import casadi as ca
 import numpy as np
 import pinocchio as pin
 
@@ -41,6 +40,9 @@ from ..bases import BASE_JOINTS, BaseSpec
 from .errors import RobotError
 from .sources import resolve_urdf
 from .urdf_check import check_urdf
+
+if TYPE_CHECKING:   # the symbolic kinematics import CasADi when they are built: a tuner of a built planner
+    import casadi as ca   # needs none
 
 
 def _build_model(urdf: Path) -> pin.Model:
@@ -72,6 +74,8 @@ def _skew(u: np.ndarray) -> np.ndarray:
 
 def _axis_rotation(axis: np.ndarray, c: ca.SX, s: ca.SX) -> ca.SX:
     """Rotation by angle theta (c = cos, s = sin) about a unit axis: R = I + s [u]x + (1 - c) [u]x^2."""
+    import casadi as ca
+
     for k in range(3):  # exact, cheap forms for the coordinate axes
         if abs(abs(axis[k]) - 1.0) < 1e-12:
             s = s * np.sign(axis[k])
@@ -170,6 +174,8 @@ class Robot:
     # --- symbolic kinematics ------------------------------------------------------------------------
     def joint_poses(self, q: ca.SX) -> list[tuple[ca.SX, ca.SX]]:
         """World placements (R, p) of every joint frame of the reduced model, index = joint id."""
+        import casadi as ca
+
         if q.shape != (self.dof, 1):
             raise ValueError(f"q has shape {q.shape}, expected ({self.dof}, 1)")
         poses: list[tuple[ca.SX, ca.SX]] = [(ca.SX.eye(3), ca.SX.zeros(3, 1))]
@@ -188,6 +194,8 @@ class Robot:
 
     def frame_pose(self, q: ca.SX, frame: str, poses: list | None = None) -> tuple[ca.SX, ca.SX]:
         """World rotation (3x3) and position (3x1) of ``frame`` as CasADi SX of ``q``."""
+        import casadi as ca
+
         f = self.model.frames[self.frame_id(frame, "frame")]
         Rj, pj = (poses or self.joint_poses(q))[f.parentJoint]
         return Rj @ ca.DM(f.placement.rotation), pj + Rj @ ca.DM(f.placement.translation)
@@ -214,6 +222,8 @@ class Robot:
     def fk_function(self, frames: Sequence[str] | None = None) -> ca.Function:
         """CasADi Function q -> (R_f, p_f) for each distinct frame (all frames by default), outputs
         interleaved in first-occurrence order."""
+        import casadi as ca
+
         frames = list(dict.fromkeys(frames or self.frame_names))
         q = ca.SX.sym("q", self.dof)
         poses = self.joint_poses(q)

@@ -60,15 +60,17 @@ the robot's name) the first draw is taken unchecked.
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Callable
 
 import numpy as np
 
 from ..robot import Robot
 from ..spec import PlannerSpec
 from ..world.kind import yaw_matrix
+from . import cache as scenario_cache
 from .model import DEFAULT_DURATION, Scenario, Table, check_scenario, floats, spec_to_check
 from .motions import Linear, Smooth
-from .setups import TABLE_TOP, ScenarioError, robot_setup
+from .setups import TABLE_TOP, RobotSetup, ScenarioError, robot_setup
 
 #: ring of the reaching-in-ring scenario
 RING_RADIUS = 0.27
@@ -110,24 +112,37 @@ def wrist_position(robot: Robot, q) -> np.ndarray:
     return np.array(p, dtype=float).ravel()
 
 
-def _feasible_draw(name: str, robot: Robot, spec: PlannerSpec | None, seed: int, draw) -> Scenario:
-    """The first of ``draw()``'s worlds (each draw continues the seeded generator, so a seed's first draw is the
-    scenario it always was) that :func:`check_scenario` passes, with its number of draws; without a spec, the
-    first draw unchecked.
+def _feasible_draw(name: str, robot: Robot, spec: PlannerSpec | None, seed: int, duration: float,
+                   draw: Callable[[np.random.Generator, RobotSetup], Scenario]) -> Scenario:
+    """The first of the worlds ``draw(rng, setup)`` gives (``rng`` seeded with ``seed``, each draw continuing it, so a
+    seed's first draw is the scenario it always was; ``setup``: the robot's for scenario ``name``) that
+    :func:`check_scenario` passes, with its number of draws; without a spec, the first draw unchecked. A feasible
+    draw is kept on disk and read back on the next call with the same inputs (:mod:`fabgen.scenarios.cache`),
+    before anything is drawn, set up or solved.
 
     Raises:
         ScenarioError: none of :data:`MAX_DRAWS` draws is feasible: the robot's goal region is out of reach.
     """
-    spec = spec_to_check(robot, spec)
-    if spec is None:
-        return draw()
-    rng = np.random.default_rng([seed, 3])
+    checked = spec_to_check(robot, spec)
+    entry = None
+    if checked is not None:
+        entry = scenario_cache.key(name, seed, duration, robot, checked, given=spec is not None)
+        kept = scenario_cache.load(entry, robot, checked)
+        if kept is not None:
+            return kept
+    rng = np.random.default_rng(seed)
+    setup = robot_setup(robot, name, spec)
+    if checked is None:
+        return draw(rng, setup)
+    check_rng = np.random.default_rng([seed, 3])
     for n in range(1, MAX_DRAWS + 1):
-        sc = draw()
-        reason = check_scenario(sc, robot, spec, rng)
+        sc = draw(rng, setup)
+        reason = check_scenario(sc, robot, checked, check_rng)
         if reason is None:
-            return replace(sc, draws=n)
-    raise ScenarioError(f"scenario {name}, seed {seed}: none of {MAX_DRAWS} draws is feasible for spec {spec.name}'s "
+            sc = replace(sc, draws=n)
+            scenario_cache.store(entry, sc, robot, checked)
+            return sc
+    raise ScenarioError(f"scenario {name}, seed {seed}: none of {MAX_DRAWS} draws is feasible for spec {checked.name}'s "
                         f"collision spheres (the last: {reason}); the robot's goal region is out of its reach: give "
                         "the spec a setup section (docs/scenarios.md) with goal boxes that it reaches")
 
@@ -135,10 +150,8 @@ def _feasible_draw(name: str, robot: Robot, spec: PlannerSpec | None, seed: int,
 def ring_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
                   spec: PlannerSpec | None = None) -> Scenario:
     """reaching-in-ring (see the module docstring), deterministic for ``seed``."""
-    rng = np.random.default_rng(seed)
-    setup = robot_setup(robot, "ring", spec)
 
-    def draw() -> Scenario:
+    def draw(rng: np.random.Generator, setup: RobotSetup) -> Scenario:
         goal = rng.uniform(setup.ring_goal[0], setup.ring_goal[1])
         yaw, pitch = rng.uniform(-RING_TILT, RING_TILT, size=2)
         cy, sy, cp, sp = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch)
@@ -150,16 +163,14 @@ def ring_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
         obstacles = tuple(floats(c) + (RING_SPHERE_RADIUS,) for c in centres)
         return Scenario("ring", setup.start, floats(goal), floats(normal), obstacles, None, duration, seed)
 
-    return _feasible_draw("ring", robot, spec, seed, draw)
+    return _feasible_draw("ring", robot, spec, seed, duration, draw)
 
 
 def table_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
                    spec: PlannerSpec | None = None) -> Scenario:
     """reaching-on-table (see the module docstring), deterministic for ``seed``."""
-    rng = np.random.default_rng(seed)
-    setup = robot_setup(robot, "table", spec)
 
-    def draw() -> Scenario:
+    def draw(rng: np.random.Generator, setup: RobotSetup) -> Scenario:
         xy = rng.uniform(setup.table_goal[0], setup.table_goal[1])
         goal = (float(xy[0]), float(xy[1]), setup.table_goal_z)
         obstacles = []
@@ -171,18 +182,16 @@ def table_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
         return Scenario("table", setup.start, goal, (0.0, 0.0, -1.0), tuple(obstacles), Table(top=TABLE_TOP),
                         duration, seed)
 
-    return _feasible_draw("table", robot, spec, seed, draw)
+    return _feasible_draw("table", robot, spec, seed, duration, draw)
 
 
 def dynamic_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
                      spec: PlannerSpec | None = None) -> Scenario:
     """Spheres crossing the path from the start to the goal at constant velocity (see the module docstring),
     deterministic for ``seed``."""
-    rng = np.random.default_rng(seed)
-    setup = robot_setup(robot, "dynamic", spec)
-    wrist = wrist_position(robot, setup.start)
 
-    def draw() -> Scenario:
+    def draw(rng: np.random.Generator, setup: RobotSetup) -> Scenario:
+        wrist = wrist_position(robot, setup.start)
         goal = rng.uniform(setup.ring_goal[0], setup.ring_goal[1])
         line = _unit(goal - wrist)
         across = np.cross(line, [0.0, 0.0, 1.0])
@@ -202,7 +211,7 @@ def dynamic_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION
         return Scenario("dynamic", setup.start, floats(goal), (1.0, 0.0, 0.0), tuple(obstacles), None, duration,
                         seed, motions=tuple(motions))
 
-    return _feasible_draw("dynamic", robot, spec, seed, draw)
+    return _feasible_draw("dynamic", robot, spec, seed, duration, draw)
 
 
 def shelf_boxes(front: np.ndarray, bottom: float, yaw: float) -> tuple[tuple[float, ...], ...]:
@@ -226,10 +235,8 @@ def shelf_boxes(front: np.ndarray, bottom: float, yaw: float) -> tuple[tuple[flo
 def shelf_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
                    spec: PlannerSpec | None = None) -> Scenario:
     """Reaching into a shelf of four boxes (see the module docstring), deterministic for ``seed``."""
-    rng = np.random.default_rng(seed)
-    setup = robot_setup(robot, "shelf", spec)
 
-    def draw() -> Scenario:
+    def draw(rng: np.random.Generator, setup: RobotSetup) -> Scenario:
         x, y, bottom = rng.uniform(setup.shelf[0], setup.shelf[1])
         yaw = rng.uniform(-SHELF_YAW, SHELF_YAW)
         axis = yaw_matrix(yaw)[:, 0]
@@ -237,24 +244,22 @@ def shelf_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
         return Scenario("shelf", setup.start, floats(goal), floats(axis), (), None, duration, seed,
                         boxes=shelf_boxes(np.array([x, y]), bottom, yaw))
 
-    return _feasible_draw("shelf", robot, spec, seed, draw)
+    return _feasible_draw("shelf", robot, spec, seed, duration, draw)
 
 
 def tracking_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
                       spec: PlannerSpec | None = None) -> Scenario:
     """A goal on a seeded smooth path (see the module docstring), deterministic for ``seed``."""
-    rng = np.random.default_rng(seed)
-    setup = robot_setup(robot, "tracking", spec)
-    extent = np.array(TRACKING_EXTENT)
-    low, high = np.array(setup.ring_goal[0]) + extent, np.array(setup.ring_goal[1]) - extent
-    low = np.minimum(low, high)   # an axis the path spans fully (rounding) has one centre
     path = Smooth(int(seed), TRACKING_EXTENT, TRACKING_SPEED)
 
-    def draw() -> Scenario:
+    def draw(rng: np.random.Generator, setup: RobotSetup) -> Scenario:
+        extent = np.array(TRACKING_EXTENT)
+        low, high = np.array(setup.ring_goal[0]) + extent, np.array(setup.ring_goal[1]) - extent
+        low = np.minimum(low, high)   # an axis the path spans fully (rounding) has one centre
         centre = rng.uniform(low, high)
         start = centre - path.midrange   # the path spans centre +- TRACKING_EXTENT
         return Scenario("tracking", setup.start, floats(start), (1.0, 0.0, 0.0), (), None, duration, seed,
                         goal_path=path)
 
-    return _feasible_draw("tracking", robot, spec, seed, draw)
+    return _feasible_draw("tracking", robot, spec, seed, duration, draw)
 

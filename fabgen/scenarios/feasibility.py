@@ -34,15 +34,17 @@ feasible and its start pose collision-free, and record how many draws it took.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
-import casadi as ca
 import numpy as np
 import pinocchio as pin
 
 from ..robot import Robot
 from ..spec import PlannerSpec
 from ..world import KINDS, WorldKind
+
+if TYPE_CHECKING:   # CasADi is imported by the goal pose problem's build: a scenario read back from the cache
+    import casadi as ca   # (fabgen.scenarios.cache), as a tuner's usually are, needs none
 
 #: clearance [m] that the goal pose keeps from every obstacle, plane and box (room for the fabric's barrier)
 MARGIN = 0.01
@@ -116,6 +118,8 @@ class PoseResult:
 
 def _pnorm(v: ca.SX) -> ca.SX:
     """Euclidean norm, smooth at 0 (``sqrt(|v|^2 + 1e-12)``) so that IPOPT's derivatives exist everywhere."""
+    import casadi as ca
+
     return ca.sqrt(ca.sumsqr(v) + 1e-12)
 
 
@@ -124,6 +128,8 @@ class GoalPoseProblem:
 
     def __init__(self, robot: Robot, spec: PlannerSpec, counts: tuple[int, ...], orientation: bool,
                  limit_margin: float = LIMIT_MARGIN, position_tolerance: float = POSITION_TOLERANCE):
+        import casadi as ca
+
         self.robot, self.spec, self.counts = robot, spec, counts
         self.position_tolerance = position_tolerance
         self.orientation = orientation and spec.goal.orientation is not None
@@ -238,6 +244,8 @@ def goal_pose_problem(robot: Robot, spec: PlannerSpec, world: World, orientation
 
 def _full_row(kind: WorldKind, row: ca.SX) -> ca.SX:
     """A slot at rest of ``kind`` (its static width) padded with zero motion to its stride."""
+    import casadi as ca
+
     return row if row.shape[0] == kind.stride else ca.vertcat(row, ca.SX.zeros(kind.stride - row.shape[0]))
 
 

@@ -12,7 +12,7 @@ simulator's own, ``MjModel._address``) and the simulator's buffers.
 **Building.** It is rendered with the mobile base types' C (:attr:`fabgen.bases.BaseType.c_episode`) and compiled
 with the system C compiler (:func:`fabgen.codegen.compile.find_compiler`) against the headers of the installed
 MuJoCo wheel (``mujoco/include``) and linked to its ``libmujoco``, once per (source, compiler, MuJoCo): into
-``$FABGEN_CACHE_DIR``, else ``$XDG_CACHE_HOME/fabgen``, else ``~/.cache/fabgen`` (``episode/<digest>/``). A
+fabgen's cache folder (:func:`fabgen.cache.cache_dir`, ``episode/<digest>/``). A
 build is written next to its final name and renamed into place, so processes that build at once never read a
 partial library. ``-ffp-contract=off``: no fused multiply-adds, the arithmetic of numpy's.
 
@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
-import os
 import subprocess
 import tempfile
 from dataclasses import dataclass
@@ -38,6 +37,7 @@ from pathlib import Path
 import mujoco
 
 from ..bases import BASE_KINDS, base_type
+from ..cache import cache_dir
 
 #: the template of the runner's C
 TEMPLATE = "episode_runner.c.j2"
@@ -172,14 +172,6 @@ def source(fields: tuple[Field, ...] = FIELDS) -> str:
                                       "mujoco_version": mujoco.__version__})
 
 
-def cache_dir() -> Path:
-    """Where built runners are kept (module docstring)."""
-    if os.environ.get("FABGEN_CACHE_DIR"):
-        return Path(os.environ["FABGEN_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "fabgen"
-
-
 def _mujoco_paths() -> tuple[Path, Path]:
     """The wheel's header folder and its libmujoco."""
     root = Path(mujoco.__file__).resolve().parent
@@ -192,8 +184,8 @@ def _mujoco_paths() -> tuple[Path, Path]:
 
 
 def build(directory: Path | None = None, fields: tuple[Field, ...] = FIELDS) -> Path:
-    """The runner's library, compiled if its build is not in the cache (``directory``, else :func:`cache_dir`;
-    module docstring); returns its path. ``fields``: as for :func:`source`."""
+    """The runner's library, compiled if its build is not in the cache (``directory``, else
+    :func:`fabgen.cache.cache_dir`; module docstring); returns its path. ``fields``: as for :func:`source`."""
     from ..codegen.compile import BuildError, find_compiler
 
     try:
