@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import re
 import signal
 
@@ -352,22 +353,36 @@ def test_a_study_config_whose_table_is_not_the_planners_is_refused(tmp_path):
 
 
 def test_plots_drawn_in_a_forked_process_are_those_drawn_here(tmp_path):
-    """``fabgen tune --jobs N`` draws the plots in a forked process while it validates: the same files, byte for
-    byte, as drawn in this process; and drawn here where the child cannot give them."""
+    """``fabgen tune`` forks its plot helper before the study and has it draw the finished study's plots while
+    it validates: the same files, byte for byte, as drawn in this process; drawn here where the helper cannot
+    give them or is gone; a helper never told to draw is ended."""
     from fabgen.tune import workflow
 
+    early = workflow.BackgroundPlots()   # before the study, as the command makes it
     config = StudyConfig(storage=str(tmp_path / "p.journal"), study_name="p", n_trials=12, seed=2, progress=False)
     study = run_study(config, QuadraticRecipe()).study
     (tmp_path / "here").mkdir()
     (tmp_path / "there").mkdir()
     here, notes = workflow._render_plots(study, tmp_path / "here")
-    there, there_notes = workflow.BackgroundPlots(study, tmp_path / "there").result()
+    early.draw(study, tmp_path / "there")
+    there, there_notes = early._call.result()   # the helper's own result: it drew them
+    early.stop()
     assert set(here) == set(there) == {"history", "importances"} and notes == there_notes == []
     for name in here:
         assert open(here[name], "rb").read() == open(there[name], "rb").read()
-    broken = workflow.BackgroundPlots(study, tmp_path / "missing")   # the child cannot write there: it says so
+    broken = workflow.BackgroundPlots().draw(study, tmp_path / "missing")   # the helper cannot write there
     with pytest.raises(FileNotFoundError):
         broken.result()   # ... and this process, drawing them itself, raises what it met
+    gone = workflow.BackgroundPlots()
+    os.kill(gone._call._process.pid, signal.SIGINT)   # a Ctrl-C ends the helper at once ...
+    gone._call._process.join(10)
+    (tmp_path / "after").mkdir()
+    drawn, _ = gone.draw(study, tmp_path / "after").result()   # ... and the plots are drawn here
+    assert open(drawn["history"], "rb").read() == open(here["history"], "rb").read()
+    idle = workflow.BackgroundPlots()
+    process = idle._call._process
+    idle.stop()
+    assert not process.is_alive()
 
 
 def test_one_worker_samples_each_next_trial_while_the_current_one_runs(tmp_path):

@@ -251,6 +251,7 @@ def run_tune(args: argparse.Namespace) -> int:
     from fabgen.tune.study import StudyConfig, run_study
     from fabgen.tune.workflow import BackgroundPlots, OutputError, prepare_folder, write_outputs
 
+    helper: BackgroundPlots | None = None
     try:
         planner_dir = check_planner_dir(args.planner_dir)
         objectives = () if args.objectives is None else parse_objectives(args.objectives)
@@ -272,6 +273,8 @@ def run_tune(args: argparse.Namespace) -> int:
                                  f"would be identical; leave out --episodes, or tune on a built-in scenario "
                                  f"({', '.join(BUILTIN_NAMES)})")
         picking = args.pick is not None or args.pick_trial is not None
+        if not (args.no_plots or objectives or picking):   # its Matplotlib import runs beside the start-up
+            helper = BackgroundPlots()
         built = None
         if args.backend == "ros":
             recipe = _ros_recipe(args, planner_dir, weights, objectives)
@@ -308,8 +311,8 @@ def run_tune(args: argparse.Namespace) -> int:
                 return 128 + outcome.signal
         selection, why_not = None, _why_not_validated(args, objectives, outcome)
         plots: bool | BackgroundPlots = not args.no_plots
-        if plots and why_not is None and not objectives:
-            plots = BackgroundPlots(outcome.study, out)   # drawn by another process while the validation runs
+        if helper is not None:
+            plots = helper.draw(outcome.study, out)   # drawn by another process while the validation runs
         if why_not is None:
             from fabgen.tune.selection import select_best
 
@@ -322,6 +325,9 @@ def run_tune(args: argparse.Namespace) -> int:
                                 selection=selection, not_validated=why_not)
     except (ObjectiveError, StudyError, PlannerLoadError, OutputError) as e:
         return _error("tune", str(e))
+    finally:
+        if helper is not None:
+            helper.stop()
     summary.update({"storage": storage, "new_trials": outcome.new_trials, "wall_s": round(outcome.wall_s, 3),
                     "interrupted": outcome.interrupted})
     if args.json:

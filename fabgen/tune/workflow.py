@@ -13,6 +13,7 @@ that cannot be written is an :class:`OutputError` that names it.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 import re
 import warnings
@@ -71,34 +72,78 @@ def _render_plots(study: optuna.Study, out: Path) -> tuple[dict[str, str], list[
     return files, notes
 
 
-def _plots_here(study: optuna.Study, out: Path) -> tuple[dict[str, str], list[str]]:
-    """:func:`_render_plots` in a forked helper: with database connections of its own (an RDB storage's pool is
-    not shared across the fork)."""
-    engine = getattr(getattr(study, "_storage", None), "engine", None)
-    if engine is not None:
-        engine.dispose(close=False)
+def _plots_when_told(told: Any, go: Any) -> tuple[dict[str, str], list[str]] | None:
+    """In the helper of :class:`BackgroundPlots`: import Matplotlib now, then wait for the finished study's name,
+    directions, trials and folder on ``told`` and draw its plots (:func:`_render_plots`) from an in-memory copy of
+    it (the same figures: they are made of the trials alone); None when the parent stopped it first. ``go``: the
+    sending end, which the fork left open here too."""
+    go.close()
+    importlib.import_module("fabgen.tune.plots")   # Matplotlib's import, while the parent starts up
+
+    try:
+        name, directions, trials, out = told.recv()
+    except EOFError:
+        return None
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(study_name=name, directions=directions)
+    study.add_trials(trials)
     return _render_plots(study, out)
 
 
 class BackgroundPlots:
-    """The plots of a finished single-objective study (:func:`_render_plots`) drawn in a helper forked now
-    (:class:`~fabgen.tune.processes.ForkedCall`), while this process does other work (``fabgen tune`` validates
-    meanwhile: the plots cost no wait where a core is free); :func:`write_outputs` takes the result. Where fabgen
-    does not fork (:data:`fabgen.tune.processes.FORKS`), or the helper fails, the plots are drawn in this process
-    then."""
+    """The plots of a finished single-objective study (:func:`_render_plots`) drawn by a helper forked when this
+    is made (:class:`~fabgen.tune.processes.ForkedCall`). ``fabgen tune`` makes it before it builds its objective,
+    so that the helper's import of Matplotlib runs while this process starts up, on a core the start-up leaves
+    free. :meth:`draw` sends the helper the finished study's trials, which it draws while this process validates
+    (no wait where a core is free); :func:`write_outputs` takes the result (:meth:`result`). Where fabgen does
+    not fork (:data:`fabgen.tune.processes.FORKS`), or the helper fails, the plots are drawn in this process then.
+    :meth:`stop` ends a helper that is not told to draw."""
 
-    def __init__(self, study: optuna.Study, out: Path) -> None:
+    def __init__(self) -> None:
+        self.study: optuna.Study | None = None
+        self.out: Path | None = None
+        self._call: ForkedCall | None = None
+        self._go: Any = None
+        if FORKS:
+            import multiprocessing as mp
+
+            told, self._go = mp.get_context("fork").Pipe(duplex=False)
+            self._call = ForkedCall(_plots_when_told, told, self._go)
+            told.close()
+
+    def draw(self, study: optuna.Study, out: Path) -> "BackgroundPlots":
+        """Have ``study``'s plots drawn into ``out`` (by the helper, else by :meth:`result`)."""
         self.study, self.out = study, out
-        self._call = ForkedCall(_plots_here, study, out) if FORKS else None
+        if self._go is not None:
+            try:
+                self._go.send((study.study_name, study.directions, study.get_trials(deepcopy=False), out))
+            except (OSError, ValueError):   # the helper is gone (e.g. a Ctrl-C ended it): drawn here
+                self.stop()
+        return self
 
     def result(self) -> tuple[dict[str, str], list[str]]:
-        """The plots' files and warnings, once drawn."""
+        """The plots' files and warnings, once drawn (after :meth:`draw`)."""
+        if self.study is None or self.out is None:
+            raise RuntimeError("BackgroundPlots.result before draw: there is no study to draw")
         if self._call is not None:
             try:
-                return self._call.result()
+                drawn = self._call.result()
+                if drawn is not None:
+                    return drawn
             except Exception:   # drawn here instead, raising what that meets
                 pass
+            finally:
+                self.stop()
         return _render_plots(self.study, self.out)
+
+    def stop(self) -> None:
+        """End the helper (where it still runs)."""
+        if self._call is not None:
+            self._call.stop()
+            self._call = None
+        if self._go is not None:
+            self._go.close()
+            self._go = None
 
 
 def write_outputs(study: optuna.Study, out: Path, planner_name: str, spec_hash: str, *,
