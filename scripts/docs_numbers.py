@@ -816,8 +816,13 @@ def tune_command(r: Results) -> str:
                   f"(the validation, the plots meanwhile, the files), two workers' {two['after_trials_s']:.2f} s; the "
                   f"whole command is {ratios['command_1_over_bare_c']:.2f}x the bare C episodes with one worker and "
                   f"{ratios['command_2_over_bare_c']:.2f}x with two, whose trial loop is "
-                  f"{ratios['loop_2_over_physics']:.2f}x the trials' physics. {mach['cpus']} CPUs, {mach['cpu_model']}, "
-                  f"load average {mach['load_average'][0]:.2f}.")])
+                  f"{ratios['loop_2_over_physics']:.2f}x the trials' physics. Over the rounds the ratios moved "
+                  f"with the machine's speed: two workers' whole command from "
+                  f"{min(x['ratios']['command_2_over_bare_python'] for x in b['rounds_measured']):.2f}x to "
+                  f"{max(x['ratios']['command_2_over_bare_python'] for x in b['rounds_measured']):.2f}x, one worker's "
+                  f"trial loop from {min(x['ratios']['loop_over_physics'] for x in b['rounds_measured']):.2f}x to "
+                  f"{max(x['ratios']['loop_over_physics'] for x in b['rounds_measured']):.2f}x. {mach['cpus']} CPUs, "
+                  f"{mach['cpu_model']}, load average {mach['load_average'][0]:.2f}.")])
 
 
 def sampling_cost(r: Results) -> str:
