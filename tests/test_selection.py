@@ -67,6 +67,34 @@ def test_validation_seeds_are_neither_tuning_nor_test_seeds():
         validation_seeds(0, [0])
 
 
+def test_a_seed_without_a_feasible_draw_is_passed_over_and_too_many_stop_the_validation(monkeypatch):
+    """A goal region most of which the Panda cannot reach, one draw per seed: the validation's seeds are the
+    first ones whose scenario draws, each skipped seed is one the generator refuses, and a region out of reach
+    altogether ends the validation with a message naming the way out."""
+    from dataclasses import replace
+
+    from fabgen.scenarios.setups import ScenarioError
+    from fabgen.spec import SetupSpec, load_spec
+    from fabgen.tune import selection
+
+    spec = load_spec("panda")
+    robot = load_robot_for(spec)
+    monkeypatch.setattr("fabgen.scenarios.arm.MAX_DRAWS", 1)
+    wide = replace(spec, setup=SetupSpec(ring_goal=((0.45, -0.1, 0.5), (1.3, 0.1, 0.6))))
+    seeds, skipped = selection.drawable_seeds("ring", robot, wide, 2, [0], DURATION)
+    assert len(seeds) == 2 and skipped and seeds[0] >= VALIDATION_SEED_OFFSET
+    assert sorted(seeds + skipped) == list(range(VALIDATION_SEED_OFFSET, max(seeds) + 1))
+    for s in seeds:
+        make_scenario("ring", robot, s, DURATION, spec=wide)
+    for s in skipped:
+        with pytest.raises(ScenarioError, match=f"seed {s}: none of 1 draws is feasible"):
+            make_scenario("ring", robot, s, DURATION, spec=wide)
+    far = replace(spec, setup=SetupSpec(ring_goal=((1.6, -0.1, 0.6), (1.7, 0.1, 0.7))))
+    monkeypatch.setattr(selection, "MAX_SKIPPED_SEEDS", 1)
+    with pytest.raises(Exception, match=r"found 0 of 1 scenario seeds .*\(2 passed over.*--validation-episodes 0"):
+        selection.drawable_seeds("ring", robot, far, 1, [0], DURATION)
+
+
 def test_the_choice_is_the_lowest_validation_mean_and_never_worse_than_the_start(planner):
     """Tuned sets with tuning costs that flatter them (0.0, as a lucky fixed scene would): the validation
     re-runs them and the start on fresh seeds, its costs are the episodes simulated here, and the choice is the

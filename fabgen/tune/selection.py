@@ -6,7 +6,8 @@ worse than the parameters the study started from on scenes it has not seen. So a
 anything is written, the :data:`VALIDATION_CANDIDATES` trials of lowest tuning cost and the starting set (the
 study's manual trial; the manual parameters where the study has none) are re-run on :data:`VALIDATION_EPISODES`
 fresh scenario seeds (:func:`validation_seeds`: from :data:`VALIDATION_SEED_OFFSET`, never a tuning seed and
-never a test seed of ``fabgen evaluate`` or ``fabgen experiments``, which start at ``TEST_SEED_OFFSET``), all
+never a test seed of ``fabgen evaluate`` or ``fabgen experiments``, which start at ``TEST_SEED_OFFSET``; a seed
+whose scenario has no feasible draw for the planner is passed over, :func:`drawable_seeds`), all
 on the same episodes, and the set of lowest mean validation cost is ``best.yaml``. A tie goes to the starting set:
 a tuned set must be lower to be taken, so ``best.yaml`` is never a set that validated worse than the start.
 Contact is a constraint, not a cost: the candidates are the feasible trials first (no contact, no collision
@@ -46,12 +47,47 @@ VALIDATION_SEED_OFFSET = 2 * TEST_SEED_OFFSET
 START = "start"
 
 
+#: validation seeds that may be passed over because their scenario has no feasible draw for the planner
+#: (:func:`drawable_seeds`) before the validation gives up
+MAX_SKIPPED_SEEDS = 10
+
+
 def validation_seeds(n: int, tuning_seeds: list[int]) -> list[int]:
     """``n`` seeds from :data:`VALIDATION_SEED_OFFSET` on, skipping any tuning seed."""
     if n < 1:
         raise ObjectiveError(f"--validation-episodes must be at least 1 to validate, got {n}")
     taken = set(tuning_seeds)
     return [s for s, _ in zip((s for s in count(VALIDATION_SEED_OFFSET) if s not in taken), range(n))]
+
+
+def drawable_seeds(scenario: str, robot: Any, spec: Any, n: int, tuning_seeds: list[int],
+                   duration: float | None = None) -> tuple[list[int], list[int]]:
+    """The first ``n`` seeds of :func:`validation_seeds`' order whose ``scenario`` the generator draws feasibly for
+    ``robot`` and the planner's ``spec``, and the seeds passed over (a built-in scenario whose every draw of a
+    seed is infeasible for the spec's spheres: :func:`fabgen.scenarios.scenario.make_scenario` refuses it); the
+    drawn scenarios are kept (:mod:`fabgen.scenarios.cache`), so the validation's episodes read them back.
+
+    Raises:
+        ObjectiveError: more than :data:`MAX_SKIPPED_SEEDS` seeds passed over.
+    """
+    from fabgen.scenarios.scenario import ScenarioError, make_scenario
+
+    candidates = validation_seeds(n + MAX_SKIPPED_SEEDS, tuning_seeds)
+    seeds: list[int] = []
+    skipped: list[tuple[int, str]] = []
+    for seed in candidates:
+        try:
+            make_scenario(scenario, robot, seed, duration, spec=spec)
+        except ScenarioError as e:
+            skipped.append((seed, str(e)))
+            continue
+        seeds.append(seed)
+        if len(seeds) == n:
+            return seeds, [s for s, _ in skipped]
+    raise ObjectiveError(f"the validation found {len(seeds)} of {n} scenario seeds from {candidates[0]} that "
+                         f"{scenario} draws feasibly for this planner ({len(skipped)} passed over; the last: "
+                         f"{skipped[-1][1]}); the study is kept: rerun with --validation-episodes 0 to write its "
+                         f"lowest tuning cost unvalidated")
 
 
 @dataclass(frozen=True)
@@ -71,6 +107,8 @@ class Selection:
         infeasible: per set label its validation episodes with contact or a collision sphere inside an obstacle
             (:data:`fabgen.tune.objective.CONSTRAINTS`); a tuned set with more of them than the starting set is
             never chosen.
+        skipped_seeds: validation seeds passed over: their scenario has no feasible draw for the planner
+            (:func:`drawable_seeds`).
     """
 
     seeds: list[int]
@@ -81,6 +119,7 @@ class Selection:
     vector: np.ndarray
     start_trial: FrozenTrial | None
     infeasible: dict[str, int] = field(default_factory=dict)
+    skipped_seeds: list[int] = field(default_factory=list)
 
     @property
     def is_start(self) -> bool:
@@ -115,7 +154,7 @@ class Selection:
                 and self.mean(label) < self.mean(START))
 
     def as_dict(self) -> dict[str, Any]:
-        return {"seeds": self.seeds, "chosen": self.chosen, "trial": None if self.trial is None else self.trial.number,
+        return {"seeds": self.seeds, "skipped_seeds": self.skipped_seeds, "chosen": self.chosen, "trial": None if self.trial is None else self.trial.number,
                 "start_trial": None if self.start_trial is None else self.start_trial.number,
                 "is_start": self.is_start,
                 "sets": {label: {"validation_mean": self.mean(label), "validation_costs": costs,
@@ -128,7 +167,8 @@ class Selection:
         """What ``fabgen tune`` prints: each set's validation cost, the paired comparison, the choice."""
         n = len(self.seeds)
         rows = [f"validation on {n} episodes (seeds {self.seeds[0]}..{self.seeds[-1]}, none of them a tuning or a "
-                f"test seed):"]
+                f"test seed" + (f"; passed over, no feasible draw for this planner: "
+                                f"{', '.join(map(str, self.skipped_seeds))}" if self.skipped_seeds else "") + "):"]
         for label in self.costs:
             tuned = self.tuning_costs[label]
             bad = self.infeasible.get(label, 0)
@@ -171,19 +211,25 @@ def select_best(study: optuna.Study, recipe: EpisodeRecipe, episodes: int = VALI
     Raises:
         ObjectiveError: ``episodes`` or ``candidates`` below 1, or no completed trial to choose from.
     """
+    from fabgen.spec import load_robot_for
     from fabgen.tune.accounting import study_table
     from fabgen.tune.evaluate import evaluate_sets
+    from fabgen.tune.objective import compiled_policy
     from fabgen.tune.report import trial_vector
 
     if candidates < 1:
         raise ObjectiveError(f"--validation-candidates must be at least 1, got {candidates}")
-    seeds = validation_seeds(episodes, recipe.seeds())
+    if episodes < 1:
+        raise ObjectiveError(f"--validation-episodes must be at least 1 to validate, got {episodes}")
     table = study_table(study)
     start, tuned = ranked_trials(study, candidates)
     if not tuned:
         raise ObjectiveError(f"study {study.study_name!r} has no completed tuned trial to validate")
     sets = {START: table.manual_vector() if start is None else trial_vector(start, table)}
     sets.update({f"trial {t.number}": trial_vector(t, table) for t in tuned})
+    spec = compiled_policy(recipe.planner_dir).spec
+    seeds, skipped = drawable_seeds(recipe.scenario, load_robot_for(spec), spec, episodes, recipe.seeds(),
+                                    recipe.duration)
     results = evaluate_sets(recipe.planner_dir, recipe.scenario, sets, seeds, recipe.weights, recipe.duration,
                             on_episode, recipe.observe, recipe.controller, recipe.collision, jobs)
     costs = {r.label: [float(c) for c in r.costs] for r in results}
@@ -192,7 +238,7 @@ def select_best(study: optuna.Study, recipe: EpisodeRecipe, episodes: int = VALI
     tuning_costs.update({f"trial {t.number}": float(t.value) for t in tuned})
     by_label = {f"trial {t.number}": t for t in tuned}
     selection = Selection(seeds=seeds, costs=costs, tuning_costs=tuning_costs, chosen=START, trial=start,
-                          vector=sets[START], start_trial=start, infeasible=infeasible)
+                          vector=sets[START], start_trial=start, infeasible=infeasible, skipped_seeds=skipped)
     eligible = [label for label in by_label if selection.eligible(label)]
     if eligible:
         best = min(eligible, key=lambda label: (infeasible[label], selection.mean(label)))
