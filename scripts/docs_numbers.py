@@ -847,9 +847,34 @@ def sampling_cost(r: Results) -> str:
     return "\n".join(out)
 
 
+def warm_start(r: Results) -> str:
+    b = r["bench_warm_start"]
+
+    def reached(study: dict) -> str:
+        return "-" if study["reached"] is None else str(study["reached"])
+
+    rows = []
+    for row in b["rows"]:
+        s = row["studies"]
+        rows.append([f"{row['robot']} {row['scenario']}", " ".join(reached(x) for x in s["cold"]),
+                     " ".join(reached(x) for x in s["own"]), f"{row['median_saved']['own']:+g}",
+                     f"{' '.join(reached(x) for x in s['transfer'])} ({row['transfer_set'].split(':')[1]})",
+                     f"{row['median_saved']['transfer']:+g}"])
+    return "\n".join([
+        table(["robot, scenario", "cold: its best at trial", "own set: the cold best at trial", "saved (median)",
+               "another robot's set (which)", "saved (median)"], rows), "",
+        paragraph(f"`bench_warm_start.json`: {b['trials']}-trial studies of each row's scenario at tuning seed "
+                  f"{b['scenario_seed']} (the shipped sets were tuned at seed 0), sampler seeds 1 to {b['seeds']}, one "
+                  f"number per seed; a warm study's number is the trial (the manual trial is 0, the warm start 1) at "
+                  f"which its best cost first reaches the cold study's final best of the same seed, `-` where it does "
+                  f"not within {b['trials']} trials (counted as {b['trials']} in the median); saved: the cold study's "
+                  f"median minus the warm one's. {b['machine']['cpus']} CPUs.")])
+
+
 #: block name -> its renderer
 BLOCKS: dict[str, Callable[[Results], str]] = {
     "episode-engines": episode_engines, "tune-command": tune_command, "sampling-cost": sampling_cost,
+    "warm-start": warm_start,
     "ros-latency": ros_latency, "ros-transfer": ros_transfer, "broad-phase-steps": broad_phase_steps,
     "broad-phase-errors": broad_phase_errors, "broad-phase-episodes": broad_phase_episodes,
     "planner-table": planner_table, "planner-targets": planner_targets, "planner-prose": planner_prose,

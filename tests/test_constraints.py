@@ -110,8 +110,8 @@ def test_a_tuned_set_with_more_contact_than_the_start_is_never_eligible():
 def test_select_best_counts_validation_contact_and_never_takes_a_set_with_more(contact_study, monkeypatch):
     """Through select_best, with the validation episodes' results given: the tuned set of lowest validation cost
     touched the world once, the next one did not and is lower than the start: that one is best.yaml."""
-    from fabgen.tune import evaluate
-    from fabgen.tune.selection import select_best
+    from fabgen.tune import evaluate, selection
+    from fabgen.tune.selection import select_best, validation_seeds
 
     start, ranked = ranked_trials(contact_study, 3)
     first, second = (f"trial {t.number}" for t in ranked[:2])
@@ -127,6 +127,7 @@ def test_select_best_counts_validation_contact_and_never_takes_a_set_with_more(c
         return out
 
     monkeypatch.setattr(evaluate, "evaluate_sets", fake_evaluate_sets)
+    monkeypatch.setattr(selection, "recipe_seeds", lambda recipe, n: (validation_seeds(n, recipe.seeds()), []))
     recipe = SimpleNamespace(seeds=lambda: [0], planner_dir="unused", scenario="ring", weights=None, duration=1.0,
                              observe="state", controller="ideal", collision="urdf")
     s = select_best(contact_study, recipe, episodes=4, candidates=3)

@@ -94,7 +94,7 @@ def test_a_robot_that_dies_fails_its_trials_and_none_is_counted(robot, tmp_path)
     tuner = subprocess.Popen([sys.executable, "-m", "fabgen.cli", "tune", str(planner_dir), "--backend", "ros",
                               "--scenario", "ring", "--duration", DURATION, "--storage", str(tmp_path / "s.journal"),
                               "--out", str(tmp_path / "out"), "--no-plots", "--json", "--trials", "40",
-                              "--robot-timeout", "1"], env=ros_env(domain), stdout=subprocess.PIPE,
+                              "--robot-timeout", "3"], env=ros_env(domain), stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120

@@ -56,7 +56,8 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "its terms at once (a multi-objective study and its Pareto front; pick a set from it with "
                     "--pick or --pick-trial). The study lives in a journal file (or an SQLite file, any Optuna RDB URL): "
                     "rerunning the same command resumes it, --trials is the study's total. Trial 0 is the manual "
-                    "parameter set. Inspect with `optuna-dashboard PATH/TO/studies.journal`.")
+                    "parameter set, trial 1 a warm start (--init, else the closest tuned set shipped with fabgen). "
+                    "Inspect with `optuna-dashboard PATH/TO/studies.journal`.")
     _add_objective_args(p)
     p.add_argument("--trials", type=int, default=60, help="total trials of the study [60, as in the paper]")
     p.add_argument("--seed", type=int, default=0, help="seed of the tuning scenario(s), and of the sampler [0]")
@@ -119,6 +120,13 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "trial (then a simulated robot is reset, a robot's trial fails) [60]")
     p.add_argument("--out", default=None, help="folder of the outputs [PLANNER_DIR/tune/STUDY]")
     p.add_argument("--no-manual", action="store_true", help="do not enqueue the manual parameters as trial 0")
+    start = p.add_mutually_exclusive_group()
+    start.add_argument("--init", nargs="+", default=None, metavar="FILE",
+                       help="warm starts: parameter files (best.yaml of an earlier study) that a new study runs first, "
+                            "in order, after the manual trial [the closest tuned set shipped with fabgen: the same "
+                            "robot and scenario, else the same scenario and joint count, else the Panda's]")
+    start.add_argument("--no-warm-start", action="store_true",
+                       help="start a new study from the manual parameters alone (no shipped tuned set)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_tune)
@@ -249,6 +257,7 @@ def run_tune(args: argparse.Namespace) -> int:
     from fabgen.tune.report import finite_complete
     from fabgen.tune.storage import StudyError, dashboard_argument
     from fabgen.tune.study import StudyConfig, run_study
+    from fabgen.tune.warm_start import WarmStartError
     from fabgen.tune.workflow import BackgroundPlots, OutputError, prepare_folder, write_outputs
 
     helper: BackgroundPlots | None = None
@@ -294,11 +303,13 @@ def run_tune(args: argparse.Namespace) -> int:
         out = Path(args.out) if args.out else planner_dir / "tune" / study_name
         prepare_folder(out, "--out")  # before tuning, not after
         sampler_seed = args.seed if args.sampler_seed is None else args.sampler_seed
+        table = planner_table(planner_dir)
+        initial = () if picking else _warm_starts(args, manifest, table)
         config = StudyConfig(storage=storage, study_name=study_name, n_trials=args.trials, seed=sampler_seed,
-                             jobs=args.jobs, enqueue_manual=not args.no_manual,
+                             jobs=args.jobs, enqueue_manual=not args.no_manual, initial=initial,
                              progress=not (args.quiet or args.json),
                              heartbeat=StudyConfig.heartbeat if args.heartbeat is None else args.heartbeat,
-                             table=planner_table(planner_dir), objectives=objectives, pruner=args.pruner,
+                             table=table, objectives=objectives, pruner=args.pruner,
                              resume_anyway=args.resume_anyway, ahead=args.backend != "ros")
         if picking:
             return _pick(args, config, recipe, out, name, manifest["spec_hash"])
@@ -323,13 +334,17 @@ def run_tune(args: argparse.Namespace) -> int:
                                     jobs=args.jobs)
         summary = write_outputs(outcome.study, out, name, manifest["spec_hash"], plots=plots,
                                 selection=selection, not_validated=why_not)
-    except (ObjectiveError, StudyError, PlannerLoadError, OutputError) as e:
+    except (ObjectiveError, StudyError, PlannerLoadError, OutputError, WarmStartError) as e:
         return _error("tune", str(e))
     finally:
         if helper is not None:
             helper.stop()
+    warm = _warm_start_summary(outcome.study, initial)
     summary.update({"storage": storage, "new_trials": outcome.new_trials, "wall_s": round(outcome.wall_s, 3),
-                    "interrupted": outcome.interrupted})
+                    "interrupted": outcome.interrupted, "warm_starts": warm})
+    if args.init and not warm:
+        print(f"fabgen tune: study {study_name} existed before this run: --init enqueues into a new study only "
+              f"(pass --study NAME for one)", file=sys.stderr)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -347,12 +362,38 @@ def run_tune(args: argparse.Namespace) -> int:
             if args.pruner is not None:
                 print(f"pruner {args.pruner}: {summary['pruned']} of the {summary['trials']} trials pruned (stopped "
                       f"early; they count towards --trials)")
+        for w in summary["warm_starts"]:
+            print(f"warm start: trial {w['trial']} ran {w['set']}"
+                  + ("" if w["values"] is None else f" ({', '.join(f'{v:.4g}' for v in w['values'])})"))
         print(f"{outcome.new_trials} new trials in {outcome.wall_s:.1f} s"
               + (" (interrupted: rerun the command to resume)" if outcome.interrupted else ""))
         for k, v in summary["files"].items():
             print(f"{k:12s} {v}")
         print(f"dashboard    optuna-dashboard {dashboard_argument(storage)}")
     return 128 + outcome.signal if outcome.interrupted else 0
+
+
+def _warm_starts(args: argparse.Namespace, manifest: dict[str, Any], table: Any) -> tuple[Any, ...]:
+    """The warm starts of a new study (:mod:`fabgen.tune.warm_start`): ``--init``'s sets, none with
+    ``--no-warm-start``, else the closest shipped set (where one is in the planner's table)."""
+    from fabgen.tune.warm_start import closest, given_sets
+
+    if args.init:
+        return tuple(given_sets(args.init, table))
+    if args.no_warm_start:
+        return ()
+    found = closest(manifest["name"], str(args.scenario), int(manifest["layout"]["dof"]), table)
+    return () if found is None else (found,)
+
+
+def _warm_start_summary(study: Any, initial: tuple[Any, ...]) -> list[dict[str, Any]]:
+    """The study's warm-start trials (``{"set", "trial", "values"}``, in order; ``values`` ``None`` until the
+    trial completes), those of ``initial`` that it enqueued."""
+    labels = {start.label for start in initial}
+    return [{"set": t.user_attrs["warm_start"], "trial": t.number,
+             "values": None if t.values is None else list(t.values)}
+            for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number)
+            if t.user_attrs.get("source") == "warm start" and t.user_attrs.get("warm_start") in labels]
 
 
 def _why_not_validated(args: argparse.Namespace, objectives: tuple[str, ...], outcome: Any) -> str | None:

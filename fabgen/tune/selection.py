@@ -48,8 +48,9 @@ START = "start"
 
 
 #: validation seeds that may be passed over because their scenario has no feasible draw for the planner
-#: (:func:`drawable_seeds`) before the validation gives up
-MAX_SKIPPED_SEEDS = 10
+#: (:func:`drawable_seeds`) before the validation gives up: each costs every draw's goal-pose search (tens of
+#: seconds), and a scenario that fails more often is one the robot's goal region does not suit
+MAX_SKIPPED_SEEDS = 3
 
 
 def validation_seeds(n: int, tuning_seeds: list[int]) -> list[int]:
@@ -88,6 +89,15 @@ def drawable_seeds(scenario: str, robot: Any, spec: Any, n: int, tuning_seeds: l
                          f"{scenario} draws feasibly for this planner ({len(skipped)} passed over; the last: "
                          f"{skipped[-1][1]}); the study is kept: rerun with --validation-episodes 0 to write its "
                          f"lowest tuning cost unvalidated")
+
+
+def recipe_seeds(recipe: EpisodeRecipe, n: int) -> tuple[list[int], list[int]]:
+    """:func:`drawable_seeds` of ``recipe``'s scenario for its compiled planner."""
+    from fabgen.spec import load_robot_for
+    from fabgen.tune.objective import compiled_policy
+
+    spec = compiled_policy(recipe.planner_dir).spec
+    return drawable_seeds(recipe.scenario, load_robot_for(spec), spec, n, recipe.seeds(), recipe.duration)
 
 
 @dataclass(frozen=True)
@@ -211,10 +221,8 @@ def select_best(study: optuna.Study, recipe: EpisodeRecipe, episodes: int = VALI
     Raises:
         ObjectiveError: ``episodes`` or ``candidates`` below 1, or no completed trial to choose from.
     """
-    from fabgen.spec import load_robot_for
     from fabgen.tune.accounting import study_table
     from fabgen.tune.evaluate import evaluate_sets
-    from fabgen.tune.objective import compiled_policy
     from fabgen.tune.report import trial_vector
 
     if candidates < 1:
@@ -227,9 +235,7 @@ def select_best(study: optuna.Study, recipe: EpisodeRecipe, episodes: int = VALI
         raise ObjectiveError(f"study {study.study_name!r} has no completed tuned trial to validate")
     sets = {START: table.manual_vector() if start is None else trial_vector(start, table)}
     sets.update({f"trial {t.number}": trial_vector(t, table) for t in tuned})
-    spec = compiled_policy(recipe.planner_dir).spec
-    seeds, skipped = drawable_seeds(recipe.scenario, load_robot_for(spec), spec, episodes, recipe.seeds(),
-                                    recipe.duration)
+    seeds, skipped = recipe_seeds(recipe, episodes)
     results = evaluate_sets(recipe.planner_dir, recipe.scenario, sets, seeds, recipe.weights, recipe.duration,
                             on_episode, recipe.observe, recipe.controller, recipe.collision, jobs)
     costs = {r.label: [float(c) for c in r.costs] for r in results}

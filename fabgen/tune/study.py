@@ -7,7 +7,8 @@
   names in ``user_attrs["objectives"]``, the Pareto front in ``Study.best_trials``) with
   :func:`make_sampler`'s multi-objective sampler. Everything below holds for both kinds.
 * Trial 0 of a new study is the manual parameter set (``user_attrs["source"] == "manual"``), so "best vs
-  manual" is always measured on the same objective.
+  manual" is always measured on the same objective; its warm starts follow (:attr:`StudyConfig.initial`,
+  :mod:`fabgen.tune.warm_start`).
 * The code (``user_attrs["code"]``): the study records the code that measures its trials
   (:func:`fabgen.sources.code_identity`: fabgen's version, the digest of the planner's stages, the scenarios,
   the episode and the objective, and the tuned planner's build id), one entry per stretch of trials with the trial it starts from. Resuming a
@@ -44,6 +45,7 @@ from fabgen.tune.accounting import counted, study_objectives, study_table
 from fabgen.tune.objective import DIRECTION, Objective, ObjectiveRecipe
 from fabgen.tune.samplers import make_pruner, make_sampler, worker_seed
 from fabgen.tune.search_space import tuned_values
+from fabgen.tune.warm_start import WarmStart
 from fabgen.tune.storage import (GRACE_INTERVALS, HEARTBEAT_INTERVAL_S, Storage, StudyError, database_errors,
                                  open_storage, retry_concurrent, server_lost, server_lost_error, storage_url)
 from fabgen.tune.workers import POLL_S, Signals, progress_bar, run_processes, update_bar, work, worker_id
@@ -65,6 +67,8 @@ class StudyConfig:
         seed: sampler seed (worker ``i`` of a run derives its own seed from it and the trials already done).
         jobs: worker processes on this machine.
         enqueue_manual: make trial 0 of a new study the manual parameters.
+        initial: the warm starts of a new study (:mod:`fabgen.tune.warm_start`), enqueued after the manual
+            trial in order; a resumed study is left as it is.
         progress: show a progress bar on stderr.
         heartbeat: seconds between two heartbeats of a running trial (every process sharing a study should
             use the same value).
@@ -92,6 +96,7 @@ class StudyConfig:
     seed: int = 0
     jobs: int = 1
     enqueue_manual: bool = True
+    initial: tuple[WarmStart, ...] = ()
     progress: bool = True
     heartbeat: int = HEARTBEAT_INTERVAL_S
     grace_period: int | None = None
@@ -243,15 +248,19 @@ def load_existing_study(config: StudyConfig, recipe: ObjectiveRecipe) -> optuna.
 
 def _initialize(study: optuna.Study, storage: Storage, config: StudyConfig, described: dict[str, Any],
                 code: dict[str, str]) -> None:
-    """Set up a new study: the manual trial (with ``config.enqueue_manual``, into a study that has no trial
-    yet: checked and enqueued in one step on a journal, so processes that initialize a study together enqueue
-    it once), the parameter table, the objective names and, last (other processes wait for it), the stored
-    objective."""
-    if config.enqueue_manual:
+    """Set up a new study: the manual trial (with ``config.enqueue_manual``) and the warm starts
+    (``config.initial``) into a study that has no trial yet (checked and enqueued in one step on a journal, so
+    processes that initialize a study together enqueue them once), the parameter table, the objective names and,
+    last (other processes wait for it), the stored objective."""
+    if config.enqueue_manual or config.initial:
         with storage.exclusive():
             if not study.get_trials(deepcopy=False):
-                study.enqueue_trial(tuned_values(config.table.manual_vector(), config.table),
-                                    user_attrs={"source": "manual"})
+                if config.enqueue_manual:
+                    study.enqueue_trial(tuned_values(config.table.manual_vector(), config.table),
+                                        user_attrs={"source": "manual"})
+                for start in config.initial:   # a set equal to one enqueued before (the manual set) runs once
+                    study.enqueue_trial(tuned_values(start.vector, config.table), skip_if_exists=True,
+                                        user_attrs={"source": "warm start", "warm_start": start.label})
     study.set_user_attr("parameters", list(config.table.names))
     if config.objectives:
         study.set_user_attr("objectives", list(config.objectives))

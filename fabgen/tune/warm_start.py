@@ -1,0 +1,121 @@
+"""Warm starts: known parameter sets enqueued as a new study's first trials after the manual one (the paper:
+tuned parameters transfer across robots and scenarios), so that the search starts from the best known set
+instead of finding it again.
+
+**Given sets.** ``fabgen tune --init FILE ...``: parameter files (``best.yaml`` of an earlier study, or any
+``params: {name: value}`` file, :mod:`fabgen.params_file`) in the planner's parameter table, each tuned value
+within its search bounds (:func:`given_sets`).
+
+**Shipped sets.** The package ships a tuned set per shipped spec and built-in scenario (:data:`SHIPPED_DIR`,
+``<spec>-<scenario>.yaml``, made by ``scripts/ship_tuned_sets.py``: ``fabgen tune`` with its defaults, the chosen
+set of its validation; :data:`NOT_SHIPPED` lists the pairs without one). Without ``--init`` a new study starts
+from the closest one (:func:`closest`) of those in
+the planner's parameter table (the same tuned names: an arm's sets for an arm, a mobile base's for a mobile
+base), ranked by, in order: the same robot and scenario; the same scenario and joint count; the same scenario;
+the Panda's; the ``ring`` scenario's (a scenario file matches no built-in scenario). ``--no-warm-start`` starts
+from the manual set alone.
+
+A study enqueues its warm starts when it is created, after the manual trial (``user_attrs["source"] ==
+"warm start"``, ``user_attrs["warm_start"]`` naming the set; a set equal to one enqueued before it, such as a
+shipped set whose validation kept the manual set, is not run twice): a resumed study is left as it is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fabgen.params import ParameterTable
+from fabgen.params_file import ParamsFileError, read_params_file
+from fabgen.validation import load_yaml_file
+
+#: the shipped tuned sets (module docstring)
+SHIPPED_DIR = Path(__file__).resolve().parent.parent / "tuned"
+#: the set a study starts from when nothing closer is shipped
+FALLBACK_ROBOT, FALLBACK_SCENARIO = "panda", "ring"
+#: the (spec, scenario) pairs without a shipped set, and why (their studies start from the closest other set)
+NOT_SHIPPED = {("iiwa7", "tracking"): "most validation seeds of the iiwa7's tracking scenario have no feasible draw "
+                                      "for its spheres (its goal box, derived from its reach, with the tool along "
+                                      "x lies at the edge of what it reaches), so its study cannot be validated"}
+
+
+class WarmStartError(ValueError):
+    """A parameter file that cannot start a study (the message names the file and the fix)."""
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """A set a study starts from: its label (a file's path, or ``shipped:<spec>-<scenario>``) and its full
+    parameter vector in the planner's table."""
+
+    label: str
+    vector: np.ndarray
+
+
+@dataclass(frozen=True)
+class ShippedSet:
+    """A shipped tuned set: the spec (robot) and scenario it was tuned for, the robot's joint count, its file."""
+
+    robot: str
+    scenario: str
+    dof: int
+    path: Path
+
+    @property
+    def label(self) -> str:
+        return f"shipped:{self.path.stem}"
+
+
+def _in_bounds(vector: np.ndarray, table: ParameterTable, path: Path) -> np.ndarray:
+    try:
+        return table.vector_from(vector, check_bounds=True)
+    except ValueError as e:
+        raise WarmStartError(f"--init {path}: {e}; a warm start must lie in the search space (edit the file, or "
+                             "start without it)") from None
+
+
+def given_sets(paths: list[str | Path], table: ParameterTable) -> list[WarmStart]:
+    """The sets of ``paths`` (``--init``) in ``table``, in order; a file that is missing, malformed, names a
+    parameter ``table`` lacks or holds a tuned value outside its bounds is a :class:`WarmStartError`."""
+    out = []
+    for path in paths:
+        try:
+            vector = read_params_file(path, table).vector
+        except ParamsFileError as e:
+            raise WarmStartError(f"--init: {e}") from None
+        out.append(WarmStart(str(path), _in_bounds(vector, table, Path(path))))
+    return out
+
+
+def shipped_sets(table: ParameterTable, directory: Path = SHIPPED_DIR) -> list[ShippedSet]:
+    """The shipped sets whose tuned parameters are exactly ``table``'s, by file name."""
+    tuned = {p.name for p in table.tuned()}
+    out = []
+    for path in sorted(directory.glob("*.yaml")):
+        doc = load_yaml_file(path, "shipped tuned set", error=WarmStartError)
+        params, meta = doc.get("params"), doc.get("meta")
+        if not isinstance(params, dict) or not isinstance(meta, dict):
+            raise WarmStartError(f"shipped tuned set {path}: expected 'params' and 'meta' mappings; reinstall fabgen")
+        if set(params) >= tuned and set(params) <= set(table.names):
+            out.append(ShippedSet(str(meta["planner"]), str(meta["scenario"]), int(meta["dof"]), path))
+    return out
+
+
+def closest(robot: str, scenario: str, dof: int, table: ParameterTable,
+            directory: Path = SHIPPED_DIR) -> WarmStart | None:
+    """The shipped set a new study of planner ``robot`` (its spec's name) with ``dof`` joints on ``scenario`` (a
+    built-in name or a file) starts from, by the ranking of the module docstring; None when none is in
+    ``table``."""
+    candidates = shipped_sets(table, directory)
+    if not candidates:
+        return None
+
+    def rank(s: ShippedSet) -> tuple[bool, ...]:
+        same = s.scenario == scenario
+        return (s.robot == robot and same, same and s.dof == dof, same, s.robot == FALLBACK_ROBOT,
+                s.scenario == FALLBACK_SCENARIO)
+
+    best = max(candidates, key=lambda s: (rank(s), s.path.name))
+    return WarmStart(best.label, _in_bounds(read_params_file(best.path, table).vector, table, best.path))
