@@ -21,8 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import shutil
 import statistics
 import sys
@@ -32,29 +30,20 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from fabgen.codegen.build import build_planner  # noqa: E402
 from fabgen.codegen.manifest import load_manifest  # noqa: E402
 from fabgen.tune.objective import EpisodeRecipe, planner_table  # noqa: E402
 from fabgen.tune.study import StudyConfig, run_study  # noqa: E402
 from fabgen.tune.warm_start import SHIPPED_DIR, closest  # noqa: E402
+from bench_tune import machine  # noqa: E402
 
 #: the (robot, scenario) rows: the four shipped arms, each on another scenario
 PAIRS = (("panda", "ring"), ("ur5", "table"), ("iiwa7", "shelf"), ("xarm7", "dynamic"))
 #: the tuning scenario's seed (the shipped sets were tuned on seed 0)
 SCENARIO_SEED = 3
 TRIALS = 60
-
-
-def _machine() -> dict[str, Any]:
-    model = ""
-    try:
-        model = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                     if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    return {"cpus": os.cpu_count(), "cpu_model": model, "platform": platform.platform(),
-            "python": platform.python_version(), "load_average": [round(x, 2) for x in os.getloadavg()]}
 
 
 def _curve(planner: str, scenario: str, seed: int, initial: tuple, storage: Path) -> list[float]:
@@ -118,7 +107,7 @@ def main() -> None:
                          "median_saved": {k: med("cold") - med(k) for k in ("own", "transfer")},
                          "not_reached": {k: sum(s["reached"] is None for s in studies[k]) for k in ("own", "transfer")}})
     out = {"benchmark": "warm_start", "trials": TRIALS, "scenario_seed": SCENARIO_SEED, "seeds": args.seeds,
-           "rows": rows, "machine": _machine()}
+           "rows": rows, "machine": machine()}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(out, indent=2) + "\n")
     print(f"\n{'robot':8s} {'scenario':10s} {'cold':>6s} {'own':>6s} {'transfer (set)':>30s}")
