@@ -89,18 +89,21 @@ def given_sets(paths: list[str | Path], table: ParameterTable) -> list[WarmStart
     return out
 
 
+def _shipped(path: Path, table: ParameterTable) -> ShippedSet | None:
+    """The shipped set of ``path``, or None when its tuned parameters are not exactly ``table``'s."""
+    doc = load_yaml_file(path, "shipped tuned set", error=WarmStartError)
+    params, meta = doc.get("params"), doc.get("meta")
+    if not isinstance(params, dict) or not isinstance(meta, dict):
+        raise WarmStartError(f"shipped tuned set {path}: expected 'params' and 'meta' mappings; reinstall fabgen")
+    if not ({p.name for p in table.tuned()} <= set(params) <= set(table.names)):
+        return None
+    return ShippedSet(str(meta["planner"]), str(meta["scenario"]), int(meta["dof"]), path)
+
+
 def shipped_sets(table: ParameterTable, directory: Path = SHIPPED_DIR) -> list[ShippedSet]:
     """The shipped sets whose tuned parameters are exactly ``table``'s, by file name."""
-    tuned = {p.name for p in table.tuned()}
-    out = []
-    for path in sorted(directory.glob("*.yaml")):
-        doc = load_yaml_file(path, "shipped tuned set", error=WarmStartError)
-        params, meta = doc.get("params"), doc.get("meta")
-        if not isinstance(params, dict) or not isinstance(meta, dict):
-            raise WarmStartError(f"shipped tuned set {path}: expected 'params' and 'meta' mappings; reinstall fabgen")
-        if set(params) >= tuned and set(params) <= set(table.names):
-            out.append(ShippedSet(str(meta["planner"]), str(meta["scenario"]), int(meta["dof"]), path))
-    return out
+    found = (_shipped(path, table) for path in sorted(directory.glob("*.yaml")))
+    return [s for s in found if s is not None]
 
 
 def closest(robot: str, scenario: str, dof: int, table: ParameterTable,
@@ -108,6 +111,10 @@ def closest(robot: str, scenario: str, dof: int, table: ParameterTable,
     """The shipped set a new study of planner ``robot`` (its spec's name) with ``dof`` joints on ``scenario`` (a
     built-in name or a file) starts from, by the ranking of the module docstring; None when none is in
     ``table``."""
+    exact = directory / f"{robot}-{scenario}.yaml"   # the first rank, read alone where it is shipped
+    first = _shipped(exact, table) if exact.is_file() else None
+    if first is not None and (first.robot, first.scenario) == (robot, scenario):
+        return WarmStart(first.label, _in_bounds(read_params_file(exact, table).vector, table, exact))
     candidates = shipped_sets(table, directory)
     if not candidates:
         return None
