@@ -11,8 +11,8 @@ miss against the targets (whole command <= 1.2x the bare Python episodes with on
 the trial loop <= 1.5x the physics of the trials' episodes, the command's start to its first trial <= 1 s,
 ``fabgen --help`` <= 0.5 s) and writes ``benchmarks/results/bench_tune_command.json``. The commands run as a
 user's rerun does: fabgen's bytecode compiled (Python writes it on a first import unless
-``PYTHONDONTWRITEBYTECODE`` is set) and the scenarios kept by the first run (:mod:`fabgen.scenarios.cache`, in
-this run's own cache folder); each round also times a one-worker command with nothing kept
+``PYTHONDONTWRITEBYTECODE`` is set) and the scenarios of its trials and validation kept, as a first run keeps
+them (:mod:`fabgen.scenarios.cache`, drawn into this run's own cache folder before the rounds); each round also times a one-worker command with nothing kept
 (``FABGEN_SCENARIO_CACHE=0``: every draw solved again, as on a first run), reported beside the targets.
 
 Run: ``.venv/bin/python benchmarks/bench_tune.py [--trials 60] [--skip-baseline] [--quality-seeds 3]``; prints the
@@ -299,6 +299,7 @@ def command(trials: int, rounds: int, path: Path) -> None:
     from fabgen.sim.policy import PlannerPolicy
     from fabgen.scenarios.scenario import make_scenario
     from fabgen.spec import load_robot_for
+    from fabgen.tune.selection import VALIDATION_EPISODES, drawable_seeds
 
     out: dict[str, Any] = {"benchmark": "tune_command", "scenario": "ring", "trials": trials, "rounds": rounds,
                            "targets": COMMAND_TARGETS, "machine": machine()}
@@ -312,6 +313,9 @@ def command(trials: int, rounds: int, path: Path) -> None:
         planner = str(build_planner("panda", out_dir=tmp / "panda", max_obstacles=10).dir)
         policy = PlannerPolicy(planner)
         robot = load_robot_for(policy.spec)
+        # what a rerun finds: its trials' and its validation's scenarios kept (the "cold" rows draw them anew)
+        make_scenario("ring", robot, 0, spec=policy.spec)
+        drawable_seeds("ring", robot, policy.spec, VALIDATION_EPISODES, [0])
         sims: dict[int, Simulator] = {}
         for r in range(rounds):
             row: dict[str, Any] = {"help_s": statistics.median(_timed([*_fabgen(), "--help"])[0] for _ in range(3))}

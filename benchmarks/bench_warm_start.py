@@ -46,8 +46,9 @@ SCENARIO_SEED = 3
 TRIALS = 60
 
 
-def _curve(planner: str, scenario: str, seed: int, initial: tuple, storage: Path) -> list[float]:
-    """The best-so-far cost after each trial of a 60-trial study (trial 0 the manual set)."""
+def _curve(planner: str, scenario: str, seed: int, initial: tuple, storage: Path) -> tuple[list[float], float | None]:
+    """The best-so-far cost after each trial of a 60-trial study (trial 0 the manual set), and the warm start's
+    own cost (None without one: none given, or a set equal to the manual one)."""
     config = StudyConfig(storage=str(storage), study_name="s", n_trials=TRIALS, seed=seed, progress=False,
                          table=planner_table(planner), initial=initial)
     trials = sorted(run_study(config, EpisodeRecipe(planner, scenario, seed=SCENARIO_SEED)).study.get_trials(),
@@ -57,7 +58,7 @@ def _curve(planner: str, scenario: str, seed: int, initial: tuple, storage: Path
         if t.value is not None:
             best = min(best, t.value)
         out.append(best)
-    return out
+    return out, next((t.value for t in trials if t.user_attrs.get("source") == "warm start"), None)
 
 
 def _reached(curve: list[float], target: float) -> int | None:
@@ -87,14 +88,14 @@ def main() -> None:
             transfer = closest(robot, scenario, dof, table, others)
             studies: dict[str, list[dict[str, Any]]] = {"cold": [], "own": [], "transfer": []}
             for seed in range(1, args.seeds + 1):
-                cold = _curve(planner, scenario, seed, (), tmp / f"{robot}-{seed}-cold.journal")
+                cold, _ = _curve(planner, scenario, seed, (), tmp / f"{robot}-{seed}-cold.journal")
                 target = cold[-1]
                 found = _reached(cold, target)
                 studies["cold"].append({"seed": seed, "best": target, "reached": found})
                 for label, start in (("own", own), ("transfer", transfer)):
-                    curve = _curve(planner, scenario, seed, (start,), tmp / f"{robot}-{seed}-{label}.journal")
+                    curve, warm = _curve(planner, scenario, seed, (start,), tmp / f"{robot}-{seed}-{label}.journal")
                     studies[label].append({"seed": seed, "best": curve[-1], "reached": _reached(curve, target),
-                                           "start_cost": curve[1] if len(curve) > 1 else None})
+                                           "warm_start_cost": warm})
                 print(f"{robot} {scenario} seed {seed}: cold best {target:.4f} at trial {found}; "
                       + "; ".join(f"{k} reaches it at trial {v[-1]['reached']} (best {v[-1]['best']:.4f})"
                                   for k, v in studies.items() if k != "cold"), flush=True)

@@ -807,7 +807,7 @@ def tune_command(r: Results) -> str:
         table(["measured", "wall", "ratio", "target", "result"], rows), "",
         paragraph(f"`bench_tune_command.json`: medians of {b['rounds']} rounds; {m['trials']} ring trials and "
                   f"{m['validation_episodes']} validation episodes, the command's defaults (plots included), as a "
-                  f"rerun finds them (fabgen's bytecode compiled, the scenarios kept by the round's first command); "
+                  f"rerun finds them (fabgen's bytecode compiled, the trials' and validation's scenarios kept, as a first run keeps them); "
                   f"the last two rows: the same one-worker command with nothing kept (`FABGEN_SCENARIO_CACHE=0`, "
                   f"every draw solved as on a first run). The same "
                   f"rounds' {m['episodes']} bare episodes took {m['bare_python_s']:.2f} s in Python and "

@@ -1,6 +1,7 @@
 """Shared fixtures: the Panda tree, build, planner and a goal, each made once per test session; and the run's own
 cache folder (``FABGEN_CACHE_DIR``, shared by the run's worker processes and the commands they start, removed at
-its end), so that what a test draws or builds does not depend on a cache an earlier run or the user left."""
+its end), so that what a test draws or builds does not depend on a cache an earlier run or the user left (unless
+``FABGEN_CACHE_DIR`` is set for the run: then that folder is used)."""
 
 from __future__ import annotations
 

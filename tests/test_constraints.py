@@ -127,7 +127,8 @@ def test_select_best_counts_validation_contact_and_never_takes_a_set_with_more(c
         return out
 
     monkeypatch.setattr(evaluate, "evaluate_sets", fake_evaluate_sets)
-    monkeypatch.setattr(selection, "recipe_seeds", lambda recipe, n: (validation_seeds(n, recipe.seeds()), []))
+    monkeypatch.setattr(selection, "recipe_seeds",
+                        lambda recipe, n: ({s: None for s in validation_seeds(n, recipe.seeds())}, []))
     recipe = SimpleNamespace(seeds=lambda: [0], planner_dir="unused", scenario="ring", weights=None, duration=1.0,
                              observe="state", controller="ideal", collision="urdf")
     s = select_best(contact_study, recipe, episodes=4, candidates=3)

@@ -71,10 +71,11 @@ def test_every_input_of_the_draw_is_in_the_key(panda):
     wider = replace(spec, collision_spheres=(replace(spec.collision_spheres[0],
                                                      radius=spec.collision_spheres[0].radius + 0.01),
                                              *spec.collision_spheres[1:]))
+    narrower = replace(robot, q_max=robot.q_max - 0.1)   # another robot model beside the same spec
     others = [cache.key("table", 0, 10.0, robot, spec), cache.key("ring", 1, 10.0, robot, spec),
               cache.key("ring", 0, 12.0, robot, spec), cache.key("ring", 0, 10.0, robot, wider),
-              cache.key("ring", 0, 10.0, robot, spec, given=False)]
-    assert len({base, *others}) == 6
+              cache.key("ring", 0, 10.0, robot, spec, given=False), cache.key("ring", 0, 10.0, narrower, spec)]
+    assert len({base, *others}) == 7
 
 
 @pytest.mark.parametrize("damage", ["garbage", "foreign", "oversized", "bad draws"])

@@ -21,7 +21,7 @@ from fabgen.sim.episode import Simulator
 from fabgen.sim.policy import PlannerPolicy
 from fabgen.scenarios.scenario import make_scenario
 from fabgen.spec import load_robot_for
-from fabgen.tune.objective import TEST_SEED_OFFSET, EpisodeRecipe, Weights, episode_cost
+from fabgen.tune.objective import TEST_SEED_OFFSET, EpisodeRecipe, ObjectiveError, Weights, episode_cost
 from fabgen.tune.report import trial_vector
 from fabgen.tune.search_space import random_vector, search_space, tuned_values
 from fabgen.tune.selection import START, VALIDATION_SEED_OFFSET, select_best, validation_seeds
@@ -81,18 +81,21 @@ def test_a_seed_without_a_feasible_draw_is_passed_over_and_too_many_stop_the_val
     robot = load_robot_for(spec)
     monkeypatch.setattr("fabgen.scenarios.arm.MAX_DRAWS", 1)
     wide = replace(spec, setup=SetupSpec(ring_goal=((0.45, -0.1, 0.5), (1.3, 0.1, 0.6))))
-    seeds, skipped = selection.drawable_seeds("ring", robot, wide, 2, [0], DURATION)
+    drawn, skipped = selection.drawable_seeds("ring", robot, wide, 2, [0], DURATION)
+    seeds = list(drawn)
     assert len(seeds) == 2 and skipped and seeds[0] >= VALIDATION_SEED_OFFSET
     assert sorted(seeds + skipped) == list(range(VALIDATION_SEED_OFFSET, max(seeds) + 1))
     for s in seeds:
-        make_scenario("ring", robot, s, DURATION, spec=wide)
+        assert make_scenario("ring", robot, s, DURATION, spec=wide) == drawn[s]
     for s in skipped:
         with pytest.raises(ScenarioError, match=f"seed {s}: none of 1 draws is feasible"):
             make_scenario("ring", robot, s, DURATION, spec=wide)
     far = replace(spec, setup=SetupSpec(ring_goal=((1.6, -0.1, 0.6), (1.7, 0.1, 0.7))))
     monkeypatch.setattr(selection, "MAX_SKIPPED_SEEDS", 1)
-    with pytest.raises(Exception, match=r"found 0 of 1 scenario seeds .*\(2 passed over.*--validation-episodes 0"):
+    with pytest.raises(ObjectiveError, match=r"found 0 of 1 scenario seeds .*\(2 passed over.*--validation-episodes 0"):
         selection.drawable_seeds("ring", robot, far, 1, [0], DURATION)
+    with pytest.raises(ObjectiveError, match="--validation-episodes must be at least 1"):
+        selection.drawable_seeds("ring", robot, wide, 0, [0], DURATION)
 
 
 def test_the_choice_is_the_lowest_validation_mean_and_never_worse_than_the_start(planner):

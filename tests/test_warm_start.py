@@ -73,21 +73,22 @@ def test_the_closest_shipped_set_follows_the_ranking(tmp_path):
     rng = np.random.default_rng(5)
     mobile = MOBILE_TABLE
 
-    def ship(robot, scenario, dof, table=ARM_TABLE):
+    def ship(robot, scenario, dof, table=ARM_TABLE, **meta):
         _set_file(tmp_path / f"{robot}-{scenario}.yaml", random_vector(rng, table), table, planner=robot,
-                  scenario=scenario, dof=dof)
+                  scenario=scenario, dof=dof, **meta)
 
     ship("panda", "ring", 7)
     ship("panda", "table", 7)
-    ship("ur5", "table", 6)
+    ship("ur5", "table", 6, spec_hash="ur5-spec-hash")
     ship("iiwa7", "shelf", 7)
     ship("boxer_panda", "mobile_reach", 10, mobile)
 
-    def pick(robot, scenario, dof, table=ARM_TABLE):
-        found = closest(robot, scenario, dof, table, tmp_path)
+    def pick(robot, scenario, dof, table=ARM_TABLE, spec_hash=None):
+        found = closest(robot, scenario, dof, table, tmp_path, spec_hash=spec_hash)
         return None if found is None else found.label
 
     assert pick("ur5", "table", 6) == "shipped:ur5-table"            # the same robot and scenario
+    assert pick("my_arm", "table", 7, spec_hash="ur5-spec-hash") == "shipped:ur5-table"   # its spec, renamed
     assert pick("ur10", "table", 6) == "shipped:ur5-table"           # the same scenario and joint count
     assert pick("xarm7", "table", 7) == "shipped:panda-table"
     assert pick("kuka", "shelf", 6) == "shipped:iiwa7-shelf"         # the same scenario
@@ -145,4 +146,10 @@ def test_fabgen_tune_starts_from_the_closest_shipped_set_or_the_given_or_none(pl
     other = _set_file(tmp_path / "other.yaml", random_vector(np.random.default_rng(7), planner_table(planner_dir)))
     _tune(planner_dir, tmp_path / "given", "--trials", "4", "--init", str(other))   # the study exists
     captured = capsys.readouterr()
-    assert json.loads(captured.out)["warm_starts"] == [] and "enqueues into a new study only" in captured.err
+    assert json.loads(captured.out)["warm_starts"] == [{"set": str(other), "trial": None, "values": None}]
+    assert f"so {other} did not run: --init enqueues into a new study only" in captured.err
+    manual = _set_file(tmp_path / "manual.yaml", planner_table(planner_dir).manual_vector())
+    _tune(planner_dir, tmp_path / "manual", "--init", str(manual))   # the manual set again: its trial is trial 0
+    captured = capsys.readouterr()
+    assert [(w["set"], w["trial"]) for w in json.loads(captured.out)["warm_starts"]] == [(str(manual), 0)]
+    assert "did not run" not in captured.err

@@ -190,8 +190,12 @@ def dynamic_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION
     """Spheres crossing the path from the start to the goal at constant velocity (see the module docstring),
     deterministic for ``seed``."""
 
+    wrists: dict[tuple[float, ...], np.ndarray] = {}   # the start's wrist, computed once for every draw
+
     def draw(rng: np.random.Generator, setup: RobotSetup) -> Scenario:
-        wrist = wrist_position(robot, setup.start)
+        if setup.start not in wrists:
+            wrists[setup.start] = wrist_position(robot, setup.start)
+        wrist = wrists[setup.start]
         goal = rng.uniform(setup.ring_goal[0], setup.ring_goal[1])
         line = _unit(goal - wrist)
         across = np.cross(line, [0.0, 0.0, 1.0])

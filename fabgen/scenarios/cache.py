@@ -3,14 +3,15 @@
 problem's build before the first) is read back on the next run instead of drawn and solved again.
 
 **What an entry is keyed by.** Everything the draw depends on: the scenario's name, seed and duration; the spec's
-hash (its collision spheres, setup section and robot file, :meth:`fabgen.spec.PlannerSpec.hash`); the robot's
-name and joints; the digest of the code that draws and checks it (:data:`SOURCES`,
+hash (its collision spheres, setup section and robot file, :meth:`fabgen.spec.PlannerSpec.hash`); the robot
+model's URDF file, joints, limits and base; the digest of the code that draws and checks it (:data:`SOURCES`,
 :func:`fabgen.sources.sources_digest`); and the versions of numpy (its random streams), CasADi (IPOPT) and
 Pinocchio. A change of any of them is a new key, so an old entry is never read for it.
 
 **What an entry holds.** The scenario in its file form (:meth:`~fabgen.scenarios.model.Scenario.to_dict`, read
 back by :func:`~fabgen.scenarios.files.scenario_from_dict`) and its draw count. A scenario whose file form does
-not read back equal to it is not kept, so what is read back is what the draw gave.
+not read back equal to it (or that JSON does not hold) is not kept, so what is read back is what the draw gave.
+Infeasible seeds are not kept (each run solves their draws again), nor are old entries removed.
 
 **Misses.** An absent, unreadable, oversized or corrupt entry, or one of another key, is a miss: the scenario is
 drawn again and its entry rewritten. Entries are written next to their final name and renamed into place
@@ -72,14 +73,24 @@ def _code() -> tuple[str, dict[str, str]]:
                                      "pinocchio": pinocchio.__version__}
 
 
+def _robot(robot: Robot) -> str:
+    """The digest of the robot model a draw is set up and checked with: its URDF file, actuated and locked joints,
+    limits and base (a robot passed beside a spec need not be the spec's)."""
+    h = hashlib.sha256(Path(robot.urdf).read_bytes())
+    h.update(json.dumps([robot.name, list(robot.joint_names), sorted(robot.locked.items()),
+                         [repr(float(x)) for x in robot.q_min], [repr(float(x)) for x in robot.q_max],
+                         repr(robot.base)]).encode())
+    return h.hexdigest()
+
+
 def key(name: str, seed: int, duration: float, robot: Robot, spec: PlannerSpec, given: bool = True) -> str:
     """The entry's key of scenario ``name`` with ``seed`` and ``duration`` for ``robot`` checked against ``spec``
     (module docstring); ``given``: the caller gave ``spec`` (else it is the robot's shipped spec, and the robot's
     setup is drawn without it)."""
     sources, versions = _code()
     identity = {"format": FORMAT, "scenario": name, "seed": int(seed), "duration": float(duration),
-                "spec": spec.hash(), "given": bool(given), "robot": [robot.name, list(robot.joint_names)],
-                "sources": sources, "versions": versions}
+                "spec": spec.hash(), "given": bool(given), "robot": _robot(robot), "sources": sources,
+                "versions": versions}
     return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
 
 
@@ -112,8 +123,13 @@ def store(entry_key: str, scenario: Scenario, robot: Robot, spec: PlannerSpec) -
         return False
     from .files import scenario_from_dict
 
+    from .setups import ScenarioError
+
     form = scenario.to_dict()
-    if scenario_from_dict(json.loads(json.dumps(form)), robot, spec=spec) != scenario:
+    try:
+        if scenario_from_dict(json.loads(json.dumps(form)), robot, spec=spec) != scenario:
+            return False
+    except (TypeError, ValueError, ScenarioError):   # a form that JSON or the file format does not hold
         return False
     entry: dict[str, Any] = {"key": entry_key, "draws": int(scenario.draws), "scenario": form}
     out = folder()

@@ -124,7 +124,8 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
     start.add_argument("--init", nargs="+", default=None, metavar="FILE",
                        help="warm starts: parameter files (best.yaml of an earlier study) that a new study runs first, "
                             "in order, after the manual trial [the closest tuned set shipped with fabgen: the same "
-                            "robot and scenario, else the same scenario and joint count, else the Panda's]")
+                            "robot and scenario, else the same scenario and joint count, else the same scenario, "
+                            "else the Panda's]")
     start.add_argument("--no-warm-start", action="store_true",
                        help="start a new study from the manual parameters alone (no shipped tuned set)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -339,12 +340,13 @@ def run_tune(args: argparse.Namespace) -> int:
     finally:
         if helper is not None:
             helper.stop()
-    warm = _warm_start_summary(outcome.study, initial)
+    warm = _warm_start_summary(outcome.study, initial, table)
     summary.update({"storage": storage, "new_trials": outcome.new_trials, "wall_s": round(outcome.wall_s, 3),
                     "interrupted": outcome.interrupted, "warm_starts": warm})
-    if args.init and not warm:
-        print(f"fabgen tune: study {study_name} existed before this run: --init enqueues into a new study only "
-              f"(pass --study NAME for one)", file=sys.stderr)
+    missing = [w["set"] for w in warm if w["trial"] is None]
+    if args.init and missing:
+        print(f"fabgen tune: study {study_name} existed before this run, so {', '.join(missing)} did not run: "
+              f"--init enqueues into a new study only (pass --study NAME for one)", file=sys.stderr)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -363,8 +365,9 @@ def run_tune(args: argparse.Namespace) -> int:
                 print(f"pruner {args.pruner}: {summary['pruned']} of the {summary['trials']} trials pruned (stopped "
                       f"early; they count towards --trials)")
         for w in summary["warm_starts"]:
-            print(f"warm start: trial {w['trial']} ran {w['set']}"
-                  + ("" if w["values"] is None else f" ({', '.join(f'{v:.4g}' for v in w['values'])})"))
+            if w["trial"] is not None:
+                print(f"warm start: trial {w['trial']} ran {w['set']}"
+                      + ("" if w["values"] is None else f" ({', '.join(f'{v:.4g}' for v in w['values'])})"))
         print(f"{outcome.new_trials} new trials in {outcome.wall_s:.1f} s"
               + (" (interrupted: rerun the command to resume)" if outcome.interrupted else ""))
         for k, v in summary["files"].items():
@@ -382,18 +385,26 @@ def _warm_starts(args: argparse.Namespace, manifest: dict[str, Any], table: Any)
         return tuple(given_sets(args.init, table))
     if args.no_warm_start:
         return ()
-    found = closest(manifest["name"], str(args.scenario), int(manifest["layout"]["dof"]), table)
+    found = closest(manifest["name"], str(args.scenario), int(manifest["layout"]["dof"]), table,
+                    spec_hash=manifest["spec_hash"])
     return () if found is None else (found,)
 
 
-def _warm_start_summary(study: Any, initial: tuple[Any, ...]) -> list[dict[str, Any]]:
-    """The study's warm-start trials (``{"set", "trial", "values"}``, in order; ``values`` ``None`` until the
-    trial completes), those of ``initial`` that it enqueued."""
-    labels = {start.label for start in initial}
-    return [{"set": t.user_attrs["warm_start"], "trial": t.number,
-             "values": None if t.values is None else list(t.values)}
-            for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number)
-            if t.user_attrs.get("source") == "warm start" and t.user_attrs.get("warm_start") in labels]
+def _warm_start_summary(study: Any, initial: tuple[Any, ...], table: Any) -> list[dict[str, Any]]:
+    """Per set of ``initial``, in order, the study's trial of its values (``{"set", "trial", "values"}``;
+    ``trial`` ``None`` where the study has none, a study that existed before; the manual trial for a set equal
+    to the manual one; ``values`` ``None`` until the trial completes)."""
+    from fabgen.tune.search_space import tuned_values
+
+    trials = sorted(study.get_trials(deepcopy=False), key=lambda t: t.number)
+    out = []
+    for start in initial:
+        values = tuned_values(start.vector, table)
+        ran = next((t for t in trials if t.user_attrs.get("warm_start") == start.label
+                    or (t.user_attrs.get("source") == "manual" and t.params == values)), None)
+        out.append({"set": start.label, "trial": None if ran is None else ran.number,
+                    "values": None if ran is None or ran.values is None else list(ran.values)})
+    return out
 
 
 def _why_not_validated(args: argparse.Namespace, objectives: tuple[str, ...], outcome: Any) -> str | None:

@@ -342,10 +342,12 @@ def control_config(controller: str, collision: str = "urdf") -> Any:
 
 
 class EpisodeObjective:
-    """Runs the episodes of fixed scenario instances (their MuJoCo scenes are compiled once)."""
+    """Runs the episodes of fixed scenario instances (their MuJoCo scenes are compiled once); ``drawn``: scenarios
+    of some of the seeds made already (by seed), which are not drawn again."""
 
     def __init__(self, policy: Any, scenario: str, seeds: list[int], weights: Weights,
-                 duration: float | None = None, observe: str = "state", control: Any = None) -> None:
+                 duration: float | None = None, observe: str = "state", control: Any = None,
+                 drawn: dict[int, Any] | None = None) -> None:
         from fabgen.sim.control import ControlConfig
         from fabgen.sim.episode import OBSERVE_MODES, Simulator
         from fabgen.scenarios.scenario import ScenarioError, make_scenario
@@ -362,7 +364,8 @@ class EpisodeObjective:
         robot = load_robot_for(policy.spec)
         control = ControlConfig() if control is None else control
         try:
-            scenarios = [make_scenario(scenario, robot, s, duration, spec=policy.spec) for s in seeds]
+            scenarios = [(drawn or {}).get(s) or make_scenario(scenario, robot, s, duration, spec=policy.spec)
+                         for s in seeds]
             self.simulators = [Simulator(policy.spec, sc, control, robot=robot) for sc in scenarios]
         except (ScenarioError, SceneError) as e:
             raise ObjectiveError(str(e)) from None

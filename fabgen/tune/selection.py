@@ -62,36 +62,38 @@ def validation_seeds(n: int, tuning_seeds: list[int]) -> list[int]:
 
 
 def drawable_seeds(scenario: str, robot: Any, spec: Any, n: int, tuning_seeds: list[int],
-                   duration: float | None = None) -> tuple[list[int], list[int]]:
+                   duration: float | None = None) -> tuple[dict[int, Any], list[int]]:
     """The first ``n`` seeds of :func:`validation_seeds`' order whose ``scenario`` the generator draws feasibly for
-    ``robot`` and the planner's ``spec``, and the seeds passed over (a built-in scenario whose every draw of a
-    seed is infeasible for the spec's spheres: :func:`fabgen.scenarios.scenario.make_scenario` refuses it); the
-    drawn scenarios are kept (:mod:`fabgen.scenarios.cache`), so the validation's episodes read them back.
+    ``robot`` and the planner's ``spec``, with their scenarios (by seed, in order), and the seeds passed over (a
+    built-in scenario whose every draw of a seed is infeasible for the spec's spheres:
+    :func:`fabgen.scenarios.scenario.make_scenario` refuses it).
 
     Raises:
-        ObjectiveError: more than :data:`MAX_SKIPPED_SEEDS` seeds passed over.
+        ObjectiveError: ``n`` below 1, or more than :data:`MAX_SKIPPED_SEEDS` seeds passed over.
     """
     from fabgen.scenarios.scenario import ScenarioError, make_scenario
 
+    validation_seeds(n, tuning_seeds)   # refuses n < 1
     candidates = validation_seeds(n + MAX_SKIPPED_SEEDS, tuning_seeds)
-    seeds: list[int] = []
+    drawn: dict[int, Any] = {}
     skipped: list[tuple[int, str]] = []
     for seed in candidates:
         try:
-            make_scenario(scenario, robot, seed, duration, spec=spec)
+            drawn[seed] = make_scenario(scenario, robot, seed, duration, spec=spec)
         except ScenarioError as e:
             skipped.append((seed, str(e)))
+            if len(skipped) > MAX_SKIPPED_SEEDS:
+                break
             continue
-        seeds.append(seed)
-        if len(seeds) == n:
-            return seeds, [s for s, _ in skipped]
-    raise ObjectiveError(f"the validation found {len(seeds)} of {n} scenario seeds from {candidates[0]} that "
+        if len(drawn) == n:
+            return drawn, [s for s, _ in skipped]
+    raise ObjectiveError(f"the validation found {len(drawn)} of {n} scenario seeds from {candidates[0]} that "
                          f"{scenario} draws feasibly for this planner ({len(skipped)} passed over; the last: "
                          f"{skipped[-1][1]}); the study is kept: rerun with --validation-episodes 0 to write its "
                          f"lowest tuning cost unvalidated")
 
 
-def recipe_seeds(recipe: EpisodeRecipe, n: int) -> tuple[list[int], list[int]]:
+def recipe_seeds(recipe: EpisodeRecipe, n: int) -> tuple[dict[int, Any], list[int]]:
     """:func:`drawable_seeds` of ``recipe``'s scenario for its compiled planner."""
     from fabgen.spec import load_robot_for
     from fabgen.tune.objective import compiled_policy
@@ -235,9 +237,10 @@ def select_best(study: optuna.Study, recipe: EpisodeRecipe, episodes: int = VALI
         raise ObjectiveError(f"study {study.study_name!r} has no completed tuned trial to validate")
     sets = {START: table.manual_vector() if start is None else trial_vector(start, table)}
     sets.update({f"trial {t.number}": trial_vector(t, table) for t in tuned})
-    seeds, skipped = recipe_seeds(recipe, episodes)
+    drawn, skipped = recipe_seeds(recipe, episodes)
+    seeds = list(drawn)
     results = evaluate_sets(recipe.planner_dir, recipe.scenario, sets, seeds, recipe.weights, recipe.duration,
-                            on_episode, recipe.observe, recipe.controller, recipe.collision, jobs)
+                            on_episode, recipe.observe, recipe.controller, recipe.collision, jobs, drawn)
     costs = {r.label: [float(c) for c in r.costs] for r in results}
     infeasible = {r.label: sum(e["contact_steps"] > 0 or e["min_clearance"] < 0 for e in r.episodes) for r in results}
     tuning_costs: dict[str, float | None] = {START: None if start is None else float(start.value)}

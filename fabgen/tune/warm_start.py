@@ -12,8 +12,10 @@ set of its validation; :data:`NOT_SHIPPED` lists the pairs without one). Without
 from the closest one (:func:`closest`) of those in
 the planner's parameter table (the same tuned names: an arm's sets for an arm, a mobile base's for a mobile
 base), ranked by, in order: the same robot and scenario; the same scenario and joint count; the same scenario;
-the Panda's; the ``ring`` scenario's (a scenario file matches no built-in scenario). ``--no-warm-start`` starts
-from the manual set alone.
+the Panda's; the ``ring`` scenario's (a scenario file matches no built-in scenario); ties by file name. The same
+robot is the same planner name or the same spec hash. A shipped set whose values left the search space (the
+table's bounds changed since it was made) is not used, with a warning. ``--no-warm-start`` starts from the manual
+set alone.
 
 A study enqueues its warm starts when it is created, after the manual trial (``user_attrs["source"] ==
 "warm start"``, ``user_attrs["warm_start"]`` naming the set; a set equal to one enqueued before it, such as a
@@ -22,6 +24,7 @@ shipped set whose validation kept the manual set, is not run twice): a resumed s
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,12 +59,14 @@ class WarmStart:
 
 @dataclass(frozen=True)
 class ShippedSet:
-    """A shipped tuned set: the spec (robot) and scenario it was tuned for, the robot's joint count, its file."""
+    """A shipped tuned set: the planner (its spec's name) and scenario it was tuned for, the planner's spec hash
+    and joint count, its file."""
 
     robot: str
     scenario: str
     dof: int
     path: Path
+    spec_hash: str = ""
 
     @property
     def label(self) -> str:
@@ -74,6 +79,19 @@ def _in_bounds(vector: np.ndarray, table: ParameterTable, path: Path) -> np.ndar
     except ValueError as e:
         raise WarmStartError(f"--init {path}: {e}; a warm start must lie in the search space (edit the file, or "
                              "start without it)") from None
+
+
+def _shipped_start(shipped: ShippedSet, table: ParameterTable) -> WarmStart | None:
+    """The warm start of a shipped set, or None (with a warning) where its values left the search space (the
+    table's bounds changed since it was made: ``scripts/ship_tuned_sets.py`` makes it again)."""
+    vector = read_params_file(shipped.path, table).vector
+    try:
+        return WarmStart(shipped.label, table.vector_from(vector, check_bounds=True))
+    except ValueError as e:
+        warnings.warn(f"shipped tuned set {shipped.path} is not used as a warm start: {e}; the study starts from "
+                      "the manual set (run scripts/ship_tuned_sets.py to make the sets again)", RuntimeWarning,
+                      stacklevel=3)
+        return None
 
 
 def given_sets(paths: list[str | Path], table: ParameterTable) -> list[WarmStart]:
@@ -97,7 +115,8 @@ def _shipped(path: Path, table: ParameterTable) -> ShippedSet | None:
         raise WarmStartError(f"shipped tuned set {path}: expected 'params' and 'meta' mappings; reinstall fabgen")
     if not ({p.name for p in table.tuned()} <= set(params) <= set(table.names)):
         return None
-    return ShippedSet(str(meta["planner"]), str(meta["scenario"]), int(meta["dof"]), path)
+    return ShippedSet(str(meta["planner"]), str(meta["scenario"]), int(meta["dof"]), path,
+                      str(meta.get("spec_hash", "")))
 
 
 def shipped_sets(table: ParameterTable, directory: Path = SHIPPED_DIR) -> list[ShippedSet]:
@@ -106,23 +125,23 @@ def shipped_sets(table: ParameterTable, directory: Path = SHIPPED_DIR) -> list[S
     return [s for s in found if s is not None]
 
 
-def closest(robot: str, scenario: str, dof: int, table: ParameterTable,
-            directory: Path = SHIPPED_DIR) -> WarmStart | None:
-    """The shipped set a new study of planner ``robot`` (its spec's name) with ``dof`` joints on ``scenario`` (a
-    built-in name or a file) starts from, by the ranking of the module docstring; None when none is in
-    ``table``."""
+def closest(robot: str, scenario: str, dof: int, table: ParameterTable, directory: Path = SHIPPED_DIR,
+            spec_hash: str | None = None) -> WarmStart | None:
+    """The shipped set a new study of planner ``robot`` (its name; ``spec_hash``: its spec's hash, which tells the
+    same robot under another planner name) with ``dof`` joints on ``scenario`` (a built-in name or a file) starts
+    from, by the ranking of the module docstring; None when none is in ``table``."""
     exact = directory / f"{robot}-{scenario}.yaml"   # the first rank, read alone where it is shipped
     first = _shipped(exact, table) if exact.is_file() else None
     if first is not None and (first.robot, first.scenario) == (robot, scenario):
-        return WarmStart(first.label, _in_bounds(read_params_file(exact, table).vector, table, exact))
+        return _shipped_start(first, table)
     candidates = shipped_sets(table, directory)
     if not candidates:
         return None
 
     def rank(s: ShippedSet) -> tuple[bool, ...]:
         same = s.scenario == scenario
-        return (s.robot == robot and same, same and s.dof == dof, same, s.robot == FALLBACK_ROBOT,
+        mine = s.robot == robot or (spec_hash is not None and s.spec_hash == spec_hash)
+        return (mine and same, same and s.dof == dof, same, s.robot == FALLBACK_ROBOT,
                 s.scenario == FALLBACK_SCENARIO)
 
-    best = max(candidates, key=lambda s: (rank(s), s.path.name))
-    return WarmStart(best.label, _in_bounds(read_params_file(best.path, table).vector, table, best.path))
+    return _shipped_start(max(candidates, key=lambda s: (rank(s), s.path.name)), table)

@@ -72,18 +72,14 @@ def _render_plots(study: optuna.Study, out: Path) -> tuple[dict[str, str], list[
     return files, notes
 
 
-def _plots_when_told(told: Any, go: Any) -> tuple[dict[str, str], list[str]] | None:
+def _plots_when_told(told: Any, go: Any) -> tuple[dict[str, str], list[str]]:
     """In the helper of :class:`BackgroundPlots`: import Matplotlib now, then wait for the finished study's name,
     directions, trials and folder on ``told`` and draw its plots (:func:`_render_plots`) from an in-memory copy of
-    it (the same figures: they are made of the trials alone); None when the parent stopped it first. ``go``: the
-    sending end, which the fork left open here too."""
+    it (the same figures: they are made of the trials alone). ``go``: the sending end, which the fork left open
+    here too."""
     go.close()
     importlib.import_module("fabgen.tune.plots")   # Matplotlib's import, while the parent starts up
-
-    try:
-        name, directions, trials, out = told.recv()
-    except EOFError:
-        return None
+    name, directions, trials, out = told.recv()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(study_name=name, directions=directions)
     study.add_trials(trials)
@@ -112,12 +108,14 @@ class BackgroundPlots:
             told.close()
 
     def draw(self, study: optuna.Study, out: Path) -> "BackgroundPlots":
-        """Have ``study``'s plots drawn into ``out`` (by the helper, else by :meth:`result`)."""
+        """Have ``study``'s plots drawn into ``out`` (by the helper, else by :meth:`result`). The trials go
+        through a pipe: where they are more than its buffer, this waits until the helper reads them, at most the
+        rest of its import of Matplotlib."""
         self.study, self.out = study, out
         if self._go is not None:
             try:
                 self._go.send((study.study_name, study.directions, study.get_trials(deepcopy=False), out))
-            except (OSError, ValueError):   # the helper is gone (e.g. a Ctrl-C ended it): drawn here
+            except Exception:   # the helper is gone (a Ctrl-C ends it) or the trials do not pickle: drawn here
                 self.stop()
         return self
 
@@ -127,9 +125,7 @@ class BackgroundPlots:
             raise RuntimeError("BackgroundPlots.result before draw: there is no study to draw")
         if self._call is not None:
             try:
-                drawn = self._call.result()
-                if drawn is not None:
-                    return drawn
+                return self._call.result()
             except Exception:   # drawn here instead, raising what that meets
                 pass
             finally:
