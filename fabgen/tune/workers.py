@@ -178,8 +178,10 @@ class _Heartbeat:
                 self.storage.record_heartbeat(self.trial_id)
             except UpdateFinishedTrialError:   # it finished as the beat was due (or another worker failed it)
                 return
-            except Exception as e:  # a busy storage: the next beat may succeed
-                _log.warning("heartbeat of trial id %d not recorded: %s", self.trial_id, e)
+            except Exception as e:
+                if server_lost(self.storage, e):   # the run ends on it, in one line (server_lost_error), not here
+                    return
+                _log.warning("heartbeat of trial id %d not recorded: %s", self.trial_id, e)   # busy: try again
 
     def __enter__(self) -> "_Heartbeat":
         self.storage.record_heartbeat(self.trial_id)
