@@ -122,7 +122,6 @@ def store(entry_key: str, scenario: Scenario, robot: Robot, spec: PlannerSpec) -
     if not enabled():
         return False
     from .files import scenario_from_dict
-
     from .setups import ScenarioError
 
     form = scenario.to_dict()
