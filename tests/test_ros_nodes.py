@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -162,6 +163,58 @@ def test_the_robot_reaches_the_goal_through_the_bridge(robot, slots, scenario, t
     local = simulator_for(policy.spec, sc).run(policy).metrics
     assert m["cost"] == pytest.approx(local.cost, rel=1e-9, abs=1e-12)
     assert m["final_distance"] == pytest.approx(local.final_distance, rel=1e-6, abs=1e-9)
+
+
+def test_the_simulated_robot_takes_the_first_plan_not_a_stop_sent_before_it(panda_build, domain):
+    """Lockstep's first period: a stop that reaches the robot after its first state (a bridge's watchdog stop sent
+    before the state reached it) is not the answer; the plan whose active goal carries the state's stamp is. A
+    bridge of the test's own publishes a stop, then (0.2 s later) the plan and its active goal."""
+    from geometry_msgs.msg import PointStamped
+
+    from fabgen.layout import WorldInputs
+    from fabgen.ros.sim import TopicRobot
+
+    plan = np.linspace(0.1, 0.7, 7)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    rclpy.init(domain_id=domain)   # the robot's (TopicRobot uses the default context)
+    fake = rclpy.create_node("test_bridge", context=ctx)
+    command = fake.create_publisher(Float64MultiArray, "/forward_velocity_controller/commands", 10)
+    active = fake.create_publisher(PointStamped, "/fabgen/active_goal", 10)
+
+    def answer(msg: JointState) -> None:
+        command.publish(Float64MultiArray(data=[0.0] * 7))   # the stop
+        time.sleep(0.2)
+        command.publish(Float64MultiArray(data=plan.tolist()))
+        goal = PointStamped()
+        goal.header.stamp = msg.header.stamp
+        active.publish(goal)
+
+    fake.create_subscription(JointState, "/joint_states", answer, 10)
+    for topic in ("/fabgen/goal_pose", "/fabgen/obstacles"):   # a subscriber on what the robot publishes
+        fake.create_subscription(PoseStamped if topic.endswith("pose") else MarkerArray, topic, lambda m: None, 10)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(fake)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        robot = TopicRobot(str(panda_build.dir), 0.01)
+        end = time.monotonic() + 30
+        while time.monotonic() < end and not (robot.pub_joints.get_subscription_count() and
+                                              robot.count_publishers("/fabgen/active_goal")):
+            rclpy.spin_once(robot, timeout_sec=0.05)
+        qdot = np.full(7, 0.05)
+        status, qddot = robot.step(PANDA_Q0, qdot, np.array([0.5, 0.0, 0.5, 0.0, 0.0, -1.0]), WorldInputs(),
+                                   np.zeros(0))
+        assert status == 0
+        np.testing.assert_allclose(qdot + 0.01 * qddot, plan, rtol=0, atol=1e-12)
+        robot.destroy_node()
+    finally:
+        executor.shutdown()
+        spinner.join(5)
+        fake.destroy_node()
+        rclpy.try_shutdown()
+        rclpy.shutdown(context=ctx)
 
 
 def test_a_parameter_set_at_run_time_changes_the_next_command(bridge, panda_build, goal):

@@ -20,7 +20,11 @@ command to rounding). Two ways of keeping time:
 
 * ``lockstep`` (default): each period waits for the command that answers its state (the first one to arrive
   after it), up to ``command_timeout`` seconds of wall time; none in time fails the episode ("no command").
-  The episode then runs as fast as the bridge answers, and it is reproducible.
+  The episode then runs as fast as the bridge answers, and it is reproducible. The first period's answer is the
+  bridge's first plan toward the goal: velocity commands carry no stamp, and a stop its watchdog sent before the
+  state reached it would arrive after the state, so that period also waits (at most :data:`FIRST_PLAN_WAIT_S`)
+  for the bridge's active goal stamped with the state's stamp (published with that plan), then takes the latest
+  command. A bridge that stopped instead (it held no goal yet) sends none; the period then takes the stop.
 * ``realtime``: each period lasts ``dt`` of wall time, and the latest command received by its end is applied
   (zero before the first); the bridge's latency is then the robot's.
 
@@ -70,6 +74,9 @@ RESET_TOPIC = "/fabgen_sim/reset"
 SIM_EPOCH = 1.0
 #: seconds of one episode of ``--serve`` [s]: the robot is put back at the scenario's start after each
 SERVE_DURATION = 600.0
+#: lockstep: wall seconds the first period waits for the bridge's active goal stamped with its state (module
+#: docstring), after the first command came
+FIRST_PLAN_WAIT_S = 1.0
 
 
 
@@ -133,6 +140,8 @@ class TopicRobot(Node):
         self.arm_count = self.base_count = 0
         self._twist = np.zeros(3)
         self.command_topic = t["trajectory_topic"] if command == "trajectory" else t["command_topic"]
+        self.planned_stamps: set[tuple[int, int]] = set()   # stamps of the states the bridge's new goals answer
+        self.create_subscription(PointStamped, t["active_goal_topic"], self._on_active_goal, 10)
         self.refused: list[str] = []
         self.reset_asked = False
         if serve:
@@ -163,6 +172,10 @@ class TopicRobot(Node):
             self.refused.append("trajectory without points or of other joints")
             return
         self._take(msg.points[0].velocities)
+
+    def _on_active_goal(self, msg: PointStamped) -> None:
+        if len(self.planned_stamps) < 1000:
+            self.planned_stamps.add((msg.header.stamp.sec, msg.header.stamp.nanosec))
 
     def _on_twist(self, msg: Twist) -> None:
         twist = np.array([msg.linear.x, msg.linear.y, msg.angular.z])
@@ -222,6 +235,8 @@ class TopicRobot(Node):
                         return 0, -qdot / self.dt
                     return STATUS_NO_COMMAND, np.full(self.n_velocity, np.nan)
                 rclpy.spin_once(self, timeout_sec=0.01)
+            if self.k == 1 and not self.serve:
+                self._await_first_plan((stamp.sec, stamp.nanosec))
         else:
             if self._start is None:
                 self._start = time.monotonic()
@@ -240,6 +255,15 @@ class TopicRobot(Node):
         if self.command == "acceleration":
             command[nb:] = qdot[nb:] + self.dt * self.arm
         return 0, (command - qdot) / self.dt
+
+    def _await_first_plan(self, stamp: tuple[int, int]) -> None:
+        """Lockstep's first period (module docstring): wait for the bridge's active goal stamped ``stamp``, at
+        most :data:`FIRST_PLAN_WAIT_S`, then take every command already received (the plan's own, published before
+        its active goal)."""
+        end = time.monotonic() + FIRST_PLAN_WAIT_S
+        while stamp not in self.planned_stamps and time.monotonic() < end:
+            rclpy.spin_once(self, timeout_sec=0.01)
+        self._drain()
 
     def _publish_goal(self, goal: np.ndarray, stamp) -> None:
         self.pub_goal.publish(goal_message(goal, self.axis, self.frame, stamp))
