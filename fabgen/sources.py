@@ -11,6 +11,8 @@ templates and compiler flags), so that a study is not resumed across a change of
 from __future__ import annotations
 
 import hashlib
+import os
+import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -22,6 +24,22 @@ BUILD_SOURCES = ("__init__.py", "_lazy.py", "params.py", "layout.py", "robot", "
 #: the code whose change changes what a study's trials measure: the planner's, the scenarios, the episode
 #: (simulator, runtime) and the objective
 STUDY_SOURCES = (*BUILD_SOURCES, "scenarios", "sim", "runtime", "params_file.py", "tune/objective.py", "cache.py")
+
+
+def templates_dir() -> Path:
+    """The folder of the jinja2 templates: ``$FABGEN_TEMPLATES``, else ``templates/`` at the repository root
+    (editable install), else ``<prefix>/share/fabgen/templates`` (wheel install)."""
+    env = os.environ.get("FABGEN_TEMPLATES")
+    if env:
+        d = Path(env)
+    else:
+        d = PACKAGE.parent / "templates"
+        if not d.is_dir():
+            d = Path(sys.prefix) / "share" / "fabgen" / "templates"
+    if not (d / "planner.h.j2").is_file():
+        raise FileNotFoundError(f"fabgen's C templates are not in {d}; reinstall fabgen from its repository "
+                                "(pip install -e .) or set FABGEN_TEMPLATES to the folder holding planner.h.j2")
+    return d
 
 
 def digest(files: Sequence[Path], root: Path) -> str:

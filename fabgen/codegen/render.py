@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
-import sys
 import textwrap
 from pathlib import Path
 from typing import Any, Callable
@@ -21,6 +19,7 @@ from typing import Any, Callable
 import jinja2
 
 from ..bases import BASE_KINDS, base_type
+from ..sources import templates_dir
 from ..world import KINDS
 
 #: template file -> output file name (``{name}`` is the planner name)
@@ -32,22 +31,6 @@ OUTPUTS: dict[str, str] = {
     "sources.cmake.j2": "{name}_sources.cmake",
     "Config.cmake.j2": "{name}Config.cmake",
 }
-
-
-def templates_dir() -> Path:
-    """The folder of the jinja2 templates: ``$FABGEN_TEMPLATES``, else ``templates/`` at the repository root
-    (editable install), else ``<prefix>/share/fabgen/templates`` (wheel install)."""
-    env = os.environ.get("FABGEN_TEMPLATES")
-    if env:
-        d = Path(env)
-    else:
-        d = Path(__file__).resolve().parents[2] / "templates"
-        if not d.is_dir():
-            d = Path(sys.prefix) / "share" / "fabgen" / "templates"
-    if not (d / "planner.h.j2").is_file():
-        raise FileNotFoundError(f"fabgen's C templates are not in {d}; reinstall fabgen from its repository "
-                                "(pip install -e .) or set FABGEN_TEMPLATES to the folder holding planner.h.j2")
-    return d
 
 
 def c_double(v: float) -> str:

@@ -11,7 +11,8 @@ simulator's own, ``MjModel._address``) and the simulator's buffers.
 
 **Building.** It is rendered with the mobile base types' C (:attr:`fabgen.bases.BaseType.c_episode`) and compiled
 with the system C compiler (:func:`fabgen.codegen.compile.find_compiler`) against the headers of the installed
-MuJoCo wheel (``mujoco/include``) and linked to its ``libmujoco``, once per (source, compiler, MuJoCo): into
+MuJoCo wheel (``mujoco/include``) and linked to its ``libmujoco``, once per (source, compiler, MuJoCo; the source
+known by :func:`source_key`, the digest of what renders it, so that a cache hit renders nothing): into
 fabgen's cache folder (:func:`fabgen.cache.cache_dir`, ``episode/<digest>/``). A
 build is written next to its final name and renamed into place, so processes that build at once never read a
 partial library. ``-ffp-contract=off``: no fused multiply-adds, the arithmetic of numpy's.
@@ -172,6 +173,20 @@ def source(fields: tuple[Field, ...] = FIELDS) -> str:
                                       "mujoco_version": mujoco.__version__})
 
 
+def source_key(fields: tuple[Field, ...] = FIELDS) -> str:
+    """A digest of what :func:`source` renders, without rendering it (no jinja2 on a cache hit): the template's and
+    the renderer's text (its filters) and the context (the struct's fields, each mobile base type's C, the failure
+    codes, the MuJoCo version)."""
+    from ..sources import PACKAGE, templates_dir
+
+    bases = [(b.name, sorted(b.c_episode.items())) for b in mobile_bases()]
+    h = hashlib.sha256()
+    for part in ((templates_dir() / TEMPLATE).read_bytes(), (PACKAGE / "codegen" / "render.py").read_bytes(),
+                 repr((fields, bases, sorted(FAILURES.items()), mujoco.__version__)).encode()):
+        h.update(hashlib.sha256(part).digest())
+    return h.hexdigest()
+
+
 def _mujoco_paths() -> tuple[Path, Path]:
     """The wheel's header folder and its libmujoco."""
     root = Path(mujoco.__file__).resolve().parent
@@ -193,8 +208,7 @@ def build(directory: Path | None = None, fields: tuple[Field, ...] = FIELDS) -> 
     except BuildError as e:
         raise RunnerError(f"the episode in C needs a C compiler: {e}") from None
     include, lib = _mujoco_paths()
-    text = source(fields)
-    key = hashlib.sha256("\0".join([text, compiler.identity(), " ".join(FLAGS), mujoco.__version__,
+    key = hashlib.sha256("\0".join([source_key(fields), compiler.identity(), " ".join(FLAGS), mujoco.__version__,
                                     str(lib)]).encode()).hexdigest()[:20]
     out = (directory or cache_dir()) / "episode" / key
     target = out / "libfabgen_episode.so"
@@ -209,7 +223,7 @@ def build(directory: Path | None = None, fields: tuple[Field, ...] = FIELDS) -> 
         # this build's own source and library, renamed into place when done: processes that build at once never
         # read each other's partial files
         with tempfile.NamedTemporaryFile("w", dir=out, prefix=".source-", suffix=".c", delete=False) as src:
-            src.write(text)
+            src.write(source(fields))
         with tempfile.NamedTemporaryFile(dir=out, prefix=".build-", suffix=".so", delete=False) as tmp:
             partial = Path(tmp.name)
         cmd = [*compiler.command, *FLAGS, f"-I{include}", "-o", str(partial), src.name, str(lib),
