@@ -348,6 +348,7 @@ class EpisodeObjective:
     def __init__(self, policy: Any, scenario: str, seeds: list[int], weights: Weights,
                  duration: float | None = None, observe: str = "state", control: Any = None,
                  drawn: dict[int, Any] | None = None) -> None:
+        from fabgen.sim import c_runner
         from fabgen.sim.control import ControlConfig
         from fabgen.sim.episode import OBSERVE_MODES, Simulator
         from fabgen.scenarios.scenario import ScenarioError, make_scenario
@@ -369,6 +370,8 @@ class EpisodeObjective:
             self.simulators = [Simulator(policy.spec, sc, control, robot=robot) for sc in scenarios]
         except (ScenarioError, SceneError) as e:
             raise ObjectiveError(str(e)) from None
+        # the episode runner loaded (built on a first run) here: processes forked from this one inherit it
+        c_runner.runner_or_none()
         self.report_every = max(1, round(REPORT_EVERY_S / control.dt))
         #: per seed, the draws its scenario took until it was feasible (None: a file's scenario)
         self.draws = {s: sc.draws for s, sc in zip(seeds, scenarios)}

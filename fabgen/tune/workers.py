@@ -64,6 +64,10 @@ if TYPE_CHECKING:
 
 #: Seconds a waiting worker sleeps between two looks at the study.
 POLL_S = 0.2
+#: Seconds a worker with no trial left to claim first sleeps before it looks whether the trials in flight (another
+#: worker's) completed the study; doubled at each look up to :data:`POLL_S` (the study's end is seen within an
+#: episode or so, and a long wait asks the storage no more often than ``POLL_S``).
+END_POLL_S = 0.01
 #: Seconds the workers get after a signal to record their trials before they are killed.
 STOP_TIMEOUT_S = 10
 #: Exit status of a worker process stopped by :class:`~fabgen.tune.accounting.FailureStreakError`.
@@ -437,6 +441,7 @@ def work(study: optuna.Study, storage: Storage, objective: Objective, config: St
     leaves only the failed trials (but with ``max_failure_streak`` 1, the trial claimed while the failing one
     ran, recorded as interrupted)."""
     looked = -math.inf
+    idle = END_POLL_S   # the next sleep of a worker with nothing left to claim
     previous: _Ahead | None = None   # what claimed the next trial ahead (its params None: unsampled)
     with warnings.catch_warnings():  # heartbeats are recorded by _run_trial, not by Study.optimize
         warnings.filterwarnings("ignore", message="Heartbeat of storage", category=UserWarning)
@@ -452,8 +457,10 @@ def work(study: optuna.Study, storage: Storage, objective: Objective, config: St
                         return
                     check_streak(trials, since, config.max_failure_streak)
                     if not _slot_left(trials, config):
-                        signals.sleep(POLL_S)  # the trials in flight may complete the study
+                        signals.sleep(idle)  # the trials in flight may complete the study
+                        idle = min(2 * idle, POLL_S)
                         continue
+                    idle = END_POLL_S
                     trial = _claim(study, storage, config)
                     if trial is None:
                         signals.sleep(POLL_S)
