@@ -7,8 +7,11 @@ output path that cannot be written), 130 after Ctrl-C. Errors are one line on st
 from __future__ import annotations
 
 import argparse
+import atexit
 import json
+import os
 import sys
+import threading
 
 from .codegen.compile import DEFAULT_OPT, NATIVE_FLAGS, BuildError
 from .fabric.errors import FormulaError
@@ -243,5 +246,26 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The ``fabgen`` command: :func:`main`, then the exit without the interpreter's teardown.
+
+    A finished command has closed its files and joined its processes; what Python's finalization would still do
+    is free every module and object, which for MuJoCo's bindings alone takes about 0.16 s (SciPy's 0.3 s), and the
+    user waits for it. So the command waits for its non-daemon threads and runs the ``atexit`` handlers (logging's
+    shutdown, multiprocessing's) as a normal exit does, flushes the standard streams and leaves with
+    ``os._exit``. :func:`main` itself returns normally (tests and embedders call it in process)."""
+    code = main()
+    for t in threading.enumerate():
+        if t is not threading.main_thread() and not t.daemon:
+            t.join()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):   # a closed pipe (``fabgen ... | head``): nothing more can be written
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

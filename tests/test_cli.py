@@ -102,3 +102,29 @@ def test_check_and_build_help_list_the_shipped_specs():
     for command in ("check", "build"):
         [spec] = [a for a in sub.choices[command]._actions if a.dest == "spec"]
         assert spec.help == f"spec YAML path or shipped spec name ({', '.join(names)})"
+
+
+def test_the_command_exits_with_mains_status_after_the_atexit_handlers(tmp_path):
+    """``fabgen`` (``cli.entry``) skips the interpreter's teardown but not a normal exit's work: the atexit handlers
+    run (a handler writes a file), a non-daemon thread finishes, output piped to a file is complete, and the exit
+    status is main's (0 for ``robots``, 2 for an error)."""
+    import subprocess
+    import sys
+
+    mark, late = tmp_path / "atexit", tmp_path / "thread"
+    code = ("import atexit, pathlib, sys, threading, time\n"
+            f"atexit.register(lambda: pathlib.Path({str(mark)!r}).write_text('ran'))\n"
+            f"threading.Thread(target=lambda: (time.sleep(0.3), pathlib.Path({str(late)!r}).write_text('done'))).start()\n"
+            "from fabgen.cli import entry\n"
+            "sys.argv = ['fabgen'] + sys.argv[1:]\n"
+            "entry()\n")
+    ok = subprocess.run([sys.executable, "-c", code, "robots"], capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0, ok.stderr
+    assert mark.read_text() == "ran" and late.read_text() == "done"
+    listed = subprocess.run([sys.executable, "-m", "fabgen.cli", "robots"], capture_output=True, text=True,
+                            timeout=120).stdout
+    assert ok.stdout == listed and "panda" in ok.stdout
+    mark.unlink()
+    bad = subprocess.run([sys.executable, "-c", code, "build", str(tmp_path / "no-such-spec.yaml")],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "error" in bad.stderr and mark.read_text() == "ran"
