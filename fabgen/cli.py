@@ -253,7 +253,8 @@ def entry() -> None:
     is free every module and object, which for MuJoCo's bindings alone takes about 0.16 s (SciPy's 0.3 s), and the
     user waits for it. So the command waits for its non-daemon threads and runs the ``atexit`` handlers (logging's
     shutdown, multiprocessing's) as a normal exit does, flushes the standard streams and leaves with
-    ``os._exit``. :func:`main` itself returns normally (tests and embedders call it in process)."""
+    ``os._exit``. :func:`main` itself returns normally (tests and embedders call it in process), and so does
+    ``python -m fabgen.cli`` (a profiler or coverage run around it still writes its results at exit)."""
     code = main()
     for t in threading.enumerate():
         if t is not threading.main_thread() and not t.daemon:
@@ -268,4 +269,4 @@ def entry() -> None:
 
 
 if __name__ == "__main__":
-    entry()
+    sys.exit(main())

@@ -122,7 +122,7 @@ def test_the_command_exits_with_mains_status_after_the_atexit_handlers(tmp_path)
     assert ok.returncode == 0, ok.stderr
     assert mark.read_text() == "ran" and late.read_text() == "done"
     listed = subprocess.run([sys.executable, "-m", "fabgen.cli", "robots"], capture_output=True, text=True,
-                            timeout=120).stdout
+                            timeout=120).stdout   # a normal exit
     assert ok.stdout == listed and "panda" in ok.stdout
     mark.unlink()
     bad = subprocess.run([sys.executable, "-c", code, "build", str(tmp_path / "no-such-spec.yaml")],
