@@ -250,3 +250,37 @@ def test_a_heartbeat_due_as_its_trial_finishes_records_nothing_and_warns_of_noth
     with _Heartbeat(storage, trial._trial_id, 1):   # a first beat at once, another after 1 s
         time.sleep(1.3)
     assert path.stat().st_size == size and not _warnings(caplog)
+
+
+def test_appends_are_synced_out_of_the_lock_by_the_writing_process(tmp_path):
+    """An append is in the file when it returns (another process reads it) and on disk once ``sync_all`` returns:
+    the syncer's count of synced appends reaches the count written; a forked child syncs its own appends (its own thread) before it exits; an fsync that fails is
+    an error naming the journal."""
+    import multiprocessing as mp
+
+    from fabgen.tune.journal import FlockLock, JournalError, JournalFile, _Syncer, sync_all
+
+    path = tmp_path / "j.journal"
+    backend = JournalFile(str(path), FlockLock(str(path)))
+    for i in range(50):
+        backend.append_logs([{"op_code": 0, "worker_id": "w", "study_name": f"s{i}", "directions": [1]}])
+    assert len(path.read_text().splitlines()) == 50
+    sync_all()
+    syncer = backend._syncer
+    assert syncer._synced == syncer._written == 50
+
+    def child() -> None:
+        backend.append_logs([{"op_code": 0, "worker_id": "c", "study_name": "child", "directions": [1]}])
+        sync_all()
+        os._exit(0 if backend._syncer._synced == backend._syncer._written == 1 else 3)
+
+    p = mp.get_context("fork").Process(target=child)
+    p.start()
+    p.join(30)
+    assert p.exitcode == 0
+    assert json.loads(path.read_text().splitlines()[-1])["study_name"] == "child"
+    broken = _Syncer(str(tmp_path / "gone.journal"))
+    broken.written()
+    with pytest.raises(JournalError, match="gone.journal could not be written to disk"):
+        broken.wait()
+    broken.wait()   # reported once

@@ -7,9 +7,18 @@ its newline in one write under the lock, and every process replays the file into
 * Lock (:class:`FlockLock`): an exclusive ``flock(2)`` on the journal file itself. The kernel releases it
   when its holder dies, however it dies, so a lock is never left behind and no process waits for a dead
   holder or takes a lock over from a live one; a waiting writer sleeps in the kernel until the holder
-  releases (an append and its fsync, milliseconds). Every writer of a journal must take this lock: fabgen
+  releases (an append, microseconds: the fsync is not under the lock, below). Every writer of a journal must
+  take this lock: fabgen
   processes do, Optuna's own writers (``JournalFileSymlinkLock``, ``JournalFileOpenLock``: a lock file next
   to the journal) do not; readers (``optuna-dashboard``, ``optuna.load_study``) take no lock.
+* Durability (:class:`JournalFile`): Optuna's backend fsyncs each append while it holds the lock, so every
+  other writer waited for the disk (4 ms an append on this project's machines, 6 appends a trial). fabgen's
+  writes under the lock and leaves the fsync to a thread of the writing process, which syncs the file after
+  each burst of appends while the process runs on. A record is in the file (for every reader, and safe from
+  the writer's death, SIGKILL included) once its append returns, and on disk a few milliseconds later; a
+  process's records are all on disk once :func:`sync_all` returns, which a worker calls when its trials end
+  and every process at exit. Only a crash of the machine itself in those milliseconds loses a record (the
+  recovery below then drops a cut-off end), as with SQLite's ``synchronous=NORMAL`` that fabgen uses.
 * Recovery: with the lock held no writer is in the middle of an append, so bytes after the last newline are
   what a writer killed in its write or stopped by a full disk left, or the NUL bytes a file system leaves
   after a crash; no reader ever counted them. When they look like that (the start of a record, NUL bytes),
@@ -30,6 +39,7 @@ Optuna internals used here: ``JournalOperation`` and ``JournalStorageReplayResul
 
 from __future__ import annotations
 
+import atexit
 import fcntl
 import json
 import logging
@@ -37,10 +47,12 @@ import os
 import shutil
 import threading
 import time
+import weakref
 from pathlib import Path
 from typing import Any, BinaryIO
 
 from optuna.exceptions import StorageInternalError
+from optuna.storages.journal import JournalFileBackend
 from optuna.storages.journal._file import BaseJournalFileLock
 from optuna.storages.journal._storage import JournalOperation, JournalStorageReplayResult
 
@@ -132,6 +144,113 @@ class FlockLock(BaseJournalFileLock):
 
     def __exit__(self, *exc: Any) -> None:
         self.release()
+
+
+class _Syncer:
+    """The thread of this process that fsyncs a journal file after its appends (module docstring,
+    *Durability*). Counts appends written and synced; a forked child starts its own thread on its first
+    append (a fork copies no thread)."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self._pid: int | None = None
+
+    def _start(self) -> None:
+        """This process's state and thread (under :data:`_GUARD`)."""
+        self._cv = threading.Condition()
+        self._written = self._synced = 0
+        self._error: OSError | None = None
+        self._pid = os.getpid()
+        threading.Thread(target=self._run, name="fabgen-journal-sync", daemon=True).start()
+
+    def written(self) -> None:
+        """One more append is in the file."""
+        with _GUARD:
+            if self._pid != os.getpid():
+                self._start()
+        with self._cv:
+            self._written += 1
+            self._cv.notify_all()
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                while self._synced == self._written:
+                    self._cv.wait()
+                target = self._written
+            try:   # a descriptor of its own: fsync flushes the file's data whoever wrote it
+                fd = os.open(self.path, os.O_RDONLY)
+                try:
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
+            except OSError as e:
+                with self._cv:
+                    self._error = self._error or e
+            with self._cv:
+                self._synced = target
+                self._cv.notify_all()
+
+    def wait(self) -> None:
+        """Until every append of this process so far is on disk; raises :class:`JournalError` when an fsync
+        failed."""
+        if self._pid != os.getpid():
+            return   # nothing appended in this process
+        with self._cv:
+            while self._synced < self._written:
+                self._cv.wait()
+            error, self._error = self._error, None
+        if error is not None:
+            raise JournalError(f"the study journal {self.path} could not be written to disk (fsync: "
+                               f"{error.strerror or error}); the trials are in the file, but a crash of the machine "
+                               "may lose the last ones: check the disk")
+
+
+#: guards the start of a syncer's thread; a new one in a forked child (the parent's may be held by a thread
+#: that the fork did not copy)
+_GUARD = threading.Lock()
+#: this process's syncers (:func:`sync_all`)
+_SYNCERS: "weakref.WeakSet[_Syncer]" = weakref.WeakSet()
+
+
+def _after_fork() -> None:
+    global _GUARD
+    _GUARD = threading.Lock()
+
+
+os.register_at_fork(after_in_child=_after_fork)
+
+
+def sync_all() -> None:
+    """Until every journal append of this process is on disk (module docstring, *Durability*); run at exit."""
+    for syncer in list(_SYNCERS):
+        syncer.wait()
+
+
+atexit.register(sync_all)
+
+
+class JournalFile(JournalFileBackend):
+    """Optuna's journal file backend, its appends synced to disk out of the lock (module docstring,
+    *Durability*): the records of an append are written in one buffered write under the lock, as Optuna's, and
+    this process's syncer fsyncs them after the lock is released. ``lock``: the journal's :class:`FlockLock`."""
+
+    def __init__(self, path: str, lock: "FlockLock") -> None:
+        super().__init__(path, lock_obj=lock)
+        self._syncer = _Syncer(path)
+        _SYNCERS.add(self._syncer)
+
+    def append_logs(self, logs: list[dict[str, Any]]) -> None:
+        text = "\n".join(json.dumps(log, separators=(",", ":")) for log in logs) + "\n"
+        with self._lock:
+            with open(self._file_path, "ab") as f:
+                f.write(text.encode("utf-8"))
+                f.flush()
+            self._syncer.written()
+
+    def sync(self) -> None:
+        """Until this process's appends are on disk."""
+        self._syncer.wait()
 
 
 def _last_newline_end(fd: int, size: int) -> int:

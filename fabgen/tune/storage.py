@@ -41,11 +41,10 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, TypeVar
 import optuna
 from optuna.exceptions import StorageInternalError
 from optuna.storages import JournalStorage, RDBStorage, RetryHeartbeatStaleTrialCallback
-from optuna.storages.journal import JournalFileBackend
 from optuna.storages.journal._storage import JournalOperation
 from optuna.trial import FrozenTrial, TrialState
 
-from fabgen.tune.journal import FlockLock, JournalError, check_journal
+from fabgen.tune.journal import FlockLock, JournalError, JournalFile, check_journal
 from fabgen.tune.processes import known_dead, process_identity
 
 if TYPE_CHECKING:
@@ -422,7 +421,8 @@ class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
     of a live worker never is, however late its heartbeat (a busy lock delays heartbeats, it kills no one).
     Only where the worker cannot be told (another machine, no ``/proc``, none recorded) does a last heartbeat
     older than ``grace_period`` seconds make the trial stale; a wait for the lock lasts as long as the others'
-    appends in the queue (each a write and an fsync), far below a grace period of several heartbeat intervals.
+    appends in the queue (each a write; the fsync follows out of the lock), far below a grace period of several
+    heartbeat intervals.
     A heartbeat is a log entry, so the
     file grows by one line per trial every interval.
     """
@@ -436,7 +436,7 @@ class FabgenJournalStorage(JournalStorage, _BaseHeartbeat or object):
         if not Path(path).exists():
             open(path, "ab").close()
         check_journal(Path(path), self._lock)
-        super().__init__(JournalFileBackend(path, lock_obj=self._lock))
+        super().__init__(JournalFile(path, self._lock))
         self._thread_lock = threading.RLock()   # reentrant: exclusive() holds it around storage calls
         self.heartbeat_interval, self.grace_period, self.callback = heartbeat, grace_period, callback
 

@@ -54,6 +54,7 @@ from optuna.trial import FrozenTrial, TrialState
 from fabgen.tune.accounting import FailureStreakError, check_streak, counted, failure_streak, has_slot
 from fabgen.tune.objective import Evaluation, Objective, ObjectiveRecipe, Pruned
 from fabgen.tune.samplers import make_pruner, make_sampler, worker_seed
+from fabgen.tune.journal import sync_all
 from fabgen.tune.search_space import suggest
 from fabgen.tune.processes import FORKS, die_with_parent
 from fabgen.tune.storage import (PROCESS_ATTR, WORKER_ATTRS, Storage, StudyError, open_storage, server_lost,
@@ -504,7 +505,7 @@ def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: 
     (:func:`fabgen.tune.processes.die_with_parent`). ``objective``: the recipe's objective, built by the parent
     before it forked this worker (its scenes compiled once for every worker), else built here. Exits with
     128 + signal after a signal, EXIT_FAILURE_STREAK after a failure streak, 1 after another error (one line on
-    stderr)."""
+    stderr); its journal appends are on disk when it exits (:func:`fabgen.tune.journal.sync_all`)."""
     die_with_parent(parent)   # a SIGTERM for a parent already dead stays pending until the handler is in
     signals = Signals().install()
     storage: Storage | None = None
@@ -528,6 +529,8 @@ def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: 
         else:
             _log.error("fabgen tune worker %s: %s: %s", worker_id(), type(e).__name__, e)
         sys.exit(1)
+    finally:   # a worker process leaves by os._exit (multiprocessing): no atexit syncs its journal appends
+        sync_all()
 
 
 
