@@ -6,7 +6,9 @@ For each scenario of :data:`SCENARIOS` (the Panda's arm scenarios, the Boxer+Pan
 60-trial study's), then 240. Each command validates and writes its ``best.yaml`` as a user's would; warm starts
 are off (``--no-warm-start``: the search alone is measured, from the manual set). The wall time of ``(K, N)`` is
 what one fresh command of that budget takes: the trial loops of its stages (``wall_s`` of each command's
-summary) and the rest of its last command (start-up, validation, outputs).
+summary) and the rest of its last command (start-up, validation, outputs). Every scenario the sweep draws (the
+tuning seeds of the largest K, the validation's) is drawn and kept first, so no command's time holds a first draw
+(a rerun's times: the scenario cache of ``fabgen/scenarios/cache.py``).
 
 Every ``best.yaml`` and the manual set then run the same :data:`HELD_OUT` held-out seeds (``fabgen evaluate``'s
 test seeds, from ``TEST_SEED_OFFSET``: never a tuning or a validation seed). Per scenario, the best of the sweep
@@ -43,7 +45,10 @@ from bench_tune import machine  # noqa: E402
 from fabgen.codegen.build import build_planner  # noqa: E402
 from fabgen.params_file import load_params_file  # noqa: E402
 from fabgen.tune.evaluate import evaluate_sets  # noqa: E402
+from fabgen.scenarios.scenario import make_scenario  # noqa: E402
+from fabgen.spec import load_robot_for, load_spec  # noqa: E402
 from fabgen.tune.objective import TEST_SEED_OFFSET, Weights, planner_table  # noqa: E402
+from fabgen.tune.selection import VALIDATION_EPISODES, drawable_seeds  # noqa: E402
 
 #: (scenario, robot) of the sweep
 SCENARIOS = (("ring", "panda"), ("table", "panda"), ("dynamic", "panda"), ("shelf", "panda"),
@@ -85,6 +90,12 @@ def sweep_scenario(scenario: str, robot: str, builds: Path, tmp: Path, ks: list[
                    budgets: list[int]) -> dict[str, Any]:
     planner = str(build_planner(robot, out_dir=builds / robot).dir)
     table = planner_table(planner)
+    # every scenario the sweep draws, drawn (and kept) first: no command's time holds a first draw's IPOPT search
+    spec = load_spec(Path(planner) / "spec.yaml")
+    model = load_robot_for(spec)
+    for seed in range(max(ks)):
+        make_scenario(scenario, model, seed, spec=spec)
+    drawable_seeds(scenario, model, spec, VALIDATION_EPISODES, list(range(max(ks))))
     configs: list[dict[str, Any]] = []
     for k in ks:
         storage = tmp / f"{scenario}-k{k}.journal"
