@@ -146,3 +146,27 @@ class ContactObjective:
         cost = ev.cost - 10.0 * touching
         return Evaluation(cost, ev.metrics, values={"dist": cost, "path": float(params[index("ex_factor")])},
                           constraints={"contact_steps": float(touching), "penetration": 0.0})
+
+
+@dataclass(frozen=True)
+class GoalRecipe:
+    """Two objective terms of the quadratic cost, ``dist`` and ``path``, and an episode that reaches the goal only
+    where ``k_geo_col >= 0.1`` (``path`` is lowest far below it: there, only a goal constraint keeps such trials
+    off the front); no contact."""
+
+    def build(self) -> "GoalObjective":
+        return GoalObjective()
+
+    def describe(self) -> dict[str, Any]:
+        return {"kind": "goal"}
+
+
+class GoalObjective:
+    def __call__(self, params: np.ndarray) -> Evaluation:
+        k = params[index("k_geo_col")]
+        dist = float((np.log(params[index("k_fin_col")]) - np.log(0.1)) ** 2)
+        path = float(np.log(k) - np.log(1e-3))
+        reached = 1.0 if k >= 0.1 else 0.0
+        return Evaluation(dist + path, {"c_dist": dist, "success": reached},
+                          values={"dist": dist, "path": path, "clear": 0.0, "time": 0.0},
+                          constraints={"contact_steps": 0.0, "penetration": 0.0})

@@ -20,8 +20,8 @@ from fabgen.sim.cli import add_collision_argument, scene_warnings
 from fabgen.sim.control import CONTROLLERS
 from fabgen.sim.observation import OBSERVE_MODES
 from fabgen.scenarios.names import BUILTIN_NAMES
-from fabgen.tune.objective import (DEFAULT_TEST_SEEDS, OBJECTIVES, PRUNERS, REPORT_EVERY_S, TEST_SEED_OFFSET,
-                                   ObjectiveError, Weights)
+from fabgen.tune.objective import (DEFAULT_SAMPLER, DEFAULT_TEST_SEEDS, OBJECTIVES, PRUNERS, REPORT_EVERY_S,
+                                   SAMPLERS, TEST_SEED_OFFSET, ObjectiveError, Weights)
 from fabgen.tune.selection import VALIDATION_CANDIDATES, VALIDATION_EPISODES, VALIDATION_SEED_OFFSET
 
 #: exit code of a usage or input error (as the rest of fabgen)
@@ -80,6 +80,9 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
                         "SHA-256, so an edited file starts a new study]")
     p.add_argument("--jobs", type=int, default=1, help="worker processes on this machine [1]")
     p.add_argument("--resume-anyway", action="store_true", help=RESUME_ANYWAY_HELP)
+    p.add_argument("--sampler", default=DEFAULT_SAMPLER, choices=list(SAMPLERS),
+                   help="what proposes the trials: " + "; ".join(f"{k}: {v}" for k, v in SAMPLERS.items())
+                        + f" [{DEFAULT_SAMPLER}]")
     p.add_argument("--pruner", default=None, choices=PRUNERS,
                    help=f"stop trials whose intermediate cost (every {REPORT_EVERY_S:g} simulated seconds) is worse "
                         "than the other trials' (Optuna's MedianPruner or HyperbandPruner); a pruned trial counts "
@@ -310,7 +313,7 @@ def run_tune(args: argparse.Namespace) -> int:
                              jobs=args.jobs, enqueue_manual=not args.no_manual, initial=initial,
                              progress=not (args.quiet or args.json),
                              heartbeat=StudyConfig.heartbeat if args.heartbeat is None else args.heartbeat,
-                             table=table, objectives=objectives, pruner=args.pruner,
+                             table=table, objectives=objectives, pruner=args.pruner, sampler=args.sampler,
                              resume_anyway=args.resume_anyway, ahead=args.backend != "ros")
         if picking:
             return _pick(args, config, recipe, out, name, manifest["spec_hash"])
@@ -341,7 +344,8 @@ def run_tune(args: argparse.Namespace) -> int:
         if helper is not None:
             helper.stop()
     warm = _warm_start_summary(outcome.study, initial, table)
-    summary.update({"storage": storage, "new_trials": outcome.new_trials, "wall_s": round(outcome.wall_s, 3),
+    summary.update({"storage": storage, "sampler": args.sampler, "new_trials": outcome.new_trials,
+                    "wall_s": round(outcome.wall_s, 3),
                     "interrupted": outcome.interrupted, "warm_starts": warm})
     missing = [w["set"] for w in warm if w["trial"] is None]
     if args.init and missing:
@@ -368,7 +372,7 @@ def run_tune(args: argparse.Namespace) -> int:
             if w["trial"] is not None:
                 print(f"warm start: trial {w['trial']} ran {w['set']}"
                       + ("" if w["values"] is None else f" ({', '.join(f'{v:.4g}' for v in w['values'])})"))
-        print(f"{outcome.new_trials} new trials in {outcome.wall_s:.1f} s"
+        print(f"{outcome.new_trials} new trials in {outcome.wall_s:.1f} s (sampler {args.sampler})"
               + (" (interrupted: rerun the command to resume)" if outcome.interrupted else ""))
         for k, v in summary["files"].items():
             print(f"{k:12s} {v}")

@@ -67,6 +67,23 @@ class Evaluation:
 Report = Callable[[int, float], bool]
 #: Simulated seconds between two intermediate costs of an episode objective (module docstring).
 REPORT_EVERY_S = 5.0
+#: The samplers of a study (``fabgen tune --sampler``, :func:`fabgen.tune.samplers.make_sampler`): name -> what
+#: it is. The constraints (:data:`CONSTRAINTS`, and a multi-objective study's goal) are recorded on every trial
+#: whatever the sampler; ``tpe``, ``tpe-independent`` and ``gp`` rank infeasible trials below feasible ones while
+#: they search, ``cmaes`` and ``random`` do not (they see an infeasible trial's cost as it is: no penalty); for
+#: every sampler, ``best.yaml`` and the Pareto front hold feasible trials first (:mod:`fabgen.tune.selection`,
+#: :mod:`fabgen.tune.pareto`).
+SAMPLERS: dict[str, str] = {
+    "tpe": "Optuna's TPE, multivariate, with the constant liar for parallel workers",
+    "tpe-independent": "Optuna's TPE with one density per parameter, with the constant liar",
+    "cmaes": "CMA-ES (Optuna's CmaEsSampler, the cmaes package); single-objective",
+    "gp": "Optuna's Gaussian-process sampler (GPSampler; needs PyTorch: pip install torch)",
+    "random": "uniform random search (Optuna's RandomSampler)",
+}
+#: the default sampler (docs/tuning.md, *Samplers*: chosen by benchmarks/bench_samplers.py)
+DEFAULT_SAMPLER = "tpe"
+
+
 #: The pruners of a study (``fabgen tune --pruner``, :func:`fabgen.tune.samplers.make_pruner`).
 PRUNERS = ("median", "hyperband")
 
@@ -156,6 +173,20 @@ CONSTRAINTS: dict[str, str] = {
     "contact_steps": "physics steps in which the robot touched the world (MuJoCo contacts), summed over the episodes",
     "penetration": "the deepest the planner's own collision spheres went into an obstacle over the episodes [m]",
 }
+
+
+#: The constraint of a multi-objective study's trials beside :data:`CONSTRAINTS`: its front is made of planners
+#: that reach the goal (a trial that barely moves is low in path and clearance cost, and on the front otherwise).
+GOAL_CONSTRAINT = ("missed_goal", "the share of the trial's episodes that did not reach the goal")
+
+
+def trial_constraints(ev: Evaluation, objectives: tuple[str, ...] = ()) -> dict[str, float]:
+    """The constraints a trial records: the evaluation's (:data:`CONSTRAINTS`) and, in a multi-objective study
+    (``objectives``), :data:`GOAL_CONSTRAINT` (``1 - success``, the mean success over its episodes)."""
+    out = dict(ev.constraints)
+    if objectives and ev.constraints and math.isfinite(ev.metrics.get("success", math.nan)):
+        out[GOAL_CONSTRAINT[0]] = 1.0 - float(ev.metrics["success"])
+    return out
 
 
 def episode_constraints(metrics: Sequence[Any]) -> dict[str, float]:

@@ -43,7 +43,7 @@ from fabgen.params import ARM_TABLE, ParameterTable
 from fabgen.sources import code_identity
 from fabgen.tune.accounting import counted, study_objectives, study_table
 from fabgen.tune.objective import DIRECTION, Objective, ObjectiveRecipe
-from fabgen.tune.samplers import make_pruner, make_sampler, worker_seed
+from fabgen.tune.samplers import DEFAULT_SAMPLER, make_pruner, make_sampler, worker_seed
 from fabgen.tune.search_space import tuned_values
 from fabgen.tune.warm_start import WarmStart
 from fabgen.tune.storage import (GRACE_INTERVALS, HEARTBEAT_INTERVAL_S, Storage, StudyError, database_errors,
@@ -88,6 +88,8 @@ class StudyConfig:
             two workers, the same from run to run. Off for episodes that run in Python in real time (the ROS
             backend), which a sampling thread would delay. Several workers (``jobs`` > 1) keep every core busy
             with episodes already and sample in turn (measured: no gain).
+        sampler: the sampler's name (:data:`fabgen.tune.samplers.SAMPLERS`); a resumed study may change it (the
+            trials are the storage's, the sampler only proposes the next ones).
     """
 
     storage: str
@@ -106,6 +108,7 @@ class StudyConfig:
     pruner: str | None = None
     resume_anyway: bool = False
     ahead: bool = True
+    sampler: str = DEFAULT_SAMPLER
 
     @property
     def grace_s(self) -> int:
@@ -288,7 +291,7 @@ def check_study_kind(study: optuna.Study, config: StudyConfig, url: str) -> None
 
 def _create_or_load(storage: Storage, config: StudyConfig) -> tuple[optuna.Study, bool]:
     """The study and whether this call created it (retried while another process creates it)."""
-    sampler = make_sampler(config.seed, max(1, len(config.objectives)))
+    sampler = make_sampler(config.seed, max(1, len(config.objectives)), config.sampler)
     directions = [DIRECTION] * max(1, len(config.objectives))
 
     def create_or_load() -> tuple[optuna.Study, bool]:
@@ -317,6 +320,7 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe, objective: Objective
         raise StudyError(f"the grace period ({config.grace_s} s) must be longer than the heartbeat interval "
                          f"({config.heartbeat} s)")
     make_pruner(config.pruner)   # an unknown name fails here
+    make_sampler(config.seed, max(1, len(config.objectives)), config.sampler)   # so does a sampler's
     planner_dir = getattr(recipe, "planner_dir", None)
     if planner_dir is not None:
         from fabgen.tune.objective import planner_table
@@ -346,7 +350,7 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe, objective: Objective
             elif config.jobs == 1:
                 study = optuna.load_study(study_name=config.study_name, storage=storage,
                                           sampler=make_sampler(worker_seed(config.seed, since, 0),
-                                                               max(1, len(config.objectives))),
+                                                               max(1, len(config.objectives)), config.sampler),
                                           pruner=make_pruner(config.pruner))
                 if objective is None:
                     with signals.interruptible():

@@ -52,7 +52,7 @@ from optuna.storages import RDBStorage
 from optuna.trial import FrozenTrial, TrialState
 
 from fabgen.tune.accounting import FailureStreakError, check_streak, counted, failure_streak, has_slot
-from fabgen.tune.objective import Evaluation, Objective, ObjectiveRecipe, Pruned
+from fabgen.tune.objective import Evaluation, Objective, ObjectiveRecipe, Pruned, trial_constraints
 from fabgen.tune.samplers import make_pruner, make_sampler, worker_seed
 from fabgen.tune.journal import sync_all
 from fabgen.tune.search_space import suggest
@@ -322,7 +322,7 @@ def _run_trial(study: optuna.Study, storage: Storage, trial: optuna.Trial, objec
                 storage.set_trial_user_attr(trial._trial_id, "metrics", {
                     k: float(v) if math.isfinite(float(v)) else None for k, v in ev.metrics.items()})
                 storage.set_trial_user_attr(trial._trial_id, "planner_failed", bool(ev.failed))
-                for name, value in ev.constraints.items():   # Optuna's constraints: TPE ranks infeasible trials last
+                for name, value in trial_constraints(ev, config.objectives).items():   # TPE ranks infeasible last
                     trial.set_constraint(name, value)
             told = trial_values(ev, config.objectives)
         except Pruned:   # its intermediate costs are stored; Optuna records the last one as its value
@@ -446,6 +446,8 @@ def work(study: optuna.Study, storage: Storage, objective: Objective, config: St
     previous: _Ahead | None = None   # what claimed the next trial ahead (its params None: unsampled)
     with warnings.catch_warnings():  # heartbeats are recorded by _run_trial, not by Study.optimize
         warnings.filterwarnings("ignore", message="Heartbeat of storage", category=UserWarning)
+        # --sampler cmaes ignores the constraints by design (fabgen.tune.objective.SAMPLERS); said once, in the docs
+        warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler", category=UserWarning)
         try:
             while True:
                 signals.check()
@@ -513,7 +515,7 @@ def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: 
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         storage = open_storage(url, config.heartbeat, config.grace_period)
         study = optuna.load_study(study_name=config.study_name, storage=storage,
-                                  sampler=make_sampler(seed, max(1, len(config.objectives))),
+                                  sampler=make_sampler(seed, max(1, len(config.objectives)), config.sampler),
                                   pruner=make_pruner(config.pruner))
         if objective is None:
             with signals.interruptible():
