@@ -7,7 +7,7 @@ of ``--trials`` trials (the manual set first, as ``fabgen tune`` starts; no warm
 checkpoints of :data:`CHECKPOINTS` (fractions of the budget) the best trial so far (feasible first, then the lowest
 tuning cost: what ``best.yaml`` would hold without the validation) runs the :data:`HELD_OUT` held-out seeds
 (``fabgen evaluate``'s test seeds); its mean cost is the held-out cost the sampler has reached by that trial, and
-by the wall time of that trial's completion.
+by the wall time of that trial's completion (from the study's first trial's start).
 
 Per pair and sampler: the held-out cost at each checkpoint (mean over the sampler seeds), the study's wall time,
 and the paired difference from ``tpe`` at the budget (over every sampler seed and held-out seed). The ranking
@@ -64,9 +64,10 @@ def _study(planner: str, scenario: str, episodes: int, trials: int, sampler: str
            storage: Path) -> tuple[list[Any], float]:
     config = StudyConfig(storage=str(storage), study_name="s", n_trials=trials, seed=seed, progress=False,
                          table=planner_table(planner), sampler=sampler)
-    t0 = time.time()
     out = run_study(config, EpisodeRecipe(planner, scenario, seed=0, episodes=episodes))
-    return sorted(finite_complete(out.study), key=lambda t: t.number), t0
+    trials = sorted(finite_complete(out.study), key=lambda t: t.number)
+    # wall time from the first trial's start: the objective's build (scenes, draws) is every sampler's alike
+    return trials, min(t.datetime_start for t in trials).timestamp()
 
 
 def _paired(a: list[float], b: list[float]) -> dict[str, float]:
