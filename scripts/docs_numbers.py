@@ -871,10 +871,62 @@ def warm_start(r: Results) -> str:
                   f"median minus the warm one's. {b['machine']['cpus']} CPUs.")])
 
 
+def protocol_sweep(r: Results) -> str:
+    b = r["bench_protocol"]
+    rows = []
+    for row in b["rows"]:
+        for c in row["configs"]:
+            v = c["vs_best"]
+            rows.append([row["scenario"], str(c["episodes"]), str(c["trials"]), f"{c['wall_s']:.0f} s",
+                         f"{c['held_out_cost']:.4f}",
+                         "best" if f"K{c['episodes']}-N{c['trials']}" == row["best"] else
+                         f"{v['mean']:+.4f} +- {v['se']:.4f}",
+                         "yes" if c["within_se"] else "no", f"{c['held_out_clean']}/{b['held_out']}",
+                         "start" if (c["validation"] or {}).get("is_start") else "tuned"])
+    d = b["default"]
+    manual = "; ".join(f"{row['scenario']} {row['manual_cost']:.4f}" for row in b["rows"])
+    return "\n".join([
+        table(["scenario", "K", "trials", "wall", "held-out cost", "- best of the sweep (paired)", "within 1 SE",
+               "clean", "best.yaml"], rows), "",
+        paragraph(f"`bench_protocol.json`: `fabgen tune --episodes K --trials N --jobs {b['jobs']} --no-warm-start` "
+                  f"(the study grown through the budgets), each `best.yaml` and the manual set on {b['held_out']} "
+                  f"held-out seeds (paired); clean: episodes that reach the goal without contact; best.yaml: the "
+                  f"validation kept the starting set or took a tuned trial. The manual set's held-out cost: {manual}. "
+                  f"The default, the cheapest (K, N) within one paired standard error of the best on the most "
+                  f"scenarios: K = {d['episodes']}, {d['trials']} trials (within on {d['within_se_on']} of "
+                  f"{d['scenarios']}, {d['wall_s']:.0f} s over them). {b['machine']['cpus']} CPUs, "
+                  f"{b['total_s'] / 60:.0f} minutes in all.")])
+
+
+def sampler_comparison(r: Results) -> str:
+    b = r["bench_samplers"]
+    names = [e["sampler"] for e in b["ranking"]]
+    rows = []
+    for row in b["rows"]:
+        for name, e in row["samplers"].items():
+            if "not_run" in e:
+                rows.append([f"{row['robot']} {row['scenario']}", name, "-", "-", "-", "not run"])
+                continue
+            d = e.get("minus_tpe")
+            rows.append([f"{row['robot']} {row['scenario']}", name,
+                         " / ".join(f"{c:.4f}" for c in e["by_checkpoint"]), f"{e['over_manual']:.3f}",
+                         f"{e['wall_s']:.1f} s", "" if d is None else f"{d['mean']:+.4f} +- {d['se']:.4f}"])
+    ranked = "; ".join(f"{e['sampler']} {e['over_manual']:.3f} ({e['wall_s']:.1f} s a study)" for e in b["ranking"])
+    cps = ", ".join(f"{round(f * b['trials'])}" for f in b["checkpoints"])
+    return "\n".join([
+        table(["robot, scenario", "sampler", f"held-out cost at trials {cps}", "/ manual", "study wall",
+               "- tpe at the budget (paired)"], rows), "",
+        paragraph(f"`bench_samplers.json`: {b['trials']}-trial studies (K = {b['episodes']}), sampler seeds 1 to "
+                  f"{b['seeds']}, one worker; the best trial so far (feasible first) on {b['held_out']} held-out "
+                  f"seeds, mean over the sampler seeds; paired over every (sampler seed, held-out seed). Ranking by "
+                  f"the held-out cost at the budget over the manual set's, mean over the rows: {ranked}. "
+                  f"{len(names)} samplers ran on every row. {b['machine']['cpus']} CPUs.")])
+
+
 #: block name -> its renderer
 BLOCKS: dict[str, Callable[[Results], str]] = {
     "episode-engines": episode_engines, "tune-command": tune_command, "sampling-cost": sampling_cost,
-    "warm-start": warm_start,
+    "warm-start": warm_start, "protocol-sweep": protocol_sweep,
     "ros-latency": ros_latency, "ros-transfer": ros_transfer, "broad-phase-steps": broad_phase_steps,
     "broad-phase-errors": broad_phase_errors, "broad-phase-episodes": broad_phase_episodes,
     "planner-table": planner_table, "planner-targets": planner_targets, "planner-prose": planner_prose,

@@ -24,6 +24,7 @@ FIGURE = re.compile(r"(?<![\w.])(?:\d[\d ]*(?:\.\d+)?(?:-\d+(?:\.\d+)?)?\s?(?:us
 #: of these phrases is allowed outside the generated blocks
 ALLOWED = {
     "physics step 5 ms (10 substeps)": "the simulation's physics step, a setting",
+    "after 10 ms (doubling up to 0.2 s)": "a waiting worker's poll intervals (END_POLL_S, POLL_S), settings",
     "physics step (5 ms)": "the simulation's physics step, a setting",
     "so the 5 ms physics step stays stable": "the simulation's physics step, a setting",
     "per 5 ms step": "the physics step, a setting",

@@ -400,3 +400,24 @@ def test_one_worker_samples_each_next_trial_while_the_current_one_runs(tmp_path)
     plain_trials = sorted(plain.get_trials(), key=lambda t: t.number)
     assert [t.state for t in plain_trials] == [TrialState.COMPLETE] * 15
     assert all(b.datetime_start >= a.datetime_complete for a, b in zip(plain_trials, plain_trials[1:]))
+
+
+def test_the_protocol_fills_in_what_the_command_line_leaves_out():
+    """``--protocol measured`` (the default) and ``paper`` give --episodes, --trials and --validation-episodes
+    where they are not given; K is 1 on a scenario file and with the ROS backend; given values stay."""
+    from fabgen.cli import _parser
+    from fabgen.tune.cli import _protocol_defaults
+    from fabgen.tune.objective import TUNING_PROTOCOLS
+    from fabgen.tune.selection import VALIDATION_EPISODES
+
+    def resolved(*argv: str, fixed: bool = False) -> tuple:
+        args = _parser().parse_args(["tune", "planner", *argv])
+        _protocol_defaults(args, fixed)
+        return args.episodes, args.trials, args.validation_episodes
+
+    k, n = TUNING_PROTOCOLS["measured"]
+    assert resolved() == (k, n, VALIDATION_EPISODES)
+    assert resolved("--protocol", "paper") == (1, 60, 0)
+    assert resolved(fixed=True) == (1, n, VALIDATION_EPISODES)
+    assert resolved("--backend", "ros") == (1, n, VALIDATION_EPISODES)
+    assert resolved("--protocol", "paper", "--trials", "7", "--episodes", "3", "--validation-episodes", "4") == (3, 7, 4)

@@ -21,7 +21,7 @@ from fabgen.sim.control import CONTROLLERS
 from fabgen.sim.observation import OBSERVE_MODES
 from fabgen.scenarios.names import BUILTIN_NAMES
 from fabgen.tune.objective import (DEFAULT_SAMPLER, DEFAULT_TEST_SEEDS, OBJECTIVES, PRUNERS, REPORT_EVERY_S,
-                                   SAMPLERS, TEST_SEED_OFFSET, ObjectiveError, Weights)
+                                   SAMPLERS, TEST_SEED_OFFSET, TUNING_PROTOCOLS, ObjectiveError, Weights)
 from fabgen.tune.selection import VALIDATION_CANDIDATES, VALIDATION_EPISODES, VALIDATION_SEED_OFFSET
 
 #: exit code of a usage or input error (as the rest of fabgen)
@@ -59,14 +59,21 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "parameter set, trial 1 a warm start (--init, else the closest tuned set shipped with fabgen). "
                     "Inspect with `optuna-dashboard PATH/TO/studies.journal`.")
     _add_objective_args(p)
-    p.add_argument("--trials", type=int, default=60, help="total trials of the study [60, as in the paper]")
+    p.add_argument("--protocol", default="measured", choices=list(TUNING_PROTOCOLS),
+                   help="the defaults of --episodes, --trials and --validation-episodes: measured (K = "
+                        f"{TUNING_PROTOCOLS['measured'][0]} tuning episodes a trial on a randomized built-in scenario, "
+                        f"{TUNING_PROTOCOLS['measured'][1]} trials, validated; chosen by benchmarks/bench_protocol.py) "
+                        f"or paper (one fixed scenario, {TUNING_PROTOCOLS['paper'][1]} trials, the lowest tuning cost "
+                        "unvalidated) [measured]")
+    p.add_argument("--trials", type=int, default=None,
+                   help="total trials of the study [the --protocol's]")
     p.add_argument("--seed", type=int, default=0, help="seed of the tuning scenario(s), and of the sampler [0]")
     p.add_argument("--sampler-seed", type=int, default=None,
                    help="seed of the TPE sampler [--seed]; workers on several machines sharing one study need "
                         "different sampler seeds, or their first random trials coincide")
-    p.add_argument("--episodes", type=int, default=1, metavar="K",
+    p.add_argument("--episodes", type=int, default=None, metavar="K",
                    help="1: the fixed scenario of --seed (as in the paper); K: mean over K randomized scenarios "
-                        "(seeds SEED .. SEED+K-1) [1]")
+                        "(seeds SEED .. SEED+K-1) [the --protocol's; 1 for a scenario file and --backend ros]")
     p.add_argument("--observe", default="state", choices=OBSERVE_MODES,
                    help="what the planner observes of moving obstacles and goals: the true state, positions with "
                         "finite-difference velocities (a camera), or positions at rest (a static-world planner) "
@@ -102,12 +109,12 @@ def add_tune_parser(subparsers: Any) -> argparse.ArgumentParser:
                            "best_params.h")
     pick.add_argument("--pick-trial", type=int, default=None, metavar="N",
                       help="as --pick, for trial N of the front")
-    p.add_argument("--validation-episodes", type=int, default=VALIDATION_EPISODES, metavar="N",
+    p.add_argument("--validation-episodes", type=int, default=None, metavar="N",
                    help=f"before writing best.yaml, re-run the best trials and the starting set on N fresh "
                         f"episodes (seeds from {VALIDATION_SEED_OFFSET}, never a tuning or a test seed) and write the "
                         f"set of lowest validation cost, the starting set unless a tuned one is lower; 0: the "
                         f"trial of lowest tuning cost, unvalidated (the paper's protocol); a scenario file and a "
-                        f"multi-objective study are not validated [{VALIDATION_EPISODES}]")
+                        f"multi-objective study are not validated [{VALIDATION_EPISODES}; 0 with --protocol paper]")
     p.add_argument("--validation-candidates", type=int, default=VALIDATION_CANDIDATES, metavar="K",
                    help=f"the trials of lowest tuning cost that the validation re-runs [{VALIDATION_CANDIDATES}]")
     p.add_argument("--backend", default="mujoco", choices=BACKENDS,
@@ -267,6 +274,7 @@ def run_tune(args: argparse.Namespace) -> int:
     helper: BackgroundPlots | None = None
     try:
         planner_dir = check_planner_dir(args.planner_dir)
+        _protocol_defaults(args, is_fixed_scenario(args.scenario))
         objectives = () if args.objectives is None else parse_objectives(args.objectives)
         if objectives and args.weights is not None:
             raise ObjectiveError("--weights weighs the terms of the single objective; a multi-objective study "
@@ -409,6 +417,18 @@ def _warm_start_summary(study: Any, initial: tuple[Any, ...], table: Any) -> lis
         out.append({"set": start.label, "trial": None if ran is None else ran.number,
                     "values": None if ran is None or ran.values is None else list(ran.values)})
     return out
+
+
+def _protocol_defaults(args: argparse.Namespace, fixed_scenario: bool) -> None:
+    """Fill in ``--episodes``, ``--trials`` and ``--validation-episodes`` where they were not given, from
+    ``--protocol`` (:data:`fabgen.tune.objective.TUNING_PROTOCOLS`)."""
+    episodes, trials = TUNING_PROTOCOLS[args.protocol]
+    if args.episodes is None:
+        args.episodes = 1 if fixed_scenario or args.backend == "ros" else episodes
+    if args.trials is None:
+        args.trials = trials
+    if args.validation_episodes is None:
+        args.validation_episodes = 0 if args.protocol == "paper" else VALIDATION_EPISODES
 
 
 def _why_not_validated(args: argparse.Namespace, objectives: tuple[str, ...], outcome: Any) -> str | None:

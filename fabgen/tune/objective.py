@@ -111,6 +111,15 @@ class ObjectiveRecipe(Protocol):
     def describe(self) -> dict[str, Any]: ...
 
 
+#: ``fabgen tune --protocol``: name -> (tuning episodes per trial K, trials). ``measured``, the default: the
+#: cheapest (K, trials) whose held-out cost is within one paired standard error of the best of a sweep over
+#: K = 1, 3, 5, 10 and 60, 120, 240 trials on five scenarios (``benchmarks/bench_protocol.py``, docs/tuning.md);
+#: its K applies to the randomized built-in scenarios in simulation (a scenario file, one fixed scenario, and
+#: the ROS backend's robot tune on one episode a trial). ``paper``: the paper's 60 trials on the one scenario of
+#: the tuning seed, the trial of lowest tuning cost written unvalidated.
+TUNING_PROTOCOLS: dict[str, tuple[int, int]] = {"measured": (1, 240), "paper": (1, 60)}
+
+
 #: Seeds of test episodes (``fabgen evaluate``) start here, far from the tuning seeds 0, 1, 2, ...
 TEST_SEED_OFFSET = 1_000_000
 #: Test episodes of a built-in scenario (ring, table, dynamic, ...) when ``fabgen evaluate --seeds`` is not given.
