@@ -2,8 +2,8 @@
 episodes it never saw?
 
 For each scenario of :data:`SCENARIOS` (the arm scenarios on the Panda, the mobile ones on the Boxer+Panda), one
-``fabgen tune PLANNER --scenario S --jobs 2`` with every other option at its default (the measured protocol, the
-warm start, the validation), timed from start to exit; then its ``best.yaml`` and the manual set run the same
+``fabgen tune PLANNER --scenario S`` with every other option at its default (the measured protocol, one worker,
+the warm start, the validation), timed from start to exit; then its ``best.yaml`` and the manual set run the same
 :data:`HELD_OUT` held-out seeds (``fabgen evaluate``'s test seeds, from ``TEST_SEED_OFFSET``), paired: ``d_i =
 c_best,i - c_manual,i``, its mean and standard error, the seeds where ``best.yaml`` is lower, and each set's
 episodes that reach the goal without contact (clean).
@@ -39,7 +39,8 @@ from fabgen.tune.objective import TEST_SEED_OFFSET, TUNING_PROTOCOLS, Weights, p
 SCENARIOS = (("ring", "panda"), ("table", "panda"), ("dynamic", "panda"), ("shelf", "panda"),
              ("tracking", "panda"), ("mobile_reach", "boxer_panda"), ("mobile_picking", "boxer_panda"))
 HELD_OUT = 20
-JOBS = 2
+#: processes of the held-out episodes (the tuning runs with the command's default, one worker)
+JOBS = 1
 RESULTS = ROOT / "benchmarks" / "results" / "tune_defaults.json"
 
 
@@ -52,7 +53,7 @@ def run(scenario: str, robot: str, builds: Path, tmp: Path) -> dict[str, Any]:
     planner = str(build_planner(robot, out_dir=builds / robot).dir)
     table = planner_table(planner)
     out = tmp / scenario
-    cmd = [*_fabgen(), "tune", planner, "--scenario", scenario, "--jobs", str(JOBS), "--json", "--quiet",
+    cmd = [*_fabgen(), "tune", planner, "--scenario", scenario, "--json", "--quiet",
            "--storage", str(tmp / f"{scenario}.journal"), "--out", str(out)]
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True)
