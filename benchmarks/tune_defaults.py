@@ -74,7 +74,7 @@ def run(scenario: str, robot: str, builds: Path, tmp: Path) -> dict[str, Any]:
 
     row = {"scenario": scenario, "robot": robot, "command_s": wall, "trials": summary["trials"],
            "new_trials": summary["new_trials"], "best_is_start": bool(v.get("is_start")),
-           "chosen": v.get("chosen"), "warm_starts": summary.get("warm_starts"),
+           "chosen": v.get("chosen"), "validation_paired": v.get("paired"), "warm_starts": summary.get("warm_starts"),
            "manual_cost": float(manual.mean()), "best_cost": float(best.mean()),
            "minus_manual": {"mean": float(d.mean()), "se": se, "lower_on": int((d < 0).sum()), "n": int(d.size)},
            "wins": bool(d.mean() < -se), "clean": {"best.yaml": clean("best.yaml"), "manual": clean("manual")}}

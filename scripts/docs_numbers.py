@@ -898,6 +898,29 @@ def protocol_sweep(r: Results) -> str:
                   f"{b['total_s'] / 60:.0f} minutes in all.")])
 
 
+def tune_defaults(r: Results) -> str:
+    b = r["tune_defaults"]
+    rows = []
+    for row in b["rows"]:
+        d = row["minus_manual"]
+        rows.append([row["scenario"], row["robot"], f"{row['command_s']:.0f} s", str(row["chosen"]),
+                     f"{row['manual_cost']:.4f}", f"{row['best_cost']:.4f}",
+                     f"{d['mean']:+.4f} +- {d['se']:.4f}", f"{d['lower_on']}/{d['n']}",
+                     f"{row['clean']['best.yaml']}/{d['n']} vs {row['clean']['manual']}/{d['n']}",
+                     "yes" if row["wins"] else "no"])
+    n = len(b["rows"])
+    return "\n".join([
+        table(["scenario", "robot", "command", "best.yaml", "manual", "best.yaml (held out)",
+               "best.yaml - manual (paired)", "lower on", "clean: best.yaml vs manual", "wins by > 1 SE"], rows), "",
+        paragraph(f"`tune_defaults.json`: `fabgen tune PLANNER --scenario S` with every other option at its default "
+                  f"({b['trials']} trials, K = {b['episodes']}, one worker, the warm start, the validation), timed "
+                  f"from start to exit; `best.yaml` and the manual set on {b['held_out']} held-out seeds, paired; "
+                  f"clean: episodes that reach the goal without contact. `best.yaml` is at most the manual set's "
+                  f"held-out cost on {b['not_worse']} of {n} scenarios, as clean on {b['clean_not_worse']} of {n}, "
+                  f"and a tuned set wins by more than the paired standard error on {b['wins']} of {n}. "
+                  f"{b['machine']['cpus']} CPUs.")])
+
+
 def sampler_comparison(r: Results) -> str:
     b = r["bench_samplers"]
     names = [e["sampler"] for e in b["ranking"]]
@@ -926,7 +949,7 @@ def sampler_comparison(r: Results) -> str:
 #: block name -> its renderer
 BLOCKS: dict[str, Callable[[Results], str]] = {
     "episode-engines": episode_engines, "tune-command": tune_command, "sampling-cost": sampling_cost,
-    "warm-start": warm_start, "protocol-sweep": protocol_sweep,
+    "warm-start": warm_start, "protocol-sweep": protocol_sweep, "tune-defaults": tune_defaults,
     "ros-latency": ros_latency, "ros-transfer": ros_transfer, "broad-phase-steps": broad_phase_steps,
     "broad-phase-errors": broad_phase_errors, "broad-phase-episodes": broad_phase_episodes,
     "planner-table": planner_table, "planner-targets": planner_targets, "planner-prose": planner_prose,
