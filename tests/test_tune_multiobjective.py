@@ -32,6 +32,7 @@ from fabgen.tune import cli
 from fabgen.tune.evaluate import RANDOM_SETS_SEED, parse_param_sets
 from fabgen.tune.objective import OBJECTIVES, EpisodeRecipe, Evaluation, ObjectiveError, parse_objectives, planner_table
 from fabgen.tune.pareto import parse_pick, pick_weighted
+from fabgen.tune.report import feasible
 from fabgen.tune.search_space import random_vector, search_space, suggest, tuned_values
 from fabgen.tune.accounting import FailureStreakError
 from fabgen.tune.samplers import worker_seed
@@ -244,7 +245,11 @@ def test_tune_stores_the_front_and_picks_from_it(panda, tmp_path, capsys):
     trials = study.get_trials()
     assert [t.state for t in trials] == [TrialState.COMPLETE] * 10 and len(study.directions) == 3
     values = np.array([t.values for t in trials])
-    front = sorted(_non_dominated(values))
+    # the front is of the feasible trials (no contact, no penetration, the goal reached), of all where none is
+    reached = [t.constraints["missed_goal"] == 1.0 - t.user_attrs["metrics"]["success"] for t in trials]
+    assert all(reached)
+    pool = [i for i, t in enumerate(trials) if feasible(t)] or list(range(len(trials)))
+    front = sorted(pool[j] for j in _non_dominated(values[pool]))
     out = tmp_path / "out"
     stored = json.loads((out / "pareto.json").read_text())
     assert [e["trial"] for e in stored["front"]] == front == [e["trial"] for e in summary["front"]]
@@ -256,11 +261,12 @@ def test_tune_stores_the_front_and_picks_from_it(panda, tmp_path, capsys):
         np.testing.assert_array_equal([float(r[n]) for n in ("dist", "path", "clear")], values[int(r["trial"])])
     assert (out / "pareto.png").stat().st_size > 0 and not (out / "best.yaml").exists()
 
-    # --pick: the least paper-weighted cost of every trial, which is on the front
+    # --pick: the least paper-weighted cost of the feasible trials, which is on the front
     paper = values @ np.array([W_DIST, W_PATH, W_CLEAR])
     assert _run(base + ["--pick", "dist=0.7,path=0.1,clear=0.2", "--json"]) == 0
     picked = json.loads(capsys.readouterr().out)["pick"]
-    assert picked["trial"] == int(np.argmin(paper)) and picked["score"] == pytest.approx(paper.min(), rel=1e-12)
+    best = min(pool, key=lambda i: paper[i])
+    assert picked["trial"] == best and picked["score"] == pytest.approx(paper[best], rel=1e-12)
     metrics = trials[picked["trial"]].user_attrs["metrics"]
     assert picked["score"] == pytest.approx(W_DIST * metrics["c_dist"] + W_PATH * metrics["c_path"]
                                             + W_CLEAR * metrics["c_clear"], rel=1e-12)   # the paper's cost
@@ -279,7 +285,7 @@ def test_tune_stores_the_front_and_picks_from_it(panda, tmp_path, capsys):
     assert again["trials"] == 10
     # weighting one objective alone picks its minimum
     assert _run(base + ["--pick", "path=1", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["pick"]["trial"] == int(np.argmin(values[:, 1]))
+    assert json.loads(capsys.readouterr().out)["pick"]["trial"] == min(pool, key=lambda i: values[i, 1])
 
     # --pick-trial: a front trial is written; others are refused with the front listed
     last = front[-1]
