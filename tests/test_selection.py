@@ -24,8 +24,7 @@ from fabgen.spec import load_robot_for
 from fabgen.tune.objective import TEST_SEED_OFFSET, EpisodeRecipe, ObjectiveError, Weights, episode_cost
 from fabgen.tune.report import trial_vector
 from fabgen.tune.search_space import random_vector, search_space, tuned_values
-from fabgen.tune.selection import (START, VALIDATION_MARGIN_SE, VALIDATION_SEED_OFFSET, Selection, select_best,
-                                   validation_seeds)
+from fabgen.tune.selection import START, VALIDATION_SEED_OFFSET, select_best, validation_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = 2.0
@@ -115,13 +114,7 @@ def test_the_choice_is_the_lowest_validation_mean_and_never_worse_than_the_start
         np.testing.assert_allclose(sel.costs[label], _episode_costs(planner, vec, sel.seeds), rtol=1e-12)
     means = {label: np.mean(c) for label, c in sel.costs.items()}
     tuned_best = min(["trial 1", "trial 2"], key=means.__getitem__)
-
-    def beats(label: str) -> bool:   # lower by more than VALIDATION_MARGIN_SE paired standard errors
-        d = np.array(sel.costs[label]) - np.array(sel.costs[START])
-        return d.mean() + VALIDATION_MARGIN_SE * d.std(ddof=1) / np.sqrt(d.size) < 0
-
-    winners = [label for label in ("trial 1", "trial 2") if beats(label)]
-    expected = min(winners, key=means.__getitem__) if winners else START
+    expected = tuned_best if means[tuned_best] < means[START] else START
     assert sel.chosen == expected and sel.mean(sel.chosen) <= sel.mean(START)
     assert sel.trial.number == (0 if expected == START else int(expected.split()[1]))
     np.testing.assert_array_equal(sel.vector, trial_vector(sel.trial, ARM_TABLE))
@@ -166,25 +159,6 @@ def test_the_validation_in_forked_processes_is_the_validation_in_one(planner):
     assert len(pids) == 2 and os.getpid() not in pids   # two parts, each in a child
     assert [r.episodes for r in alone] == [r.episodes for r in split]
     assert [e["seed"] for r in split for e in r.episodes] == seeds * 2
-
-
-def test_a_tuned_set_must_beat_the_start_by_more_than_the_validations_noise():
-    """Lower on average but within one paired standard error of the start: the start stays; lower by more: the
-    tuned set is taken; lower with more episodes of contact: the start stays."""
-    start = [0.30, 0.32, 0.31, 0.33]
-
-    def selection(tuned: list[float], infeasible: int = 0) -> Selection:
-        return Selection(seeds=[1, 2, 3, 4], costs={START: start, "trial 1": tuned},
-                         tuning_costs={START: 0.3, "trial 1": 0.2}, chosen=START, trial=None,
-                         vector=ARM_TABLE.manual_vector(), start_trial=None,
-                         infeasible={START: 0, "trial 1": infeasible})
-
-    noisy = [0.25, 0.36, 0.28, 0.35]      # mean lower by 0.005, paired SE about 0.023
-    assert np.mean(noisy) < np.mean(start) and not selection(noisy).eligible("trial 1")
-    clear = [0.29, 0.31, 0.30, 0.32]      # lower by 0.01 on every seed: SE 0
-    assert selection(clear).eligible("trial 1")
-    assert not selection(clear, infeasible=1).eligible("trial 1")
-    assert VALIDATION_MARGIN_SE == 1.0
 
 
 def test_the_start_is_kept_when_no_tuned_set_is_lower(planner):

@@ -8,12 +8,8 @@ study's manual trial; the manual parameters where the study has none) are re-run
 fresh scenario seeds (:func:`validation_seeds`: from :data:`VALIDATION_SEED_OFFSET`, never a tuning seed and
 never a test seed of ``fabgen evaluate`` or ``fabgen experiments``, which start at ``TEST_SEED_OFFSET``; a seed
 whose scenario has no feasible draw for the planner is passed over, :func:`drawable_seeds`), all
-on the same episodes, and the set of lowest mean validation cost is ``best.yaml``. A tuned set must beat the
-starting set by more than the noise of the validation to be taken: its mean validation cost lower than the
-start's by more than :data:`VALIDATION_MARGIN_SE` paired standard errors (``mean(d) + m se(d) < 0`` for ``d_i =
-c_tuned,i - c_start,i``); the best of a few candidates on ten seeds is partly luck, and a set that merely ties the
-start is not worth a change. So ``best.yaml`` is never a set that validated worse than the start, and a tie, or
-a win within the validation's noise, keeps the start.
+on the same episodes, and the set of lowest mean validation cost is ``best.yaml``. A tie goes to the starting set:
+a tuned set must be lower to be taken, so ``best.yaml`` is never a set that validated worse than the start.
 Contact is a constraint, not a cost: the candidates are the feasible trials first (no contact, no collision
 sphere inside an obstacle on the tuning episodes, :data:`fabgen.tune.objective.CONSTRAINTS`), and a tuned set
 with more validation episodes of contact or penetration than the starting set is never taken.
@@ -49,9 +45,6 @@ VALIDATION_CANDIDATES = 3
 VALIDATION_SEED_OFFSET = 2 * TEST_SEED_OFFSET
 #: the label of the starting set in the validation's tables
 START = "start"
-#: a tuned set is taken only where its paired difference from the starting set on the validation episodes is
-#: below zero by more than this many standard errors (module docstring)
-VALIDATION_MARGIN_SE = 1.0
 
 
 #: validation seeds that may be passed over because their scenario has no feasible draw for the planner
@@ -168,11 +161,9 @@ class Selection:
 
     def eligible(self, label: str) -> bool:
         """Whether tuned set ``label`` may replace the starting set: no more infeasible validation episodes and
-        a mean validation cost lower by more than :data:`VALIDATION_MARGIN_SE` paired standard errors (one
-        seed: lower)."""
-        p = self.paired(label)
+        a lower mean validation cost."""
         return (self.infeasible.get(label, 0) <= self.infeasible.get(START, 0)
-                and p["mean"] + VALIDATION_MARGIN_SE * (p["se"] or 0.0) < 0)
+                and self.mean(label) < self.mean(START))
 
     def as_dict(self) -> dict[str, Any]:
         return {"seeds": self.seeds, "skipped_seeds": self.skipped_seeds, "chosen": self.chosen, "trial": None if self.trial is None else self.trial.number,
@@ -202,13 +193,11 @@ class Selection:
         rows.append(f"  {best} - start = {p['mean']:+.4g}{spread} over {n} validation episodes, lower on "
                     f"{p['lower_on']}")
         if self.is_start:
-            rows.append(f"  no tuned set beat the starting set on the validation episodes (lower cost by more than "
-                        f"{VALIDATION_MARGIN_SE:g} paired standard error, no more episodes with contact): best.yaml "
-                        "is the starting set"
+            rows.append("  no tuned set beat the starting set on the validation episodes (lower cost, no more "
+                        "episodes with contact): best.yaml is the starting set"
                         + ("" if self.start_trial is None else f" (trial {self.start_trial.number})"))
         else:
-            rows.append(f"  best.yaml: {self.chosen} (lowest validation cost, below the start's by more than "
-                        f"{VALIDATION_MARGIN_SE:g} paired standard error)")
+            rows.append(f"  best.yaml: {self.chosen} (lowest validation cost)")
         return rows
 
 
