@@ -37,8 +37,9 @@ if TYPE_CHECKING:   # the command line's parser reads the constants below withou
     import optuna
     from optuna.trial import FrozenTrial
 
-#: validation episodes per set, the default of ``fabgen tune --validation-episodes``
-VALIDATION_EPISODES = 10
+#: validation episodes per set, the default of ``fabgen tune --validation-episodes``: 20, where 10 let a tuned set
+#: of ``tracking`` validate lower by chance and be higher on the held-out seeds (``benchmarks/tune_defaults.py``)
+VALIDATION_EPISODES = 20
 #: trials of lowest tuning cost re-run on the validation episodes (``--validation-candidates``)
 VALIDATION_CANDIDATES = 3
 #: the first validation seed: above every test seed (``TEST_SEED_OFFSET + i``, i < 1e6)
