@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import ctypes
 import json
 import os
 import sys
@@ -251,20 +252,30 @@ def entry() -> None:
 
     A finished command has closed its files and joined its processes; what Python's finalization would still do
     is free every module and object, which for MuJoCo's bindings alone takes about 0.16 s (SciPy's 0.3 s), and the
-    user waits for it. So the command waits for its non-daemon threads and runs the ``atexit`` handlers (logging's
-    shutdown, multiprocessing's) as a normal exit does, flushes the standard streams and leaves with
-    ``os._exit``. :func:`main` itself returns normally (tests and embedders call it in process), and so does
+    user waits for it. So the command waits for its non-daemon threads (``threading._shutdown``, with its
+    ``_register_atexit`` hooks) and runs the ``atexit`` handlers (logging's shutdown, multiprocessing's, the
+    journal's sync) as a normal exit does, flushes Python's and C's standard streams and leaves with
+    ``os._exit``. Objects whose cleanup only the final garbage collection would run must be closed by the
+    command itself (``fabgen tune --backend ros`` closes its ROS context). :func:`main` itself returns normally (tests and embedders call it in process), and so does
     ``python -m fabgen.cli`` (a profiler or coverage run around it still writes its results at exit)."""
     code = main()
-    for t in threading.enumerate():
-        if t is not threading.main_thread() and not t.daemon:
-            t.join()
+    shutdown = getattr(threading, "_shutdown", None)   # what a normal exit runs first: joins non-daemon threads
+    if shutdown is not None:
+        shutdown()
+    else:
+        for t in threading.enumerate():
+            if t is not threading.main_thread() and not t.daemon:
+                t.join()
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
         except (OSError, ValueError):   # a closed pipe (``fabgen ... | head``): nothing more can be written
             pass
+    try:   # C's stdio buffers too (MuJoCo's warnings print there)
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
     os._exit(code)
 
 

@@ -806,7 +806,7 @@ def tune_command(r: Results) -> str:
     return "\n".join([
         table(["measured", "wall", "ratio", "target", "result"], rows), "",
         paragraph(f"`bench_tune_command.json`: medians of {b['rounds']} rounds; {m['trials']} ring trials and "
-                  f"{m['validation_episodes']} validation episodes, the command's defaults (plots included), as a "
+                  f"{m['validation_episodes']} validation episodes (`--trials {m['trials']}`, the command's other defaults, plots included), as a "
                   f"rerun finds them (fabgen's bytecode compiled, the trials' and validation's scenarios kept, as a first run keeps them); "
                   f"the last two rows: the same one-worker command with nothing kept (`FABGEN_SCENARIO_CACHE=0`, "
                   f"every draw solved as on a first run). The same "

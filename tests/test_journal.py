@@ -262,17 +262,19 @@ def test_appends_are_synced_out_of_the_lock_by_the_writing_process(tmp_path):
 
     path = tmp_path / "j.journal"
     backend = JournalFile(str(path), FlockLock(str(path)))
+    syncer = backend._syncer
+    before = syncer._written if syncer._pid == os.getpid() else 0
     for i in range(50):
         backend.append_logs([{"op_code": 0, "worker_id": "w", "study_name": f"s{i}", "directions": [1]}])
     assert len(path.read_text().splitlines()) == 50
     sync_all()
-    syncer = backend._syncer
-    assert syncer._synced == syncer._written == 50
+    assert syncer._synced == syncer._written == before + 50
+    assert JournalFile(str(path), FlockLock(str(path)))._syncer is syncer   # one per file and process
 
     def child() -> None:
         backend.append_logs([{"op_code": 0, "worker_id": "c", "study_name": "child", "directions": [1]}])
         sync_all()
-        os._exit(0 if backend._syncer._synced == backend._syncer._written == 1 else 3)
+        os._exit(0 if backend._syncer._synced == backend._syncer._written == 1 else 3)   # its own count
 
     p = mp.get_context("fork").Process(target=child)
     p.start()
@@ -284,3 +286,10 @@ def test_appends_are_synced_out_of_the_lock_by_the_writing_process(tmp_path):
     with pytest.raises(JournalError, match="gone.journal could not be written to disk"):
         broken.wait()
     broken.wait()   # reported once
+    stopped = _Syncer(str(path))   # a thread that is gone: the wait syncs itself instead of waiting for ever
+    stopped.written()
+    stopped._thread = None
+    with stopped._cv:
+        stopped._written += 1
+    stopped.wait()
+    assert stopped._synced == stopped._written

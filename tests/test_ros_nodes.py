@@ -172,7 +172,7 @@ def test_the_simulated_robot_takes_the_first_plan_not_a_stop_sent_before_it(pand
     from geometry_msgs.msg import PointStamped
 
     from fabgen.layout import WorldInputs
-    from fabgen.ros.sim import TopicRobot
+    from fabgen.ros.sim import FIRST_PLAN_WAIT_S, TopicRobot
 
     plan = np.linspace(0.1, 0.7, 7)
     ctx = rclpy.Context()
@@ -204,10 +204,14 @@ def test_the_simulated_robot_takes_the_first_plan_not_a_stop_sent_before_it(pand
                                               robot.count_publishers("/fabgen/active_goal")):
             rclpy.spin_once(robot, timeout_sec=0.05)
         qdot = np.full(7, 0.05)
+        t0 = time.monotonic()
         status, qddot = robot.step(PANDA_Q0, qdot, np.array([0.5, 0.0, 0.5, 0.0, 0.0, -1.0]), WorldInputs(),
                                    np.zeros(0))
+        took = time.monotonic() - t0
         assert status == 0
         np.testing.assert_allclose(qdot + 0.01 * qddot, plan, rtol=0, atol=1e-12)
+        # answered by the stamped active goal, not by the wait running out
+        assert len(robot.planned_stamps) == 1 and took < FIRST_PLAN_WAIT_S
         robot.destroy_node()
     finally:
         executor.shutdown()

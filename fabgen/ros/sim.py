@@ -24,7 +24,9 @@ command to rounding). Two ways of keeping time:
   bridge's first plan toward the goal: velocity commands carry no stamp, and a stop its watchdog sent before the
   state reached it would arrive after the state, so that period also waits (at most :data:`FIRST_PLAN_WAIT_S`)
   for the bridge's active goal stamped with the state's stamp (published with that plan), then takes the latest
-  command. A bridge that stopped instead (it held no goal yet) sends none; the period then takes the stop.
+  command. A bridge that stopped instead (it held no goal yet) sends none, nor does one that was given the same
+  goal before (a second episode against a running bridge); the period then takes the latest command after that
+  wait. Without a publisher on the active goal's topic there is no wait.
 * ``realtime``: each period lasts ``dt`` of wall time, and the latest command received by its end is applied
   (zero before the first); the bridge's latency is then the robot's.
 
@@ -141,7 +143,8 @@ class TopicRobot(Node):
         self._twist = np.zeros(3)
         self.command_topic = t["trajectory_topic"] if command == "trajectory" else t["command_topic"]
         self.planned_stamps: set[tuple[int, int]] = set()   # stamps of the states the bridge's new goals answer
-        self.create_subscription(PointStamped, t["active_goal_topic"], self._on_active_goal, 10)
+        self.active_goal_topic = t["active_goal_topic"]
+        self.create_subscription(PointStamped, self.active_goal_topic, self._on_active_goal, 10)
         self.refused: list[str] = []
         self.reset_asked = False
         if serve:
@@ -260,6 +263,8 @@ class TopicRobot(Node):
         """Lockstep's first period (module docstring): wait for the bridge's active goal stamped ``stamp``, at
         most :data:`FIRST_PLAN_WAIT_S`, then take every command already received (the plan's own, published before
         its active goal)."""
+        if not self.count_publishers(self.active_goal_topic):
+            return   # a bridge that publishes no active goal: the first command is the answer
         end = time.monotonic() + FIRST_PLAN_WAIT_S
         while stamp not in self.planned_stamps and time.monotonic() < end:
             rclpy.spin_once(self, timeout_sec=0.01)

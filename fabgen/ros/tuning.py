@@ -341,8 +341,11 @@ class RosObjective:
         return np.asarray(self.scenario.goal_vector(self.planner.goal_size), dtype=float)
 
     def close(self) -> None:
+        """Shut the node and its ROS context down (once; the study that built this objective calls it)."""
         import rclpy
 
+        if not self.context.ok():
+            return
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)

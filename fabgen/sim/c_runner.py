@@ -174,15 +174,24 @@ def source(fields: tuple[Field, ...] = FIELDS) -> str:
 
 
 def source_key(fields: tuple[Field, ...] = FIELDS) -> str:
-    """A digest of what :func:`source` renders, without rendering it (no jinja2 on a cache hit): the template's and
-    the renderer's text (its filters) and the context (the struct's fields, each mobile base type's C, the failure
-    codes, the MuJoCo version)."""
+    """A digest of what :func:`source` renders, without rendering it (no jinja2 on a cache hit): the template's,
+    the renderer's (its filters) and this module's text (the context :func:`source` builds, the fields' C), the
+    context itself (the struct's fields, each mobile base type's C, the failure codes, the MuJoCo version) and
+    jinja2's version (its built-in filters)."""
+    from importlib.metadata import version
+
     from ..sources import PACKAGE, templates_dir
 
     bases = [(b.name, sorted(b.c_episode.items())) for b in mobile_bases()]
     h = hashlib.sha256()
-    for part in ((templates_dir() / TEMPLATE).read_bytes(), (PACKAGE / "codegen" / "render.py").read_bytes(),
-                 repr((fields, bases, sorted(FAILURES.items()), mujoco.__version__)).encode()):
+    try:
+        texts = [(templates_dir() / TEMPLATE).read_bytes(), (PACKAGE / "codegen" / "render.py").read_bytes(),
+                 Path(__file__).read_bytes()]
+    except OSError as e:
+        raise RunnerError(f"the episode runner's sources cannot be read ({e}); reinstall fabgen, or run episodes "
+                          "in Python (engine='python')") from None
+    for part in (*texts, repr((fields, bases, sorted(FAILURES.items()), mujoco.__version__,
+                               version("jinja2"))).encode()):
         h.update(hashlib.sha256(part).digest())
     return h.hexdigest()
 

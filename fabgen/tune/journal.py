@@ -47,7 +47,6 @@ import os
 import shutil
 import threading
 import time
-import weakref
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -148,20 +147,29 @@ class FlockLock(BaseJournalFileLock):
 
 class _Syncer:
     """The thread of this process that fsyncs a journal file after its appends (module docstring,
-    *Durability*). Counts appends written and synced; a forked child starts its own thread on its first
-    append (a fork copies no thread)."""
+    *Durability*): one per file and process (:func:`_syncer_for`). Counts appends written and synced; a forked
+    child starts its own thread on its first append (a fork copies no thread), and where no thread can run the
+    append syncs the file itself."""
+
+    #: seconds :meth:`wait` waits between two looks at whether its thread is still there
+    LOOK_S = 1.0
 
     def __init__(self, path: str) -> None:
         self.path = path
         self._pid: int | None = None
+        self._thread: threading.Thread | None = None
 
     def _start(self) -> None:
-        """This process's state and thread (under :data:`_GUARD`)."""
+        """This process's state and thread (under :data:`_GUARD`); without a thread, appends sync inline."""
         self._cv = threading.Condition()
         self._written = self._synced = 0
-        self._error: OSError | None = None
-        self._pid = os.getpid()
-        threading.Thread(target=self._run, name="fabgen-journal-sync", daemon=True).start()
+        self._error: Exception | None = None
+        thread = threading.Thread(target=self._run, name="fabgen-journal-sync", daemon=True)
+        try:
+            thread.start()
+        except RuntimeError:   # no thread left to this process: every append syncs itself
+            thread = None
+        self._thread, self._pid = thread, os.getpid()
 
     def written(self) -> None:
         """One more append is in the file."""
@@ -171,46 +179,63 @@ class _Syncer:
         with self._cv:
             self._written += 1
             self._cv.notify_all()
+        if self._thread is None:
+            self._sync_now()
+
+    def _fsync(self) -> None:
+        """fsync the file on a descriptor of its own (it flushes the file's data whoever wrote it); an error is
+        kept for :meth:`wait`."""
+        try:
+            fd = os.open(self.path, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        except Exception as e:   # noqa: BLE001 - reported by wait(), in the thread that asks
+            with self._cv:
+                self._error = self._error or e
+
+    def _sync_now(self) -> None:
+        with self._cv:
+            target = self._written
+        self._fsync()
+        with self._cv:
+            self._synced = max(self._synced, target)
+            self._cv.notify_all()
 
     def _run(self) -> None:
         while True:
             with self._cv:
-                while self._synced == self._written:
+                while self._synced >= self._written:
                     self._cv.wait()
-                target = self._written
-            try:   # a descriptor of its own: fsync flushes the file's data whoever wrote it
-                fd = os.open(self.path, os.O_RDONLY)
-                try:
-                    os.fsync(fd)
-                finally:
-                    os.close(fd)
-            except OSError as e:
-                with self._cv:
-                    self._error = self._error or e
-            with self._cv:
-                self._synced = target
-                self._cv.notify_all()
+            self._sync_now()
 
     def wait(self) -> None:
-        """Until every append of this process so far is on disk; raises :class:`JournalError` when an fsync
-        failed."""
+        """Until every append of this process so far is on disk (synced here if the thread is gone); raises
+        :class:`JournalError` when an fsync failed."""
         if self._pid != os.getpid():
             return   # nothing appended in this process
         with self._cv:
             while self._synced < self._written:
-                self._cv.wait()
+                if self._thread is None or not self._thread.is_alive():
+                    break
+                self._cv.wait(self.LOOK_S)
+        if self._synced < self._written:
+            self._sync_now()
+        with self._cv:
             error, self._error = self._error, None
         if error is not None:
-            raise JournalError(f"the study journal {self.path} could not be written to disk (fsync: "
-                               f"{error.strerror or error}); the trials are in the file, but a crash of the machine "
-                               "may lose the last ones: check the disk")
+            reason = getattr(error, "strerror", None) or error
+            raise JournalError(f"the study journal {self.path} could not be written to disk (fsync: {reason}); the "
+                               "trials are in the file, but a crash of the machine may lose the last ones: check "
+                               "the disk")
 
 
-#: guards the start of a syncer's thread; a new one in a forked child (the parent's may be held by a thread
-#: that the fork did not copy)
+#: guards the start of a syncer's thread and the registry; a new one in a forked child (the parent's may be
+#: held by a thread that the fork did not copy)
 _GUARD = threading.Lock()
-#: this process's syncers (:func:`sync_all`)
-_SYNCERS: "weakref.WeakSet[_Syncer]" = weakref.WeakSet()
+#: this process's syncers by the journal's resolved path (:func:`sync_all`)
+_SYNCERS: dict[str, _Syncer] = {}
 
 
 def _after_fork() -> None:
@@ -221,10 +246,27 @@ def _after_fork() -> None:
 os.register_at_fork(after_in_child=_after_fork)
 
 
+def _syncer_for(path: str) -> _Syncer:
+    """The syncer of the journal file ``path`` (one per file, whatever the number of storages on it)."""
+    key = str(Path(path).resolve())
+    with _GUARD:
+        syncer = _SYNCERS.get(key)
+        if syncer is None:
+            syncer = _SYNCERS[key] = _Syncer(path)
+        return syncer
+
+
 def sync_all() -> None:
-    """Until every journal append of this process is on disk (module docstring, *Durability*); run at exit."""
-    for syncer in list(_SYNCERS):
-        syncer.wait()
+    """Until every journal append of this process is on disk (module docstring, *Durability*); run at exit.
+    Every journal is waited for; the first failure is raised after."""
+    first: JournalError | None = None
+    for syncer in list(_SYNCERS.values()):
+        try:
+            syncer.wait()
+        except JournalError as e:
+            first = first or e
+    if first is not None:
+        raise first
 
 
 atexit.register(sync_all)
@@ -237,8 +279,7 @@ class JournalFile(JournalFileBackend):
 
     def __init__(self, path: str, lock: "FlockLock") -> None:
         super().__init__(path, lock_obj=lock)
-        self._syncer = _Syncer(path)
-        _SYNCERS.add(self._syncer)
+        self._syncer = _syncer_for(path)
 
     def append_logs(self, logs: list[dict[str, Any]]) -> None:
         text = "\n".join(json.dumps(log, separators=(",", ":")) for log in logs) + "\n"

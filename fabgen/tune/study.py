@@ -352,11 +352,17 @@ def run_study(config: StudyConfig, recipe: ObjectiveRecipe, objective: Objective
                                           sampler=make_sampler(worker_seed(config.seed, since, 0),
                                                                max(1, len(config.objectives)), config.sampler),
                                           pruner=make_pruner(config.pruner))
-                if objective is None:
+                built_here = objective is None
+                if built_here:
                     with signals.interruptible():
                         objective = recipe.build()
-                work(study, storage, objective, config, since, signals,
-                      on_trial=None if bar is None else functools.partial(update_bar, bar), ahead=config.ahead)
+                try:
+                    work(study, storage, objective, config, since, signals,
+                         on_trial=None if bar is None else functools.partial(update_bar, bar), ahead=config.ahead)
+                finally:   # an objective that holds a resource (the ROS backend's node and context) frees it now
+                    close = getattr(objective, "close", None) if built_here else None
+                    if close is not None:
+                        close()
             else:
                 run_processes(url, config, recipe, since, study, storage, signals, bar, workers, objective)
         except KeyboardInterrupt:

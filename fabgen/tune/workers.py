@@ -54,7 +54,7 @@ from optuna.trial import FrozenTrial, TrialState
 from fabgen.tune.accounting import FailureStreakError, check_streak, counted, failure_streak, has_slot
 from fabgen.tune.objective import Evaluation, Objective, ObjectiveRecipe, Pruned, trial_constraints
 from fabgen.tune.samplers import make_pruner, make_sampler, worker_seed
-from fabgen.tune.journal import sync_all
+from fabgen.tune.journal import JournalError, sync_all
 from fabgen.tune.search_space import suggest
 from fabgen.tune.processes import FORKS, die_with_parent
 from fabgen.tune.storage import (PROCESS_ATTR, WORKER_ATTRS, Storage, StudyError, open_storage, server_lost,
@@ -532,7 +532,10 @@ def _worker_main(url: str, config: StudyConfig, recipe: ObjectiveRecipe, since: 
             _log.error("fabgen tune worker %s: %s: %s", worker_id(), type(e).__name__, e)
         sys.exit(1)
     finally:   # a worker process leaves by os._exit (multiprocessing): no atexit syncs its journal appends
-        sync_all()
+        try:
+            sync_all()
+        except JournalError as e:   # said in one line; the worker's own exit status stands
+            _log.error("fabgen tune worker %s: %s", worker_id(), e)
 
 
 
