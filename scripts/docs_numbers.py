@@ -950,6 +950,7 @@ def sampler_comparison(r: Results) -> str:
 BLOCKS: dict[str, Callable[[Results], str]] = {
     "episode-engines": episode_engines, "tune-command": tune_command, "sampling-cost": sampling_cost,
     "warm-start": warm_start, "protocol-sweep": protocol_sweep, "tune-defaults": tune_defaults,
+    "sampler-comparison": sampler_comparison,
     "ros-latency": ros_latency, "ros-transfer": ros_transfer, "broad-phase-steps": broad_phase_steps,
     "broad-phase-errors": broad_phase_errors, "broad-phase-episodes": broad_phase_episodes,
     "planner-table": planner_table, "planner-targets": planner_targets, "planner-prose": planner_prose,
