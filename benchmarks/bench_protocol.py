@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from bench_tune import machine  # noqa: E402
+from bench_tune import _fabgen, machine  # noqa: E402
 from fabgen.codegen.build import build_planner  # noqa: E402
 from fabgen.params_file import load_params_file  # noqa: E402
 from fabgen.tune.evaluate import evaluate_sets  # noqa: E402
@@ -58,11 +58,6 @@ BUDGETS = (60, 120, 240)
 HELD_OUT = 20
 JOBS = 2
 RESULTS = ROOT / "benchmarks" / "results" / "bench_protocol.json"
-
-
-def _fabgen() -> list[str]:
-    script = Path(sys.executable).with_name("fabgen")
-    return [str(script)] if script.is_file() else [sys.executable, "-m", "fabgen.cli"]
 
 
 def _tune(planner: str, scenario: str, k: int, n: int, storage: Path, out: Path) -> dict[str, Any]:

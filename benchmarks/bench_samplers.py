@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import tempfile
 import time
@@ -38,6 +37,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from bench_protocol import paired  # noqa: E402
 from bench_tune import machine  # noqa: E402
 from fabgen.codegen.build import build_planner  # noqa: E402
 from fabgen.tune.evaluate import evaluate_sets  # noqa: E402
@@ -68,12 +68,6 @@ def _study(planner: str, scenario: str, episodes: int, trials: int, sampler: str
     trials = sorted(finite_complete(out.study), key=lambda t: t.number)
     # wall time from the first trial's start: the objective's build (scenes, draws) is every sampler's alike
     return trials, min(t.datetime_start for t in trials).timestamp()
-
-
-def _paired(a: list[float], b: list[float]) -> dict[str, float]:
-    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
-    return {"mean": float(d.mean()), "se": float(d.std(ddof=1) / math.sqrt(d.size)), "lower_on": int((d < 0).sum()),
-            "n": int(d.size)}
 
 
 def run_pair(robot: str, scenario: str, args: argparse.Namespace, builds: Path, tmp: Path) -> dict[str, Any]:
@@ -125,7 +119,7 @@ def run_pair(robot: str, scenario: str, args: argparse.Namespace, builds: Path, 
         if "not_run" not in entry and name != "tpe" and "not_run" not in row["samplers"]["tpe"]:
             a = [c for s in range(1, args.seeds + 1) for c in held[(name, s)]]
             b = [c for s in range(1, args.seeds + 1) for c in held[("tpe", s)]]
-            entry["minus_tpe"] = _paired(a, b)
+            entry["minus_tpe"] = paired(a, b)
     return row
 
 

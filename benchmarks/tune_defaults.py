@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from bench_tune import machine  # noqa: E402
+from bench_tune import _fabgen, machine  # noqa: E402
 from fabgen.codegen.build import build_planner  # noqa: E402
 from fabgen.params_file import load_params_file  # noqa: E402
 from fabgen.tune.evaluate import evaluate_sets  # noqa: E402
@@ -42,11 +42,6 @@ HELD_OUT = 20
 #: processes of the held-out episodes (the tuning runs with the command's default, one worker)
 JOBS = 1
 RESULTS = ROOT / "benchmarks" / "results" / "tune_defaults.json"
-
-
-def _fabgen() -> list[str]:
-    script = Path(sys.executable).with_name("fabgen")
-    return [str(script)] if script.is_file() else [sys.executable, "-m", "fabgen.cli"]
 
 
 def run(scenario: str, robot: str, builds: Path, tmp: Path) -> dict[str, Any]:
