@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import subprocess
 import sys
 import tempfile
 import time
@@ -41,7 +40,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from bench_tune import _fabgen, machine  # noqa: E402
+from bench_tune import _fabgen, _timed, machine  # noqa: E402
 from fabgen.codegen.build import build_planner  # noqa: E402
 from fabgen.params_file import load_params_file  # noqa: E402
 from fabgen.tune.evaluate import evaluate_sets  # noqa: E402
@@ -60,18 +59,17 @@ JOBS = 2
 RESULTS = ROOT / "benchmarks" / "results" / "bench_protocol.json"
 
 
-def _tune(planner: str, scenario: str, k: int, n: int, storage: Path, out: Path) -> dict[str, Any]:
-    """One ``fabgen tune`` command of the sweep: its summary, with its wall time from start to exit."""
-    cmd = [*_fabgen(), "tune", planner, "--scenario", scenario, "--episodes", str(k), "--trials", str(n),
-           "--jobs", str(JOBS), "--no-warm-start", "--json", "--quiet", "--storage", str(storage), "--out", str(out)]
-    t0 = time.perf_counter()
-    p = subprocess.run(cmd, capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    if p.returncode:
-        raise SystemExit(f"{' '.join(cmd)} failed:\n{p.stderr[-3000:]}")
-    summary = json.loads(p.stdout)
-    summary["command_s"] = wall
-    return summary
+def tune_command(planner: str, scenario: str, storage: Path, out: Path, *options: str) -> dict[str, Any]:
+    """``fabgen tune PLANNER --scenario S --json --quiet`` with ``options``: its summary, with its wall time from
+    start to exit (``command_s``)."""
+    wall, _, stdout = _timed([*_fabgen(), "tune", planner, "--scenario", scenario, *options, "--json", "--quiet",
+                              "--storage", str(storage), "--out", str(out)])
+    return {**json.loads(stdout), "command_s": wall}
+
+
+def clean_episodes(result: Any) -> int:
+    """A set's episodes (:class:`fabgen.tune.evaluate.SetResult`) that reach the goal without contact."""
+    return sum(bool(e["success"]) and not e["contact_steps"] for e in result.episodes)
 
 
 def paired(costs: np.ndarray, reference: np.ndarray) -> dict[str, float]:
@@ -97,7 +95,8 @@ def sweep_scenario(scenario: str, robot: str, builds: Path, tmp: Path, ks: list[
         loop = 0.0
         for n in budgets:
             out = tmp / f"{scenario}-k{k}-n{n}"
-            s = _tune(planner, scenario, k, n, storage, out)
+            s = tune_command(planner, scenario, storage, out, "--episodes", str(k), "--trials", str(n), "--jobs",
+                             str(JOBS), "--no-warm-start")
             loop += s["wall_s"]
             v = s.get("validation") or {}
             picked = v.get("chosen")
@@ -112,7 +111,7 @@ def sweep_scenario(scenario: str, robot: str, builds: Path, tmp: Path, ks: list[
     seeds = [TEST_SEED_OFFSET + i for i in range(HELD_OUT)]
     results = evaluate_sets(planner, scenario, sets, seeds, Weights.parse(None), jobs=JOBS)
     costs = {r.label: np.asarray(r.costs, dtype=float) for r in results}
-    clean = {r.label: sum(bool(e.get("success")) and not e.get("contact_steps") for e in r.episodes) for r in results}
+    clean = {r.label: clean_episodes(r) for r in results}
     labels = [f"K{c['episodes']}-N{c['trials']}" for c in configs]
     best = min(labels, key=lambda lab: costs[lab].mean())
     for c, lab in zip(configs, labels):

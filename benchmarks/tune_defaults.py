@@ -16,11 +16,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +27,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from bench_tune import _fabgen, machine  # noqa: E402
+from bench_protocol import clean_episodes, paired, tune_command  # noqa: E402
+from bench_tune import machine  # noqa: E402
 from fabgen.codegen.build import build_planner  # noqa: E402
 from fabgen.params_file import load_params_file  # noqa: E402
 from fabgen.tune.evaluate import evaluate_sets  # noqa: E402
@@ -48,33 +46,23 @@ def run(scenario: str, robot: str, builds: Path, tmp: Path) -> dict[str, Any]:
     planner = str(build_planner(robot, out_dir=builds / robot).dir)
     table = planner_table(planner)
     out = tmp / scenario
-    cmd = [*_fabgen(), "tune", planner, "--scenario", scenario, "--json", "--quiet",
-           "--storage", str(tmp / f"{scenario}.journal"), "--out", str(out)]
-    t0 = time.perf_counter()
-    p = subprocess.run(cmd, capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    if p.returncode:
-        raise SystemExit(f"{' '.join(cmd)} failed:\n{p.stderr[-3000:]}")
-    summary = json.loads(p.stdout)
+    summary = tune_command(planner, scenario, tmp / f"{scenario}.journal", out)   # every option at its default
+    wall = summary["command_s"]
     v = summary.get("validation") or {}
     sets = {"manual": table.manual_vector(), "best.yaml": load_params_file(out / "best.yaml", table)}
     seeds = [TEST_SEED_OFFSET + i for i in range(HELD_OUT)]
     results = {r.label: r for r in evaluate_sets(planner, scenario, sets, seeds, Weights.parse(None), jobs=JOBS)}
     best, manual = (np.asarray(results[k].costs, dtype=float) for k in ("best.yaml", "manual"))
-    d = best - manual
-    se = float(d.std(ddof=1) / math.sqrt(d.size))
-
-    def clean(label: str) -> int:
-        return sum(bool(e["success"]) and not e["contact_steps"] for e in results[label].episodes)
+    d = paired(best, manual)
 
     row = {"scenario": scenario, "robot": robot, "command_s": wall, "trials": summary["trials"],
            "new_trials": summary["new_trials"], "best_is_start": bool(v.get("is_start")),
            "chosen": v.get("chosen"), "validation_paired": v.get("paired"), "warm_starts": summary.get("warm_starts"),
            "manual_cost": float(manual.mean()), "best_cost": float(best.mean()),
-           "minus_manual": {"mean": float(d.mean()), "se": se, "lower_on": int((d < 0).sum()), "n": int(d.size)},
-           "wins": bool(d.mean() < -se), "clean": {"best.yaml": clean("best.yaml"), "manual": clean("manual")}}
+           "minus_manual": d, "wins": bool(d["mean"] < -d["se"]),
+           "clean": {label: clean_episodes(results[label]) for label in ("best.yaml", "manual")}}
     print(f"{scenario} ({robot}): {wall:.0f} s, best.yaml {row['chosen']}: {row['best_cost']:.4f} vs manual "
-          f"{row['manual_cost']:.4f}, {d.mean():+.4f} +- {se:.4f}, clean {row['clean']['best.yaml']} vs "
+          f"{row['manual_cost']:.4f}, {d['mean']:+.4f} +- {d['se']:.4f}, clean {row['clean']['best.yaml']} vs "
           f"{row['clean']['manual']}", flush=True)
     return row
 
