@@ -259,13 +259,7 @@ def entry() -> None:
     command itself (``fabgen tune --backend ros`` closes its ROS context). :func:`main` itself returns normally (tests and embedders call it in process), and so does
     ``python -m fabgen.cli`` (a profiler or coverage run around it still writes its results at exit)."""
     code = main()
-    shutdown = getattr(threading, "_shutdown", None)   # what a normal exit runs first: joins non-daemon threads
-    if shutdown is not None:
-        shutdown()
-    else:
-        for t in threading.enumerate():
-            if t is not threading.main_thread() and not t.daemon:
-                t.join()
+    threading._shutdown()   # what a normal exit runs first: joins the non-daemon threads
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
         try:
