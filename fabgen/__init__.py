@@ -21,6 +21,7 @@ __getattr__, __dir__ = lazy_exports(__name__, globals(), {
     "BuildResult": "codegen", "build_planner": "codegen",
     "PlannerTree": "fabric", "build_tree": "fabric",
     "WorldInputs": "layout",
+    "DistanceField": "field", "FieldError": "field",
     "PARAMETERS": "params", "manual_vector": "params", "vector_from": "params",
     "load_params_file": "params_file", "save_params_file": "params_file",
     "Robot": "robot", "available_robots": "robot", "load_robot": "robot",
@@ -28,13 +29,14 @@ __getattr__, __dir__ = lazy_exports(__name__, globals(), {
     "PlannerSpec": "spec", "SpecError": "spec", "load_spec": "spec",
 })
 
-__all__ = ["PARAMETERS", "BuildResult", "Planner", "PlannerError", "PlannerLoadError", "PlannerSpec", "PlannerTree",
+__all__ = ["PARAMETERS", "BuildResult", "DistanceField", "FieldError", "Planner", "PlannerError", "PlannerLoadError", "PlannerSpec", "PlannerTree",
            "Robot", "SpecError", "Status", "WorldInputs", "__version__", "available_robots", "build_planner", "build_tree",
            "load_params_file", "load_robot", "load_spec", "manual_vector", "save_params_file", "vector_from"]
 
 if TYPE_CHECKING:   # the names for type checkers and IDEs
     from .codegen import BuildResult, build_planner
     from .fabric import PlannerTree, build_tree
+    from .field import DistanceField, FieldError
     from .layout import WorldInputs
     from .params import PARAMETERS, manual_vector, vector_from
     from .params_file import load_params_file, save_params_file

@@ -24,6 +24,8 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
     max_planes: 1                # half-space slots (a table top, a wall), 0 .. MAX_PLANES (100) [0]
     max_boxes: 4                 # box slots (centre, half extents, yaw; shelves), 0 .. MAX_BOXES (100) [0]
     max_capsules: 2              # slots of any other world kind (fabgen.world: capsules, ...) by its field [0]
+    distance_field: true         # a distance field sampled at each collision sphere with obstacles: true (one
+                                 # slot per such sphere, fabgen.world.field; not with collision_capsules) [false]
     influence: 1.0               # broad phase: a slot of a bounded kind (sphere, box, capsule) acts on a collision
                                  # sphere or capsule only where the ball holding it is within this clearance [m]
                                  # of it; farther slots are skipped before their leaves run, so a step's cost
@@ -256,7 +258,11 @@ class PlannerSpec:
             if key not in fields:
                 raise SpecError(f"{key}: no world kind has this field; the other kinds' are "
                                 f"{', '.join(fields) or 'none'}")
-            check_max_obstacles(n, key, fields[key].limit)
+            fields[key].slots_of(n, key, sum(s.obstacles for s in self.collision_spheres), SpecError)
+            if fields[key].per_sphere and n and self.collision_capsules:
+                raise SpecError(f"{key}: a {fields[key].name} acts on collision spheres only, and this spec has "
+                                "collision_capsules; cover those links with collision_spheres (fabgen spheres), or "
+                                f"leave {key} out")
         if self.influence is not None and not 0 < self.influence <= MAX_INFLUENCE:
             raise SpecError(f"influence: must be > 0 and at most {MAX_INFLUENCE:g} m, got {self.influence:g}; leave "
                             "it out for every slot to act")
@@ -565,8 +571,10 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
     max_obst = check_max_obstacles(d.get("max_obstacles", 10))
     max_planes = check_max_obstacles(d.get("max_planes", 0), "max_planes", MAX_PLANES)
     max_boxes = check_max_obstacles(d.get("max_boxes", 0), "max_boxes", MAX_BOXES)
-    world_slots = {k.spec_field: check_max_obstacles(d[k.spec_field], k.spec_field, k.limit)
-                   for k in _OTHER_KINDS if d.get(k.spec_field)}
+    world_slots = {k.spec_field: k.slots_of(d[k.spec_field], k.spec_field, sum(s.obstacles for s in spheres),
+                                            SpecError)
+                   for k in _OTHER_KINDS if d.get(k.spec_field) is not None}
+    world_slots = {key: n for key, n in world_slots.items() if n}
 
     g = _keys(d["goal"], "goal", {"link", "orientation"}, {"link"})
     _link(g["link"], "goal.link", links)

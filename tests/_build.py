@@ -140,6 +140,13 @@ def random_states(manifest: dict, n: int, seed: int, world: bool = True) -> dict
             out["capsules"][i, :k, 6] = rng.uniform(0.03, 0.15, k)
             out["capsules"][i, :k, 7:] = (np.c_[rng.normal(0.0, 0.3, (k, 3)), rng.normal(0.0, 1.0, (k, 3))] if world
                                           else 0.0)
+        if "field" in out:   # samples of a field: distances near contact and beyond, gradients near unit length
+            k = out["n_field"][i]
+            grad = rng.normal(size=(k, 3))
+            grad *= rng.uniform(0.5, 1.0, (k, 1)) / np.linalg.norm(grad, axis=1, keepdims=True)
+            hess = rng.normal(0.0, 3.0, (k, 6))
+            out["field"][i, :k] = np.c_[rng.uniform(-0.05, 0.6, k), grad, rng.normal(0.0, 0.3, k) if world
+                                        else np.zeros(k), hess, np.ones(k)]
     if world:
         out["goal_velocity"] = rng.normal(0.0, 0.2, (n, GOAL_MOTION_SIZE))
         out["goal_acceleration"] = rng.normal(0.0, 0.5, (n, GOAL_MOTION_SIZE))

@@ -17,7 +17,7 @@ from fabgen.fabric.leaves.distance import capsule_leaf_function, capsule_map, ki
 from fabgen.fabric.leaves.obstacles import ObstacleLeaves
 from fabgen.runtime import Planner, Status
 from fabgen.spec import MAX_CAPSULES, SPECS_DIR, SpecError, parse_spec
-from fabgen.world import KINDS
+from fabgen.world import SCENE_KINDS
 
 CAPSULES = [{k: list(v) if isinstance(v, tuple) else v for k, v in c.items()} for c in _build.ROBOT_CAPSULES]
 
@@ -58,7 +58,7 @@ def _mujoco_distance(kind, row, a, b, r) -> float:
                                   np.zeros(6))
 
 
-@pytest.mark.parametrize("kind", KINDS, ids=[k.name for k in KINDS])
+@pytest.mark.parametrize("kind", SCENE_KINDS, ids=[k.name for k in SCENE_KINDS])
 def test_segment_distance_matches_mujoco_capsules(kind):
     rng = np.random.default_rng(11 + kind.order)
     clear = penetrating = 0
@@ -79,7 +79,7 @@ def test_segment_distance_matches_mujoco_capsules(kind):
     assert clear > 30 and penetrating > 5
 
 
-@pytest.mark.parametrize("kind", KINDS, ids=[k.name for k in KINDS])
+@pytest.mark.parametrize("kind", SCENE_KINDS, ids=[k.name for k in SCENE_KINDS])
 def test_capsule_rate_is_the_derivative_of_its_distance(kind):
     """``xdot = g . cdot`` at fixed ``t`` is ``d x / d tau`` along a motion of the ends (the envelope theorem)."""
     a, adot, b, bdot = (ca.SX.sym(n, 3) for n in ("a", "adot", "b", "bdot"))
@@ -103,7 +103,7 @@ def test_capsule_rate_is_the_derivative_of_its_distance(kind):
     assert checked > 20
 
 
-@pytest.mark.parametrize("kind", KINDS, ids=[k.name for k in KINDS])
+@pytest.mark.parametrize("kind", SCENE_KINDS, ids=[k.name for k in SCENE_KINDS])
 def test_a_capsule_of_zero_length_pulls_as_a_sphere(kind):
     """With ``a = b`` the two ends carry the point leaf between them: the 3x3 blocks of ``M6`` and the halves of
     ``f6`` add up to the sphere leaf's ``M3`` and ``f3``; contact, distance and energy terms are the same."""
@@ -159,7 +159,7 @@ def test_capsule_leaves_see_the_nearest_point_of_the_axis():
     res, tree = _built()
     planner = Planner(res.dir)
     plain = Planner(_build.build("panda").dir)   # the same spec without capsules
-    kind = next(k for k in KINDS if k.port == "boxes")
+    kind = next(k for k in SCENE_KINDS if k.port == "boxes")
     q = np.array([0.0, -0.6, 0.0, -2.2, 0.0, 1.6, 0.8])
     qd = np.zeros(7)
     goal = np.r_[0.5, 0.0, 0.5, 0.0, 0.0, -1.0]
@@ -217,7 +217,7 @@ def test_an_episode_records_the_capsules_and_measures_their_clearance():
         points = np.asarray(tree.stages.kinematics(r.q[k], r.qdot[k])[0])
         for c, (a, b, _) in enumerate(tree.stages.obstacle_capsules):
             np.testing.assert_allclose(r.capsules[k, c], points[:3, [a, b]].T, atol=1e-9)
-    kinds = {k.port: k for k in KINDS}
+    kinds = {k.port: k for k in SCENE_KINDS}
     rows = [(kinds["boxes"], row) for row in r.scenario.box_rows()] + \
         [(kinds["planes"], row) for row in r.scenario.plane_rows()]
     assert rows

@@ -13,7 +13,7 @@ from fabgen.ros.core import (ADD, DELETE, DELETEALL, BridgeCore, MarkerIn, marke
                              quaternion_matrix, rotation_between)
 from fabgen.ros.parameters import BridgeSettingsError, check_settings
 from fabgen.runtime import Planner, Status
-from fabgen.world import KINDS, by_port
+from fabgen.world import SCENE_KINDS, by_port
 
 RNG = np.random.default_rng(7)
 
@@ -66,7 +66,7 @@ def _random_row(kind, rng) -> np.ndarray:
     raise AssertionError(f"a sampler for {kind.name}")
 
 
-@pytest.mark.parametrize("kind", KINDS, ids=[k.name for k in KINDS])
+@pytest.mark.parametrize("kind", SCENE_KINDS, ids=[k.name for k in SCENE_KINDS])
 def test_a_slot_and_its_marker_are_the_same_geometry(kind):
     """marker() then from_marker() gives the slot back, and the marker's shape is read as that kind."""
     for _ in range(30):

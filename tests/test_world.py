@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from fabgen.layout import WorldInputs, planner_layout
-from fabgen.world import KINDS, by_port, compiled_kinds
+from fabgen.world import KINDS, SCENE_KINDS, by_port, compiled_kinds
 
 X_FLOOR = -0.5   # any floor below the sampled distances: the maps are compared away from it
 
@@ -38,7 +38,8 @@ def test_the_registry_is_consistent():
     for k in KINDS:
         assert by_port(k.port) is k
         assert len(k.fields) == len(k.unused) == k.stride, k
-        assert k.count == f"n_{k.port}" and k.spec_field == f"max_{k.port}"
+        # a kind of obstacles has a slot count; a per-sphere kind's slots follow the spheres (a flag)
+        assert k.count == f"n_{k.port}" and (k.spec_field == f"max_{k.port}") != k.per_sphere
         assert not k.in_use(np.array(k.unused)[None]).any(), f"{k}: its unused row is in use"
     with pytest.raises(KeyError, match="no world kind has the port 'cones'; the kinds are obstacles"):
         by_port("cones")
@@ -46,12 +47,12 @@ def test_the_registry_is_consistent():
     assert [k.port for k in compiled_kinds({"capsules": 1})] == ["obstacles", "planes", "boxes", "capsules"]
 
 
-@pytest.mark.parametrize("port", [k.port for k in KINDS])
+@pytest.mark.parametrize("port", [k.port for k in SCENE_KINDS])
 def test_smooth_distance_is_the_exact_one(port):
     kind = by_port(port)
     p_sym, row_sym = ca.SX.sym("p", 3), ca.SX.sym("row", kind.stride)
     smooth = ca.Function("d", [p_sym, row_sym], [kind.smooth_distance(p_sym, row_sym)])
-    rng = np.random.default_rng(KINDS.index(kind) + 11)
+    rng = np.random.default_rng(SCENE_KINDS.index(kind) + 11)
     for _ in range(200):
         row, p = _sample(kind, rng), rng.normal(size=3) * 0.5
         assert float(smooth(p, row)) == pytest.approx(float(kind.distance(p, row)), abs=2e-6)
@@ -68,12 +69,12 @@ def _mujoco_distance(kind, row, p: np.ndarray, r: float) -> float:
     return mujoco.mj_geomDistance(m, d, 0, 1, 10.0, None)
 
 
-@pytest.mark.parametrize("port", [k.port for k in KINDS])
+@pytest.mark.parametrize("port", [k.port for k in SCENE_KINDS])
 def test_distance_is_mujocos_distance_of_the_kinds_geom(port):
     """Outside the obstacle, the kind's signed distance minus a sphere's radius is MuJoCo's sphere-geom distance
     (MuJoCo's distances are exact for these pairs; its penetration depths are not compared)."""
     kind = by_port(port)
-    rng = np.random.default_rng(KINDS.index(kind) + 23)
+    rng = np.random.default_rng(SCENE_KINDS.index(kind) + 23)
     compared = 0
     for _ in range(120):
         row, p, r = _sample(kind, rng), rng.normal(size=3) * 0.6, rng.uniform(0.02, 0.1)
@@ -91,14 +92,14 @@ def _leaf_map(kind):
     return ca.Function("map", [p, pdot, slot, r], [m.active, m.x_raw, m.x, m.g, m.xdot, m.curvature])
 
 
-@pytest.mark.parametrize("port", [k.port for k in KINDS])
+@pytest.mark.parametrize("port", [k.port for k in SCENE_KINDS])
 def test_leaf_map_against_finite_differences(port):
     """At rest: ``g = dx/dp``, ``xdot = g . pdot`` and the curvature is ``d^2 x / dt^2`` along ``p + pdot t``,
     by central differences of the map's own ``x`` (where the nearest feature does not change within the step);
     an unused slot is inactive."""
     kind = by_port(port)
     fn = _leaf_map(kind)
-    rng = np.random.default_rng(KINDS.index(kind) + 37)
+    rng = np.random.default_rng(SCENE_KINDS.index(kind) + 37)
     e, checked = 1e-5, 0
     for _ in range(150):
         row, p, pdot, r = _sample(kind, rng), rng.normal(size=3) * 0.6, rng.normal(size=3), rng.uniform(0.03, 0.1)

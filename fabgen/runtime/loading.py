@@ -26,12 +26,14 @@ def rebuild_hint(path: Path) -> str:
     return f"rebuild the planner with `fabgen build SPEC --out {path} --force`"
 
 
-def load_library(path: Path, manifest: Mapping[str, Any], mapped: bool) -> tuple[ctypes.CDLL, dict[str, Any]]:
+def load_library(path: Path, manifest: Mapping[str, Any], mapped: bool,
+                 field: bool = False) -> tuple[ctypes.CDLL, dict[str, Any]]:
     """Check the library file's SHA-256 against the manifest, then load it and bind its entry points:
     ``(library, entry points by short name)``, ``"compute_packed"`` for ``<name>_compute_packed``. ``mapped``:
     whether the planner's velocities are not the joint velocities, ``qdot = J(q) u`` (the base type's
-    ``mapped``; the library then exports ``<name>_base_world_velocity``). Raises PlannerLoadError naming the
-    file and saying to rebuild."""
+    ``mapped``; the library then exports ``<name>_base_world_velocity``); ``field``: whether it has a distance
+    field's slots (it then exports ``<name>_field_samples``). Raises PlannerLoadError naming the file and saying
+    to rebuild."""
     lib_path = (path / manifest["files"]["library"]).resolve()
     if not lib_path.is_file():
         raise PlannerLoadError(f"{lib_path} is missing; rebuild the planner with `fabgen build` into "
@@ -72,6 +74,8 @@ def load_library(path: Path, manifest: Mapping[str, Any], mapped: bool) -> tuple
     }
     if mapped:
         sigs["base_world_velocity"] = (ctypes.c_int, [_c_double_p, _c_double_p, _c_double_p])
+    if field:
+        sigs["field_samples"] = (ctypes.c_int, [_c_double_p, ctypes.c_void_p, _c_double_p])
     entry: dict[str, Any] = {}
     for short, (restype, argtypes) in sigs.items():
         try:

@@ -17,7 +17,7 @@ import ctypes
 import os
 import threading
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -32,6 +32,16 @@ from .buffers import PlannerBuffers
 from .errors import PlannerError, PlannerLoadError, Status
 from .loading import check_library, load_library
 from .results import BatchResult, StepResult, VelocityCommand
+
+if TYPE_CHECKING:
+    from ..field import DistanceField
+
+
+class _FieldGrid(ctypes.Structure):
+    """The generated C's ``<name>_field_grid``."""
+
+    _fields_ = [("origin", ctypes.c_double * 3), ("resolution", ctypes.c_double), ("dims", ctypes.c_int * 3),
+                ("values", ctypes.c_void_p), ("values_f32", ctypes.c_void_p)]
 
 _F64 = np.dtype(np.float64)
 _ND = np.ndarray
@@ -103,7 +113,9 @@ class Planner:
         self.diagnostic_names: tuple[str, ...] = tuple(d["name"] for d in m["diagnostics"])
         self.n_diagnostics = sum(d["size"] for d in m["diagnostics"])
         self.spec_hash: str = m["spec_hash"]
-        self._lib, entry = load_library(self.path, m, self._base_type.mapped)
+        #: the port of the planner's distance-field samples (:mod:`fabgen.world.field`), or None
+        self.field_port: str | None = next((k.port for k in self.kinds if k.per_sphere), None)
+        self._lib, entry = load_library(self.path, m, self._base_type.mapped, self.field_port is not None)
         for short, fn in entry.items():
             setattr(self, f"_c_{short}", fn)
         check_library(self.path, m, entry, (self.dof, self.max_obstacles, self.goal_size, self.n_params,
@@ -542,6 +554,32 @@ class Planner:
         if status:
             raise PlannerError(status, self.status_string(status), "forward_kinematics")
         return goal
+
+    def field_samples(self, q, field: "DistanceField") -> np.ndarray:
+        """The distance field's slots at configuration ``q``, ``(slots, stride)`` rows for :meth:`compute`'s
+        ``field=`` (the library's ``<name>_field_samples``): per collision sphere that checks obstacles, the
+        grid's trilinear distance at its centre, gradient, rate 0, Hessian and observed (0 outside the grid's
+        box). ``field`` is a :class:`fabgen.field.DistanceField` (checked when it was made: finite values, a
+        resolution > 0, 2 .. 4096 samples per axis). ValueError for a planner without ``distance_field``."""
+        if self.field_port is None:
+            raise ValueError(f"planner {self.name} has no distance field; rebuild it with distance_field: true in "
+                             "the spec")
+        qa = np.ascontiguousarray(vector(q, "q", self.dof), dtype=float)
+        kind = by_port(self.field_port)
+        grid = _FieldGrid()
+        grid.origin[:] = [float(v) for v in field.origin]
+        grid.resolution = float(field.resolution)
+        grid.dims[:] = [int(n) for n in field.values.shape]
+        values = field.values
+        if values.dtype == np.float64:
+            grid.values = values.ctypes.data
+        else:
+            grid.values_f32 = values.ctypes.data
+        out = np.empty((self.world_slots[self.field_port], kind.stride))
+        status = self._c_field_samples(qa.ctypes.data, ctypes.byref(grid), out.ctypes.data)
+        if status:
+            raise PlannerError(status, self.status_string(status), "field_samples")
+        return out
 
     def __repr__(self) -> str:
         slots = ", ".join(f"{k.spec_field}={self.world_slots[k.port]}" for k in self.kinds)

@@ -1,5 +1,5 @@
-"""The world kinds, one module each (:mod:`.sphere`, :mod:`.plane`, :mod:`.box`, :mod:`.capsule`), and their
-registry.
+"""The world kinds, one module each (:mod:`.sphere`, :mod:`.plane`, :mod:`.box`, :mod:`.capsule`, :mod:`.field`),
+and their registry.
 
 Every module of this package that defines ``KIND`` (a :class:`~.kind.WorldKind`) is a world kind: found here, in
 the order of its ``order``, and from here looped over by the layout, the spec, the leaves, the manifest and the
@@ -16,7 +16,7 @@ import pkgutil
 
 from .kind import LeafMap, WorldKind
 
-__all__ = ["KINDS", "LeafMap", "WorldKind", "by_port", "compiled_kinds"]
+__all__ = ["KINDS", "LeafMap", "SCENE_KINDS", "WorldKind", "by_port", "compiled_kinds"]
 
 
 def _discover() -> tuple[WorldKind, ...]:
@@ -35,6 +35,9 @@ def _discover() -> tuple[WorldKind, ...]:
 
 #: every world kind, in layout order
 KINDS: tuple[WorldKind, ...] = _discover()
+#: the kinds with a geometry of their own (every kind but the per-sphere ones, :attr:`WorldKind.per_sphere`): what
+#: a scene, a plot, the metrics, a scenario file and ROS markers hold
+SCENE_KINDS: tuple[WorldKind, ...] = tuple(k for k in KINDS if not k.per_sphere)
 _BY_PORT = {k.port: k for k in KINDS}
 
 

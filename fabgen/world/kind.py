@@ -85,6 +85,11 @@ class WorldKind(ABC):
     static_stride: int | None = None
     #: part of every layout (with zero slots: compiled out); else only where the spec asks for slots
     always_compiled: bool = False
+    #: one slot per collision sphere that checks obstacles (slot i acts on sphere i only, a sample of the world
+    #: at that sphere: :mod:`.field`), not obstacles that act on every sphere; such a kind has no geometry of its
+    #: own (no scene geom, outline, distance, scenario entry or marker: it is not in :data:`SCENE_KINDS`) and acts
+    #: on no collision capsule
+    per_sphere: bool = False
     #: the C++ struct of one slot (cpp_runtime's fabgen/world.hpp, generated from the kinds) and its doc line
     cpp_type: str
     cpp_doc: str
@@ -110,6 +115,15 @@ class WorldKind(ABC):
     contact_case: str
 
     # ---- layout -----------------------------------------------------------------------------------------
+    def slots_of(self, value: Any, path: str, obstacle_spheres: int, error: type[Exception]) -> int:
+        """The slots the spec's ``spec_field`` value asks for (``path`` names it; ``obstacle_spheres``: the spec's
+        collision spheres that check obstacles): an integer in ``[0, limit]``; ``error`` names the field."""
+        n = validation.integer(value, path, error=error)
+        if n > self.limit:
+            raise error(f"{path}: must be at most {self.limit} {self.slot} slots, got {n}; larger worlds are not "
+                        "built or measured by this fabgen")
+        return n
+
     def rows(self, x: Any) -> np.ndarray:
         """``x`` as ``(k, stride)`` rows: ``(k, stride)``, ``(k, static_stride)`` (padded with zero motion) or
         a flat array of ``stride * k`` values (not for a kind with a static width: ambiguous). ValueError names

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 
 from ..algebra import WeightedSpec
+from ...world import by_port
 from ..context import TaskPoint, TreeContext, World
 from .family import Contribution, LeafFamily
 from .distance import CAPSULE_LEAF_OUTPUTS, LEAF_OUTPUTS, NO_DISTANCE, capsule_leaf_function, kind_leaf_function
@@ -97,13 +98,14 @@ class ObstacleLeaves(LeafFamily):
                 for kind, slots in world.kinds if slots.shape[1] > 0]
 
     def capsule_functions(self, world: World) -> list[tuple[str, ca.Function, ca.Function | None]]:
-        """As :meth:`slot_functions`, for a collision capsule: ``(port, leaf, gate)`` with the leaf
+        """As :meth:`slot_functions`, for a collision capsule (a per-sphere kind, :attr:`~fabgen.world.WorldKind.
+        per_sphere`, acts on none): ``(port, leaf, gate)`` with the leaf
         ``(a, adot, b, bdot, slot, r, params) -> CAPSULE_LEAF_OUTPUTS`` and its gate
         ``(a, adot, b, bdot, slot, r) -> (approach, contact, x)``."""
         return [(kind.port, _dense(capsule_leaf_function(self, kind, influence=self.influence)),
                  capsule_leaf_function(self, kind, gate=True, influence=self.influence) if self.vanishes_receding
                  else None)
-                for kind, slots in world.kinds if slots.shape[1] > 0]
+                for kind, slots in world.kinds if slots.shape[1] > 0 and not kind.per_sphere]
 
     def sphere_sums(self, points: list[TaskPoint], ctx: TreeContext,
                     leaves: list[tuple[str, ca.Function, ca.Function | None]]) -> ca.SX:
@@ -148,21 +150,25 @@ def _sums(args: list[tuple[list[ca.SX], float]], ctx: TreeContext,
           leaves: list[tuple[str, ca.Function, ca.Function | None]], name: str, n_fields: int, size: int) -> ca.SX:
     """``size x len(args)``: per primitive (its point inputs and radius) its leaves over every slot, each kind's
     leaf mapped serially over its slots, the outputs added kind by kind and the distance ``x`` (output 5) the
-    smallest."""
+    smallest. A per-sphere kind's (:attr:`~fabgen.world.WorldKind.per_sphere`) slot ``c`` acts on primitive ``c``
+    only: its leaf is called once per primitive, on that slot."""
     if not args or not leaves:
         return ca.SX(size, 0)
     n_points = len(args[0][0])
-    mapped = [(ctx.world.slots(port), leaf.map(f"{name}_{port}_slots", "serial", ctx.world.slots(port).shape[1],
-                                               [*range(n_points), n_points + 1, n_points + 2],
-                                               [0, 1, 2, 3, 4, 6]))
+    mapped = [(ctx.world.slots(port), None if by_port(port).per_sphere else
+               leaf.map(f"{name}_{port}_slots", "serial", ctx.world.slots(port).shape[1],
+                        [*range(n_points), n_points + 1, n_points + 2], [0, 1, 2, 3, 4, 6]), leaf)
               for port, leaf, _ in leaves]
     columns = []
-    for points, radius in args:
+    for col, (points, radius) in enumerate(args):
         acc = [ca.SX(0)] * n_fields
         x_min = ca.SX(NO_DISTANCE)
-        for slots, fn in mapped:
+        for slots, fn, leaf in mapped:
             # never_inline: one call node per primitive and kind; the C loops over the slots
-            outs = fn.call([*points, slots, radius, ctx.params], False, True)
+            if fn is None:
+                outs = leaf.call([*points, slots[:, col], radius, ctx.params], False, True)
+            else:
+                outs = fn.call([*points, slots, radius, ctx.params], False, True)
             x_min = ca.fmin(x_min, ca.mmin(outs[5]))   # x is per slot (not reduced by the map)
             acc = [a + o if i != 5 else a for i, (a, o) in enumerate(zip(acc, outs))]
         acc[5] = x_min
