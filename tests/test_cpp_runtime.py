@@ -264,3 +264,45 @@ def test_capsules_reach_the_cpp_wrapper(panda, tmp_path):
         want = planner.compute_ex(q, np.zeros(7), goal, capsules=np.array([capsule]))
         assert int(status) == want.status
         np.testing.assert_allclose(np.array(qddot, dtype=float), want.qddot, rtol=1e-12, atol=1e-12)
+
+
+@needs_toolchain
+def test_a_field_reaches_the_cpp_wrapper(panda, tmp_path):
+    """fabgen::FieldGrid through Planner::field_samples and World::set_field gives the Python planner's samples
+    and qddot (1e-12) on a planner with a distance field."""
+    from fabgen.field import DistanceField
+
+    build = _build.build(_build.spec_file("panda", "panda_field", distance_field=True))
+    q = np.array([0.0, -1.0, 0.0, -1.501, 0.0, 1.8675, 0.0])
+    origin, dims, h = np.array([-0.5, -0.6, -0.1]), (50, 40, 45), 0.03
+    field = DistanceField.from_world({"obstacles": [[0.5, 0.1, 0.45, 0.08]]}, origin, dims, h)
+    (tmp_path / "field.bin").write_bytes(field.values.tobytes())
+    tu = tmp_path / "field.cpp"
+    tu.write_text('#include <cstdio>\n#include <vector>\n#include <fabgen/planner.hpp>\n#include "panda_field_traits.hpp"\n'
+                  "int main(int, char** argv) {\n  const fabgen::Planner<fabgen_planners::panda_field> p;\n"
+                  f"  std::vector<double> d({int(np.prod(dims))});\n"
+                  "  std::FILE* f = std::fopen(argv[1], \"rb\");\n"
+                  "  if (!f || std::fread(d.data(), sizeof(double), d.size(), f) != d.size()) return 2;\n"
+                  "  std::fclose(f);\n"
+                  f"  const fabgen::FieldGrid grid{{{{{', '.join(map(str, origin))}}}, {h}, {{{', '.join(map(str, dims))}}}, d.data()}};\n"
+                  f"  fabgen::Planner<fabgen_planners::panda_field>::Joints q{{{', '.join(map(str, q))}}}, qd{{}};\n"
+                  "  const auto samples = p.field_samples(q, grid);\n"
+                  "  fabgen::World w;\n  w.set_field(samples);\n"
+                  "  auto goal = p.forward_kinematics(q);\n  goal[0] += 0.2;\n"
+                  "  const auto r = p.step(q, qd, goal, w);\n  std::printf(\"%d\", static_cast<int>(r.status));\n"
+                  "  for (double a : r.qddot) std::printf(\" %.17g\", a);\n"
+                  "  for (const auto& s : samples) std::printf(\" %.17g\", s.distance);\n  std::printf(\"\\n\");\n}\n")
+    exe = tmp_path / "field"
+    _run([CXX, "-std=c++17", "-Wall", "-Wextra", "-Werror", "-pedantic", f"-I{CPP_RUNTIME / 'include'}",
+          f"-I{build.dir}", "-o", str(exe), str(tu), f"-L{build.dir}", f"-l{build.name}",
+          f"-Wl,-rpath,{build.dir}"])
+    out = [float(v) for v in _run([str(exe), str(tmp_path / "field.bin")]).split()]
+    planner = Planner(build.dir)
+    samples = planner.field_samples(q, field)
+    goal = planner.forward_kinematics(q)
+    goal[0] += 0.2
+    want = planner.compute_ex(q, np.zeros(7), goal, field=samples)
+    assert out[0] == want.status
+    np.testing.assert_allclose(out[1:8], want.qddot, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(out[8:], samples[:, 0], rtol=1e-12, atol=1e-15)
+    assert np.all(samples[:, 11] == 1)   # every sphere inside the grid: the field acts

@@ -20,12 +20,19 @@
 //     world.set_obstacles(moving).set_planes(table);
 //     r = planner.step(q, qdot, goal, world);
 //
+// A planner built with distance_field: true takes a signed distance field (fabgen::FieldGrid, a voxel grid) as
+// samples at its collision spheres:
+//
+//     fabgen::FieldGrid grid{{-1.0, -1.0, 0.0}, 0.02, {101, 101, 76}, distances};   // origin, resolution, dims
+//     const auto samples = planner.field_samples(q, grid);            // one per collision sphere
+//     world.set_field(samples);
+//
 // A planner on a differential-drive base takes and returns the actuated velocities: qdot (Velocities, n_velocity =
 // dof - 1 entries) is u = (v, omega, the arm's joint velocities) and qddot its rate; coordinate_velocity(q, qdot)
 // is dq/dt (J_nh(q) u), base_world_velocity(q, qdot) its base part. Elsewhere Velocities is Joints.
 //
 // Fixed-size std::array types for every vector; the world kinds as any contiguous containers of their structs
-// (fabgen/world.hpp, generated from fabgen's world kinds: fabgen::Obstacle, Plane, Box, Capsule; std::array,
+// (fabgen/world.hpp, generated from fabgen's world kinds: fabgen::Obstacle, Plane, Box, Capsule, FieldSample; std::array,
 // std::vector, a C array via pointer + count), viewed, not copied, by fabgen::World. No allocation, no global state: a const Planner can be used from many
 // threads at once.
 #ifndef FABGEN_PLANNER_HPP
@@ -62,6 +69,17 @@ public:
 
 private:
     Status status_;
+};
+
+/// A signed distance field on a regular grid, for a planner built with distance_field: true (the C API's
+/// <name>_field_grid, layout-compatible): distances [m] at origin + resolution * (i, j, k), k fastest
+/// (values[(i * dims[1] + j) * dims[2] + k]); values (double) or values_f32 (float), viewed, not copied.
+struct FieldGrid {
+    Vec3 origin{};                    ///< position [m] of the sample (0, 0, 0)
+    double resolution = 0;            ///< spacing of the samples [m], > 0
+    std::array<int, 3> dims{};        ///< samples along x, y, z, each >= 2
+    const double* values = nullptr;   ///< dims[0] * dims[1] * dims[2] distances, or null
+    const float* values_f32 = nullptr;  ///< the same as float, read where values is null
 };
 
 /// Diagnostics of one step.
@@ -166,6 +184,22 @@ public:
         const int s = T::base_world_velocity(q.data(), qdot.data(), v.data());
         if (s != 0) throw error(static_cast<Status>(s));
         return v;
+    }
+
+    /// The distance field's samples at configuration q, one per collision sphere that checks obstacles (the C
+    /// API's <name>_field_samples), for World::set_field. Throws PlannerError on a bad grid (Status::bad_argument:
+    /// a resolution that is not > 0, dims outside 2 .. 4096, no values) or NaN/inf in q or the grid values read.
+    template <class T = Traits>
+    std::array<FieldSample, T::max_field_samples> field_samples(const Joints& q, const FieldGrid& grid) const {
+        static_assert(T::has_field, "field_samples is for a planner built with distance_field: true");
+        static_assert(sizeof(FieldGrid) == sizeof(typename T::field_grid_type) &&
+                          offsetof(FieldGrid, values_f32) == offsetof(typename T::field_grid_type, values_f32),
+                      "fabgen::FieldGrid must be layout-compatible with the planner's field grid");
+        std::array<FieldSample, T::max_field_samples> samples{};
+        const int s = T::field_samples(q.data(), reinterpret_cast<const typename T::field_grid_type*>(&grid),
+                                       reinterpret_cast<double*>(samples.data()));
+        if (s != 0) throw error(static_cast<Status>(s));
+        return samples;
     }
 
     /// dq/dt, the velocity of the coordinates: qdot itself, or for a differential drive J_nh(q) qdot (the

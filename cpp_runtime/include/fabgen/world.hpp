@@ -49,6 +49,15 @@ static_assert(sizeof(Capsule) == 13 * sizeof(double) &&
                   std::is_standard_layout<Capsule>::value,
               "fabgen::Capsule must be layout-compatible with one capsule slot of 13 doubles");
 
+/// A distance field sampled at one collision sphere's centre: distance [m], gradient, rate [m/s], the Hessian's xx,
+/// xy, xz, yy, yz, zz [1/m] and observed (<= 0: the slot is unused).
+struct FieldSample {
+    double distance = 0, grad_x = 0, grad_y = 0, grad_z = 0, rate = 0, hxx = 0, hxy = 0, hxz = 0, hyy = 0, hyz = 0, hzz = 0, observed = 0;
+};
+static_assert(sizeof(FieldSample) == 12 * sizeof(double) &&
+                  std::is_standard_layout<FieldSample>::value,
+              "fabgen::FieldSample must be layout-compatible with one sample slot of 12 doubles");
+
 /// What the planner sees besides the robot and the goal: the goal's motion and views of contiguous arrays of
 /// each world kind (not copied: they must outlive the calls that use the World). A default World is the goal
 /// at rest in an empty world. A kind the planner was not built with must stay empty (Status::bad_argument).
@@ -63,6 +72,8 @@ struct World {
     std::size_t n_boxes = 0;
     const Capsule* capsules = nullptr;
     std::size_t n_capsules = 0;
+    const FieldSample* field = nullptr;
+    std::size_t n_field = 0;
 
     /// View a contiguous container (std::array, std::vector, ...) of each kind. The container must outlive the
     /// World's use: a temporary (whose storage ends with the statement) is refused at compile time.
@@ -98,6 +109,14 @@ struct World {
     }
     template <class Container>
     World& set_capsules(const Container&& c) = delete;
+    template <class Container>
+    World& set_field(const Container& c) noexcept {
+        field = c.data();
+        n_field = c.size();
+        return *this;
+    }
+    template <class Container>
+    World& set_field(const Container&& c) = delete;
 };
 
 }  // namespace fabgen
