@@ -1,0 +1,110 @@
+"""Planning against what is perceived: a planner with a distance field (``distance_field: true``,
+:mod:`fabgen.world.field`) as a policy whose world is a :class:`~fabgen.field.DistanceField` built each control
+period by a field source, not the primitives the scenario holds.
+
+* :class:`WorldField`: the field of the primitives the policy observes (spheres, planes, boxes, capsules: the
+  exact signed distance of each, :meth:`DistanceField.from_world`), rebuilt only when they move; the reference
+  of a camera-built field, and what a user with a mapper of exact geometry would give;
+* :class:`FieldPolicy`: each step, the source's field sampled at the collision spheres
+  (:meth:`fabgen.runtime.Planner.field_samples`) is the planner's world, besides the goal's motion.
+
+The grid covers a box about the robot (:func:`workspace_box`: its reach about the base, a mobile base's
+workspace), at the source's resolution; outside it the field is unknown and does not act.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from ..field import DistanceField
+from ..layout import WorldInputs
+from ..spec import PlannerSpec
+from ..world import SCENE_KINDS, by_port
+from .policy import PlannerPolicy
+
+#: default grid spacing [m] of a field source
+DEFAULT_RESOLUTION = 0.02
+
+
+class FieldSource(Protocol):
+    """What builds a policy's field from one step's observed world."""
+
+    def field(self, world: WorldInputs) -> DistanceField:
+        """The field of the step (it may be the previous step's object when nothing changed)."""
+        ...
+
+
+def workspace_box(reach: float = 1.0, floor: float = -0.2, height: float = 1.4) -> tuple[np.ndarray, np.ndarray]:
+    """``(lower, upper)`` [m]: a box about a fixed base, ``reach`` around it horizontally, ``floor`` to
+    ``height`` vertically (the Panda's reach is 0.855 m)."""
+    return np.array([-reach, -reach, floor]), np.array([reach, reach, height])
+
+
+class WorldField:
+    """The exact field of the observed primitives (module docstring) on the grid covering ``[lower, upper]`` at
+    ``resolution``; rebuilt when the rows in use change, so that a static world costs one build per episode."""
+
+    def __init__(self, lower=None, upper=None, resolution: float = DEFAULT_RESOLUTION) -> None:
+        if lower is None or upper is None:
+            lower, upper = workspace_box()
+        self.origin, self.dims = DistanceField.box(lower, upper, resolution)
+        self.resolution = resolution
+        self._key: bytes | None = None
+        self._field: DistanceField | None = None
+        #: fields built so far (a static world: one)
+        self.builds = 0
+
+    def field(self, world: WorldInputs) -> DistanceField:
+        rows = {k.port: getattr(world, k.port)[k.in_use(getattr(world, k.port))] for k in SCENE_KINDS}
+        rows = {port: r for port, r in rows.items() if len(r)}
+        key = b"".join(port.encode() + np.ascontiguousarray(r[:, :_at_rest(port)]).tobytes()
+                       for port, r in rows.items())
+        if self._field is None or key != self._key:
+            self._field = DistanceField.from_world(rows, self.origin, self.dims, self.resolution)
+            self._key = key
+            self.builds += 1
+        return self._field
+
+
+def _at_rest(port: str) -> int:
+    """The values of a row that place the primitive now (a moving row's motion does not change its field)."""
+    kind = by_port(port)
+    return kind.static_stride or kind.stride
+
+
+class FieldPolicy:
+    """A field planner (a planner with ``distance_field``, a build folder or :class:`~fabgen.runtime.Planner`)
+    planning against the field of ``source`` sampled at its collision spheres each step: the observed primitives
+    reach it only through that field, so it takes any number of them (each kind's slot limit). ValueError for a
+    planner without a distance field. Its episodes run in Python (the C episode runner plans against
+    primitives)."""
+
+    def __init__(self, planner, source: FieldSource, spec: PlannerSpec | None = None) -> None:
+        self.inner = PlannerPolicy(planner, spec)
+        self.planner = self.inner.planner
+        if self.planner.field_port is None:
+            raise ValueError(f"planner {self.planner.name} has no distance field; rebuild it with "
+                             "distance_field: true in the spec")
+        self.spec = self.inner.spec
+        self.dof, self.n_velocity, self.goal_size = self.inner.dof, self.inner.n_velocity, self.inner.goal_size
+        self.max_obstacles, self.max_planes, self.max_boxes = (by_port(p).limit for p in ("obstacles", "planes",
+                                                                                           "boxes"))
+        self.source = source
+        self._port = self.planner.field_port
+
+    def slots(self, port: str) -> int:
+        """Any kind's primitives up to its limit: they enter the field."""
+        return by_port(port).limit
+
+    def step(self, q, qdot, goal, world: WorldInputs, params) -> tuple[int, np.ndarray]:
+        samples = self.planner.field_samples(q, self.source.field(world))
+        seen = WorldInputs(world.goal_velocity, world.goal_acceleration, **{self._port: samples})
+        return self.inner.step(q, qdot, goal, seen, params)
+
+
+def field_policy(planner_dir: str | Path, resolution: float = DEFAULT_RESOLUTION) -> FieldPolicy:
+    """The :class:`FieldPolicy` of a build folder with a :class:`WorldField` of the default workspace box."""
+    return FieldPolicy(Path(planner_dir), WorldField(resolution=resolution))
