@@ -125,7 +125,8 @@ def make_states(planner: Planner, n_obstacles: int, seed: int = 0, *, dynamic: b
     rng = np.random.default_rng(seed)
     offsets = {p["name"]: (p["offset"], p["size"]) for p in planner.manifest["layout"]["inputs"]}
     layout = planner_layout(planner.dof, planner.max_obstacles, planner.goal_size, planner.max_planes,
-                            planner.max_boxes, table=planner.table, base=planner.base)
+                            planner.max_boxes, table=planner.table, base=planner.base,
+                            slots={k.port: planner.world_slots[k.port] for k in planner.kinds if not k.always_compiled})
     mobile = planner.base != "fixed"
     n_in = sum(s for _, s in offsets.values())
     out = np.zeros((N_STATES, n_in))

@@ -169,7 +169,7 @@ class DistanceField:
         a non-finite point), on the grid ``origin``, ``dims``, ``resolution``."""
         origin, shape, h = _origin(origin), _grid_shape(dims), _resolution(resolution)
         marked = _marked(_points(points), origin, shape, h, "points")
-        return cls(origin, h, distance_transform(~marked, h).astype(dtype))
+        return cls(origin, h, distance_transform(~marked, h).astype(dtype, copy=False))
 
     @classmethod
     def from_mesh(cls, vertices: Any, faces: Any, origin: Any, dims: Any, resolution: float,
@@ -181,7 +181,7 @@ class DistanceField:
 
         origin, shape, h = _origin(origin), _grid_shape(dims), _resolution(resolution)
         marked = _marked(surface_points(vertices, faces, 0.5 * h), origin, shape, h, "the mesh's surface")
-        d = distance_transform(~marked, h)
+        d = distance_transform(~marked, h).astype(float)
         solid = ndimage.binary_fill_holes(marked)
         enclosed = solid & ~marked
         if enclosed.any():   # inside: minus the distance to the nearest sample outside the solid
@@ -230,22 +230,24 @@ def _points(points: Any) -> np.ndarray:
 def _marked(points: np.ndarray, origin: np.ndarray, shape: tuple[int, int, int], h: float,
             what: str) -> np.ndarray:
     """The voxels (nearest samples) holding at least one of ``points``; FieldError where none does."""
-    idx = np.rint((points - origin) / h).astype(np.int64)
-    keep = np.all((idx >= 0) & (idx < np.array(shape)), axis=1)
+    i, j, k = (np.floor(c).astype(np.intp) for c in ((points - origin) * (1.0 / h) + 0.5).T)
+    keep = (i >= 0) & (i < shape[0]) & (j >= 0) & (j < shape[1]) & (k >= 0) & (k < shape[2])
     if not keep.any():
         raise FieldError(f"none of the {len(points)} points of {what} lies in the grid's box [{origin.tolist()}, "
                          f"{(origin + h * (np.array(shape) - 1)).tolist()}]")
-    marked = np.zeros(shape, dtype=bool)
-    marked.flat[np.ravel_multi_index(idx[keep].T, shape)] = True
-    return marked
+    marked = np.zeros(shape[0] * shape[1] * shape[2], dtype=bool)
+    marked[(i[keep] * shape[1] + j[keep]) * shape[2] + k[keep]] = True   # C order: k fastest
+    return marked.reshape(shape)
 
 
 def distance_transform(free: np.ndarray, h: float) -> np.ndarray:
-    """float64: every sample's Euclidean distance [m] to the nearest sample where ``free`` is False (0 there), on
+    """float32: every sample's Euclidean distance [m] to the nearest sample where ``free`` is False (0 there), on
     the grid of spacing ``h``: the ``edt`` package's exact transform, on every core."""
     import edt
 
-    return edt.edt(free, anisotropy=(h, h, h), black_border=False, parallel=os.cpu_count() or 1).astype(float)
+    # as uint8 labels: the package's bool path is about twice as slow
+    return edt.edt(np.ascontiguousarray(free).view(np.uint8), anisotropy=(h, h, h), black_border=False,
+                   parallel=os.cpu_count() or 1)
 
 
 def surface_points(vertices: Any, faces: Any, spacing: float) -> np.ndarray:

@@ -204,3 +204,12 @@ def test_bench_ros(tmp_path):
     assert _finite(r["baseline"]["step_us"], r["baseline"]["core_plan_us"]) and r["machine"]["cpus"] >= 1
     assert len(r["targets"]) == 4 and all(t["met"] == (t["value"] <= t["target"]) for t in r["targets"].values())
     assert text.count("(met)") + text.count("(MISSED)") == len(r["targets"])
+
+
+def test_bench_field(tmp_path):
+    out = tmp_path / "field.json"
+    text = _run("bench_field.py", "--rounds", "3", "--repeats", "1", "--points", "2000", "--out", str(out))
+    r = json.loads(out.read_text())
+    assert [c["samples"] for c in r["clouds"]] == [64, 128] and set(r["steps_us"]) == {"spheres", "field", "samples"}
+    assert len(r["targets"]) == 3 and all(isinstance(t["pass"], bool) for t in r["targets"].values())
+    assert ("PASS" in text or "MISS" in text) and "step against a 128^3 field" in text
