@@ -17,6 +17,7 @@ the policies and the runtime; :func:`pack_slots` writes rows into the fixed slot
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -178,9 +179,12 @@ class WorldInputs:
 
     Attributes:
         goal_velocity, goal_acceleration: (3,) of the goal position.
+        points: (n, 3) points a sensor sees of the world [m] (a depth camera's cloud, :mod:`fabgen.sim.camera`),
+            or None: what a planner with a distance field builds its field from (:mod:`fabgen.sim.perception`).
     """
 
-    def __init__(self, goal_velocity: Any = None, goal_acceleration: Any = None, **rows: Any) -> None:
+    def __init__(self, goal_velocity: Any = None, goal_acceleration: Any = None, *, points: Any = None,
+                 **rows: Any) -> None:
         unknown = sorted(set(rows) - {k.port for k in KINDS})
         if unknown:
             raise TypeError(f"WorldInputs got {', '.join(unknown)}; the world kinds are "
@@ -190,7 +194,14 @@ class WorldInputs:
         self._rows: dict[str, np.ndarray] = {}
         for k in KINDS:
             self._rows[k.port] = rows.get(k.port, ())
+        self.points = points
         self._check()
+
+    def seeing(self, points: np.ndarray | None) -> "WorldInputs":
+        """This world (its rows and goal motion shared, not copied) with the sensor's ``points``."""
+        out = copy.copy(self)
+        out.points = points
+        return out
 
     def _check(self) -> None:
         self.goal_velocity = np.asarray(self.goal_velocity, dtype=float).reshape(GOAL_MOTION_SIZE)

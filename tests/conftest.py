@@ -1,7 +1,8 @@
 """Shared fixtures: the Panda tree, build, planner and a goal, each made once per test session; and the run's own
 cache folder (``FABGEN_CACHE_DIR``, shared by the run's worker processes and the commands they start, removed at
 its end), so that what a test draws or builds does not depend on a cache an earlier run or the user left (unless
-``FABGEN_CACHE_DIR`` is set for the run: then that folder is used)."""
+``FABGEN_CACHE_DIR`` is set for the run: then that folder is used). ``fabgen.sim`` is imported first, so that a
+test module importing MuJoCo itself gets the offscreen backend ``fabgen.sim`` chooses."""
 
 from __future__ import annotations
 
@@ -9,12 +10,17 @@ import os
 import shutil
 import tempfile
 
+import fabgen.sim as _sim_first  # first: it sets MUJOCO_GL=egl, the headless renderer, before MuJoCo is imported
 import numpy as np
 import pytest
 
 from fabgen.fabric import build_tree
 from fabgen.scenarios.scenario import ROBOT_SETUPS
 from fabgen.spec import load_spec
+
+
+#: the renderer backend the session runs with (fabgen.sim's choice, unless MUJOCO_GL was set)
+GL_BACKEND = _sim_first.os.environ.get("MUJOCO_GL")
 
 
 def pytest_configure(config: pytest.Config) -> None:

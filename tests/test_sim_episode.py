@@ -247,8 +247,8 @@ def test_observe_position_gives_backward_difference_estimates(moving_sim):
     np.testing.assert_allclose(rows[2:, :, 7:10], second, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(rows[1:, 0, 4:7], [[0.0, 0.3, 0.0]] * (len(rows) - 1), atol=1e-12)   # exact: linear
     np.testing.assert_array_equal(rows[:, 2, 4:], 0.0)                      # an obstacle at rest stays at rest
-    with pytest.raises(ScenarioError, match="observe: expected one of state, position, static, got 'camera'"):
-        moving_sim.run(spy, observe="camera")
+    with pytest.raises(ScenarioError, match="observe: expected one of state, position, static, camera, got 'lidar'"):
+        moving_sim.run(spy, observe="lidar")
 
 
 def test_observe_static_gives_the_true_positions_at_rest(moving_sim):

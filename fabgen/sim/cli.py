@@ -20,6 +20,10 @@ from typing import Any, Iterator
 
 from .control import COLLISION_MODELS, CONTROLLERS
 from .observation import OBSERVE_MODES
+
+#: the camera placements of --camera (fabgen.sim.camera.CAMERA_MODES; kept here so that the parser imports no
+#: MuJoCo)
+CAMERA_MODES = ("fixed", "wrist")
 from ..scenarios.names import BUILTIN_NAMES, MOBILE_SCENARIOS
 
 EXIT_USAGE = 2
@@ -84,7 +88,19 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--observe", default="state", choices=OBSERVE_MODES,
                    help="what the planner sees of moving obstacles and a moving goal: their true state (position, "
                         "velocity, acceleration), or positions only, velocity and acceleration then being "
-                        "finite-difference estimates, as from a camera [state]")
+                        "finite-difference estimates, as from a camera; static: positions at rest; camera: a depth "
+                        "camera's point cloud, from which a planner built with distance_field: true builds its "
+                        "field (needs an offscreen GL backend) [state]")
+    p.add_argument("--camera", default=None, choices=CAMERA_MODES,
+                   help="with --observe camera: a fixed camera above and behind the arm's base, or one on the "
+                        "goal link [fixed]")
+    p.add_argument("--camera-rate", type=float, default=None, metavar="HZ", help="captures per second [15]")
+    p.add_argument("--camera-latency", type=int, default=None, metavar="N",
+                   help="camera periods before a capture reaches the planner [1]")
+    p.add_argument("--depth-noise", type=float, default=None, metavar="M",
+                   help="standard deviation of the depth at 1 m, growing with the distance squared [0.002]")
+    p.add_argument("--field-resolution", type=float, default=None, metavar="M",
+                   help="spacing of the distance field the camera's cloud is turned into [0.02]")
     p.add_argument("--controller", default="ideal", choices=CONTROLLERS,
                    help="low-level controller: ideal (a stiff velocity servo) or hardware (a proxy of a real arm's "
                         "interface: torque limits, a PI controller's gains, one period of latency, measurement noise, "
@@ -136,6 +152,33 @@ def _print_table(info: dict[str, Any]) -> None:
         print(f"  {kind:30s} {path}")
 
 
+def camera_config(args: argparse.Namespace):
+    """The :class:`~fabgen.sim.camera.CameraConfig` of ``--observe camera`` and the camera options, or None
+    without it (a ScenarioError for a camera option without it; a CameraError, a ValueError, names a bad one)."""
+    options = {"mode": args.camera, "rate": args.camera_rate, "latency": args.camera_latency,
+               "depth_noise": args.depth_noise}
+    given = {k: v for k, v in options.items() if v is not None}
+    if args.observe != "camera":
+        if given or args.field_resolution is not None:
+            from ..scenarios.scenario import ScenarioError
+
+            raise ScenarioError("--camera, --camera-rate, --camera-latency, --depth-noise and --field-resolution "
+                                "are options of --observe camera")
+        return None
+    from .camera import CameraConfig
+
+    return CameraConfig(**given)
+
+
+def camera_policy(planner_dir: Path, args: argparse.Namespace):
+    """The :class:`~fabgen.sim.perception.FieldPolicy` of ``--observe camera``: the planner against the field of
+    the camera's cloud (ValueError for a planner without a distance field)."""
+    from .perception import DEFAULT_RESOLUTION, CloudField, FieldPolicy
+
+    resolution = DEFAULT_RESOLUTION if args.field_resolution is None else args.field_resolution
+    return FieldPolicy(planner_dir, CloudField(resolution=resolution))
+
+
 @scene_warnings("sim")
 def run(args: argparse.Namespace) -> int:
     """Run the episode and write its outputs."""
@@ -157,7 +200,8 @@ def run(args: argparse.Namespace) -> int:
         if not (planner_dir / "manifest.json").is_file() or not (planner_dir / "spec.yaml").is_file():
             raise PlannerLoadError(f"{planner_dir} is not a planner folder (no manifest.json / spec.yaml); pass "
                                    "the folder that `fabgen build` wrote")
-        policy = PlannerPolicy(planner_dir)
+        camera = camera_config(args)
+        policy = PlannerPolicy(planner_dir) if camera is None else camera_policy(planner_dir, args)
         params = load_params_file(args.params) if args.params else None
         robot = load_robot_for(policy.spec)
         default = "ring" if robot.base is None else MOBILE_SCENARIOS[0]
@@ -173,7 +217,7 @@ def run(args: argparse.Namespace) -> int:
         sim = simulator_for(policy.spec, scenario, ControlConfig(controller=args.controller,
                                                                  collision=args.collision))
         result = sim.run(policy, params, tolerance=DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance,
-                         observe=args.observe)
+                         observe=args.observe, camera=camera)
         name = re.sub(r"[^A-Za-z0-9_.-]+", "_", scenario.name)   # a file's name: any text, made a file name
         stem = f"{policy.planner.name}_{name}" + ("" if scenario.seed is None else f"_s{scenario.seed}")
         files = {"trajectory": out / f"{stem}.npz", "plot": out / f"{stem}.png"}
@@ -188,6 +232,9 @@ def run(args: argparse.Namespace) -> int:
                                                  spheres=not args.no_spheres)
             except RenderUnavailable as e:   # the episode's results are still reported below
                 render_error = str(e)
+    except RenderUnavailable as e:   # --observe camera without a GL backend: one line
+        print(f"fabgen sim: error: --observe camera: {str(e).splitlines()[0]}", file=sys.stderr)
+        return EXIT_USAGE
     except (PlannerLoadError, ScenarioError, ParamsFileError, ValueError) as e:
         print(f"fabgen sim: error: {e}", file=sys.stderr)
         return EXIT_USAGE

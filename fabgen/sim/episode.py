@@ -53,7 +53,12 @@ plane and box rows at ``t_k`` as the policy observes them (``observe``):
   positions;
 * ``"static"``: positions only, with zero velocity and acceleration for the obstacles and the goal: the planner
   re-plans on each period's positions as a static-world planner would (a moving leaf at zero velocity is the
-  static leaf, exactly), the baseline that shows what the dynamic leaves buy.
+  static leaf, exactly), the baseline that shows what the dynamic leaves buy;
+* ``"camera"``: the rows of ``"state"`` plus ``world_k.points``, the cloud of a depth camera
+  (:class:`~fabgen.sim.camera.DepthCamera`, ``camera``: its :class:`~fabgen.sim.camera.CameraConfig`) captured
+  every ``1 / rate`` seconds of the episode and delivered ``latency`` captures later (None before the first);
+  for a policy that plans against it (``sees_points``: :class:`~fabgen.sim.perception.FieldPolicy` with a
+  :class:`~fabgen.sim.perception.CloudField`).
 
 Moving obstacles are MuJoCo mocap bodies, moved to their scripted position before every physics step (and at the
 end of each control period, so that the recorded state of step ``k`` sees them at ``t_k``). The trajectories of
@@ -74,7 +79,7 @@ from __future__ import annotations
 import json
 import time
 import warnings
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from typing import Callable
 
 import mujoco
@@ -87,6 +92,7 @@ from ..world import by_port
 from ..params import parameter_table
 from ..robot import Robot
 from ..spec import PlannerSpec, load_robot_for
+from .camera import CameraConfig, DepthCamera
 from .control import ControlConfig, velocity_command
 from .observation import OBSERVE_MODES, position_estimates
 from .metrics import CONTACT_FAILURE_FRACTION, DEFAULT_TOLERANCE, EpisodeMetrics, clearance, episode_metrics
@@ -180,6 +186,7 @@ class Simulator:
                                        for name in self.scene.joint_names], dtype=int)
                              if control.is_hardware else None)
         self._worlds: dict[tuple[str, bool], list[WorldInputs]] = {}
+        self._cameras: dict[CameraConfig, DepthCamera] = {}
         #: the bytes of a step's MjData.contact.geom -> its distinct (robot link, what it touched), as they occur
         self._contact_sets: dict[bytes, tuple[tuple[str, str], ...]] = {}
         self._goals: dict[int, np.ndarray] = {}
@@ -221,6 +228,7 @@ class Simulator:
             observe: ``"state"``, ``"position"`` or ``"static"`` (module docstring).
             planner_world: False: an empty world (goal motion only), for a planner without obstacle leaves.
         """
+        observe = "state" if observe == "camera" else observe   # the camera's cloud is added per step
         key = (observe, planner_world)
         if key not in self._worlds:
             sc, dt = self.scenario, self.control.dt
@@ -333,7 +341,7 @@ class Simulator:
 
     def run(self, policy: Policy, params=None, *, tolerance: float = DEFAULT_TOLERANCE,
             observe: str = "state", progress: Callable[[int, EpisodeMetrics], None] | None = None,
-            progress_every: int = 0, engine: str = "auto") -> EpisodeResult:
+            progress_every: int = 0, engine: str = "auto", camera: CameraConfig | None = None) -> EpisodeResult:
         """Run one episode from the start state (see the module docstring).
 
         The episode is a sequence of stages (:class:`_Episode`): prepare its state; from the reset start state,
@@ -352,6 +360,8 @@ class Simulator:
                 cut at ``t_k``: its weighted cost, terms, contacts so far; no axis error); an exception it raises
                 ends the episode and propagates (a pruner's stop).
             progress_every: control steps between two ``progress`` calls (>= 1 with ``progress``).
+            camera: the depth camera of ``observe="camera"`` [:class:`~fabgen.sim.camera.CameraConfig`'s
+                defaults]; a ScenarioError with another ``observe``.
             engine: which loop runs the episode (:data:`ENGINES`): ``"c"`` the runner library
                 (:mod:`fabgen.sim.c_episode`; compiled planners only), ``"python"`` the stages of :class:`_Episode`
                 one by one, ``"auto"`` C for a compiled planner where the runner can be built, else Python. Both
@@ -374,9 +384,17 @@ class Simulator:
                                 f"{progress_every!r}")
         if engine not in ENGINES:
             raise ScenarioError(f"engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
+        if camera is not None and observe != "camera":
+            raise ScenarioError(f"camera: given with observe {observe!r}; a camera is what observe 'camera' sees")
+        if observe == "camera" and not getattr(policy, "sees_points", False):
+            raise ScenarioError(f"observe camera: {type(policy).__name__} does not plan against a camera's points; "
+                                "build the planner with distance_field: true and run it as a FieldPolicy with a "
+                                "CloudField (fabgen sim --observe camera does)")
         planner_world = self._check(policy)
         worlds = self.worlds(observe, planner_world)
         episode = _Episode(self, policy, worlds, self.table.vector_from(params), tolerance, observe)
+        if observe == "camera":
+            episode.watch(self.depth_camera(camera or CameraConfig()))
         fast = self._c_path(policy, engine, observe, planner_world, worlds)
         start = time.perf_counter()
         self.reset()
@@ -402,6 +420,16 @@ class Simulator:
             k = self.steps
             episode.record(k)
         return episode.finish(k, time.perf_counter() - start)
+
+    def depth_camera(self, config: CameraConfig) -> DepthCamera:
+        """The scene's depth camera of ``config`` (its renderers made once per simulator and configuration), its
+        noise seeded by the scenario's seed."""
+        cameras = self._cameras
+        if config not in cameras:
+            cameras[config] = DepthCamera(self.scene, config, seed=self.scenario.seed)
+        camera = cameras[config]
+        camera.reseed(self.scenario.seed)
+        return camera
 
     def _metrics(self, n_steps: int, failure: str | None, contact_steps: int, axis_error: float | None,
                  times: np.ndarray, tolerance: float, max_slip: float | None = None,
@@ -440,6 +468,7 @@ class _Episode:
                  tolerance: float, observe: str) -> None:
         self.sim, self.policy, self.worlds, self.params = sim, policy, worlds, params
         self.tolerance, self.observe_mode = tolerance, observe
+        self.camera: DepthCamera | None = None   # observe "camera": :meth:`watch`
         self.goals = sim.goal_inputs(policy.goal_size)
         d, dof = sim.data, sim.scene.dof
         #: views of the simulated joint state and of the actuator commands (MjData's buffers are fixed)
@@ -471,6 +500,16 @@ class _Episode:
             self.latency = self.hardware.latency
             self.commands = np.zeros((self.latency + 1, dof))   # row k % (L + 1): the command computed at step k
             self.q_meas, self.qdot_meas = np.zeros(dof), np.zeros(dof)
+
+    def watch(self, camera: DepthCamera) -> None:
+        """Observe through ``camera`` (``observe="camera"``): a capture at the first control period at or after
+        each of the camera's times ``i / rate`` (every period where the camera is faster than the control loop),
+        each delivered ``latency`` captures later (module docstring)."""
+        self.camera = camera
+        ticks = np.floor(np.arange(self.sim.steps + 1) * self.sim.control.dt * camera.config.rate + 1e-9)
+        self.capture_at = np.r_[True, ticks[1:] != ticks[:-1]]
+        self.captures: deque[np.ndarray] = deque(maxlen=camera.config.latency + 1)
+        self.seen: np.ndarray | None = None
 
     def record(self, k: int) -> None:
         """Record the true state ``k`` (``q``, ``qdot``, the goal link's position, the sphere centres, whose
@@ -510,8 +549,15 @@ class _Episode:
         with the call's wall time; ``None`` when the policy failed (a non-zero status or a non-finite output),
         which is then this episode's ``failure`` and ends it."""
         sim = self.sim
+        world = self.worlds[k]
+        if self.camera is not None:   # the scene at t_k, as the camera delivers it
+            if self.capture_at[k]:
+                self.captures.append(self.camera.capture(sim.data))
+                if len(self.captures) == self.captures.maxlen:
+                    self.seen = self.captures[0]
+            world = world.seeing(self.seen)
         t0 = time.perf_counter()
-        self.status, qddot = self.policy.step(q, velocity, self.goals[k], self.worlds[k], self.params)
+        self.status, qddot = self.policy.step(q, velocity, self.goals[k], world, self.params)
         sim._times[k] = time.perf_counter() - t0
         if self.status != STATUS_OK:
             self.plan_failed(k, self.status)
@@ -654,7 +700,7 @@ def simulator_for(spec: PlannerSpec, scenario: Scenario, control: ControlConfig 
 
 def run_episode(policy: Policy, scenario: Scenario | str, params=None, *, seed: int = 0,
                 control: ControlConfig = ControlConfig(), tolerance: float = DEFAULT_TOLERANCE,
-                observe: str = "state", engine: str = "auto") -> EpisodeResult:
+                observe: str = "state", engine: str = "auto", camera: CameraConfig | None = None) -> EpisodeResult:
     """Run one episode of ``policy`` in ``scenario`` with ``params``.
 
     The scene of (policy.spec, scenario, control) is compiled on the first call and reused afterwards
@@ -670,8 +716,9 @@ def run_episode(policy: Policy, scenario: Scenario | str, params=None, *, seed: 
         observe: what the policy sees of the moving world, ``"state"``, ``"position"`` or ``"static"`` (module
             docstring).
         engine: ``"auto"``, ``"c"`` or ``"python"`` (:meth:`Simulator.run`).
+        camera: the depth camera of ``observe="camera"`` (:meth:`Simulator.run`).
     """
     if not isinstance(scenario, Scenario):
         scenario = make_scenario(scenario, _robot(policy.spec, _spec_key(policy.spec)), seed, spec=policy.spec)
     return simulator_for(policy.spec, scenario, control).run(policy, params, tolerance=tolerance, observe=observe,
-                                                             engine=engine)
+                                                             engine=engine, camera=camera)

@@ -3,7 +3,10 @@ and the velocity and acceleration a camera's positions give.
 
 * ``"state"`` (default): the true position, velocity and acceleration of every obstacle and of the goal;
 * ``"position"``: positions only; velocity and acceleration are :func:`position_estimates` of them;
-* ``"static"``: positions only, with zero velocity and acceleration (a static-world planner re-planning).
+* ``"static"``: positions only, with zero velocity and acceleration (a static-world planner re-planning);
+* ``"camera"``: what a depth camera sees (:mod:`fabgen.sim.camera`): its point cloud, for a policy that plans
+  against it (:class:`fabgen.sim.perception.FieldPolicy` with a :class:`~fabgen.sim.perception.CloudField`); the
+  goal's motion as in ``"state"``.
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 #: what the policy observes of the moving world (module docstring)
-OBSERVE_MODES = ("state", "position", "static")
+OBSERVE_MODES = ("state", "position", "static", "camera")
 
 
 def position_estimates(positions: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -2,6 +2,8 @@
 :mod:`fabgen.world.field`) as a policy whose world is a :class:`~fabgen.field.DistanceField` built each control
 period by a field source, not the primitives the scenario holds.
 
+* :class:`CloudField`: the field of a sensor's point cloud (a depth camera's, :mod:`fabgen.sim.camera`: the
+  episode's ``observe="camera"``), rebuilt per cloud;
 * :class:`WorldField`: the field of the primitives the policy observes (spheres, planes, boxes, capsules: the
   exact signed distance of each, :meth:`DistanceField.from_world`), rebuilt only when they move; the reference
   of a camera-built field, and what a user with a mapper of exact geometry would give;
@@ -32,8 +34,12 @@ DEFAULT_RESOLUTION = 0.02
 class FieldSource(Protocol):
     """What builds a policy's field from one step's observed world."""
 
-    def field(self, world: WorldInputs) -> DistanceField:
-        """The field of the step (it may be the previous step's object when nothing changed)."""
+    #: whether it builds from a sensor's points (``WorldInputs.points``: the episode's ``observe="camera"``)
+    sees_points: bool
+
+    def field(self, world: WorldInputs) -> DistanceField | None:
+        """The field of the step (it may be the previous step's object when nothing changed), or None: nothing
+        known yet."""
         ...
 
 
@@ -43,9 +49,43 @@ def workspace_box(reach: float = 1.0, floor: float = -0.2, height: float = 1.4) 
     return np.array([-reach, -reach, floor]), np.array([reach, reach, height])
 
 
+class CloudField:
+    """The field of a sensor's point cloud (``WorldInputs.points``, :meth:`DistanceField.from_points`) on the grid
+    covering ``[lower, upper]`` at ``resolution``: built when a new cloud arrives (the camera's rate), None
+    before the first one or for a cloud with no point in the grid's box."""
+
+    sees_points = True
+
+    def __init__(self, lower=None, upper=None, resolution: float = DEFAULT_RESOLUTION) -> None:
+        if lower is None or upper is None:
+            lower, upper = workspace_box()
+        self.origin, self.dims = DistanceField.box(lower, upper, resolution)
+        self.resolution = resolution
+        self._points: np.ndarray | None = None
+        self._field: DistanceField | None = None
+        #: fields built so far (one per delivered cloud)
+        self.builds = 0
+
+    def field(self, world: WorldInputs) -> DistanceField | None:
+        points = world.points
+        if points is None:
+            return None
+        if points is not self._points:
+            self._points = points
+            upper = self.origin + self.resolution * (np.array(self.dims) - 1)
+            inside = np.all((points >= self.origin - 0.5 * self.resolution)
+                            & (points <= upper + 0.5 * self.resolution), axis=1)
+            self._field = (DistanceField.from_points(points[inside], self.origin, self.dims, self.resolution)
+                           if inside.any() else None)
+            self.builds += 1
+        return self._field
+
+
 class WorldField:
     """The exact field of the observed primitives (module docstring) on the grid covering ``[lower, upper]`` at
     ``resolution``; rebuilt when the rows in use change, so that a static world costs one build per episode."""
+
+    sees_points = False
 
     def __init__(self, lower=None, upper=None, resolution: float = DEFAULT_RESOLUTION) -> None:
         if lower is None or upper is None:
@@ -93,6 +133,8 @@ class FieldPolicy:
         self.max_obstacles, self.max_planes, self.max_boxes = (by_port(p).limit for p in ("obstacles", "planes",
                                                                                            "boxes"))
         self.source = source
+        #: whether it plans against a sensor's points (the episode's ``observe="camera"`` gives them)
+        self.sees_points = bool(getattr(source, "sees_points", False))
         self._port = self.planner.field_port
 
     def slots(self, port: str) -> int:
@@ -100,9 +142,10 @@ class FieldPolicy:
         return by_port(port).limit
 
     def step(self, q, qdot, goal, world: WorldInputs, params) -> tuple[int, np.ndarray]:
-        samples = self.planner.field_samples(q, self.source.field(world))
-        seen = WorldInputs(world.goal_velocity, world.goal_acceleration, **{self._port: samples})
-        return self.inner.step(q, qdot, goal, seen, params)
+        field = self.source.field(world)
+        rows = {} if field is None else {self._port: self.planner.field_samples(q, field)}
+        return self.inner.step(q, qdot, goal, WorldInputs(world.goal_velocity, world.goal_acceleration, **rows),
+                               params)
 
 
 def field_policy(planner_dir: str | Path, resolution: float = DEFAULT_RESOLUTION) -> FieldPolicy:
