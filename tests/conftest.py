@@ -6,11 +6,11 @@ test module importing MuJoCo itself gets the offscreen backend ``fabgen.sim`` ch
 
 from __future__ import annotations
 
+import importlib
 import os
 import shutil
 import tempfile
 
-import fabgen.sim as _sim_first  # first: it sets MUJOCO_GL=egl, the headless renderer, before MuJoCo is imported
 import numpy as np
 import pytest
 
@@ -19,8 +19,8 @@ from fabgen.scenarios.scenario import ROBOT_SETUPS
 from fabgen.spec import load_spec
 
 
-#: the renderer backend the session runs with (fabgen.sim's choice, unless MUJOCO_GL was set)
-GL_BACKEND = _sim_first.os.environ.get("MUJOCO_GL")
+# before any test module imports MuJoCo: fabgen.sim sets MUJOCO_GL=egl, the headless renderer (unless it is set)
+importlib.import_module("fabgen.sim")
 
 
 def pytest_configure(config: pytest.Config) -> None:
