@@ -180,7 +180,8 @@ class WorldInputs:
     Attributes:
         goal_velocity, goal_acceleration: (3,) of the goal position.
         points: (n, 3) points a sensor sees of the world [m] (a depth camera's cloud, :mod:`fabgen.sim.camera`),
-            or None: what a planner with a distance field builds its field from (:mod:`fabgen.sim.perception`).
+            or None: what a planner with a distance field builds its field from (:mod:`fabgen.sim.perception`);
+            ``points_time`` the time [s] they were captured (None: unknown).
     """
 
     def __init__(self, goal_velocity: Any = None, goal_acceleration: Any = None, *, points: Any = None,
@@ -195,12 +196,14 @@ class WorldInputs:
         for k in KINDS:
             self._rows[k.port] = rows.get(k.port, ())
         self.points = points
+        self.points_time: float | None = None
         self._check()
 
-    def seeing(self, points: np.ndarray | None) -> "WorldInputs":
-        """This world (its rows and goal motion shared, not copied) with the sensor's ``points``."""
+    def seeing(self, points: np.ndarray | None, time: float | None = None) -> "WorldInputs":
+        """This world (its rows and goal motion shared, not copied) with the sensor's ``points``, captured at
+        ``time`` [s]."""
         out = copy.copy(self)
-        out.points = points
+        out.points, out.points_time = points, time
         return out
 
     def _check(self) -> None:

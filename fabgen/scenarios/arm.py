@@ -1,4 +1,5 @@
-"""The built-in scenarios of a fixed-base arm: ``ring``, ``table``, ``dynamic``, ``shelf`` and ``tracking``.
+"""The built-in scenarios of a fixed-base arm: ``ring``, ``table``, ``dynamic``, ``shelf``, ``tracking`` and
+``perceived``.
 
 Each is randomized by a seed (``numpy.random.default_rng(seed)``; the same seed gives the same scenario). The
 paper's two experiments, as the public tuning harness (optuna_fabrics) builds them:
@@ -43,6 +44,18 @@ Scenarios of the dynamic world (the planner sees each object's true position, ve
   box (where every goal is reachable with the tool along +x); tool axis +x, no obstacles. Near the box's far
   corners (the Panda's x = 0.72 m, z = 0.74 m) the wrist joint nears its limit and the lag grows threefold.
 
+A perceived world (what a camera sees, :mod:`fabgen.sim.camera`; the planner plans against its field, or against
+the true primitives where it is told them):
+
+* ``perceived``: the table scenario's goal and table; on the table two crates (boxes, half extents in
+  :data:`PERCEIVED_CRATE_HALF`, yawed), a cone and a rock (:class:`~fabgen.mesh.Prop` meshes, which a planner of
+  primitives gets as the boxes that cover them), each placed uniformly in the table's obstacle box, clear of the
+  goal and of each other; above it two spheres (radius in :data:`PERCEIVED_SPHERE_RADIUS`) moving back and forth
+  (:class:`~fabgen.scenarios.motions.BackAndForth`, amplitude :data:`PERCEIVED_AMPLITUDE`, peak speed uniform in
+  :data:`PERCEIVED_SPEED_RANGE`: 0.1 .. 0.3 m/s) across the way from the wrist to the goal, about points at
+  :data:`PERCEIVED_SHARES` of it offset sideways by :data:`PERCEIVED_OFFSET` (a random side), at a height in
+  :data:`PERCEIVED_HEIGHT`. Tool axis down (-z).
+
 Start poses and goal boxes are per robot (:mod:`fabgen.scenarios.setups`): the spec's ``setup`` section, fabgen's
 table :data:`~fabgen.scenarios.setups.ROBOT_SETUPS` (the Panda's are the paper's; the UR5, xArm7 and iiwa7 get
 boxes that keep every goal reachable with the tool axis along the approach direction, and a start pose that, like
@@ -64,12 +77,13 @@ from typing import Callable
 
 import numpy as np
 
+from ..mesh import Prop
 from ..robot import Robot
 from ..spec import PlannerSpec
 from ..world.kind import yaw_matrix
 from . import cache as scenario_cache
 from .model import DEFAULT_DURATION, Scenario, Table, check_scenario, floats, spec_to_check
-from .motions import Linear, Smooth
+from .motions import BackAndForth, Linear, Smooth
 from .setups import TABLE_TOP, RobotSetup, ScenarioError, robot_setup
 
 #: ring of the reaching-in-ring scenario
@@ -97,6 +111,19 @@ SHELF_YAW = 0.3
 #: tracking scenario: peak goal speed [m/s] and the path's half span per axis [m]
 TRACKING_SPEED = 0.1
 TRACKING_EXTENT = (0.05, 0.15, 0.05)
+#: perceived scenario: two crates (boxes), a cone and a rock (props) on the table, two spheres moving back and
+#: forth above it at a peak speed in PERCEIVED_SPEED_RANGE [m/s] with PERCEIVED_AMPLITUDE [m]
+PERCEIVED_CRATE_HALF = (0.04, 0.08)
+PERCEIVED_CONE = ((0.05, 0.09), (0.15, 0.3))         # radius, height [m]
+PERCEIVED_ROCK = (0.06, 0.1)                          # radius [m]
+PERCEIVED_SPHERE_RADIUS = (0.05, 0.08)
+PERCEIVED_SPEED_RANGE = (0.1, 0.3)
+PERCEIVED_AMPLITUDE = 0.15
+PERCEIVED_HEIGHT = (0.25, 0.45)
+#: where the moving spheres' sweeps lie: at these shares of the way from the wrist to the goal, their centres of
+#: motion offset sideways by PERCEIVED_OFFSET [m] (their centres come within 0.15 .. 0.25 m of the way)
+PERCEIVED_SHARES = (0.5, 0.85)
+PERCEIVED_OFFSET = (0.3, 0.4)
 #: the most draws of a built-in scenario's world until one is feasible (:func:`check_scenario`)
 MAX_DRAWS = 20
 
@@ -216,6 +243,59 @@ def dynamic_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION
                         seed, motions=tuple(motions))
 
     return _feasible_draw("dynamic", robot, spec, seed, duration, draw)
+
+
+def perceived_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                       spec: PlannerSpec | None = None) -> Scenario:
+    """A goal on a table among objects of five shapes (see the module docstring), deterministic for ``seed``."""
+
+    wrists: dict[tuple[float, ...], np.ndarray] = {}
+
+    def draw(rng: np.random.Generator, setup: RobotSetup) -> Scenario:
+        if setup.start not in wrists:
+            wrists[setup.start] = wrist_position(robot, setup.start)
+        xy = rng.uniform(setup.table_goal[0], setup.table_goal[1])
+        goal = np.array([xy[0], xy[1], setup.table_goal_z])
+        (x0, y0, _), (x1, y1, _) = setup.table_obstacles
+        placed: list[tuple[np.ndarray, float]] = [(goal[:2], TABLE_GOAL_EXCLUSION)]
+
+        def spot(reach: float) -> np.ndarray:   # a free place on the table for an object of that reach
+            while True:
+                c = rng.uniform([x0, y0], [x1, y1])
+                if all(np.linalg.norm(c - q) >= reach + r for q, r in placed):
+                    placed.append((c, reach))
+                    return c
+
+        boxes = []
+        for _ in range(2):
+            half = rng.uniform(*PERCEIVED_CRATE_HALF, 3)
+            c = spot(float(np.hypot(half[0], half[1])))
+            boxes.append(floats([c[0], c[1], TABLE_TOP + half[2]]) + floats(half) + (float(rng.uniform(-np.pi, np.pi)),))
+        r_cone, h_cone = rng.uniform(*PERCEIVED_CONE[0]), rng.uniform(*PERCEIVED_CONE[1])
+        c = spot(r_cone)
+        props = [Prop("cone", (float(r_cone), float(h_cone), 8), floats([c[0], c[1], TABLE_TOP]),
+                      float(rng.uniform(-np.pi, np.pi)))]
+        r_rock = rng.uniform(*PERCEIVED_ROCK)
+        c = spot(r_rock)
+        props.append(Prop("rock", (float(r_rock), int(rng.integers(0, 1000))), floats([c[0], c[1], TABLE_TOP + 0.6 * r_rock]),
+                          float(rng.uniform(-np.pi, np.pi))))
+        wrist = wrists[setup.start]
+        line = _unit(goal - wrist)
+        across = _unit(np.cross(line, [0.0, 0.0, 1.0]))
+        obstacles, motions = [], []
+        for share in PERCEIVED_SHARES:   # beside the way from the start to the goal, moving across it
+            side = rng.choice([-1.0, 1.0])
+            centre = wrist + share * (goal - wrist) + side * rng.uniform(*PERCEIVED_OFFSET) * across
+            centre[2] = rng.uniform(*PERCEIVED_HEIGHT)
+            speed = rng.uniform(*PERCEIVED_SPEED_RANGE)
+            obstacles.append(floats(centre) + (float(rng.uniform(*PERCEIVED_SPHERE_RADIUS)),))
+            motions.append(BackAndForth(floats(across * side), PERCEIVED_AMPLITUDE,
+                                        float(2 * np.pi * PERCEIVED_AMPLITUDE / speed)))
+        return Scenario("perceived", setup.start, floats(goal), (0.0, 0.0, -1.0), tuple(obstacles),
+                        Table(top=TABLE_TOP), duration, seed, motions=tuple(motions), boxes=tuple(boxes),
+                        props=tuple(props))
+
+    return _feasible_draw("perceived", robot, spec, seed, duration, draw)
 
 
 def shelf_boxes(front: np.ndarray, bottom: float, yaw: float) -> tuple[tuple[float, ...], ...]:

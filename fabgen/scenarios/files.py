@@ -20,6 +20,9 @@ Users' scenarios are YAML files (:func:`load_scenario_file`), parsed as plain da
       - {center: [0.6, 0.0, 0.3], half_extents: [0.15, 0.2, 0.01], yaw: 0.0}
     capsules:                           # capsules at rest (planner and MuJoCo capsule geom) [none]; every
       - {from: [0.3, -0.3, 0.9], to: [0.3, 0.3, 0.9], radius: 0.04}   # world kind has its list (fabgen.world)
+    props:                              # convex objects of the simulation (fabgen.mesh: cone, prism, rock) [none];
+      - {shape: cone, size: [0.1, 0.25, 8], position: [0.5, 0.2, 0.0], yaw: 0.3}   # the planner gets their
+                                        # covering boxes (counted as boxes), a camera their true shape
     table: {top: 0.0, center: [0.4, 0.0], size: [1.6, 1.6, 0.05], plane: true}   # optional, see Table
 
 Motions (``motion:`` of an obstacle, ``path:`` of the goal; formulas in :mod:`fabgen.scenarios.motions`)::
@@ -44,12 +47,16 @@ import numpy as np
 import yaml
 
 from .. import validation
+from ..mesh import SHAPES, MeshError, Prop
 from ..robot import Robot
 from ..spec import PlannerSpec
 from ..world import KINDS, by_port
 from .model import DEFAULT_DURATION, Scenario, Table, check_duration, floats
 from .motions import Motion, motion_from_dict
 from .setups import SETUP_FIELDS, ScenarioError, robot_setup
+
+#: the most props a scenario file may list
+MAX_PROPS = 100
 
 def _vec(v: Any, path: str, n: int = 3) -> tuple[float, ...]:
     return validation.vector(v, path, n, error=ScenarioError)
@@ -84,8 +91,8 @@ def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom",
                        spec: PlannerSpec | None = None) -> Scenario:
     """Parse and validate the YAML form of a scenario for ``robot`` (``spec``: the planner's, whose setup gives
     the default start pose)."""
-    d = _keys(d, "scenario", {"name", "duration", "start", "goal", "table", "seed", *(k.port for k in KINDS)},
-              {"goal"})
+    d = _keys(d, "scenario", {"name", "duration", "start", "goal", "table", "seed", "props",
+                              *(k.port for k in KINDS)}, {"goal"})
     start = d.get("start")
     if isinstance(start, dict):
         if robot.name not in start:
@@ -128,13 +135,28 @@ def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom",
                       size=_vec(t.get("size", Table.size), "table.size"), plane=plane)
         if min(table.size) <= 0:
             raise ScenarioError(f"table.size: every extent must be > 0, got {list(table.size)}")
+    props = tuple(_prop(e, f"props[{i}]") for i, e in enumerate(_entries(d, "props", MAX_PROPS, "props")))
     duration = check_duration(d.get("duration", DEFAULT_DURATION))
     seed = d.get("seed")
     if seed is not None:
         seed = validation.integer(seed, "seed", error=ScenarioError)
     return Scenario(str(d.get("name", default_name)), start, _vec(g["position"], "goal.position"), direction,
                     tuple(obstacles), table, duration, seed, motions=tuple(motions), planes=planes,
-                    boxes=boxes, goal_path=goal_path, others=tuple((p, r) for p, r in rows.items() if r))
+                    boxes=boxes, goal_path=goal_path, others=tuple((p, r) for p, r in rows.items() if r),
+                    props=props)
+
+
+def _prop(e: Any, path: str) -> Prop:
+    """One entry of ``props``: ``{shape, size, position, yaw}`` (:class:`fabgen.mesh.Prop`)."""
+    e = _keys(e, path, {"shape", "size", "position", "yaw"}, {"shape", "size", "position"})
+    shape = e["shape"]
+    if shape not in SHAPES:
+        raise ScenarioError(f"{path}.shape: expected one of {', '.join(SHAPES)}, got {shape!r}")
+    size = _vec(e["size"], f"{path}.size", len(SHAPES[shape]))
+    try:
+        return Prop(shape, size, _vec(e["position"], f"{path}.position"), _number(e.get("yaw", 0.0), f"{path}.yaw"))
+    except MeshError as err:
+        raise ScenarioError(f"{path}: {err}") from None
 
 
 def load_scenario_file(path: str | Path, robot: Robot, spec: PlannerSpec | None = None) -> Scenario:

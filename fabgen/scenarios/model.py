@@ -17,6 +17,7 @@ import numpy as np
 
 from ..layout import (BOX_STRIDE, OBSTACLE_STATIC_STRIDE, OBSTACLE_STRIDE, PLANE_STRIDE, UNUSED_OBSTACLE,
                       WorldInputs, pack_slots)
+from ..mesh import Prop
 from ..robot import Robot
 from ..spec import SPECS_DIR, PlannerSpec, load_spec
 from ..world import KINDS, by_port
@@ -74,6 +75,8 @@ class Scenario:
         others: the rows at rest of the other world kinds (:data:`OTHER_KINDS`), ``(port, rows)`` pairs in
             kind order, only kinds with rows: capsules ``(ax, ay, az, bx, by, bz, radius)``, ...
         goal_path: motion of the goal position, or ``None`` (a goal at rest).
+        props: convex objects of the simulation that the planner is given only as the boxes covering them
+            (:class:`fabgen.mesh.Prop`: cones, prisms, rocks; a camera sees their true shape), at rest.
         draws: how many worlds the generator drew until one was feasible (:func:`check_scenario`); ``None``: not
             checked (a file's scenario, or no spec to check against).
         unreachable: why a file's scenario is infeasible for the planner
@@ -94,6 +97,7 @@ class Scenario:
     boxes: tuple[tuple[float, ...], ...] = ()
     goal_path: Motion | None = None
     others: tuple[tuple[str, tuple[tuple[float, ...], ...]], ...] = ()
+    props: tuple[Prop, ...] = ()
     draws: int | None = field(default=None, compare=False)
     unreachable: str | None = field(default=None, compare=False)
 
@@ -156,7 +160,11 @@ class Scenario:
         return np.array(rows + list(self.planes), dtype=float).reshape(-1, PLANE_STRIDE)
 
     def box_rows(self) -> np.ndarray:
-        """The planner's boxes, ``(k, 7)``."""
+        """The planner's boxes, ``(k, 7)``: :attr:`boxes`, then the box covering each prop (:meth:`Prop.cover`)."""
+        return np.array(list(self.boxes) + [p.cover() for p in self.props], dtype=float).reshape(-1, BOX_STRIDE)
+
+    def scene_box_rows(self) -> np.ndarray:
+        """The boxes of the simulation, ``(k, 7)``: :attr:`boxes` (a prop is its own mesh there)."""
         return np.array(self.boxes, dtype=float).reshape(-1, BOX_STRIDE)
 
     def other_rows(self) -> dict[str, np.ndarray]:
@@ -175,7 +183,8 @@ class Scenario:
     def counts(self) -> dict[str, int]:
         """Objects per world kind (the rows the planner gets): spheres, planes, boxes, and the other kinds the
         scenario has."""
-        return {"obstacles": len(self.obstacles), "planes": len(self.plane_rows()), "boxes": len(self.boxes),
+        return {"obstacles": len(self.obstacles), "planes": len(self.plane_rows()),
+                "boxes": len(self.boxes) + len(self.props),
                 **{port: len(rows) for port, rows in self.others}}
 
     def check_slots(self, slots: dict[str, int], planner: str = "the planner has") -> None:
@@ -213,6 +222,8 @@ class Scenario:
         for port, rows in (("planes", self.planes), ("boxes", self.boxes), *self.others):
             if rows:
                 d[port] = [by_port(port).entry(r) for r in rows]
+        if self.props:
+            d["props"] = [p.to_dict() for p in self.props]
         if self.table is not None:
             d["table"] = self.table.to_dict()
         if self.seed is not None:

@@ -147,7 +147,8 @@ class Simulator:
         moving = [m is not None for m in scenario.motions] if scenario.motions else None
         self.scene: Scene = build_scene(self.robot, spec, obstacles=scenario.obstacle_array(), table=scenario.table,
                                         control=control, moving=moving, planes=np.array(scenario.planes),
-                                        boxes=scenario.box_rows(), world=scenario.other_rows())
+                                        boxes=scenario.scene_box_rows(), world=scenario.other_rows(),
+                                        props=scenario.props)
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.steps = max(1, round(scenario.duration / control.dt))
@@ -195,7 +196,7 @@ class Simulator:
         self._packed: dict[tuple, PackedWorld] = {}
         self._labels: ContactLabels | None = None
         self._sites: tuple[np.ndarray, np.ndarray] | None = None
-        clear_boxes = scenario.box_rows()
+        clear_boxes = scenario.scene_box_rows()
         table = scenario.table
         if table is not None and not table.plane:   # the table the planner does not see counts as its box
             lx, ly, th = table.size
@@ -443,7 +444,8 @@ class Simulator:
                                                       self._obstacle_rows[done:n_steps + 1, :, :4],
                                                       *self._clearance_world,
                                                       capsules=self._capsules[done:n_steps + 1],
-                                                      capsule_radii=self.scene.capsule_radii)
+                                                      capsule_radii=self.scene.capsule_radii,
+                                                      props=self.scenario.props)
         self._cleared = n_steps + 1
         goal = self._goal_p[:n_steps + 1] if self.scenario.goal_path is not None else self._goal_p[0]
         return episode_metrics(self._ee[:n_steps + 1], goal, self._clear[:n_steps + 1], dt=self.control.dt,
@@ -508,8 +510,8 @@ class _Episode:
         self.camera = camera
         ticks = np.floor(np.arange(self.sim.steps + 1) * self.sim.control.dt * camera.config.rate + 1e-9)
         self.capture_at = np.r_[True, ticks[1:] != ticks[:-1]]
-        self.captures: deque[np.ndarray] = deque(maxlen=camera.config.latency + 1)
-        self.seen: np.ndarray | None = None
+        self.captures: deque[tuple[np.ndarray, float]] = deque(maxlen=camera.config.latency + 1)
+        self.seen: tuple[np.ndarray, float] | None = None   # the delivered capture: its points and time
 
     def record(self, k: int) -> None:
         """Record the true state ``k`` (``q``, ``qdot``, the goal link's position, the sphere centres, whose
@@ -552,10 +554,10 @@ class _Episode:
         world = self.worlds[k]
         if self.camera is not None:   # the scene at t_k, as the camera delivers it
             if self.capture_at[k]:
-                self.captures.append(self.camera.capture(sim.data))
+                self.captures.append((self.camera.capture(sim.data), k * sim.control.dt))
                 if len(self.captures) == self.captures.maxlen:
                     self.seen = self.captures[0]
-            world = world.seeing(self.seen)
+            world = world.seeing(*self.seen) if self.seen is not None else world
         t0 = time.perf_counter()
         self.status, qddot = self.policy.step(q, velocity, self.goals[k], world, self.params)
         sim._times[k] = time.perf_counter() - t0

@@ -138,7 +138,7 @@ class EpisodeMetrics:
 def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, planes: np.ndarray | None = None,
               boxes: np.ndarray | None = None, plane_spheres: np.ndarray | None = None,
               world: dict[str, np.ndarray] | None = None, capsules: np.ndarray | None = None,
-              capsule_radii: np.ndarray | None = None) -> np.ndarray:
+              capsule_radii: np.ndarray | None = None, props: tuple = ()) -> np.ndarray:
     """``D_i`` for every step, (T,); +inf without obstacles.
 
     Args:
@@ -152,6 +152,8 @@ def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, pla
             height.
         capsules: (T, C, 2, 3) the ends of the collision capsules, ``capsule_radii`` (C,) their radii, measured
             with each kind's segment distance (:meth:`fabgen.world.WorldKind.segment_distance`) [none].
+        props: convex objects (:class:`fabgen.mesh.Prop`), measured with their exact distance from the collision
+            spheres (not from the collision capsules) [none].
     """
     spheres = np.asarray(spheres, dtype=float)
     obstacles = np.asarray(obstacles, dtype=float)
@@ -163,6 +165,8 @@ def clearance(spheres: np.ndarray, radii: np.ndarray, obstacles: np.ndarray, pla
         return kind.distance(spheres if shift is None else spheres - shift, row)
 
     out = _primitive_clearance(at_spheres, len(spheres), radii, obstacles, planes, plane_spheres, others)
+    for prop in props:
+        out = np.minimum(out, (prop.distance(spheres) - np.asarray(radii)).min(axis=-1))
     if capsules is not None and np.size(capsules):
         ends = np.asarray(capsules, dtype=float)
         a, b = ends[:, :, 0], ends[:, :, 1]

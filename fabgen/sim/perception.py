@@ -52,17 +52,24 @@ def workspace_box(reach: float = 1.0, floor: float = -0.2, height: float = 1.4) 
 class CloudField:
     """The field of a sensor's point cloud (``WorldInputs.points``, :meth:`DistanceField.from_points`) on the grid
     covering ``[lower, upper]`` at ``resolution``: built when a new cloud arrives (the camera's rate), None
-    before the first one or for a cloud with no point in the grid's box."""
+    before the first one or for a cloud with no point in the grid's box.
+
+    With ``rates`` it keeps the previous cloud's field too (:attr:`previous`, with both capture times), from
+    which :class:`FieldPolicy` estimates the field's rate at each sphere: the change of the two fields' distances
+    at the sphere's centre over the time between the captures (a moving surface seen approaching)."""
 
     sees_points = True
 
-    def __init__(self, lower=None, upper=None, resolution: float = DEFAULT_RESOLUTION) -> None:
+    def __init__(self, lower=None, upper=None, resolution: float = DEFAULT_RESOLUTION, rates: bool = True) -> None:
         if lower is None or upper is None:
             lower, upper = workspace_box()
         self.origin, self.dims = DistanceField.box(lower, upper, resolution)
-        self.resolution = resolution
+        self.resolution, self.rates = resolution, rates
         self._points: np.ndarray | None = None
         self._field: DistanceField | None = None
+        self._time: float | None = None
+        #: the field before the current one and the times of both captures ``(field, time, current time)``, or None
+        self.previous: tuple[DistanceField, float, float] | None = None
         #: fields built so far (one per delivered cloud)
         self.builds = 0
 
@@ -71,12 +78,15 @@ class CloudField:
         if points is None:
             return None
         if points is not self._points:
-            self._points = points
             upper = self.origin + self.resolution * (np.array(self.dims) - 1)
             inside = np.all((points >= self.origin - 0.5 * self.resolution)
                             & (points <= upper + 0.5 * self.resolution), axis=1)
-            self._field = (DistanceField.from_points(points[inside], self.origin, self.dims, self.resolution)
-                           if inside.any() else None)
+            field = (DistanceField.from_points(points[inside], self.origin, self.dims, self.resolution)
+                     if inside.any() else None)
+            t = world.points_time
+            ok = self.rates and None not in (field, self._field, t, self._time) and t > self._time
+            self.previous = (self._field, self._time, t) if ok else None
+            self._points, self._field, self._time = points, field, t
             self.builds += 1
         return self._field
 
@@ -143,7 +153,15 @@ class FieldPolicy:
 
     def step(self, q, qdot, goal, world: WorldInputs, params) -> tuple[int, np.ndarray]:
         field = self.source.field(world)
-        rows = {} if field is None else {self._port: self.planner.field_samples(q, field)}
+        rows = {}
+        if field is not None:
+            samples = self.planner.field_samples(q, field)
+            previous = getattr(self.source, "previous", None)
+            if previous is not None:   # the rate: the two latest fields at the same centres (CloudField)
+                before = self.planner.field_samples(q, previous[0])
+                both = (samples[:, 11] > 0) & (before[:, 11] > 0)
+                samples[both, 4] = (samples[both, 0] - before[both, 0]) / (previous[2] - previous[1])
+            rows = {self._port: samples}
         return self.inner.step(q, qdot, goal, WorldInputs(world.goal_velocity, world.goal_acceleration, **rows),
                                params)
 

@@ -456,7 +456,8 @@ def _explicit_pairs(mj: mujoco.MjSpec, robot_geoms: list[str], obstacles: list[s
 
 def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None = None, table: Table | None = None,
                 control: ControlConfig = ControlConfig(), moving=None, planes: np.ndarray | None = None,
-                boxes: np.ndarray | None = None, world: dict[str, np.ndarray] | None = None) -> Scene:
+                boxes: np.ndarray | None = None, world: dict[str, np.ndarray] | None = None,
+                props: tuple = ()) -> Scene:
     """Compile the MuJoCo scene of ``robot`` (the robot of ``spec``) with its world.
 
     Args:
@@ -471,6 +472,8 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
         boxes: (k, 7) boxes: centre, half extents, yaw about z.
         world: rows at rest of the other world kinds by port (``{"capsules": (k, 13)}``), static geoms colliding
             through the broadphase.
+        props: convex objects (:class:`fabgen.mesh.Prop`), static mesh geoms ``prop<i>`` colliding through the
+            broadphase (MuJoCo collides a mesh as its convex hull: these are convex).
     """
     mj = mujoco.MjSpec()
     mj.modelname = f"fabgen_{spec.name}"
@@ -509,6 +512,13 @@ def build_scene(robot: Robot, spec: PlannerSpec, *, obstacles: np.ndarray | None
     for port, names in {"obstacles": [f"obstacle{i}" for i in range(len(obst))], **named}.items():
         labels.update({name: f"{by_port(port).slot} {i}" for i, name in enumerate(names)})
     labels["table"] = "table"
+    for i, prop in enumerate(props):
+        vertices, faces = prop.mesh()
+        mj.add_mesh(name=f"prop{i}_mesh", uservert=vertices.ravel().tolist(), userface=faces.ravel().tolist())
+        mj.worldbody.add_geom(name=f"prop{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"prop{i}_mesh",
+                              contype=OBSTACLE_CONTYPE, conaffinity=OBSTACLE_CONAFFINITY, group=OBSTACLE_GROUP,
+                              rgba=[0.35, 0.65, 0.4, 1.0])
+        labels[f"prop{i}"] = f"prop {i} ({prop.shape})"
     plane_rows, box_rows = rows["planes"], rows["boxes"]
     if table is not None:
         lx, ly, th = table.size
