@@ -946,8 +946,47 @@ def sampler_comparison(r: Results) -> str:
                   f"{len(names)} samplers ran on every row. {b['machine']['cpus']} CPUs.")])
 
 
+# --------------------------------------------------------------------------------------------------------------
+# bench_field.json, perceived.json
+# --------------------------------------------------------------------------------------------------------------
+def field_bench(r: Results) -> str:
+    b = r["bench_field"]
+    steps = b["steps_us"]
+    clouds = table(["grid", "spacing", "cloud to field", "SciPy's transform alone"],
+                   [[f"{c['samples']}^3", f"{1e3 * c['resolution_m']:.1f} mm", f"{g3(c['median_ms'])} ms",
+                     f"{g3(c['scipy_transform_median_ms'])} ms"] for c in b["clouds"]])
+    grid = b["grid"]["samples"]
+    step_rows = table(["step (Panda, C)", "time", "/ 10 sphere slots"],
+                      [["10 sphere slots", f"{g3(steps['spheres'])} us", "1.00x"],
+                       [f"field samples from a {grid[0]}^3 grid, then the step on them", f"{g3(steps['field'])} us",
+                        ratio(steps["field"] / steps["spheres"])],
+                       ["field samples alone", f"{g3(steps['samples'])} us", ratio(steps["samples"] / steps["spheres"])]])
+    targets = targets_table([(k, g3(t["value"]) + ("x" if "/" in k else ""), t["pass"])
+                             for k, t in b["targets"].items()], "`bench_field.json`")
+    return "\n".join([clouds, "", step_rows, "",
+                      paragraph(f"{b['points']} points, the median of {b['repeats']} builds; the steps the smallest of "
+                                f"3 medians over {b['rounds']} rounds of 64 states; {b['machine']['cpus']} CPUs."),
+                      "", targets])
+
+
+def perceived(r: Results) -> str:
+    p = r["perceived"]
+    rows = [[c["world"], c["params"], f"{c['clean']}/{c['episodes']}", f"{c['first_10']['clean']}/10",
+             str(c["with_contact"]), f"{1e3 * c['min_clearance_median']:.1f} mm", f"{1e3 * c['min_clearance_min']:.1f} mm",
+             f"{c['cost_mean']:.3f}"] for c in p["cases"]]
+    seeds = p["seeds"]
+    targets = targets_table([(k, str(t["value"]), t["pass"]) for k, t in p["targets"].items()], "`perceived.json`")
+    return "\n".join([
+        table(["world", "parameters", "reached without contact", "of the first 10", "episodes with contact",
+               "smallest clearance (median)", "(minimum)", "mean cost"], rows), "",
+        paragraph(f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} held-out seeds), {p['duration_s']:g} s episodes; "
+                  f"tuned: `fabgen/tuned/{p['tuned_file']}`; {p['wall_s']:.0f} s of episodes on "
+                  f"{p['machine']['cpus']} CPUs."), "", targets])
+
+
 #: block name -> its renderer
 BLOCKS: dict[str, Callable[[Results], str]] = {
+    "field-bench": field_bench, "perceived": perceived,
     "episode-engines": episode_engines, "tune-command": tune_command, "sampling-cost": sampling_cost,
     "warm-start": warm_start, "protocol-sweep": protocol_sweep, "tune-defaults": tune_defaults,
     "sampler-comparison": sampler_comparison,

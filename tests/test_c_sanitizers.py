@@ -32,6 +32,8 @@ FUZZ_SEED = 20240611
 FUZZ_CALLS = 200_000
 #: calls of the differential-drive planner's fuzz test (its tree compiles in about 20 s under the sanitizers)
 DIFF_DRIVE_FUZZ_CALLS = 50_000
+#: calls of the fuzz test of a planner with a distance field (its sampled leaves; the other kinds are fuzzed above)
+FIELD_FUZZ_CALLS = 1500
 #: calls of the fuzz test of a planner with capsule slots (the other kinds are the Panda's, fuzzed above)
 CAPSULE_FUZZ_CALLS = 20_000
 #: ThreadSanitizer (it cannot be combined with AddressSanitizer): its reports are errors and end the process
@@ -203,6 +205,20 @@ def test_fuzzed_c_api_with_capsules_keeps_its_contract(tmp_path_factory):
     for key in ("ok", "contact", "bad", "input", "result", "disabled", "defaults", "work"):
         assert s[key] > 0, (key, p.stdout)
     _every_contact_case_is_contact(s, ["obstacles", "planes", "boxes", "capsules"])
+
+
+def test_fuzzed_c_api_with_a_distance_field_keeps_its_contract(tmp_path_factory):
+    """A planner with a per-sphere world kind (the distance field, fabgen/world/field.py: slot i is collision
+    sphere i's) under the same fuzzer: random, disabled and penetrating samples among the other kinds (disabled
+    ones appended after the used ones), its count's bad values, and no sanitizer report or contract violation."""
+    exe = _make_fuzzer(tmp_path_factory, _build.spec_file("panda", "panda_field", distance_field=True))
+    p = _fuzz(exe, FUZZ_SEED, FIELD_FUZZ_CALLS)
+    assert p.returncode == 0 and p.stderr == "", f"exit {p.returncode}\n{p.stdout}\n{p.stderr}"
+    s = _summary(p.stdout, "panda_field")
+    assert s["calls"] >= FIELD_FUZZ_CALLS
+    for key in ("ok", "contact", "bad", "input", "disabled", "defaults", "work"):
+        assert s[key] > 0, (key, p.stdout)
+    _every_contact_case_is_contact(s, ["obstacles", "planes", "boxes", "field"])
 
 
 @pytest.fixture(scope="module")
