@@ -34,7 +34,7 @@ import numpy as np
 
 from ..bases import base_type
 from ..runtime import Planner, Status
-from ..world import KINDS, WorldKind, by_port
+from ..world import SCENE_KINDS, WorldKind, by_port
 
 #: marker actions of visualization_msgs/Marker
 ADD, DELETE, DELETEALL = 0, 2, 3
@@ -57,7 +57,7 @@ class MarkerIn(NamedTuple):
     lifetime: float        # [s], 0: forever
 
 
-def marker_kind(marker_type: int, ns: str, kinds: tuple[WorldKind, ...] = KINDS) -> WorldKind | None:
+def marker_kind(marker_type: int, ns: str, kinds: tuple[WorldKind, ...] = SCENE_KINDS) -> WorldKind | None:
     """The world kind a marker is read as: the kind named by its ``ns`` whose marker type it has, else the kind of
     its type that is not read by namespace only (SPHERE: sphere, CUBE: box, CYLINDER: capsule); None: none."""
     for k in kinds:

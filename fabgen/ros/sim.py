@@ -60,7 +60,7 @@ from ..bases import base_type
 from ..layout import WorldInputs
 from ..runtime import Planner
 from ..spec import load_spec
-from ..world import KINDS
+from ..world import KINDS, SCENE_KINDS
 from .core import matrix_quaternion
 from .node import goal_message, time_msg
 from .parameters import BRIDGE_PARAMETERS
@@ -275,7 +275,7 @@ class TopicRobot(Node):
 
     def _publish_world(self, world: WorldInputs, stamp) -> None:
         out = MarkerArray()
-        for kind in KINDS:
+        for kind in SCENE_KINDS:
             rows = getattr(world, kind.port)
             for i, row in enumerate(rows):
                 if not kind.in_use(row[None])[0]:

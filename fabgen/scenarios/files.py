@@ -50,7 +50,7 @@ from .. import validation
 from ..mesh import SHAPES, MeshError, Prop
 from ..robot import Robot
 from ..spec import PlannerSpec
-from ..world import KINDS, by_port
+from ..world import SCENE_KINDS, by_port
 from .model import DEFAULT_DURATION, Scenario, Table, check_duration, floats
 from .motions import Motion, motion_from_dict
 from .setups import SETUP_FIELDS, ScenarioError, robot_setup
@@ -92,7 +92,7 @@ def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom",
     """Parse and validate the YAML form of a scenario for ``robot`` (``spec``: the planner's, whose setup gives
     the default start pose)."""
     d = _keys(d, "scenario", {"name", "duration", "start", "goal", "table", "seed", "props",
-                              *(k.port for k in KINDS)}, {"goal"})
+                              *(k.port for k in SCENE_KINDS)}, {"goal"})
     start = d.get("start")
     if isinstance(start, dict):
         if robot.name not in start:
@@ -121,7 +121,7 @@ def scenario_from_dict(d: Any, robot: Robot, default_name: str = "custom",
         motions.append(None if o.get("motion") is None else _motion(o["motion"], f"obstacles[{i}].motion"))
     rows = {k.port: tuple(k.parse_entry(e, f"{k.port}[{i}]", ScenarioError)
                           for i, e in enumerate(_entries(d, k.port, k.limit, k.spec_field)))
-            for k in KINDS if k is not sphere}   # spheres have motions: above
+            for k in SCENE_KINDS if k is not sphere}   # spheres have motions: above
     planes, boxes = rows.pop("planes"), rows.pop("boxes")
     table = None
     if d.get("table") is not None:

@@ -20,7 +20,7 @@ from ..layout import (BOX_STRIDE, OBSTACLE_STATIC_STRIDE, OBSTACLE_STRIDE, PLANE
 from ..mesh import Prop
 from ..robot import Robot
 from ..spec import SPECS_DIR, PlannerSpec, load_spec
-from ..world import KINDS, by_port
+from ..world import SCENE_KINDS, by_port
 from .feasibility import World, goal_pose_problem, pose_violation
 from .motions import Motion
 from .durations import DEFAULT_DURATION, ScenarioError, check_duration
@@ -32,7 +32,7 @@ GOAL_PATH_CHECKS = 8
 #: centre and radius of an unused obstacle slot (the static part of :data:`fabgen.layout.UNUSED_OBSTACLE`)
 UNUSED_SLOT = UNUSED_OBSTACLE[:OBSTACLE_STATIC_STRIDE]
 #: the world kinds without a field of their own in :class:`Scenario` (rows at rest in ``Scenario.others``)
-OTHER_KINDS = tuple(k for k in KINDS if not k.always_compiled)
+OTHER_KINDS = tuple(k for k in SCENE_KINDS if not k.always_compiled)
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from ..world import KINDS
+from ..world import SCENE_KINDS
 from ..world.capsule import capsule_outline
 from .result import EpisodeResult
 
@@ -59,7 +59,7 @@ def _view(ax, result: EpisodeResult, i: int, j: int, labels: tuple[str, str], sp
     # each kind's rows at the start by port, and which of them move (drawn light at their start)
     rows = {"obstacles": result.obstacles[0], "planes": sc.plane_rows(), "boxes": sc.box_rows(), **sc.other_rows()}
     moves = {"obstacles": [m is not None for m in motions]}
-    for kind in KINDS:
+    for kind in SCENE_KINDS:
         colour, filled = _STYLES.get(kind.port, ("tab:brown", False))
         for n, row in enumerate(rows[kind.port]):
             moving = n < len(moves.get(kind.port, ())) and moves[kind.port][n]
