@@ -47,8 +47,8 @@ from fabgen.spec import load_spec  # noqa: E402
 RESULTS = Path(__file__).parent / "results" / "bench_field.json"
 #: the cube the grids cover [m]: the Panda's workspace about its base
 LOWER, UPPER = np.array([-0.6, -0.8, -0.1]), np.array([1.0, 0.8, 1.5])
-TARGETS = {"cloud to 64^3 field [ms]": 30.0, "cloud to 128^3 field [ms]": 100.0,
-           "step against a 128^3 field / 10-slot sphere step": 1.5}
+TARGETS = {"cloud to 64^3 field <= 30 ms": 30.0, "cloud to 128^3 field <= 100 ms": 100.0,
+           "step against a 128^3 field <= 1.5x the 10-slot sphere step": 1.5}
 
 
 def cloud(n: int, rng: np.random.Generator) -> np.ndarray:
@@ -126,8 +126,9 @@ def main() -> None:
         raise SystemExit(f"planner steps failed: {runs}")
     step = {k: min(r[k]["median_us"] for r in runs) for k in ("spheres", "field", "samples")}
 
-    values = {"cloud to 64^3 field [ms]": clouds[0]["median_ms"], "cloud to 128^3 field [ms]": clouds[1]["median_ms"],
-              "step against a 128^3 field / 10-slot sphere step": step["field"] / step["spheres"]}
+    keys = list(TARGETS)
+    values = {keys[0]: clouds[0]["median_ms"], keys[1]: clouds[1]["median_ms"],
+              keys[2]: step["field"] / step["spheres"]}
     result = {
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "compiler": compiler.identity()},
         "points": args.points, "repeats": args.repeats, "rounds": args.rounds, "clouds": clouds,

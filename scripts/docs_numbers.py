@@ -961,7 +961,7 @@ def field_bench(r: Results) -> str:
                        [f"field samples from a {grid[0]}^3 grid, then the step on them", f"{g3(steps['field'])} us",
                         ratio(steps["field"] / steps["spheres"])],
                        ["field samples alone", f"{g3(steps['samples'])} us", ratio(steps["samples"] / steps["spheres"])]])
-    targets = targets_table([(k, g3(t["value"]) + ("x" if "/" in k else ""), t["pass"])
+    targets = targets_table([(k, ratio(t["value"]) if k.endswith("step") else f"{g3(t['value'])} ms", t["pass"])
                              for k, t in b["targets"].items()], "`bench_field.json`")
     return "\n".join([clouds, "", step_rows, "",
                       paragraph(f"{b['points']} points, the median of {b['repeats']} builds; the steps the smallest of "
