@@ -2,8 +2,8 @@
 against 10 .. 10 000 of them in use (20 near the robot, the rest spread over a room, ``bench_broad_phase.py``'s
 ``20 near + far`` world; fewer than 20: all near), with every slot acting and with the broad phase, beside the
 10-slot step of the same run (the ``every`` planner on 10 near spheres), and for comparison a distance field's step
-(the same spec with ``distance_field: true``, sampled from a 128^3 grid of the largest world's spheres: its cost
-does not depend on how many made the field).
+(the same spec with ``distance_field: true``, sampled from a 128^3 grid built from a cloud on the largest world's
+sphere surfaces: its cost does not depend on how many made the field).
 
 Timing as ``bench_broad_phase.py`` (``templates/bench_planner.c.j2``, the smallest of 3 medians over rounds);
 the field step is sampled and computed in C by ``templates/bench_field.c.j2``. No target of its own (the broad
@@ -38,6 +38,19 @@ from fabgen.runtime import Planner  # noqa: E402
 from fabgen.spec import MAX_OBSTACLES, load_spec  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "bench_broad_phase_sweep.json"
+
+
+#: points per sphere of the field's cloud (a Fibonacci lattice on its surface)
+SURFACE_POINTS = 16
+
+
+def surface_points(rows: np.ndarray) -> np.ndarray:
+    """:data:`SURFACE_POINTS` points on the surface of each sphere of ``rows`` (centre x, y, z, radius first)."""
+    k = np.arange(SURFACE_POINTS) + 0.5
+    z = 1.0 - 2.0 * k / SURFACE_POINTS
+    phi = np.pi * (1.0 + 5 ** 0.5) * k
+    unit = np.c_[np.sqrt(1.0 - z * z) * np.cos(phi), np.sqrt(1.0 - z * z) * np.sin(phi), z]
+    return (rows[:, None, :3] + rows[:, None, 3:4] * unit[None]).reshape(-1, 3)
 
 
 def main() -> None:
@@ -84,8 +97,9 @@ def main() -> None:
         rows.append(row)
         print(f"{n:6d} in use: every {row['every_us']:9.2f} us ({row['every_ratio']:7.2f}x)  broad "
               f"{row['broad_us']:8.2f} us ({row['broad_ratio']:6.2f}x)", flush=True)
-    # the field of the largest world: its step does not depend on how many spheres made the field
-    field = DistanceField.from_world({"obstacles": obstacles[0]}, LOWER, (128, 128, 128), h, dtype=np.float32)
+    # the field of the largest world's spheres as a cloud on their surfaces (its step does not depend on how
+    # many spheres made the field; the exact field of 10 000 spheres on 2M samples would take minutes)
+    field = DistanceField.from_points(surface_points(obstacles[0]), LOWER, (128, 128, 128), h)
     runs = [time_steps(field_build, field_planner, field_states, field, args.rounds, compiler.path)
             for _ in range(REPEATS)]
     field_us = min(r["field"]["median_us"] for r in runs)

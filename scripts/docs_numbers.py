@@ -6,7 +6,8 @@ Every table of measurements and every sentence that quotes one sits between the 
 
 and this script rewrites what lies between them from the results files: ``NAME`` is one of :data:`BLOCKS`. A
 block whose content starts with a line break is a block of lines (a table, a paragraph); otherwise it is inline,
-part of a sentence. ``docs/results.md`` is not among the files: ``fabgen experiments --out docs`` writes it.
+part of a sentence. ``docs/results.md`` is written by ``fabgen experiments --out docs`` with its benchmark blocks
+empty (``fabgen.tune.results_page.benchmark_section``): run this script after it.
 
     python scripts/docs_numbers.py            # rewrite the blocks of README.md and docs/*.md
     python scripts/docs_numbers.py --check    # exit 1, naming each stale block, where a block differs
@@ -27,15 +28,15 @@ from typing import Callable
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
-#: the page ``fabgen experiments --out docs`` generates, left to it
+#: the page ``fabgen experiments --out docs`` writes: its figures outside its benchmark blocks are that run's own
 EXPERIMENTS_PAGE = "results.md"
 BLOCK = re.compile(r"<!-- numbers: ([a-z][a-z0-9-]*) -->(.*?)<!-- end numbers -->", re.S)
 WIDTH = 115
 
 
 def documents(root: Path = ROOT) -> list[Path]:
-    """README.md and docs/*.md, without the experiments page."""
-    return [root / "README.md"] + sorted(p for p in (root / "docs").glob("*.md") if p.name != EXPERIMENTS_PAGE)
+    """README.md and docs/*.md (the experiments page among them: its benchmark blocks)."""
+    return [root / "README.md"] + sorted((root / "docs").glob("*.md"))
 
 
 class Results:
@@ -984,9 +985,24 @@ def perceived(r: Results) -> str:
                   f"{p['machine']['cpus']} CPUs."), "", targets])
 
 
+def broad_phase_sweep(r: Results) -> str:
+    b = r["bench_broad_phase_sweep"]
+    rows = [[thousands(x["in_use"]), f"{g3(x['every_us'])} us ({ratio(x['every_ratio'])})",
+             f"{g3(x['broad_us'])} us ({ratio(x['broad_ratio'])})"] for x in b["rows"]]
+    f = b["field"]
+    return "\n".join([
+        table(["sphere slots in use", "every slot acts", f"broad phase (influence {b['influence']:g} m)"], rows), "",
+        paragraph(f"{thousands(b['slots'])} sphere slots compiled; 20 of the spheres in use near the robot (all, below "
+                  f"20), the rest over a room; ratios to the 10-slot step of the same run ({g3(b['baseline_us'])} us). "
+                  f"A distance field of a cloud on the largest world's sphere surfaces ({f['samples']}^3 grid, sampled and "
+                  f"planned in C): "
+                  f"{g3(f['us'])} us ({ratio(f['ratio'])}), whatever their number. {b['states']} states, "
+                  f"{b['machine']['cpus']} CPUs.")])
+
+
 #: block name -> its renderer
 BLOCKS: dict[str, Callable[[Results], str]] = {
-    "field-bench": field_bench, "perceived": perceived,
+    "field-bench": field_bench, "perceived": perceived, "broad-phase-sweep": broad_phase_sweep,
     "episode-engines": episode_engines, "tune-command": tune_command, "sampling-cost": sampling_cost,
     "warm-start": warm_start, "protocol-sweep": protocol_sweep, "tune-defaults": tune_defaults,
     "sampler-comparison": sampler_comparison,
@@ -1050,7 +1066,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="only check; exit 1 naming each stale block")
     ap.add_argument("--results", default=str(RESULTS), help="folder of the results files [benchmarks/results]")
-    ap.add_argument("files", nargs="*", help="markdown files [README.md and docs/*.md but docs/results.md]")
+    ap.add_argument("files", nargs="*", help="markdown files [README.md and docs/*.md]")
     args = ap.parse_args()
     paths = [Path(f) for f in args.files] or documents()
     results = Results(Path(args.results))

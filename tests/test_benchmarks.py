@@ -213,3 +213,13 @@ def test_bench_field(tmp_path):
     assert [c["samples"] for c in r["clouds"]] == [64, 128] and set(r["steps_us"]) == {"spheres", "field", "samples"}
     assert len(r["targets"]) == 3 and all(isinstance(t["pass"], bool) for t in r["targets"].values())
     assert ("PASS" in text or "MISS" in text) and "step against a 128^3 field" in text
+
+
+def test_bench_broad_phase_sweep(tmp_path):
+    out = tmp_path / "sweep.json"
+    text = _run("bench_broad_phase_sweep.py", "--counts", "5", "30", "--rounds", "3", "--states", "2", "--out",
+                str(out))
+    r = json.loads(out.read_text())
+    assert [row["in_use"] for row in r["rows"]] == [5, 30] and r["slots"] == 30
+    assert all(row["every_us"] > 0 and row["broad_us"] > 0 for row in r["rows"]) and r["field"]["us"] > 0
+    assert "field (128^3" in text

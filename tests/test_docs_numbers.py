@@ -64,7 +64,7 @@ def _loose_figures(text: str) -> list[str]:
 
 def test_every_generated_block_matches_the_results_files():
     paths = docs_numbers.documents()
-    assert ROOT / "README.md" in paths and not any(p.name == "results.md" for p in paths)
+    assert ROOT / "README.md" in paths and ROOT / "docs" / docs_numbers.EXPERIMENTS_PAGE in paths
     assert docs_numbers.check(paths, docs_numbers.Results()) == []
 
 
@@ -108,6 +108,8 @@ def test_the_scanner_finds_measured_figures():
 def test_no_measured_figure_outside_the_generated_blocks():
     loose, used = [], set()
     for path in docs_numbers.documents():
+        if path.name == docs_numbers.EXPERIMENTS_PAGE:   # written by `fabgen experiments` from what it measured
+            continue
         text = _prose(path)
         loose += [f"{path.relative_to(ROOT)}: ...{c}..." for c in _loose_figures(text)]
         used |= {phrase for phrase in ALLOWED if phrase in text}

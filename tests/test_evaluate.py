@@ -21,7 +21,7 @@ from fabgen.codegen.manifest import load_manifest
 from fabgen.params import index, manual_vector
 from fabgen.params_file import save_params_file
 from fabgen.sources import code_identity
-from fabgen.tune.results_page import held_out_worlds
+from fabgen.tune.results_page import BENCHMARK_BLOCKS, held_out_worlds
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = """name: small
@@ -180,6 +180,8 @@ def test_experiments_report_progress_and_write_into_the_build_folder(tmp_path, e
     for scenario in ("mobile_reach", "mobile_picking"):
         assert list(_table_rows(page, f"### boxer_panda, {scenario}\n")) == ["manual", "mobile_reach-tuned"]
     assert "### iiwa7, ring" in page and (tmp_path / "b" / "figures" / "mobile.png").is_file()
+    for block in BENCHMARK_BLOCKS:   # left empty, for scripts/docs_numbers.py
+        assert f"<!-- numbers: {block} -->\n<!-- end numbers -->" in page.split("## 10. Perceived worlds")[1]
     # --quiet and --out apart from --build-dir: test_experiments_compare_the_paper_and_the_robust_protocol
 
 
@@ -188,6 +190,7 @@ def test_the_repository_results_page_says_how_the_worlds_are_drawn():
     generator's sentence on how the held-out worlds are drawn, as the generator words it now."""
     page = (REPO / "docs" / "results.md").read_text()
     assert held_out_worlds() in page.split("## Studies")[0]
+    assert all(f"<!-- numbers: {block} -->" in page for block in BENCHMARK_BLOCKS)   # rendered: test_docs_numbers
 
 
 def _table_rows(page: str, heading: str) -> dict[str, list[str]]:

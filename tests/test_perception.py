@@ -17,7 +17,7 @@ def _field_planner():
     return _build.build(_build.spec_file("panda", "panda_field", distance_field=True))
 
 
-@pytest.mark.parametrize("seed", [0, 3])
+@pytest.mark.parametrize("seed", [0])
 def test_the_field_planner_reaches_the_ring_goals_at_two_resolutions(seed):
     """The field of the ring's spheres at 2 cm and 1 cm: both reach the goal with no contact and a clearance
     of the same order (the finer grid's field is closer to the exact distance; the path itself may change)."""

@@ -301,6 +301,28 @@ def hardware_section(config: ExperimentConfig, results: dict[str, list[SetResult
     return lines
 
 
+#: the benchmark blocks of :func:`benchmark_section`: rendered into the page by ``scripts/docs_numbers.py`` from
+#: ``benchmarks/results/`` (their runs are benchmarks of their own, not studies of this run)
+BENCHMARK_BLOCKS = ("perceived", "broad-phase-sweep")
+
+
+def benchmark_section() -> list[str]:
+    """Section 10: the perceived world (``benchmarks/perceived_success.py``) and the broad phase's sweep of slots
+    in use (``benchmarks/bench_broad_phase_sweep.py``), as empty ``numbers`` blocks (:data:`BENCHMARK_BLOCKS`)
+    that ``scripts/docs_numbers.py`` fills from those benchmarks' results files."""
+    return [
+        "## 10. Perceived worlds and the broad phase (benchmarks)", "",
+        "Not studies of this run: these are the benchmarks `benchmarks/perceived_success.py` and "
+        "`benchmarks/bench_broad_phase_sweep.py`, rendered by `scripts/docs_numbers.py` from their results files "
+        "(`docs/perception.md`, `docs/world.md`).", "",
+        "**The perceived world:** the shipped Panda spec given every object of `perceived` as a true primitive, "
+        "against the same spec with `distance_field: true` planning against the field of what its depth camera sees "
+        "(`--observe camera`), with the manual and the tuned parameters.", "",
+        "<!-- numbers: perceived -->", "<!-- end numbers -->", "",
+        "**The broad phase's sweep of sphere slots in use:**", "",
+        "<!-- numbers: broad-phase-sweep -->", "<!-- end numbers -->", ""]
+
+
 def code_line() -> str:
     """The code the page was made from: fabgen's version, the studies' sources digest
     (:func:`fabgen.sources.code_identity`) and the git commit of the checkout (with ``+ changes`` where its
@@ -323,7 +345,7 @@ def page(config: ExperimentConfig, studies: list[dict[str, Any]], figure_names: 
          wall: float, exp1: list[SetResult], cross: dict[str, list[SetResult]], sections: list[str]) -> str:
     """The whole page: the run's options and setup, its ``studies`` (with the study figures ``figure_names`` of
     Panda ring), experiment 1 (``exp1``), experiments 2-3 (``cross``, by case), then ``sections`` (experiments
-    4-9, rendered), and how to reproduce it from the storage file ``storage``; ``wall``: the run time [s]."""
+    4-9, rendered), the benchmark blocks (:func:`benchmark_section`), and how to reproduce it from the storage file ``storage``; ``wall``: the run time [s]."""
     c = config
     dt = ControlConfig().dt
     steps = round(c.duration / dt)
@@ -384,6 +406,7 @@ def page(config: ExperimentConfig, studies: list[dict[str, Any]], figure_names: 
         lines += [f"### {case}", ""] + md_table(results) + [""]
     lines += ["![cross evaluation](figures/cross_evaluation.png)", ""]
     lines += sections
+    lines += benchmark_section()
     lines += ["Reproduce: `fabgen experiments` (options above); the studies are in "
               f"`{storage}` under the build folder (`optuna-dashboard sqlite:///...`).", ""]
     return "\n".join(lines)
