@@ -23,7 +23,8 @@ BUILD_SOURCES = ("__init__.py", "_lazy.py", "params.py", "layout.py", "robot", "
                  "bases", "validation.py", "sources.py")
 #: the code whose change changes what a study's trials measure: the planner's, the scenarios, the episode
 #: (simulator, runtime) and the objective
-STUDY_SOURCES = (*BUILD_SOURCES, "scenarios", "sim", "runtime", "params_file.py", "tune/objective.py", "cache.py")
+STUDY_SOURCES = (*BUILD_SOURCES, "scenarios", "sim", "runtime", "params_file.py", "tune/objective.py", "cache.py",
+                 "mesh.py", "field.py")
 
 
 def templates_dir() -> Path:

@@ -21,6 +21,7 @@ from fabgen.codegen import build_planner
 from fabgen.params import N_PARAMS, PARAM_NAMES, manual_vector
 from fabgen.params_file import ParamsFileError, save_params_file
 from fabgen.runtime import Planner, PlannerLoadError
+from fabgen.world import KINDS
 
 Q0 = PANDA_Q0
 QD = np.linspace(-0.3, 0.3, 7)
@@ -186,8 +187,8 @@ EDITS = {
                         r"sizes: library \(7, 3, 6, \d+, 5, 1, 4, 7\), manifest \(7, 3, 6, \d+, 5, 2, 4, 7\)"),
     "world slots": (_set("world[2].slots", 3), r"world\[2\]\.slots is 3, layout\.max_boxes is 4"),
     "world order": (lambda m: m["world"].reverse(), r"world ports are \['boxes', 'planes', 'obstacles'\]; this "
-                                                    r"fabgen's kinds are \['obstacles', 'planes', 'boxes', 'capsules'\] "
-                                                    r"\(in this order, obstacles, planes, boxes always\)"),
+                                                    r"fabgen's kinds are " + re.escape(str([k.port for k in KINDS]))
+                                                    + r" \(in this order, obstacles, planes, boxes always\)"),
     "world unknown kind": (lambda m: m["world"].append(dict(m["world"][0], port="cones")),
                            r"world ports are \['obstacles', 'planes', 'boxes', 'cones'\]"),
     "world unused": (_set("world[0].unused", [0.0] * 4), r"world\[0\]\.unused must be 10 finite numbers"),

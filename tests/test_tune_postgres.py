@@ -128,9 +128,11 @@ def test_a_postgresql_url_without_a_driver_gets_an_installed_one():
 
 
 def test_three_workers_on_postgresql_with_one_killed_complete_exactly(postgres_url, tmp_path):
+    """Heartbeats every 2 s (a grace of 6 s): at 1 s, three workers beside the suite's other process on 2 cores
+    once left a live worker silent for the 3 s grace, and its trial was retried as a lost one too."""
     planner, n = str(_build.build("panda", 10).dir), 30
     procs = [_start(["tune", planner, "--duration", "0.5", "--storage", postgres_url, "--study", STUDY,
-                     "--sampler-seed", str(i), "--trials", str(n), "--heartbeat", "1", "--quiet", "--no-plots",
+                     "--sampler-seed", str(i), "--trials", str(n), "--heartbeat", "2", "--quiet", "--no-plots",
                      "--out", str(tmp_path / f"out-{i}")]) for i in range(3)]
     lost = _kill_in_a_trial(postgres_url, {p.pid for p in procs})
     killed = next(i for i, p in enumerate(procs) if p.poll() is not None)

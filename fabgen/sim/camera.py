@@ -95,7 +95,7 @@ class CameraConfig:
         number(self.depth_noise, "camera depth_noise", error=CameraError)
         if self.depth_noise < 0:
             raise CameraError(f"camera depth_noise: must be >= 0, got {self.depth_noise}")
-        if self.mode == "fixed" and np.linalg.norm(np.subtract(self.target, self.position)) < 1e-6:
+        if self.mode != "wrist" and np.linalg.norm(np.subtract(self.target, self.position)) < 1e-6:
             raise CameraError("camera target: must differ from its position")
 
 
@@ -131,12 +131,12 @@ class DepthCamera:
     def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """The camera's position and unit viewing direction now."""
         c = self.config
-        if c.mode == "fixed":
-            position, forward = np.array(c.position, dtype=float), np.subtract(c.target, c.position)
-        else:
+        if c.mode == "wrist":
             R = data.xmat[self.scene.goal_body].reshape(3, 3)
             position = data.xpos[self.scene.goal_body] + R @ np.asarray(c.offset, dtype=float)
             forward = R @ self._tool_axis
+        else:
+            position, forward = np.array(c.position, dtype=float), np.subtract(c.target, c.position)
         return position, forward / np.linalg.norm(forward)
 
     def _aim(self, data: mujoco.MjData) -> None:

@@ -41,7 +41,11 @@ FALLBACK_ROBOT, FALLBACK_SCENARIO = "panda", "ring"
 #: the (spec, scenario) pairs without a shipped set, and why (their studies start from the closest other set)
 NOT_SHIPPED = {("iiwa7", "tracking"): "most validation seeds of the iiwa7's tracking scenario have no feasible draw "
                                       "for its spheres (its goal box, derived from its reach, with the tool along "
-                                      "x lies at the edge of what it reaches), so its study cannot be validated"}
+                                      "x lies at the edge of what it reaches), so its study cannot be validated",
+               **{(arm, "perceived"): "perceived is the table scenario with props and moving spheres for a depth "
+                                      "camera (docs/perception.md): a study tunes on the true primitives, which "
+                                      "the table's set already covers, and camera episodes are not tuned yet"
+                  for arm in ("panda", "ur5", "xarm7", "iiwa7")}}
 
 
 class WarmStartError(ValueError):
