@@ -64,6 +64,7 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
       ring_goal: {low: [0.5, -0.2, 0.6], high: [0.7, 0.2, 0.7]}   # goal box of ring, dynamic, tracking [m]
       table_goal: {low: [0.4, -0.5], high: [0.8, 0.5]}            # goal x, y box of table [m]
       shelf: {low: [0.45, -0.2, 0.3], high: [0.55, 0.2, 0.45]}    # shelf front-edge x, y and bottom z [m]
+      table_goal_z: 0.25                                         # height of table's goals, (0, 3] m
 
 With a base, ``q = (base_x, base_y, base_yaw, joints...)`` (:mod:`fabgen.bases`, :mod:`fabgen.robot`); ``joints``
 lists the arm's joints only, and collision spheres and self-collision pairs may name the base's link
@@ -197,6 +198,8 @@ class SetupSpec:
     ring_goal: tuple[tuple[float, ...], tuple[float, ...]] | None = None
     table_goal: tuple[tuple[float, ...], tuple[float, ...]] | None = None
     shelf: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    #: the table scenario's goal height [m]
+    table_goal_z: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The YAML form (what :func:`parse_setup` reads)."""
@@ -205,11 +208,15 @@ class SetupSpec:
             box = getattr(self, key)
             if box is not None:
                 d[key] = {"low": list(box[0]), "high": list(box[1])}
+        if self.table_goal_z is not None:
+            d["table_goal_z"] = self.table_goal_z
         return d
 
 
 #: the goal boxes of a spec's setup section and their dimension
 SETUP_BOXES = {"ring_goal": 3, "table_goal": 2, "shelf": 3}
+#: the highest table goal height a setup section may give [m]
+MAX_TABLE_GOAL_Z = 3.0
 
 
 @dataclass(frozen=True)
@@ -432,7 +439,7 @@ def parse_base(raw: Any) -> BaseSpec | None:
 def parse_setup(raw: Any, dof: int | None) -> SetupSpec:
     """The ``setup`` section; ``dof`` (the actuated joints, when the spec names them) checks ``start``'s length.
     Each box's low corner must lie below its high corner."""
-    d = _keys(raw, "setup", {"start", *SETUP_BOXES})
+    d = _keys(raw, "setup", {"start", *SETUP_BOXES, "table_goal_z"})
     start = d.get("start")
     if start is not None:
         if not isinstance(start, list) or not start or (dof is not None and len(start) != dof):
@@ -449,7 +456,12 @@ def parse_setup(raw: Any, dof: int | None) -> SetupSpec:
         if any(lo > hi for lo, hi in zip(low, high)):
             raise _fail(f"setup.{key}", f"low {list(low)} must not exceed high {list(high)} in any coordinate")
         boxes[key] = (low, high)
-    return SetupSpec(start, **boxes)
+    z = d.get("table_goal_z")
+    if z is not None:
+        z = validation.number(z, "setup.table_goal_z", positive=True, error=SpecError)
+        if not 0.0 < z <= MAX_TABLE_GOAL_Z:
+            raise _fail("setup.table_goal_z", f"{z:g} m is not in (0, {MAX_TABLE_GOAL_Z:g}] m")
+    return SetupSpec(start, **boxes, table_goal_z=z)
 
 
 def _link(name: Any, path: str, links: list[str]) -> str:

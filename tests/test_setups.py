@@ -145,3 +145,51 @@ def test_a_start_outside_the_joint_limits_is_refused_by_the_spec(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "fabgen.cli", "check", str(path)], capture_output=True, text=True)
     assert proc.returncode != 0 and "panda_joint6 = 4 is outside its limits" in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_a_partial_setup_section_is_honoured_key_by_key(ur3):
+    """Only the keys a spec's setup section gives are taken from it; the rest is derived, and a goal box that
+    cannot be derived refuses only the scenarios that need it, with the way out (setup.table_goal). A given
+    start is the start of the derivation (not derived, then overwritten)."""
+    spec, robot = ur3
+    derived = U.robot_setup(robot, "ring", spec)
+    high = replace(spec, setup=SetupSpec(table_goal_z=1.5))   # above anything the UR3 reaches
+    setup = U.robot_setup(robot, "ring", high)
+    assert setup.source == "spec + derived" and setup.ring_goal == derived.ring_goal and setup.table_goal is None
+    assert setup.table_goal_z == 1.5 and dict(setup.unavailable).keys() == {"table_goal"}
+    with pytest.raises(S.ScenarioError, match=r"scenario 'table': .*give the spec a setup section with a "
+                                              r"setup.table_goal box"):
+        U.robot_setup(robot, "table", high)
+    box = ((0.2, -0.1), (0.25, 0.1))
+    given = replace(spec, setup=SetupSpec(start=derived.start, table_goal=box, table_goal_z=0.3))
+    setup = U.robot_setup(robot, "table", given)
+    assert setup.table_goal == box and setup.table_goal_z == 0.3 and setup.unavailable == ()
+    assert setup.ring_goal == derived.ring_goal and setup.start == derived.start
+    assert S.make_scenario("table", robot, 0, spec=given).goal[2] == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize("z, match", [(0.0, "must be > 0|positive"), (4.0, r"4 m is not in \(0, 3\] m"),
+                                      ("high", "expected a number")])
+def test_a_bad_table_goal_height_names_the_field(z, match):
+    data = yaml.safe_load(UR3)
+    data["setup"] = {"table_goal_z": z}
+    with pytest.raises(SpecError, match=rf"setup.table_goal_z: .*({match})"):
+        parse_spec(data)
+
+
+def test_a_prismatic_joint_keeps_a_margin_in_metres():
+    """Tiago's torso lift (prismatic, 0 to 0.35 m) keeps METRES_PER_RADIAN of the revolute margin from its
+    limits, not 0.2 m (which left the start pose's box empty: an IPOPT error); no joint's margin takes more than
+    MAX_MARGIN_SHARE of its range."""
+    from fabgen.robot import load_robot
+    from fabgen.scenarios.feasibility import MAX_MARGIN_SHARE, METRES_PER_RADIAN, limit_margins
+
+    joints = ["torso_lift_joint"] + [f"arm_{i}_joint" for i in range(1, 8)]
+    robot = load_robot("tiago", joints)
+    assert robot.prismatic.tolist() == [True] + [False] * 7
+    low, high = robot.sampling_box()
+    m = limit_margins(robot, U.START_LIMIT_MARGIN)
+    assert m[0] == pytest.approx(U.START_LIMIT_MARGIN * METRES_PER_RADIAN) and high[0] - low[0] == pytest.approx(0.35)
+    assert np.all(m <= MAX_MARGIN_SHARE * (high - low) + 1e-12) and np.all(low + m < high - m)
+    revolute = (high - low)[1:] >= U.START_LIMIT_MARGIN / MAX_MARGIN_SHARE
+    assert np.all(m[1:][revolute] == U.START_LIMIT_MARGIN) and np.all(m[1:][~revolute] < U.START_LIMIT_MARGIN)

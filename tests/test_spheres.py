@@ -15,7 +15,8 @@ import pytest
 from fabgen.cli import main
 from fabgen.fabric import build_tree
 from fabgen.robot import load_robot, package_dirs_for
-from fabgen.spec import load_spec
+from fabgen.scenarios.scenario import check_scenario, make_scenario
+from fabgen.spec import load_robot_for, load_spec
 from fabgen.spheres import (MAX_PER_LINK, LinkGeometry, Shape, SpheresError, fit_link, fit_robot, spec_yaml)
 
 ROTATION = pin.rpy.rpyToMatrix(0.3, -0.5, 0.9)
@@ -413,3 +414,18 @@ def test_a_link_turning_about_the_vertical_stays_above_the_mounting_plane(tmp_pa
     centres, radii = np.array([s.offset for s in shoulder]), np.array([s.radius for s in shoulder])
     outside = (np.linalg.norm(local[:, None] - centres[None], axis=2) - radii).min(axis=1)
     assert outside.max() <= math.sqrt(3) * fit.fits["shoulder_link"].spacing
+
+
+def test_a_five_joint_arm_gets_a_position_goal(tmp_path):
+    """so100 (5 joints) cannot point its tool along one axis at every goal position: the written spec's goal is a
+    position goal, the axis left as a comment to add where the arm can hold it, and the ring world (refused with an
+    orientation goal) is drawn for it."""
+    fit = fit_robot("so100")
+    assert len(fit.joints) == 5
+    out = tmp_path / "so100.yaml"
+    text = spec_yaml(fit, out)
+    out.write_text(text)
+    spec = load_spec(out)
+    assert spec.goal.orientation is None and "  # orientation: {axis: [" in text
+    sc = make_scenario("ring", load_robot_for(spec), 0, spec=spec)
+    assert check_scenario(sc, load_robot_for(spec), spec, np.random.default_rng(0)) is None

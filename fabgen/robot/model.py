@@ -136,6 +136,11 @@ class Robot:
         return np.array([not st.continuous for st in self._steps]) & np.isfinite(self.q_min) & np.isfinite(self.q_max)
 
     @property
+    def prismatic(self) -> np.ndarray:
+        """Per actuated joint: True for a prismatic joint (its coordinate in metres), False for a revolute one."""
+        return np.array([st.kind == "prismatic" for st in self._steps], dtype=bool)
+
+    @property
     def frame_names(self) -> list[str]:
         """Every frame name of the reduced model (links, fixed frames, joints), once each, universe excluded;
         a name that a link and a joint share means the link (see :meth:`frame_id`)."""

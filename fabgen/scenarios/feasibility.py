@@ -5,7 +5,7 @@ For the spec's collision spheres ``c_i(q)`` (link frame ``(R_l(q), p_l(q))``, of
 ``n_k . p >= d_k`` and boxes, the goal position ``g`` and, when the spec has an orientation goal and the
 scenario a tool direction, the desired axis ``a*``, the goal pose problem is::
 
-    find q  in [q_min + LIMIT_MARGIN, q_max - LIMIT_MARGIN]       (joints with limits)
+    find q  in [q_min + m, q_max - m]                            (joints with limits; m: limit_margins)
     min     |q - q_ref|^2                                       (the nearest such pose to a reference)
     s.t.    |p_goal(q) - g|^2               <= POSITION_TOLERANCE^2
             a(q) . a*                       >= cos(AXIS_TOLERANCE)      a(q) = R_goal(q) axis
@@ -52,8 +52,13 @@ MARGIN = 0.01
 POSITION_TOLERANCE = 1e-3
 #: largest angle [rad] between the tool axis and the desired axis
 AXIS_TOLERANCE = 0.1
-#: distance [rad or m] that the pose keeps from every joint limit
+#: distance [rad] that the pose keeps from every revolute joint's limits (a prismatic joint's: :func:`limit_margins`)
 LIMIT_MARGIN = 0.05
+#: a prismatic joint's margin [m] per radian of a revolute one's: the travel of a point 0.1 m from a revolute
+#: joint's axis
+METRES_PER_RADIAN = 0.1
+#: the largest share of a joint's range that its margin takes from either end
+MAX_MARGIN_SHARE = 0.25
 #: slack of the independent check [m]: IPOPT meets constraints to its tolerance (1e-8), not exactly
 CHECK_SLACK = 1e-6
 #: how much stricter than the check IPOPT's constraints are: the position tolerance is halved and the clearances
@@ -123,6 +128,15 @@ def _pnorm(v: ca.SX) -> ca.SX:
     return ca.sqrt(ca.sumsqr(v) + 1e-12)
 
 
+def limit_margins(robot: Robot, margin: float) -> np.ndarray:
+    """Per joint, how far a pose keeps from each of its limits: ``margin`` [rad] for a revolute joint,
+    ``margin * METRES_PER_RADIAN`` [m] for a prismatic one, never more than :data:`MAX_MARGIN_SHARE` of the
+    joint's range (so that the box inside the margins is never empty); 0 for an unlimited coordinate."""
+    low, high = robot.sampling_box()
+    nominal = np.where(robot.prismatic, margin * METRES_PER_RADIAN, margin)
+    return np.where(robot.limited, np.minimum(nominal, MAX_MARGIN_SHARE * (high - low)), 0.0)
+
+
 class GoalPoseProblem:
     """The goal pose problem (module docstring) of one spec for worlds of fixed counts, built once."""
 
@@ -179,7 +193,7 @@ class GoalPoseProblem:
             g.append(sa.radius + sb.radius + SOLVER_SLACK - _pnorm(centres[a_i] - centres[b_i]))
             self.labels.append(f"sphere {sa.label} - sphere {sb.label}")
         low, high = robot.sampling_box()
-        margin = np.where(robot.limited, limit_margin, 0.0)
+        margin = limit_margins(robot, limit_margin)
         self.lbx, self.ubx = low + margin, high - margin
         scale = 1.0 / np.maximum(high - low, 1e-3) ** 2
         p = ca.vertcat(goal, axis_star, q_ref, *(ca.vec(sym) for _, sym in slots))

@@ -21,7 +21,7 @@ A robot's setup comes from, in this order (later sources fill what earlier ones 
      and its centre moves :data:`PULL` of the way towards the shoulder (at most :data:`SHRINK_STEPS` times);
    * the start pose holds the tool above and behind the goal region, pointing forward, as the Panda's does: a
      collision-free pose (self-collision pairs, the table top) :data:`START_LIMIT_MARGIN` inside the joint
-     limits, nearest to the middle of the joint ranges (of the poses found from every initial guess), whose goal
+     limits (a prismatic joint's margin in metres: :func:`fabgen.scenarios.feasibility.limit_margins`), nearest to the middle of the joint ranges (of the poses found from every initial guess), whose goal
      link is within :data:`START_TOLERANCE` of the mapped Panda start position (:data:`PANDA_START_TOOL`) with
      the tool along +x; when there is none, the target moves :data:`PULL` of the way towards the shoulder, up to
      :data:`SHRINK_STEPS` times;
@@ -40,11 +40,12 @@ the mobile ones for an arm) is refused with a :class:`ScenarioError` naming the 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
 from ..robot import Robot
-from ..spec import PlannerSpec, start_problem
+from ..spec import PlannerSpec, SetupSpec, start_problem
 from .durations import ScenarioError
 from .feasibility import World, goal_pose_problem
 
@@ -98,6 +99,7 @@ class RobotSetup:
         table_radii: (low, high) of the table scenario's obstacle radii [m].
         source: where the setup comes from: ``fabgen`` (:data:`ROBOT_SETUPS`), ``derived``, ``spec``, or
             ``spec + derived`` / ``spec + fabgen`` when the spec gives part of it.
+        unavailable: (field, reason) of each derived goal box that could not be fitted (its field is ``None``).
     """
 
     start: tuple[float, ...]
@@ -109,6 +111,7 @@ class RobotSetup:
     table_goal_z: float = TABLE_GOAL_Z
     table_radii: tuple[float, float] = TABLE_RADIUS_RANGE
     source: str = "fabgen"
+    unavailable: tuple[tuple[str, str], ...] = ()
 
 
 _PANDA_RING = ((0.5, -0.2, 0.6), (0.7, 0.2, 0.7))
@@ -153,7 +156,7 @@ PANDA_SAMPLED_REACH = 0.8576
 SHRINK = 0.8
 PULL = 0.1
 SHRINK_STEPS = 6
-#: how far inside its joint limits a derived start pose stays [rad or m], and how far its goal link may be from
+#: how far inside its revolute joints' limits a derived start pose stays [rad] (a prismatic joint's: limit_margins), and how far its goal link may be from
 #: the target [m]
 START_LIMIT_MARGIN = 0.2
 START_TOLERANCE = 0.1
@@ -250,10 +253,14 @@ _DERIVED: dict[str, RobotSetup] = {}
 
 
 def derive_setup(robot: Robot, spec: PlannerSpec) -> RobotSetup:
-    """The setup of a fixed-base arm that fabgen has none for (module docstring); cached per spec."""
+    """The setup of a fixed-base arm that fabgen has none for (module docstring); cached per spec. What the
+    spec's setup section gives is taken as it is, key by key, and not derived (a given start is the start of the
+    derived boxes' poses); a goal box that no shrunk box fits is ``None``, with the reason in
+    :attr:`RobotSetup.unavailable` (the scenarios that need it say it)."""
     key = spec.hash()
     if key in _DERIVED:
         return _DERIVED[key]
+    given = spec.setup if spec.setup is not None else SetupSpec()
     shoulder = shoulder_position(robot)
     _, base_axis = robot.fk_function([robot.joint_names[0]])(robot.neutral())
     origin = np.r_[np.array(base_axis, dtype=float).ravel()[:2], shoulder[2]]
@@ -263,42 +270,58 @@ def derive_setup(robot: Robot, spec: PlannerSpec) -> RobotSetup:
         p = np.asarray(p, dtype=float)
         return origin[:len(p)] + s * (p - np.asarray(PANDA_SHOULDER)[:len(p)])
 
-    start = _start_pose(robot, spec, mapped(PANDA_START_TOOL), shoulder)
+    start = (np.asarray(given.start, dtype=float) if given.start is not None
+             else _start_pose(robot, spec, mapped(PANDA_START_TOOL), shoulder))
     free = World()
     table = World(planes=np.array([[0.0, 0.0, 1.0, TABLE_TOP]]))
-    ring = _fit_box(robot, spec, mapped(_PANDA_RING[0]), mapped(_PANDA_RING[1]), shoulder, FORWARD, free, start,
-                    "ring")
-    goal_z = max(TABLE_GOAL_Z, TABLE_TOP + tool_reach(robot, spec) + TABLE_TOOL_CLEARANCE)
-    table_goal = _fit_box(robot, spec, mapped(_PANDA_TABLE[0]), mapped(_PANDA_TABLE[1]), shoulder, DOWN, table,
-                          start, "table", z=goal_z)
-    shelf_low, shelf_high = mapped(_PANDA_SHELF[0]), mapped(_PANDA_SHELF[1])
+    goal_z = (given.table_goal_z if given.table_goal_z is not None
+              else max(TABLE_GOAL_Z, TABLE_TOP + tool_reach(robot, spec) + TABLE_TOOL_CLEARANCE))
+    boxes: dict[str, Any] = {}
+    unavailable: dict[str, str] = {}
+    fits = {"ring_goal": (_PANDA_RING, FORWARD, free, None), "table_goal": (_PANDA_TABLE, DOWN, table, goal_z)}
+    for name, (box, direction, world, z) in fits.items():
+        if getattr(given, name) is not None:
+            boxes[name] = getattr(given, name)
+            continue
+        try:
+            boxes[name] = _fit_box(robot, spec, mapped(box[0]), mapped(box[1]), shoulder, direction, world, start,
+                                   name.removesuffix("_goal"), z=z)
+        except ScenarioError as e:
+            boxes[name], unavailable[name] = None, str(e)
+    shelf = given.shelf if given.shelf is not None else \
+        tuple(tuple(map(float, mapped(corner))) for corner in _PANDA_SHELF)
     obstacles_low = np.r_[mapped(TABLE_OBSTACLE_LOW[:2]), TABLE_OBSTACLE_LOW[2]]
     obstacles_high = np.r_[mapped(TABLE_OBSTACLE_HIGH[:2]), TABLE_OBSTACLE_HIGH[2]]
     radii = tuple(float(r * min(1.0, s)) for r in TABLE_RADIUS_RANGE)
-    setup = RobotSetup(tuple(map(float, start)), ring, table_goal,
-                       (tuple(map(float, shelf_low)), tuple(map(float, shelf_high))),
+    setup = RobotSetup(tuple(map(float, start)), boxes["ring_goal"], boxes["table_goal"], shelf,
                        table_obstacles=(tuple(map(float, obstacles_low)), tuple(map(float, obstacles_high))),
-                       table_goal_z=float(goal_z), table_radii=radii, source="derived")
+                       table_goal_z=float(goal_z), table_radii=radii,
+                       source="spec + derived" if given.to_dict() else "derived",
+                       unavailable=tuple(unavailable.items()))
     _DERIVED[key] = setup
     return setup
 
 
-def _own_setup(robot: Robot, spec: PlannerSpec | None) -> RobotSetup:
-    """The robot's entry of :data:`ROBOT_SETUPS`, else a derived setup (an arm with a spec) or the mid-range
-    pose with the Panda's regions (a robot on a mobile base; an arm without a spec)."""
-    setup = ROBOT_SETUPS.get(robot.name)
-    if setup is not None and len(setup.start) == robot.dof:
-        return setup
-    start = tuple(float(v) for v in robot.neutral())
-    if robot.base is not None:
-        return RobotSetup(start, mobile=_MOBILE_GOAL, source="derived")
-    if spec is None:
-        return RobotSetup(start, _PANDA_RING, _PANDA_TABLE, _PANDA_SHELF, source="derived")
-    return derive_setup(robot, spec)
-
-
 #: the fields of :class:`RobotSetup` that a spec's setup section may give
-_GIVEN = ("start", "ring_goal", "table_goal", "shelf")
+_GIVEN = ("start", "ring_goal", "table_goal", "shelf", "table_goal_z")
+
+
+def _own_setup(robot: Robot, spec: PlannerSpec | None) -> RobotSetup:
+    """The robot's entry of :data:`ROBOT_SETUPS` with the spec's setup section over it key by key, else a
+    derived setup (an arm with a spec: :func:`derive_setup`, which takes the section's keys itself) or the
+    mid-range pose with the Panda's regions (a robot on a mobile base; an arm without a spec)."""
+    setup = ROBOT_SETUPS.get(robot.name)
+    if setup is None or len(setup.start) != robot.dof:
+        start = tuple(float(v) for v in robot.neutral())
+        if robot.base is not None:
+            setup = RobotSetup(start, mobile=_MOBILE_GOAL, source="derived")
+        elif spec is None:
+            setup = RobotSetup(start, _PANDA_RING, _PANDA_TABLE, _PANDA_SHELF, source="derived")
+        else:
+            return derive_setup(robot, spec)
+    given = spec.setup if spec is not None else None
+    fields = {k: getattr(given, k) for k in _GIVEN if given is not None and getattr(given, k) is not None}
+    return replace(setup, **fields, source=f"spec + {setup.source}") if fields else setup
 
 
 def robot_setup(robot: Robot, scenario: str | None = None, spec: PlannerSpec | None = None) -> RobotSetup:
@@ -309,19 +332,21 @@ def robot_setup(robot: Robot, scenario: str | None = None, spec: PlannerSpec | N
             setup.start is outside the joint limits.
     """
     given = spec.setup if spec is not None else None
-    if given is not None and all(getattr(given, k) is not None for k in _GIVEN):
+    if given is not None and all(getattr(given, k) is not None for k in ("start", "ring_goal", "table_goal", "shelf")):
         setup = RobotSetup(given.start, given.ring_goal, given.table_goal, given.shelf, source="spec")
+        if given.table_goal_z is not None:
+            setup = replace(setup, table_goal_z=given.table_goal_z)
     else:
         setup = _own_setup(robot, spec)
-        fields = {k: getattr(given, k) for k in _GIVEN if given is not None and getattr(given, k) is not None}
-        if fields:
-            setup = replace(setup, **fields, source=f"spec + {setup.source}")
     if given is not None and given.start is not None:
         if start_problem(given.start, robot) is not None:
             raise ScenarioError(f"spec {spec.name}: setup.start {list(given.start)} is not {robot.dof} joint "
                                 f"positions within the joint limits [{robot.q_min.tolist()}, {robot.q_max.tolist()}]")
     field = SETUP_FIELDS.get(scenario)
     if field is not None and getattr(setup, field) is None:
+        reason = dict(setup.unavailable).get(field)
+        if reason is not None:
+            raise ScenarioError(f"scenario {scenario!r}: {reason}")
         offered = ", ".join(name for name, f in SETUP_FIELDS.items() if getattr(setup, f) is not None)
         kind = (f"a robot on a {robot.base.kind} base" if robot.base is not None else "a fixed-base arm")
         raise ScenarioError(f"scenario {scenario!r} is not offered for robot {robot.name} ({kind}); use one of "

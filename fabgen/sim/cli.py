@@ -20,11 +20,12 @@ from typing import Any, Iterator
 
 from .control import COLLISION_MODELS, CONTROLLERS
 from .observation import OBSERVE_MODES
-
-#: the camera placements of --camera (fabgen.sim.camera.CAMERA_MODES; kept here so that the parser imports no
-#: MuJoCo)
-CAMERA_MODES = ("fixed", "wrist")
 from ..scenarios.names import BUILTIN_NAMES, MOBILE_SCENARIOS
+
+#: the camera placements of --camera (fabgen.sim.camera.CAMERA_MODES) and of --render-view
+#: (fabgen.sim.render.VIEWS), kept here so that the parser imports no MuJoCo (tests/test_sim_cli.py checks them)
+CAMERA_MODES = ("fixed", "wrist")
+VIEWS = ("follow", "fixed", "wrist")
 
 EXIT_USAGE = 2
 #: contact pairs listed by the table output (the JSON has all)
@@ -113,6 +114,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="do not draw the spec's collision spheres (the planner's model of the robot) in the plot and "
                         "the GIF [drawn: at the start and the end in the plot, in every frame of the GIF]")
     p.add_argument("--render-every", type=int, default=5, metavar="K", help="one GIF frame every K control steps [5]")
+    p.add_argument("--render-view", default="follow", choices=VIEWS,
+                   help="the GIF's camera: follow (the whole robot in every frame), fixed (the arm's workspace) or "
+                        "wrist (from the goal link along its tool axis) [follow]")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     p.set_defaults(func=run)
     return p
@@ -229,7 +233,7 @@ def run(args: argparse.Namespace) -> int:
         if args.render:
             try:
                 files["render"] = render_episode(sim.scene, result, out / f"{stem}.gif", every=args.render_every,
-                                                 spheres=not args.no_spheres)
+                                                 spheres=not args.no_spheres, view=args.render_view)
             except RenderUnavailable as e:   # the episode's results are still reported below
                 render_error = str(e)
     except RenderUnavailable as e:   # --observe camera without a GL backend: one line

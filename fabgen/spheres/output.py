@@ -70,11 +70,27 @@ def spec_yaml(result: SphereFit, out: Path, pair_samples: int = PAIR_SAMPLES) ->
         "max_boxes: 4",
         "goal:",
         f"  link: {result.goal}   # {result.goal_reason}",
-        f"  orientation: {{axis: [{', '.join(_number(x) for x in result.tool_axis)}], length: 0.1}}   # the tool axis "
-        f"in the goal link's frame, {result.tool_axis_reason}: review it",
+        *_orientation_lines(result),
         "leaves: {joint_limits: true, obstacles: true, self_collision: true}",
     ]
     return "\n".join(lines) + "\n"
+
+
+#: the fewest actuated joints that hold a tool axis at every goal position of a workspace (3 for the position, 2
+#: for the axis, 1 more so that the wrist can choose the roll about it and keep clear of the limits)
+ORIENTATION_DOF = 6
+
+
+def _orientation_lines(result: SphereFit) -> list[str]:
+    """The goal's orientation line: the tool axis for an arm of :data:`ORIENTATION_DOF` joints or more; for fewer
+    a comment with the axis (a position goal: an arm with 5 joints or fewer cannot point its tool along one
+    axis at every goal position, and the ring and table worlds would find no goal pose)."""
+    axis = f"{{axis: [{', '.join(_number(x) for x in result.tool_axis)}], length: 0.1}}"
+    if len(result.joints) >= ORIENTATION_DOF:
+        return [f"  orientation: {axis}   # the tool axis in the goal link's frame, {result.tool_axis_reason}: "
+                "review it"]
+    return [f"  # a position goal: {len(result.joints)} joints cannot hold a tool axis at every goal position; where "
+            "the arm can hold one, add", f"  # orientation: {axis}   # ({result.tool_axis_reason})"]
 
 
 def table(result: SphereFit) -> list[str]:
