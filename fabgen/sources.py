@@ -20,11 +20,11 @@ from typing import Sequence
 PACKAGE = Path(__file__).resolve().parent
 #: the code whose change changes what a build produces (files and folders of the package)
 BUILD_SOURCES = ("__init__.py", "_lazy.py", "params.py", "layout.py", "robot", "spec.py", "fabric", "codegen", "world",
-                 "bases", "validation.py", "sources.py")
+                 "bases", "validation.py", "sources.py", "cache.py")
 #: the code whose change changes what a study's trials measure: the planner's, the scenarios, the episode
 #: (simulator, runtime) and the objective
-STUDY_SOURCES = (*BUILD_SOURCES, "scenarios", "sim", "runtime", "params_file.py", "tune/objective.py", "cache.py",
-                 "mesh.py", "field.py")
+STUDY_SOURCES = (*BUILD_SOURCES, "scenarios", "sim", "runtime", "params_file.py", "tune/objective.py", "mesh.py",
+                 "field.py")
 
 
 def templates_dir() -> Path:

@@ -3,7 +3,7 @@
 Schema (every key but ``robot`` is optional; defaults in brackets)::
 
     name: panda                  # planner name, a C identifier [file stem]
-    robot: panda                 # example-robot-data name, or a URDF path (relative to the spec file)
+    robot: panda                 # example-robot-data name, or a URDF or .xacro path (relative to the spec file)
     joints: [panda_joint1, ...]  # actuated joints in kinematic-tree order, at least one [every movable joint]
     locked: {panda_finger_joint1: 0.0}   # values of the other movable joints [0, clipped into limits]
     collision_spheres:           # spheres that stand for the robot's links
@@ -506,7 +506,7 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
     robot = d["robot"]
     if not isinstance(robot, str):
         raise _fail("robot", f"expected a robot name or URDF path, got {robot!r}")
-    if robot.endswith(".urdf") and source is not None and not Path(robot).is_absolute():
+    if robot.endswith((".urdf", ".xacro")) and source is not None and not Path(robot).is_absolute():
         robot = str((source.parent / robot).resolve())
     joints = d.get("joints")
     if joints is not None and (not isinstance(joints, list) or not all(isinstance(j, str) for j in joints)):

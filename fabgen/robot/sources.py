@@ -84,9 +84,13 @@ def shipped_robots() -> dict[str, Path]:
 
 
 def resolve_urdf(source: str | os.PathLike) -> Path:
-    """A robot name (fabgen's own models, then example-robot-data's) or URDF path -> an existing URDF path; an
-    unknown name lists the valid ones."""
+    """A robot name (fabgen's own models, then example-robot-data's), URDF path or ``.xacro`` path (expanded,
+    :mod:`fabgen.robot.xacro`) -> an existing URDF path; an unknown name lists the valid ones."""
     s = str(source)
+    if s.endswith(".xacro"):   # a xacro description: its expanded URDF
+        from .xacro import expand_xacro
+
+        return expand_xacro(s)
     if s.endswith(".urdf") or os.sep in s or "/" in s:
         p = Path(s).expanduser()
         if not p.is_file():
@@ -103,8 +107,11 @@ def resolve_urdf(source: str | os.PathLike) -> Path:
 
 
 def package_dirs_for(urdf: Path) -> list[str]:
-    """Folders that ``package://NAME/...`` mesh paths of ``urdf`` resolve against."""
+    """Folders that ``package://NAME/...`` mesh paths of ``urdf`` resolve against (for a URDF expanded from a
+    ``.xacro`` file, :mod:`fabgen.robot.xacro`, the folders above that file)."""
+    from .xacro import xacro_source
+
     dirs = [str(example_robot_data_dir())]
-    for parent in list(urdf.parents)[:4]:
+    for parent in list((xacro_source(urdf) or urdf).parents)[:4]:
         dirs.append(str(parent))
     return dirs
