@@ -57,6 +57,7 @@ Schema (every key but ``robot`` is optional; defaults in brackets)::
       max_velocity: {linear: 1.0, angular: 1.0}       # [m/s, rad/s], at most the model's [the model's]
       max_acceleration: {linear: 1.0, angular: 1.0}   # [m/s^2, rad/s^2], at most the model's [the model's]
       footprint_spheres: true    # the model's spheres covering the base body join collision_spheres [true]
+      braking: true              # the spheres keep their braking distance (fabgen.fabric.braking) [true]
     setup:                       # the built-in scenarios' start pose and goal regions for this robot (each key
                                  # optional) [fabgen's table for the shipped robots, else derived from the
                                  # robot: fabgen.scenarios.setups]
@@ -296,6 +297,8 @@ class PlannerSpec:
         d.pop("source")
         if self.base is None:   # a fixed base: the dict (and hash) of a spec without a base section
             d.pop("base")
+        elif self.base.braking:   # the default: the dict (and hash) of a spec before the option
+            d["base"].pop("braking")
         if self.setup is None:  # likewise without a setup section
             d.pop("setup")
         else:
@@ -378,7 +381,8 @@ def start_problem(start: Sequence[float], robot: Robot) -> str | None:
     return None
 
 
-_BASE_KEYS = {"type", "model", "mount", "reference_offset", "max_velocity", "max_acceleration", "footprint_spheres"}
+_BASE_KEYS = {"type", "model", "mount", "reference_offset", "max_velocity", "max_acceleration", "footprint_spheres",
+              "braking"}
 
 
 def _limits_within(limits: PlanarLimits, model: PlanarLimits, path: str, name: str, units: tuple[str, str]) -> None:
@@ -413,6 +417,9 @@ def parse_base(raw: Any) -> BaseSpec | None:
     footprint = d.get("footprint_spheres", True)
     if not isinstance(footprint, bool):
         raise _fail("base.footprint_spheres", f"expected true or false, got {footprint!r}")
+    braking = d.get("braking", True)
+    if not isinstance(braking, bool):
+        raise _fail("base.braking", f"expected true or false, got {braking!r}")
     if not isinstance(d["model"], str):
         raise _fail("base.model", f"expected a base model name, got {d['model']!r}; shipped base models: "
                     f"{', '.join(available_bases())}")
@@ -433,7 +440,7 @@ def parse_base(raw: Any) -> BaseSpec | None:
     _limits_within(v_max, desc.max_velocity, "base.max_velocity", desc.name, ("m/s", "rad/s"))
     _limits_within(a_max, desc.max_acceleration, "base.max_acceleration", desc.name, ("m/s^2", "rad/s^2"))
     return BaseSpec(kind=kind, model=desc.name, mount_xyz=xyz, mount_rpy=rpy, reference_offset=offset,
-                    max_velocity=v_max, max_acceleration=a_max, footprint_spheres=footprint)
+                    max_velocity=v_max, max_acceleration=a_max, footprint_spheres=footprint, braking=braking)
 
 
 def parse_setup(raw: Any, dof: int | None) -> SetupSpec:

@@ -24,8 +24,8 @@ OFFSET = 0.2   # boxer_panda's base.reference_offset
 
 
 def _write_spec(tmp_path, kind: str, *, footprint: bool = True, name: str | None = None):
-    """boxer_panda with ``base.type: kind``; without footprint spheres and the base's self-collision pair if
-    ``footprint`` is False (then the arm's spheres are exactly panda.yaml's)."""
+    """boxer_panda with ``base.type: kind``; without footprint spheres, the base's self-collision pair and braking
+    if ``footprint`` is False (then the arm's spheres and leaves are exactly panda.yaml's)."""
     d = yaml.safe_load((SPECS_DIR / "boxer_panda.yaml").read_text())
     d["name"] = name or f"mobile_{kind}"
     d["base"]["type"] = kind
@@ -33,6 +33,7 @@ def _write_spec(tmp_path, kind: str, *, footprint: bool = True, name: str | None
         d["base"].pop("reference_offset")
     if not footprint:
         d["base"]["footprint_spheres"] = False
+        d["base"]["braking"] = False   # a fixed-base planner does not brake (tests/test_braking.py)
         d["self_collision_pairs"] = [p for p in d["self_collision_pairs"] if "boxer_base_link" not in p]
         d["max_boxes"] = load_spec("panda").max_boxes
     path = tmp_path / f"{d['name']}.yaml"
@@ -175,7 +176,7 @@ def test_the_base_weights_shape_how_much_the_base_moves(diff_tree):
 def test_the_output_is_capped_per_entry_with_the_base_limits(diff_tree):
     """|vdot| <= base.max_acceleration.linear, |omegadot| <= .angular, the arm's entries <= the spec's
     max_acceleration; above a cap the whole vector is scaled by one factor (direction kept)."""
-    F = diff_tree.terms_function("qddot_fabric", "qddot")
+    F = diff_tree.terms_function("qddot_braked", "qddot")
     spec = diff_tree.spec
     caps = np.r_[spec.base.max_acceleration.linear, spec.base.max_acceleration.angular,
                  np.full(7, spec.max_acceleration)]

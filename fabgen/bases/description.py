@@ -101,6 +101,7 @@ class BaseSpec:
         reference_offset: distance [m] of the reference point ahead of the axle (0 for a holonomic base).
         max_velocity, max_acceleration: bounds of the base's motion.
         footprint_spheres: whether the description's footprint spheres join the spec's collision spheres.
+        braking: whether the collision spheres keep their braking distance (:mod:`fabgen.fabric.braking`).
     """
 
     kind: str
@@ -111,6 +112,7 @@ class BaseSpec:
     max_velocity: PlanarLimits
     max_acceleration: PlanarLimits
     footprint_spheres: bool = True
+    braking: bool = True
 
     @property
     def description(self) -> BaseDescription:

@@ -39,7 +39,7 @@ from typing import Any
 import casadi as ca
 
 from ..fabric.leaves.distance import NO_DISTANCE
-from ..fabric.leaves.obstacles import CAPSULE_SUM_FIELDS, CAPSULE_SUM_SIZE, SUM_FIELDS, SUM_SIZE, sum_offsets
+from ..fabric.leaves.obstacles import CAPSULE_SUM_FIELDS, CAPSULE_SUM_SIZE, sum_offsets
 from ..fabric.tree import POINT_ROWS, jacobian_rows, root_inputs
 from ..world import by_port
 
@@ -176,10 +176,15 @@ def stage_description(tree) -> dict[str, Any]:
     """What the wrapper needs to know about the data between the stages (manifest ``codegen.stages``): the task
     points, the obstacle spheres and capsules with their sum layouts, the base velocity's reads."""
     st = tree.stages
+    spheres = [{"point": k, "radius": r} for k, r in st.obstacle_spheres]
+    for sphere, budget in zip(spheres, st.budgets):   # a planner with braking spheres: every sphere's budget
+        sphere["brake"] = budget
     d = {"n_points": st.n_points, "point_rows": POINT_ROWS, "jacobian_rows": jacobian_rows(tree.robot.dof),
-         "obstacle_spheres": [{"point": k, "radius": r} for k, r in st.obstacle_spheres],
-         "sum_size": SUM_SIZE, "no_distance": NO_DISTANCE, "sum_fields": _fields(SUM_FIELDS),
+         "obstacle_spheres": spheres, "sum_size": sum(size for _, size, _ in st.sum_fields),
+         "no_distance": NO_DISTANCE, "sum_fields": _fields(st.sum_fields),
          "base_velocity_reads": None if st.base_velocity is None else reads(st.base_velocity)}
+    if st.budgets:
+        d["braking"] = True
     if tree.spec.influence is not None and (st.leaves or st.capsule_leaves):
         d["influence"] = tree.spec.influence
         # the C broad phase: only where a kind with leaves is bounded (planes alone skip nothing)

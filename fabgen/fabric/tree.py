@@ -11,7 +11,8 @@ Data flow (all symbolic, CasADi SX)::
                      the attractor on x = p_ee - g(t) with xdot = pdot_ee - gdot, pulled with Jdot qdot - gddot
     h_f = M_f^-1 f_f                  (Cholesky)
     qdot_ref = J^+ gdot               (damped least squares, zero for a goal at rest)
-    speed control on qdot - qdot_ref -> qddot, capped at the spec's max_acceleration (scaled, direction kept)
+    speed control on qdot - qdot_ref -> qddot, braked on a mobile base (fabgen.fabric.braking), capped at the
+    spec's max_acceleration (scaled, direction kept)
 
 With ``conventions: reference`` (the spec's; the reference implementation's conventions) the speed control's
 switch ``s_beta`` reads ``|p_ee|`` instead of the goal error, ``qdot_ref = M_f^-1 J_ee^T gdot``, the output is
@@ -56,11 +57,12 @@ from ..robot import Robot
 from ..spec import PlannerSpec, load_robot_for, load_spec
 from ..world import KINDS
 from .algebra import ALPHA_EPS, WeightedSpec
+from .braking import braked
 from .context import TaskPoint, TreeContext, World
 from .leaves.attractor import attractor
 from .leaves.family import X_FLOOR, LeafFamily
 from .leaves.limits import JointLimitLeaves
-from .leaves.obstacles import CAPSULE_SUM_SIZE, SUM_SIZE, ObstacleLeaves
+from .leaves.obstacles import CAPSULE_SUM_SIZE, SUM_FIELDS, ObstacleLeaves, sum_offsets
 from .leaves.self_collision import SelfCollisionLeaves
 from .linalg import cholesky_solve
 from .nonholonomic import solve_in_u
@@ -295,6 +297,12 @@ class Stages:
     #: (task point of the first end, of the second, radius) of each collision capsule: the columns of
     #: capsule_sums
     obstacle_capsules: list[tuple[int, int, float]] = field(default_factory=list)
+    #: the fields of an obstacle sphere's column of obstacle_sums (:func:`~fabgen.fabric.leaves.obstacles.
+    #: sum_fields`)
+    sum_fields: tuple[tuple[str, int, str], ...] = SUM_FIELDS
+    #: each obstacle sphere's braking budget [m/s^2], the leaves' last input (:mod:`fabgen.fabric.braking`);
+    #: empty where no sphere brakes (the leaves have no such input)
+    budgets: list[float] = field(default_factory=list)
 
 
 def _point_columns(points: list[TaskPoint]) -> tuple[ca.SX, ca.SX]:
@@ -431,8 +439,9 @@ def _root_outputs(spec: PlannerSpec, layout: Layout, families: dict[str, LeafFam
                                       [inp.goal_velocity] + ([ca.SX.zeros(3)] if tip is not None else []))
         damping_error = att.error_norm
     sc = speed_control(qdot, h, h_f, alpha_le, damping_error, params, qdot_ref, actuated)
+    braked_acc = _braked(sc.qddot, forced.M, ctx, inp, families.get(ObstacleLeaves.family))
     limits = acceleration_limits(spec, layout.n_velocity)
-    qddot = sc.qddot if limits is None else capped(sc.qddot, limits)
+    qddot = braked_acc if limits is None else capped(braked_acc, limits)
 
     contact_flag = ca.if_else(contact > 0, 1, 0)
     min_dist = ca.mmin(ca.vertcat(*distances)) if distances else ca.SX(1e6)
@@ -440,8 +449,33 @@ def _root_outputs(spec: PlannerSpec, layout: Layout, families: dict[str, LeafFam
                "alpha_le": sc.alpha_le, "beta": sc.beta}
     terms = {"M": root.M, "f": root.f, "f_le": root.f_le, "L": root.L, "h": h, "M_f": forced.M, "f_f": forced.f,
              "h_f": h_f, "qdot_ref": qdot_ref, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi,
-             "qddot_fabric": sc.qddot, **goal_terms, **outputs}
+             "qddot_fabric": sc.qddot, "qddot_braked": braked_acc, **goal_terms, **outputs}
     return terms, bounds
+
+
+def _braked(acc: ca.SX, M_f: ca.SX, ctx: TreeContext, inp: _Inputs, obstacles: LeafFamily | None) -> ca.SX:
+    """The speed-controlled ``acc`` combined with the braking terms of the braking spheres' sums
+    (:func:`fabgen.fabric.braking.braked`: in q with the metric ``M_f``, or in a base's actuated velocities u
+    with ``J_u^T M_f J_u``); ``acc`` where no sphere brakes."""
+    if not isinstance(obstacles, ObstacleLeaves) or not obstacles.braking or ctx.obstacle_sums is None:
+        return acc
+    at = sum_offsets(obstacles.fields)
+    spheres = [k for k, s in enumerate(ctx.spec.collision_spheres) if s.obstacles]
+    J_u = inp.J_u
+    drift_u = None if J_u is None else \
+        ctx.spec.base.type.jdot_u(inp.q, inp.u, ctx.spec.base.reference_offset)
+    terms = []
+    for col, (k, budget) in enumerate(zip(spheres, obstacles.budgets)):
+        if budget <= 0:
+            continue
+        s, pt = ctx.obstacle_sums[:, col], ctx.points[k]
+        Mb, b = ca.reshape(s[at["Mb3"]:at["Mb3"] + 9], 3, 3), s[at["b3"]:at["b3"] + 3]
+        if J_u is None:
+            terms.append((Mb, b, pt.J, pt.Jdq))
+        else:
+            terms.append((Mb, b, pt.J @ J_u, pt.Jdq + pt.J @ drift_u))
+    W = M_f if J_u is None else J_u.T @ M_f @ J_u
+    return braked(acc, W, terms, M_BASE_FLOOR)
 
 
 def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> PlannerTree:
@@ -480,7 +514,9 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     obstacle_capsules = [(n_before_ends + 2 * i, n_before_ends + 2 * i + 1, c.radius)
                          for i, c in enumerate(spec.collision_capsules)] if capsule_leaves else []
     full_ctx = TreeContext(robot, spec, inp.q, inp.qdot, leaf_params, inp.world, pts.spheres)
-    sums = obstacle_family.sphere_sums(pts.spheres, full_ctx, leaves) if leaves else ca.SX(SUM_SIZE, 0)
+    fields = obstacle_family.fields if obstacle_family is not None else SUM_FIELDS
+    sum_size = sum(size for _, size, _ in fields)
+    sums = obstacle_family.sphere_sums(pts.spheres, full_ctx, leaves) if leaves else ca.SX(sum_size, 0)
     capsule_sums = obstacle_family.capsule_sums(pts.ends, full_ctx, capsule_leaves) if capsule_leaves else None
 
     # stage 3: the root, on symbols of the task points and of the sums
@@ -488,7 +524,7 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     P = ca.SX.sym("points", POINT_ROWS, n_points)
     JJ = ca.SX.sym("jacobians", jacobian_rows(n), n_points)
     sym = TaskPoints.split(_task_points_of(P, JJ, n), len(pts.spheres), pts.tip is not None)
-    S = ca.SX.sym("obstacle_sums", SUM_SIZE, len(obstacle_spheres))
+    S = ca.SX.sym("obstacle_sums", sum_size, len(obstacle_spheres))
     S_cap = ca.SX.sym(CAPSULE_ROOT_INPUT, CAPSULE_SUM_SIZE, len(obstacle_capsules))
     ctx = TreeContext(robot, spec, inp.q, inp.qdot, leaf_params, inp.world, sym.spheres, S,
                       sym.ends if capsule_leaves else [], S_cap)
@@ -513,8 +549,9 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
     base_velocity = None if inp.J_u is None else ca.Function(
         f"{spec.name}_base_velocity", [inp.q, inp.u], [ca.densify((inp.J_u @ inp.u)[:3])], ["q", "qdot"],
         ["velocity"])
+    budgets = obstacle_family.budgets if leaves and obstacle_family.braking else []
     stages = Stages(kinematics, leaves, root_fn, obstacle_spheres, n_points, base_velocity, capsule_leaves,
-                    obstacle_capsules)
+                    obstacle_capsules, fields, budgets)
     bound = {"max_acceleration": acceleration_limits(spec, layout.n_velocity), "x_floor": X_FLOOR,
              "m_base_floor": M_BASE_FLOOR, "reference_damping": REFERENCE_DAMPING, "leaf_terms": bounds}
     if spec.conventions != "fabgen":   # only then: the manifest of a default spec is unchanged

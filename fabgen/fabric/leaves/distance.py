@@ -54,11 +54,14 @@ from ...params import N_PARAMS
 from ...world import LeafMap, WorldKind
 from ...world.segment import point_parameter
 from ...world.sphere import sphere_map
+from ..braking import BRAKE_FIELDS, braking_terms
 from .family import X_FLOOR, LeafFamily
 
 #: value of the distance output for an inactive slot
 NO_DISTANCE = 1e6
 LEAF_OUTPUTS = ["M3", "f3", "f_le3", "L", "contact", "x", "E"]
+#: the outputs a leaf of a planner with braking spheres adds (:func:`kind_leaf_function`)
+BRAKING_OUTPUTS = [name for name, _, _ in BRAKE_FIELDS]
 #: outputs of a capsule's leaf (:func:`capsule_leaf_function`): the first three in the 6-D space of its ends
 CAPSULE_LEAF_OUTPUTS = ["M6", "f6", "f_le6", "L", "contact", "x", "E"]
 #: leaf Functions merge common subexpressions (the powers x^beta of a moving leaf's two evaluations, among
@@ -137,16 +140,23 @@ def _within(m: LeafMap, near: ca.SX | None) -> LeafMap:
 
 
 def kind_leaf_function(family: LeafFamily, kind: WorldKind, gate: bool = False,
-                       influence: float | None = None) -> ca.Function:
+                       influence: float | None = None, braking: bool = False) -> ca.Function:
     """``(p, pdot, slot, r, params) -> (M3, f3, f_le3, L, contact, x, E)``: the leaf of ``family`` on the map of
     ``kind`` for one collision sphere and one slot (``gate``: its gate ``(p, pdot, slot, r) -> (approach,
     contact, x)``, :func:`point_leaf_terms`), inactive beyond the ``influence`` distance
-    (:func:`within_influence`). The Function is ``<family>_<kind>_leaf`` (or ``_gate``)."""
+    (:func:`within_influence`). With ``braking`` (a planner with braking spheres, :mod:`fabgen.fabric.braking`)
+    the leaf takes the sphere's braking budget ``brake`` after ``params`` and adds the braking terms
+    ``(Mb3, b3)`` (:data:`BRAKING_OUTPUTS`). The Function is ``<family>_<kind>_leaf`` (or ``_gate``)."""
     p, pdot = ca.SX.sym("p", 3), ca.SX.sym("pdot", 3)
     slot, r = ca.SX.sym(kind.symbol, kind.stride), ca.SX.sym("r")
     th = ca.SX.sym("params", N_PARAMS)
     m = _within(kind.leaf_map(p, pdot, slot, r, X_FLOOR), within_influence(kind, slot, p, None, r, influence))
     outs = point_leaf_terms(family, m, th, pdot, gate)
+    if braking and not gate:
+        brake = ca.SX.sym("brake")
+        return ca.Function(f"{family.family}_{kind.name}_leaf", [p, pdot, slot, r, th, brake],
+                           outs + braking_terms(m, brake), ["p", "pdot", kind.symbol, "r", "params", "brake"],
+                           LEAF_OUTPUTS + BRAKING_OUTPUTS, LEAF_OPTIONS)
     return leaf_function(f"{family.family}_{kind.name}", [p, pdot, slot, r, th],
                          ["p", "pdot", kind.symbol, "r", "params"], outs, gate)
 

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 
 from ..algebra import WeightedSpec
+from ..braking import BRAKE_FIELDS, braking_budgets
 from ...world import by_port
 from ..context import TaskPoint, TreeContext, World
 from .family import Contribution, LeafFamily
@@ -55,6 +56,12 @@ CAPSULE_SUM_SIZE = sum(size for _, size, _ in CAPSULE_SUM_FIELDS)
 assert tuple(name for name, _, _ in CAPSULE_SUM_FIELDS) == tuple(CAPSULE_LEAF_OUTPUTS)
 
 
+def sum_fields(braking: bool) -> tuple[tuple[str, int, str], ...]:
+    """The fields of a sphere's column: :data:`SUM_FIELDS`, and with ``braking`` (a planner with braking spheres,
+    :mod:`fabgen.fabric.braking`) its :data:`~fabgen.fabric.braking.BRAKE_FIELDS` after them."""
+    return SUM_FIELDS + (BRAKE_FIELDS if braking else ())
+
+
 def sum_offsets(fields: tuple[tuple[str, int, str], ...] = SUM_FIELDS) -> dict[str, int]:
     """Offset of each entry of ``fields`` (:data:`SUM_FIELDS`, :data:`CAPSULE_SUM_FIELDS`) in a column."""
     out, k = {}, 0
@@ -77,14 +84,23 @@ class ObstacleLeaves(LeafFamily):
     suffix = "col"
 
     def __init__(self, formulas: "LeafFormulas | None" = None, conventions: str = "fabgen",
-                 influence: float | None = None):
+                 influence: float | None = None, budgets: list[float] | None = None):
         super().__init__(formulas, conventions)
         #: the broad phase's influence distance [m] (the spec's; :func:`~.distance.within_influence`), or None
         self.influence = influence
+        #: each obstacle sphere's braking budget [m/s^2] (:func:`~fabgen.fabric.braking.braking_budgets`)
+        self.budgets = budgets or []
+        #: whether any sphere brakes: the leaves take the budget and add the braking terms
+        self.braking = any(b > 0 for b in self.budgets)
 
     @classmethod
     def from_spec(cls, spec: "PlannerSpec") -> "ObstacleLeaves":
-        return cls(spec.formulas.get(cls.family), spec.conventions, spec.influence)
+        return cls(spec.formulas.get(cls.family), spec.conventions, spec.influence, braking_budgets(spec))
+
+    @property
+    def fields(self) -> tuple[tuple[str, int, str], ...]:
+        """The fields of a sphere's column (:func:`sum_fields`)."""
+        return sum_fields(self.braking)
 
     def slot_functions(self, world: World) -> list[tuple[str, ca.Function, ca.Function | None]]:
         """``(port, leaf, gate)`` of every world kind with at least one slot, in layout order: the leaf
@@ -92,7 +108,7 @@ class ObstacleLeaves(LeafFamily):
         ``(p, pdot, slot, r) -> (approach, contact, x)`` where the family's energy vanishes on receding leaves
         (:attr:`~.base.LeafFamily.vanishes_receding`; else None): the C library evaluates the leaf only where
         the gate's ``approach`` is 1, the other leaves' outputs being exact zeros."""
-        return [(kind.port, _dense(kind_leaf_function(self, kind, influence=self.influence)),
+        return [(kind.port, _dense(kind_leaf_function(self, kind, influence=self.influence, braking=self.braking)),
                  kind_leaf_function(self, kind, gate=True, influence=self.influence) if self.vanishes_receding
                  else None)
                 for kind, slots in world.kinds if slots.shape[1] > 0]
@@ -114,7 +130,9 @@ class ObstacleLeaves(LeafFamily):
         ``ctx.world``) mapped serially over its slots."""
         args = [([pt.p, pt.pdot], sphere.radius)
                 for pt, sphere in zip(points, ctx.spec.collision_spheres) if sphere.obstacles]
-        return _sums(args, ctx, leaves, self.family, len(SUM_FIELDS), SUM_SIZE)
+        fields = self.fields
+        return _sums(args, ctx, leaves, self.family, len(fields), sum(size for _, size, _ in fields),
+                     self.budgets if self.braking else None)
 
     def capsule_sums(self, ends: list[tuple[TaskPoint, TaskPoint]], ctx: TreeContext,
                      leaves: list[tuple[str, ca.Function, ca.Function | None]]) -> ca.SX:
@@ -147,28 +165,33 @@ class ObstacleLeaves(LeafFamily):
 
 
 def _sums(args: list[tuple[list[ca.SX], float]], ctx: TreeContext,
-          leaves: list[tuple[str, ca.Function, ca.Function | None]], name: str, n_fields: int, size: int) -> ca.SX:
+          leaves: list[tuple[str, ca.Function, ca.Function | None]], name: str, n_fields: int, size: int,
+          budgets: list[float] | None = None) -> ca.SX:
     """``size x len(args)``: per primitive (its point inputs and radius) its leaves over every slot, each kind's
     leaf mapped serially over its slots, the outputs added kind by kind and the distance ``x`` (output 5) the
     smallest. A per-sphere kind's (:attr:`~fabgen.world.WorldKind.per_sphere`) slot ``c`` acts on primitive ``c``
-    only: its leaf is called once per primitive, on that slot."""
+    only: its leaf is called once per primitive, on that slot. ``budgets``: each primitive's braking budget, the
+    leaves' last input (leaves with braking terms, :func:`~.distance.kind_leaf_function`)."""
     if not args or not leaves:
         return ca.SX(size, 0)
     n_points = len(args[0][0])
+    extra = [] if budgets is None else [n_points + 3]
     mapped = [(ctx.world.slots(port), None if by_port(port).per_sphere else
                leaf.map(f"{name}_{port}_slots", "serial", ctx.world.slots(port).shape[1],
-                        [*range(n_points), n_points + 1, n_points + 2], [0, 1, 2, 3, 4, 6]), leaf)
+                        [*range(n_points), n_points + 1, n_points + 2, *extra],
+                        [i for i in range(n_fields) if i != 5]), leaf)
               for port, leaf, _ in leaves]
     columns = []
     for col, (points, radius) in enumerate(args):
         acc = [ca.SX(0)] * n_fields
         x_min = ca.SX(NO_DISTANCE)
+        brake = [] if budgets is None else [budgets[col]]
         for slots, fn, leaf in mapped:
             # never_inline: one call node per primitive and kind; the C loops over the slots
             if fn is None:
-                outs = leaf.call([*points, slots[:, col], radius, ctx.params], False, True)
+                outs = leaf.call([*points, slots[:, col], radius, ctx.params, *brake], False, True)
             else:
-                outs = fn.call([*points, slots, radius, ctx.params], False, True)
+                outs = fn.call([*points, slots, radius, ctx.params, *brake], False, True)
             x_min = ca.fmin(x_min, ca.mmin(outs[5]))   # x is per slot (not reduced by the map)
             acc = [a + o if i != 5 else a for i, (a, o) in enumerate(zip(acc, outs))]
         acc[5] = x_min
