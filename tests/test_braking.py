@@ -16,7 +16,7 @@ from fabgen.scenarios.model import Scenario
 from fabgen.scenarios.setups import robot_setup
 from fabgen.sim.episode import Simulator
 from fabgen.sim.policy import PlannerPolicy
-from fabgen.spec import load_robot_for, load_spec
+from fabgen.spec import SpecError, load_robot_for, load_spec
 from fabgen.world import LeafMap
 
 
@@ -85,6 +85,15 @@ def test_every_sphere_of_a_mobile_planner_brakes_and_no_other_planners():
     assert not any(B.braking_budgets(load_spec("panda")))
     assert not any(B.braking_budgets(dataclasses.replace(spec, conventions="reference", max_acceleration=None)))
     assert B.braking_distance(1.0, 0.5) == pytest.approx(B.BRAKING_MARGIN + 1.0)
+    assert B.braking_start(1.0, 0.5) == pytest.approx(B.BRAKING_MARGIN + 1.0 / B.RHO_ON)
+
+
+def test_a_broad_phase_shorter_than_the_braking_reach_is_refused():
+    spec = load_spec("boxer_panda")
+    reach = B.braking_start(spec.base.max_velocity.linear, B.braking_budgets(spec)[0])
+    with pytest.raises(SpecError, match=r"influence: 0.5 m is less than the 2.05 m at which braking starts"):
+        B.braking_budgets(dataclasses.replace(spec, influence=0.5))
+    assert any(B.braking_budgets(dataclasses.replace(spec, influence=reach)))
 
 
 #: the walls across the base's way 6 m ahead (the floor is plane 0): a sphere, a half-space, a box, a capsule

@@ -79,7 +79,21 @@ def braking_budgets(spec: "PlannerSpec") -> list[float]:
     spheres = [s for s in spec.collision_spheres if s.obstacles]
     if spec.base is None or not spec.base.braking or spec.conventions == "reference":
         return [0.0] * len(spheres)
-    return [BRAKING_SHARE * float(spec.base.max_acceleration.linear)] * len(spheres)
+    budget = BRAKING_SHARE * float(spec.base.max_acceleration.linear)
+    reach = braking_start(float(spec.base.max_velocity.linear), budget)
+    if spec.influence is not None and spec.influence < reach:
+        from ..spec import SpecError
+
+        raise SpecError(f"influence: {spec.influence:g} m is less than the {reach:.3g} m at which braking starts at "
+                        f"the base's top speed (fabgen.fabric.braking); give at least {reach:.3g}, leave it out, or "
+                        "set base.braking: false")
+    return [budget] * len(spheres)
+
+
+def braking_start(speed: float, budget: float) -> float:
+    """The gap [m] at which the braking term of a sphere approaching at ``speed`` starts to weigh (``rho =
+    RHO_ON``): the broad phase's influence must reach that far."""
+    return BRAKING_MARGIN + speed * speed / (2.0 * budget * RHO_ON)
 
 
 def braking_distance(speed: float, budget: float) -> float:
