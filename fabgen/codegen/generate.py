@@ -38,6 +38,7 @@ from typing import Any
 
 import casadi as ca
 
+from ..fabric.braking import BRAKING_MARGIN, RHO_ON
 from ..fabric.leaves.distance import NO_DISTANCE
 from ..fabric.leaves.obstacles import CAPSULE_SUM_FIELDS, CAPSULE_SUM_SIZE, sum_offsets
 from ..fabric.tree import POINT_ROWS, jacobian_rows, root_inputs
@@ -183,8 +184,8 @@ def stage_description(tree) -> dict[str, Any]:
          "obstacle_spheres": spheres, "sum_size": sum(size for _, size, _ in st.sum_fields),
          "no_distance": NO_DISTANCE, "sum_fields": _fields(st.sum_fields),
          "base_velocity_reads": None if st.base_velocity is None else reads(st.base_velocity)}
-    if st.budgets:
-        d["braking"] = True
+    if st.budgets:   # the braking law's constants the header states (fabgen.fabric.braking)
+        d["braking"] = {"margin": BRAKING_MARGIN, "rho_on": RHO_ON}
     if tree.spec.influence is not None and (st.leaves or st.capsule_leaves):
         d["influence"] = tree.spec.influence
         # the C broad phase: only where a kind with leaves is bounded (planes alone skip nothing)
