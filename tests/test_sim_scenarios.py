@@ -17,10 +17,11 @@ from fabgen.scenarios import mobile as M
 from fabgen.scenarios.arm import ring_scenario, table_scenario, wrist_position
 from fabgen.scenarios.model import UNUSED_SLOT
 from fabgen.scenarios.motions import Circular, Linear, Smooth
+from fabgen.scenarios.names import PAPER_MOBILE_SCENARIOS
 from fabgen.scenarios.scenario import (BUILTIN, MOBILE_SCENARIOS, PANDA_REACH, ROBOT_SETUPS, TABLE_GOAL_Z, TABLE_TOP,
                                        ScenarioError, load_scenario_file, make_scenario, save_scenario_file)
 from fabgen.spec import load_robot_for, load_spec
-from fabgen.world import by_port
+from fabgen.world import KINDS, by_port
 from fabgen.world.kind import yaw_matrix
 
 SEEDS = range(20)
@@ -363,12 +364,12 @@ def _middle(robot, seed) -> np.ndarray:
 
 
 def test_mobile_scenarios_are_deterministic_and_share_one_world(boxer_panda):
-    for kind in MOBILE_SCENARIOS:
+    for kind in PAPER_MOBILE_SCENARIOS:
         a, b, c = (make_scenario(kind, boxer_panda, s) for s in (3, 3, 4))
         assert a == b and hash(a) == hash(b) and a != c and a.goal != c.goal
         assert a.name == kind and a.seed == 3 and a.duration == M.MOBILE_DURATION == 20.0 and a.start == MOBILE_START
     for seed in range(5):
-        reach, pick = (make_scenario(kind, boxer_panda, seed) for kind in MOBILE_SCENARIOS)
+        reach, pick = (make_scenario(kind, boxer_panda, seed) for kind in PAPER_MOBILE_SCENARIOS)
         assert reach.boxes == pick.boxes and reach.obstacles == pick.obstacles and reach.direction == pick.direction
         assert reach.planes == pick.planes == ((0.0, 0.0, 1.0, 0.0),)   # the floor, z >= 0
         assert reach.goal_path is None and isinstance(pick.goal_path, Linear) and not reach.moving
@@ -512,3 +513,34 @@ def test_scenario_generation_does_not_import_the_simulator():
             for name in names:
                 assert not (name.startswith("..sim") or name.startswith("fabgen.sim") or name == "mujoco"), \
                     f"{path.name} imports {name}"
+
+
+def test_mobile_blocked_puts_a_wall_or_a_sphere_across_the_way_and_keeps_room_around_it(boxer_panda):
+    """mobile_blocked: mobile_reach's goal and world with a blocker on the straight way (a wall in the crate's box
+    slot, or a sphere), at MOBILE_BLOCKER_AT from the start, the other obstacles MOBILE_BLOCKER_ROOM clear of it;
+    deterministic, within boxer_panda's slots."""
+    kinds = set()
+    for seed in range(12):
+        sc, reach = make_scenario("mobile_blocked", boxer_panda, seed), make_scenario("mobile_reach", boxer_panda, seed)
+        assert sc == make_scenario("mobile_blocked", boxer_panda, seed) and sc.goal == reach.goal
+        assert sc.duration == M.MOBILE_BLOCKED_DURATION and sc.boxes[0] == reach.boxes[0]   # the shelf
+        middle = M.mobile_world(boxer_panda, seed, None).middle   # the goal line's middle: the way's end
+        way = middle / np.linalg.norm(middle)
+        if len(sc.boxes) == 2 and sc.boxes[1][3] == M.MOBILE_WALL_THICKNESS / 2:
+            kinds.add("wall")
+            centre, reach_r = np.array(sc.boxes[1][:2]), float(np.hypot(*sc.boxes[1][3:5]))
+            assert M.MOBILE_WALL_WIDTH[0] <= 2 * sc.boxes[1][4] <= M.MOBILE_WALL_WIDTH[1]
+            assert M.MOBILE_WALL_HEIGHT[0] <= 2 * sc.boxes[1][5] <= M.MOBILE_WALL_HEIGHT[1]
+            others = list(sc.obstacles)
+        else:
+            kinds.add("sphere")
+            centre, reach_r = np.array(sc.obstacles[-1][:2]), sc.obstacles[-1][3]
+            assert M.MOBILE_BLOCKER_RADIUS[0] <= reach_r <= M.MOBILE_BLOCKER_RADIUS[1]
+            others = list(sc.obstacles[:-1])
+        d = float(centre @ way)
+        assert M.MOBILE_BLOCKER_AT[0] <= d <= M.MOBILE_BLOCKER_AT[1] and abs(np.cross(way, centre)) < 1e-9
+        for o in others:
+            assert np.linalg.norm(np.array(o[:2]) - centre) >= reach_r + o[3] + M.MOBILE_BLOCKER_ROOM - 1e-9
+        spec = load_spec("boxer_panda")
+        sc.check_slots({k.port: spec.slots(k.port) for k in KINDS if k.port in sc.counts()})
+    assert kinds == {"wall", "sphere"}

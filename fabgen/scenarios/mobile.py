@@ -1,4 +1,5 @@
-"""The built-in scenarios of a mobile manipulator, ``mobile_reach`` and ``mobile_picking``, and their world.
+"""The built-in scenarios of a mobile manipulator, ``mobile_reach``, ``mobile_picking`` and ``mobile_blocked``, and
+their world.
 
 World frame, the floor ``z = 0`` given as the plane ``z >= 0``; the robot starts at rest with its base's reference
 point at the origin heading +x and the arm in its travel pose, the Panda's ring start pose, which holds the hand
@@ -31,6 +32,14 @@ point at the origin heading +x and the arm in its travel pose, the Panda's ring 
   crosses the goal line's middle and stays within ``+-`` :data:`MOBILE_GOAL_HALF_SPAN` of it; the planner gets
   the goal's velocity (the dynamic-world goal input, as ``tracking`` does), the paper's visual servoing
   stand-in.
+* ``mobile_blocked``: the world of ``mobile_reach`` (the same seed, the same goal) with a blocker across the
+  straight way, which a reactive planner stalls before: a box wall (width uniform in
+  :data:`MOBILE_WALL_WIDTH` across the way, height in :data:`MOBILE_WALL_HEIGHT`, :data:`MOBILE_WALL_THICKNESS`
+  thick) or a sphere on the floor (radius in :data:`MOBILE_BLOCKER_RADIUS`), each with probability one half,
+  centred on the way's line at a distance uniform in :data:`MOBILE_BLOCKER_AT` from the start; the spheres and
+  the crate nearer to it than :data:`MOBILE_BLOCKER_ROOM` (surface to surface) are left out, so that there is
+  room to go around, and a wall takes the crate's place (the shipped spec's two box slots). Its episodes last :data:`MOBILE_BLOCKED_DURATION` (the way around is longer). A route
+  (:mod:`fabgen.sim.route`) finds it.
 
 Every generated mobile world is feasible: the start and the goal line are clear of the obstacles by
 construction, and :func:`mobile_feasible` checks that the goal lies within :data:`MOBILE_REACH_FRACTION` of the
@@ -206,6 +215,50 @@ def mobile_reach_scenario(robot: Robot, seed: int, duration: float = MOBILE_DURA
     world = mobile_world(robot, seed, spec)
     offset = np.random.default_rng([seed, 1]).uniform(-MOBILE_REACH_SPAN, MOBILE_REACH_SPAN)
     return _mobile_scenario("mobile_reach", robot, seed, world, world.goal(offset), duration, spec)
+
+
+#: mobile_blocked (module docstring): the wall's width across the way, its height and thickness [m], the sphere's
+#: radius [m], the blocker's distance from the start along the way [m], the room kept free about it [m] and the
+#: episode's length [s]
+MOBILE_WALL_WIDTH = (1.0, 1.6)
+MOBILE_WALL_HEIGHT = (0.4, 0.6)
+MOBILE_WALL_THICKNESS = 0.2
+MOBILE_BLOCKER_RADIUS = (0.25, 0.4)
+MOBILE_BLOCKER_AT = (1.4, 2.0)
+MOBILE_BLOCKER_ROOM = 1.3
+MOBILE_BLOCKED_DURATION = 40.0
+
+
+def mobile_blocked_scenario(robot: Robot, seed: int, duration: float = MOBILE_BLOCKED_DURATION,
+                            spec: PlannerSpec | None = None) -> Scenario:
+    """``mobile_reach``'s world and goal with a wall or a sphere across the straight way (module docstring),
+    deterministic for ``seed``."""
+    world = mobile_world(robot, seed, spec)
+    offset = np.random.default_rng([seed, 1]).uniform(-MOBILE_REACH_SPAN, MOBILE_REACH_SPAN)
+    rng = np.random.default_rng([seed, 3])
+    way = world.middle / np.linalg.norm(world.middle)
+    centre = rng.uniform(*MOBILE_BLOCKER_AT) * way
+    if rng.uniform() < 0.5:
+        width, height = rng.uniform(*MOBILE_WALL_WIDTH), rng.uniform(*MOBILE_WALL_HEIGHT)
+        yaw = float(np.arctan2(way[1], way[0]))
+        blocker_box = floats(centre) + (height / 2, MOBILE_WALL_THICKNESS / 2, width / 2, height / 2, yaw)
+        reach, blocker_sphere = float(np.hypot(MOBILE_WALL_THICKNESS, width) / 2), None
+    else:
+        r = float(rng.uniform(*MOBILE_BLOCKER_RADIUS))
+        blocker_box, blocker_sphere, reach = None, floats(centre) + (r, r), r
+
+    def clear(xy, radius: float) -> bool:
+        return float(np.linalg.norm(np.asarray(xy[:2]) - centre)) >= reach + radius + MOBILE_BLOCKER_ROOM
+
+    obstacles = tuple(o for o in world.obstacles if clear(o, o[3])) + \
+        ((blocker_sphere,) if blocker_sphere is not None else ())
+    shelf, crate = world.boxes
+    if blocker_box is not None:   # the wall takes the crate's place (the shipped spec's two box slots)
+        boxes = (shelf, blocker_box)
+    else:
+        boxes = (shelf,) + ((crate,) if clear(crate, float(np.hypot(crate[3], crate[4]))) else ())
+    blocked = MobileWorld(world.middle, world.height, world.axis, world.along, boxes, obstacles)
+    return _mobile_scenario("mobile_blocked", robot, seed, blocked, world.goal(offset), duration, spec)
 
 
 def mobile_picking_scenario(robot: Robot, seed: int, duration: float = MOBILE_DURATION,

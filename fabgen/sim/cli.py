@@ -26,6 +26,10 @@ from ..scenarios.names import BUILTIN_NAMES, MOBILE_SCENARIOS
 #: (fabgen.sim.render.VIEWS), kept here so that the parser imports no MuJoCo (tests/test_sim_cli.py checks them)
 CAMERA_MODES = ("fixed", "wrist")
 VIEWS = ("follow", "fixed", "wrist")
+#: --route's choices, and the built-in scenarios that auto routes (a route is measured to help there:
+#: docs/mobile.md)
+ROUTE_MODES = ("auto", "on", "off")
+ROUTED_SCENARIOS = ("mobile_blocked",)
 
 EXIT_USAGE = 2
 #: contact pairs listed by the table output (the JSON has all)
@@ -86,6 +90,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="episode length, > 0 and at most 3600 s [the scenario's, 30 s]")
     p.add_argument("--tolerance", type=float, default=None, metavar="M",
                    help="goal tolerance of success, > 0 [0.05 m]")
+    p.add_argument("--route", default="auto", choices=ROUTE_MODES,
+                   help="a robot on a mobile base follows a route around what it knows (fabgen.sim.route): on, off, "
+                        f"or auto: on for {', '.join(ROUTED_SCENARIOS)} and scenario files, off for the paper's "
+                        "mobile scenarios [auto]")
     p.add_argument("--observe", default="state", choices=OBSERVE_MODES,
                    help="what the planner sees of moving obstacles and a moving goal: their true state (position, "
                         "velocity, acceleration), or positions only, velocity and acceleration then being "
@@ -130,6 +138,10 @@ def _print_table(info: dict[str, Any]) -> None:
     if info["draws"] is not None:
         print(f"  {info['setup']} setup; the world was drawn {info['draws']} time(s) until a collision-free goal "
               "pose existed for the planner's spheres")
+    if info["route"] is not None:
+        r = info["route"]
+        print(f"  the base followed a route (planned {r['plans']} time(s)), "
+              + ("then the goal itself" if r["handed_over"] else "to the end of the episode"))
     rows = [("cost", m["cost"]), ("c_dist", m["c_dist"]), ("c_path", m["c_path"]), ("c_clear", m["c_clear"]),
             ("success", m["success"]), ("failure", m["failure"]), ("final distance [m]", m["final_distance"]),
             ("time to goal [s]", m["time_to_goal"]), ("min clearance [m]", m["min_clearance"]),
@@ -211,6 +223,15 @@ def run(args: argparse.Namespace) -> int:
         default = "ring" if robot.base is None else MOBILE_SCENARIOS[0]
         scenario = make_scenario(args.scenario or default, robot, args.seed, args.duration, spec=policy.spec,
                                  strict=False)
+        routed = args.route == "on" or (args.route == "auto" and robot.base is not None
+                                         and (scenario.seed is None or scenario.name in ROUTED_SCENARIOS))
+        if routed:
+            if robot.base is None:
+                raise ScenarioError(f"--route on: planner {policy.spec.name} has no mobile base; a route leads a base "
+                                    "around what it knows")
+            from .route import RoutePolicy
+
+            policy = RoutePolicy(policy)
         if scenario.unreachable:   # a file's scenario: run it anyway, the episode shows what happens
             print(f"fabgen sim: warning: {args.scenario}: infeasible for the planner's collision spheres: "
                   f"{scenario.unreachable}", file=sys.stderr)
@@ -248,6 +269,7 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     info = {"planner": policy.planner.name, "planner_dir": str(planner_dir), "scenario": scenario.name,
             "seed": scenario.seed, "setup": robot_setup(robot, spec=policy.spec).source, "draws": scenario.draws,
+            "route": None if not routed else {"plans": policy.plans, "handed_over": policy.handed_over},
             "unreachable": scenario.unreachable, "dt": result.dt, "params": args.params, "observe": args.observe,
             "controller": args.controller, "collision": args.collision,
             "metrics": result.metrics.to_dict(),

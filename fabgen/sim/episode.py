@@ -399,6 +399,8 @@ class Simulator:
         fast = self._c_path(policy, engine, observe, planner_world, worlds)
         start = time.perf_counter()
         self.reset()
+        if callable(getattr(policy, "reset", None)):   # a policy's state across steps (fabgen.sim.policy)
+            policy.reset()
         if fast is not None:
             k = c_episode.run(*fast, self, episode, progress, progress_every)
             return episode.finish(k, time.perf_counter() - start, "c")

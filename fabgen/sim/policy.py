@@ -17,6 +17,9 @@ own code), which ends the episode (so does a non-finite ``qddot``). The arrays p
 the simulator's state and the world is shared between steps and episodes: a policy must neither keep
 references to them nor change them.
 
+A policy with state across steps (a route, :mod:`fabgen.sim.route`) has a ``reset()``, which the runner calls
+before each episode.
+
 A policy also says how many slots of each world kind it has (``slots(port)``, and ``max_obstacles``,
 ``max_planes``, ``max_boxes``); the runner refuses a scenario with more objects of a kind than that
 (:meth:`fabgen.scenarios.model.Scenario.check_slots`).

@@ -45,7 +45,7 @@ import numpy as np
 
 from fabgen.codegen.build import build_planner
 from fabgen.params import MOBILE_TABLE, manual_vector
-from fabgen.scenarios.scenario import MOBILE_SCENARIOS
+from fabgen.scenarios.names import PAPER_MOBILE_SCENARIOS
 from fabgen.sim.control import CONTROLLERS
 from fabgen.tune.accounting import study_table
 from fabgen.tune.evaluate import RANDOM_SETS_SEED, SetResult, evaluate_sets, test_seeds
@@ -75,7 +75,7 @@ class _Runner:
         self.n_evaluations = 0
         self.n_started = 0   # studies started by this run (the multi-objective one included)
         self.n_planned_evaluations = (3 + len(TRANSFER_ROBOTS) + len(PROTOCOL_SCENARIOS) + len(OBSERVATIONS)
-                                      + len(WORLD_SCENARIOS) + len(MOBILE_SCENARIOS) + len(CONTROLLERS))
+                                      + len(WORLD_SCENARIOS) + len(PAPER_MOBILE_SCENARIOS) + len(CONTROLLERS))
         self.done: dict[str, tuple[np.ndarray, Any]] = {}
         self.figure_names = ["history"]   # the study figures of Panda / ring that were drawn
         self.figures = out / "figures"
@@ -260,7 +260,7 @@ def _mobile(run: _Runner, main: Protocol) -> dict[str, list[SetResult]]:
     results = {scenario: run.evaluate(MOBILE_ROBOT, scenario, {"manual": MOBILE_TABLE.manual_vector(),
                                                                f"{MOBILE_TUNE_SCENARIO}-tuned": best},
                                       duration=duration)
-               for scenario in MOBILE_SCENARIOS}
+               for scenario in PAPER_MOBILE_SCENARIOS}
     plot_boxes({f"{scenario}: {r.label}": r.costs for scenario, rs in results.items() for r in rs},
                run.figures / "mobile.png", f"{MOBILE_ROBOT}: {len(run.seeds)} test episodes per scenario")
     return results

@@ -45,7 +45,10 @@ NOT_SHIPPED = {("iiwa7", "tracking"): "most validation seeds of the iiwa7's trac
                **{(arm, "perceived"): "perceived is the table scenario with props and moving spheres for a depth "
                                       "camera (docs/perception.md): a study tunes on the true primitives, which "
                                       "the table's set already covers, and camera episodes are not tuned yet"
-                  for arm in ("panda", "ur5", "xarm7", "iiwa7")}}
+                  for arm in ("panda", "ur5", "xarm7", "iiwa7")},
+               **{(mobile, "mobile_blocked"): "mobile_blocked is mobile_reach with a blocker a route goes around "
+                                             "(fabgen.sim.route); its studies start from mobile_reach's set"
+                  for mobile in ("boxer_panda", "boxer_panda_holonomic")}}
 
 
 class WarmStartError(ValueError):
