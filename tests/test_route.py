@@ -52,8 +52,7 @@ def test_a_route_goes_around_a_wall_and_keeps_its_clearance():
 
 
 def test_the_route_follows_its_arclength():
-    route = R.Route(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0]]), np.array([0.0, 1.0, 3.0]), np.zeros((1, 1)),
-                    np.zeros(2))
+    route = R.Route(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0]]), np.array([0.0, 1.0, 3.0]))
     assert np.allclose(route.at(2.0), [1.0, 1.0]) and np.allclose(route.at(9.0), [1.0, 2.0])
     assert route.project(np.array([1.1, 1.9])) == 3.0 and route.project(np.array([0.9, 0.1]), 0.0, 0.5) == 0.0
 

@@ -7,10 +7,10 @@ capped`): a base that reaches an obstacle at speed needs more deceleration than 
 inside its braking distance, and the capped output drives it in. Braking is designed on that distance.
 
 **The braking law.** For a collision sphere of a planner on a mobile base (every sphere: the base's footprint
-spheres and the arm's, which the base carries as fast as itself) and one world slot, with the slot's map ``x`` (:class:`~fabgen.world.LeafMap`,
-``x = s / l - 1`` for the surface distance ``s`` of the sphere's centre, so ``l = 1 / |dx/dp|``), the gap in
-metres ``G = l x``, its direction ``n = l dx/dp``, the approach speed ``v = -l xdot`` (relative to a moving slot),
-the budget ``a_b = BRAKING_SHARE * a_max`` (``a_max`` the base's ``max_acceleration.linear``) and the margin
+spheres and the arm's, which the base carries as fast as itself) and one world slot, with the slot's map ``x``
+(:class:`~fabgen.world.LeafMap`, ``x = s / l - 1`` for the surface distance ``s`` of the sphere's centre, so
+``l = 1 / |dx/dp|``), the gap in metres ``G = l x``, its direction ``n = l dx/dp``, the approach speed
+``v = -l xdot`` (relative to a moving slot), the budget ``a_b = BRAKING_SHARE * a_max`` (``a_max`` the base's ``max_acceleration.linear``) and the margin
 ``m = BRAKING_MARGIN``: the constant deceleration that stops the sphere with the gap at ``m`` is::
 
     a_stop = v^2 / (2 e),   e = max(G - m, E_FLOOR),   rho = a_stop / a_b          (v > 0; else rho = 0)
@@ -25,8 +25,8 @@ curve (``rho`` up to ``1 / BRAKING_SHARE``) still stops within the limit.
 (``rho <= RHO_ON``), ``BRAKING_WEIGHT`` on it. In the sphere's space ``G'' = n . (pddot - a_ref) + l c`` (``c``
 the map's curvature term, ``a_ref`` a moving slot's acceleration), so the pair adds ``M_b = w n n^T`` and
 ``b = w n (min(a_stop, a_max) - l c + n . a_ref)`` to its sphere's sums (:data:`BRAKE_FIELDS`; no more than the
-limit is asked: the output is capped at it). The root combines them with the speed-controlled acceleration ``a_sc`` of the
-fabric, after the speed control (whose energy regulation would otherwise give back the braking), as the
+limit is asked: the output is capped at it). The root combines them with the speed-controlled acceleration
+``a_sc`` of the fabric, after the speed control (whose energy regulation would otherwise give back the braking), as the
 least-squares compromise in the forced fabric's metric ``W`` (``M_f``; ``J_u^T M_f J_u`` in a differential
 drive's actuated velocities ``u``, :mod:`fabgen.fabric.nonholonomic`)::
 

@@ -38,7 +38,8 @@ point at the origin heading +x and the arm in its travel pose, the Panda's ring 
   thick) or a sphere on the floor (radius in :data:`MOBILE_BLOCKER_RADIUS`), each with probability one half,
   centred on the way's line at a distance uniform in :data:`MOBILE_BLOCKER_AT` from the start; the spheres and
   the crate nearer to it than :data:`MOBILE_BLOCKER_ROOM` (surface to surface) are left out, so that there is
-  room to go around, and a wall takes the crate's place (the shipped spec's two box slots). Its episodes last :data:`MOBILE_BLOCKED_DURATION` (the way around is longer). A route
+  room to go around, and a wall takes the crate's place (the shipped spec's two box slots). Its episodes last
+  :data:`MOBILE_BLOCKED_DURATION` (the way around is longer). A route
   (:mod:`fabgen.sim.route`) finds it.
 
 Every generated mobile world is feasible: the start and the goal line are clear of the obstacles by

@@ -21,7 +21,8 @@ A robot's setup comes from, in this order (later sources fill what earlier ones 
      and its centre moves :data:`PULL` of the way towards the shoulder (at most :data:`SHRINK_STEPS` times);
    * the start pose holds the tool above and behind the goal region, pointing forward, as the Panda's does: a
      collision-free pose (self-collision pairs, the table top) :data:`START_LIMIT_MARGIN` inside the joint
-     limits (a prismatic joint's margin in metres: :func:`fabgen.scenarios.feasibility.limit_margins`), nearest to the middle of the joint ranges (of the poses found from every initial guess), whose goal
+     limits (a prismatic joint's margin in metres: :func:`fabgen.scenarios.feasibility.limit_margins`), nearest
+     to the middle of the joint ranges (of the poses found from every initial guess), whose goal
      link is within :data:`START_TOLERANCE` of the mapped Panda start position (:data:`PANDA_START_TOOL`) with
      the tool along +x; when there is none, the target moves :data:`PULL` of the way towards the shoulder, up to
      :data:`SHRINK_STEPS` times;
@@ -157,7 +158,8 @@ PANDA_SAMPLED_REACH = 0.8576
 SHRINK = 0.8
 PULL = 0.1
 SHRINK_STEPS = 6
-#: how far inside its revolute joints' limits a derived start pose stays [rad] (a prismatic joint's: limit_margins), and how far its goal link may be from
+#: how far inside its revolute joints' limits a derived start pose stays [rad] (a prismatic joint's:
+#: limit_margins), and how far its goal link may be from
 #: the target [m]
 START_LIMIT_MARGIN = 0.2
 START_TOLERANCE = 0.1

@@ -72,12 +72,10 @@ def footprint_radius(spec: PlannerSpec) -> float:
 
 @dataclass
 class Route:
-    """A planned route: its points (n, 2) [m], their arclength (n,) [m] and the map it was planned on."""
+    """A planned route: its points (n, 2) [m] and their arclength (n,) [m]."""
 
     points: np.ndarray
     arclength: np.ndarray
-    blocked: np.ndarray
-    origin: np.ndarray
 
     @property
     def length(self) -> float:
@@ -111,7 +109,7 @@ def _world_distance(world: WorldInputs, points: np.ndarray) -> np.ndarray:
 
 def plan_route(world: WorldInputs, start: np.ndarray, goal: np.ndarray, radius: float) -> Route | None:
     """The route (module docstring) from the base's planned point ``start`` (x, y) towards ``goal`` (x, y) for
-    a base of clearance radius ``radius``; None where the base's own cell is blocked or no free cell connects."""
+    a base of clearance radius ``radius``; None where no cell is free or none connects the two."""
     import pyastar2d
 
     start, goal = np.asarray(start, dtype=float)[:2], np.asarray(goal, dtype=float)[:2]
@@ -150,7 +148,7 @@ def plan_route(world: WorldInputs, start: np.ndarray, goal: np.ndarray, radius: 
     points = np.vstack([low + ROUTE_RESOLUTION * path.astype(float), goal])   # on to the goal itself
     points[0] = start
     steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    return Route(points, np.r_[0.0, np.cumsum(steps)], blocked, low)
+    return Route(points, np.r_[0.0, np.cumsum(steps)])
 
 
 def _rows(world: WorldInputs) -> list[np.ndarray]:
