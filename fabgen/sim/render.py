@@ -14,7 +14,7 @@ green dots (:data:`GOAL_RGBA`; a goal at rest is one dot under the sphere).
 The camera (``view``, :data:`VIEWS`):
 
 * ``follow`` (the default): it looks at the centre ``c_k`` of the box around the robot's bodies and the goal at
-  frame ``k``, from the fixed view's direction, at the distance ``max(FIXED_VIEW distance, FOLLOW_SCALE * e)``
+  frame ``k``, from the fixed view's azimuth and :data:`FOLLOW_ELEVATION`, at the distance ``max(FIXED_VIEW distance, FOLLOW_SCALE * e)``
   with ``e`` the largest diagonal of that box over the episode, so that the whole robot and its goal are in
   every frame (a mobile base from its first frame to its last);
 * ``fixed``: the fixed-base arm's workspace (:data:`FIXED_VIEW`), whatever the robot does;
@@ -65,8 +65,10 @@ def scene_options(spheres: bool = True) -> mujoco.MjvOption:
 VIEWS = ("follow", "fixed", "wrist")
 #: the fixed view: the point looked at [m], the distance [m], azimuth and elevation [deg]
 FIXED_VIEW = ((0.35, 0.0, 0.35), 2.3, 215.0, -20.0)
-#: the follow view's distance per metre of the robot's largest extent
+#: the follow view's distance per metre of the robot's largest extent, and its elevation [deg] (from above: what
+#: stands between the robot and the goal does not hide it)
 FOLLOW_SCALE = 1.4
+FOLLOW_ELEVATION = -50.0
 #: how far ahead of the wrist view's camera the point it looks at is [m]
 WRIST_LOOKAHEAD = 0.5
 #: the goal's colour (RGBA), its sphere's radius and its path's dots' [m], and the most dots of the path
@@ -98,6 +100,7 @@ class ViewCamera:
                 low, high = self._box(data, goal)
                 extent = max(extent, float(np.linalg.norm(high - low)))
             self.camera.distance = max(distance, FOLLOW_SCALE * extent)
+            self.camera.elevation = FOLLOW_ELEVATION
         elif view == "wrist":
             from .camera import CameraConfig
 
@@ -142,13 +145,10 @@ def goal_path(result: EpisodeResult) -> np.ndarray:
     return goal[np.unique(np.linspace(0, len(goal) - 1, PATH_DOTS).round().astype(int))]
 
 
-def render_episode(scene: Scene, result: EpisodeResult, path: str | Path, *, every: int = 5, width: int = 640,
-                   height: int = 480, spheres: bool = True, view: str = "follow") -> Path:
-    """Write the episode as an animated GIF at real-time speed, one frame every ``every`` control steps, with the
-    spec's collision spheres drawn when ``spheres``, the goal and its path drawn, from the camera ``view``
-    (module docstring)."""
-    from PIL import Image
-
+def episode_frames(scene: Scene, result: EpisodeResult, steps, *, width: int = 640, height: int = 480,
+                   spheres: bool = True, view: str = "follow") -> list[np.ndarray]:
+    """The frames (height, width, 3) uint8 of the episode at the control ``steps``, as :func:`render_episode`
+    draws them."""
     model = scene.model
     camera = ViewCamera(scene, result, view)
     data = mujoco.MjData(model)
@@ -157,7 +157,7 @@ def render_episode(scene: Scene, result: EpisodeResult, path: str | Path, *, eve
     dots = goal_path(result)
     frames = []
     moving = np.flatnonzero(scene.obstacle_mocap >= 0)
-    for k in range(0, len(result.q), every):
+    for k in steps:
         data.qpos[:scene.dof] = result.q[k]
         data.mocap_pos[scene.obstacle_mocap[moving]] = result.obstacles[k, moving, :3]
         mujoco.mj_kinematics(model, data)
@@ -165,8 +165,20 @@ def render_episode(scene: Scene, result: EpisodeResult, path: str | Path, *, eve
         _add_sphere(renderer.scene, result.goal[k, :3], GOAL_RADIUS)
         for dot in dots:
             _add_sphere(renderer.scene, dot, PATH_RADIUS)
-        frames.append(Image.fromarray(np.asarray(renderer.render())))
+        frames.append(np.asarray(renderer.render()).copy())
     renderer.close()
+    return frames
+
+
+def render_episode(scene: Scene, result: EpisodeResult, path: str | Path, *, every: int = 5, width: int = 640,
+                   height: int = 480, spheres: bool = True, view: str = "follow") -> Path:
+    """Write the episode as an animated GIF at real-time speed, one frame every ``every`` control steps, with the
+    spec's collision spheres drawn when ``spheres``, the goal and its path drawn, from the camera ``view``
+    (module docstring)."""
+    from PIL import Image
+
+    frames = [Image.fromarray(f) for f in episode_frames(scene, result, range(0, len(result.q), every), width=width,
+                                                          height=height, spheres=spheres, view=view)]
     out = Path(path)
     frames[0].save(out, save_all=True, append_images=frames[1:], duration=int(1000 * every * result.dt), loop=0)
     return out
