@@ -32,7 +32,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .world import SCENE_KINDS, by_port
+from .world import SCENE_KINDS, by_port, smallest_distance
 from .world.field import MAX_GRID_DIM
 
 #: the most samples a grid may hold (512^3: 1 GiB of float64)
@@ -197,14 +197,10 @@ class DistanceField:
         every slot (or an empty world) is a FieldError: the field would be empty."""
         origin, shape, h = _origin(origin), _grid_shape(dims), _resolution(resolution)
         p = _sample_points(origin, shape, h)
-        d = np.full(shape, np.inf)
-        for port, rows in world.items():
-            kind = by_port(port)
-            if kind not in SCENE_KINDS:
+        for port in world:
+            if by_port(port) not in SCENE_KINDS:
                 raise FieldError(f"world: {port} has no geometry to build a field from")
-            r = kind.rows(rows)
-            for row in r[kind.in_use(r)]:
-                d = np.minimum(d, kind.distance(p, row))
+        d = smallest_distance(p, world)
         if not np.all(np.isfinite(d)):
             raise FieldError("world: no slot in use; a field needs at least one obstacle")
         return cls(origin, h, d.astype(dtype))

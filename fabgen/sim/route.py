@@ -35,7 +35,7 @@ import numpy as np
 
 from ..layout import WorldInputs
 from ..spec import PlannerSpec
-from ..world import SCENE_KINDS
+from ..world import SCENE_KINDS, smallest_distance
 
 #: the map's cell [m], and its margin about the base and the goal [m]
 ROUTE_RESOLUTION = 0.05
@@ -93,18 +93,12 @@ class Route:
         return np.array([np.interp(s, self.arclength, self.points[:, k]) for k in range(2)])
 
 
-def _world_distance(world: WorldInputs, points: np.ndarray) -> np.ndarray:
-    """The smallest signed distance of ``points`` (..., 3) from the world's slots (floors left out)."""
-    d = np.full(points.shape[:-1], np.inf)
-    for kind in SCENE_KINDS:
-        rows = kind.rows(getattr(world, kind.port))
-        for row in rows[kind.in_use(rows)]:
-            if kind.port == "planes":
-                n = np.asarray(row[:3], dtype=float)
-                if abs(n[2]) >= np.linalg.norm(n) * np.cos(LEVEL):
-                    continue
-            d = np.minimum(d, kind.distance(points, row))
-    return d
+def _blocking(world: WorldInputs) -> dict[str, np.ndarray]:
+    """The rows of the world's scene kinds by port that can block the base: every slot but a level plane's."""
+    rows = {k.port: k.rows(getattr(world, k.port)) for k in SCENE_KINDS}
+    n = rows["planes"][:, :3]
+    rows["planes"] = rows["planes"][np.abs(n[:, 2]) < np.linalg.norm(n, axis=1) * np.cos(LEVEL)]
+    return rows
 
 
 def plan_route(world: WorldInputs, start: np.ndarray, goal: np.ndarray, radius: float) -> Route | None:
@@ -118,9 +112,10 @@ def plan_route(world: WorldInputs, start: np.ndarray, goal: np.ndarray, radius: 
     shape = tuple(int(n) for n in np.ceil((high - low) / ROUTE_RESOLUTION) + 1)
     xs, ys = (low[k] + ROUTE_RESOLUTION * np.arange(shape[k]) for k in range(2))
     X, Y = np.meshgrid(xs, ys, indexing="ij")
-    clearance = np.full(shape, np.inf)
-    for z in COLUMN_HEIGHTS:
-        clearance = np.minimum(clearance, _world_distance(world, np.stack([X, Y, np.full(shape, z)], axis=-1)))
+    columns = np.stack([np.broadcast_to(X[..., None], shape + (len(COLUMN_HEIGHTS),)),
+                        np.broadcast_to(Y[..., None], shape + (len(COLUMN_HEIGHTS),)),
+                        np.broadcast_to(np.array(COLUMN_HEIGHTS), shape + (len(COLUMN_HEIGHTS),))], axis=-1)
+    clearance = smallest_distance(columns, _blocking(world)).min(axis=-1)
     blocked = clearance < radius + ROUTE_MARGIN
     near = clearance < radius + ROUTE_MARGIN + NEAR
     weights = np.where(near, 1.0 + COST_NEAR, 1.0).astype(np.float32)

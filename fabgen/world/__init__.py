@@ -14,9 +14,13 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
+from typing import Any, Mapping
+
+import numpy as np
+
 from .kind import LeafMap, WorldKind
 
-__all__ = ["KINDS", "LeafMap", "SCENE_KINDS", "WorldKind", "by_port", "compiled_kinds"]
+__all__ = ["KINDS", "LeafMap", "SCENE_KINDS", "WorldKind", "by_port", "compiled_kinds", "smallest_distance"]
 
 
 def _discover() -> tuple[WorldKind, ...]:
@@ -53,3 +57,16 @@ def compiled_kinds(slots: dict[str, int]) -> tuple[WorldKind, ...]:
     """The kinds of a layout whose slot counts by port are ``slots``: every ``always_compiled`` kind, and any
     other kind with at least one slot."""
     return tuple(k for k in KINDS if k.always_compiled or slots.get(k.port, 0) > 0)
+
+
+def smallest_distance(points: np.ndarray, world: Mapping[str, Any]) -> np.ndarray:
+    """numpy: the smallest signed distance of ``points`` (..., 3) from every slot in use of ``world`` (a scene
+    kind's port -> its rows; :meth:`WorldKind.distance`, each slot where it is now); ``inf`` where there is
+    none."""
+    d = np.full(np.shape(points)[:-1], np.inf)
+    for port, rows in world.items():
+        kind = by_port(port)
+        r = kind.rows(rows)
+        for row in r[kind.in_use(r)]:
+            d = np.minimum(d, kind.distance(points, row))
+    return d
