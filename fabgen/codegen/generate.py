@@ -40,7 +40,7 @@ import casadi as ca
 
 from ..fabric.braking import BRAKING_MARGIN, RHO_ON
 from ..fabric.leaves.distance import NO_DISTANCE
-from ..fabric.leaves.obstacles import CAPSULE_SUM_FIELDS, CAPSULE_SUM_SIZE, sum_offsets
+from ..fabric.leaves.obstacles import CAPSULE_SUM_FIELDS, CAPSULE_SUM_SIZE, fields_size, sum_offsets
 from ..fabric.tree import POINT_ROWS, jacobian_rows, root_inputs
 from ..world import by_port
 
@@ -181,7 +181,7 @@ def stage_description(tree) -> dict[str, Any]:
     for sphere, budget in zip(spheres, st.budgets):   # a planner with braking spheres: every sphere's budget
         sphere["brake"] = budget
     d = {"n_points": st.n_points, "point_rows": POINT_ROWS, "jacobian_rows": jacobian_rows(tree.robot.dof),
-         "obstacle_spheres": spheres, "sum_size": sum(size for _, size, _ in st.sum_fields),
+         "obstacle_spheres": spheres, "sum_size": fields_size(st.sum_fields),
          "no_distance": NO_DISTANCE, "sum_fields": _fields(st.sum_fields),
          "base_velocity_reads": None if st.base_velocity is None else reads(st.base_velocity)}
     if st.budgets:   # the braking law's constants the header states (fabgen.fabric.braking)

@@ -62,7 +62,7 @@ from .context import TaskPoint, TreeContext, World
 from .leaves.attractor import attractor
 from .leaves.family import X_FLOOR, LeafFamily
 from .leaves.limits import JointLimitLeaves
-from .leaves.obstacles import CAPSULE_SUM_SIZE, SUM_FIELDS, ObstacleLeaves, sum_offsets
+from .leaves.obstacles import CAPSULE_SUM_SIZE, SUM_FIELDS, ObstacleLeaves, fields_size, sum_offsets
 from .leaves.self_collision import SelfCollisionLeaves
 from .linalg import cholesky_solve
 from .nonholonomic import solve_in_u
@@ -515,7 +515,7 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
                          for i, c in enumerate(spec.collision_capsules)] if capsule_leaves else []
     full_ctx = TreeContext(robot, spec, inp.q, inp.qdot, leaf_params, inp.world, pts.spheres)
     fields = obstacle_family.fields if obstacle_family is not None else SUM_FIELDS
-    sum_size = sum(size for _, size, _ in fields)
+    sum_size = fields_size(fields)
     sums = obstacle_family.sphere_sums(pts.spheres, full_ctx, leaves) if leaves else ca.SX(sum_size, 0)
     capsule_sums = obstacle_family.capsule_sums(pts.ends, full_ctx, capsule_leaves) if capsule_leaves else None
 

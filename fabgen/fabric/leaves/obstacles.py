@@ -44,7 +44,12 @@ if TYPE_CHECKING:
 SUM_FIELDS: tuple[tuple[str, int, str], ...] = (("M3", 9, "sum"), ("f3", 3, "sum"), ("f_le3", 3, "sum"),
                                                 ("L", 1, "sum"), ("contact", 1, "sum"), ("x", 1, "min"),
                                                 ("E", 2, "sum"))
-SUM_SIZE = sum(size for _, size, _ in SUM_FIELDS)
+def fields_size(fields: tuple[tuple[str, int, str], ...]) -> int:
+    """The values of a column of ``fields`` (:data:`SUM_FIELDS`, :func:`sum_fields`, :data:`CAPSULE_SUM_FIELDS`)."""
+    return sum(size for _, size, _ in fields)
+
+
+SUM_SIZE = fields_size(SUM_FIELDS)
 assert tuple(name for name, _, _ in SUM_FIELDS) == tuple(LEAF_OUTPUTS)
 
 
@@ -52,7 +57,7 @@ assert tuple(name for name, _, _ in SUM_FIELDS) == tuple(LEAF_OUTPUTS)
 #: the 6-D space of its ends
 CAPSULE_SUM_FIELDS: tuple[tuple[str, int, str], ...] = (("M6", 36, "sum"), ("f6", 6, "sum"), ("f_le6", 6, "sum"),
                                                         *SUM_FIELDS[3:])
-CAPSULE_SUM_SIZE = sum(size for _, size, _ in CAPSULE_SUM_FIELDS)
+CAPSULE_SUM_SIZE = fields_size(CAPSULE_SUM_FIELDS)
 assert tuple(name for name, _, _ in CAPSULE_SUM_FIELDS) == tuple(CAPSULE_LEAF_OUTPUTS)
 
 
@@ -130,9 +135,7 @@ class ObstacleLeaves(LeafFamily):
         ``ctx.world``) mapped serially over its slots."""
         args = [([pt.p, pt.pdot], sphere.radius)
                 for pt, sphere in zip(points, ctx.spec.collision_spheres) if sphere.obstacles]
-        fields = self.fields
-        return _sums(args, ctx, leaves, self.family, len(fields), sum(size for _, size, _ in fields),
-                     self.budgets if self.braking else None)
+        return _sums(args, ctx, leaves, self.family, self.fields, self.budgets if self.braking else None)
 
     def capsule_sums(self, ends: list[tuple[TaskPoint, TaskPoint]], ctx: TreeContext,
                      leaves: list[tuple[str, ca.Function, ca.Function | None]]) -> ca.SX:
@@ -140,7 +143,7 @@ class ObstacleLeaves(LeafFamily):
         with the leaves of :meth:`capsule_functions`."""
         args = [([a.p, a.pdot, b.p, b.pdot], capsule.radius)
                 for (a, b), capsule in zip(ends, ctx.spec.collision_capsules)]
-        return _sums(args, ctx, leaves, f"{self.family}_capsule", len(CAPSULE_SUM_FIELDS), CAPSULE_SUM_SIZE)
+        return _sums(args, ctx, leaves, f"{self.family}_capsule", CAPSULE_SUM_FIELDS)
 
     def contribute(self, ctx: TreeContext) -> Contribution:
         """Pull each sphere's column of ``ctx.obstacle_sums`` into q-space, and each capsule's column of
@@ -165,15 +168,16 @@ class ObstacleLeaves(LeafFamily):
 
 
 def _sums(args: list[tuple[list[ca.SX], float]], ctx: TreeContext,
-          leaves: list[tuple[str, ca.Function, ca.Function | None]], name: str, n_fields: int, size: int,
-          budgets: list[float] | None = None) -> ca.SX:
-    """``size x len(args)``: per primitive (its point inputs and radius) its leaves over every slot, each kind's
+          leaves: list[tuple[str, ca.Function, ca.Function | None]], name: str,
+          fields: tuple[tuple[str, int, str], ...], budgets: list[float] | None = None) -> ca.SX:
+    """``fields_size(fields) x len(args)``: per primitive (its point inputs and radius) its leaves over every slot, each kind's
     leaf mapped serially over its slots, the outputs added kind by kind and the distance ``x`` (output 5) the
     smallest. A per-sphere kind's (:attr:`~fabgen.world.WorldKind.per_sphere`) slot ``c`` acts on primitive ``c``
     only: its leaf is called once per primitive, on that slot. ``budgets``: each primitive's braking budget, the
     leaves' last input (leaves with braking terms, :func:`~.distance.kind_leaf_function`)."""
+    n_fields = len(fields)
     if not args or not leaves:
-        return ca.SX(size, 0)
+        return ca.SX(fields_size(fields), 0)
     n_points = len(args[0][0])
     extra = [] if budgets is None else [n_points + 3]
     mapped = [(ctx.world.slots(port), None if by_port(port).per_sphere else
