@@ -96,13 +96,14 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
 from . import validation
-from .bases import (BASE_KINDS, BaseError, BaseSpec, PlanarLimits, available_bases, base_type, load_base,
+from .bases import (BASE_JOINTS, BASE_KINDS, BaseError, BaseSpec, PlanarLimits, available_bases, base_type, load_base,
                     parse_limits, parse_mount, parse_reference_offset)
 from .robot import RobotError, resolve_urdf
 from .world import KINDS, by_port
@@ -651,6 +652,27 @@ def parse_spec(data: Any, *, source: Path | None = None, default_name: str = "pl
         if problem is not None:
             raise _fail("setup.start", problem)
     return spec
+
+
+def velocity_bounds(spec: PlannerSpec, robot: Robot) -> list[tuple[str, float | None, str | None]]:
+    """``(name, limit, source)`` of each entry of the planner's velocity (``qdot``; ``u`` of a differential
+    drive), in order: a differential drive's ``v`` and ``omega`` bounded by ``base.max_velocity.linear`` and
+    ``.angular``, a holonomic base's ``base_x``, ``base_y`` (world velocities) by ``.linear`` and ``base_yaw`` by
+    ``.angular``; an arm joint by the velocity limit of the robot model (the URDF's ``<limit velocity=...>``, as
+    Pinocchio reads it into ``velocityLimit``), ``None`` where the model has none (0, negative or infinite). The
+    bounds ``<name>_velocity_command`` clips to and the planner's output keeps (:mod:`fabgen.fabric.velocity_limits`).
+    """
+    arm = list(robot.joint_names)
+    entries: list[tuple[str, float | None, str | None]] = []
+    if spec.base is not None:
+        entries += [(n, float(v), s) for n, v, s in spec.base.type.velocity_bounds(spec.base, arm)]
+        arm = arm[len(BASE_JOINTS):]
+    model = robot.model
+    for joint in arm:
+        limit = float(model.velocityLimit[model.joints[model.getJointId(joint)].idx_v])
+        ok = math.isfinite(limit) and limit > 0
+        entries.append((joint, limit if ok else None, "urdf" if ok else None))
+    return entries
 
 
 def load_robot_for(spec: PlannerSpec) -> Robot:

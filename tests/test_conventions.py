@@ -5,14 +5,17 @@ conventions; ``benchmarks/compare_reference.py`` measures them against the refer
 * pullback: the curvature term is ``+ Jdot qdot`` (the reference computes it with the opposite sign);
 * moving goal: the damping acts on ``qdot - J^+ gdot`` (the reference's ``qdot - M_f^-1 J^T gdot`` does not move
   the hand with the goal), with ``beta`` at the goal error ``|fk - g|`` (the reference's dynamic attractor reads
-  it at ``|fk|``);
+  it at ``|fk|``); fabgen adds the reference acceleration and the posture term (tests/test_moving_goal.py);
 * moving obstacle: its part of ``alpha_le`` is that of the obstacle at rest where it is (the reference's dynamic
   leaf carries the obstacle's motion);
-* output: capped at ``max_acceleration`` (the reference returns the fabric's acceleration uncapped).
+* output: within the velocity limits over a horizon (tests/test_velocity_limits.py), then capped at
+  ``max_acceleration`` (the reference returns the fabric's acceleration uncapped).
 
 ``conventions: reference`` (the spec's) takes the reference's side of the last three: tested below without the
 reference (numpy formulas), measured against it in ``benchmarks/results/compare_reference.md``.
 """
+
+from dataclasses import replace
 
 import casadi as ca
 import numpy as np
@@ -20,11 +23,13 @@ import pinocchio as pin
 import pytest
 
 from conftest import PANDA_Q0, sphere_centres
+from fabgen.fabric import build_tree
 from fabgen.fabric.leaves.attractor import attractor_leaf
 from fabgen.fabric.leaves.distance import sphere_distance_function
 from fabgen.fabric.leaves.obstacles import ObstacleLeaves
 from fabgen.layout import WorldInputs
 from fabgen.params import index, manual_vector
+from fabgen.spec import load_spec
 
 
 def _G(x):
@@ -191,13 +196,14 @@ def test_moving_obstacle_alpha_le_terms_are_those_of_the_obstacle_at_rest():
         assert np.abs(np.array(moving[1]) - np.array(rest[1])).max() > 1e-6 * np.abs(np.array(rest[1])).max()
 
 
-def test_the_output_cap_scales_a_state_above_it_and_leaves_others_exact(panda_tree):
-    """Near contact, approaching fast, the fabric's acceleration (``qddot_fabric``, what the reference returns)
-    exceeds the spec's cap; the output is it scaled by ``cap / max_i |a_i|`` (direction kept, largest entry the
-    cap). Away from contact the output is the fabric's acceleration exactly."""
-    tree = panda_tree
+def test_the_output_cap_scales_a_state_above_it_and_leaves_others_exact():
+    """Near contact, approaching fast, the fabric's acceleration after its velocity limits (``qddot_limited``;
+    the limits alone bound it by ``(v + |qdot|) / tau``, so the cap here is the spec's lowered to 30 rad/s^2)
+    exceeds the cap; the output is it scaled by ``cap / max_i |a_i|`` (direction kept, largest entry the cap).
+    Away from contact the output is that acceleration exactly."""
+    tree = build_tree(replace(load_spec("panda"), max_acceleration=30.0), max_obstacles=1)
     cap = tree.spec.max_acceleration
-    terms = tree.terms_function("qddot", "qddot_fabric")
+    terms = tree.terms_function("qddot", "qddot_limited")
     goal = np.array([0.5, 0.0, 0.6, 0.0, 0.0, -1.0])
     spheres = tree.spec.obstacle_spheres()
     centres = sphere_centres(tree)(PANDA_Q0)
@@ -260,11 +266,6 @@ def test_damping_reads_the_goal_error_where_the_reference_s_dynamic_attractor_re
 @pytest.fixture(scope="module")
 def reference_tree():
     """The Panda tree of ``panda_tree`` (3 obstacle slots) with ``conventions: reference``."""
-    from dataclasses import replace
-
-    from fabgen.fabric import build_tree
-    from fabgen.spec import load_spec
-
     return build_tree(replace(load_spec("panda"), conventions="reference", max_acceleration=None), max_obstacles=3)
 
 

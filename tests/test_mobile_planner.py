@@ -14,11 +14,12 @@ import numpy as np
 import pytest
 import yaml
 
-from fabgen.fabric import build_tree
 from fabgen.bases.diff_drive import j_nh, jdot_nh_u
+from fabgen.fabric import build_tree
+from fabgen.fabric.velocity_limits import VELOCITY_HORIZON
 from fabgen.layout import WorldInputs
 from fabgen.params import ARM_TABLE, BASE_PARAMETERS, MOBILE_TABLE, N_PARAMS
-from fabgen.spec import SPECS_DIR, load_spec
+from fabgen.spec import SPECS_DIR, load_spec, velocity_bounds
 
 OFFSET = 0.2   # boxer_panda's base.reference_offset
 
@@ -124,7 +125,9 @@ def test_the_reference_velocity_of_a_moving_goal_is_in_u(diff_tree):
 def test_with_the_base_frozen_the_planner_is_the_fixed_base_planner(tmp_path, kind):
     """Base at rest and base weights 1e9 (the base cannot move): the arm's accelerations equal the fixed-base Panda
     planner's for the same arm state, with the goal, obstacles and floor moved by the arm's mount on the base,
-    and the base's own accelerations vanish; diagnostics agree."""
+    and the base's own accelerations vanish; diagnostics agree. The outputs are compared before the velocity
+    limits (``qddot_braked``) and after them where no limit binds: where every arm joint is at its limit, the
+    only freedom left is the base's, which then takes up a little of what the arm cannot do."""
     mobile = build_tree(_write_spec(tmp_path, kind, footprint=False))
     fixed = build_tree("panda")
     assert [s.link for s in mobile.spec.collision_spheres] == [s.link for s in fixed.spec.collision_spheres]
@@ -136,6 +139,9 @@ def test_with_the_base_frozen_the_planner_is_the_fixed_base_planner(tmp_path, ki
         p[MOBILE_TABLE.index(name)] = 1e9
     rng = np.random.default_rng(11)
     n_base = mobile.layout.n_velocity - 7
+    braked_m, braked_f = mobile.terms_function("qddot_braked"), fixed.terms_function("qddot_braked")
+    limits = np.array([v for _, v, _ in velocity_bounds(fixed.spec, fixed.robot)])
+    compared = 0
     for _ in range(10):
         qa = rng.uniform(fixed.robot.q_min + 0.2, fixed.robot.q_max - 0.2)
         qda = rng.normal(size=7) * 0.3
@@ -150,12 +156,21 @@ def test_with_the_base_frozen_the_planner_is_the_fixed_base_planner(tmp_path, ki
                                                                          planes=[[0, 0, 1.0, off[2]]])))
         out_f = fixed.function(*fixed.args(qa, qda, goal, params=ARM_TABLE.manual_vector(),
                                            world=WorldInputs(obstacles=obst, planes=[[0, 0, 1.0, 0.0]])))
+        bm = np.array(braked_m(*mobile.args(q, np.r_[np.zeros(n_base), qda], np.r_[goal[:3] + off, goal[3:]],
+                                            params=p, world=WorldInputs(obstacles=moved,
+                                                                        planes=[[0, 0, 1.0, off[2]]])))).ravel()
+        bf = np.array(braked_f(*fixed.args(qa, qda, goal, params=ARM_TABLE.manual_vector(),
+                                           world=WorldInputs(obstacles=obst, planes=[[0, 0, 1.0, 0.0]])))).ravel()
         am, af = np.array(out_m[0]).ravel(), np.array(out_f[0]).ravel()
-        scale = max(1.0, np.abs(af).max())
-        assert np.abs(am[n_base:] - af).max() <= 1e-6 * scale
-        assert np.abs(am[:n_base]).max() <= 1e-5 * scale
+        outputs = [(bm, bf)] + ([(am, af)] if np.all(np.abs(qda + VELOCITY_HORIZON * bf) <= limits) else [])
+        for m, f in outputs:
+            scale = max(1.0, np.abs(f).max())
+            assert np.abs(m[n_base:] - f).max() <= 1e-6 * scale
+            assert np.abs(m[:n_base]).max() <= 1e-5 * scale
+        compared += len(outputs) - 1
         for dm, df in zip(out_m[1:], out_f[1:]):
             assert abs(float(dm) - float(df)) <= 1e-6 * max(1.0, abs(float(df)))
+    assert compared >= 3
 
 
 def test_the_base_weights_shape_how_much_the_base_moves(diff_tree):
@@ -176,7 +191,7 @@ def test_the_base_weights_shape_how_much_the_base_moves(diff_tree):
 def test_the_output_is_capped_per_entry_with_the_base_limits(diff_tree):
     """|vdot| <= base.max_acceleration.linear, |omegadot| <= .angular, the arm's entries <= the spec's
     max_acceleration; above a cap the whole vector is scaled by one factor (direction kept)."""
-    F = diff_tree.terms_function("qddot_braked", "qddot")
+    F = diff_tree.terms_function("qddot_limited", "qddot")   # the acceleration the cap acts on
     spec = diff_tree.spec
     caps = np.r_[spec.base.max_acceleration.linear, spec.base.max_acceleration.angular,
                  np.full(7, spec.max_acceleration)]

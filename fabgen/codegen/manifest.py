@@ -31,9 +31,10 @@ import re
 from pathlib import Path
 from typing import Any, NoReturn
 
-from ..bases import BASE_JOINTS, BASE_KINDS, base_type
+from ..bases import BASE_KINDS, base_type
 from ..layout import GOAL_MOTION_SIZE, planner_layout
 from ..params import table_for_names
+from ..spec import velocity_bounds
 from ..world import KINDS, WorldKind, by_port
 
 MANIFEST_NAME = "manifest.json"
@@ -110,25 +111,10 @@ def base_section(spec) -> dict[str, Any]:
 
 def velocity_entries(spec, robot, layout) -> list[dict[str, Any]]:
     """The entries of ``qdot`` and ``qddot`` (``layout.n_velocity``), in order: index, name, the bound
-    ``|command_i| <= limit`` that ``<name>_velocity_command`` clips to (None: not clipped) and its source.
-
-    A differential drive's ``v`` and ``omega`` are bounded by the spec's ``base.max_velocity.linear`` and
-    ``.angular``, a holonomic base's ``base_x``, ``base_y`` (world velocities) by ``.linear`` and ``base_yaw`` by
-    ``.angular``; an arm joint by the velocity limit of the robot model (the URDF's ``<limit velocity=...>``, as
-    Pinocchio reads it into ``velocityLimit``), unbounded where the model has none (0, negative or infinite).
-    """
-    arm = list(robot.joint_names)
-    entries: list[tuple[str, float | None, str | None]] = []
-    if spec.base is not None:
-        entries += spec.base.type.velocity_bounds(spec.base, arm)
-        arm = arm[len(BASE_JOINTS):]
-    model = robot.model
-    for joint in arm:
-        limit = float(model.velocityLimit[model.joints[model.getJointId(joint)].idx_v])
-        ok = math.isfinite(limit) and limit > 0
-        entries.append((joint, limit if ok else None, "urdf" if ok else None))
+    ``|command_i| <= limit`` that ``<name>_velocity_command`` clips to and the planner's output keeps
+    (None: not bounded) and its source (:func:`fabgen.fabric.velocity_limits.velocity_bounds`)."""
     return [{"index": i, "name": n, "limit": None if lim is None else float(lim), "source": src}
-            for i, (n, lim, src) in enumerate(entries)]
+            for i, (n, lim, src) in enumerate(velocity_bounds(spec, robot))]
 
 
 def make_manifest(*, name: str, spec, tree, generated, spec_hash: str, build_id: str,

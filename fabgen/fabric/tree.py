@@ -54,7 +54,7 @@ from ..bases import base_type
 from ..layout import GOAL_MOTION_SIZE, OBSTACLE_STRIDE, Layout, WorldInputs, planner_layout
 from ..params import M_BASE_FLOOR, N_PARAMS, index, parameter_table
 from ..robot import Robot
-from ..spec import PlannerSpec, load_robot_for, load_spec
+from ..spec import PlannerSpec, load_robot_for, load_spec, velocity_bounds
 from ..world import KINDS
 from .algebra import ALPHA_EPS, WeightedSpec
 from .braking import braked
@@ -65,8 +65,11 @@ from .leaves.limits import JointLimitLeaves
 from .leaves.obstacles import CAPSULE_SUM_SIZE, SUM_FIELDS, ObstacleLeaves, fields_size, sum_offsets
 from .leaves.self_collision import SelfCollisionLeaves
 from .linalg import cholesky_solve
+from .moving_goal import (POSTURE_SPEED, REFERENCE_DAMPING, R_TRACK, goal_motion_scale, posture_velocity, reference_acceleration,
+                          reference_velocity)
 from .nonholonomic import solve_in_u
 from .speed_control import speed_control
+from .velocity_limits import VELOCITY_HORIZON, velocity_limited
 
 LEAF_CLASSES: tuple[type[LeafFamily], ...] = (JointLimitLeaves, ObstacleLeaves, SelfCollisionLeaves)
 
@@ -173,28 +176,6 @@ def _task_points(robot: Robot, spec: PlannerSpec, q: ca.SX, qdot: ca.SX) -> Task
     pts = [TaskPoint(P[3 * k:3 * k + 3], Pdot[3 * k:3 * k + 3], J[3 * k:3 * k + 3, :], Jdq[3 * k:3 * k + 3])
            for k in range(len(positions))]
     return TaskPoints.split(pts, len(spec.collision_spheres), spec.goal.orientation is not None)
-
-
-#: damping of the least-squares reference velocity [m/s per m/s]: (J J^T + REFERENCE_DAMPING^2 I) is solved
-REFERENCE_DAMPING = 3e-3
-
-
-def reference_velocity(jacobians: list[ca.SX], velocities: list[ca.SX]) -> ca.SX:
-    """The joint velocity that moves the goal points with the goal: ``qdot_ref = J^T (J J^T + lambda^2 I)^-1 v``.
-
-    ``J`` stacks the Jacobians of the sub-goals (the end effector's position, and the tool axis, i.e. the tip
-    Jacobian divided by the lever length, whose target is at rest) and ``v`` their target velocities (the goal
-    velocity, and zero); ``lambda`` = :data:`REFERENCE_DAMPING`
-    (damped least squares: bounded near singular configurations, ``J qdot_ref = v`` up to ``lambda^2 / sigma^2``
-    elsewhere). The speed control damps ``qdot - qdot_ref``, the velocity relative to the moving goal, so that a
-    goal moving at constant speed is followed without a steady lag; a goal at rest gives ``qdot_ref = 0``
-    exactly (the static planner, bit for bit).
-    """
-    J = ca.vertcat(*jacobians)
-    v = ca.vertcat(*velocities)
-    lam2 = REFERENCE_DAMPING ** 2
-    A = J @ J.T + lam2 * ca.SX.eye(J.shape[0])
-    return J.T @ cholesky_solve(A, v, lam2)
 
 
 def capped(qddot: ca.SX, limit: float | list[float]) -> ca.SX:
@@ -420,6 +401,16 @@ def _root_outputs(spec: PlannerSpec, layout: Layout, families: dict[str, LeafFam
         goal_terms["orientation_error"] = att_o.error_norm
         goal_terms["goal_at_q"] = ca.vertcat(ee.p, tip.p / o.length)
         goal_terms["potential"] = goal_terms["potential"] + att_o.potential
+    moving = spec.conventions != "reference" and J_u is None   # the moving goal's terms (fabric.moving_goal)
+    s_v = goal_motion_scale(inp.goal_velocity)
+    if moving:
+        # the root's rest acceleration: the one that carries the sub-goals with the goal
+        sub_jacobians = [ee.J] + ([tip.J] if tip is not None else [])
+        targets = [inp.goal_acceleration - ee.Jdq] + ([-tip.Jdq] if tip is not None else [])
+        near = ca.exp(-(att.error_norm / R_TRACK) ** 2)
+        qddot_ref = reference_acceleration(sub_jacobians, targets, s_v * near)
+        forced = WeightedSpec(forced.M, forced.f - root.M @ qddot_ref, forced.f_le, forced.L)
+        goal_terms["qddot_ref"] = qddot_ref
     h_f = cholesky_solve(forced.M, forced.f, M_BASE_FLOOR)
     ref_jacobians = [ee.J] if tip is None else [ee.J, tip.J / spec.goal.orientation.length]
     actuated = None
@@ -435,13 +426,18 @@ def _root_outputs(spec: PlannerSpec, layout: Layout, families: dict[str, LeafFam
         qdot_ref = cholesky_solve(forced.M, ee.J.T @ inp.goal_velocity, M_BASE_FLOOR)
         damping_error = ca.norm_2(ee.p)
     else:
+        robot = ctx.robot
+        posture = posture_velocity(q, robot.q_min, robot.q_max, robot.limited) if moving else None
         qdot_ref = reference_velocity(ref_jacobians,
-                                      [inp.goal_velocity] + ([ca.SX.zeros(3)] if tip is not None else []))
+                                      [inp.goal_velocity] + ([ca.SX.zeros(3)] if tip is not None else []),
+                                      posture, s_v)
         damping_error = att.error_norm
     sc = speed_control(qdot, h, h_f, alpha_le, damping_error, params, qdot_ref, actuated)
     braked_acc = _braked(sc.qddot, forced.M, ctx, inp, families.get(ObstacleLeaves.family))
+    limited_acc = braked_acc if spec.conventions == "reference" else velocity_limited(
+        braked_acc, u, [v for _, v, _ in velocity_bounds(spec, ctx.robot)])
     limits = acceleration_limits(spec, layout.n_velocity)
-    qddot = braked_acc if limits is None else capped(braked_acc, limits)
+    qddot = limited_acc if limits is None else capped(limited_acc, limits)
 
     contact_flag = ca.if_else(contact > 0, 1, 0)
     min_dist = ca.mmin(ca.vertcat(*distances)) if distances else ca.SX(1e6)
@@ -449,7 +445,8 @@ def _root_outputs(spec: PlannerSpec, layout: Layout, families: dict[str, LeafFam
                "alpha_le": sc.alpha_le, "beta": sc.beta}
     terms = {"M": root.M, "f": root.f, "f_le": root.f_le, "L": root.L, "h": h, "M_f": forced.M, "f_f": forced.f,
              "h_f": h_f, "qdot_ref": qdot_ref, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi,
-             "qddot_fabric": sc.qddot, "qddot_braked": braked_acc, **goal_terms, **outputs}
+             "qddot_fabric": sc.qddot, "qddot_braked": braked_acc,
+             "qddot_limited": limited_acc, **goal_terms, **outputs}
     return terms, bounds
 
 
@@ -556,5 +553,9 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
              "m_base_floor": M_BASE_FLOOR, "reference_damping": REFERENCE_DAMPING, "leaf_terms": bounds}
     if spec.conventions != "fabgen":   # only then: the manifest of a default spec is unchanged
         bound["conventions"] = spec.conventions
+    else:   # the velocity limits and the moving goal's posture term (the header states them)
+        bound["velocity_horizon"] = VELOCITY_HORIZON
+        if inp.J_u is None:   # solved in q (a differential drive's u has no posture term)
+            bound["posture_speed"] = POSTURE_SPEED
     return PlannerTree(spec, robot, layout, fn, inputs, full_terms,
                        {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs, bound, stages)

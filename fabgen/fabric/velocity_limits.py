@@ -1,0 +1,53 @@
+"""Velocity limits inside the planner: its output never asks a velocity beyond the robot's limits.
+
+A velocity-controlled robot runs the command ``c = qdot + dt * qddot`` for a control period ``dt``
+(``<name>_velocity_command``); the limits ``|c_i| <= v_i`` are the URDF's velocity limits of the arm's joints and
+the base's ``max_velocity`` (:func:`fabgen.spec.velocity_bounds`, the manifest's ``velocities``). A planner whose
+output asks for more leaves it to a clip after it. fabgen's output keeps the limits itself (after the speed
+control and braking, before the output cap).
+
+**The bound.** With the horizon ``tau`` = :data:`VELOCITY_HORIZON` (the control period the limits are designed
+for), no entry's acceleration may carry its velocity past the limit within one horizon; the fabric's
+acceleration is clamped, entry by entry, to::
+
+    lo_i = (-v_i - qdot_i) / tau  <=  qddot_i  <=  (v_i - qdot_i) / tau = hi_i
+
+For any control period ``dt <= tau`` and a measured ``|qdot_i| <= v_i`` the command is then within the limit:
+``c_i <= (1 - dt/tau) qdot_i + (dt/tau) v_i <= v_i`` (and with ``dt = tau`` for any ``qdot_i``: ``c_i = v_i`` at
+most); a velocity measured beyond the limit (a collision pushing the arm) is brought back at ``1/tau`` per
+second. Inside the bounds the output is the fabric's acceleration exactly. At ``dt = tau`` the planner's command
+is the one a clip of ``qdot + dt a`` to the limits gives: the limits moved into the planner, so that what it
+returns is what the robot can run (at any ``dt <= tau``), not a change of the motion.
+
+What was tried and left out (the closing note of issue 22 has the numbers): a least-squares compromise in the
+fabric's metric, so that the other joints take up what a clamped one cannot do (near contact, where that metric
+is ill-conditioned, it cancels the fabric's large acceleration down to a small one, and the C and CasADi results
+no longer agree to the tests' tolerance); and a damping near the limits, which only removes energy and makes the
+clamp act less often, but keeps a base below its top speed and changed the UR3's table episodes for the worse.
+
+Entries without a limit (a URDF velocity of 0 or none) are not bounded. ``conventions: reference`` has no
+velocity limits (the reference implementation's output).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+#: the horizon [s] within which an acceleration may not carry a velocity past its limit: the longest control
+#: period for which the command stays within the limits (the reference harness's and ``fabgen sim``'s 0.05 s)
+VELOCITY_HORIZON = 0.05
+
+
+def velocity_box(vel: ca.SX, limits: list[float | None]) -> list[tuple[int, ca.SX, ca.SX]]:
+    """``(i, lo_i, hi_i)`` of every entry with a limit (module docstring), for the velocity ``vel``."""
+    return [(i, (-v - vel[i]) / VELOCITY_HORIZON, (v - vel[i]) / VELOCITY_HORIZON)
+            for i, v in enumerate(limits) if v is not None]
+
+
+def velocity_limited(a: ca.SX, vel: ca.SX, limits: list[float | None]) -> ca.SX:
+    """The acceleration ``a`` at the velocity ``vel`` clamped to the bounds of the velocity limits ``limits`` (one
+    per entry, ``None``: no limit; module docstring); ``a`` itself where the bounds hold."""
+    out = ca.SX(a)
+    for i, lo, hi in velocity_box(vel, limits):
+        out[i] = ca.fmin(ca.fmax(a[i], lo), hi)
+    return out
