@@ -513,6 +513,33 @@ def scenario_misses(r: Results) -> str:
 
 
 # --------------------------------------------------------------------------------------------------------------
+# circle_tracking.json
+# --------------------------------------------------------------------------------------------------------------
+def circle_table(r: Results) -> str:
+    d = r["circle_tracking"]
+    labels = {"circle": "circle (r 0.15 m, 0.2 m/s)", "tracking": "tracking (peak 0.1 m/s)"}
+    rows = [[labels[name], f"{1e3 * x['lag_mean']:.1f} / {1e3 * x['lag_max']:.1f}", f"{1e3 * x['second_half_max']:.1f}",
+             f"{x['within_targets']}/{x['episodes']}", f"{x['command_share_max']:.3f}",
+             f"{x['steps_at_limit']} of {thousands(x['steps'])}"] for name, x in d["scenarios"].items()]
+    t = d["targets"]
+    return "\n".join([
+        table(["scenario", "lag mean / max [mm]", "second half's largest distance [mm]",
+               "lag <= 10 mm and largest <= 25 mm", "largest command / limit", "steps at a limit"], rows), "",
+        paragraph(f"Seeds {d['first_seed']}-{d['first_seed'] + d['scenarios']['circle']['episodes'] - 1}, the manual "
+                  f"parameters (`benchmarks/results/circle_tracking.json`). Targets: every circle within the lag "
+                  f"targets: {verdict(t['circle_lag']['pass'])}; every command within the URDF velocity limits: "
+                  f"{verdict(t['velocity_limits']['pass'])}.")])
+
+
+def circle_headline(r: Results) -> str:
+    c = r["circle_tracking"]["scenarios"]["circle"]
+    return (f"on the `circle` scenario (a goal going round 0.15 m at 0.2 m/s) the lag is {1e3 * c['lag_mean']:.1f} mm "
+            f"(worst seed {1e3 * c['lag_max']:.1f} mm, largest distance over the second half "
+            f"{1e3 * c['second_half_max']:.1f} mm) on {c['episodes']} held-out seeds, every command within the "
+            f"velocity limits (`benchmarks/results/circle_tracking.json`)")
+
+
+# --------------------------------------------------------------------------------------------------------------
 # mobile_success.json
 # --------------------------------------------------------------------------------------------------------------
 def _mobile(r: Results) -> dict:
@@ -1022,6 +1049,7 @@ BLOCKS: dict[str, Callable[[Results], str]] = {
     "mobile-misses": mobile_misses, "spheres-table": spheres_table, "spheres-builds": spheres_builds,
     "matrix-panda": matrix_panda, "matrix-table": matrix_table, "matrix-ur": matrix_ur, "matrix-ur3": matrix_ur3,
     "matrix-slowest": matrix_slowest, "scene-builds": scene_builds, "scene-contact": scene_contact,
+    "circle-table": circle_table, "circle-headline": circle_headline,
 }
 
 

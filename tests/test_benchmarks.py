@@ -223,3 +223,13 @@ def test_bench_broad_phase_sweep(tmp_path):
     assert [row["in_use"] for row in r["rows"]] == [5, 30] and r["slots"] == 30
     assert all(row["every_us"] > 0 and row["broad_us"] > 0 for row in r["rows"]) and r["field"]["us"] > 0
     assert "field (128^3" in text
+
+
+def test_circle_tracking(tmp_path):
+    out = tmp_path / "circle.json"
+    text = _run("circle_tracking.py", "--seeds", "1", "--out", str(out))
+    r = json.loads(out.read_text())
+    assert set(r["scenarios"]) == {"circle", "tracking"} and all(x["episodes"] == 1 for x in r["scenarios"].values())
+    c = r["scenarios"]["circle"]
+    assert r["targets"]["circle_lag"]["pass"] == (c["within_targets"] == 1)
+    assert _finite(c["lag_mean"]) and "target circle_lag" in text and "target velocity_limits" in text

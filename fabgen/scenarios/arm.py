@@ -1,5 +1,5 @@
-"""The built-in scenarios of a fixed-base arm: ``ring``, ``table``, ``dynamic``, ``shelf``, ``tracking`` and
-``perceived``.
+"""The built-in scenarios of a fixed-base arm: ``ring``, ``table``, ``dynamic``, ``shelf``, ``tracking``,
+``circle`` and ``perceived``.
 
 Each is randomized by a seed (``numpy.random.default_rng(seed)``; the same seed gives the same scenario). The
 paper's two experiments, as the public tuning harness (optuna_fabrics) builds them:
@@ -44,6 +44,18 @@ Scenarios of the dynamic world (the planner sees each object's true position, ve
   box (where every goal is reachable with the tool along +x); tool axis +x, no obstacles. Near the box's far
   corners (the Panda's x = 0.72 m, z = 0.74 m) the wrist joint nears its limit and the lag grows threefold.
 
+* ``circle``: the goal goes round a circle of radius :data:`CIRCLE_RADIUS` (0.15 m) at :data:`CIRCLE_SPEED`
+  (0.2 m/s, a lap in 4.7 s; :class:`~fabgen.scenarios.motions.Circular`) about a centre uniform in the ring goal
+  box (shrunk by the radius where it is wide enough), in a plane of uniformly random normal; it starts at
+  ``c + r e``, ``e`` the plane's direction nearest the horizontal ``k x e_z``; the tool axis along the normal
+  ``k``, signed away from the base and down (``k . (u_xy - e_z) >= 0``, ``u_xy`` the centre's horizontal
+  direction); no obstacles. A draw is kept only when the circle can be followed within the joint velocity limits
+  (:func:`lap_speed`: a lap of damped least-squares inverse kinematics from the goal pose nearest the start needs
+  at most :data:`CIRCLE_SPEED_SHARE` of every joint's limit, and keeps the joints :data:`CIRCLE_LIMIT_MARGIN`
+  inside their ranges), else the plane is drawn again (up to :data:`CIRCLE_DRAWS` times). With the tool held
+  along +x instead (the tracking scenario's), a circle in most planes passes near a wrist singularity or limit,
+  where it needs several times the limits (no planner follows it there).
+
 A perceived world (what a camera sees, :mod:`fabgen.sim.camera`; the planner plans against its field, or against
 the true primitives where it is told them):
 
@@ -83,7 +95,7 @@ from ..spec import PlannerSpec
 from ..world.kind import yaw_matrix
 from . import cache as scenario_cache
 from .model import DEFAULT_DURATION, Scenario, Table, check_scenario, floats, spec_to_check
-from .motions import BackAndForth, Linear, Smooth
+from .motions import BackAndForth, Circular, Linear, Smooth
 from .setups import TABLE_TOP, RobotSetup, ScenarioError, robot_setup
 
 #: ring of the reaching-in-ring scenario
@@ -111,6 +123,13 @@ SHELF_YAW = 0.3
 #: tracking scenario: peak goal speed [m/s] and the path's half span per axis [m]
 TRACKING_SPEED = 0.1
 TRACKING_EXTENT = (0.05, 0.15, 0.05)
+#: circle scenario: radius [m] and speed [m/s] of the goal's circle; the largest share of a joint's velocity
+#: limit a lap may need, the margin [rad or m] it keeps from the joint limits, and the draws of a plane per world
+CIRCLE_RADIUS = 0.15
+CIRCLE_SPEED = 0.2
+CIRCLE_SPEED_SHARE = 0.8
+CIRCLE_LIMIT_MARGIN = 0.05
+CIRCLE_DRAWS = 20
 #: perceived scenario: two crates (boxes), a cone and a rock (props) on the table, two spheres moving back and
 #: forth above it at a peak speed in PERCEIVED_SPEED_RANGE [m/s] with PERCEIVED_AMPLITUDE [m]
 PERCEIVED_CRATE_HALF = (0.04, 0.08)
@@ -329,6 +348,92 @@ def shelf_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
                         boxes=shelf_boxes(np.array([x, y]), bottom, yaw))
 
     return _feasible_draw("shelf", robot, spec, seed, duration, draw)
+
+
+def lap_speed(robot: Robot, spec: PlannerSpec, sc: Scenario, dt: float = 0.01) -> float:
+    """The largest share of a joint's velocity limit that following ``sc``'s goal path for one period needs
+    (``inf`` where it leaves the joint limits less :data:`CIRCLE_LIMIT_MARGIN`, or has no pose at the path's
+    start): from the collision-free pose nearest ``sc.start`` at the path's start
+    (:mod:`fabgen.scenarios.feasibility`), damped least-squares inverse kinematics of the spec's goal link (and its
+    tool axis along ``sc.direction``) stepped at ``dt`` along the path with the path's velocity, a feedback of 5/s
+    on the error and the self-motion towards the middle of the joint ranges."""
+    import casadi as ca
+
+    o = spec.goal.orientation
+    q_sym = ca.SX.sym("q", robot.dof)
+    R, p = robot.fk_function([spec.goal.link])(q_sym)
+    task = p if (o is None or sc.direction is None) else ca.vertcat(p, R @ ca.DM(np.asarray(o.axis, dtype=float)))
+    fn = ca.Function("task", [q_sym], [task, ca.jacobian(task, q_sym)])
+    model = robot.model
+    limits = np.array([model.velocityLimit[model.joints[model.getJointId(j)].idx_v] for j in robot.joint_names])
+    limits = np.where(np.isfinite(limits) & (limits > 0), limits, np.inf)
+    lo, hi = robot.q_min + CIRCLE_LIMIT_MARGIN, robot.q_max - CIRCLE_LIMIT_MARGIN
+    period = 2.0 * np.pi / abs(sc.goal_path.angular_velocity)
+    times = np.arange(0.0, period, dt)
+    pos, vel, _ = sc.goal_states(times)
+    extra = task.shape[0] - 3
+
+    def target(i: int) -> np.ndarray:
+        return np.r_[pos[i], sc.direction] if extra else pos[i]
+
+    mid, half = 0.5 * (robot.q_min + robot.q_max), 0.5 * (robot.q_max - robot.q_min)
+
+    def step(q: np.ndarray, v: np.ndarray, err_gain: float, k: float) -> tuple[np.ndarray, np.ndarray]:
+        t, J = (np.array(a, dtype=float) for a in fn(q))
+        err = goal - t.ravel()
+        A = J @ J.T + k * np.eye(J.shape[0])
+        qd = J.T @ np.linalg.solve(A, v + err_gain * err)
+        # the self-motion towards the middle of the joint ranges (as the planner's reference velocity)
+        posture = np.where(robot.limited, -(q - mid) / (half * half), 0.0)
+        return qd + posture - J.T @ np.linalg.solve(A, J @ posture), err
+
+    from .feasibility import World, goal_pose_problem
+
+    world = World(sc.obstacle_array(), sc.plane_rows(), sc.box_rows())
+    first = goal_pose_problem(robot, spec, world, orientation=extra > 0).solve(
+        pos[0], sc.direction, world, [np.array(sc.start, dtype=float)])
+    if not first.feasible:
+        return float("inf")
+    q, goal = np.array(first.q, dtype=float), target(0)
+    worst = 0.0
+    for i in range(len(times)):
+        goal = target(i)
+        qd, _ = step(q, np.r_[vel[i], np.zeros(extra)], 5.0, 1e-6)
+        worst = max(worst, float(np.max(np.abs(qd) / limits)))
+        q = q + dt * qd
+        if np.any(q[robot.limited] < lo[robot.limited]) or np.any(q[robot.limited] > hi[robot.limited]):
+            return float("inf")
+    return worst
+
+
+def circle_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                    spec: PlannerSpec | None = None) -> Scenario:
+    """The goal on a circle (see the module docstring), deterministic for ``seed``."""
+    checked = spec_to_check(robot, spec)
+
+    def draw(rng: np.random.Generator, setup: RobotSetup) -> Scenario:
+        low, high = np.array(setup.ring_goal[0]) + CIRCLE_RADIUS, np.array(setup.ring_goal[1]) - CIRCLE_RADIUS
+        low, high = np.minimum(low, high), np.maximum(low, high)   # an axis narrower than the circle: its middle
+        middle = 0.5 * (np.array(setup.ring_goal[0]) + np.array(setup.ring_goal[1]))
+        low, high = np.where(low > high, middle, low), np.where(low > high, middle, high)
+        for _ in range(CIRCLE_DRAWS):
+            centre = rng.uniform(low, high)
+            k = _unit(rng.normal(size=3))
+            e = np.cross(k, [0.0, 0.0, 1.0])
+            e = _unit(e) if np.linalg.norm(e) > 1e-6 else _unit(np.cross(k, [1.0, 0.0, 0.0]))
+            away = np.array([centre[0], centre[1], 0.0]) / max(np.hypot(centre[0], centre[1]), 1e-9)
+            tool = k if k @ (away - np.array([0.0, 0.0, 1.0])) >= 0 else -k   # away from the base and down
+            sc = Scenario("circle", setup.start, floats(centre + CIRCLE_RADIUS * e), floats(tool), (), None,
+                          duration, seed, goal_path=Circular(floats(centre), floats(k),
+                                                             CIRCLE_SPEED / CIRCLE_RADIUS))
+            if checked is None or lap_speed(robot, checked, sc) <= CIRCLE_SPEED_SHARE:
+                return sc
+        raise ScenarioError(f"scenario circle, seed {seed}: none of {CIRCLE_DRAWS} circles about centres in the "
+                            f"ring goal box can be followed within {CIRCLE_SPEED_SHARE:g} of {robot.name}'s joint "
+                            "velocity limits; give the robot a ring goal box it reaches with the tool along x "
+                            "(the spec's setup.ring_goal)")
+
+    return _feasible_draw("circle", robot, spec, seed, duration, draw)
 
 
 def tracking_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,

@@ -46,6 +46,9 @@ NOT_SHIPPED = {("iiwa7", "tracking"): "most validation seeds of the iiwa7's trac
                                       "camera (docs/perception.md): a study tunes on the true primitives, which "
                                       "the table's set already covers, and camera episodes are not tuned yet"
                   for arm in ("panda", "ur5", "xarm7", "iiwa7")},
+               **{(arm, "circle"): "circle is a goal going round a circle at 0.2 m/s (issue 22's tracking target): "
+                                   "its studies start from the tracking scenario's set"
+                  for arm in ("panda", "ur5", "xarm7", "iiwa7")},
                **{(mobile, "mobile_blocked"): "mobile_blocked is mobile_reach with a blocker a route goes around "
                                              "(fabgen.sim.route); its studies start from mobile_reach's set"
                   for mobile in ("boxer_panda", "boxer_panda_holonomic")}}
