@@ -42,8 +42,8 @@ def _hand(tree):
 
 def test_the_hand_accelerates_with_the_goal_on_its_path(attractor_only):
     """On the path (``x = 0``) and moving with it (``qdot = qdot_ref``), the hand's acceleration ``J qddot + Jdot
-    qdot`` is the goal's, and the tool axis's is zero: the root's metric no longer takes a share of the goal's
-    acceleration (without the reference acceleration it took 10 to 46 % of it at these poses)."""
+    qdot`` is the goal's, and the tool axis's is zero: the base inertia no longer takes a share of the goal's
+    acceleration (without the reference acceleration it does, and the attractor supplies it from a lag)."""
     tree = attractor_only
     hand = _hand(tree)
     F = tree.terms_function("qddot", "qdot_ref")

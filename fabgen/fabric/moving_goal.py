@@ -28,13 +28,15 @@ planner, bit for bit).
 **The reference acceleration** (:func:`reference_acceleration`): the acceleration that carries the sub-goals
 with the goal, ``J qddot_ref = a - Jdot qdot`` (``a`` the goal's acceleration, and zero for the tool axis), in
 the same damped least squares and scaled by ``s_v s_r``, ``s_r = exp(-(|x| / R_TRACK)^2)`` (only on the goal's
-path: far from it, where the arm is still on its way, it is 0). The root geometry's rest acceleration becomes
-``qddot_ref``: its forcing ``f - M qddot_ref`` (:func:`fabgen.fabric.tree`'s forced solve), so that the root's
-metric ``M`` (the base inertia and every leaf's) resists the acceleration relative to the goal's path instead of
-the goal's own. Without it, the root's metric takes a share of the goal's acceleration, which the attractor can
-only supply from an error: a steady lag (docs/scenarios.md measures the circle scenario). With only the
-attractor active, the hand's acceleration is then the goal's exactly at ``x = 0``, ``xdot = 0``
-(tests/test_moving_goal.py).
+path: far from it, where the arm is still on its way, it is 0). The base inertia's rest acceleration becomes
+``qddot_ref``: the forced fabric's forcing gains ``-M_b qddot_ref`` (``M_b`` the root's base metric,
+:func:`fabgen.fabric.tree.base_metric`), so that the base inertia resists the acceleration relative to the goal's
+path instead of the goal's own. Without it, the base inertia takes a share of the goal's acceleration, which the
+attractor can only supply from an error: a steady lag (docs/scenarios.md measures the circle scenario). The
+leaves' metrics keep resisting any acceleration, the goal's included: an obstacle or a joint limit the goal's
+path runs into is resisted as before (the rest acceleration of every leaf's metric was tried: as good on the
+circles, but it shifts an obstacle leaf's resistance onto the goal's path, which may run into the obstacle). With only the attractor active, the
+hand's acceleration is the goal's exactly at ``x = 0``, ``xdot = 0`` (tests/test_moving_goal.py).
 
 A planner on a differential drive (solved in ``u``, :mod:`fabgen.fabric.nonholonomic`) gets the reference
 velocity's first term only; ``conventions: reference`` gets none of this (the reference's own reference

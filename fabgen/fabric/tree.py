@@ -404,12 +404,12 @@ def _root_outputs(spec: PlannerSpec, layout: Layout, families: dict[str, LeafFam
     moving = spec.conventions != "reference" and J_u is None   # the moving goal's terms (fabric.moving_goal)
     s_v = goal_motion_scale(inp.goal_velocity)
     if moving:
-        # the root's rest acceleration: the one that carries the sub-goals with the goal
+        # the base inertia's rest acceleration: the one that carries the sub-goals with the goal
         sub_jacobians = [ee.J] + ([tip.J] if tip is not None else [])
         targets = [inp.goal_acceleration - ee.Jdq] + ([-tip.Jdq] if tip is not None else [])
         near = ca.exp(-(att.error_norm / R_TRACK) ** 2)
         qddot_ref = reference_acceleration(sub_jacobians, targets, s_v * near)
-        forced = WeightedSpec(forced.M, forced.f - root.M @ qddot_ref, forced.f_le, forced.L)
+        forced = WeightedSpec(forced.M, forced.f - M_base @ qddot_ref, forced.f_le, forced.L)
         goal_terms["qddot_ref"] = qddot_ref
     h_f = cholesky_solve(forced.M, forced.f, M_BASE_FLOOR)
     ref_jacobians = [ee.J] if tip is None else [ee.J, tip.J / spec.goal.orientation.length]
