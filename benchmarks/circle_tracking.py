@@ -5,8 +5,8 @@ the ``tracking`` scenario's smooth paths (peak 0.1 m/s), with the manual paramet
 Per episode: the tracking lag (mean goal distance over the second half), the largest goal distance over the
 second half, the largest share of a URDF velocity limit that the planner's command ``qdot + dt qddot`` asks
 (``dt`` the control period, 0.05 s) and the control steps with a command at a limit (where the planner's bound
-clamps; its damping near the limits keeps them few). Targets (issue 22): on each of 10 circle seeds the lag at most 10 mm and the
-second half's largest distance at most 25 mm; on every episode every command within the limits. The seeds
+clamps). Targets (issue 22): on each of 10 circle seeds the lag at most 10 mm and the second half's largest
+distance at most 25 mm; on every episode every command within the limits. The seeds
 ``--first-seed`` .. (100 by default) were not used while the reference acceleration, the posture term and the
 circle scenario were designed (seeds 0-9 were). Prints a table and writes benchmarks/results/circle_tracking.json.
 

@@ -89,8 +89,8 @@ def test_the_bound_is_a_clamp_to_the_horizons_box():
         lo, hi = (-lim - vel) / VELOCITY_HORIZON, (lim - vel) / VELOCITY_HORIZON
         np.testing.assert_array_equal(out, np.clip(a, lo, hi))
         fin = np.isfinite(lim)
-        np.testing.assert_allclose((vel + VELOCITY_HORIZON * out)[fin], np.clip(vel + VELOCITY_HORIZON * a, -lim, lim)[fin],
-                                   rtol=0, atol=1e-12)
+        clipped = np.clip(vel + VELOCITY_HORIZON * a, -lim, lim)
+        np.testing.assert_allclose((vel + VELOCITY_HORIZON * out)[fin], clipped[fin], rtol=0, atol=1e-12)
         assert out[2] == a[2]
 
 

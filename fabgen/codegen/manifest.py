@@ -112,7 +112,7 @@ def base_section(spec) -> dict[str, Any]:
 def velocity_entries(spec, robot, layout) -> list[dict[str, Any]]:
     """The entries of ``qdot`` and ``qddot`` (``layout.n_velocity``), in order: index, name, the bound
     ``|command_i| <= limit`` that ``<name>_velocity_command`` clips to and the planner's output keeps
-    (None: not bounded) and its source (:func:`fabgen.fabric.velocity_limits.velocity_bounds`)."""
+    (None: not bounded) and its source (:func:`fabgen.spec.velocity_bounds`)."""
     return [{"index": i, "name": n, "limit": None if lim is None else float(lim), "source": src}
             for i, (n, lim, src) in enumerate(velocity_bounds(spec, robot))]
 

@@ -35,8 +35,9 @@ path instead of the goal's own. Without it, the base inertia takes a share of th
 attractor can only supply from an error: a steady lag (docs/scenarios.md measures the circle scenario). The
 leaves' metrics keep resisting any acceleration, the goal's included: an obstacle or a joint limit the goal's
 path runs into is resisted as before (the rest acceleration of every leaf's metric was tried: as good on the
-circles, but it shifts an obstacle leaf's resistance onto the goal's path, which may run into the obstacle). With only the attractor active, the
-hand's acceleration is the goal's exactly at ``x = 0``, ``xdot = 0`` (tests/test_moving_goal.py).
+circles, but it shifts an obstacle leaf's resistance onto the goal's path, which may run into the obstacle).
+With only the attractor active, the hand's acceleration is the goal's exactly at ``x = 0``, ``xdot = 0``
+(tests/test_moving_goal.py).
 
 A planner on a differential drive (solved in ``u``, :mod:`fabgen.fabric.nonholonomic`) gets the reference
 velocity's first term only; ``conventions: reference`` gets none of this (the reference's own reference

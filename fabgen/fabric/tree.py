@@ -65,8 +65,8 @@ from .leaves.limits import JointLimitLeaves
 from .leaves.obstacles import CAPSULE_SUM_SIZE, SUM_FIELDS, ObstacleLeaves, fields_size, sum_offsets
 from .leaves.self_collision import SelfCollisionLeaves
 from .linalg import cholesky_solve
-from .moving_goal import (POSTURE_SPEED, REFERENCE_DAMPING, R_TRACK, goal_motion_scale, posture_velocity, reference_acceleration,
-                          reference_velocity)
+from .moving_goal import (POSTURE_SPEED, R_TRACK, REFERENCE_DAMPING, goal_motion_scale, posture_velocity,
+                          reference_acceleration, reference_velocity)
 from .nonholonomic import solve_in_u
 from .speed_control import speed_control
 from .velocity_limits import VELOCITY_HORIZON, velocity_limited
