@@ -8,8 +8,8 @@ conventions; ``benchmarks/compare_reference.py`` measures them against the refer
   it at ``|fk|``); fabgen adds the reference acceleration and the posture term (tests/test_moving_goal.py);
 * moving obstacle: its part of ``alpha_le`` is that of the obstacle at rest where it is (the reference's dynamic
   leaf carries the obstacle's motion);
-* output: within the velocity limits over a horizon (tests/test_velocity_limits.py), then capped at
-  ``max_acceleration`` (the reference returns the fabric's acceleration uncapped).
+* output: capped at ``max_acceleration``, then within the velocity limits over a horizon
+  (tests/test_velocity_limits.py) (the reference returns the fabric's acceleration uncapped).
 
 ``conventions: reference`` (the spec's) takes the reference's side of the last three: tested below without the
 reference (numpy formulas), measured against it in ``benchmarks/results/compare_reference.md``.
@@ -196,14 +196,14 @@ def test_moving_obstacle_alpha_le_terms_are_those_of_the_obstacle_at_rest():
         assert np.abs(np.array(moving[1]) - np.array(rest[1])).max() > 1e-6 * np.abs(np.array(rest[1])).max()
 
 
-def test_the_output_cap_scales_a_state_above_it_and_leaves_others_exact():
-    """Near contact, approaching fast, the fabric's acceleration after its velocity limits (``qddot_limited``;
-    the limits alone bound it by ``(v + |qdot|) / tau``, so the cap here is the spec's lowered to 30 rad/s^2)
-    exceeds the cap; the output is it scaled by ``cap / max_i |a_i|`` (direction kept, largest entry the cap).
-    Away from contact the output is that acceleration exactly."""
-    tree = build_tree(replace(load_spec("panda"), max_acceleration=30.0), max_obstacles=1)
+def test_the_output_cap_scales_a_state_above_it_and_leaves_others_exact(panda_tree):
+    """Near contact, approaching fast, the fabric's acceleration (``qddot_fabric``, what the reference returns)
+    exceeds the spec's cap; the capped acceleration (``qddot_capped``, which the velocity limits then bound) is it
+    scaled by ``cap / max_i |a_i|`` (direction kept, largest entry the cap). Away from contact it is the fabric's
+    acceleration exactly."""
+    tree = panda_tree
     cap = tree.spec.max_acceleration
-    terms = tree.terms_function("qddot", "qddot_limited")
+    terms = tree.terms_function("qddot_capped", "qddot_fabric")
     goal = np.array([0.5, 0.0, 0.6, 0.0, 0.0, -1.0])
     spheres = tree.spec.obstacle_spheres()
     centres = sphere_centres(tree)(PANDA_Q0)

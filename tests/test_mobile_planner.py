@@ -191,7 +191,7 @@ def test_the_base_weights_shape_how_much_the_base_moves(diff_tree):
 def test_the_output_is_capped_per_entry_with_the_base_limits(diff_tree):
     """|vdot| <= base.max_acceleration.linear, |omegadot| <= .angular, the arm's entries <= the spec's
     max_acceleration; above a cap the whole vector is scaled by one factor (direction kept)."""
-    F = diff_tree.terms_function("qddot_limited", "qddot")   # the acceleration the cap acts on
+    F = diff_tree.terms_function("qddot_braked", "qddot_capped")   # before the velocity limits
     spec = diff_tree.spec
     caps = np.r_[spec.base.max_acceleration.linear, spec.base.max_acceleration.angular,
                  np.full(7, spec.max_acceleration)]

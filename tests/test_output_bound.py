@@ -26,6 +26,7 @@ from fabgen.fabric.leaves.family import X_FLOOR
 from fabgen.fabric.leaves.distance import sphere_distance_function
 from fabgen.fabric.leaves.obstacles import ObstacleLeaves
 from fabgen.fabric.moving_goal import POSTURE_SPEED, REFERENCE_DAMPING
+from fabgen.fabric.velocity_limits import VELOCITY_HORIZON
 from fabgen.params import M_BASE_FLOOR, N_PARAMS, PARAMETERS, index
 from fabgen.runtime import Planner, Status
 
@@ -82,8 +83,7 @@ def test_outputs_finite_and_below_the_documented_bound(robot):
     tree = _build.tree(robot)
     cap = planner.manifest["output_bound"]["max_acceleration"]
     assert cap == tree.spec.max_acceleration > 0
-    terms = tree.terms_function("f", "f_f", "M_f", "h_f", "alpha_le", "qddot_fabric", "qdot_ref",
-                                "qddot_limited").map(N_STATES)
+    terms = tree.terms_function("f", "f_f", "M_f", "h_f", "alpha_le", "qddot_fabric", "qdot_ref").map(N_STATES)
     for seed, mode in enumerate(MODES):
         st = _states(planner.manifest, tree, mode, seed)
         batch = _batch(planner, st)
@@ -108,17 +108,21 @@ def test_outputs_finite_and_below_the_documented_bound(robot):
             assert np.all(np.isfinite(far.qddot)) and np.all(np.isfinite(far.diagnostics)), (mode, key)
             assert np.all(np.abs(far.qddot) <= cap), (mode, key)   # exactly: no rounding above the cap
 
-        f, f_f, M_f, h_f, alpha_le, fabric, qdot_ref, limited = (np.array(o) for o in terms(
+        f, f_f, M_f, h_f, alpha_le, fabric, qdot_ref = (np.array(o) for o in terms(
             *[np.asarray(st[k]).reshape(N_STATES, -1).T for k in _build.INPUTS]))
-        # the cap: every component within it, and the output is the velocity-limited acceleration scaled by
-        # min(1, cap / max_i |a_i|), direction kept (test_velocity_limits.py tests the limits; the cap below them
-        # is exercised by test_a_lower_cap_scales_the_fabric_keeping_its_direction)
-        peak = np.max(np.abs(limited), axis=0)
+        # the cap: every component within it, and the output is the fabric's acceleration scaled by
+        # min(1, cap / max_i |a_i|), direction kept, then clamped to the velocity limits' bounds over the horizon
+        # (brought within the cap; fabgen.fabric.velocity_limits)
+        peak = np.max(np.abs(fabric), axis=0)
         assert np.all(np.max(np.abs(batch.qddot), axis=1) <= cap), mode
-        expected = (limited * np.minimum(1.0, cap / np.maximum(peak, 1e-300))).T
+        expected = (fabric * np.minimum(1.0, cap / peak)).T
+        v = np.array([e["limit"] for e in planner.manifest["velocities"]])
+        lo = np.clip((-v - st["qdot"]) / VELOCITY_HORIZON, -cap, cap)
+        hi = np.clip((v - st["qdot"]) / VELOCITY_HORIZON, -cap, cap)
+        expected = np.where(expected < lo, lo, np.where(expected > hi, hi, expected))
         np.testing.assert_allclose(batch.qddot, expected, rtol=0, atol=1e-9 * cap, err_msg=mode)
         if mode != "free":
-            assert np.any(np.max(np.abs(fabric), axis=0) > cap), f"{mode}: no fabric acceleration above the cap"
+            assert np.any(peak > cap), f"{mode}: no state reaches the cap, the test does not exercise it"
 
         # the fabric's acceleration obeys the header's bound (exact solve): with H = max(|f|, |f_f|) / m_b,
         # |a| <= H (1 + 4 |qdot| |qdot_rel| / (2 |qdot|^2 + eps)) + (B_max + B_min + |alpha_le|) |qdot_rel|,
@@ -191,18 +195,18 @@ def test_leaf_nearer_than_the_floor_is_evaluated_as_at_the_floor():
 
 
 def test_a_lower_cap_scales_the_fabric_keeping_its_direction():
-    """With ``max_acceleration: 50`` (below the velocity-limited fabric's peak at many of these random states)
-    the planner returns that acceleration where it is within 50 and the same direction scaled to a largest
-    component of exactly 50 elsewhere."""
+    """With ``max_acceleration: 100`` (below the fabric's peak at about half of these random states) the
+    capped acceleration (``qddot_capped``, which the velocity limits then bound) is the fabric's where it is
+    within 100 and the same direction scaled to a largest component of exactly 100 elsewhere."""
     from dataclasses import replace
 
     from fabgen.fabric import build_tree
 
-    cap = 50.0
+    cap = 100.0
     tree = build_tree(replace(_build.tree("panda").spec, max_acceleration=cap))
     manifest = Planner(_build.build("panda").dir).manifest
     st = _build.random_states(manifest, 400, 11)
-    f = tree.terms_function("qddot", "qddot_limited").map(400)   # the cap acts after the velocity limits
+    f = tree.terms_function("qddot_capped", "qddot_fabric").map(400)
     qddot, fabric = (np.array(o) for o in f(*[np.asarray(st[k]).reshape(400, -1).T for k in _build.INPUTS]))
     peak = np.max(np.abs(fabric), axis=0)
     low, high = peak <= cap, peak > cap

@@ -44,14 +44,13 @@ def test_the_output_never_carries_a_velocity_past_its_limit(panda_tree):
     """At random states within the limits, every output entry keeps ``qdot + tau qddot`` within ``[-v, v]``
     (so does any command of a control period ``dt <= tau``), and the fabric's own acceleration does not: the
     states exercise the bound."""
-    F = panda_tree.terms_function("qddot", "qddot_braked", "qddot_limited")
+    F = panda_tree.terms_function("qddot", "qddot_capped")
     rng = np.random.default_rng(31)
     limits, states = _states(panda_tree, rng, 0.98)
     beyond = 0
     for q, qd, goal in states:
-        out, fabric, limited = (np.array(v).ravel() for v in F(*panda_tree.args(q, qd, goal)))
-        for a in (out, limited):
-            assert np.all(np.abs(qd + VELOCITY_HORIZON * a) <= limits * (1 + 1e-12))
+        out, fabric = (np.array(v).ravel() for v in F(*panda_tree.args(q, qd, goal)))
+        assert np.all(np.abs(qd + VELOCITY_HORIZON * out) <= limits * (1 + 1e-12))
         beyond += bool(np.any(np.abs(qd + VELOCITY_HORIZON * fabric) > limits))
     assert beyond > N_STATES // 10, "too few states where the fabric alone exceeds a limit"
 
@@ -59,7 +58,7 @@ def test_the_output_never_carries_a_velocity_past_its_limit(panda_tree):
 def test_inside_the_limits_the_output_is_the_fabrics_exactly(panda_tree):
     """Where the fabric's acceleration keeps every velocity within its limit over the horizon, the limited output
     is that acceleration bit for bit (the planner without limits), and elsewhere it differs."""
-    F = panda_tree.terms_function("qddot_braked", "qddot_limited")
+    F = panda_tree.terms_function("qddot_capped", "qddot")
     rng = np.random.default_rng(32)
     limits, states = _states(panda_tree, rng, 0.3)
     inside = 0
@@ -92,6 +91,18 @@ def test_the_bound_is_a_clamp_to_the_horizons_box():
         clipped = np.clip(vel + VELOCITY_HORIZON * a, -lim, lim)
         np.testing.assert_allclose((vel + VELOCITY_HORIZON * out)[fin], clipped[fin], rtol=0, atol=1e-12)
         assert out[2] == a[2]
+
+
+def test_the_bounds_stay_within_the_cap_and_a_nan_stays_nan():
+    """With an output cap, a bound beyond it (a velocity measured far past its limit) is the cap: the cap holds
+    for every entry; a NaN acceleration is not clamped into a number (the C wrapper reports it)."""
+    sa, sv = ca.SX.sym("a", 2), ca.SX.sym("v", 2)
+    f = ca.Function("f", [sa, sv], [velocity_limited(sa, sv, [2.0, 2.0], 30.0)])
+    out = np.array(f([-500.0, 10.0], [10.0, 0.0])).ravel()
+    assert out[0] == -30.0   # the bound (2 - 10) / tau = -160 lies beyond the cap
+    assert out[1] == 10.0    # within the bound (2 - 0) / tau = 40 and the cap
+    out = np.array(f([np.nan, 100.0], [0.0, 0.0])).ravel()
+    assert np.isnan(out[0]) and out[1] == 30.0
 
 
 def test_reference_conventions_have_no_velocity_limits():

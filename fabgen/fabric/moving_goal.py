@@ -39,9 +39,10 @@ circles, but it shifts an obstacle leaf's resistance onto the goal's path, which
 With only the attractor active, the hand's acceleration is the goal's exactly at ``x = 0``, ``xdot = 0``
 (tests/test_moving_goal.py).
 
-A planner on a differential drive (solved in ``u``, :mod:`fabgen.fabric.nonholonomic`) gets the reference
-velocity's first term only; ``conventions: reference`` gets none of this (the reference's own reference
-velocity).
+A planner on a mobile base gets the reference velocity's first term only (in ``u`` for a differential drive,
+:mod:`fabgen.fabric.nonholonomic`): on the holonomic Boxer the two terms moved the base with the goal along
+``mobile_picking``'s shelf and let the arm touch it in more episodes (the closing note of issue 22 has the
+count); ``conventions: reference`` gets none of this (the reference's own reference velocity).
 """
 
 from __future__ import annotations

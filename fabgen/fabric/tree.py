@@ -401,7 +401,7 @@ def _root_outputs(spec: PlannerSpec, layout: Layout, families: dict[str, LeafFam
         goal_terms["orientation_error"] = att_o.error_norm
         goal_terms["goal_at_q"] = ca.vertcat(ee.p, tip.p / o.length)
         goal_terms["potential"] = goal_terms["potential"] + att_o.potential
-    moving = spec.conventions != "reference" and J_u is None   # the moving goal's terms (fabric.moving_goal)
+    moving = spec.conventions != "reference" and spec.base is None   # the moving goal's terms (fabric.moving_goal)
     s_v = goal_motion_scale(inp.goal_velocity)
     if moving:
         # the base inertia's rest acceleration: the one that carries the sub-goals with the goal
@@ -434,10 +434,11 @@ def _root_outputs(spec: PlannerSpec, layout: Layout, families: dict[str, LeafFam
         damping_error = att.error_norm
     sc = speed_control(qdot, h, h_f, alpha_le, damping_error, params, qdot_ref, actuated)
     braked_acc = _braked(sc.qddot, forced.M, ctx, inp, families.get(ObstacleLeaves.family))
-    limited_acc = braked_acc if spec.conventions == "reference" else velocity_limited(
-        braked_acc, u, [v for _, v, _ in velocity_bounds(spec, ctx.robot)])
     limits = acceleration_limits(spec, layout.n_velocity)
-    qddot = limited_acc if limits is None else capped(limited_acc, limits)
+    capped_acc = braked_acc if limits is None else capped(braked_acc, limits)
+    # the velocity limits last, where the clip after the planner acted (within the cap)
+    qddot = capped_acc if spec.conventions == "reference" else velocity_limited(
+        capped_acc, u, [v for _, v, _ in velocity_bounds(spec, ctx.robot)], limits)
 
     contact_flag = ca.if_else(contact > 0, 1, 0)
     min_dist = ca.mmin(ca.vertcat(*distances)) if distances else ca.SX(1e6)
@@ -446,7 +447,7 @@ def _root_outputs(spec: PlannerSpec, layout: Layout, families: dict[str, LeafFam
     terms = {"M": root.M, "f": root.f, "f_le": root.f_le, "L": root.L, "h": h, "M_f": forced.M, "f_f": forced.f,
              "h_f": h_f, "qdot_ref": qdot_ref, "alpha_ex0": sc.alpha_ex0, "alpha_expsi": sc.alpha_expsi,
              "qddot_fabric": sc.qddot, "qddot_braked": braked_acc,
-             "qddot_limited": limited_acc, **goal_terms, **outputs}
+             "qddot_capped": capped_acc, **goal_terms, **outputs}
     return terms, bounds
 
 
@@ -555,7 +556,7 @@ def build_tree(spec: PlannerSpec | str, max_obstacles: int | None = None) -> Pla
         bound["conventions"] = spec.conventions
     else:   # the velocity limits and the moving goal's posture term (the header states them)
         bound["velocity_horizon"] = VELOCITY_HORIZON
-        if inp.J_u is None:   # solved in q (a differential drive's u has no posture term)
+        if spec.base is None:   # a fixed base's posture term (fabgen.fabric.moving_goal)
             bound["posture_speed"] = POSTURE_SPEED
     return PlannerTree(spec, robot, layout, fn, inputs, full_terms,
                        {"symbolic": t1 - t0, "function": t2 - t1, "total": t2 - t0}, subs, bound, stages)

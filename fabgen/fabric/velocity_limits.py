@@ -3,8 +3,8 @@
 A velocity-controlled robot runs the command ``c = qdot + dt * qddot`` for a control period ``dt``
 (``<name>_velocity_command``); the limits ``|c_i| <= v_i`` are the URDF's velocity limits of the arm's joints and
 the base's ``max_velocity`` (:func:`fabgen.spec.velocity_bounds`, the manifest's ``velocities``). A planner whose
-output asks for more leaves it to a clip after it. fabgen's output keeps the limits itself (after the speed
-control and braking, before the output cap).
+output asks for more leaves it to a clip after it. fabgen's output keeps the limits itself: the last step, after
+the speed control, braking and the output cap (:func:`fabgen.fabric.tree.capped`), where the clip acted.
 
 **The bound.** With the horizon ``tau`` = :data:`VELOCITY_HORIZON` (the control period the limits are designed
 for), no entry's acceleration may carry its velocity past the limit within one horizon; the fabric's
@@ -15,9 +15,10 @@ acceleration is clamped, entry by entry, to::
 For any control period ``dt <= tau`` and a measured ``|qdot_i| <= v_i`` the command is then within the limit:
 ``c_i <= (1 - dt/tau) qdot_i + (dt/tau) v_i <= v_i`` (and with ``dt = tau`` for any ``qdot_i``: ``c_i = v_i`` at
 most); a velocity measured beyond the limit (a collision pushing the arm) is brought back at ``1/tau`` per
-second. Inside the bounds the output is the fabric's acceleration exactly. At ``dt = tau`` the planner's command
-is the one a clip of ``qdot + dt a`` to the limits gives: the limits moved into the planner, so that what it
-returns is what the robot can run (at any ``dt <= tau``), not a change of the motion.
+second. Inside the bounds the output is the capped fabric's acceleration exactly. At ``dt = tau`` the planner's
+command is the one a clip of ``qdot + dt a`` to the limits gives: the limits moved into the planner, so that what
+it returns is what the robot can run (at any ``dt <= tau``), not a change of the motion. The bounds are brought
+within the output cap, so the cap still holds for every entry.
 
 What was tried and left out (the closing note of issue 22 has the numbers): a least-squares compromise in the
 fabric's metric, so that the other joints take up what a clamped one cannot do (near contact, where that metric
@@ -44,10 +45,17 @@ def velocity_box(vel: ca.SX, limits: list[float | None]) -> list[tuple[int, ca.S
             for i, v in enumerate(limits) if v is not None]
 
 
-def velocity_limited(a: ca.SX, vel: ca.SX, limits: list[float | None]) -> ca.SX:
+def velocity_limited(a: ca.SX, vel: ca.SX, limits: list[float | None],
+                     caps: float | list[float] | None = None) -> ca.SX:
     """The acceleration ``a`` at the velocity ``vel`` clamped to the bounds of the velocity limits ``limits`` (one
-    per entry, ``None``: no limit; module docstring); ``a`` itself where the bounds hold."""
+    per entry, ``None``: no limit; module docstring); ``a`` itself where the bounds hold. With the output caps
+    ``caps`` (one number or one per entry) each bound is first brought within ``[-cap_i, cap_i]``: a velocity
+    measured so far beyond its limit that the bound lies beyond the cap gets the cap. Comparisons, not
+    fmin/fmax, on ``a``: a NaN entry stays NaN (the C wrapper reports it)."""
     out = ca.SX(a)
     for i, lo, hi in velocity_box(vel, limits):
-        out[i] = ca.fmin(ca.fmax(a[i], lo), hi)
+        if caps is not None:
+            c = caps if isinstance(caps, (int, float)) else caps[i]
+            lo, hi = ca.fmin(ca.fmax(lo, -c), c), ca.fmax(ca.fmin(hi, c), -c)
+        out[i] = ca.if_else(a[i] < lo, lo, ca.if_else(a[i] > hi, hi, a[i]))
     return out
