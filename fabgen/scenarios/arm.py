@@ -91,7 +91,7 @@ import numpy as np
 
 from ..mesh import Prop
 from ..robot import Robot
-from ..spec import PlannerSpec
+from ..spec import PlannerSpec, velocity_bounds
 from ..world.kind import yaw_matrix
 from . import cache as scenario_cache
 from .model import DEFAULT_DURATION, Scenario, Table, check_scenario, floats, spec_to_check
@@ -364,9 +364,7 @@ def lap_speed(robot: Robot, spec: PlannerSpec, sc: Scenario, dt: float = 0.01) -
     R, p = robot.fk_function([spec.goal.link])(q_sym)
     task = p if (o is None or sc.direction is None) else ca.vertcat(p, R @ ca.DM(np.asarray(o.axis, dtype=float)))
     fn = ca.Function("task", [q_sym], [task, ca.jacobian(task, q_sym)])
-    model = robot.model
-    limits = np.array([model.velocityLimit[model.joints[model.getJointId(j)].idx_v] for j in robot.joint_names])
-    limits = np.where(np.isfinite(limits) & (limits > 0), limits, np.inf)
+    limits = np.array([np.inf if v is None else v for _, v, _ in velocity_bounds(spec, robot)])
     lo, hi = robot.q_min + CIRCLE_LIMIT_MARGIN, robot.q_max - CIRCLE_LIMIT_MARGIN
     period = 2.0 * np.pi / abs(sc.goal_path.angular_velocity)
     times = np.arange(0.0, period, dt)
@@ -376,7 +374,9 @@ def lap_speed(robot: Robot, spec: PlannerSpec, sc: Scenario, dt: float = 0.01) -
     def target(i: int) -> np.ndarray:
         return np.r_[pos[i], sc.direction] if extra else pos[i]
 
-    mid, half = 0.5 * (robot.q_min + robot.q_max), 0.5 * (robot.q_max - robot.q_min)
+    limited = robot.limited
+    mid = np.where(limited, 0.5 * (robot.q_min + robot.q_max), 0.0)
+    half = np.where(limited, 0.5 * (robot.q_max - robot.q_min), 1.0)
 
     def step(q: np.ndarray, v: np.ndarray, err_gain: float, k: float) -> tuple[np.ndarray, np.ndarray]:
         t, J = (np.array(a, dtype=float) for a in fn(q))
@@ -384,7 +384,7 @@ def lap_speed(robot: Robot, spec: PlannerSpec, sc: Scenario, dt: float = 0.01) -
         A = J @ J.T + k * np.eye(J.shape[0])
         qd = J.T @ np.linalg.solve(A, v + err_gain * err)
         # the self-motion towards the middle of the joint ranges (as the planner's reference velocity)
-        posture = np.where(robot.limited, -(q - mid) / (half * half), 0.0)
+        posture = np.where(limited, -(q - mid) / (half * half), 0.0)
         return qd + posture - J.T @ np.linalg.solve(A, J @ posture), err
 
     from .feasibility import World, goal_pose_problem
