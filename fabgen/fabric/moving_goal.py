@@ -65,9 +65,10 @@ POSTURE_SPEED = 1.0
 R_TRACK = 0.03
 
 
-def _dls(J: ca.SX, damping: float = REFERENCE_DAMPING) -> ca.SX:
-    """``J J^T + damping^2 I``."""
-    return J @ J.T + damping ** 2 * ca.SX.eye(J.shape[0])
+def _dls(JJt: ca.SX, damping: float = REFERENCE_DAMPING) -> ca.SX:
+    """``J J^T + damping^2 I`` of ``JJt = J J^T`` (formed once per Jacobian: CasADi does not merge a product
+    built twice)."""
+    return JJt + damping ** 2 * ca.SX.eye(JJt.shape[0])
 
 
 def goal_motion_scale(goal_velocity: ca.SX) -> ca.SX:
@@ -90,11 +91,11 @@ def reference_velocity(jacobians: list[ca.SX], velocities: list[ca.SX], posture:
     ``velocities``, plus ``scale`` times the self-motion of ``posture`` (:func:`posture_velocity`) where given,
     at most :data:`POSTURE_SPEED` in norm."""
     J = ca.vertcat(*jacobians)
-    A = _dls(J)
-    ref = J.T @ cholesky_solve(A, ca.vertcat(*velocities), REFERENCE_DAMPING ** 2)
+    JJt = J @ J.T
+    ref = J.T @ cholesky_solve(_dls(JJt), ca.vertcat(*velocities), REFERENCE_DAMPING ** 2)
     if posture is None:
         return ref
-    null = posture - J.T @ cholesky_solve(_dls(J, NULL_DAMPING), J @ posture, NULL_DAMPING ** 2)
+    null = posture - J.T @ cholesky_solve(_dls(JJt, NULL_DAMPING), J @ posture, NULL_DAMPING ** 2)
     null = null * ca.fmin(1.0, POSTURE_SPEED / ca.fmax(ca.norm_2(null), 1e-12))
     return ref + ca.if_else(scale > 0, scale * null, ca.SX.zeros(null.shape[0]))
 
@@ -103,5 +104,5 @@ def reference_acceleration(jacobians: list[ca.SX], targets: list[ca.SX], scale: 
     """``qddot_ref`` (module docstring): ``scale`` times the damped least-squares acceleration with
     ``J qddot_ref = targets`` (each ``a - Jdot qdot``), exactly 0 where ``scale`` is."""
     J = ca.vertcat(*jacobians)
-    acc = J.T @ cholesky_solve(_dls(J), ca.vertcat(*targets), REFERENCE_DAMPING ** 2)
+    acc = J.T @ cholesky_solve(_dls(J @ J.T), ca.vertcat(*targets), REFERENCE_DAMPING ** 2)
     return ca.if_else(scale > 0, scale * acc, ca.SX.zeros(acc.shape[0]))
