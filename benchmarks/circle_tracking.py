@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from fabgen.codegen import build_planner
+from fabgen.runtime import Planner
 from fabgen.scenarios.scenario import make_scenario
 from fabgen.sim.episode import _robot, _spec_key, run_episode
 from fabgen.sim.policy import PlannerPolicy
@@ -57,8 +58,6 @@ def main() -> None:
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         build = build_planner(load_spec("panda"), Path(tmp) / "panda")
-        from fabgen.runtime import Planner
-
         policy = PlannerPolicy(Planner(build.dir))
         robot = _robot(policy.spec, _spec_key(policy.spec))
         seeds = range(args.first_seed, args.first_seed + args.seeds)

@@ -19,24 +19,28 @@ from fabgen.spec import load_spec, velocity_bounds
 N_STATES = 200
 
 
-def _states(tree, rng, speed_share: float):
-    """Random Panda states (joint velocities uniform within ``speed_share`` of the limits), goals and parameters
-    of the search space."""
+def _outputs(tree, seed: int, speed_share: float):
+    """The limits, and at random Panda states (joint velocities uniform within ``speed_share`` of the limits,
+    random goals, the manual parameters) the velocity, the capped acceleration (``qddot_capped``, before the
+    velocity limits) and the output."""
     limits = np.array([v for _, v, _ in velocity_bounds(tree.spec, tree.robot)])
+    F = tree.terms_function("qddot_capped", "qddot")
+    rng = np.random.default_rng(seed)
     out = []
     for _ in range(N_STATES):
         q = PANDA_Q0 + rng.normal(scale=0.4, size=7)
         qd = rng.uniform(-1, 1, size=7) * limits * speed_share
         goal = np.r_[rng.uniform([0.2, -0.5, 0.2], [0.8, 0.5, 0.9]), rng.normal(size=3)]
-        out.append((q, qd, goal))
+        capped, qddot = (np.array(v).ravel() for v in F(*tree.args(q, qd, goal)))
+        out.append((qd, capped, qddot))
     return limits, out
 
 
-def test_bounds_are_the_manifests_velocities(panda_build):
+def test_bounds_are_the_manifests_velocities(panda_build, panda_tree):
     """One source: the planner's limits are the manifest's ``velocities`` (the URDF's, for the Panda)."""
     manifest = load_manifest(panda_build.dir)
-    tree = build_tree(load_spec("panda"), max_obstacles=1)
-    assert [v for _, v, _ in velocity_bounds(tree.spec, tree.robot)] == [e["limit"] for e in manifest["velocities"]]
+    assert ([v for _, v, _ in velocity_bounds(panda_tree.spec, panda_tree.robot)]
+            == [e["limit"] for e in manifest["velocities"]])
     assert [e["limit"] for e in manifest["velocities"]] == [2.175] * 4 + [2.61] * 3
 
 
@@ -44,12 +48,9 @@ def test_the_output_never_carries_a_velocity_past_its_limit(panda_tree):
     """At random states within the limits, every output entry keeps ``qdot + tau qddot`` within ``[-v, v]``
     (so does any command of a control period ``dt <= tau``), and the fabric's own acceleration does not: the
     states exercise the bound."""
-    F = panda_tree.terms_function("qddot", "qddot_capped")
-    rng = np.random.default_rng(31)
-    limits, states = _states(panda_tree, rng, 0.98)
+    limits, states = _outputs(panda_tree, 31, 0.98)
     beyond = 0
-    for q, qd, goal in states:
-        out, fabric = (np.array(v).ravel() for v in F(*panda_tree.args(q, qd, goal)))
+    for qd, fabric, out in states:
         assert np.all(np.abs(qd + VELOCITY_HORIZON * out) <= limits * (1 + 1e-12))
         beyond += bool(np.any(np.abs(qd + VELOCITY_HORIZON * fabric) > limits))
     assert beyond > N_STATES // 10, "too few states where the fabric alone exceeds a limit"
@@ -58,12 +59,9 @@ def test_the_output_never_carries_a_velocity_past_its_limit(panda_tree):
 def test_inside_the_limits_the_output_is_the_fabrics_exactly(panda_tree):
     """Where the fabric's acceleration keeps every velocity within its limit over the horizon, the limited output
     is that acceleration bit for bit (the planner without limits), and elsewhere it differs."""
-    F = panda_tree.terms_function("qddot_capped", "qddot")
-    rng = np.random.default_rng(32)
-    limits, states = _states(panda_tree, rng, 0.3)
+    limits, states = _outputs(panda_tree, 32, 0.3)
     inside = 0
-    for q, qd, goal in states:
-        fabric, limited = (np.array(v).ravel() for v in F(*panda_tree.args(q, qd, goal)))
+    for qd, fabric, limited in states:
         if np.all(np.abs(qd + VELOCITY_HORIZON * fabric) <= limits):
             inside += 1
             np.testing.assert_array_equal(limited, fabric)

@@ -383,7 +383,8 @@ def lap_speed(robot: Robot, spec: PlannerSpec, sc: Scenario, dt: float = 0.01) -
         err = goal - t.ravel()
         A = J @ J.T + k * np.eye(J.shape[0])
         qd = J.T @ np.linalg.solve(A, v + err_gain * err)
-        # the self-motion towards the middle of the joint ranges (as the planner's reference velocity)
+        # the self-motion towards the middle of the joint ranges (the planner's posture term's direction,
+        # fabgen.fabric.moving_goal, at a unit gain)
         posture = np.where(limited, -(q - mid) / (half * half), 0.0)
         return qd + posture - J.T @ np.linalg.solve(A, J @ posture), err
 
