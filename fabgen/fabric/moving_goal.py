@@ -40,9 +40,8 @@ With only the attractor active, the hand's acceleration is the goal's exactly at
 (tests/test_moving_goal.py).
 
 A planner on a mobile base gets the reference velocity's first term only (in ``u`` for a differential drive,
-:mod:`fabgen.fabric.nonholonomic`): on the holonomic Boxer the two terms moved the base with the goal along
-``mobile_picking``'s shelf and let the arm touch it in more episodes (the closing note of issue 22 has the
-count); ``conventions: reference`` gets none of this (the reference's own reference velocity).
+:mod:`fabgen.fabric.nonholonomic`; why: the README's conventions, the moving goal); ``conventions: reference``
+gets none of this (the reference's own reference velocity).
 """
 
 from __future__ import annotations

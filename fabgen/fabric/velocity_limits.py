@@ -20,11 +20,7 @@ command is the one a clip of ``qdot + dt a`` to the limits gives: the limits mov
 it returns is what the robot can run (at any ``dt <= tau``), not a change of the motion. The bounds are brought
 within the output cap, so the cap still holds for every entry.
 
-What was tried and left out (the closing note of issue 22 has the numbers): a least-squares compromise in the
-fabric's metric, so that the other joints take up what a clamped one cannot do (near contact, where that metric
-is ill-conditioned, it cancels the fabric's large acceleration down to a small one, and the C and CasADi results
-no longer agree to the tests' tolerance); and a damping near the limits, which only removes energy and makes the
-clamp act less often, but keeps a base below its top speed and changed the UR3's table episodes for the worse.
+Why a clamp and not a fabric term: the README's conventions (velocity limits inside the planner).
 
 Entries without a limit (a URDF velocity of 0 or none) are not bounded. ``conventions: reference`` has no
 velocity limits (the reference implementation's output).
