@@ -165,13 +165,14 @@ def test_a_mesh_of_two_overlapping_shells():
 
 @pytest.fixture(scope="module")
 def panda_fit():
-    return fit_robot("panda", tolerance=0.05)
+    return fit_robot("panda")   # the default tolerance, 0.04 m
 
 
 def test_panda_spheres_contain_the_collision_mesh_vertices(panda_fit):
     """Every vertex of the collision meshes (and corner of the fingers' boxes) as Pinocchio loads and places them
-    lies in its link's spheres as the spec writes them, up to the sample spacing and at most 1 cm (a fifth of the
-    tolerance), at a random configuration."""
+    lies in its body's spheres as the spec writes them, at a random configuration: up to the sample spacing and at
+    most 1 cm (a quarter of the default tolerance) for a link fitted alone; within the fit's bound for the hand
+    body (the fingers' box corners lie up to 11.4 mm out)."""
     robot = panda_fit.robot
     geometry = pin.buildGeomFromUrdf(robot.model, str(robot.urdf), pin.COLLISION,
                                      package_dirs=package_dirs_for(robot.urdf))
@@ -181,8 +182,10 @@ def test_panda_spheres_contain_the_collision_mesh_vertices(panda_fit):
     checked = 0
     for obj in geometry.geometryObjects:
         link = robot.model.frames[obj.parentFrame].name
-        if link not in panda_fit.fits:
+        if not any(link in members for members in panda_fit.bodies.values()):
             continue
+        own = link
+        link = panda_fit.body_of(link)   # the spheres of the body it moves with
         placement = data.oMi[obj.parentJoint] * obj.placement
         if isinstance(obj.geometry, coal.Box):   # the fingers' boxes: their corners
             local = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * obj.geometry.halfSide
@@ -194,7 +197,10 @@ def test_panda_spheres_contain_the_collision_mesh_vertices(panda_fit):
         centres = np.array([o for _, o in spheres]) @ M.rotation.T + M.translation
         radii = np.array([r for r, _ in spheres])
         outside = (np.linalg.norm(vertices[:, None] - centres[None], axis=2) - radii).min(axis=1)
-        assert outside.max() <= min(0.01, math.sqrt(3) * panda_fit.fits[link].spacing), link   # tolerance 0.05
+        # a link fitted alone: within the sample spacing and 1 cm; a member of a body of several links (the
+        # fingers' boxes in panda_link7's body): within the fit's bound, sqrt(3) spacings (docs/spheres.md)
+        bound = math.sqrt(3) * panda_fit.fits[link].spacing
+        assert outside.max() <= (min(0.01, bound) if panda_fit.bodies[link] == [link] else bound), (link, own)
         checked += 1
     assert checked >= 9
 
@@ -253,7 +259,9 @@ def test_pairs_are_not_adjacent_and_apart_at_the_neutral_pose(panda_fit):
         assert pair.closest < 0 and pair.overlap_fraction > 0
     assert ("panda_link7", "panda_link5") in {p.links for p in panda_fit.rejected["neutral"]}
     adjacent = {p.links for p in panda_fit.rejected["adjacent"]}
-    assert ("panda_hand", "panda_link7") in adjacent or ("panda_link7", "panda_hand") in adjacent
+    assert ("panda_link6", "panda_link7") in adjacent or ("panda_link7", "panda_link6") in adjacent
+    # the hand and its fingers move with panda_link7: one body, never a pair
+    assert {"panda_hand", "panda_leftfinger", "panda_rightfinger"} <= set(panda_fit.bodies["panda_link7"])
 
 
 def test_ur5_through_the_command_line(tmp_path, capsys):

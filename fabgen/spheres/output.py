@@ -32,10 +32,10 @@ def spec_yaml(result: SphereFit, out: Path, pair_samples: int = PAIR_SAMPLES) ->
     how = (f"--tolerance {result.tolerance:g}" if result.per_link is None else f"--per-link {result.per_link}")
     lines = [
         f"# Planner spec of {result.robot.name}, made by `fabgen spheres {result.source} {how}`.",
-        "# Collision spheres: every sampled surface point of a link's collision geometry lies inside one of the",
-        "# link's spheres, and no sphere reaches farther beyond the geometry than the tolerance stated per link",
-        "# (docs/spheres.md). Review before use: the goal link and its tool axis, the self-collision pairs, and",
-        "# the start pose and goal regions of the scenarios you run.",
+        "# Collision spheres: every sampled surface point of a link's collision geometry (and of the links that",
+        "# move with it) lies inside one of the link's spheres, and no sphere reaches farther beyond the geometry",
+        "# than the tolerance stated per link (docs/spheres.md). Review before use: the goal link and its tool",
+        "# axis, the self-collision pairs, and the start pose and goal regions of the scenarios you run.",
         f"name: {name}",
         f"robot: {robot}",
         f"joints: [{', '.join(result.joints)}]",
@@ -53,6 +53,9 @@ def spec_yaml(result: SphereFit, out: Path, pair_samples: int = PAIR_SAMPLES) ->
                      f"{max(radii):.3f} m, at most {fit.excess:.3f} m beyond its {fit.source} geometry"
                      + ("; fixed to the world: self-collision only" if fixed else "")
                      + ("; above the base's mounting plane z = 0" if fit.mounted else ""))
+        others = result.bodies.get(link, [link])[1:]
+        if others:
+            lines.append(f"  #   with the links that move with it: {', '.join(others)}")
         for r, offset in spheres:
             lines.append(f"  - {{link: {link}, radius: {_number(r)}, offset: [{', '.join(_number(x) for x in offset)}]"
                          + (", obstacles: false}" if fixed else "}"))

@@ -11,11 +11,18 @@ from typing import Sequence
 import numpy as np
 
 from ..robot import Robot, load_robot
+from .bodies import rigid_bodies
 from .fit import LinkFit, fit_link
 from .link_geometry import read_link_geometry
-from .options import DEFAULT_SEED, DEFAULT_TOLERANCE, SpheresError, check_options
+from .options import DEFAULT_SEED, DEFAULT_TOLERANCE, MAX_PER_LINK, SpheresError, check_options
 from .proposals import (PAIR_SAMPLES, PairProposal, carrier_joint, chain_joints, mounting_plane, propose_goal,
                         propose_pairs, propose_tool_axis)
+
+
+#: the most spheres of the body fixed to the world (it avoids nothing; it only keeps moving links off itself)
+WORLD_FIXED_MOST = 8
+#: the most spheres of a moving body that needs more than MAX_PER_LINK at the default tolerance
+LARGE_BODY_MOST = 6
 
 
 @dataclass
@@ -39,6 +46,12 @@ class SphereFit:
     tool_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
     tool_axis_reason: str = ""
     warnings: list[str] = field(default_factory=list)
+    #: fitted link -> the links whose geometry its spheres cover (itself first: :mod:`~fabgen.spheres.bodies`)
+    bodies: dict[str, list[str]] = field(default_factory=dict)
+
+    def body_of(self, link: str) -> str:
+        """The fitted link whose spheres cover ``link``'s geometry."""
+        return next(root for root, members in self.bodies.items() if link in members)
 
     def spheres(self, link: str) -> list[tuple[float, tuple[float, float, float]]]:
         """(radius, offset) of the link's spheres as the spec writes them: offsets rounded to 0.1 mm, radii
@@ -77,13 +90,19 @@ def fit_robot(source: str, *, tolerance: float | None = None, per_link: int | No
         seed: the seed of the random draws (the result is the same for the same seed).
 
     Raises:
-        SpheresError: bad options, unknown links (the message lists the valid ones), a tolerance that needs more
-            than :data:`MAX_PER_LINK` spheres on a link, or a robot with nothing to fit.
+        SpheresError: bad options, unknown links (the message lists the valid ones), a given tolerance that needs
+            more than :data:`MAX_PER_LINK` spheres on a body, or a robot with nothing to fit.
         RobotError: the robot cannot be loaded.
+
+    The links one joint carries are fitted as one body (:func:`~fabgen.spheres.bodies.rigid_bodies`); at the
+    default tolerance a moving body that needs more than :data:`MAX_PER_LINK` spheres gets at most
+    :data:`LARGE_BODY_MOST`, and the body fixed to the world at most :data:`WORLD_FIXED_MOST`, each with a warning
+    stating the tolerance reached.
     """
     start = time.perf_counter()
     check_options(tolerance, per_link)
-    if tolerance is None and per_link is None:
+    default_tolerance = tolerance is None and per_link is None
+    if default_tolerance:
         tolerance = DEFAULT_TOLERANCE
     full = load_robot(source)
     if goal is None:
@@ -117,10 +136,26 @@ def fit_robot(source: str, *, tolerance: float | None = None, per_link: int | No
     if not geometry:
         raise SpheresError(f"robot {robot.name}: none of the links {', '.join(links or robot.link_names)} has geometry "
                            "to fit; give --links with links that have <collision>, <visual> or <inertial> elements")
+    bodies = rigid_bodies(robot, geometry)
     fits = {}
-    for i, (link, g) in enumerate(geometry.items()):
-        fits[link] = fit_link(g, tolerance=tolerance, per_link=per_link, rng=np.random.default_rng([seed, i]),
-                              mounting=mounting_plane(robot, link))
+    for i, (link, body) in enumerate(bodies.items()):
+        fixed = carrier_joint(robot, link) == 0
+        try:
+            fit = fit_link(body.geometry, tolerance=tolerance, per_link=per_link,
+                           rng=np.random.default_rng([seed, i]), mounting=mounting_plane(robot, link))
+        except SpheresError:
+            if not default_tolerance:
+                raise
+            fit = None
+        most = WORLD_FIXED_MOST if fixed else LARGE_BODY_MOST
+        if default_tolerance and (fit is None or (fixed and len(fit.radii) > most)):   # fewer, larger spheres
+            fit = fit_link(body.geometry, per_link=most, rng=np.random.default_rng([seed, i]),
+                           mounting=mounting_plane(robot, link))
+            warnings.append(f"link {link}: fixed to the world (a self-collision partner only), fitted with at most "
+                            f"{most} spheres (tolerance {fit.tolerance:.3f} m)" if fixed else
+                            f"link {link}: more than {MAX_PER_LINK} spheres at the default tolerance; fitted with at "
+                            f"most {most} (tolerance {fit.tolerance:.3f} m; --tolerance asks for another)")
+        fits[link] = fit
     world_fixed = [link for link in fits if carrier_joint(robot, link) == 0]
     if len(world_fixed) == len(fits):
         raise SpheresError(f"robot {robot.name}: every fitted link ({', '.join(fits)}) is fixed to the world, so no "
@@ -130,4 +165,5 @@ def fit_robot(source: str, *, tolerance: float | None = None, per_link: int | No
     return SphereFit(source=str(source), robot=robot, goal=goal, goal_reason=why, joints=joints, locked=locked,
                      fits=fits, world_fixed=world_fixed, pairs=pairs, rejected=rejected, tolerance=tolerance,
                      per_link=per_link, seconds=time.perf_counter() - start, tool_axis=axis,
-                     tool_axis_reason=axis_why, warnings=warnings)
+                     tool_axis_reason=axis_why, warnings=warnings,
+                     bodies={root: body.members for root, body in bodies.items()})
