@@ -87,6 +87,7 @@ def _build(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .codegen.build import build_planner
+    from .codegen.compile import LONG_COMPILE_S
     from .spec import load_spec
     from .validation import output_folder
 
@@ -94,9 +95,17 @@ def _build(args: argparse.Namespace) -> int:
     # the folder is checked before the (long) build; generated/<name>/ is build_planner's default too
     out = output_folder(args.out or Path.cwd() / "generated" / (args.name or spec.name), error=BuildError)
     opt = f"{args.opt} {' '.join(NATIVE_FLAGS)}" if args.native else args.opt
+
+    def say_long(c_bytes: int, seconds: float) -> None:
+        if seconds >= LONG_COMPILE_S:
+            minutes = f"{seconds / 60:.0f} min" if seconds >= 90 else f"{seconds:.0f} s"
+            print(f"fabgen build: compiling {c_bytes / 1e6:.1f} MB of C with {opt}: about {minutes} (machines differ "
+                  "by 2x or more); fewer spheres or pairs make less C (fabgen spheres --per-link, docs/spheres.md), "
+                  "--opt=-O1 compiles in about half the time", file=sys.stderr, flush=True)
+
     res = build_planner(spec, out_dir=out, name=args.name, opt=opt, cc=args.cc,
                         max_obstacles=args.max_obstacles, max_planes=args.max_planes, max_boxes=args.max_boxes,
-                        force=args.force)
+                        force=args.force, on_compile=say_long)
     if args.json:
         print(json.dumps({"dir": str(res.dir), "name": res.name, "cached": res.cached, "timings": res.timings,
                           "library": str(res.library), "c_bytes": res.c_bytes,

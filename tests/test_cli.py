@@ -33,6 +33,25 @@ def test_build_overrides_the_world_slots(tmp_path, capsys):
     assert "max_boxes: must be at most 100 box slots, got 101" in capsys.readouterr().err
 
 
+def test_build_says_how_long_a_long_compile_takes(tmp_path, capsys, monkeypatch):
+    """Before compiling, ``fabgen build`` states the C's size and the estimated compile time when the estimate is
+    long (here the threshold is lowered so that the Panda's C counts as long); a short one is not announced."""
+    import fabgen.codegen.compile as compile_module
+    from fabgen.codegen.compile import estimate_compile_seconds
+
+    assert main(["build", "panda", "--out", str(tmp_path / "short"), "--opt=-O1"]) == 0
+    assert "fabgen build: compiling" not in capsys.readouterr().err
+    monkeypatch.setattr(compile_module, "LONG_COMPILE_S", 0.0)
+    assert main(["build", "panda", "--out", str(tmp_path / "long"), "--opt=-O1"]) == 0
+    err = capsys.readouterr().err
+    size = (tmp_path / "long" / "panda_tree.c").stat().st_size
+    assert f"compiling {size / 1e6:.1f} MB of C with -O1: about " in err
+    # the estimate grows faster than the size, and -O1 compiles in less time than -O2
+    o2 = [estimate_compile_seconds(n, ["-O2"]) for n in (250_000, 2_000_000, 14_000_000)]
+    assert o2[0] < o2[1] < o2[2] and o2[2] / o2[1] > 7.0
+    assert estimate_compile_seconds(2_000_000, ["-O1"]) < o2[1]
+
+
 def test_errors_exit_2_with_the_problem(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text("robot: panda\ngoal: {link: nowhere}\ncollision_spheres: [{link: panda_hand, radius: 0.08}]\n")

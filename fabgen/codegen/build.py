@@ -190,7 +190,8 @@ def build_planner(spec_or_path: PlannerSpec | str | Path, out_dir: str | Path | 
                   name: str | None = None, opt: str | Sequence[str] = _compile.DEFAULT_OPT,
                   cc: str | None = None, *, max_obstacles: int | None = None, max_planes: int | None = None,
                   max_boxes: int | None = None, force: bool = False,
-                  tree_builder: Callable[[PlannerSpec], Any] | None = None) -> BuildResult:
+                  tree_builder: Callable[[PlannerSpec], Any] | None = None,
+                  on_compile: Callable[[int, float], None] | None = None) -> BuildResult:
     """Build the C planner library of a spec (``fabgen build``).
 
     Args:
@@ -202,6 +203,8 @@ def build_planner(spec_or_path: PlannerSpec | str | Path, out_dir: str | Path | 
         max_obstacles, max_planes, max_boxes: override the spec's sphere, plane and box slots.
         force: rebuild even when the folder holds an identical build.
         tree_builder: ``spec -> PlannerTree`` [:func:`fabgen.fabric.build_tree`]; tests pass stand-ins.
+        on_compile: called as ``on_compile(c_bytes, seconds)`` before the compile, with the generated C's size
+            and :func:`~fabgen.codegen.compile.estimate_compile_seconds` (``fabgen build`` prints a long one).
 
     Raises:
         SpecError: invalid spec. BuildError (CompilerNotFound, CompileError with ``.log``): build failures.
@@ -244,6 +247,9 @@ def build_planner(spec_or_path: PlannerSpec | str | Path, out_dir: str | Path | 
         + yaml.safe_dump(spec_document(spec), sort_keys=False))
     t2 = time.perf_counter()
 
+    if on_compile is not None:
+        on_compile(generated.source.stat().st_size, _compile.estimate_compile_seconds(
+            generated.source.stat().st_size, flags))
     lib, _ = _compile.compile_library(out, name, [out / manifest["files"]["wrapper"], generated.source],
                                       compiler=compiler, opt=flags)
     t3 = time.perf_counter()

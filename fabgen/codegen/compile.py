@@ -63,6 +63,26 @@ class Compiler:
         return f"{' '.join(self.command)} ({self.version})"
 
 
+#: compile time of the generated C, measured with gcc 12 on one core of a 2-core x86-64 machine: at ``-O2``
+#: 0.27 MB (the shipped Panda) 2.7 s, 2.0 MB (Tiago's arm, ``fabgen spheres tiago``) 22 s, 14.3 MB (Tiago's arm
+#: with a sphere set per link, 90 spheres, 29 pairs) 949 s; ``-O1`` takes about 0.45 of that, ``-O0`` 0.15.
+#: :func:`estimate_compile_seconds` is the fit ``t = 1.5 + k (2.2 x + 4.5 x^2)`` (x the C size in MB)
+COMPILE_LINEAR_S, COMPILE_QUADRATIC_S, COMPILE_FIXED_S = 2.2, 4.5, 1.5
+COMPILE_LEVEL_SHARE = {"-O0": 0.15, "-O1": 0.45, "-Og": 0.45}
+#: ``fabgen build`` says how long the compile will take from this estimate on [s]
+LONG_COMPILE_S = 30.0
+
+
+def estimate_compile_seconds(c_bytes: int, flags: Sequence[str]) -> float:
+    """About how long compiling ``c_bytes`` of generated C takes with ``flags`` (:data:`COMPILE_LINEAR_S`; the
+    time grows faster than the size: a CasADi function is one C function, and the optimizer's passes over it
+    are superlinear). Machines differ by 2x or more; it is meant to tell seconds from minutes from hours."""
+    x = c_bytes / 1e6
+    level = next((f for f in reversed(list(flags)) if f.startswith("-O")), "-O0")
+    share = COMPILE_LEVEL_SHARE.get(level, 1.0)
+    return COMPILE_FIXED_S + share * (COMPILE_LINEAR_S * x + COMPILE_QUADRATIC_S * x * x)
+
+
 def parse_opt(opt: str | Sequence[str]) -> list[str]:
     """Optimization flags from a string (``"-O1"``, ``"-O2 -march=native"``) or a sequence."""
     flags = shlex.split(opt) if isinstance(opt, str) else [str(f) for f in opt]
