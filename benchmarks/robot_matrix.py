@@ -27,6 +27,9 @@ Per robot:
 (``--states`` and ``--seeds`` shrink the timed states and the episodes' seeds for a smoke test: every state and
 scenario is made feasible for the spec, a goal-pose search each.)
 
+Then the build-only rows (:data:`BUILD_ONLY`, Tiago's arm): fit and both builds, against the targets of at most
+2 MiB of C and 60 s at -O1.
+
 Prints a table and writes ``benchmarks/results/robot_matrix.json`` (or ``--out``) with the machine. Build one planner
 at a time: the machine's cores are shared.
 """
@@ -59,9 +62,14 @@ from fabgen.spheres import fit_robot, spec_yaml
 sys.path.insert(0, str(Path(__file__).parent))
 sys.path.insert(0, str(Path(__file__).parent.parent / "tests"))
 from bench_planner import N_STATES, REPEATS, time_in_c  # noqa: E402
-from test_robot_matrix import DURATION, MATRIX, NEED, SCENARIOS, SEEDS, TOLERANCES  # noqa: E402
+from test_robot_matrix import DURATION, MATRIX, NEED, SCENARIOS, SEEDS, TOLERANCES, robot_source  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "robot_matrix.json"
+#: robots whose spec is fitted and built but not run (their scenarios' setup cannot be derived): their planner's
+#: C size and -O1 build time, with the targets
+BUILD_ONLY = ("tiago",)
+BUILD_ONLY_C_BYTES = 2 * 2**20
+BUILD_ONLY_SECONDS = 60.0
 #: obstacle spheres in use in the timed states (a ring's)
 TIMED_OBSTACLES = 10
 
@@ -69,7 +77,7 @@ TIMED_OBSTACLES = 10
 def fit_row(name: str, folder: Path) -> tuple[dict, Path]:
     """``fabgen spheres NAME`` (the matrix test's tolerance) into ``folder/NAME.yaml``: the fit's figures and the
     spec file."""
-    fit = fit_robot(name, tolerance=TOLERANCES.get(name))
+    fit = fit_robot(robot_source(name, folder), tolerance=TOLERANCES.get(name))
     out = folder / f"{name}.yaml"
     out.write_text(spec_yaml(fit, out))
     spec = load_spec(out)
@@ -296,6 +304,25 @@ def main() -> None:
             (folder / name).mkdir()
             rows.append(measure(name, folder / name, args.rounds, compiler.path, args.duration, args.states, seeds))
             print_row(rows[-1], panda_us)
+        built = []
+        for name in BUILD_ONLY:
+            (folder / name).mkdir()
+            fit, spec_file = fit_row(name, folder / name)
+            spec = load_spec(spec_file)
+            row = {"robot": name, "fit": fit, "build_O2": build_row(spec, folder / name / "O2", DEFAULT_OPT)[0],
+                   "build_O1": build_row(spec, folder / name / "O1", "-O1")[0]}
+            row["targets"] = {"c_bytes_at_most_2_MiB": row["build_O1"]["c_bytes"] <= BUILD_ONLY_C_BYTES,
+                              "O1_build_at_most_60_s": row["build_O1"]["build_s"] <= BUILD_ONLY_SECONDS,
+                              "O1_build_ratio_to_panda_handmade": row["build_O1"]["build_s"]
+                              / panda_build_row["build_s"]}
+            built.append(row)
+            t = row["targets"]
+            print(f"{name} (build only): {fit['spheres']} spheres ({fit['obstacle_spheres']} obstacle), "
+                  f"{fit['pairs']} pairs; C {row['build_O1']['c_bytes'] / 2**20:.2f} MiB "
+                  f"({'pass' if t['c_bytes_at_most_2_MiB'] else 'MISS'} <= 2 MiB); -O1 build "
+                  f"{row['build_O1']['build_s']:.1f} s ({'pass' if t['O1_build_at_most_60_s'] else 'MISS'} <= 60 s, "
+                  f"{t['O1_build_ratio_to_panda_handmade']:.1f}x the hand-made Panda's -O2 build); -O2 build "
+                  f"{row['build_O2']['build_s']:.1f} s", flush=True)
     for r in rows:
         r["step"]["ratio_to_panda_handmade"] = r["step"]["c_step_us"] / panda_us
     passed = {r["robot"]: {s: r[s]["ok"] >= NEED for s in SCENARIOS} for r in rows}
@@ -307,7 +334,8 @@ def main() -> None:
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "compiler": compiler.identity(),
                     "casadi": ca.__version__, "python": platform.python_version()},
         "duration_s": args.duration, "seeds": list(seeds), "need": NEED, "panda_handmade": panda, "rows": rows,
-        "passed": passed, "wall_s": time.perf_counter() - start}, indent=2, default=float) + "\n")
+        "passed": passed, "build_only": built, "wall_s": time.perf_counter() - start}, indent=2, default=float)
+        + "\n")
     print(f"wrote {out}")
 
 

@@ -668,6 +668,16 @@ def matrix_table(r: Results) -> str:
             "contact (pass or **miss** beside each count).")
 
 
+def matrix_tiago(r: Results) -> str:
+    x = next(b for b in r["robot_matrix"]["build_only"] if b["robot"] == "tiago")
+    f, o1, o2, t = x["fit"], x["build_O1"], x["build_O2"], x["targets"]
+    return (f"{f['spheres']} spheres ({f['obstacle_spheres']} avoid obstacles), {f['pairs']} pairs, "
+            f"{o1['c_bytes'] / 2**20:.2f} MiB of C ({verdict(t['c_bytes_at_most_2_MiB'])}: at most 2 MiB), built in "
+            f"{o1['build_s']:.0f} s at `-O1` ({verdict(t['O1_build_at_most_60_s'])}: at most 60 s; "
+            f"{t['O1_build_ratio_to_panda_handmade']:.1f}x the hand-made Panda's `-O2` build in the same run) and "
+            f"{o2['build_s']:.0f} s at `-O2`")
+
+
 def matrix_ur(r: Results) -> str:
     m = _matrix(r)
     ur5, ur10 = m["ur5"], m["ur10"]
@@ -1048,6 +1058,7 @@ BLOCKS: dict[str, Callable[[Results], str]] = {
     "mobile-headline": mobile_headline, "mobile-table": mobile_table, "mobile-steps": mobile_steps,
     "mobile-misses": mobile_misses, "spheres-table": spheres_table, "spheres-builds": spheres_builds,
     "matrix-panda": matrix_panda, "matrix-table": matrix_table, "matrix-ur": matrix_ur, "matrix-ur3": matrix_ur3,
+    "matrix-tiago": matrix_tiago,
     "matrix-slowest": matrix_slowest, "scene-builds": scene_builds, "scene-contact": scene_contact,
     "circle-table": circle_table, "circle-headline": circle_headline,
 }
