@@ -22,7 +22,7 @@ Per robot:
   goal is recorded (how long episodes need to be).
 
     python benchmarks/robot_matrix.py [--robots panda ur5 ...] [--rounds 200] [--duration S] [--states 64]
-        [--seeds 10] [--out FILE]
+        [--seeds 10] [--build-only [tiago ...]] [--out FILE]
 
 (``--states`` and ``--seeds`` shrink the timed states and the episodes' seeds for a smoke test: every state and
 scenario is made feasible for the spec, a goal-pose search each.)
@@ -278,6 +278,8 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=None, help="episode length [s] [the scenarios' own, 30]")
     ap.add_argument("--states", type=int, default=N_STATES, help=f"timed states of the C step [{N_STATES}]")
     ap.add_argument("--seeds", type=int, default=len(SEEDS), help=f"seeds 0..N-1 of each scenario [{len(SEEDS)}]")
+    ap.add_argument("--build-only", nargs="*", default=list(BUILD_ONLY),
+                    help=f"robots fitted and built, not run [{' '.join(BUILD_ONLY)}]")
     ap.add_argument("--out", default=str(RESULTS), help="the JSON file to write")
     args = ap.parse_args()
     if not 1 <= args.states <= N_STATES or args.seeds < 1:
@@ -305,7 +307,7 @@ def main() -> None:
             rows.append(measure(name, folder / name, args.rounds, compiler.path, args.duration, args.states, seeds))
             print_row(rows[-1], panda_us)
         built = []
-        for name in BUILD_ONLY:
+        for name in args.build_only:
             (folder / name).mkdir()
             fit, spec_file = fit_row(name, folder / name)
             spec = load_spec(spec_file)

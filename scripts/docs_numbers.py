@@ -635,6 +635,18 @@ def _matrix(r: Results) -> dict:
     return {x["robot"]: x for x in r["robot_matrix"]["rows"]}
 
 
+def coverage_table(r: Results) -> str:
+    rows = []
+    for x in r["coverage"]["rows"]:
+        rows.append([x["spec"], f"{x['spheres']} / {x['capsules']}", ", ".join(x["links_without_primitives"]) or "-",
+                     f"{1e3 * x['worst_m']:.1f} ({x['worst_link']})",
+                     f"{100 * x['share_of_vertices_beyond_target']:.0f} %", verdict(x["pass"])])
+    return (table(["spec", "spheres / capsules", "moving links without a primitive", "worst point outside [mm] "
+                   "(link)", "vertices > 5 mm out", "target"], rows)
+            + "\n\nTarget: every moving link's mesh vertices at most 5 mm outside the obstacle primitives that move "
+            "with it (`benchmarks/coverage.py`, `coverage.json`).")
+
+
 def spheres_builds(r: Results) -> str:
     rows = [x for x in r["robot_matrix"]["rows"] if x["fit"]["tolerance"] == 0.04]
     panda = _matrix(r)["panda"]["build_O2"]
@@ -1057,6 +1069,7 @@ BLOCKS: dict[str, Callable[[Results], str]] = {
     "scenario-table": scenario_table, "scenario-targets": scenario_targets, "scenario-misses": scenario_misses,
     "mobile-headline": mobile_headline, "mobile-table": mobile_table, "mobile-steps": mobile_steps,
     "mobile-misses": mobile_misses, "spheres-table": spheres_table, "spheres-builds": spheres_builds,
+    "coverage-table": coverage_table,
     "matrix-panda": matrix_panda, "matrix-table": matrix_table, "matrix-ur": matrix_ur, "matrix-ur3": matrix_ur3,
     "matrix-tiago": matrix_tiago,
     "matrix-slowest": matrix_slowest, "scene-builds": scene_builds, "scene-contact": scene_contact,

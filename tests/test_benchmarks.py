@@ -166,12 +166,24 @@ def test_mobile_success(tmp_path):
 def test_robot_matrix(tmp_path):
     out = tmp_path / "matrix.json"
     _run("robot_matrix.py", "--robots", "iiwa7", "--rounds", "2", "--duration", "2", "--states", "2", "--seeds", "1",
-         "--out", str(out))
+         "--build-only", "--out", str(out))
     r = json.loads(out.read_text())
     (row,) = r["rows"]
     assert row["robot"] == "iiwa7" and row["ring"]["n"] == row["table"]["n"] == len(r["seeds"])
     assert _finite(row["step"]["c_step_us"], row["step"]["ratio_to_panda_handmade"], row["build_O2"]["build_s"])
     assert r["passed"]["iiwa7"] == {s: row[s]["ok"] >= r["need"] for s in ("ring", "table")}
+    assert r["build_only"] == []
+
+
+def test_coverage(tmp_path):
+    """The coverage of the shipped specs: fabgen's iiwa7 (primitive collision shapes, spheres fitted to them) is
+    within the target; the Panda's paper spheres leave links without any primitive (reported, not infinite)."""
+    out = tmp_path / "coverage.json"
+    text = _run("coverage.py", "--specs", "panda", "iiwa7", "--out", str(out))
+    r = {x["spec"]: x for x in json.loads(out.read_text())["rows"]}
+    assert r["iiwa7"]["pass"] and r["iiwa7"]["worst_m"] <= 0.005 and not r["iiwa7"]["links_without_primitives"]
+    assert not r["panda"]["pass"] and "panda_link1" in r["panda"]["links_without_primitives"]
+    assert _finite(r["panda"]["worst_m"]) and "MISS" in text and "pass" in text
 
 
 def test_scenario_success(tmp_path):
