@@ -2,13 +2,14 @@
 
 With the chain to the goal actuated and every other joint locked, each joint of the reduced model carries a set
 of links that keep their relative placement at every pose (a hand and its locked fingers, a head on a torso,
-a link and its tool frames). Where a joint carries more than :data:`SEPARATE_LINKS` of them, their union is
-one rigid body: :func:`rigid_bodies` gathers each such set's shapes
-into the frame of its **root**, the set's link nearest its carrier joint (the link whose frame the joint places,
-ties in URDF order), ``p_root = X_root^-1 X_link p_link`` for the shapes of every member. The fit then covers
-the body as a whole: where a robot has many small links on one joint (a hand's 30 finger links) a few spheres
-cover what one set of spheres per link covered, and the self-collision pairs are proposed between bodies, not
-between every two of their links.
+a link and its tool frames). Where a joint carries more than :data:`SEPARATE_LINKS` of them (with geometry),
+their union is one rigid body: :func:`rigid_bodies` gathers the set's shapes into the frame of its **root**, the
+set's link nearest its carrier joint (the link whose frame the joint places; ties in URDF order),
+``p_root = X_root^-1 X_link p_link`` for the shapes of every member. The fit then covers the body as a whole:
+where a robot has many small links on one joint (a hand's 30 finger links) a few spheres cover what one set of
+spheres per link covered, and the self-collision pairs are proposed between bodies, not between every two of
+their links. One or two links on a joint (a UR wrist and its flange) keep a set of spheres each and pairs of
+their own: merging those changed specs that pass the any-arm matrix only narrowly (docs/spheres.md).
 """
 
 from __future__ import annotations
