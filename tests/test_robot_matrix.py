@@ -7,7 +7,7 @@ implementation's iiwa7 URDF names meshes beside it): ``fabgen spheres`` fits eac
 simulator stands the spec's spheres in for the meshes.
 
 Which robots: :func:`fabgen.robot.describe_robot` puts a URDF in the ``arm`` group when its movable joints form
-one chain from a fixed base to the tool (the gripper's joints apart); those with at least 6 chain joints, of
+one chain from a fixed base to the tool (the gripper's joints apart); those with at least 5 chain joints, of
 example-robot-data and fabgen's own models, are :data:`MATRIX`, :data:`VARIANTS` and :data:`EXCLUDED` together
 (checked below). A variant has its base model's chain (the joint placements and axes of the arm's joints, checked
 below) and differs in joint limits or collision geometry; its base model's entry covers it:
@@ -62,12 +62,12 @@ import pytest
 
 from fabgen.cli import main
 from fabgen.codegen import build_planner
-from fabgen.spheres.output import ORIENTATION_DOF
 from fabgen.robot import available_robots, describe_robot, load_robot, resolve_urdf, shipped_robots
 from fabgen.sim.episode import Simulator
 from fabgen.sim.policy import PlannerPolicy
 from fabgen.scenarios.scenario import ScenarioError, make_scenario
 from fabgen.spec import load_robot_for, load_spec
+from fabgen.spheres.output import ORIENTATION_DOF
 
 def iiwa7_without_meshes(folder: Path) -> Path:
     """fabgen's iiwa7 URDF written into ``folder`` with every geometry a mesh file that does not exist."""
@@ -89,6 +89,8 @@ def robot_source(name: str, folder: Path) -> str:
     """What ``fabgen spheres`` is given for a matrix entry: its name, or the path of its URDF (written into
     ``folder``)."""
     return str(URDF_PATHS[name](folder)) if name in URDF_PATHS else name
+
+
 #: variant -> its base model in :data:`MATRIX` (module docstring)
 VARIANTS = {"panda_collision": "panda", "ur3_joint_limited_robot": "ur3", "ur3_gripper": "ur3",
             "ur5_joint_limited_robot": "ur5", "ur5_gripper": "ur5", "ur10_joint_limited_robot": "ur10"}
@@ -176,6 +178,10 @@ def test_the_spheres_spec_is_the_arms_chain_and_builds(arms, name):
     assert spec.goal.link == d.tool_frames[0]
     assert (spec.goal.orientation is not None) == (len(d.arm_joints) >= ORIENTATION_DOF)
     assert policy.dof == len(d.arm_joints) and policy.planner.manifest["joints"][0]["name"] == d.arm_joints[0]
+    if name in URDF_PATHS:   # its meshes are missing: every moving link's spheres cover its inertia box
+        text = spec.source.read_text()
+        assert text.count("beyond its inertia box geometry") == len(d.arm_joints)
+        assert "beyond its collision geometry" not in text
 
 
 @pytest.mark.slow
