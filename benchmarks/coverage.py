@@ -28,22 +28,16 @@ import pinocchio as pin
 from fabgen.spec import load_robot_for, load_spec
 from fabgen.spheres import read_link_geometry
 from fabgen.spheres.fit import surface_points
+from fabgen.spheres.proposals import carrier_joint
+from fabgen.world import by_port
 
 RESULTS = Path(__file__).parent / "results" / "coverage.json"
 SPECS = ("panda", "ur5", "xarm7", "iiwa7", "boxer_panda")
 #: the target: the worst vertex at most this far outside the primitives [m]
 TARGET = 0.005
 SURFACE_POINTS = 2000
-
-
-def _carrier(robot, link: str) -> int:
-    return int(robot.model.frames[robot.frame_id(link)].parentJoint)
-
-
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    ab = b - a
-    t = np.clip(((p - a) @ ab) / max(float(ab @ ab), 1e-18), 0.0, 1.0)
-    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+#: the capsule world kind: its point distance is a robot capsule's too
+CAPSULE = by_port("capsules")
 
 
 def outside(robot, spec, link: str, points: np.ndarray) -> np.ndarray:
@@ -52,14 +46,14 @@ def outside(robot, spec, link: str, points: np.ndarray) -> np.ndarray:
     to_link = robot.model.frames[robot.frame_id(link)].placement.inverse()
     d = np.full(len(points), np.inf)
     for s in spec.collision_spheres:
-        if s.obstacles and _carrier(robot, s.link) == _carrier(robot, link):
+        if s.obstacles and carrier_joint(robot, s.link) == carrier_joint(robot, link):
             c = (to_link * robot.model.frames[robot.frame_id(s.link)].placement).act(np.array(s.offset, float))
             d = np.minimum(d, np.linalg.norm(points - c, axis=1) - s.radius)
     for c in spec.collision_capsules:
-        if _carrier(robot, c.link) == _carrier(robot, link):
+        if carrier_joint(robot, c.link) == carrier_joint(robot, link):
             X = to_link * robot.model.frames[robot.frame_id(c.link)].placement
-            a, b = X.act(np.array(c.start, float)), X.act(np.array(c.end, float))
-            d = np.minimum(d, _segment_distance(points, a, b) - c.radius)
+            row = np.r_[X.act(np.array(c.start, float)), X.act(np.array(c.end, float)), c.radius]
+            d = np.minimum(d, CAPSULE.distance(points, row))
     return d
 
 
@@ -70,7 +64,7 @@ def measure(name: str) -> dict:
     rng = np.random.default_rng(0)
     links, worst, vertices_total, vertices_far, bare = [], None, 0, 0, []
     for link, g in geometry.items():
-        if _carrier(robot, link) == 0:   # fixed to the world: nothing to avoid
+        if carrier_joint(robot, link) == 0:   # fixed to the world: nothing to avoid
             continue
         corners = [s.corners() for s in g.shapes if s.kind in ("mesh", "box")]
         vertices = np.concatenate(corners) if corners else np.zeros((0, 3))

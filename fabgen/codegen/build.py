@@ -248,8 +248,8 @@ def build_planner(spec_or_path: PlannerSpec | str | Path, out_dir: str | Path | 
     t2 = time.perf_counter()
 
     if on_compile is not None:
-        on_compile(generated.source.stat().st_size, _compile.estimate_compile_seconds(
-            generated.source.stat().st_size, flags))
+        size = generated.source.stat().st_size
+        on_compile(size, _compile.estimate_compile_seconds(size, flags))
     lib, _ = _compile.compile_library(out, name, [out / manifest["files"]["wrapper"], generated.source],
                                       compiler=compiler, opt=flags)
     t3 = time.perf_counter()

@@ -378,15 +378,15 @@ def lap_speed(robot: Robot, spec: PlannerSpec, sc: Scenario, dt: float = 0.01) -
     mid = np.where(limited, 0.5 * (robot.q_min + robot.q_max), 0.0)
     half = np.where(limited, 0.5 * (robot.q_max - robot.q_min), 1.0)
 
-    def step(q: np.ndarray, v: np.ndarray, err_gain: float, k: float) -> tuple[np.ndarray, np.ndarray]:
+    def step(q: np.ndarray, goal: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The joint velocity at ``q`` that follows ``goal`` moving at ``v``."""
         t, J = (np.array(a, dtype=float) for a in fn(q))
-        err = goal - t.ravel()
-        A = J @ J.T + k * np.eye(J.shape[0])
-        qd = J.T @ np.linalg.solve(A, v + err_gain * err)
+        A = J @ J.T + 1e-6 * np.eye(J.shape[0])
+        qd = J.T @ np.linalg.solve(A, v + 5.0 * (goal - t.ravel()))
         # the self-motion towards the middle of the joint ranges (the planner's posture term's direction,
         # fabgen.fabric.moving_goal, at a unit gain)
         posture = np.where(limited, -(q - mid) / (half * half), 0.0)
-        return qd + posture - J.T @ np.linalg.solve(A, J @ posture), err
+        return qd + posture - J.T @ np.linalg.solve(A, J @ posture)
 
     from .feasibility import World, goal_pose_problem
 
@@ -395,14 +395,13 @@ def lap_speed(robot: Robot, spec: PlannerSpec, sc: Scenario, dt: float = 0.01) -
         pos[0], sc.direction, world, [np.array(sc.start, dtype=float)])
     if not first.feasible:
         return float("inf")
-    q, goal = np.array(first.q, dtype=float), target(0)
+    q = np.array(first.q, dtype=float)
     worst = 0.0
     for i in range(len(times)):
-        goal = target(i)
-        qd, _ = step(q, np.r_[vel[i], np.zeros(extra)], 5.0, 1e-6)
+        qd = step(q, target(i), np.r_[vel[i], np.zeros(extra)])
         worst = max(worst, float(np.max(np.abs(qd) / limits)))
         q = q + dt * qd
-        if np.any(q[robot.limited] < lo[robot.limited]) or np.any(q[robot.limited] > hi[robot.limited]):
+        if np.any(q[limited] < lo[limited]) or np.any(q[limited] > hi[limited]):
             return float("inf")
     return worst
 

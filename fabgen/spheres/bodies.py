@@ -21,6 +21,7 @@ import pinocchio as pin
 
 from ..robot import Robot
 from .link_geometry import LinkGeometry
+from .proposals import carrier_joint
 
 
 #: the most links with geometry on one joint that are fitted each on its own (a link and its flange, a wrist and
@@ -53,7 +54,7 @@ def rigid_bodies(robot: Robot, geometry: dict[str, LinkGeometry]) -> dict[str, B
     of them keeps a body per link."""
     groups: dict[int, list[str]] = {}
     for link in geometry:
-        groups.setdefault(int(robot.model.frames[robot.frame_id(link)].parentJoint), []).append(link)
+        groups.setdefault(carrier_joint(robot, link), []).append(link)
     bodies = {}
     for links in groups.values():
         if len(links) <= SEPARATE_LINKS:

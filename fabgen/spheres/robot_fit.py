@@ -139,18 +139,17 @@ def fit_robot(source: str, *, tolerance: float | None = None, per_link: int | No
     bodies = rigid_bodies(robot, geometry)
     fits = {}
     for i, (link, body) in enumerate(bodies.items()):
-        fixed = carrier_joint(robot, link) == 0
+        fixed, mounting = carrier_joint(robot, link) == 0, mounting_plane(robot, link)
         try:
             fit = fit_link(body.geometry, tolerance=tolerance, per_link=per_link,
-                           rng=np.random.default_rng([seed, i]), mounting=mounting_plane(robot, link))
+                           rng=np.random.default_rng([seed, i]), mounting=mounting)
         except SpheresError:
             if not default_tolerance:
                 raise
             fit = None
         most = WORLD_FIXED_MOST if fixed else LARGE_BODY_MOST
         if default_tolerance and (fit is None or (fixed and len(fit.radii) > most)):   # fewer, larger spheres
-            fit = fit_link(body.geometry, per_link=most, rng=np.random.default_rng([seed, i]),
-                           mounting=mounting_plane(robot, link))
+            fit = fit_link(body.geometry, per_link=most, rng=np.random.default_rng([seed, i]), mounting=mounting)
             warnings.append(f"link {link}: fixed to the world (a self-collision partner only), fitted with at most "
                             f"{most} spheres (tolerance {fit.tolerance:.3f} m)" if fixed else
                             f"link {link}: more than {MAX_PER_LINK} spheres at the default tolerance; fitted with at "
