@@ -51,7 +51,7 @@ def test_deterministic_by_seed(panda, kind):
     assert a.name == kind and a.seed == 3 and a.duration == 30.0
 
 
-@pytest.mark.parametrize("kind", ARM_SCENARIOS)
+@pytest.mark.parametrize("kind", [k for k in ARM_SCENARIOS if k != "arm_trap"])   # (it starts before its wall)
 def test_panda_start_pose_is_the_papers(panda, kind):
     assert make_scenario(kind, panda, 0).start == (0.0, -1.0, 0.0, -1.501, 0.0, 1.8675, 0.0)
 

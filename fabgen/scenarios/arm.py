@@ -1,5 +1,5 @@
 """The built-in scenarios of a fixed-base arm: ``ring``, ``table``, ``dynamic``, ``shelf``, ``tracking``,
-``circle`` and ``perceived``.
+``circle``, ``arm_trap`` and ``perceived``.
 
 Each is randomized by a seed (``numpy.random.default_rng(seed)``; the same seed gives the same scenario). The
 paper's two experiments, as the public tuning harness (optuna_fabrics) builds them:
@@ -55,6 +55,20 @@ Scenarios of the dynamic world (the planner sees each object's true position, ve
   inside their ranges), else the plane is drawn again (up to :data:`CIRCLE_DRAWS` times). With the tool held
   along +x instead (the tracking scenario's), a circle in most planes passes near a wrist singularity or limit,
   where it needs several times the limits (no planner follows it there).
+
+A goal a reactive planner stalls at (a way around: :mod:`fabgen.sim.arm_route`):
+
+* ``arm_trap``: the table scenario's table, tool down, the goal at a distance uniform in
+  :data:`TRAP_GOAL_DISTANCE` from the base at a bearing uniform in ``+-`` :data:`TRAP_BEARING`; with even odds
+  either a wall (a box on the table, :data:`TRAP_WALL_THICKNESS` thick, as high as :data:`TRAP_WALL_HEIGHT`, as
+  wide as :data:`TRAP_WALL_WIDTH`, facing the base) :data:`TRAP_WALL_GAP` before the goal, the goal at a height
+  in :data:`TRAP_GOAL_HEIGHT` (lower, the Panda's hand has no pose behind such a wall), or at the table
+  scenario's goal height inside a U of three such
+  walls around the goal (inner width :data:`TRAP_U_INNER`, as high as :data:`TRAP_U_HEIGHT`: the forearm must
+  pass over the near wall with the hand down inside), open away from the base. No sphere obstacles. The arm
+  starts with its hand low before the (near) wall: the collision-free pose nearest the setup's start with the
+  hand :data:`TRAP_START_BEFORE` before the wall's face along the bearing at :data:`TRAP_START_HEIGHT`, tool down
+  (the setup's start where there is none), so that the attractor pulls the hand into the wall.
 
 A perceived world (what a camera sees, :mod:`fabgen.sim.camera`; the planner plans against its field, or against
 the true primitives where it is told them):
@@ -130,6 +144,21 @@ CIRCLE_SPEED = 0.2
 CIRCLE_SPEED_SHARE = 0.8
 CIRCLE_LIMIT_MARGIN = 0.05
 CIRCLE_DRAWS = 20
+#: arm_trap scenario: the goal's distance from the base [m], bearing [rad] and height behind a wall [m]; a wall's
+#: height, width, thickness
+#: and gap before the goal [m]; a U's inner width and its walls' height [m]
+TRAP_GOAL_DISTANCE = (0.58, 0.68)
+TRAP_GOAL_HEIGHT = (0.22, 0.3)
+TRAP_BEARING = 0.5
+TRAP_WALL_HEIGHT = (0.3, 0.4)
+TRAP_WALL_WIDTH = (0.5, 0.7)
+TRAP_WALL_THICKNESS = 0.04
+TRAP_WALL_GAP = (0.2, 0.25)
+TRAP_U_INNER = 0.36
+TRAP_U_HEIGHT = (0.2, 0.25)
+#: where the arm starts: its hand this far [m] before the (near) wall's face, at this height [m]
+TRAP_START_BEFORE = 0.16
+TRAP_START_HEIGHT = 0.2
 #: perceived scenario: two crates (boxes), a cone and a rock (props) on the table, two spheres moving back and
 #: forth above it at a peak speed in PERCEIVED_SPEED_RANGE [m/s] with PERCEIVED_AMPLITUDE [m]
 PERCEIVED_CRATE_HALF = (0.04, 0.08)
@@ -434,6 +463,55 @@ def circle_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
                             "(the spec's setup.ring_goal)")
 
     return _feasible_draw("circle", robot, spec, seed, duration, draw)
+
+
+def arm_trap_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,
+                      spec: PlannerSpec | None = None) -> Scenario:
+    """A goal behind a wall or inside a U (see the module docstring), deterministic for ``seed``."""
+
+    def draw(rng: np.random.Generator, setup: RobotSetup) -> Scenario:
+        (x0, y0), (x1, y1) = setup.table_goal
+        bearing = rng.uniform(-TRAP_BEARING, TRAP_BEARING)
+        reach = rng.uniform(*TRAP_GOAL_DISTANCE)
+        u = np.array([np.cos(bearing), np.sin(bearing), 0.0])   # from the base towards the goal
+        side = np.array([-u[1], u[0], 0.0])
+        u_shape = rng.uniform() >= 0.5
+        z = setup.table_goal_z if u_shape else rng.uniform(*TRAP_GOAL_HEIGHT)
+        goal = reach * u + np.array([0.0, 0.0, z])
+        height = rng.uniform(*(TRAP_U_HEIGHT if u_shape else TRAP_WALL_HEIGHT))
+        t = TRAP_WALL_THICKNESS / 2
+
+        def wall(centre_xy: np.ndarray, half_along: float, half_across: float, yaw: float) -> tuple[float, ...]:
+            return floats(np.r_[centre_xy[:2], height / 2]) + (half_along, half_across, height / 2, float(yaw))
+
+        if not u_shape:   # a wall between the arm and the goal
+            gap = rng.uniform(*TRAP_WALL_GAP)
+            width = rng.uniform(*TRAP_WALL_WIDTH)
+            boxes = (wall((reach - gap) * u, t, width / 2, bearing),)
+            face = reach - gap - t
+        else:                     # a U around the goal, open away from the arm
+            inner = TRAP_U_INNER / 2
+            near = wall((reach - inner - t) * u, t, inner + 2 * t, bearing)
+            face = reach - inner - 2 * t
+            length = 2 * inner + t
+            sides = tuple(wall((reach - inner - t + length / 2) * u + s * (inner + t) * side, length / 2, t, bearing)
+                          for s in (-1.0, 1.0))
+            boxes = (near,) + sides
+        start = setup.start
+        if checked is not None:   # the hand low before the (near) wall: the pose nearest the setup's start
+            from .feasibility import World, goal_pose_problem
+
+            world = World(planes=[(0.0, 0.0, 1.0, TABLE_TOP)], boxes=np.array(boxes))
+            before = np.r_[(face - TRAP_START_BEFORE) * u[:2], TRAP_START_HEIGHT]
+            pose = goal_pose_problem(robot, checked, world, orientation=checked.goal.orientation is not None).solve(
+                before, (0.0, 0.0, -1.0), world, [np.array(setup.start, dtype=float)], rng=rng)
+            if pose.feasible:
+                start = floats(pose.q)
+        return Scenario("arm_trap", start, floats(goal), (0.0, 0.0, -1.0), (), Table(top=TABLE_TOP), duration, seed,
+                        boxes=boxes)
+
+    checked = spec_to_check(robot, spec)
+    return _feasible_draw("arm_trap", robot, spec, seed, duration, draw)
 
 
 def tracking_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATION,

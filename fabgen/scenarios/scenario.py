@@ -15,7 +15,7 @@ import numpy as np
 
 from ..robot import Robot
 from ..spec import PlannerSpec
-from .arm import circle_scenario, dynamic_scenario, perceived_scenario, ring_scenario, shelf_scenario, table_scenario, tracking_scenario
+from .arm import arm_trap_scenario, circle_scenario, dynamic_scenario, perceived_scenario, ring_scenario, shelf_scenario, table_scenario, tracking_scenario
 from .files import load_scenario_file, save_scenario_file, scenario_from_dict
 from .mobile import mobile_blocked_scenario, mobile_picking_scenario, mobile_reach_scenario
 from .model import Scenario, Table, check_duration, check_scenario, spec_to_check
@@ -29,7 +29,7 @@ __all__ = ["BUILTIN", "MOBILE_SCENARIOS", "PANDA_REACH", "ROBOT_SETUPS", "TABLE_
            "save_scenario_file", "scenario_from_dict"]
 
 _GENERATORS = {"ring": ring_scenario, "table": table_scenario, "dynamic": dynamic_scenario, "shelf": shelf_scenario,
-               "tracking": tracking_scenario, "circle": circle_scenario, "perceived": perceived_scenario, "mobile_reach": mobile_reach_scenario,
+               "tracking": tracking_scenario, "circle": circle_scenario, "arm_trap": arm_trap_scenario, "perceived": perceived_scenario, "mobile_reach": mobile_reach_scenario,
                "mobile_blocked": mobile_blocked_scenario,
                "mobile_picking": mobile_picking_scenario}
 #: the built-in scenarios by name (:data:`fabgen.scenarios.names.BUILTIN_NAMES`, in that order), each

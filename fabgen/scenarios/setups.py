@@ -143,7 +143,7 @@ ROBOT_SETUPS: dict[str, RobotSetup] = {
 
 #: the field of :class:`RobotSetup` that each built-in scenario needs
 SETUP_FIELDS = {"ring": "ring_goal", "table": "table_goal", "dynamic": "ring_goal", "shelf": "shelf",
-                "tracking": "ring_goal", "circle": "ring_goal", "perceived": "table_goal", "mobile_reach": "mobile", "mobile_picking": "mobile",
+                "tracking": "ring_goal", "circle": "ring_goal", "arm_trap": "table_goal", "perceived": "table_goal", "mobile_reach": "mobile", "mobile_picking": "mobile",
                 "mobile_blocked": "mobile"}
 
 #: the Panda's shoulder (its second joint's frame) [m] and the hand's position at the start pose [m], by

@@ -49,6 +49,10 @@ NOT_SHIPPED = {("iiwa7", "tracking"): "most validation seeds of the iiwa7's trac
                **{(arm, "circle"): "circle is a goal going round a circle at 0.2 m/s (issue 22's tracking target): "
                                    "its studies start from the tracking scenario's set"
                   for arm in ("panda", "ur5", "xarm7", "iiwa7")},
+               **{(arm, "arm_trap"): "arm_trap is a goal behind a wall or in a U that the planner reaches by a "
+                                     "sampling planner's path (fabgen.sim.arm_route), whose episodes run in Python: "
+                                     "its studies start from the table scenario's set"
+                  for arm in ("panda", "ur5", "xarm7", "iiwa7")},
                **{(mobile, "mobile_blocked"): "mobile_blocked is mobile_reach with a blocker a route goes around "
                                              "(fabgen.sim.route); its studies start from mobile_reach's set"
                   for mobile in ("boxer_panda", "boxer_panda_holonomic")}}
