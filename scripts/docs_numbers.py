@@ -540,6 +540,41 @@ def circle_headline(r: Results) -> str:
 
 
 # --------------------------------------------------------------------------------------------------------------
+# arm_trap.json
+# --------------------------------------------------------------------------------------------------------------
+def arm_trap_table(r: Results) -> str:
+    d = r["arm_trap"]
+
+    def misses(x: dict) -> str:
+        missed = [e for e in x["episodes"] if not e["ok"]]
+        short = sum(not e["contacts"] for e in missed)
+        touched = [f"{e['seed']} ({', '.join(e['contacts'])})" for e in missed if e["contacts"]]
+        return "; ".join(touched + ([f"{short} stop short without contact"] if short else [])) or "none"
+
+    rows = [[x["row"], f"{x['ok']}/{x['n']}", " ".join(f"{k}/10" for k in x["ok_per_ten"]), str(x["contacts"]),
+             "-" if not x["routed"] else str(sum(e["plans"] for e in x["episodes"])),
+             "-" if not x["routed"] else str(sum(e["found"] for e in x["episodes"])), g2(x["wall_time_mean"]),
+             misses(x)] for x in d["rows"]]
+    t = d["target"]
+    held = d["held_out"]
+    return "\n".join([
+        table(["row", "reach without contact", "per ten seeds", "episodes with contact", "plans", "paths found",
+               "wall [s]", "missed (links in contact)"], rows), "",
+        paragraph(f"Seeds 0-9 (development) and {held[0]}-{held[-1]} (held out), manual parameters "
+                  f"(`benchmarks/results/arm_trap.json`). Target: at least {t['need']} of each ten held-out seeds "
+                  f"with the way around on the shipped spec: {verdict(t['pass'])}.")])
+
+
+def arm_trap_headline(r: Results) -> str:
+    rows = {x["row"]: x for x in r["arm_trap"]["rows"]}
+    held, react = rows["shipped panda spec, held out, way around"], rows["shipped panda spec, held out, reactive"]
+    fitted = rows["fitted spec (fabgen spheres panda), held out, way around"]
+    return (f"on {held['n']} held-out seeds of `arm_trap` the shipped Panda planner reaches the goal without contact "
+            f"in {held['ok']} with the way around ({react['ok']} reactive), on the spec `fabgen spheres` fits in "
+            f"{fitted['ok']} (`benchmarks/results/arm_trap.json`)")
+
+
+# --------------------------------------------------------------------------------------------------------------
 # mobile_success.json
 # --------------------------------------------------------------------------------------------------------------
 def _mobile(r: Results) -> dict:
@@ -1067,6 +1102,7 @@ BLOCKS: dict[str, Callable[[Results], str]] = {
     "rest-stop": rest_stop, "pruning": pruning, "storage-summary": storage_summary,
     "pareto-table": pareto_table, "pareto-cost": pareto_cost, "pareto-front": pareto_front,
     "scenario-table": scenario_table, "scenario-targets": scenario_targets, "scenario-misses": scenario_misses,
+    "arm-trap-table": arm_trap_table, "arm-trap-headline": arm_trap_headline,
     "mobile-headline": mobile_headline, "mobile-table": mobile_table, "mobile-steps": mobile_steps,
     "mobile-misses": mobile_misses, "spheres-table": spheres_table, "spheres-builds": spheres_builds,
     "coverage-table": coverage_table,

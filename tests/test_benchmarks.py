@@ -163,6 +163,18 @@ def test_mobile_success(tmp_path):
     assert t["pass"] == (t["ok"] >= t["need"])
 
 
+def test_arm_trap(tmp_path):
+    out = tmp_path / "arm_trap.json"
+    _run("arm_trap.py", "--seeds", "1", "--held", "1", "--no-fitted", "--out", str(out))
+    d = json.loads(out.read_text())
+    rows = {r["row"]: r for r in d["rows"]}
+    assert set(rows) == {f"shipped panda spec, {w}, {h}" for w in ("development", "held out")
+                         for h in ("reactive", "way around")}
+    reactive, routed = rows["shipped panda spec, development, reactive"], rows["shipped panda spec, development, way around"]
+    assert reactive["episodes"][0]["plans"] is None and routed["episodes"][0]["plans"] >= 1   # seed 0 stalls
+    assert not reactive["ok"] and d["target"]["ok_per_ten"] == [rows["shipped panda spec, held out, way around"]["ok"]]
+
+
 def test_robot_matrix(tmp_path):
     out = tmp_path / "matrix.json"
     _run("robot_matrix.py", "--robots", "iiwa7", "--rounds", "2", "--duration", "2", "--states", "2", "--seeds", "1",

@@ -86,7 +86,7 @@ def test_mobile_blocked_the_route_reaches_where_the_reactive_planner_stalls(boxe
     assert sum(clean) >= 9, clean
 
 
-def test_fabgen_sim_routes_mobile_blocked_and_refuses_a_route_for_an_arm(boxer, tmp_path, capsys):
+def test_fabgen_sim_routes_mobile_blocked(boxer, tmp_path, capsys):
     assert main(["sim", str(boxer.planner.path), "--scenario", "mobile_blocked", "--seed", "3", "--json",
                  "--out", str(tmp_path)]) == 0
     info = json.loads(capsys.readouterr().out)
@@ -94,6 +94,3 @@ def test_fabgen_sim_routes_mobile_blocked_and_refuses_a_route_for_an_arm(boxer, 
     assert main(["sim", str(boxer.planner.path), "--scenario", "mobile_reach", "--duration", "1", "--json",
                  "--out", str(tmp_path)]) == 0
     assert json.loads(capsys.readouterr().out)["route"] is None   # the paper's scenario: reactive by default
-    arm = str(_build.build("panda").dir)
-    assert main(["sim", arm, "--route", "on", "--duration", "1", "--out", str(tmp_path)]) == 2
-    assert "--route on: planner panda has no mobile base" in capsys.readouterr().err

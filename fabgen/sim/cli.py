@@ -26,10 +26,10 @@ from ..scenarios.names import BUILTIN_NAMES, MOBILE_SCENARIOS
 #: (fabgen.sim.render.VIEWS), kept here so that the parser imports no MuJoCo (tests/test_sim_cli.py checks them)
 CAMERA_MODES = ("fixed", "wrist")
 VIEWS = ("follow", "fixed", "wrist")
-#: --route's choices, and the built-in scenarios that auto routes (a route is measured to help there:
-#: docs/mobile.md)
+#: --route's choices, and the built-in scenarios that auto routes (a way around is measured to help there:
+#: docs/mobile.md for the base's route, docs/scenarios.md for an arm's)
 ROUTE_MODES = ("auto", "on", "off")
-ROUTED_SCENARIOS = ("mobile_blocked",)
+ROUTED_SCENARIOS = ("mobile_blocked", "arm_trap")
 
 EXIT_USAGE = 2
 #: contact pairs listed by the table output (the JSON has all)
@@ -91,9 +91,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--tolerance", type=float, default=None, metavar="M",
                    help="goal tolerance of success, > 0 [0.05 m]")
     p.add_argument("--route", default="auto", choices=ROUTE_MODES,
-                   help="a robot on a mobile base follows a route around what it knows (fabgen.sim.route): on, off, "
-                        f"or auto: on for {', '.join(ROUTED_SCENARIOS)} and scenario files, off for the paper's "
-                        "mobile scenarios [auto]")
+                   help="a way around what the planner knows: a robot on a mobile base follows a route on the floor "
+                        "(fabgen.sim.route), an arm that stalls asks a sampling planner for a joint path and "
+                        "follows it (fabgen.sim.arm_route): on, off, or auto: on for "
+                        f"{', '.join(ROUTED_SCENARIOS)} and scenario files, off for the paper's scenarios [auto]")
     p.add_argument("--observe", default="state", choices=OBSERVE_MODES,
                    help="what the planner sees of moving obstacles and a moving goal: their true state (position, "
                         "velocity, acceleration), or positions only, velocity and acceleration then being "
@@ -138,10 +139,15 @@ def _print_table(info: dict[str, Any]) -> None:
     if info["draws"] is not None:
         print(f"  {info['setup']} setup; the world was drawn {info['draws']} time(s) until a collision-free goal "
               "pose existed for the planner's spheres")
-    if info["route"] is not None:
+    if info["route"] is not None and "handed_over" in info["route"]:
         r = info["route"]
         print(f"  the base followed a route (planned {r['plans']} time(s)), "
               + ("then the goal itself" if r["handed_over"] else "to the end of the episode"))
+    elif info["route"] is not None:
+        r = info["route"]
+        print("  the arm did not stall" if not r["plans"] else
+              f"  the arm stalled and asked the sampling planner for a way {r['plans']} time(s); it found "
+              f"{r['found']}")
     rows = [("cost", m["cost"]), ("c_dist", m["c_dist"]), ("c_path", m["c_path"]), ("c_clear", m["c_clear"]),
             ("success", m["success"]), ("failure", m["failure"]), ("final distance [m]", m["final_distance"]),
             ("time to goal [s]", m["time_to_goal"]), ("min clearance [m]", m["min_clearance"]),
@@ -223,15 +229,16 @@ def run(args: argparse.Namespace) -> int:
         default = "ring" if robot.base is None else MOBILE_SCENARIOS[0]
         scenario = make_scenario(args.scenario or default, robot, args.seed, args.duration, spec=policy.spec,
                                  strict=False)
-        routed = args.route == "on" or (args.route == "auto" and robot.base is not None
+        routed = args.route == "on" or (args.route == "auto"
                                          and (scenario.seed is None or scenario.name in ROUTED_SCENARIOS))
-        if routed:
-            if robot.base is None:
-                raise ScenarioError(f"--route on: planner {policy.spec.name} has no mobile base; a route leads a base "
-                                    "around what it knows")
+        if routed and robot.base is not None:
             from .route import RoutePolicy
 
             policy = RoutePolicy(policy)
+        elif routed:
+            from .arm_route import ArmRoutePolicy
+
+            policy = ArmRoutePolicy(policy, seed=args.seed)
         if scenario.unreachable:   # a file's scenario: run it anyway, the episode shows what happens
             print(f"fabgen sim: warning: {args.scenario}: infeasible for the planner's collision spheres: "
                   f"{scenario.unreachable}", file=sys.stderr)
@@ -269,7 +276,9 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     info = {"planner": policy.planner.name, "planner_dir": str(planner_dir), "scenario": scenario.name,
             "seed": scenario.seed, "setup": robot_setup(robot, spec=policy.spec).source, "draws": scenario.draws,
-            "route": None if not routed else {"plans": policy.plans, "handed_over": policy.handed_over},
+            "route": None if not routed else ({"plans": policy.plans, "handed_over": policy.handed_over}
+                                              if robot.base is not None else
+                                              {"plans": policy.plans, "found": policy.found}),
             "unreachable": scenario.unreachable, "dt": result.dt, "params": args.params, "observe": args.observe,
             "controller": args.controller, "collision": args.collision,
             "metrics": result.metrics.to_dict(),
