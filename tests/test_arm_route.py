@@ -153,6 +153,19 @@ def test_arm_trap_the_way_around_reaches_where_the_reactive_planner_stalls(panda
         assert routed.found >= 1 and m.success and m.contact_steps == 0, (seed, routed.plans, m)
 
 
+def test_a_failed_sampling_planner_leaves_the_episode_reactive(panda, panda_robot, tmp_path):
+    """The sampling planner's process fails (its spec file is gone): the episode goes on as the reactive one."""
+    spec_file = tmp_path / "panda.yaml"
+    spec_file.write_text(panda.spec.source.read_text())
+    spec = load_spec(spec_file)
+    routed = AR.ArmRoutePolicy(PlannerPolicy(panda.planner.path, spec=spec))
+    spec_file.unlink()
+    sc = make_scenario("arm_trap", panda_robot, 0, spec=panda.spec)
+    a, b = Simulator(spec, sc).run(panda), Simulator(spec, sc).run(routed)
+    assert routed.plans >= 1 and routed.found == 0 and "the sampling planner's process failed" in routed.error
+    assert str(spec_file) in routed.error and np.array_equal(a.q, b.q)
+
+
 def test_fabgen_sim_routes_arm_trap_and_leaves_the_papers_scenarios_reactive(panda, tmp_path, capsys):
     assert main(["sim", str(panda.planner.path), "--scenario", "arm_trap", "--seed", "1", "--json",
                  "--out", str(tmp_path)]) == 0
@@ -168,3 +181,19 @@ def test_a_mobile_base_is_refused_with_where_its_route_is():
     boxer = PlannerPolicy(_build.build("boxer_panda").dir)
     with pytest.raises(ValueError, match="is on a mobile base: its way around is a route on the floor"):
         AR.ArmRoutePolicy(boxer)
+
+
+def test_fabgen_tune_tunes_arm_trap_through_the_way_around(panda, tmp_path, capsys):
+    """arm_trap's studies run their episodes with the way around (a study of their own: -route), --route off
+    the reactive planner, which stalls; validation runs as the trials do."""
+    common = ["--scenario", "arm_trap", "--trials", "2", "--storage", str(tmp_path / "s.db"), "--json",
+              "--no-plots", "--quiet", "--validation-episodes", "1"]
+    assert main(["tune", str(panda.planner.path), *common, "--out", str(tmp_path / "a")]) == 0
+    routed = json.loads(capsys.readouterr().out)
+    assert routed["study"] == "panda-arm_trap-s0-k1-route" and routed["objective"]["route"] == "way around"
+    assert routed["manual"]["metrics"]["success"] == 1.0 and routed["manual"]["metrics"]["contact_steps"] == 0
+    assert routed["validation"]["sets"]["start"]["validation_mean"] is not None
+    assert main(["tune", str(panda.planner.path), *common, "--route", "off", "--out", str(tmp_path / "b")]) == 0
+    reactive = json.loads(capsys.readouterr().out)
+    assert reactive["study"] == "panda-arm_trap-s0-k1" and "route" not in reactive["objective"]
+    assert reactive["manual"]["metrics"]["success"] == 0.0 and reactive["manual"]["cost"] > routed["manual"]["cost"]

@@ -291,9 +291,10 @@ class ArmRoutePolicy:
         self.t = 0.0
         self.path: JointPath | None = None
         self._planned_rows: dict | None = None
-        #: the sampling planner's calls this episode, and the paths it found
+        #: the sampling planner's calls this episode, the paths it found, and why its process failed (or None)
         self.plans = 0
         self.found = 0
+        self.error: str | None = None
 
     def hand(self, q) -> tuple[np.ndarray, np.ndarray | None]:
         """The goal link's position and tool axis (None without an orientation goal) at ``q``."""
@@ -314,7 +315,11 @@ class ArmRoutePolicy:
             nearest=True)
         if not target.feasible:
             return
-        joints = plan_joint_path(self.spec, world, q, target.q, seed=self.seed * 97 + self.plans)
+        try:
+            joints = plan_joint_path(self.spec, world, q, target.q, seed=self.seed * 97 + self.plans)
+        except RuntimeError as e:   # the episode goes on, reactive: its steps so far are not lost
+            self.error = str(e)
+            return
         if joints is None:
             return
         hands = [self.hand(qk) for qk in joints]

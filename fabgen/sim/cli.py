@@ -20,16 +20,14 @@ from typing import Any, Iterator
 
 from .control import COLLISION_MODELS, CONTROLLERS
 from .observation import OBSERVE_MODES
+from . import ways
+from .ways import ROUTE_MODES, ROUTED_SCENARIOS
 from ..scenarios.names import BUILTIN_NAMES, MOBILE_SCENARIOS
 
 #: the camera placements of --camera (fabgen.sim.camera.CAMERA_MODES) and of --render-view
 #: (fabgen.sim.render.VIEWS), kept here so that the parser imports no MuJoCo (tests/test_sim_cli.py checks them)
 CAMERA_MODES = ("fixed", "wrist")
 VIEWS = ("follow", "fixed", "wrist")
-#: --route's choices, and the built-in scenarios that auto routes (a way around is measured to help there:
-#: docs/mobile.md for the base's route, docs/scenarios.md for an arm's)
-ROUTE_MODES = ("auto", "on", "off")
-ROUTED_SCENARIOS = ("mobile_blocked", "arm_trap")
 
 EXIT_USAGE = 2
 #: contact pairs listed by the table output (the JSON has all)
@@ -58,6 +56,16 @@ def scene_warnings(command: str) -> Iterator[None]:
         warnings.simplefilter("always", SceneWarning)
         warnings.showwarning = show
         yield
+
+
+def add_route_argument(p: argparse.ArgumentParser, files: bool = True) -> None:
+    """``--route`` (``fabgen sim``; ``fabgen tune`` and ``evaluate`` with ``files`` false: fabgen.sim.ways)."""
+    p.add_argument("--route", default="auto", choices=ROUTE_MODES,
+                   help="a way around what the planner knows: a robot on a mobile base follows a route on the floor "
+                        "(fabgen.sim.route), an arm that stalls asks a sampling planner for a joint path and "
+                        "follows it (fabgen.sim.arm_route); its episodes run in Python: on, off, or auto: on for "
+                        f"{', '.join(ROUTED_SCENARIOS)}" + (" and scenario files" if files else "")
+                        + " (an arm's not with --observe camera), off for the paper's scenarios [auto]")
 
 
 def add_collision_argument(p: argparse.ArgumentParser) -> None:
@@ -90,11 +98,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="episode length, > 0 and at most 3600 s [the scenario's, 30 s]")
     p.add_argument("--tolerance", type=float, default=None, metavar="M",
                    help="goal tolerance of success, > 0 [0.05 m]")
-    p.add_argument("--route", default="auto", choices=ROUTE_MODES,
-                   help="a way around what the planner knows: a robot on a mobile base follows a route on the floor "
-                        "(fabgen.sim.route), an arm that stalls asks a sampling planner for a joint path and "
-                        "follows it (fabgen.sim.arm_route): on, off, or auto: on for "
-                        f"{', '.join(ROUTED_SCENARIOS)} and scenario files, off for the paper's scenarios [auto]")
+    add_route_argument(p)
     p.add_argument("--observe", default="state", choices=OBSERVE_MODES,
                    help="what the planner sees of moving obstacles and a moving goal: their true state (position, "
                         "velocity, acceleration), or positions only, velocity and acceleration then being "
@@ -147,7 +151,7 @@ def _print_table(info: dict[str, Any]) -> None:
         r = info["route"]
         print("  the arm did not stall" if not r["plans"] else
               f"  the arm stalled and asked the sampling planner for a way {r['plans']} time(s); it found "
-              f"{r['found']}")
+              f"{r['found']}" + (f" (its process failed: {r['error']})" if r["error"] else ""))
     rows = [("cost", m["cost"]), ("c_dist", m["c_dist"]), ("c_path", m["c_path"]), ("c_clear", m["c_clear"]),
             ("success", m["success"]), ("failure", m["failure"]), ("final distance [m]", m["final_distance"]),
             ("time to goal [s]", m["time_to_goal"]), ("min clearance [m]", m["min_clearance"]),
@@ -229,16 +233,9 @@ def run(args: argparse.Namespace) -> int:
         default = "ring" if robot.base is None else MOBILE_SCENARIOS[0]
         scenario = make_scenario(args.scenario or default, robot, args.seed, args.duration, spec=policy.spec,
                                  strict=False)
-        routed = args.route == "on" or (args.route == "auto"
-                                         and (scenario.seed is None or scenario.name in ROUTED_SCENARIOS))
-        if routed and robot.base is not None:
-            from .route import RoutePolicy
-
-            policy = RoutePolicy(policy)
-        elif routed:
-            from .arm_route import ArmRoutePolicy
-
-            policy = ArmRoutePolicy(policy, seed=args.seed)
+        routed = ways.routed(args.route, scenario.name, scenario.seed is None, robot.base is not None, args.observe)
+        if routed:
+            policy = ways.way_around(policy, seed=args.seed)
         if scenario.unreachable:   # a file's scenario: run it anyway, the episode shows what happens
             print(f"fabgen sim: warning: {args.scenario}: infeasible for the planner's collision spheres: "
                   f"{scenario.unreachable}", file=sys.stderr)
@@ -278,7 +275,8 @@ def run(args: argparse.Namespace) -> int:
             "seed": scenario.seed, "setup": robot_setup(robot, spec=policy.spec).source, "draws": scenario.draws,
             "route": None if not routed else ({"plans": policy.plans, "handed_over": policy.handed_over}
                                               if robot.base is not None else
-                                              {"plans": policy.plans, "found": policy.found}),
+                                              {"plans": policy.plans, "found": policy.found,
+                                               "error": policy.error}),
             "unreachable": scenario.unreachable, "dt": result.dt, "params": args.params, "observe": args.observe,
             "controller": args.controller, "collision": args.collision,
             "metrics": result.metrics.to_dict(),

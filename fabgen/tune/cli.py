@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fabgen.sim.cli import add_collision_argument, scene_warnings
+from fabgen.sim.cli import add_collision_argument, add_route_argument, scene_warnings
 from fabgen.sim.control import CONTROLLERS
 from fabgen.sim.observation import OBSERVE_MODES
 from fabgen.scenarios.names import BUILTIN_NAMES
@@ -44,6 +44,7 @@ def _add_objective_args(p: argparse.ArgumentParser) -> None:
                         "a real arm's interface: torque limits, a PI controller's gains, one period of latency, "
                         "measurement noise, friction; docs/tuning.md) [ideal]")
     add_collision_argument(p)
+    add_route_argument(p, files=False)
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
 
@@ -223,11 +224,11 @@ def _error(command: str, message: str) -> int:
 
 def default_study_name(planner: str, scenario: str, seed: int, episodes: int, weights: Weights,
                        observe: str = "state", objectives: tuple[str, ...] = (), controller: str = "ideal",
-                       collision: str = "urdf") -> str:
+                       collision: str = "urdf", route: bool = False) -> str:
     """``PLANNER-SCENARIO-sSEED-kK`` (plus the weights when they are not the paper's, ``-oMODE`` when the
     planner observes other than the true state, ``-mNAME_NAME..`` for the objectives of a multi-objective
-    study, ``-cCONTROLLER`` for another controller than the ideal one, and ``-gspheres`` for the spec's spheres as
-    the robot's collision geometry); for a scenario file,
+    study, ``-cCONTROLLER`` for another controller than the ideal one, ``-gspheres`` for the spec's spheres as
+    the robot's collision geometry, and ``-route`` for episodes with the way around); for a scenario file,
     ``SCENARIO`` is its stem and the first 8 hex digits of its content's SHA-256, so that a file edited in
     place gives a new study, as an edited spec gives a new build."""
     from fabgen.tune.objective import scenario_sha256
@@ -247,7 +248,20 @@ def default_study_name(planner: str, scenario: str, seed: int, episodes: int, we
         name += f"-c{controller}"
     if collision != "urdf":
         name += f"-g{collision}"
+    if route:
+        name += "-route"
     return name
+
+
+def _routed(args: argparse.Namespace, planner_dir: Path) -> bool:
+    """Whether the episodes give the planner its way around (``--route``: fabgen.sim.ways.routed)."""
+    from fabgen.sim.ways import routed
+    from fabgen.spec import load_spec
+    from fabgen.tune.objective import is_fixed_scenario
+
+    mobile = load_spec(planner_dir / "spec.yaml").base is not None
+    return routed(args.route, args.scenario, is_fixed_scenario(args.scenario), mobile,
+                  getattr(args, "observe", "state"), files=False)
 
 
 def default_storage(planner_dir: Path) -> str:
@@ -301,14 +315,15 @@ def run_tune(args: argparse.Namespace) -> int:
             recipe = _ros_recipe(args, planner_dir, weights, objectives)
         else:
             recipe = EpisodeRecipe(str(planner_dir), args.scenario, args.seed, args.episodes, weights, args.duration,
-                                   args.observe, objectives, args.controller, args.collision)
+                                   args.observe, objectives, args.controller, args.collision,
+                                   _routed(args, planner_dir))
             if not picking:   # fail fast on a bad scenario or planner, before any worker starts
                 built = recipe.build()
         manifest = load_manifest(planner_dir)
         name = manifest["name"]
-        study_name = args.study or default_study_name(name, args.scenario, args.seed, args.episodes, weights,
-                                                        args.observe, objectives, args.controller,
-                                                        args.collision) + ("-ros" if args.backend == "ros" else "")
+        study_name = args.study or default_study_name(
+            name, args.scenario, args.seed, args.episodes, weights, args.observe, objectives, args.controller,
+            args.collision, args.backend != "ros" and recipe.route) + ("-ros" if args.backend == "ros" else "")
         storage = args.storage or default_storage(planner_dir)
         if "://" not in storage:
             prepare_folder(Path(storage).expanduser().resolve().parent, "--storage")
@@ -461,6 +476,7 @@ def _ros_recipe(args: argparse.Namespace, planner_dir: Path, weights: Weights, o
 
     for flag, given in (("--episodes", args.episodes != 1), ("--observe", args.observe != "state"),
                         ("--controller", args.controller != "ideal"), ("--collision", args.collision != "urdf"),
+                        ("--route", args.route == "on"),
                         ("--pruner", args.pruner is not None)):
         if given:
             raise ObjectiveError(f"{flag} is an option of the simulation; with --backend ros the robot's world, "
@@ -536,7 +552,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
         for note in sets.notes:
             print(f"fabgen evaluate: {note}", file=sys.stderr)
         out = Path(args.out) if args.out else planner_dir / "evaluate" / evaluation_name(
-            args.scenario, args.params, sets, seeds, weights, args.duration, args.controller, args.collision)
+            args.scenario, args.params, sets, seeds, weights, args.duration, args.controller, args.collision,
+            _routed(args, planner_dir))
         prepare_folder(out, "--out")
         if not (args.quiet or args.json):
             from tqdm.auto import tqdm
@@ -545,7 +562,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
                        unit="episode", dynamic_ncols=True)
         report = evaluate_and_plot(planner_dir, args.scenario, sets, seeds, weights, args.duration, out,
                                    on_episode=None if bar is None else bar.update, controller=args.controller,
-                                   collision=args.collision)
+                                   collision=args.collision, route=_routed(args, planner_dir))
     except (ObjectiveError, ParamsFileError, PlannerLoadError, OutputError) as e:
         return _error("evaluate", str(e))
     finally:

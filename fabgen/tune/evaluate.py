@@ -149,7 +149,7 @@ class SetResult:
 
 def _episode(objective: EpisodeObjective, vec: np.ndarray, index: int, weights: Weights) -> dict[str, Any]:
     """The metrics, cost and seed of the episode of scenario ``index`` with ``vec``."""
-    r = objective.simulators[index].run(objective.policy, vec, observe=objective.observe)
+    r = objective.run(index, vec)
     e = {k: getattr(r.metrics, k) for k in EPISODE_METRICS}
     e["cost"] = episode_cost(r.metrics, weights)
     e["seed"] = r.scenario.seed
@@ -159,8 +159,8 @@ def _episode(objective: EpisodeObjective, vec: np.ndarray, index: int, weights: 
 def _seeds_part(shared: tuple[Any, ...], seeds: list[int]) -> list[list[dict[str, Any]]]:
     """In a forked helper (:class:`~fabgen.tune.processes.ForkedCall`): the episodes of every set (in order) on
     ``seeds``, the scenes built here; ``shared``: the objective's arguments but its seeds, and the sets."""
-    policy, scenario, sets, weights, duration, observe, control, drawn = shared
-    objective = EpisodeObjective(policy, scenario, seeds, weights, duration, observe, control, drawn)
+    policy, scenario, sets, weights, duration, observe, control, drawn, route = shared
+    objective = EpisodeObjective(policy, scenario, seeds, weights, duration, observe, control, drawn, route)
     return [[_episode(objective, vec, i, weights) for i in range(len(seeds))] for vec in sets.values()]
 
 
@@ -182,7 +182,7 @@ def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.nda
                   weights: Weights, duration: float | None = None,
                   on_episode: Callable[[], None] | None = None, observe: str = "state",
                   controller: str = "ideal", collision: str = "urdf", jobs: int = 1,
-                  drawn: dict[int, Any] | None = None) -> list[SetResult]:
+                  drawn: dict[int, Any] | None = None, route: bool = False) -> list[SetResult]:
     """Run every parameter set on the same test episodes (scenes compiled once); ``seeds`` ``None``: the one
     episode of a fixed scenario file. ``on_episode`` is called after every episode; ``observe``: what the planner
     observes of the moving world (``fabgen.sim.episode.OBSERVE_MODES``); ``controller``: the low-level controller
@@ -190,13 +190,14 @@ def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.nda
     geometry (``urdf`` or ``spheres``). ``jobs`` > 1: the seeds are split into that many parts, each run (its
     scenes built too) in a process forked from this one, where fabgen forks
     (:data:`fabgen.tune.processes.FORKS`); the results are those of one process (an episode depends on its scene
-    and set alone), in the same order. ``drawn``: the scenarios of seeds drawn already (by seed)."""
+    and set alone), in the same order. ``drawn``: the scenarios of seeds drawn already (by seed); ``route``: the
+    episodes give the planner its way around (:class:`~fabgen.tune.objective.EpisodeRecipe`)."""
     policy, control = compiled_policy(planner_dir), control_config(controller, collision)
     # a scenario file ignores the seed: one instance, whatever its value
     seeds = [0] if seeds is None else list(seeds)
     parts = [seeds[i::jobs] for i in range(min(jobs, len(seeds)))]
     if len(parts) > 1 and FORKS:
-        done = _run_parts((policy, scenario, sets, weights, duration, observe, control, drawn), parts)
+        done = _run_parts((policy, scenario, sets, weights, duration, observe, control, drawn, route), parts)
         # back to the order of the seeds: part p holds seeds p, p + jobs, ...
         per_set = [[None] * len(seeds) for _ in sets]
         for p, part in enumerate(done):
@@ -207,7 +208,7 @@ def evaluate_sets(planner_dir: str | Path, scenario: str, sets: dict[str, np.nda
             for _ in range(len(sets) * len(seeds)):
                 on_episode()
     else:
-        objective = EpisodeObjective(policy, scenario, seeds, weights, duration, observe, control, drawn)
+        objective = EpisodeObjective(policy, scenario, seeds, weights, duration, observe, control, drawn, route)
         per_set = []
         for vec in sets.values():
             episodes = []

@@ -325,6 +325,8 @@ class EpisodeRecipe:
             alone (``weights``), as in the paper.
         controller: the low-level controller of the episodes (:data:`fabgen.sim.control.CONTROLLERS`).
         collision: the robot's collision geometry in MuJoCo (:data:`fabgen.sim.control.COLLISION_MODELS`).
+        route: the episodes give the planner its way around (:func:`fabgen.sim.ways.way_around`: a route on the
+            floor for a base, a sampling planner's path for an arm that stalls); they then run in Python.
     """
 
     planner_dir: str
@@ -337,6 +339,7 @@ class EpisodeRecipe:
     objectives: tuple[str, ...] = ()
     controller: str = "ideal"
     collision: str = "urdf"
+    route: bool = False
 
     def seeds(self) -> list[int]:
         """Scenario seeds of the objective."""
@@ -361,11 +364,14 @@ class EpisodeRecipe:
             out["controller"] = control.describe()
         if control.collision != "urdf":   # the URDF's geometry keeps the description of earlier versions
             out["collision"] = control.collision
+        if self.route:   # reactive episodes keep the description of earlier versions
+            out["route"] = "way around"
         return out
 
     def build(self) -> "EpisodeObjective":
         return EpisodeObjective(compiled_policy(self.planner_dir), self.scenario, self.seeds(), self.weights,
-                                self.duration, self.observe, control_config(self.controller, self.collision))
+                                self.duration, self.observe, control_config(self.controller, self.collision),
+                                route=self.route)
 
 
 def control_config(controller: str, collision: str = "urdf") -> Any:
@@ -387,7 +393,7 @@ class EpisodeObjective:
 
     def __init__(self, policy: Any, scenario: str, seeds: list[int], weights: Weights,
                  duration: float | None = None, observe: str = "state", control: Any = None,
-                 drawn: dict[int, Any] | None = None) -> None:
+                 drawn: dict[int, Any] | None = None, route: bool = False) -> None:
         from fabgen.sim import c_runner
         from fabgen.sim.control import ControlConfig
         from fabgen.sim.episode import OBSERVE_MODES, Simulator
@@ -399,7 +405,10 @@ class EpisodeObjective:
             raise ObjectiveError("an objective needs at least one episode (--episodes >= 1)")
         if observe not in OBSERVE_MODES:
             raise ObjectiveError(f"observe {observe!r}: choose one of {', '.join(OBSERVE_MODES)}")
-        self.policy = policy
+        from fabgen.sim.ways import way_around
+
+        #: the policy the episodes run (with ``route``, the planner in its way around)
+        self.policy = way_around(policy) if route else policy
         self.weights = weights
         self.observe = observe
         robot = load_robot_for(policy.spec)
@@ -431,12 +440,20 @@ class EpisodeObjective:
                 raise Pruned(reports, value)
             reports += 1
 
-        for sim in self.simulators:
-            results.append(sim.run(self.policy, params, observe=self.observe,
-                                   progress=None if report is None else progress, progress_every=self.report_every))
+        for index in range(len(self.simulators)):
+            results.append(self.run(index, params, progress=None if report is None else progress))
             if on_episode is not None:
                 on_episode()
         return results
+
+    def run(self, index: int, params: np.ndarray, progress: Callable[[int, Any], None] | None = None) -> Any:
+        """The :class:`~fabgen.sim.result.EpisodeResult` of scenario ``index`` with ``params`` (a way around starts
+        each episode afresh)."""
+        from fabgen.sim.ways import start_episode
+
+        sim = self.simulators[index]
+        start_episode(self.policy, sim.scenario.seed)
+        return sim.run(self.policy, params, observe=self.observe, progress=progress, progress_every=self.report_every)
 
     def __call__(self, params: np.ndarray, report: Report | None = None) -> Evaluation:
         results = self.episodes(params, report=report)

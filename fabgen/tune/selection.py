@@ -241,7 +241,8 @@ def select_best(study: optuna.Study, recipe: EpisodeRecipe, episodes: int = VALI
     drawn, skipped = recipe_seeds(recipe, episodes)
     seeds = list(drawn)
     results = evaluate_sets(recipe.planner_dir, recipe.scenario, sets, seeds, recipe.weights, recipe.duration,
-                            on_episode, recipe.observe, recipe.controller, recipe.collision, jobs, drawn)
+                            on_episode, recipe.observe, recipe.controller, recipe.collision, jobs, drawn,
+                            recipe.route)
     costs = {r.label: [float(c) for c in r.costs] for r in results}
     infeasible = {r.label: sum(e["contact_steps"] > 0 or e["min_clearance"] < 0 for e in r.episodes) for r in results}
     tuning_costs: dict[str, float | None] = {START: None if start is None else float(start.value)}

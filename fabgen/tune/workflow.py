@@ -258,15 +258,17 @@ def write_pick(study: optuna.Study, trial: optuna.trial.FrozenTrial, how: dict[s
 
 
 def evaluation_name(scenario: str, items: list[str], sets: ParamSets, seeds: list[int] | None, weights: Weights,
-                    duration: float | None, controller: str = "ideal", collision: str = "urdf") -> str:
+                    duration: float | None, controller: str = "ideal", collision: str = "urdf",
+                    route: bool = False) -> str:
     """The folder name of an evaluation: ``SCENARIO-SETS-nN-HASH`` (``fixed`` for the one episode of a
     scenario file), e.g. ``ring-manual+random7+panda-ring-s0-k1-n20-1a2b3c4d``.
 
     The readable part is the scenario and the ``--params`` items (a file by its label), cut at 60
     characters; ``HASH`` (8 hex digits of a SHA-256) covers everything the results depend on: the scenario
     (a file's content), every parameter vector, the seeds, weights, duration, the low-level controller
-    (``-hardware`` after the sets for the hardware proxy) and the robot's collision geometry (``-spheres`` for the
-    spec's spheres). The same evaluation gets the same folder; any other one a folder of its own.
+    (``-hardware`` after the sets for the hardware proxy), the robot's collision geometry (``-spheres`` for the
+    spec's spheres) and the way around (``-route``). The same evaluation gets the same folder; any other one a
+    folder of its own.
     """
     scen = Path(scenario).stem if scenario.endswith((".yaml", ".yml")) else scenario
     files = iter(sets.tuned_for)   # the labels of the files, in command-line order
@@ -282,6 +284,9 @@ def evaluation_name(scenario: str, items: list[str], sets: ParamSets, seeds: lis
     if collision != "urdf":   # the URDF's geometry keeps the names of earlier evaluations
         key["collision"] = collision
         readable += f"-{collision}"
+    if route:   # reactive episodes keep the names of earlier evaluations
+        key["route"] = True
+        readable += "-route"
     digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:8]
     return f"{readable}-{'fixed' if seeds is None else f'n{len(seeds)}'}-{digest}"
 
@@ -289,12 +294,12 @@ def evaluation_name(scenario: str, items: list[str], sets: ParamSets, seeds: lis
 def evaluate_and_plot(planner_dir: Path, scenario: str, sets: ParamSets, seeds: list[int] | None, weights: Weights,
                       duration: float | None, out: Path, title: str | None = None,
                       on_episode: Callable[[], None] | None = None, controller: str = "ideal",
-                      collision: str = "urdf") -> dict[str, Any]:
+                      collision: str = "urdf", route: bool = False) -> dict[str, Any]:
     """Run ``fabgen evaluate`` (``seeds`` ``None``: the one episode of a fixed scenario file; ``controller`` the
-    low-level controller, ``collision`` the robot's collision geometry) and write its JSON and box plot into
-    ``out``; returns the report."""
+    low-level controller, ``collision`` the robot's collision geometry, ``route`` the way around) and write its
+    JSON and box plot into ``out``; returns the report."""
     results = evaluate_sets(planner_dir, scenario, sets.vectors, seeds, weights, duration, on_episode,
-                            controller=controller, collision=collision)
+                            controller=controller, collision=collision, route=route)
     with _writing(out):
         prepare_folder(out, "--out")
         return _write_evaluation(planner_dir, scenario, sets, seeds, weights, duration, results, out, title,
