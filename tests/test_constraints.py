@@ -130,7 +130,7 @@ def test_select_best_counts_validation_contact_and_never_takes_a_set_with_more(c
     monkeypatch.setattr(selection, "recipe_seeds",
                         lambda recipe, n: ({s: None for s in validation_seeds(n, recipe.seeds())}, []))
     recipe = SimpleNamespace(seeds=lambda: [0], planner_dir="unused", scenario="ring", weights=None, duration=1.0,
-                             observe="state", controller="ideal", collision="urdf")
+                             observe="state", controller="ideal", collision="urdf", route=False)
     s = select_best(contact_study, recipe, episodes=4, candidates=3)
     assert s.infeasible[first] == 1 and s.infeasible[START] == 0 and s.chosen == second
     assert s.as_dict()["sets"][first]["infeasible_episodes"] == 1

@@ -311,19 +311,19 @@ def run_tune(args: argparse.Namespace) -> int:
         if not (args.no_plots or objectives or picking):   # its Matplotlib import runs beside the start-up
             helper = BackgroundPlots()
         built = None
+        route = args.backend != "ros" and _routed(args, planner_dir)
         if args.backend == "ros":
             recipe = _ros_recipe(args, planner_dir, weights, objectives)
         else:
             recipe = EpisodeRecipe(str(planner_dir), args.scenario, args.seed, args.episodes, weights, args.duration,
-                                   args.observe, objectives, args.controller, args.collision,
-                                   _routed(args, planner_dir))
+                                   args.observe, objectives, args.controller, args.collision, route)
             if not picking:   # fail fast on a bad scenario or planner, before any worker starts
                 built = recipe.build()
         manifest = load_manifest(planner_dir)
         name = manifest["name"]
         study_name = args.study or default_study_name(
             name, args.scenario, args.seed, args.episodes, weights, args.observe, objectives, args.controller,
-            args.collision, args.backend != "ros" and recipe.route) + ("-ros" if args.backend == "ros" else "")
+            args.collision, route) + ("-ros" if args.backend == "ros" else "")
         storage = args.storage or default_storage(planner_dir)
         if "://" not in storage:
             prepare_folder(Path(storage).expanduser().resolve().parent, "--storage")
