@@ -63,9 +63,9 @@ A goal a reactive planner stalls at (a way around: :mod:`fabgen.sim.arm_route`):
   either a wall (a box on the table, :data:`TRAP_WALL_THICKNESS` thick, as high as :data:`TRAP_WALL_HEIGHT`, as
   wide as :data:`TRAP_WALL_WIDTH`, facing the base) :data:`TRAP_WALL_GAP` before the goal, the goal at a height
   in :data:`TRAP_GOAL_HEIGHT` (lower, the Panda's hand has no pose behind such a wall), or at the table
-  scenario's goal height inside a U of three such
-  walls around the goal (inner width :data:`TRAP_U_INNER`, as high as :data:`TRAP_U_HEIGHT`: the forearm must
-  pass over the near wall with the hand down inside), open away from the base. No sphere obstacles. The arm
+  scenario's goal height inside a U of three such walls around the goal (inner width :data:`TRAP_U_INNER`, as
+  high as :data:`TRAP_U_HEIGHT`: the forearm must pass over the near wall with the hand down inside), open away
+  from the base. No sphere obstacles; sized for the Panda (other arms get the same numbers). The arm
   starts with its hand low before the (near) wall: the collision-free pose nearest the setup's start with the
   hand :data:`TRAP_START_BEFORE` before the wall's face along the bearing at :data:`TRAP_START_HEIGHT`, tool down
   (the setup's start where there is none), so that the attractor pulls the hand into the wall.
@@ -144,9 +144,9 @@ CIRCLE_SPEED = 0.2
 CIRCLE_SPEED_SHARE = 0.8
 CIRCLE_LIMIT_MARGIN = 0.05
 CIRCLE_DRAWS = 20
-#: arm_trap scenario: the goal's distance from the base [m], bearing [rad] and height behind a wall [m]; a wall's
-#: height, width, thickness
-#: and gap before the goal [m]; a U's inner width and its walls' height [m]
+#: arm_trap scenario (sized for the Panda; other arms get the same numbers, a draw they cannot reach is drawn
+#: again): the goal's distance from the base [m], bearing [rad] and height behind a wall [m]; a wall's height,
+#: width, thickness and gap before the goal [m]; a U's inner width and its walls' height [m]
 TRAP_GOAL_DISTANCE = (0.58, 0.68)
 TRAP_GOAL_HEIGHT = (0.22, 0.3)
 TRAP_BEARING = 0.5
@@ -470,7 +470,6 @@ def arm_trap_scenario(robot: Robot, seed: int, duration: float = DEFAULT_DURATIO
     """A goal behind a wall or inside a U (see the module docstring), deterministic for ``seed``."""
 
     def draw(rng: np.random.Generator, setup: RobotSetup) -> Scenario:
-        (x0, y0), (x1, y1) = setup.table_goal
         bearing = rng.uniform(-TRAP_BEARING, TRAP_BEARING)
         reach = rng.uniform(*TRAP_GOAL_DISTANCE)
         u = np.array([np.cos(bearing), np.sin(bearing), 0.0])   # from the base towards the goal
