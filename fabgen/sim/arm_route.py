@@ -30,8 +30,8 @@ the sampling planner is asked again from where the arm is, at most :data:`MAX_PL
 is for the world it was planned in: when a row of the world moves by more than :data:`REPLAN_TOLERANCE` the path
 is dropped (the reactive planner handles what moves) and the detector starts over.
 
-A carrot at rest, not a goal moving along the path with its velocity and acceleration: measured on ``arm_trap``,
-the timed moving goal left the hand or a finger on a wall or the table in 4 of 10 episodes (README, conventions).
+A carrot at rest, not a goal moving along the path with its velocity and acceleration: on ``arm_trap`` the timed
+moving goal let the hand or a finger touch a wall or the table (docs/scenarios.md, *An arm's way around*).
 """
 
 from __future__ import annotations
