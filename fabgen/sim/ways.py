@@ -1,6 +1,7 @@
 """The way around a planner gets where a reactive planner stalls: a route on the floor for a robot on a mobile base
 (:mod:`fabgen.sim.route`), a sampling planner's joint path for an arm (:mod:`fabgen.sim.arm_route`); when
-``fabgen sim``, ``fabgen tune`` and ``fabgen evaluate`` give it (``--route``). Light to import (the command lines' parsers use it)."""
+``fabgen sim``, ``fabgen tune`` and ``fabgen evaluate`` give it (``--route``). Light to import (the command
+lines' parsers use it)."""
 
 from __future__ import annotations
 
