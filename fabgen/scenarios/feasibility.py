@@ -34,7 +34,7 @@ feasible and its start pose collision-free, and record how many draws it took.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -151,16 +151,7 @@ class GoalPoseProblem:
         q = ca.SX.sym("q", dof)
         goal, axis_star, q_ref = ca.SX.sym("goal", 3), ca.SX.sym("axis", 3), ca.SX.sym("q_ref", dof)
         slots = [(k, ca.SX.sym(k.port, _width(k), n)) for k, n in zip(KINDS, counts)]
-        poses = robot.joint_poses(q)
-        frames = {}
-
-        def pose(link):
-            if link not in frames:
-                frames[link] = robot.frame_pose(q, link, poses)
-            return frames[link]
-
-        spheres = spec.collision_spheres
-        centres = [pose(s.link)[1] + pose(s.link)[0] @ ca.DM(s.offset) for s in spheres]
+        pose = link_poses(robot, q)
         g: list[ca.SX] = []
         self.labels: list[str] = []
         R_goal, p_goal = pose(spec.goal.link)
@@ -170,28 +161,15 @@ class GoalPoseProblem:
             a = R_goal @ ca.DM(spec.goal.orientation.axis)
             g.append(np.cos(AXIS_TOLERANCE) + SOLVER_SLACK - ca.dot(a, axis_star))
             self.labels.append("tool axis")
-        for i, s in enumerate(spheres):
-            if not s.obstacles:
-                continue
-            for kind, sym in slots:
-                margin = MARGIN if not kind.support else 0.0
-                for j in range(sym.shape[1]):
-                    g.append(s.radius + margin + SOLVER_SLACK - kind.smooth_distance(centres[i], sym[:, j]))
-                    self.labels.append(f"sphere {s.label} - {kind.slot} {j}")
-        for c in spec.collision_capsules:
-            R, p_link = pose(c.link)
-            a, b = p_link + R @ ca.DM(c.start), p_link + R @ ca.DM(c.end)
-            for kind, sym in slots:
-                margin = MARGIN if not kind.support else 0.0
-                for j in range(sym.shape[1]):
-                    row = _full_row(kind, sym[:, j])
-                    t = kind.segment_parameter(a, b, row)
-                    g.append(c.radius + margin + SOLVER_SLACK - kind.smooth_distance((1 - t) * a + t * b, sym[:, j]))
-                    self.labels.append(f"capsule {c.label} - {kind.slot} {j}")
-        for a_i, b_i in spec.sphere_pairs():
-            sa, sb = spheres[a_i], spheres[b_i]
-            g.append(sa.radius + sb.radius + SOLVER_SLACK - _pnorm(centres[a_i] - centres[b_i]))
-            self.labels.append(f"sphere {sa.label} - sphere {sb.label}")
+        world_terms, pair_terms = clearance_terms(spec, pose, [(k, [sym[:, j] for j in range(sym.shape[1])])
+                                                               for k, sym in slots])
+        for label, kind, radius, distance in world_terms:
+            margin = MARGIN if not kind.support else 0.0
+            g.append(radius + margin + SOLVER_SLACK - distance)
+            self.labels.append(label)
+        for label, radii, distance in pair_terms:
+            g.append(radii + SOLVER_SLACK - distance)
+            self.labels.append(label)
         low, high = robot.sampling_box()
         margin = limit_margins(robot, limit_margin)
         self.lbx, self.ubx = low + margin, high - margin
@@ -254,6 +232,54 @@ def goal_pose_problem(robot: Robot, spec: PlannerSpec, world: World, orientation
     if key not in _PROBLEMS:
         _PROBLEMS[key] = GoalPoseProblem(robot, spec, world.counts, orientation, limit_margin, position_tolerance)
     return _PROBLEMS[key]
+
+
+def link_poses(robot: Robot, q: "ca.SX") -> Callable[[str], tuple["ca.SX", "ca.SX"]]:
+    """``pose(link) -> (R, p)`` of the links at the symbolic configuration ``q``, each link's built once."""
+    poses = robot.joint_poses(q)
+    frames: dict[str, tuple[ca.SX, ca.SX]] = {}
+
+    def pose(link: str) -> tuple["ca.SX", "ca.SX"]:
+        if link not in frames:
+            frames[link] = robot.frame_pose(q, link, poses)
+        return frames[link]
+
+    return pose
+
+
+def clearance_terms(spec: PlannerSpec, pose: Callable[[str], tuple["ca.SX", "ca.SX"]],
+                    slots: Sequence[tuple[WorldKind, Sequence["ca.SX"]]]
+                    ) -> tuple[list[tuple[str, WorldKind, float, "ca.SX"]], list[tuple[str, float, "ca.SX"]]]:
+    """The terms of the goal pose problem's clearances (module docstring), for the goal pose problem and for the
+    sampling planner's state check (:class:`fabgen.sim.arm_route.Clearance`): ``pose(link) -> (R, p)`` of the
+    configuration, ``slots`` each world kind with its rows at rest (symbolic or numeric columns of the kind's
+    static width). Returns ``(label, kind, radius, distance)`` for each obstacle sphere, then each collision
+    capsule, against each slot (the smooth distance from the slot of the sphere's centre, of the capsule axis'
+    point nearest the slot), and ``(label, radius_a + radius_b, distance of the centres)`` of each self-collision
+    pair (a norm smooth at 0)."""
+    import casadi as ca
+
+    spheres = spec.collision_spheres
+    centres = [pose(s.link)[1] + pose(s.link)[0] @ ca.DM(s.offset) for s in spheres]
+    world: list[tuple[str, WorldKind, float, ca.SX]] = []
+    for i, s in enumerate(spheres):
+        if not s.obstacles:
+            continue
+        for kind, rows in slots:
+            for j, row in enumerate(rows):
+                world.append((f"sphere {s.label} - {kind.slot} {j}", kind, s.radius,
+                              kind.smooth_distance(centres[i], row)))
+    for c in spec.collision_capsules:
+        R, p_link = pose(c.link)
+        a, b = p_link + R @ ca.DM(c.start), p_link + R @ ca.DM(c.end)
+        for kind, rows in slots:
+            for j, row in enumerate(rows):
+                t = kind.segment_parameter(a, b, _full_row(kind, row))
+                world.append((f"capsule {c.label} - {kind.slot} {j}", kind, c.radius,
+                              kind.smooth_distance((1 - t) * a + t * b, row)))
+    pairs = [(f"sphere {spheres[a_i].label} - sphere {spheres[b_i].label}", spheres[a_i].radius + spheres[b_i].radius,
+              _pnorm(centres[a_i] - centres[b_i])) for a_i, b_i in spec.sphere_pairs()]
+    return world, pairs
 
 
 def _full_row(kind: WorldKind, row: ca.SX) -> ca.SX:
@@ -344,4 +370,4 @@ def pose_violation(robot: Robot, spec: PlannerSpec, q: np.ndarray, goal=None, di
 
 
 __all__ = ["AXIS_TOLERANCE", "MARGIN", "POSITION_TOLERANCE", "GoalPoseProblem", "PoseResult", "World",
-           "clearance", "goal_pose_problem", "pose_violation"]
+           "clearance", "clearance_terms", "goal_pose_problem", "link_poses", "pose_violation"]

@@ -27,8 +27,9 @@ goal link's positions along the joint path), :data:`LEAD` ahead of the hand's pr
 never goes back), with the tool axis of the path's configuration there, so that the arm turns its wrist as the
 path does; at the path's end the goal itself. Where the progress stalls on the path (by the detector's numbers)
 the sampling planner is asked again from where the arm is, at most :data:`MAX_PLANS` times an episode. A path
-is for the world it was planned in: when a row of the world moves by more than :data:`REPLAN_TOLERANCE` the path
-is dropped (the reactive planner handles what moves) and the detector starts over.
+is for the world it was planned in: when a row of the world (:func:`fabgen.sim.route.world_moved`) changes by
+more than :data:`REPLAN_TOLERANCE` the path is dropped (the reactive planner handles what moves) and the
+detector starts over.
 
 A carrot at rest, not a goal moving along the path with its velocity and acceleration: on ``arm_trap`` the timed
 moving goal let the hand or a finger touch a wall or the table (docs/scenarios.md, *An arm's way around*).
@@ -48,6 +49,7 @@ import numpy as np
 from ..layout import WorldInputs
 from ..spec import PlannerSpec
 from ..world import KINDS
+from .route import world_moved, world_rows
 
 if TYPE_CHECKING:
     from ..scenarios.feasibility import World
@@ -112,9 +114,9 @@ class JointPath:
         """The hand path's length [m]."""
         return float(self.s[-1])
 
-    def at(self, s: float) -> np.ndarray:
-        """The hand path's point at arc length ``s`` (linear between the positions)."""
-        return np.array([np.interp(s, self.s, self.points[:, i]) for i in range(3)])
+    def at(self, s: float | np.ndarray) -> np.ndarray:
+        """The hand path's point at arc length ``s`` (linear between the positions), ``(..., 3)``."""
+        return np.stack([np.interp(s, self.s, self.points[:, i]) for i in range(3)], axis=-1)
 
     def axis_at(self, s: float) -> np.ndarray | None:
         """The tool axis of the path's configuration nearest arc length ``s``."""
@@ -123,8 +125,7 @@ class JointPath:
     def project(self, p: np.ndarray, start: float, window: float) -> float:
         """The arc length in ``[start, start + window]`` of the hand path's point nearest ``p``."""
         ss = np.linspace(start, min(self.length, start + window), 41)
-        pts = np.array([self.at(x) for x in ss])
-        return float(ss[int(np.argmin(np.linalg.norm(pts - p, axis=1)))])
+        return float(ss[int(np.argmin(np.linalg.norm(self.at(ss) - p, axis=1)))])
 
 
 def _rows(world: "WorldInputs | World") -> dict[str, list[list[float]]]:
@@ -164,39 +165,20 @@ class Clearance:
     """The clearances of a joint state, as one CasADi function (the sampling planner checks thousands of states a
     second): ``check(q) -> (keep, rest)``: the smallest clearance [m] of the spec's obstacle spheres and capsules
     from the world's slots that keep a margin, and the smallest of the support slots (planes, which need only be
-    clear) and the self-collision pairs (``inf`` where there is none); each kind's smooth distance (within 1e-6 m
-    of the exact one), the forward kinematics of :mod:`fabgen.robot`."""
+    clear) and the self-collision pairs (``inf`` where there is none): the goal pose problem's terms
+    (:func:`fabgen.scenarios.feasibility.clearance_terms`; each kind's smooth distance, within 1e-6 m of the exact
+    one), the forward kinematics of :mod:`fabgen.robot`."""
 
     def __init__(self, robot, spec: PlannerSpec, world) -> None:
         import casadi as ca
 
+        from ..scenarios.feasibility import clearance_terms, link_poses
+
         q = ca.SX.sym("q", robot.dof)
-        poses = robot.joint_poses(q)
-        frames: dict = {}
-
-        def pose(link: str):
-            if link not in frames:
-                frames[link] = robot.frame_pose(q, link, poses)
-            return frames[link]
-
-        spheres = spec.collision_spheres
-        centres = [pose(sp.link)[1] + pose(sp.link)[0] @ ca.DM(sp.offset) for sp in spheres]
-        keep: list = []
-        rest: list = []
-        for kind in KINDS:
-            out = rest if kind.support else keep
-            for row in np.asarray(world.rows[kind.port], dtype=float):
-                static = ca.DM(row)
-                for sp, c in zip(spheres, centres):
-                    if sp.obstacles:
-                        out.append(kind.smooth_distance(c, static) - sp.radius)
-                for cap in spec.collision_capsules:
-                    R, t = pose(cap.link)
-                    a, b = t + R @ ca.DM(cap.start), t + R @ ca.DM(cap.end)
-                    u = kind.segment_parameter(a, b, ca.DM(np.r_[row, np.zeros(kind.stride - len(row))]))
-                    out.append(kind.smooth_distance((1 - u) * a + u * b, static) - cap.radius)
-        for i, j in spec.sphere_pairs():
-            rest.append(ca.norm_2(centres[i] - centres[j]) - spheres[i].radius - spheres[j].radius)
+        slots = [(k, [ca.DM(row) for row in np.asarray(world.rows[k.port], dtype=float)]) for k in KINDS]
+        world_terms, pair_terms = clearance_terms(spec, link_poses(robot, q), slots)
+        keep = [d - r for _, kind, r, d in world_terms if not kind.support]
+        rest = [d - r for _, kind, r, d in world_terms if kind.support] + [d - r for _, r, d in pair_terms]
         least = [ca.mmin(ca.vertcat(*v)) if v else ca.SX(np.inf) for v in (keep, rest)]
         self.function = ca.Function("clearance", [q], least, ["q"], ["keep", "rest"])
 
@@ -290,7 +272,7 @@ class ArmRoutePolicy:
         self.stall.reset()
         self.t = 0.0
         self.path: JointPath | None = None
-        self._planned_rows: dict | None = None
+        self._planned_rows: list[np.ndarray] | None = None
         #: the sampling planner's calls this episode, the paths it found, and why its process failed (or None)
         self.plans = 0
         self.found = 0
@@ -328,19 +310,12 @@ class ArmRoutePolicy:
         s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
         self.path, self.found = JointPath(joints, points, axes, s), self.found + 1
         self._progress, self._best, self._best_t = 0.0, 0.0, self.t
-        self._planned_rows = _rows(world)
-
-    def _moved(self, world: WorldInputs) -> bool:
-        now = _rows(world)
-        return now.keys() != self._planned_rows.keys() or any(
-            np.asarray(now[k]).shape != np.asarray(v).shape
-            or np.max(np.abs(np.asarray(now[k]) - np.asarray(v)), initial=0.0) > REPLAN_TOLERANCE
-            for k, v in self._planned_rows.items())
+        self._planned_rows = world_rows(world)
 
     def _carrot(self, q: np.ndarray, goal: np.ndarray, world: WorldInputs) -> np.ndarray | None:
         """The carrot on the path (module docstring), or None where the path is over (the goal itself)."""
         path = self.path
-        if self._moved(world):
+        if world_moved(self._planned_rows, world, REPLAN_TOLERANCE):
             self.path = None
             return None
         hand, _ = self.hand(q)

@@ -146,8 +146,16 @@ def plan_route(world: WorldInputs, start: np.ndarray, goal: np.ndarray, radius: 
     return Route(points, np.r_[0.0, np.cumsum(steps)])
 
 
-def _rows(world: WorldInputs) -> list[np.ndarray]:
+def world_rows(world: WorldInputs) -> list[np.ndarray]:
+    """Each scene kind's rows as the planner gets them: what a plan was made for (:func:`world_moved`)."""
     return [np.array(getattr(world, k.port), dtype=float) for k in SCENE_KINDS]
+
+
+def world_moved(planned: list[np.ndarray], world: WorldInputs, tolerance: float) -> bool:
+    """Whether ``world`` differs from the rows a plan was made for (:func:`world_rows`) by more than
+    ``tolerance`` in any value, or in its counts."""
+    return any(a.shape != b.shape or (a.size and np.max(np.abs(a - b)) > tolerance)
+               for a, b in zip(world_rows(world), planned))
 
 
 class RoutePolicy:
@@ -177,21 +185,17 @@ class RoutePolicy:
 
     def _replan(self, world: WorldInputs, base: np.ndarray, goal: np.ndarray) -> None:
         route = plan_route(world, base, goal, self.radius)
-        self._since, self.plans, self._planned_rows = 0.0, self.plans + 1, _rows(world)
+        self._since, self.plans, self._planned_rows = 0.0, self.plans + 1, world_rows(world)
         if route is not None:   # none found from here: the last route stays (the planner brakes for what moved)
             self.route, self.progress = route, 0.0
-
-    def _moved(self, world: WorldInputs) -> bool:
-        now = _rows(world)
-        return any(a.shape != b.shape or (a.size and np.max(np.abs(a - b)) > REPLAN_TOLERANCE)
-                   for a, b in zip(now, self._planned_rows))
 
     def step(self, q, qdot, goal, world: WorldInputs, params):
         q, goal = np.asarray(q, dtype=float), np.asarray(goal, dtype=float)
         if self.handed_over:
             return self.inner.step(q, qdot, goal, world, params)
         base = q[:2]
-        if self._planned_rows is None or self._since >= REPLAN_PERIOD or self._moved(world):
+        if (self._planned_rows is None or self._since >= REPLAN_PERIOD
+                or world_moved(self._planned_rows, world, REPLAN_TOLERANCE)):
             self._replan(world, base, goal[:2])
         self._since += self.dt
         route = self.route

@@ -42,12 +42,10 @@ def way_around(policy: Any, seed: int = 0) -> Any:
 
 
 def start_episode(policy: Any, seed: int | None) -> None:
-    """Forget a way-around policy's plan before an episode of scenario ``seed`` (an arm's sampling planner is
-    seeded by it; None, a file's scenario: 0); nothing for another policy."""
+    """Forget the plan of a policy :func:`way_around` made before an episode of scenario ``seed`` (an arm's
+    sampling planner is seeded by it; None, a file's scenario: 0)."""
     from .arm_route import ArmRoutePolicy
-    from .route import RoutePolicy
 
-    if isinstance(policy, (RoutePolicy, ArmRoutePolicy)):
-        policy.reset()
-        if isinstance(policy, ArmRoutePolicy):
-            policy.seed = 0 if seed is None else seed
+    policy.reset()
+    if isinstance(policy, ArmRoutePolicy):
+        policy.seed = 0 if seed is None else seed

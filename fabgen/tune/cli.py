@@ -551,9 +551,9 @@ def run_evaluate(args: argparse.Namespace) -> int:
                                 planner_table(planner_dir))
         for note in sets.notes:
             print(f"fabgen evaluate: {note}", file=sys.stderr)
+        route = _routed(args, planner_dir)
         out = Path(args.out) if args.out else planner_dir / "evaluate" / evaluation_name(
-            args.scenario, args.params, sets, seeds, weights, args.duration, args.controller, args.collision,
-            _routed(args, planner_dir))
+            args.scenario, args.params, sets, seeds, weights, args.duration, args.controller, args.collision, route)
         prepare_folder(out, "--out")
         if not (args.quiet or args.json):
             from tqdm.auto import tqdm
@@ -562,7 +562,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
                        unit="episode", dynamic_ncols=True)
         report = evaluate_and_plot(planner_dir, args.scenario, sets, seeds, weights, args.duration, out,
                                    on_episode=None if bar is None else bar.update, controller=args.controller,
-                                   collision=args.collision, route=_routed(args, planner_dir))
+                                   collision=args.collision, route=route)
     except (ObjectiveError, ParamsFileError, PlannerLoadError, OutputError) as e:
         return _error("evaluate", str(e))
     finally:

@@ -409,6 +409,7 @@ class EpisodeObjective:
 
         #: the policy the episodes run (with ``route``, the planner in its way around)
         self.policy = way_around(policy) if route else policy
+        self.route = route
         self.weights = weights
         self.observe = observe
         robot = load_robot_for(policy.spec)
@@ -452,7 +453,8 @@ class EpisodeObjective:
         from fabgen.sim.ways import start_episode
 
         sim = self.simulators[index]
-        start_episode(self.policy, sim.scenario.seed)
+        if self.route:
+            start_episode(self.policy, sim.scenario.seed)
         return sim.run(self.policy, params, observe=self.observe, progress=progress, progress_every=self.report_every)
 
     def __call__(self, params: np.ndarray, report: Report | None = None) -> Evaluation:
